@@ -1,0 +1,1 @@
+//! The generic FMI 2.0 co-simulation export layer.

@@ -1,0 +1,3 @@
+//! The Prophet-equivalent inflow forecaster and scenario generator.
+
+pub mod cli;

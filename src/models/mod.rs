@@ -1,0 +1,1 @@
+//! The FMUs built on [`crate::fmi2`], one file per model.
