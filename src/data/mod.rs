@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use chrono::{Datelike, Duration, NaiveDate};
+use chrono::{Duration, NaiveDate};
 
 /// A data file that could not be read or does not have the expected shape.
 #[derive(Debug, thiserror::Error)]
