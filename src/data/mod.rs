@@ -3,6 +3,9 @@
 //! The data live outside the repository, in `../shared/data/lake_como/` (see its SOURCE.md);
 //! the environment variable `LARIO_DATA` overrides the folder. Nothing here copies them.
 
+pub mod synthetic;
+pub mod timeseries;
+
 use std::path::{Path, PathBuf};
 
 use chrono::{Duration, NaiveDate};

@@ -1,0 +1,117 @@
+//! Messages to the importer's logger callback, by category, honouring fmi2SetDebugLogging.
+
+use std::ffi::CString;
+
+use super::types::*;
+
+/// The log categories declared in modelDescription.xml, with their descriptions.
+pub const LOG_CATEGORIES: [(&str, &str); 4] = [
+    ("logEvents", "Events and progress messages (shown when debug logging is on)"),
+    ("logStatusWarning", "Warnings, e.g. a solver fallback"),
+    ("logStatusError", "Errors: bad input, illegal calls, failed steps"),
+    ("logAll", "All of the above"),
+];
+
+/// The importer's logger and which categories are on.
+#[derive(Clone)]
+pub struct Logger {
+    callback: Option<fmi2CallbackLogger>,
+    environment: fmi2ComponentEnvironment,
+    instance_name: CString,
+    /// logEvents.
+    pub events: bool,
+    /// logStatusWarning.
+    pub warnings: bool,
+    /// logStatusError.
+    pub errors: bool,
+}
+
+// The environment pointer is the importer's; it is only passed back to its own callback.
+unsafe impl Send for Logger {}
+
+impl Logger {
+    /// A logger for one instance. Warnings and errors are on from the start (an FMU that cannot
+    /// go on says why); events follow `logging_on`, as in the Reference FMUs.
+    pub fn new(
+        callback: Option<fmi2CallbackLogger>,
+        environment: fmi2ComponentEnvironment,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Logger {
+        Logger {
+            callback,
+            environment,
+            instance_name: to_c_string(instance_name),
+            events: logging_on,
+            warnings: true,
+            errors: true,
+        }
+    }
+
+    /// Sends `message` if its category is on.
+    pub fn log(&self, status: fmi2Status, category: &str, message: &str) {
+        let enabled = match category {
+            "logEvents" => self.events,
+            "logStatusWarning" => self.warnings,
+            _ => self.errors,
+        };
+        if !enabled {
+            return;
+        }
+        if let Some(callback) = self.callback {
+            let category = to_c_string(category);
+            let message = to_c_string(message);
+            // "%s" keeps a '%' inside a message harmless (fmi2-notes.md §3, Logging).
+            unsafe {
+                callback(
+                    self.environment,
+                    self.instance_name.as_ptr(),
+                    status,
+                    category.as_ptr(),
+                    c"%s".as_ptr(),
+                    message.as_ptr(),
+                )
+            };
+        }
+    }
+
+    /// An error (category logStatusError).
+    pub fn error(&self, message: &str) {
+        self.log(fmi2Error, "logStatusError", message);
+    }
+
+    /// fmi2SetDebugLogging: with no categories, every category follows `on`; otherwise only
+    /// the named ones. An unknown name is an error.
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<(), String> {
+        if categories.is_empty() {
+            self.events = on;
+            self.warnings = on;
+            self.errors = on;
+            return Ok(());
+        }
+        for category in categories {
+            match category.as_str() {
+                "logEvents" => self.events = on,
+                "logStatusWarning" => self.warnings = on,
+                "logStatusError" => self.errors = on,
+                "logAll" => {
+                    self.events = on;
+                    self.warnings = on;
+                    self.errors = on;
+                }
+                other => {
+                    return Err(format!(
+                        "unknown log category {other:?}; the categories are logEvents, \
+                         logStatusWarning, logStatusError and logAll"
+                    ))
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A C string of `text`, with interior NULs replaced so no message is lost.
+pub fn to_c_string(text: &str) -> CString {
+    CString::new(text.replace('\0', "\\0")).unwrap_or_default()
+}

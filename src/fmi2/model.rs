@@ -1,0 +1,260 @@
+//! The small trait each model implements, and its variable table.
+
+use std::path::{Path, PathBuf};
+
+use serde::{de::DeserializeOwned, Serialize};
+
+/// FMI 2.0 causality of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    /// Set by the importer before initialization (fixed) or between steps (tunable).
+    Parameter,
+    /// Computed from parameters during initialization.
+    CalculatedParameter,
+    /// Set by the importer at any communication point.
+    Input,
+    /// Computed by the model.
+    Output,
+    /// Internal, exposed for inspection.
+    Local,
+}
+
+/// FMI 2.0 variability of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    /// Changes only before initialization.
+    Fixed,
+    /// Changes only at communication points, by the importer.
+    Tunable,
+    /// Changes only at communication points.
+    Discrete,
+    /// Changes continuously (Real only).
+    Continuous,
+}
+
+/// FMI 2.0 `initial` attribute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    /// The start value is used as is.
+    Exact,
+    /// Computed during initialization; no start value.
+    Calculated,
+}
+
+/// The type of a variable, with its start value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Start {
+    /// fmi2Real.
+    Real(f64),
+    /// fmi2Integer.
+    Integer(i32),
+    /// fmi2Boolean.
+    Boolean(bool),
+    /// fmi2String.
+    String(&'static str),
+    /// A Real without a start value (`initial="calculated"`).
+    RealCalculated,
+    /// A Boolean without a start value (`initial="calculated"`).
+    BooleanCalculated,
+    /// An Integer without a start value (`initial="calculated"`).
+    IntegerCalculated,
+}
+
+/// The four FMI 2.0 base types.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarType {
+    /// fmi2Real.
+    Real,
+    /// fmi2Integer.
+    Integer,
+    /// fmi2Boolean.
+    Boolean,
+    /// fmi2String.
+    String,
+}
+
+impl VarType {
+    /// The XML element and C type name.
+    pub fn name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+            VarType::String => "String",
+        }
+    }
+}
+
+impl Start {
+    /// The base type.
+    pub fn var_type(self) -> VarType {
+        match self {
+            Start::Real(_) | Start::RealCalculated => VarType::Real,
+            Start::Integer(_) | Start::IntegerCalculated => VarType::Integer,
+            Start::Boolean(_) | Start::BooleanCalculated => VarType::Boolean,
+            Start::String(_) => VarType::String,
+        }
+    }
+}
+
+/// One row of a model's variable table: everything modelDescription.xml says of a variable,
+/// and what the generic layer checks on get/set.
+#[derive(Debug, Clone, Copy)]
+pub struct Variable {
+    /// The name, unique in the model.
+    pub name: &'static str,
+    /// The value reference, unique per type.
+    pub vr: u32,
+    /// Causality.
+    pub causality: Causality,
+    /// Variability.
+    pub variability: Variability,
+    /// Type and start value.
+    pub start: Start,
+    /// Unit (declared in UnitDefinitions), Real only.
+    pub unit: Option<&'static str>,
+    /// Lower bound (Real and Integer), checked by the model at exitInitializationMode.
+    pub min: Option<f64>,
+    /// Upper bound.
+    pub max: Option<f64>,
+    /// One line for the XML.
+    pub description: &'static str,
+}
+
+impl Variable {
+    /// The `initial` attribute the XML carries: parameters and inputs are exact (inputs carry
+    /// none); outputs and calculated parameters without a start value are calculated.
+    pub fn initial(&self) -> Option<Initial> {
+        match (self.causality, self.start) {
+            (Causality::Input, _) => None,
+            (_, Start::RealCalculated | Start::BooleanCalculated | Start::IntegerCalculated) => {
+                Some(Initial::Calculated)
+            }
+            _ => Some(Initial::Exact),
+        }
+    }
+
+    /// The base type.
+    pub fn var_type(&self) -> VarType {
+        self.start.var_type()
+    }
+}
+
+/// Builds a [`Variable`] row concisely.
+pub const fn var(
+    name: &'static str,
+    vr: u32,
+    causality: Causality,
+    variability: Variability,
+    start: Start,
+    unit: Option<&'static str>,
+    description: &'static str,
+) -> Variable {
+    Variable { name, vr, causality, variability, start, unit, min: None, max: None, description }
+}
+
+impl Variable {
+    /// The same row with bounds.
+    pub const fn bounded(mut self, min: f64, max: f64) -> Variable {
+        self.min = Some(min);
+        self.max = Some(max);
+        self
+    }
+}
+
+/// The model's static description: identity and defaults for the XML.
+#[derive(Debug, Clone, Copy)]
+pub struct ModelInfo {
+    /// `modelIdentifier`: a C identifier, the stem of the `.so`.
+    pub model_identifier: &'static str,
+    /// `modelName` and the FMU's description.
+    pub description: &'static str,
+    /// `DefaultExperiment`: step size [s].
+    pub default_step_s: f64,
+    /// `DefaultExperiment`: stop time [s].
+    pub default_stop_s: f64,
+}
+
+/// Where the model can read its bundled files, from the importer's `fmuResourceLocation`.
+#[derive(Debug, Clone, Default)]
+pub struct Resources {
+    /// The decoded `resources/` folder, if the importer gave one.
+    pub dir: Option<PathBuf>,
+}
+
+impl Resources {
+    /// The path of a bundled file, or an error that says why there is none.
+    pub fn file(&self, name: &str) -> Result<PathBuf, String> {
+        match &self.dir {
+            Some(dir) => Ok(dir.join(name)),
+            None => Err(format!("no resource location was given, so {name:?} cannot be read")),
+        }
+    }
+
+    /// The resources folder, if any.
+    pub fn dir(&self) -> Option<&Path> {
+        self.dir.as_deref()
+    }
+}
+
+/// Lets a model write to the importer's log.
+pub trait Log {
+    /// An event-level message (category logEvents), shown when debug logging is on.
+    fn event(&mut self, message: &str);
+    /// A warning (category logStatusWarning).
+    fn warning(&mut self, message: &str);
+}
+
+/// What a successful step reports.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepOutcome {
+    /// fmi2OK.
+    Ok,
+    /// fmi2Warning, with what went wrong; the simulation may continue.
+    Warning(String),
+}
+
+/// What each model implements. The generic layer checks value references, types, causality,
+/// variability and the call sequence before calling these, so a model only handles its own
+/// values and physics. Errors are plain messages that name what is wrong; the layer logs them
+/// and returns fmi2Error.
+pub trait FmuModel: Clone + Serialize + DeserializeOwned + Send + 'static {
+    /// Identity and defaults.
+    const INFO: ModelInfo;
+
+    /// The variable table: the one source of truth for the XML and the checks.
+    fn variables() -> &'static [Variable];
+
+    /// A fresh instance with its start values. `Resources` may be read here or later.
+    fn instantiate(resources: &Resources) -> Result<Self, String>;
+
+    /// Reads a Real by value reference (the layer has checked that it exists and is Real).
+    fn get_real(&self, vr: u32) -> f64;
+    /// Writes a Real (checked to exist, be Real, settable now, and finite).
+    fn set_real(&mut self, vr: u32, value: f64);
+    /// Reads an Integer.
+    fn get_integer(&self, _vr: u32) -> i32 {
+        0
+    }
+    /// Writes an Integer.
+    fn set_integer(&mut self, _vr: u32, _value: i32) {}
+    /// Reads a Boolean.
+    fn get_boolean(&self, _vr: u32) -> bool {
+        false
+    }
+    /// Writes a Boolean.
+    fn set_boolean(&mut self, _vr: u32, _value: bool) {}
+    /// Reads a String.
+    fn get_string(&self, _vr: u32) -> String {
+        String::new()
+    }
+    /// Writes a String.
+    fn set_string(&mut self, _vr: u32, _value: &str) {}
+
+    /// Called by fmi2ExitInitializationMode: validate parameters (naming the bad one), read
+    /// resources, compute initial outputs.
+    fn exit_initialization(&mut self, resources: &Resources, log: &mut dyn Log) -> Result<(), String>;
+
+    /// Advances from `time_s` by `step_s` > 0.
+    fn do_step(&mut self, time_s: f64, step_s: f64, log: &mut dyn Log) -> Result<StepOutcome, String>;
+}

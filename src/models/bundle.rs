@@ -1,0 +1,91 @@
+//! The files fmu-build puts in each FMU's `resources/`, made at build time from the data folder
+//! (the repository holds no copy of the data), or from the synthetic default without it.
+
+use std::fmt::Write;
+use std::path::Path;
+
+use chrono::NaiveDate;
+
+use crate::data::{self, synthetic, DailySeries, LakeRecord};
+
+/// One file for `resources/`.
+#[derive(Debug, Clone)]
+pub struct ResourceFile {
+    /// File name inside `resources/`.
+    pub name: String,
+    /// Content.
+    pub bytes: Vec<u8>,
+}
+
+/// Which data a build used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DataOrigin {
+    /// The observed Lake Como record from the data folder.
+    Observed,
+    /// lario's synthetic default ([`crate::data::synthetic`]).
+    Synthetic,
+}
+
+/// Seed of the synthetic default inflow.
+pub const SYNTHETIC_SEED: u64 = 2000;
+
+/// First and last day of the bundled plant inflow table.
+fn inflow_table_span() -> (NaiveDate, NaiveDate) {
+    (NaiveDate::from_ymd_opt(1999, 1, 1).unwrap_or_default(), NaiveDate::from_ymd_opt(2010, 12, 31).unwrap_or_default())
+}
+
+/// The daily inflow the plant table holds: observed where the data folder is, else synthetic.
+pub fn plant_inflow(data_dir: &Path) -> Result<(DailySeries, DataOrigin), String> {
+    let (from, to) = inflow_table_span();
+    if data::data_available(data_dir) {
+        let record = LakeRecord::load(data_dir).map_err(|e| e.to_string())?;
+        let series = record
+            .inflow_m3s
+            .between(from, to)
+            .ok_or_else(|| format!("the record in {} does not cover {from} to {to}", data_dir.display()))?;
+        Ok((series, DataOrigin::Observed))
+    } else {
+        let days = (to - from).num_days() as usize + 1;
+        Ok((synthetic::synthetic_daily_inflow(from, days, SYNTHETIC_SEED), DataOrigin::Synthetic))
+    }
+}
+
+/// A daily series as a `timestamp,value` CSV; NaN days are left out (the previous day's value
+/// then holds, as a step table does).
+pub fn daily_csv(series: &DailySeries, column: &str) -> String {
+    let mut out = format!("timestamp,{column}\n");
+    for (i, value) in series.values.iter().enumerate() {
+        if value.is_finite() {
+            let date = series.start + chrono::Duration::days(i as i64);
+            let _ = writeln!(out, "{}T00:00:00,{value}", date.format("%Y-%m-%d"));
+        }
+    }
+    out
+}
+
+fn origin_note(origin: DataOrigin, data_dir: &Path) -> String {
+    match origin {
+        DataOrigin::Observed => format!(
+            "origin: observed\nThe Lake Como record from {} (gym4real dam data, Daveonwave/gym4ReaL, CC BY 4.0).\n",
+            data_dir.display()
+        ),
+        DataOrigin::Synthetic => format!(
+            "origin: synthetic\nNo data folder at {}: lario's synthetic Lake-Como-like default (src/data/synthetic.rs, seed {SYNTHETIC_SEED}).\n",
+            data_dir.display()
+        ),
+    }
+}
+
+/// The resources of the model `model_identifier`.
+pub fn resources_for(model_identifier: &str, data_dir: &Path) -> Result<Vec<ResourceFile>, String> {
+    match model_identifier {
+        "Reservoir" => {
+            let (inflow, origin) = plant_inflow(data_dir)?;
+            Ok(vec![
+                ResourceFile { name: "inflow.csv".into(), bytes: daily_csv(&inflow, "inflow_m3s").into_bytes() },
+                ResourceFile { name: "DATA_SOURCE.txt".into(), bytes: origin_note(origin, data_dir).into_bytes() },
+            ])
+        }
+        other => Err(format!("no resources are defined for model {other:?}")),
+    }
+}

@@ -1,0 +1,506 @@
+//! The Reservoir FMU: Lake Como's mass balance with the Politecnico di Milano simulator's
+//! release constraints. Every default comes from [`crate::constants`], which cites
+//! `../shared/docs/lake-como-model.md`.
+//!
+//! - storage s = area·(h − h0);
+//! - s += Δ·(q − r) in sub-steps Δ ≤ `max_substep` (MG `src/lake.cpp` l.25-60: 24 hourly
+//!   sub-steps a day, the decision held, the release re-clipped every sub-step);
+//! - r = min(max_release(h), max(min_release(h), u)) (MG `src/lake.cpp` l.62-71), or with
+//!   `ideal_actuator` r = max(u, 0);
+//! - in both modes r is further limited to the water available in the sub-step,
+//!   s/Δ + q, so the storage never goes negative (the real curves already release nothing
+//!   below h0; the limit matters for the ideal actuator).
+
+use serde::{Deserialize, Serialize};
+
+use crate::constants as k;
+use crate::data::timeseries::StepTable;
+use crate::fmi2::model::{var, Causality::*, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability::*, Variable};
+use crate::time::{epoch_seconds, parse_timestamp};
+
+/// Value references (Real unless noted).
+pub mod vr {
+    /// Input: release decision u [m³/s].
+    pub const RELEASE_DECISION: u32 = 0;
+    /// Input: inflow q [m³/s].
+    pub const INFLOW: u32 = 1;
+    /// Output: level h [m].
+    pub const LEVEL: u32 = 2;
+    /// Output: storage s [m³].
+    pub const STORAGE: u32 = 3;
+    /// Output: mean actual release over the last step [m³/s].
+    pub const RELEASE: u32 = 4;
+    /// Output: mean inflow over the last step [m³/s].
+    pub const INFLOW_MEAN: u32 = 5;
+    /// Parameter: start level [m].
+    pub const LEVEL_START: u32 = 10;
+    /// Parameter: surface [m²].
+    pub const AREA: u32 = 11;
+    /// Parameter: level of zero storage [m].
+    pub const H0: u32 = 12;
+    /// Parameter: minimum environmental flow [m³/s].
+    pub const ENVIRONMENTAL_FLOW: u32 = 13;
+    /// Parameter: dry threshold [m].
+    pub const DRY_LEVEL: u32 = 14;
+    /// Parameter: flood threshold [m].
+    pub const FLOOD_LEVEL: u32 = 15;
+    /// Parameter: longest integration sub-step [s].
+    pub const MAX_SUBSTEP: u32 = 16;
+    /// Parameter: rating-curve coefficient C_r.
+    pub const RATING_COEFFICIENT: u32 = 17;
+    /// Parameter: rating-curve offset α [m].
+    pub const RATING_OFFSET: u32 = 18;
+    /// Parameter: rating-curve exponent β.
+    pub const RATING_EXPONENT: u32 = 19;
+    /// Parameter: level above which the minimum release is the rating curve [m].
+    pub const FREE_SPILL_LEVEL: u32 = 20;
+    /// Parameter: top of the linear max-release branch [m].
+    pub const LINEAR_BRANCH_TOP: u32 = 21;
+    /// Parameter: slope of the linear branch [m³/s per m].
+    pub const LINEAR_BRANCH_SLOPE: u32 = 22;
+    /// Parameter: intercept of the linear branch [m³/s].
+    pub const LINEAR_BRANCH_INTERCEPT: u32 = 23;
+    /// Boolean parameter: ideal actuator.
+    pub const IDEAL_ACTUATOR: u32 = 0;
+    /// Boolean output: level below the dry threshold.
+    pub const BELOW_DRY: u32 = 1;
+    /// Boolean output: level above the flood threshold.
+    pub const ABOVE_FLOOD: u32 = 2;
+    /// Boolean parameter: take the inflow from the table instead of the input.
+    pub const INFLOW_FROM_TABLE: u32 = 3;
+    /// String parameter: FMI time 0 as an ISO-8601 timestamp.
+    pub const START_DATE: u32 = 0;
+    /// String parameter: the inflow table's file name in resources/.
+    pub const INFLOW_TABLE: u32 = 1;
+}
+
+const M3S: Option<&str> = Some("m3/s");
+const M: Option<&str> = Some("m");
+
+static VARIABLES: [Variable; 26] = [
+    var("release_decision", vr::RELEASE_DECISION, Input, Continuous, Start::Real(0.0), M3S, "Release decision u from the controller"),
+    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used unless inflow_from_table"),
+    var("level", vr::LEVEL, Output, Continuous, Start::RealCalculated, M, "Lake level h (Malgrate gauge)"),
+    var("storage", vr::STORAGE, Output, Continuous, Start::RealCalculated, Some("m3"), "Storage s = area (h - h0)"),
+    var("release", vr::RELEASE, Output, Continuous, Start::RealCalculated, M3S, "Mean actual release over the last step"),
+    var("inflow_mean", vr::INFLOW_MEAN, Output, Continuous, Start::RealCalculated, M3S, "Mean inflow over the last step"),
+    var("level_start", vr::LEVEL_START, Parameter, Fixed, Start::Real(k::LEVEL_2000_01_01_M), M, "Level at FMI time 0 (observed 2000-01-01)").bounded(-10.0, 10.0),
+    var("area", vr::AREA, Parameter, Fixed, Start::Real(k::LAKE_AREA_M2), Some("m2"), "Lake surface, constant").bounded(1.0, 1e12),
+    var("h0", vr::H0, Parameter, Fixed, Start::Real(k::LAKE_H0_M), M, "Level of zero storage"),
+    var("environmental_flow", vr::ENVIRONMENTAL_FLOW, Parameter, Fixed, Start::Real(k::ENVIRONMENTAL_FLOW_M3S), M3S, "Minimum environmental flow while h0 < h <= free_spill_level").bounded(0.0, 1e5),
+    var("dry_level", vr::DRY_LEVEL, Parameter, Fixed, Start::Real(k::DRY_LEVEL_M), M, "Dry (low-level) threshold for below_dry"),
+    var("flood_level", vr::FLOOD_LEVEL, Parameter, Fixed, Start::Real(k::FLOOD_LEVEL_M), M, "Flood threshold for above_flood"),
+    var("max_substep", vr::MAX_SUBSTEP, Parameter, Fixed, Start::Real(k::CONTROL_STEP_S), Some("s"), "Longest integration sub-step").bounded(1.0, 1e7),
+    var("rating_coefficient", vr::RATING_COEFFICIENT, Parameter, Fixed, Start::Real(k::RATING_COEFF_M3S), None, "Rating curve C_r (h - alpha)^beta: C_r [m3/s per m^beta]").bounded(0.0, 1e6),
+    var("rating_offset", vr::RATING_OFFSET, Parameter, Fixed, Start::Real(k::RATING_OFFSET_M), M, "Rating curve offset alpha"),
+    var("rating_exponent", vr::RATING_EXPONENT, Parameter, Fixed, Start::Real(k::RATING_EXPONENT), None, "Rating curve exponent beta").bounded(0.0, 10.0),
+    var("free_spill_level", vr::FREE_SPILL_LEVEL, Parameter, Fixed, Start::Real(k::FREE_SPILL_LEVEL_M), M, "Above this level the minimum release is the rating curve"),
+    var("linear_branch_top", vr::LINEAR_BRANCH_TOP, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_TOP_M), M, "Between h0 and this level the maximum release is linear"),
+    var("linear_branch_slope", vr::LINEAR_BRANCH_SLOPE, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_SLOPE), None, "Slope of the linear maximum-release branch [m3/s per m]"),
+    var("linear_branch_intercept", vr::LINEAR_BRANCH_INTERCEPT, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_INTERCEPT_M3S), M3S, "Intercept of the linear maximum-release branch"),
+    var("ideal_actuator", vr::IDEAL_ACTUATOR, Parameter, Fixed, Start::Boolean(false), None, "Release exactly u (clipped at 0 and by the water available) instead of the min/max release curves"),
+    var("below_dry", vr::BELOW_DRY, Output, Discrete, Start::BooleanCalculated, None, "level < dry_level"),
+    var("above_flood", vr::ABOVE_FLOOD, Output, Discrete, Start::BooleanCalculated, None, "level > flood_level"),
+    var("inflow_from_table", vr::INFLOW_FROM_TABLE, Parameter, Fixed, Start::Boolean(false), None, "Take the inflow from resources/<inflow_table> instead of the inflow input"),
+    var("start_date", vr::START_DATE, Parameter, Fixed, Start::String(k::PAPER_CASE_START), None, "Calendar time of FMI time 0 (ISO 8601)"),
+    var("inflow_table", vr::INFLOW_TABLE, Parameter, Fixed, Start::String("inflow.csv"), None, "Inflow table in resources/: CSV timestamp,value [m3/s], daily or hourly, held within its step"),
+];
+
+/// The lake: parameters, state and last-step outputs.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Reservoir {
+    release_decision_m3s: f64,
+    inflow_input_m3s: f64,
+    storage_m3: f64,
+    release_mean_m3s: f64,
+    inflow_mean_m3s: f64,
+    level_start_m: f64,
+    area_m2: f64,
+    h0_m: f64,
+    environmental_flow_m3s: f64,
+    dry_level_m: f64,
+    flood_level_m: f64,
+    max_substep_s: f64,
+    rating_coefficient: f64,
+    rating_offset_m: f64,
+    rating_exponent: f64,
+    free_spill_level_m: f64,
+    linear_branch_top_m: f64,
+    linear_branch_slope: f64,
+    linear_branch_intercept_m3s: f64,
+    ideal_actuator: bool,
+    inflow_from_table: bool,
+    start_date: String,
+    inflow_table: String,
+    /// Set at exitInitializationMode.
+    start_epoch_s: f64,
+    table: Option<StepTable>,
+}
+
+impl Reservoir {
+    fn level_m(&self) -> f64 {
+        self.storage_m3 / self.area_m2 + self.h0_m
+    }
+
+    fn rating_curve_m3s(&self, level_m: f64) -> f64 {
+        self.rating_coefficient * (level_m - self.rating_offset_m).max(0.0).powf(self.rating_exponent)
+    }
+
+    /// MG `src/lakecomo.cpp` l.44-58.
+    pub fn min_release_m3s(&self, level_m: f64) -> f64 {
+        if level_m <= self.h0_m {
+            0.0
+        } else if level_m <= self.free_spill_level_m {
+            self.environmental_flow_m3s
+        } else {
+            self.rating_curve_m3s(level_m)
+        }
+    }
+
+    /// MG `src/lakecomo.cpp` l.60-73.
+    pub fn max_release_m3s(&self, level_m: f64) -> f64 {
+        if level_m <= self.h0_m {
+            0.0
+        } else if level_m <= self.linear_branch_top_m {
+            self.linear_branch_slope * level_m + self.linear_branch_intercept_m3s
+        } else {
+            self.rating_curve_m3s(level_m)
+        }
+    }
+
+    /// The release over one sub-step of `dt_s` with inflow `inflow_m3s`.
+    fn actual_release_m3s(&self, inflow_m3s: f64, dt_s: f64) -> f64 {
+        let level = self.level_m();
+        let u = self.release_decision_m3s;
+        let wanted = if self.ideal_actuator {
+            u.max(0.0)
+        } else {
+            self.max_release_m3s(level).min(self.min_release_m3s(level).max(u))
+        };
+        let available = (self.storage_m3 / dt_s + inflow_m3s).max(0.0);
+        wanted.min(available)
+    }
+
+    fn inflow_at(&self, time_s: f64) -> Result<f64, String> {
+        match &self.table {
+            None => Ok(self.inflow_input_m3s),
+            Some(table) => table.value_at(self.start_epoch_s + time_s).ok_or_else(|| {
+                let (from, to) = table.span_s();
+                format!(
+                    "the inflow table {:?} covers epoch seconds {from} to {to}; FMI time {time_s} s is outside it",
+                    self.inflow_table
+                )
+            }),
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let finite = [
+            ("level_start", self.level_start_m),
+            ("h0", self.h0_m),
+            ("dry_level", self.dry_level_m),
+            ("flood_level", self.flood_level_m),
+            ("rating_offset", self.rating_offset_m),
+            ("free_spill_level", self.free_spill_level_m),
+            ("linear_branch_top", self.linear_branch_top_m),
+            ("linear_branch_slope", self.linear_branch_slope),
+            ("linear_branch_intercept", self.linear_branch_intercept_m3s),
+        ];
+        for (name, value) in finite {
+            if !value.is_finite() {
+                return Err(format!("parameter {name} = {value} is not finite"));
+            }
+        }
+        let positive = [
+            ("area", self.area_m2),
+            ("max_substep", self.max_substep_s),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(format!("parameter {name} = {value} must be > 0"));
+            }
+        }
+        let non_negative = [
+            ("environmental_flow", self.environmental_flow_m3s),
+            ("rating_coefficient", self.rating_coefficient),
+            ("rating_exponent", self.rating_exponent),
+        ];
+        for (name, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(format!("parameter {name} = {value} must be >= 0"));
+            }
+        }
+        if self.level_start_m < self.h0_m {
+            return Err(format!(
+                "parameter level_start = {} m is below h0 = {} m, the level of zero storage",
+                self.level_start_m, self.h0_m
+            ));
+        }
+        if self.dry_level_m >= self.flood_level_m {
+            return Err(format!(
+                "parameter dry_level = {} m must be below flood_level = {} m",
+                self.dry_level_m, self.flood_level_m
+            ));
+        }
+        if self.linear_branch_top_m < self.h0_m {
+            return Err(format!("parameter linear_branch_top = {} m is below h0", self.linear_branch_top_m));
+        }
+        Ok(())
+    }
+}
+
+impl FmuModel for Reservoir {
+    const INFO: ModelInfo = ModelInfo {
+        model_identifier: "Reservoir",
+        description: "Lake Como reservoir: mass balance with the Politecnico di Milano release constraints",
+        default_step_s: k::CONTROL_STEP_S,
+        default_stop_s: k::CONTROL_STEP_S * k::PAPER_CASE_HOURS as f64,
+    };
+
+    fn variables() -> &'static [Variable] {
+        &VARIABLES
+    }
+
+    fn instantiate(_resources: &Resources) -> Result<Self, String> {
+        let mut lake = Reservoir {
+            release_decision_m3s: 0.0,
+            inflow_input_m3s: 0.0,
+            storage_m3: 0.0,
+            release_mean_m3s: 0.0,
+            inflow_mean_m3s: 0.0,
+            level_start_m: k::LEVEL_2000_01_01_M,
+            area_m2: k::LAKE_AREA_M2,
+            h0_m: k::LAKE_H0_M,
+            environmental_flow_m3s: k::ENVIRONMENTAL_FLOW_M3S,
+            dry_level_m: k::DRY_LEVEL_M,
+            flood_level_m: k::FLOOD_LEVEL_M,
+            max_substep_s: k::CONTROL_STEP_S,
+            rating_coefficient: k::RATING_COEFF_M3S,
+            rating_offset_m: k::RATING_OFFSET_M,
+            rating_exponent: k::RATING_EXPONENT,
+            free_spill_level_m: k::FREE_SPILL_LEVEL_M,
+            linear_branch_top_m: k::LINEAR_BRANCH_TOP_M,
+            linear_branch_slope: k::LINEAR_BRANCH_SLOPE,
+            linear_branch_intercept_m3s: k::LINEAR_BRANCH_INTERCEPT_M3S,
+            ideal_actuator: false,
+            inflow_from_table: false,
+            start_date: k::PAPER_CASE_START.to_string(),
+            inflow_table: "inflow.csv".to_string(),
+            start_epoch_s: 0.0,
+            table: None,
+        };
+        lake.storage_m3 = lake.area_m2 * (lake.level_start_m - lake.h0_m);
+        Ok(lake)
+    }
+
+    fn get_real(&self, vr: u32) -> f64 {
+        match vr {
+            vr::RELEASE_DECISION => self.release_decision_m3s,
+            vr::INFLOW => self.inflow_input_m3s,
+            vr::LEVEL => self.level_m(),
+            vr::STORAGE => self.storage_m3,
+            vr::RELEASE => self.release_mean_m3s,
+            vr::INFLOW_MEAN => self.inflow_mean_m3s,
+            vr::LEVEL_START => self.level_start_m,
+            vr::AREA => self.area_m2,
+            vr::H0 => self.h0_m,
+            vr::ENVIRONMENTAL_FLOW => self.environmental_flow_m3s,
+            vr::DRY_LEVEL => self.dry_level_m,
+            vr::FLOOD_LEVEL => self.flood_level_m,
+            vr::MAX_SUBSTEP => self.max_substep_s,
+            vr::RATING_COEFFICIENT => self.rating_coefficient,
+            vr::RATING_OFFSET => self.rating_offset_m,
+            vr::RATING_EXPONENT => self.rating_exponent,
+            vr::FREE_SPILL_LEVEL => self.free_spill_level_m,
+            vr::LINEAR_BRANCH_TOP => self.linear_branch_top_m,
+            vr::LINEAR_BRANCH_SLOPE => self.linear_branch_slope,
+            vr::LINEAR_BRANCH_INTERCEPT => self.linear_branch_intercept_m3s,
+            _ => f64::NAN,
+        }
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) {
+        let slot = match vr {
+            vr::RELEASE_DECISION => &mut self.release_decision_m3s,
+            vr::INFLOW => &mut self.inflow_input_m3s,
+            vr::LEVEL_START => &mut self.level_start_m,
+            vr::AREA => &mut self.area_m2,
+            vr::H0 => &mut self.h0_m,
+            vr::ENVIRONMENTAL_FLOW => &mut self.environmental_flow_m3s,
+            vr::DRY_LEVEL => &mut self.dry_level_m,
+            vr::FLOOD_LEVEL => &mut self.flood_level_m,
+            vr::MAX_SUBSTEP => &mut self.max_substep_s,
+            vr::RATING_COEFFICIENT => &mut self.rating_coefficient,
+            vr::RATING_OFFSET => &mut self.rating_offset_m,
+            vr::RATING_EXPONENT => &mut self.rating_exponent,
+            vr::FREE_SPILL_LEVEL => &mut self.free_spill_level_m,
+            vr::LINEAR_BRANCH_TOP => &mut self.linear_branch_top_m,
+            vr::LINEAR_BRANCH_SLOPE => &mut self.linear_branch_slope,
+            vr::LINEAR_BRANCH_INTERCEPT => &mut self.linear_branch_intercept_m3s,
+            _ => return,
+        };
+        *slot = value;
+        if matches!(vr, vr::LEVEL_START | vr::AREA | vr::H0) {
+            // Before initialization the state follows its parameters.
+            self.storage_m3 = self.area_m2 * (self.level_start_m - self.h0_m);
+        }
+    }
+
+    fn get_boolean(&self, vr: u32) -> bool {
+        match vr {
+            vr::IDEAL_ACTUATOR => self.ideal_actuator,
+            vr::BELOW_DRY => self.level_m() < self.dry_level_m,
+            vr::ABOVE_FLOOD => self.level_m() > self.flood_level_m,
+            vr::INFLOW_FROM_TABLE => self.inflow_from_table,
+            _ => false,
+        }
+    }
+
+    fn set_boolean(&mut self, vr: u32, value: bool) {
+        match vr {
+            vr::IDEAL_ACTUATOR => self.ideal_actuator = value,
+            vr::INFLOW_FROM_TABLE => self.inflow_from_table = value,
+            _ => {}
+        }
+    }
+
+    fn get_string(&self, vr: u32) -> String {
+        match vr {
+            vr::START_DATE => self.start_date.clone(),
+            vr::INFLOW_TABLE => self.inflow_table.clone(),
+            _ => String::new(),
+        }
+    }
+
+    fn set_string(&mut self, vr: u32, value: &str) {
+        match vr {
+            vr::START_DATE => self.start_date = value.to_string(),
+            vr::INFLOW_TABLE => self.inflow_table = value.to_string(),
+            _ => {}
+        }
+    }
+
+    fn exit_initialization(&mut self, resources: &Resources, log: &mut dyn Log) -> Result<(), String> {
+        self.validate()?;
+        let start = parse_timestamp(&self.start_date).map_err(|e| format!("parameter start_date: {e}"))?;
+        self.start_epoch_s = epoch_seconds(start);
+        self.table = None;
+        if self.inflow_from_table {
+            let path = resources.file(&self.inflow_table)?;
+            let table = StepTable::read_csv(&path).map_err(|e| format!("inflow table: {e}"))?;
+            if table.value_at(self.start_epoch_s).is_none() {
+                return Err(format!(
+                    "inflow table {} does not cover start_date {}",
+                    path.display(),
+                    self.start_date
+                ));
+            }
+            log.event(&format!("inflow from {} ({} rows)", path.display(), table.values.len()));
+            self.table = Some(table);
+        }
+        self.storage_m3 = self.area_m2 * (self.level_start_m - self.h0_m);
+        self.release_mean_m3s = 0.0;
+        self.inflow_mean_m3s = self.inflow_at(0.0)?;
+        Ok(())
+    }
+
+    fn do_step(&mut self, time_s: f64, step_s: f64, _log: &mut dyn Log) -> Result<StepOutcome, String> {
+        let substeps = (step_s / self.max_substep_s).ceil().max(1.0) as usize;
+        let dt_s = step_s / substeps as f64;
+        let (mut released_m3, mut inflowed_m3) = (0.0, 0.0);
+        for i in 0..substeps {
+            let inflow = self.inflow_at(time_s + i as f64 * dt_s)?;
+            let release = self.actual_release_m3s(inflow, dt_s);
+            // Negative inflow (net evaporation) can only empty the lake, not go below zero.
+            self.storage_m3 = (self.storage_m3 + dt_s * (inflow - release)).max(0.0);
+            released_m3 += release * dt_s;
+            inflowed_m3 += inflow * dt_s;
+        }
+        self.release_mean_m3s = released_m3 / step_s;
+        self.inflow_mean_m3s = inflowed_m3 / step_s;
+        Ok(StepOutcome::Ok)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Quiet;
+    impl Log for Quiet {
+        fn event(&mut self, _: &str) {}
+        fn warning(&mut self, _: &str) {}
+    }
+
+    fn lake() -> Reservoir {
+        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap();
+        lake
+    }
+
+    #[test]
+    fn release_curves_match_the_polimi_values() {
+        let lake = lake();
+        // lake-como-model.md §3.3: the curve is continuous at -0.4 m (148.81) and gives
+        // 491.609 at 1.3 m and 478.662 at 1.25 m.
+        assert!((lake.max_release_m3s(-0.4) - 148.81).abs() < 0.01);
+        assert!((lake.rating_curve_m3s(-0.4) - 148.809).abs() < 0.01);
+        assert!((lake.max_release_m3s(1.3) - 491.609).abs() < 0.01);
+        assert!((lake.min_release_m3s(1.3) - 491.609).abs() < 0.01);
+        assert_eq!(lake.min_release_m3s(1.25), 5.0);
+        assert_eq!(lake.min_release_m3s(-0.5), 0.0);
+        assert_eq!(lake.max_release_m3s(-0.5), 0.0);
+    }
+
+    #[test]
+    fn a_day_step_is_24_hourly_substeps_and_closes_the_mass_balance() {
+        let mut lake = lake();
+        lake.inflow_input_m3s = 100.0;
+        lake.release_decision_m3s = 40.0;
+        let before = lake.storage_m3;
+        lake.do_step(0.0, 86_400.0, &mut Quiet).unwrap();
+        assert_eq!(lake.release_mean_m3s, 40.0);
+        assert!((lake.storage_m3 - before - 86_400.0 * 60.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_ideal_actuator_cannot_release_water_that_is_not_there() {
+        let mut lake = lake();
+        lake.ideal_actuator = true;
+        lake.storage_m3 = 1e6;
+        lake.inflow_input_m3s = 0.0;
+        lake.release_decision_m3s = 1000.0;
+        lake.do_step(0.0, 3600.0, &mut Quiet).unwrap();
+        assert_eq!(lake.storage_m3, 0.0);
+        assert!((lake.release_mean_m3s - 1e6 / 3600.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_curves_enforce_the_environmental_flow() {
+        let mut lake = lake();
+        lake.inflow_input_m3s = 50.0;
+        lake.release_decision_m3s = 0.0;
+        lake.do_step(0.0, 3600.0, &mut Quiet).unwrap();
+        assert_eq!(lake.release_mean_m3s, 5.0);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.area_m2 = 0.0;
+        let err = lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap_err();
+        assert!(err.contains("area"), "{err}");
+        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.level_start_m = -0.6;
+        let err = lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap_err();
+        assert!(err.contains("level_start") && err.contains("h0"), "{err}");
+        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.start_date = "tomorrow".into();
+        let err = lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap_err();
+        assert!(err.contains("start_date"), "{err}");
+        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.inflow_from_table = true;
+        let err = lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap_err();
+        assert!(err.contains("inflow.csv"), "{err}");
+    }
+}
