@@ -34,7 +34,11 @@ struct Options {
 
 fn parse_args() -> Result<Options, String> {
     let root = workspace_root();
-    let mut options = Options { out: root.join("dist"), model: None, xml_only: false };
+    let mut options = Options {
+        out: root.join("dist"),
+        model: None,
+        xml_only: false,
+    };
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
@@ -52,7 +56,10 @@ fn parse_args() -> Result<Options, String> {
 }
 
 fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default()
 }
 
 fn run() -> Result<(), String> {
@@ -60,29 +67,44 @@ fn run() -> Result<(), String> {
     let root = workspace_root();
     let models: Vec<_> = registry()
         .iter()
-        .filter(|e| options.model.as_deref().is_none_or(|m| m == e.info.model_identifier))
+        .filter(|e| {
+            options
+                .model
+                .as_deref()
+                .is_none_or(|m| m == e.info.model_identifier)
+        })
         .collect();
     if models.is_empty() {
-        return Err(format!("no model named {:?}", options.model.unwrap_or_default()));
+        return Err(format!(
+            "no model named {:?}",
+            options.model.unwrap_or_default()
+        ));
     }
     let xml_dir = root.join("modelDescription");
-    std::fs::create_dir_all(&xml_dir).map_err(|e| format!("cannot create {}: {e}", xml_dir.display()))?;
+    std::fs::create_dir_all(&xml_dir)
+        .map_err(|e| format!("cannot create {}: {e}", xml_dir.display()))?;
     for entry in &models {
         let path = xml_dir.join(format!("{}.xml", entry.info.model_identifier));
-        std::fs::write(&path, model_description(entry)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        std::fs::write(&path, model_description(entry))
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
     if options.xml_only {
         return Ok(());
     }
     let library = build_library(&root)?;
     let data_dir = lario::data::data_dir();
-    std::fs::create_dir_all(&options.out).map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
+    std::fs::create_dir_all(&options.out)
+        .map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
     for entry in models {
         let id = entry.info.model_identifier;
         let resources = bundle::resources_for(id, &data_dir)?;
         let fmu = options.out.join(format!("{id}.fmu"));
         write_fmu(&fmu, id, &model_description(entry), &library, &resources)?;
-        println!("fmu-build: wrote {} ({} resource files)", fmu.display(), resources.len());
+        println!(
+            "fmu-build: wrote {} ({} resource files)",
+            fmu.display(),
+            resources.len()
+        );
     }
     Ok(())
 }
@@ -97,9 +119,14 @@ fn build_library(root: &Path) -> Result<PathBuf, String> {
     if !status.success() {
         return Err("cargo build --release of the lario library failed".into());
     }
-    let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("target"));
     let library = target.join("release/liblario.so");
-    library.is_file().then_some(library.clone()).ok_or_else(|| format!("{} was not built", library.display()))
+    library
+        .is_file()
+        .then_some(library.clone())
+        .ok_or_else(|| format!("{} was not built", library.display()))
 }
 
 fn write_fmu(
@@ -109,19 +136,32 @@ fn write_fmu(
     library: &Path,
     resources: &[bundle::ResourceFile],
 ) -> Result<(), String> {
-    let so = std::fs::read(library).map_err(|e| format!("cannot read {}: {e}", library.display()))?;
-    let file = std::fs::File::create(fmu).map_err(|e| format!("cannot create {}: {e}", fmu.display()))?;
+    let so =
+        std::fs::read(library).map_err(|e| format!("cannot read {}: {e}", library.display()))?;
+    let file =
+        std::fs::File::create(fmu).map_err(|e| format!("cannot create {}: {e}", fmu.display()))?;
     let mut zip = zip::ZipWriter::new(file);
-    let deflated = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let deflated =
+        SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
     let mut add = |name: &str, bytes: &[u8], mode: u32| -> Result<(), String> {
-        zip.start_file(name, deflated.unix_permissions(mode)).map_err(|e| format!("{name}: {e}"))?;
+        zip.start_file(name, deflated.unix_permissions(mode))
+            .map_err(|e| format!("{name}: {e}"))?;
         zip.write_all(bytes).map_err(|e| format!("{name}: {e}"))
     };
     add("modelDescription.xml", xml.as_bytes(), 0o644)?;
-    add(&format!("binaries/linux64/{model_identifier}.so"), &so, 0o755)?;
+    add(
+        &format!("binaries/linux64/{model_identifier}.so"),
+        &so,
+        0o755,
+    )?;
     for resource in resources {
-        add(&format!("resources/{}", resource.name), &resource.bytes, 0o644)?;
+        add(
+            &format!("resources/{}", resource.name),
+            &resource.bytes,
+            0o644,
+        )?;
     }
-    zip.finish().map_err(|e| format!("cannot finish {}: {e}", fmu.display()))?;
+    zip.finish()
+        .map_err(|e| format!("cannot finish {}: {e}", fmu.display()))?;
     Ok(())
 }

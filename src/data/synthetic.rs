@@ -14,8 +14,9 @@ use super::DailySeries;
 
 /// Monthly mean inflow [m³/s], January to December, of the observed record 1946–1999
 /// (gym4real `water_inflow_*.csv`, computed by the project on 2026-12-14, NaN days skipped).
-pub const MONTHLY_MEAN_INFLOW_M3S: [f64; 12] =
-    [83.5, 85.1, 96.8, 138.4, 225.4, 274.2, 220.8, 171.2, 182.2, 176.5, 140.4, 93.7];
+pub const MONTHLY_MEAN_INFLOW_M3S: [f64; 12] = [
+    83.5, 85.1, 96.8, 138.4, 225.4, 274.2, 220.8, 171.2, 182.2, 176.5, 140.4, 93.7,
+];
 
 /// Standard deviation σ of the daily log-inflow around the monthly mean, 1946–1999 (same source).
 pub const LOG_INFLOW_SD: f64 = 0.51;
@@ -25,8 +26,9 @@ pub const LOG_INFLOW_LAG1: f64 = 0.73;
 
 /// Monthly means [m³/s] of the downstream demand, MG `data/comoDemand.txt` (computed by the
 /// project from the 365 daily values).
-pub const MONTHLY_MEAN_DEMAND_M3S: [f64; 12] =
-    [88.2, 88.2, 75.7, 118.1, 178.0, 220.2, 226.2, 213.0, 174.6, 123.6, 84.5, 87.1];
+pub const MONTHLY_MEAN_DEMAND_M3S: [f64; 12] = [
+    88.2, 88.2, 75.7, 118.1, 178.0, 220.2, 226.2, 213.0, 174.6, 123.6, 84.5, 87.1,
+];
 
 /// The seasonal mean inflow on `date`: linear between mid-month means, cyclic over the year.
 pub fn seasonal_mean_inflow_m3s(date: NaiveDate) -> f64 {
@@ -63,7 +65,8 @@ pub fn synthetic_daily_inflow(start: NaiveDate, days: usize, seed: u64) -> Daily
     let values = (0..days)
         .map(|d| {
             let date = start + Duration::days(d as i64);
-            let value = seasonal_mean_inflow_m3s(date) * (anomaly - 0.5 * LOG_INFLOW_SD * LOG_INFLOW_SD).exp();
+            let value = seasonal_mean_inflow_m3s(date)
+                * (anomaly - 0.5 * LOG_INFLOW_SD * LOG_INFLOW_SD).exp();
             let e: f64 = StandardNormal.sample(&mut rng);
             anomaly = LOG_INFLOW_LAG1 * anomaly + innovation_sd * e;
             value
@@ -102,7 +105,10 @@ mod tests {
             sums[m].2 += 1;
         }
         for (m, (sum, reference, _)) in sums.iter().enumerate() {
-            assert!((sum / reference - 1.0).abs() < 0.1, "month {m}: {sum} vs {reference}");
+            assert!(
+                (sum / reference - 1.0).abs() < 0.1,
+                "month {m}: {sum} vs {reference}"
+            );
         }
         // And the cycle itself passes through the record's monthly means at mid-month.
         let mid_june = NaiveDate::from_ymd_opt(2001, 6, 15).unwrap();

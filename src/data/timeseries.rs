@@ -22,7 +22,10 @@ impl StepTable {
     /// in the second. Rows must be sorted and unique; a value that is empty, NaN or infinite is
     /// an error here (a table that drives a plant must be complete).
     pub fn read_csv(path: &Path) -> Result<StepTable, DataError> {
-        let text = std::fs::read_to_string(path).map_err(|source| DataError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let format = |line: usize, message: String| DataError::Format {
             path: path.to_path_buf(),
             message: format!("line {line}: {message}"),
@@ -36,7 +39,9 @@ impl StepTable {
             }
             let mut cells = line.split(',');
             let stamp = cells.next().unwrap_or("");
-            let value_cell = cells.next().ok_or_else(|| format(line_no, "expected `timestamp,value`".into()))?;
+            let value_cell = cells
+                .next()
+                .ok_or_else(|| format(line_no, "expected `timestamp,value`".into()))?;
             let time = parse_timestamp(stamp).map_err(|e| format(line_no, e.to_string()))?;
             let value: f64 = value_cell
                 .trim()
@@ -48,7 +53,10 @@ impl StepTable {
             let t = epoch_seconds(time);
             if let Some(&last) = times_s.last() {
                 if t <= last {
-                    return Err(format(line_no, format!("timestamp {stamp} is not after the previous row")));
+                    return Err(format(
+                        line_no,
+                        format!("timestamp {stamp} is not after the previous row"),
+                    ));
                 }
             }
             times_s.push(t);
@@ -57,7 +65,10 @@ impl StepTable {
         if values.len() < 2 {
             return Err(DataError::Format {
                 path: path.to_path_buf(),
-                message: format!("{} data rows; a table needs at least 2 to know its step", values.len()),
+                message: format!(
+                    "{} data rows; a table needs at least 2 to know its step",
+                    values.len()
+                ),
             });
         }
         Ok(StepTable { times_s, values })
@@ -77,7 +88,10 @@ impl StepTable {
     /// The covered span, as epoch seconds [first row, end of last step).
     pub fn span_s(&self) -> (f64, f64) {
         let n = self.times_s.len();
-        (self.times_s[0], 2.0 * self.times_s[n - 1] - self.times_s[n - 2])
+        (
+            self.times_s[0],
+            2.0 * self.times_s[n - 1] - self.times_s[n - 2],
+        )
     }
 }
 
@@ -95,7 +109,11 @@ mod tests {
 
     #[test]
     fn holds_values_within_their_step() {
-        let table = StepTable::read_csv(&write("ok.csv", "ds,y\n2000-01-01,1\n2000-01-02,2\n2000-01-03,3\n")).unwrap();
+        let table = StepTable::read_csv(&write(
+            "ok.csv",
+            "ds,y\n2000-01-01,1\n2000-01-02,2\n2000-01-03,3\n",
+        ))
+        .unwrap();
         let day = 86_400.0;
         let t0 = table.times_s[0];
         assert_eq!(table.value_at(t0), Some(1.0));
@@ -109,15 +127,32 @@ mod tests {
     #[test]
     fn refuses_bad_tables_naming_file_and_line() {
         for (name, text, needle) in [
-            ("unsorted.csv", "ds,y\n2000-01-02,1\n2000-01-01,2\n", "line 3"),
+            (
+                "unsorted.csv",
+                "ds,y\n2000-01-02,1\n2000-01-01,2\n",
+                "line 3",
+            ),
             ("dup.csv", "ds,y\n2000-01-01,1\n2000-01-01,2\n", "not after"),
-            ("inf.csv", "ds,y\n2000-01-01,inf\n2000-01-02,2\n", "not finite"),
+            (
+                "inf.csv",
+                "ds,y\n2000-01-01,inf\n2000-01-02,2\n",
+                "not finite",
+            ),
             ("short.csv", "ds,y\n2000-01-01,1\n", "at least 2"),
-            ("text.csv", "ds,y\n2000-01-01,abc\n2000-01-02,2\n", "not a number"),
+            (
+                "text.csv",
+                "ds,y\n2000-01-01,abc\n2000-01-02,2\n",
+                "not a number",
+            ),
             ("date.csv", "ds,y\nyesterday,1\n2000-01-02,2\n", "ISO-8601"),
         ] {
-            let message = StepTable::read_csv(&write(name, text)).unwrap_err().to_string();
-            assert!(message.contains(name) && message.contains(needle), "{message}");
+            let message = StepTable::read_csv(&write(name, text))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                message.contains(name) && message.contains(needle),
+                "{message}"
+            );
         }
     }
 }

@@ -24,16 +24,54 @@ mod allowed {
     pub const ENTER_INIT: &[State] = &[Instantiated];
     pub const EXIT_INIT: &[State] = &[InitializationMode];
     pub const TERMINATE: &[State] = &[StepComplete, StepFailed];
-    pub const RESET: &[State] = &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error];
-    pub const GET: &[State] = &[InitializationMode, StepComplete, StepFailed, Terminated, Error];
+    pub const RESET: &[State] = &[
+        Instantiated,
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+        Error,
+    ];
+    pub const GET: &[State] = &[
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+        Error,
+    ];
     pub const SET: &[State] = &[Instantiated, InitializationMode, StepComplete];
-    pub const GET_STATE: &[State] = &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated];
-    pub const SET_STATE: &[State] = &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error];
+    pub const GET_STATE: &[State] = &[
+        Instantiated,
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+    ];
+    pub const SET_STATE: &[State] = &[
+        Instantiated,
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+        Error,
+    ];
     pub const DO_STEP: &[State] = &[StepComplete];
     pub const STATUS: &[State] = &[StepComplete, StepFailed, Terminated, Error];
-    pub const DEBUG_LOGGING: &[State] =
-        &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error];
-    pub const UNSUPPORTED: &[State] = &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated];
+    pub const DEBUG_LOGGING: &[State] = &[
+        Instantiated,
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+        Error,
+    ];
+    pub const UNSUPPORTED: &[State] = &[
+        Instantiated,
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+    ];
 }
 
 /// Why a call failed; the message goes to the log.
@@ -65,7 +103,10 @@ unsafe fn guarded(
     let result = catch_unwind(AssertUnwindSafe(|| {
         let instance = unsafe { &mut *instance };
         if !allowed.contains(&instance.state) {
-            let message = format!("illegal call sequence: {function} in state {}", instance.state.name());
+            let message = format!(
+                "illegal call sequence: {function} in state {}",
+                instance.state.name()
+            );
             instance.logger.error(&message);
             if instance.state != State::Fatal {
                 instance.state = State::Error;
@@ -96,7 +137,9 @@ unsafe fn guarded(
                 instance.logger.log(
                     fmi2Fatal,
                     "logStatusError",
-                    &format!("{function}: internal error (panic): {what}; the instance cannot continue"),
+                    &format!(
+                        "{function}: internal error (panic): {what}; the instance cannot continue"
+                    ),
                 );
             }));
             fmi2Fatal
@@ -165,7 +208,14 @@ pub unsafe extern "C" fn fmi2Instantiate(
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
     catch_unwind(|| unsafe {
-        instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, loggingOn)
+        instantiate(
+            instanceName,
+            fmuType,
+            fmuGUID,
+            fmuResourceLocation,
+            functions,
+            loggingOn,
+        )
     })
     .unwrap_or(ptr::null_mut())
 }
@@ -179,12 +229,19 @@ unsafe fn instantiate(
     logging_on: fmi2Boolean,
 ) -> fmi2Component {
     // Without callbacks there is nowhere to say what is wrong (as in the Reference FMUs).
-    let Some(functions) = (unsafe { functions.as_ref() }) else { return ptr::null_mut() };
+    let Some(functions) = (unsafe { functions.as_ref() }) else {
+        return ptr::null_mut();
+    };
     if functions.logger.is_none() {
         return ptr::null_mut();
     }
     let name = unsafe { c_str(instance_name) }.unwrap_or("");
-    let logger = Logger::new(functions.logger, functions.componentEnvironment, name, logging_on != 0);
+    let logger = Logger::new(
+        functions.logger,
+        functions.componentEnvironment,
+        name,
+        logging_on != 0,
+    );
     let fail = |message: String| {
         logger.error(&format!("fmi2Instantiate: {message}"));
         ptr::null_mut()
@@ -193,11 +250,17 @@ unsafe fn instantiate(
         return fail("missing instance name".into());
     }
     if fmu_type != fmi2CoSimulation {
-        return fail(format!("fmuType {fmu_type} is not supported: lario FMUs are co-simulation only"));
+        return fail(format!(
+            "fmuType {fmu_type} is not supported: lario FMUs are co-simulation only"
+        ));
     }
-    let Some(guid) = (unsafe { c_str(guid) }) else { return fail("missing GUID".into()) };
+    let Some(guid) = (unsafe { c_str(guid) }) else {
+        return fail("missing GUID".into());
+    };
     let Some(entry) = crate::models::registry().iter().find(|e| e.guid() == guid) else {
-        return fail(format!("wrong GUID {guid}: it matches none of this library's models"));
+        return fail(format!(
+            "wrong GUID {guid}: it matches none of this library's models"
+        ));
     };
     let resources = match unsafe { c_str(resource_location) } {
         None => Resources { dir: None },
@@ -222,7 +285,11 @@ unsafe fn instantiate(
         time: 0.0,
         string_buffer: Vec::new(),
     });
-    instance.logger.log(fmi2OK, "logEvents", &format!("instantiated {}", entry.info.model_identifier));
+    instance.logger.log(
+        fmi2OK,
+        "logEvents",
+        &format!("instantiated {}", entry.info.model_identifier),
+    );
     Box::into_raw(instance) as fmi2Component
 }
 
@@ -242,14 +309,26 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     categories: *const fmi2String,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2SetDebugLogging", allowed::DEBUG_LOGGING, |instance| {
-            let names = slice(categories, nCategories)?
-                .iter()
-                .map(|&p| c_str(p).map(str::to_string).ok_or_else(|| Failure::Error("a category is NULL or not UTF-8".into())))
-                .collect::<Result<Vec<_>, _>>()?;
-            instance.logger.set_debug_logging(loggingOn != 0, &names).map_err(Failure::Error)?;
-            Ok(fmi2OK)
-        })
+        guarded(
+            c,
+            "fmi2SetDebugLogging",
+            allowed::DEBUG_LOGGING,
+            |instance| {
+                let names = slice(categories, nCategories)?
+                    .iter()
+                    .map(|&p| {
+                        c_str(p)
+                            .map(str::to_string)
+                            .ok_or_else(|| Failure::Error("a category is NULL or not UTF-8".into()))
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                instance
+                    .logger
+                    .set_debug_logging(loggingOn != 0, &names)
+                    .map_err(Failure::Error)?;
+                Ok(fmi2OK)
+            },
+        )
     }
 }
 
@@ -272,7 +351,9 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
                 return error(format!("startTime {startTime} is not finite"));
             }
             if stopTimeDefined != 0 && !(stopTime.is_finite() && stopTime >= startTime) {
-                return error(format!("stopTime {stopTime} is not a finite time after startTime {startTime}"));
+                return error(format!(
+                    "stopTime {stopTime} is not a finite time after startTime {startTime}"
+                ));
             }
             instance.start_time = startTime;
             instance.time = startTime;
@@ -285,22 +366,35 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2EnterInitializationMode", allowed::ENTER_INIT, |instance| {
-            instance.state = State::InitializationMode;
-            Ok(fmi2OK)
-        })
+        guarded(
+            c,
+            "fmi2EnterInitializationMode",
+            allowed::ENTER_INIT,
+            |instance| {
+                instance.state = State::InitializationMode;
+                Ok(fmi2OK)
+            },
+        )
     }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2ExitInitializationMode", allowed::EXIT_INIT, |instance| {
-            let mut log = Instance::model_log(&instance.logger);
-            instance.model.exit_initialization(&instance.resources, &mut log).map_err(Failure::Error)?;
-            instance.state = State::StepComplete;
-            Ok(fmi2OK)
-        })
+        guarded(
+            c,
+            "fmi2ExitInitializationMode",
+            allowed::EXIT_INIT,
+            |instance| {
+                let mut log = Instance::model_log(&instance.logger);
+                instance
+                    .model
+                    .exit_initialization(&instance.resources, &mut log)
+                    .map_err(Failure::Error)?;
+                instance.state = State::StepComplete;
+                Ok(fmi2OK)
+            },
+        )
     }
 }
 
@@ -318,7 +412,8 @@ pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
 pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     unsafe {
         guarded(c, "fmi2Reset", allowed::RESET, |instance| {
-            instance.model = (instance.entry.instantiate)(&instance.resources).map_err(Failure::Error)?;
+            instance.model =
+                (instance.entry.instantiate)(&instance.resources).map_err(Failure::Error)?;
             instance.state = State::Instantiated;
             instance.start_time = 0.0;
             instance.stop_time = None;
@@ -333,20 +428,34 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 // ---------------------------------------------------------------------------------------------
 
 /// Checks that every value reference names a variable of `var_type`.
-fn lookup(instance: &Instance, vrs: &[fmi2ValueReference], var_type: VarType) -> Result<(), Failure> {
+fn lookup(
+    instance: &Instance,
+    vrs: &[fmi2ValueReference],
+    var_type: VarType,
+) -> Result<(), Failure> {
     for &vr in vrs {
         if instance.entry.variable(vr, var_type).is_none() {
-            return error(format!("unknown value reference {vr} for type {}", var_type.name()));
+            return error(format!(
+                "unknown value reference {vr} for type {}",
+                var_type.name()
+            ));
         }
     }
     Ok(())
 }
 
 /// Checks that every value reference names a variable of `var_type` that may be set now.
-fn check_settable(instance: &Instance, vrs: &[fmi2ValueReference], var_type: VarType) -> Result<(), Failure> {
+fn check_settable(
+    instance: &Instance,
+    vrs: &[fmi2ValueReference],
+    var_type: VarType,
+) -> Result<(), Failure> {
     for &vr in vrs {
         let Some(v) = instance.entry.variable(vr, var_type) else {
-            return error(format!("unknown value reference {vr} for type {}", var_type.name()));
+            return error(format!(
+                "unknown value reference {vr} for type {}",
+                var_type.name()
+            ));
         };
         let initialized = matches!(instance.state, State::StepComplete | State::StepFailed);
         let settable = match (v.causality, v.variability) {
@@ -361,7 +470,10 @@ fn check_settable(instance: &Instance, vrs: &[fmi2ValueReference], var_type: Var
             } else {
                 "it is not an input or a parameter"
             };
-            return error(format!("variable {:?} (vr {vr}) cannot be set: {why}", v.name));
+            return error(format!(
+                "variable {:?} (vr {vr}) cannot be set: {why}",
+                v.name
+            ));
         }
     }
     Ok(())
@@ -417,7 +529,11 @@ pub unsafe extern "C" fn fmi2GetBoolean(
             let (vrs, out) = (slice(vr, nvr)?, slice_mut(value, nvr)?);
             lookup(instance, vrs, VarType::Boolean)?;
             for (slot, &r) in out.iter_mut().zip(vrs) {
-                *slot = if instance.model.get_boolean(r) { fmi2True } else { fmi2False };
+                *slot = if instance.model.get_boolean(r) {
+                    fmi2True
+                } else {
+                    fmi2False
+                };
             }
             Ok(fmi2OK)
         })
@@ -435,7 +551,10 @@ pub unsafe extern "C" fn fmi2GetString(
         guarded(c, "fmi2GetString", allowed::GET, |instance| {
             let (vrs, out) = (slice(vr, nvr)?, slice_mut(value, nvr)?);
             lookup(instance, vrs, VarType::String)?;
-            instance.string_buffer = vrs.iter().map(|&r| to_c_string(&instance.model.get_string(r))).collect();
+            instance.string_buffer = vrs
+                .iter()
+                .map(|&r| to_c_string(&instance.model.get_string(r)))
+                .collect();
             for (slot, text) in out.iter_mut().zip(&instance.string_buffer) {
                 *slot = text.as_ptr();
             }
@@ -457,7 +576,10 @@ pub unsafe extern "C" fn fmi2SetReal(
             check_settable(instance, vrs, VarType::Real)?;
             for (&r, &v) in vrs.iter().zip(values) {
                 if !v.is_finite() {
-                    let name = instance.entry.variable(r, VarType::Real).map_or("?", |v| v.name);
+                    let name = instance
+                        .entry
+                        .variable(r, VarType::Real)
+                        .map_or("?", |v| v.name);
                     return error(format!("{name} = {v} is not a finite number"));
                 }
             }
@@ -520,7 +642,10 @@ pub unsafe extern "C" fn fmi2SetString(
             check_settable(instance, vrs, VarType::String)?;
             let texts = values
                 .iter()
-                .map(|&p| c_str(p).ok_or_else(|| Failure::Error("a string value is NULL or not UTF-8".into())))
+                .map(|&p| {
+                    c_str(p)
+                        .ok_or_else(|| Failure::Error("a string value is NULL or not UTF-8".into()))
+                })
                 .collect::<Result<Vec<_>, _>>()?;
             for (&r, text) in vrs.iter().zip(texts) {
                 instance.model.set_string(r, text);
@@ -535,10 +660,15 @@ pub unsafe extern "C" fn fmi2SetString(
 // ---------------------------------------------------------------------------------------------
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetFMUstate(
+    c: fmi2Component,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
     unsafe {
         guarded(c, "fmi2GetFMUstate", allowed::GET_STATE, |instance| {
-            let Some(slot) = FMUstate.as_mut() else { return error("FMUstate is NULL") };
+            let Some(slot) = FMUstate.as_mut() else {
+                return error("FMUstate is NULL");
+            };
             let snapshot = Snapshot::of(instance);
             // Reuse the importer's previous state object if it passes one (the standard allows it).
             if !slot.is_null() {
@@ -555,7 +685,9 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FM
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
     unsafe {
         guarded(c, "fmi2SetFMUstate", allowed::SET_STATE, |instance| {
-            let Some(snapshot) = (FMUstate as *const Snapshot).as_ref() else { return error("FMUstate is NULL") };
+            let Some(snapshot) = (FMUstate as *const Snapshot).as_ref() else {
+                return error("FMUstate is NULL");
+            };
             snapshot.restore(instance).map_err(Failure::Error)?;
             Ok(fmi2OK)
         })
@@ -563,10 +695,15 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstat
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
     unsafe {
         guarded(c, "fmi2FreeFMUstate", allowed::SET_STATE, |_instance| {
-            let Some(slot) = FMUstate.as_mut() else { return error("FMUstate is NULL") };
+            let Some(slot) = FMUstate.as_mut() else {
+                return error("FMUstate is NULL");
+            };
             if !slot.is_null() {
                 drop(Box::from_raw(*slot as *mut Snapshot));
                 *slot = ptr::null_mut();
@@ -583,12 +720,21 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     size: *mut usize,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2SerializedFMUstateSize", allowed::SET_STATE, |_instance| {
-            let Some(snapshot) = (FMUstate as *const Snapshot).as_ref() else { return error("FMUstate is NULL") };
-            let Some(size) = size.as_mut() else { return error("size is NULL") };
-            *size = snapshot.to_bytes().map_err(Failure::Error)?.len();
-            Ok(fmi2OK)
-        })
+        guarded(
+            c,
+            "fmi2SerializedFMUstateSize",
+            allowed::SET_STATE,
+            |_instance| {
+                let Some(snapshot) = (FMUstate as *const Snapshot).as_ref() else {
+                    return error("FMUstate is NULL");
+                };
+                let Some(size) = size.as_mut() else {
+                    return error("size is NULL");
+                };
+                *size = snapshot.to_bytes().map_err(Failure::Error)?.len();
+                Ok(fmi2OK)
+            },
+        )
     }
 }
 
@@ -600,16 +746,26 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2SerializeFMUstate", allowed::SET_STATE, |_instance| {
-            let Some(snapshot) = (FMUstate as *const Snapshot).as_ref() else { return error("FMUstate is NULL") };
-            let bytes = snapshot.to_bytes().map_err(Failure::Error)?;
-            if size < bytes.len() {
-                return error(format!("the buffer has {size} bytes, the state needs {}", bytes.len()));
-            }
-            let out = slice_mut(serializedState as *mut u8, bytes.len())?;
-            out.copy_from_slice(&bytes);
-            Ok(fmi2OK)
-        })
+        guarded(
+            c,
+            "fmi2SerializeFMUstate",
+            allowed::SET_STATE,
+            |_instance| {
+                let Some(snapshot) = (FMUstate as *const Snapshot).as_ref() else {
+                    return error("FMUstate is NULL");
+                };
+                let bytes = snapshot.to_bytes().map_err(Failure::Error)?;
+                if size < bytes.len() {
+                    return error(format!(
+                        "the buffer has {size} bytes, the state needs {}",
+                        bytes.len()
+                    ));
+                }
+                let out = slice_mut(serializedState as *mut u8, bytes.len())?;
+                out.copy_from_slice(&bytes);
+                Ok(fmi2OK)
+            },
+        )
     }
 }
 
@@ -621,17 +777,25 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2DeSerializeFMUstate", allowed::SET_STATE, |instance| {
-            let Some(slot) = FMUstate.as_mut() else { return error("FMUstate is NULL") };
-            let bytes = slice(serializedState as *const u8, size)?;
-            let snapshot = Snapshot::from_bytes(bytes, instance.entry).map_err(Failure::Error)?;
-            if !slot.is_null() {
-                *(*slot as *mut Snapshot) = snapshot;
-            } else {
-                *slot = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
-            }
-            Ok(fmi2OK)
-        })
+        guarded(
+            c,
+            "fmi2DeSerializeFMUstate",
+            allowed::SET_STATE,
+            |instance| {
+                let Some(slot) = FMUstate.as_mut() else {
+                    return error("FMUstate is NULL");
+                };
+                let bytes = slice(serializedState as *const u8, size)?;
+                let snapshot =
+                    Snapshot::from_bytes(bytes, instance.entry).map_err(Failure::Error)?;
+                if !slot.is_null() {
+                    *(*slot as *mut Snapshot) = snapshot;
+                } else {
+                    *slot = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
+                }
+                Ok(fmi2OK)
+            },
+        )
     }
 }
 
@@ -650,9 +814,14 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     _dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2GetDirectionalDerivative", allowed::UNSUPPORTED, |_| {
-            Err(Failure::Unsupported("directional derivatives are not provided (providesDirectionalDerivative=false)".into()))
-        })
+        guarded(
+            c,
+            "fmi2GetDirectionalDerivative",
+            allowed::UNSUPPORTED,
+            |_| {
+                Err(Failure::Unsupported("directional derivatives are not provided (providesDirectionalDerivative=false)".into()))
+            },
+        )
     }
 }
 
@@ -665,9 +834,14 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     _value: *const fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2SetRealInputDerivatives", allowed::UNSUPPORTED, |_| {
-            Err(Failure::Unsupported("inputs are held constant over a step; input derivatives are not used (canInterpolateInputs=false)".into()))
-        })
+        guarded(
+            c,
+            "fmi2SetRealInputDerivatives",
+            allowed::UNSUPPORTED,
+            |_| {
+                Err(Failure::Unsupported("inputs are held constant over a step; input derivatives are not used (canInterpolateInputs=false)".into()))
+            },
+        )
     }
 }
 
@@ -680,9 +854,16 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     _value: *mut fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2GetRealOutputDerivatives", allowed::UNSUPPORTED, |_| {
-            Err(Failure::Unsupported("output derivatives are not provided (maxOutputDerivativeOrder=0)".into()))
-        })
+        guarded(
+            c,
+            "fmi2GetRealOutputDerivatives",
+            allowed::UNSUPPORTED,
+            |_| {
+                Err(Failure::Unsupported(
+                    "output derivatives are not provided (maxOutputDerivativeOrder=0)".into(),
+                ))
+            },
+        )
     }
 }
 
@@ -690,7 +871,9 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     unsafe {
         guarded(c, "fmi2CancelStep", allowed::UNSUPPORTED, |_| {
-            Err(Failure::Unsupported("steps are synchronous and never pending, so there is nothing to cancel".into()))
+            Err(Failure::Unsupported(
+                "steps are synchronous and never pending, so there is nothing to cancel".into(),
+            ))
         })
     }
 }
@@ -728,12 +911,19 @@ pub unsafe extern "C" fn fmi2DoStep(
                 }
             }
             let mut log = Instance::model_log(&instance.logger);
-            let outcome = instance.model.do_step(instance.time, h, &mut log).map_err(Failure::Error)?;
+            let outcome = instance
+                .model
+                .do_step(instance.time, h, &mut log)
+                .map_err(Failure::Error)?;
             instance.time = t + h;
             Ok(match outcome {
                 StepOutcome::Ok => fmi2OK,
                 StepOutcome::Warning(message) => {
-                    instance.logger.log(fmi2Warning, "logStatusWarning", &format!("fmi2DoStep: {message}"));
+                    instance.logger.log(
+                        fmi2Warning,
+                        "logStatusWarning",
+                        &format!("fmi2DoStep: {message}"),
+                    );
                     fmi2Warning
                 }
             })
@@ -742,10 +932,16 @@ pub unsafe extern "C" fn fmi2DoStep(
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
     unsafe {
         guarded(c, "fmi2GetStatus", allowed::STATUS, |_| {
-            let Some(value) = value.as_mut() else { return error("value is NULL") };
+            let Some(value) = value.as_mut() else {
+                return error("value is NULL");
+            };
             if s != fmi2DoStepStatus {
                 return Ok(fmi2Discard);
             }
@@ -757,10 +953,16 @@ pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, valu
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
     unsafe {
         guarded(c, "fmi2GetRealStatus", allowed::STATUS, |instance| {
-            let Some(value) = value.as_mut() else { return error("value is NULL") };
+            let Some(value) = value.as_mut() else {
+                return error("value is NULL");
+            };
             if s != fmi2LastSuccessfulTime {
                 return Ok(fmi2Discard);
             }
@@ -776,7 +978,11 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
     _s: fmi2StatusKind,
     _value: *mut fmi2Integer,
 ) -> fmi2Status {
-    unsafe { guarded(c, "fmi2GetIntegerStatus", allowed::STATUS, |_| Ok(fmi2Discard)) }
+    unsafe {
+        guarded(c, "fmi2GetIntegerStatus", allowed::STATUS, |_| {
+            Ok(fmi2Discard)
+        })
+    }
 }
 
 #[unsafe(no_mangle)]
@@ -787,11 +993,17 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 ) -> fmi2Status {
     unsafe {
         guarded(c, "fmi2GetBooleanStatus", allowed::STATUS, |instance| {
-            let Some(value) = value.as_mut() else { return error("value is NULL") };
+            let Some(value) = value.as_mut() else {
+                return error("value is NULL");
+            };
             if s != fmi2Terminated {
                 return Ok(fmi2Discard);
             }
-            *value = if instance.state == State::Terminated { fmi2True } else { fmi2False };
+            *value = if instance.state == State::Terminated {
+                fmi2True
+            } else {
+                fmi2False
+            };
             Ok(fmi2OK)
         })
     }
@@ -803,7 +1015,11 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
     _s: fmi2StatusKind,
     _value: *mut fmi2String,
 ) -> fmi2Status {
-    unsafe { guarded(c, "fmi2GetStringStatus", allowed::STATUS, |_| Ok(fmi2Discard)) }
+    unsafe {
+        guarded(c, "fmi2GetStringStatus", allowed::STATUS, |_| {
+            Ok(fmi2Discard)
+        })
+    }
 }
 
 #[cfg(test)]

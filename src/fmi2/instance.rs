@@ -78,9 +78,18 @@ pub trait DynModel: Send {
     /// See [`FmuModel::set_string`].
     fn set_string(&mut self, vr: u32, value: &str);
     /// See [`FmuModel::exit_initialization`].
-    fn exit_initialization(&mut self, resources: &Resources, log: &mut dyn Log) -> Result<(), String>;
+    fn exit_initialization(
+        &mut self,
+        resources: &Resources,
+        log: &mut dyn Log,
+    ) -> Result<(), String>;
     /// See [`FmuModel::do_step`].
-    fn do_step(&mut self, time_s: f64, step_s: f64, log: &mut dyn Log) -> Result<StepOutcome, String>;
+    fn do_step(
+        &mut self,
+        time_s: f64,
+        step_s: f64,
+        log: &mut dyn Log,
+    ) -> Result<StepOutcome, String>;
     /// A deep copy, for fmi2GetFMUstate.
     fn clone_box(&self) -> Box<dyn DynModel>;
     /// The model's bytes, for fmi2SerializeFMUstate.
@@ -112,10 +121,19 @@ impl<M: FmuModel> DynModel for M {
     fn set_string(&mut self, vr: u32, value: &str) {
         FmuModel::set_string(self, vr, value)
     }
-    fn exit_initialization(&mut self, resources: &Resources, log: &mut dyn Log) -> Result<(), String> {
+    fn exit_initialization(
+        &mut self,
+        resources: &Resources,
+        log: &mut dyn Log,
+    ) -> Result<(), String> {
         FmuModel::exit_initialization(self, resources, log)
     }
-    fn do_step(&mut self, time_s: f64, step_s: f64, log: &mut dyn Log) -> Result<StepOutcome, String> {
+    fn do_step(
+        &mut self,
+        time_s: f64,
+        step_s: f64,
+        log: &mut dyn Log,
+    ) -> Result<StepOutcome, String> {
         FmuModel::do_step(self, time_s, step_s, log)
     }
     fn clone_box(&self) -> Box<dyn DynModel> {
@@ -177,7 +195,9 @@ impl ModelEntry {
 
     /// The variable with value reference `vr` of type `var_type`.
     pub fn variable(&self, vr: u32, var_type: super::model::VarType) -> Option<&'static Variable> {
-        (self.variables)().iter().find(|v| v.vr == vr && v.var_type() == var_type)
+        (self.variables)()
+            .iter()
+            .find(|v| v.vr == vr && v.var_type() == var_type)
     }
 }
 
@@ -193,7 +213,9 @@ fn from_bytes_boxed<M: FmuModel>(bytes: &[u8]) -> Result<Box<dyn DynModel>, Stri
 
 /// FNV-1a, 64 bit, from a given offset basis.
 pub fn fnv1a64(bytes: &[u8], basis: u64) -> u64 {
-    bytes.iter().fold(basis, |hash, b| (hash ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3))
+    bytes.iter().fold(basis, |hash, b| {
+        (hash ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 /// One live instance; `fmi2Component` points at it.
@@ -319,16 +341,31 @@ impl Snapshot {
         }
         let (body, checksum) = bytes.split_at(bytes.len() - 8);
         if fnv1a64(body, 0xcbf2_9ce4_8422_2325).to_le_bytes() != checksum {
-            return Err(corrupt("the checksum does not match (truncated or modified)"));
+            return Err(corrupt(
+                "the checksum does not match (truncated or modified)",
+            ));
         }
         let mut reader = ByteReader { bytes: &body[8..] };
-        let version = u32::from_le_bytes(reader.take(4).ok_or_else(|| corrupt("short"))?.try_into().unwrap_or_default());
+        let version = u32::from_le_bytes(
+            reader
+                .take(4)
+                .ok_or_else(|| corrupt("short"))?
+                .try_into()
+                .unwrap_or_default(),
+        );
         if version != FORMAT_VERSION {
-            return Err(corrupt(&format!("format version {version}, this library reads {FORMAT_VERSION}")));
+            return Err(corrupt(&format!(
+                "format version {version}, this library reads {FORMAT_VERSION}"
+            )));
         }
         let guid_len = reader.u32().ok_or_else(|| corrupt("short"))? as usize;
-        let guid = String::from_utf8(reader.take(guid_len).ok_or_else(|| corrupt("short"))?.to_vec())
-            .map_err(|_| corrupt("the GUID is not UTF-8"))?;
+        let guid = String::from_utf8(
+            reader
+                .take(guid_len)
+                .ok_or_else(|| corrupt("short"))?
+                .to_vec(),
+        )
+        .map_err(|_| corrupt("the GUID is not UTF-8"))?;
         if guid != entry.guid() {
             return Err(format!(
                 "the serialized FMU state belongs to another model (GUID {guid}, this instance is {})",
@@ -344,12 +381,21 @@ impl Snapshot {
         let stop = reader.f64().ok_or_else(|| corrupt("short"))?;
         let time = reader.f64().ok_or_else(|| corrupt("short"))?;
         let model_len = reader.u64().ok_or_else(|| corrupt("short"))? as usize;
-        let model_bytes = reader.take(model_len).ok_or_else(|| corrupt("the model part is truncated"))?;
+        let model_bytes = reader
+            .take(model_len)
+            .ok_or_else(|| corrupt("the model part is truncated"))?;
         if !reader.bytes.is_empty() {
             return Err(corrupt("trailing bytes"));
         }
         let model = (entry.from_bytes)(model_bytes)?;
-        Ok(Snapshot { guid, state, start_time, stop_time: has_stop.then_some(stop), time, model })
+        Ok(Snapshot {
+            guid,
+            state,
+            start_time,
+            stop_time: has_stop.then_some(stop),
+            time,
+            model,
+        })
     }
 }
 
@@ -367,12 +413,15 @@ impl<'a> ByteReader<'a> {
         Some(head)
     }
     fn u32(&mut self) -> Option<u32> {
-        self.take(4).map(|b| u32::from_le_bytes(b.try_into().unwrap_or_default()))
+        self.take(4)
+            .map(|b| u32::from_le_bytes(b.try_into().unwrap_or_default()))
     }
     fn u64(&mut self) -> Option<u64> {
-        self.take(8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or_default()))
+        self.take(8)
+            .map(|b| u64::from_le_bytes(b.try_into().unwrap_or_default()))
     }
     fn f64(&mut self) -> Option<f64> {
-        self.take(8).map(|b| f64::from_le_bytes(b.try_into().unwrap_or_default()))
+        self.take(8)
+            .map(|b| f64::from_le_bytes(b.try_into().unwrap_or_default()))
     }
 }

@@ -6,9 +6,15 @@ use super::types::*;
 
 /// The log categories declared in modelDescription.xml, with their descriptions.
 pub const LOG_CATEGORIES: [(&str, &str); 4] = [
-    ("logEvents", "Events and progress messages (shown when debug logging is on)"),
+    (
+        "logEvents",
+        "Events and progress messages (shown when debug logging is on)",
+    ),
     ("logStatusWarning", "Warnings, e.g. a solver fallback"),
-    ("logStatusError", "Errors: bad input, illegal calls, failed steps"),
+    (
+        "logStatusError",
+        "Errors: bad input, illegal calls, failed steps",
+    ),
     ("logAll", "All of the above"),
 ];
 

@@ -18,4 +18,6 @@ pub mod types;
 pub mod xml;
 
 pub use instance::ModelEntry;
-pub use model::{var, Causality, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability, Variable};
+pub use model::{
+    var, Causality, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability, Variable,
+};

@@ -150,7 +150,17 @@ pub const fn var(
     unit: Option<&'static str>,
     description: &'static str,
 ) -> Variable {
-    Variable { name, vr, causality, variability, start, unit, min: None, max: None, description }
+    Variable {
+        name,
+        vr,
+        causality,
+        variability,
+        start,
+        unit,
+        min: None,
+        max: None,
+        description,
+    }
 }
 
 impl Variable {
@@ -187,7 +197,9 @@ impl Resources {
     pub fn file(&self, name: &str) -> Result<PathBuf, String> {
         match &self.dir {
             Some(dir) => Ok(dir.join(name)),
-            None => Err(format!("no resource location was given, so {name:?} cannot be read")),
+            None => Err(format!(
+                "no resource location was given, so {name:?} cannot be read"
+            )),
         }
     }
 
@@ -253,8 +265,17 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + Send + 'static {
 
     /// Called by fmi2ExitInitializationMode: validate parameters (naming the bad one), read
     /// resources, compute initial outputs.
-    fn exit_initialization(&mut self, resources: &Resources, log: &mut dyn Log) -> Result<(), String>;
+    fn exit_initialization(
+        &mut self,
+        resources: &Resources,
+        log: &mut dyn Log,
+    ) -> Result<(), String>;
 
     /// Advances from `time_s` by `step_s` > 0.
-    fn do_step(&mut self, time_s: f64, step_s: f64, log: &mut dyn Log) -> Result<StepOutcome, String>;
+    fn do_step(
+        &mut self,
+        time_s: f64,
+        step_s: f64,
+        log: &mut dyn Log,
+    ) -> Result<StepOutcome, String>;
 }

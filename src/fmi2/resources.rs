@@ -13,16 +13,21 @@ pub fn resources_from_uri(uri: &str) -> Result<PathBuf, String> {
         let slash = after.find('/').unwrap_or(after.len());
         let (host, path) = after.split_at(slash);
         if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
-            return Err(format!("fmuResourceLocation {uri:?} names host {host:?}; only local files are supported"));
+            return Err(format!(
+                "fmuResourceLocation {uri:?} names host {host:?}; only local files are supported"
+            ));
         }
         path
     } else {
         rest
     };
     if !path.starts_with('/') {
-        return Err(format!("fmuResourceLocation {uri:?} is not an absolute path"));
+        return Err(format!(
+            "fmuResourceLocation {uri:?} is not an absolute path"
+        ));
     }
-    let decoded = percent_decode(path).ok_or_else(|| format!("fmuResourceLocation {uri:?} has a bad %-escape"))?;
+    let decoded = percent_decode(path)
+        .ok_or_else(|| format!("fmuResourceLocation {uri:?} has a bad %-escape"))?;
     Ok(PathBuf::from(decoded))
 }
 
@@ -49,10 +54,22 @@ mod tests {
 
     #[test]
     fn decodes_the_forms_importers_pass() {
-        assert_eq!(resources_from_uri("file:///tmp/a%20b/resources").unwrap(), PathBuf::from("/tmp/a b/resources"));
-        assert_eq!(resources_from_uri("file:/tmp/x").unwrap(), PathBuf::from("/tmp/x"));
-        assert_eq!(resources_from_uri("file://localhost/tmp/x").unwrap(), PathBuf::from("/tmp/x"));
-        assert_eq!(resources_from_uri("file:///tmp/%C3%A9").unwrap(), PathBuf::from("/tmp/é"));
+        assert_eq!(
+            resources_from_uri("file:///tmp/a%20b/resources").unwrap(),
+            PathBuf::from("/tmp/a b/resources")
+        );
+        assert_eq!(
+            resources_from_uri("file:/tmp/x").unwrap(),
+            PathBuf::from("/tmp/x")
+        );
+        assert_eq!(
+            resources_from_uri("file://localhost/tmp/x").unwrap(),
+            PathBuf::from("/tmp/x")
+        );
+        assert_eq!(
+            resources_from_uri("file:///tmp/%C3%A9").unwrap(),
+            PathBuf::from("/tmp/é")
+        );
         assert!(resources_from_uri("http://x/y").is_err());
         assert!(resources_from_uri("file://server/share").is_err());
         assert!(resources_from_uri("file:///tmp/%zz").is_err());

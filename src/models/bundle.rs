@@ -31,7 +31,10 @@ pub const SYNTHETIC_SEED: u64 = 2000;
 
 /// First and last day of the bundled plant inflow table.
 fn inflow_table_span() -> (NaiveDate, NaiveDate) {
-    (NaiveDate::from_ymd_opt(1999, 1, 1).unwrap_or_default(), NaiveDate::from_ymd_opt(2010, 12, 31).unwrap_or_default())
+    (
+        NaiveDate::from_ymd_opt(1999, 1, 1).unwrap_or_default(),
+        NaiveDate::from_ymd_opt(2010, 12, 31).unwrap_or_default(),
+    )
 }
 
 /// The daily inflow the plant table holds: observed where the data folder is, else synthetic.
@@ -39,14 +42,19 @@ pub fn plant_inflow(data_dir: &Path) -> Result<(DailySeries, DataOrigin), String
     let (from, to) = inflow_table_span();
     if data::data_available(data_dir) {
         let record = LakeRecord::load(data_dir).map_err(|e| e.to_string())?;
-        let series = record
-            .inflow_m3s
-            .between(from, to)
-            .ok_or_else(|| format!("the record in {} does not cover {from} to {to}", data_dir.display()))?;
+        let series = record.inflow_m3s.between(from, to).ok_or_else(|| {
+            format!(
+                "the record in {} does not cover {from} to {to}",
+                data_dir.display()
+            )
+        })?;
         Ok((series, DataOrigin::Observed))
     } else {
         let days = (to - from).num_days() as usize + 1;
-        Ok((synthetic::synthetic_daily_inflow(from, days, SYNTHETIC_SEED), DataOrigin::Synthetic))
+        Ok((
+            synthetic::synthetic_daily_inflow(from, days, SYNTHETIC_SEED),
+            DataOrigin::Synthetic,
+        ))
     }
 }
 
@@ -82,8 +90,14 @@ pub fn resources_for(model_identifier: &str, data_dir: &Path) -> Result<Vec<Reso
         "Reservoir" => {
             let (inflow, origin) = plant_inflow(data_dir)?;
             Ok(vec![
-                ResourceFile { name: "inflow.csv".into(), bytes: daily_csv(&inflow, "inflow_m3s").into_bytes() },
-                ResourceFile { name: "DATA_SOURCE.txt".into(), bytes: origin_note(origin, data_dir).into_bytes() },
+                ResourceFile {
+                    name: "inflow.csv".into(),
+                    bytes: daily_csv(&inflow, "inflow_m3s").into_bytes(),
+                },
+                ResourceFile {
+                    name: "DATA_SOURCE.txt".into(),
+                    bytes: origin_note(origin, data_dir).into_bytes(),
+                },
             ])
         }
         other => Err(format!("no resources are defined for model {other:?}")),

@@ -18,5 +18,7 @@ pub fn registry() -> &'static [ModelEntry] {
 
 /// The model with this identifier.
 pub fn by_identifier(model_identifier: &str) -> Option<&'static ModelEntry> {
-    registry().iter().find(|e| e.info.model_identifier == model_identifier)
+    registry()
+        .iter()
+        .find(|e| e.info.model_identifier == model_identifier)
 }

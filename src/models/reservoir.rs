@@ -15,7 +15,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::constants as k;
 use crate::data::timeseries::StepTable;
-use crate::fmi2::model::{var, Causality::*, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability::*, Variable};
+use crate::fmi2::model::{
+    var, Causality::*, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability::*,
+    Variable,
+};
 use crate::time::{epoch_seconds, parse_timestamp};
 
 /// Value references (Real unless noted).
@@ -143,7 +146,10 @@ impl Reservoir {
     }
 
     fn rating_curve_m3s(&self, level_m: f64) -> f64 {
-        self.rating_coefficient * (level_m - self.rating_offset_m).max(0.0).powf(self.rating_exponent)
+        self.rating_coefficient
+            * (level_m - self.rating_offset_m)
+                .max(0.0)
+                .powf(self.rating_exponent)
     }
 
     /// MG `src/lakecomo.cpp` l.44-58.
@@ -175,7 +181,8 @@ impl Reservoir {
         let wanted = if self.ideal_actuator {
             u.max(0.0)
         } else {
-            self.max_release_m3s(level).min(self.min_release_m3s(level).max(u))
+            self.max_release_m3s(level)
+                .min(self.min_release_m3s(level).max(u))
         };
         let available = (self.storage_m3 / dt_s + inflow_m3s).max(0.0);
         wanted.min(available)
@@ -211,10 +218,7 @@ impl Reservoir {
                 return Err(format!("parameter {name} = {value} is not finite"));
             }
         }
-        let positive = [
-            ("area", self.area_m2),
-            ("max_substep", self.max_substep_s),
-        ];
+        let positive = [("area", self.area_m2), ("max_substep", self.max_substep_s)];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
                 return Err(format!("parameter {name} = {value} must be > 0"));
@@ -243,7 +247,10 @@ impl Reservoir {
             ));
         }
         if self.linear_branch_top_m < self.h0_m {
-            return Err(format!("parameter linear_branch_top = {} m is below h0", self.linear_branch_top_m));
+            return Err(format!(
+                "parameter linear_branch_top = {} m is below h0",
+                self.linear_branch_top_m
+            ));
         }
         Ok(())
     }
@@ -252,7 +259,8 @@ impl Reservoir {
 impl FmuModel for Reservoir {
     const INFO: ModelInfo = ModelInfo {
         model_identifier: "Reservoir",
-        description: "Lake Como reservoir: mass balance with the Politecnico di Milano release constraints",
+        description:
+            "Lake Como reservoir: mass balance with the Politecnico di Milano release constraints",
         default_step_s: k::CONTROL_STEP_S,
         default_stop_s: k::CONTROL_STEP_S * k::PAPER_CASE_HOURS as f64,
     };
@@ -380,9 +388,14 @@ impl FmuModel for Reservoir {
         }
     }
 
-    fn exit_initialization(&mut self, resources: &Resources, log: &mut dyn Log) -> Result<(), String> {
+    fn exit_initialization(
+        &mut self,
+        resources: &Resources,
+        log: &mut dyn Log,
+    ) -> Result<(), String> {
         self.validate()?;
-        let start = parse_timestamp(&self.start_date).map_err(|e| format!("parameter start_date: {e}"))?;
+        let start =
+            parse_timestamp(&self.start_date).map_err(|e| format!("parameter start_date: {e}"))?;
         self.start_epoch_s = epoch_seconds(start);
         self.table = None;
         if self.inflow_from_table {
@@ -395,7 +408,11 @@ impl FmuModel for Reservoir {
                     self.start_date
                 ));
             }
-            log.event(&format!("inflow from {} ({} rows)", path.display(), table.values.len()));
+            log.event(&format!(
+                "inflow from {} ({} rows)",
+                path.display(),
+                table.values.len()
+            ));
             self.table = Some(table);
         }
         self.storage_m3 = self.area_m2 * (self.level_start_m - self.h0_m);
@@ -404,7 +421,12 @@ impl FmuModel for Reservoir {
         Ok(())
     }
 
-    fn do_step(&mut self, time_s: f64, step_s: f64, _log: &mut dyn Log) -> Result<StepOutcome, String> {
+    fn do_step(
+        &mut self,
+        time_s: f64,
+        step_s: f64,
+        _log: &mut dyn Log,
+    ) -> Result<StepOutcome, String> {
         let substeps = (step_s / self.max_substep_s).ceil().max(1.0) as usize;
         let dt_s = step_s / substeps as f64;
         let (mut released_m3, mut inflowed_m3) = (0.0, 0.0);
@@ -434,7 +456,8 @@ mod tests {
 
     fn lake() -> Reservoir {
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap();
+        lake.exit_initialization(&Resources::default(), &mut Quiet)
+            .unwrap();
         lake
     }
 
@@ -488,19 +511,27 @@ mod tests {
     fn bad_parameters_are_named() {
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.area_m2 = 0.0;
-        let err = lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap_err();
+        let err = lake
+            .exit_initialization(&Resources::default(), &mut Quiet)
+            .unwrap_err();
         assert!(err.contains("area"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.level_start_m = -0.6;
-        let err = lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap_err();
+        let err = lake
+            .exit_initialization(&Resources::default(), &mut Quiet)
+            .unwrap_err();
         assert!(err.contains("level_start") && err.contains("h0"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.start_date = "tomorrow".into();
-        let err = lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap_err();
+        let err = lake
+            .exit_initialization(&Resources::default(), &mut Quiet)
+            .unwrap_err();
         assert!(err.contains("start_date"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.inflow_from_table = true;
-        let err = lake.exit_initialization(&Resources::default(), &mut Quiet).unwrap_err();
+        let err = lake
+            .exit_initialization(&Resources::default(), &mut Quiet)
+            .unwrap_err();
         assert!(err.contains("inflow.csv"), "{err}");
     }
 }
