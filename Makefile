@@ -1,0 +1,44 @@
+# lario: the two commands for a fresh machine are `make demo` and `make test`.
+# They install what they need: crates through cargo, Python packages into a project-local .venv.
+
+VENV    := .venv
+PYTHON  ?= python3
+PIP     := $(VENV)/bin/pip
+PYTEST  := $(VENV)/bin/python -m pytest
+COSIM   := $(VENV)/bin/lario-cosim
+
+.PHONY: demo test fmus xml venv bench clean
+
+## venv: the project-local virtual environment with pinned packages and lario_cosim installed
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: python-tests/requirements.txt python/pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet -r python-tests/requirements.txt
+	$(PIP) install --quiet --no-deps -e python
+	touch $@
+
+## fmus: build the library in release mode and package dist/*.fmu
+fmus:
+	cargo run --release --quiet -p fmu-build
+
+## xml: regenerate the committed modelDescription/*.xml from the variable tables
+xml:
+	cargo run --quiet -p fmu-build -- --xml-only
+
+## demo: the main job on the embedded default (the real record where the data folder is)
+demo: venv fmus
+	$(COSIM) replay --out out/demo
+
+## test: cargo test plus pytest
+test: venv fmus
+	cargo test --workspace
+	$(PYTEST) python-tests -q
+
+## bench: criterion benchmarks (not part of test)
+bench:
+	cargo bench --workspace
+
+clean:
+	rm -rf dist out target $(VENV)
