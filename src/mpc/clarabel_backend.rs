@@ -1,0 +1,475 @@
+//! The Clarabel backend: the scenario problem as an SOCP (norm cost) or QP (quadratic cost),
+//! following `../shared/docs/clarabel-notes.md` §3.
+//!
+//! Formulation ("cumul" in the notes), in scaled units (see [`Units`]):
+//! - variables x = (u, v, t⁺_1..t⁺_K, t⁻_1..t⁻_K, r), with v = L·u the cumulative release,
+//!   lifted once and shared by all scenarios (24 bidiagonal equalities v_t − v_{t−1} − u_t = 0);
+//! - the storage of scenario k is s^k = a^k − g·v with a^k = s_0 + Δt·cumsum(q^k), so the
+//!   scenarios enter only the right-hand side b;
+//! - box rows u ≤ u_max, −u ≤ −u_min; one cone (r, u − w); per scenario two cones
+//!   (t⁺_k, s_max − s^k) and (t⁻_k, s^k − s_min);
+//! - cost Σ_k (c·S/O)(t⁺_k + t⁻_k) + K·(λ·F/O)·r: the paper's objective times K/O, so each
+//!   scenario's epigraph variable has an O(1) weight (a sum, not a mean: the mean tripled the
+//!   iterations at K = 9500, notes §2b).
+//!
+//! For the quadratic cost the scenario terms collapse exactly:
+//! (1/K) Σ_k ‖s_max − a^k + g v‖² + ‖a^k − g v − s_min‖² = 2g²‖v‖² + 2g vᵀ(s_max + s_min − 2ā)
+//! + const, with ā the mean of the a^k, so the QP has only (u, v) and the box, and the
+//! scenarios enter q.
+//!
+//! The solver is built once per (H, K, cost, Δt, units) and re-solved with `update_b` /
+//! `update_q` / `update_P` (presolve off, so updates are allowed); this halved the time at
+//! K = 380 (notes §2d).
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+use super::check::{certify_plan, BackendRun};
+use super::{CostForm, MpcError, ReleasePlan, ReleaseSolver, ScenarioProblem, SolverSettings};
+
+const NAME: &str = "clarabel";
+
+/// The scaled units of the solver: storage in `storage_m3`, flow in `flow_m3s`.
+///
+/// Raw SI units make Clarabel report `Solved` with a control 15 % worse in true objective
+/// (clarabel-notes §2c), so the data are scaled by powers of ten:
+/// F = 10^floor(log10(max(|u_min|, |u_max|, ‖w‖∞, 1))) and S = 10^round(log10(Δt·F)). For
+/// Lake Como (u_max = 491.61 m³/s, Δt = 3600 s) this is F = 100 m³/s and S = 1e6 m³, the
+/// units the notes measured (§2, "Scaling").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Units {
+    /// Storage unit S [m³].
+    pub storage_m3: f64,
+    /// Flow unit F [m³/s].
+    pub flow_m3s: f64,
+}
+
+impl Units {
+    /// The units for a (valid) problem.
+    pub fn for_problem(problem: &ScenarioProblem) -> Units {
+        let flow_scale = problem.demand_m3s.iter().fold(
+            problem
+                .release_min_m3s
+                .abs()
+                .max(problem.release_max_m3s.abs())
+                .max(1.0),
+            |m, w| m.max(w.abs()),
+        );
+        let flow_m3s = 10f64.powf(flow_scale.log10().floor());
+        let storage_m3 = 10f64.powf((problem.dt_s * flow_m3s).log10().round());
+        Units {
+            storage_m3,
+            flow_m3s,
+        }
+    }
+}
+
+/// What a built solver depends on structurally; anything else is updated in place.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Key {
+    horizon: usize,
+    scenarios: usize,
+    cost: CostForm,
+    dt_s: f64,
+    units: Units,
+}
+
+/// The scaled problem data of one step.
+struct Data {
+    p: CscMatrix<f64>,
+    q: Vec<f64>,
+    a: CscMatrix<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+struct Built {
+    key: Key,
+    solver: DefaultSolver<f64>,
+}
+
+/// The Clarabel backend (see the module documentation). Keeps the built solver between calls.
+pub struct ClarabelSolver {
+    settings: SolverSettings,
+    built: Option<Built>,
+    builds: usize,
+}
+
+impl std::fmt::Debug for ClarabelSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ClarabelSolver")
+            .field("settings", &self.settings)
+            .field("built", &self.built.as_ref().map(|b| b.key))
+            .field("builds", &self.builds)
+            .finish()
+    }
+}
+
+impl ClarabelSolver {
+    /// A backend with these settings (validated).
+    pub fn new(settings: SolverSettings) -> Result<Self, MpcError> {
+        settings.validate()?;
+        Ok(ClarabelSolver {
+            settings,
+            built: None,
+            builds: 0,
+        })
+    }
+
+    /// How many times a Clarabel solver has been built (set up) so far; re-solves of the same
+    /// (H, K, cost, Δt, units) reuse it and do not count.
+    pub fn builds(&self) -> usize {
+        self.builds
+    }
+
+    fn clarabel_settings(&self) -> Result<DefaultSettings<f64>, MpcError> {
+        let s = &self.settings;
+        DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(s.max_iterations)
+            .time_limit(s.time_limit_s)
+            .tol_gap_abs(s.tolerance)
+            .tol_gap_rel(s.tolerance)
+            .tol_feas(s.tolerance)
+            .direct_solve_method("qdldl".to_string())
+            .presolve_enable(false)
+            .build()
+            .map_err(|e| MpcError::Setup {
+                backend: NAME.into(),
+                reason: e.to_string(),
+            })
+    }
+
+    /// Builds (or updates) the solver and runs it; returns the raw scaled x and the status.
+    fn run(&mut self, key: Key, data: Data) -> Result<(Vec<f64>, SolverStatus, u32), MpcError> {
+        let setup_failed = |reason: String| MpcError::Setup {
+            backend: NAME.into(),
+            reason,
+        };
+        let reuse = matches!(&self.built, Some(b) if b.key == key);
+        if reuse {
+            let solver = &mut self.built.as_mut().expect("checked above").solver;
+            let updated = solver
+                .update_b(&data.b)
+                .and_then(|_| solver.update_q(&data.q))
+                .and_then(|_| {
+                    if key.cost == CostForm::Quadratic {
+                        solver.update_P(&data.p.nzval)
+                    } else {
+                        Ok(())
+                    }
+                });
+            if let Err(e) = updated {
+                self.built = None;
+                return Err(setup_failed(format!("data update rejected: {e}")));
+            }
+        } else {
+            self.built = None;
+            let settings = self.clarabel_settings()?;
+            let solver = catch_unwind(AssertUnwindSafe(|| {
+                DefaultSolver::new(&data.p, &data.q, &data.a, &data.b, &data.cones, settings)
+            }))
+            .map_err(|_| setup_failed("Clarabel panicked during setup".into()))?
+            .map_err(|e| setup_failed(e.to_string()))?;
+            self.builds += 1;
+            self.built = Some(Built { key, solver });
+        }
+        let built = self.built.as_mut().expect("built above");
+        let solved = catch_unwind(AssertUnwindSafe(|| {
+            built.solver.solve();
+            (
+                built.solver.solution.x.clone(),
+                built.solver.solution.status,
+                built.solver.solution.iterations,
+            )
+        }));
+        match solved {
+            Ok(result) => Ok(result),
+            Err(_) => {
+                self.built = None;
+                Err(MpcError::SolveFailed {
+                    backend: NAME.into(),
+                    solver_status: "panic".into(),
+                    iterations: 0,
+                    solve_time_s: 0.0,
+                    reason: "Clarabel panicked during the solve".into(),
+                })
+            }
+        }
+    }
+}
+
+impl ReleaseSolver for ClarabelSolver {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn settings(&self) -> &SolverSettings {
+        &self.settings
+    }
+
+    fn set_settings(&mut self, settings: SolverSettings) -> Result<(), MpcError> {
+        settings.validate()?;
+        if settings != self.settings {
+            self.settings = settings;
+            self.built = None;
+        }
+        Ok(())
+    }
+
+    fn solve(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
+        problem.validate()?;
+        let start = Instant::now();
+        let units = Units::for_problem(problem);
+        let key = Key {
+            horizon: problem.horizon(),
+            scenarios: problem.scenario_count(),
+            cost: problem.cost,
+            dt_s: problem.dt_s,
+            units,
+        };
+        let data = match problem.cost {
+            CostForm::Norm => norm_data(problem, units),
+            CostForm::Quadratic => quadratic_data(problem, units),
+        };
+        let (x, status, iterations) = self.run(key, data)?;
+        let solve_time_s = start.elapsed().as_secs_f64();
+        let converged = match status {
+            SolverStatus::Solved => true,
+            SolverStatus::AlmostSolved => false,
+            other => {
+                return Err(MpcError::SolveFailed {
+                    backend: NAME.into(),
+                    solver_status: format!("{other:?}"),
+                    iterations,
+                    solve_time_s,
+                    reason: match other {
+                        SolverStatus::MaxIterations => "iteration limit reached".into(),
+                        SolverStatus::MaxTime => "time limit reached".into(),
+                        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                            "reported primal infeasible".into()
+                        }
+                        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+                            "reported dual infeasible (unbounded)".into()
+                        }
+                        _ => "no solution".into(),
+                    },
+                })
+            }
+        };
+        let h = problem.horizon();
+        let plan: Vec<f64> = x.iter().take(h).map(|u| u * units.flow_m3s).collect();
+        certify_plan(
+            problem,
+            &plan,
+            BackendRun {
+                backend: NAME,
+                solver_status: format!("{status:?}"),
+                converged,
+                iterations,
+                solve_time_s,
+            },
+            &self.settings,
+        )
+    }
+
+    fn reset(&mut self) {
+        self.built = None;
+    }
+}
+
+/// a'^k_t = (s_0 + Δt Σ_{j ≤ t} q^k_j) / S for every scenario, row-major.
+fn open_loop_storage(problem: &ScenarioProblem, units: Units) -> Vec<f64> {
+    let h = problem.horizon();
+    let mut a = Vec::with_capacity(h * problem.scenario_count());
+    for row in &problem.scenarios_m3s {
+        let mut s = problem.storage0_m3;
+        for q in row {
+            s += problem.dt_s * q;
+            a.push(s / units.storage_m3);
+        }
+    }
+    a
+}
+
+/// Triplets of the rows shared by both forms: the H equalities v_t − v_{t−1} − u_t = 0 and the
+/// 2H box rows. Columns: u = 0..H, v = H..2H.
+fn push_common_rows(h: usize, rows: &mut Vec<usize>, cols: &mut Vec<usize>, vals: &mut Vec<f64>) {
+    for t in 0..h {
+        rows.extend([t, t]);
+        cols.extend([h + t, t]);
+        vals.extend([1.0, -1.0]);
+        if t > 0 {
+            rows.push(t);
+            cols.push(h + t - 1);
+            vals.push(-1.0);
+        }
+    }
+    for t in 0..h {
+        rows.extend([h + 2 * t, h + 2 * t + 1]);
+        cols.extend([t, t]);
+        vals.extend([1.0, -1.0]);
+    }
+}
+
+fn common_b(problem: &ScenarioProblem, units: Units, b: &mut Vec<f64>) {
+    let h = problem.horizon();
+    b.extend(std::iter::repeat_n(0.0, h));
+    for _ in 0..h {
+        b.push(problem.release_max_m3s / units.flow_m3s);
+        b.push(-problem.release_min_m3s / units.flow_m3s);
+    }
+}
+
+fn norm_data(problem: &ScenarioProblem, units: Units) -> Data {
+    let h = problem.horizon();
+    let k = problem.scenario_count();
+    let g = problem.dt_s * units.flow_m3s / units.storage_m3;
+    let n = 2 * h + 2 * k + 1;
+    let m = 3 * h + (2 * k + 1) * (h + 1);
+    let col_t_max = |j: usize| 2 * h + j;
+    let col_t_min = |j: usize| 2 * h + k + j;
+    let col_r = 2 * h + 2 * k;
+
+    let nnz = 6 * h + (h + 1) + 2 * k * (h + 1);
+    let (mut rows, mut cols, mut vals) = (
+        Vec::with_capacity(nnz),
+        Vec::with_capacity(nnz),
+        Vec::with_capacity(nnz),
+    );
+    push_common_rows(h, &mut rows, &mut cols, &mut vals);
+    let mut b = Vec::with_capacity(m);
+    common_b(problem, units, &mut b);
+    let mut cones = vec![
+        SupportedConeT::ZeroConeT(h),
+        SupportedConeT::NonnegativeConeT(2 * h),
+    ];
+
+    // Demand cone (r, u − w).
+    let mut row = 3 * h;
+    rows.push(row);
+    cols.push(col_r);
+    vals.push(-1.0);
+    b.push(0.0);
+    for t in 0..h {
+        rows.push(row + 1 + t);
+        cols.push(t);
+        vals.push(-1.0);
+        b.push(-problem.demand_m3s[t] / units.flow_m3s);
+    }
+    cones.push(SupportedConeT::SecondOrderConeT(h + 1));
+    row += h + 1;
+
+    let a_open = open_loop_storage(problem, units);
+    let s_max = problem.storage_max_m3 / units.storage_m3;
+    let s_min = problem.storage_min_m3 / units.storage_m3;
+    for j in 0..k {
+        let a_k = &a_open[j * h..(j + 1) * h];
+        // (t⁺_k, s_max − a^k + g v)
+        rows.push(row);
+        cols.push(col_t_max(j));
+        vals.push(-1.0);
+        b.push(0.0);
+        for t in 0..h {
+            rows.push(row + 1 + t);
+            cols.push(h + t);
+            vals.push(-g);
+            b.push(s_max - a_k[t]);
+        }
+        row += h + 1;
+        // (t⁻_k, a^k − s_min − g v)
+        rows.push(row);
+        cols.push(col_t_min(j));
+        vals.push(-1.0);
+        b.push(0.0);
+        for t in 0..h {
+            rows.push(row + 1 + t);
+            cols.push(h + t);
+            vals.push(g);
+            b.push(a_k[t] - s_min);
+        }
+        row += h + 1;
+        cones.push(SupportedConeT::SecondOrderConeT(h + 1));
+        cones.push(SupportedConeT::SecondOrderConeT(h + 1));
+    }
+    debug_assert_eq!(row, m);
+
+    // Objective × K / O, O = c·S (or λ·F when c = 0): epigraph weights O(1), not 1/K.
+    let storage_weight = problem.c * units.storage_m3;
+    let demand_weight = problem.lambda * units.flow_m3s;
+    let o = if storage_weight > 0.0 {
+        storage_weight
+    } else if demand_weight > 0.0 {
+        demand_weight
+    } else {
+        1.0
+    };
+    let mut q = vec![0.0; n];
+    for j in 0..k {
+        q[col_t_max(j)] = storage_weight / o;
+        q[col_t_min(j)] = storage_weight / o;
+    }
+    q[col_r] = k as f64 * demand_weight / o;
+
+    Data {
+        p: CscMatrix::zeros((n, n)),
+        q,
+        a: CscMatrix::new_from_triplets(m, n, rows, cols, vals),
+        b,
+        cones,
+    }
+}
+
+fn quadratic_data(problem: &ScenarioProblem, units: Units) -> Data {
+    let h = problem.horizon();
+    let k = problem.scenario_count();
+    let g = problem.dt_s * units.flow_m3s / units.storage_m3;
+    let n = 2 * h;
+    let m = 3 * h;
+    let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+    push_common_rows(h, &mut rows, &mut cols, &mut vals);
+    let mut b = Vec::with_capacity(m);
+    common_b(problem, units, &mut b);
+
+    // ā_t, the mean open-loop storage.
+    let a_open = open_loop_storage(problem, units);
+    let mut a_mean = vec![0.0; h];
+    for j in 0..k {
+        for t in 0..h {
+            a_mean[t] += a_open[j * h + t];
+        }
+    }
+    a_mean.iter_mut().for_each(|a| *a /= k as f64);
+
+    let storage_weight = problem.c * units.storage_m3 * units.storage_m3;
+    let demand_weight = problem.lambda * units.flow_m3s * units.flow_m3s;
+    let o = storage_weight.max(demand_weight);
+    let o = if o > 0.0 { o } else { 1.0 };
+    let (ws, wd) = (storage_weight / o, demand_weight / o);
+    let s_sum = (problem.storage_max_m3 + problem.storage_min_m3) / units.storage_m3;
+    let mut q = vec![0.0; n];
+    let mut diag = vec![0.0; n];
+    for t in 0..h {
+        diag[t] = 2.0 * wd;
+        q[t] = -2.0 * wd * problem.demand_m3s[t] / units.flow_m3s;
+        diag[h + t] = 4.0 * ws * g * g;
+        q[h + t] = 2.0 * ws * g * (s_sum - 2.0 * a_mean[t]);
+    }
+    // Diagonal P with every entry stored (zeros included) so its pattern never changes.
+    let p = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), diag);
+    Data {
+        p,
+        q,
+        a: CscMatrix::new_from_triplets(m, n, rows, cols, vals),
+        b,
+        cones: vec![
+            SupportedConeT::ZeroConeT(h),
+            SupportedConeT::NonnegativeConeT(2 * h),
+        ],
+    }
+}
