@@ -1,37 +1,44 @@
-//! An optimality check independent of any solver, and the common post-processing of a
+//! An optimality certificate independent of any solver, and the common post-processing of a
 //! backend's raw answer ([`certify_plan`]).
 //!
-//! The problem is convex, so u is optimal iff 0 ∈ ∂J(u) + N(u), where N(u) is the normal cone
-//! of the box [u_min, u_max]^H. [`check_optimality`] computes the gradient of J in SI units
-//! from the problem data alone and measures how far it is from satisfying this condition:
-//! at a free component the gradient must vanish, at a lower bound it must be ≥ 0, at an upper
-//! bound ≤ 0. For the norm cost, J is not differentiable where u = w (the optimum when the
-//! storage is comfortable); there the demand term contributes any λ·d with ‖d‖ ≤ 1, and the
-//! check looks for such a d (conservatively: the residual it reports is an upper bound).
+//! J is convex, so for any subgradient g ∈ ∂J(u) and any u* in the box,
+//! J(u*) ≥ J(u) + gᵀ(u* − u), hence
+//!
+//! J(u) − min J ≤ max_{y ∈ box} gᵀ(u − y) = Σ_t max(g_t (u_t − u_min), g_t (u_t − u_max)),
+//!
+//! the Frank–Wolfe gap. [`check_optimality`] computes g in SI units from the problem data
+//! alone and returns this *rigorous upper bound on the suboptimality* of the plan, relative to
+//! J(u). Unlike a KKT residual it needs no guess of which bounds are active, so an
+//! interior-point answer a little inside a bound is judged fairly.
+//!
+//! For the norm cost, J is not differentiable where u = w (the optimum when the storage is
+//! comfortable): any λ·d with ‖d‖ ≤ 1 is a subgradient of λ‖u − w‖ at w, and an
+//! ε-subgradient at u with ε = 2λ‖u − w‖. The check therefore also tries g = ∇storage + λd
+//! for a d chosen to cancel the storage gradient, adds ε, and keeps the smaller bound. Both
+//! bounds are valid; the choice of d only affects how tight the result is.
 
 use super::{
     objective_unchecked, CostForm, MpcError, PlanStatus, ReleasePlan, ScenarioProblem,
     SolverSettings,
 };
 
-/// Relative distance of a plan below which it counts as lying on a release bound or on the
-/// demand kink, relative to the flow scale max(|u_min|, |u_max|, ‖w‖∞, 1 m³/s). Interior-point
-/// answers at tolerance 1e-8 sit about that close to the active set.
-const ACTIVE_SET_REL: f64 = 1e-6;
+/// Relative distance of a plan beyond the release bounds that still counts as on them,
+/// relative to the flow scale max(|u_min|, |u_max|, ‖w‖∞, 1 m³/s); larger violations make a
+/// plan Degraded. Interior-point answers at tolerance 1e-8 sit within about 1e-5 of it.
+const BOUND_SLACK_REL: f64 = 1e-5;
 
-/// The relative stationarity residual of `release_plan_m3s` for `problem`:
-/// ‖r‖∞ / (‖∇storage‖∞ + λ·scale + 1e-12), where r is the part of the (sub)gradient of J that
-/// the box cannot absorb (see the module documentation). 0 at an exact optimum; a plan is
-/// certified when it is at most [`SolverSettings::check_tolerance`]. Errors if the problem is
-/// invalid or the plan is not H finite values within the release bounds (to a relative
-/// 1e-6).
+/// The certified relative suboptimality (J(u) − min J)/|J(u)| ≤ returned value of
+/// `release_plan_m3s` for `problem` (see the module documentation); 0 only at an exact
+/// optimum. A backend's plan is reported Optimal when this is at most
+/// [`SolverSettings::check_tolerance`]. Errors if the problem is invalid or the plan is not H
+/// finite values within the release bounds (to the relative slack [`BOUND_SLACK_REL`]).
 pub fn check_optimality(
     problem: &ScenarioProblem,
     release_plan_m3s: &[f64],
 ) -> Result<f64, MpcError> {
     problem.validate()?;
     problem.check_plan(release_plan_m3s)?;
-    let slack = flow_scale(problem) * ACTIVE_SET_REL;
+    let slack = flow_scale(problem) * BOUND_SLACK_REL;
     for (t, &u) in release_plan_m3s.iter().enumerate() {
         if u < problem.release_min_m3s - slack || u > problem.release_max_m3s + slack {
             return Err(MpcError::invalid(
@@ -44,7 +51,8 @@ pub fn check_optimality(
             ));
         }
     }
-    Ok(stationarity_residual(problem, release_plan_m3s))
+    let plan = problem.clamp_plan(release_plan_m3s);
+    Ok(relative_gap(problem, &plan))
 }
 
 /// max(|u_min|, |u_max|, ‖w‖∞, 1) [m³/s].
@@ -80,7 +88,7 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
             .map(|s| (s - problem.storage_min_m3).powi(2))
             .sum::<f64>();
         let (w_max, w_min) = match problem.cost {
-            // d‖a − s‖/ds = −(a − s)/‖a − s‖ (zero subgradient at the kink).
+            // d‖a − s‖/ds = −(a − s)/‖a − s‖ (the zero subgradient at the kink).
             CostForm::Norm => (
                 if to_max > 0.0 {
                     1.0 / to_max.sqrt()
@@ -110,41 +118,16 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
     gradient
 }
 
-/// Which side of the box component t sits on.
-#[derive(Clone, Copy, PartialEq)]
-enum Side {
-    Free,
-    Lower,
-    Upper,
-    Fixed,
+/// max_{y ∈ box} gᵀ(u − y) for a plan inside the box.
+fn frank_wolfe_gap(problem: &ScenarioProblem, u: &[f64], g: impl Iterator<Item = f64>) -> f64 {
+    u.iter()
+        .zip(g)
+        .map(|(&u, g)| (g * (u - problem.release_min_m3s)).max(g * (u - problem.release_max_m3s)))
+        .sum()
 }
 
-/// The part of gradient component `g` that the normal cone cannot absorb.
-fn box_residual(g: f64, side: Side) -> f64 {
-    match side {
-        Side::Free => g,
-        Side::Lower => g.min(0.0),
-        Side::Upper => g.max(0.0),
-        Side::Fixed => 0.0,
-    }
-}
-
-fn stationarity_residual(problem: &ScenarioProblem, u: &[f64]) -> f64 {
-    let scale = flow_scale(problem);
-    let near = scale * ACTIVE_SET_REL;
-    let sides: Vec<Side> = u
-        .iter()
-        .map(|&u_t| {
-            let lower = u_t <= problem.release_min_m3s + near;
-            let upper = u_t >= problem.release_max_m3s - near;
-            match (lower, upper) {
-                (true, true) => Side::Fixed,
-                (true, false) => Side::Lower,
-                (false, true) => Side::Upper,
-                (false, false) => Side::Free,
-            }
-        })
-        .collect();
+/// The certified relative suboptimality of a plan inside the box.
+fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
     let storage_grad = storage_gradient(problem, u);
     let diff: Vec<f64> = u
         .iter()
@@ -153,50 +136,61 @@ fn stationarity_residual(problem: &ScenarioProblem, u: &[f64]) -> f64 {
         .collect();
     let diff_norm = diff.iter().map(|d| d * d).sum::<f64>().sqrt();
     let lambda = problem.lambda;
-    let gradient_scale = storage_grad.iter().fold(0.0_f64, |m, g| m.max(g.abs()))
-        + lambda
-            * match problem.cost {
-                CostForm::Norm => 1.0,
-                CostForm::Quadratic => {
-                    2.0 * diff.iter().fold(0.0_f64, |m, d| m.max(d.abs())).max(1.0)
-                }
-            }
-        + 1e-12;
-    let kink = problem.cost == CostForm::Norm
-        && lambda > 0.0
-        && diff_norm <= near * (u.len() as f64).sqrt();
-    let residual = if kink {
-        // At u = w: choose d in the unit ball to cancel what the box cannot absorb.
+    let exact_gap = match problem.cost {
+        CostForm::Quadratic => frank_wolfe_gap(
+            problem,
+            u,
+            storage_grad
+                .iter()
+                .zip(&diff)
+                .map(|(g, d)| g + 2.0 * lambda * d),
+        ),
+        CostForm::Norm if diff_norm > 0.0 => frank_wolfe_gap(
+            problem,
+            u,
+            storage_grad
+                .iter()
+                .zip(&diff)
+                .map(|(g, d)| g + lambda * d / diff_norm),
+        ),
+        CostForm::Norm => f64::INFINITY,
+    };
+    let gap = if problem.cost == CostForm::Norm && lambda > 0.0 {
+        // ε-subgradient λd of λ‖u − w‖, ‖d‖ ≤ 1, cancelling the storage gradient except
+        // where it pushes u into a bound it (nearly) sits on.
+        let near = flow_scale(problem) * BOUND_SLACK_REL;
         let mut d: Vec<f64> = storage_grad
             .iter()
-            .zip(&sides)
-            .map(|(&g, &side)| -box_residual(g, side) / lambda)
+            .zip(u)
+            .map(|(&g, &u)| {
+                let held = (g > 0.0 && u <= problem.release_min_m3s + near)
+                    || (g < 0.0 && u >= problem.release_max_m3s - near);
+                if held {
+                    0.0
+                } else {
+                    -g / lambda
+                }
+            })
             .collect();
         let d_norm = d.iter().map(|x| x * x).sum::<f64>().sqrt();
         if d_norm > 1.0 {
             d.iter_mut().for_each(|x| *x /= d_norm);
         }
-        storage_grad
-            .iter()
-            .zip(&d)
-            .zip(&sides)
-            .fold(0.0_f64, |m, ((&g, &d), &side)| {
-                m.max(box_residual(g + lambda * d, side).abs())
-            })
+        let ball_gap = frank_wolfe_gap(
+            problem,
+            u,
+            storage_grad.iter().zip(&d).map(|(g, d)| g + lambda * d),
+        ) + 2.0 * lambda * diff_norm;
+        exact_gap.min(ball_gap)
     } else {
-        storage_grad
-            .iter()
-            .zip(&diff)
-            .zip(&sides)
-            .fold(0.0_f64, |m, ((&g, &d), &side)| {
-                let demand = match problem.cost {
-                    CostForm::Norm => lambda * d / diff_norm,
-                    CostForm::Quadratic => 2.0 * lambda * d,
-                };
-                m.max(box_residual(g + demand, side).abs())
-            })
+        exact_gap
     };
-    residual / gradient_scale
+    let j = objective_unchecked(problem, u).abs();
+    if gap <= 0.0 {
+        0.0
+    } else {
+        gap / j.max(f64::MIN_POSITIVE)
+    }
 }
 
 /// How a backend's run ended, for [`certify_plan`].
@@ -215,10 +209,11 @@ pub struct BackendRun {
 }
 
 /// Turns a backend's raw plan into a [`ReleasePlan`]: rejects non-finite or wrong-length
-/// plans ([`MpcError::SolveFailed`]), clamps to the release bounds (a violation beyond the
-/// relative 1e-6 of the check makes the plan Degraded), recomputes the objective in SI, and
-/// runs [`check_optimality`]. Optimal iff the backend converged and the residual is at most
-/// `settings.check_tolerance`; otherwise Degraded with the reason. The problem must be valid.
+/// plans ([`MpcError::SolveFailed`]), clamps to the release bounds (a violation beyond
+/// [`BOUND_SLACK_REL`] makes the plan Degraded), recomputes the objective in SI, and computes
+/// the certified gap of [`check_optimality`]. Optimal iff the backend converged and the gap is
+/// at most `settings.check_tolerance`; otherwise Degraded with the reason. The problem must be
+/// valid.
 pub fn certify_plan(
     problem: &ScenarioProblem,
     raw_plan_m3s: &[f64],
@@ -254,15 +249,15 @@ pub fn certify_plan(
             run.solver_status
         ));
     }
-    if violation > flow_scale(problem) * ACTIVE_SET_REL {
+    if violation > flow_scale(problem) * BOUND_SLACK_REL {
         reasons.push(format!(
             "plan violated the release bounds by {violation:.3e} m³/s and was clamped"
         ));
     }
-    let residual = stationarity_residual(problem, &plan);
-    if !(residual <= settings.check_tolerance) {
+    let gap = relative_gap(problem, &plan);
+    if !(gap <= settings.check_tolerance) {
         reasons.push(format!(
-            "independent optimality check failed: relative stationarity residual {residual:.3e} > {:.1e}",
+            "independent optimality check failed: certified relative suboptimality {gap:.3e} > {:.1e}",
             settings.check_tolerance
         ));
     }
@@ -285,6 +280,6 @@ pub fn certify_plan(
         solver_status: run.solver_status,
         iterations: run.iterations,
         solve_time_s: run.solve_time_s,
-        kkt_residual: Some(residual),
+        suboptimality_bound: Some(gap),
     })
 }

@@ -1,5 +1,4 @@
-//! Reproducible synthetic Lake Como instances, for tests, benchmarks and the comparison
-//! script (which writes them with `lario solve --write-instance`).
+//! Reproducible synthetic Lake Como instances, for tests and benchmarks.
 //!
 //! The shape follows the benchmark instances of clarabel-notes §2 ("Problem instance"),
 //! adapted to the Lake Como bounds of [`ControllerConfig::default`]: each scenario is an AR(1)

@@ -61,7 +61,7 @@ pub struct ReleasePlan {
     pub iterations: u32,
     /// Wall time of the solve, including any (re)build of the solver [s].
     pub solve_time_s: f64,
-    /// Relative stationarity residual of the independent check, when it was computed
-    /// (see [`crate::mpc::check_optimality`]).
-    pub kkt_residual: Option<f64>,
+    /// Certified bound on the relative suboptimality (J(u*) − min J)/J(u*) from the
+    /// independent check [`crate::mpc::check_optimality`], when it was computed.
+    pub suboptimality_bound: Option<f64>,
 }

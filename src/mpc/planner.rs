@@ -181,7 +181,7 @@ impl ReleasePlanner {
             solver_status: solver_status.to_string(),
             iterations,
             solve_time_s,
-            kkt_residual: None,
+            suboptimality_bound: None,
         }
     }
 }

@@ -20,8 +20,10 @@ pub struct SolverSettings {
     /// Wall-time limit per solve [s]. Default 300 s: a safety bound well inside the 1 h control
     /// step; K = 9500 takes about 6 s.
     pub time_limit_s: f64,
-    /// Largest relative stationarity residual of [`crate::mpc::check_optimality`] for which a
-    /// plan is reported [`crate::mpc::PlanStatus::Optimal`]. Default 1e-4.
+    /// Largest certified relative suboptimality of [`crate::mpc::check_optimality`] for which
+    /// a plan is reported [`crate::mpc::PlanStatus::Optimal`]. Default 1e-5: the bound is
+    /// conservative (at K = 100 in the flood case Clarabel's 1e-8 answer had a bound of 1.1e-6
+    /// while its true gap, against a 1e-12 solve, was 3e-10).
     pub check_tolerance: f64,
 }
 
@@ -31,7 +33,7 @@ impl Default for SolverSettings {
             tolerance: 1e-8,
             max_iterations: 200,
             time_limit_s: 300.0,
-            check_tolerance: 1e-4,
+            check_tolerance: 1e-5,
         }
     }
 }

@@ -1,0 +1,372 @@
+//! Tests of the optimisation core (issue 3): optimality checked independently of Clarabel's
+//! status, bounds, the strategies' limiting cases, the fallback, and the scenario count.
+
+use lario::mpc::instances::lake_como_instance;
+use lario::mpc::*;
+
+fn default_solver() -> ClarabelSolver {
+    ClarabelSolver::new(SolverSettings::default()).expect("default settings are valid")
+}
+
+fn solve(problem: &ScenarioProblem) -> ReleasePlan {
+    default_solver().solve(problem).expect("solve succeeds")
+}
+
+/// A deterministic pseudo-random sequence in [-1, 1) (no dependence on the solver).
+fn lcg(state: &mut u64) -> f64 {
+    *state = state
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+}
+
+/// J at the plan is no larger than J at random feasible perturbations of it, of several sizes.
+fn assert_no_better_neighbour(problem: &ScenarioProblem, plan: &[f64]) {
+    let j_star = objective(problem, plan).unwrap();
+    let mut state = 7;
+    for size in [1e-3, 1e-1, 1.0, 10.0, 100.0] {
+        for _ in 0..40 {
+            let trial: Vec<f64> = plan.iter().map(|u| u + size * lcg(&mut state)).collect();
+            let trial = problem.clamp_plan(&trial);
+            let j = objective(problem, &trial).unwrap();
+            assert!(
+                j >= j_star - 1e-7 * j_star.abs().max(1.0),
+                "perturbation of size {size} improves J: {j} < {j_star}"
+            );
+        }
+    }
+}
+
+#[test]
+fn scenario_solution_is_optimal_by_independent_checks() {
+    for cost in [CostForm::Norm, CostForm::Quadratic] {
+        for storage0 in [1.0e8, 2.5e8] {
+            let mut problem = lake_como_instance(380, 24, storage0, 1);
+            problem.cost = cost;
+            if cost == CostForm::Quadratic {
+                problem.c = 1e-8; // comparable magnitude of the squared terms
+            }
+            let plan = solve(&problem);
+            assert_eq!(
+                plan.status,
+                PlanStatus::Optimal,
+                "{cost:?} {storage0}: {:?}",
+                plan.fallback_reason
+            );
+            let gap = check_optimality(&problem, &plan.release_plan_m3s).unwrap();
+            assert!(gap < 1e-5, "{cost:?}: certified gap {gap}");
+            assert_eq!(Some(gap), plan.suboptimality_bound);
+            assert_no_better_neighbour(&problem, &plan.release_plan_m3s);
+            let j = objective(&problem, &plan.release_plan_m3s).unwrap();
+            assert_eq!(j, plan.objective);
+            assert!(
+                plan.iterations > 0 && plan.iterations < 60,
+                "{}",
+                plan.iterations
+            );
+        }
+    }
+}
+
+#[test]
+fn plan_stays_inside_the_release_bounds() {
+    for storage0 in [5.0e7, 1.0e8, 3.0e8] {
+        let mut problem = lake_como_instance(50, 24, storage0, 2);
+        problem.release_min_m3s = 100.0;
+        problem.release_max_m3s = 200.0;
+        let plan = solve(&problem);
+        assert_eq!(
+            plan.status,
+            PlanStatus::Optimal,
+            "{:?}",
+            plan.fallback_reason
+        );
+        for &u in &plan.release_plan_m3s {
+            assert!((100.0..=200.0).contains(&u), "{u}");
+        }
+    }
+}
+
+#[test]
+fn identical_scenarios_give_the_deterministic_solution() {
+    let config = ControllerConfig::default();
+    let one = lake_como_instance(1, 24, 2.0e8, 3);
+    let forecast = one.scenarios_m3s[0].clone();
+    let det = deterministic_problem(&config, 2.0e8, &one.demand_m3s, &forecast).unwrap();
+    let many =
+        scenario_problem(&config, 2.0e8, &one.demand_m3s, vec![forecast.clone(); 40]).unwrap();
+    let (a, b) = (solve(&det), solve(&many));
+    assert_eq!(a.status, PlanStatus::Optimal);
+    assert_eq!(b.status, PlanStatus::Optimal);
+    for (x, y) in a.release_plan_m3s.iter().zip(&b.release_plan_m3s) {
+        assert!((x - y).abs() < 1e-3, "{x} vs {y}");
+    }
+    assert!((a.objective - b.objective).abs() < 1e-6 * a.objective);
+}
+
+#[test]
+fn comfortable_level_releases_the_demand() {
+    let config = ControllerConfig::default();
+    let mid = 0.5 * (config.storage_min_m3 + config.storage_max_m3);
+    let demand: Vec<f64> = lake_como_instance(1, 24, mid, 4).demand_m3s;
+    // Inflow equal to the demand: u = w keeps the level where it is.
+    let problem = oracle_problem(&config, mid, &demand, &demand).unwrap();
+    let plan = solve(&problem);
+    assert_eq!(
+        plan.status,
+        PlanStatus::Optimal,
+        "{:?}",
+        plan.fallback_reason
+    );
+    for (u, w) in plan.release_plan_m3s.iter().zip(&demand) {
+        assert!((u - w).abs() < 1e-3, "u = {u}, w = {w}");
+    }
+}
+
+#[test]
+fn near_dry_level_releases_less_and_above_flood_releases_more() {
+    let config = ControllerConfig::default();
+    let base = lake_como_instance(100, 24, 1.0e8, 5);
+    let total = |p: &ReleasePlan| p.release_plan_m3s.iter().sum::<f64>();
+    let demand_total: f64 = base.demand_m3s.iter().sum();
+
+    let dry = scenario_problem(
+        &config,
+        config.storage_min_m3 + 2.0e6,
+        &base.demand_m3s,
+        base.scenarios_m3s.clone(),
+    )
+    .unwrap();
+    let plan = solve(&dry);
+    assert_eq!(
+        plan.status,
+        PlanStatus::Optimal,
+        "{:?}",
+        plan.fallback_reason
+    );
+    assert!(
+        plan.release_plan_m3s[0] < base.demand_m3s[0] - 1.0,
+        "{:?}",
+        plan.release_plan_m3s
+    );
+    assert!(total(&plan) < demand_total - 24.0);
+
+    let flood = scenario_problem(
+        &config,
+        config.storage_max_m3 + 1.0e7,
+        &base.demand_m3s,
+        base.scenarios_m3s.clone(),
+    )
+    .unwrap();
+    let plan = solve(&flood);
+    assert_eq!(
+        plan.status,
+        PlanStatus::Optimal,
+        "{:?}",
+        plan.fallback_reason
+    );
+    assert!(
+        plan.release_plan_m3s[0] > base.demand_m3s[0] + 1.0,
+        "{:?}",
+        plan.release_plan_m3s
+    );
+    assert!(total(&plan) > demand_total + 24.0);
+}
+
+#[test]
+fn re_solve_reuses_the_solver_and_matches_a_cold_solve() {
+    let mut warm = default_solver();
+    let first = lake_como_instance(60, 24, 1.0e8, 6);
+    warm.solve(&first).unwrap();
+    let second = lake_como_instance(60, 24, 1.4e8, 7);
+    let reused = warm.solve(&second).unwrap();
+    assert_eq!(warm.builds(), 1, "same H and K must not rebuild");
+    let cold = solve(&second);
+    for (x, y) in reused.release_plan_m3s.iter().zip(&cold.release_plan_m3s) {
+        assert!((x - y).abs() < 1e-4, "{x} vs {y}");
+    }
+    // A different K rebuilds.
+    warm.solve(&lake_como_instance(61, 24, 1.0e8, 8)).unwrap();
+    assert_eq!(warm.builds(), 2);
+    // Quadratic re-solves update P and q.
+    let mut q1 = lake_como_instance(10, 24, 1.0e8, 9);
+    q1.cost = CostForm::Quadratic;
+    q1.c = 1e-8;
+    warm.solve(&q1).unwrap();
+    let mut q2 = q1.clone();
+    q2.c = 3e-8;
+    q2.storage0_m3 = 2.0e8;
+    let reused = warm.solve(&q2).unwrap();
+    assert_eq!(warm.builds(), 3);
+    let cold = solve(&q2);
+    for (x, y) in reused.release_plan_m3s.iter().zip(&cold.release_plan_m3s) {
+        assert!((x - y).abs() < 1e-4, "{x} vs {y}");
+    }
+}
+
+#[test]
+fn failing_solver_gives_the_flagged_fallback() {
+    let problem = lake_como_instance(20, 24, 2.6e8, 10);
+    let mut planner = ReleasePlanner::new(Box::new(default_solver()));
+    let good = planner.plan(&problem).unwrap();
+    assert_eq!(good.status, PlanStatus::Optimal);
+
+    let failing = SolverSettings {
+        max_iterations: 1,
+        ..SolverSettings::default()
+    };
+    planner.solver_mut().set_settings(failing).unwrap();
+    let fallback = planner.plan(&problem).unwrap();
+    assert_eq!(fallback.status, PlanStatus::Fallback);
+    assert_eq!(
+        fallback.fallback_source,
+        Some(FallbackSource::ShiftedPrevious)
+    );
+    assert_eq!(fallback.solver_status, "MaxIterations");
+    assert!(fallback
+        .fallback_reason
+        .as_deref()
+        .unwrap()
+        .contains("iteration limit"));
+    let mut expected = good.release_plan_m3s[1..].to_vec();
+    expected.push(good.release_plan_m3s[23]);
+    assert_eq!(fallback.release_plan_m3s, expected);
+    assert_eq!(fallback.objective, objective(&problem, &expected).unwrap());
+
+    // Without a previous plan: the demand clamped to the bounds.
+    let mut planner = ReleasePlanner::new(Box::new(ClarabelSolver::new(failing).unwrap()));
+    let mut narrow = problem.clone();
+    narrow.release_max_m3s = 150.0;
+    let fallback = planner.plan(&narrow).unwrap();
+    assert_eq!(fallback.status, PlanStatus::Fallback);
+    assert_eq!(
+        fallback.fallback_source,
+        Some(FallbackSource::ClampedDemand)
+    );
+    assert_eq!(
+        fallback.release_plan_m3s,
+        narrow.clamp_plan(&narrow.demand_m3s)
+    );
+    assert!(fallback.release_plan_m3s.iter().all(|&u| u <= 150.0));
+
+    // A time limit too short to finish also falls back.
+    let mut planner = ReleasePlanner::new(Box::new(
+        ClarabelSolver::new(SolverSettings {
+            time_limit_s: 1e-9,
+            ..SolverSettings::default()
+        })
+        .unwrap(),
+    ));
+    let fallback = planner.plan(&problem).unwrap();
+    assert_eq!(fallback.status, PlanStatus::Fallback);
+    assert_eq!(fallback.solver_status, "MaxTime");
+}
+
+#[test]
+fn bad_input_is_refused_with_the_field_named() {
+    let good = lake_como_instance(3, 24, 1.0e8, 11);
+    let field_of = |p: &ScenarioProblem| match p.validate() {
+        Err(MpcError::InvalidProblem { field, .. }) => field,
+        other => panic!("expected an invalid-problem error, got {other:?}"),
+    };
+    let mut p = good.clone();
+    p.scenarios_m3s[2][5] = f64::NAN;
+    assert_eq!(field_of(&p), "scenarios_m3s[2][5]");
+    let mut p = good.clone();
+    p.storage0_m3 = f64::INFINITY;
+    assert_eq!(field_of(&p), "storage0_m3");
+    let mut p = good.clone();
+    p.demand_m3s[0] = f64::NEG_INFINITY;
+    assert_eq!(field_of(&p), "demand_m3s[0]");
+    let mut p = good.clone();
+    p.release_min_m3s = 600.0;
+    assert_eq!(field_of(&p), "release_min_m3s");
+    let mut p = good.clone();
+    p.demand_m3s.clear();
+    assert_eq!(field_of(&p), "demand_m3s");
+    let mut p = good.clone();
+    p.scenarios_m3s.clear();
+    assert_eq!(field_of(&p), "scenarios_m3s");
+    let mut p = good.clone();
+    p.scenarios_m3s[1].pop();
+    assert_eq!(field_of(&p), "scenarios_m3s[1]");
+    let mut p = good.clone();
+    p.dt_s = 0.0;
+    assert_eq!(field_of(&p), "dt_s");
+
+    // Nothing is solved, and the planner reports the error rather than a fallback.
+    let mut p = good.clone();
+    p.scenarios_m3s[0][0] = f64::NAN;
+    let mut solver = default_solver();
+    assert!(matches!(
+        solver.solve(&p),
+        Err(MpcError::InvalidProblem { .. })
+    ));
+    assert_eq!(solver.builds(), 0);
+    let mut planner = ReleasePlanner::new(Box::new(default_solver()));
+    let err = planner.plan(&p).unwrap_err();
+    assert!(err.to_string().contains("scenarios_m3s[0][0]"), "{err}");
+    assert!(planner.previous_plan_m3s().is_none());
+    assert!(objective(&good, &[1.0; 23]).is_err());
+    assert!(objective(&good, &[f64::NAN; 24]).is_err());
+}
+
+#[test]
+fn scenario_counts_match_the_formula_and_the_binomial_bound() {
+    use ScenarioBound::*;
+    assert_eq!(scenario_count(0.2, 1e-6, 24, Explicit).unwrap(), 379);
+    assert_eq!(scenario_count(0.2, 1e-6, 24, CampiGaratti).unwrap(), 258);
+    assert!(binomial_tail(258, 0.2, 24) <= 1e-6);
+    assert!(binomial_tail(257, 0.2, 24) > 1e-6);
+    // Table 1 of the paper: K = 9500 is not what ε = 1e-3, β = 1e-10 gives.
+    assert_eq!(scenario_count(1e-3, 1e-10, 24, Explicit).unwrap(), 94_052);
+    assert_eq!(scenario_count(1e-2, 1e-10, 24, Explicit).unwrap(), 9_406);
+    assert_eq!(
+        scenario_count(1e-3, 1e-10, 24, CampiGaratti).unwrap(),
+        69_272
+    );
+    assert_eq!(
+        scenario_count(1e-2, 1e-10, 24, CampiGaratti).unwrap(),
+        6_907
+    );
+    assert!(binomial_tail(9500, 1e-3, 24) > 0.999);
+    assert!(scenario_count(0.0, 1e-6, 24, Explicit).is_err());
+    assert!(scenario_count(0.2, 1.5, 24, CampiGaratti).is_err());
+    assert!(scenario_count(0.2, 1e-6, 0, Explicit).is_err());
+}
+
+#[test]
+fn the_certificate_bounds_the_true_gap_and_rejects_poor_plans() {
+    let problem = lake_como_instance(80, 24, 2.6e8, 12);
+    let best = solve(&problem);
+    let j_best = best.objective;
+    let mut state = 3;
+    for size in [0.1, 1.0, 10.0, 50.0] {
+        let trial: Vec<f64> = best
+            .release_plan_m3s
+            .iter()
+            .map(|u| u + size * lcg(&mut state))
+            .collect();
+        let trial = problem.clamp_plan(&trial);
+        let j = objective(&problem, &trial).unwrap();
+        let bound = check_optimality(&problem, &trial).unwrap();
+        let true_gap = (j - j_best) / j;
+        assert!(
+            bound >= true_gap - 1e-9,
+            "bound {bound} < true gap {true_gap}"
+        );
+        if size >= 10.0 {
+            assert!(
+                bound > SolverSettings::default().check_tolerance,
+                "size {size}: {bound}"
+            );
+        }
+    }
+    // The demand is far from optimal above the flood level.
+    let w = problem.clamp_plan(&problem.demand_m3s);
+    assert!(check_optimality(&problem, &w).unwrap() > 1e-3);
+    // Outside the bounds is an error, not a number.
+    let mut outside = best.release_plan_m3s.clone();
+    outside[3] = problem.release_max_m3s + 1.0;
+    assert!(check_optimality(&problem, &outside).is_err());
+}
