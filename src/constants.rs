@@ -78,3 +78,59 @@ pub const RELEASE_MIN_M3S: f64 = 0.0;
 
 /// Observed level on 2000-01-01 [m]. gym4real `water_level_train.csv`; SOURCE.md §A.4.
 pub const LEVEL_2000_01_01_M: f64 = 0.025;
+
+// ---------------------------------------------------------------------------------------------
+// Scenario generator (src/forecast): Prophet's defaults. Source: prophet 1.5.0,
+// `python/prophet/forecaster.py` (constructor defaults, `set_auto_seasonalities`,
+// `sample_predictive_trend_vectorized`) and `stan/prophet.stan` (priors), as summarised in
+// `../shared/docs/prophet-model.md` §3–§7.
+// ---------------------------------------------------------------------------------------------
+
+/// Number of potential changepoints. Prophet constructor, `n_changepoints=25` (spec §3).
+pub const PROPHET_N_CHANGEPOINTS: usize = 25;
+
+/// Fraction of the history rows that may hold changepoints. Prophet `changepoint_range=0.8` (§3).
+pub const PROPHET_CHANGEPOINT_RANGE: f64 = 0.8;
+
+/// Laplace prior scale τ of the rate changes δ. Prophet `changepoint_prior_scale=0.05` (§3, §5.4).
+pub const PROPHET_CHANGEPOINT_PRIOR_SCALE: f64 = 0.05;
+
+/// Normal prior sd of every seasonal coefficient β. Prophet `seasonality_prior_scale=10.0` (§4.1).
+pub const PROPHET_SEASONALITY_PRIOR_SCALE: f64 = 10.0;
+
+/// Normal prior sd of the base rate k and of the offset m. `prophet.stan`: `k ~ normal(0, 5)`,
+/// `m ~ normal(0, 5)` (spec §5.4).
+pub const PROPHET_TREND_PRIOR_SD: f64 = 5.0;
+
+/// Half-normal prior sd of the noise σ. `prophet.stan`: `sigma_obs ~ normal(0, 0.5)` (§5.4).
+pub const PROPHET_SIGMA_PRIOR_SD: f64 = 0.5;
+
+/// σ reported for a constant series, where Prophet skips the fit. `fit`, `sigma_obs = 1e-9` (§2.3).
+pub const PROPHET_CONSTANT_SERIES_SIGMA: f64 = 1e-9;
+
+/// Added to mean|δ| to form the Laplace scale of simulated rate changes.
+/// `sample_predictive_trend_vectorized`, `np.mean(np.abs(deltas)) + 1e-8` (spec §7.4).
+pub const PROPHET_LAPLACE_SCALE_EPSILON: f64 = 1e-8;
+
+/// Yearly seasonality: period [days], Fourier order, and the minimum span [days] for `'auto'`.
+/// `set_auto_seasonalities` / `parse_seasonality_args` (spec §4.1 table).
+pub const PROPHET_YEARLY: (f64, usize, f64) = (365.25, 10, 730.0);
+/// Weekly seasonality: period [days], order, minimum span [days]; also needs min gap < 7 days.
+pub const PROPHET_WEEKLY: (f64, usize, f64) = (7.0, 3, 14.0);
+/// Daily seasonality: period [days], order, minimum span [days]; also needs min gap < 1 day.
+pub const PROPHET_DAILY: (f64, usize, f64) = (1.0, 4, 2.0);
+
+/// Predictive interval width; the intervals are the 10th and 90th percentiles.
+/// Prophet `interval_width=0.80` (spec §7.2).
+pub const PROPHET_INTERVAL_WIDTH: f64 = 0.8;
+
+/// Predictive paths Prophet draws by default. Prophet `uncertainty_samples=1000` (spec §7.3).
+pub const PROPHET_UNCERTAINTY_SAMPLES: usize = 1000;
+
+/// Years of the climatology, the deterministic MPC's inflow proxy. Paper §4 (list of
+/// strategies): "the average water inflow per day across years: 1946-1999".
+pub const CLIMATOLOGY_YEARS: (i32, i32) = (1946, 1999);
+
+/// Initial Prophet training window W₀, one year. Paper §3.3: "initialized using one year
+/// W₀: 01-01-1999 - 31-12-1999".
+pub const TRAINING_WINDOW_YEAR: i32 = 1999;

@@ -8,7 +8,9 @@ fn main() -> ExitCode {
         Some("solve") => lario::mpc::cli::main(&args[2..]),
         Some("forecast") => lario::forecast::cli::main(&args[2..]),
         _ => {
-            eprintln!("usage: lario <solve|forecast> [options]   (lario <command> --help for details)");
+            eprintln!(
+                "usage: lario <solve|forecast> [options]   (lario <command> --help for details)"
+            );
             ExitCode::from(2)
         }
     }

@@ -63,8 +63,16 @@ mod tests {
 
     #[test]
     fn parses_the_usual_forms() {
-        let want = NaiveDate::from_ymd_opt(2000, 1, 1).unwrap().and_hms_opt(0, 0, 0).unwrap();
-        for text in ["2000-01-01", "2000-01-01T00:00:00", "2000-01-01 00:00", "2000-01-01T00:00:00Z"] {
+        let want = NaiveDate::from_ymd_opt(2000, 1, 1)
+            .unwrap()
+            .and_hms_opt(0, 0, 0)
+            .unwrap();
+        for text in [
+            "2000-01-01",
+            "2000-01-01T00:00:00",
+            "2000-01-01 00:00",
+            "2000-01-01T00:00:00Z",
+        ] {
             assert_eq!(parse_timestamp(text).unwrap(), want, "{text}");
         }
         assert!(parse_timestamp("01/01/2000").is_err());

@@ -60,7 +60,9 @@ impl DailySeries {
     /// The value on `date`, if the series covers it.
     pub fn on(&self, date: NaiveDate) -> Option<f64> {
         let offset = (date - self.start).num_days();
-        usize::try_from(offset).ok().and_then(|i| self.values.get(i).copied())
+        usize::try_from(offset)
+            .ok()
+            .and_then(|i| self.values.get(i).copied())
     }
 
     /// The sub-series from `from` to `to`, both included.
@@ -89,8 +91,11 @@ impl LakeRecord {
     /// Reads the six year-by-day files of `dir/gym4real/` and merges train and test years.
     pub fn load(dir: &Path) -> Result<LakeRecord, DataError> {
         let quantity = |stem: &str| -> Result<DailySeries, DataError> {
-            let mut years = read_year_by_day(&dir.join(format!("gym4real/water_{stem}_train.csv")))?;
-            years.extend(read_year_by_day(&dir.join(format!("gym4real/water_{stem}_test.csv")))?);
+            let mut years =
+                read_year_by_day(&dir.join(format!("gym4real/water_{stem}_train.csv")))?;
+            years.extend(read_year_by_day(
+                &dir.join(format!("gym4real/water_{stem}_test.csv")),
+            )?);
             merge_years(years, &dir.join(format!("gym4real/water_{stem}_*.csv")))
         };
         Ok(LakeRecord {
@@ -132,13 +137,19 @@ pub fn read_year_by_day(path: &Path) -> Result<Vec<YearRow>, DataError> {
             .filter(|y| y.fract() == 0.0)
             .ok_or_else(|| format(line_no, format!("year {year_cell:?} is not a whole number")))?
             as i32;
-        let days_in_year = if NaiveDate::from_ymd_opt(year, 2, 29).is_some() { 366 } else { 365 };
+        let days_in_year = if NaiveDate::from_ymd_opt(year, 2, 29).is_some() {
+            366
+        } else {
+            365
+        };
         let mut values = Vec::with_capacity(days_in_year);
         for (day, cell) in cells.enumerate() {
-            let value: f64 = cell
-                .trim()
-                .parse()
-                .map_err(|_| format(line_no, format!("day {day} of {year}: {cell:?} is not a number")))?;
+            let value: f64 = cell.trim().parse().map_err(|_| {
+                format(
+                    line_no,
+                    format!("day {day} of {year}: {cell:?} is not a number"),
+                )
+            })?;
             if day < days_in_year {
                 if value.is_infinite() {
                     return Err(format(line_no, format!("day {day} of {year} is infinite")));
@@ -149,7 +160,10 @@ pub fn read_year_by_day(path: &Path) -> Result<Vec<YearRow>, DataError> {
         if values.len() != days_in_year {
             return Err(format(
                 line_no,
-                format!("{year} has {} values, expected {days_in_year}", values.len()),
+                format!(
+                    "{year} has {} values, expected {days_in_year}",
+                    values.len()
+                ),
             ));
         }
         rows.push((year, values));
@@ -160,15 +174,22 @@ pub fn read_year_by_day(path: &Path) -> Result<Vec<YearRow>, DataError> {
 /// Sorts year rows into one chronological series; refuses duplicated or missing years.
 fn merge_years(mut years: Vec<YearRow>, label: &Path) -> Result<DailySeries, DataError> {
     years.sort_by_key(|(year, _)| *year);
-    let format = |message: String| DataError::Format { path: label.to_path_buf(), message };
+    let format = |message: String| DataError::Format {
+        path: label.to_path_buf(),
+        message,
+    };
     let first_year = years.first().ok_or_else(|| format("no years".into()))?.0;
     for pair in years.windows(2) {
         if pair[1].0 != pair[0].0 + 1 {
-            return Err(format(format!("years jump from {} to {}", pair[0].0, pair[1].0)));
+            return Err(format(format!(
+                "years jump from {} to {}",
+                pair[0].0, pair[1].0
+            )));
         }
     }
     Ok(DailySeries {
-        start: NaiveDate::from_ymd_opt(first_year, 1, 1).ok_or_else(|| format("bad year".into()))?,
+        start: NaiveDate::from_ymd_opt(first_year, 1, 1)
+            .ok_or_else(|| format("bad year".into()))?,
         values: years.into_iter().flat_map(|(_, v)| v).collect(),
     })
 }
@@ -197,7 +218,10 @@ pub fn read_day_of_year_table(path: &Path) -> Result<Vec<f64>, DataError> {
     if values.len() != 365 {
         return Err(DataError::Format {
             path: path.to_path_buf(),
-            message: format!("{} values, expected 365 (one per day of year)", values.len()),
+            message: format!(
+                "{} values, expected 365 (one per day of year)",
+                values.len()
+            ),
         });
     }
     Ok(values)
@@ -209,7 +233,10 @@ pub fn load_demand(dir: &Path) -> Result<Vec<f64>, DataError> {
 }
 
 fn read_text(path: &Path) -> Result<String, DataError> {
-    std::fs::read_to_string(path).map_err(|source| DataError::Io { path: path.to_path_buf(), source })
+    std::fs::read_to_string(path).map_err(|source| DataError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Mean of the finite values, or NaN when there are none.
@@ -218,7 +245,11 @@ pub fn finite_mean(values: &[f64]) -> f64 {
         .iter()
         .filter(|v| v.is_finite())
         .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
-    if count == 0 { f64::NAN } else { sum / count as f64 }
+    if count == 0 {
+        f64::NAN
+    } else {
+        sum / count as f64
+    }
 }
 
 #[cfg(test)]
@@ -228,7 +259,10 @@ mod tests {
     fn record() -> Option<LakeRecord> {
         let dir = data_dir();
         if !data_available(&dir) {
-            eprintln!("skipped: no Lake Como data at {} (set LARIO_DATA)", dir.display());
+            eprintln!(
+                "skipped: no Lake Como data at {} (set LARIO_DATA)",
+                dir.display()
+            );
             return None;
         }
         Some(LakeRecord::load(&dir).expect("the record loads"))
@@ -245,10 +279,16 @@ mod tests {
         assert_eq!(record.inflow_m3s.on(d(2000, 1, 1)), Some(40.8));
         assert_eq!(record.inflow_m3s.on(d(1999, 1, 1)), Some(52.6));
         // SOURCE.md §A.4: the first 90 days of 2000 have mean inflow 68.256 m³/s.
-        let jan_mar = record.inflow_m3s.between(d(2000, 1, 1), d(2000, 3, 30)).unwrap();
+        let jan_mar = record
+            .inflow_m3s
+            .between(d(2000, 1, 1), d(2000, 3, 30))
+            .unwrap();
         assert!((finite_mean(&jan_mar.values) - 68.256).abs() < 1e-3);
         // SOURCE.md §A.4: 1946-1999 inflow mean 157.610 m³/s.
-        let old = record.inflow_m3s.between(d(1946, 1, 1), d(1999, 12, 31)).unwrap();
+        let old = record
+            .inflow_m3s
+            .between(d(1946, 1, 1), d(1999, 12, 31))
+            .unwrap();
         assert!((finite_mean(&old.values) - 157.610).abs() < 1e-3);
         // Largest daily inflow 1849.7 on 2002-11-26 (SOURCE.md §A.2).
         assert_eq!(record.inflow_m3s.on(d(2002, 11, 26)), Some(1849.7));
@@ -274,14 +314,25 @@ mod tests {
         let bad = dir.join("bad.txt");
         std::fs::write(&bad, "1\n2\nx\n").unwrap();
         let message = read_day_of_year_table(&bad).unwrap_err().to_string();
-        assert!(message.contains("bad.txt") && message.contains("line 3"), "{message}");
+        assert!(
+            message.contains("bad.txt") && message.contains("line 3"),
+            "{message}"
+        );
         std::fs::write(&bad, "1\n2\n").unwrap();
-        assert!(read_day_of_year_table(&bad).unwrap_err().to_string().contains("expected 365"));
-        let missing = read_day_of_year_table(&dir.join("missing.txt")).unwrap_err().to_string();
+        assert!(read_day_of_year_table(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("expected 365"));
+        let missing = read_day_of_year_table(&dir.join("missing.txt"))
+            .unwrap_err()
+            .to_string();
         assert!(missing.contains("missing.txt"), "{missing}");
         let csv = dir.join("years.csv");
         std::fs::write(&csv, "year,0,1\n1999,1,2\n").unwrap();
-        assert!(read_year_by_day(&csv).unwrap_err().to_string().contains("expected 365"));
+        assert!(read_year_by_day(&csv)
+            .unwrap_err()
+            .to_string()
+            .contains("expected 365"));
         std::fs::remove_dir_all(&dir).ok();
     }
 }
