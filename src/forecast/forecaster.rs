@@ -333,6 +333,50 @@ impl Forecaster {
         })
     }
 
+    /// The objective L (Stan's `lp__`, spec §5.5) of `params` on the whole current history,
+    /// in its scales and changepoints; e.g. to evaluate Prophet's own parameters.
+    pub fn log_posterior_at(&self, params: &Params) -> Result<f64, ForecastError> {
+        let times = self.history.times_s();
+        let values = self.history.values();
+        let scales = Scales::of_history(times, values);
+        let cp_rows = changepoint_rows(
+            times.len(),
+            self.options.n_changepoints,
+            self.options.changepoint_range,
+        );
+        let width = feature_count(&self.seasonalities);
+        let cps_t: Vec<f64> = if cp_rows.is_empty() {
+            vec![0.0]
+        } else {
+            cp_rows
+                .iter()
+                .map(|&r| scales.scaled_time(times[r]))
+                .collect()
+        };
+        if params.delta.len() != cps_t.len() || params.beta.len() != width {
+            return Err(ForecastError::InvalidOption(format!(
+                "params have {} δ and {} β; the model has {} and {width}",
+                params.delta.len(),
+                params.beta.len(),
+                cps_t.len()
+            )));
+        }
+        let priors = Priors {
+            changepoint_scale: self.options.changepoint_prior_scale,
+            beta_sd: feature_prior_scales(&self.seasonalities),
+        };
+        let ssr = residual_sum_of_squares(
+            times,
+            values,
+            &self.features,
+            width,
+            &cps_t,
+            &scales,
+            params,
+        );
+        Ok(log_posterior_from_ssr(params, &priors, ssr, times.len()))
+    }
+
     /// The latest fit.
     pub fn fit(&self) -> &Fit {
         &self.fit
