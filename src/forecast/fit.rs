@@ -12,7 +12,9 @@
 //!   precisions), solved exactly by a primal active-set method ([`lasso_active_set`]).
 //!
 //! Each block step cannot decrease L, the θ-problem is strictly convex and the σ-problem has a
-//! unique root, so the iteration converges; it stops when σ² changes by < 1e-13 relatively.
+//! unique root, so the iteration converges (by a factor ~1e-3 per step on the reference
+//! series); it stops when σ² changes by < [`SIGMA_TOLERANCE`] relatively, or when the change
+//! stops shrinking (the rounding floor of the Gram-form SSR).
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -22,6 +24,9 @@ use super::gram::GramSystem;
 use crate::constants::{
     PROPHET_CONSTANT_SERIES_SIGMA, PROPHET_SIGMA_PRIOR_SD, PROPHET_TREND_PRIOR_SD,
 };
+
+/// Relative change of σ² between block iterations at which the fit stops.
+pub const SIGMA_TOLERANCE: f64 = 1e-12;
 
 /// Fitted parameters in Prophet's scaled units (`params` of a MAP fit).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -204,6 +209,7 @@ pub fn map_fit(
         _ => sigma_given_ssr(ssr_of(&theta, 1.0), system.rows),
     };
     const MAX_OUTER: usize = 500;
+    let mut previous_change = f64::INFINITY;
     loop {
         let variance = sigma * sigma;
         let mut q = system.gram.clone();
@@ -220,7 +226,12 @@ pub fn map_fit(
         )?;
         stats.outer_iterations += 1;
         let new_sigma = sigma_given_ssr(ssr_of(&theta, sigma), system.rows);
-        let converged = (new_sigma * new_sigma - variance).abs() <= 1e-13 * variance;
+        let change = (new_sigma * new_sigma - variance).abs() / variance;
+        // Converged, or at the rounding floor of the Gram-form SSR (~1e-13 here): the
+        // iteration contracts by ~1e-3 per step, so a change that stops shrinking is noise.
+        let converged =
+            change <= SIGMA_TOLERANCE || (stats.outer_iterations > 3 && change >= previous_change);
+        previous_change = change;
         sigma = new_sigma;
         if converged {
             break;
