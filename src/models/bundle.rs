@@ -7,6 +7,7 @@ use std::path::Path;
 use chrono::NaiveDate;
 
 use crate::data::{self, synthetic, DailySeries, LakeRecord};
+use crate::forecast::Climatology;
 
 /// One file for `resources/`.
 #[derive(Debug, Clone)]
@@ -71,6 +72,11 @@ pub fn daily_csv(series: &DailySeries, column: &str) -> String {
     out
 }
 
+/// A 365-value day-of-year table, one value per line (the Polimi simulator's format).
+fn day_table(values: &[f64]) -> String {
+    values.iter().map(|v| format!("{v}\n")).collect()
+}
+
 fn origin_note(origin: DataOrigin, data_dir: &Path) -> String {
     match origin {
         DataOrigin::Observed => format!(
@@ -93,6 +99,53 @@ pub fn resources_for(model_identifier: &str, data_dir: &Path) -> Result<Vec<Reso
                 ResourceFile {
                     name: "inflow.csv".into(),
                     bytes: daily_csv(&inflow, "inflow_m3s").into_bytes(),
+                },
+                ResourceFile {
+                    name: "DATA_SOURCE.txt".into(),
+                    bytes: origin_note(origin, data_dir).into_bytes(),
+                },
+            ])
+        }
+        "ScenarioMPC" => {
+            let (inflow, origin) = plant_inflow(data_dir)?;
+            let (first, _) = inflow_table_span();
+            let last_training_day = NaiveDate::from_ymd_opt(1999, 12, 31).unwrap_or_default();
+            let history = inflow
+                .between(first, last_training_day)
+                .ok_or("the inflow series does not cover 1999, the paper's training window")?;
+            let (climatology, demand) = match origin {
+                DataOrigin::Observed => {
+                    let record = LakeRecord::load(data_dir).map_err(|e| e.to_string())?;
+                    let climatology =
+                        Climatology::lake_como_inflow(&record).map_err(|e| e.to_string())?;
+                    let demand = data::load_demand(data_dir).map_err(|e| e.to_string())?;
+                    (climatology.day_means().to_vec(), demand)
+                }
+                // The synthetic generator's own mean cycle is its exact climatology.
+                DataOrigin::Synthetic => {
+                    let common_year = NaiveDate::from_ymd_opt(2001, 1, 1).unwrap_or_default();
+                    let climatology = (0..365)
+                        .map(|d| {
+                            synthetic::seasonal_mean_inflow_m3s(
+                                common_year + chrono::Duration::days(d),
+                            )
+                        })
+                        .collect();
+                    (climatology, synthetic::synthetic_demand())
+                }
+            };
+            Ok(vec![
+                ResourceFile {
+                    name: "history.csv".into(),
+                    bytes: daily_csv(&history, "inflow_m3s").into_bytes(),
+                },
+                ResourceFile {
+                    name: "climatology.txt".into(),
+                    bytes: day_table(&climatology).into_bytes(),
+                },
+                ResourceFile {
+                    name: "demand.txt".into(),
+                    bytes: day_table(&demand).into_bytes(),
                 },
                 ResourceFile {
                     name: "DATA_SOURCE.txt".into(),

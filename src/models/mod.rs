@@ -4,12 +4,17 @@
 
 pub mod bundle;
 pub mod reservoir;
+pub mod scenario_mpc;
 
 use crate::fmi2::ModelEntry;
 
 pub use reservoir::Reservoir;
+pub use scenario_mpc::ScenarioMpc;
 
-static REGISTRY: [ModelEntry; 1] = [ModelEntry::of::<Reservoir>()];
+static REGISTRY: [ModelEntry; 2] = [
+    ModelEntry::of::<Reservoir>(),
+    ModelEntry::of::<ScenarioMpc>(),
+];
 
 /// Every model this library exports.
 pub fn registry() -> &'static [ModelEntry] {

@@ -1,0 +1,184 @@
+"""The closed loop: the ScenarioMPC controller FMU drives the Reservoir FMU, hour by hour.
+
+Master algorithm (one communication step of 3600 s, k = 0 .. hours-1):
+1. the controller's inputs get the plant's measurements at t_k: `level` h(t_k) and `inflow`,
+   the mean inflow of the step that just ended (the controller appends it to its expanding
+   history); for the oracle (`strategy` external) `forecast[1..H]` gets the true inflow of
+   [t_k, t_k + H h);
+2. the controller steps over [t_k, t_k+1): it refits, samples, solves and outputs
+   `release_decision` u(t_k), the first move of its plan;
+3. the plant gets u(t_k) and the true inflow q(t_k) and steps over [t_k, t_k+1).
+So the controller acts on the measurement at t_k without delay (Gauss-Seidel, controller first).
+
+A time-series row k describes the step [t_k, t_k+1): `time_s` is t_k+1, `level_m` and
+`storage_m3` are the plant's state at its end, the flows are means over it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .fmu import Slave
+
+HOUR_S = 3600.0
+
+#: Controller `strategy` parameter values (fixed names of the ScenarioMPC FMU).
+STRATEGY_CODES = {"scenario": 0, "deterministic-climatology": 1, "deterministic-forecast": 2, "oracle": 3}
+STRATEGIES = list(STRATEGY_CODES)
+
+#: Paper, eq. (non-linear cost): c_d = 1e3; h_D is not stated by the paper, lario uses the
+#: Polimi simulator's static dry threshold -0.2 m (lake-como-model.md section 1).
+DRY_COST_WEIGHT = 1e3
+DRY_LEVEL_M = -0.2
+
+#: Paper, Table 2 (scenario, deterministic = climatology, oracle). The paper writes the deficit
+#: peak as a negative number (u - w); lario reports w - u, so the signs differ.
+PAPER_TABLE2 = {
+    "scenario": {"min_level_m": -0.185, "dry_hours": 0, "deficit_peak_m3s": -86.4, "deficit_hours": 1974},
+    "deterministic-climatology": {"min_level_m": -0.205, "dry_hours": 1316, "deficit_peak_m3s": -92.4, "deficit_hours": 1941},
+    "oracle": {"min_level_m": -0.202, "dry_hours": 41, "deficit_peak_m3s": -82.9, "deficit_hours": 1960},
+}
+
+DIAGNOSTICS = [
+    ("solve_time_s", "solve_time"),
+    ("refit_time_s", "refit_time"),
+    ("sample_time_s", "sample_time"),
+    ("solver_iterations", "solver_iterations"),
+    ("plan_status", "plan_status"),
+    ("scenarios_used", "scenarios_used"),
+    ("inflow_next_mean_m3s", "inflow_next_mean"),
+    ("inflow_next_p10_m3s", "inflow_next_p10"),
+    ("inflow_next_p90_m3s", "inflow_next_p90"),
+    ("predicted_min_level_m", "predicted_min_level"),
+]
+
+
+@dataclass
+class LoopResult:
+    strategy: str
+    columns: dict[str, np.ndarray]
+    wall_time_s: float
+    log: list[str] = field(default_factory=list)
+
+    def metrics(self) -> dict:
+        return compute_metrics(self.columns, self.wall_time_s)
+
+
+def compute_metrics(columns: dict[str, np.ndarray], wall_time_s: float = float("nan")) -> dict:
+    """The paper's metrics (Table 2 and eq. (non-linear cost)) of one run.
+
+    J(t) = c_d C_dry(t) + C_dmd(t), C_dry = max(h_D - h(t), 0) [m], C_dmd = max(w(t) - r(t), 0)
+    [m3/s], with r the actual mean release of the step and h the level at its end.
+    """
+    level = columns["level_m"]
+    deficit = np.maximum(columns["demand_m3s"] - columns["release_m3s"], 0.0)
+    dry = np.maximum(DRY_LEVEL_M - level, 0.0)
+    cost = DRY_COST_WEIGHT * dry + deficit
+    solve = columns.get("solve_time_s", np.zeros_like(level))
+    return {
+        "hours": int(len(level)),
+        "min_level_m": float(level.min()),
+        "dry_hours": int((level < DRY_LEVEL_M).sum()),
+        # A deficit below 1e-6 m3/s is solver rounding, not a deficit hour.
+        "deficit_hours": int((deficit > 1e-6).sum()),
+        "deficit_peak_m3s": float(deficit.max()),
+        "cumulative_cost": float(cost.sum()),
+        "cumulative_cost_series": np.cumsum(cost).tolist(),
+        "dry_cost": float(DRY_COST_WEIGHT * dry.sum()),
+        "demand_cost": float(deficit.sum()),
+        "solve_time_total_s": float(np.sum(solve)),
+        "solve_time_per_step_s": float(np.mean(solve)),
+        "refit_time_total_s": float(np.sum(columns.get("refit_time_s", 0.0))),
+        "sample_time_total_s": float(np.sum(columns.get("sample_time_s", 0.0))),
+        "fallback_steps": int((columns.get("plan_status", np.zeros_like(level)) == 2).sum()),
+        "degraded_steps": int((columns.get("plan_status", np.zeros_like(level)) == 1).sum()),
+        "wall_time_s": float(wall_time_s),
+    }
+
+
+def run_closed_loop(
+    controller_fmu: Path,
+    reservoir_fmu: Path,
+    strategy: str,
+    inflow_m3s: np.ndarray,
+    hours: int,
+    level_start_m: float = 0.025,
+    controller_parameters: dict | None = None,
+    reservoir_parameters: dict | None = None,
+    progress: bool = True,
+    previous_inflow_m3s: float | None = None,
+) -> LoopResult:
+    """Runs `hours` hourly steps. `inflow_m3s` is the true hourly inflow from FMI time 0, at
+    least `hours` values (plus the horizon, for the oracle)."""
+    if strategy not in STRATEGY_CODES:
+        raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
+    inflow_m3s = np.asarray(inflow_m3s, dtype=float)
+    if len(inflow_m3s) < hours:
+        raise ValueError(f"the inflow series has {len(inflow_m3s)} hours, the run needs {hours}")
+    parameters = {"strategy": STRATEGY_CODES[strategy], **(controller_parameters or {})}
+    started = time.perf_counter()
+    with Slave(controller_fmu, f"mpc-{strategy}") as ctrl, Slave(reservoir_fmu, "lake") as lake:
+        stop = hours * HOUR_S
+        for slave in (ctrl, lake):
+            slave.slave.setupExperiment(startTime=0.0, stopTime=stop)
+        lake.set(level_start=level_start_m, **(reservoir_parameters or {}))
+        ctrl.set(**parameters)
+        for slave in (ctrl, lake):
+            slave.slave.enterInitializationMode()
+        for slave in (ctrl, lake):
+            slave.slave.exitInitializationMode()
+        horizon = int(ctrl.get("horizon"))
+        forecast_vrs = [ctrl.vr(f"forecast[{i + 1}]") for i in range(horizon)]
+        rows: dict[str, list] = {name: [] for name in (
+            "time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s",
+            *[column for column, _ in DIAGNOSTICS])}
+        last_inflow = inflow_m3s[0] if previous_inflow_m3s is None else previous_inflow_m3s
+        for k in tqdm(range(hours), desc=strategy, unit="h", disable=not progress):
+            t = k * HOUR_S
+            ctrl.set(level=lake.get("level"), inflow=last_inflow)
+            if strategy == "oracle":
+                future = inflow_m3s[k : k + horizon]
+                future = np.concatenate([future, np.full(horizon - len(future), future[-1])])
+                ctrl.slave.setReal(forecast_vrs, list(map(float, future)))
+            ctrl.slave.doStep(currentCommunicationPoint=t, communicationStepSize=HOUR_S)
+            decision = ctrl.get("release_decision")
+            lake.set(release_decision=decision, inflow=float(inflow_m3s[k]))
+            lake.slave.doStep(currentCommunicationPoint=t, communicationStepSize=HOUR_S)
+            level, storage, release, inflow_mean = lake.get_reals(["level", "storage", "release", "inflow_mean"])
+            last_inflow = inflow_mean
+            rows["time_s"].append(t + HOUR_S)
+            rows["level_m"].append(level)
+            rows["storage_m3"].append(storage)
+            rows["inflow_m3s"].append(inflow_mean)
+            rows["release_m3s"].append(release)
+            rows["release_decision_m3s"].append(decision)
+            rows["demand_m3s"].append(ctrl.get("demand_now"))
+            for column, name in DIAGNOSTICS:
+                rows[column].append(ctrl.get(name))
+        for slave in (ctrl, lake):
+            slave.slave.terminate()
+        log = [text for _, _, text in ctrl.log + lake.log]
+    columns = {name: np.asarray(values, dtype=float) for name, values in rows.items()}
+    return LoopResult(strategy=strategy, columns=columns, wall_time_s=time.perf_counter() - started, log=log)
+
+
+def write_run(result: LoopResult, directory: Path) -> dict:
+    """Writes DIR/<strategy>/timeseries.csv and metrics.json; returns the metrics."""
+    out = directory / result.strategy
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(result.columns)
+    with open(out / "timeseries.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(names)
+        for i in range(len(result.columns["time_s"])):
+            writer.writerow([repr(float(result.columns[n][i])) for n in names])
+    metrics = result.metrics()
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
+    return metrics

@@ -1,0 +1,173 @@
+"""The paper's case: 2160 hourly steps from 2000-01-01, every strategy, with a report."""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from . import DIST
+from .closed_loop import PAPER_TABLE2, STRATEGIES, LoopResult, compute_metrics, run_closed_loop, write_run
+
+START = dt.datetime(2000, 1, 1)
+
+
+def bundled_inflow(reservoir_fmu: Path) -> tuple[list[dt.datetime], np.ndarray, str]:
+    """The daily inflow table bundled in the Reservoir FMU and what it is (observed/synthetic)."""
+    with zipfile.ZipFile(reservoir_fmu) as archive:
+        lines = archive.read("resources/inflow.csv").decode().splitlines()[1:]
+        note = archive.read("resources/DATA_SOURCE.txt").decode()
+    origin = "synthetic" if "origin: synthetic" in note else "observed"
+    days = [dt.datetime.fromisoformat(line.split(",")[0]) for line in lines]
+    return days, np.array([float(line.split(",")[1]) for line in lines]), origin
+
+
+def hourly_inflow(reservoir_fmu: Path, start: dt.datetime, hours: int) -> tuple[np.ndarray, float, str]:
+    """Hourly true inflow from `start` (daily values held for each hour), the inflow of the hour
+    before `start`, and the data origin."""
+    days, values, origin = bundled_inflow(reservoir_fmu)
+    by_day = dict(zip((d.date() for d in days), values))
+    series = []
+    for h in range(-1, hours):
+        day = (start + dt.timedelta(hours=h)).date()
+        if day not in by_day:
+            raise ValueError(f"the bundled inflow table has no value for {day}")
+        series.append(by_day[day])
+    return np.array(series[1:]), float(series[0]), origin
+
+
+def plot_runs(results: dict[str, LoopResult], out: Path, origin: str) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colors = {"scenario": "tab:blue", "deterministic-climatology": "tab:red",
+              "deterministic-forecast": "tab:orange", "oracle": "tab:green"}
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    for name, result in results.items():
+        hours = result.columns["time_s"] / 3600.0
+        top.plot(hours, result.columns["level_m"], label=name, color=colors.get(name), lw=1.2)
+        bottom.plot(hours, result.columns["release_m3s"], label=name, color=colors.get(name), lw=0.9)
+    any_result = next(iter(results.values()))
+    bottom.plot(any_result.columns["time_s"] / 3600.0, any_result.columns["demand_m3s"], "k:", lw=1, label="demand w")
+    top.axhline(-0.2, color="k", lw=0.8, ls="--", label="dry level h_D = -0.2 m")
+    top.set_ylabel("level [m]")
+    bottom.set_ylabel("release [m3/s]")
+    bottom.set_xlabel("hour from 2000-01-01")
+    top.set_title(f"Lake Como, Jan-Mar 2000 ({origin} inflow): level and release (paper Fig. 3)")
+    top.legend(fontsize=8)
+    bottom.legend(fontsize=8)
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    level_png = out / "level_release.png"
+    fig.savefig(level_png, dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    for name, result in results.items():
+        series = compute_metrics(result.columns)["cumulative_cost_series"]
+        ax.plot(result.columns["time_s"] / 3600.0, series, label=name, color=colors.get(name))
+    ax.set_xlabel("hour from 2000-01-01")
+    ax.set_ylabel("cumulative J")
+    ax.set_title("Cumulative cost J = c_d C_dry + C_dmd (paper Fig. 4)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    cost_png = out / "cumulative_cost.png"
+    fig.savefig(cost_png, dpi=110)
+    plt.close(fig)
+    return [level_png, cost_png]
+
+
+def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: Path, origin: str, notes: list[str]) -> Path:
+    pngs = plot_runs(results, out, origin)
+    lines = [
+        "# lario closed loop: the paper's case",
+        "",
+        f"- Inflow: **{origin}** ({'the Lake Como record, 2000' if origin == 'observed' else 'no data folder: the synthetic Lake-Como-like default'}), daily values held for each hour.",
+        f"- {next(iter(metrics.values()))['hours']} hourly steps from 2000-01-01, start level 0.025 m.",
+        *[f"- {note}" for note in notes],
+        "",
+        "| metric | " + " | ".join(metrics) + " |",
+        "|---|" + "---|" * len(metrics),
+    ]
+    rows = [
+        ("minimum level [m]", "min_level_m", "{:.3f}"),
+        ("dry hours (h < -0.2 m)", "dry_hours", "{}"),
+        ("demand deficit peak [m3/s]", "deficit_peak_m3s", "{:.1f}"),
+        ("demand deficit hours", "deficit_hours", "{}"),
+        ("cumulative cost J", "cumulative_cost", "{:.1f}"),
+        ("solve time total [s]", "solve_time_total_s", "{:.2f}"),
+        ("solve time per step [ms]", "solve_time_per_step_s", None),
+        ("fallback steps", "fallback_steps", "{}"),
+        ("wall time [s]", "wall_time_s", "{:.1f}"),
+    ]
+    for label, key, fmt in rows:
+        cells = []
+        for name in metrics:
+            value = metrics[name][key]
+            cells.append(f"{1e3 * value:.2f}" if fmt is None else fmt.format(value))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "The paper's Table 2, for comparison (its deterministic strategy is the climatology one; it "
+        "writes the deficit peak as u - w, a negative number):",
+        "",
+        "| metric | " + " | ".join(PAPER_TABLE2) + " |",
+        "|---|" + "---|" * len(PAPER_TABLE2),
+    ]
+    for label, key in [("minimum level [m]", "min_level_m"), ("dry hours", "dry_hours"),
+                       ("demand deficit peak [m3/s]", "deficit_peak_m3s"), ("demand deficit hours", "deficit_hours")]:
+        lines.append(f"| {label} | " + " | ".join(str(PAPER_TABLE2[s][key]) for s in PAPER_TABLE2) + " |")
+    lines += [
+        "",
+        "Where the setup may differ from the paper's: the paper does not state the dry level h_D, the "
+        "release bounds or the demand series. lario uses h_D = -0.2 m (Polimi simulator), release "
+        "bounds 0..491.61 m3/s (Polimi EMODPS settings) and the Polimi downstream demand "
+        "`comoDemand.txt` (mean 140 m3/s); the plant applies the Polimi minimum/maximum release "
+        "curves to the decision. See ../shared/docs/lake-como-model.md.",
+        "",
+        *[f"![{p.stem}]({p.name})" for p in pngs],
+        "",
+    ]
+    report = out / "report.md"
+    report.write_text("\n".join(lines))
+    return report
+
+
+def simulate(
+    strategies: list[str],
+    hours: int,
+    out: Path,
+    controller_fmu: Path = DIST / "ScenarioMPC.fmu",
+    reservoir_fmu: Path = DIST / "Reservoir.fmu",
+    controller_parameters: dict | None = None,
+    progress: bool = True,
+    notes: list[str] | None = None,
+) -> dict[str, dict]:
+    unknown = [s for s in strategies if s not in STRATEGIES]
+    if unknown:
+        raise ValueError(f"unknown strategies {unknown}; choose from {STRATEGIES}")
+    horizon = int((controller_parameters or {}).get("horizon", 24))
+    inflow, previous, origin = hourly_inflow(reservoir_fmu, START, hours + horizon)
+    out.mkdir(parents=True, exist_ok=True)
+    results, metrics = {}, {}
+    for strategy in strategies:
+        result = run_closed_loop(controller_fmu, reservoir_fmu, strategy, inflow, hours,
+                                 controller_parameters=controller_parameters, progress=progress,
+                                 previous_inflow_m3s=previous)
+        results[strategy] = result
+        metrics[strategy] = write_run(result, out)
+        m = metrics[strategy]
+        print(f"{strategy}: min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
+              f"deficit hours {m['deficit_hours']}, J {m['cumulative_cost']:.1f}, "
+              f"solve {m['solve_time_total_s']:.1f} s, wall {m['wall_time_s']:.1f} s")
+    report = write_report(results, metrics, out, origin, notes or [])
+    (out / "metrics.json").write_text(json.dumps({s: {k: v for k, v in m.items() if k != "cumulative_cost_series"} for s, m in metrics.items()}, indent=1) + "\n")
+    print(f"wrote {report}")
+    return metrics
