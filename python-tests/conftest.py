@@ -34,3 +34,8 @@ def lake_data_dir() -> Path:
     if not lake_data.data_available(directory):
         pytest.skip(f"no Lake Como data folder at {directory} (set LARIO_DATA to run this check)")
     return directory
+
+
+@pytest.fixture(scope="session")
+def controller_fmu() -> Path:
+    return _fmu("ScenarioMPC")
