@@ -14,7 +14,6 @@ venv: $(VENV)/.installed
 
 $(VENV)/.installed: python-tests/requirements.txt python/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet -r python-tests/requirements.txt
 	$(PIP) install --quiet --no-deps -e python
 	touch $@

@@ -1,0 +1,70 @@
+#!/usr/bin/env python3
+"""Benchmark: the full scenario closed loop (paper's case: K = 380, hourly refits, 2160 h) with a
+per-step breakdown of refit, sampling and solve, for one or more solver backends in one run.
+
+    .venv/bin/python scripts/bench_closed_loop.py [--hours 2160] [--scenarios 380] [--solvers clarabel,structured]
+
+Prints medians and totals per backend and their ratios side by side. The machine is shared and
+noisy: read the ratios, and the medians rather than the means.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python"))
+
+from lario_cosim import DIST  # noqa: E402
+from lario_cosim.closed_loop import run_closed_loop  # noqa: E402
+from lario_cosim.scenario_case import START, hourly_inflow  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--hours", type=int, default=2160)
+    parser.add_argument("--scenarios", type=int, default=380)
+    parser.add_argument("--solvers", default="clarabel")
+    parser.add_argument("--strategy", default="scenario")
+    args = parser.parse_args()
+    inflow, previous, origin = hourly_inflow(DIST / "Reservoir.fmu", START, args.hours + 48)
+    print(f"{args.strategy}, K = {args.scenarios}, {args.hours} h, {origin} inflow, hourly refits")
+    rows = {}
+    for solver in args.solvers.split(","):
+        result = run_closed_loop(DIST / "ScenarioMPC.fmu", DIST / "Reservoir.fmu", args.strategy, inflow, args.hours,
+                                 controller_parameters={"scenario_count": args.scenarios, "solver": solver},
+                                 previous_inflow_m3s=previous)
+        c = result.columns
+        rows[solver] = {
+            "wall_s": result.wall_time_s,
+            "refit_ms": 1e3 * np.median(c["refit_time_s"]),
+            "sample_ms": 1e3 * np.median(c["sample_time_s"]),
+            "solve_ms": 1e3 * np.median(c["solve_time_s"]),
+            "solve_total_s": float(np.sum(c["solve_time_s"])),
+            "refit_total_s": float(np.sum(c["refit_time_s"])),
+            "sample_total_s": float(np.sum(c["sample_time_s"])),
+            "iterations": float(np.median(c["solver_iterations"])),
+            "fallbacks": int((c["plan_status"] == 2).sum()),
+        }
+    names = list(rows)
+    print(f"{'':28}" + "".join(f"{n:>14}" for n in names))
+    for key, label in [("wall_s", "wall time [s]"), ("refit_ms", "refit median [ms]"), ("sample_ms", "sample median [ms]"),
+                       ("solve_ms", "solve median [ms]"), ("refit_total_s", "refit total [s]"),
+                       ("sample_total_s", "sample total [s]"), ("solve_total_s", "solve total [s]"),
+                       ("iterations", "iterations median"), ("fallbacks", "fallback steps")]:
+        print(f"{label:28}" + "".join(f"{rows[n][key]:>14.3f}" for n in names))
+    if len(names) > 1:
+        base = names[0]
+        for other in names[1:]:
+            print(f"ratio {base}/{other}: wall {rows[base]['wall_s'] / rows[other]['wall_s']:.1f}x, "
+                  f"solve median {rows[base]['solve_ms'] / rows[other]['solve_ms']:.1f}x")
+    print("paper (MATLAB/CVX/SDPT3): ~40 s per step at K = 380, about a day for the run")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
