@@ -26,9 +26,11 @@ fmus:
 xml:
 	cargo run --quiet -p fmu-build -- --xml-only
 
-## demo: the main job on the embedded default (the real record where the data folder is)
+## demo: the main job on the embedded default (the real record where the data folder is):
+## the paper's 2160-hour case with all four strategies, then the plant replay of 2000
 demo: venv fmus
-	$(COSIM) replay --out out/demo
+	$(COSIM) simulate --strategy all --hours 2160 --out out/demo
+	$(COSIM) replay --out out/demo/replay
 
 ## test: cargo test plus pytest
 test: venv fmus
