@@ -69,10 +69,10 @@ def test_physics_and_bounds_hold_in_closed_loop(paper_case):
         assert np.isfinite(s["level_m"]).all()
 
 
-def test_strategies_rank_as_information_says(paper_case):
-    # The oracle plans with the true future: no strategy may beat it by more than solver noise
-    # on the cost it is built to trade off (dry + demand); the scenario strategy, cautious by
-    # design, keeps the lake at least as high as the climatology strategy at its lowest point.
+def test_the_scenario_strategy_is_more_cautious_than_the_climatology(paper_case):
+    # The paper's Table 2 and section 4.1: planning against many scenarios keeps the lake higher
+    # at its lowest point than planning against the climatology (which over-predicts the dry
+    # 2000 inflow). 1 mm of slack for the rounding of two different solves.
     _, metrics = paper_case
     assert metrics["scenario"]["min_level_m"] >= metrics["deterministic-climatology"]["min_level_m"] - 1e-3
 
