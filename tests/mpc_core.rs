@@ -370,3 +370,100 @@ fn the_certificate_bounds_the_true_gap_and_rejects_poor_plans() {
     outside[3] = problem.release_max_m3s + 1.0;
     assert!(check_optimality(&problem, &outside).is_err());
 }
+
+/// A backend that misbehaves in a chosen way, to test the planner's guards.
+struct Broken {
+    settings: SolverSettings,
+    panic: bool,
+}
+
+impl ReleaseSolver for Broken {
+    fn name(&self) -> &'static str {
+        "broken"
+    }
+    fn settings(&self) -> &SolverSettings {
+        &self.settings
+    }
+    fn set_settings(&mut self, settings: SolverSettings) -> Result<(), MpcError> {
+        self.settings = settings;
+        Ok(())
+    }
+    fn solve(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
+        if self.panic {
+            panic!("deliberate panic in a test backend");
+        }
+        Ok(ReleasePlan {
+            release_plan_m3s: vec![f64::NAN; problem.horizon()],
+            objective: 0.0,
+            status: PlanStatus::Optimal,
+            fallback_reason: None,
+            fallback_source: None,
+            backend: "broken".into(),
+            solver_status: "lies".into(),
+            iterations: 1,
+            solve_time_s: 0.0,
+            suboptimality_bound: None,
+        })
+    }
+}
+
+#[test]
+fn planner_survives_a_panicking_or_lying_backend() {
+    let problem = lake_como_instance(5, 24, 1.0e8, 13);
+    for panic in [true, false] {
+        let mut planner = ReleasePlanner::new(Box::new(Broken {
+            settings: SolverSettings::default(),
+            panic,
+        }));
+        let plan = planner.plan(&problem).unwrap();
+        assert_eq!(plan.status, PlanStatus::Fallback);
+        assert_eq!(plan.fallback_source, Some(FallbackSource::ClampedDemand));
+        assert!(plan.release_plan_m3s.iter().all(|u| u.is_finite()));
+        assert!(plan.objective.is_finite());
+        // The next step falls back to the shifted previous (fallback) plan.
+        let next = planner.plan(&problem).unwrap();
+        assert_eq!(next.fallback_source, Some(FallbackSource::ShiftedPrevious));
+    }
+}
+
+#[test]
+fn lake_como_units_are_the_measured_ones() {
+    let problem = lake_como_instance(2, 24, 1.0e8, 14);
+    let units = Units::for_problem(&problem);
+    assert_eq!(units.flow_m3s, 100.0);
+    assert_eq!(units.storage_m3, 1e6);
+}
+
+#[test]
+fn degenerate_weights_and_bounds_still_solve() {
+    // Fixed release (u_min = u_max): the only feasible plan.
+    let mut p = lake_como_instance(10, 24, 1.0e8, 15);
+    p.release_min_m3s = 120.0;
+    p.release_max_m3s = 120.0;
+    let plan = solve(&p);
+    assert!(plan.release_plan_m3s.iter().all(|&u| u == 120.0));
+    assert_ne!(plan.status, PlanStatus::Fallback);
+    // No storage weight: the demand is optimal.
+    let mut p = lake_como_instance(10, 24, 1.0e8, 16);
+    p.c = 0.0;
+    let plan = solve(&p);
+    assert_eq!(
+        plan.status,
+        PlanStatus::Optimal,
+        "{:?}",
+        plan.fallback_reason
+    );
+    for (u, w) in plan.release_plan_m3s.iter().zip(&p.demand_m3s) {
+        assert!((u - w).abs() < 1e-3);
+    }
+    // H = 1.
+    let p = lake_como_instance(4, 1, 2.7e8, 17);
+    let plan = solve(&p);
+    assert_eq!(
+        plan.status,
+        PlanStatus::Optimal,
+        "{:?}",
+        plan.fallback_reason
+    );
+    assert_eq!(plan.release_plan_m3s.len(), 1);
+}

@@ -8,8 +8,9 @@
 //!
 //! the Frank–Wolfe gap. [`check_optimality`] computes g in SI units from the problem data
 //! alone and returns this *rigorous upper bound on the suboptimality* of the plan, relative to
-//! J(u). Unlike a KKT residual it needs no guess of which bounds are active, so an
-//! interior-point answer a little inside a bound is judged fairly.
+//! max(|J(u)|, J₀) (see [`check_optimality`]). Unlike a KKT residual it needs no guess of
+//! which bounds are active, so an interior-point answer a little inside a bound is judged
+//! fairly.
 //!
 //! For the norm cost, J is not differentiable where u = w (the optimum when the storage is
 //! comfortable): any λ·d with ‖d‖ ≤ 1 is a subgradient of λ‖u − w‖ at w, and an
@@ -27,7 +28,7 @@ use super::{
 /// plan Degraded. Interior-point answers at tolerance 1e-8 sit within about 1e-5 of it.
 const BOUND_SLACK_REL: f64 = 1e-5;
 
-/// The certified relative suboptimality (J(u) − min J)/|J(u)| ≤ returned value of
+/// The certified relative suboptimality (J(u) − min J)/max(|J(u)|, J₀) ≤ returned value of
 /// `release_plan_m3s` for `problem` (see the module documentation); 0 only at an exact
 /// optimum. A backend's plan is reported Optimal when this is at most
 /// [`SolverSettings::check_tolerance`]. Errors if the problem is invalid or the plan is not H
@@ -118,6 +119,25 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
     gradient
 }
 
+/// The denominator of the relative gap: max(|J(u)|, J₀) with J₀ = λ·F₀ + c·ΔS (norm) or
+/// λ·F₀² + c·ΔS² (quadratic), F₀ the flow scale and ΔS = s_max − s_min: the size of J for a
+/// plan one flow scale away from the demand or a storage one band away from the thresholds.
+/// J₀ keeps the measure meaningful when the optimum is J = 0 (e.g. c = 0 and u = w).
+fn objective_reference(problem: &ScenarioProblem, u: &[f64]) -> f64 {
+    let (f0, ds) = (
+        flow_scale(problem),
+        problem.storage_max_m3 - problem.storage_min_m3,
+    );
+    let j0 = match problem.cost {
+        CostForm::Norm => problem.lambda * f0 + problem.c * ds,
+        CostForm::Quadratic => problem.lambda * f0 * f0 + problem.c * ds * ds,
+    };
+    objective_unchecked(problem, u)
+        .abs()
+        .max(j0)
+        .max(f64::MIN_POSITIVE)
+}
+
 /// max_{y ∈ box} gᵀ(u − y) for a plan inside the box.
 fn frank_wolfe_gap(problem: &ScenarioProblem, u: &[f64], g: impl Iterator<Item = f64>) -> f64 {
     u.iter()
@@ -185,11 +205,10 @@ fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
     } else {
         exact_gap
     };
-    let j = objective_unchecked(problem, u).abs();
     if gap <= 0.0 {
         0.0
     } else {
-        gap / j.max(f64::MIN_POSITIVE)
+        gap / objective_reference(problem, u)
     }
 }
 

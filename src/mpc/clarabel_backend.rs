@@ -83,9 +83,9 @@ struct Key {
 struct Data {
     p: CscMatrix<f64>,
     q: Vec<f64>,
-    a: CscMatrix<f64>,
     b: Vec<f64>,
-    cones: Vec<SupportedConeT<f64>>,
+    /// A and the cones: only needed (and only built) when the solver is (re)built.
+    structure: Option<(CscMatrix<f64>, Vec<SupportedConeT<f64>>)>,
 }
 
 struct Built {
@@ -151,9 +151,7 @@ impl ClarabelSolver {
             backend: NAME.into(),
             reason,
         };
-        let reuse = matches!(&self.built, Some(b) if b.key == key);
-        if reuse {
-            let solver = &mut self.built.as_mut().expect("checked above").solver;
+        if let Some(Built { solver, .. }) = self.built.as_mut().filter(|b| b.key == key) {
             let updated = solver
                 .update_b(&data.b)
                 .and_then(|_| solver.update_q(&data.q))
@@ -171,15 +169,21 @@ impl ClarabelSolver {
         } else {
             self.built = None;
             let settings = self.clarabel_settings()?;
+            let (a, cones) = data
+                .structure
+                .as_ref()
+                .ok_or_else(|| setup_failed("internal: constraint matrix missing".into()))?;
             let solver = catch_unwind(AssertUnwindSafe(|| {
-                DefaultSolver::new(&data.p, &data.q, &data.a, &data.b, &data.cones, settings)
+                DefaultSolver::new(&data.p, &data.q, a, &data.b, cones, settings)
             }))
             .map_err(|_| setup_failed("Clarabel panicked during setup".into()))?
             .map_err(|e| setup_failed(e.to_string()))?;
             self.builds += 1;
             self.built = Some(Built { key, solver });
         }
-        let built = self.built.as_mut().expect("built above");
+        let Some(built) = self.built.as_mut() else {
+            return Err(setup_failed("internal: no solver after setup".into()));
+        };
         let solved = catch_unwind(AssertUnwindSafe(|| {
             built.solver.solve();
             (
@@ -233,8 +237,19 @@ impl ReleaseSolver for ClarabelSolver {
             dt_s: problem.dt_s,
             units,
         };
+        let reuse = matches!(&self.built, Some(b) if b.key == key);
         let data = match problem.cost {
-            CostForm::Norm => norm_data(problem, units),
+            CostForm::Norm => {
+                let (b, q) = norm_vectors(problem, units);
+                let n = q.len();
+                let g = problem.dt_s * units.flow_m3s / units.storage_m3;
+                Data {
+                    p: CscMatrix::zeros((n, n)),
+                    q,
+                    b,
+                    structure: (!reuse).then(|| norm_structure(key.horizon, key.scenarios, g)),
+                }
+            }
             CostForm::Quadratic => quadratic_data(problem, units),
         };
         let (x, status, iterations) = self.run(key, data)?;
@@ -326,16 +341,10 @@ fn common_b(problem: &ScenarioProblem, units: Units, b: &mut Vec<f64>) {
     }
 }
 
-fn norm_data(problem: &ScenarioProblem, units: Units) -> Data {
-    let h = problem.horizon();
-    let k = problem.scenario_count();
-    let g = problem.dt_s * units.flow_m3s / units.storage_m3;
+/// The parts of the norm-form data that depend only on (H, K, g): A and the cones.
+fn norm_structure(h: usize, k: usize, g: f64) -> (CscMatrix<f64>, Vec<SupportedConeT<f64>>) {
     let n = 2 * h + 2 * k + 1;
     let m = 3 * h + (2 * k + 1) * (h + 1);
-    let col_t_max = |j: usize| 2 * h + j;
-    let col_t_min = |j: usize| 2 * h + k + j;
-    let col_r = 2 * h + 2 * k;
-
     let nnz = 6 * h + (h + 1) + 2 * k * (h + 1);
     let (mut rows, mut cols, mut vals) = (
         Vec::with_capacity(nnz),
@@ -343,61 +352,61 @@ fn norm_data(problem: &ScenarioProblem, units: Units) -> Data {
         Vec::with_capacity(nnz),
     );
     push_common_rows(h, &mut rows, &mut cols, &mut vals);
-    let mut b = Vec::with_capacity(m);
-    common_b(problem, units, &mut b);
-    let mut cones = vec![
-        SupportedConeT::ZeroConeT(h),
-        SupportedConeT::NonnegativeConeT(2 * h),
-    ];
-
-    // Demand cone (r, u − w).
+    let mut cones = Vec::with_capacity(2 * k + 3);
+    cones.push(SupportedConeT::ZeroConeT(h));
+    cones.push(SupportedConeT::NonnegativeConeT(2 * h));
+    // Demand cone (r, u − w): rows r and then −u (b carries −w).
     let mut row = 3 * h;
+    let col_r = 2 * h + 2 * k;
     rows.push(row);
     cols.push(col_r);
     vals.push(-1.0);
-    b.push(0.0);
     for t in 0..h {
         rows.push(row + 1 + t);
         cols.push(t);
         vals.push(-1.0);
-        b.push(-problem.demand_m3s[t] / units.flow_m3s);
     }
     cones.push(SupportedConeT::SecondOrderConeT(h + 1));
     row += h + 1;
+    for j in 0..k {
+        // (t⁺_k, s_max − a^k + g v) and (t⁻_k, a^k − s_min − g v); b carries the a^k.
+        for (col_t, sign) in [(2 * h + j, -1.0), (2 * h + k + j, 1.0)] {
+            rows.push(row);
+            cols.push(col_t);
+            vals.push(-1.0);
+            for t in 0..h {
+                rows.push(row + 1 + t);
+                cols.push(h + t);
+                vals.push(sign * g);
+            }
+            row += h + 1;
+            cones.push(SupportedConeT::SecondOrderConeT(h + 1));
+        }
+    }
+    debug_assert_eq!(row, m);
+    (CscMatrix::new_from_triplets(m, n, rows, cols, vals), cones)
+}
 
+/// The step data of the norm form: b (s_0, scenarios, demand, bounds) and q (weights).
+fn norm_vectors(problem: &ScenarioProblem, units: Units) -> (Vec<f64>, Vec<f64>) {
+    let h = problem.horizon();
+    let k = problem.scenario_count();
+    let n = 2 * h + 2 * k + 1;
+    let m = 3 * h + (2 * k + 1) * (h + 1);
+    let mut b = Vec::with_capacity(m);
+    common_b(problem, units, &mut b);
+    b.push(0.0);
+    b.extend(problem.demand_m3s.iter().map(|w| -w / units.flow_m3s));
     let a_open = open_loop_storage(problem, units);
     let s_max = problem.storage_max_m3 / units.storage_m3;
     let s_min = problem.storage_min_m3 / units.storage_m3;
-    for j in 0..k {
-        let a_k = &a_open[j * h..(j + 1) * h];
-        // (t⁺_k, s_max − a^k + g v)
-        rows.push(row);
-        cols.push(col_t_max(j));
-        vals.push(-1.0);
+    for a_k in a_open.chunks_exact(h) {
         b.push(0.0);
-        for t in 0..h {
-            rows.push(row + 1 + t);
-            cols.push(h + t);
-            vals.push(-g);
-            b.push(s_max - a_k[t]);
-        }
-        row += h + 1;
-        // (t⁻_k, a^k − s_min − g v)
-        rows.push(row);
-        cols.push(col_t_min(j));
-        vals.push(-1.0);
+        b.extend(a_k.iter().map(|a| s_max - a));
         b.push(0.0);
-        for t in 0..h {
-            rows.push(row + 1 + t);
-            cols.push(h + t);
-            vals.push(g);
-            b.push(a_k[t] - s_min);
-        }
-        row += h + 1;
-        cones.push(SupportedConeT::SecondOrderConeT(h + 1));
-        cones.push(SupportedConeT::SecondOrderConeT(h + 1));
+        b.extend(a_k.iter().map(|a| a - s_min));
     }
-    debug_assert_eq!(row, m);
+    debug_assert_eq!(b.len(), m);
 
     // Objective × K / O, O = c·S (or λ·F when c = 0): epigraph weights O(1), not 1/K.
     let storage_weight = problem.c * units.storage_m3;
@@ -410,19 +419,9 @@ fn norm_data(problem: &ScenarioProblem, units: Units) -> Data {
         1.0
     };
     let mut q = vec![0.0; n];
-    for j in 0..k {
-        q[col_t_max(j)] = storage_weight / o;
-        q[col_t_min(j)] = storage_weight / o;
-    }
-    q[col_r] = k as f64 * demand_weight / o;
-
-    Data {
-        p: CscMatrix::zeros((n, n)),
-        q,
-        a: CscMatrix::new_from_triplets(m, n, rows, cols, vals),
-        b,
-        cones,
-    }
+    q[2 * h..2 * h + 2 * k].fill(storage_weight / o);
+    q[2 * h + 2 * k] = k as f64 * demand_weight / o;
+    (b, q)
 }
 
 fn quadratic_data(problem: &ScenarioProblem, units: Units) -> Data {
@@ -465,11 +464,13 @@ fn quadratic_data(problem: &ScenarioProblem, units: Units) -> Data {
     Data {
         p,
         q,
-        a: CscMatrix::new_from_triplets(m, n, rows, cols, vals),
         b,
-        cones: vec![
-            SupportedConeT::ZeroConeT(h),
-            SupportedConeT::NonnegativeConeT(2 * h),
-        ],
+        structure: Some((
+            CscMatrix::new_from_triplets(m, n, rows, cols, vals),
+            vec![
+                SupportedConeT::ZeroConeT(h),
+                SupportedConeT::NonnegativeConeT(2 * h),
+            ],
+        )),
     }
 }

@@ -111,7 +111,9 @@ fn run(args: &[String]) -> Result<(), (ExitCode, String)> {
         times.push(plan.solve_time_s);
         last = Some(plan);
     }
-    let plan = last.expect("repeat >= 1");
+    let Some(plan) = last else {
+        return Err(usage("--repeat must be at least 1".into()));
+    };
     let mut sorted = times.clone();
     sorted.sort_by(f64::total_cmp);
     let n = sorted.len();

@@ -61,7 +61,7 @@ pub struct ReleasePlan {
     pub iterations: u32,
     /// Wall time of the solve, including any (re)build of the solver [s].
     pub solve_time_s: f64,
-    /// Certified bound on the relative suboptimality (J(u*) − min J)/J(u*) from the
+    /// Certified bound on the relative suboptimality (J(u*) − min J)/max(|J(u*)|, J₀) from the
     /// independent check [`crate::mpc::check_optimality`], when it was computed.
     pub suboptimality_bound: Option<f64>,
 }
