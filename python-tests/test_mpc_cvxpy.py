@@ -1,5 +1,6 @@
 """Issue 3: `lario solve` is optimal against an independent cvxpy reference (CLARABEL and
-ECOS) on the same instances, and reports bad input and failed solves as documented."""
+ECOS for the norm form, CLARABEL and OSQP for the quadratic form) on the same instances, and
+reports bad input and failed solves as documented."""
 
 import json
 import math
@@ -41,9 +42,15 @@ def test_objective_matches_cvxpy(lario, tmp_path, name, args):
     j_lario = objective(problem, u)
     assert math.isclose(j_lario, result["objective"], rel_tol=1e-12), (j_lario, result["objective"])
 
-    for solver in ("CLARABEL", "ECOS"):
+    # ECOS cannot do the quadratic form (cvxpy's conic reformulation of the squared norms ends
+    # "infeasible_inaccurate"), so the QP is checked against OSQP at tight tolerances instead.
+    if problem["cost"] == "norm":
+        solvers = [("CLARABEL", {}), ("ECOS", {})]
+    else:
+        solvers = [("CLARABEL", {}), ("OSQP", dict(eps_abs=1e-10, eps_rel=1e-10, max_iter=200000, polishing=True))]
+    for solver, options in solvers:
         prob, u_ref = cvxpy_problem(problem)
-        prob.solve(solver=solver)
+        prob.solve(solver=solver, **options)
         assert prob.status == "optimal", (solver, prob.status)
         ref = np.clip(u_ref.value * 100.0, problem["release_min_m3s"], problem["release_max_m3s"])
         j_ref = objective(problem, ref)
