@@ -26,7 +26,7 @@ use super::{
 /// Relative distance of a plan beyond the release bounds that still counts as on them,
 /// relative to the flow scale max(|u_min|, |u_max|, ‖w‖∞, 1 m³/s); larger violations make a
 /// plan Degraded. Interior-point answers at tolerance 1e-8 sit within about 1e-5 of it.
-const BOUND_SLACK_REL: f64 = 1e-5;
+pub const BOUND_SLACK_REL: f64 = 1e-5;
 
 /// The certified relative suboptimality (J(u) − min J)/max(|J(u)|, J₀) ≤ returned value of
 /// `release_plan_m3s` for `problem` (see the module documentation); 0 only at an exact
@@ -56,7 +56,7 @@ pub fn check_optimality(
     Ok(relative_gap(problem, &plan))
 }
 
-/// max(|u_min|, |u_max|, ‖w‖∞, 1) [m³/s].
+/// max(|u_min|, |u_max|, ‖w‖∞, 1) \[m³/s\].
 fn flow_scale(problem: &ScenarioProblem) -> f64 {
     problem.demand_m3s.iter().fold(
         problem
@@ -68,7 +68,7 @@ fn flow_scale(problem: &ScenarioProblem) -> f64 {
     )
 }
 
-/// The gradient of the storage terms (1/K) Σ_k c·(…) with respect to u [objective per m³/s].
+/// The gradient of the storage terms (1/K) Σ_k c·(…) with respect to u \[objective per m³/s\].
 fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
     let h = u.len();
     // sigma_t = Σ_k ∂(storage cost of k)/∂s^k_t; then ∂/∂u_j = −Δt Σ_{t ≥ j} sigma_t.
@@ -223,7 +223,7 @@ pub struct BackendRun {
     pub converged: bool,
     /// Iterations.
     pub iterations: u32,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub solve_time_s: f64,
 }
 
@@ -274,7 +274,7 @@ pub fn certify_plan(
         ));
     }
     let gap = relative_gap(problem, &plan);
-    if !(gap <= settings.check_tolerance) {
+    if gap.is_nan() || gap > settings.check_tolerance {
         reasons.push(format!(
             "independent optimality check failed: certified relative suboptimality {gap:.3e} > {:.1e}",
             settings.check_tolerance

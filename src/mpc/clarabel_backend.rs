@@ -12,10 +12,10 @@
 //!   scenario's epigraph variable has an O(1) weight (a sum, not a mean: the mean tripled the
 //!   iterations at K = 9500, notes §2b).
 //!
-//! For the quadratic cost the scenario terms collapse exactly:
-//! (1/K) Σ_k ‖s_max − a^k + g v‖² + ‖a^k − g v − s_min‖² = 2g²‖v‖² + 2g vᵀ(s_max + s_min − 2ā)
-//! + const, with ā the mean of the a^k, so the QP has only (u, v) and the box, and the
-//! scenarios enter q.
+//! For the quadratic cost the scenario terms collapse exactly,
+//! `(1/K) Σ_k ‖s_max − a^k + g v‖² + ‖a^k − g v − s_min‖² = 2g²‖v‖² + 2g vᵀ(s_max + s_min − 2ā) + const`,
+//! with ā the mean of the a^k, so the QP has only (u, v) and the box, and the scenarios enter
+//! q.
 //!
 //! The solver is built once per (H, K, cost, Δt, units) and re-solved with `update_b` /
 //! `update_q` / `update_P` (presolve off, so updates are allowed); this halved the time at
@@ -43,9 +43,9 @@ const NAME: &str = "clarabel";
 /// units the notes measured (§2, "Scaling").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Units {
-    /// Storage unit S [m³].
+    /// Storage unit S \[m³\].
     pub storage_m3: f64,
-    /// Flow unit F [m³/s].
+    /// Flow unit F \[m³/s\].
     pub flow_m3s: f64,
 }
 

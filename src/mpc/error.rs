@@ -24,7 +24,7 @@ pub enum MpcError {
         /// What is wrong with it.
         reason: String,
     },
-    /// An argument of a helper function (e.g. [`crate::mpc::scenario_count`]) is out of range.
+    /// An argument of a helper function (e.g. [`crate::mpc::scenario_count()`]) is out of range.
     #[error("invalid argument: {name} = {value}: {reason}")]
     InvalidArgument {
         /// The argument.
@@ -53,7 +53,7 @@ pub enum MpcError {
         solver_status: String,
         /// Iterations performed.
         iterations: u32,
-        /// Wall time spent [s].
+        /// Wall time spent \[s\].
         solve_time_s: f64,
         /// Why the answer is not usable.
         reason: String,

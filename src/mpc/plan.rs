@@ -43,7 +43,7 @@ pub enum FallbackSource {
 /// Degraded) or by [`crate::mpc::ReleasePlanner`] (any status).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReleasePlan {
-    /// The release plan u* over the horizon, H values [m³/s]; u*[0] is applied now.
+    /// The release plan u* over the horizon, H values \[m³/s\]; `u*[0]` is applied now.
     pub release_plan_m3s: Vec<f64>,
     /// J(u*), recomputed in SI units from the plan by [`crate::mpc::objective`].
     pub objective: f64,
@@ -59,7 +59,7 @@ pub struct ReleasePlan {
     pub solver_status: String,
     /// Interior-point iterations.
     pub iterations: u32,
-    /// Wall time of the solve, including any (re)build of the solver [s].
+    /// Wall time of the solve, including any (re)build of the solver \[s\].
     pub solve_time_s: f64,
     /// Certified bound on the relative suboptimality (J(u*) − min J)/max(|J(u*)|, J₀) from the
     /// independent check [`crate::mpc::check_optimality`], when it was computed.

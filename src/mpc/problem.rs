@@ -47,21 +47,21 @@ impl CostForm {
 /// `lario solve` (see `docs/solve-cli.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioProblem {
-    /// Measured storage s_0 at the start of the horizon [m³].
+    /// Measured storage s_0 at the start of the horizon \[m³\].
     pub storage0_m3: f64,
-    /// Step length Δt [s] (3600 in the paper).
+    /// Step length Δt \[s\] (3600 in the paper).
     pub dt_s: f64,
-    /// K inflow scenarios, each H values q^k_t [m³/s]. K = 1 is the deterministic problem.
+    /// K inflow scenarios, each H values q^k_t \[m³/s\]. K = 1 is the deterministic problem.
     pub scenarios_m3s: Vec<Vec<f64>>,
-    /// Demand w over the horizon, H values [m³/s].
+    /// Demand w over the horizon, H values \[m³/s\].
     pub demand_m3s: Vec<f64>,
-    /// Lower release bound u_min [m³/s].
+    /// Lower release bound u_min \[m³/s\].
     pub release_min_m3s: f64,
-    /// Upper release bound u_max [m³/s].
+    /// Upper release bound u_max \[m³/s\].
     pub release_max_m3s: f64,
-    /// Storage at the dry threshold, s_min [m³].
+    /// Storage at the dry threshold, s_min \[m³\].
     pub storage_min_m3: f64,
-    /// Storage at the flood threshold, s_max [m³].
+    /// Storage at the flood threshold, s_max \[m³\].
     pub storage_max_m3: f64,
     /// Weight c of the storage terms (1e-4 in the paper).
     pub c: f64,
@@ -183,7 +183,7 @@ impl ScenarioProblem {
         Ok(())
     }
 
-    /// The storage trajectory s^k = (s^k_1, …, s^k_H) [m³] of scenario `k` under the plan.
+    /// The storage trajectory s^k = (s^k_1, …, s^k_H) \[m³\] of scenario `k` under the plan.
     /// Lengths are not checked here; use [`ScenarioProblem::check_plan`] first.
     pub fn storage_trajectory_m3(&self, k: usize, release_plan_m3s: &[f64]) -> Vec<f64> {
         let mut storage_m3 = self.storage0_m3;

@@ -67,7 +67,7 @@ pub fn scenario_count(
     let k = match bound {
         ScenarioBound::Explicit => {
             let k = (2.0 / epsilon * ((1.0 / beta).ln() + horizon as f64)).ceil();
-            if !(k <= MAX_SCENARIOS as f64) {
+            if k.is_nan() || k > MAX_SCENARIOS as f64 {
                 return Err(MpcError::InvalidArgument {
                     name: "epsilon",
                     value: epsilon.to_string(),

@@ -17,7 +17,7 @@ pub struct SolverSettings {
     /// clarabel-notes §3 item 6). Setting 1 makes a backend fail deliberately (for tests of the
     /// fallback).
     pub max_iterations: u32,
-    /// Wall-time limit per solve [s]. Default 300 s: a safety bound well inside the 1 h control
+    /// Wall-time limit per solve \[s\]. Default 300 s: a safety bound well inside the 1 h control
     /// step; K = 9500 takes about 6 s.
     pub time_limit_s: f64,
     /// Largest certified relative suboptimality of [`crate::mpc::check_optimality`] for which

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::{CostForm, MpcError, ScenarioProblem};
 use crate::constants;
 
-/// Storage [m³] at a lake level [m]: s = A·(h − h0), the constant-area relation of the Lake
+/// Storage \[m³\] at a lake level \[m\]: s = A·(h − h0), the constant-area relation of the Lake
 /// Como model (lake-como-model.md §3.2; MG `src/lakecomo.cpp` l.26-36).
 pub fn storage_from_level_m3(level_m: f64) -> f64 {
     constants::LAKE_AREA_M2 * (level_m - constants::LAKE_H0_M)
@@ -23,15 +23,15 @@ pub fn storage_from_level_m3(level_m: f64) -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ControllerConfig {
-    /// Step Δt [s].
+    /// Step Δt \[s\].
     pub dt_s: f64,
-    /// Release bounds [m³/s].
+    /// Release bounds \[m³/s\].
     pub release_min_m3s: f64,
-    /// Release bounds [m³/s].
+    /// Release bounds \[m³/s\].
     pub release_max_m3s: f64,
-    /// Storage at the dry threshold [m³].
+    /// Storage at the dry threshold \[m³\].
     pub storage_min_m3: f64,
-    /// Storage at the flood threshold [m³].
+    /// Storage at the flood threshold \[m³\].
     pub storage_max_m3: f64,
     /// Storage weight c.
     pub c: f64,
@@ -104,7 +104,7 @@ fn build(
     Ok(problem)
 }
 
-/// The scenario strategy's problem: plan against all K scenarios (each H inflows [m³/s]).
+/// The scenario strategy's problem: plan against all K scenarios (each H inflows \[m³/s\]).
 pub fn scenario_problem(
     config: &ControllerConfig,
     storage0_m3: f64,
@@ -114,7 +114,7 @@ pub fn scenario_problem(
     build(config, storage0_m3, demand_m3s, scenarios_m3s)
 }
 
-/// The deterministic strategy's problem: plan against one forecast (H inflows [m³/s]),
+/// The deterministic strategy's problem: plan against one forecast (H inflows \[m³/s\]),
 /// the climatology or the nominal forecast. K = 1.
 pub fn deterministic_problem(
     config: &ControllerConfig,
@@ -126,7 +126,7 @@ pub fn deterministic_problem(
 }
 
 /// The oracle strategy's problem: plan against the inflow that will actually happen
-/// (H values [m³/s]). K = 1.
+/// (H values \[m³/s\]). K = 1.
 pub fn oracle_problem(
     config: &ControllerConfig,
     storage0_m3: f64,
