@@ -31,7 +31,12 @@ fn resolve(c: &mut Criterion) {
         let mut solver = ClarabelSolver::new(SolverSettings::default()).unwrap();
         for p in &problems {
             let plan = solver.solve(p).unwrap();
-            assert_eq!(plan.status, PlanStatus::Optimal, "K = {k}: {:?}", plan.fallback_reason);
+            assert_eq!(
+                plan.status,
+                PlanStatus::Optimal,
+                "K = {k}: {:?}",
+                plan.fallback_reason
+            );
             eprintln!(
                 "K = {k}: {} iterations, objective {:.6}, certified gap {:.1e}",
                 plan.iterations,
@@ -63,7 +68,11 @@ fn resolve(c: &mut Criterion) {
                 solver.solve(&problems[step % 2]).unwrap()
             })
         });
-        assert_eq!(solver.builds(), 1, "the re-solves must reuse the built solver");
+        assert_eq!(
+            solver.builds(),
+            1,
+            "the re-solves must reuse the built solver"
+        );
     }
     group.finish();
 }

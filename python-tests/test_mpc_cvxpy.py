@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from mpc_common import cvxpy_problem, instance, lario_binary, objective, run_lario
+from test_mpc_common import cvxpy_problem, instance, lario_binary, objective, run_lario
 
 cp = pytest.importorskip("cvxpy", reason="cvxpy is not installed (pip install -r python-tests/requirements.txt)")
 

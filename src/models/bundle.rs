@@ -7,6 +7,7 @@ use std::path::Path;
 use chrono::NaiveDate;
 
 use crate::data::{self, synthetic, DailySeries, LakeRecord};
+use crate::forecast::Climatology;
 
 /// One file for `resources/`.
 #[derive(Debug, Clone)]
@@ -31,7 +32,10 @@ pub const SYNTHETIC_SEED: u64 = 2000;
 
 /// First and last day of the bundled plant inflow table.
 fn inflow_table_span() -> (NaiveDate, NaiveDate) {
-    (NaiveDate::from_ymd_opt(1999, 1, 1).unwrap_or_default(), NaiveDate::from_ymd_opt(2010, 12, 31).unwrap_or_default())
+    (
+        NaiveDate::from_ymd_opt(1999, 1, 1).unwrap_or_default(),
+        NaiveDate::from_ymd_opt(2010, 12, 31).unwrap_or_default(),
+    )
 }
 
 /// The daily inflow the plant table holds: observed where the data folder is, else synthetic.
@@ -39,14 +43,19 @@ pub fn plant_inflow(data_dir: &Path) -> Result<(DailySeries, DataOrigin), String
     let (from, to) = inflow_table_span();
     if data::data_available(data_dir) {
         let record = LakeRecord::load(data_dir).map_err(|e| e.to_string())?;
-        let series = record
-            .inflow_m3s
-            .between(from, to)
-            .ok_or_else(|| format!("the record in {} does not cover {from} to {to}", data_dir.display()))?;
+        let series = record.inflow_m3s.between(from, to).ok_or_else(|| {
+            format!(
+                "the record in {} does not cover {from} to {to}",
+                data_dir.display()
+            )
+        })?;
         Ok((series, DataOrigin::Observed))
     } else {
         let days = (to - from).num_days() as usize + 1;
-        Ok((synthetic::synthetic_daily_inflow(from, days, SYNTHETIC_SEED), DataOrigin::Synthetic))
+        Ok((
+            synthetic::synthetic_daily_inflow(from, days, SYNTHETIC_SEED),
+            DataOrigin::Synthetic,
+        ))
     }
 }
 
@@ -61,6 +70,11 @@ pub fn daily_csv(series: &DailySeries, column: &str) -> String {
         }
     }
     out
+}
+
+/// A 365-value day-of-year table, one value per line (the Polimi simulator's format).
+fn day_table(values: &[f64]) -> String {
+    values.iter().map(|v| format!("{v}\n")).collect()
 }
 
 fn origin_note(origin: DataOrigin, data_dir: &Path) -> String {
@@ -82,8 +96,61 @@ pub fn resources_for(model_identifier: &str, data_dir: &Path) -> Result<Vec<Reso
         "Reservoir" => {
             let (inflow, origin) = plant_inflow(data_dir)?;
             Ok(vec![
-                ResourceFile { name: "inflow.csv".into(), bytes: daily_csv(&inflow, "inflow_m3s").into_bytes() },
-                ResourceFile { name: "DATA_SOURCE.txt".into(), bytes: origin_note(origin, data_dir).into_bytes() },
+                ResourceFile {
+                    name: "inflow.csv".into(),
+                    bytes: daily_csv(&inflow, "inflow_m3s").into_bytes(),
+                },
+                ResourceFile {
+                    name: "DATA_SOURCE.txt".into(),
+                    bytes: origin_note(origin, data_dir).into_bytes(),
+                },
+            ])
+        }
+        "ScenarioMPC" => {
+            let (inflow, origin) = plant_inflow(data_dir)?;
+            let (first, _) = inflow_table_span();
+            let last_training_day = NaiveDate::from_ymd_opt(1999, 12, 31).unwrap_or_default();
+            let history = inflow
+                .between(first, last_training_day)
+                .ok_or("the inflow series does not cover 1999, the paper's training window")?;
+            let (climatology, demand) = match origin {
+                DataOrigin::Observed => {
+                    let record = LakeRecord::load(data_dir).map_err(|e| e.to_string())?;
+                    let climatology =
+                        Climatology::lake_como_inflow(&record).map_err(|e| e.to_string())?;
+                    let demand = data::load_demand(data_dir).map_err(|e| e.to_string())?;
+                    (climatology.day_means().to_vec(), demand)
+                }
+                // The synthetic generator's own mean cycle is its exact climatology.
+                DataOrigin::Synthetic => {
+                    let common_year = NaiveDate::from_ymd_opt(2001, 1, 1).unwrap_or_default();
+                    let climatology = (0..365)
+                        .map(|d| {
+                            synthetic::seasonal_mean_inflow_m3s(
+                                common_year + chrono::Duration::days(d),
+                            )
+                        })
+                        .collect();
+                    (climatology, synthetic::synthetic_demand())
+                }
+            };
+            Ok(vec![
+                ResourceFile {
+                    name: "history.csv".into(),
+                    bytes: daily_csv(&history, "inflow_m3s").into_bytes(),
+                },
+                ResourceFile {
+                    name: "climatology.txt".into(),
+                    bytes: day_table(&climatology).into_bytes(),
+                },
+                ResourceFile {
+                    name: "demand.txt".into(),
+                    bytes: day_table(&demand).into_bytes(),
+                },
+                ResourceFile {
+                    name: "DATA_SOURCE.txt".into(),
+                    bytes: origin_note(origin, data_dir).into_bytes(),
+                },
             ])
         }
         other => Err(format!("no resources are defined for model {other:?}")),

@@ -1,5 +1,6 @@
-"""Shared helpers of the issue-3 Python checks: the `lario` binary, synthetic Lake Como
-instances, the SI objective, and an independent cvxpy formulation of the same problem."""
+"""Shared helpers of the issue-3 Python checks (no tests here): the `lario` binary, synthetic
+Lake Como instances, the SI objective, and an independent cvxpy formulation of the same
+problem. Used by test_mpc_cvxpy.py and scripts/bench_mpc_vs_cvxpy.py."""
 
 import json
 import math
@@ -21,15 +22,15 @@ RELEASE_MAX_M3S = 491.61
 
 
 def lario_binary():
-    """Path of the `lario` binary: $LARIO_BIN, else target/release, else target/debug, else
-    built with cargo. None when it cannot be found or built."""
+    """Path of the `lario` binary: $LARIO_BIN, else the newer of target/release and
+    target/debug (so a stale build is not preferred), else built with cargo. None when it
+    cannot be found or built."""
     env = os.environ.get("LARIO_BIN")
     if env:
         return Path(env)
-    for profile in ("release", "debug"):
-        path = ROOT / "target" / profile / "lario"
-        if path.is_file():
-            return path
+    built = [p for p in (ROOT / "target" / prof / "lario" for prof in ("release", "debug")) if p.is_file()]
+    if built:
+        return max(built, key=lambda p: p.stat().st_mtime)
     if shutil.which("cargo") is None:
         return None
     built = subprocess.run(
