@@ -192,7 +192,8 @@ impl Forecaster {
     /// Appends an observation at `time` (after the last one) and refits if due. Returns whether
     /// it refitted. A NaN value is skipped (as Prophet drops NaN rows): nothing changes and
     /// `Ok(false)` is returned. ±inf or a timestamp not after the last one is an error and
-    /// leaves the forecaster unchanged.
+    /// leaves the forecaster unchanged. If the refit itself fails (an error, never expected),
+    /// the point stays in the history, the previous fit is kept and the next append retries.
     pub fn append(&mut self, time: NaiveDateTime, value: f64) -> Result<bool, ForecastError> {
         self.append_epoch_s(epoch_seconds(time), value)
     }
