@@ -134,9 +134,15 @@ pub fn sample_paths<R: Rng + ?Sized>(
         for u in uniforms.iter_mut() {
             *u = rng.random();
         }
+        // Prophet draws a Laplace size for every step and keeps it where u < p; drawing it
+        // only there gives the same distribution (the sizes are independent of u) at a
+        // fraction of the cost (p ≈ 0.003 per hour).
         for (shock, &u) in shocks.iter_mut().zip(&uniforms) {
-            let size = laplace(rng, laplace_scale);
-            *shock = if u < p_change { size } else { 0.0 };
+            *shock = if u < p_change {
+                laplace(rng, laplace_scale)
+            } else {
+                0.0
+            };
         }
         let (mut previous_shock, mut slope, mut level) = (0.0, 0.0, 0.0);
         for l in 0..horizon {
