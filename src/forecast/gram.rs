@@ -143,8 +143,8 @@ pub fn assemble_gram(
             let d = q.origin - s_j;
             ones += q.m1 + d * q.count;
             with_y += q.y1 + d * q.y0;
-            for c in 0..width {
-                with_x[c] += q.x1[c] + d * q.x0[c];
+            for ((sum, x1), x0) in with_x.iter_mut().zip(&q.x1).zip(&q.x0) {
+                *sum += x1 + d * x0;
             }
         }
         gram[(ramp_col(j), 1)] = ones;
@@ -212,9 +212,9 @@ fn segment_moments(
                 seg.y0 += y;
                 seg.y1 += u * y;
                 let x = &features[i * width..(i + 1) * width];
-                for c in 0..width {
-                    seg.x0[c] += x[c];
-                    seg.x1[c] += u * x[c];
+                for ((x0, x1), &xc) in seg.x0.iter_mut().zip(seg.x1.iter_mut()).zip(x) {
+                    *x0 += xc;
+                    *x1 += u * xc;
                 }
             }
             seg
