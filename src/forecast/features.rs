@@ -97,16 +97,22 @@ pub fn feature_prior_scales(seasonalities: &[Seasonality]) -> Vec<f64> {
 /// Writes the Fourier features of one timestamp into `row` (length [`feature_count`]):
 /// per seasonality, for n = 1..F, `sin(2π n τ/P)`, `cos(2π n τ/P)`, with τ the **days since
 /// 1970-01-01** (not the scaled time).
+///
+/// Harmonics n ≥ 2 come from the first by the angle-addition formulas
+/// (`sin nx = sin(n−1)x cos x + cos(n−1)x sin x`, ...), one `sin_cos` per seasonality: the
+/// rounding this adds (~n·1e-16) is far below that of the phase itself (~n·5e-11 at
+/// τ ≈ 2·10⁴ d, the same for Prophet's direct evaluation).
 pub fn fourier_row(time_s: f64, seasonalities: &[Seasonality], row: &mut [f64]) {
     let epoch_days = time_s / DAY_S;
     let mut column = 0;
     for seasonality in seasonalities {
-        for n in 1..=seasonality.order {
-            let angle = fourier_angle(epoch_days, n, seasonality.period_days);
-            let (sin, cos) = angle.sin_cos();
+        let (sin1, cos1) = fourier_angle(epoch_days, 1, seasonality.period_days).sin_cos();
+        let (mut sin, mut cos) = (sin1, cos1);
+        for _ in 1..=seasonality.order {
             row[column] = sin;
             row[column + 1] = cos;
             column += 2;
+            (sin, cos) = (sin * cos1 + cos * sin1, cos * cos1 - sin * sin1);
         }
     }
 }
@@ -162,5 +168,17 @@ mod tests {
         assert!((row[6] - 1.0).abs() < 1e-15 && row[7].abs() < 1e-15);
         assert!((row[0] - (2.0 * std::f64::consts::PI * 0.25 / 7.0).sin()).abs() < 1e-15);
         assert_eq!(feature_names(&s)[13], "daily_delim_8");
+        // The recurrence agrees with direct evaluation of every harmonic.
+        let t = 1.7e9 + 1234.5;
+        fourier_row(t, &s, &mut row);
+        let mut column = 0;
+        for season in &s {
+            for n in 1..=season.order {
+                let (sin, cos) = fourier_angle(t / DAY_S, n, season.period_days).sin_cos();
+                // Phase rounding at τ ≈ 2·10⁴ d is ~1e-11 per harmonic; 1e-9 bounds both.
+                assert!((row[column] - sin).abs() < 1e-9 && (row[column + 1] - cos).abs() < 1e-9);
+                column += 2;
+            }
+        }
     }
 }
