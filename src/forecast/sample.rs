@@ -97,6 +97,25 @@ fn laplace<R: Rng + ?Sized>(rng: &mut R, scale: f64) -> f64 {
     }
 }
 
+/// Steps without a change before the next one when each step changes with probability p:
+/// geometric, `floor(ln u / ln(1 − p))` with u ~ U(0,1]; 0 if p ≥ 1, never (usize::MAX) if
+/// p ≤ 0.
+fn steps_to_next_change<R: Rng + ?Sized>(rng: &mut R, p: f64) -> usize {
+    if p >= 1.0 {
+        return 0;
+    }
+    if p <= 0.0 || p.is_nan() {
+        return usize::MAX;
+    }
+    let u = 1.0 - rng.random::<f64>(); // (0, 1]
+    let gap = (u.ln() / (-p).ln_1p()).floor();
+    if gap < usize::MAX as f64 {
+        gap as usize
+    } else {
+        usize::MAX
+    }
+}
+
 /// Probability of a new rate change per future step, `p = S·Δ`.
 pub fn change_probability(n_changepoints: usize, step_t: f64) -> f64 {
     n_changepoints as f64 * step_t
@@ -128,21 +147,19 @@ pub fn sample_paths<R: Rng + ?Sized>(
     let y_scale = fit.scales.y_scale;
     let mut yhat = DMatrix::<f64>::zeros(horizon, n_paths);
     let mut trend = DMatrix::<f64>::zeros(horizon, n_paths);
-    let mut uniforms = vec![0.0; future];
     let mut shocks = vec![0.0; future];
     for path in 0..n_paths {
-        for u in uniforms.iter_mut() {
-            *u = rng.random();
-        }
-        // Prophet draws a Laplace size for every step and keeps it where u < p; drawing it
-        // only there gives the same distribution (the sizes are independent of u) at a
-        // fraction of the cost (p ≈ 0.003 per hour).
-        for (shock, &u) in shocks.iter_mut().zip(&uniforms) {
-            *shock = if u < p_change {
-                laplace(rng, laplace_scale)
-            } else {
-                0.0
-            };
+        // Prophet draws u ~ U[0,1) and a Laplace size for every step and keeps the size where
+        // u < p: independent Bernoulli(p) steps. Drawing the gaps between changes from the
+        // geometric law instead, and a size only where a change is, gives exactly the same
+        // distribution at a fraction of the cost (p ≈ 0.003 per hour: ~1 draw per path).
+        shocks.iter_mut().for_each(|s| *s = 0.0);
+        let mut step = steps_to_next_change(rng, p_change);
+        while step < future {
+            shocks[step] = laplace(rng, laplace_scale);
+            step = step
+                .saturating_add(1)
+                .saturating_add(steps_to_next_change(rng, p_change));
         }
         let (mut previous_shock, mut slope, mut level) = (0.0, 0.0, 0.0);
         for l in 0..horizon {
@@ -183,6 +200,28 @@ mod tests {
         assert_eq!(percentile_of_sorted(&sorted, 10.0), 1.4);
         assert!((percentile_of_sorted(&sorted, 90.0) - 7.6).abs() < 1e-12);
         assert_eq!(percentile_of_sorted(&sorted, 100.0), 10.0);
+    }
+
+    #[test]
+    fn geometric_gaps_are_bernoulli_steps() {
+        use rand::SeedableRng;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        for p in [0.003, 0.2, 0.7] {
+            let (mut changes, steps) = (0usize, 2_000_000usize);
+            let mut step = steps_to_next_change(&mut rng, p);
+            while step < steps {
+                changes += 1;
+                step = step.saturating_add(1 + steps_to_next_change(&mut rng, p));
+            }
+            // Binomial(steps, p) count: 5 sd.
+            let sd = (steps as f64 * p * (1.0 - p)).sqrt();
+            assert!(
+                (changes as f64 - steps as f64 * p).abs() < 5.0 * sd,
+                "p={p}: {changes}"
+            );
+        }
+        assert_eq!(steps_to_next_change(&mut rng, 1.5), 0);
+        assert_eq!(steps_to_next_change(&mut rng, 0.0), usize::MAX);
     }
 
     #[test]
