@@ -1,0 +1,41 @@
+"""Without the data folder (a fresh clone elsewhere) fmu-build bundles lario's synthetic default,
+the FMUs say so in resources/DATA_SOURCE.txt, and the closed loop and its report run on it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from lario_cosim.closed_loop import STRATEGIES
+from lario_cosim.scenario_case import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def synthetic_dist(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("synthetic-dist")
+    env = {**os.environ, "LARIO_DATA": str(out / "no-such-data-folder")}
+    subprocess.run(["cargo", "run", "--release", "-q", "-p", "fmu-build", "--", "--out", str(out)],
+                   cwd=ROOT, env=env, check=True)
+    return out
+
+
+def test_fmu_build_bundles_the_synthetic_default_and_records_it(synthetic_dist):
+    for name, files in (("Reservoir", ["inflow.csv"]), ("ScenarioMPC", ["history.csv", "climatology.txt", "demand.txt"])):
+        with zipfile.ZipFile(synthetic_dist / f"{name}.fmu") as archive:
+            note = archive.read("resources/DATA_SOURCE.txt").decode()
+            assert "origin: synthetic" in note
+            for file in files:
+                assert len(archive.read(f"resources/{file}")) > 1000
+
+
+def test_the_closed_loop_and_report_run_on_the_synthetic_default(synthetic_dist, tmp_path):
+    metrics = simulate(STRATEGIES, 24, tmp_path, synthetic_dist / "ScenarioMPC.fmu", synthetic_dist / "Reservoir.fmu",
+                       controller_parameters={"scenario_count": 10}, progress=False)
+    assert set(metrics) == set(STRATEGIES)
+    assert "**synthetic**" in (tmp_path / "report.md").read_text()
