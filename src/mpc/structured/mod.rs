@@ -1,0 +1,202 @@
+//! A structure-exploiting interior-point solver for the scenario SOCP (issue 6).
+//!
+//! # The problem
+//!
+//! The paper's problem "MPC" (§3.2): `u ∈ R^H`, `u_min ≤ u ≤ u_max`, and for K inflow
+//! scenarios `s^k = s₀·1 + Δt·L(q^k − u)` (`L` lower-triangular ones), minimise
+//! `(1/K)Σ_k c(‖s_max − s^k‖ + ‖s^k − s_min‖) + λ‖u − w‖`. In epigraph form it has
+//! `2K + 1` second-order cones of dimension `H + 1`; the map from u to every scenario cone is
+//! the same `G = Δt·L` (scenario data enter only the constants). [`scaling`] gives the scaled
+//! units and weights, [`ipm`] the method and the elimination, [`soc`] the cone kernels.
+//!
+//! # Route chosen: a compact dedicated IPM (not a custom `KKTSystem` inside Clarabel)
+//!
+//! Both routes of the issue were evaluated against the source of `clarabel` 0.11.1:
+//!
+//! - **Custom `KKTSystem` in `solver::core`.** `Solver`'s fields are public and `KKTSystem` is
+//!   a public trait, so a solver type with a different KKT system can be assembled. But the
+//!   KKT system receives the cones as a `CompositeCone`, whose list of cones is private and
+//!   whose index ranges are `pub(crate)` (`solver/core/cones/compositecone.rs`); the NT
+//!   scaling of an SOC (its `w`, `η`) is reachable only through `Cone::get_Hs`, a dense
+//!   packed `WᵀW` block per cone. Eliminating the scenario cones from that means forming and
+//!   inverting `2K` dense `(H+1)²` blocks per iteration (`O(K·H³)`), instead of using the
+//!   rank-one structure of `W⁻²`. The KKT system must also reproduce the default
+//!   implementation's homogeneous-embedding logic (the constant solve for `(x₁, z₁)` and the
+//!   `τ, κ` combination in `implementations/default/kktsystem.rs`) and undo Ruiz
+//!   equilibration, which rescales rows per cone and columns per variable, while Clarabel
+//!   still allocates and updates the full `m ≈ 25·2K` row vectors. The trait set is
+//!   documented as internal ("in nearly all cases there is no need for a user to implement
+//!   these traits") and may change between releases.
+//! - **Dedicated IPM (chosen).** An infeasible-start primal–dual method with NT scaling and
+//!   Mehrotra predictor–corrector, in about 700 lines, that works directly on the structure:
+//!   no matrix A is ever formed, `W`, `W⁻¹`, `W⁻²` of each cone cost `O(H)`, every scenario
+//!   block and its epigraph variable are eliminated in closed form, and an iteration forms
+//!   one dense `H×H` Schur complement from `2K` rank-one terms (`O(K·H²)`, a GEMM) and factors
+//!   it with nalgebra's Cholesky. The problem is always primally and dually strictly feasible
+//!   (t is free, the dual `z_c = a_c(1, 0)` is interior), so the homogeneous embedding's
+//!   infeasibility detection is not needed; a non-converging run is reported as such
+//!   ([`StructuredStatus`]) and the caller falls back to Clarabel.
+//!
+//! The quadratic cost is a box QP in u alone (all scenarios share `G`), solved by the same
+//! IPM with no cone (see [`scaling`]).
+//!
+//! # Use
+//!
+//! [`StructuredSolver::solve`] takes a [`SiData`] view of the problem in SI units and returns
+//! a [`StructuredSolution`]; anything but [`StructuredStatus::Converged`] carries no plan to
+//! use. The Clarabel fallback composition lives with the issue-3 interface.
+
+pub mod ipm;
+pub mod scaling;
+pub mod soc;
+
+use std::time::Instant;
+
+pub use scaling::{objective_si, CostKind, SiData, FLOW_UNIT_M3S, STORAGE_UNIT_M3};
+
+/// Settings of the structured IPM. Tolerances refer to the scaled problem (storage 1e6 m³,
+/// flow 100 m³/s, scenario epigraph cost 1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StructuredSettings {
+    /// Iteration cap; reaching it reports [`StructuredStatus::MaxIterations`]. Default 60.
+    pub max_iter: u32,
+    /// Relative primal and dual residual tolerance (∞-norms). Default 1e-9.
+    pub tol_feas: f64,
+    /// Absolute complementarity tolerance `sᵀz ≤ tol`. Default 1e-9.
+    pub tol_gap_abs: f64,
+    /// Relative complementarity tolerance `sᵀz / max(1, |pcost|) ≤ tol`. Default 1e-9.
+    pub tol_gap_rel: f64,
+    /// Fraction of the step to the cone boundary. Default 0.99.
+    pub step_fraction: f64,
+    /// Steps shorter than this for three iterations in a row report
+    /// [`StructuredStatus::Stalled`]. Default 1e-8.
+    pub min_step: f64,
+    /// Iterative-refinement steps on the dual row of each Newton solve. Default 3.
+    pub refine_steps: u32,
+}
+
+impl Default for StructuredSettings {
+    fn default() -> Self {
+        StructuredSettings {
+            max_iter: 60,
+            tol_feas: 1e-9,
+            tol_gap_abs: 1e-9,
+            tol_gap_rel: 1e-9,
+            step_fraction: 0.99,
+            min_step: 1e-8,
+            refine_steps: 3,
+        }
+    }
+}
+
+/// Outcome of a structured solve. Only `Converged` carries a usable plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StructuredStatus {
+    /// The stopping criteria were met.
+    Converged,
+    /// The iteration cap was reached first.
+    MaxIterations,
+    /// Steps became too short to make progress.
+    Stalled,
+    /// A factorisation failed, an iterate left the cone, or a value became non-finite.
+    NumericalError,
+    /// The input cannot be handled by this solver (the message says why).
+    Unsupported(&'static str),
+}
+
+/// Result of a structured solve, in SI units.
+#[derive(Debug, Clone)]
+pub struct StructuredSolution {
+    /// Status; the plan is meaningful only for `Converged`.
+    pub status: StructuredStatus,
+    /// Release plan u [m³/s] (empty unless converged).
+    pub release_plan_m3s: Vec<f64>,
+    /// Objective recomputed in SI units from the plan (NaN unless converged).
+    pub objective: f64,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Wall time of the solve [s].
+    pub solve_time_s: f64,
+    /// Final relative primal residual (scaled problem).
+    pub primal_residual: f64,
+    /// Final relative dual residual (scaled problem).
+    pub dual_residual: f64,
+    /// Final complementarity sᵀz (scaled problem).
+    pub gap: f64,
+}
+
+/// The structured solver: settings plus work arrays reused across solves of the same size.
+#[derive(Debug, Clone, Default)]
+pub struct StructuredSolver {
+    /// Settings used by every solve.
+    pub settings: StructuredSettings,
+    work: ipm::Workspace,
+}
+
+impl StructuredSolver {
+    /// A solver with the given settings.
+    pub fn new(settings: StructuredSettings) -> Self {
+        StructuredSolver {
+            settings,
+            work: ipm::Workspace::default(),
+        }
+    }
+
+    /// Solves one problem given in SI units. Never panics; any failure is in the status.
+    pub fn solve(&mut self, data: &SiData<'_>) -> StructuredSolution {
+        let start = Instant::now();
+        let mut out = StructuredSolution {
+            status: StructuredStatus::NumericalError,
+            release_plan_m3s: Vec::new(),
+            objective: f64::NAN,
+            iterations: 0,
+            solve_time_s: 0.0,
+            primal_residual: f64::NAN,
+            dual_residual: f64::NAN,
+            gap: f64::NAN,
+        };
+        let pb = match scaling::build(data) {
+            Ok(pb) => pb,
+            Err(why) => {
+                out.status = StructuredStatus::Unsupported(why);
+                out.solve_time_s = start.elapsed().as_secs_f64();
+                return out;
+            }
+        };
+        if data.release_min_m3s == data.release_max_m3s {
+            // The box is a single point: that point is the only feasible plan.
+            let u = vec![data.release_min_m3s; data.h()];
+            out.objective = objective_si(data, &u);
+            out.release_plan_m3s = u;
+            out.status = StructuredStatus::Converged;
+            out.primal_residual = 0.0;
+            out.dual_residual = 0.0;
+            out.gap = 0.0;
+            out.solve_time_s = start.elapsed().as_secs_f64();
+            return out;
+        }
+        let res = ipm::Ipm::new(&pb, &self.settings, &mut self.work).run();
+        out.status = res.status;
+        out.iterations = res.iterations;
+        out.primal_residual = res.pres;
+        out.dual_residual = res.dres;
+        out.gap = res.gap;
+        if res.status == StructuredStatus::Converged {
+            let (lo, hi) = (data.release_min_m3s, data.release_max_m3s);
+            let u: Vec<f64> = res
+                .u
+                .iter()
+                .map(|x| (x * FLOW_UNIT_M3S).clamp(lo, hi))
+                .collect();
+            let obj = objective_si(data, &u);
+            if u.iter().all(|x| x.is_finite()) && obj.is_finite() {
+                out.objective = obj;
+                out.release_plan_m3s = u;
+            } else {
+                out.status = StructuredStatus::NumericalError;
+            }
+        }
+        out.solve_time_s = start.elapsed().as_secs_f64();
+        out
+    }
+}

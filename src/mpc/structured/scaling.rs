@@ -1,0 +1,254 @@
+//! From the SI problem to the scaled, structured problem of [`super::ipm`], and back.
+//!
+//! Units (clarabel-notes.md §3 item 2): storage in `S = 1e6 m³`, flow in `F = 100 m³/s`.
+//! With `u′ = u/F`, `q′ = q/F`, the storages after each step are
+//! `s′^k = s₀/S·1 + g·L(q′^k − u′)`, `g = Δt·F/S` (0.36 for Δt = 3600 s), so
+//!
+//! - `(s_max − s^k)/S = d_{k,1} + G u′`, `d_{k,1} = (s_max − s₀)/S·1 − g·L q′^k`, σ = +1;
+//! - `(s^k − s_min)/S = d_{k,2} − G u′`, `d_{k,2} = (s₀ − s_min)/S·1 + g·L q′^k`, σ = −1;
+//! - `(u − w)/F = u′ − w′`: the demand cone, `d = −w′`, map `I`, σ = +1.
+//!
+//! Norm cost. The SI objective `(1/K)Σ_k c(‖s_max − s^k‖ + ‖s^k − s_min‖) + λ‖u − w‖` equals
+//! `ω·(Σ_c t_c + (λF/ω) t_d)` at the optimum with `ω = cS/K`: every scenario epigraph variable
+//! has cost 1 (a sum, not a mean; clarabel-notes.md §2b) and the demand one `λFK/(cS)`.
+//!
+//! Quadratic cost. `(1/K)Σ_k c(‖s_max − s^k‖² + ‖s^k − s_min‖²) + λ‖u − w‖²` is, since all
+//! scenarios share `G`, the box QP in u alone
+//! `½u′ᵀPu′ + qᵀu′` with `P = 2(2cS²GᵀG + λF²I)/ω_q`,
+//! `q = (2cS²/K·GᵀΣ_k(d_{k,1} − d_{k,2}) − 2λF²w′)/ω_q`, `ω_q = max_i P_ii` before division;
+//! no cone at all.
+
+use nalgebra::DMatrix;
+
+use super::ipm::ScaledProblem;
+
+/// Storage unit `S` [m³] of the scaled problem.
+pub const STORAGE_UNIT_M3: f64 = 1e6;
+/// Flow unit `F` [m³/s] of the scaled problem.
+pub const FLOW_UNIT_M3S: f64 = 100.0;
+
+/// Which cost the problem uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CostKind {
+    /// The paper's norm form (a second-order-cone program).
+    Norm,
+    /// The squared form (a box-constrained QP).
+    Quadratic,
+}
+
+/// The SI data the structured solver needs (a view of the issue-3 problem).
+#[derive(Debug, Clone, Copy)]
+pub struct SiData<'a> {
+    /// Measured storage s₀ [m³].
+    pub storage0_m3: f64,
+    /// Step Δt [s].
+    pub dt_s: f64,
+    /// K scenarios of H inflows [m³/s], row-major (scenario k is `[k*H..(k+1)*H]`).
+    pub scenarios_m3s: &'a [f64],
+    /// Number of scenarios K.
+    pub k: usize,
+    /// Demand w over the horizon [m³/s], length H.
+    pub demand_m3s: &'a [f64],
+    /// Release bounds [m³/s].
+    pub release_min_m3s: f64,
+    /// Release bounds [m³/s].
+    pub release_max_m3s: f64,
+    /// Storage at the dry level [m³].
+    pub storage_min_m3: f64,
+    /// Storage at the flood level [m³].
+    pub storage_max_m3: f64,
+    /// Weight c.
+    pub c: f64,
+    /// Weight λ.
+    pub lambda: f64,
+    /// Cost form.
+    pub cost: CostKind,
+}
+
+impl SiData<'_> {
+    /// Horizon H.
+    pub fn h(&self) -> usize {
+        self.demand_m3s.len()
+    }
+}
+
+/// Builds the scaled problem, or a reason it cannot be built (which callers treat as
+/// "not converged", i.e. fall back to the reference solver).
+pub(crate) fn build(data: &SiData<'_>) -> Result<ScaledProblem, &'static str> {
+    let h = data.h();
+    let k = data.k;
+    if h == 0 || k == 0 || data.scenarios_m3s.len() != h * k {
+        return Err("empty horizon, no scenario, or mismatched scenario length");
+    }
+    let all = [
+        data.storage0_m3,
+        data.dt_s,
+        data.release_min_m3s,
+        data.release_max_m3s,
+        data.storage_min_m3,
+        data.storage_max_m3,
+        data.c,
+        data.lambda,
+    ];
+    if all.iter().any(|x| !x.is_finite())
+        || data.scenarios_m3s.iter().any(|x| !x.is_finite())
+        || data.demand_m3s.iter().any(|x| !x.is_finite())
+    {
+        return Err("non-finite input");
+    }
+    if data.release_min_m3s > data.release_max_m3s || data.c < 0.0 || data.lambda < 0.0 {
+        return Err("release_min > release_max or negative weight");
+    }
+    if !(data.dt_s > 0.0) {
+        return Err("dt must be positive");
+    }
+    let (s_u, f_u) = (STORAGE_UNIT_M3, FLOW_UNIT_M3S);
+    let g = data.dt_s * f_u / s_u;
+    let lo = vec![data.release_min_m3s / f_u; h];
+    let hi = vec![data.release_max_m3s / f_u; h];
+    let w: Vec<f64> = data.demand_m3s.iter().map(|x| x / f_u).collect();
+    let c1 = (data.storage_max_m3 - data.storage0_m3) / s_u;
+    let c2 = (data.storage0_m3 - data.storage_min_m3) / s_u;
+    // g·L q′^k for every scenario, as d_{k,1} and d_{k,2}.
+    let scenario_d = |kk: usize, out1: &mut [f64], out2: &mut [f64]| {
+        let q = &data.scenarios_m3s[kk * h..(kk + 1) * h];
+        let mut acc = 0.0;
+        for i in 0..h {
+            acc += q[i] / f_u;
+            out1[i] = c1 - g * acc;
+            out2[i] = c2 + g * acc;
+        }
+    };
+    match data.cost {
+        CostKind::Norm => {
+            let has_s = data.c > 0.0;
+            let has_d = data.lambda > 0.0;
+            if !has_s && !has_d {
+                return Err("both weights are zero");
+            }
+            let omega = if has_s {
+                data.c * s_u / k as f64
+            } else {
+                data.lambda * f_u
+            };
+            let n_g = if has_s { 2 * k } else { 0 };
+            let n_i = usize::from(has_d);
+            let nc = n_g + n_i;
+            let mut d = vec![0.0; nc * h];
+            let mut sigma = vec![1.0; nc];
+            let mut weight = vec![1.0; nc];
+            if has_s {
+                for kk in 0..k {
+                    let (a, b) = d[2 * kk * h..(2 * kk + 2) * h].split_at_mut(h);
+                    scenario_d(kk, a, b);
+                    sigma[2 * kk + 1] = -1.0;
+                    weight[2 * kk] = data.c * s_u / k as f64 / omega;
+                    weight[2 * kk + 1] = weight[2 * kk];
+                }
+            }
+            if has_d {
+                for i in 0..h {
+                    d[n_g * h + i] = -w[i];
+                }
+                weight[n_g] = data.lambda * f_u / omega;
+            }
+            Ok(ScaledProblem {
+                h,
+                g,
+                lo,
+                hi,
+                p: None,
+                q: vec![0.0; h],
+                n_g,
+                n_i,
+                d,
+                sigma,
+                weight,
+            })
+        }
+        CostKind::Quadratic => {
+            // Σ_k (d_{k,1} − d_{k,2})
+            let mut sum = vec![0.0; h];
+            let mut d1 = vec![0.0; h];
+            let mut d2 = vec![0.0; h];
+            for kk in 0..k {
+                scenario_d(kk, &mut d1, &mut d2);
+                for i in 0..h {
+                    sum[i] += d1[i] - d2[i];
+                }
+            }
+            // GᵀG = g² LᵀL, (LᵀL)_ij = H − max(i, j).
+            let cs2 = data.c * s_u * s_u;
+            let lf2 = data.lambda * f_u * f_u;
+            let mut p = DMatrix::<f64>::zeros(h, h);
+            for j in 0..h {
+                for i in 0..h {
+                    p[(i, j)] = 4.0 * cs2 * g * g * (h - i.max(j)) as f64;
+                }
+                p[(j, j)] += 2.0 * lf2;
+            }
+            // q = 2cS²/K·GᵀΣ − 2λF²w′, Gᵀx = g·(reverse cumulative sum of x).
+            let mut q = vec![0.0; h];
+            let mut acc = 0.0;
+            for i in (0..h).rev() {
+                acc += sum[i];
+                q[i] = 2.0 * cs2 / k as f64 * g * acc - 2.0 * lf2 * w[i];
+            }
+            let omega_q = (0..h).map(|i| p[(i, i)]).fold(0.0f64, f64::max);
+            if !(omega_q > 0.0) {
+                return Err("both weights are zero");
+            }
+            p /= omega_q;
+            for x in &mut q {
+                *x /= omega_q;
+            }
+            Ok(ScaledProblem {
+                h,
+                g,
+                lo,
+                hi,
+                p: Some(p),
+                q,
+                n_g: 0,
+                n_i: 0,
+                d: Vec::new(),
+                sigma: Vec::new(),
+                weight: Vec::new(),
+            })
+        }
+    }
+}
+
+/// The SI objective of a plan (the issue-3 definition), computed directly:
+/// norm `(1/K)Σ_k c(‖s_max − s^k‖ + ‖s^k − s_min‖) + λ‖u − w‖`, or the squared form.
+pub fn objective_si(data: &SiData<'_>, u: &[f64]) -> f64 {
+    let h = data.h();
+    let k = data.k;
+    let mut total = 0.0;
+    let mut s = vec![0.0; h];
+    for kk in 0..k {
+        let q = &data.scenarios_m3s[kk * h..(kk + 1) * h];
+        let mut st = data.storage0_m3;
+        for i in 0..h {
+            st += data.dt_s * (q[i] - u[i]);
+            s[i] = st;
+        }
+        let a: f64 = s.iter().map(|x| (data.storage_max_m3 - x).powi(2)).sum();
+        let b: f64 = s.iter().map(|x| (x - data.storage_min_m3).powi(2)).sum();
+        total += match data.cost {
+            CostKind::Norm => data.c * (a.sqrt() + b.sqrt()),
+            CostKind::Quadratic => data.c * (a + b),
+        };
+    }
+    let dd: f64 = u
+        .iter()
+        .zip(data.demand_m3s)
+        .map(|(u, w)| (u - w).powi(2))
+        .sum();
+    total / k as f64
+        + data.lambda
+            * match data.cost {
+                CostKind::Norm => dd.sqrt(),
+                CostKind::Quadratic => dd,
+            }
+}

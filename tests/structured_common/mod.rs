@@ -1,0 +1,205 @@
+//! Shared helpers of the structured-solver tests: instance generators and an independent
+//! Clarabel reference (the "cumul" formulation of clarabel-notes.md §3, scaled units, sum
+//! objective) whose tolerances can be tightened.
+#![allow(dead_code)]
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::*;
+use lario::mpc::structured::{CostKind, SiData, FLOW_UNIT_M3S, STORAGE_UNIT_M3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+/// Owned instance in SI units.
+#[derive(Debug, Clone)]
+pub struct Instance {
+    pub storage0_m3: f64,
+    pub dt_s: f64,
+    pub scenarios_m3s: Vec<f64>,
+    pub k: usize,
+    pub demand_m3s: Vec<f64>,
+    pub release_min_m3s: f64,
+    pub release_max_m3s: f64,
+    pub storage_min_m3: f64,
+    pub storage_max_m3: f64,
+    pub c: f64,
+    pub lambda: f64,
+    pub cost: CostKind,
+}
+
+impl Instance {
+    pub fn view(&self) -> SiData<'_> {
+        SiData {
+            storage0_m3: self.storage0_m3,
+            dt_s: self.dt_s,
+            scenarios_m3s: &self.scenarios_m3s,
+            k: self.k,
+            demand_m3s: &self.demand_m3s,
+            release_min_m3s: self.release_min_m3s,
+            release_max_m3s: self.release_max_m3s,
+            storage_min_m3: self.storage_min_m3,
+            storage_max_m3: self.storage_max_m3,
+            c: self.c,
+            lambda: self.lambda,
+            cost: self.cost,
+        }
+    }
+}
+
+/// Lake Como storages: area 145.9e6 m², h0 = −0.5 m, dry −0.2 m, flood 1.24 m (constants.rs).
+pub fn storage_at(level_m: f64) -> f64 {
+    lario::constants::LAKE_AREA_M2 * (level_m - lario::constants::LAKE_H0_M)
+}
+
+/// A random Lake-Como-like instance: level `level_m`, K scenarios around a random mean inflow
+/// with the given relative spread, demand `w` around 150–250 m³/s.
+pub fn random_instance(seed: u64, h: usize, k: usize, level_m: f64, spread: f64) -> Instance {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let base: f64 = rng.random_range(20.0..300.0);
+    let mut scen = Vec::with_capacity(h * k);
+    for _ in 0..k {
+        let f: f64 = 1.0 + spread * rng.random_range(-1.0..1.0);
+        for t in 0..h {
+            let wiggle: f64 = 1.0 + 0.2 * spread * rng.random_range(-1.0..1.0);
+            scen.push((base * f * wiggle * (1.0 + 0.05 * (t as f64 * 0.3).sin())).max(0.0));
+        }
+    }
+    let wbase: f64 = rng.random_range(150.0..250.0);
+    let demand = (0..h)
+        .map(|t| wbase + 20.0 * (t as f64 * 0.26).cos())
+        .collect();
+    Instance {
+        storage0_m3: storage_at(level_m),
+        dt_s: 3600.0,
+        scenarios_m3s: scen,
+        k,
+        demand_m3s: demand,
+        release_min_m3s: lario::constants::RELEASE_MIN_M3S,
+        release_max_m3s: lario::constants::RELEASE_MAX_M3S,
+        storage_min_m3: storage_at(lario::constants::DRY_LEVEL_M),
+        storage_max_m3: storage_at(lario::constants::FLOOD_LEVEL_M),
+        c: lario::constants::STORAGE_WEIGHT_C,
+        lambda: lario::constants::DEMAND_WEIGHT_LAMBDA,
+        cost: CostKind::Norm,
+    }
+}
+
+/// Clarabel reference result.
+pub struct Reference {
+    pub u: Vec<f64>,
+    pub status: SolverStatus,
+    pub iterations: u32,
+}
+
+/// Solves the instance with Clarabel, cumul form: variables `(u′, v, t_1..t_2K, t_d)` in
+/// scaled units, `v = g·L u′` as H equalities, box as 2H nonnegative rows, each scenario cone
+/// `(t, d + σv)`, demand cone `(t_d, u′ − w′)`, cost `Σ t_c + (λFK/(cS)) t_d`.
+pub fn clarabel_reference(inst: &Instance, tol: f64) -> Reference {
+    assert_eq!(inst.cost, CostKind::Norm);
+    let h = inst.demand_m3s.len();
+    let k = inst.k;
+    let (su, fu) = (STORAGE_UNIT_M3, FLOW_UNIT_M3S);
+    let g = inst.dt_s * fu / su;
+    let n = 2 * h + 2 * k + 1; // u, v, t, t_d
+    let iu = |i: usize| i;
+    let iv = |i: usize| h + i;
+    let it = |c: usize| 2 * h + c;
+    let itd = 2 * h + 2 * k;
+    let (mut ri, mut ci, mut vi) = (vec![], vec![], vec![]);
+    let mut b = vec![];
+    let mut row = 0;
+    // v − g L u = 0  →  A = [−gL, I], b = 0, zero cone.
+    for i in 0..h {
+        ri.push(row);
+        ci.push(iv(i));
+        vi.push(1.0);
+        for j in 0..=i {
+            ri.push(row);
+            ci.push(iu(j));
+            vi.push(-g);
+        }
+        b.push(0.0);
+        row += 1;
+    }
+    // u ≤ hi, −u ≤ −lo.
+    for i in 0..h {
+        ri.push(row);
+        ci.push(iu(i));
+        vi.push(1.0);
+        b.push(inst.release_max_m3s / fu);
+        row += 1;
+    }
+    for i in 0..h {
+        ri.push(row);
+        ci.push(iu(i));
+        vi.push(-1.0);
+        b.push(-inst.release_min_m3s / fu);
+        row += 1;
+    }
+    let c1 = (inst.storage_max_m3 - inst.storage0_m3) / su;
+    let c2 = (inst.storage0_m3 - inst.storage_min_m3) / su;
+    let mut cones = vec![ZeroConeT(h), NonnegativeConeT(2 * h)];
+    for kk in 0..k {
+        let q = &inst.scenarios_m3s[kk * h..(kk + 1) * h];
+        let mut cum = vec![0.0; h];
+        let mut acc = 0.0;
+        for i in 0..h {
+            acc += q[i] / fu;
+            cum[i] = g * acc;
+        }
+        for (cone, sg) in [(2 * kk, 1.0), (2 * kk + 1, -1.0)] {
+            // s = (t, d + σ v) = b − A x: A = [−1 on t; −σ on v], b = (0, d)
+            ri.push(row);
+            ci.push(it(cone));
+            vi.push(-1.0);
+            b.push(0.0);
+            row += 1;
+            for i in 0..h {
+                ri.push(row);
+                ci.push(iv(i));
+                vi.push(-sg);
+                b.push(if sg > 0.0 { c1 - cum[i] } else { c2 + cum[i] });
+                row += 1;
+            }
+            cones.push(SecondOrderConeT(h + 1));
+        }
+    }
+    ri.push(row);
+    ci.push(itd);
+    vi.push(-1.0);
+    b.push(0.0);
+    row += 1;
+    for i in 0..h {
+        ri.push(row);
+        ci.push(iu(i));
+        vi.push(-1.0);
+        b.push(-inst.demand_m3s[i] / fu);
+        row += 1;
+    }
+    cones.push(SecondOrderConeT(h + 1));
+    let a = CscMatrix::new_from_triplets(row, n, ri, ci, vi);
+    let p = CscMatrix::<f64>::zeros((n, n));
+    let mut q = vec![0.0; n];
+    for c in 0..2 * k {
+        q[it(c)] = 1.0;
+    }
+    q[itd] = inst.lambda * fu * k as f64 / (inst.c * su);
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(400)
+        .tol_gap_abs(tol)
+        .tol_gap_rel(tol)
+        .tol_feas(tol)
+        .tol_ktratio(tol.min(1e-6))
+        .build()
+        .unwrap();
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
+    solver.solve();
+    let u = (0..h)
+        .map(|i| (solver.solution.x[iu(i)] * fu).clamp(inst.release_min_m3s, inst.release_max_m3s))
+        .collect();
+    Reference {
+        u,
+        status: solver.solution.status,
+        iterations: solver.solution.iterations,
+    }
+}
