@@ -1,0 +1,285 @@
+//! An optimality certificate independent of any solver, and the common post-processing of a
+//! backend's raw answer ([`certify_plan`]).
+//!
+//! J is convex, so for any subgradient g ∈ ∂J(u) and any u* in the box,
+//! J(u*) ≥ J(u) + gᵀ(u* − u), hence
+//!
+//! J(u) − min J ≤ max_{y ∈ box} gᵀ(u − y) = Σ_t max(g_t (u_t − u_min), g_t (u_t − u_max)),
+//!
+//! the Frank–Wolfe gap. [`check_optimality`] computes g in SI units from the problem data
+//! alone and returns this *rigorous upper bound on the suboptimality* of the plan, relative to
+//! J(u). Unlike a KKT residual it needs no guess of which bounds are active, so an
+//! interior-point answer a little inside a bound is judged fairly.
+//!
+//! For the norm cost, J is not differentiable where u = w (the optimum when the storage is
+//! comfortable): any λ·d with ‖d‖ ≤ 1 is a subgradient of λ‖u − w‖ at w, and an
+//! ε-subgradient at u with ε = 2λ‖u − w‖. The check therefore also tries g = ∇storage + λd
+//! for a d chosen to cancel the storage gradient, adds ε, and keeps the smaller bound. Both
+//! bounds are valid; the choice of d only affects how tight the result is.
+
+use super::{
+    objective_unchecked, CostForm, MpcError, PlanStatus, ReleasePlan, ScenarioProblem,
+    SolverSettings,
+};
+
+/// Relative distance of a plan beyond the release bounds that still counts as on them,
+/// relative to the flow scale max(|u_min|, |u_max|, ‖w‖∞, 1 m³/s); larger violations make a
+/// plan Degraded. Interior-point answers at tolerance 1e-8 sit within about 1e-5 of it.
+const BOUND_SLACK_REL: f64 = 1e-5;
+
+/// The certified relative suboptimality (J(u) − min J)/|J(u)| ≤ returned value of
+/// `release_plan_m3s` for `problem` (see the module documentation); 0 only at an exact
+/// optimum. A backend's plan is reported Optimal when this is at most
+/// [`SolverSettings::check_tolerance`]. Errors if the problem is invalid or the plan is not H
+/// finite values within the release bounds (to the relative slack [`BOUND_SLACK_REL`]).
+pub fn check_optimality(
+    problem: &ScenarioProblem,
+    release_plan_m3s: &[f64],
+) -> Result<f64, MpcError> {
+    problem.validate()?;
+    problem.check_plan(release_plan_m3s)?;
+    let slack = flow_scale(problem) * BOUND_SLACK_REL;
+    for (t, &u) in release_plan_m3s.iter().enumerate() {
+        if u < problem.release_min_m3s - slack || u > problem.release_max_m3s + slack {
+            return Err(MpcError::invalid(
+                format!("release_plan_m3s[{t}]"),
+                u,
+                format!(
+                    "outside the release bounds [{}, {}]",
+                    problem.release_min_m3s, problem.release_max_m3s
+                ),
+            ));
+        }
+    }
+    let plan = problem.clamp_plan(release_plan_m3s);
+    Ok(relative_gap(problem, &plan))
+}
+
+/// max(|u_min|, |u_max|, ‖w‖∞, 1) [m³/s].
+fn flow_scale(problem: &ScenarioProblem) -> f64 {
+    problem.demand_m3s.iter().fold(
+        problem
+            .release_min_m3s
+            .abs()
+            .max(problem.release_max_m3s.abs())
+            .max(1.0),
+        |m, w| m.max(w.abs()),
+    )
+}
+
+/// The gradient of the storage terms (1/K) Σ_k c·(…) with respect to u [objective per m³/s].
+fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
+    let h = u.len();
+    // sigma_t = Σ_k ∂(storage cost of k)/∂s^k_t; then ∂/∂u_j = −Δt Σ_{t ≥ j} sigma_t.
+    let mut sigma = vec![0.0; h];
+    let mut storage = vec![0.0; h];
+    for k in 0..problem.scenario_count() {
+        let mut s = problem.storage0_m3;
+        for t in 0..h {
+            s += problem.dt_s * (problem.scenarios_m3s[k][t] - u[t]);
+            storage[t] = s;
+        }
+        let to_max = storage
+            .iter()
+            .map(|s| (problem.storage_max_m3 - s).powi(2))
+            .sum::<f64>();
+        let to_min = storage
+            .iter()
+            .map(|s| (s - problem.storage_min_m3).powi(2))
+            .sum::<f64>();
+        let (w_max, w_min) = match problem.cost {
+            // d‖a − s‖/ds = −(a − s)/‖a − s‖ (the zero subgradient at the kink).
+            CostForm::Norm => (
+                if to_max > 0.0 {
+                    1.0 / to_max.sqrt()
+                } else {
+                    0.0
+                },
+                if to_min > 0.0 {
+                    1.0 / to_min.sqrt()
+                } else {
+                    0.0
+                },
+            ),
+            CostForm::Quadratic => (2.0, 2.0),
+        };
+        for t in 0..h {
+            sigma[t] += -w_max * (problem.storage_max_m3 - storage[t])
+                + w_min * (storage[t] - problem.storage_min_m3);
+        }
+    }
+    let factor = -problem.dt_s * problem.c / problem.scenario_count() as f64;
+    let mut gradient = vec![0.0; h];
+    let mut acc = 0.0;
+    for t in (0..h).rev() {
+        acc += sigma[t];
+        gradient[t] = factor * acc;
+    }
+    gradient
+}
+
+/// max_{y ∈ box} gᵀ(u − y) for a plan inside the box.
+fn frank_wolfe_gap(problem: &ScenarioProblem, u: &[f64], g: impl Iterator<Item = f64>) -> f64 {
+    u.iter()
+        .zip(g)
+        .map(|(&u, g)| (g * (u - problem.release_min_m3s)).max(g * (u - problem.release_max_m3s)))
+        .sum()
+}
+
+/// The certified relative suboptimality of a plan inside the box.
+fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
+    let storage_grad = storage_gradient(problem, u);
+    let diff: Vec<f64> = u
+        .iter()
+        .zip(&problem.demand_m3s)
+        .map(|(u, w)| u - w)
+        .collect();
+    let diff_norm = diff.iter().map(|d| d * d).sum::<f64>().sqrt();
+    let lambda = problem.lambda;
+    let exact_gap = match problem.cost {
+        CostForm::Quadratic => frank_wolfe_gap(
+            problem,
+            u,
+            storage_grad
+                .iter()
+                .zip(&diff)
+                .map(|(g, d)| g + 2.0 * lambda * d),
+        ),
+        CostForm::Norm if diff_norm > 0.0 => frank_wolfe_gap(
+            problem,
+            u,
+            storage_grad
+                .iter()
+                .zip(&diff)
+                .map(|(g, d)| g + lambda * d / diff_norm),
+        ),
+        CostForm::Norm => f64::INFINITY,
+    };
+    let gap = if problem.cost == CostForm::Norm && lambda > 0.0 {
+        // ε-subgradient λd of λ‖u − w‖, ‖d‖ ≤ 1, cancelling the storage gradient except
+        // where it pushes u into a bound it (nearly) sits on.
+        let near = flow_scale(problem) * BOUND_SLACK_REL;
+        let mut d: Vec<f64> = storage_grad
+            .iter()
+            .zip(u)
+            .map(|(&g, &u)| {
+                let held = (g > 0.0 && u <= problem.release_min_m3s + near)
+                    || (g < 0.0 && u >= problem.release_max_m3s - near);
+                if held {
+                    0.0
+                } else {
+                    -g / lambda
+                }
+            })
+            .collect();
+        let d_norm = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if d_norm > 1.0 {
+            d.iter_mut().for_each(|x| *x /= d_norm);
+        }
+        let ball_gap = frank_wolfe_gap(
+            problem,
+            u,
+            storage_grad.iter().zip(&d).map(|(g, d)| g + lambda * d),
+        ) + 2.0 * lambda * diff_norm;
+        exact_gap.min(ball_gap)
+    } else {
+        exact_gap
+    };
+    let j = objective_unchecked(problem, u).abs();
+    if gap <= 0.0 {
+        0.0
+    } else {
+        gap / j.max(f64::MIN_POSITIVE)
+    }
+}
+
+/// How a backend's run ended, for [`certify_plan`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BackendRun {
+    /// Backend name.
+    pub backend: &'static str,
+    /// The backend's own status text.
+    pub solver_status: String,
+    /// Whether the backend claims full accuracy (`true`) or reduced accuracy (`false`).
+    pub converged: bool,
+    /// Iterations.
+    pub iterations: u32,
+    /// Wall time [s].
+    pub solve_time_s: f64,
+}
+
+/// Turns a backend's raw plan into a [`ReleasePlan`]: rejects non-finite or wrong-length
+/// plans ([`MpcError::SolveFailed`]), clamps to the release bounds (a violation beyond
+/// [`BOUND_SLACK_REL`] makes the plan Degraded), recomputes the objective in SI, and computes
+/// the certified gap of [`check_optimality`]. Optimal iff the backend converged and the gap is
+/// at most `settings.check_tolerance`; otherwise Degraded with the reason. The problem must be
+/// valid.
+pub fn certify_plan(
+    problem: &ScenarioProblem,
+    raw_plan_m3s: &[f64],
+    run: BackendRun,
+    settings: &SolverSettings,
+) -> Result<ReleasePlan, MpcError> {
+    let failed = |reason: String| MpcError::SolveFailed {
+        backend: run.backend.to_string(),
+        solver_status: run.solver_status.clone(),
+        iterations: run.iterations,
+        solve_time_s: run.solve_time_s,
+        reason,
+    };
+    if raw_plan_m3s.len() != problem.horizon() {
+        return Err(failed(format!(
+            "plan has {} values, expected H = {}",
+            raw_plan_m3s.len(),
+            problem.horizon()
+        )));
+    }
+    if let Some(t) = raw_plan_m3s.iter().position(|u| !u.is_finite()) {
+        return Err(failed(format!("plan value {t} is {}", raw_plan_m3s[t])));
+    }
+    let plan = problem.clamp_plan(raw_plan_m3s);
+    let violation = raw_plan_m3s
+        .iter()
+        .zip(&plan)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    let mut reasons = Vec::new();
+    if !run.converged {
+        reasons.push(format!(
+            "solver reported {} (reduced accuracy)",
+            run.solver_status
+        ));
+    }
+    if violation > flow_scale(problem) * BOUND_SLACK_REL {
+        reasons.push(format!(
+            "plan violated the release bounds by {violation:.3e} m³/s and was clamped"
+        ));
+    }
+    let gap = relative_gap(problem, &plan);
+    if !(gap <= settings.check_tolerance) {
+        reasons.push(format!(
+            "independent optimality check failed: certified relative suboptimality {gap:.3e} > {:.1e}",
+            settings.check_tolerance
+        ));
+    }
+    let objective = objective_unchecked(problem, &plan);
+    if !objective.is_finite() {
+        return Err(failed(format!("objective at the plan is {objective}")));
+    }
+    let status = if reasons.is_empty() {
+        PlanStatus::Optimal
+    } else {
+        PlanStatus::Degraded
+    };
+    Ok(ReleasePlan {
+        release_plan_m3s: plan,
+        objective,
+        status,
+        fallback_reason: (!reasons.is_empty()).then(|| reasons.join("; ")),
+        fallback_source: None,
+        backend: run.backend.to_string(),
+        solver_status: run.solver_status,
+        iterations: run.iterations,
+        solve_time_s: run.solve_time_s,
+        suboptimality_bound: Some(gap),
+    })
+}
