@@ -803,6 +803,7 @@ impl<'a> Ipm<'a> {
             dres: f64::NAN,
             gap: f64::NAN,
         };
+        let started = std::time::Instant::now();
         if !self.initial_point() {
             return fail(StructuredStatus::NumericalError, 0, self);
         }
@@ -844,6 +845,11 @@ impl<'a> Ipm<'a> {
                 out.pres = pres;
                 out.dres = dres;
                 out.gap = gap;
+                return out;
+            }
+            if started.elapsed().as_secs_f64() > st.time_limit_s {
+                let mut out = fail(StructuredStatus::TimeLimit, iter, self);
+                out.pcost = pcost;
                 return out;
             }
             iter += 1;

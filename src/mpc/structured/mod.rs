@@ -46,12 +46,14 @@
 //! a [`StructuredSolution`]; anything but [`StructuredStatus::Converged`] carries no plan to
 //! use. The Clarabel fallback composition lives with the issue-3 interface.
 
+pub mod backend;
 pub mod ipm;
 pub mod scaling;
 pub mod soc;
 
 use std::time::Instant;
 
+pub use backend::{structured_settings, StructuredBackend, StructuredWithFallback};
 pub use scaling::{objective_si, CostKind, SiData, FLOW_UNIT_M3S, STORAGE_UNIT_M3};
 
 /// Settings of the structured IPM. Tolerances refer to the scaled problem (storage 1e6 m³,
@@ -73,6 +75,9 @@ pub struct StructuredSettings {
     pub min_step: f64,
     /// Iterative-refinement steps on the dual row of each Newton solve. Default 3.
     pub refine_steps: u32,
+    /// Wall-time limit per solve [s]; exceeding it reports [`StructuredStatus::TimeLimit`].
+    /// Default +∞.
+    pub time_limit_s: f64,
 }
 
 impl Default for StructuredSettings {
@@ -85,6 +90,7 @@ impl Default for StructuredSettings {
             step_fraction: 0.99,
             min_step: 1e-8,
             refine_steps: 3,
+            time_limit_s: f64::INFINITY,
         }
     }
 }
@@ -98,6 +104,8 @@ pub enum StructuredStatus {
     MaxIterations,
     /// Steps became too short to make progress.
     Stalled,
+    /// The wall-time limit was reached first.
+    TimeLimit,
     /// A factorisation failed, an iterate left the cone, or a value became non-finite.
     NumericalError,
     /// The input cannot be handled by this solver (the message says why).
