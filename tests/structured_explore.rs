@@ -64,3 +64,74 @@ fn explore_detail() {
     }
     println!();
 }
+
+#[test]
+#[ignore]
+fn explore_speed() {
+    let k: usize = std::env::var("K").unwrap_or("380".into()).parse().unwrap();
+    let p = lario::mpc::instances::lake_como_instance(k, 24, 1.0e8, 2026);
+    let flat: Vec<f64> = p.scenarios_m3s.iter().flatten().copied().collect();
+    let d = SiData {
+        storage0_m3: p.storage0_m3,
+        dt_s: p.dt_s,
+        scenarios_m3s: &flat,
+        k,
+        demand_m3s: &p.demand_m3s,
+        release_min_m3s: p.release_min_m3s,
+        release_max_m3s: p.release_max_m3s,
+        storage_min_m3: p.storage_min_m3,
+        storage_max_m3: p.storage_max_m3,
+        c: p.c,
+        lambda: p.lambda,
+        cost: CostKind::Norm,
+    };
+    let mut s = StructuredSolver::default();
+    let n = 20;
+    let t0 = std::time::Instant::now();
+    let mut it = 0;
+    for _ in 0..n {
+        it = s.solve(&d).iterations;
+    }
+    println!("K={k} {:?} per solve, {it} it", t0.elapsed() / n);
+}
+
+/// Warm-start measurement: iterations and time cold vs started from (a) the exact solution of
+/// the same problem (the best case) and (b) the previous step's plan shifted by one, along a
+/// 24-step sequence of instances whose storage follows the plan.
+#[test]
+#[ignore]
+fn explore_warm_start() {
+    let k: usize = std::env::var("K").unwrap_or("380".into()).parse().unwrap();
+    let mut s = StructuredSolver::default();
+    let (mut cold_it, mut same_it, mut shift_it) = (0u32, 0u32, 0u32);
+    let (mut cold_t, mut same_t, mut shift_t) = (0.0, 0.0, 0.0);
+    let mut storage = 1.0e8;
+    let mut prev: Option<Vec<f64>> = None;
+    let steps = 24;
+    for step in 0..steps {
+        let p = lario::mpc::instances::lake_como_instance(k, 24, storage, 100 + step);
+        let flat: Vec<f64> = p.scenarios_m3s.iter().flatten().copied().collect();
+        let d = SiData { storage0_m3: p.storage0_m3, dt_s: p.dt_s, scenarios_m3s: &flat, k, demand_m3s: &p.demand_m3s,
+            release_min_m3s: p.release_min_m3s, release_max_m3s: p.release_max_m3s, storage_min_m3: p.storage_min_m3,
+            storage_max_m3: p.storage_max_m3, c: p.c, lambda: p.lambda, cost: CostKind::Norm };
+        let c = s.solve(&d);
+        cold_it += c.iterations; cold_t += c.solve_time_s;
+        let w = s.solve_from(&d, &c.release_plan_m3s);
+        assert_eq!(w.status, StructuredStatus::Converged);
+        assert!((w.objective - c.objective).abs() <= 1e-7 * c.objective);
+        same_it += w.iterations; same_t += w.solve_time_s;
+        if let Some(pr) = &prev {
+            let mut shifted = pr[1..].to_vec();
+            shifted.push(*pr.last().unwrap());
+            let w2 = s.solve_from(&d, &shifted);
+            assert_eq!(w2.status, StructuredStatus::Converged);
+            shift_it += w2.iterations; shift_t += w2.solve_time_s;
+        }
+        storage += 3600.0 * (p.scenarios_m3s[0][0] - c.release_plan_m3s[0]);
+        prev = Some(c.release_plan_m3s.clone());
+    }
+    let n = steps as f64;
+    println!("K={k}: cold {:.1} it {:.2} ms | from exact solution {:.1} it {:.2} ms | from shifted previous {:.1} it {:.2} ms",
+        cold_it as f64 / n, cold_t / n * 1e3, same_it as f64 / n, same_t / n * 1e3,
+        shift_it as f64 / (n - 1.0), shift_t / (n - 1.0) * 1e3);
+}

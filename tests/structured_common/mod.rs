@@ -203,3 +203,84 @@ pub fn clarabel_reference(inst: &Instance, tol: f64) -> Reference {
         iterations: solver.solution.iterations,
     }
 }
+
+/// The owned instance of an issue-3 problem.
+pub fn from_problem(p: &lario::mpc::ScenarioProblem) -> Instance {
+    Instance {
+        storage0_m3: p.storage0_m3,
+        dt_s: p.dt_s,
+        scenarios_m3s: p.scenarios_m3s.iter().flatten().copied().collect(),
+        k: p.scenarios_m3s.len(),
+        demand_m3s: p.demand_m3s.clone(),
+        release_min_m3s: p.release_min_m3s,
+        release_max_m3s: p.release_max_m3s,
+        storage_min_m3: p.storage_min_m3,
+        storage_max_m3: p.storage_max_m3,
+        c: p.c,
+        lambda: p.lambda,
+        cost: match p.cost {
+            lario::mpc::CostForm::Norm => CostKind::Norm,
+            lario::mpc::CostForm::Quadratic => CostKind::Quadratic,
+        },
+    }
+}
+
+/// The issue-3 problem of an owned instance.
+pub fn to_problem(i: &Instance) -> lario::mpc::ScenarioProblem {
+    let h = i.demand_m3s.len();
+    lario::mpc::ScenarioProblem {
+        storage0_m3: i.storage0_m3,
+        dt_s: i.dt_s,
+        scenarios_m3s: i.scenarios_m3s.chunks(h).map(|c| c.to_vec()).collect(),
+        demand_m3s: i.demand_m3s.clone(),
+        release_min_m3s: i.release_min_m3s,
+        release_max_m3s: i.release_max_m3s,
+        storage_min_m3: i.storage_min_m3,
+        storage_max_m3: i.storage_max_m3,
+        c: i.c,
+        lambda: i.lambda,
+        cost: match i.cost {
+            CostKind::Norm => lario::mpc::CostForm::Norm,
+            CostKind::Quadratic => lario::mpc::CostForm::Quadratic,
+        },
+    }
+}
+
+/// A real Lake Como instance: K scenarios taken from the observed daily inflow record
+/// (1946–2010) on the days around `day` of successive years (each day's mean inflow held for
+/// the 24 hourly steps of the horizon), start level `level_m`, demand the simulator's
+/// day-of-year table. `None` when the data folder is absent.
+pub fn real_instance(k: usize, level_m: f64, day_of_year: usize) -> Option<Instance> {
+    let dir = lario::data::data_dir();
+    if !lario::data::data_available(&dir) {
+        eprintln!(
+            "Lake Como data not found in {}; real-data case skipped",
+            dir.display()
+        );
+        return None;
+    }
+    let rec = lario::data::LakeRecord::load(&dir).ok()?;
+    let inflow = &rec.inflow_m3s.values;
+    let demand_table = lario::data::load_demand(&dir).ok()?;
+    let w = demand_table[day_of_year % demand_table.len()];
+    let h = 24;
+    let mut scen = Vec::with_capacity(k * h);
+    let years = inflow.len() / 365;
+    let mut j = 0usize;
+    while scen.len() < k * h {
+        // Year j % years, day offset j / years (so K > 65 draws neighbouring days).
+        let idx = (j % years) * 365 + day_of_year + j / years;
+        j += 1;
+        match inflow.get(idx) {
+            Some(q) if q.is_finite() => scen.extend(std::iter::repeat(*q).take(h)),
+            _ => {}
+        }
+        if j > 100 * k + 1000 {
+            return None;
+        }
+    }
+    let mut inst = random_instance(0, h, k, level_m, 0.0);
+    inst.scenarios_m3s = scen;
+    inst.demand_m3s = vec![w; h];
+    Some(inst)
+}

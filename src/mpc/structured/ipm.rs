@@ -249,6 +249,7 @@ pub struct Ipm<'a> {
     pb: &'a ScaledProblem,
     settings: &'a StructuredSettings,
     w: &'a mut Workspace,
+    warm: Option<Vec<f64>>,
 }
 
 impl<'a> Ipm<'a> {
@@ -261,7 +262,12 @@ impl<'a> Ipm<'a> {
         if w.m != pb.h + 1 || w.nc != pb.n_cones() || w.u.len() != pb.h {
             w.resize(pb.h, pb.n_cones());
         }
-        Ipm { pb, settings, w }
+        Ipm {
+            pb,
+            settings,
+            w,
+            warm: None,
+        }
     }
 
     /// Sets all scalings to the identity (used for the initial point).
@@ -374,16 +380,13 @@ impl<'a> Ipm<'a> {
         let h = self.pb.h;
         let m = self.w.m;
         let w = &mut *self.w;
-        if zero_bz {
-            w.bz.fill(0.0);
-            w.bz_box.fill(0.0);
-        }
+        let zb = if zero_bz { 0.0 } else { 1.0 };
         w.dt.copy_from_slice(&w.rx_t);
         // rhs_u = bx_u + D_hi bz_hi − D_lo bz_lo − Σ B_cᵀ ρ_c
         for i in 0..h {
             let dhi = w.z_box[i] / w.s_box[i];
             let dlo = w.z_box[h + i] / w.s_box[h + i];
-            w.du[i] = w.rx_u[i] + dhi * w.bz_box[i] - dlo * w.bz_box[h + i];
+            w.du[i] = w.rx_u[i] + zb * (dhi * w.bz_box[i] - dlo * w.bz_box[h + i]);
         }
         w.acc.fill(0.0);
         let mut acc_i = vec![0.0; h];
@@ -397,14 +400,18 @@ impl<'a> Ipm<'a> {
             let h0 = (1.0 + 8.0 * a * (1.0 + a)) * ib2;
             let n2 = v0 * v0 + a;
             let eta_h = -4.0 * n2 * v0 * ib2; // h̄ = η_h v₁
-            let p = soc::dot(&v[1..], &bz[1..]);
-            let hbz = h0 * bz[0] + eta_h * p;
+            let (bz0, p) = if zero_bz {
+                (0.0, 0.0)
+            } else {
+                (bz[0], soc::dot(&v[1..], &bz[1..]))
+            };
+            let hbz = h0 * bz0 + eta_h * p;
             let tau = (w.dt[c] - hbz) / h0;
             w.tau[c] = tau;
-            let (_, c1) = soc::hinv_coeffs(v0, a, bz[0], p);
+            let (_, c1) = soc::hinv_coeffs(v0, a, bz0, p);
             // ρ̄ = (1/β²) bz₁ + ((c₁/β²) + η_h τ) v₁, weighted by σ
             let sg = self.pb.sigma[c];
-            let cb = sg * ib2;
+            let cb = zb * sg * ib2;
             let cv = sg * (c1 * ib2 + eta_h * tau);
             let target = if c < self.pb.n_g {
                 &mut w.acc
@@ -444,17 +451,17 @@ impl<'a> Ipm<'a> {
             let dt = w.tau[c] - sg * eta_h * vm / h0;
             w.dt[c] = dt;
             let bz = &w.bz[c * m..(c + 1) * m];
-            y[0] = -dt - bz[0];
+            y[0] = -dt - zb * bz[0];
             for i in 0..h {
-                y[1 + i] = -sg * mdu[i] - bz[1 + i];
+                y[1 + i] = -sg * mdu[i] - zb * bz[1 + i];
             }
             soc::hinv_apply(beta, v, a, &y, &mut w.dz[c * m..(c + 1) * m]);
         }
         for i in 0..h {
             let dhi = w.z_box[i] / w.s_box[i];
             let dlo = w.z_box[h + i] / w.s_box[h + i];
-            w.dz_box[i] = dhi * (w.du[i] - w.bz_box[i]);
-            w.dz_box[h + i] = dlo * (-w.du[i] - w.bz_box[h + i]);
+            w.dz_box[i] = dhi * (w.du[i] - zb * w.bz_box[i]);
+            w.dz_box[h + i] = dlo * (-w.du[i] - zb * w.bz_box[h + i]);
         }
         true
     }
@@ -496,7 +503,10 @@ impl<'a> Ipm<'a> {
     /// [`Self::solve_once`] followed by up to `refine_steps` steps of iterative refinement of
     /// the dual row (the primal row is enforced exactly through `ds`, see
     /// [`Self::recover_ds`]). Keeps `rx_u, rx_t, bz, bz_box` intact.
-    fn solve(&mut self, red: &Reduced) -> bool {
+    ///
+    /// Refinement stops once the error is below `tol_feas·max(1, ‖c‖∞)/100`: a step along
+    /// such a direction leaves a dual residual two orders below the stopping tolerance.
+    fn solve(&mut self, red: &Reduced, cnorm: f64) -> bool {
         if !self.solve_once(red, false) {
             return false;
         }
@@ -507,13 +517,11 @@ impl<'a> Ipm<'a> {
         let w = &mut *self.w;
         let bx_u = w.rx_u.clone();
         let bx_t = w.rx_t.clone();
-        let bz = w.bz.clone();
-        let bz_box = w.bz_box.clone();
-        let scale = bx_u.iter().chain(&bx_t).fold(1.0f64, |a, x| a.max(x.abs()));
+        let threshold = 0.01 * self.settings.tol_feas * cnorm.max(1.0);
         let mut prev = f64::INFINITY;
         for _ in 0..steps {
             let err = self.dual_row_error();
-            if !(err > 1e-15 * scale) || err >= 0.5 * prev {
+            if !(err > threshold) || err >= 0.5 * prev {
                 break;
             }
             prev = err;
@@ -544,8 +552,6 @@ impl<'a> Ipm<'a> {
         let w = &mut *self.w;
         w.rx_u.copy_from_slice(&bx_u);
         w.rx_t.copy_from_slice(&bx_t);
-        w.bz.copy_from_slice(&bz);
-        w.bz_box.copy_from_slice(&bz_box);
         true
     }
 
@@ -751,7 +757,7 @@ impl<'a> Ipm<'a> {
                 w.bz[c * m + 1..(c + 1) * m].copy_from_slice(&pb.d[c * h..(c + 1) * h]);
             }
         }
-        if !self.solve(&red) {
+        if !self.solve_once(&red, false) {
             return false;
         }
         let w = &mut *self.w;
@@ -787,6 +793,229 @@ impl<'a> Ipm<'a> {
         w.s.iter().chain(&w.z).chain(&w.u).all(|x| x.is_finite())
     }
 
+    /// Gradient of the scaled objective `f(u) = ½uᵀPu + qᵀu + Σ_c a_c‖d_c + σ_c M_c u‖` at
+    /// `u` (writes `grad`), and the columns `√(a_c/r_c)·ŷ_c` of its Hessian's rank-one part
+    /// into `vs`; returns `Σ_{G cones} a_c/r_c`, or `None` if some `r_c = ‖y_c‖` is so small
+    /// that f is not smooth there.
+    fn smooth_grad(&mut self, u: &[f64], grad: &mut [f64]) -> Option<f64> {
+        let h = self.pb.h;
+        let pb = self.pb;
+        let w = &mut *self.w;
+        let mut gu = vec![0.0; h];
+        g_apply(pb.g, u, &mut gu);
+        w.acc.fill(0.0);
+        let mut acc_i = vec![0.0; h];
+        let mut y = vec![0.0; h];
+        let mut diag = 0.0;
+        for c in 0..pb.n_cones() {
+            let d = &pb.d[c * h..(c + 1) * h];
+            let sg = pb.sigma[c];
+            let mu: &[f64] = if c < pb.n_g { &gu } else { u };
+            let mut scale: f64 = 0.0;
+            for i in 0..h {
+                y[i] = d[i] + sg * mu[i];
+                scale = scale.max(d[i].abs()).max(mu[i].abs());
+            }
+            let r = soc::dot(&y, &y).sqrt();
+            if !(r > 1e-7 * scale.max(1e-3)) {
+                return None;
+            }
+            let a = pb.weight[c];
+            let target = if c < pb.n_g { &mut w.acc } else { &mut acc_i };
+            for i in 0..h {
+                target[i] += a * sg * y[i] / r;
+            }
+            let f = (a / r).sqrt() / r;
+            if c < pb.n_g {
+                diag += a / r;
+                for i in 0..h {
+                    w.vs[c * h + i] = f * y[i];
+                }
+            } else {
+                // Identity-map cones are few (the demand cone): stored after the G columns.
+                for i in 0..h {
+                    w.vs[c * h + i] = f * y[i];
+                }
+                w.beta[c] = a / r; // reused as the cone's diagonal weight
+            }
+        }
+        gt_apply_in_place(pb.g, &mut w.acc);
+        for i in 0..h {
+            let mut pu = 0.0;
+            if let Some(p) = &pb.p {
+                for j in 0..h {
+                    pu += p[(i, j)] * u[j];
+                }
+            }
+            grad[i] = pu + pb.q[i] + w.acc[i] + acc_i[i];
+        }
+        Some(diag)
+    }
+
+    /// Newton polish of a converged iterate. The IPM's gap leaves u accurate only to about
+    /// 1e-3 m³/s where the objective is flat (flood and dry starts with bounds active); with
+    /// the bounds the IPM identifies as active (`z > s`) held fixed, f is smooth in the free
+    /// components (unless some norm vanishes, e.g. u = w) and Newton's method on them
+    /// converges quadratically. A step is kept only if the point stays in the box and the
+    /// KKT residual `max(|∇f_i| free, (∇f_i)₊ at u_max, (−∇f_i)₊ at u_min)` decreases.
+    fn polish(&mut self, u0: &[f64]) -> Vec<f64> {
+        let h = self.pb.h;
+        let n_g = self.pb.n_g;
+        let (lo, hi) = (self.pb.lo.clone(), self.pb.hi.clone());
+        let mut at_hi = vec![false; h];
+        let mut at_lo = vec![false; h];
+        for i in 0..h {
+            at_hi[i] = self.w.z_box[i] > self.w.s_box[i];
+            at_lo[i] = self.w.z_box[h + i] > self.w.s_box[h + i];
+        }
+        let mut u: Vec<f64> = (0..h)
+            .map(|i| {
+                if at_hi[i] {
+                    hi[i]
+                } else if at_lo[i] {
+                    lo[i]
+                } else {
+                    u0[i]
+                }
+            })
+            .collect();
+        let kkt = |g: &[f64]| {
+            (0..h).fold(0.0f64, |m, i| {
+                let e = if at_hi[i] {
+                    g[i].max(0.0)
+                } else if at_lo[i] {
+                    (-g[i]).max(0.0)
+                } else {
+                    g[i].abs()
+                };
+                m.max(e)
+            })
+        };
+        let mut grad = vec![0.0; h];
+        let Some(mut diag) = self.smooth_grad(&u0.to_vec(), &mut grad) else {
+            return u0.to_vec();
+        };
+        let mut best = u0.to_vec();
+        let mut best_kkt = kkt(&grad);
+        if u != best {
+            match self.smooth_grad(&u, &mut grad) {
+                Some(d) => diag = d,
+                None => return best,
+            }
+        }
+        let free: Vec<usize> = (0..h).filter(|&i| !at_hi[i] && !at_lo[i]).collect();
+        if free.is_empty() {
+            return if kkt(&grad) <= best_kkt { u } else { best };
+        }
+        for _ in 0..4 {
+            // Hessian: g²·Lᵀ(diag·I − V Vᵀ)L + Σ_I (a/r)(I − ŷŷᵀ) + P.
+            let mut nmat = DMatrix::<f64>::zeros(h, h);
+            if n_g > 0 {
+                let vmat = nalgebra::DMatrixView::from_slice(&self.w.vs[..h * n_g], h, n_g);
+                nmat.gemm(-1.0, &vmat, &vmat.transpose(), 0.0);
+            }
+            for i in 0..h {
+                nmat[(i, i)] += diag;
+            }
+            for j in 0..h {
+                for i in (0..h - 1).rev() {
+                    let below = nmat[(i + 1, j)];
+                    nmat[(i, j)] += below;
+                }
+            }
+            for i in 0..h {
+                for j in (0..h - 1).rev() {
+                    let right = nmat[(i, j + 1)];
+                    nmat[(i, j)] += right;
+                }
+            }
+            let mut hess = nmat * (self.pb.g * self.pb.g);
+            for c in n_g..self.pb.n_cones() {
+                let v = &self.w.vs[c * h..(c + 1) * h];
+                let dw = self.w.beta[c];
+                for j in 0..h {
+                    for i in 0..h {
+                        hess[(i, j)] -= v[i] * v[j];
+                    }
+                    hess[(j, j)] += dw;
+                }
+            }
+            if let Some(p) = &self.pb.p {
+                hess += p;
+            }
+            let nf = free.len();
+            let hf = DMatrix::from_fn(nf, nf, |a, b| {
+                0.5 * (hess[(free[a], free[b])] + hess[(free[b], free[a])])
+            });
+            let Some(chol) = Cholesky::new(hf) else {
+                break;
+            };
+            let mut step = DVector::from_fn(nf, |a, _| -grad[free[a]]);
+            chol.solve_mut(&mut step);
+            let mut trial = u.clone();
+            for (a, &i) in free.iter().enumerate() {
+                trial[i] += step[a];
+            }
+            if trial
+                .iter()
+                .zip(&lo)
+                .zip(&hi)
+                .any(|((x, l), u)| !(x >= l && x <= u))
+            {
+                break;
+            }
+            let Some(d) = self.smooth_grad(&trial, &mut grad) else {
+                break;
+            };
+            diag = d;
+            let e = kkt(&grad);
+            u = trial;
+            if e < best_kkt {
+                best_kkt = e;
+                best = u.clone();
+            } else {
+                break;
+            }
+        }
+        best
+    }
+
+    /// Replaces the primal part of the default initial point by a given `u` (scaled): u is
+    /// pulled 1 % of the box width inside the bounds, `t_c = ‖d_c + σ_c M_c u‖ + 1` and the
+    /// slacks are `s = b − Ax` (primal feasible and interior); the duals keep the default
+    /// start. Used by the warm-start measurement only.
+    fn warm_primal(&mut self, u_start: &[f64]) {
+        let h = self.pb.h;
+        let m = self.w.m;
+        let pb = self.pb;
+        let w = &mut *self.w;
+        for i in 0..h {
+            let margin = 0.01 * (pb.hi[i] - pb.lo[i]);
+            w.u[i] = u_start[i].clamp(pb.lo[i] + margin, pb.hi[i] - margin);
+            w.s_box[i] = pb.hi[i] - w.u[i];
+            w.s_box[h + i] = w.u[i] - pb.lo[i];
+        }
+        g_apply(pb.g, &w.u, &mut w.gu);
+        for c in 0..w.nc {
+            let d = &pb.d[c * h..(c + 1) * h];
+            let sg = pb.sigma[c];
+            let mu: &[f64] = if c < pb.n_g { &w.gu } else { &w.u };
+            let s = &mut w.s[c * m..(c + 1) * m];
+            for i in 0..h {
+                s[1 + i] = d[i] + sg * mu[i];
+            }
+            let t = soc::dot(&s[1..], &s[1..]).sqrt() + 1.0;
+            s[0] = t;
+            w.t[c] = t;
+        }
+    }
+
+    /// Runs the interior-point iteration from the given primal start (see `warm_primal`).
+    pub fn run_from(&mut self, u_start: &[f64]) -> IpmOutput {
+        self.warm = Some(u_start.to_vec());
+        self.run()
+    }
+
     /// Runs the interior-point iteration.
     pub fn run(&mut self) -> IpmOutput {
         let h = self.pb.h;
@@ -807,6 +1036,17 @@ impl<'a> Ipm<'a> {
         if !self.initial_point() {
             return fail(StructuredStatus::NumericalError, 0, self);
         }
+        if let Some(u_start) = self.warm.take() {
+            if u_start.len() == h && u_start.iter().all(|x| x.is_finite()) {
+                self.warm_primal(&u_start);
+            }
+        }
+        let cnorm = self
+            .pb
+            .weight
+            .iter()
+            .chain(&self.pb.q)
+            .fold(1.0f64, |a, x| a.max(x.abs()));
         let mut small_steps = 0u32;
         let mut iter = 0u32;
         loop {
@@ -824,7 +1064,12 @@ impl<'a> Ipm<'a> {
                 && dres <= st.tol_feas
                 && (gap <= st.tol_gap_abs || relgap <= st.tol_gap_rel)
             {
-                let mut u = self.w.u.clone();
+                let u_ipm = self.w.u.clone();
+                let mut u = if st.polish {
+                    self.polish(&u_ipm)
+                } else {
+                    u_ipm
+                };
                 for i in 0..h {
                     u[i] = u[i].clamp(self.pb.lo[i], self.pb.hi[i]);
                 }
@@ -873,7 +1118,7 @@ impl<'a> Ipm<'a> {
                 }
             }
             self.bz_minus_w_xi();
-            if !self.solve(&red) {
+            if !self.solve(&red, cnorm) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
             self.recover_ds();
@@ -911,7 +1156,7 @@ impl<'a> Ipm<'a> {
             }
             self.load_neg_residuals();
             self.bz_minus_w_xi();
-            if !self.solve(&red) {
+            if !self.solve(&red, cnorm) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
             self.recover_ds();
@@ -1030,7 +1275,7 @@ mod tests {
             ipm.w.rx_t.copy_from_slice(&rhs[h..nx]);
             ipm.w.bz_box.copy_from_slice(&rhs[nx..nx + 2 * h]);
             ipm.w.bz.copy_from_slice(&rhs[nx + 2 * h..]);
-            assert!(ipm.solve(&red));
+            assert!(ipm.solve(&red, 1.0));
             // Dense system.
             let mut a = DMatrix::<f64>::zeros(nz, nx);
             for i in 0..h {

@@ -75,6 +75,9 @@ pub struct StructuredSettings {
     pub min_step: f64,
     /// Iterative-refinement steps on the dual row of each Newton solve. Default 3.
     pub refine_steps: u32,
+    /// Newton polish of the converged plan on the smooth reduced problem (see
+    /// `ipm::Ipm::polish`). Default true.
+    pub polish: bool,
     /// Wall-time limit per solve [s]; exceeding it reports [`StructuredStatus::TimeLimit`].
     /// Default +∞.
     pub time_limit_s: f64,
@@ -90,6 +93,7 @@ impl Default for StructuredSettings {
             step_fraction: 0.99,
             min_step: 1e-8,
             refine_steps: 3,
+            polish: true,
             time_limit_s: f64::INFINITY,
         }
     }
@@ -152,6 +156,17 @@ impl StructuredSolver {
 
     /// Solves one problem given in SI units. Never panics; any failure is in the status.
     pub fn solve(&mut self, data: &SiData<'_>) -> StructuredSolution {
+        self.solve_impl(data, None)
+    }
+
+    /// [`Self::solve`] warm-started from a plan `u_start_m3s` (e.g. the previous step's plan
+    /// shifted by one): the primal start is built around it, the dual start is the default.
+    /// Measured to give no gain (see the module docs), so the backends do not use it.
+    pub fn solve_from(&mut self, data: &SiData<'_>, u_start_m3s: &[f64]) -> StructuredSolution {
+        self.solve_impl(data, Some(u_start_m3s))
+    }
+
+    fn solve_impl(&mut self, data: &SiData<'_>, u_start_m3s: Option<&[f64]>) -> StructuredSolution {
         let start = Instant::now();
         let mut out = StructuredSolution {
             status: StructuredStatus::NumericalError,
@@ -183,7 +198,14 @@ impl StructuredSolver {
             out.solve_time_s = start.elapsed().as_secs_f64();
             return out;
         }
-        let res = ipm::Ipm::new(&pb, &self.settings, &mut self.work).run();
+        let mut ipm = ipm::Ipm::new(&pb, &self.settings, &mut self.work);
+        let res = match u_start_m3s {
+            Some(u0) => {
+                let scaled: Vec<f64> = u0.iter().map(|x| x / FLOW_UNIT_M3S).collect();
+                ipm.run_from(&scaled)
+            }
+            None => ipm.run(),
+        };
         out.status = res.status;
         out.iterations = res.iterations;
         out.primal_residual = res.pres;

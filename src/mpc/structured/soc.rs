@@ -20,10 +20,26 @@ pub(crate) fn jnorm2(x: &[f64]) -> f64 {
     (x[0] - n1) * (x[0] + n1)
 }
 
-/// Plain dot product.
+/// Dot product (four partial sums, so the compiler can vectorise it).
 #[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for j in 0..4 {
+            acc[j] += x[j] * y[j];
+        }
+    }
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Nesterov–Todd scaling point of a strictly interior pair `(s, z)`.
@@ -137,19 +153,17 @@ pub(crate) fn jordan_div(lam: &[f64], y: &[f64], out: &mut [f64]) {
 /// `d′₀ = x̄ᵀJd`, `d′₁ = d₁ − x̄₁(d₀ + d′₀)/(1 + x̄₀)`, then `e + (α/‖x‖_J) d′ ∈ Q` iff
 /// `α ≤ ‖x‖_J / (‖d′₁‖ − d′₀)`. Returns 0 if `x` is not strictly interior.
 pub(crate) fn max_step(x: &[f64], d: &[f64]) -> f64 {
-    let xr = jnorm2(x);
+    let xx_raw = dot(&x[1..], &x[1..]);
+    let n1 = xx_raw.sqrt();
+    let xr = (x[0] - n1) * (x[0] + n1);
     if !(xr > 0.0) || !(x[0] > 0.0) {
         return 0.0;
     }
     let xn = xr.sqrt();
     let x0 = x[0] / xn;
-    let (mut xd, mut dd, mut xx) = (0.0, 0.0, 0.0);
-    for i in 1..x.len() {
-        let xi = x[i] / xn;
-        xd += xi * d[i];
-        dd += d[i] * d[i];
-        xx += xi * xi;
-    }
+    let xd = dot(&x[1..], &d[1..]) / xn;
+    let dd = dot(&d[1..], &d[1..]);
+    let xx = xx_raw / (xn * xn);
     let dp0 = x0 * d[0] - xd;
     let theta = (d[0] + dp0) / (1.0 + x0);
     let dp1 = (dd - 2.0 * theta * xd + theta * theta * xx).max(0.0).sqrt();

@@ -1,0 +1,108 @@
+//! Structured IPM vs Clarabel on the same realistic Lake Como instances, same run (issue 6).
+//!
+//! `cargo bench --bench structured` (set `STRUCTURED_BENCH_K=1,10,380` to choose the sizes).
+//! Each solve is a full step through the [`ReleaseSolver`] interface (validation, solve,
+//! independent certification): the structured backend from scratch; Clarabel re-solving its
+//! built solver with `update_b`/`update_q` (its fastest mode, clarabel-notes §2d). After each
+//! K, the medians of the recorded samples and their ratio are printed.
+
+use std::cell::RefCell;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use lario::mpc::instances::lake_como_instance;
+use lario::mpc::structured::StructuredBackend;
+use lario::mpc::{ClarabelSolver, ReleaseSolver, SolverSettings};
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn sizes() -> Vec<usize> {
+    std::env::var("STRUCTURED_BENCH_K")
+        .ok()
+        .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![1, 10, 380, 9500])
+}
+
+fn timed(
+    samples: &RefCell<Vec<f64>>,
+    solver: &mut dyn ReleaseSolver,
+    problem: &lario::mpc::ScenarioProblem,
+    iters: u64,
+) -> Duration {
+    let mut total = Duration::ZERO;
+    for _ in 0..iters {
+        let t = Instant::now();
+        let plan = solver.solve(problem);
+        let el = t.elapsed();
+        assert!(plan.is_ok());
+        samples.borrow_mut().push(el.as_secs_f64());
+        total += el;
+    }
+    total
+}
+
+fn bench(c: &mut Criterion) {
+    let mut summary = Vec::new();
+    for k in sizes() {
+        // Storage about 1e8 m³ (issue 3 "Benchmarks"); seed fixed.
+        let problem = lake_como_instance(k, 24, 1.0e8, 2026);
+        let mut group = c.benchmark_group(format!("step_K{k}"));
+        let slow = k >= 2000;
+        group.sample_size(10);
+        group.warm_up_time(Duration::from_millis(if slow { 10 } else { 300 }));
+        group.measurement_time(Duration::from_secs(if slow { 20 } else { 3 }));
+        let samples_s: RefCell<Vec<f64>> = RefCell::new(Vec::new());
+        let samples_c: RefCell<Vec<f64>> = RefCell::new(Vec::new());
+        let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+        let mut cl = ClarabelSolver::new(SolverSettings::default()).unwrap();
+        let ps = s
+            .solve(&problem)
+            .expect("structured solves the bench instance");
+        let pc = cl
+            .solve(&problem)
+            .expect("clarabel solves the bench instance");
+        group.bench_function(BenchmarkId::new("structured", k), |b| {
+            b.iter_custom(|iters| timed(&samples_s, &mut s, &problem, iters))
+        });
+        group.bench_function(BenchmarkId::new("clarabel", k), |b| {
+            b.iter_custom(|iters| timed(&samples_c, &mut cl, &problem, iters))
+        });
+        group.finish();
+        let ms = median(&mut samples_s.borrow_mut()) * 1e3;
+        let mc = median(&mut samples_c.borrow_mut()) * 1e3;
+        let du = ps
+            .release_plan_m3s
+            .iter()
+            .zip(&pc.release_plan_m3s)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        summary.push(format!(
+            "K={k:5}: structured {ms:9.3} ms ({} it, {:?})  clarabel {mc:10.3} ms ({} it, {:?})  \
+             ratio {:7.1}x  |Δobj|/obj {:.1e}  max|Δu| {du:.1e} m³/s",
+            ps.iterations,
+            ps.status,
+            pc.iterations,
+            pc.status,
+            mc / ms,
+            (ps.objective - pc.objective).abs() / pc.objective.abs()
+        ));
+        println!("{}", summary.last().unwrap());
+    }
+    println!("\nsummary (medians of the recorded samples, same run):");
+    for line in &summary {
+        println!("  {line}");
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,252 @@
+//! Issue 6 verification: the structured IPM agrees with Clarabel (objective to 1e-7
+//! relative, u to 1e-4 m³/s) on random and real Lake Como instances, K ∈ {1, 10, 380, 9500},
+//! and the edge cases; failures are reported, never a wrong plan.
+//!
+//! The reference is Clarabel on the cumul formulation with tolerances tightened to 1e-12
+//! (tests/structured_common): at its default 1e-8 Clarabel's own u moves by up to 3e-3 m³/s
+//! on flood/dry starts, and by 3e-4 m³/s between 1e-10 and 1e-12 (measured). Where even the
+//! 1e-12 reference is not accurate to 1e-4 m³/s, the u check requires instead that the
+//! independent certificate (`check_optimality`, a rigorous bound) proves the structured plan
+//! the more accurate one; the test prints when that happens.
+
+mod structured_common;
+
+use lario::mpc::instances::lake_como_instance;
+use lario::mpc::structured::{StructuredBackend, StructuredWithFallback};
+use lario::mpc::{
+    objective, ClarabelSolver, CostForm, MpcError, PlanStatus, ReleaseSolver, ScenarioProblem,
+    SolverSettings,
+};
+use structured_common::*;
+
+const OBJ_REL: f64 = 1e-7;
+const U_ABS: f64 = 1e-4;
+/// Tolerance of the Clarabel reference (gap and feasibility).
+const REF_TOL: f64 = 1e-12;
+
+/// Solves with the structured backend and the tightened Clarabel reference; asserts the plan is
+/// certified optimal and agrees. Returns the structured plan.
+fn agree(label: &str, problem: &ScenarioProblem) -> Vec<f64> {
+    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+    let plan = s
+        .solve(problem)
+        .unwrap_or_else(|e| panic!("{label}: structured failed: {e}"));
+    assert_eq!(
+        plan.status,
+        PlanStatus::Optimal,
+        "{label}: {:?}",
+        plan.fallback_reason
+    );
+    let inst = from_problem(problem);
+    let r = clarabel_reference(&inst, REF_TOL);
+    let j_ref = objective(problem, &r.u).unwrap();
+    let rel = (plan.objective - j_ref).abs() / j_ref.abs().max(1e-300);
+    let du = plan
+        .release_plan_m3s
+        .iter()
+        .zip(&r.u)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let cert = lario::mpc::check_optimality(problem, &plan.release_plan_m3s).unwrap();
+    let cert_ref = lario::mpc::check_optimality(problem, &r.u).unwrap();
+    eprintln!(
+        "{label}: J = {:.10} (ref {j_ref:.10}, {:?}), rel {rel:.1e}, max|Δu| {du:.1e} m³/s, {} it, \
+         certified gap {cert:.1e} (ref {cert_ref:.1e})",
+        plan.objective, r.status, plan.iterations
+    );
+    assert!(
+        rel <= OBJ_REL,
+        "{label}: objective differs by {rel:e} relative"
+    );
+    if du > U_ABS {
+        // Clarabel cannot be tightened further (1e-12 already ends AlmostSolved on dry
+        // starts). The u check then passes only if the independent certificate of
+        // `check_optimality` proves the structured plan the more accurate one.
+        let ours_better = cert <= 1e-12 && cert < cert_ref && plan.objective <= j_ref;
+        eprintln!(
+            "{label}: u differs from the reference by {du:.1e} m³/s; reference certified gap \
+             {cert_ref:.1e}, ours {cert:.1e} → {}",
+            if ours_better {
+                "reference is the inaccurate side"
+            } else {
+                "FAIL"
+            }
+        );
+        assert!(ours_better, "{label}: u differs by {du:e} m³/s");
+    }
+    for &u in &plan.release_plan_m3s {
+        assert!(u >= problem.release_min_m3s && u <= problem.release_max_m3s);
+    }
+    plan.release_plan_m3s
+}
+
+#[test]
+fn random_instances_k1_k10_k380() {
+    for (k, seed) in [(1, 1), (10, 2), (380, 3)] {
+        let p = lake_como_instance(k, 24, 1.0e8, seed);
+        agree(&format!("lake_como_instance K={k}"), &p);
+        let p = to_problem(&random_instance(seed + 10, 24, k, 0.4, 0.5));
+        agree(&format!("random_instance K={k}"), &p);
+    }
+}
+
+#[test]
+fn random_instance_k9500() {
+    let p = lake_como_instance(9500, 24, 1.0e8, 4);
+    agree("lake_como_instance K=9500", &p);
+}
+
+#[test]
+fn real_lake_como_instances() {
+    for (k, level, day) in [
+        (1, 0.025, 0),
+        (10, 0.025, 0),
+        (380, 0.6, 120),
+        (380, -0.1, 250),
+    ] {
+        let Some(inst) = real_instance(k, level, day) else {
+            return;
+        };
+        agree(
+            &format!("real K={k} level={level} day={day}"),
+            &to_problem(&inst),
+        );
+    }
+}
+
+#[test]
+fn comfortable_level_gives_u_equal_w() {
+    // Mid-range level, zero-spread inflow equal to the demand: u = w exactly is optimal.
+    let mut inst = random_instance(5, 24, 10, 0.5, 0.0);
+    let w = inst.demand_m3s.clone();
+    inst.scenarios_m3s = (0..10).flat_map(|_| w.clone()).collect();
+    let u = agree("u = w", &to_problem(&inst));
+    for (a, b) in u.iter().zip(&w) {
+        assert!((a - b).abs() <= U_ABS, "u = {a}, w = {b}");
+    }
+}
+
+#[test]
+fn flood_start_releases_at_the_upper_bound() {
+    let inst = random_instance(6, 24, 10, 1.6, 0.3);
+    let u = agree("flood start", &to_problem(&inst));
+    assert!(
+        (u[0] - inst.release_max_m3s).abs() <= U_ABS,
+        "u0 = {}",
+        u[0]
+    );
+}
+
+#[test]
+fn dry_start_releases_less_than_demand() {
+    let inst = random_instance(7, 24, 10, -0.35, 0.3);
+    let u = agree("dry start", &to_problem(&inst));
+    assert!(u[0] < inst.demand_m3s[0]);
+}
+
+#[test]
+fn u_at_the_lower_bound() {
+    // Far below the dry level with little inflow: the plan releases nothing at first.
+    let mut inst = random_instance(8, 24, 10, -0.45, 0.1);
+    for q in &mut inst.scenarios_m3s {
+        *q *= 0.1;
+    }
+    let u = agree("lower bound", &to_problem(&inst));
+    assert!(u[0] <= inst.release_min_m3s + U_ABS, "u0 = {}", u[0]);
+}
+
+#[test]
+fn identical_scenarios_give_the_deterministic_solution() {
+    let one = random_instance(9, 24, 1, 0.3, 0.3);
+    let mut many = one.clone();
+    many.k = 25;
+    many.scenarios_m3s = (0..25).flat_map(|_| one.scenarios_m3s.clone()).collect();
+    let u1 = agree("K=1", &to_problem(&one));
+    let u25 = agree("25 identical", &to_problem(&many));
+    let du = u1
+        .iter()
+        .zip(&u25)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(du <= U_ABS, "identical scenarios moved u by {du}");
+}
+
+#[test]
+fn zero_spread_scenarios() {
+    let mut inst = random_instance(10, 24, 10, 0.2, 0.0);
+    for q in &mut inst.scenarios_m3s {
+        *q = 120.0;
+    }
+    agree("zero spread", &to_problem(&inst));
+}
+
+#[test]
+fn quadratic_cost_agrees_with_the_clarabel_backend() {
+    for level in [0.3, 1.6, -0.35] {
+        let mut p = lake_como_instance(50, 24, storage_at(level), 11);
+        p.cost = CostForm::Quadratic;
+        let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+        let plan = s.solve(&p).unwrap();
+        assert_eq!(
+            plan.status,
+            PlanStatus::Optimal,
+            "{:?}",
+            plan.fallback_reason
+        );
+        let tight = SolverSettings {
+            tolerance: 1e-10,
+            ..SolverSettings::default()
+        };
+        let mut c = ClarabelSolver::new(tight).unwrap();
+        let r = c.solve(&p).unwrap();
+        let rel = (plan.objective - r.objective).abs() / r.objective.abs();
+        let du = plan
+            .release_plan_m3s
+            .iter()
+            .zip(&r.release_plan_m3s)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        eprintln!("quadratic level {level}: rel {rel:.1e}, max|Δu| {du:.1e}");
+        assert!(rel <= OBJ_REL, "quadratic: objective differs by {rel:e}");
+        assert!(du <= U_ABS, "quadratic: u differs by {du:e}");
+    }
+}
+
+#[test]
+fn non_convergence_is_reported_and_falls_back_to_clarabel() {
+    let p = lake_como_instance(20, 24, 1.0e8, 12);
+    let capped = SolverSettings {
+        max_iterations: 2,
+        ..SolverSettings::default()
+    };
+    let mut s = StructuredBackend::new(capped).unwrap();
+    match s.solve(&p) {
+        Err(MpcError::SolveFailed { solver_status, .. }) => {
+            assert_eq!(solver_status, "MaxIterations")
+        }
+        other => panic!("expected SolveFailed, got {other:?}"),
+    }
+    // The composition: structured capped, Clarabel with its default settings.
+    let mut f = StructuredWithFallback::new(SolverSettings::default()).unwrap();
+    f.structured_mut().solver_mut().settings.max_iter = 2;
+    let plan = f.solve(&p).unwrap();
+    assert_eq!(f.fallbacks(), 1);
+    assert_eq!(plan.backend, "clarabel");
+    assert_eq!(plan.status, PlanStatus::Optimal);
+    assert!(f.last_fallback_reason().unwrap().contains("MaxIterations"));
+    // Without the cap the structured solver answers and Clarabel is not called.
+    let mut f = StructuredWithFallback::new(SolverSettings::default()).unwrap();
+    let plan = f.solve(&p).unwrap();
+    assert_eq!(f.fallbacks(), 0);
+    assert_eq!(plan.backend, "structured");
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_plan() {
+    let mut p = lake_como_instance(5, 24, 1.0e8, 13);
+    p.scenarios_m3s[2][3] = f64::NAN;
+    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+    assert!(matches!(s.solve(&p), Err(MpcError::InvalidProblem { .. })));
+    let mut f = StructuredWithFallback::new(SolverSettings::default()).unwrap();
+    assert!(matches!(f.solve(&p), Err(MpcError::InvalidProblem { .. })));
+    let mut p = lake_como_instance(5, 24, 1.0e8, 13);
+    p.release_min_m3s = 600.0;
+    assert!(matches!(s.solve(&p), Err(MpcError::InvalidProblem { .. })));
+}
