@@ -250,3 +250,29 @@ fn bad_input_is_an_error_not_a_plan() {
     p.release_min_m3s = 600.0;
     assert!(matches!(s.solve(&p), Err(MpcError::InvalidProblem { .. })));
 }
+
+#[test]
+fn warm_started_sequence_agrees() {
+    // One backend over a closed-loop-like sequence: each step warm-starts from the previous
+    // plan; every step must still agree with the reference.
+    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+    assert!(s.warm_start);
+    let mut storage = storage_at(1.3);
+    for step in 0..6 {
+        let p = lake_como_instance(40, 24, storage, 200 + step);
+        let plan = s.solve(&p).unwrap();
+        assert_eq!(plan.status, PlanStatus::Optimal);
+        let mut cold = StructuredBackend::new(SolverSettings::default()).unwrap();
+        let cold_plan = cold.solve(&p).unwrap();
+        let r = clarabel_reference(&from_problem(&p), REF_TOL);
+        let j_ref = objective(&p, &r.u).unwrap();
+        assert!((plan.objective - j_ref).abs() <= OBJ_REL * j_ref, "step {step}");
+        let du = plan
+            .release_plan_m3s
+            .iter()
+            .zip(&cold_plan.release_plan_m3s)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(du <= U_ABS, "step {step}: warm and cold plans differ by {du}");
+        storage += 3600.0 * (p.scenarios_m3s[0][0] - plan.release_plan_m3s[0]);
+    }
+}

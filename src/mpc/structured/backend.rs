@@ -42,6 +42,11 @@ pub struct StructuredBackend {
     settings: SolverSettings,
     solver: StructuredSolver,
     flat: Vec<f64>,
+    /// Whether to warm-start from the previous plan shifted by one step. Default true:
+    /// measured over a 24-step sequence at K = 380, 7.3 instead of 13.1 iterations and
+    /// about 40 % less time (module docs). A warm run that does not converge is retried cold.
+    pub warm_start: bool,
+    previous: Option<Vec<f64>>,
 }
 
 impl StructuredBackend {
@@ -52,6 +57,8 @@ impl StructuredBackend {
             settings,
             solver: StructuredSolver::new(structured_settings(&settings)),
             flat: Vec::new(),
+            warm_start: true,
+            previous: None,
         })
     }
 
@@ -100,7 +107,25 @@ impl ReleaseSolver for StructuredBackend {
                 CostForm::Quadratic => CostKind::Quadratic,
             },
         };
-        let sol = self.solver.solve(&data);
+        let start = self
+            .previous
+            .as_ref()
+            .filter(|p| self.warm_start && p.len() == data.h())
+            .map(|p| {
+                let mut shifted = p[1..].to_vec();
+                shifted.push(p[p.len() - 1]);
+                shifted
+            });
+        let mut sol = match &start {
+            Some(u0) => self.solver.solve_from(&data, u0),
+            None => self.solver.solve(&data),
+        };
+        if start.is_some() && sol.status != StructuredStatus::Converged {
+            let warm_iterations = sol.iterations;
+            sol = self.solver.solve(&data);
+            sol.iterations += warm_iterations;
+        }
+        self.previous = None;
         let status_text = format!("{:?}", sol.status);
         if sol.status != StructuredStatus::Converged {
             return Err(MpcError::SolveFailed {
@@ -111,7 +136,7 @@ impl ReleaseSolver for StructuredBackend {
                 reason: "the structured interior-point method did not converge".into(),
             });
         }
-        certify_plan(
+        let plan = certify_plan(
             problem,
             &sol.release_plan_m3s,
             BackendRun {
@@ -122,7 +147,13 @@ impl ReleaseSolver for StructuredBackend {
                 solve_time_s: sol.solve_time_s,
             },
             &self.settings,
-        )
+        )?;
+        self.previous = Some(plan.release_plan_m3s.clone());
+        Ok(plan)
+    }
+
+    fn reset(&mut self) {
+        self.previous = None;
     }
 }
 
