@@ -3,7 +3,9 @@
 use super::{ClarabelSolver, MpcError, ReleasePlan, ScenarioProblem, SolverSettings};
 
 /// Names accepted by [`make_solver`] (and `lario solve --solver`).
-pub const SOLVER_NAMES: &[&str] = &["clarabel"];
+/// `"structured"` is the issue-6 IPM alone; `"structured+clarabel"` is it with Clarabel as the
+/// automatic fallback ([`crate::mpc::structured::StructuredWithFallback`]).
+pub const SOLVER_NAMES: &[&str] = &["clarabel", "structured", "structured+clarabel"];
 
 /// A backend for the scenario problem.
 ///
@@ -41,6 +43,10 @@ pub fn make_solver(
     settings.validate()?;
     match name {
         "clarabel" => Ok(Box::new(ClarabelSolver::new(settings)?)),
+        "structured" => Ok(Box::new(super::structured::StructuredBackend::new(settings)?)),
+        "structured+clarabel" => Ok(Box::new(
+            super::structured::StructuredWithFallback::new(settings)?,
+        )),
         other => Err(MpcError::UnknownSolver(other.to_string())),
     }
 }
