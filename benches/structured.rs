@@ -2,7 +2,7 @@
 //!
 //! `cargo bench --bench structured` (set `STRUCTURED_BENCH_K=1,10,380` to choose the sizes).
 //! Each solve is a full step through the [`ReleaseSolver`] interface (validation, solve,
-//! independent certification): the structured backend from scratch; Clarabel re-solving its
+//! independent certification): the structured backend cold (warm start off); Clarabel re-solving its
 //! built solver with `update_b`/`update_q` (its fastest mode, clarabel-notes §2d). After each
 //! K, the medians of the recorded samples and their ratio are printed.
 
@@ -65,6 +65,10 @@ fn bench(c: &mut Criterion) {
         let samples_s: RefCell<Vec<f64>> = RefCell::new(Vec::new());
         let samples_c: RefCell<Vec<f64>> = RefCell::new(Vec::new());
         let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+        // Re-solving the same problem: time cold solves (a warm start from the shifted
+        // previous plan of the same problem is not a real MPC step; see the warm-start
+        // measurement in the module docs).
+        s.warm_start = false;
         let mut cl = ClarabelSolver::new(SolverSettings::default()).unwrap();
         let ps = s
             .solve(&problem)

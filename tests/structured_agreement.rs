@@ -266,13 +266,19 @@ fn warm_started_sequence_agrees() {
         let cold_plan = cold.solve(&p).unwrap();
         let r = clarabel_reference(&from_problem(&p), REF_TOL);
         let j_ref = objective(&p, &r.u).unwrap();
-        assert!((plan.objective - j_ref).abs() <= OBJ_REL * j_ref, "step {step}");
+        assert!(
+            (plan.objective - j_ref).abs() <= OBJ_REL * j_ref,
+            "step {step}"
+        );
         let du = plan
             .release_plan_m3s
             .iter()
             .zip(&cold_plan.release_plan_m3s)
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        assert!(du <= U_ABS, "step {step}: warm and cold plans differ by {du}");
+        assert!(
+            du <= U_ABS,
+            "step {step}: warm and cold plans differ by {du}"
+        );
         storage += 3600.0 * (p.scenarios_m3s[0][0] - plan.release_plan_m3s[0]);
     }
 }

@@ -1,3 +1,8 @@
+//! Measurement tools for the structured IPM (all `#[ignore]`; run with `--ignored --nocapture`):
+//! `explore` (agreement table), `explore_detail` (u of both solvers, `LEVEL=`),
+//! `explore_speed` (time per solve, `K=`), `explore_warm_start` (the warm-start measurement
+//! of the module docs, `K=`). Best run with `--release`.
+
 mod structured_common;
 use lario::mpc::structured::*;
 use structured_common::*;
@@ -45,7 +50,10 @@ fn explore() {
 #[test]
 #[ignore]
 fn explore_detail() {
-    let level: f64 = std::env::var("LEVEL").unwrap().parse().unwrap();
+    let level: f64 = std::env::var("LEVEL")
+        .unwrap_or("1.4".into())
+        .parse()
+        .unwrap_or(1.4);
     let inst = random_instance(7, 24, 10, level, 0.3);
     let mut s = StructuredSolver::default();
     let sol = s.solve(&inst.view());
@@ -111,21 +119,35 @@ fn explore_warm_start() {
     for step in 0..steps {
         let p = lario::mpc::instances::lake_como_instance(k, 24, storage, 100 + step);
         let flat: Vec<f64> = p.scenarios_m3s.iter().flatten().copied().collect();
-        let d = SiData { storage0_m3: p.storage0_m3, dt_s: p.dt_s, scenarios_m3s: &flat, k, demand_m3s: &p.demand_m3s,
-            release_min_m3s: p.release_min_m3s, release_max_m3s: p.release_max_m3s, storage_min_m3: p.storage_min_m3,
-            storage_max_m3: p.storage_max_m3, c: p.c, lambda: p.lambda, cost: CostKind::Norm };
+        let d = SiData {
+            storage0_m3: p.storage0_m3,
+            dt_s: p.dt_s,
+            scenarios_m3s: &flat,
+            k,
+            demand_m3s: &p.demand_m3s,
+            release_min_m3s: p.release_min_m3s,
+            release_max_m3s: p.release_max_m3s,
+            storage_min_m3: p.storage_min_m3,
+            storage_max_m3: p.storage_max_m3,
+            c: p.c,
+            lambda: p.lambda,
+            cost: CostKind::Norm,
+        };
         let c = s.solve(&d);
-        cold_it += c.iterations; cold_t += c.solve_time_s;
+        cold_it += c.iterations;
+        cold_t += c.solve_time_s;
         let w = s.solve_from(&d, &c.release_plan_m3s);
         assert_eq!(w.status, StructuredStatus::Converged);
         assert!((w.objective - c.objective).abs() <= 1e-7 * c.objective);
-        same_it += w.iterations; same_t += w.solve_time_s;
+        same_it += w.iterations;
+        same_t += w.solve_time_s;
         if let Some(pr) = &prev {
             let mut shifted = pr[1..].to_vec();
             shifted.push(*pr.last().unwrap());
             let w2 = s.solve_from(&d, &shifted);
             assert_eq!(w2.status, StructuredStatus::Converged);
-            shift_it += w2.iterations; shift_t += w2.solve_time_s;
+            shift_it += w2.iterations;
+            shift_t += w2.solve_time_s;
         }
         storage += 3600.0 * (p.scenarios_m3s[0][0] - c.release_plan_m3s[0]);
         prev = Some(c.release_plan_m3s.clone());

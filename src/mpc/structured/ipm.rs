@@ -1055,11 +1055,6 @@ impl<'a> Ipm<'a> {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
             let relgap = gap / pcost.abs().max(1.0);
-            if std::env::var_os("LARIO_IPM_TRACE").is_some() {
-                eprintln!(
-                    "it {iter:3} pcost {pcost:.10e} pres {pres:.2e} dres {dres:.2e} gap {gap:.2e}"
-                );
-            }
             if pres <= st.tol_feas
                 && dres <= st.tol_feas
                 && (gap <= st.tol_gap_abs || relgap <= st.tol_gap_rel)
@@ -1161,9 +1156,6 @@ impl<'a> Ipm<'a> {
             }
             self.recover_ds();
             let alpha = (st.step_fraction * self.max_step()).min(1.0);
-            if std::env::var_os("LARIO_IPM_TRACE").is_some() {
-                eprintln!("   alpha_aff {alpha_aff:.3e} sigma {sigma:.2e} alpha {alpha:.3e}");
-            }
             if !(alpha.is_finite() && alpha >= 0.0) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }

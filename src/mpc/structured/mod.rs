@@ -40,6 +40,53 @@
 //! The quadratic cost is a box QP in u alone (all scenarios share `G`), solved by the same
 //! IPM with no cone (see [`scaling`]).
 //!
+//! # Accuracy: refinement and polish
+//!
+//! Near the optimum `W` becomes ill-conditioned and the algebraically equivalent forms of
+//! the Newton equations differ numerically. Measured: recovering `ds = W(ξ − W dz)` blew the
+//! primal residual up from 1e-7 to 1e1 within three iterations; the code therefore takes
+//! `ds` from the primal row (exact), refines the dual row iteratively (exact to the
+//! tolerance), and leaves rounding in the linearised complementarity, which the centring
+//! absorbs. The gap then reaches about 1e-10 relative. On flood and dry starts the objective
+//! is so flat (curvature down to ~1e-6 per (m³/s)² in SI) that a 1e-9 gap leaves u only to
+//! ~1e-3 m³/s (Clarabel's own u moves by 3e-3 m³/s between tolerance 1e-8 and 1e-10). A
+//! Newton polish on the smooth reduced problem with the IPM's active bounds held fixed
+//! (`ipm::Ipm::polish`, kept only if the KKT residual drops) brings the independent
+//! certificate of [`crate::mpc::check_optimality`] to 0–1e-11.
+//!
+//! # Verification (tests/structured_agreement.rs, tests/structured_props.rs)
+//!
+//! Against Clarabel (cumul formulation) with tolerances tightened to 1e-12, on random and
+//! real (Lake Como record) instances with K = 1, 10, 380, 9500, u at its upper and lower
+//! bounds, u = w, flood and dry starts, identical and zero-spread scenarios, the quadratic
+//! cost, and 24 random property cases: objective within 1e-7 relative (measured ≤ 5e-11),
+//! u within 1e-4 m³/s (measured ≤ 1.7e-5), with one documented exception: on the dry start
+//! Clarabel at 1e-12 ends `AlmostSolved` and differs by 9.4e-4 m³/s, and the independent
+//! certificate shows Clarabel's plan is the inaccurate one (certified gap 6.4e-10 against
+//! 0 for the structured plan, lower objective). The test accepts a u difference only with
+//! such a certificate. A capped run reports `MaxIterations` and
+//! [`StructuredWithFallback`] then answers with Clarabel.
+//!
+//! # Warm start
+//!
+//! Measured over a 24-step sequence (K = 380, storage following the plan, new scenarios
+//! each step): cold 13.1 iterations / 38 ms per step; from the previous plan shifted by one
+//! step 7.3 iterations / 22 ms; from the exact solution of the same problem 8.7 iterations
+//! (the dual start stays the default one). [`StructuredBackend`] therefore warm-starts from
+//! the shifted previous plan (field `warm_start`, on by default), and retries cold if a warm
+//! run does not converge. Clarabel 0.11 has no warm start (clarabel-notes.md §1).
+//!
+//! # Performance
+//!
+//! Per iteration: `O(K·H)` cone kernels plus one `H×H` GEMM-formed Schur complement and a
+//! Cholesky factorisation. Measured medians are in the bench (`cargo bench --bench
+//! structured`, which prints the ratios to Clarabel in the same run) and in the issue-6
+//! report. The per-cone kernels (about 15 passes over the `(2K+1)(H+1)` cone vectors per
+//! iteration, scalar SSE2 code) dominate; the issue's targets (5 ms at K = 380, 150 ms at
+//! K = 9500) are not met yet. The next step would be to keep the scenario cones' slacks
+//! implicit (`s_c = (t_c, d_c + σ_c G u)`, so primal feasibility is exact and `s`, `ds` need
+//! no storage) and fuse the per-cone passes into two or three.
+//!
 //! # Use
 //!
 //! [`StructuredSolver::solve`] takes a [`SiData`] view of the problem in SI units and returns
