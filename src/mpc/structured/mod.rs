@@ -79,9 +79,20 @@
 //! # Performance
 //!
 //! Per iteration: `O(K·H)` cone kernels plus one `H×H` GEMM-formed Schur complement and a
-//! Cholesky factorisation. Measured medians are in the bench (`cargo bench --bench
-//! structured`, which prints the ratios to Clarabel in the same run) and in the issue-6
-//! report. The per-cone kernels (about 15 passes over the `(2K+1)(H+1)` cone vectors per
+//! Cholesky factorisation. `cargo bench --bench structured` (criterion, both backends
+//! through [`crate::mpc::ReleaseSolver`], Lake Como instances with s₀ = 1e8 m³, H = 24,
+//! structured cold, Clarabel re-solving with `update_b`) measured, medians, same run, on the
+//! shared 2-core machine at load average ≈ 9 (Clarabel's K = 9500 took 23 s here against
+//! 5.4 s in clarabel-notes §2a, so absolute times are inflated):
+//!
+//! | K | structured | iterations | Clarabel | iterations | ratio |
+//! |---|---|---|---|---|---|
+//! | 1 | 0.30 ms | 12 | 0.65 ms | 8 | 2.2× |
+//! | 10 | 0.75 ms | 13 | 7.2 ms | 9 | 9.6× |
+//! | 380 | 37.8 ms | 12 | 288 ms | 12 | 7.6× |
+//! | 9500 | 1.57 s | 16 | 23.2 s | 12 | 14.7× |
+//!
+//! The per-cone kernels (about 15 passes over the `(2K+1)(H+1)` cone vectors per
 //! iteration, scalar SSE2 code) dominate; the issue's targets (5 ms at K = 380, 150 ms at
 //! K = 9500) are not met yet. The next step would be to keep the scenario cones' slacks
 //! implicit (`s_c = (t_c, d_c + σ_c G u)`, so primal feasibility is exact and `s`, `ds` need
