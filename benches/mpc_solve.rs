@@ -5,12 +5,18 @@
 //!   (new s_0 and new scenarios, alternating between two instances) and enter through
 //!   `update_b`, as in the closed loop. Targets (issue 3): K = 380 ≤ 150 ms, K = 9500 ≤ 6 s.
 //! - `mpc_cold/K`: build + solve from scratch (the first step).
+//! - `mpc_resolve_cpu/K`: the re-solve again, measured in CPU time of the benchmark thread
+//!   (`CLOCK_THREAD_CPUTIME_ID`) instead of wall time. Clarabel with QDLDL is single-threaded,
+//!   so this is the work of one solve, and it is far less sensitive than wall time to other
+//!   processes competing for the two cores (the machine is shared with other builds).
 //!
-//! Run: `cargo bench --bench mpc_solve` (about 3 minutes on 2 cores; K = 9500 dominates).
+//! Run: `cargo bench --bench mpc_solve` (about 5 minutes on 2 idle cores; K = 9500
+//! dominates).
 //! `cargo bench --bench mpc_solve -- 'K=380'` runs one size.
 
 use std::time::Duration;
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use lario::mpc::instances::lake_como_instance;
 use lario::mpc::{ClarabelSolver, PlanStatus, ReleaseSolver, SolverSettings};
@@ -24,8 +30,55 @@ fn instances(k: usize) -> [lario::mpc::ScenarioProblem; 2] {
     ]
 }
 
+/// CPU time of the calling thread, reported in the same units (ns) as wall time.
+struct ThreadCpuTime {
+    wall: WallTime,
+}
+
+fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+impl Measurement for ThreadCpuTime {
+    type Intermediate = u64;
+    type Value = Duration;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> Duration {
+        Duration::from_nanos(thread_cpu_ns().saturating_sub(start))
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, value: &Duration) -> f64 {
+        value.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        self.wall.formatter()
+    }
+}
+
 fn resolve(c: &mut Criterion) {
-    let mut group = c.benchmark_group("mpc_resolve");
+    resolve_group(c, "mpc_resolve");
+}
+
+fn resolve_cpu(c: &mut Criterion<ThreadCpuTime>) {
+    resolve_group(c, "mpc_resolve_cpu");
+}
+
+fn resolve_group<M: Measurement>(c: &mut Criterion<M>, name: &str) {
+    let mut group = c.benchmark_group(name);
     for k in [1usize, 380, 9500] {
         let problems = instances(k);
         let mut solver = ClarabelSolver::new(SolverSettings::default()).unwrap();
@@ -95,4 +148,9 @@ fn cold(c: &mut Criterion) {
 }
 
 criterion_group!(benches, resolve, cold);
-criterion_main!(benches);
+criterion_group! {
+    name = cpu;
+    config = Criterion::default().with_measurement(ThreadCpuTime { wall: WallTime });
+    targets = resolve_cpu
+}
+criterion_main!(benches, cpu);
