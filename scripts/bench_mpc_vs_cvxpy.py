@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python-tests"))
-from mpc_common import cvxpy_problem, instance, lario_binary, objective  # noqa: E402
+from test_mpc_common import cvxpy_problem, instance, lario_binary, objective  # noqa: E402
 
 
 def run_lario(binary, problem, repeat):

@@ -8,8 +8,9 @@
 //!
 //! the Frank–Wolfe gap. [`check_optimality`] computes g in SI units from the problem data
 //! alone and returns this *rigorous upper bound on the suboptimality* of the plan, relative to
-//! J(u). Unlike a KKT residual it needs no guess of which bounds are active, so an
-//! interior-point answer a little inside a bound is judged fairly.
+//! max(|J(u)|, J₀) (see [`check_optimality`]). Unlike a KKT residual it needs no guess of
+//! which bounds are active, so an interior-point answer a little inside a bound is judged
+//! fairly.
 //!
 //! For the norm cost, J is not differentiable where u = w (the optimum when the storage is
 //! comfortable): any λ·d with ‖d‖ ≤ 1 is a subgradient of λ‖u − w‖ at w, and an
@@ -25,9 +26,9 @@ use super::{
 /// Relative distance of a plan beyond the release bounds that still counts as on them,
 /// relative to the flow scale max(|u_min|, |u_max|, ‖w‖∞, 1 m³/s); larger violations make a
 /// plan Degraded. Interior-point answers at tolerance 1e-8 sit within about 1e-5 of it.
-const BOUND_SLACK_REL: f64 = 1e-5;
+pub const BOUND_SLACK_REL: f64 = 1e-5;
 
-/// The certified relative suboptimality (J(u) − min J)/|J(u)| ≤ returned value of
+/// The certified relative suboptimality (J(u) − min J)/max(|J(u)|, J₀) ≤ returned value of
 /// `release_plan_m3s` for `problem` (see the module documentation); 0 only at an exact
 /// optimum. A backend's plan is reported Optimal when this is at most
 /// [`SolverSettings::check_tolerance`]. Errors if the problem is invalid or the plan is not H
@@ -55,7 +56,7 @@ pub fn check_optimality(
     Ok(relative_gap(problem, &plan))
 }
 
-/// max(|u_min|, |u_max|, ‖w‖∞, 1) [m³/s].
+/// max(|u_min|, |u_max|, ‖w‖∞, 1) \[m³/s\].
 fn flow_scale(problem: &ScenarioProblem) -> f64 {
     problem.demand_m3s.iter().fold(
         problem
@@ -67,7 +68,7 @@ fn flow_scale(problem: &ScenarioProblem) -> f64 {
     )
 }
 
-/// The gradient of the storage terms (1/K) Σ_k c·(…) with respect to u [objective per m³/s].
+/// The gradient of the storage terms (1/K) Σ_k c·(…) with respect to u \[objective per m³/s\].
 fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
     let h = u.len();
     // sigma_t = Σ_k ∂(storage cost of k)/∂s^k_t; then ∂/∂u_j = −Δt Σ_{t ≥ j} sigma_t.
@@ -116,6 +117,25 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
         gradient[t] = factor * acc;
     }
     gradient
+}
+
+/// The denominator of the relative gap: max(|J(u)|, J₀) with J₀ = λ·F₀ + c·ΔS (norm) or
+/// λ·F₀² + c·ΔS² (quadratic), F₀ the flow scale and ΔS = s_max − s_min: the size of J for a
+/// plan one flow scale away from the demand or a storage one band away from the thresholds.
+/// J₀ keeps the measure meaningful when the optimum is J = 0 (e.g. c = 0 and u = w).
+fn objective_reference(problem: &ScenarioProblem, u: &[f64]) -> f64 {
+    let (f0, ds) = (
+        flow_scale(problem),
+        problem.storage_max_m3 - problem.storage_min_m3,
+    );
+    let j0 = match problem.cost {
+        CostForm::Norm => problem.lambda * f0 + problem.c * ds,
+        CostForm::Quadratic => problem.lambda * f0 * f0 + problem.c * ds * ds,
+    };
+    objective_unchecked(problem, u)
+        .abs()
+        .max(j0)
+        .max(f64::MIN_POSITIVE)
 }
 
 /// max_{y ∈ box} gᵀ(u − y) for a plan inside the box.
@@ -185,11 +205,10 @@ fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
     } else {
         exact_gap
     };
-    let j = objective_unchecked(problem, u).abs();
     if gap <= 0.0 {
         0.0
     } else {
-        gap / j.max(f64::MIN_POSITIVE)
+        gap / objective_reference(problem, u)
     }
 }
 
@@ -204,7 +223,7 @@ pub struct BackendRun {
     pub converged: bool,
     /// Iterations.
     pub iterations: u32,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub solve_time_s: f64,
 }
 
@@ -255,7 +274,7 @@ pub fn certify_plan(
         ));
     }
     let gap = relative_gap(problem, &plan);
-    if !(gap <= settings.check_tolerance) {
+    if gap.is_nan() || gap > settings.check_tolerance {
         reasons.push(format!(
             "independent optimality check failed: certified relative suboptimality {gap:.3e} > {:.1e}",
             settings.check_tolerance
