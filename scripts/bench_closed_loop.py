@@ -51,12 +51,12 @@ def main() -> int:
             "fallbacks": int((c["plan_status"] == 2).sum()),
         }
     names = list(rows)
-    print(f"{'':28}" + "".join(f"{n:>14}" for n in names))
+    print(f"{'':28}" + "".join(f"{n:>22}" for n in names))
     for key, label in [("wall_s", "wall time [s]"), ("refit_ms", "refit median [ms]"), ("sample_ms", "sample median [ms]"),
                        ("solve_ms", "solve median [ms]"), ("refit_total_s", "refit total [s]"),
                        ("sample_total_s", "sample total [s]"), ("solve_total_s", "solve total [s]"),
                        ("iterations", "iterations median"), ("fallbacks", "fallback steps")]:
-        print(f"{label:28}" + "".join(f"{rows[n][key]:>14.3f}" for n in names))
+        print(f"{label:28}" + "".join(f"{rows[n][key]:>22.3f}" for n in names))
     if len(names) > 1:
         base = names[0]
         for other in names[1:]:
