@@ -8,7 +8,7 @@ use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
 
-use super::instance::{Instance, Snapshot, State};
+use super::instance::{DynModel, Instance, Snapshot, State};
 use super::logging::{to_c_string, Logger};
 use super::model::{Causality, Resources, StepOutcome, VarType, Variability};
 use super::resources::resources_from_uri;
@@ -479,6 +479,59 @@ fn check_settable(
     Ok(())
 }
 
+/// The body shared by fmi2GetReal, GetInteger and GetBoolean: the checks, then one read per
+/// value reference.
+unsafe fn get_each<T>(
+    c: fmi2Component,
+    function: &str,
+    var_type: VarType,
+    (vr, nvr): (*const fmi2ValueReference, usize),
+    value: *mut T,
+    read: impl Fn(&dyn DynModel, u32) -> T,
+) -> fmi2Status {
+    unsafe {
+        guarded(c, function, allowed::GET, |instance| {
+            let (vrs, out) = (slice(vr, nvr)?, slice_mut(value, nvr)?);
+            lookup(instance, vrs, var_type)?;
+            for (slot, &r) in out.iter_mut().zip(vrs) {
+                *slot = read(instance.model.as_ref(), r);
+            }
+            Ok(fmi2OK)
+        })
+    }
+}
+
+/// The body shared by the four setters: the checks, every value validated, then written, so a
+/// call that fails changes nothing.
+unsafe fn set_each<T: Copy>(
+    c: fmi2Component,
+    function: &str,
+    var_type: VarType,
+    (vr, nvr): (*const fmi2ValueReference, usize),
+    value: *const T,
+    validate: impl Fn(&str, T) -> Result<(), String>,
+    write: impl Fn(&mut dyn DynModel, u32, T),
+) -> fmi2Status {
+    unsafe {
+        guarded(c, function, allowed::SET, |instance| {
+            let (vrs, values) = (slice(vr, nvr)?, slice(value, nvr)?);
+            check_settable(instance, vrs, var_type)?;
+            for (&r, &v) in vrs.iter().zip(values) {
+                let name = instance.entry.variable(r, var_type).map_or("?", |v| v.name);
+                validate(name, v).map_err(Failure::Error)?;
+            }
+            for (&r, &v) in vrs.iter().zip(values) {
+                write(instance.model.as_mut(), r, v);
+            }
+            Ok(fmi2OK)
+        })
+    }
+}
+
+fn any_value<T>(_name: &str, _value: T) -> Result<(), String> {
+    Ok(())
+}
+
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetReal(
     c: fmi2Component,
@@ -487,13 +540,8 @@ pub unsafe extern "C" fn fmi2GetReal(
     value: *mut fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2GetReal", allowed::GET, |instance| {
-            let (vrs, out) = (slice(vr, nvr)?, slice_mut(value, nvr)?);
-            lookup(instance, vrs, VarType::Real)?;
-            for (slot, &r) in out.iter_mut().zip(vrs) {
-                *slot = instance.model.get_real(r);
-            }
-            Ok(fmi2OK)
+        get_each(c, "fmi2GetReal", VarType::Real, (vr, nvr), value, |m, r| {
+            m.get_real(r)
         })
     }
 }
@@ -506,14 +554,14 @@ pub unsafe extern "C" fn fmi2GetInteger(
     value: *mut fmi2Integer,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2GetInteger", allowed::GET, |instance| {
-            let (vrs, out) = (slice(vr, nvr)?, slice_mut(value, nvr)?);
-            lookup(instance, vrs, VarType::Integer)?;
-            for (slot, &r) in out.iter_mut().zip(vrs) {
-                *slot = instance.model.get_integer(r);
-            }
-            Ok(fmi2OK)
-        })
+        get_each(
+            c,
+            "fmi2GetInteger",
+            VarType::Integer,
+            (vr, nvr),
+            value,
+            |m, r| m.get_integer(r),
+        )
     }
 }
 
@@ -525,18 +573,20 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2GetBoolean", allowed::GET, |instance| {
-            let (vrs, out) = (slice(vr, nvr)?, slice_mut(value, nvr)?);
-            lookup(instance, vrs, VarType::Boolean)?;
-            for (slot, &r) in out.iter_mut().zip(vrs) {
-                *slot = if instance.model.get_boolean(r) {
+        get_each(
+            c,
+            "fmi2GetBoolean",
+            VarType::Boolean,
+            (vr, nvr),
+            value,
+            |m, r| {
+                if m.get_boolean(r) {
                     fmi2True
                 } else {
                     fmi2False
-                };
-            }
-            Ok(fmi2OK)
-        })
+                }
+            },
+        )
     }
 }
 
@@ -551,6 +601,7 @@ pub unsafe extern "C" fn fmi2GetString(
         guarded(c, "fmi2GetString", allowed::GET, |instance| {
             let (vrs, out) = (slice(vr, nvr)?, slice_mut(value, nvr)?);
             lookup(instance, vrs, VarType::String)?;
+            // The strings stay valid until the next fmi2GetString on this instance.
             instance.string_buffer = vrs
                 .iter()
                 .map(|&r| to_c_string(&instance.model.get_string(r)))
@@ -570,24 +621,23 @@ pub unsafe extern "C" fn fmi2SetReal(
     nvr: usize,
     value: *const fmi2Real,
 ) -> fmi2Status {
+    let finite = |name: &str, v: f64| {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(format!("{name} = {v} is not a finite number"))
+        }
+    };
     unsafe {
-        guarded(c, "fmi2SetReal", allowed::SET, |instance| {
-            let (vrs, values) = (slice(vr, nvr)?, slice(value, nvr)?);
-            check_settable(instance, vrs, VarType::Real)?;
-            for (&r, &v) in vrs.iter().zip(values) {
-                if !v.is_finite() {
-                    let name = instance
-                        .entry
-                        .variable(r, VarType::Real)
-                        .map_or("?", |v| v.name);
-                    return error(format!("{name} = {v} is not a finite number"));
-                }
-            }
-            for (&r, &v) in vrs.iter().zip(values) {
-                instance.model.set_real(r, v);
-            }
-            Ok(fmi2OK)
-        })
+        set_each(
+            c,
+            "fmi2SetReal",
+            VarType::Real,
+            (vr, nvr),
+            value,
+            finite,
+            |m, r, v| m.set_real(r, v),
+        )
     }
 }
 
@@ -599,14 +649,15 @@ pub unsafe extern "C" fn fmi2SetInteger(
     value: *const fmi2Integer,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2SetInteger", allowed::SET, |instance| {
-            let (vrs, values) = (slice(vr, nvr)?, slice(value, nvr)?);
-            check_settable(instance, vrs, VarType::Integer)?;
-            for (&r, &v) in vrs.iter().zip(values) {
-                instance.model.set_integer(r, v);
-            }
-            Ok(fmi2OK)
-        })
+        set_each(
+            c,
+            "fmi2SetInteger",
+            VarType::Integer,
+            (vr, nvr),
+            value,
+            any_value,
+            |m, r, v| m.set_integer(r, v),
+        )
     }
 }
 
@@ -618,14 +669,15 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     value: *const fmi2Boolean,
 ) -> fmi2Status {
     unsafe {
-        guarded(c, "fmi2SetBoolean", allowed::SET, |instance| {
-            let (vrs, values) = (slice(vr, nvr)?, slice(value, nvr)?);
-            check_settable(instance, vrs, VarType::Boolean)?;
-            for (&r, &v) in vrs.iter().zip(values) {
-                instance.model.set_boolean(r, v != 0);
-            }
-            Ok(fmi2OK)
-        })
+        set_each(
+            c,
+            "fmi2SetBoolean",
+            VarType::Boolean,
+            (vr, nvr),
+            value,
+            any_value,
+            |m, r, v| m.set_boolean(r, v != 0),
+        )
     }
 }
 
@@ -636,22 +688,20 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
+    let readable = |name: &str, p: fmi2String| match unsafe { c_str(p) } {
+        Some(_) => Ok(()),
+        None => Err(format!("the value for {name} is NULL or not UTF-8")),
+    };
     unsafe {
-        guarded(c, "fmi2SetString", allowed::SET, |instance| {
-            let (vrs, values) = (slice(vr, nvr)?, slice(value, nvr)?);
-            check_settable(instance, vrs, VarType::String)?;
-            let texts = values
-                .iter()
-                .map(|&p| {
-                    c_str(p)
-                        .ok_or_else(|| Failure::Error("a string value is NULL or not UTF-8".into()))
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            for (&r, text) in vrs.iter().zip(texts) {
-                instance.model.set_string(r, text);
-            }
-            Ok(fmi2OK)
-        })
+        set_each(
+            c,
+            "fmi2SetString",
+            VarType::String,
+            (vr, nvr),
+            value,
+            readable,
+            |m, r, p| m.set_string(r, c_str(p).unwrap_or_default()),
+        )
     }
 }
 

@@ -43,10 +43,12 @@ pub fn make_solver(
     settings.validate()?;
     match name {
         "clarabel" => Ok(Box::new(ClarabelSolver::new(settings)?)),
-        "structured" => Ok(Box::new(super::structured::StructuredBackend::new(settings)?)),
-        "structured+clarabel" => Ok(Box::new(
-            super::structured::StructuredWithFallback::new(settings)?,
-        )),
+        "structured" => Ok(Box::new(super::structured::StructuredBackend::new(
+            settings,
+        )?)),
+        "structured+clarabel" => Ok(Box::new(super::structured::StructuredWithFallback::new(
+            settings,
+        )?)),
         other => Err(MpcError::UnknownSolver(other.to_string())),
     }
 }
