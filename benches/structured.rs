@@ -52,7 +52,41 @@ fn timed(
     total
 }
 
+/// `STRUCTURED_PROFILE=K,N`: run N structured solves at K and exit, without criterion or
+/// Clarabel (for `valgrind --tool=callgrind` / `perf`, whose instruction counts are immune
+/// to the shared machine's load). Prints iterations and the mean wall time.
+fn profile_mode() -> bool {
+    let Ok(spec) = std::env::var("STRUCTURED_PROFILE") else {
+        return false;
+    };
+    let mut it = spec
+        .split(',')
+        .filter_map(|x| x.trim().parse::<usize>().ok());
+    let k = it.next().unwrap_or(380);
+    let n = it.next().unwrap_or(10);
+    let problem = lake_como_instance(k, 24, 1.0e8, 2026);
+    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+    s.warm_start = false;
+    let t = Instant::now();
+    let mut iters = 0;
+    for _ in 0..n {
+        let plan = s
+            .solve(&problem)
+            .expect("structured solves the profile instance");
+        iters = plan.iterations;
+    }
+    let el = t.elapsed().as_secs_f64() / n.max(1) as f64;
+    println!(
+        "profile K={k}: {n} solves, {iters} it, mean {:.3} ms",
+        el * 1e3
+    );
+    true
+}
+
 fn bench(c: &mut Criterion) {
+    if profile_mode() {
+        return;
+    }
     let mut summary = Vec::new();
     for k in sizes() {
         // Storage about 1e8 m³ (issue 3 "Benchmarks"); seed fixed.

@@ -103,86 +103,139 @@ pub struct IpmOutput {
 }
 
 /// Work arrays, sized once per (H, number of cones) and reused.
+///
+/// # Layout (struct of arrays)
+///
+/// A cone vector `x_c = (x_{c,0}, x_{c,1}) ∈ R × R^H` is stored as a head array `x0[c]`
+/// (length `nc`) and a tail matrix `x1[i·nc + c]` (one row of `nc` values per time step
+/// `i`). Every per-cone operation of the method is then a loop over `c` with unit stride,
+/// which the compiler vectorises, instead of `2K + 1` calls on 25-element slices (the
+/// per-call overhead was most of the time); per-cone dot products accumulate row by row
+/// into length-`nc` arrays. Several of the method's vector operations are fused into one
+/// pass over the tails (see the functions below, each says which equations it evaluates).
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
-    m: usize,
+    h: usize,
     nc: usize,
+    // problem data in the tail layout
+    d1: Vec<f64>,
+    bnorm: f64,
     // iterate
     u: Vec<f64>,
     t: Vec<f64>,
     s_box: Vec<f64>,
     z_box: Vec<f64>,
-    s: Vec<f64>,
-    z: Vec<f64>,
-    // scaling
+    s0: Vec<f64>,
+    s1: Vec<f64>,
+    z0: Vec<f64>,
+    z1: Vec<f64>,
+    // scaling: W_c = β_c(2v_cv_cᵀ − J), a_c = ‖v_{c,1}‖², λ = W z
     beta: Vec<f64>,
-    v: Vec<f64>,
+    v0: Vec<f64>,
+    v1: Vec<f64>,
     a: Vec<f64>,
-    lam: Vec<f64>,
+    lam0: Vec<f64>,
+    lam1: Vec<f64>,
     lam_box: Vec<f64>,
+    // ‖s₁‖², ‖z₁‖², ‖λ₁‖² of the current iterate (per cone)
+    ss: Vec<f64>,
+    zz: Vec<f64>,
+    ll: Vec<f64>,
     // residuals
     r_u: Vec<f64>,
     r_t: Vec<f64>,
     r_box: Vec<f64>,
-    r_soc: Vec<f64>,
+    r0: Vec<f64>,
+    r1: Vec<f64>,
     // right-hand sides / directions
-    bz: Vec<f64>,
-    bz_box: Vec<f64>,
-    xi: Vec<f64>,
-    xi_box: Vec<f64>,
-    du: Vec<f64>,
-    dt: Vec<f64>,
-    dz: Vec<f64>,
-    dz_box: Vec<f64>,
-    ds: Vec<f64>,
-    ds_box: Vec<f64>,
-    corr: Vec<f64>,
-    corr_box: Vec<f64>,
-    tau: Vec<f64>,
     rx_u: Vec<f64>,
     rx_t: Vec<f64>,
+    bz_box: Vec<f64>,
+    bz0: Vec<f64>,
+    bz1: Vec<f64>,
+    xi_box: Vec<f64>,
+    xi0: Vec<f64>,
+    xi1: Vec<f64>,
+    du: Vec<f64>,
+    dt: Vec<f64>,
+    dz_box: Vec<f64>,
+    dz0: Vec<f64>,
+    dz1: Vec<f64>,
+    ds_box: Vec<f64>,
+    ds0: Vec<f64>,
+    ds1: Vec<f64>,
     du_keep: Vec<f64>,
     dt_keep: Vec<f64>,
-    dz_keep: Vec<f64>,
     dz_box_keep: Vec<f64>,
+    dz0_keep: Vec<f64>,
+    dz1_keep: Vec<f64>,
+    // per-cone scalars of one pass (length nc)
+    k1: Vec<f64>,
+    k2: Vec<f64>,
+    k3: Vec<f64>,
+    k4: Vec<f64>,
+    k5: Vec<f64>,
+    k6: Vec<f64>,
+    tau: Vec<f64>,
     // H-vectors
     gu: Vec<f64>,
+    gdu: Vec<f64>,
     acc: Vec<f64>,
-    // Schur complement columns (H × n_g), column-major
+    acc_i: Vec<f64>,
+    // Schur complement factors (n_g × H, row i at [i·n_g..]); `polish` uses it as H × nc
     vs: Vec<f64>,
 }
 
 impl Workspace {
     fn resize(&mut self, h: usize, nc: usize) {
-        let m = h + 1;
-        self.m = m;
+        self.h = h;
         self.nc = nc;
-        let n = nc * m;
+        let n = nc * h;
         for v in [
-            &mut self.s,
-            &mut self.z,
-            &mut self.v,
-            &mut self.lam,
-            &mut self.r_soc,
-            &mut self.bz,
-            &mut self.xi,
-            &mut self.dz,
-            &mut self.ds,
-            &mut self.corr,
-            &mut self.dz_keep,
+            &mut self.d1,
+            &mut self.s1,
+            &mut self.z1,
+            &mut self.v1,
+            &mut self.lam1,
+            &mut self.r1,
+            &mut self.bz1,
+            &mut self.xi1,
+            &mut self.dz1,
+            &mut self.ds1,
+            &mut self.dz1_keep,
+            &mut self.vs,
         ] {
             v.clear();
             v.resize(n, 0.0);
         }
         for v in [
             &mut self.t,
+            &mut self.s0,
+            &mut self.z0,
             &mut self.beta,
+            &mut self.v0,
             &mut self.a,
+            &mut self.lam0,
+            &mut self.ss,
+            &mut self.zz,
+            &mut self.ll,
             &mut self.r_t,
-            &mut self.dt,
-            &mut self.tau,
+            &mut self.r0,
             &mut self.rx_t,
+            &mut self.bz0,
+            &mut self.xi0,
+            &mut self.dt,
+            &mut self.dz0,
+            &mut self.ds0,
             &mut self.dt_keep,
+            &mut self.dz0_keep,
+            &mut self.k1,
+            &mut self.k2,
+            &mut self.k3,
+            &mut self.k4,
+            &mut self.k5,
+            &mut self.k6,
+            &mut self.tau,
         ] {
             v.clear();
             v.resize(nc, 0.0);
@@ -196,7 +249,6 @@ impl Workspace {
             &mut self.xi_box,
             &mut self.dz_box,
             &mut self.ds_box,
-            &mut self.corr_box,
             &mut self.dz_box_keep,
         ] {
             v.clear();
@@ -207,15 +259,15 @@ impl Workspace {
             &mut self.r_u,
             &mut self.du,
             &mut self.gu,
+            &mut self.gdu,
             &mut self.acc,
+            &mut self.acc_i,
             &mut self.rx_u,
             &mut self.du_keep,
         ] {
             v.clear();
             v.resize(h, 0.0);
         }
-        self.vs.clear();
-        self.vs.resize(h * nc, 0.0);
     }
 }
 
@@ -239,6 +291,41 @@ fn gt_apply_in_place(g: f64, x: &mut [f64]) {
     }
 }
 
+/// Rows of a tail matrix (`nc` values each); no rows if there is no cone.
+#[inline]
+fn rows(x: &[f64], nc: usize) -> std::slice::ChunksExact<'_, f64> {
+    x.chunks_exact(nc.max(1))
+}
+
+/// Mutable rows of a tail matrix.
+#[inline]
+fn rows_mut(x: &mut [f64], nc: usize) -> std::slice::ChunksExactMut<'_, f64> {
+    x.chunks_exact_mut(nc.max(1))
+}
+
+/// Per-cone dot products of two tails, `out[c] = x_{c,1}ᵀ y_{c,1}`.
+fn tail_dots(nc: usize, x: &[f64], y: &[f64], out: &mut [f64]) {
+    out.fill(0.0);
+    for (xr, yr) in rows(x, nc).zip(rows(y, nc)) {
+        for ((o, a), b) in out.iter_mut().zip(xr).zip(yr) {
+            *o += a * b;
+        }
+    }
+}
+
+/// `max |x_j|` (four partial maxima, so the loop vectorises).
+fn max_abs(x: &[f64]) -> f64 {
+    let mut m = [0.0f64; 4];
+    let mut ch = x.chunks_exact(4);
+    for c in &mut ch {
+        for j in 0..4 {
+            m[j] = m[j].max(c[j].abs());
+        }
+    }
+    let tail = ch.remainder().iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    m[0].max(m[1]).max(m[2]).max(m[3]).max(tail)
+}
+
 /// The factorised reduced system of one iteration.
 struct Reduced {
     chol: Cholesky<f64, Dyn>,
@@ -253,15 +340,28 @@ pub struct Ipm<'a> {
 }
 
 impl<'a> Ipm<'a> {
-    /// Wraps a problem and a workspace (resized here if needed).
+    /// Wraps a problem and a workspace (resized here if needed), and copies the constants
+    /// `d_c` into the tail layout.
     pub fn new(
         pb: &'a ScaledProblem,
         settings: &'a StructuredSettings,
         w: &'a mut Workspace,
     ) -> Self {
-        if w.m != pb.h + 1 || w.nc != pb.n_cones() || w.u.len() != pb.h {
-            w.resize(pb.h, pb.n_cones());
+        let (h, nc) = (pb.h, pb.n_cones());
+        if w.h != h || w.nc != nc || w.u.len() != h || w.d1.len() != h * nc {
+            w.resize(h, nc);
         }
+        for c in 0..nc {
+            for i in 0..h {
+                w.d1[i * nc + c] = pb.d[c * h + i];
+            }
+        }
+        // ‖b‖∞ of the conic form (box bounds and d), constant over the iteration.
+        w.bnorm = pb
+            .hi
+            .iter()
+            .chain(&pb.lo)
+            .fold(max_abs(&w.d1), |m, x| m.max(x.abs()));
         Ipm {
             pb,
             settings,
@@ -272,40 +372,44 @@ impl<'a> Ipm<'a> {
 
     /// Sets all scalings to the identity (used for the initial point).
     fn identity_scaling(&mut self) {
-        let m = self.w.m;
-        for c in 0..self.w.nc {
-            self.w.beta[c] = 1.0;
-            self.w.a[c] = 0.0;
-            let v = &mut self.w.v[c * m..(c + 1) * m];
-            v.fill(0.0);
-            v[0] = 1.0;
-        }
-        self.w.lam_box.fill(1.0);
+        let w = &mut *self.w;
+        w.beta.fill(1.0);
+        w.a.fill(0.0);
+        w.v0.fill(1.0);
+        w.v1.fill(0.0);
+        w.lam_box.fill(1.0);
     }
 
     /// Builds and factorises `P + D_hi + D_lo + Σ B_cᵀX_cB_c` (see the module docs).
     fn factor(&mut self) -> Option<Reduced> {
         let h = self.pb.h;
-        let m = self.w.m;
+        let nc = self.w.nc;
         let n_g = self.pb.n_g;
-        // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ with columns √κ_c/β_c · v₁.
+        let w = &mut *self.w;
+        // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ with columns √κ_c/β_c · v₁:
+        // f_c = √(κ_c)/β_c into k1, then V (H × n_g) as a scaled copy of v₁ and one GEMM.
         let mut diag_sum = 0.0;
         for c in 0..n_g {
-            let b2 = 1.0 / (self.w.beta[c] * self.w.beta[c]);
-            let a = self.w.a[c];
+            let b2 = 1.0 / (w.beta[c] * w.beta[c]);
+            let a = w.a[c];
             let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
             diag_sum += b2;
-            let f = (kappa * b2).sqrt();
-            let v1 = &self.w.v[c * m + 1..(c + 1) * m];
-            let col = &mut self.w.vs[c * h..(c + 1) * h];
-            for (o, vi) in col.iter_mut().zip(v1) {
-                *o = f * vi;
-            }
+            w.k1[c] = (kappa * b2).sqrt();
         }
         let mut nmat = DMatrix::<f64>::zeros(h, h);
         if n_g > 0 {
-            let vmat = nalgebra::DMatrixView::from_slice(&self.w.vs[..h * n_g], h, n_g);
-            nmat.gemm(-1.0, &vmat, &vmat.transpose(), 0.0);
+            for (vr, v1r) in w.vs[..h * n_g].chunks_exact_mut(n_g).zip(rows(&w.v1, nc)) {
+                for ((o, f), x) in vr.iter_mut().zip(&w.k1[..n_g]).zip(&v1r[..n_g]) {
+                    *o = f * x;
+                }
+            }
+            // Vᵀ (n_g × H, column-major: element (c, i) at i·n_g + c) as written above; V as
+            // an owned transpose. (A strided view of the same memory would avoid the copy,
+            // but nalgebra 0.33's small-matrix gemm path reads out of bounds on views with a
+            // row stride ≠ 1: valgrind, reduced_solve_matches_dense_kkt.)
+            let vtmat = nalgebra::DMatrixView::from_slice(&w.vs[..h * n_g], n_g, h);
+            let vmat = vtmat.transpose();
+            nmat.gemm(-1.0, &vmat, &vtmat, 0.0);
         }
         for i in 0..h {
             nmat[(i, i)] += diag_sum;
@@ -326,22 +430,21 @@ impl<'a> Ipm<'a> {
         let g2 = self.pb.g * self.pb.g;
         let mut mmat = nmat * g2;
         // Identity-map cones (demand): X̄_c directly.
-        for c in n_g..self.pb.n_cones() {
-            let b2 = 1.0 / (self.w.beta[c] * self.w.beta[c]);
-            let a = self.w.a[c];
+        for c in n_g..nc {
+            let b2 = 1.0 / (w.beta[c] * w.beta[c]);
+            let a = w.a[c];
             let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
-            let v1 = &self.w.v[c * m + 1..(c + 1) * m];
             for j in 0..h {
+                let vj = w.v1[j * nc + c];
                 for i in 0..h {
-                    mmat[(i, j)] -= kappa * b2 * v1[i] * v1[j];
+                    mmat[(i, j)] -= kappa * b2 * w.v1[i * nc + c] * vj;
                 }
                 mmat[(j, j)] += b2;
             }
         }
         // Box: D = z/s.
         for i in 0..h {
-            mmat[(i, i)] +=
-                self.w.z_box[i] / self.w.s_box[i] + self.w.z_box[h + i] / self.w.s_box[h + i];
+            mmat[(i, i)] += w.z_box[i] / w.s_box[i] + w.z_box[h + i] / w.s_box[h + i];
         }
         if let Some(p) = &self.pb.p {
             mmat += p;
@@ -374,57 +477,64 @@ impl<'a> Ipm<'a> {
     }
 
     /// Solves the Newton system for the right-hand side `(bx_u, bx_t, bz_box, bz)` =
-    /// `(rx_u, rx_t, bz_box, bz)` of the workspace (`bz = 0` if `zero_bz`), writing
-    /// `du, dt, dz_box, dz`.
+    /// `(rx_u, rx_t, bz_box, bz0/bz1)` of the workspace (`bz = 0` if `zero_bz`), writing
+    /// `du, dt, dz_box, dz0/dz1`. Four passes over the tails:
+    /// `p_c = v₁ᵀbz₁`; `Σ_c B_cᵀρ_c` (row sums); `v₁ᵀM_c du`; `dz_c = W⁻²(−e₀dt − B_c du − bz)`.
     fn solve_once(&mut self, red: &Reduced, zero_bz: bool) -> bool {
         let h = self.pb.h;
-        let m = self.w.m;
+        let n_g = self.pb.n_g;
+        let sigma = &self.pb.sigma;
         let w = &mut *self.w;
+        let nc = w.nc;
         let zb = if zero_bz { 0.0 } else { 1.0 };
-        w.dt.copy_from_slice(&w.rx_t);
         // rhs_u = bx_u + D_hi bz_hi − D_lo bz_lo − Σ B_cᵀ ρ_c
         for i in 0..h {
             let dhi = w.z_box[i] / w.s_box[i];
             let dlo = w.z_box[h + i] / w.s_box[h + i];
             w.du[i] = w.rx_u[i] + zb * (dhi * w.bz_box[i] - dlo * w.bz_box[h + i]);
         }
-        w.acc.fill(0.0);
-        let mut acc_i = vec![0.0; h];
-        for c in 0..self.pb.n_cones() {
-            let beta = w.beta[c];
-            let a = w.a[c];
-            let v = &w.v[c * m..(c + 1) * m];
-            let bz = &w.bz[c * m..(c + 1) * m];
-            let v0 = v[0];
+        // p_c = v₁ᵀbz₁ (k1)
+        if zero_bz {
+            w.k1.fill(0.0);
+        } else {
+            tail_dots(nc, &w.v1, &w.bz1, &mut w.k1);
+        }
+        // Per cone: h₀ = e₀ᵀW⁻²e₀, h̄ = η_h v₁, τ = (bx_t − hᵀbz)/h₀, and
+        // ρ̄ = (1/β²) bz₁ + ((c₁/β²) + η_h τ) v₁, weighted by σ: coefficients k2 (of bz₁), k3
+        // (of v₁). k4 = η_h, k5 = h₀ are kept for the back substitution.
+        for c in 0..nc {
+            let (beta, a, v0) = (w.beta[c], w.a[c], w.v0[c]);
             let ib2 = 1.0 / (beta * beta);
             let h0 = (1.0 + 8.0 * a * (1.0 + a)) * ib2;
             let n2 = v0 * v0 + a;
-            let eta_h = -4.0 * n2 * v0 * ib2; // h̄ = η_h v₁
-            let (bz0, p) = if zero_bz {
-                (0.0, 0.0)
-            } else {
-                (bz[0], soc::dot(&v[1..], &bz[1..]))
-            };
+            let eta_h = -4.0 * n2 * v0 * ib2;
+            let bz0 = zb * w.bz0[c];
+            let p = w.k1[c];
             let hbz = h0 * bz0 + eta_h * p;
-            let tau = (w.dt[c] - hbz) / h0;
+            let tau = (w.rx_t[c] - hbz) / h0;
             w.tau[c] = tau;
             let (_, c1) = soc::hinv_coeffs(v0, a, bz0, p);
-            // ρ̄ = (1/β²) bz₁ + ((c₁/β²) + η_h τ) v₁, weighted by σ
-            let sg = self.pb.sigma[c];
-            let cb = zb * sg * ib2;
-            let cv = sg * (c1 * ib2 + eta_h * tau);
-            let target = if c < self.pb.n_g {
-                &mut w.acc
-            } else {
-                &mut acc_i
-            };
-            for i in 0..h {
-                target[i] += cb * bz[1 + i] + cv * v[1 + i];
+            let sg = sigma[c];
+            w.k2[c] = zb * sg * ib2;
+            w.k3[c] = sg * (c1 * ib2 + eta_h * tau);
+            w.k4[c] = eta_h;
+            w.k5[c] = h0;
+        }
+        for i in 0..h {
+            let bzr = &w.bz1[i * nc..(i + 1) * nc];
+            let vr = &w.v1[i * nc..(i + 1) * nc];
+            let mut sg = soc::dot(&w.k3[..n_g], &vr[..n_g]);
+            let mut si = soc::dot(&w.k3[n_g..], &vr[n_g..]);
+            if !zero_bz {
+                sg += soc::dot(&w.k2[..n_g], &bzr[..n_g]);
+                si += soc::dot(&w.k2[n_g..], &bzr[n_g..]);
             }
+            w.acc[i] = sg;
+            w.acc_i[i] = si;
         }
         gt_apply_in_place(self.pb.g, &mut w.acc);
         for i in 0..h {
-            w.du[i] -= w.acc[i] + acc_i[i];
+            w.du[i] -= w.acc[i] + w.acc_i[i];
         }
         let mut rhs = DVector::from_column_slice(&w.du);
         red.chol.solve_mut(&mut rhs);
@@ -432,30 +542,46 @@ impl<'a> Ipm<'a> {
             return false;
         }
         w.du.copy_from_slice(rhs.as_slice());
-        // G du
-        let mut gdu = vec![0.0; h];
-        g_apply(self.pb.g, &w.du, &mut gdu);
-        let mut y = vec![0.0; m];
-        for c in 0..self.pb.n_cones() {
-            let beta = w.beta[c];
-            let a = w.a[c];
-            let v = &w.v[c * m..(c + 1) * m];
-            let ib2 = 1.0 / (beta * beta);
-            let h0 = (1.0 + 8.0 * a * (1.0 + a)) * ib2;
-            let v0 = v[0];
-            let n2 = v0 * v0 + a;
-            let eta_h = -4.0 * n2 * v0 * ib2;
-            let sg = self.pb.sigma[c];
-            let mdu: &[f64] = if c < self.pb.n_g { &gdu } else { &w.du };
-            let vm = soc::dot(&v[1..], mdu);
-            let dt = w.tau[c] - sg * eta_h * vm / h0;
-            w.dt[c] = dt;
-            let bz = &w.bz[c * m..(c + 1) * m];
-            y[0] = -dt - zb * bz[0];
-            for i in 0..h {
-                y[1 + i] = -sg * mdu[i] - zb * bz[1 + i];
+        g_apply(self.pb.g, &w.du, &mut w.gdu);
+        // vm_c = v₁ᵀ M_c du (k6)
+        w.k6.fill(0.0);
+        for (i, vr) in rows(&w.v1, nc).enumerate() {
+            let (gi, ui) = (w.gdu[i], w.du[i]);
+            for (o, x) in w.k6[..n_g].iter_mut().zip(&vr[..n_g]) {
+                *o += x * gi;
             }
-            soc::hinv_apply(beta, v, a, &y, &mut w.dz[c * m..(c + 1) * m]);
+            for (o, x) in w.k6[n_g..].iter_mut().zip(&vr[n_g..]) {
+                *o += x * ui;
+            }
+        }
+        // dt_c = τ_c − σ η_h vm/h₀; dz_c = W⁻² y with y = (−dt − bz₀, −σM du − bz₁), whose
+        // v₁ᵀy₁ = −σ vm − p is known: dz₀ = r₀/β², dz₁ = (y₁ + c₁ v₁)/β² (k1 ← c₁/β², k2 ← 1/β²).
+        for c in 0..nc {
+            let sg = sigma[c];
+            let dt = w.tau[c] - sg * w.k4[c] * w.k6[c] / w.k5[c];
+            w.dt[c] = dt;
+            let y0 = -dt - zb * w.bz0[c];
+            let py = -sg * w.k6[c] - zb * w.k1[c];
+            let (r0, c1) = soc::hinv_coeffs(w.v0[c], w.a[c], y0, py);
+            let ib2 = 1.0 / (w.beta[c] * w.beta[c]);
+            w.dz0[c] = ib2 * r0;
+            w.k1[c] = ib2 * c1;
+            w.k2[c] = ib2;
+        }
+        for (i, ((dzr, vr), bzr)) in rows_mut(&mut w.dz1, nc)
+            .zip(rows(&w.v1, nc))
+            .zip(rows(&w.bz1, nc))
+            .enumerate()
+        {
+            let (gi, ui) = (w.gdu[i], w.du[i]);
+            let (dzr, vr, bzr) = (&mut dzr[..nc], &vr[..nc], &bzr[..nc]);
+            let (k1, k2, sg) = (&w.k1[..nc], &w.k2[..nc], &sigma[..nc]);
+            for c in 0..n_g {
+                dzr[c] = k2[c] * (-sg[c] * gi - zb * bzr[c]) + k1[c] * vr[c];
+            }
+            for c in n_g..nc {
+                dzr[c] = k2[c] * (-sg[c] * ui - zb * bzr[c]) + k1[c] * vr[c];
+            }
         }
         for i in 0..h {
             let dhi = w.z_box[i] / w.s_box[i];
@@ -470,21 +596,19 @@ impl<'a> Ipm<'a> {
     /// `rx_u, rx_t` (which must hold bx on entry); returns its ∞-norm.
     fn dual_row_error(&mut self) -> f64 {
         let h = self.pb.h;
-        let m = self.w.m;
         let pb = self.pb;
+        let n_g = pb.n_g;
         let w = &mut *self.w;
+        let nc = w.nc;
         let mut err: f64 = 0.0;
-        w.acc.fill(0.0);
-        let mut acc_i = vec![0.0; h];
-        for c in 0..w.nc {
-            let dz = &w.dz[c * m..(c + 1) * m];
-            w.rx_t[c] += dz[0];
+        for c in 0..nc {
+            w.rx_t[c] += w.dz0[c];
             err = err.max(w.rx_t[c].abs());
-            let sg = pb.sigma[c];
-            let target = if c < pb.n_g { &mut w.acc } else { &mut acc_i };
-            for i in 0..h {
-                target[i] += sg * dz[1 + i];
-            }
+        }
+        for i in 0..h {
+            let dzr = &w.dz1[i * nc..(i + 1) * nc];
+            w.acc[i] = soc::dot(&pb.sigma[..n_g], &dzr[..n_g]);
+            w.acc_i[i] = soc::dot(&pb.sigma[n_g..], &dzr[n_g..]);
         }
         gt_apply_in_place(pb.g, &mut w.acc);
         for i in 0..h {
@@ -494,7 +618,7 @@ impl<'a> Ipm<'a> {
                     pdu += p[(i, j)] * w.du[j];
                 }
             }
-            w.rx_u[i] -= pdu + w.dz_box[i] - w.dz_box[h + i] - w.acc[i] - acc_i[i];
+            w.rx_u[i] -= pdu + w.dz_box[i] - w.dz_box[h + i] - w.acc[i] - w.acc_i[i];
             err = err.max(w.rx_u[i].abs());
         }
         err
@@ -528,7 +652,8 @@ impl<'a> Ipm<'a> {
             let w = &mut *self.w;
             w.du_keep.copy_from_slice(&w.du);
             w.dt_keep.copy_from_slice(&w.dt);
-            w.dz_keep.copy_from_slice(&w.dz);
+            w.dz0_keep.copy_from_slice(&w.dz0);
+            w.dz1_keep.copy_from_slice(&w.dz1);
             w.dz_box_keep.copy_from_slice(&w.dz_box);
             if !self.solve_once(red, true) {
                 return false;
@@ -540,7 +665,10 @@ impl<'a> Ipm<'a> {
             for (x, k) in w.dt.iter_mut().zip(&w.dt_keep) {
                 *x += k;
             }
-            for (x, k) in w.dz.iter_mut().zip(&w.dz_keep) {
+            for (x, k) in w.dz0.iter_mut().zip(&w.dz0_keep) {
+                *x += k;
+            }
+            for (x, k) in w.dz1.iter_mut().zip(&w.dz1_keep) {
                 *x += k;
             }
             for (x, k) in w.dz_box.iter_mut().zip(&w.dz_box_keep) {
@@ -555,53 +683,52 @@ impl<'a> Ipm<'a> {
         true
     }
 
-    /// Residuals at the current iterate; returns (pres, dres, pcost, gap).
+    /// Residuals at the current iterate; returns (pres, dres, pcost, gap). One pass over the
+    /// tails: `r₁ = s₁ − (d + σ M u)`, `Σ σ M_cᵀ z_{c,1}` (row sums) and `s₁ᵀz₁`.
     fn residuals(&mut self) -> (f64, f64, f64, f64) {
         let h = self.pb.h;
-        let m = self.w.m;
         let pb = self.pb;
+        let n_g = pb.n_g;
         let w = &mut *self.w;
+        let nc = w.nc;
         g_apply(pb.g, &w.u, &mut w.gu);
         let mut pinf: f64 = 0.0;
-        let mut bnorm: f64 = 0.0;
         // box: r = s + Ax − b
         for i in 0..h {
             w.r_box[i] = w.s_box[i] + w.u[i] - pb.hi[i];
             w.r_box[h + i] = w.s_box[h + i] - w.u[i] + pb.lo[i];
             pinf = pinf.max(w.r_box[i].abs()).max(w.r_box[h + i].abs());
-            bnorm = bnorm.max(pb.hi[i].abs()).max(pb.lo[i].abs());
         }
-        // dual: r_u = Pu + q + z_hi − z_lo − Σ σ M'z̄
-        w.acc.fill(0.0);
-        let mut acc_i = vec![0.0; h];
         let mut pcost = 0.0;
         let mut gap = 0.0;
         let mut dinf: f64 = 0.0;
         let mut cnorm: f64 = 0.0;
-        for c in 0..pb.n_cones() {
-            let s = &w.s[c * m..(c + 1) * m];
-            let z = &w.z[c * m..(c + 1) * m];
-            let r = &mut w.r_soc[c * m..(c + 1) * m];
-            let d = &pb.d[c * h..(c + 1) * h];
-            let sg = pb.sigma[c];
-            let mu: &[f64] = if c < pb.n_g { &w.gu } else { &w.u };
-            r[0] = s[0] - w.t[c];
-            pinf = pinf.max(r[0].abs());
-            for i in 0..h {
-                let ri = s[1 + i] - (d[i] + sg * mu[i]);
-                r[1 + i] = ri;
-                pinf = pinf.max(ri.abs());
-                bnorm = bnorm.max(d[i].abs());
-            }
-            let target = if c < pb.n_g { &mut w.acc } else { &mut acc_i };
-            for i in 0..h {
-                target[i] += sg * z[1 + i];
-            }
-            w.r_t[c] = pb.weight[c] - z[0];
+        for c in 0..nc {
+            w.r0[c] = w.s0[c] - w.t[c];
+            pinf = pinf.max(w.r0[c].abs());
+            w.r_t[c] = pb.weight[c] - w.z0[c];
             dinf = dinf.max(w.r_t[c].abs());
             cnorm = cnorm.max(pb.weight[c].abs());
             pcost += pb.weight[c] * w.t[c];
-            gap += soc::dot(s, z);
+            gap += w.s0[c] * w.z0[c];
+        }
+        for i in 0..h {
+            let row = i * nc..(i + 1) * nc;
+            let (sr, zr, dr) = (&w.s1[row.clone()], &w.z1[row.clone()], &w.d1[row.clone()]);
+            let rr = &mut w.r1[row];
+            let (gi, ui) = (w.gu[i], w.u[i]);
+            let (rr, sr, dr, sg) = (&mut rr[..nc], &sr[..nc], &dr[..nc], &pb.sigma[..nc]);
+            // Scenario cones map by G, the demand cone by I (split so the loop vectorises).
+            for c in 0..n_g {
+                rr[c] = sr[c] - (dr[c] + sg[c] * gi);
+            }
+            for c in n_g..nc {
+                rr[c] = sr[c] - (dr[c] + sg[c] * ui);
+            }
+            pinf = pinf.max(max_abs(rr));
+            w.acc[i] = soc::dot(&pb.sigma[..n_g], &zr[..n_g]);
+            w.acc_i[i] = soc::dot(&pb.sigma[n_g..], &zr[n_g..]);
+            gap += soc::dot(sr, zr);
         }
         gt_apply_in_place(pb.g, &mut w.acc);
         let mut pu = vec![0.0; h];
@@ -613,30 +740,98 @@ impl<'a> Ipm<'a> {
             }
         }
         for i in 0..h {
-            w.r_u[i] = pu[i] + pb.q[i] + w.z_box[i] - w.z_box[h + i] - w.acc[i] - acc_i[i];
+            w.r_u[i] = pu[i] + pb.q[i] + w.z_box[i] - w.z_box[h + i] - w.acc[i] - w.acc_i[i];
             dinf = dinf.max(w.r_u[i].abs());
             cnorm = cnorm.max(pb.q[i].abs());
             pcost += pb.q[i] * w.u[i] + 0.5 * pu[i] * w.u[i];
             gap += w.s_box[i] * w.z_box[i] + w.s_box[h + i] * w.z_box[h + i];
         }
-        (pinf / bnorm.max(1.0), dinf / cnorm.max(1.0), pcost, gap)
+        (pinf / w.bnorm.max(1.0), dinf / cnorm.max(1.0), pcost, gap)
     }
 
-    /// NT scalings of every cone and λ = W z. False if an iterate left the interior.
+    /// NT scalings of every cone and λ = W z (the formulas of [`soc::nt_scaling`] and
+    /// [`soc::w_apply`], evaluated for all cones at once). Three passes over the tails:
+    /// `‖s₁‖², ‖z₁‖², s₁ᵀz₁`; `v₁ = (s₁/‖s‖_J − z₁/‖z‖_J)/(2γ√(2(w̄₀+1)))` with `‖v₁‖², v₁ᵀz₁`;
+    /// `λ₁ = β(2(vᵀz) v₁ + z₁)` with `‖λ₁‖²`. False if an iterate left the interior.
     fn scale(&mut self) -> bool {
-        let m = self.w.m;
         let h = self.pb.h;
         let w = &mut *self.w;
-        for c in 0..w.nc {
-            let rng = c * m..(c + 1) * m;
-            let Some(beta) =
-                soc::nt_scaling(&w.s[rng.clone()], &w.z[rng.clone()], &mut w.v[rng.clone()])
-            else {
-                return false;
-            };
+        let nc = w.nc;
+        w.ss.fill(0.0);
+        w.zz.fill(0.0);
+        w.k1.fill(0.0);
+        let (ss, zz, sz) = (&mut w.ss[..nc], &mut w.zz[..nc], &mut w.k1[..nc]);
+        for (sr, zr) in rows(&w.s1, nc).zip(rows(&w.z1, nc)) {
+            let (sr, zr) = (&sr[..nc], &zr[..nc]);
+            for c in 0..nc {
+                let (s, z) = (sr[c], zr[c]);
+                ss[c] += s * s;
+                zz[c] += z * z;
+                sz[c] += s * z;
+            }
+        }
+        // Per cone: k2 = 1/(‖s‖_J·2γ√(2(w̄₀+1))), k3 likewise with ‖z‖_J (so v₁ = k2 s₁ − k3 z₁).
+        let mut ok = true;
+        for c in 0..nc {
+            let (s0, z0) = (w.s0[c], w.z0[c]);
+            let ns = w.ss[c].sqrt();
+            let nz = w.zz[c].sqrt();
+            let sres = (s0 - ns) * (s0 + ns);
+            let zres = (z0 - nz) * (z0 + nz);
+            ok &= sres > 0.0 && zres > 0.0 && s0 > 0.0 && z0 > 0.0;
+            let sn = sres.sqrt();
+            let zn = zres.sqrt();
+            let sz = (s0 * z0 + w.k1[c]) / (sn * zn);
+            let gamma = ((1.0 + sz) * 0.5).max(0.0).sqrt();
+            ok &= gamma > 0.0 && gamma.is_finite();
+            let w0 = (s0 / sn + z0 / zn) / (2.0 * gamma);
+            let root = (2.0 * (w0 + 1.0)).sqrt();
+            let scale = 1.0 / root / (2.0 * gamma);
+            let v0 = (w0 + 1.0) / root;
+            let beta = (sn / zn).sqrt();
+            ok &= beta.is_finite() && v0.is_finite();
+            w.v0[c] = v0;
             w.beta[c] = beta;
-            w.a[c] = soc::dot(&w.v[c * m + 1..(c + 1) * m], &w.v[c * m + 1..(c + 1) * m]);
-            soc::w_apply(beta, &w.v[rng.clone()], &w.z[rng.clone()], &mut w.lam[rng]);
+            w.k2[c] = scale / sn;
+            w.k3[c] = scale / zn;
+        }
+        if !ok {
+            return false;
+        }
+        w.a.fill(0.0);
+        w.k4.fill(0.0);
+        for ((vr, sr), zr) in rows_mut(&mut w.v1, nc)
+            .zip(rows(&w.s1, nc))
+            .zip(rows(&w.z1, nc))
+        {
+            let (vr, sr, zr) = (&mut vr[..nc], &sr[..nc], &zr[..nc]);
+            let (k2, k3) = (&w.k2[..nc], &w.k3[..nc]);
+            let (a, vz) = (&mut w.a[..nc], &mut w.k4[..nc]);
+            for c in 0..nc {
+                let v = sr[c] * k2[c] - zr[c] * k3[c];
+                vr[c] = v;
+                a[c] += v * v;
+                vz[c] += v * zr[c];
+            }
+        }
+        // λ = W z = β(2v(vᵀz) − Jz): λ₀ = β(2v₀vᵀz − z₀), λ₁ = β(2vᵀz v₁ + z₁); k5 = 2vᵀz.
+        for c in 0..nc {
+            let vz = w.v0[c] * w.z0[c] + w.k4[c];
+            w.lam0[c] = w.beta[c] * (2.0 * w.v0[c] * vz - w.z0[c]);
+            w.k5[c] = 2.0 * vz;
+        }
+        w.ll.fill(0.0);
+        for ((lr, vr), zr) in rows_mut(&mut w.lam1, nc)
+            .zip(rows(&w.v1, nc))
+            .zip(rows(&w.z1, nc))
+        {
+            let (lr, vr, zr) = (&mut lr[..nc], &vr[..nc], &zr[..nc]);
+            let (beta, k5, ll) = (&w.beta[..nc], &w.k5[..nc], &mut w.ll[..nc]);
+            for c in 0..nc {
+                let l = beta[c] * (k5[c] * vr[c] + zr[c]);
+                lr[c] = l;
+                ll[c] += l * l;
+            }
         }
         for i in 0..2 * h {
             if !(w.s_box[i] > 0.0 && w.z_box[i] > 0.0) {
@@ -647,23 +842,138 @@ impl<'a> Ipm<'a> {
         true
     }
 
-    /// Given ξ (= λ⧵r_s) in `xi`/`xi_box` and the residual part of bz already in `bz`/`bz_box`,
-    /// subtracts W ξ from bz.
-    fn bz_minus_w_xi(&mut self) {
-        let m = self.w.m;
+    /// Predictor right-hand side: `bx = −r_x`, `bz = −r_z − Wξ` with `ξ = −λ`, so `Wξ = −s`
+    /// exactly (`Wλ = W²z = s` by the NT property) and `bz = s − r_z`.
+    fn predictor_rhs(&mut self) {
         let h = self.pb.h;
         let w = &mut *self.w;
-        let mut tmp = vec![0.0; m];
-        for c in 0..w.nc {
-            let rng = c * m..(c + 1) * m;
-            soc::w_apply(w.beta[c], &w.v[rng.clone()], &w.xi[rng.clone()], &mut tmp);
-            for (b, t) in w.bz[rng].iter_mut().zip(&tmp) {
-                *b -= t;
-            }
+        for (d, r) in w.rx_u.iter_mut().zip(&w.r_u) {
+            *d = -r;
+        }
+        for (d, r) in w.rx_t.iter_mut().zip(&w.r_t) {
+            *d = -r;
+        }
+        for ((b, s), r) in w.bz0.iter_mut().zip(&w.s0).zip(&w.r0) {
+            *b = s - r;
+        }
+        for ((b, s), r) in w.bz1.iter_mut().zip(&w.s1).zip(&w.r1) {
+            *b = s - r;
         }
         for i in 0..2 * h {
+            w.bz_box[i] = w.s_box[i] - w.r_box[i];
+        }
+    }
+
+    /// Corrector right-hand side: `bx = −r_x`, `bz = −r_z − Wξ` with
+    /// `ξ = λ ⧵ (−λ∘λ − (W⁻¹ds_a)∘(W dz_a) + σμe)` from the affine direction in `ds`, `dz`.
+    /// With `a₁ = W⁻¹ds`, `a₂ = W dz` (never stored: each is `(scalar)·v₁ + (scalar)·ds₁`),
+    /// four passes over the tails: `v₁ᵀds₁, v₁ᵀdz₁`; `a₁ᵀa₂, λ₁ᵀa₁, λ₁ᵀa₂`; `ξ₁` with `v₁ᵀξ₁`;
+    /// `bz₁ = −r₁ − β(2(vᵀξ)v₁ + ξ₁)`.
+    fn corrector_rhs(&mut self, sigma_mu: f64) {
+        let h = self.pb.h;
+        let w = &mut *self.w;
+        let nc = w.nc;
+        for (d, r) in w.rx_u.iter_mut().zip(&w.r_u) {
+            *d = -r;
+        }
+        for (d, r) in w.rx_t.iter_mut().zip(&w.r_t) {
+            *d = -r;
+        }
+        tail_dots(nc, &w.v1, &w.ds1, &mut w.k1);
+        tail_dots(nc, &w.v1, &w.dz1, &mut w.k2);
+        // W⁻¹ds = (1/β)(2ṽ(ṽᵀds) − J ds): a₁₀ = (2v₀ṽᵀds − ds₀)/β, a₁₁ = (−2ṽᵀds v₁ + ds₁)/β.
+        // W dz = β(2v(vᵀdz) − J dz):     a₂₀ = β(2v₀vᵀdz − dz₀),  a₂₁ = β(2vᵀdz v₁ + dz₁).
+        // k1 ← −2ṽᵀds (coefficient of v₁ in β·a₁₁), k2 ← 2vᵀdz; heads into k3 (a₁₀), k4 (a₂₀).
+        for c in 0..nc {
+            let (v0, beta) = (w.v0[c], w.beta[c]);
+            let vty = v0 * w.ds0[c] - w.k1[c];
+            let vy = v0 * w.dz0[c] + w.k2[c];
+            w.k3[c] = (2.0 * v0 * vty - w.ds0[c]) / beta;
+            w.k4[c] = beta * (2.0 * v0 * vy - w.dz0[c]);
+            w.k1[c] = -2.0 * vty;
+            w.k2[c] = 2.0 * vy;
+        }
+        // k5 = a₁₁ᵀa₂₁, k6 = λ₁ᵀa₁₁, tau (as scratch) = λ₁ᵀa₂₁.
+        w.k5.fill(0.0);
+        w.k6.fill(0.0);
+        w.tau.fill(0.0);
+        for (((vr, dsr), dzr), lr) in rows(&w.v1, nc)
+            .zip(rows(&w.ds1, nc))
+            .zip(rows(&w.dz1, nc))
+            .zip(rows(&w.lam1, nc))
+        {
+            let (vr, dsr, dzr, lr) = (&vr[..nc], &dsr[..nc], &dzr[..nc], &lr[..nc]);
+            let (k1, k2, beta) = (&w.k1[..nc], &w.k2[..nc], &w.beta[..nc]);
+            let (q12, l1, l2) = (&mut w.k5[..nc], &mut w.k6[..nc], &mut w.tau[..nc]);
+            for c in 0..nc {
+                let a1 = (k1[c] * vr[c] + dsr[c]) / beta[c];
+                let a2 = beta[c] * (k2[c] * vr[c] + dzr[c]);
+                q12[c] += a1 * a2;
+                l1[c] += lr[c] * a1;
+                l2[c] += lr[c] * a2;
+            }
+        }
+        // r_s = −λ∘λ − a₁∘a₂ + σμe:
+        //   r₀ = −(λ₀² + ‖λ₁‖²) − (a₁₀a₂₀ + a₁₁ᵀa₂₁) + σμ,  r₁ = −2λ₀λ₁ − a₁₀a₂₁ − a₂₀a₁₁;
+        // ξ = λ ⧵ r_s: ξ₀ = (λ₀r₀ − λ₁ᵀr₁)/‖λ‖_J², ξ₁ = (r₁ − ξ₀λ₁)/λ₀.
+        for c in 0..nc {
+            let (l0, ll) = (w.lam0[c], w.ll[c]);
+            let r0 = -(l0 * l0 + ll) - (w.k3[c] * w.k4[c] + w.k5[c]) + sigma_mu;
+            let lr1 = -2.0 * l0 * ll - w.k3[c] * w.tau[c] - w.k4[c] * w.k6[c];
+            let nl = ll.sqrt();
+            let den = (l0 - nl) * (l0 + nl);
+            w.xi0[c] = (l0 * r0 - lr1) / den;
+        }
+        // ξ₁ and v₁ᵀξ₁ (k5).
+        w.k5.fill(0.0);
+        for ((((xr, vr), dsr), dzr), lr) in rows_mut(&mut w.xi1, nc)
+            .zip(rows(&w.v1, nc))
+            .zip(rows(&w.ds1, nc))
+            .zip(rows(&w.dz1, nc))
+            .zip(rows(&w.lam1, nc))
+        {
+            let (xr, vr, dsr, dzr, lr) =
+                (&mut xr[..nc], &vr[..nc], &dsr[..nc], &dzr[..nc], &lr[..nc]);
+            let (k1, k2, k3, k4) = (&w.k1[..nc], &w.k2[..nc], &w.k3[..nc], &w.k4[..nc]);
+            let (beta, lam0, xi0) = (&w.beta[..nc], &w.lam0[..nc], &w.xi0[..nc]);
+            let vxi = &mut w.k5[..nc];
+            for c in 0..nc {
+                let a1 = (k1[c] * vr[c] + dsr[c]) / beta[c];
+                let a2 = beta[c] * (k2[c] * vr[c] + dzr[c]);
+                let l0 = lam0[c];
+                let r1 = -2.0 * l0 * lr[c] - k3[c] * a2 - k4[c] * a1;
+                let x = (r1 - xi0[c] * lr[c]) / l0;
+                xr[c] = x;
+                vxi[c] += vr[c] * x;
+            }
+        }
+        // W ξ = β(2v(vᵀξ) − Jξ); bz = −r − Wξ. k6 ← 2vᵀξ.
+        for c in 0..nc {
+            let (v0, beta) = (w.v0[c], w.beta[c]);
+            let vy = v0 * w.xi0[c] + w.k5[c];
+            w.bz0[c] = -w.r0[c] - beta * (2.0 * v0 * vy - w.xi0[c]);
+            w.k6[c] = 2.0 * vy;
+        }
+        for (((br, rr), vr), xr) in rows_mut(&mut w.bz1, nc)
+            .zip(rows(&w.r1, nc))
+            .zip(rows(&w.v1, nc))
+            .zip(rows(&w.xi1, nc))
+        {
+            let (br, rr, vr, xr) = (&mut br[..nc], &rr[..nc], &vr[..nc], &xr[..nc]);
+            let (beta, k6) = (&w.beta[..nc], &w.k6[..nc]);
+            for c in 0..nc {
+                br[c] = -rr[c] - beta[c] * (k6[c] * vr[c] + xr[c]);
+            }
+        }
+        // Box (LP cone): W = √(s/z), ξ = r_s/λ.
+        for i in 0..2 * h {
             let wi = (w.s_box[i] / w.z_box[i]).sqrt();
-            w.bz_box[i] -= wi * w.xi_box[i];
+            let a1 = w.ds_box[i] / wi;
+            let a2 = w.dz_box[i] * wi;
+            let l = w.lam_box[i];
+            let rs = -l * l - a1 * a2 + sigma_mu;
+            w.xi_box[i] = rs / l;
+            w.bz_box[i] = -w.r_box[i] - wi * w.xi_box[i];
         }
     }
 
@@ -672,19 +982,23 @@ impl<'a> Ipm<'a> {
     /// `ds_lo = −r_lo + du`. (The algebraically equal `ds = W(ξ − W dz)` cancels
     /// catastrophically once `W` is ill-conditioned near the optimum.)
     fn recover_ds(&mut self) {
-        let m = self.w.m;
         let h = self.pb.h;
         let pb = self.pb;
+        let n_g = pb.n_g;
         let w = &mut *self.w;
-        g_apply(pb.g, &w.du, &mut w.acc);
-        for c in 0..w.nc {
-            let sg = pb.sigma[c];
-            let mdu: &[f64] = if c < pb.n_g { &w.acc } else { &w.du };
-            let r = &w.r_soc[c * m..(c + 1) * m];
-            let ds = &mut w.ds[c * m..(c + 1) * m];
-            ds[0] = w.dt[c] - r[0];
-            for i in 0..h {
-                ds[1 + i] = sg * mdu[i] - r[1 + i];
+        let nc = w.nc;
+        g_apply(pb.g, &w.du, &mut w.gdu);
+        for c in 0..nc {
+            w.ds0[c] = w.dt[c] - w.r0[c];
+        }
+        for (i, (dsr, rr)) in rows_mut(&mut w.ds1, nc).zip(rows(&w.r1, nc)).enumerate() {
+            let (gi, ui) = (w.gdu[i], w.du[i]);
+            let (dsr, rr, sg) = (&mut dsr[..nc], &rr[..nc], &pb.sigma[..nc]);
+            for c in 0..n_g {
+                dsr[c] = sg[c] * gi - rr[c];
+            }
+            for c in n_g..nc {
+                dsr[c] = sg[c] * ui - rr[c];
             }
         }
         for i in 0..h {
@@ -693,16 +1007,36 @@ impl<'a> Ipm<'a> {
         }
     }
 
-    /// Largest step in (ds, dz) keeping s, z in the cone.
-    fn max_step(&self) -> f64 {
-        let m = self.w.m;
-        let w = &*self.w;
+    /// Largest step in (ds, dz) keeping s, z in the cone: one pass for `s₁ᵀds₁, ‖ds₁‖²,
+    /// z₁ᵀdz₁, ‖dz₁‖²` (`‖s₁‖², ‖z₁‖²` are those of [`Self::scale`]), then
+    /// [`soc::max_step_scalars`] per cone.
+    fn max_step(&mut self) -> f64 {
+        let w = &mut *self.w;
+        let nc = w.nc;
+        w.k1.fill(0.0);
+        w.k2.fill(0.0);
+        w.k3.fill(0.0);
+        w.k4.fill(0.0);
+        for (((sr, dsr), zr), dzr) in rows(&w.s1, nc)
+            .zip(rows(&w.ds1, nc))
+            .zip(rows(&w.z1, nc))
+            .zip(rows(&w.dz1, nc))
+        {
+            let (sr, dsr, zr, dzr) = (&sr[..nc], &dsr[..nc], &zr[..nc], &dzr[..nc]);
+            let (k1, k2) = (&mut w.k1[..nc], &mut w.k2[..nc]);
+            let (k3, k4) = (&mut w.k3[..nc], &mut w.k4[..nc]);
+            for c in 0..nc {
+                k1[c] += sr[c] * dsr[c];
+                k2[c] += dsr[c] * dsr[c];
+                k3[c] += zr[c] * dzr[c];
+                k4[c] += dzr[c] * dzr[c];
+            }
+        }
         let mut alpha = f64::INFINITY;
-        for c in 0..w.nc {
-            let rng = c * m..(c + 1) * m;
-            alpha = alpha
-                .min(soc::max_step(&w.s[rng.clone()], &w.ds[rng.clone()]))
-                .min(soc::max_step(&w.z[rng.clone()], &w.dz[rng]));
+        for c in 0..nc {
+            let a_s = soc::max_step_scalars(w.s0[c], w.ss[c], w.k1[c], w.ds0[c], w.k2[c]);
+            let a_z = soc::max_step_scalars(w.z0[c], w.zz[c], w.k3[c], w.dz0[c], w.k4[c]);
+            alpha = alpha.min(a_s).min(a_z);
         }
         for i in 0..w.s_box.len() {
             if w.ds_box[i] < 0.0 {
@@ -715,28 +1049,10 @@ impl<'a> Ipm<'a> {
         alpha
     }
 
-    /// Loads bx = −r_x and bz = −r_z into the solve inputs.
-    fn load_neg_residuals(&mut self) {
-        let w = &mut *self.w;
-        for (d, r) in w.rx_u.iter_mut().zip(&w.r_u) {
-            *d = -r;
-        }
-        for (d, r) in w.rx_t.iter_mut().zip(&w.r_t) {
-            *d = -r;
-        }
-        for (d, r) in w.bz.iter_mut().zip(&w.r_soc) {
-            *d = -r;
-        }
-        for (d, r) in w.bz_box.iter_mut().zip(&w.r_box) {
-            *d = -r;
-        }
-    }
-
     /// Initial point: solve the system with W = I for (x, ẑ), set ŝ = −ẑ, then shift both
     /// into the interior by (1 + max violation)·e.
     fn initial_point(&mut self) -> bool {
         let h = self.pb.h;
-        let m = self.w.m;
         let pb = self.pb;
         self.w.s_box.fill(1.0);
         self.w.z_box.fill(1.0);
@@ -753,24 +1069,25 @@ impl<'a> Ipm<'a> {
             }
             for c in 0..pb.n_cones() {
                 w.rx_t[c] = -pb.weight[c];
-                w.bz[c * m] = 0.0;
-                w.bz[c * m + 1..(c + 1) * m].copy_from_slice(&pb.d[c * h..(c + 1) * h]);
             }
+            w.bz0.fill(0.0);
+            w.bz1.copy_from_slice(&w.d1);
         }
         if !self.solve_once(&red, false) {
             return false;
         }
         let w = &mut *self.w;
+        let nc = w.nc;
         w.u.copy_from_slice(&w.du);
         w.t.copy_from_slice(&w.dt);
         // ŝ = −ẑ; z = ẑ.
+        tail_dots(nc, &w.dz1, &w.dz1, &mut w.k1);
         let mut viol_s: f64 = f64::NEG_INFINITY;
         let mut viol_z: f64 = f64::NEG_INFINITY;
-        for c in 0..w.nc {
-            let z = &w.dz[c * m..(c + 1) * m];
-            let n1 = soc::dot(&z[1..], &z[1..]).sqrt();
-            viol_s = viol_s.max(n1 + z[0]); // −ŝ₀ + ‖ŝ₁‖ with ŝ = −ẑ
-            viol_z = viol_z.max(n1 - z[0]);
+        for c in 0..nc {
+            let n1 = w.k1[c].sqrt();
+            viol_s = viol_s.max(n1 + w.dz0[c]); // −ŝ₀ + ‖ŝ₁‖ with ŝ = −ẑ
+            viol_z = viol_z.max(n1 - w.dz0[c]);
         }
         for i in 0..2 * h {
             viol_s = viol_s.max(w.dz_box[i]);
@@ -778,19 +1095,24 @@ impl<'a> Ipm<'a> {
         }
         let shift_s = if viol_s >= 0.0 { 1.0 + viol_s } else { 0.0 };
         let shift_z = if viol_z >= 0.0 { 1.0 + viol_z } else { 0.0 };
-        for c in 0..w.nc {
-            for i in 0..m {
-                let zi = w.dz[c * m + i];
-                let e = if i == 0 { 1.0 } else { 0.0 };
-                w.s[c * m + i] = -zi + shift_s * e;
-                w.z[c * m + i] = zi + shift_z * e;
-            }
+        for c in 0..nc {
+            w.s0[c] = -w.dz0[c] + shift_s;
+            w.z0[c] = w.dz0[c] + shift_z;
+        }
+        for ((s, z), d) in w.s1.iter_mut().zip(w.z1.iter_mut()).zip(&w.dz1) {
+            *s = -d;
+            *z = *d;
         }
         for i in 0..2 * h {
             w.s_box[i] = -w.dz_box[i] + shift_s;
             w.z_box[i] = w.dz_box[i] + shift_z;
         }
-        w.s.iter().chain(&w.z).chain(&w.u).all(|x| x.is_finite())
+        w.s0.iter()
+            .chain(&w.s1)
+            .chain(&w.z0)
+            .chain(&w.z1)
+            .chain(&w.u)
+            .all(|x| x.is_finite())
     }
 
     /// Gradient of the scaled objective `f(u) = ½uᵀPu + qᵀu + Σ_c a_c‖d_c + σ_c M_c u‖` at
@@ -983,12 +1305,13 @@ impl<'a> Ipm<'a> {
     /// Replaces the primal part of the default initial point by a given `u` (scaled): u is
     /// pulled 1 % of the box width inside the bounds, `t_c = ‖d_c + σ_c M_c u‖ + 1` and the
     /// slacks are `s = b − Ax` (primal feasible and interior); the duals keep the default
-    /// start. Used by the warm-start measurement only.
+    /// start.
     fn warm_primal(&mut self, u_start: &[f64]) {
         let h = self.pb.h;
-        let m = self.w.m;
         let pb = self.pb;
+        let n_g = pb.n_g;
         let w = &mut *self.w;
+        let nc = w.nc;
         for i in 0..h {
             let margin = 0.01 * (pb.hi[i] - pb.lo[i]);
             w.u[i] = u_start[i].clamp(pb.lo[i] + margin, pb.hi[i] - margin);
@@ -996,16 +1319,17 @@ impl<'a> Ipm<'a> {
             w.s_box[h + i] = w.u[i] - pb.lo[i];
         }
         g_apply(pb.g, &w.u, &mut w.gu);
-        for c in 0..w.nc {
-            let d = &pb.d[c * h..(c + 1) * h];
-            let sg = pb.sigma[c];
-            let mu: &[f64] = if c < pb.n_g { &w.gu } else { &w.u };
-            let s = &mut w.s[c * m..(c + 1) * m];
-            for i in 0..h {
-                s[1 + i] = d[i] + sg * mu[i];
+        for (i, (sr, dr)) in rows_mut(&mut w.s1, nc).zip(rows(&w.d1, nc)).enumerate() {
+            let (gi, ui) = (w.gu[i], w.u[i]);
+            for c in 0..nc {
+                let mu = if c < n_g { gi } else { ui };
+                sr[c] = dr[c] + pb.sigma[c] * mu;
             }
-            let t = soc::dot(&s[1..], &s[1..]).sqrt() + 1.0;
-            s[0] = t;
+        }
+        tail_dots(nc, &w.s1, &w.s1, &mut w.k1);
+        for c in 0..nc {
+            let t = w.k1[c].sqrt() + 1.0;
+            w.s0[c] = t;
             w.t[c] = t;
         }
     }
@@ -1019,7 +1343,6 @@ impl<'a> Ipm<'a> {
     /// Runs the interior-point iteration.
     pub fn run(&mut self) -> IpmOutput {
         let h = self.pb.h;
-        let m = self.w.m;
         let st = self.settings;
         let deg = (2 * h + self.w.nc) as f64;
         let fail = |status, it, this: &Self| IpmOutput {
@@ -1102,17 +1425,7 @@ impl<'a> Ipm<'a> {
             let mu = gap / deg;
 
             // ---- Predictor (affine) step: r_s = −λ∘λ, so ξ = −λ and Wξ = −s.
-            self.load_neg_residuals();
-            {
-                let w = &mut *self.w;
-                for (x, l) in w.xi.iter_mut().zip(&w.lam) {
-                    *x = -l;
-                }
-                for (x, l) in w.xi_box.iter_mut().zip(&w.lam_box) {
-                    *x = -l;
-                }
-            }
-            self.bz_minus_w_xi();
+            self.predictor_rhs();
             if !self.solve(&red, cnorm) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
@@ -1121,36 +1434,7 @@ impl<'a> Ipm<'a> {
             let sigma = (1.0 - alpha_aff).max(0.0).powi(3);
 
             // ---- Corrector: r_s = −λ∘λ − (W⁻¹ds_a)∘(W dz_a) + σμe.
-            {
-                let w = &mut *self.w;
-                let mut a1 = vec![0.0; m];
-                let mut a2 = vec![0.0; m];
-                let mut ll = vec![0.0; m];
-                for c in 0..w.nc {
-                    let rng = c * m..(c + 1) * m;
-                    let v = &w.v[rng.clone()];
-                    soc::winv_apply(w.beta[c], v, &w.ds[rng.clone()], &mut a1);
-                    soc::w_apply(w.beta[c], v, &w.dz[rng.clone()], &mut a2);
-                    soc::jordan_prod(&a1, &a2, &mut w.corr[rng.clone()]);
-                    let lam = &w.lam[rng.clone()];
-                    soc::jordan_prod(lam, lam, &mut ll);
-                    for i in 0..m {
-                        ll[i] = -ll[i] - w.corr[c * m + i];
-                    }
-                    ll[0] += sigma * mu;
-                    soc::jordan_div(lam, &ll, &mut w.xi[rng]);
-                }
-                for i in 0..2 * h {
-                    let wi = (w.s_box[i] / w.z_box[i]).sqrt();
-                    let a1 = w.ds_box[i] / wi;
-                    let a2 = w.dz_box[i] * wi;
-                    let l = w.lam_box[i];
-                    let rs = -l * l - a1 * a2 + sigma * mu;
-                    w.xi_box[i] = rs / l;
-                }
-            }
-            self.load_neg_residuals();
-            self.bz_minus_w_xi();
+            self.corrector_rhs(sigma * mu);
             if !self.solve(&red, cnorm) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
@@ -1168,24 +1452,19 @@ impl<'a> Ipm<'a> {
                 small_steps = 0;
             }
             let w = &mut *self.w;
-            for i in 0..h {
-                w.u[i] += alpha * w.du[i];
-            }
-            for (x, d) in w.t.iter_mut().zip(&w.dt) {
-                *x += alpha * d;
-            }
-            for (x, d) in w.s.iter_mut().zip(&w.ds) {
-                *x += alpha * d;
-            }
-            for (x, d) in w.z.iter_mut().zip(&w.dz) {
-                *x += alpha * d;
-            }
-            for (x, d) in w.s_box.iter_mut().zip(&w.ds_box) {
-                *x += alpha * d;
-            }
-            for (x, d) in w.z_box.iter_mut().zip(&w.dz_box) {
-                *x += alpha * d;
-            }
+            let step = |x: &mut [f64], d: &[f64]| {
+                for (x, d) in x.iter_mut().zip(d) {
+                    *x += alpha * d;
+                }
+            };
+            step(&mut w.u, &w.du);
+            step(&mut w.t, &w.dt);
+            step(&mut w.s0, &w.ds0);
+            step(&mut w.s1, &w.ds1);
+            step(&mut w.z0, &w.dz0);
+            step(&mut w.z1, &w.dz1);
+            step(&mut w.s_box, &w.ds_box);
+            step(&mut w.z_box, &w.dz_box);
         }
     }
 }
@@ -1226,6 +1505,129 @@ mod tests {
         }
     }
 
+    /// Cone `c` of a (head, tail) pair as one vector `(x₀, x₁)`.
+    fn get(x0: &[f64], x1: &[f64], nc: usize, c: usize) -> Vec<f64> {
+        let h = x1.len() / nc;
+        let mut out = vec![x0[c]];
+        out.extend((0..h).map(|i| x1[i * nc + c]));
+        out
+    }
+
+    /// Writes cone `c` of a (head, tail) pair from one vector `(x₀, x₁)`.
+    fn put(x0: &mut [f64], x1: &mut [f64], nc: usize, c: usize, x: &[f64]) {
+        let h = x1.len() / nc;
+        x0[c] = x[0];
+        for i in 0..h {
+            x1[i * nc + c] = x[1 + i];
+        }
+    }
+
+    /// Random strictly interior s, z (cones and box).
+    fn random_interior(ipm: &mut Ipm<'_>, seed: u64) {
+        let (h, nc) = (ipm.pb.h, ipm.pb.n_cones());
+        let mut sd = seed;
+        for c in 0..nc {
+            let mut s: Vec<f64> = (0..=h).map(|_| lcg(&mut sd)).collect();
+            let mut z: Vec<f64> = (0..=h).map(|_| lcg(&mut sd)).collect();
+            s[0] = soc::dot(&s[1..], &s[1..]).sqrt() + 0.3 + lcg(&mut sd).abs();
+            z[0] = soc::dot(&z[1..], &z[1..]).sqrt() + 0.2 + lcg(&mut sd).abs();
+            put(&mut ipm.w.s0, &mut ipm.w.s1, nc, c, &s);
+            put(&mut ipm.w.z0, &mut ipm.w.z1, nc, c, &z);
+        }
+        for i in 0..2 * h {
+            ipm.w.s_box[i] = 0.5 + lcg(&mut sd).abs();
+            ipm.w.z_box[i] = 0.5 + lcg(&mut sd).abs();
+        }
+    }
+
+    /// The fused all-cone passes (`scale`, `corrector_rhs`, `max_step`) equal the
+    /// one-cone kernels of `soc` applied cone by cone.
+    #[test]
+    fn fused_passes_match_the_cone_kernels() {
+        let pb = tiny_problem(false);
+        let st = StructuredSettings::default();
+        let mut w = Workspace::default();
+        let mut ipm = Ipm::new(&pb, &st, &mut w);
+        let (h, m, nc) = (pb.h, pb.h + 1, pb.n_cones());
+        random_interior(&mut ipm, 21);
+        assert!(ipm.scale());
+        // Random directions and residuals.
+        let mut sd = 22u64;
+        for x in ipm.w.ds0.iter_mut().chain(ipm.w.ds1.iter_mut()) {
+            *x = lcg(&mut sd);
+        }
+        for x in ipm.w.dz0.iter_mut().chain(ipm.w.dz1.iter_mut()) {
+            *x = lcg(&mut sd);
+        }
+        for x in ipm.w.r0.iter_mut().chain(ipm.w.r1.iter_mut()) {
+            *x = lcg(&mut sd);
+        }
+        for x in ipm.w.ds_box.iter_mut().chain(ipm.w.dz_box.iter_mut()) {
+            *x = lcg(&mut sd);
+        }
+        let sigma_mu = 0.37;
+        ipm.corrector_rhs(sigma_mu);
+        let alpha = ipm.max_step();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-11 * (1.0 + a.abs().max(b.abs()));
+        let mut alpha_ref = f64::INFINITY;
+        for c in 0..nc {
+            let w = &*ipm.w;
+            let (s, z) = (get(&w.s0, &w.s1, nc, c), get(&w.z0, &w.z1, nc, c));
+            let mut v = vec![0.0; m];
+            let beta = soc::nt_scaling(&s, &z, &mut v).expect("interior");
+            assert!(close(beta, w.beta[c]));
+            let vv = get(&w.v0, &w.v1, nc, c);
+            let mut lam = vec![0.0; m];
+            soc::w_apply(beta, &v, &z, &mut lam);
+            let lam_f = get(&w.lam0, &w.lam1, nc, c);
+            for i in 0..m {
+                assert!(close(v[i], vv[i]) && close(lam[i], lam_f[i]));
+            }
+            let (ds, dz) = (get(&w.ds0, &w.ds1, nc, c), get(&w.dz0, &w.dz1, nc, c));
+            let (mut a1, mut a2, mut corr, mut ll, mut xi, mut wxi) = (
+                vec![0.0; m],
+                vec![0.0; m],
+                vec![0.0; m],
+                vec![0.0; m],
+                vec![0.0; m],
+                vec![0.0; m],
+            );
+            soc::winv_apply(beta, &v, &ds, &mut a1);
+            soc::w_apply(beta, &v, &dz, &mut a2);
+            soc::jordan_prod(&a1, &a2, &mut corr);
+            soc::jordan_prod(&lam, &lam, &mut ll);
+            for i in 0..m {
+                ll[i] = -ll[i] - corr[i];
+            }
+            ll[0] += sigma_mu;
+            soc::jordan_div(&lam, &ll, &mut xi);
+            soc::w_apply(beta, &v, &xi, &mut wxi);
+            let r = get(&w.r0, &w.r1, nc, c);
+            let bz = get(&w.bz0, &w.bz1, nc, c);
+            for i in 0..m {
+                assert!(
+                    close(bz[i], -r[i] - wxi[i]),
+                    "cone {c} entry {i}: {} vs {}",
+                    bz[i],
+                    -r[i] - wxi[i]
+                );
+            }
+            alpha_ref = alpha_ref
+                .min(soc::max_step(&s, &ds))
+                .min(soc::max_step(&z, &dz));
+        }
+        for i in 0..2 * h {
+            let w = &*ipm.w;
+            if w.ds_box[i] < 0.0 {
+                alpha_ref = alpha_ref.min(-w.s_box[i] / w.ds_box[i]);
+            }
+            if w.dz_box[i] < 0.0 {
+                alpha_ref = alpha_ref.min(-w.z_box[i] / w.dz_box[i]);
+            }
+        }
+        assert!(close(alpha, alpha_ref), "{alpha} vs {alpha_ref}");
+    }
+
     /// The reduced solve equals a dense solve of [P̂ Aᵀ; A −WᵀW][dx; dz] = [bx; bz].
     #[test]
     fn reduced_solve_matches_dense_kkt() {
@@ -1235,28 +1637,8 @@ mod tests {
             let mut w = Workspace::default();
             let mut ipm = Ipm::new(&pb, &st, &mut w);
             let (h, m, nc) = (pb.h, pb.h + 1, pb.n_cones());
-            let mut sd = 11u64;
-            // Random interior s, z.
-            for c in 0..nc {
-                for i in 1..m {
-                    ipm.w.s[c * m + i] = lcg(&mut sd);
-                    ipm.w.z[c * m + i] = lcg(&mut sd);
-                }
-                let ns = soc::dot(
-                    &ipm.w.s[c * m + 1..(c + 1) * m],
-                    &ipm.w.s[c * m + 1..(c + 1) * m],
-                );
-                let nz = soc::dot(
-                    &ipm.w.z[c * m + 1..(c + 1) * m],
-                    &ipm.w.z[c * m + 1..(c + 1) * m],
-                );
-                ipm.w.s[c * m] = ns.sqrt() + 0.3 + lcg(&mut sd).abs();
-                ipm.w.z[c * m] = nz.sqrt() + 0.2 + lcg(&mut sd).abs();
-            }
-            for i in 0..2 * h {
-                ipm.w.s_box[i] = 0.5 + lcg(&mut sd).abs();
-                ipm.w.z_box[i] = 0.5 + lcg(&mut sd).abs();
-            }
+            random_interior(&mut ipm, 11);
+            let mut sd = 12u64;
             assert!(ipm.scale());
             let red = ipm.factor().expect("factor");
             // Right-hand side.
@@ -1266,7 +1648,15 @@ mod tests {
             ipm.w.rx_u.copy_from_slice(&rhs[..h]);
             ipm.w.rx_t.copy_from_slice(&rhs[h..nx]);
             ipm.w.bz_box.copy_from_slice(&rhs[nx..nx + 2 * h]);
-            ipm.w.bz.copy_from_slice(&rhs[nx + 2 * h..]);
+            for c in 0..nc {
+                put(
+                    &mut ipm.w.bz0,
+                    &mut ipm.w.bz1,
+                    nc,
+                    c,
+                    &rhs[nx + 2 * h + c * m..][..m],
+                );
+            }
             assert!(ipm.solve(&red, 1.0));
             // Dense system.
             let mut a = DMatrix::<f64>::zeros(nz, nx);
@@ -1293,7 +1683,7 @@ mod tests {
             }
             for c in 0..nc {
                 let r0 = 2 * h + c * m;
-                let v = &ipm.w.v[c * m..(c + 1) * m];
+                let v = &get(&ipm.w.v0, &ipm.w.v1, nc, c);
                 for j in 0..m {
                     let mut e = vec![0.0; m];
                     e[j] = 1.0;
@@ -1327,8 +1717,11 @@ mod tests {
             for i in 0..2 * h {
                 err = err.max((sol[nx + i] - ipm.w.dz_box[i]).abs());
             }
-            for i in 0..nc * m {
-                err = err.max((sol[nx + 2 * h + i] - ipm.w.dz[i]).abs());
+            for c in 0..nc {
+                let dz = get(&ipm.w.dz0, &ipm.w.dz1, nc, c);
+                for i in 0..m {
+                    err = err.max((sol[nx + 2 * h + c * m + i] - dz[i]).abs());
+                }
             }
             assert!(err < 1e-9, "max difference {err} (with_p = {with_p})");
         }

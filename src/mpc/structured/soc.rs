@@ -11,6 +11,11 @@
 //! Every operation is `O(n)`: `W`, `W⁻¹` and `W⁻² = (WᵀW)⁻¹` act on a vector through the
 //! two scalars `y₀` and `v₁ᵀy₁`. The functions never panic on numerical trouble; the ones
 //! that can fail return `None` (a point not strictly inside the cone).
+//!
+//! The IPM evaluates these formulas for all cones at once in fused passes over its
+//! struct-of-arrays layout (`ipm::Workspace`); the one-cone kernels here remain the tested
+//! reference those passes are checked against (`ipm` tests), hence unused outside tests.
+#![cfg_attr(not(test), allow(dead_code))]
 
 /// `x₀² − ‖x₁‖²`, computed as `(x₀ − ‖x₁‖)(x₀ + ‖x₁‖)` to keep relative accuracy near the
 /// boundary. Positive exactly when `x` is strictly inside `Q`.
@@ -153,19 +158,30 @@ pub(crate) fn jordan_div(lam: &[f64], y: &[f64], out: &mut [f64]) {
 /// `d′₀ = x̄ᵀJd`, `d′₁ = d₁ − x̄₁(d₀ + d′₀)/(1 + x̄₀)`, then `e + (α/‖x‖_J) d′ ∈ Q` iff
 /// `α ≤ ‖x‖_J / (‖d′₁‖ − d′₀)`. Returns 0 if `x` is not strictly interior.
 pub(crate) fn max_step(x: &[f64], d: &[f64]) -> f64 {
-    let xx_raw = dot(&x[1..], &x[1..]);
+    max_step_scalars(
+        x[0],
+        dot(&x[1..], &x[1..]),
+        dot(&x[1..], &d[1..]),
+        d[0],
+        dot(&d[1..], &d[1..]),
+    )
+}
+
+/// [`max_step`] from the scalars it needs: `x₀`, `‖x₁‖²`, `x₁ᵀd₁`, `d₀`, `‖d₁‖²` (so that a
+/// caller holding many cones can compute the dot products in one fused pass).
+#[inline]
+pub(crate) fn max_step_scalars(x0_raw: f64, xx_raw: f64, xd_raw: f64, d0: f64, dd: f64) -> f64 {
     let n1 = xx_raw.sqrt();
-    let xr = (x[0] - n1) * (x[0] + n1);
-    if !(xr > 0.0) || !(x[0] > 0.0) {
+    let xr = (x0_raw - n1) * (x0_raw + n1);
+    if !(xr > 0.0) || !(x0_raw > 0.0) {
         return 0.0;
     }
     let xn = xr.sqrt();
-    let x0 = x[0] / xn;
-    let xd = dot(&x[1..], &d[1..]) / xn;
-    let dd = dot(&d[1..], &d[1..]);
+    let x0 = x0_raw / xn;
+    let xd = xd_raw / xn;
     let xx = xx_raw / (xn * xn);
-    let dp0 = x0 * d[0] - xd;
-    let theta = (d[0] + dp0) / (1.0 + x0);
+    let dp0 = x0 * d0 - xd;
+    let theta = (d0 + dp0) / (1.0 + x0);
     let dp1 = (dd - 2.0 * theta * xd + theta * theta * xx).max(0.0).sqrt();
     let den = dp1 - dp0;
     if den > 0.0 {
