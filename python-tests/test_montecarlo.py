@@ -1,0 +1,224 @@
+"""The Monte Carlo campaign (lario_cosim.montecarlo, `lario-cosim montecarlo`): a small campaign
+on a LocalCluster of 2 workers, its fixed layout, the same results as a serial run, resume after
+an interruption, failing tasks, the realizations and bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lario_cosim import lake_data
+from lario_cosim.closed_loop import STRATEGIES, compute_metrics
+from lario_cosim.montecarlo import (CampaignConfig, CampaignError, Realization, Task, prepare, read_task,
+                                    record_realizations, run_campaign, synthetic_realizations, task_file)
+
+from conftest import ROOT
+
+# CI campaign: 3 realizations x 4 strategies of 48 h, K = 10 (the paper: 50 x 4 of 2160 h, K = 380).
+# It starts near the dry level (-0.2 m) so that 48 h have demand deficits and J_oracle > 0.
+SMALL = dict(realizations=3, hours=48, seed=7, level_start_m=-0.15, controller_parameters={"scenario_count": 10})
+TASKS = 3 * len(STRATEGIES)
+
+
+@pytest.fixture(scope="session")
+def lario_bin():
+    path = ROOT / "target" / "release" / "lario"
+    if not path.is_file():
+        subprocess.run(["cargo", "build", "--release", "-q", "--bin", "lario"], cwd=ROOT, check=True)
+    return path
+
+
+@pytest.fixture(scope="module")
+def fmus(controller_fmu, reservoir_fmu, lario_bin):
+    return controller_fmu, reservoir_fmu
+
+
+def _campaign(out, fmus, workers, **kwargs):
+    config = CampaignConfig(**{**SMALL, **kwargs.pop("config", {})})
+    return run_campaign(config, out, *fmus, workers=workers, progress=False, **kwargs)
+
+
+def _summary(out):
+    with open(out / "summary.csv", newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _task_files(out):
+    return sorted(p for p in (out / "tasks").glob("*.csv"))
+
+
+@pytest.fixture(scope="module")
+def dask_campaign(tmp_path_factory, fmus):
+    out = tmp_path_factory.mktemp("mc_dask")
+    run = _campaign(out, fmus, workers=2)
+    return out, run
+
+
+def test_small_campaign_on_two_workers_writes_the_fixed_layout(dask_campaign):
+    out, run = dask_campaign
+    assert run.executor.startswith("dask LocalCluster, 2 worker")
+    assert (run.tasks_total, run.tasks_run, run.tasks_failed, run.tasks_skipped) == (TASKS, TASKS, 0, 0)
+    names = {f"synthetic-{i:03d}__{s}.csv" for i in range(3) for s in STRATEGIES}
+    assert {p.name for p in _task_files(out)} == names
+    rows = _summary(out)
+    assert len(rows) == TASKS
+    assert {"realization", "strategy", "cost", "normalized_cost", "dry_hours"} <= set(rows[0])
+    assert {(r["realization"], r["strategy"]) for r in rows} == {(f"synthetic-{i:03d}", s) for i in range(3) for s in STRATEGIES}
+    for row in rows:
+        info, columns = read_task(out / "tasks" / f"{row['realization']}__{row['strategy']}.csv")
+        assert (info["realization"], info["strategy"]) == (row["realization"], row["strategy"])
+        assert len(columns["level_m"]) == 48 and np.isfinite(columns["level_m"]).all()
+        # The summary is the metrics of the task's time series, normalised by the oracle's cost.
+        metrics = compute_metrics(columns)
+        assert float(row["cost"]) == metrics["cumulative_cost"]
+        assert int(row["dry_hours"]) == metrics["dry_hours"]
+        oracle = next(float(r["cost"]) for r in rows if r["realization"] == row["realization"] and r["strategy"] == "oracle")
+        assert oracle > 0
+        assert float(row["normalized_cost"]) == pytest.approx(float(row["cost"]) / oracle, rel=1e-12)
+        if row["strategy"] == "oracle":
+            assert float(row["normalized_cost"]) == 1.0
+        assert columns["level_m"][0] == pytest.approx(-0.15, abs=0.01)
+    report = (out / "report.md").read_text()
+    assert "| strategy | n | median | Q1 | Q3 | IQR |" in report
+    assert "Win rate of the scenario strategy" in report and "Dry hours" in report
+    assert (out / "boxplot.png").stat().st_size > 10_000
+
+
+def test_the_tasks_ran_on_the_true_realizations(dask_campaign):
+    # The plant's inflow in each task is the realization's, hour by hour, for every strategy.
+    out, _ = dask_campaign
+    for i in range(3):
+        lines = (out / "realizations" / f"synthetic-{i:03d}.csv").read_text().splitlines()[3:]
+        truth = np.array([float(line.split(",")[1]) for line in lines])
+        for strategy in STRATEGIES:
+            _, columns = read_task(out / "tasks" / f"synthetic-{i:03d}__{strategy}.csv")
+            assert np.allclose(columns["inflow_m3s"], truth[:48], rtol=1e-12, atol=1e-9)
+
+
+def test_a_serial_run_with_the_same_seed_gives_the_same_results(dask_campaign, fmus, tmp_path):
+    out, _ = dask_campaign
+    run = _campaign(tmp_path, fmus, workers=0)
+    assert run.executor == "serial" and run.tasks_run == TASKS
+    for dask_file, serial_file in zip(_task_files(out), _task_files(tmp_path), strict=True):
+        assert dask_file.name == serial_file.name
+        _, a = read_task(dask_file)
+        _, b = read_task(serial_file)
+        assert a.keys() == b.keys()
+        for name in ("level_m", "release_m3s", "release_decision_m3s", "inflow_m3s", "demand_m3s"):
+            assert np.array_equal(a[name], b[name]), (dask_file.name, name)
+    costs = lambda rows: [(r["realization"], r["strategy"], r["cost"], r["normalized_cost"]) for r in rows]  # noqa: E731
+    assert costs(_summary(out)) == costs(_summary(tmp_path))
+
+
+def test_an_interrupted_campaign_resumes_without_recomputing_or_losing_a_task(dask_campaign, fmus, tmp_path):
+    reference, _ = dask_campaign
+    done = []
+
+    def interrupt_after_four(task, result):
+        done.append(task.name)
+        if len(done) == 4:
+            raise KeyboardInterrupt  # what Ctrl-C raises in the client's loop
+
+    first = _campaign(tmp_path, fmus, workers=2, on_result=interrupt_after_four)
+    assert first.interrupted and first.tasks_run == 4
+    finished = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in _task_files(tmp_path)}
+    assert sorted(finished) == sorted(f"{name}.csv" for name in done)
+    assert not (tmp_path / "summary.csv").exists()
+    assert not list((tmp_path / "tasks").glob("*.part"))
+
+    rerun = []
+    second = _campaign(tmp_path, fmus, workers=2, on_result=lambda task, _: rerun.append(task.name))
+    assert not second.interrupted
+    assert (second.tasks_skipped, second.tasks_run, second.tasks_failed) == (4, TASKS - 4, 0)
+    assert not set(rerun) & set(done)
+    for name, (mtime, content) in finished.items():
+        path = tmp_path / "tasks" / name
+        assert path.stat().st_mtime_ns == mtime and path.read_bytes() == content, name
+    assert [p.name for p in _task_files(tmp_path)] == [p.name for p in _task_files(reference)]
+    for mine, theirs in zip(_task_files(tmp_path), _task_files(reference)):
+        assert np.array_equal(read_task(mine)[1]["level_m"], read_task(theirs)[1]["level_m"]), mine.name
+    assert len(_summary(tmp_path)) == TASKS
+    runs = [json.loads(line) for line in (tmp_path / "runs.jsonl").read_text().splitlines()]
+    assert [r["tasks_run"] for r in runs] == [4, TASKS - 4]
+
+
+def test_a_failing_task_is_recorded_and_the_others_finish(fmus, tmp_path):
+    good = synthetic_realizations(fmus[0], 1, 48 + 24, seed=3)[0]
+    bad_inflow = good.inflow_m3s.copy()
+    bad_inflow[5] = np.nan
+    bad = Realization("broken", "synthetic", bad_inflow, good.previous_inflow_m3s)
+    config = {"realizations": 1, "strategies": ["deterministic-climatology"]}
+    run = _campaign(tmp_path, fmus, workers=2, config=config, extra_realizations=[bad])
+    assert (run.tasks_total, run.tasks_run, run.tasks_failed) == (4, 4, 2)
+    for strategy in ("deterministic-climatology", "oracle"):
+        error = json.loads((tmp_path / "tasks" / f"broken__{strategy}.error.json").read_text())
+        assert "non-finite inflow" in error["error"] and "hour 5" in error["error"]
+        assert "Traceback" in error["traceback"]
+        assert not task_file(tmp_path, Task("broken", strategy)).exists()
+        assert task_file(tmp_path, Task("synthetic-000", strategy)).is_file()
+    status = {(r["realization"], r["strategy"]): r["status"] for r in _summary(tmp_path)}
+    assert status == {("synthetic-000", "deterministic-climatology"): "ok", ("synthetic-000", "oracle"): "ok",
+                      ("broken", "deterministic-climatology"): "failed", ("broken", "oracle"): "failed"}
+    assert "## Failed tasks" in (tmp_path / "report.md").read_text()
+    # A rerun retries the failed tasks only.
+    again = _campaign(tmp_path, fmus, workers=0, config=config, extra_realizations=[bad])
+    assert (again.tasks_skipped, again.tasks_run, again.tasks_failed) == (2, 2, 2)
+
+
+def test_synthetic_realizations_are_seeded_paths_from_the_controllers_time_zero(fmus):
+    a = synthetic_realizations(fmus[0], 4, 72, seed=11)
+    b = synthetic_realizations(fmus[0], 4, 72, seed=11)
+    c = synthetic_realizations(fmus[0], 4, 72, seed=12)
+    assert [r.name for r in a] == [f"synthetic-{i:03d}" for i in range(4)]
+    for x, y, z in zip(a, b, c):
+        assert x.origin == "synthetic" and len(x.inflow_m3s) == 72
+        assert np.array_equal(x.inflow_m3s, y.inflow_m3s)
+        assert not np.array_equal(x.inflow_m3s, z.inflow_m3s)
+        assert np.isfinite(x.inflow_m3s).all() and (x.inflow_m3s >= 0).all()
+    # Distinct paths, not one path repeated.
+    assert len({tuple(r.inflow_m3s) for r in a}) == 4
+
+
+def test_record_realizations_are_the_observed_test_years(lake_data_dir):
+    import datetime as dt
+
+    realizations = record_realizations(72, years=[1950, 1996])
+    assert [r.name for r in realizations] == ["record-1950", "record-1996"]
+    for realization, year in zip(realizations, (1950, 1996)):
+        daily = lake_data.daily("inflow", dt.date(year - 1, 12, 31), dt.date(year, 1, 3), lake_data_dir)
+        assert realization.previous_inflow_m3s == daily[0]
+        assert np.array_equal(realization.inflow_m3s, np.repeat(daily[1:], 24))
+
+
+def test_a_rerun_with_other_settings_is_refused(dask_campaign, fmus):
+    out, _ = dask_campaign
+    for change in ({"seed": 8}, {"hours": 24}, {"controller_parameters": {"scenario_count": 20}}):
+        with pytest.raises(CampaignError, match=next(iter(change))):
+            prepare(CampaignConfig(**{**SMALL, **change}), out, fmus[0])
+
+
+def test_bad_input_is_refused_with_a_clear_error(fmus, tmp_path):
+    with pytest.raises(CampaignError, match="unknown strategies"):
+        prepare(CampaignConfig(**{**SMALL, "strategies": ["scenario", "nonsense"]}), tmp_path, fmus[0])
+    with pytest.raises(CampaignError, match="--hours"):
+        prepare(CampaignConfig(**{**SMALL, "hours": 0}), tmp_path, fmus[0])
+
+
+def test_the_cli_runs_a_campaign_and_reports_bad_input(fmus, tmp_path):
+    command = [sys.executable, "-m", "lario_cosim.cli", "montecarlo", "--realizations", "2", "--hours", "24",
+               "--strategies", "deterministic-climatology", "--workers", "2", "--seed", "5", "--quiet",
+               "--controller", str(fmus[0]), "--reservoir", str(fmus[1]), "--out", str(tmp_path / "mc")]
+    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert len(_summary(tmp_path / "mc")) == 4  # the oracle is added for the normalisation
+    assert "4 tasks run (0 failed), 0 skipped" in done.stdout
+    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0 and "0 tasks run (0 failed), 4 skipped" in done.stdout
+    bad = subprocess.run(command[:-1] + [str(tmp_path / "other")] + ["--strategies", "nonsense"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "unknown strategies ['nonsense']" in bad.stderr

@@ -1,0 +1,664 @@
+"""The Monte Carlo validation campaign (paper, Section 4.2 and Fig. 5), on Dask distributed.
+
+The paper draws 50 inflow realizations of 2160 h from the Prophet model trained on the 1999
+inflow, runs every strategy in closed loop on each, and shows each cost J normalised by the
+oracle's cost on the same realization as boxplots. Here:
+
+- the synthetic realizations come from `lario forecast` (the Rust Prophet-equivalent) fitted
+  on the history the ScenarioMPC FMU bundles (resources/history.csv), seeded; optionally the
+  record's test years (Jan-Mar of each) are further realizations, which the paper did not run;
+- one Dask task per (realization, strategy), each a full closed loop of the two FMUs
+  (`closed_loop.run_closed_loop`); a LocalCluster of single-threaded worker processes by
+  default, or any scheduler;
+- each finished task is written at once to DIR/tasks/<realization>__<strategy>.csv (its time
+  series, with a one-line JSON header); a failed task to DIR/tasks/<name>.error.json. A rerun
+  skips the tasks whose .csv exists and retries the failed ones;
+- the aggregates are DIR/summary.csv, DIR/report.md and DIR/boxplot.png.
+
+Layout of DIR:
+    campaign.json          the campaign's settings (a rerun must match them)
+    realizations/<r>.csv   each realization's true hourly inflow (hour -1 is the hour before t = 0)
+    tasks/<r>__<s>.csv     a finished task; tasks/<r>__<s>.error.json a failed one
+    runs.jsonl             one line per invocation: tasks run, failed, skipped, wall time
+    summary.csv, report.md, boxplot.png
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import hashlib
+import inspect
+import json
+import os
+import socket
+import subprocess
+import tempfile
+import time
+import traceback
+import zipfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+from tqdm import tqdm
+
+from . import DIST, REPO_ROOT, lake_data
+from .closed_loop import STRATEGIES, compute_metrics, run_closed_loop
+
+#: The years the gym4real data set holds out as test years (../shared/data/lake_como/SOURCE.md, section A).
+RECORD_TEST_YEARS = (1950, 1952, 1961, 1966, 1970, 1971, 1974, 1994, 1996, 1998, 2007, 2009, 2010)
+#: The paper's campaign: 50 realizations of T = 2160 h (Section 4.2 and Section 4, first paragraph).
+PAPER_REALIZATIONS = 50
+PAPER_HOURS = 2160
+#: The strategy every cost is normalised by (paper, Section 4.2).
+REFERENCE = "oracle"
+TASK_HEADER = "# lario-montecarlo-task "
+#: campaign.json keys a rerun must match: otherwise old and new results would be mixed.
+IDENTITY_KEYS = ("hours", "horizon", "seed", "realizations", "record_years", "realization_names",
+                 "controller_parameters", "level_start_m")
+
+
+class CampaignError(ValueError):
+    """Bad campaign input or a campaign folder that does not match the command."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Realizations
+
+
+@dataclass(frozen=True)
+class Realization:
+    """One true inflow series: `inflow_m3s[k]` is the mean inflow of hour k from FMI time 0
+    (hours + horizon values, for the oracle's look-ahead); `previous_inflow_m3s` that of hour -1."""
+
+    name: str
+    origin: str
+    inflow_m3s: np.ndarray
+    previous_inflow_m3s: float
+
+
+def lario_binary() -> Path:
+    """The `lario` CLI: LARIO_BIN if set, else target/release/lario of this repository."""
+    path = Path(os.environ.get("LARIO_BIN", REPO_ROOT / "target" / "release" / "lario"))
+    if not path.is_file():
+        raise CampaignError(f"the lario binary {path} does not exist; run `cargo build --release --bin lario`")
+    return path
+
+
+def bundled_history_csv(controller_fmu: Path) -> str:
+    """The training history the ScenarioMPC FMU bundles (daily `date,value` rows)."""
+    with zipfile.ZipFile(controller_fmu) as archive:
+        return archive.read("resources/history.csv").decode()
+
+
+def controller_defaults(controller_fmu: Path) -> dict[str, str]:
+    """Start values of the controller's parameters, from its modelDescription.xml."""
+    from fmpy import read_model_description
+
+    return {v.name: v.start for v in read_model_description(str(controller_fmu)).modelVariables
+            if v.causality == "parameter"}
+
+
+def synthetic_realizations(controller_fmu: Path, count: int, length: int, seed: int,
+                           binary: Path | None = None) -> list[Realization]:
+    """`count` inflow paths of `length` hours drawn by `lario forecast` from the model fitted on
+    the FMU's bundled history (held hourly, clipped at 0, as the controller fits it).
+
+    The paths start right after the history, which must be FMI time 0 of the controller
+    (`start_date`); hour -1 is the history's last value.
+    """
+    if count < 0 or length < 1:
+        raise CampaignError(f"need count >= 0 and length >= 1 (got {count}, {length})")
+    if count == 0:
+        return []
+    binary = binary or lario_binary()
+    history = bundled_history_csv(controller_fmu)
+    with tempfile.TemporaryDirectory(prefix="lario-mc-") as tmp:
+        history_path, out_path = Path(tmp) / "history.csv", Path(tmp) / "forecast.json"
+        history_path.write_text(history)
+        command = [str(binary), "forecast", "--history", str(history_path), "--hold-hourly",
+                   "--horizon", str(length), "--samples", str(count), "--seed", str(seed), "--out", str(out_path)]
+        done = subprocess.run(command, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise CampaignError(f"`{' '.join(command)}` failed: {done.stderr.strip()}")
+        forecast = json.loads(out_path.read_text())
+    start = dt.datetime.fromisoformat(controller_defaults(controller_fmu)["start_date"])
+    first = dt.datetime.fromisoformat(forecast["ds"][0].rstrip("Z").replace("Z", ""))
+    if first.replace(tzinfo=None) != start:
+        raise CampaignError(f"the forecast starts at {first}, the controller's time 0 is {start}")
+    last_value = float(history.strip().splitlines()[-1].split(",")[1])
+    return [Realization(f"synthetic-{i:03d}", "synthetic", np.asarray(path, dtype=float), last_value)
+            for i, path in enumerate(forecast["samples"])]
+
+
+def record_realizations(length: int, years: Iterable[int] = RECORD_TEST_YEARS,
+                        directory: Path | None = None) -> list[Realization]:
+    """The observed inflow from 1 January of each year, daily values held for each hour.
+
+    The controller keeps its calendar (FMI time 0 = 2000-01-01) and its 1999 history: a test
+    year is used as one more plausible Jan-Mar inflow, as the synthetic paths are.
+    """
+    days = -(-length // 24)
+    realizations = []
+    for year in years:
+        first = dt.date(year, 1, 1)
+        daily = lake_data.daily("inflow", first - dt.timedelta(days=1), first + dt.timedelta(days=days - 1), directory)
+        hourly = np.repeat(daily[1:], 24)[:length]
+        realizations.append(Realization(f"record-{year}", "record", hourly, float(daily[0])))
+    return realizations
+
+
+def save_realization(realization: Realization, directory: Path) -> None:
+    """Writes DIR/<name>.csv: `hour,inflow_m3s`, hour -1 first; the origin in a comment line."""
+    directory.mkdir(parents=True, exist_ok=True)
+    lines = [f"# origin: {realization.origin}", "hour,inflow_m3s", f"-1,{realization.previous_inflow_m3s!r}"]
+    lines += [f"{k},{float(v)!r}" for k, v in enumerate(realization.inflow_m3s)]
+    _write_atomic(directory / f"{realization.name}.csv", "\n".join(lines) + "\n")
+
+
+def load_realization(path: Path) -> Realization:
+    lines = path.read_text().splitlines()
+    origin = lines[0].removeprefix("# origin: ")
+    values = [float(line.split(",")[1]) for line in lines[2:]]
+    return Realization(path.stem, origin, np.asarray(values[1:]), values[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# Campaign settings and tasks
+
+
+@dataclass
+class CampaignConfig:
+    """What a campaign computes. `controller_parameters` go to the ScenarioMPC FMU as they are."""
+
+    realizations: int = PAPER_REALIZATIONS
+    hours: int = PAPER_HOURS
+    strategies: list[str] = field(default_factory=lambda: list(STRATEGIES))
+    seed: int = 1
+    record_years: bool = False
+    controller_parameters: dict = field(default_factory=dict)
+    #: Lake level at t = 0 [m]; None keeps run_closed_loop's (the paper's case, 0.025 m).
+    level_start_m: float | None = None
+
+    def validate(self) -> None:
+        if self.realizations < 0:
+            raise CampaignError(f"--realizations must be >= 0 (got {self.realizations})")
+        if self.hours < 1:
+            raise CampaignError(f"--hours must be >= 1 (got {self.hours})")
+        if self.seed < 0:
+            raise CampaignError(f"--seed must be >= 0 (got {self.seed})")
+        unknown = [s for s in self.strategies if s not in STRATEGIES]
+        if unknown:
+            raise CampaignError(f"unknown strategies {unknown}; choose from {', '.join(STRATEGIES)}")
+        if not self.strategies:
+            raise CampaignError("no strategies given")
+        if REFERENCE not in self.strategies:
+            # The normalised cost J/J_oracle needs the oracle on every realization.
+            self.strategies = [*self.strategies, REFERENCE]
+
+
+@dataclass(frozen=True)
+class Task:
+    realization: str
+    strategy: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.realization}__{self.strategy}"
+
+
+@dataclass(frozen=True)
+class FmuSource:
+    """An FMU as a worker finds it: a path (shared file system) or its bytes (uploaded)."""
+
+    name: str
+    path: str
+    sha256: str
+    data: bytes | None = None
+
+    def local_path(self) -> Path:
+        """The FMU on this host: the shared path, or the uploaded bytes cached by hash."""
+        if self.data is None:
+            path = Path(self.path)
+            if not path.is_file():
+                raise FileNotFoundError(f"{path} is not visible on host {socket.gethostname()}; "
+                                        "use --fmu-transfer upload")
+            return path
+        path = Path(tempfile.gettempdir()) / "lario-fmus" / self.sha256 / self.name
+        if not path.is_file():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            partial = path.with_suffix(f".{os.getpid()}.part")
+            partial.write_bytes(self.data)
+            os.replace(partial, path)
+        return path
+
+
+def fmu_source(path: Path, upload: bool) -> FmuSource:
+    if not path.is_file():
+        raise CampaignError(f"{path} does not exist; run `make fmus` first")
+    data = path.read_bytes()
+    return FmuSource(path.name, str(path.resolve()), hashlib.sha256(data).hexdigest(), data if upload else None)
+
+
+def task_file(out: Path, task: Task) -> Path:
+    return out / "tasks" / f"{task.name}.csv"
+
+
+def error_file(out: Path, task: Task) -> Path:
+    return out / "tasks" / f"{task.name}.error.json"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Writes via a temporary file and a rename: a file that exists is complete."""
+    partial = path.with_name(path.name + ".part")
+    partial.write_text(text)
+    os.replace(partial, path)
+
+
+# ---------------------------------------------------------------------------------------------
+# One task (runs on a worker)
+
+
+def run_task(task: Task, realization: Realization, controller: FmuSource, reservoir: FmuSource,
+             hours: int, controller_parameters: dict, level_start_m: float) -> dict:
+    """One closed loop; never raises: returns the time series or the error with its traceback."""
+    started = time.perf_counter()
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    try:
+        bad = np.flatnonzero(~np.isfinite(realization.inflow_m3s[:hours]))
+        if bad.size:
+            raise ValueError(f"realization {realization.name} has {bad.size} non-finite inflow values "
+                             f"(first at hour {int(bad[0])})")
+        result = run_closed_loop(controller.local_path(), reservoir.local_path(), task.strategy,
+                                 realization.inflow_m3s, hours, level_start_m=level_start_m,
+                                 controller_parameters=controller_parameters,
+                                 progress=False, previous_inflow_m3s=realization.previous_inflow_m3s)
+        return {"ok": True, "columns": result.columns, "wall_time_s": time.perf_counter() - started, "worker": worker}
+    except Exception as error:  # noqa: BLE001 - a task's failure is data, recorded by the caller
+        return {"ok": False, "error": f"{type(error).__name__}: {error}", "traceback": traceback.format_exc(),
+                "wall_time_s": time.perf_counter() - started, "worker": worker}
+
+
+def record_result(out: Path, task: Task, result: dict) -> None:
+    """Writes a finished task's CSV (and drops an older error file), or its error file."""
+    info = {"realization": task.realization, "strategy": task.strategy, "wall_time_s": result["wall_time_s"],
+            "worker": result["worker"], "finished_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")}
+    if not result["ok"]:
+        _write_atomic(error_file(out, task), json.dumps({**info, "error": result["error"],
+                                                          "traceback": result["traceback"]}, indent=1) + "\n")
+        return
+    columns = result["columns"]
+    names = list(columns)
+    lines = [TASK_HEADER + json.dumps(info), ",".join(names)]
+    for i in range(len(columns[names[0]])):
+        lines.append(",".join(repr(float(columns[n][i])) for n in names))
+    _write_atomic(task_file(out, task), "\n".join(lines) + "\n")
+    error_file(out, task).unlink(missing_ok=True)
+
+
+def read_task(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
+    """A task file's header (realization, strategy, wall time, worker) and its columns."""
+    with open(path, newline="") as handle:
+        info = json.loads(handle.readline().removeprefix(TASK_HEADER))
+        rows = list(csv.reader(handle))
+    names, values = rows[0], np.array(rows[1:], dtype=float).reshape(-1, len(rows[0]))
+    return info, {name: values[:, i] for i, name in enumerate(names)}
+
+
+# ---------------------------------------------------------------------------------------------
+# The campaign
+
+
+@dataclass
+class CampaignRun:
+    """What one invocation did."""
+
+    tasks_total: int
+    tasks_skipped: int
+    tasks_run: int = 0
+    tasks_failed: int = 0
+    elapsed_s: float = 0.0
+    interrupted: bool = False
+    executor: str = ""
+
+
+def prepare(config: CampaignConfig, out: Path, controller_fmu: Path,
+            extra_realizations: list[Realization] | None = None) -> list[Realization]:
+    """Creates or checks DIR/campaign.json and returns the realizations (drawn once, then read
+    back from DIR/realizations/ on every rerun)."""
+    config.validate()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tasks").mkdir(exist_ok=True)
+    defaults = controller_defaults(controller_fmu)
+    horizon = int(config.controller_parameters.get("horizon", defaults["horizon"]))
+    settings_path = out / "campaign.json"
+    if settings_path.is_file():
+        saved = json.loads(settings_path.read_text())
+        names = saved["realization_names"]
+        wanted = {**_identity(config, horizon), "realization_names": names}
+        differing = [k for k in IDENTITY_KEYS if saved.get(k) != wanted.get(k)]
+        if extra_realizations and any(r.name not in names for r in extra_realizations):
+            differing.append("realization_names")
+        if differing:
+            raise CampaignError(f"{out} holds a campaign with other settings ({', '.join(differing)}: "
+                                f"{ {k: saved.get(k) for k in differing} }); use another --out or the same settings")
+        saved["strategies"] = [*saved["strategies"], *[s for s in config.strategies if s not in saved["strategies"]]]
+        _write_atomic(settings_path, json.dumps(saved, indent=1) + "\n")
+        return [load_realization(out / "realizations" / f"{name}.csv") for name in names]
+    realizations = synthetic_realizations(controller_fmu, config.realizations, config.hours + horizon, config.seed)
+    if config.record_years:
+        if lake_data.data_available():
+            realizations += record_realizations(config.hours + horizon)
+        else:
+            print(f"No Lake Como data at {lake_data.data_dir()} (set LARIO_DATA): the record's test years are skipped.")
+    realizations += extra_realizations or []
+    if not realizations:
+        raise CampaignError("the campaign has no realizations")
+    for realization in realizations:
+        if len(realization.inflow_m3s) < config.hours:
+            raise CampaignError(f"realization {realization.name} has {len(realization.inflow_m3s)} hours, "
+                                f"the campaign needs {config.hours}")
+        save_realization(realization, out / "realizations")
+    identity = {**_identity(config, horizon), "realization_names": [r.name for r in realizations]}
+    settings = {**identity, "strategies": config.strategies,
+                "created_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")}
+    _write_atomic(settings_path, json.dumps(settings, indent=1) + "\n")
+    return realizations
+
+
+def _identity(config: CampaignConfig, horizon: int) -> dict:
+    level = config.level_start_m
+    if level is None:
+        level = inspect.signature(run_closed_loop).parameters["level_start_m"].default
+    return {"hours": config.hours, "horizon": horizon, "seed": config.seed, "realizations": config.realizations,
+            "record_years": config.record_years, "controller_parameters": config.controller_parameters,
+            "level_start_m": float(level)}
+
+
+def run_campaign(
+    config: CampaignConfig,
+    out: Path,
+    controller_fmu: Path = DIST / "ScenarioMPC.fmu",
+    reservoir_fmu: Path = DIST / "Reservoir.fmu",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    upload_fmus: bool | None = None,
+    progress: bool = True,
+    extra_realizations: list[Realization] | None = None,
+    on_result: Callable[[Task, dict], None] | None = None,
+) -> CampaignRun:
+    """Runs the tasks not yet finished in `out`, then writes the aggregates.
+
+    `workers = 0` runs the tasks one after the other in this process (no Dask); otherwise a
+    LocalCluster of `workers` single-threaded processes (default: one per core), or the Dask
+    scheduler at `scheduler`. FMUs travel by path unless `upload_fmus` (default: upload when
+    a scheduler is given). `on_result(task, result)` is called after each task is recorded.
+    A KeyboardInterrupt stops the campaign; what finished is on disk and a rerun resumes.
+    """
+    realizations = prepare(config, out, controller_fmu, extra_realizations)
+    settings = json.loads((out / "campaign.json").read_text())
+    strategies = settings["strategies"]
+    tasks = [Task(r.name, s) for r in realizations for s in strategies]
+    pending = [t for t in tasks if not task_file(out, t).is_file()]
+    run = CampaignRun(tasks_total=len(tasks), tasks_skipped=len(tasks) - len(pending))
+    upload = bool(scheduler) if upload_fmus is None else upload_fmus
+    controller, reservoir = fmu_source(controller_fmu, upload), fmu_source(reservoir_fmu, upload)
+    by_name = {r.name: r for r in realizations}
+    if run.tasks_skipped:
+        print(f"{run.tasks_skipped} of {len(tasks)} tasks already finished in {out / 'tasks'}: skipped")
+    started = time.perf_counter()
+    bar = tqdm(total=len(pending), desc="tasks", unit="task", disable=not progress)
+
+    def finished(task: Task, result: dict) -> None:
+        record_result(out, task, result)
+        run.tasks_run += 1
+        if not result["ok"]:
+            run.tasks_failed += 1
+            tqdm.write(f"task {task.name} failed: {result['error']}")
+        bar.set_postfix(failed=run.tasks_failed)
+        bar.update()
+        if on_result:
+            on_result(task, result)
+
+    arguments = (controller, reservoir, config.hours, config.controller_parameters, settings["level_start_m"])
+    try:
+        if workers == 0:
+            run.executor = "serial"
+            for task in pending:
+                finished(task, run_task(task, by_name[task.realization], *arguments))
+        else:
+            run.executor = _run_on_dask(pending, by_name, arguments, finished, workers, scheduler, upload)
+    except KeyboardInterrupt:
+        run.interrupted = True
+    finally:
+        bar.close()
+        run.elapsed_s = time.perf_counter() - started
+        with open(out / "runs.jsonl", "a") as log:
+            log.write(json.dumps({**asdict(run), "finished_utc": dt.datetime.now(dt.timezone.utc).isoformat(
+                timespec="seconds"), "workers": workers, "scheduler": scheduler}) + "\n")
+    if run.interrupted:
+        done = sum(task_file(out, t).is_file() for t in tasks)
+        print(f"interrupted: {done} of {len(tasks)} tasks finished are in {out / 'tasks'}; "
+              "rerun the same command to resume")
+        return run
+    write_aggregates(out, realizations, strategies)
+    return run
+
+
+def _run_on_dask(pending: list[Task], realizations: dict[str, Realization], arguments: tuple,
+                 finished: Callable[[Task, dict], None], workers: int | None, scheduler: str | None,
+                 upload: bool) -> str:
+    """Submits one task per (realization, strategy) and records each as it completes."""
+    import logging
+
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as error:
+            raise CampaignError(f"cannot reach the Dask scheduler {scheduler}: {error}") from error
+        executor = f"dask scheduler {scheduler}"
+    else:
+        workers = workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+        executor = f"dask LocalCluster, {workers} worker processes x 1 thread"
+    futures = {}
+    try:
+        controller, reservoir, *rest = arguments
+        if upload:
+            controller, reservoir = client.scatter([controller, reservoir], broadcast=True)
+        for task in pending:
+            future = client.submit(run_task, task, realizations[task.realization], controller, reservoir,
+                                   *rest, pure=False, key=f"lario-mc-{task.name}-{time.time_ns()}")
+            futures[future] = task
+        for future in as_completed(futures):
+            task = futures.pop(future)
+            try:
+                result = future.result()
+            except Exception as error:  # noqa: BLE001 - e.g. a worker died (KilledWorker)
+                result = {"ok": False, "error": f"{type(error).__name__}: {error}",
+                          "traceback": traceback.format_exc(), "wall_time_s": float("nan"), "worker": "?"}
+            finished(task, result)
+    finally:
+        client.cancel(list(futures))
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return executor
+
+
+# ---------------------------------------------------------------------------------------------
+# Aggregates
+
+
+SUMMARY_COLUMNS = ["realization", "origin", "strategy", "status", "cost", "normalized_cost", "dry_hours",
+                   "deficit_hours", "deficit_peak_m3s", "demand_cost", "dry_cost", "min_level_m",
+                   "fallback_steps", "wall_time_s", "error"]
+
+
+def summary_rows(out: Path, realizations: list[Realization], strategies: list[str]) -> list[dict]:
+    """One row per (realization, strategy): the task's metrics, J/J_oracle, or its status."""
+    rows = []
+    for realization in realizations:
+        by_strategy = {}
+        for strategy in strategies:
+            task = Task(realization.name, strategy)
+            row = {c: "" for c in SUMMARY_COLUMNS} | {"realization": realization.name, "origin": realization.origin,
+                                                     "strategy": strategy}
+            if task_file(out, task).is_file():
+                info, columns = read_task(task_file(out, task))
+                m = compute_metrics(columns)
+                row.update(status="ok", cost=m["cumulative_cost"], dry_hours=m["dry_hours"],
+                           deficit_hours=m["deficit_hours"], deficit_peak_m3s=m["deficit_peak_m3s"],
+                           demand_cost=m["demand_cost"], dry_cost=m["dry_cost"], min_level_m=m["min_level_m"],
+                           fallback_steps=m["fallback_steps"], wall_time_s=info["wall_time_s"])
+            elif error_file(out, task).is_file():
+                row.update(status="failed", error=json.loads(error_file(out, task).read_text())["error"])
+            else:
+                row.update(status="missing")
+            by_strategy[strategy] = row
+            rows.append(row)
+        reference = by_strategy[REFERENCE]["cost"]
+        for row in by_strategy.values():
+            # J/J_oracle is undefined when the oracle failed or paid nothing (J_oracle = 0).
+            ok = row["status"] == "ok" and reference != "" and reference > 0
+            row["normalized_cost"] = row["cost"] / reference if ok else ""
+    return rows
+
+
+def write_summary(rows: list[dict], path: Path) -> None:
+    with open(path.with_name(path.name + ".part"), "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=SUMMARY_COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
+    os.replace(path.with_name(path.name + ".part"), path)
+
+
+def _values(rows: list[dict], strategy: str, key: str, origin: str | None = None) -> np.ndarray:
+    return np.array([r[key] for r in rows if r["strategy"] == strategy and r[key] != ""
+                     and (origin is None or r["origin"] == origin)], dtype=float)
+
+
+def win_rate(rows: list[dict], strategy: str, other: str, origin: str | None = None) -> tuple[int, int, int]:
+    """(wins, ties, compared): realizations where `strategy` costs less than / as much as `other`."""
+    cost = {(r["realization"], r["strategy"]): r["cost"] for r in rows
+            if r["cost"] != "" and (origin is None or r["origin"] == origin)}
+    pairs = [(cost[(name, strategy)], cost[(name, other)]) for (name, s) in cost
+             if s == strategy and (name, other) in cost]
+    return sum(a < b for a, b in pairs), sum(a == b for a, b in pairs), len(pairs)
+
+
+def plot_boxplot(rows: list[dict], strategies: list[str], path: Path) -> None:
+    """J/J_oracle per strategy, one panel per realization origin (paper Fig. 5; the oracle,
+    1 by definition, is not shown)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    shown = [s for s in strategies if s != REFERENCE]
+    origins = [o for o in ("synthetic", "record") if any(r["origin"] == o for r in rows)]
+    origins += sorted({r["origin"] for r in rows} - set(origins))
+    fig, axes = plt.subplots(1, len(origins), figsize=(4.2 * len(origins) + 1.5, 4.8), squeeze=False)
+    for ax, origin in zip(axes[0], origins):
+        data = [_values(rows, s, "normalized_cost", origin) for s in shown]
+        ax.boxplot(data, tick_labels=[s.replace("deterministic-", "det.-\n") for s in shown],
+                   flierprops={"marker": "+", "markeredgecolor": "red"}, medianprops={"color": "tab:red"})
+        ax.axhline(1.0, color="tab:green", lw=0.8, ls="--", label="oracle = 1")
+        n = max((len(d) for d in data), default=0)
+        ax.set_title(f"{origin} realizations (n = {n})")
+        ax.set_ylabel("J / J_oracle")
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=8)
+    fig.suptitle("Normalised closed-loop cost per realization (paper Fig. 5)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _stat_line(values: np.ndarray, fmt: str = "{:.3f}") -> list[str]:
+    if values.size == 0:
+        return ["-"] * 5
+    q1, median, q3 = np.percentile(values, [25, 50, 75])
+    return [str(values.size), fmt.format(median), fmt.format(q1), fmt.format(q3), fmt.format(q3 - q1)]
+
+
+def write_report(out: Path, rows: list[dict], strategies: list[str]) -> Path:
+    """DIR/report.md: settings, J/J_oracle median and IQR, win rates, dry hours and deficits."""
+    settings = json.loads((out / "campaign.json").read_text())
+    runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()] if (out / "runs.jsonl").is_file() else []
+    origins = [o for o in ("synthetic", "record") if any(r["origin"] == o for r in rows)]
+    status = {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "missing")}
+    lines = [
+        "# lario Monte Carlo validation (paper Section 4.2, Fig. 5)",
+        "",
+        f"- Realizations: {settings['realizations']} synthetic (drawn by `lario forecast` from the model fitted on the "
+        f"FMU's bundled 1999 history, seed {settings['seed']})"
+        + (f", plus the record's test years Jan-Mar ({sum(r['origin'] == 'record' for r in rows) // max(len(strategies), 1)} found)"
+           if settings["record_years"] else "") + ".",
+        f"- {settings['hours']} hourly steps each from 2000-01-01 (the controller's calendar), controller horizon "
+        f"{settings['horizon']} h, start level {settings['level_start_m']} m, controller parameters {settings['controller_parameters'] or '(FMU defaults)'}.",
+        f"- Tasks: {status['ok']} finished, {status['failed']} failed, {status['missing']} missing.",
+        f"- Invocations: {len(runs)}; tasks run {sum(r['tasks_run'] for r in runs)}, wall time "
+        f"{sum(r['elapsed_s'] for r in runs):.1f} s ({'; '.join(sorted({r['executor'] for r in runs if r['executor']}))}).",
+        "- J = c_d C_dry + C_dmd summed over the run (paper eq. non-linear cost, c_d = 1e3); J/J_oracle uses the "
+        "oracle's J on the same realization (undefined where J_oracle = 0 or the oracle task failed).",
+        "",
+    ]
+    for origin in origins:
+        lines += [f"## {origin} realizations", "", "J/J_oracle:", "",
+                  "| strategy | n | median | Q1 | Q3 | IQR | realizations with J < J_oracle |", "|---|---|---|---|---|---|---|"]
+        for s in strategies:
+            normalized = _values(rows, s, "normalized_cost", origin)
+            lines.append(f"| {s} | " + " | ".join(_stat_line(normalized)) + f" | {int((normalized < 1).sum())} |")
+        if "scenario" in strategies:
+            lines += ["", "Win rate of the scenario strategy (J_scenario < J_other on the same realization):", "",
+                      "| over | wins | ties | compared | win rate |", "|---|---|---|---|---|"]
+            for other in strategies:
+                if other in ("scenario", REFERENCE):
+                    continue
+                wins, ties, compared = win_rate(rows, "scenario", other, origin)
+                rate = f"{wins / compared:.0%}" if compared else "-"
+                lines.append(f"| {other} | {wins} | {ties} | {compared} | {rate} |")
+        lines += ["", "Dry hours (h < -0.2 m) and demand deficit:", "",
+                  "| strategy | dry hours median | mean | max | realizations with dry hours | deficit hours median | "
+                  "deficit peak median [m3/s] | demand cost median | fallback steps |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for s in strategies:
+            dry = _values(rows, s, "dry_hours", origin)
+            if dry.size == 0:
+                lines.append(f"| {s} | - | - | - | - | - | - | - | - |")
+                continue
+            lines.append(f"| {s} | {np.median(dry):.0f} | {dry.mean():.1f} | {dry.max():.0f} | {int((dry > 0).sum())} of {dry.size} "
+                         f"| {np.median(_values(rows, s, 'deficit_hours', origin)):.0f} "
+                         f"| {np.median(_values(rows, s, 'deficit_peak_m3s', origin)):.1f} "
+                         f"| {np.median(_values(rows, s, 'demand_cost', origin)):.1f} "
+                         f"| {int(_values(rows, s, 'fallback_steps', origin).sum())} |")
+        lines.append("")
+    failed = [r for r in rows if r["status"] == "failed"]
+    if failed:
+        lines += ["## Failed tasks", "", "| realization | strategy | error |", "|---|---|---|"]
+        lines += [f"| {r['realization']} | {r['strategy']} | {r['error'].replace('|', '/')} |" for r in failed]
+        lines.append("")
+    lines += ["The paper (Fig. 5) reports, qualitatively, that the scenario strategy's normalised cost is lower on "
+              "average than both deterministic strategies', with outliers where a deterministic one does better; "
+              "it gives no numbers.", "", "![boxplot](boxplot.png)", ""]
+    report = out / "report.md"
+    _write_atomic(report, "\n".join(lines))
+    return report
+
+
+def write_aggregates(out: Path, realizations: list[Realization], strategies: list[str]) -> list[dict]:
+    """DIR/summary.csv, DIR/boxplot.png and DIR/report.md from the task files on disk."""
+    rows = summary_rows(out, realizations, strategies)
+    write_summary(rows, out / "summary.csv")
+    plot_boxplot(rows, strategies, out / "boxplot.png")
+    write_report(out, rows, strategies)
+    return rows
