@@ -14,7 +14,6 @@ venv: $(VENV)/.installed
 
 $(VENV)/.installed: python-tests/requirements.txt python/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet -r python-tests/requirements.txt
 	$(PIP) install --quiet --no-deps -e python
 	touch $@
@@ -27,9 +26,11 @@ fmus:
 xml:
 	cargo run --quiet -p fmu-build -- --xml-only
 
-## demo: the main job on the embedded default (the real record where the data folder is)
+## demo: the main job on the embedded default (the real record where the data folder is):
+## the paper's 2160-hour case with all four strategies, then the plant replay of 2000
 demo: venv fmus
-	$(COSIM) replay --out out/demo
+	$(COSIM) simulate --strategy all --hours 2160 --out out/demo
+	$(COSIM) replay --out out/demo/replay
 
 ## test: cargo test plus pytest
 test: venv fmus
