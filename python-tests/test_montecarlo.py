@@ -207,6 +207,10 @@ def test_bad_input_is_refused_with_a_clear_error(fmus, tmp_path):
         prepare(CampaignConfig(**{**SMALL, "strategies": ["scenario", "nonsense"]}), tmp_path, fmus[0])
     with pytest.raises(CampaignError, match="--hours"):
         prepare(CampaignConfig(**{**SMALL, "hours": 0}), tmp_path, fmus[0])
+    # A parameter the controller rejects stops the campaign before any task, with the FMU's reason.
+    with pytest.raises(CampaignError, match='unknown solver "no-such-solver"'):
+        prepare(CampaignConfig(**{**SMALL, "controller_parameters": {"solver": "no-such-solver"}}), tmp_path, fmus[0])
+    assert not list(tmp_path.iterdir())
 
 
 def test_the_cli_runs_a_campaign_and_reports_bad_input(fmus, tmp_path):
@@ -222,3 +226,33 @@ def test_the_cli_runs_a_campaign_and_reports_bad_input(fmus, tmp_path):
     bad = subprocess.run(command[:-1] + [str(tmp_path / "other")] + ["--strategies", "nonsense"],
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "unknown strategies ['nonsense']" in bad.stderr
+
+
+def test_ctrl_c_on_the_cli_loses_nothing_and_a_rerun_completes(fmus, tmp_path):
+    # Ctrl-C reaches the whole process group: the client and its worker processes.
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "mc"
+    command = [sys.executable, "-m", "lario_cosim.cli", "montecarlo", "--realizations", "3", "--hours", "48",
+               "--scenarios", "10", "--level-start", "-0.15", "--seed", "7", "--workers", "2", "--quiet",
+               "--controller", str(fmus[0]), "--reservoir", str(fmus[1]), "--out", str(out)]
+    process = subprocess.Popen(command, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while not (out / "tasks").is_dir() or not list((out / "tasks").glob("*.csv")):
+        assert process.poll() is None and time.monotonic() < deadline, process.communicate()
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "interrupted" in stdout and "rerun the same command to resume" in stdout
+    finished = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in _task_files(out)}
+    assert 1 <= len(finished) < TASKS
+    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert f"{TASKS - len(finished)} tasks run (0 failed), {len(finished)} skipped" in done.stdout
+    for name, (mtime, content) in finished.items():
+        assert (out / "tasks" / name).stat().st_mtime_ns == mtime and (out / "tasks" / name).read_bytes() == content
+    assert len(_task_files(out)) == TASKS and len(_summary(out)) == TASKS

@@ -125,8 +125,8 @@ def synthetic_realizations(controller_fmu: Path, count: int, length: int, seed: 
             raise CampaignError(f"`{' '.join(command)}` failed: {done.stderr.strip()}")
         forecast = json.loads(out_path.read_text())
     start = dt.datetime.fromisoformat(controller_defaults(controller_fmu)["start_date"])
-    first = dt.datetime.fromisoformat(forecast["ds"][0].rstrip("Z").replace("Z", ""))
-    if first.replace(tzinfo=None) != start:
+    first = dt.datetime.fromisoformat(forecast["ds"][0])  # naive wall clock, as the FMU's start_date
+    if first != start:
         raise CampaignError(f"the forecast starts at {first}, the controller's time 0 is {start}")
     last_value = float(history.strip().splitlines()[-1].split(",")[1])
     return [Realization(f"synthetic-{i:03d}", "synthetic", np.asarray(path, dtype=float), last_value)
@@ -329,6 +329,9 @@ def prepare(config: CampaignConfig, out: Path, controller_fmu: Path,
     """Creates or checks DIR/campaign.json and returns the realizations (drawn once, then read
     back from DIR/realizations/ on every rerun)."""
     config.validate()
+    if not controller_fmu.is_file():
+        raise CampaignError(f"{controller_fmu} does not exist; run `make fmus` first")
+    check_controller_parameters(controller_fmu, config.controller_parameters)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tasks").mkdir(exist_ok=True)
     defaults = controller_defaults(controller_fmu)
@@ -366,6 +369,25 @@ def prepare(config: CampaignConfig, out: Path, controller_fmu: Path,
                 "created_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")}
     _write_atomic(settings_path, json.dumps(settings, indent=1) + "\n")
     return realizations
+
+
+def check_controller_parameters(controller_fmu: Path, parameters: dict) -> None:
+    """Initialises the controller once with `parameters`: a bad one (an unknown solver, K out of
+    range) is one clear error here instead of one failed task per realization."""
+    from .fmu import Slave
+
+    with Slave(controller_fmu, "mpc-check") as ctrl:
+        try:
+            ctrl.slave.setupExperiment(startTime=0.0, stopTime=3600.0)
+            ctrl.set(**parameters)
+            ctrl.slave.enterInitializationMode()
+            ctrl.slave.exitInitializationMode()
+            ctrl.slave.terminate()
+        except KeyError as error:
+            raise CampaignError(f"the controller FMU has no parameter {error}") from error
+        except Exception as error:  # noqa: BLE001 - fmpy raises FMICallException; the log says why
+            raise CampaignError(f"the controller FMU rejects the parameters {parameters}: "
+                                f"{ctrl.messages().strip() or error}") from error
 
 
 def _identity(config: CampaignConfig, horizon: int) -> dict:
@@ -571,6 +593,9 @@ def plot_boxplot(rows: list[dict], strategies: list[str], path: Path) -> None:
         data = [_values(rows, s, "normalized_cost", origin) for s in shown]
         ax.boxplot(data, tick_labels=[s.replace("deterministic-", "det.-\n") for s in shown],
                    flierprops={"marker": "+", "markeredgecolor": "red"}, medianprops={"color": "tab:red"})
+        jitter = np.random.default_rng(0)  # fixed: the same figure for the same results
+        for i, values in enumerate(data, start=1):
+            ax.plot(i + jitter.uniform(-0.12, 0.12, values.size), values, ".", color="0.5", alpha=0.5, ms=4)
         ax.axhline(1.0, color="tab:green", lw=0.8, ls="--", label="oracle = 1")
         n = max((len(d) for d in data), default=0)
         ax.set_title(f"{origin} realizations (n = {n})")
