@@ -8,6 +8,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -256,3 +257,30 @@ def test_ctrl_c_on_the_cli_loses_nothing_and_a_rerun_completes(fmus, tmp_path):
     for name, (mtime, content) in finished.items():
         assert (out / "tasks" / name).stat().st_mtime_ns == mtime and (out / "tasks" / name).read_bytes() == content
     assert len(_task_files(out)) == TASKS and len(_summary(out)) == TASKS
+
+
+def test_an_existing_scheduler_gets_the_tasks_and_the_uploaded_fmus(fmus, tmp_path):
+    import hashlib
+    import logging
+    import tempfile
+
+    from distributed import LocalCluster
+
+    config = {"realizations": 1, "hours": 24, "strategies": ["deterministic-climatology"]}
+    cached = [Path(tempfile.gettempdir()) / "lario-fmus" / hashlib.sha256(f.read_bytes()).hexdigest() / f.name
+              for f in fmus]
+    for path in cached:
+        path.unlink(missing_ok=True)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster:
+        run = _campaign(tmp_path / "remote", fmus, workers=None, scheduler=cluster.scheduler_address,
+                        upload_fmus=True, config=config)
+    assert run.executor == f"dask scheduler {cluster.scheduler_address}"
+    assert (run.tasks_run, run.tasks_failed) == (2, 0)
+    # The worker ran the uploaded bytes, cached by hash, not the repository's path.
+    for path, fmu in zip(cached, fmus):
+        assert path.read_bytes() == fmu.read_bytes()
+    serial = _campaign(tmp_path / "serial", fmus, workers=0, config=config)
+    assert serial.tasks_run == 2
+    for remote_file, serial_file in zip(_task_files(tmp_path / "remote"), _task_files(tmp_path / "serial"), strict=True):
+        assert np.array_equal(read_task(remote_file)[1]["release_m3s"], read_task(serial_file)[1]["release_m3s"])

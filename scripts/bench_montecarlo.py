@@ -28,6 +28,20 @@ from lario_cosim.closed_loop import STRATEGIES  # noqa: E402
 from lario_cosim.montecarlo import CampaignConfig, Task, read_task, run_campaign, task_file  # noqa: E402
 
 
+def step_breakdown(out: Path, strategy: str) -> str:
+    """Mean per-step solve, refit and sampling times of a strategy's tasks (the FMU's outputs)."""
+    files = sorted((out / "tasks").glob(f"*__{strategy}.csv"))
+    if not files:
+        return f"{strategy}: no tasks"
+    parts = {key: [] for key in ("solve_time_s", "refit_time_s", "sample_time_s")}
+    for path in files:
+        columns = read_task(path)[1]
+        for key in parts:
+            parts[key].extend(columns[key])
+    return f"{strategy} per step: " + ", ".join(f"{k.removesuffix('_time_s')} {1e3 * sum(v) / len(v):.1f} ms"
+                                              for k, v in parts.items())
+
+
 def per_strategy_times(out: Path, realizations: list[str], strategies: list[str]) -> dict[str, float]:
     """Mean task wall time per strategy, from the task files' headers."""
     times = {}
@@ -86,6 +100,7 @@ def main() -> int:
         f"throughput: {run.tasks_run / run.elapsed_s:.4f} tasks/s, {run.tasks_run * args.hours / run.elapsed_s:.1f} closed-loop steps/s",
         "mean task wall time per strategy: " + ", ".join(f"{s} {t:.1f} s ({1e3 * t / args.hours:.1f} ms/step)" for s, t in times.items()),
     ]
+    lines.append(step_breakdown(out, "scenario"))
     if not full and run.tasks_run:
         lines.append(extrapolation(times, args.hours, run, out))
     print("\n".join(lines))
