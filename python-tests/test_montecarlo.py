@@ -146,6 +146,8 @@ def test_an_interrupted_campaign_resumes_without_recomputing_or_losing_a_task(da
     assert len(_summary(tmp_path)) == TASKS
     runs = [json.loads(line) for line in (tmp_path / "runs.jsonl").read_text().splitlines()]
     assert [r["tasks_run"] for r in runs] == [4, TASKS - 4]
+    assert [r["interrupted"] for r in runs] == [True, False]
+    assert all(r["executor"] == "dask LocalCluster, 2 worker processes x 1 thread" for r in runs)
 
 
 def test_a_failing_task_is_recorded_and_the_others_finish(fmus, tmp_path):
@@ -271,7 +273,7 @@ def test_an_existing_scheduler_gets_the_tasks_and_the_uploaded_fmus(fmus, tmp_pa
               for f in fmus]
     for path in cached:
         path.unlink(missing_ok=True)
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster:
         run = _campaign(tmp_path / "remote", fmus, workers=None, scheduler=cluster.scheduler_address,
                         upload_fmus=True, config=config)

@@ -451,7 +451,7 @@ def run_campaign(
             for task in pending:
                 finished(task, run_task(task, by_name[task.realization], *arguments))
         else:
-            run.executor = _run_on_dask(pending, by_name, arguments, finished, workers, scheduler, upload)
+            _run_on_dask(pending, by_name, arguments, finished, run, workers, scheduler, upload)
     except KeyboardInterrupt:
         run.interrupted = True
     finally:
@@ -470,8 +470,8 @@ def run_campaign(
 
 
 def _run_on_dask(pending: list[Task], realizations: dict[str, Realization], arguments: tuple,
-                 finished: Callable[[Task, dict], None], workers: int | None, scheduler: str | None,
-                 upload: bool) -> str:
+                 finished: Callable[[Task, dict], None], run: CampaignRun, workers: int | None,
+                 scheduler: str | None, upload: bool) -> None:
     """Submits one task per (realization, strategy) and records each as it completes."""
     import logging
 
@@ -483,13 +483,15 @@ def _run_on_dask(pending: list[Task], realizations: dict[str, Realization], argu
             client = Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as error:
             raise CampaignError(f"cannot reach the Dask scheduler {scheduler}: {error}") from error
-        executor = f"dask scheduler {scheduler}"
+        run.executor = f"dask scheduler {scheduler}"
     else:
         workers = workers or os.cpu_count() or 1
+        # Processes, 1 thread each: an FMU instance lives in its process. A free HTTP port: other
+        # campaigns or clusters may run on the same machine.
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
-        executor = f"dask LocalCluster, {workers} worker processes x 1 thread"
+        run.executor = f"dask LocalCluster, {workers} worker processes x 1 thread"
     futures = {}
     try:
         controller, reservoir, *rest = arguments
@@ -512,7 +514,6 @@ def _run_on_dask(pending: list[Task], realizations: dict[str, Realization], argu
         client.close()
         if cluster is not None:
             cluster.close()
-    return executor
 
 
 # ---------------------------------------------------------------------------------------------
