@@ -26,6 +26,7 @@ pub mod scenario_count;
 pub mod settings;
 pub mod solver;
 pub mod strategies;
+pub mod structured;
 
 pub use check::{certify_plan, check_optimality, BackendRun};
 pub use clarabel_backend::{ClarabelSolver, Units};
