@@ -148,6 +148,7 @@ def test_an_interrupted_campaign_resumes_without_recomputing_or_losing_a_task(da
     assert [r["tasks_run"] for r in runs] == [4, TASKS - 4]
     assert [r["interrupted"] for r in runs] == [True, False]
     assert all(r["executor"] == "dask LocalCluster, 2 worker processes x 1 thread" for r in runs)
+    assert "different FMU versions" not in (tmp_path / "report.md").read_text()
 
 
 def test_a_failing_task_is_recorded_and_the_others_finish(fmus, tmp_path):

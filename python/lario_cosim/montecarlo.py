@@ -55,6 +55,9 @@ PAPER_HOURS = 2160
 #: The strategy every cost is normalised by (paper, Section 4.2).
 REFERENCE = "oracle"
 TASK_HEADER = "# lario-montecarlo-task "
+#: A J below this (1 m3/s of deficit for one hour, summed over a run) is made of solver-rounding
+#: deficits (1e-6 .. 1e-4 m3/s an hour in the runs seen): the report flags ratios of such costs.
+NEGLIGIBLE_COST = 1.0
 #: campaign.json keys a rerun must match: otherwise old and new results would be mixed.
 IDENTITY_KEYS = ("hours", "horizon", "seed", "realizations", "record_years", "realization_names",
                  "controller_parameters", "level_start_m")
@@ -430,6 +433,9 @@ def run_campaign(
     by_name = {r.name: r for r in realizations}
     if run.tasks_skipped:
         print(f"{run.tasks_skipped} of {len(tasks)} tasks already finished in {out / 'tasks'}: skipped")
+        if set(_fmu_hashes(out)) - {(controller.sha256, reservoir.sha256)}:
+            print("warning: the FMUs differ from those of an earlier invocation of this campaign; "
+                  "the report lists the FMU versions used")
     started = time.perf_counter()
     bar = tqdm(total=len(pending), desc="tasks", unit="task", disable=not progress)
 
@@ -459,7 +465,8 @@ def run_campaign(
         run.elapsed_s = time.perf_counter() - started
         with open(out / "runs.jsonl", "a") as log:
             log.write(json.dumps({**asdict(run), "finished_utc": dt.datetime.now(dt.timezone.utc).isoformat(
-                timespec="seconds"), "workers": workers, "scheduler": scheduler}) + "\n")
+                timespec="seconds"), "workers": workers, "scheduler": scheduler,
+                "fmu_sha256": {"controller": controller.sha256, "reservoir": reservoir.sha256}}) + "\n")
     if run.interrupted:
         done = sum(task_file(out, t).is_file() for t in tasks)
         print(f"interrupted: {done} of {len(tasks)} tasks finished are in {out / 'tasks'}; "
@@ -467,6 +474,14 @@ def run_campaign(
         return run
     write_aggregates(out, realizations, strategies)
     return run
+
+
+def _fmu_hashes(out: Path) -> list[tuple[str, str]]:
+    """The (controller, reservoir) sha256 pairs of the earlier invocations, in order."""
+    path = out / "runs.jsonl"
+    runs = [json.loads(line) for line in path.read_text().splitlines()] if path.is_file() else []
+    pairs = [(r["fmu_sha256"]["controller"], r["fmu_sha256"]["reservoir"]) for r in runs if "fmu_sha256" in r]
+    return list(dict.fromkeys(pairs))
 
 
 def _run_on_dask(pending: list[Task], realizations: dict[str, Realization], arguments: tuple,
@@ -634,16 +649,26 @@ def write_report(out: Path, rows: list[dict], strategies: list[str]) -> Path:
         f"- Tasks: {status['ok']} finished, {status['failed']} failed, {status['missing']} missing.",
         f"- Invocations: {len(runs)}; tasks run {sum(r['tasks_run'] for r in runs)}, wall time "
         f"{sum(r['elapsed_s'] for r in runs):.1f} s ({'; '.join(sorted({r['executor'] for r in runs if r['executor']}))}).",
+        *([f"- **Warning: the invocations used {len(_fmu_hashes(out))} different FMU versions** (sha256 of "
+             "controller/reservoir in runs.jsonl): the tasks may not all come from the same build."]
+          if len(_fmu_hashes(out)) > 1 else []),
         "- J = c_d C_dry + C_dmd summed over the run (paper eq. non-linear cost, c_d = 1e3); J/J_oracle uses the "
         "oracle's J on the same realization (undefined where J_oracle = 0 or the oracle task failed).",
         "",
     ]
     for origin in origins:
         lines += [f"## {origin} realizations", "", "J/J_oracle:", "",
-                  "| strategy | n | median | Q1 | Q3 | IQR | realizations with J < J_oracle |", "|---|---|---|---|---|---|---|"]
+                  "| strategy | n | median | Q1 | Q3 | IQR | realizations with J < J_oracle | median J |",
+                  "|---|---|---|---|---|---|---|---|"]
         for s in strategies:
             normalized = _values(rows, s, "normalized_cost", origin)
-            lines.append(f"| {s} | " + " | ".join(_stat_line(normalized)) + f" | {int((normalized < 1).sum())} |")
+            cost = _values(rows, s, "cost", origin)
+            median_cost = f"{np.median(cost):.4g}" if cost.size else "-"
+            lines.append(f"| {s} | " + " | ".join(_stat_line(normalized)) + f" | {int((normalized < 1).sum())} | {median_cost} |")
+        negligible = int((_values(rows, REFERENCE, "cost", origin) < NEGLIGIBLE_COST).sum())
+        if negligible:
+            lines += ["", f"On {negligible} of these realizations J_oracle < {NEGLIGIBLE_COST:g}: the oracle pays practically "
+                      "nothing, J is made of solver-rounding deficits, and J/J_oracle there is a ratio of rounding noise."]
         if "scenario" in strategies:
             lines += ["", "Win rate of the scenario strategy (J_scenario < J_other on the same realization):", "",
                       "| over | wins | ties | compared | win rate |", "|---|---|---|---|---|"]
