@@ -9,7 +9,29 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy import calloc, free
+import itertools
 from ctypes import byref
+
+from fmpy.logging import addLoggerProxy
+
+
+def _route(environment, instance_name, status, category, message):
+    """The one Python logger behind fmpy's native proxy: appends to the instance's log, or
+    prints what belongs to no Slave (fmpy's default callbacks share the same proxy)."""
+    entry = (status, category.decode(errors="replace"), message.decode(errors="replace"))
+    log = _LOGS.get(environment)
+    if log is not None:
+        log.append(entry)
+    else:
+        name = instance_name.decode(errors="replace") if instance_name else "?"
+        print(f"[{name}] {entry[1]}: {entry[2]}")
+
+
+_LOGS: dict[int, list] = {}
+_ENVIRONMENT_IDS = itertools.count(1)
+_ROUTER = fmi2CallbackLoggerTYPE(_route)
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(free)
 
 
 class Slave:
@@ -25,19 +47,16 @@ class Slave:
         self.unzip_dir = extract(str(self.path))
         self.variables = {v.name: v for v in self.model_description.modelVariables}
         self.log: list[tuple[int, str, str]] = []
-
-        def logger(_env, _name, status, category, message):
-            self.log.append((status, category.decode(errors="replace"), message.decode(errors="replace")))
-
-        # Keep references: ctypes callbacks must outlive the instance.
-        self._logger = fmi2CallbackLoggerTYPE(logger)
+        self._env_id = next(_ENVIRONMENT_IDS)
+        _LOGS[self._env_id] = self.log
         self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = self._logger
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        # fmpy's native proxy formats the variadic message before it reaches Python.
-        from fmpy.logging import addLoggerProxy
-
+        self._callbacks.logger = _ROUTER
+        self._callbacks.allocateMemory = _ALLOCATE
+        self._callbacks.freeMemory = _FREE
+        self._callbacks.componentEnvironment = self._env_id
+        # fmpy's native proxy formats the variadic message before it reaches Python. It keeps
+        # one global Python target, so that target is the module-level router, which lives as
+        # long as the process and finds each instance's log by its componentEnvironment.
         addLoggerProxy(byref(self._callbacks))
         self.slave = FMU2Slave(
             guid=self.model_description.guid,
@@ -87,6 +106,7 @@ class Slave:
             try:
                 self.slave.freeInstance()
             finally:
+                _LOGS.pop(self._env_id, None)
                 shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
     def __enter__(self):
