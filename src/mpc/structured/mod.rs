@@ -92,11 +92,19 @@
 //! | 380 | 37.8 ms | 12 | 288 ms | 12 | 7.6× |
 //! | 9500 | 1.57 s | 16 | 23.2 s | 12 | 14.7× |
 //!
-//! The per-cone kernels (about 15 passes over the `(2K+1)(H+1)` cone vectors per
-//! iteration, scalar SSE2 code) dominate; the targets (5 ms at K = 380, 150 ms at
-//! K = 9500) are not met yet. The next step would be to keep the scenario cones' slacks
-//! implicit (`s_c = (t_c, d_c + σ_c G u)`, so primal feasibility is exact and `s`, `ds` need
-//! no storage) and fuse the per-cone passes into two or three.
+//! A second pass (commit e0cbad3) stored the cone vectors as a head array plus a tail matrix
+//! and fused the per-cone work into three or four passes per phase: callgrind counts fell
+//! 38 % at K = 380 (245M → 153M instructions for two solves; +15 % at K = 1, −9 % at K = 10),
+//! and criterion then measured 10.8 ms against Clarabel's 199 ms in the same run (18.5×,
+//! load ≈ 7) and about 0.73 s at K = 9500 (Clarabel not timed there). The targets
+//! (5 ms at K = 380, 150 ms at K = 9500) are still not met. At K = 9500 the solver looks
+//! memory-bound (about ten 3.6 MB tail arrays); the next steps are to keep the scenario
+//! cones' slacks implicit (`s_c = (t_c, d_c + σ_c G u)`, so `s`, `ds` and `r₁` need no
+//! storage), drop the per-element divisions in the corrector passes, and vectorise the hot
+//! passes for AVX2/FMA.
+//!
+//! In the closed loop (2160 h, K = 380, warm start from the shifted previous plan) the
+//! median solve was 15 ms and the whole scenario run 44 s (scripts/bench_closed_loop.py).
 //!
 //! # Use
 //!
