@@ -154,6 +154,8 @@ pub struct ModelEntry {
     pub instantiate: fn(&Resources) -> Result<Box<dyn DynModel>, String>,
     /// An instance from [`DynModel::to_bytes`].
     pub from_bytes: fn(&[u8]) -> Result<Box<dyn DynModel>, String>,
+    /// The GUID, hashed once: instantiate, GetFMUstate and SetFMUstate all ask for it.
+    guid: std::sync::OnceLock<String>,
 }
 
 impl ModelEntry {
@@ -164,12 +166,17 @@ impl ModelEntry {
             variables: M::variables,
             instantiate: instantiate_boxed::<M>,
             from_bytes: from_bytes_boxed::<M>,
+            guid: std::sync::OnceLock::new(),
         }
     }
 
     /// The GUID: a hash of everything modelDescription.xml says, so that it changes whenever
     /// the interface does and an FMU built from an older table is refused.
     pub fn guid(&self) -> String {
+        self.guid.get_or_init(|| self.hash_guid()).clone()
+    }
+
+    fn hash_guid(&self) -> String {
         let mut text = format!(
             "{}|{}|{}|{}|{}",
             self.info.model_identifier,
