@@ -114,8 +114,9 @@ impl ScenarioProblem {
         if self.dt_s <= 0.0 {
             return Err(MpcError::invalid("dt_s", self.dt_s, "must be positive"));
         }
-        for (t, &w) in self.demand_m3s.iter().enumerate() {
-            finite(&format!("demand_m3s[{t}]"), w)?;
+        // The element's name is formatted only for the error (validation runs every solve).
+        if let Some(t) = self.demand_m3s.iter().position(|w| !w.is_finite()) {
+            finite(&format!("demand_m3s[{t}]"), self.demand_m3s[t])?;
         }
         for (k, row) in self.scenarios_m3s.iter().enumerate() {
             if row.len() != h {
@@ -125,8 +126,8 @@ impl ScenarioProblem {
                     format!("every scenario needs H = {h} values (the length of demand_m3s)"),
                 ));
             }
-            for (t, &q) in row.iter().enumerate() {
-                finite(&format!("scenarios_m3s[{k}][{t}]"), q)?;
+            if let Some(t) = row.iter().position(|q| !q.is_finite()) {
+                finite(&format!("scenarios_m3s[{k}][{t}]"), row[t])?;
             }
         }
         finite("release_min_m3s", self.release_min_m3s)?;

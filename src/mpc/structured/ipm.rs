@@ -182,6 +182,8 @@ pub struct Workspace {
     gdu: Vec<f64>,
     acc: Vec<f64>,
     acc_i: Vec<f64>,
+    // per-row lane accumulators of the row sums (H rows)
+    lanes: Vec<[f64; LANES]>,
     // Schur complement factors (n_g × H, row i at [i·n_g..]); `polish` uses it as H × nc
     vs: Vec<f64>,
 }
@@ -268,6 +270,8 @@ impl Workspace {
             v.clear();
             v.resize(h, 0.0);
         }
+        self.lanes.clear();
+        self.lanes.resize(h, [0.0; LANES]);
     }
 }
 
@@ -291,6 +295,66 @@ fn gt_apply_in_place(g: f64, x: &mut [f64]) {
     }
 }
 
+/// Cones per register tile: one AVX2 vector of f64 (two SSE2 vectors).
+///
+/// The tail passes run over tiles of `LANES` adjacent cones and all `H` rows: per-cone
+/// accumulators then stay in registers (instead of a load and a store of an accumulator
+/// array per row), and the few passes between two global steps of the method (a reduction
+/// or the Cholesky solve) run back to back on a tile that sits in L1.
+const LANES: usize = 8;
+
+/// Runs `$body` for the cones of `$range` in tiles: with `$l` a constant `LANES` while a full
+/// tile fits, then with `$l = 1` for the remaining cones. `$c0` is the tile's first cone.
+macro_rules! tiles {
+    ($range:expr, |$c0:ident, $l:ident| $body:block) => {{
+        let range: std::ops::Range<usize> = $range;
+        let mut $c0 = range.start;
+        {
+            const $l: usize = LANES;
+            while $c0 + $l <= range.end {
+                $body
+                $c0 += $l;
+            }
+        }
+        {
+            const $l: usize = 1;
+            while $c0 < range.end {
+                $body
+                $c0 += $l;
+            }
+        }
+    }};
+}
+
+/// The `L` values of a tail matrix at flat offset `o` (one row of one tile).
+#[inline(always)]
+fn tile<const L: usize>(x: &[f64], o: usize) -> &[f64; L] {
+    x[o..o + L].try_into().expect("tile inside the tail matrix")
+}
+
+/// Mutable [`tile`].
+#[inline(always)]
+fn tile_mut<const L: usize>(x: &mut [f64], o: usize) -> &mut [f64; L] {
+    (&mut x[o..o + L]).try_into().expect("tile inside the tail matrix")
+}
+
+/// Adds the lanes of one tile row into per-row lane accumulators (`rows[i]` is row i).
+#[inline(always)]
+fn add_lanes<const L: usize>(acc: &mut [f64; LANES], x: [f64; L]) {
+    for l in 0..L {
+        acc[l] += x[l];
+    }
+}
+
+/// Sums each row's lane accumulators into `out` and clears them.
+#[inline(always)]
+fn fold_lanes(acc: &mut [[f64; LANES]], out: &mut [f64]) {
+    for (o, a) in out.iter_mut().zip(acc.iter_mut()) {
+        *o = a.iter().sum();
+        *a = [0.0; LANES];
+    }
+}
+
 /// Rows of a tail matrix (`nc` values each); no rows if there is no cone.
 #[inline]
 fn rows(x: &[f64], nc: usize) -> std::slice::ChunksExact<'_, f64> {
@@ -304,13 +368,20 @@ fn rows_mut(x: &mut [f64], nc: usize) -> std::slice::ChunksExactMut<'_, f64> {
 }
 
 /// Per-cone dot products of two tails, `out[c] = x_{c,1}ᵀ y_{c,1}`.
+#[inline(always)]
 fn tail_dots(nc: usize, x: &[f64], y: &[f64], out: &mut [f64]) {
-    out.fill(0.0);
-    for (xr, yr) in rows(x, nc).zip(rows(y, nc)) {
-        for ((o, a), b) in out.iter_mut().zip(xr).zip(yr) {
-            *o += a * b;
+    let h = if nc == 0 { 0 } else { x.len() / nc };
+    tiles!(0..nc, |c0, L| {
+        let mut acc = [0.0f64; L];
+        for i in 0..h {
+            let o = i * nc + c0;
+            let (a, b) = (tile::<L>(x, o), tile::<L>(y, o));
+            for l in 0..L {
+                acc[l] += a[l] * b[l];
+            }
         }
-    }
+        out[c0..c0 + L].copy_from_slice(&acc);
+    });
 }
 
 /// `max |x_j|` (four partial maxima, so the loop vectorises).
@@ -371,6 +442,7 @@ impl<'a> Ipm<'a> {
     }
 
     /// Sets all scalings to the identity (used for the initial point).
+    #[inline(always)]
     fn identity_scaling(&mut self) {
         let w = &mut *self.w;
         w.beta.fill(1.0);
@@ -381,6 +453,7 @@ impl<'a> Ipm<'a> {
     }
 
     /// Builds and factorises `P + D_hi + D_lo + Σ B_cᵀX_cB_c` (see the module docs).
+    #[inline(always)]
     fn factor(&mut self) -> Option<Reduced> {
         let h = self.pb.h;
         let nc = self.w.nc;
@@ -480,6 +553,7 @@ impl<'a> Ipm<'a> {
     /// `(rx_u, rx_t, bz_box, bz0/bz1)` of the workspace (`bz = 0` if `zero_bz`), writing
     /// `du, dt, dz_box, dz0/dz1`. Four passes over the tails:
     /// `p_c = v₁ᵀbz₁`; `Σ_c B_cᵀρ_c` (row sums); `v₁ᵀM_c du`; `dz_c = W⁻²(−e₀dt − B_c du − bz)`.
+    #[inline(always)]
     fn solve_once(&mut self, red: &Reduced, zero_bz: bool) -> bool {
         let h = self.pb.h;
         let n_g = self.pb.n_g;
@@ -520,17 +594,26 @@ impl<'a> Ipm<'a> {
             w.k4[c] = eta_h;
             w.k5[c] = h0;
         }
-        for i in 0..h {
-            let bzr = &w.bz1[i * nc..(i + 1) * nc];
-            let vr = &w.v1[i * nc..(i + 1) * nc];
-            let mut sg = soc::dot(&w.k3[..n_g], &vr[..n_g]);
-            let mut si = soc::dot(&w.k3[n_g..], &vr[n_g..]);
-            if !zero_bz {
-                sg += soc::dot(&w.k2[..n_g], &bzr[..n_g]);
-                si += soc::dot(&w.k2[n_g..], &bzr[n_g..]);
-            }
-            w.acc[i] = sg;
-            w.acc_i[i] = si;
+        // Row sums Σ_c (k3 v₁ + k2 bz₁), the G cones into acc, the I cone into acc_i (k2 = 0
+        // when bz = 0).
+        // The tail matrices as slices: their pointers and lengths stay in registers.
+        let bz1_t: &[f64] = &w.bz1;
+        let dz1_t: &mut [f64] = &mut w.dz1;
+        let v1_t: &[f64] = &w.v1;
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+            tiles!(part, |c0, L| {
+                let (k2, k3): ([f64; L], [f64; L]) = (*tile::<L>(&w.k2, c0), *tile::<L>(&w.k3, c0));
+                for i in 0..h {
+                    let o = i * nc + c0;
+                    let (v, bz) = (tile::<L>(v1_t, o), tile::<L>(bz1_t, o));
+                    let mut x = [0.0f64; L];
+                    for l in 0..L {
+                        x[l] = k3[l] * v[l] + k2[l] * bz[l];
+                    }
+                    add_lanes(&mut w.lanes[i], x);
+                }
+            });
+            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
         }
         gt_apply_in_place(self.pb.g, &mut w.acc);
         for i in 0..h {
@@ -544,15 +627,18 @@ impl<'a> Ipm<'a> {
         w.du.copy_from_slice(rhs.as_slice());
         g_apply(self.pb.g, &w.du, &mut w.gdu);
         // vm_c = v₁ᵀ M_c du (k6)
-        w.k6.fill(0.0);
-        for (i, vr) in rows(&w.v1, nc).enumerate() {
-            let (gi, ui) = (w.gdu[i], w.du[i]);
-            for (o, x) in w.k6[..n_g].iter_mut().zip(&vr[..n_g]) {
-                *o += x * gi;
-            }
-            for (o, x) in w.k6[n_g..].iter_mut().zip(&vr[n_g..]) {
-                *o += x * ui;
-            }
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+            let m: &[f64] = if is_g { &w.gdu } else { &w.du };
+            tiles!(part, |c0, L| {
+                let mut vm = [0.0f64; L];
+                for i in 0..h {
+                    let v = tile::<L>(&w.v1, i * nc + c0);
+                    for l in 0..L {
+                        vm[l] += v[l] * m[i];
+                    }
+                }
+                w.k6[c0..c0 + L].copy_from_slice(&vm);
+            });
         }
         // dt_c = τ_c − σ η_h vm/h₀; dz_c = W⁻² y with y = (−dt − bz₀, −σM du − bz₁), whose
         // v₁ᵀy₁ = −σ vm − p is known: dz₀ = r₀/β², dz₁ = (y₁ + c₁ v₁)/β² (k1 ← c₁/β², k2 ← 1/β²).
@@ -568,20 +654,21 @@ impl<'a> Ipm<'a> {
             w.k1[c] = ib2 * c1;
             w.k2[c] = ib2;
         }
-        for (i, ((dzr, vr), bzr)) in rows_mut(&mut w.dz1, nc)
-            .zip(rows(&w.v1, nc))
-            .zip(rows(&w.bz1, nc))
-            .enumerate()
-        {
-            let (gi, ui) = (w.gdu[i], w.du[i]);
-            let (dzr, vr, bzr) = (&mut dzr[..nc], &vr[..nc], &bzr[..nc]);
-            let (k1, k2, sg) = (&w.k1[..nc], &w.k2[..nc], &sigma[..nc]);
-            for c in 0..n_g {
-                dzr[c] = k2[c] * (-sg[c] * gi - zb * bzr[c]) + k1[c] * vr[c];
-            }
-            for c in n_g..nc {
-                dzr[c] = k2[c] * (-sg[c] * ui - zb * bzr[c]) + k1[c] * vr[c];
-            }
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+            let m: &[f64] = if is_g { &w.gdu } else { &w.du };
+            tiles!(part, |c0, L| {
+                let (k1, k2): ([f64; L], [f64; L]) = (*tile::<L>(&w.k1, c0), *tile::<L>(&w.k2, c0));
+                let sg: [f64; L] = *tile::<L>(sigma, c0);
+                for i in 0..h {
+                    let o = i * nc + c0;
+                    let (v, bz) = (tile::<L>(v1_t, o), tile::<L>(bz1_t, o));
+                    let mut dz = [0.0f64; L];
+                    for l in 0..L {
+                        dz[l] = k2[l] * (-sg[l] * m[i] - zb * bz[l]) + k1[l] * v[l];
+                    }
+                    *tile_mut::<L>(dz1_t, o) = dz;
+                }
+            });
         }
         for i in 0..h {
             let dhi = w.z_box[i] / w.s_box[i];
@@ -594,6 +681,7 @@ impl<'a> Ipm<'a> {
 
     /// Error of the dual row `P̂dx + Aᵀdz = bx` of the current solution, written into
     /// `rx_u, rx_t` (which must hold bx on entry); returns its ∞-norm.
+    #[inline(always)]
     fn dual_row_error(&mut self) -> f64 {
         let h = self.pb.h;
         let pb = self.pb;
@@ -605,10 +693,19 @@ impl<'a> Ipm<'a> {
             w.rx_t[c] += w.dz0[c];
             err = err.max(w.rx_t[c].abs());
         }
-        for i in 0..h {
-            let dzr = &w.dz1[i * nc..(i + 1) * nc];
-            w.acc[i] = soc::dot(&pb.sigma[..n_g], &dzr[..n_g]);
-            w.acc_i[i] = soc::dot(&pb.sigma[n_g..], &dzr[n_g..]);
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+            tiles!(part, |c0, L| {
+                let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
+                for i in 0..h {
+                    let dz = tile::<L>(&w.dz1, i * nc + c0);
+                    let mut x = [0.0f64; L];
+                    for l in 0..L {
+                        x[l] = sg[l] * dz[l];
+                    }
+                    add_lanes(&mut w.lanes[i], x);
+                }
+            });
+            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
         }
         gt_apply_in_place(pb.g, &mut w.acc);
         for i in 0..h {
@@ -630,6 +727,7 @@ impl<'a> Ipm<'a> {
     ///
     /// Refinement stops once the error is below `tol_feas·max(1, ‖c‖∞)/100`: a step along
     /// such a direction leaves a dual residual two orders below the stopping tolerance.
+    #[inline(always)]
     fn solve(&mut self, red: &Reduced, cnorm: f64) -> bool {
         if !self.solve_once(red, false) {
             return false;
@@ -685,6 +783,7 @@ impl<'a> Ipm<'a> {
 
     /// Residuals at the current iterate; returns (pres, dres, pcost, gap). One pass over the
     /// tails: `r₁ = s₁ − (d + σ M u)`, `Σ σ M_cᵀ z_{c,1}` (row sums) and `s₁ᵀz₁`.
+    #[inline(always)]
     fn residuals(&mut self) -> (f64, f64, f64, f64) {
         let h = self.pb.h;
         let pb = self.pb;
@@ -712,24 +811,42 @@ impl<'a> Ipm<'a> {
             pcost += pb.weight[c] * w.t[c];
             gap += w.s0[c] * w.z0[c];
         }
-        for i in 0..h {
-            let row = i * nc..(i + 1) * nc;
-            let (sr, zr, dr) = (&w.s1[row.clone()], &w.z1[row.clone()], &w.d1[row.clone()]);
-            let rr = &mut w.r1[row];
-            let (gi, ui) = (w.gu[i], w.u[i]);
-            let (rr, sr, dr, sg) = (&mut rr[..nc], &sr[..nc], &dr[..nc], &pb.sigma[..nc]);
-            // Scenario cones map by G, the demand cone by I (split so the loop vectorises).
-            for c in 0..n_g {
-                rr[c] = sr[c] - (dr[c] + sg[c] * gi);
-            }
-            for c in n_g..nc {
-                rr[c] = sr[c] - (dr[c] + sg[c] * ui);
-            }
-            pinf = pinf.max(max_abs(rr));
-            w.acc[i] = soc::dot(&pb.sigma[..n_g], &zr[..n_g]);
-            w.acc_i[i] = soc::dot(&pb.sigma[n_g..], &zr[n_g..]);
-            gap += soc::dot(sr, zr);
+        // Scenario cones map by G, the demand cone by I.
+        let (mut gap_l, mut pinf_l) = ([0.0f64; LANES], [0.0f64; LANES]);
+        // The tail matrices as slices: their pointers and lengths stay in registers.
+        let d1_t: &[f64] = &w.d1;
+        let r1_t: &mut [f64] = &mut w.r1;
+        let s1_t: &[f64] = &w.s1;
+        let z1_t: &[f64] = &w.z1;
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+            let m: &[f64] = if is_g { &w.gu } else { &w.u };
+            tiles!(part, |c0, L| {
+                let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
+                let (mut gp, mut pm) = ([0.0f64; L], [0.0f64; L]);
+                for i in 0..h {
+                    let o = i * nc + c0;
+                    let (s, z, d) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o), tile::<L>(d1_t, o));
+                    let mut r = [0.0f64; L];
+                    let mut zs = [0.0f64; L];
+                    for l in 0..L {
+                        let rv = s[l] - (d[l] + sg[l] * m[i]);
+                        r[l] = rv;
+                        pm[l] = pm[l].max(rv.abs());
+                        zs[l] = sg[l] * z[l];
+                        gp[l] += s[l] * z[l];
+                    }
+                    *tile_mut::<L>(r1_t, o) = r;
+                    add_lanes(&mut w.lanes[i], zs);
+                }
+                for l in 0..L {
+                    gap_l[l] += gp[l];
+                    pinf_l[l] = pinf_l[l].max(pm[l]);
+                }
+            });
+            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
         }
+        gap += gap_l.iter().sum::<f64>();
+        pinf = pinf_l.iter().fold(pinf, |a, &x| a.max(x));
         gt_apply_in_place(pb.g, &mut w.acc);
         let mut pu = vec![0.0; h];
         if let Some(p) = &pb.p {
@@ -753,85 +870,98 @@ impl<'a> Ipm<'a> {
     /// [`soc::w_apply`], evaluated for all cones at once). Three passes over the tails:
     /// `‖s₁‖², ‖z₁‖², s₁ᵀz₁`; `v₁ = (s₁/‖s‖_J − z₁/‖z‖_J)/(2γ√(2(w̄₀+1)))` with `‖v₁‖², v₁ᵀz₁`;
     /// `λ₁ = β(2(vᵀz) v₁ + z₁)` with `‖λ₁‖²`. False if an iterate left the interior.
+    #[inline(always)]
     fn scale(&mut self) -> bool {
         let h = self.pb.h;
         let w = &mut *self.w;
         let nc = w.nc;
-        w.ss.fill(0.0);
-        w.zz.fill(0.0);
-        w.k1.fill(0.0);
-        let (ss, zz, sz) = (&mut w.ss[..nc], &mut w.zz[..nc], &mut w.k1[..nc]);
-        for (sr, zr) in rows(&w.s1, nc).zip(rows(&w.z1, nc)) {
-            let (sr, zr) = (&sr[..nc], &zr[..nc]);
-            for c in 0..nc {
-                let (s, z) = (sr[c], zr[c]);
-                ss[c] += s * s;
-                zz[c] += z * z;
-                sz[c] += s * z;
-            }
-        }
-        // Per cone: k2 = 1/(‖s‖_J·2γ√(2(w̄₀+1))), k3 likewise with ‖z‖_J (so v₁ = k2 s₁ − k3 z₁).
         let mut ok = true;
-        for c in 0..nc {
-            let (s0, z0) = (w.s0[c], w.z0[c]);
-            let ns = w.ss[c].sqrt();
-            let nz = w.zz[c].sqrt();
-            let sres = (s0 - ns) * (s0 + ns);
-            let zres = (z0 - nz) * (z0 + nz);
-            ok &= sres > 0.0 && zres > 0.0 && s0 > 0.0 && z0 > 0.0;
-            let sn = sres.sqrt();
-            let zn = zres.sqrt();
-            let sz = (s0 * z0 + w.k1[c]) / (sn * zn);
-            let gamma = ((1.0 + sz) * 0.5).max(0.0).sqrt();
-            ok &= gamma > 0.0 && gamma.is_finite();
-            let w0 = (s0 / sn + z0 / zn) / (2.0 * gamma);
-            let root = (2.0 * (w0 + 1.0)).sqrt();
-            let scale = 1.0 / root / (2.0 * gamma);
-            let v0 = (w0 + 1.0) / root;
-            let beta = (sn / zn).sqrt();
-            ok &= beta.is_finite() && v0.is_finite();
-            w.v0[c] = v0;
-            w.beta[c] = beta;
-            w.k2[c] = scale / sn;
-            w.k3[c] = scale / zn;
-        }
+        // The tail matrices as slices: their pointers and lengths stay in registers.
+        let lam1_t: &mut [f64] = &mut w.lam1;
+        let s1_t: &[f64] = &w.s1;
+        let v1_t: &mut [f64] = &mut w.v1;
+        let z1_t: &[f64] = &w.z1;
+        tiles!(0..nc, |c0, L| {
+            // (1) ‖s₁‖², ‖z₁‖², s₁ᵀz₁.
+            let (mut ss, mut zz, mut sz) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
+            for i in 0..h {
+                let o = i * nc + c0;
+                let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
+                for l in 0..L {
+                    ss[l] += s[l] * s[l];
+                    zz[l] += z[l] * z[l];
+                    sz[l] += s[l] * z[l];
+                }
+            }
+            // Per cone: k2 = 1/(‖s‖_J·2γ√(2(w̄₀+1))), k3 likewise with ‖z‖_J (v₁ = k2 s₁ − k3 z₁).
+            let (mut k2, mut k3) = ([0.0f64; L], [0.0f64; L]);
+            for l in 0..L {
+                let c = c0 + l;
+                let (s0, z0) = (w.s0[c], w.z0[c]);
+                let ns = ss[l].sqrt();
+                let nz = zz[l].sqrt();
+                let sres = (s0 - ns) * (s0 + ns);
+                let zres = (z0 - nz) * (z0 + nz);
+                ok &= sres > 0.0 && zres > 0.0 && s0 > 0.0 && z0 > 0.0;
+                let sn = sres.sqrt();
+                let zn = zres.sqrt();
+                let szn = (s0 * z0 + sz[l]) / (sn * zn);
+                let gamma = ((1.0 + szn) * 0.5).max(0.0).sqrt();
+                ok &= gamma > 0.0 && gamma.is_finite();
+                let w0 = (s0 / sn + z0 / zn) / (2.0 * gamma);
+                let root = (2.0 * (w0 + 1.0)).sqrt();
+                let scale = 1.0 / root / (2.0 * gamma);
+                let v0 = (w0 + 1.0) / root;
+                let beta = (sn / zn).sqrt();
+                ok &= beta.is_finite() && v0.is_finite();
+                w.v0[c] = v0;
+                w.beta[c] = beta;
+                w.ss[c] = ss[l];
+                w.zz[c] = zz[l];
+                k2[l] = scale / sn;
+                k3[l] = scale / zn;
+            }
+            // (2) v₁ = k2 s₁ − k3 z₁, with ‖v₁‖² and v₁ᵀz₁.
+            let (mut a, mut vz) = ([0.0f64; L], [0.0f64; L]);
+            for i in 0..h {
+                let o = i * nc + c0;
+                let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
+                let mut v = [0.0f64; L];
+                for l in 0..L {
+                    let x = s[l] * k2[l] - z[l] * k3[l];
+                    v[l] = x;
+                    a[l] += x * x;
+                    vz[l] += x * z[l];
+                }
+                *tile_mut::<L>(v1_t, o) = v;
+            }
+            // λ = W z = β(2v(vᵀz) − Jz): λ₀ = β(2v₀vᵀz − z₀), λ₁ = β(2vᵀz v₁ + z₁); k5 = 2vᵀz.
+            let beta: [f64; L] = *tile::<L>(&w.beta, c0);
+            let mut k5 = [0.0f64; L];
+            for l in 0..L {
+                let c = c0 + l;
+                w.a[c] = a[l];
+                let vzf = w.v0[c] * w.z0[c] + vz[l];
+                w.lam0[c] = beta[l] * (2.0 * w.v0[c] * vzf - w.z0[c]);
+                k5[l] = 2.0 * vzf;
+            }
+            // (3) λ₁ and ‖λ₁‖².
+            let mut ll = [0.0f64; L];
+            for i in 0..h {
+                let o = i * nc + c0;
+                let (v, z) = (tile::<L>(v1_t, o), tile::<L>(z1_t, o));
+                let mut lam = [0.0f64; L];
+                for l in 0..L {
+                    let x = beta[l] * (k5[l] * v[l] + z[l]);
+                    lam[l] = x;
+                    ll[l] += x * x;
+                }
+                *tile_mut::<L>(lam1_t, o) = lam;
+            }
+            w.ll[c0..c0 + L].copy_from_slice(&ll);
+        });
         if !ok {
             return false;
-        }
-        w.a.fill(0.0);
-        w.k4.fill(0.0);
-        for ((vr, sr), zr) in rows_mut(&mut w.v1, nc)
-            .zip(rows(&w.s1, nc))
-            .zip(rows(&w.z1, nc))
-        {
-            let (vr, sr, zr) = (&mut vr[..nc], &sr[..nc], &zr[..nc]);
-            let (k2, k3) = (&w.k2[..nc], &w.k3[..nc]);
-            let (a, vz) = (&mut w.a[..nc], &mut w.k4[..nc]);
-            for c in 0..nc {
-                let v = sr[c] * k2[c] - zr[c] * k3[c];
-                vr[c] = v;
-                a[c] += v * v;
-                vz[c] += v * zr[c];
-            }
-        }
-        // λ = W z = β(2v(vᵀz) − Jz): λ₀ = β(2v₀vᵀz − z₀), λ₁ = β(2vᵀz v₁ + z₁); k5 = 2vᵀz.
-        for c in 0..nc {
-            let vz = w.v0[c] * w.z0[c] + w.k4[c];
-            w.lam0[c] = w.beta[c] * (2.0 * w.v0[c] * vz - w.z0[c]);
-            w.k5[c] = 2.0 * vz;
-        }
-        w.ll.fill(0.0);
-        for ((lr, vr), zr) in rows_mut(&mut w.lam1, nc)
-            .zip(rows(&w.v1, nc))
-            .zip(rows(&w.z1, nc))
-        {
-            let (lr, vr, zr) = (&mut lr[..nc], &vr[..nc], &zr[..nc]);
-            let (beta, k5, ll) = (&w.beta[..nc], &w.k5[..nc], &mut w.ll[..nc]);
-            for c in 0..nc {
-                let l = beta[c] * (k5[c] * vr[c] + zr[c]);
-                lr[c] = l;
-                ll[c] += l * l;
-            }
         }
         for i in 0..2 * h {
             if !(w.s_box[i] > 0.0 && w.z_box[i] > 0.0) {
@@ -844,6 +974,7 @@ impl<'a> Ipm<'a> {
 
     /// Predictor right-hand side: `bx = −r_x`, `bz = −r_z − Wξ` with `ξ = −λ`, so `Wξ = −s`
     /// exactly (`Wλ = W²z = s` by the NT property) and `bz = s − r_z`.
+    #[inline(always)]
     fn predictor_rhs(&mut self) {
         let h = self.pb.h;
         let w = &mut *self.w;
@@ -869,6 +1000,7 @@ impl<'a> Ipm<'a> {
     /// With `a₁ = W⁻¹ds`, `a₂ = W dz` (never stored: each is `(scalar)·v₁ + (scalar)·ds₁`),
     /// four passes over the tails: `v₁ᵀds₁, v₁ᵀdz₁`; `a₁ᵀa₂, λ₁ᵀa₁, λ₁ᵀa₂`; `ξ₁` with `v₁ᵀξ₁`;
     /// `bz₁ = −r₁ − β(2(vᵀξ)v₁ + ξ₁)`.
+    #[inline(always)]
     fn corrector_rhs(&mut self, sigma_mu: f64) {
         let h = self.pb.h;
         let w = &mut *self.w;
@@ -879,92 +1011,109 @@ impl<'a> Ipm<'a> {
         for (d, r) in w.rx_t.iter_mut().zip(&w.r_t) {
             *d = -r;
         }
-        tail_dots(nc, &w.v1, &w.ds1, &mut w.k1);
-        tail_dots(nc, &w.v1, &w.dz1, &mut w.k2);
-        // W⁻¹ds = (1/β)(2ṽ(ṽᵀds) − J ds): a₁₀ = (2v₀ṽᵀds − ds₀)/β, a₁₁ = (−2ṽᵀds v₁ + ds₁)/β.
-        // W dz = β(2v(vᵀdz) − J dz):     a₂₀ = β(2v₀vᵀdz − dz₀),  a₂₁ = β(2vᵀdz v₁ + dz₁).
-        // k1 ← −2ṽᵀds (coefficient of v₁ in β·a₁₁), k2 ← 2vᵀdz; heads into k3 (a₁₀), k4 (a₂₀).
-        for c in 0..nc {
-            let (v0, beta) = (w.v0[c], w.beta[c]);
-            let vty = v0 * w.ds0[c] - w.k1[c];
-            let vy = v0 * w.dz0[c] + w.k2[c];
-            w.k3[c] = (2.0 * v0 * vty - w.ds0[c]) / beta;
-            w.k4[c] = beta * (2.0 * v0 * vy - w.dz0[c]);
-            w.k1[c] = -2.0 * vty;
-            w.k2[c] = 2.0 * vy;
-        }
-        // k5 = a₁₁ᵀa₂₁, k6 = λ₁ᵀa₁₁, tau (as scratch) = λ₁ᵀa₂₁.
-        w.k5.fill(0.0);
-        w.k6.fill(0.0);
-        w.tau.fill(0.0);
-        for (((vr, dsr), dzr), lr) in rows(&w.v1, nc)
-            .zip(rows(&w.ds1, nc))
-            .zip(rows(&w.dz1, nc))
-            .zip(rows(&w.lam1, nc))
-        {
-            let (vr, dsr, dzr, lr) = (&vr[..nc], &dsr[..nc], &dzr[..nc], &lr[..nc]);
-            let (k1, k2, beta) = (&w.k1[..nc], &w.k2[..nc], &w.beta[..nc]);
-            let (q12, l1, l2) = (&mut w.k5[..nc], &mut w.k6[..nc], &mut w.tau[..nc]);
-            for c in 0..nc {
-                let a1 = (k1[c] * vr[c] + dsr[c]) / beta[c];
-                let a2 = beta[c] * (k2[c] * vr[c] + dzr[c]);
-                q12[c] += a1 * a2;
-                l1[c] += lr[c] * a1;
-                l2[c] += lr[c] * a2;
+        // One tile of cones at a time, the four passes back to back (the tile stays in L1):
+        // The tail matrices as slices: their pointers and lengths stay in registers.
+        let bz1_t: &mut [f64] = &mut w.bz1;
+        let ds1_t: &[f64] = &w.ds1;
+        let dz1_t: &[f64] = &w.dz1;
+        let lam1_t: &[f64] = &w.lam1;
+        let r1_t: &[f64] = &w.r1;
+        let v1_t: &[f64] = &w.v1;
+        let xi1_t: &mut [f64] = &mut w.xi1;
+        tiles!(0..nc, |c0, L| {
+            // (1) v₁ᵀds₁, v₁ᵀdz₁.
+            let (mut vds, mut vdz) = ([0.0f64; L], [0.0f64; L]);
+            for i in 0..h {
+                let o = i * nc + c0;
+                let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
+                for l in 0..L {
+                    vds[l] += v[l] * ds[l];
+                    vdz[l] += v[l] * dz[l];
+                }
             }
-        }
-        // r_s = −λ∘λ − a₁∘a₂ + σμe:
-        //   r₀ = −(λ₀² + ‖λ₁‖²) − (a₁₀a₂₀ + a₁₁ᵀa₂₁) + σμ,  r₁ = −2λ₀λ₁ − a₁₀a₂₁ − a₂₀a₁₁;
-        // ξ = λ ⧵ r_s: ξ₀ = (λ₀r₀ − λ₁ᵀr₁)/‖λ‖_J², ξ₁ = (r₁ − ξ₀λ₁)/λ₀.
-        for c in 0..nc {
-            let (l0, ll) = (w.lam0[c], w.ll[c]);
-            let r0 = -(l0 * l0 + ll) - (w.k3[c] * w.k4[c] + w.k5[c]) + sigma_mu;
-            let lr1 = -2.0 * l0 * ll - w.k3[c] * w.tau[c] - w.k4[c] * w.k6[c];
-            let nl = ll.sqrt();
-            let den = (l0 - nl) * (l0 + nl);
-            w.xi0[c] = (l0 * r0 - lr1) / den;
-        }
-        // ξ₁ and v₁ᵀξ₁ (k5).
-        w.k5.fill(0.0);
-        for ((((xr, vr), dsr), dzr), lr) in rows_mut(&mut w.xi1, nc)
-            .zip(rows(&w.v1, nc))
-            .zip(rows(&w.ds1, nc))
-            .zip(rows(&w.dz1, nc))
-            .zip(rows(&w.lam1, nc))
-        {
-            let (xr, vr, dsr, dzr, lr) =
-                (&mut xr[..nc], &vr[..nc], &dsr[..nc], &dzr[..nc], &lr[..nc]);
-            let (k1, k2, k3, k4) = (&w.k1[..nc], &w.k2[..nc], &w.k3[..nc], &w.k4[..nc]);
-            let (beta, lam0, xi0) = (&w.beta[..nc], &w.lam0[..nc], &w.xi0[..nc]);
-            let vxi = &mut w.k5[..nc];
-            for c in 0..nc {
-                let a1 = (k1[c] * vr[c] + dsr[c]) / beta[c];
-                let a2 = beta[c] * (k2[c] * vr[c] + dzr[c]);
-                let l0 = lam0[c];
-                let r1 = -2.0 * l0 * lr[c] - k3[c] * a2 - k4[c] * a1;
-                let x = (r1 - xi0[c] * lr[c]) / l0;
-                xr[c] = x;
-                vxi[c] += vr[c] * x;
+            // W⁻¹ds = (1/β)(2ṽ(ṽᵀds) − J ds): a₁₀ = (2v₀ṽᵀds − ds₀)/β, a₁₁ = (−2ṽᵀds v₁ + ds₁)/β.
+            // W dz = β(2v(vᵀdz) − J dz):     a₂₀ = β(2v₀vᵀdz − dz₀),  a₂₁ = β(2vᵀdz v₁ + dz₁).
+            // k1 = −2ṽᵀds (coefficient of v₁ in β·a₁₁), k2 = 2vᵀdz; heads a₁₀ (k3), a₂₀ (k4).
+            let beta: [f64; L] = *tile::<L>(&w.beta, c0);
+            let (mut k1, mut k2, mut k3, mut k4, mut ib) =
+                ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
+            for l in 0..L {
+                let c = c0 + l;
+                let v0 = w.v0[c];
+                let vty = v0 * w.ds0[c] - vds[l];
+                let vy = v0 * w.dz0[c] + vdz[l];
+                ib[l] = 1.0 / beta[l];
+                k3[l] = (2.0 * v0 * vty - w.ds0[c]) * ib[l];
+                k4[l] = beta[l] * (2.0 * v0 * vy - w.dz0[c]);
+                k1[l] = -2.0 * vty;
+                k2[l] = 2.0 * vy;
             }
-        }
-        // W ξ = β(2v(vᵀξ) − Jξ); bz = −r − Wξ. k6 ← 2vᵀξ.
-        for c in 0..nc {
-            let (v0, beta) = (w.v0[c], w.beta[c]);
-            let vy = v0 * w.xi0[c] + w.k5[c];
-            w.bz0[c] = -w.r0[c] - beta * (2.0 * v0 * vy - w.xi0[c]);
-            w.k6[c] = 2.0 * vy;
-        }
-        for (((br, rr), vr), xr) in rows_mut(&mut w.bz1, nc)
-            .zip(rows(&w.r1, nc))
-            .zip(rows(&w.v1, nc))
-            .zip(rows(&w.xi1, nc))
-        {
-            let (br, rr, vr, xr) = (&mut br[..nc], &rr[..nc], &vr[..nc], &xr[..nc]);
-            let (beta, k6) = (&w.beta[..nc], &w.k6[..nc]);
-            for c in 0..nc {
-                br[c] = -rr[c] - beta[c] * (k6[c] * vr[c] + xr[c]);
+            // (2) a₁₁ᵀa₂₁, λ₁ᵀa₁₁, λ₁ᵀa₂₁.
+            let (mut q12, mut l1, mut l2) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
+            for i in 0..h {
+                let o = i * nc + c0;
+                let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
+                let lam = tile::<L>(lam1_t, o);
+                for l in 0..L {
+                    let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
+                    let a2 = beta[l] * (k2[l] * v[l] + dz[l]);
+                    q12[l] += a1 * a2;
+                    l1[l] += lam[l] * a1;
+                    l2[l] += lam[l] * a2;
+                }
             }
-        }
+            // r_s = −λ∘λ − a₁∘a₂ + σμe:
+            //   r₀ = −(λ₀² + ‖λ₁‖²) − (a₁₀a₂₀ + a₁₁ᵀa₂₁) + σμ,  r₁ = −2λ₀λ₁ − a₁₀a₂₁ − a₂₀a₁₁;
+            // ξ = λ ⧵ r_s: ξ₀ = (λ₀r₀ − λ₁ᵀr₁)/‖λ‖_J², ξ₁ = (r₁ − ξ₀λ₁)/λ₀.
+            let lam0: [f64; L] = *tile::<L>(&w.lam0, c0);
+            let (mut xi0, mut il0) = ([0.0f64; L], [0.0f64; L]);
+            for l in 0..L {
+                let (l0, ll) = (lam0[l], w.ll[c0 + l]);
+                let r0 = -(l0 * l0 + ll) - (k3[l] * k4[l] + q12[l]) + sigma_mu;
+                let lr1 = -2.0 * l0 * ll - k3[l] * l2[l] - k4[l] * l1[l];
+                let nl = ll.sqrt();
+                let den = (l0 - nl) * (l0 + nl);
+                xi0[l] = (l0 * r0 - lr1) / den;
+                il0[l] = 1.0 / l0;
+            }
+            w.xi0[c0..c0 + L].copy_from_slice(&xi0);
+            // (3) ξ₁ and v₁ᵀξ₁.
+            let mut vxi = [0.0f64; L];
+            for i in 0..h {
+                let o = i * nc + c0;
+                let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
+                let lam = tile::<L>(lam1_t, o);
+                let mut xi = [0.0f64; L];
+                for l in 0..L {
+                    let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
+                    let a2 = beta[l] * (k2[l] * v[l] + dz[l]);
+                    let r1 = -2.0 * lam0[l] * lam[l] - k3[l] * a2 - k4[l] * a1;
+                    let x = (r1 - xi0[l] * lam[l]) * il0[l];
+                    xi[l] = x;
+                    vxi[l] += v[l] * x;
+                }
+                *tile_mut::<L>(xi1_t, o) = xi;
+            }
+            // W ξ = β(2v(vᵀξ) − Jξ); bz = −r − Wξ, with k6 = 2vᵀξ.
+            let mut k6 = [0.0f64; L];
+            for l in 0..L {
+                let c = c0 + l;
+                let v0 = w.v0[c];
+                let vy = v0 * xi0[l] + vxi[l];
+                w.bz0[c] = -w.r0[c] - beta[l] * (2.0 * v0 * vy - xi0[l]);
+                k6[l] = 2.0 * vy;
+            }
+            // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁).
+            for i in 0..h {
+                let o = i * nc + c0;
+                let (r, v, xi) = (tile::<L>(r1_t, o), tile::<L>(v1_t, o), tile::<L>(xi1_t, o));
+                let mut bz = [0.0f64; L];
+                for l in 0..L {
+                    bz[l] = -r[l] - beta[l] * (k6[l] * v[l] + xi[l]);
+                }
+                *tile_mut::<L>(bz1_t, o) = bz;
+            }
+        });
         // Box (LP cone): W = √(s/z), ξ = r_s/λ.
         for i in 0..2 * h {
             let wi = (w.s_box[i] / w.z_box[i]).sqrt();
@@ -981,6 +1130,7 @@ impl<'a> Ipm<'a> {
     /// `ds_c = (dt_c − r_{c,0}, σ_c M_c du − r_{c,1})`, `ds_hi = −r_hi − du`,
     /// `ds_lo = −r_lo + du`. (The algebraically equal `ds = W(ξ − W dz)` cancels
     /// catastrophically once `W` is ill-conditioned near the optimum.)
+    #[inline(always)]
     fn recover_ds(&mut self) {
         let h = self.pb.h;
         let pb = self.pb;
@@ -994,11 +1144,14 @@ impl<'a> Ipm<'a> {
         for (i, (dsr, rr)) in rows_mut(&mut w.ds1, nc).zip(rows(&w.r1, nc)).enumerate() {
             let (gi, ui) = (w.gdu[i], w.du[i]);
             let (dsr, rr, sg) = (&mut dsr[..nc], &rr[..nc], &pb.sigma[..nc]);
-            for c in 0..n_g {
-                dsr[c] = sg[c] * gi - rr[c];
-            }
-            for c in n_g..nc {
-                dsr[c] = sg[c] * ui - rr[c];
+            for (part, mi) in [(0..n_g, gi), (n_g..nc, ui)] {
+                for ((d, r), sg) in dsr[part.clone()]
+                    .iter_mut()
+                    .zip(&rr[part.clone()])
+                    .zip(&sg[part])
+                {
+                    *d = sg * mi - r;
+                }
             }
         }
         for i in 0..h {
@@ -1010,34 +1163,38 @@ impl<'a> Ipm<'a> {
     /// Largest step in (ds, dz) keeping s, z in the cone: one pass for `s₁ᵀds₁, ‖ds₁‖²,
     /// z₁ᵀdz₁, ‖dz₁‖²` (`‖s₁‖², ‖z₁‖²` are those of [`Self::scale`]), then
     /// [`soc::max_step_scalars`] per cone.
+    #[inline(always)]
     fn max_step(&mut self) -> f64 {
         let w = &mut *self.w;
         let nc = w.nc;
-        w.k1.fill(0.0);
-        w.k2.fill(0.0);
-        w.k3.fill(0.0);
-        w.k4.fill(0.0);
-        for (((sr, dsr), zr), dzr) in rows(&w.s1, nc)
-            .zip(rows(&w.ds1, nc))
-            .zip(rows(&w.z1, nc))
-            .zip(rows(&w.dz1, nc))
-        {
-            let (sr, dsr, zr, dzr) = (&sr[..nc], &dsr[..nc], &zr[..nc], &dzr[..nc]);
-            let (k1, k2) = (&mut w.k1[..nc], &mut w.k2[..nc]);
-            let (k3, k4) = (&mut w.k3[..nc], &mut w.k4[..nc]);
-            for c in 0..nc {
-                k1[c] += sr[c] * dsr[c];
-                k2[c] += dsr[c] * dsr[c];
-                k3[c] += zr[c] * dzr[c];
-                k4[c] += dzr[c] * dzr[c];
-            }
-        }
+        let h = self.pb.h;
         let mut alpha = f64::INFINITY;
-        for c in 0..nc {
-            let a_s = soc::max_step_scalars(w.s0[c], w.ss[c], w.k1[c], w.ds0[c], w.k2[c]);
-            let a_z = soc::max_step_scalars(w.z0[c], w.zz[c], w.k3[c], w.dz0[c], w.k4[c]);
-            alpha = alpha.min(a_s).min(a_z);
-        }
+        // The tail matrices as slices: their pointers and lengths stay in registers.
+        let ds1_t: &[f64] = &w.ds1;
+        let dz1_t: &[f64] = &w.dz1;
+        let s1_t: &[f64] = &w.s1;
+        let z1_t: &[f64] = &w.z1;
+        tiles!(0..nc, |c0, L| {
+            let (mut sds, mut dsds) = ([0.0f64; L], [0.0f64; L]);
+            let (mut zdz, mut dzdz) = ([0.0f64; L], [0.0f64; L]);
+            for i in 0..h {
+                let o = i * nc + c0;
+                let (s, ds) = (tile::<L>(s1_t, o), tile::<L>(ds1_t, o));
+                let (z, dz) = (tile::<L>(z1_t, o), tile::<L>(dz1_t, o));
+                for l in 0..L {
+                    sds[l] += s[l] * ds[l];
+                    dsds[l] += ds[l] * ds[l];
+                    zdz[l] += z[l] * dz[l];
+                    dzdz[l] += dz[l] * dz[l];
+                }
+            }
+            for l in 0..L {
+                let c = c0 + l;
+                let a_s = soc::max_step_scalars(w.s0[c], w.ss[c], sds[l], w.ds0[c], dsds[l]);
+                let a_z = soc::max_step_scalars(w.z0[c], w.zz[c], zdz[l], w.dz0[c], dzdz[l]);
+                alpha = alpha.min(a_s).min(a_z);
+            }
+        });
         for i in 0..w.s_box.len() {
             if w.ds_box[i] < 0.0 {
                 alpha = alpha.min(-w.s_box[i] / w.ds_box[i]);
@@ -1051,6 +1208,7 @@ impl<'a> Ipm<'a> {
 
     /// Initial point: solve the system with W = I for (x, ẑ), set ŝ = −ẑ, then shift both
     /// into the interior by (1 + max violation)·e.
+    #[inline(always)]
     fn initial_point(&mut self) -> bool {
         let h = self.pb.h;
         let pb = self.pb;
@@ -1306,6 +1464,7 @@ impl<'a> Ipm<'a> {
     /// pulled 1 % of the box width inside the bounds, `t_c = ‖d_c + σ_c M_c u‖ + 1` and the
     /// slacks are `s = b − Ax` (primal feasible and interior); the duals keep the default
     /// start.
+    #[inline(always)]
     fn warm_primal(&mut self, u_start: &[f64]) {
         let h = self.pb.h;
         let pb = self.pb;
@@ -1341,7 +1500,33 @@ impl<'a> Ipm<'a> {
     }
 
     /// Runs the interior-point iteration.
+    ///
+    /// The whole iteration (every pass is inlined into it) is compiled twice: for the
+    /// baseline x86-64 target and with AVX2 + FMA, chosen at run time. Rust never contracts
+    /// `a * b + c` into an FMA nor reorders sums, so both give bit-identical results; the
+    /// AVX2 build processes a tile of 4 cones per instruction instead of 2.
     pub fn run(&mut self) -> IpmOutput {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                return unsafe { self.run_avx2() };
+            }
+        }
+        self.run_generic()
+    }
+
+    /// [`Self::run`] compiled with AVX2 and FMA enabled.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_avx2(&mut self) -> IpmOutput {
+        self.run_generic()
+    }
+
+    /// The iteration itself (see [`Self::run`]).
+    #[inline(always)]
+    fn run_generic(&mut self) -> IpmOutput {
         let h = self.pb.h;
         let st = self.settings;
         let deg = (2 * h + self.w.nc) as f64;
