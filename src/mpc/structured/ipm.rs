@@ -205,11 +205,12 @@ impl Workspace {
             &mut self.dz1,
             &mut self.ds1,
             &mut self.dz1_keep,
-            &mut self.vs,
         ] {
             v.clear();
-            v.resize(n, 0.0);
+            v.resize(tail_len(h, nc), 0.0);
         }
+        self.vs.clear();
+        self.vs.resize(n, 0.0);
         for v in [
             &mut self.t,
             &mut self.s0,
@@ -303,15 +304,16 @@ fn gt_apply_in_place(g: f64, x: &mut [f64]) {
 /// or the Cholesky solve) run back to back on a tile that sits in L1.
 const LANES: usize = 8;
 
-/// Runs `$body` for the cones of `$range` in tiles: with `$l` a constant `LANES` while a full
-/// tile fits, then with `$l = 1` for the remaining cones. `$c0` is the tile's first cone.
+/// Runs `$body` for the cones of `$range` in tiles: with `$l` a constant `LANES` while a full,
+/// aligned tile fits, then with `$l = 1` for the remaining cones. `$c0` is the tile's first
+/// cone.
 macro_rules! tiles {
     ($range:expr, |$c0:ident, $l:ident| $body:block) => {{
         let range: std::ops::Range<usize> = $range;
         let mut $c0 = range.start;
         {
             const $l: usize = LANES;
-            while $c0 + $l <= range.end {
+            while $c0 % LANES == 0 && $c0 + $l <= range.end {
                 $body
                 $c0 += $l;
             }
@@ -324,6 +326,19 @@ macro_rules! tiles {
             }
         }
     }};
+}
+
+/// Length of a tail matrix in the tiled layout: `⌈nc/LANES⌉` tiles of `H × LANES` values.
+fn tail_len(h: usize, nc: usize) -> usize {
+    nc.div_ceil(LANES) * LANES * h
+}
+
+/// Offset of element (row 0, cone c) of a tail matrix. Tiles of `LANES` adjacent cones are
+/// stored one after the other, each row-major (`H` rows of `LANES` values), so a tile's
+/// passes read contiguous memory; element (i, c) is at `tail_base(c, h) + i·LANES`.
+#[inline(always)]
+fn tail_base(c: usize, h: usize) -> usize {
+    (c / LANES) * LANES * h + c % LANES
 }
 
 /// The `L` values of a tail matrix at flat offset `o` (one row of one tile).
@@ -355,26 +370,14 @@ fn fold_lanes(acc: &mut [[f64; LANES]], out: &mut [f64]) {
     }
 }
 
-/// Rows of a tail matrix (`nc` values each); no rows if there is no cone.
-#[inline]
-fn rows(x: &[f64], nc: usize) -> std::slice::ChunksExact<'_, f64> {
-    x.chunks_exact(nc.max(1))
-}
-
-/// Mutable rows of a tail matrix.
-#[inline]
-fn rows_mut(x: &mut [f64], nc: usize) -> std::slice::ChunksExactMut<'_, f64> {
-    x.chunks_exact_mut(nc.max(1))
-}
-
 /// Per-cone dot products of two tails, `out[c] = x_{c,1}ᵀ y_{c,1}`.
 #[inline(always)]
 fn tail_dots(nc: usize, x: &[f64], y: &[f64], out: &mut [f64]) {
-    let h = if nc == 0 { 0 } else { x.len() / nc };
+    let h = if nc == 0 { 0 } else { x.len() / tail_len(1, nc) };
     tiles!(0..nc, |c0, L| {
         let mut acc = [0.0f64; L];
         for i in 0..h {
-            let o = i * nc + c0;
+            let o = tail_base(c0, h) + i * LANES;
             let (a, b) = (tile::<L>(x, o), tile::<L>(y, o));
             for l in 0..L {
                 acc[l] += a[l] * b[l];
@@ -419,12 +422,12 @@ impl<'a> Ipm<'a> {
         w: &'a mut Workspace,
     ) -> Self {
         let (h, nc) = (pb.h, pb.n_cones());
-        if w.h != h || w.nc != nc || w.u.len() != h || w.d1.len() != h * nc {
+        if w.h != h || w.nc != nc || w.u.len() != h || w.d1.len() != tail_len(h, nc) {
             w.resize(h, nc);
         }
         for c in 0..nc {
             for i in 0..h {
-                w.d1[i * nc + c] = pb.d[c * h + i];
+                w.d1[tail_base(c, h) + i * LANES] = pb.d[c * h + i];
             }
         }
         // ‖b‖∞ of the conic form (box bounds and d), constant over the iteration.
@@ -471,9 +474,10 @@ impl<'a> Ipm<'a> {
         }
         let mut nmat = DMatrix::<f64>::zeros(h, h);
         if n_g > 0 {
-            for (vr, v1r) in w.vs[..h * n_g].chunks_exact_mut(n_g).zip(rows(&w.v1, nc)) {
-                for ((o, f), x) in vr.iter_mut().zip(&w.k1[..n_g]).zip(&v1r[..n_g]) {
-                    *o = f * x;
+            for c in 0..n_g {
+                let (f, base) = (w.k1[c], tail_base(c, h));
+                for i in 0..h {
+                    w.vs[i * n_g + c] = f * w.v1[base + i * LANES];
                 }
             }
             // Vᵀ (n_g × H, column-major: element (c, i) at i·n_g + c) as written above; V as
@@ -508,9 +512,9 @@ impl<'a> Ipm<'a> {
             let a = w.a[c];
             let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
             for j in 0..h {
-                let vj = w.v1[j * nc + c];
+                let vj = w.v1[tail_base(c, h) + j * LANES];
                 for i in 0..h {
-                    mmat[(i, j)] -= kappa * b2 * w.v1[i * nc + c] * vj;
+                    mmat[(i, j)] -= kappa * b2 * w.v1[tail_base(c, h) + i * LANES] * vj;
                 }
                 mmat[(j, j)] += b2;
             }
@@ -604,7 +608,7 @@ impl<'a> Ipm<'a> {
             tiles!(part, |c0, L| {
                 let (k2, k3): ([f64; L], [f64; L]) = (*tile::<L>(&w.k2, c0), *tile::<L>(&w.k3, c0));
                 for i in 0..h {
-                    let o = i * nc + c0;
+                    let o = tail_base(c0, h) + i * LANES;
                     let (v, bz) = (tile::<L>(v1_t, o), tile::<L>(bz1_t, o));
                     let mut x = [0.0f64; L];
                     for l in 0..L {
@@ -632,7 +636,7 @@ impl<'a> Ipm<'a> {
             tiles!(part, |c0, L| {
                 let mut vm = [0.0f64; L];
                 for i in 0..h {
-                    let v = tile::<L>(&w.v1, i * nc + c0);
+                    let v = tile::<L>(&w.v1, tail_base(c0, h) + i * LANES);
                     for l in 0..L {
                         vm[l] += v[l] * m[i];
                     }
@@ -660,7 +664,7 @@ impl<'a> Ipm<'a> {
                 let (k1, k2): ([f64; L], [f64; L]) = (*tile::<L>(&w.k1, c0), *tile::<L>(&w.k2, c0));
                 let sg: [f64; L] = *tile::<L>(sigma, c0);
                 for i in 0..h {
-                    let o = i * nc + c0;
+                    let o = tail_base(c0, h) + i * LANES;
                     let (v, bz) = (tile::<L>(v1_t, o), tile::<L>(bz1_t, o));
                     let mut dz = [0.0f64; L];
                     for l in 0..L {
@@ -697,7 +701,7 @@ impl<'a> Ipm<'a> {
             tiles!(part, |c0, L| {
                 let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
                 for i in 0..h {
-                    let dz = tile::<L>(&w.dz1, i * nc + c0);
+                    let dz = tile::<L>(&w.dz1, tail_base(c0, h) + i * LANES);
                     let mut x = [0.0f64; L];
                     for l in 0..L {
                         x[l] = sg[l] * dz[l];
@@ -824,7 +828,7 @@ impl<'a> Ipm<'a> {
                 let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
                 let (mut gp, mut pm) = ([0.0f64; L], [0.0f64; L]);
                 for i in 0..h {
-                    let o = i * nc + c0;
+                    let o = tail_base(c0, h) + i * LANES;
                     let (s, z, d) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o), tile::<L>(d1_t, o));
                     let mut r = [0.0f64; L];
                     let mut zs = [0.0f64; L];
@@ -885,7 +889,7 @@ impl<'a> Ipm<'a> {
             // (1) ‖s₁‖², ‖z₁‖², s₁ᵀz₁.
             let (mut ss, mut zz, mut sz) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
             for i in 0..h {
-                let o = i * nc + c0;
+                let o = tail_base(c0, h) + i * LANES;
                 let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
                 for l in 0..L {
                     ss[l] += s[l] * s[l];
@@ -924,7 +928,7 @@ impl<'a> Ipm<'a> {
             // (2) v₁ = k2 s₁ − k3 z₁, with ‖v₁‖² and v₁ᵀz₁.
             let (mut a, mut vz) = ([0.0f64; L], [0.0f64; L]);
             for i in 0..h {
-                let o = i * nc + c0;
+                let o = tail_base(c0, h) + i * LANES;
                 let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
                 let mut v = [0.0f64; L];
                 for l in 0..L {
@@ -948,7 +952,7 @@ impl<'a> Ipm<'a> {
             // (3) λ₁ and ‖λ₁‖².
             let mut ll = [0.0f64; L];
             for i in 0..h {
-                let o = i * nc + c0;
+                let o = tail_base(c0, h) + i * LANES;
                 let (v, z) = (tile::<L>(v1_t, o), tile::<L>(z1_t, o));
                 let mut lam = [0.0f64; L];
                 for l in 0..L {
@@ -1024,7 +1028,7 @@ impl<'a> Ipm<'a> {
             // (1) v₁ᵀds₁, v₁ᵀdz₁.
             let (mut vds, mut vdz) = ([0.0f64; L], [0.0f64; L]);
             for i in 0..h {
-                let o = i * nc + c0;
+                let o = tail_base(c0, h) + i * LANES;
                 let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
                 for l in 0..L {
                     vds[l] += v[l] * ds[l];
@@ -1051,7 +1055,7 @@ impl<'a> Ipm<'a> {
             // (2) a₁₁ᵀa₂₁, λ₁ᵀa₁₁, λ₁ᵀa₂₁.
             let (mut q12, mut l1, mut l2) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
             for i in 0..h {
-                let o = i * nc + c0;
+                let o = tail_base(c0, h) + i * LANES;
                 let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
                 let lam = tile::<L>(lam1_t, o);
                 for l in 0..L {
@@ -1080,7 +1084,7 @@ impl<'a> Ipm<'a> {
             // (3) ξ₁ and v₁ᵀξ₁.
             let mut vxi = [0.0f64; L];
             for i in 0..h {
-                let o = i * nc + c0;
+                let o = tail_base(c0, h) + i * LANES;
                 let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
                 let lam = tile::<L>(lam1_t, o);
                 let mut xi = [0.0f64; L];
@@ -1105,7 +1109,7 @@ impl<'a> Ipm<'a> {
             }
             // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁).
             for i in 0..h {
-                let o = i * nc + c0;
+                let o = tail_base(c0, h) + i * LANES;
                 let (r, v, xi) = (tile::<L>(r1_t, o), tile::<L>(v1_t, o), tile::<L>(xi1_t, o));
                 let mut bz = [0.0f64; L];
                 for l in 0..L {
@@ -1141,18 +1145,20 @@ impl<'a> Ipm<'a> {
         for c in 0..nc {
             w.ds0[c] = w.dt[c] - w.r0[c];
         }
-        for (i, (dsr, rr)) in rows_mut(&mut w.ds1, nc).zip(rows(&w.r1, nc)).enumerate() {
-            let (gi, ui) = (w.gdu[i], w.du[i]);
-            let (dsr, rr, sg) = (&mut dsr[..nc], &rr[..nc], &pb.sigma[..nc]);
-            for (part, mi) in [(0..n_g, gi), (n_g..nc, ui)] {
-                for ((d, r), sg) in dsr[part.clone()]
-                    .iter_mut()
-                    .zip(&rr[part.clone()])
-                    .zip(&sg[part])
-                {
-                    *d = sg * mi - r;
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+            let m: &[f64] = if is_g { &w.gdu } else { &w.du };
+            tiles!(part, |c0, L| {
+                let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
+                for i in 0..h {
+                    let o = tail_base(c0, h) + i * LANES;
+                    let r = tile::<L>(&w.r1, o);
+                    let mut ds = [0.0f64; L];
+                    for l in 0..L {
+                        ds[l] = sg[l] * m[i] - r[l];
+                    }
+                    *tile_mut::<L>(&mut w.ds1, o) = ds;
                 }
-            }
+            });
         }
         for i in 0..h {
             w.ds_box[i] = -w.r_box[i] - w.du[i];
@@ -1178,7 +1184,7 @@ impl<'a> Ipm<'a> {
             let (mut sds, mut dsds) = ([0.0f64; L], [0.0f64; L]);
             let (mut zdz, mut dzdz) = ([0.0f64; L], [0.0f64; L]);
             for i in 0..h {
-                let o = i * nc + c0;
+                let o = tail_base(c0, h) + i * LANES;
                 let (s, ds) = (tile::<L>(s1_t, o), tile::<L>(ds1_t, o));
                 let (z, dz) = (tile::<L>(z1_t, o), tile::<L>(dz1_t, o));
                 for l in 0..L {
@@ -1478,11 +1484,11 @@ impl<'a> Ipm<'a> {
             w.s_box[h + i] = w.u[i] - pb.lo[i];
         }
         g_apply(pb.g, &w.u, &mut w.gu);
-        for (i, (sr, dr)) in rows_mut(&mut w.s1, nc).zip(rows(&w.d1, nc)).enumerate() {
-            let (gi, ui) = (w.gu[i], w.u[i]);
-            for c in 0..nc {
-                let mu = if c < n_g { gi } else { ui };
-                sr[c] = dr[c] + pb.sigma[c] * mu;
+        for c in 0..nc {
+            let base = tail_base(c, h);
+            for i in 0..h {
+                let mu = if c < n_g { w.gu[i] } else { w.u[i] };
+                w.s1[base + i * LANES] = w.d1[base + i * LANES] + pb.sigma[c] * mu;
             }
         }
         tail_dots(nc, &w.s1, &w.s1, &mut w.k1);
@@ -1692,18 +1698,18 @@ mod tests {
 
     /// Cone `c` of a (head, tail) pair as one vector `(x₀, x₁)`.
     fn get(x0: &[f64], x1: &[f64], nc: usize, c: usize) -> Vec<f64> {
-        let h = x1.len() / nc;
+        let h = x1.len() / nc.div_ceil(LANES) / LANES;
         let mut out = vec![x0[c]];
-        out.extend((0..h).map(|i| x1[i * nc + c]));
+        out.extend((0..h).map(|i| x1[tail_base(c, h) + i * LANES]));
         out
     }
 
     /// Writes cone `c` of a (head, tail) pair from one vector `(x₀, x₁)`.
     fn put(x0: &mut [f64], x1: &mut [f64], nc: usize, c: usize, x: &[f64]) {
-        let h = x1.len() / nc;
+        let h = x1.len() / nc.div_ceil(LANES) / LANES;
         x0[c] = x[0];
         for i in 0..h {
-            x1[i * nc + c] = x[1 + i];
+            x1[tail_base(c, h) + i * LANES] = x[1 + i];
         }
     }
 
