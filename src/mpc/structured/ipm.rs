@@ -104,6 +104,15 @@ pub struct IpmOutput {
 
 /// Work arrays, sized once per (H, number of cones) and reused.
 ///
+/// # Slack tails are implicit
+///
+/// The start point has the cone slacks' tails on their affine set, `s_{c,1} = d_c + σ_c M_c u`
+/// (the initial solve gives `ŝ = b − Ax`; a warm start sets it), and the Newton direction
+/// keeps them there (`ds_{c,1} = σ_c M_c du` from the primal row, with `r₁ = 0`). So the tails
+/// of `s`, `ds` and `r` are never stored: every pass rebuilds a row of them from `d` and the
+/// H-vectors `G u`, `G du` ([`slack_row`], [`slack_step_row`]), which is exact where the
+/// stored arrays would drift by rounding. Only the heads `s₀` and the box slacks are stored.
+///
 /// # Layout (struct of arrays)
 ///
 /// A cone vector `x_c = (x_{c,0}, x_{c,1}) ∈ R × R^H` is stored as a head array `x0[c]`
@@ -126,7 +135,6 @@ pub struct Workspace {
     s_box: Vec<f64>,
     z_box: Vec<f64>,
     s0: Vec<f64>,
-    s1: Vec<f64>,
     z0: Vec<f64>,
     z1: Vec<f64>,
     // scaling: W_c = β_c(2v_cv_cᵀ − J), a_c = ‖v_{c,1}‖², λ = W z
@@ -146,7 +154,6 @@ pub struct Workspace {
     r_t: Vec<f64>,
     r_box: Vec<f64>,
     r0: Vec<f64>,
-    r1: Vec<f64>,
     // right-hand sides / directions
     rx_u: Vec<f64>,
     rx_t: Vec<f64>,
@@ -163,7 +170,6 @@ pub struct Workspace {
     dz1: Vec<f64>,
     ds_box: Vec<f64>,
     ds0: Vec<f64>,
-    ds1: Vec<f64>,
     du_keep: Vec<f64>,
     dt_keep: Vec<f64>,
     dz_box_keep: Vec<f64>,
@@ -195,15 +201,12 @@ impl Workspace {
         let n = nc * h;
         for v in [
             &mut self.d1,
-            &mut self.s1,
             &mut self.z1,
             &mut self.v1,
             &mut self.lam1,
-            &mut self.r1,
             &mut self.bz1,
             &mut self.xi1,
             &mut self.dz1,
-            &mut self.ds1,
             &mut self.dz1_keep,
         ] {
             v.clear();
@@ -351,6 +354,28 @@ fn tile<const L: usize>(x: &[f64], o: usize) -> &[f64; L] {
 #[inline(always)]
 fn tile_mut<const L: usize>(x: &mut [f64], o: usize) -> &mut [f64; L] {
     (&mut x[o..o + L]).try_into().expect("tile inside the tail matrix")
+}
+
+/// One tile row of the cone slacks' tails, `s₁ = d + σ·m_i` (`m = G u` for the scenario cones,
+/// `u` for the demand cone). The tails are never stored: the method keeps them on their
+/// affine set (`r₁ = 0`), see [`Workspace`].
+#[inline(always)]
+fn slack_row<const L: usize>(d: &[f64; L], sg: &[f64; L], mi: f64) -> [f64; L] {
+    let mut s = [0.0f64; L];
+    for l in 0..L {
+        s[l] = d[l] + sg[l] * mi;
+    }
+    s
+}
+
+/// One tile row of a slack direction's tails, `ds₁ = σ·(M du)_i`.
+#[inline(always)]
+fn slack_step_row<const L: usize>(sg: &[f64; L], mi: f64) -> [f64; L] {
+    let mut ds = [0.0f64; L];
+    for l in 0..L {
+        ds[l] = sg[l] * mi;
+    }
+    ds
 }
 
 /// Adds the lanes of one tile row into per-row lane accumulators (`rows[i]` is row i).
@@ -786,7 +811,7 @@ impl<'a> Ipm<'a> {
     }
 
     /// Residuals at the current iterate; returns (pres, dres, pcost, gap). One pass over the
-    /// tails: `r₁ = s₁ − (d + σ M u)`, `Σ σ M_cᵀ z_{c,1}` (row sums) and `s₁ᵀz₁`.
+    /// tails: `Σ σ M_cᵀ z_{c,1}` (row sums) and `s₁ᵀz₁` (`r₁ = 0`, see [`Workspace`]).
     #[inline(always)]
     fn residuals(&mut self) -> (f64, f64, f64, f64) {
         let h = self.pb.h;
@@ -816,41 +841,33 @@ impl<'a> Ipm<'a> {
             gap += w.s0[c] * w.z0[c];
         }
         // Scenario cones map by G, the demand cone by I.
-        let (mut gap_l, mut pinf_l) = ([0.0f64; LANES], [0.0f64; LANES]);
+        let mut gap_l = [0.0f64; LANES];
         // The tail matrices as slices: their pointers and lengths stay in registers.
         let d1_t: &[f64] = &w.d1;
-        let r1_t: &mut [f64] = &mut w.r1;
-        let s1_t: &[f64] = &w.s1;
         let z1_t: &[f64] = &w.z1;
         for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
             let m: &[f64] = if is_g { &w.gu } else { &w.u };
             tiles!(part, |c0, L| {
                 let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
-                let (mut gp, mut pm) = ([0.0f64; L], [0.0f64; L]);
+                let mut gp = [0.0f64; L];
                 for i in 0..h {
                     let o = tail_base(c0, h) + i * LANES;
-                    let (s, z, d) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o), tile::<L>(d1_t, o));
-                    let mut r = [0.0f64; L];
+                    let (z, d) = (tile::<L>(z1_t, o), tile::<L>(d1_t, o));
+                    let s = slack_row(d, &sg, m[i]);
                     let mut zs = [0.0f64; L];
                     for l in 0..L {
-                        let rv = s[l] - (d[l] + sg[l] * m[i]);
-                        r[l] = rv;
-                        pm[l] = pm[l].max(rv.abs());
                         zs[l] = sg[l] * z[l];
                         gp[l] += s[l] * z[l];
                     }
-                    *tile_mut::<L>(r1_t, o) = r;
                     add_lanes(&mut w.lanes[i], zs);
                 }
                 for l in 0..L {
                     gap_l[l] += gp[l];
-                    pinf_l[l] = pinf_l[l].max(pm[l]);
                 }
             });
             fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
         }
         gap += gap_l.iter().sum::<f64>();
-        pinf = pinf_l.iter().fold(pinf, |a, &x| a.max(x));
         gt_apply_in_place(pb.g, &mut w.acc);
         let mut pu = vec![0.0; h];
         if let Some(p) = &pb.p {
@@ -882,15 +899,20 @@ impl<'a> Ipm<'a> {
         let mut ok = true;
         // The tail matrices as slices: their pointers and lengths stay in registers.
         let lam1_t: &mut [f64] = &mut w.lam1;
-        let s1_t: &[f64] = &w.s1;
+        let d1_t: &[f64] = &w.d1;
         let v1_t: &mut [f64] = &mut w.v1;
         let z1_t: &[f64] = &w.z1;
-        tiles!(0..nc, |c0, L| {
+        let sigma = &self.pb.sigma;
+        let n_g = self.pb.n_g;
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+        let m: &[f64] = if is_g { &w.gu } else { &w.u };
+        tiles!(part, |c0, L| {
+            let sg: [f64; L] = *tile::<L>(sigma, c0);
             // (1) ‖s₁‖², ‖z₁‖², s₁ᵀz₁.
             let (mut ss, mut zz, mut sz) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
+                let (s, z) = (&slack_row(tile::<L>(d1_t, o), &sg, m[i]), tile::<L>(z1_t, o));
                 for l in 0..L {
                     ss[l] += s[l] * s[l];
                     zz[l] += z[l] * z[l];
@@ -929,7 +951,7 @@ impl<'a> Ipm<'a> {
             let (mut a, mut vz) = ([0.0f64; L], [0.0f64; L]);
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
+                let (s, z) = (&slack_row(tile::<L>(d1_t, o), &sg, m[i]), tile::<L>(z1_t, o));
                 let mut v = [0.0f64; L];
                 for l in 0..L {
                     let x = s[l] * k2[l] - z[l] * k3[l];
@@ -964,6 +986,7 @@ impl<'a> Ipm<'a> {
             }
             w.ll[c0..c0 + L].copy_from_slice(&ll);
         });
+        }
         if !ok {
             return false;
         }
@@ -991,8 +1014,17 @@ impl<'a> Ipm<'a> {
         for ((b, s), r) in w.bz0.iter_mut().zip(&w.s0).zip(&w.r0) {
             *b = s - r;
         }
-        for ((b, s), r) in w.bz1.iter_mut().zip(&w.s1).zip(&w.r1) {
-            *b = s - r;
+        // bz₁ = s₁ − r₁ = s₁ (r₁ = 0).
+        let (n_g, nc, sigma) = (self.pb.n_g, w.nc, &self.pb.sigma);
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+            let m: &[f64] = if is_g { &w.gu } else { &w.u };
+            tiles!(part, |c0, L| {
+                let sg: [f64; L] = *tile::<L>(sigma, c0);
+                for i in 0..h {
+                    let o = tail_base(c0, h) + i * LANES;
+                    *tile_mut::<L>(&mut w.bz1, o) = slack_row(tile::<L>(&w.d1, o), &sg, m[i]);
+                }
+            });
         }
         for i in 0..2 * h {
             w.bz_box[i] = w.s_box[i] - w.r_box[i];
@@ -1018,18 +1050,21 @@ impl<'a> Ipm<'a> {
         // One tile of cones at a time, the four passes back to back (the tile stays in L1):
         // The tail matrices as slices: their pointers and lengths stay in registers.
         let bz1_t: &mut [f64] = &mut w.bz1;
-        let ds1_t: &[f64] = &w.ds1;
         let dz1_t: &[f64] = &w.dz1;
         let lam1_t: &[f64] = &w.lam1;
-        let r1_t: &[f64] = &w.r1;
         let v1_t: &[f64] = &w.v1;
         let xi1_t: &mut [f64] = &mut w.xi1;
-        tiles!(0..nc, |c0, L| {
+        let (n_g, sigma) = (self.pb.n_g, &self.pb.sigma);
+        // The affine direction's ds₁ = σ M du (from gdu, du of the predictor).
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+        let mdu: &[f64] = if is_g { &w.gdu } else { &w.du };
+        tiles!(part, |c0, L| {
+            let sg: [f64; L] = *tile::<L>(sigma, c0);
             // (1) v₁ᵀds₁, v₁ᵀdz₁.
             let (mut vds, mut vdz) = ([0.0f64; L], [0.0f64; L]);
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
+                let (v, ds, dz) = (tile::<L>(v1_t, o), &slack_step_row(&sg, mdu[i]), tile::<L>(dz1_t, o));
                 for l in 0..L {
                     vds[l] += v[l] * ds[l];
                     vdz[l] += v[l] * dz[l];
@@ -1056,7 +1091,7 @@ impl<'a> Ipm<'a> {
             let (mut q12, mut l1, mut l2) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
+                let (v, ds, dz) = (tile::<L>(v1_t, o), &slack_step_row(&sg, mdu[i]), tile::<L>(dz1_t, o));
                 let lam = tile::<L>(lam1_t, o);
                 for l in 0..L {
                     let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
@@ -1085,7 +1120,7 @@ impl<'a> Ipm<'a> {
             let mut vxi = [0.0f64; L];
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (v, ds, dz) = (tile::<L>(v1_t, o), tile::<L>(ds1_t, o), tile::<L>(dz1_t, o));
+                let (v, ds, dz) = (tile::<L>(v1_t, o), &slack_step_row(&sg, mdu[i]), tile::<L>(dz1_t, o));
                 let lam = tile::<L>(lam1_t, o);
                 let mut xi = [0.0f64; L];
                 for l in 0..L {
@@ -1107,17 +1142,18 @@ impl<'a> Ipm<'a> {
                 w.bz0[c] = -w.r0[c] - beta[l] * (2.0 * v0 * vy - xi0[l]);
                 k6[l] = 2.0 * vy;
             }
-            // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁).
+            // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁) with r₁ = 0.
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (r, v, xi) = (tile::<L>(r1_t, o), tile::<L>(v1_t, o), tile::<L>(xi1_t, o));
+                let (v, xi) = (tile::<L>(v1_t, o), tile::<L>(xi1_t, o));
                 let mut bz = [0.0f64; L];
                 for l in 0..L {
-                    bz[l] = -r[l] - beta[l] * (k6[l] * v[l] + xi[l]);
+                    bz[l] = -beta[l] * (k6[l] * v[l] + xi[l]);
                 }
                 *tile_mut::<L>(bz1_t, o) = bz;
             }
         });
+        }
         // Box (LP cone): W = √(s/z), ξ = r_s/λ.
         for i in 0..2 * h {
             let wi = (w.s_box[i] / w.z_box[i]).sqrt();
@@ -1131,35 +1167,20 @@ impl<'a> Ipm<'a> {
     }
 
     /// `ds` from the primal row of the Newton system, `A dx + ds = −r_z`:
-    /// `ds_c = (dt_c − r_{c,0}, σ_c M_c du − r_{c,1})`, `ds_hi = −r_hi − du`,
+    /// `ds_c = (dt_c − r_{c,0}, σ_c M_c du)` (tails implicit through `gdu`), `ds_hi = −r_hi − du`,
     /// `ds_lo = −r_lo + du`. (The algebraically equal `ds = W(ξ − W dz)` cancels
     /// catastrophically once `W` is ill-conditioned near the optimum.)
     #[inline(always)]
     fn recover_ds(&mut self) {
         let h = self.pb.h;
         let pb = self.pb;
-        let n_g = pb.n_g;
         let w = &mut *self.w;
         let nc = w.nc;
         g_apply(pb.g, &w.du, &mut w.gdu);
         for c in 0..nc {
             w.ds0[c] = w.dt[c] - w.r0[c];
         }
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-            let m: &[f64] = if is_g { &w.gdu } else { &w.du };
-            tiles!(part, |c0, L| {
-                let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
-                for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let r = tile::<L>(&w.r1, o);
-                    let mut ds = [0.0f64; L];
-                    for l in 0..L {
-                        ds[l] = sg[l] * m[i] - r[l];
-                    }
-                    *tile_mut::<L>(&mut w.ds1, o) = ds;
-                }
-            });
-        }
+        // The tails ds₁ = σ M du are never stored (gdu = G du is their data).
         for i in 0..h {
             w.ds_box[i] = -w.r_box[i] - w.du[i];
             w.ds_box[h + i] = -w.r_box[h + i] + w.du[i];
@@ -1176,16 +1197,19 @@ impl<'a> Ipm<'a> {
         let h = self.pb.h;
         let mut alpha = f64::INFINITY;
         // The tail matrices as slices: their pointers and lengths stay in registers.
-        let ds1_t: &[f64] = &w.ds1;
+        let d1_t: &[f64] = &w.d1;
         let dz1_t: &[f64] = &w.dz1;
-        let s1_t: &[f64] = &w.s1;
         let z1_t: &[f64] = &w.z1;
-        tiles!(0..nc, |c0, L| {
+        let (n_g, sigma) = (self.pb.n_g, &self.pb.sigma);
+        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+        let (m, mdu): (&[f64], &[f64]) = if is_g { (&w.gu, &w.gdu) } else { (&w.u, &w.du) };
+        tiles!(part, |c0, L| {
+            let sg: [f64; L] = *tile::<L>(sigma, c0);
             let (mut sds, mut dsds) = ([0.0f64; L], [0.0f64; L]);
             let (mut zdz, mut dzdz) = ([0.0f64; L], [0.0f64; L]);
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (s, ds) = (tile::<L>(s1_t, o), tile::<L>(ds1_t, o));
+                let (s, ds) = (&slack_row(tile::<L>(d1_t, o), &sg, m[i]), &slack_step_row(&sg, mdu[i]));
                 let (z, dz) = (tile::<L>(z1_t, o), tile::<L>(dz1_t, o));
                 for l in 0..L {
                     sds[l] += s[l] * ds[l];
@@ -1201,6 +1225,7 @@ impl<'a> Ipm<'a> {
                 alpha = alpha.min(a_s).min(a_z);
             }
         });
+        }
         for i in 0..w.s_box.len() {
             if w.ds_box[i] < 0.0 {
                 alpha = alpha.min(-w.s_box[i] / w.ds_box[i]);
@@ -1240,12 +1265,12 @@ impl<'a> Ipm<'a> {
         if !self.solve_once(&red, false) {
             return false;
         }
+        self.w.u.copy_from_slice(&self.w.du);
+        self.w.t.copy_from_slice(&self.w.dt);
+        // ŝ = −ẑ (its tails are d + σ M u, kept implicit); z = ẑ.
+        self.slack_tail_norms();
         let w = &mut *self.w;
         let nc = w.nc;
-        w.u.copy_from_slice(&w.du);
-        w.t.copy_from_slice(&w.dt);
-        // ŝ = −ẑ; z = ẑ.
-        tail_dots(nc, &w.dz1, &w.dz1, &mut w.k1);
         let mut viol_s: f64 = f64::NEG_INFINITY;
         let mut viol_z: f64 = f64::NEG_INFINITY;
         for c in 0..nc {
@@ -1263,20 +1288,40 @@ impl<'a> Ipm<'a> {
             w.s0[c] = -w.dz0[c] + shift_s;
             w.z0[c] = w.dz0[c] + shift_z;
         }
-        for ((s, z), d) in w.s1.iter_mut().zip(w.z1.iter_mut()).zip(&w.dz1) {
-            *s = -d;
-            *z = *d;
-        }
+        w.z1.copy_from_slice(&w.dz1);
         for i in 0..2 * h {
             w.s_box[i] = -w.dz_box[i] + shift_s;
             w.z_box[i] = w.dz_box[i] + shift_z;
         }
         w.s0.iter()
-            .chain(&w.s1)
             .chain(&w.z0)
             .chain(&w.z1)
             .chain(&w.u)
             .all(|x| x.is_finite())
+    }
+
+    /// `‖s_{c,1}‖²` of every cone at the current u (the tails `d_c + σ_c M_c u`) into `k1`;
+    /// also sets `gu = G u`.
+    #[inline(always)]
+    fn slack_tail_norms(&mut self) {
+        let (h, pb) = (self.pb.h, self.pb);
+        let w = &mut *self.w;
+        let nc = w.nc;
+        g_apply(pb.g, &w.u, &mut w.gu);
+        for (part, is_g) in [(0..pb.n_g, true), (pb.n_g..nc, false)] {
+            let m: &[f64] = if is_g { &w.gu } else { &w.u };
+            tiles!(part, |c0, L| {
+                let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
+                let mut ss = [0.0f64; L];
+                for i in 0..h {
+                    let s = slack_row(tile::<L>(&w.d1, tail_base(c0, h) + i * LANES), &sg, m[i]);
+                    for l in 0..L {
+                        ss[l] += s[l] * s[l];
+                    }
+                }
+                w.k1[c0..c0 + L].copy_from_slice(&ss);
+            });
+        }
     }
 
     /// Gradient of the scaled objective `f(u) = ½uᵀPu + qᵀu + Σ_c a_c‖d_c + σ_c M_c u‖` at
@@ -1474,25 +1519,19 @@ impl<'a> Ipm<'a> {
     fn warm_primal(&mut self, u_start: &[f64]) {
         let h = self.pb.h;
         let pb = self.pb;
-        let n_g = pb.n_g;
-        let w = &mut *self.w;
-        let nc = w.nc;
-        for i in 0..h {
-            let margin = 0.01 * (pb.hi[i] - pb.lo[i]);
-            w.u[i] = u_start[i].clamp(pb.lo[i] + margin, pb.hi[i] - margin);
-            w.s_box[i] = pb.hi[i] - w.u[i];
-            w.s_box[h + i] = w.u[i] - pb.lo[i];
-        }
-        g_apply(pb.g, &w.u, &mut w.gu);
-        for c in 0..nc {
-            let base = tail_base(c, h);
+        {
+            let w = &mut *self.w;
             for i in 0..h {
-                let mu = if c < n_g { w.gu[i] } else { w.u[i] };
-                w.s1[base + i * LANES] = w.d1[base + i * LANES] + pb.sigma[c] * mu;
+                let margin = 0.01 * (pb.hi[i] - pb.lo[i]);
+                w.u[i] = u_start[i].clamp(pb.lo[i] + margin, pb.hi[i] - margin);
+                w.s_box[i] = pb.hi[i] - w.u[i];
+                w.s_box[h + i] = w.u[i] - pb.lo[i];
             }
         }
-        tail_dots(nc, &w.s1, &w.s1, &mut w.k1);
-        for c in 0..nc {
+        // The slack tails follow u (d + σ M u); the heads t_c = ‖tail‖ + 1.
+        self.slack_tail_norms();
+        let w = &mut *self.w;
+        for c in 0..w.nc {
             let t = w.k1[c].sqrt() + 1.0;
             w.s0[c] = t;
             w.t[c] = t;
@@ -1651,7 +1690,6 @@ impl<'a> Ipm<'a> {
             step(&mut w.u, &w.du);
             step(&mut w.t, &w.dt);
             step(&mut w.s0, &w.ds0);
-            step(&mut w.s1, &w.ds1);
             step(&mut w.z0, &w.dz0);
             step(&mut w.z1, &w.dz1);
             step(&mut w.s_box, &w.ds_box);
@@ -1713,16 +1751,38 @@ mod tests {
         }
     }
 
+    /// Cone `c`'s slack `(s₀, d_c + σ_c M_c u)` at the workspace's u (`gu` must be `G u`).
+    fn slack(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
+        let (h, pb, w) = (ipm.pb.h, ipm.pb, &*ipm.w);
+        let m = if c < pb.n_g { &w.gu } else { &w.u };
+        let mut s = vec![w.s0[c]];
+        s.extend((0..h).map(|i| pb.d[c * h + i] + pb.sigma[c] * m[i]));
+        s
+    }
+
+    /// Cone `c`'s slack direction `(ds₀, σ_c M_c du)` (`gdu` must be `G du`).
+    fn slack_step(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
+        let (h, pb, w) = (ipm.pb.h, ipm.pb, &*ipm.w);
+        let m = if c < pb.n_g { &w.gdu } else { &w.du };
+        let mut ds = vec![w.ds0[c]];
+        ds.extend((0..h).map(|i| pb.sigma[c] * m[i]));
+        ds
+    }
+
     /// Random strictly interior s, z (cones and box).
     fn random_interior(ipm: &mut Ipm<'_>, seed: u64) {
         let (h, nc) = (ipm.pb.h, ipm.pb.n_cones());
         let mut sd = seed;
+        // A random u; the slack tails are then d + σ M u (implicit), the heads above their norm.
+        for i in 0..h {
+            ipm.w.u[i] = lcg(&mut sd);
+        }
+        g_apply(ipm.pb.g, &ipm.w.u, &mut ipm.w.gu);
         for c in 0..nc {
-            let mut s: Vec<f64> = (0..=h).map(|_| lcg(&mut sd)).collect();
+            let s = slack(ipm, c);
+            ipm.w.s0[c] = soc::dot(&s[1..], &s[1..]).sqrt() + 0.3 + lcg(&mut sd).abs();
             let mut z: Vec<f64> = (0..=h).map(|_| lcg(&mut sd)).collect();
-            s[0] = soc::dot(&s[1..], &s[1..]).sqrt() + 0.3 + lcg(&mut sd).abs();
             z[0] = soc::dot(&z[1..], &z[1..]).sqrt() + 0.2 + lcg(&mut sd).abs();
-            put(&mut ipm.w.s0, &mut ipm.w.s1, nc, c, &s);
             put(&mut ipm.w.z0, &mut ipm.w.z1, nc, c, &z);
         }
         for i in 0..2 * h {
@@ -1744,13 +1804,14 @@ mod tests {
         assert!(ipm.scale());
         // Random directions and residuals.
         let mut sd = 22u64;
-        for x in ipm.w.ds0.iter_mut().chain(ipm.w.ds1.iter_mut()) {
+        for x in ipm.w.ds0.iter_mut().chain(ipm.w.du.iter_mut()) {
             *x = lcg(&mut sd);
         }
+        g_apply(pb.g, &ipm.w.du, &mut ipm.w.gdu);
         for x in ipm.w.dz0.iter_mut().chain(ipm.w.dz1.iter_mut()) {
             *x = lcg(&mut sd);
         }
-        for x in ipm.w.r0.iter_mut().chain(ipm.w.r1.iter_mut()) {
+        for x in ipm.w.r0.iter_mut() {
             *x = lcg(&mut sd);
         }
         for x in ipm.w.ds_box.iter_mut().chain(ipm.w.dz_box.iter_mut()) {
@@ -1763,7 +1824,7 @@ mod tests {
         let mut alpha_ref = f64::INFINITY;
         for c in 0..nc {
             let w = &*ipm.w;
-            let (s, z) = (get(&w.s0, &w.s1, nc, c), get(&w.z0, &w.z1, nc, c));
+            let (s, z) = (slack(&ipm, c), get(&w.z0, &w.z1, nc, c));
             let mut v = vec![0.0; m];
             let beta = soc::nt_scaling(&s, &z, &mut v).expect("interior");
             assert!(close(beta, w.beta[c]));
@@ -1774,7 +1835,7 @@ mod tests {
             for i in 0..m {
                 assert!(close(v[i], vv[i]) && close(lam[i], lam_f[i]));
             }
-            let (ds, dz) = (get(&w.ds0, &w.ds1, nc, c), get(&w.dz0, &w.dz1, nc, c));
+            let (ds, dz) = (slack_step(&ipm, c), get(&w.dz0, &w.dz1, nc, c));
             let (mut a1, mut a2, mut corr, mut ll, mut xi, mut wxi) = (
                 vec![0.0; m],
                 vec![0.0; m],
@@ -1793,7 +1854,8 @@ mod tests {
             ll[0] += sigma_mu;
             soc::jordan_div(&lam, &ll, &mut xi);
             soc::w_apply(beta, &v, &xi, &mut wxi);
-            let r = get(&w.r0, &w.r1, nc, c);
+            let mut r = vec![0.0; m]; // r₁ = 0: the slack tails stay on their affine set
+            r[0] = w.r0[c];
             let bz = get(&w.bz0, &w.bz1, nc, c);
             for i in 0..m {
                 assert!(
