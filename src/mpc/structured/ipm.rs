@@ -1218,11 +1218,19 @@ impl<'a> Ipm<'a> {
                     dzdz[l] += dz[l] * dz[l];
                 }
             }
+            // Per cone, branch-free so the tile's square roots and divisions vectorise.
+            let (s0, ss, ds0): ([f64; L], [f64; L], [f64; L]) =
+                (*tile::<L>(&w.s0, c0), *tile::<L>(&w.ss, c0), *tile::<L>(&w.ds0, c0));
+            let (z0, zz, dz0): ([f64; L], [f64; L], [f64; L]) =
+                (*tile::<L>(&w.z0, c0), *tile::<L>(&w.zz, c0), *tile::<L>(&w.dz0, c0));
+            let mut a = [0.0f64; L];
             for l in 0..L {
-                let c = c0 + l;
-                let a_s = soc::max_step_scalars(w.s0[c], w.ss[c], sds[l], w.ds0[c], dsds[l]);
-                let a_z = soc::max_step_scalars(w.z0[c], w.zz[c], zdz[l], w.dz0[c], dzdz[l]);
-                alpha = alpha.min(a_s).min(a_z);
+                let a_s = soc::max_step_scalars_branchless(s0[l], ss[l], sds[l], ds0[l], dsds[l]);
+                let a_z = soc::max_step_scalars_branchless(z0[l], zz[l], zdz[l], dz0[l], dzdz[l]);
+                a[l] = a_s.min(a_z);
+            }
+            for x in a {
+                alpha = alpha.min(x);
             }
         });
         }

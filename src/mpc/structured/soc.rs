@@ -191,6 +191,35 @@ pub(crate) fn max_step_scalars(x0_raw: f64, xx_raw: f64, xd_raw: f64, d0: f64, d
     }
 }
 
+/// [`max_step_scalars`] without branches (the same value for every input), so that a loop
+/// over a tile of cones compiles to vector square roots and divisions.
+#[inline(always)]
+pub(crate) fn max_step_scalars_branchless(
+    x0_raw: f64,
+    xx_raw: f64,
+    xd_raw: f64,
+    d0: f64,
+    dd: f64,
+) -> f64 {
+    let n1 = xx_raw.sqrt();
+    let xr = (x0_raw - n1) * (x0_raw + n1);
+    let interior = xr > 0.0 && x0_raw > 0.0;
+    let xn = xr.sqrt();
+    let x0 = x0_raw / xn;
+    let xd = xd_raw / xn;
+    let xx = xx_raw / (xn * xn);
+    let dp0 = x0 * d0 - xd;
+    let theta = (d0 + dp0) / (1.0 + x0);
+    let dp1 = (dd - 2.0 * theta * xd + theta * theta * xx).max(0.0).sqrt();
+    let den = dp1 - dp0;
+    let step = if den > 0.0 { xn / den } else { f64::INFINITY };
+    if interior {
+        step
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -259,6 +288,24 @@ mod tests {
         jordan_div(&lam, &p, &mut back);
         for i in 0..5 {
             assert!((back[i] - y[i]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn branchless_max_step_equals_the_branching_one() {
+        let mut seed = 77u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
+        };
+        for _ in 0..2000 {
+            // Interior and non-interior points, directions into and out of the cone.
+            let (x0, xx, xd, d0, dd) = (next(), next().abs(), next(), next(), next().abs());
+            let a = max_step_scalars(x0, xx, xd, d0, dd);
+            let b = max_step_scalars_branchless(x0, xx, xd, d0, dd);
+            assert!(a == b || (a.is_nan() && b.is_nan()), "{a} vs {b}");
         }
     }
 
