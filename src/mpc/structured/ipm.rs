@@ -489,22 +489,32 @@ impl<'a> Ipm<'a> {
         let w = &mut *self.w;
         // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ with columns √κ_c/β_c · v₁:
         // f_c = √(κ_c)/β_c into k1, then V (H × n_g) as a scaled copy of v₁ and one GEMM.
-        let mut diag_sum = 0.0;
-        for c in 0..n_g {
-            let b2 = 1.0 / (w.beta[c] * w.beta[c]);
-            let a = w.a[c];
-            let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
-            diag_sum += b2;
-            w.k1[c] = (kappa * b2).sqrt();
+        {
+            // Sliced to n_g so the loop (divisions, square roots) vectorises; the sum after.
+            let (beta, av) = (&w.beta[..n_g], &w.a[..n_g]);
+            let (k1, k2) = (&mut w.k1[..n_g], &mut w.k2[..n_g]);
+            for c in 0..n_g {
+                let b2 = 1.0 / (beta[c] * beta[c]);
+                let a = av[c];
+                let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
+                k2[c] = b2;
+                k1[c] = (kappa * b2).sqrt();
+            }
         }
+        let diag_sum: f64 = w.k2[..n_g].iter().sum();
         let mut nmat = DMatrix::<f64>::zeros(h, h);
         if n_g > 0 {
-            for c in 0..n_g {
-                let (f, base) = (w.k1[c], tail_base(c, h));
+            tiles!(0..n_g, |c0, L| {
+                let f: [f64; L] = *tile::<L>(&w.k1, c0);
                 for i in 0..h {
-                    w.vs[i * n_g + c] = f * w.v1[base + i * LANES];
+                    let v = tile::<L>(&w.v1, tail_base(c0, h) + i * LANES);
+                    let mut x = [0.0f64; L];
+                    for l in 0..L {
+                        x[l] = f[l] * v[l];
+                    }
+                    w.vs[i * n_g + c0..i * n_g + c0 + L].copy_from_slice(&x);
                 }
-            }
+            });
             // Vᵀ (n_g × H, column-major: element (c, i) at i·n_g + c) as written above; V as
             // an owned transpose. (A strided view of the same memory would avoid the copy,
             // but nalgebra 0.33's small-matrix gemm path reads out of bounds on views with a
@@ -605,23 +615,30 @@ impl<'a> Ipm<'a> {
         // Per cone: h₀ = e₀ᵀW⁻²e₀, h̄ = η_h v₁, τ = (bx_t − hᵀbz)/h₀, and
         // ρ̄ = (1/β²) bz₁ + ((c₁/β²) + η_h τ) v₁, weighted by σ: coefficients k2 (of bz₁), k3
         // (of v₁). k4 = η_h, k5 = h₀ are kept for the back substitution.
-        for c in 0..nc {
-            let (beta, a, v0) = (w.beta[c], w.a[c], w.v0[c]);
-            let ib2 = 1.0 / (beta * beta);
-            let h0 = (1.0 + 8.0 * a * (1.0 + a)) * ib2;
-            let n2 = v0 * v0 + a;
-            let eta_h = -4.0 * n2 * v0 * ib2;
-            let bz0 = zb * w.bz0[c];
-            let p = w.k1[c];
-            let hbz = h0 * bz0 + eta_h * p;
-            let tau = (w.rx_t[c] - hbz) / h0;
-            w.tau[c] = tau;
-            let (_, c1) = soc::hinv_coeffs(v0, a, bz0, p);
-            let sg = sigma[c];
-            w.k2[c] = zb * sg * ib2;
-            w.k3[c] = sg * (c1 * ib2 + eta_h * tau);
-            w.k4[c] = eta_h;
-            w.k5[c] = h0;
+        {
+            // Every array sliced to nc: no bounds checks, so the loop vectorises.
+            let (beta, av, v0v) = (&w.beta[..nc], &w.a[..nc], &w.v0[..nc]);
+            let (bz0v, pv, rxt, sgv) = (&w.bz0[..nc], &w.k1[..nc], &w.rx_t[..nc], &sigma[..nc]);
+            let (tauv, k2, k3) = (&mut w.tau[..nc], &mut w.k2[..nc], &mut w.k3[..nc]);
+            let (k4, k5) = (&mut w.k4[..nc], &mut w.k5[..nc]);
+            for c in 0..nc {
+                let (beta, a, v0) = (beta[c], av[c], v0v[c]);
+                let ib2 = 1.0 / (beta * beta);
+                let h0 = (1.0 + 8.0 * a * (1.0 + a)) * ib2;
+                let n2 = v0 * v0 + a;
+                let eta_h = -4.0 * n2 * v0 * ib2;
+                let bz0 = zb * bz0v[c];
+                let p = pv[c];
+                let hbz = h0 * bz0 + eta_h * p;
+                let tau = (rxt[c] - hbz) / h0;
+                tauv[c] = tau;
+                let (_, c1) = soc::hinv_coeffs(v0, a, bz0, p);
+                let sg = sgv[c];
+                k2[c] = zb * sg * ib2;
+                k3[c] = sg * (c1 * ib2 + eta_h * tau);
+                k4[c] = eta_h;
+                k5[c] = h0;
+            }
         }
         // Row sums Σ_c (k3 v₁ + k2 bz₁), the G cones into acc, the I cone into acc_i (k2 = 0
         // when bz = 0).
@@ -671,17 +688,24 @@ impl<'a> Ipm<'a> {
         }
         // dt_c = τ_c − σ η_h vm/h₀; dz_c = W⁻² y with y = (−dt − bz₀, −σM du − bz₁), whose
         // v₁ᵀy₁ = −σ vm − p is known: dz₀ = r₀/β², dz₁ = (y₁ + c₁ v₁)/β² (k1 ← c₁/β², k2 ← 1/β²).
-        for c in 0..nc {
-            let sg = sigma[c];
-            let dt = w.tau[c] - sg * w.k4[c] * w.k6[c] / w.k5[c];
-            w.dt[c] = dt;
-            let y0 = -dt - zb * w.bz0[c];
-            let py = -sg * w.k6[c] - zb * w.k1[c];
-            let (r0, c1) = soc::hinv_coeffs(w.v0[c], w.a[c], y0, py);
-            let ib2 = 1.0 / (w.beta[c] * w.beta[c]);
-            w.dz0[c] = ib2 * r0;
-            w.k1[c] = ib2 * c1;
-            w.k2[c] = ib2;
+        {
+            let (sgv, tauv, k4, k5, k6) =
+                (&sigma[..nc], &w.tau[..nc], &w.k4[..nc], &w.k5[..nc], &w.k6[..nc]);
+            let (bz0v, v0v, av, beta) = (&w.bz0[..nc], &w.v0[..nc], &w.a[..nc], &w.beta[..nc]);
+            let (dtv, dz0v, k1, k2) =
+                (&mut w.dt[..nc], &mut w.dz0[..nc], &mut w.k1[..nc], &mut w.k2[..nc]);
+            for c in 0..nc {
+                let sg = sgv[c];
+                let dt = tauv[c] - sg * k4[c] * k6[c] / k5[c];
+                dtv[c] = dt;
+                let y0 = -dt - zb * bz0v[c];
+                let py = -sg * k6[c] - zb * k1[c];
+                let (r0, c1) = soc::hinv_coeffs(v0v[c], av[c], y0, py);
+                let ib2 = 1.0 / (beta[c] * beta[c]);
+                dz0v[c] = ib2 * r0;
+                k1[c] = ib2 * c1;
+                k2[c] = ib2;
+            }
         }
         for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
             let m: &[f64] = if is_g { &w.gdu } else { &w.du };
