@@ -944,33 +944,40 @@ impl<'a> Ipm<'a> {
                 }
             }
             // Per cone: k2 = 1/(‖s‖_J·2γ√(2(w̄₀+1))), k3 likewise with ‖z‖_J (v₁ = k2 s₁ − k3 z₁).
+            // Loads and stores by tile and a branch-free body, so the lanes vectorise.
             let (mut k2, mut k3) = ([0.0f64; L], [0.0f64; L]);
+            let (s0t, z0t): ([f64; L], [f64; L]) = (*tile::<L>(&w.s0, c0), *tile::<L>(&w.z0, c0));
+            let (mut v0t, mut betat) = ([0.0f64; L], [0.0f64; L]);
+            let mut okt = [true; L];
             for l in 0..L {
-                let c = c0 + l;
-                let (s0, z0) = (w.s0[c], w.z0[c]);
+                let (s0, z0) = (s0t[l], z0t[l]);
                 let ns = ss[l].sqrt();
                 let nz = zz[l].sqrt();
                 let sres = (s0 - ns) * (s0 + ns);
                 let zres = (z0 - nz) * (z0 + nz);
-                ok &= sres > 0.0 && zres > 0.0 && s0 > 0.0 && z0 > 0.0;
+                let mut ok_l = sres > 0.0 && zres > 0.0 && s0 > 0.0 && z0 > 0.0;
                 let sn = sres.sqrt();
                 let zn = zres.sqrt();
                 let szn = (s0 * z0 + sz[l]) / (sn * zn);
                 let gamma = ((1.0 + szn) * 0.5).max(0.0).sqrt();
-                ok &= gamma > 0.0 && gamma.is_finite();
+                ok_l &= gamma > 0.0 && gamma.is_finite();
                 let w0 = (s0 / sn + z0 / zn) / (2.0 * gamma);
                 let root = (2.0 * (w0 + 1.0)).sqrt();
                 let scale = 1.0 / root / (2.0 * gamma);
                 let v0 = (w0 + 1.0) / root;
                 let beta = (sn / zn).sqrt();
-                ok &= beta.is_finite() && v0.is_finite();
-                w.v0[c] = v0;
-                w.beta[c] = beta;
-                w.ss[c] = ss[l];
-                w.zz[c] = zz[l];
+                ok_l &= beta.is_finite() && v0.is_finite();
+                okt[l] = ok_l;
+                v0t[l] = v0;
+                betat[l] = beta;
                 k2[l] = scale / sn;
                 k3[l] = scale / zn;
             }
+            ok &= okt.iter().all(|&x| x);
+            w.v0[c0..c0 + L].copy_from_slice(&v0t);
+            w.beta[c0..c0 + L].copy_from_slice(&betat);
+            w.ss[c0..c0 + L].copy_from_slice(&ss);
+            w.zz[c0..c0 + L].copy_from_slice(&zz);
             // (2) v₁ = k2 s₁ − k3 z₁, with ‖v₁‖² and v₁ᵀz₁.
             let (mut a, mut vz) = ([0.0f64; L], [0.0f64; L]);
             for i in 0..h {
@@ -988,13 +995,14 @@ impl<'a> Ipm<'a> {
             // λ = W z = β(2v(vᵀz) − Jz): λ₀ = β(2v₀vᵀz − z₀), λ₁ = β(2vᵀz v₁ + z₁); k5 = 2vᵀz.
             let beta: [f64; L] = *tile::<L>(&w.beta, c0);
             let mut k5 = [0.0f64; L];
+            let mut lam0t = [0.0f64; L];
             for l in 0..L {
-                let c = c0 + l;
-                w.a[c] = a[l];
-                let vzf = w.v0[c] * w.z0[c] + vz[l];
-                w.lam0[c] = beta[l] * (2.0 * w.v0[c] * vzf - w.z0[c]);
+                let vzf = v0t[l] * z0t[l] + vz[l];
+                lam0t[l] = beta[l] * (2.0 * v0t[l] * vzf - z0t[l]);
                 k5[l] = 2.0 * vzf;
             }
+            w.a[c0..c0 + L].copy_from_slice(&a);
+            w.lam0[c0..c0 + L].copy_from_slice(&lam0t);
             // (3) λ₁ and ‖λ₁‖².
             let mut ll = [0.0f64; L];
             for i in 0..h {
@@ -1100,14 +1108,15 @@ impl<'a> Ipm<'a> {
             let beta: [f64; L] = *tile::<L>(&w.beta, c0);
             let (mut k1, mut k2, mut k3, mut k4, mut ib) =
                 ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
+            let (v0t, ds0t, dz0t): ([f64; L], [f64; L], [f64; L]) =
+                (*tile::<L>(&w.v0, c0), *tile::<L>(&w.ds0, c0), *tile::<L>(&w.dz0, c0));
             for l in 0..L {
-                let c = c0 + l;
-                let v0 = w.v0[c];
-                let vty = v0 * w.ds0[c] - vds[l];
-                let vy = v0 * w.dz0[c] + vdz[l];
+                let v0 = v0t[l];
+                let vty = v0 * ds0t[l] - vds[l];
+                let vy = v0 * dz0t[l] + vdz[l];
                 ib[l] = 1.0 / beta[l];
-                k3[l] = (2.0 * v0 * vty - w.ds0[c]) * ib[l];
-                k4[l] = beta[l] * (2.0 * v0 * vy - w.dz0[c]);
+                k3[l] = (2.0 * v0 * vty - ds0t[l]) * ib[l];
+                k4[l] = beta[l] * (2.0 * v0 * vy - dz0t[l]);
                 k1[l] = -2.0 * vty;
                 k2[l] = 2.0 * vy;
             }
@@ -1128,10 +1137,10 @@ impl<'a> Ipm<'a> {
             // r_s = −λ∘λ − a₁∘a₂ + σμe:
             //   r₀ = −(λ₀² + ‖λ₁‖²) − (a₁₀a₂₀ + a₁₁ᵀa₂₁) + σμ,  r₁ = −2λ₀λ₁ − a₁₀a₂₁ − a₂₀a₁₁;
             // ξ = λ ⧵ r_s: ξ₀ = (λ₀r₀ − λ₁ᵀr₁)/‖λ‖_J², ξ₁ = (r₁ − ξ₀λ₁)/λ₀.
-            let lam0: [f64; L] = *tile::<L>(&w.lam0, c0);
+            let (lam0, llt): ([f64; L], [f64; L]) = (*tile::<L>(&w.lam0, c0), *tile::<L>(&w.ll, c0));
             let (mut xi0, mut il0) = ([0.0f64; L], [0.0f64; L]);
             for l in 0..L {
-                let (l0, ll) = (lam0[l], w.ll[c0 + l]);
+                let (l0, ll) = (lam0[l], llt[l]);
                 let r0 = -(l0 * l0 + ll) - (k3[l] * k4[l] + q12[l]) + sigma_mu;
                 let lr1 = -2.0 * l0 * ll - k3[l] * l2[l] - k4[l] * l1[l];
                 let nl = ll.sqrt();
@@ -1159,13 +1168,15 @@ impl<'a> Ipm<'a> {
             }
             // W ξ = β(2v(vᵀξ) − Jξ); bz = −r − Wξ, with k6 = 2vᵀξ.
             let mut k6 = [0.0f64; L];
+            let r0t: [f64; L] = *tile::<L>(&w.r0, c0);
+            let mut bz0t = [0.0f64; L];
             for l in 0..L {
-                let c = c0 + l;
-                let v0 = w.v0[c];
+                let v0 = v0t[l];
                 let vy = v0 * xi0[l] + vxi[l];
-                w.bz0[c] = -w.r0[c] - beta[l] * (2.0 * v0 * vy - xi0[l]);
+                bz0t[l] = -r0t[l] - beta[l] * (2.0 * v0 * vy - xi0[l]);
                 k6[l] = 2.0 * vy;
             }
+            w.bz0[c0..c0 + L].copy_from_slice(&bz0t);
             // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁) with r₁ = 0.
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
