@@ -89,6 +89,17 @@ fn random_instances_k1_k10_k380() {
     }
 }
 
+/// The instances `benches/structured.rs` times (seed 2026). At K = 1 the demand cone's optimum
+/// sits at its apex (u = w); rebuilding the slack tails as `d + σ M u` there lost the relative
+/// accuracy of the stored iterate and the solve stalled (NumericalError), which this catches.
+#[test]
+fn benchmark_instances_k1_k10_k380() {
+    for k in [1, 10, 380] {
+        let p = lake_como_instance(k, 24, 1.0e8, 2026);
+        agree(&format!("benchmark instance K={k}"), &p);
+    }
+}
+
 #[test]
 fn random_instance_k9500() {
     let p = lake_como_instance(9500, 24, 1.0e8, 4);

@@ -104,14 +104,17 @@ pub struct IpmOutput {
 
 /// Work arrays, sized once per (H, number of cones) and reused.
 ///
-/// # Slack tails are implicit
+/// # Slack directions are implicit
 ///
-/// The start point has the cone slacks' tails on their affine set, `s_{c,1} = d_c + σ_c M_c u`
-/// (the initial solve gives `ŝ = b − Ax`; a warm start sets it), and the Newton direction
-/// keeps them there (`ds_{c,1} = σ_c M_c du` from the primal row, with `r₁ = 0`). So the tails
-/// of `s`, `ds` and `r` are never stored: every pass rebuilds a row of them from `d` and the
-/// H-vectors `G u`, `G du` ([`slack_row`], [`slack_step_row`]), which is exact where the
-/// stored arrays would drift by rounding. Only the heads `s₀` and the box slacks are stored.
+/// The start point puts the cone slacks' tails on their affine set, `s_{c,1} = d_c + σ_c M_c u`
+/// (cold and warm starts alike, [`Ipm::set_slack_tails`]), and the Newton direction keeps them
+/// there: `ds_{c,1} = σ_c M_c du` from the primal row with `r₁ = 0`. So the tails of `ds` and
+/// `r` are never stored; every pass rebuilds a row of `ds₁` from the H-vector `G du`
+/// ([`slack_step_row`]). The tails of `s` are stored and updated by `α ds₁`: rebuilding them
+/// as `d + σ M u` was measured to fail near a cone's apex (the demand cone at `u = w` on a
+/// K = 1 instance), where the sum cancels and loses the relative accuracy the stored iterate
+/// keeps. [`Ipm::residuals`] still measures `r₁ = s₁ − (d + σ M u)` (rounding drift) into
+/// the primal residual.
 ///
 /// # Layout (struct of arrays)
 ///
@@ -135,6 +138,7 @@ pub struct Workspace {
     s_box: Vec<f64>,
     z_box: Vec<f64>,
     s0: Vec<f64>,
+    s1: Vec<f64>,
     z0: Vec<f64>,
     z1: Vec<f64>,
     // scaling: W_c = β_c(2v_cv_cᵀ − J), a_c = ‖v_{c,1}‖², λ = W z
@@ -201,6 +205,7 @@ impl Workspace {
         let n = nc * h;
         for v in [
             &mut self.d1,
+            &mut self.s1,
             &mut self.z1,
             &mut self.v1,
             &mut self.lam1,
@@ -353,12 +358,13 @@ fn tile<const L: usize>(x: &[f64], o: usize) -> &[f64; L] {
 /// Mutable [`tile`].
 #[inline(always)]
 fn tile_mut<const L: usize>(x: &mut [f64], o: usize) -> &mut [f64; L] {
-    (&mut x[o..o + L]).try_into().expect("tile inside the tail matrix")
+    (&mut x[o..o + L])
+        .try_into()
+        .expect("tile inside the tail matrix")
 }
 
-/// One tile row of the cone slacks' tails, `s₁ = d + σ·m_i` (`m = G u` for the scenario cones,
-/// `u` for the demand cone). The tails are never stored: the method keeps them on their
-/// affine set (`r₁ = 0`), see [`Workspace`].
+/// One tile row of the cone slacks' tails on their affine set, `d + σ·m_i` (`m = G u` for the
+/// scenario cones, `u` for the demand cone), see [`Workspace`].
 #[inline(always)]
 fn slack_row<const L: usize>(d: &[f64; L], sg: &[f64; L], mi: f64) -> [f64; L] {
     let mut s = [0.0f64; L];
@@ -398,7 +404,11 @@ fn fold_lanes(acc: &mut [[f64; LANES]], out: &mut [f64]) {
 /// Per-cone dot products of two tails, `out[c] = x_{c,1}ᵀ y_{c,1}`.
 #[inline(always)]
 fn tail_dots(nc: usize, x: &[f64], y: &[f64], out: &mut [f64]) {
-    let h = if nc == 0 { 0 } else { x.len() / tail_len(1, nc) };
+    let h = if nc == 0 {
+        0
+    } else {
+        x.len() / tail_len(1, nc)
+    };
     tiles!(0..nc, |c0, L| {
         let mut acc = [0.0f64; L];
         for i in 0..h {
@@ -689,11 +699,20 @@ impl<'a> Ipm<'a> {
         // dt_c = τ_c − σ η_h vm/h₀; dz_c = W⁻² y with y = (−dt − bz₀, −σM du − bz₁), whose
         // v₁ᵀy₁ = −σ vm − p is known: dz₀ = r₀/β², dz₁ = (y₁ + c₁ v₁)/β² (k1 ← c₁/β², k2 ← 1/β²).
         {
-            let (sgv, tauv, k4, k5, k6) =
-                (&sigma[..nc], &w.tau[..nc], &w.k4[..nc], &w.k5[..nc], &w.k6[..nc]);
+            let (sgv, tauv, k4, k5, k6) = (
+                &sigma[..nc],
+                &w.tau[..nc],
+                &w.k4[..nc],
+                &w.k5[..nc],
+                &w.k6[..nc],
+            );
             let (bz0v, v0v, av, beta) = (&w.bz0[..nc], &w.v0[..nc], &w.a[..nc], &w.beta[..nc]);
-            let (dtv, dz0v, k1, k2) =
-                (&mut w.dt[..nc], &mut w.dz0[..nc], &mut w.k1[..nc], &mut w.k2[..nc]);
+            let (dtv, dz0v, k1, k2) = (
+                &mut w.dt[..nc],
+                &mut w.dz0[..nc],
+                &mut w.k1[..nc],
+                &mut w.k2[..nc],
+            );
             for c in 0..nc {
                 let sg = sgv[c];
                 let dt = tauv[c] - sg * k4[c] * k6[c] / k5[c];
@@ -835,7 +854,8 @@ impl<'a> Ipm<'a> {
     }
 
     /// Residuals at the current iterate; returns (pres, dres, pcost, gap). One pass over the
-    /// tails: `Σ σ M_cᵀ z_{c,1}` (row sums) and `s₁ᵀz₁` (`r₁ = 0`, see [`Workspace`]).
+    /// tails: `r₁ = s₁ − (d + σ M u)` (rounding drift, into pres), `Σ σ M_cᵀ z_{c,1}` (row sums)
+    /// and `s₁ᵀz₁`.
     #[inline(always)]
     fn residuals(&mut self) -> (f64, f64, f64, f64) {
         let h = self.pb.h;
@@ -865,33 +885,38 @@ impl<'a> Ipm<'a> {
             gap += w.s0[c] * w.z0[c];
         }
         // Scenario cones map by G, the demand cone by I.
-        let mut gap_l = [0.0f64; LANES];
+        let (mut gap_l, mut pinf_l) = ([0.0f64; LANES], [0.0f64; LANES]);
         // The tail matrices as slices: their pointers and lengths stay in registers.
         let d1_t: &[f64] = &w.d1;
+        let s1_t: &[f64] = &w.s1;
         let z1_t: &[f64] = &w.z1;
         for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
             let m: &[f64] = if is_g { &w.gu } else { &w.u };
             tiles!(part, |c0, L| {
                 let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
-                let mut gp = [0.0f64; L];
+                let (mut gp, mut pm) = ([0.0f64; L], [0.0f64; L]);
                 for i in 0..h {
                     let o = tail_base(c0, h) + i * LANES;
-                    let (z, d) = (tile::<L>(z1_t, o), tile::<L>(d1_t, o));
-                    let s = slack_row(d, &sg, m[i]);
+                    let (s, z, d) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o), tile::<L>(d1_t, o));
+                    // r₁ = s₁ − (d + σ M u): rounding drift only (the directions keep it).
+                    let on_set = slack_row(d, &sg, m[i]);
                     let mut zs = [0.0f64; L];
                     for l in 0..L {
                         zs[l] = sg[l] * z[l];
                         gp[l] += s[l] * z[l];
+                        pm[l] = pm[l].max((s[l] - on_set[l]).abs());
                     }
                     add_lanes(&mut w.lanes[i], zs);
                 }
                 for l in 0..L {
                     gap_l[l] += gp[l];
+                    pinf_l[l] = pinf_l[l].max(pm[l]);
                 }
             });
             fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
         }
         gap += gap_l.iter().sum::<f64>();
+        pinf = pinf_l.iter().fold(pinf, |a, &x| a.max(x));
         gt_apply_in_place(pb.g, &mut w.acc);
         let mut pu = vec![0.0; h];
         if let Some(p) = &pb.p {
@@ -923,20 +948,15 @@ impl<'a> Ipm<'a> {
         let mut ok = true;
         // The tail matrices as slices: their pointers and lengths stay in registers.
         let lam1_t: &mut [f64] = &mut w.lam1;
-        let d1_t: &[f64] = &w.d1;
+        let s1_t: &[f64] = &w.s1;
         let v1_t: &mut [f64] = &mut w.v1;
         let z1_t: &[f64] = &w.z1;
-        let sigma = &self.pb.sigma;
-        let n_g = self.pb.n_g;
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-        let m: &[f64] = if is_g { &w.gu } else { &w.u };
-        tiles!(part, |c0, L| {
-            let sg: [f64; L] = *tile::<L>(sigma, c0);
+        tiles!(0..nc, |c0, L| {
             // (1) ‖s₁‖², ‖z₁‖², s₁ᵀz₁.
             let (mut ss, mut zz, mut sz) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (s, z) = (&slack_row(tile::<L>(d1_t, o), &sg, m[i]), tile::<L>(z1_t, o));
+                let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
                 for l in 0..L {
                     ss[l] += s[l] * s[l];
                     zz[l] += z[l] * z[l];
@@ -982,7 +1002,7 @@ impl<'a> Ipm<'a> {
             let (mut a, mut vz) = ([0.0f64; L], [0.0f64; L]);
             for i in 0..h {
                 let o = tail_base(c0, h) + i * LANES;
-                let (s, z) = (&slack_row(tile::<L>(d1_t, o), &sg, m[i]), tile::<L>(z1_t, o));
+                let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
                 let mut v = [0.0f64; L];
                 for l in 0..L {
                     let x = s[l] * k2[l] - z[l] * k3[l];
@@ -1018,7 +1038,6 @@ impl<'a> Ipm<'a> {
             }
             w.ll[c0..c0 + L].copy_from_slice(&ll);
         });
-        }
         if !ok {
             return false;
         }
@@ -1046,18 +1065,8 @@ impl<'a> Ipm<'a> {
         for ((b, s), r) in w.bz0.iter_mut().zip(&w.s0).zip(&w.r0) {
             *b = s - r;
         }
-        // bz₁ = s₁ − r₁ = s₁ (r₁ = 0).
-        let (n_g, nc, sigma) = (self.pb.n_g, w.nc, &self.pb.sigma);
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-            let m: &[f64] = if is_g { &w.gu } else { &w.u };
-            tiles!(part, |c0, L| {
-                let sg: [f64; L] = *tile::<L>(sigma, c0);
-                for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    *tile_mut::<L>(&mut w.bz1, o) = slack_row(tile::<L>(&w.d1, o), &sg, m[i]);
-                }
-            });
-        }
+        // bz₁ = s₁ − r₁ = s₁ (r₁ = 0, see Workspace).
+        w.bz1.copy_from_slice(&w.s1);
         for i in 0..2 * h {
             w.bz_box[i] = w.s_box[i] - w.r_box[i];
         }
@@ -1089,105 +1098,126 @@ impl<'a> Ipm<'a> {
         let (n_g, sigma) = (self.pb.n_g, &self.pb.sigma);
         // The affine direction's ds₁ = σ M du (from gdu, du of the predictor).
         for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-        let mdu: &[f64] = if is_g { &w.gdu } else { &w.du };
-        tiles!(part, |c0, L| {
-            let sg: [f64; L] = *tile::<L>(sigma, c0);
-            // (1) v₁ᵀds₁, v₁ᵀdz₁.
-            let (mut vds, mut vdz) = ([0.0f64; L], [0.0f64; L]);
-            for i in 0..h {
-                let o = tail_base(c0, h) + i * LANES;
-                let (v, ds, dz) = (tile::<L>(v1_t, o), &slack_step_row(&sg, mdu[i]), tile::<L>(dz1_t, o));
-                for l in 0..L {
-                    vds[l] += v[l] * ds[l];
-                    vdz[l] += v[l] * dz[l];
+            let mdu: &[f64] = if is_g { &w.gdu } else { &w.du };
+            tiles!(part, |c0, L| {
+                let sg: [f64; L] = *tile::<L>(sigma, c0);
+                // (1) v₁ᵀds₁, v₁ᵀdz₁.
+                let (mut vds, mut vdz) = ([0.0f64; L], [0.0f64; L]);
+                for i in 0..h {
+                    let o = tail_base(c0, h) + i * LANES;
+                    let (v, ds, dz) = (
+                        tile::<L>(v1_t, o),
+                        &slack_step_row(&sg, mdu[i]),
+                        tile::<L>(dz1_t, o),
+                    );
+                    for l in 0..L {
+                        vds[l] += v[l] * ds[l];
+                        vdz[l] += v[l] * dz[l];
+                    }
                 }
-            }
-            // W⁻¹ds = (1/β)(2ṽ(ṽᵀds) − J ds): a₁₀ = (2v₀ṽᵀds − ds₀)/β, a₁₁ = (−2ṽᵀds v₁ + ds₁)/β.
-            // W dz = β(2v(vᵀdz) − J dz):     a₂₀ = β(2v₀vᵀdz − dz₀),  a₂₁ = β(2vᵀdz v₁ + dz₁).
-            // k1 = −2ṽᵀds (coefficient of v₁ in β·a₁₁), k2 = 2vᵀdz; heads a₁₀ (k3), a₂₀ (k4).
-            let beta: [f64; L] = *tile::<L>(&w.beta, c0);
-            let (mut k1, mut k2, mut k3, mut k4, mut ib) =
-                ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
-            let (v0t, ds0t, dz0t): ([f64; L], [f64; L], [f64; L]) =
-                (*tile::<L>(&w.v0, c0), *tile::<L>(&w.ds0, c0), *tile::<L>(&w.dz0, c0));
-            for l in 0..L {
-                let v0 = v0t[l];
-                let vty = v0 * ds0t[l] - vds[l];
-                let vy = v0 * dz0t[l] + vdz[l];
-                ib[l] = 1.0 / beta[l];
-                k3[l] = (2.0 * v0 * vty - ds0t[l]) * ib[l];
-                k4[l] = beta[l] * (2.0 * v0 * vy - dz0t[l]);
-                k1[l] = -2.0 * vty;
-                k2[l] = 2.0 * vy;
-            }
-            // (2) a₁₁ᵀa₂₁, λ₁ᵀa₁₁, λ₁ᵀa₂₁.
-            let (mut q12, mut l1, mut l2) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
-            for i in 0..h {
-                let o = tail_base(c0, h) + i * LANES;
-                let (v, ds, dz) = (tile::<L>(v1_t, o), &slack_step_row(&sg, mdu[i]), tile::<L>(dz1_t, o));
-                let lam = tile::<L>(lam1_t, o);
+                // W⁻¹ds = (1/β)(2ṽ(ṽᵀds) − J ds): a₁₀ = (2v₀ṽᵀds − ds₀)/β, a₁₁ = (−2ṽᵀds v₁ + ds₁)/β.
+                // W dz = β(2v(vᵀdz) − J dz):     a₂₀ = β(2v₀vᵀdz − dz₀),  a₂₁ = β(2vᵀdz v₁ + dz₁).
+                // k1 = −2ṽᵀds (coefficient of v₁ in β·a₁₁), k2 = 2vᵀdz; heads a₁₀ (k3), a₂₀ (k4).
+                let beta: [f64; L] = *tile::<L>(&w.beta, c0);
+                let (mut k1, mut k2, mut k3, mut k4, mut ib) = (
+                    [0.0f64; L],
+                    [0.0f64; L],
+                    [0.0f64; L],
+                    [0.0f64; L],
+                    [0.0f64; L],
+                );
+                let (v0t, ds0t, dz0t): ([f64; L], [f64; L], [f64; L]) = (
+                    *tile::<L>(&w.v0, c0),
+                    *tile::<L>(&w.ds0, c0),
+                    *tile::<L>(&w.dz0, c0),
+                );
                 for l in 0..L {
-                    let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
-                    let a2 = beta[l] * (k2[l] * v[l] + dz[l]);
-                    q12[l] += a1 * a2;
-                    l1[l] += lam[l] * a1;
-                    l2[l] += lam[l] * a2;
+                    let v0 = v0t[l];
+                    let vty = v0 * ds0t[l] - vds[l];
+                    let vy = v0 * dz0t[l] + vdz[l];
+                    ib[l] = 1.0 / beta[l];
+                    k3[l] = (2.0 * v0 * vty - ds0t[l]) * ib[l];
+                    k4[l] = beta[l] * (2.0 * v0 * vy - dz0t[l]);
+                    k1[l] = -2.0 * vty;
+                    k2[l] = 2.0 * vy;
                 }
-            }
-            // r_s = −λ∘λ − a₁∘a₂ + σμe:
-            //   r₀ = −(λ₀² + ‖λ₁‖²) − (a₁₀a₂₀ + a₁₁ᵀa₂₁) + σμ,  r₁ = −2λ₀λ₁ − a₁₀a₂₁ − a₂₀a₁₁;
-            // ξ = λ ⧵ r_s: ξ₀ = (λ₀r₀ − λ₁ᵀr₁)/‖λ‖_J², ξ₁ = (r₁ − ξ₀λ₁)/λ₀.
-            let (lam0, llt): ([f64; L], [f64; L]) = (*tile::<L>(&w.lam0, c0), *tile::<L>(&w.ll, c0));
-            let (mut xi0, mut il0) = ([0.0f64; L], [0.0f64; L]);
-            for l in 0..L {
-                let (l0, ll) = (lam0[l], llt[l]);
-                let r0 = -(l0 * l0 + ll) - (k3[l] * k4[l] + q12[l]) + sigma_mu;
-                let lr1 = -2.0 * l0 * ll - k3[l] * l2[l] - k4[l] * l1[l];
-                let nl = ll.sqrt();
-                let den = (l0 - nl) * (l0 + nl);
-                xi0[l] = (l0 * r0 - lr1) / den;
-                il0[l] = 1.0 / l0;
-            }
-            w.xi0[c0..c0 + L].copy_from_slice(&xi0);
-            // (3) ξ₁ and v₁ᵀξ₁.
-            let mut vxi = [0.0f64; L];
-            for i in 0..h {
-                let o = tail_base(c0, h) + i * LANES;
-                let (v, ds, dz) = (tile::<L>(v1_t, o), &slack_step_row(&sg, mdu[i]), tile::<L>(dz1_t, o));
-                let lam = tile::<L>(lam1_t, o);
-                let mut xi = [0.0f64; L];
+                // (2) a₁₁ᵀa₂₁, λ₁ᵀa₁₁, λ₁ᵀa₂₁.
+                let (mut q12, mut l1, mut l2) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
+                for i in 0..h {
+                    let o = tail_base(c0, h) + i * LANES;
+                    let (v, ds, dz) = (
+                        tile::<L>(v1_t, o),
+                        &slack_step_row(&sg, mdu[i]),
+                        tile::<L>(dz1_t, o),
+                    );
+                    let lam = tile::<L>(lam1_t, o);
+                    for l in 0..L {
+                        let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
+                        let a2 = beta[l] * (k2[l] * v[l] + dz[l]);
+                        q12[l] += a1 * a2;
+                        l1[l] += lam[l] * a1;
+                        l2[l] += lam[l] * a2;
+                    }
+                }
+                // r_s = −λ∘λ − a₁∘a₂ + σμe:
+                //   r₀ = −(λ₀² + ‖λ₁‖²) − (a₁₀a₂₀ + a₁₁ᵀa₂₁) + σμ,  r₁ = −2λ₀λ₁ − a₁₀a₂₁ − a₂₀a₁₁;
+                // ξ = λ ⧵ r_s: ξ₀ = (λ₀r₀ − λ₁ᵀr₁)/‖λ‖_J², ξ₁ = (r₁ − ξ₀λ₁)/λ₀.
+                let (lam0, llt): ([f64; L], [f64; L]) =
+                    (*tile::<L>(&w.lam0, c0), *tile::<L>(&w.ll, c0));
+                let (mut xi0, mut il0) = ([0.0f64; L], [0.0f64; L]);
                 for l in 0..L {
-                    let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
-                    let a2 = beta[l] * (k2[l] * v[l] + dz[l]);
-                    let r1 = -2.0 * lam0[l] * lam[l] - k3[l] * a2 - k4[l] * a1;
-                    let x = (r1 - xi0[l] * lam[l]) * il0[l];
-                    xi[l] = x;
-                    vxi[l] += v[l] * x;
+                    let (l0, ll) = (lam0[l], llt[l]);
+                    let r0 = -(l0 * l0 + ll) - (k3[l] * k4[l] + q12[l]) + sigma_mu;
+                    let lr1 = -2.0 * l0 * ll - k3[l] * l2[l] - k4[l] * l1[l];
+                    let nl = ll.sqrt();
+                    let den = (l0 - nl) * (l0 + nl);
+                    xi0[l] = (l0 * r0 - lr1) / den;
+                    il0[l] = 1.0 / l0;
                 }
-                *tile_mut::<L>(xi1_t, o) = xi;
-            }
-            // W ξ = β(2v(vᵀξ) − Jξ); bz = −r − Wξ, with k6 = 2vᵀξ.
-            let mut k6 = [0.0f64; L];
-            let r0t: [f64; L] = *tile::<L>(&w.r0, c0);
-            let mut bz0t = [0.0f64; L];
-            for l in 0..L {
-                let v0 = v0t[l];
-                let vy = v0 * xi0[l] + vxi[l];
-                bz0t[l] = -r0t[l] - beta[l] * (2.0 * v0 * vy - xi0[l]);
-                k6[l] = 2.0 * vy;
-            }
-            w.bz0[c0..c0 + L].copy_from_slice(&bz0t);
-            // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁) with r₁ = 0.
-            for i in 0..h {
-                let o = tail_base(c0, h) + i * LANES;
-                let (v, xi) = (tile::<L>(v1_t, o), tile::<L>(xi1_t, o));
-                let mut bz = [0.0f64; L];
+                w.xi0[c0..c0 + L].copy_from_slice(&xi0);
+                // (3) ξ₁ and v₁ᵀξ₁.
+                let mut vxi = [0.0f64; L];
+                for i in 0..h {
+                    let o = tail_base(c0, h) + i * LANES;
+                    let (v, ds, dz) = (
+                        tile::<L>(v1_t, o),
+                        &slack_step_row(&sg, mdu[i]),
+                        tile::<L>(dz1_t, o),
+                    );
+                    let lam = tile::<L>(lam1_t, o);
+                    let mut xi = [0.0f64; L];
+                    for l in 0..L {
+                        let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
+                        let a2 = beta[l] * (k2[l] * v[l] + dz[l]);
+                        let r1 = -2.0 * lam0[l] * lam[l] - k3[l] * a2 - k4[l] * a1;
+                        let x = (r1 - xi0[l] * lam[l]) * il0[l];
+                        xi[l] = x;
+                        vxi[l] += v[l] * x;
+                    }
+                    *tile_mut::<L>(xi1_t, o) = xi;
+                }
+                // W ξ = β(2v(vᵀξ) − Jξ); bz = −r − Wξ, with k6 = 2vᵀξ.
+                let mut k6 = [0.0f64; L];
+                let r0t: [f64; L] = *tile::<L>(&w.r0, c0);
+                let mut bz0t = [0.0f64; L];
                 for l in 0..L {
-                    bz[l] = -beta[l] * (k6[l] * v[l] + xi[l]);
+                    let v0 = v0t[l];
+                    let vy = v0 * xi0[l] + vxi[l];
+                    bz0t[l] = -r0t[l] - beta[l] * (2.0 * v0 * vy - xi0[l]);
+                    k6[l] = 2.0 * vy;
                 }
-                *tile_mut::<L>(bz1_t, o) = bz;
-            }
-        });
+                w.bz0[c0..c0 + L].copy_from_slice(&bz0t);
+                // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁) with r₁ = 0.
+                for i in 0..h {
+                    let o = tail_base(c0, h) + i * LANES;
+                    let (v, xi) = (tile::<L>(v1_t, o), tile::<L>(xi1_t, o));
+                    let mut bz = [0.0f64; L];
+                    for l in 0..L {
+                        bz[l] = -beta[l] * (k6[l] * v[l] + xi[l]);
+                    }
+                    *tile_mut::<L>(bz1_t, o) = bz;
+                }
+            });
         }
         // Box (LP cone): W = √(s/z), ξ = r_s/λ.
         for i in 0..2 * h {
@@ -1232,42 +1262,50 @@ impl<'a> Ipm<'a> {
         let h = self.pb.h;
         let mut alpha = f64::INFINITY;
         // The tail matrices as slices: their pointers and lengths stay in registers.
-        let d1_t: &[f64] = &w.d1;
+        let s1_t: &[f64] = &w.s1;
         let dz1_t: &[f64] = &w.dz1;
         let z1_t: &[f64] = &w.z1;
         let (n_g, sigma) = (self.pb.n_g, &self.pb.sigma);
         for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-        let (m, mdu): (&[f64], &[f64]) = if is_g { (&w.gu, &w.gdu) } else { (&w.u, &w.du) };
-        tiles!(part, |c0, L| {
-            let sg: [f64; L] = *tile::<L>(sigma, c0);
-            let (mut sds, mut dsds) = ([0.0f64; L], [0.0f64; L]);
-            let (mut zdz, mut dzdz) = ([0.0f64; L], [0.0f64; L]);
-            for i in 0..h {
-                let o = tail_base(c0, h) + i * LANES;
-                let (s, ds) = (&slack_row(tile::<L>(d1_t, o), &sg, m[i]), &slack_step_row(&sg, mdu[i]));
-                let (z, dz) = (tile::<L>(z1_t, o), tile::<L>(dz1_t, o));
-                for l in 0..L {
-                    sds[l] += s[l] * ds[l];
-                    dsds[l] += ds[l] * ds[l];
-                    zdz[l] += z[l] * dz[l];
-                    dzdz[l] += dz[l] * dz[l];
+            let mdu: &[f64] = if is_g { &w.gdu } else { &w.du };
+            tiles!(part, |c0, L| {
+                let sg: [f64; L] = *tile::<L>(sigma, c0);
+                let (mut sds, mut dsds) = ([0.0f64; L], [0.0f64; L]);
+                let (mut zdz, mut dzdz) = ([0.0f64; L], [0.0f64; L]);
+                for i in 0..h {
+                    let o = tail_base(c0, h) + i * LANES;
+                    let (s, ds) = (tile::<L>(s1_t, o), &slack_step_row(&sg, mdu[i]));
+                    let (z, dz) = (tile::<L>(z1_t, o), tile::<L>(dz1_t, o));
+                    for l in 0..L {
+                        sds[l] += s[l] * ds[l];
+                        dsds[l] += ds[l] * ds[l];
+                        zdz[l] += z[l] * dz[l];
+                        dzdz[l] += dz[l] * dz[l];
+                    }
                 }
-            }
-            // Per cone, branch-free so the tile's square roots and divisions vectorise.
-            let (s0, ss, ds0): ([f64; L], [f64; L], [f64; L]) =
-                (*tile::<L>(&w.s0, c0), *tile::<L>(&w.ss, c0), *tile::<L>(&w.ds0, c0));
-            let (z0, zz, dz0): ([f64; L], [f64; L], [f64; L]) =
-                (*tile::<L>(&w.z0, c0), *tile::<L>(&w.zz, c0), *tile::<L>(&w.dz0, c0));
-            let mut a = [0.0f64; L];
-            for l in 0..L {
-                let a_s = soc::max_step_scalars_branchless(s0[l], ss[l], sds[l], ds0[l], dsds[l]);
-                let a_z = soc::max_step_scalars_branchless(z0[l], zz[l], zdz[l], dz0[l], dzdz[l]);
-                a[l] = a_s.min(a_z);
-            }
-            for x in a {
-                alpha = alpha.min(x);
-            }
-        });
+                // Per cone, branch-free so the tile's square roots and divisions vectorise.
+                let (s0, ss, ds0): ([f64; L], [f64; L], [f64; L]) = (
+                    *tile::<L>(&w.s0, c0),
+                    *tile::<L>(&w.ss, c0),
+                    *tile::<L>(&w.ds0, c0),
+                );
+                let (z0, zz, dz0): ([f64; L], [f64; L], [f64; L]) = (
+                    *tile::<L>(&w.z0, c0),
+                    *tile::<L>(&w.zz, c0),
+                    *tile::<L>(&w.dz0, c0),
+                );
+                let mut a = [0.0f64; L];
+                for l in 0..L {
+                    let a_s =
+                        soc::max_step_scalars_branchless(s0[l], ss[l], sds[l], ds0[l], dsds[l]);
+                    let a_z =
+                        soc::max_step_scalars_branchless(z0[l], zz[l], zdz[l], dz0[l], dzdz[l]);
+                    a[l] = a_s.min(a_z);
+                }
+                for x in a {
+                    alpha = alpha.min(x);
+                }
+            });
         }
         for i in 0..w.s_box.len() {
             if w.ds_box[i] < 0.0 {
@@ -1311,7 +1349,7 @@ impl<'a> Ipm<'a> {
         self.w.u.copy_from_slice(&self.w.du);
         self.w.t.copy_from_slice(&self.w.dt);
         // ŝ = −ẑ (its tails are d + σ M u, kept implicit); z = ẑ.
-        self.slack_tail_norms();
+        self.set_slack_tails();
         let w = &mut *self.w;
         let nc = w.nc;
         let mut viol_s: f64 = f64::NEG_INFINITY;
@@ -1343,10 +1381,10 @@ impl<'a> Ipm<'a> {
             .all(|x| x.is_finite())
     }
 
-    /// `‖s_{c,1}‖²` of every cone at the current u (the tails `d_c + σ_c M_c u`) into `k1`;
-    /// also sets `gu = G u`.
+    /// Puts the slack tails on their affine set at the current u, `s_{c,1} = d_c + σ_c M_c u`,
+    /// with `‖s_{c,1}‖²` into `k1`; also sets `gu = G u`.
     #[inline(always)]
-    fn slack_tail_norms(&mut self) {
+    fn set_slack_tails(&mut self) {
         let (h, pb) = (self.pb.h, self.pb);
         let w = &mut *self.w;
         let nc = w.nc;
@@ -1357,10 +1395,12 @@ impl<'a> Ipm<'a> {
                 let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
                 let mut ss = [0.0f64; L];
                 for i in 0..h {
-                    let s = slack_row(tile::<L>(&w.d1, tail_base(c0, h) + i * LANES), &sg, m[i]);
+                    let o = tail_base(c0, h) + i * LANES;
+                    let s = slack_row(tile::<L>(&w.d1, o), &sg, m[i]);
                     for l in 0..L {
                         ss[l] += s[l] * s[l];
                     }
+                    *tile_mut::<L>(&mut w.s1, o) = s;
                 }
                 w.k1[c0..c0 + L].copy_from_slice(&ss);
             });
@@ -1572,7 +1612,7 @@ impl<'a> Ipm<'a> {
             }
         }
         // The slack tails follow u (d + σ M u); the heads t_c = ‖tail‖ + 1.
-        self.slack_tail_norms();
+        self.set_slack_tails();
         let w = &mut *self.w;
         for c in 0..w.nc {
             let t = w.k1[c].sqrt() + 1.0;
@@ -1596,7 +1636,8 @@ impl<'a> Ipm<'a> {
     pub fn run(&mut self) -> IpmOutput {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
             {
                 // SAFETY: the CPU supports the features the function is compiled for.
                 return unsafe { self.run_avx2() };
@@ -1733,6 +1774,23 @@ impl<'a> Ipm<'a> {
             step(&mut w.u, &w.du);
             step(&mut w.t, &w.dt);
             step(&mut w.s0, &w.ds0);
+            // s₁ += α σ M du (stored, so that it keeps its relative accuracy near a cone's apex,
+            // where d + σ M u would cancel).
+            let (n_g, nc, sigma) = (self.pb.n_g, w.nc, &self.pb.sigma);
+            for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+                let mdu: &[f64] = if is_g { &w.gdu } else { &w.du };
+                tiles!(part, |c0, L| {
+                    let sg: [f64; L] = *tile::<L>(sigma, c0);
+                    for i in 0..h {
+                        let o = tail_base(c0, h) + i * LANES;
+                        let ds = slack_step_row(&sg, mdu[i]);
+                        let s1 = tile_mut::<L>(&mut w.s1, o);
+                        for l in 0..L {
+                            s1[l] += alpha * ds[l];
+                        }
+                    }
+                });
+            }
             step(&mut w.z0, &w.dz0);
             step(&mut w.z1, &w.dz1);
             step(&mut w.s_box, &w.ds_box);
@@ -1794,12 +1852,12 @@ mod tests {
         }
     }
 
-    /// Cone `c`'s slack `(s₀, d_c + σ_c M_c u)` at the workspace's u (`gu` must be `G u`).
+    /// Cone `c`'s slack `(s₀, s₁)` as stored.
     fn slack(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
         let (h, pb, w) = (ipm.pb.h, ipm.pb, &*ipm.w);
-        let m = if c < pb.n_g { &w.gu } else { &w.u };
+        let _ = pb;
         let mut s = vec![w.s0[c]];
-        s.extend((0..h).map(|i| pb.d[c * h + i] + pb.sigma[c] * m[i]));
+        s.extend((0..h).map(|i| w.s1[tail_base(c, h) + i * LANES]));
         s
     }
 
@@ -1820,7 +1878,7 @@ mod tests {
         for i in 0..h {
             ipm.w.u[i] = lcg(&mut sd);
         }
-        g_apply(ipm.pb.g, &ipm.w.u, &mut ipm.w.gu);
+        ipm.set_slack_tails();
         for c in 0..nc {
             let s = slack(ipm, c);
             ipm.w.s0[c] = soc::dot(&s[1..], &s[1..]).sqrt() + 0.3 + lcg(&mut sd).abs();
