@@ -116,15 +116,18 @@ pub struct IpmOutput {
 /// keeps. [`Ipm::residuals`] still measures `r₁ = s₁ − (d + σ M u)` (rounding drift) into
 /// the primal residual.
 ///
-/// # Layout (struct of arrays)
+/// # Layout (tiles of cones)
 ///
 /// A cone vector `x_c = (x_{c,0}, x_{c,1}) ∈ R × R^H` is stored as a head array `x0[c]`
-/// (length `nc`) and a tail matrix `x1[i·nc + c]` (one row of `nc` values per time step
-/// `i`). Every per-cone operation of the method is then a loop over `c` with unit stride,
-/// which the compiler vectorises, instead of `2K + 1` calls on 25-element slices (the
-/// per-call overhead was most of the time); per-cone dot products accumulate row by row
-/// into length-`nc` arrays. Several of the method's vector operations are fused into one
-/// pass over the tails (see the functions below, each says which equations it evaluates).
+/// (length `nc`) and a tail matrix in tiles: `LANES` adjacent cones form a tile whose `H`
+/// rows of `LANES` values are stored back to back ([`tail_base`]; the last tile is padded
+/// with zeros). Every per-cone operation is then a loop over a tile's lanes, which the
+/// compiler vectorises, with per-cone dot products accumulated in registers over the rows,
+/// instead of `2K + 1` calls on 25-element slices (the per-call overhead was most of the
+/// time). The passes of a phase run one tile at a time (see the functions below, each says
+/// which equations it evaluates). The earlier layout, one row of all `nc` cones per time
+/// step, put a tile's rows 6 KB apart at K = 380; the contiguous tiles measured a few
+/// percent faster (noisy machine, not separated from the other changes of that commit).
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
     h: usize,
@@ -304,7 +307,9 @@ fn gt_apply_in_place(g: f64, x: &mut [f64]) {
     }
 }
 
-/// Cones per register tile: one AVX2 vector of f64 (two SSE2 vectors).
+/// Cones per register tile: two AVX2 vectors of f64 (four SSE2 vectors). Measured: 8 lanes
+/// beat 4 (177M against 214M instructions for four K = 380 solves), the per-row slicing of
+/// a tile being amortised over more cones.
 ///
 /// The tail passes run over tiles of `LANES` adjacent cones and all `H` rows: per-cone
 /// accumulators then stay in registers (instead of a load and a store of an accumulator
@@ -1632,7 +1637,7 @@ impl<'a> Ipm<'a> {
     /// The whole iteration (every pass is inlined into it) is compiled twice: for the
     /// baseline x86-64 target and with AVX2 + FMA, chosen at run time. Rust never contracts
     /// `a * b + c` into an FMA nor reorders sums, so both give bit-identical results; the
-    /// AVX2 build processes a tile of 4 cones per instruction instead of 2.
+    /// AVX2 build processes 4 cones of a tile per instruction instead of 2.
     pub fn run(&mut self) -> IpmOutput {
         #[cfg(target_arch = "x86_64")]
         {

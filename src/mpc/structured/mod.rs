@@ -94,14 +94,38 @@
 //!
 //! A second pass (commit e0cbad3) stored the cone vectors as a head array plus a tail matrix
 //! and fused the per-cone work into three or four passes per phase: callgrind counts fell
-//! 38 % at K = 380 (245M → 153M instructions for two solves; +15 % at K = 1, −9 % at K = 10),
-//! and criterion then measured 10.8 ms against Clarabel's 199 ms in the same run (18.5×,
-//! load ≈ 7) and about 0.73 s at K = 9500 (Clarabel not timed there). The targets
-//! (5 ms at K = 380, 150 ms at K = 9500) are still not met. At K = 9500 the solver looks
-//! memory-bound (about ten 3.6 MB tail arrays); the next steps are to keep the scenario
-//! cones' slacks implicit (`s_c = (t_c, d_c + σ_c G u)`, so `s`, `ds` and `r₁` need no
-//! storage), drop the per-element divisions in the corrector passes, and vectorise the hot
-//! passes for AVX2/FMA.
+//! 38 % at K = 380 (245M → 153M instructions for two solves).
+//!
+//! A third pass (December 2026, [`ipm`]'s `Workspace` and `tiles!` docs):
+//! - the whole iteration is compiled a second time with AVX2 + FMA and chosen at run time
+//!   (`Ipm::run`; results are bit-identical, Rust contracts no FMAs);
+//! - the tail passes run over register tiles of 8 cones whose `H` rows are stored back to
+//!   back, the corrector's four passes fused per tile;
+//! - `ds` and `r` tails are implicit (`ds₁ = σ M du` from `G du`), so `recover_ds` has no
+//!   tail pass; the `s` tails stay stored (rebuilding them as `d + σ M u` stalled at a cone's
+//!   apex, see the `Workspace` docs);
+//! - the per-cone scalar work (square roots, divisions, the step length made branch-free)
+//!   vectorises across a tile.
+//!
+//! Callgrind, four solves at K = 380 (`STRUCTURED_PROFILE=380,4`): 270M instructions before,
+//! 147M after. Criterion, same run, both backends through [`crate::mpc::ReleaseSolver`], this
+//! 2-core VM at load ≈ 1 with about 18 % steal (the machine of the table above was another
+//! one at load ≈ 9):
+//!
+//! | K | structured | iterations | Clarabel | iterations | ratio | before (same machine, same day) |
+//! |---|---|---|---|---|---|---|
+//! | 1 | 0.55 ms | 14 | 1.49 ms | 8 | 2.7× | 0.75 ms vs 1.38 ms, 1.8× |
+//! | 10 | 1.11 ms | 13 | 4.26 ms | 9 | 3.8× | 1.54 ms vs 4.18 ms, 2.7× |
+//! | 380 | 9.47 ms | 12 | 215 ms | 12 | 22.7× | 25.5 ms vs 231 ms, 9.0× |
+//! | 9500 | 532 ms | 16 | 9.58 s | 12 | 18.0× | about 0.96 s (profile mode) |
+//!
+//! The targets (5 ms at K = 380, 150 ms at K = 9500, ≥ 30× Clarabel) are still not
+//! met. What is left, from perf and callgrind: bounds checks and index arithmetic of the tile
+//! accessors (about a fifth of the instructions: each row of a tile is sliced and checked),
+//! the Schur complement's allocations and transposed copy of V around the GEMM, and about 50
+//! tail-array passes per iteration that could fuse further (the step length into the
+//! back substitution, the residual into the scaling pass). At K = 9500 the nine tail arrays
+//! (3.6 MB each) no longer fit the caches and the passes are bandwidth-bound.
 //!
 //! In the closed loop (2160 h, K = 380, warm start from the shifted previous plan) the
 //! median solve was 15 ms and the whole scenario run 44 s (scripts/bench_closed_loop.py).
