@@ -109,12 +109,15 @@ pub struct IpmOutput {
 /// The start point puts the cone slacks' tails on their affine set, `s_{c,1} = d_c + σ_c M_c u`
 /// (cold and warm starts alike, [`Ipm::set_slack_tails`]), and the Newton direction keeps them
 /// there: `ds_{c,1} = σ_c M_c du` from the primal row with `r₁ = 0`. So the tails of `ds` and
-/// `r` are never stored; every pass rebuilds a row of `ds₁` from the H-vector `G du`
+/// `r` are never stored; every pass rebuilds a row of `ds₁` from the H-vector `M du` (`G du`,
+/// or `du` for the demand cone)
 /// ([`slack_step_row`]). The tails of `s` are stored and updated by `α ds₁`: rebuilding them
 /// as `d + σ M u` was measured to fail near a cone's apex (the demand cone at `u = w` on a
 /// K = 1 instance), where the sum cancels and loses the relative accuracy the stored iterate
-/// keeps. [`Ipm::residuals`] still measures `r₁ = s₁ − (d + σ M u)` (rounding drift) into
-/// the primal residual.
+/// keeps. The directions take `r₁` as 0, so rounding drift in `s₁` is not corrected (the
+/// pre-December code carried `r₁` and shrank it by `1 − α` per step); [`Ipm::residuals`]
+/// measures it into the primal residual, so a drift that grew would show as a solve that
+/// does not converge (and the caller falls back to Clarabel), never as a wrong plan.
 ///
 /// # Layout (tiles of cones)
 ///
@@ -389,7 +392,7 @@ fn slack_step_row<const L: usize>(sg: &[f64; L], mi: f64) -> [f64; L] {
     ds
 }
 
-/// Adds the lanes of one tile row into per-row lane accumulators (`rows[i]` is row i).
+/// Adds the lanes of one tile row into that row's lane accumulators `acc`.
 #[inline(always)]
 fn add_lanes<const L: usize>(acc: &mut [f64; LANES], x: [f64; L]) {
     for l in 0..L {
@@ -799,8 +802,9 @@ impl<'a> Ipm<'a> {
     }
 
     /// [`Self::solve_once`] followed by up to `refine_steps` steps of iterative refinement of
-    /// the dual row (the primal row is enforced exactly through `ds`, see
-    /// [`Self::recover_ds`]). Keeps `rx_u, rx_t, bz, bz_box` intact.
+    /// the dual row (the primal row holds through `ds`, see [`Self::recover_ds`]; for the
+    /// scenario tails with `r₁` taken as 0, see [`Workspace`]). Keeps `rx_u, rx_t, bz, bz_box`
+    /// intact.
     ///
     /// Refinement stops once the error is below `tol_feas·max(1, ‖c‖∞)/100`: a step along
     /// such a direction leaves a dual residual two orders below the stopping tolerance.
@@ -1070,7 +1074,7 @@ impl<'a> Ipm<'a> {
         for ((b, s), r) in w.bz0.iter_mut().zip(&w.s0).zip(&w.r0) {
             *b = s - r;
         }
-        // bz₁ = s₁ − r₁ = s₁ (r₁ = 0, see Workspace).
+        // bz₁ = s₁ − r₁ = s₁ (r₁ taken as 0: its drift is rounding only, see Workspace).
         w.bz1.copy_from_slice(&w.s1);
         for i in 0..2 * h {
             w.bz_box[i] = w.s_box[i] - w.r_box[i];
@@ -1212,7 +1216,7 @@ impl<'a> Ipm<'a> {
                     k6[l] = 2.0 * vy;
                 }
                 w.bz0[c0..c0 + L].copy_from_slice(&bz0t);
-                // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁) with r₁ = 0.
+                // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁) with r₁ taken as 0.
                 for i in 0..h {
                     let o = tail_base(c0, h) + i * LANES;
                     let (v, xi) = (tile::<L>(v1_t, o), tile::<L>(xi1_t, o));
@@ -1259,7 +1263,7 @@ impl<'a> Ipm<'a> {
 
     /// Largest step in (ds, dz) keeping s, z in the cone: one pass for `s₁ᵀds₁, ‖ds₁‖²,
     /// z₁ᵀdz₁, ‖dz₁‖²` (`‖s₁‖², ‖z₁‖²` are those of [`Self::scale`]), then
-    /// [`soc::max_step_scalars`] per cone.
+    /// [`soc::max_step_scalars_branchless`] per cone.
     #[inline(always)]
     fn max_step(&mut self) -> f64 {
         let w = &mut *self.w;
@@ -1353,7 +1357,7 @@ impl<'a> Ipm<'a> {
         }
         self.w.u.copy_from_slice(&self.w.du);
         self.w.t.copy_from_slice(&self.w.dt);
-        // ŝ = −ẑ (its tails are d + σ M u, kept implicit); z = ẑ.
+        // ŝ = −ẑ (its tails stored as d + σ M u, which ŝ₁ equals); z = ẑ.
         self.set_slack_tails();
         let w = &mut *self.w;
         let nc = w.nc;
@@ -1815,10 +1819,11 @@ mod tests {
         ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
-    fn tiny_problem(with_p: bool) -> ScaledProblem {
+    /// `n_g` scenario cones and one demand cone (n_g = 4: remainder tiles only; 11: one full
+    /// tile, then the demand cone at lane 3 of the second; 16: two full tiles).
+    fn tiny_problem(with_p: bool, n_g: usize) -> ScaledProblem {
         let h = 3;
         let mut sd = 5u64;
-        let n_g = 4;
         let nc = n_g + 1;
         let d: Vec<f64> = (0..nc * h).map(|_| lcg(&mut sd)).collect();
         let p = with_p.then(|| {
@@ -1835,8 +1840,10 @@ mod tests {
             n_g,
             n_i: 1,
             d,
-            sigma: vec![1.0, -1.0, 1.0, -1.0, 1.0],
-            weight: vec![1.0, 1.0, 1.0, 1.0, 3.0],
+            sigma: (0..nc)
+                .map(|c| if c % 2 == 0 { 1.0 } else { -1.0 })
+                .collect(),
+            weight: (0..nc).map(|c| if c < n_g { 1.0 } else { 3.0 }).collect(),
         }
     }
 
@@ -1879,7 +1886,7 @@ mod tests {
     fn random_interior(ipm: &mut Ipm<'_>, seed: u64) {
         let (h, nc) = (ipm.pb.h, ipm.pb.n_cones());
         let mut sd = seed;
-        // A random u; the slack tails are then d + σ M u (implicit), the heads above their norm.
+        // A random u; the slack tails are then set to d + σ M u, the heads above their norm.
         for i in 0..h {
             ipm.w.u[i] = lcg(&mut sd);
         }
@@ -1901,7 +1908,13 @@ mod tests {
     /// one-cone kernels of `soc` applied cone by cone.
     #[test]
     fn fused_passes_match_the_cone_kernels() {
-        let pb = tiny_problem(false);
+        for n_g in [4, 11, 16] {
+            fused_passes_case(n_g);
+        }
+    }
+
+    fn fused_passes_case(n_g: usize) {
+        let pb = tiny_problem(false, n_g);
         let st = StructuredSettings::default();
         let mut w = Workspace::default();
         let mut ipm = Ipm::new(&pb, &st, &mut w);
@@ -1914,8 +1927,9 @@ mod tests {
             *x = lcg(&mut sd);
         }
         g_apply(pb.g, &ipm.w.du, &mut ipm.w.gdu);
-        for x in ipm.w.dz0.iter_mut().chain(ipm.w.dz1.iter_mut()) {
-            *x = lcg(&mut sd);
+        for c in 0..nc {
+            let dz: Vec<f64> = (0..m).map(|_| lcg(&mut sd)).collect();
+            put(&mut ipm.w.dz0, &mut ipm.w.dz1, nc, c, &dz); // real lanes only, not padding
         }
         for x in ipm.w.r0.iter_mut() {
             *x = lcg(&mut sd);
@@ -1960,7 +1974,7 @@ mod tests {
             ll[0] += sigma_mu;
             soc::jordan_div(&lam, &ll, &mut xi);
             soc::w_apply(beta, &v, &xi, &mut wxi);
-            let mut r = vec![0.0; m]; // r₁ = 0: the slack tails stay on their affine set
+            let mut r = vec![0.0; m]; // r₁ taken as 0 by the method (see Workspace)
             r[0] = w.r0[c];
             let bz = get(&w.bz0, &w.bz1, nc, c);
             for i in 0..m {
@@ -1990,8 +2004,8 @@ mod tests {
     /// The reduced solve equals a dense solve of [P̂ Aᵀ; A −WᵀW][dx; dz] = [bx; bz].
     #[test]
     fn reduced_solve_matches_dense_kkt() {
-        for with_p in [false, true] {
-            let pb = tiny_problem(with_p);
+        for (with_p, n_g) in [(false, 4), (true, 4), (false, 11), (true, 16)] {
+            let pb = tiny_problem(with_p, n_g);
             let st = StructuredSettings::default();
             let mut w = Workspace::default();
             let mut ipm = Ipm::new(&pb, &st, &mut w);
@@ -2082,7 +2096,10 @@ mod tests {
                     err = err.max((sol[nx + 2 * h + c * m + i] - dz[i]).abs());
                 }
             }
-            assert!(err < 1e-9, "max difference {err} (with_p = {with_p})");
+            assert!(
+                err < 1e-9,
+                "max difference {err} (with_p = {with_p}, n_g = {n_g})"
+            );
         }
     }
 }
