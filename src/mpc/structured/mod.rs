@@ -108,7 +108,7 @@
 //!   vectorises across a tile.
 //!
 //! Callgrind, four solves at K = 380 (`STRUCTURED_PROFILE=380,4`): 270M instructions before,
-//! 147M after. Criterion, same run, both backends through [`crate::mpc::ReleaseSolver`], this
+//! 151M after. Criterion, same run, both backends through [`crate::mpc::ReleaseSolver`], this
 //! 2-core VM at load ≈ 1 with about 18 % steal (the machine of the table above was another
 //! one at load ≈ 9):
 //!
