@@ -84,7 +84,7 @@ impl DailySeries {
 pub struct LakeRecord {
     /// Daily mean lake inflow [m³/s].
     pub inflow_m3s: DailySeries,
-    /// Daily level at the Malgrate gauge [m].
+    /// Daily level at the Malgrate gauge \[m\].
     pub level_m: DailySeries,
     /// Daily release (outflow) [m³/s]; the files call it "demand" (SOURCE.md §A, check 1).
     pub release_m3s: DailySeries,

@@ -239,11 +239,11 @@ pub struct Instance {
     pub state: State,
     /// The model.
     pub model: Box<dyn DynModel>,
-    /// The experiment: start time [s], stop time if defined [s].
+    /// The experiment: start time \[s\], stop time if defined \[s\].
     pub start_time: f64,
     /// Stop time from fmi2SetupExperiment, if defined.
     pub stop_time: Option<f64>,
-    /// The current communication point [s].
+    /// The current communication point \[s\].
     pub time: f64,
     /// Strings handed out by fmi2GetString, kept alive until the next call.
     pub string_buffer: Vec<CString>,

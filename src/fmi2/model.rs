@@ -179,9 +179,9 @@ pub struct ModelInfo {
     pub model_identifier: &'static str,
     /// `modelName` and the FMU's description.
     pub description: &'static str,
-    /// `DefaultExperiment`: step size [s].
+    /// `DefaultExperiment`: step size \[s\].
     pub default_step_s: f64,
-    /// `DefaultExperiment`: stop time [s].
+    /// `DefaultExperiment`: stop time \[s\].
     pub default_stop_s: f64,
 }
 

@@ -26,7 +26,7 @@ pub enum SeasonalityChoice {
 pub struct Seasonality {
     /// `yearly`, `weekly` or `daily`.
     pub name: String,
-    /// Period [days].
+    /// Period \[days\].
     pub period_days: f64,
     /// Fourier order F (2F columns).
     pub order: usize,

@@ -33,13 +33,13 @@ pub const SIGMA_TOLERANCE: f64 = 1e-12;
 pub struct Params {
     /// Base growth rate k [ỹ per unit scaled time].
     pub k: f64,
-    /// Offset m [ỹ].
+    /// Offset m \[ỹ\].
     pub m: f64,
     /// Rate changes δ_j at the changepoints [ỹ per unit scaled time].
     pub delta: Vec<f64>,
-    /// Seasonal coefficients β_c [ỹ].
+    /// Seasonal coefficients β_c \[ỹ\].
     pub beta: Vec<f64>,
-    /// Observation noise sd σ [ỹ].
+    /// Observation noise sd σ \[ỹ\].
     pub sigma_obs: f64,
 }
 

@@ -398,7 +398,7 @@ impl Forecaster {
         self.pending
     }
 
-    /// The forecast step [s]: the history's own step (its smallest gap).
+    /// The forecast step \[s\]: the history's own step (its smallest gap).
     pub fn step_s(&self) -> f64 {
         self.history.step_s()
     }

@@ -160,7 +160,7 @@ impl History {
         self.times_s[self.times_s.len() - 1]
     }
 
-    /// The history's own step [s]: the smallest gap between consecutive timestamps (the
+    /// The history's own step \[s\]: the smallest gap between consecutive timestamps (the
     /// forecast continues at this step). For an hourly history with gaps it is one hour.
     pub fn step_s(&self) -> f64 {
         self.times_s

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 pub struct Scales {
     /// First history timestamp [epoch s].
     pub start_s: f64,
-    /// History span `max ds − min ds` [s].
+    /// History span `max ds − min ds` \[s\].
     pub t_scale_s: f64,
     /// `max |y|` over the history (1 if that is 0) [value units]; floor is 0 (absmax).
     pub y_scale: f64,

@@ -27,37 +27,37 @@ pub mod vr {
     pub const RELEASE_DECISION: u32 = 0;
     /// Input: inflow q [m³/s].
     pub const INFLOW: u32 = 1;
-    /// Output: level h [m].
+    /// Output: level h \[m\].
     pub const LEVEL: u32 = 2;
-    /// Output: storage s [m³].
+    /// Output: storage s \[m³\].
     pub const STORAGE: u32 = 3;
     /// Output: mean actual release over the last step [m³/s].
     pub const RELEASE: u32 = 4;
     /// Output: mean inflow over the last step [m³/s].
     pub const INFLOW_MEAN: u32 = 5;
-    /// Parameter: start level [m].
+    /// Parameter: start level \[m\].
     pub const LEVEL_START: u32 = 10;
-    /// Parameter: surface [m²].
+    /// Parameter: surface \[m²\].
     pub const AREA: u32 = 11;
-    /// Parameter: level of zero storage [m].
+    /// Parameter: level of zero storage \[m\].
     pub const H0: u32 = 12;
     /// Parameter: minimum environmental flow [m³/s].
     pub const ENVIRONMENTAL_FLOW: u32 = 13;
-    /// Parameter: dry threshold [m].
+    /// Parameter: dry threshold \[m\].
     pub const DRY_LEVEL: u32 = 14;
-    /// Parameter: flood threshold [m].
+    /// Parameter: flood threshold \[m\].
     pub const FLOOD_LEVEL: u32 = 15;
-    /// Parameter: longest integration sub-step [s].
+    /// Parameter: longest integration sub-step \[s\].
     pub const MAX_SUBSTEP: u32 = 16;
     /// Parameter: rating-curve coefficient C_r.
     pub const RATING_COEFFICIENT: u32 = 17;
-    /// Parameter: rating-curve offset α [m].
+    /// Parameter: rating-curve offset α \[m\].
     pub const RATING_OFFSET: u32 = 18;
     /// Parameter: rating-curve exponent β.
     pub const RATING_EXPONENT: u32 = 19;
-    /// Parameter: level above which the minimum release is the rating curve [m].
+    /// Parameter: level above which the minimum release is the rating curve \[m\].
     pub const FREE_SPILL_LEVEL: u32 = 20;
-    /// Parameter: top of the linear max-release branch [m].
+    /// Parameter: top of the linear max-release branch \[m\].
     pub const LINEAR_BRANCH_TOP: u32 = 21;
     /// Parameter: slope of the linear branch [m³/s per m].
     pub const LINEAR_BRANCH_SLOPE: u32 = 22;

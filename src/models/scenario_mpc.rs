@@ -36,7 +36,7 @@ pub const HORIZON_MAX: usize = 48;
 
 /// Value references.
 pub mod vr {
-    /// Real input: measured level [m].
+    /// Real input: measured level \[m\].
     pub const LEVEL: u32 = 0;
     /// Real input: inflow over the last step [m³/s].
     pub const INFLOW: u32 = 1;
@@ -46,11 +46,11 @@ pub mod vr {
     pub const FORECAST_1: u32 = 100;
     /// Real output: the first move of the plan [m³/s].
     pub const RELEASE_DECISION: u32 = 10;
-    /// Real output: solve time of the step [s].
+    /// Real output: solve time of the step \[s\].
     pub const SOLVE_TIME: u32 = 11;
-    /// Real output: forecaster refit time of the step [s].
+    /// Real output: forecaster refit time of the step \[s\].
     pub const REFIT_TIME: u32 = 12;
-    /// Real output: scenario sampling time of the step [s].
+    /// Real output: scenario sampling time of the step \[s\].
     pub const SAMPLE_TIME: u32 = 13;
     /// Real output: mean scenario inflow of the next hour [m³/s].
     pub const INFLOW_NEXT_MEAN: u32 = 14;
@@ -58,7 +58,7 @@ pub mod vr {
     pub const INFLOW_NEXT_P10: u32 = 15;
     /// Real output: 90th percentile of it.
     pub const INFLOW_NEXT_P90: u32 = 16;
-    /// Real output: predicted minimum level over the horizon and the scenarios [m].
+    /// Real output: predicted minimum level over the horizon and the scenarios \[m\].
     pub const PREDICTED_MIN_LEVEL: u32 = 17;
     /// Real output: the demand w of the step [m³/s].
     pub const DEMAND_NOW: u32 = 18;
@@ -72,13 +72,13 @@ pub mod vr {
     pub const STORAGE_WEIGHT: u32 = 32;
     /// λ.
     pub const DEMAND_WEIGHT: u32 = 33;
-    /// Dry level [m].
+    /// Dry level \[m\].
     pub const DRY_LEVEL: u32 = 34;
-    /// Flood level [m].
+    /// Flood level \[m\].
     pub const FLOOD_LEVEL: u32 = 35;
-    /// Area [m²].
+    /// Area \[m²\].
     pub const AREA: u32 = 36;
-    /// h0 [m].
+    /// h0 \[m\].
     pub const H0: u32 = 37;
     /// u_min [m³/s].
     pub const RELEASE_MIN: u32 = 38;
@@ -86,7 +86,7 @@ pub mod vr {
     pub const RELEASE_MAX: u32 = 39;
     /// Solver tolerance.
     pub const SOLVER_TOLERANCE: u32 = 40;
-    /// Per-step solver time limit [s].
+    /// Per-step solver time limit \[s\].
     pub const STEP_TIME_LIMIT: u32 = 41;
     /// Integer parameter: strategy.
     pub const STRATEGY: u32 = 0;

@@ -35,7 +35,7 @@ struct Args {
     /// Iteration limit (default 200; 1 makes the solve fail, to exercise the fallback).
     #[arg(long)]
     max_iter: Option<u32>,
-    /// Time limit per solve [s] (default 300).
+    /// Time limit per solve \[s\] (default 300).
     #[arg(long)]
     time_limit: Option<f64>,
 }

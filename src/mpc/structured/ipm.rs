@@ -107,15 +107,15 @@ pub struct IpmOutput {
 /// # Slack directions are implicit
 ///
 /// The start point puts the cone slacks' tails on their affine set, `s_{c,1} = d_c + σ_c M_c u`
-/// (cold and warm starts alike, [`Ipm::set_slack_tails`]), and the Newton direction keeps them
+/// (cold and warm starts alike, `Ipm::set_slack_tails`), and the Newton direction keeps them
 /// there: `ds_{c,1} = σ_c M_c du` from the primal row with `r₁ = 0`. So the tails of `ds` and
 /// `r` are never stored; every pass rebuilds a row of `ds₁` from the H-vector `M du` (`G du`,
 /// or `du` for the demand cone)
-/// ([`slack_step_row`]). The tails of `s` are stored and updated by `α ds₁`: rebuilding them
+/// (`slack_step_row`). The tails of `s` are stored and updated by `α ds₁`: rebuilding them
 /// as `d + σ M u` was measured to fail near a cone's apex (the demand cone at `u = w` on a
 /// K = 1 instance), where the sum cancels and loses the relative accuracy the stored iterate
 /// keeps. The directions take `r₁` as 0, so rounding drift in `s₁` is not corrected (the
-/// pre-December code carried `r₁` and shrank it by `1 − α` per step); [`Ipm::residuals`]
+/// pre-December code carried `r₁` and shrank it by `1 − α` per step); `Ipm::residuals`
 /// measures it into the primal residual, so a drift that grew would show as a solve that
 /// does not converge (and the caller falls back to Clarabel), never as a wrong plan.
 ///
@@ -123,7 +123,7 @@ pub struct IpmOutput {
 ///
 /// A cone vector `x_c = (x_{c,0}, x_{c,1}) ∈ R × R^H` is stored as a head array `x0[c]`
 /// (length `nc`) and a tail matrix in tiles: `LANES` adjacent cones form a tile whose `H`
-/// rows of `LANES` values are stored back to back ([`tail_base`]; the last tile is padded
+/// rows of `LANES` values are stored back to back (`tail_base`; the last tile is padded
 /// with zeros). Every per-cone operation is then a loop over a tile's lanes, which the
 /// compiler vectorises, with per-cone dot products accumulated in registers over the rows,
 /// instead of `2K + 1` calls on 25-element slices (the per-call overhead was most of the

@@ -168,7 +168,7 @@ pub struct StructuredSettings {
     /// Newton polish of the converged plan on the smooth reduced problem (see
     /// `ipm::Ipm::polish`). Default true.
     pub polish: bool,
-    /// Wall-time limit per solve [s]; exceeding it reports [`StructuredStatus::TimeLimit`].
+    /// Wall-time limit per solve \[s\]; exceeding it reports [`StructuredStatus::TimeLimit`].
     /// Default +∞.
     pub time_limit_s: f64,
 }
@@ -217,7 +217,7 @@ pub struct StructuredSolution {
     pub objective: f64,
     /// Interior-point iterations.
     pub iterations: u32,
-    /// Wall time of the solve [s].
+    /// Wall time of the solve \[s\].
     pub solve_time_s: f64,
     /// Final relative primal residual (scaled problem).
     pub primal_residual: f64,

@@ -22,7 +22,7 @@ use nalgebra::DMatrix;
 
 use super::ipm::ScaledProblem;
 
-/// Storage unit `S` [m³] of the scaled problem.
+/// Storage unit `S` \[m³\] of the scaled problem.
 pub const STORAGE_UNIT_M3: f64 = 1e6;
 /// Flow unit `F` [m³/s] of the scaled problem.
 pub const FLOW_UNIT_M3S: f64 = 100.0;
@@ -39,9 +39,9 @@ pub enum CostKind {
 /// The SI data the structured solver needs (a view of the issue-3 problem).
 #[derive(Debug, Clone, Copy)]
 pub struct SiData<'a> {
-    /// Measured storage s₀ [m³].
+    /// Measured storage s₀ \[m³\].
     pub storage0_m3: f64,
-    /// Step Δt [s].
+    /// Step Δt \[s\].
     pub dt_s: f64,
     /// K scenarios of H inflows [m³/s], row-major (scenario k is `[k*H..(k+1)*H]`).
     pub scenarios_m3s: &'a [f64],
@@ -53,9 +53,9 @@ pub struct SiData<'a> {
     pub release_min_m3s: f64,
     /// Release bounds [m³/s].
     pub release_max_m3s: f64,
-    /// Storage at the dry level [m³].
+    /// Storage at the dry level \[m³\].
     pub storage_min_m3: f64,
-    /// Storage at the flood level [m³].
+    /// Storage at the flood level \[m³\].
     pub storage_max_m3: f64,
     /// Weight c.
     pub c: f64,
