@@ -41,7 +41,6 @@
 //! complement of `(2ṽṽᵀ − J)²` on span{e₀, v₁} has determinant 1), so
 //! `Σ_c B_cᵀX_cB_c = gLᵀ(Σ_{scenario c} X̄_c)L g + X̄_demand`: a sum of `2K` rank-one terms,
 //! `O(K·H²)` per iteration, then one Cholesky factorisation of an `H×H` matrix.
-
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 
 use super::soc;
@@ -102,22 +101,66 @@ pub struct IpmOutput {
     pub gap: f64,
 }
 
+/// One Newton direction: `du` (and `G du`), the per-cone scalars `dt, dz₀, ds₀`, the
+/// coefficient `kdz` that with `du` determines the tails (`dz₁ = (−σ M du − bz₁)/β² + kdz·v₁`,
+/// `ds₁ = σ M du`), and the box parts.
+#[derive(Debug, Clone, Default)]
+struct Direction {
+    du: Vec<f64>,
+    m: Vec<f64>,
+    dt: Vec<f64>,
+    dz0: Vec<f64>,
+    ds0: Vec<f64>,
+    kdz: Vec<f64>,
+    dz_box: Vec<f64>,
+    ds_box: Vec<f64>,
+}
+
+impl Direction {
+    fn resize(&mut self, h: usize, nc: usize) {
+        for (v, n) in [
+            (&mut self.du, h),
+            (&mut self.m, h),
+            (&mut self.dt, nc),
+            (&mut self.dz0, nc),
+            (&mut self.ds0, nc),
+            (&mut self.kdz, nc),
+            (&mut self.dz_box, 2 * h),
+            (&mut self.ds_box, 2 * h),
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+    }
+}
+
 /// Work arrays, sized once per (H, number of cones) and reused.
 ///
-/// # Slack directions are implicit
+/// # What is stored per cone, and what is rebuilt
 ///
-/// The start point puts the cone slacks' tails on their affine set, `s_{c,1} = d_c + σ_c M_c u`
-/// (cold and warm starts alike, `Ipm::set_slack_tails`), and the Newton direction keeps them
-/// there: `ds_{c,1} = σ_c M_c du` from the primal row with `r₁ = 0`. So the tails of `ds` and
-/// `r` are never stored; every pass rebuilds a row of `ds₁` from the H-vector `M du` (`G du`,
-/// or `du` for the demand cone)
-/// (`slack_step_row`). The tails of `s` are stored and updated by `α ds₁`: rebuilding them
-/// as `d + σ M u` was measured to fail near a cone's apex (the demand cone at `u = w` on a
-/// K = 1 instance), where the sum cancels and loses the relative accuracy the stored iterate
-/// keeps. The directions take `r₁` as 0, so rounding drift in `s₁` is not corrected (the
-/// pre-December code carried `r₁` and shrank it by `1 − α` per step); `Ipm::residuals`
-/// measures it into the primal residual, so a drift that grew would show as a solve that
-/// does not converge (and the caller falls back to Clarabel), never as a wrong plan.
+/// Only four tail matrices (`H` values per cone) are stored besides the data `d₁`: the
+/// iterate `s₁, z₁`, the corrector's right-hand side `bz₁` and its direction `dz₁`. Every other
+/// cone vector of an iteration is a combination of these and of H-vectors shared by all cones,
+/// and is rebuilt row by row where it is used, from per-cone scalars:
+///
+/// - the NT scaling point `v₁ = vcs·s₁ − vcz·z₁` and `λ₁ = β(k5·v₁ + z₁)`;
+/// - slack directions `ds₁ = σ M du` (`M du` is `G du` for the scenario cones, `du` for the
+///   demand cone), from the primal row with `r₁ = 0`;
+/// - the affine direction `dz₁ = (−σ M du − s₁)/β² + kdz·v₁` (its right-hand side is `bz₁ = s₁`).
+///
+/// An iteration then reads the tails in four fused passes (`Ipm::top_pass`,
+/// `Ipm::direction_pass` twice, `Ipm::corrector_rhs`), where the previous code made about
+/// fifty passes over nine stored tail matrices: at K = 9500 each is 3.6 MB, so the passes were
+/// bound by memory bandwidth. The arithmetic of each rebuilt row is the formula that used to
+/// produce the stored vector, so the rounding of the rows is unchanged.
+///
+/// The tails of `s` are stored and updated by `α ds₁`: rebuilding them as `d + σ M u` was
+/// measured to fail near a cone's apex (the demand cone at `u = w` on a K = 1 instance),
+/// where the sum cancels and loses the relative accuracy the stored iterate keeps. The
+/// directions take `r₁ = s₁ − d − σ M u` as 0, so rounding drift in `s₁` is not corrected;
+/// `Ipm::drift` measures it into the primal residual whenever the other stopping criteria
+/// hold, so a drift that grew would show as a solve that does not converge (and the caller
+/// falls back to Clarabel), never as a wrong plan.
 ///
 /// # Layout (tiles of cones)
 ///
@@ -125,12 +168,8 @@ pub struct IpmOutput {
 /// (length `nc`) and a tail matrix in tiles: `LANES` adjacent cones form a tile whose `H`
 /// rows of `LANES` values are stored back to back (`tail_base`; the last tile is padded
 /// with zeros). Every per-cone operation is then a loop over a tile's lanes, which the
-/// compiler vectorises, with per-cone dot products accumulated in registers over the rows,
-/// instead of `2K + 1` calls on 25-element slices (the per-call overhead was most of the
-/// time). The passes of a phase run one tile at a time (see the functions below, each says
-/// which equations it evaluates). The earlier layout, one row of all `nc` cones per time
-/// step, put a tile's rows 6 KB apart at K = 380; the contiguous tiles measured a few
-/// percent faster (noisy machine, not separated from the other changes of that commit).
+/// compiler vectorises, with per-cone dot products accumulated in registers over the rows.
+/// The row loops of a pass run back to back on one tile, which stays in L1 between them.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
     h: usize,
@@ -147,91 +186,94 @@ pub struct Workspace {
     s1: Vec<f64>,
     z0: Vec<f64>,
     z1: Vec<f64>,
-    // scaling: W_c = β_c(2v_cv_cᵀ − J), a_c = ‖v_{c,1}‖², λ = W z
+    // NT scaling W_c = β_c(2v_cv_cᵀ − J): v₁ = vcs·s₁ − vcz·z₁, a = ‖v₁‖², λ = W z with
+    // λ₁ = β(k5·v₁ + z₁); ss, zz = ‖s₁‖², ‖z₁‖²; ll = ‖λ₁‖²
     beta: Vec<f64>,
     v0: Vec<f64>,
-    v1: Vec<f64>,
+    vcs: Vec<f64>,
+    vcz: Vec<f64>,
     a: Vec<f64>,
+    k5: Vec<f64>,
     lam0: Vec<f64>,
-    lam1: Vec<f64>,
-    lam_box: Vec<f64>,
-    // ‖s₁‖², ‖z₁‖², ‖λ₁‖² of the current iterate (per cone)
     ss: Vec<f64>,
     zz: Vec<f64>,
     ll: Vec<f64>,
+    lam_box: Vec<f64>,
+    // Σ_{scenario c} 1/β_c² (the diagonal of the Schur complement's cone part)
+    diag_sum: f64,
     // residuals
     r_u: Vec<f64>,
     r_t: Vec<f64>,
     r_box: Vec<f64>,
     r0: Vec<f64>,
-    // right-hand sides / directions
+    // right-hand side of a Newton system (bx_u, bx_t, bz_box, bz₀, bz₁)
     rx_u: Vec<f64>,
     rx_t: Vec<f64>,
     bz_box: Vec<f64>,
     bz0: Vec<f64>,
     bz1: Vec<f64>,
-    xi_box: Vec<f64>,
-    xi0: Vec<f64>,
-    xi1: Vec<f64>,
-    du: Vec<f64>,
-    dt: Vec<f64>,
-    dz_box: Vec<f64>,
-    dz0: Vec<f64>,
-    dz1: Vec<f64>,
-    ds_box: Vec<f64>,
-    ds0: Vec<f64>,
-    du_keep: Vec<f64>,
-    dt_keep: Vec<f64>,
-    dz_box_keep: Vec<f64>,
-    dz0_keep: Vec<f64>,
-    dz1_keep: Vec<f64>,
-    // per-cone scalars of one pass (length nc)
-    k1: Vec<f64>,
-    k2: Vec<f64>,
-    k3: Vec<f64>,
-    k4: Vec<f64>,
-    k5: Vec<f64>,
-    k6: Vec<f64>,
+    // its per-cone elimination coefficients (`rhs_coeffs`)
+    p: Vec<f64>,
     tau: Vec<f64>,
+    eta_h: Vec<f64>,
+    h0: Vec<f64>,
+    kb: Vec<f64>,
+    kv: Vec<f64>,
+    // v₁ᵀds₁, v₁ᵀdz₁ of the affine direction (for the corrector)
+    vds: Vec<f64>,
+    vdz: Vec<f64>,
+    // the affine and the combined direction; the corrector's dz₁ tails are stored in dz1
+    aff: Direction,
+    cor: Direction,
+    dz1: Vec<f64>,
+    // refinement: dual row errors, and the correction's du and G du
+    ru_ref: Vec<f64>,
+    rt_ref: Vec<f64>,
+    dud: Vec<f64>,
+    md: Vec<f64>,
     // H-vectors
     gu: Vec<f64>,
-    gdu: Vec<f64>,
     acc: Vec<f64>,
     acc_i: Vec<f64>,
-    // per-row lane accumulators of the row sums (H rows)
+    // per-row lane accumulators of row sums (H rows), and a tile's rebuilt rows
     lanes: Vec<[f64; LANES]>,
-    // Schur complement factors (n_g × H, row i at [i·n_g..]); `polish` uses it as H × nc
+    lanes2: Vec<[f64; LANES]>,
+    scr_v: Vec<[f64; LANES]>,
+    scr_x: Vec<[f64; LANES]>,
+    // scaled V of the Schur complement (H × n_g, row i at [i·n_g..]); `polish` uses it as
+    // nc × H; the identity-map cones' v₁ (n_i × H)
     vs: Vec<f64>,
+    v_id: Vec<f64>,
 }
 
 impl Workspace {
     fn resize(&mut self, h: usize, nc: usize) {
         self.h = h;
         self.nc = nc;
-        let n = nc * h;
         for v in [
             &mut self.d1,
             &mut self.s1,
             &mut self.z1,
-            &mut self.v1,
-            &mut self.lam1,
             &mut self.bz1,
-            &mut self.xi1,
             &mut self.dz1,
-            &mut self.dz1_keep,
         ] {
             v.clear();
             v.resize(tail_len(h, nc), 0.0);
         }
         self.vs.clear();
-        self.vs.resize(n, 0.0);
+        self.vs.resize(nc * h, 0.0);
+        self.v_id.clear();
+        self.v_id.resize(nc * h, 0.0);
         for v in [
             &mut self.t,
             &mut self.s0,
             &mut self.z0,
             &mut self.beta,
             &mut self.v0,
+            &mut self.vcs,
+            &mut self.vcz,
             &mut self.a,
+            &mut self.k5,
             &mut self.lam0,
             &mut self.ss,
             &mut self.zz,
@@ -240,19 +282,15 @@ impl Workspace {
             &mut self.r0,
             &mut self.rx_t,
             &mut self.bz0,
-            &mut self.xi0,
-            &mut self.dt,
-            &mut self.dz0,
-            &mut self.ds0,
-            &mut self.dt_keep,
-            &mut self.dz0_keep,
-            &mut self.k1,
-            &mut self.k2,
-            &mut self.k3,
-            &mut self.k4,
-            &mut self.k5,
-            &mut self.k6,
+            &mut self.p,
             &mut self.tau,
+            &mut self.eta_h,
+            &mut self.h0,
+            &mut self.kb,
+            &mut self.kv,
+            &mut self.vds,
+            &mut self.vdz,
+            &mut self.rt_ref,
         ] {
             v.clear();
             v.resize(nc, 0.0);
@@ -263,10 +301,6 @@ impl Workspace {
             &mut self.lam_box,
             &mut self.r_box,
             &mut self.bz_box,
-            &mut self.xi_box,
-            &mut self.dz_box,
-            &mut self.ds_box,
-            &mut self.dz_box_keep,
         ] {
             v.clear();
             v.resize(2 * h, 0.0);
@@ -274,19 +308,28 @@ impl Workspace {
         for v in [
             &mut self.u,
             &mut self.r_u,
-            &mut self.du,
+            &mut self.rx_u,
+            &mut self.ru_ref,
+            &mut self.dud,
+            &mut self.md,
             &mut self.gu,
-            &mut self.gdu,
             &mut self.acc,
             &mut self.acc_i,
-            &mut self.rx_u,
-            &mut self.du_keep,
         ] {
             v.clear();
             v.resize(h, 0.0);
         }
-        self.lanes.clear();
-        self.lanes.resize(h, [0.0; LANES]);
+        self.aff.resize(h, nc);
+        self.cor.resize(h, nc);
+        for v in [
+            &mut self.lanes,
+            &mut self.lanes2,
+            &mut self.scr_v,
+            &mut self.scr_x,
+        ] {
+            v.clear();
+            v.resize(h, [0.0; LANES]);
+        }
     }
 }
 
@@ -313,11 +356,6 @@ fn gt_apply_in_place(g: f64, x: &mut [f64]) {
 /// Cones per register tile: two AVX2 vectors of f64 (four SSE2 vectors). Measured: 8 lanes
 /// beat 4 (177M against 214M instructions for four K = 380 solves), the per-row slicing of
 /// a tile being amortised over more cones.
-///
-/// The tail passes run over tiles of `LANES` adjacent cones and all `H` rows: per-cone
-/// accumulators then stay in registers (instead of a load and a store of an accumulator
-/// array per row), and the few passes between two global steps of the method (a reduction
-/// or the Cholesky solve) run back to back on a tile that sits in L1.
 const LANES: usize = 8;
 
 /// Runs `$body` for the cones of `$range` in tiles: with `$l` a constant `LANES` while a full,
@@ -344,6 +382,19 @@ macro_rules! tiles {
     }};
 }
 
+/// The two parts of the cones with the H-vector their map gives for `x`: the scenario cones
+/// (`0..n_g`, map `G`: `gx = G x`) and the identity-map cones (`n_g..nc`: `x` itself). The
+/// flag says which part it is.
+#[inline(always)]
+fn parts<'m>(
+    n_g: usize,
+    nc: usize,
+    gx: &'m [f64],
+    x: &'m [f64],
+) -> [(std::ops::Range<usize>, &'m [f64], bool); 2] {
+    [(0..n_g, gx, true), (n_g..nc, x, false)]
+}
+
 /// Length of a tail matrix in the tiled layout: `⌈nc/LANES⌉` tiles of `H × LANES` values.
 fn tail_len(h: usize, nc: usize) -> usize {
     nc.div_ceil(LANES) * LANES * h
@@ -357,42 +408,49 @@ fn tail_base(c: usize, h: usize) -> usize {
     (c / LANES) * LANES * h + c % LANES
 }
 
-/// The `L` values of a tail matrix at flat offset `o` (one row of one tile).
+/// The `H` rows of the tile holding cone `c0`, each `LANES` values.
 #[inline(always)]
-fn tile<const L: usize>(x: &[f64], o: usize) -> &[f64; L] {
-    x[o..o + L].try_into().expect("tile inside the tail matrix")
+fn rows(x: &[f64], c0: usize, h: usize) -> &[[f64; LANES]] {
+    let start = (c0 / LANES) * LANES * h;
+    x[start..start + LANES * h].as_chunks::<LANES>().0
+}
+
+/// Mutable [`rows`].
+#[inline(always)]
+fn rows_mut(x: &mut [f64], c0: usize, h: usize) -> &mut [[f64; LANES]] {
+    let start = (c0 / LANES) * LANES * h;
+    x[start..start + LANES * h].as_chunks_mut::<LANES>().0
+}
+
+/// The `L` lanes of a tile row that belong to the cones `c0..c0 + L`.
+#[inline(always)]
+fn get_lanes<const L: usize>(row: &[f64; LANES], c0: usize) -> [f64; L] {
+    let o = if L == LANES { 0 } else { c0 % LANES };
+    row[o..o + L].try_into().expect("lanes inside a tile row")
+}
+
+/// Writes the `L` lanes of cones `c0..c0 + L` into a tile row.
+#[inline(always)]
+fn set_lanes<const L: usize>(row: &mut [f64; LANES], c0: usize, x: [f64; L]) {
+    let o = if L == LANES { 0 } else { c0 % LANES };
+    row[o..o + L].copy_from_slice(&x);
+}
+
+/// The values of a per-cone array for cones `c0..c0 + L`.
+#[inline(always)]
+fn tile<const L: usize>(x: &[f64], c0: usize) -> [f64; L] {
+    x[c0..c0 + L].try_into().expect("tile inside the cone array")
 }
 
 /// Mutable [`tile`].
 #[inline(always)]
-fn tile_mut<const L: usize>(x: &mut [f64], o: usize) -> &mut [f64; L] {
-    (&mut x[o..o + L])
+fn tile_mut<const L: usize>(x: &mut [f64], c0: usize) -> &mut [f64; L] {
+    (&mut x[c0..c0 + L])
         .try_into()
-        .expect("tile inside the tail matrix")
+        .expect("tile inside the cone array")
 }
 
-/// One tile row of the cone slacks' tails on their affine set, `d + σ·m_i` (`m = G u` for the
-/// scenario cones, `u` for the demand cone), see [`Workspace`].
-#[inline(always)]
-fn slack_row<const L: usize>(d: &[f64; L], sg: &[f64; L], mi: f64) -> [f64; L] {
-    let mut s = [0.0f64; L];
-    for l in 0..L {
-        s[l] = d[l] + sg[l] * mi;
-    }
-    s
-}
-
-/// One tile row of a slack direction's tails, `ds₁ = σ·(M du)_i`.
-#[inline(always)]
-fn slack_step_row<const L: usize>(sg: &[f64; L], mi: f64) -> [f64; L] {
-    let mut ds = [0.0f64; L];
-    for l in 0..L {
-        ds[l] = sg[l] * mi;
-    }
-    ds
-}
-
-/// Adds the lanes of one tile row into that row's lane accumulators `acc`.
+/// Adds `x` into the first `L` lane accumulators.
 #[inline(always)]
 fn add_lanes<const L: usize>(acc: &mut [f64; LANES], x: [f64; L]) {
     for l in 0..L {
@@ -409,25 +467,29 @@ fn fold_lanes(acc: &mut [[f64; LANES]], out: &mut [f64]) {
     }
 }
 
-/// Per-cone dot products of two tails, `out[c] = x_{c,1}ᵀ y_{c,1}`.
+/// Marks the body of a loop over a tile's rows. LLVM's loop vectoriser otherwise vectorises
+/// that loop across rows, with gathers of stride `LANES` (measured in the generated code,
+/// `vgatherqpd`), instead of the lanes within each row (the SLP vectoriser's job once the
+/// row loop stays scalar). An empty `asm!` with side effects is a call the loop vectoriser
+/// cannot widen; it emits no instruction and, with `nomem`, lets every value stay in
+/// registers.
 #[inline(always)]
-fn tail_dots(nc: usize, x: &[f64], y: &[f64], out: &mut [f64]) {
-    let h = if nc == 0 {
-        0
-    } else {
-        x.len() / tail_len(1, nc)
-    };
-    tiles!(0..nc, |c0, L| {
-        let mut acc = [0.0f64; L];
-        for i in 0..h {
-            let o = tail_base(c0, h) + i * LANES;
-            let (a, b) = (tile::<L>(x, o), tile::<L>(y, o));
-            for l in 0..L {
-                acc[l] += a[l] * b[l];
-            }
-        }
-        out[c0..c0 + L].copy_from_slice(&acc);
-    });
+fn row_loop_barrier() {
+    #[cfg(any(target_arch = "x86_64", target_arch = "aarch64"))]
+    // SAFETY: an empty assembly block: no instruction, no memory, stack or flags touched.
+    unsafe {
+        std::arch::asm!("", options(nomem, nostack, preserves_flags));
+    }
+}
+
+/// One row of `v₁ = vcs·s₁ − vcz·z₁`.
+#[inline(always)]
+fn v_row<const L: usize>(s: &[f64; L], z: &[f64; L], vcs: &[f64; L], vcz: &[f64; L]) -> [f64; L] {
+    let mut v = [0.0f64; L];
+    for l in 0..L {
+        v[l] = s[l] * vcs[l] - z[l] * vcz[l];
+    }
+    v
 }
 
 /// `max |x_j|` (four partial maxima, so the loop vectorises).
@@ -443,9 +505,155 @@ fn max_abs(x: &[f64]) -> f64 {
     m[0].max(m[1]).max(m[2]).max(m[3]).max(tail)
 }
 
+/// NT scaling of one cone from `s₀, z₀, ‖s₁‖², ‖z₁‖², s₁ᵀz₁` (the formulas of
+/// [`soc::nt_scaling`]): returns `(v₀, β, vcs, vcz, interior)` with `v₁ = vcs·s₁ − vcz·z₁`.
+/// Branch-free, so a tile's square roots and divisions vectorise.
+#[inline(always)]
+fn nt_coeffs(s0: f64, z0: f64, ss: f64, zz: f64, sz: f64) -> (f64, f64, f64, f64, bool) {
+    let ns = ss.sqrt();
+    let nz = zz.sqrt();
+    let sres = (s0 - ns) * (s0 + ns);
+    let zres = (z0 - nz) * (z0 + nz);
+    let mut ok = sres > 0.0 && zres > 0.0 && s0 > 0.0 && z0 > 0.0;
+    let sn = sres.sqrt();
+    let zn = zres.sqrt();
+    let szn = (s0 * z0 + sz) / (sn * zn);
+    let gamma = ((1.0 + szn) * 0.5).max(0.0).sqrt();
+    ok &= gamma > 0.0 && gamma.is_finite();
+    let w0 = (s0 / sn + z0 / zn) / (2.0 * gamma);
+    let root = (2.0 * (w0 + 1.0)).sqrt();
+    let scale = 1.0 / root / (2.0 * gamma);
+    let v0 = (w0 + 1.0) / root;
+    let beta = (sn / zn).sqrt();
+    ok &= beta.is_finite() && v0.is_finite();
+    (v0, beta, scale / sn, scale / zn, ok)
+}
+
+/// Per-cone elimination coefficients of a right-hand side `(bx_t, bz₀, bz₁)` with
+/// `p = v₁ᵀbz₁` (the module docs' `h₀ = e₀ᵀW⁻²e₀`, `h = η_h v₁` on the tail,
+/// `τ = (bx_t − hᵀbz)/h₀`, and `ρ̄ = (1/β²) bz₁ + (c₁/β² + η_h τ) v₁`): returns
+/// `(τ, η_h, h₀, kb, kv)` with `σ ρ̄ = kb·bz₁ + kv·v₁`. `zb = 0` drops bz.
+#[inline(always)]
+fn rhs_coeffs(
+    v0: f64,
+    a: f64,
+    beta: f64,
+    sg: f64,
+    bx_t: f64,
+    bz0: f64,
+    p: f64,
+    zb: f64,
+) -> (f64, f64, f64, f64, f64) {
+    let ib2 = 1.0 / (beta * beta);
+    let h0 = (1.0 + 8.0 * a * (1.0 + a)) * ib2;
+    let n2 = v0 * v0 + a;
+    let eta_h = -4.0 * n2 * v0 * ib2;
+    let bz0 = zb * bz0;
+    let p = zb * p;
+    let hbz = h0 * bz0 + eta_h * p;
+    let tau = (bx_t - hbz) / h0;
+    let (_, c1) = soc::hinv_coeffs(v0, a, bz0, p);
+    (tau, eta_h, h0, zb * sg * ib2, sg * (c1 * ib2 + eta_h * tau))
+}
+
+/// Per-cone coefficients of one tile in [`Ipm::corrector_rhs`], from which a row of `v₁`,
+/// `λ₁ = β(k5 v₁ + z₁)`, `a₁₁ = (k1 v₁ + ds₁)/β` and `a₂₁ = β(k2 v₁ + dz₁)` is rebuilt (`ds₁`,
+/// `dz₁` those of the affine direction).
+struct CorrectorTile<const L: usize> {
+    sg: [f64; L],
+    vcs: [f64; L],
+    vcz: [f64; L],
+    beta: [f64; L],
+    ib: [f64; L],
+    ib2: [f64; L],
+    k5: [f64; L],
+    kdz: [f64; L],
+    k1: [f64; L],
+    k2: [f64; L],
+}
+
+impl<const L: usize> CorrectorTile<L> {
+    /// Row `(v₁, λ₁, a₁₁, a₂₁)` from the tile rows of `s₁, z₁` and `(M du_aff)_i`.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn row(
+        &self,
+        s_row: &[f64; LANES],
+        z_row: &[f64; LANES],
+        mi: f64,
+        c0: usize,
+    ) -> ([f64; L], [f64; L], [f64; L], [f64; L]) {
+        let (s, z) = (get_lanes::<L>(s_row, c0), get_lanes::<L>(z_row, c0));
+        let v = v_row(&s, &z, &self.vcs, &self.vcz);
+        let (mut lam, mut a1, mut a2) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
+        for l in 0..L {
+            let ds = self.sg[l] * mi;
+            let dz = self.ib2[l] * (-self.sg[l] * mi - s[l]) + self.kdz[l] * v[l];
+            lam[l] = self.beta[l] * (self.k5[l] * v[l] + z[l]);
+            a1[l] = (self.k1[l] * v[l] + ds) * self.ib[l];
+            a2[l] = self.beta[l] * (self.k2[l] * v[l] + dz);
+        }
+        (v, lam, a1, a2)
+    }
+}
+
+/// [`rhs_coeffs`] of one tile, stored to the workspace at once (so the per-lane loop that
+/// computes them vectorises).
+struct RhsTile<const L: usize> {
+    tau: [f64; L],
+    eta_h: [f64; L],
+    h0: [f64; L],
+    kb: [f64; L],
+    kv: [f64; L],
+}
+
+impl<const L: usize> Default for RhsTile<L> {
+    fn default() -> Self {
+        RhsTile {
+            tau: [0.0; L],
+            eta_h: [0.0; L],
+            h0: [0.0; L],
+            kb: [0.0; L],
+            kv: [0.0; L],
+        }
+    }
+}
+
+impl<const L: usize> RhsTile<L> {
+    #[inline(always)]
+    fn set(&mut self, l: usize, (tau, eta_h, h0, kb, kv): (f64, f64, f64, f64, f64)) {
+        (self.tau[l], self.eta_h[l], self.h0[l], self.kb[l], self.kv[l]) = (tau, eta_h, h0, kb, kv);
+    }
+
+}
+
+/// Stores an [`RhsTile`] and `p` of cones `c0..c0 + L` into the workspace's fields (a macro,
+/// so that the other fields of the workspace may stay borrowed).
+macro_rules! store_rhs {
+    ($w:expr, $c0:expr, $rc:expr, $p:expr) => {{
+        let (c0, rc) = ($c0, &$rc);
+        let n = rc.tau.len();
+        $w.tau[c0..c0 + n].copy_from_slice(&rc.tau);
+        $w.eta_h[c0..c0 + n].copy_from_slice(&rc.eta_h);
+        $w.h0[c0..c0 + n].copy_from_slice(&rc.h0);
+        $w.kb[c0..c0 + n].copy_from_slice(&rc.kb);
+        $w.kv[c0..c0 + n].copy_from_slice(&rc.kv);
+        $w.p[c0..c0 + n].copy_from_slice($p);
+    }};
+}
+
 /// The factorised reduced system of one iteration.
 struct Reduced {
     chol: Cholesky<f64, Dyn>,
+}
+
+/// Which Newton system a direction pass serves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum System {
+    /// The affine (predictor) direction: `bz₁ = s₁`, `dz₁` not stored (rebuilt from `kdz`).
+    Predictor,
+    /// The combined direction and the initial point: `bz₁` in `bz1`, `dz₁` written to `dz1`.
+    Corrector,
 }
 
 /// One solver instance: a problem plus reusable work arrays.
@@ -494,55 +702,50 @@ impl<'a> Ipm<'a> {
         w.beta.fill(1.0);
         w.a.fill(0.0);
         w.v0.fill(1.0);
-        w.v1.fill(0.0);
+        w.vcs.fill(0.0);
+        w.vcz.fill(0.0);
+        w.v_id.fill(0.0);
         w.lam_box.fill(1.0);
+        w.diag_sum = self.pb.n_g as f64;
     }
 
-    /// Builds and factorises `P + D_hi + D_lo + Σ B_cᵀX_cB_c` (see the module docs).
+    /// Builds and factorises `P + D_hi + D_lo + Σ B_cᵀX_cB_c` (see the module docs) from the
+    /// scaled `V` in `vs` (written by [`Self::top_pass`]; `with_v = false` for the identity
+    /// scaling, whose `v₁` vanish).
     #[inline(always)]
-    fn factor(&mut self) -> Option<Reduced> {
+    fn factor(&mut self, with_v: bool) -> Option<Reduced> {
         let h = self.pb.h;
         let nc = self.w.nc;
         let n_g = self.pb.n_g;
         let w = &mut *self.w;
-        // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ with columns √κ_c/β_c · v₁:
-        // f_c = √(κ_c)/β_c into k1, then V (H × n_g) as a scaled copy of v₁ and one GEMM.
-        {
-            // Sliced to n_g so the loop (divisions, square roots) vectorises; the sum after.
-            let (beta, av) = (&w.beta[..n_g], &w.a[..n_g]);
-            let (k1, k2) = (&mut w.k1[..n_g], &mut w.k2[..n_g]);
-            for c in 0..n_g {
-                let b2 = 1.0 / (beta[c] * beta[c]);
-                let a = av[c];
-                let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
-                k2[c] = b2;
-                k1[c] = (kappa * b2).sqrt();
+        // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ, V (H × n_g) with columns √κ_c/β_c · v₁.
+        let mut nmat = DMatrix::<f64>::zeros(h, h);
+        if with_v && n_g > 0 {
+            // V is stored row-major (element (i, c) at i·n_g + c): strides (n_g, 1) for V and
+            // (1, n_g) for Vᵀ read the same memory, without a transposed copy.
+            // SAFETY: the pointers cover `vs[..h·n_g]` for these dimensions and strides, and
+            // `nmat` is an h×h column-major matrix (strides 1, h) not aliasing `vs`.
+            unsafe {
+                matrixmultiply::dgemm(
+                    h,
+                    n_g,
+                    h,
+                    -1.0,
+                    w.vs.as_ptr(),
+                    n_g as isize,
+                    1,
+                    w.vs.as_ptr(),
+                    1,
+                    n_g as isize,
+                    0.0,
+                    nmat.as_mut_slice().as_mut_ptr(),
+                    1,
+                    h as isize,
+                );
             }
         }
-        let diag_sum: f64 = w.k2[..n_g].iter().sum();
-        let mut nmat = DMatrix::<f64>::zeros(h, h);
-        if n_g > 0 {
-            tiles!(0..n_g, |c0, L| {
-                let f: [f64; L] = *tile::<L>(&w.k1, c0);
-                for i in 0..h {
-                    let v = tile::<L>(&w.v1, tail_base(c0, h) + i * LANES);
-                    let mut x = [0.0f64; L];
-                    for l in 0..L {
-                        x[l] = f[l] * v[l];
-                    }
-                    w.vs[i * n_g + c0..i * n_g + c0 + L].copy_from_slice(&x);
-                }
-            });
-            // Vᵀ (n_g × H, column-major: element (c, i) at i·n_g + c) as written above; V as
-            // an owned transpose. (A strided view of the same memory would avoid the copy,
-            // but nalgebra 0.33's small-matrix gemm path reads out of bounds on views with a
-            // row stride ≠ 1: valgrind, reduced_solve_matches_dense_kkt.)
-            let vtmat = nalgebra::DMatrixView::from_slice(&w.vs[..h * n_g], n_g, h);
-            let vmat = vtmat.transpose();
-            nmat.gemm(-1.0, &vmat, &vtmat, 0.0);
-        }
         for i in 0..h {
-            nmat[(i, i)] += diag_sum;
+            nmat[(i, i)] += w.diag_sum;
         }
         // gLᵀ N L g: suffix sums over rows, then over columns.
         for j in 0..h {
@@ -564,10 +767,10 @@ impl<'a> Ipm<'a> {
             let b2 = 1.0 / (w.beta[c] * w.beta[c]);
             let a = w.a[c];
             let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
+            let v = &w.v_id[(c - n_g) * h..(c - n_g + 1) * h];
             for j in 0..h {
-                let vj = w.v1[tail_base(c, h) + j * LANES];
                 for i in 0..h {
-                    mmat[(i, j)] -= kappa * b2 * w.v1[tail_base(c, h) + i * LANES] * vj;
+                    mmat[(i, j)] -= kappa * b2 * v[i] * v[j];
                 }
                 mmat[(j, j)] += b2;
             }
@@ -606,284 +809,366 @@ impl<'a> Ipm<'a> {
         None
     }
 
-    /// Solves the Newton system for the right-hand side `(bx_u, bx_t, bz_box, bz)` =
-    /// `(rx_u, rx_t, bz_box, bz0/bz1)` of the workspace (`bz = 0` if `zero_bz`), writing
-    /// `du, dt, dz_box, dz0/dz1`. Four passes over the tails:
-    /// `p_c = v₁ᵀbz₁`; `Σ_c B_cᵀρ_c` (row sums); `v₁ᵀM_c du`; `dz_c = W⁻²(−e₀dt − B_c du − bz)`.
+    /// Right-hand side of a Newton system, standalone (the initial point, refinement steps and
+    /// the tests; the predictor's and corrector's are fused into [`Self::top_pass`] and
+    /// [`Self::corrector_rhs`]): `p_c = v₁ᵀbz₁`, [`rhs_coeffs`], and the row sums
+    /// `Σ_c σ ρ̄_c` into `acc` (scenario cones, after `gLᵀ`) and `acc_i`. With `refine`, the
+    /// right-hand side is the dual row error `(ru_ref, rt_ref)` with `bz = 0`; otherwise
+    /// `(rx_t, bz0, bz1)`.
     #[inline(always)]
-    fn solve_once(&mut self, red: &Reduced, zero_bz: bool) -> bool {
-        let h = self.pb.h;
-        let n_g = self.pb.n_g;
-        let sigma = &self.pb.sigma;
+    fn rhs_pass(&mut self, refine: bool) {
+        let (h, pb) = (self.pb.h, self.pb);
         let w = &mut *self.w;
         let nc = w.nc;
-        let zb = if zero_bz { 0.0 } else { 1.0 };
-        // rhs_u = bx_u + D_hi bz_hi − D_lo bz_lo − Σ B_cᵀ ρ_c
-        for i in 0..h {
-            let dhi = w.z_box[i] / w.s_box[i];
-            let dlo = w.z_box[h + i] / w.s_box[h + i];
-            w.du[i] = w.rx_u[i] + zb * (dhi * w.bz_box[i] - dlo * w.bz_box[h + i]);
-        }
-        // p_c = v₁ᵀbz₁ (k1)
-        if zero_bz {
-            w.k1.fill(0.0);
-        } else {
-            tail_dots(nc, &w.v1, &w.bz1, &mut w.k1);
-        }
-        // Per cone: h₀ = e₀ᵀW⁻²e₀, h̄ = η_h v₁, τ = (bx_t − hᵀbz)/h₀, and
-        // ρ̄ = (1/β²) bz₁ + ((c₁/β²) + η_h τ) v₁, weighted by σ: coefficients k2 (of bz₁), k3
-        // (of v₁). k4 = η_h, k5 = h₀ are kept for the back substitution.
-        {
-            // Every array sliced to nc: no bounds checks, so the loop vectorises.
-            let (beta, av, v0v) = (&w.beta[..nc], &w.a[..nc], &w.v0[..nc]);
-            let (bz0v, pv, rxt, sgv) = (&w.bz0[..nc], &w.k1[..nc], &w.rx_t[..nc], &sigma[..nc]);
-            let (tauv, k2, k3) = (&mut w.tau[..nc], &mut w.k2[..nc], &mut w.k3[..nc]);
-            let (k4, k5) = (&mut w.k4[..nc], &mut w.k5[..nc]);
-            for c in 0..nc {
-                let (beta, a, v0) = (beta[c], av[c], v0v[c]);
-                let ib2 = 1.0 / (beta * beta);
-                let h0 = (1.0 + 8.0 * a * (1.0 + a)) * ib2;
-                let n2 = v0 * v0 + a;
-                let eta_h = -4.0 * n2 * v0 * ib2;
-                let bz0 = zb * bz0v[c];
-                let p = pv[c];
-                let hbz = h0 * bz0 + eta_h * p;
-                let tau = (rxt[c] - hbz) / h0;
-                tauv[c] = tau;
-                let (_, c1) = soc::hinv_coeffs(v0, a, bz0, p);
-                let sg = sgv[c];
-                k2[c] = zb * sg * ib2;
-                k3[c] = sg * (c1 * ib2 + eta_h * tau);
-                k4[c] = eta_h;
-                k5[c] = h0;
-            }
-        }
-        // Row sums Σ_c (k3 v₁ + k2 bz₁), the G cones into acc, the I cone into acc_i (k2 = 0
-        // when bz = 0).
-        // The tail matrices as slices: their pointers and lengths stay in registers.
-        let bz1_t: &[f64] = &w.bz1;
-        let dz1_t: &mut [f64] = &mut w.dz1;
-        let v1_t: &[f64] = &w.v1;
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
+        let zb = if refine { 0.0 } else { 1.0 };
+        let (s1_t, z1_t, bz1_t): (&[f64], &[f64], &[f64]) = (&w.s1, &w.z1, &w.bz1);
+        let bx_t: &[f64] = if refine { &w.rt_ref } else { &w.rx_t };
+        for (part, _, is_g) in parts(pb.n_g, nc, &[], &[]) {
             tiles!(part, |c0, L| {
-                let (k2, k3): ([f64; L], [f64; L]) = (*tile::<L>(&w.k2, c0), *tile::<L>(&w.k3, c0));
+                let (vcs, vcz) = (tile::<L>(&w.vcs, c0), tile::<L>(&w.vcz, c0));
+                let (sr, zr, br) = (
+                    &rows(s1_t, c0, h)[..h],
+                    &rows(z1_t, c0, h)[..h],
+                    &rows(bz1_t, c0, h)[..h],
+                );
+                let mut p = [0.0f64; L];
+                if !refine {
+                    for i in 0..h {
+                        row_loop_barrier();
+                        let (s, z) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&zr[i], c0));
+                        let (v, b) = (v_row(&s, &z, &vcs, &vcz), get_lanes::<L>(&br[i], c0));
+                        for l in 0..L {
+                            p[l] += v[l] * b[l];
+                        }
+                    }
+                }
+                let (v0t, at, betat, sg) = (
+                    tile::<L>(&w.v0, c0),
+                    tile::<L>(&w.a, c0),
+                    tile::<L>(&w.beta, c0),
+                    tile::<L>(&pb.sigma, c0),
+                );
+                let (bxt, bz0t) = (tile::<L>(bx_t, c0), tile::<L>(&w.bz0, c0));
+                let mut rc = RhsTile::<L>::default();
+                for l in 0..L {
+                    rc.set(l, rhs_coeffs(v0t[l], at[l], betat[l], sg[l], bxt[l], bz0t[l], p[l], zb));
+                }
+                store_rhs!(w, c0, rc, &p);
+                let (kb, kv) = (rc.kb, rc.kv);
+                let lanes = &mut w.lanes[..h];
                 for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let (v, bz) = (tile::<L>(v1_t, o), tile::<L>(bz1_t, o));
+                    row_loop_barrier();
+                    let (s, z) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&zr[i], c0));
+                    let (v, b) = (v_row(&s, &z, &vcs, &vcz), get_lanes::<L>(&br[i], c0));
                     let mut x = [0.0f64; L];
                     for l in 0..L {
-                        x[l] = k3[l] * v[l] + k2[l] * bz[l];
+                        x[l] = kv[l] * v[l] + kb[l] * b[l];
                     }
-                    add_lanes(&mut w.lanes[i], x);
-                }
-            });
-            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
-        }
-        gt_apply_in_place(self.pb.g, &mut w.acc);
-        for i in 0..h {
-            w.du[i] -= w.acc[i] + w.acc_i[i];
-        }
-        let mut rhs = DVector::from_column_slice(&w.du);
-        red.chol.solve_mut(&mut rhs);
-        if rhs.iter().any(|x| !x.is_finite()) {
-            return false;
-        }
-        w.du.copy_from_slice(rhs.as_slice());
-        g_apply(self.pb.g, &w.du, &mut w.gdu);
-        // vm_c = v₁ᵀ M_c du (k6)
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-            let m: &[f64] = if is_g { &w.gdu } else { &w.du };
-            tiles!(part, |c0, L| {
-                let mut vm = [0.0f64; L];
-                for i in 0..h {
-                    let v = tile::<L>(&w.v1, tail_base(c0, h) + i * LANES);
-                    for l in 0..L {
-                        vm[l] += v[l] * m[i];
-                    }
-                }
-                w.k6[c0..c0 + L].copy_from_slice(&vm);
-            });
-        }
-        // dt_c = τ_c − σ η_h vm/h₀; dz_c = W⁻² y with y = (−dt − bz₀, −σM du − bz₁), whose
-        // v₁ᵀy₁ = −σ vm − p is known: dz₀ = r₀/β², dz₁ = (y₁ + c₁ v₁)/β² (k1 ← c₁/β², k2 ← 1/β²).
-        {
-            let (sgv, tauv, k4, k5, k6) = (
-                &sigma[..nc],
-                &w.tau[..nc],
-                &w.k4[..nc],
-                &w.k5[..nc],
-                &w.k6[..nc],
-            );
-            let (bz0v, v0v, av, beta) = (&w.bz0[..nc], &w.v0[..nc], &w.a[..nc], &w.beta[..nc]);
-            let (dtv, dz0v, k1, k2) = (
-                &mut w.dt[..nc],
-                &mut w.dz0[..nc],
-                &mut w.k1[..nc],
-                &mut w.k2[..nc],
-            );
-            for c in 0..nc {
-                let sg = sgv[c];
-                let dt = tauv[c] - sg * k4[c] * k6[c] / k5[c];
-                dtv[c] = dt;
-                let y0 = -dt - zb * bz0v[c];
-                let py = -sg * k6[c] - zb * k1[c];
-                let (r0, c1) = soc::hinv_coeffs(v0v[c], av[c], y0, py);
-                let ib2 = 1.0 / (beta[c] * beta[c]);
-                dz0v[c] = ib2 * r0;
-                k1[c] = ib2 * c1;
-                k2[c] = ib2;
-            }
-        }
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-            let m: &[f64] = if is_g { &w.gdu } else { &w.du };
-            tiles!(part, |c0, L| {
-                let (k1, k2): ([f64; L], [f64; L]) = (*tile::<L>(&w.k1, c0), *tile::<L>(&w.k2, c0));
-                let sg: [f64; L] = *tile::<L>(sigma, c0);
-                for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let (v, bz) = (tile::<L>(v1_t, o), tile::<L>(bz1_t, o));
-                    let mut dz = [0.0f64; L];
-                    for l in 0..L {
-                        dz[l] = k2[l] * (-sg[l] * m[i] - zb * bz[l]) + k1[l] * v[l];
-                    }
-                    *tile_mut::<L>(dz1_t, o) = dz;
-                }
-            });
-        }
-        for i in 0..h {
-            let dhi = w.z_box[i] / w.s_box[i];
-            let dlo = w.z_box[h + i] / w.s_box[h + i];
-            w.dz_box[i] = dhi * (w.du[i] - zb * w.bz_box[i]);
-            w.dz_box[h + i] = dlo * (-w.du[i] - zb * w.bz_box[h + i]);
-        }
-        true
-    }
-
-    /// Error of the dual row `P̂dx + Aᵀdz = bx` of the current solution, written into
-    /// `rx_u, rx_t` (which must hold bx on entry); returns its ∞-norm.
-    #[inline(always)]
-    fn dual_row_error(&mut self) -> f64 {
-        let h = self.pb.h;
-        let pb = self.pb;
-        let n_g = pb.n_g;
-        let w = &mut *self.w;
-        let nc = w.nc;
-        let mut err: f64 = 0.0;
-        for c in 0..nc {
-            w.rx_t[c] += w.dz0[c];
-            err = err.max(w.rx_t[c].abs());
-        }
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-            tiles!(part, |c0, L| {
-                let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
-                for i in 0..h {
-                    let dz = tile::<L>(&w.dz1, tail_base(c0, h) + i * LANES);
-                    let mut x = [0.0f64; L];
-                    for l in 0..L {
-                        x[l] = sg[l] * dz[l];
-                    }
-                    add_lanes(&mut w.lanes[i], x);
+                    add_lanes(&mut lanes[i], x);
                 }
             });
             fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
         }
         gt_apply_in_place(pb.g, &mut w.acc);
+    }
+
+    /// Solves the reduced `H×H` system for the right-hand side whose row sums are in
+    /// `acc, acc_i`: into the direction's `du` (or, with `refine`, the correction `dud`,
+    /// added to it), and `G du` into its `m`. False if the solution is not finite.
+    #[inline(always)]
+    fn solve_reduced(&mut self, red: &Reduced, sys: System, refine: bool) -> bool {
+        let (h, g) = (self.pb.h, self.pb.g);
+        let w = &mut *self.w;
+        let mut rhs = DVector::<f64>::zeros(h);
+        for i in 0..h {
+            rhs[i] = if refine {
+                w.ru_ref[i]
+            } else {
+                let dhi = w.z_box[i] / w.s_box[i];
+                let dlo = w.z_box[h + i] / w.s_box[h + i];
+                w.rx_u[i] + dhi * w.bz_box[i] - dlo * w.bz_box[h + i]
+            } - (w.acc[i] + w.acc_i[i]);
+        }
+        red.chol.solve_mut(&mut rhs);
+        if rhs.iter().any(|x| !x.is_finite()) {
+            return false;
+        }
+        let dir = match sys {
+            System::Predictor => &mut w.aff,
+            System::Corrector => &mut w.cor,
+        };
+        if refine {
+            w.dud.copy_from_slice(rhs.as_slice());
+            for (x, d) in dir.du.iter_mut().zip(&w.dud) {
+                *x += d;
+            }
+        } else {
+            dir.du.copy_from_slice(rhs.as_slice());
+            w.dud.copy_from_slice(&dir.du);
+        }
+        g_apply(g, &w.dud, &mut w.md);
+        g_apply(g, &dir.du, &mut dir.m);
+        true
+    }
+
+    /// Back substitution of a solved `du` and the step length along the direction, in one pass
+    /// over the tails. Per tile: `vm = v₁ᵀM du_δ` (`du_δ` = `dud`, the whole `du` or a
+    /// refinement's correction), then the scalars `dt = τ − σ η_h vm/h₀`,
+    /// `dz₀ = W⁻²`'s head and `kdz` (added to the direction's with `refine`, so that the
+    /// direction is that of the refined `du`), `ds₀ = dt − r₀`; then the rows
+    /// `dz₁ = (−σ M du − bz₁)/β² + kdz·v₁` (written to `dz1` for the corrector), their row sums
+    /// `Σ σ dz₁` (the dual row check, into `acc, acc_i`), and the step-length dots
+    /// `s₁ᵀds₁, ‖ds₁‖², z₁ᵀdz₁, ‖dz₁‖²` (for the predictor also `v₁ᵀds₁, v₁ᵀdz₁`). Returns the
+    /// largest step keeping `s, z` in their cones ([`soc::max_step_scalars_branchless`] per
+    /// cone, the box directly).
+    #[inline(always)]
+    fn direction_pass(&mut self, sys: System, refine: bool) -> f64 {
+        let (h, pb) = (self.pb.h, self.pb);
+        let w = &mut *self.w;
+        let nc = w.nc;
+        let pred = sys == System::Predictor;
+        let zb = if refine { 0.0 } else { 1.0 };
+        let (s1_t, z1_t): (&[f64], &[f64]) = (&w.s1, &w.z1);
+        let bz1_t: &[f64] = if pred { &w.s1 } else { &w.bz1 };
+        let dz1_t: &mut [f64] = &mut w.dz1;
+        let dir = match sys {
+            System::Predictor => &mut w.aff,
+            System::Corrector => &mut w.cor,
+        };
+        let Direction {
+            du,
+            m,
+            dt,
+            dz0,
+            ds0,
+            kdz,
+            dz_box,
+            ds_box,
+        } = dir;
+        let mut alpha = f64::INFINITY;
+        for (part, (m_tot, m_del), is_g) in [
+            (0..pb.n_g, (&m[..], &w.md[..]), true),
+            (pb.n_g..nc, (&du[..], &w.dud[..]), false),
+        ] {
+            let (m_tot, m_del) = (&m_tot[..h], &m_del[..h]);
+            tiles!(part, |c0, L| {
+                let sg = tile::<L>(&pb.sigma, c0);
+                let (vcs, vcz) = (tile::<L>(&w.vcs, c0), tile::<L>(&w.vcz, c0));
+                let (sr, zr, br) = (
+                    &rows(s1_t, c0, h)[..h],
+                    &rows(z1_t, c0, h)[..h],
+                    &rows(bz1_t, c0, h)[..h],
+                );
+                // (1) vm = v₁ᵀ M du_δ.
+                let mut vm = [0.0f64; L];
+                for i in 0..h {
+                    row_loop_barrier();
+                    let (s, z) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&zr[i], c0));
+                    let v = v_row(&s, &z, &vcs, &vcz);
+                    for l in 0..L {
+                        vm[l] += v[l] * m_del[i];
+                    }
+                }
+                // dt, dz₀ and kdz: dz = W⁻² y with y = (−dt − bz₀, −σ M du − bz₁), whose
+                // v₁ᵀy₁ = −σ vm − p is known.
+                let mut ib2 = [0.0f64; L];
+                let (tau, eta_h, h0t) = (
+                    tile::<L>(&w.tau, c0),
+                    tile::<L>(&w.eta_h, c0),
+                    tile::<L>(&w.h0, c0),
+                );
+                let (bz0t, pt, v0t, at, betat, r0t) = (
+                    tile::<L>(&w.bz0, c0),
+                    tile::<L>(&w.p, c0),
+                    tile::<L>(&w.v0, c0),
+                    tile::<L>(&w.a, c0),
+                    tile::<L>(&w.beta, c0),
+                    tile::<L>(&w.r0, c0),
+                );
+                let (dtt, dz0t, kd) = (
+                    tile_mut::<L>(dt, c0),
+                    tile_mut::<L>(dz0, c0),
+                    tile_mut::<L>(kdz, c0),
+                );
+                let mut ds0t = [0.0f64; L];
+                for l in 0..L {
+                    let dt_c = tau[l] - sg[l] * eta_h[l] * vm[l] / h0t[l];
+                    let y0 = -dt_c - zb * bz0t[l];
+                    let py = -sg[l] * vm[l] - zb * pt[l];
+                    let (r0, c1) = soc::hinv_coeffs(v0t[l], at[l], y0, py);
+                    ib2[l] = 1.0 / (betat[l] * betat[l]);
+                    if refine {
+                        dtt[l] += dt_c;
+                        dz0t[l] += ib2[l] * r0;
+                        kd[l] += ib2[l] * c1;
+                    } else {
+                        dtt[l] = dt_c;
+                        dz0t[l] = ib2[l] * r0;
+                        kd[l] = ib2[l] * c1;
+                    }
+                    ds0t[l] = dtt[l] - r0t[l];
+                }
+                let (kd, dz0t) = (*kd, *dz0t);
+                ds0[c0..c0 + L].copy_from_slice(&ds0t);
+                // (2) dz₁ rows, Σ σ dz₁ and the dots.
+                let (mut sds, mut dsds, mut zdz, mut dzdz) =
+                    ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
+                let (mut vds, mut vdz) = ([0.0f64; L], [0.0f64; L]);
+                let lanes = &mut w.lanes[..h];
+                let dzr = &mut rows_mut(dz1_t, c0, h)[..h];
+                for i in 0..h {
+                    row_loop_barrier();
+                    let (s, z) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&zr[i], c0));
+                    let (v, b) = (v_row(&s, &z, &vcs, &vcz), get_lanes::<L>(&br[i], c0));
+                    let (mut dz, mut sdz) = ([0.0f64; L], [0.0f64; L]);
+                    for l in 0..L {
+                        let ds = sg[l] * m_tot[i];
+                        dz[l] = ib2[l] * (-sg[l] * m_tot[i] - b[l]) + kd[l] * v[l];
+                        sdz[l] = sg[l] * dz[l];
+                        sds[l] += s[l] * ds;
+                        dsds[l] += ds * ds;
+                        zdz[l] += z[l] * dz[l];
+                        dzdz[l] += dz[l] * dz[l];
+                        vds[l] += v[l] * ds;
+                        vdz[l] += v[l] * dz[l];
+                    }
+                    if !pred {
+                        set_lanes(&mut dzr[i], c0, dz);
+                    }
+                    add_lanes(&mut lanes[i], sdz);
+                }
+                if pred {
+                    w.vds[c0..c0 + L].copy_from_slice(&vds);
+                    w.vdz[c0..c0 + L].copy_from_slice(&vdz);
+                }
+                let (s0, ss, z0, zz) = (
+                    tile::<L>(&w.s0, c0),
+                    tile::<L>(&w.ss, c0),
+                    tile::<L>(&w.z0, c0),
+                    tile::<L>(&w.zz, c0),
+                );
+                let mut a = [0.0f64; L];
+                for l in 0..L {
+                    let a_s =
+                        soc::max_step_scalars_branchless(s0[l], ss[l], sds[l], ds0t[l], dsds[l]);
+                    let a_z =
+                        soc::max_step_scalars_branchless(z0[l], zz[l], zdz[l], dz0t[l], dzdz[l]);
+                    a[l] = a_s.min(a_z);
+                }
+                for x in a {
+                    alpha = alpha.min(x);
+                }
+            });
+            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
+        }
+        gt_apply_in_place(pb.g, &mut w.acc);
+        // Box: dz = D(±du − bz), ds = −r ∓ du.
+        for i in 0..h {
+            let dhi = w.z_box[i] / w.s_box[i];
+            let dlo = w.z_box[h + i] / w.s_box[h + i];
+            dz_box[i] = dhi * (du[i] - w.bz_box[i]);
+            dz_box[h + i] = dlo * (-du[i] - w.bz_box[h + i]);
+            ds_box[i] = -w.r_box[i] - du[i];
+            ds_box[h + i] = -w.r_box[h + i] + du[i];
+        }
+        for i in 0..2 * h {
+            if ds_box[i] < 0.0 {
+                alpha = alpha.min(-w.s_box[i] / ds_box[i]);
+            }
+            if dz_box[i] < 0.0 {
+                alpha = alpha.min(-w.z_box[i] / dz_box[i]);
+            }
+        }
+        alpha
+    }
+
+    /// Error of the dual row `P̂dx + Aᵀdz = bx` of a direction whose row sums `Σ σ dz₁` are in
+    /// `acc, acc_i` (as [`Self::direction_pass`] leaves them), into `ru_ref, rt_ref`; returns
+    /// its ∞-norm.
+    #[inline(always)]
+    fn dual_row_error(&mut self, sys: System) -> f64 {
+        let (h, pb) = (self.pb.h, self.pb);
+        let w = &mut *self.w;
+        let dir = match sys {
+            System::Predictor => &w.aff,
+            System::Corrector => &w.cor,
+        };
+        let mut err: f64 = 0.0;
+        for c in 0..w.nc {
+            w.rt_ref[c] = w.rx_t[c] + dir.dz0[c];
+            err = err.max(w.rt_ref[c].abs());
+        }
         for i in 0..h {
             let mut pdu = 0.0;
             if let Some(p) = &pb.p {
                 for j in 0..h {
-                    pdu += p[(i, j)] * w.du[j];
+                    pdu += p[(i, j)] * dir.du[j];
                 }
             }
-            w.rx_u[i] -= pdu + w.dz_box[i] - w.dz_box[h + i] - w.acc[i] - w.acc_i[i];
-            err = err.max(w.rx_u[i].abs());
+            w.ru_ref[i] = w.rx_u[i]
+                - (pdu + dir.dz_box[i] - dir.dz_box[h + i] - w.acc[i] - w.acc_i[i]);
+            err = err.max(w.ru_ref[i].abs());
         }
         err
     }
 
-    /// [`Self::solve_once`] followed by up to `refine_steps` steps of iterative refinement of
-    /// the dual row (the primal row holds through `ds`, see [`Self::recover_ds`]; for the
-    /// scenario tails with `r₁` taken as 0, see [`Workspace`]). Keeps `rx_u, rx_t, bz, bz_box`
-    /// intact.
-    ///
-    /// Refinement stops once the error is below `tol_feas·max(1, ‖c‖∞)/100`: a step along
-    /// such a direction leaves a dual residual two orders below the stopping tolerance.
+    /// Solves a Newton system whose right-hand side (row sums in `acc, acc_i`, per-cone
+    /// coefficients) has been formed, then refines it on the dual row: at most `refine_steps`
+    /// steps while the error exceeds `tol_feas·max(1, ‖c‖∞)/100` (a step along such a direction
+    /// leaves a dual residual two orders below the stopping tolerance) and halves each step.
+    /// The primal row holds exactly through `ds = σ M du` (with `r₁` taken as 0, see
+    /// [`Workspace`]). Returns the largest step to the cone boundaries, `None` if the solve
+    /// was not finite.
     #[inline(always)]
-    fn solve(&mut self, red: &Reduced, cnorm: f64) -> bool {
-        if !self.solve_once(red, false) {
-            return false;
+    fn newton(&mut self, red: &Reduced, sys: System, cnorm: f64) -> Option<f64> {
+        if !self.solve_reduced(red, sys, false) {
+            return None;
         }
-        let steps = self.settings.refine_steps;
-        if steps == 0 {
-            return true;
-        }
-        let w = &mut *self.w;
-        let bx_u = w.rx_u.clone();
-        let bx_t = w.rx_t.clone();
+        let mut alpha = self.direction_pass(sys, false);
         let threshold = 0.01 * self.settings.tol_feas * cnorm.max(1.0);
         let mut prev = f64::INFINITY;
-        for _ in 0..steps {
-            let err = self.dual_row_error();
+        for _ in 0..self.settings.refine_steps {
+            let err = self.dual_row_error(sys);
             if !(err > threshold) || err >= 0.5 * prev {
                 break;
             }
             prev = err;
-            let w = &mut *self.w;
-            w.du_keep.copy_from_slice(&w.du);
-            w.dt_keep.copy_from_slice(&w.dt);
-            w.dz0_keep.copy_from_slice(&w.dz0);
-            w.dz1_keep.copy_from_slice(&w.dz1);
-            w.dz_box_keep.copy_from_slice(&w.dz_box);
-            if !self.solve_once(red, true) {
-                return false;
+            self.rhs_pass(true);
+            if !self.solve_reduced(red, sys, true) {
+                return None;
             }
-            let w = &mut *self.w;
-            for (x, k) in w.du.iter_mut().zip(&w.du_keep) {
-                *x += k;
-            }
-            for (x, k) in w.dt.iter_mut().zip(&w.dt_keep) {
-                *x += k;
-            }
-            for (x, k) in w.dz0.iter_mut().zip(&w.dz0_keep) {
-                *x += k;
-            }
-            for (x, k) in w.dz1.iter_mut().zip(&w.dz1_keep) {
-                *x += k;
-            }
-            for (x, k) in w.dz_box.iter_mut().zip(&w.dz_box_keep) {
-                *x += k;
-            }
-            w.rx_u.copy_from_slice(&bx_u);
-            w.rx_t.copy_from_slice(&bx_t);
+            alpha = self.direction_pass(sys, true);
         }
-        let w = &mut *self.w;
-        w.rx_u.copy_from_slice(&bx_u);
-        w.rx_t.copy_from_slice(&bx_t);
-        true
+        Some(alpha)
     }
 
-    /// Residuals at the current iterate; returns (pres, dres, pcost, gap). One pass over the
-    /// tails: `r₁ = s₁ − (d + σ M u)` (rounding drift, into pres), `Σ σ M_cᵀ z_{c,1}` (row sums)
-    /// and `s₁ᵀz₁`.
+    /// Top of an iteration, one pass over the tails. Per tile:
+    /// (0) the step of the previous iteration, `s₁ += α σ M du`, `z₁ += α dz₁` (if `step`),
+    /// then `‖s₁‖², ‖z₁‖², s₁ᵀz₁` and the row sums `Σ σ z₁` of the dual residual;
+    /// the NT scaling ([`nt_coeffs`]);
+    /// (1) `v₁` with `‖v₁‖², v₁ᵀz₁` and the predictor's `p = v₁ᵀs₁`; then `λ₀`, and the
+    /// predictor's [`rhs_coeffs`] (its right-hand side is `bx = −r_x`, `bz = s − r_z`, with
+    /// `bz₁ = s₁` as `r₁` is taken as 0);
+    /// (2) `λ₁` with `‖λ₁‖²`, the Schur complement's scaled `V` into `vs`, and the predictor's
+    /// row sums `Σ σ ρ̄` (into `lanes2`).
+    /// Returns the residuals `(pres, dres, pcost, gap)` at the (stepped) iterate, without the
+    /// drift of `r₁` (see [`Self::drift`]), and whether every iterate was interior.
     #[inline(always)]
-    fn residuals(&mut self) -> (f64, f64, f64, f64) {
-        let h = self.pb.h;
-        let pb = self.pb;
-        let n_g = pb.n_g;
+    fn top_pass(&mut self, alpha: f64, step: bool) -> (f64, f64, f64, f64, bool) {
+        let (h, pb) = (self.pb.h, self.pb);
+        let (n_g, nc) = (pb.n_g, self.w.nc);
         let w = &mut *self.w;
-        let nc = w.nc;
-        g_apply(pb.g, &w.u, &mut w.gu);
+        // Heads and box: residuals, the predictor's right-hand side.
         let mut pinf: f64 = 0.0;
-        // box: r = s + Ax − b
         for i in 0..h {
             w.r_box[i] = w.s_box[i] + w.u[i] - pb.hi[i];
             w.r_box[h + i] = w.s_box[h + i] - w.u[i] + pb.lo[i];
             pinf = pinf.max(w.r_box[i].abs()).max(w.r_box[h + i].abs());
         }
-        let mut pcost = 0.0;
-        let mut gap = 0.0;
-        let mut dinf: f64 = 0.0;
-        let mut cnorm: f64 = 0.0;
+        for i in 0..2 * h {
+            w.bz_box[i] = w.s_box[i] - w.r_box[i];
+        }
+        let (mut pcost, mut gap, mut dinf, mut cnorm) = (0.0, 0.0, 0.0f64, 0.0f64);
         for c in 0..nc {
             w.r0[c] = w.s0[c] - w.t[c];
             pinf = pinf.max(w.r0[c].abs());
@@ -892,40 +1177,140 @@ impl<'a> Ipm<'a> {
             cnorm = cnorm.max(pb.weight[c].abs());
             pcost += pb.weight[c] * w.t[c];
             gap += w.s0[c] * w.z0[c];
+            w.rx_t[c] = -w.r_t[c];
+            w.bz0[c] = w.s0[c] - w.r0[c];
         }
-        // Scenario cones map by G, the demand cone by I.
-        let (mut gap_l, mut pinf_l) = ([0.0f64; LANES], [0.0f64; LANES]);
-        // The tail matrices as slices: their pointers and lengths stay in registers.
-        let d1_t: &[f64] = &w.d1;
-        let s1_t: &[f64] = &w.s1;
-        let z1_t: &[f64] = &w.z1;
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-            let m: &[f64] = if is_g { &w.gu } else { &w.u };
+        let mut ok = true;
+        let mut gap_l = [0.0f64; LANES];
+        let mut diag_l = [0.0f64; LANES];
+        let (s1_t, z1_t, dz1_t): (&mut [f64], &mut [f64], &[f64]) = (&mut w.s1, &mut w.z1, &w.dz1);
+        let (cor_m, cor_du): (&[f64], &[f64]) = (&w.cor.m, &w.cor.du);
+        for (part, mdu, is_g) in parts(n_g, nc, cor_m, cor_du) {
+            let mdu = &mdu[..h];
             tiles!(part, |c0, L| {
-                let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
-                let (mut gp, mut pm) = ([0.0f64; L], [0.0f64; L]);
-                for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let (s, z, d) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o), tile::<L>(d1_t, o));
-                    // r₁ = s₁ − (d + σ M u): rounding drift only (the directions keep it).
-                    let on_set = slack_row(d, &sg, m[i]);
-                    let mut zs = [0.0f64; L];
-                    for l in 0..L {
-                        zs[l] = sg[l] * z[l];
-                        gp[l] += s[l] * z[l];
-                        pm[l] = pm[l].max((s[l] - on_set[l]).abs());
+                let sg = tile::<L>(&pb.sigma, c0);
+                // (0) Step and the dots of the new iterate.
+                let (mut ss, mut zz, mut sz) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
+                {
+                    let sr = &mut rows_mut(s1_t, c0, h)[..h];
+                    let zr = &mut rows_mut(z1_t, c0, h)[..h];
+                    let dzr = &rows(dz1_t, c0, h)[..h];
+                    let lanes = &mut w.lanes[..h];
+                    for i in 0..h {
+                        row_loop_barrier();
+                        let (mut s, mut z) =
+                            (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&zr[i], c0));
+                        if step {
+                            let dz = get_lanes::<L>(&dzr[i], c0);
+                            for l in 0..L {
+                                s[l] += alpha * (sg[l] * mdu[i]);
+                                z[l] += alpha * dz[l];
+                            }
+                            set_lanes(&mut sr[i], c0, s);
+                            set_lanes(&mut zr[i], c0, z);
+                        }
+                        let mut zs = [0.0f64; L];
+                        for l in 0..L {
+                            ss[l] += s[l] * s[l];
+                            zz[l] += z[l] * z[l];
+                            sz[l] += s[l] * z[l];
+                            zs[l] = sg[l] * z[l];
+                        }
+                        add_lanes(&mut lanes[i], zs);
                     }
-                    add_lanes(&mut w.lanes[i], zs);
                 }
                 for l in 0..L {
-                    gap_l[l] += gp[l];
-                    pinf_l[l] = pinf_l[l].max(pm[l]);
+                    gap_l[l] += sz[l];
                 }
+                w.ss[c0..c0 + L].copy_from_slice(&ss);
+                w.zz[c0..c0 + L].copy_from_slice(&zz);
+                // Scaling.
+                let (s0t, z0t) = (tile::<L>(&w.s0, c0), tile::<L>(&w.z0, c0));
+                let (mut v0t, mut betat, mut vcs, mut vcz) =
+                    ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
+                let mut okt = [true; L];
+                for l in 0..L {
+                    (v0t[l], betat[l], vcs[l], vcz[l], okt[l]) =
+                        nt_coeffs(s0t[l], z0t[l], ss[l], zz[l], sz[l]);
+                }
+                ok &= okt.iter().all(|&x| x);
+                w.v0[c0..c0 + L].copy_from_slice(&v0t);
+                w.beta[c0..c0 + L].copy_from_slice(&betat);
+                w.vcs[c0..c0 + L].copy_from_slice(&vcs);
+                w.vcz[c0..c0 + L].copy_from_slice(&vcz);
+                // (1) v₁ (kept in scr_v), ‖v₁‖², v₁ᵀz₁, p = v₁ᵀs₁.
+                let sr = &rows(s1_t, c0, h)[..h];
+                let zr = &rows(z1_t, c0, h)[..h];
+                let scr_v = &mut w.scr_v[..h];
+                let (mut a, mut vz, mut p) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
+                for i in 0..h {
+                    row_loop_barrier();
+                    let (s, z) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&zr[i], c0));
+                    let v = v_row(&s, &z, &vcs, &vcz);
+                    for l in 0..L {
+                        a[l] += v[l] * v[l];
+                        vz[l] += v[l] * z[l];
+                        p[l] += v[l] * s[l];
+                    }
+                    set_lanes(&mut scr_v[i], c0, v);
+                }
+                // λ₀ = β(2v₀vᵀz − z₀), k5 = 2vᵀz; the Schur weight f = √κ/β; the predictor's
+                // coefficients.
+                let (mut k5, mut lam0, mut f) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
+                let (rxt, bz0t) = (tile::<L>(&w.rx_t, c0), tile::<L>(&w.bz0, c0));
+                let mut rc = RhsTile::<L>::default();
+                for l in 0..L {
+                    let vzf = v0t[l] * z0t[l] + vz[l];
+                    lam0[l] = betat[l] * (2.0 * v0t[l] * vzf - z0t[l]);
+                    k5[l] = 2.0 * vzf;
+                    let b2 = 1.0 / (betat[l] * betat[l]);
+                    let kappa = 8.0 * (1.0 + a[l]) / (1.0 + 8.0 * a[l] * (1.0 + a[l]));
+                    f[l] = (kappa * b2).sqrt();
+                    diag_l[l] += if is_g { b2 } else { 0.0 };
+                    rc.set(l, rhs_coeffs(v0t[l], a[l], betat[l], sg[l], rxt[l], bz0t[l], p[l], 1.0));
+                }
+                store_rhs!(w, c0, rc, &p);
+                let (kb, kv) = (rc.kb, rc.kv);
+                w.a[c0..c0 + L].copy_from_slice(&a);
+                w.k5[c0..c0 + L].copy_from_slice(&k5);
+                w.lam0[c0..c0 + L].copy_from_slice(&lam0);
+                // (2) λ₁ and ‖λ₁‖²; V; the predictor's row sums.
+                let lanes2 = &mut w.lanes2[..h];
+                let mut ll = [0.0f64; L];
+                for i in 0..h {
+                    row_loop_barrier();
+                    let (s, z) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&zr[i], c0));
+                    let v = get_lanes::<L>(&scr_v[i], c0);
+                    let (mut fv, mut x) = ([0.0f64; L], [0.0f64; L]);
+                    for l in 0..L {
+                        let lam = betat[l] * (k5[l] * v[l] + z[l]);
+                        ll[l] += lam * lam;
+                        fv[l] = f[l] * v[l];
+                        x[l] = kv[l] * v[l] + kb[l] * s[l];
+                    }
+                    if is_g {
+                        w.vs[i * n_g + c0..i * n_g + c0 + L].copy_from_slice(&fv);
+                    } else {
+                        for l in 0..L {
+                            w.v_id[(c0 + l - n_g) * h + i] = v[l];
+                        }
+                    }
+                    add_lanes(&mut lanes2[i], x);
+                }
+                w.ll[c0..c0 + L].copy_from_slice(&ll);
             });
-            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
+            // Σ σ z₁ into acc / acc_i (dual residual), the predictor's Σ σ ρ̄ into gu / md
+            // (moved to acc / acc_i below).
+            if is_g {
+                fold_lanes(&mut w.lanes, &mut w.acc);
+                fold_lanes(&mut w.lanes2, &mut w.gu);
+            } else {
+                fold_lanes(&mut w.lanes, &mut w.acc_i);
+                fold_lanes(&mut w.lanes2, &mut w.md);
+            }
         }
+        w.diag_sum = diag_l.iter().sum();
         gap += gap_l.iter().sum::<f64>();
-        pinf = pinf_l.iter().fold(pinf, |a, &x| a.max(x));
         gt_apply_in_place(pb.g, &mut w.acc);
         let mut pu = vec![0.0; h];
         if let Some(p) = &pb.p {
@@ -941,154 +1326,62 @@ impl<'a> Ipm<'a> {
             cnorm = cnorm.max(pb.q[i].abs());
             pcost += pb.q[i] * w.u[i] + 0.5 * pu[i] * w.u[i];
             gap += w.s_box[i] * w.z_box[i] + w.s_box[h + i] * w.z_box[h + i];
+            w.rx_u[i] = -w.r_u[i];
         }
-        (pinf / w.bnorm.max(1.0), dinf / cnorm.max(1.0), pcost, gap)
-    }
-
-    /// NT scalings of every cone and λ = W z (the formulas of [`soc::nt_scaling`] and
-    /// [`soc::w_apply`], evaluated for all cones at once). Three passes over the tails:
-    /// `‖s₁‖², ‖z₁‖², s₁ᵀz₁`; `v₁ = (s₁/‖s‖_J − z₁/‖z‖_J)/(2γ√(2(w̄₀+1)))` with `‖v₁‖², v₁ᵀz₁`;
-    /// `λ₁ = β(2(vᵀz) v₁ + z₁)` with `‖λ₁‖²`. False if an iterate left the interior.
-    #[inline(always)]
-    fn scale(&mut self) -> bool {
-        let h = self.pb.h;
-        let w = &mut *self.w;
-        let nc = w.nc;
-        let mut ok = true;
-        // The tail matrices as slices: their pointers and lengths stay in registers.
-        let lam1_t: &mut [f64] = &mut w.lam1;
-        let s1_t: &[f64] = &w.s1;
-        let v1_t: &mut [f64] = &mut w.v1;
-        let z1_t: &[f64] = &w.z1;
-        tiles!(0..nc, |c0, L| {
-            // (1) ‖s₁‖², ‖z₁‖², s₁ᵀz₁.
-            let (mut ss, mut zz, mut sz) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
-            for i in 0..h {
-                let o = tail_base(c0, h) + i * LANES;
-                let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
-                for l in 0..L {
-                    ss[l] += s[l] * s[l];
-                    zz[l] += z[l] * z[l];
-                    sz[l] += s[l] * z[l];
-                }
-            }
-            // Per cone: k2 = 1/(‖s‖_J·2γ√(2(w̄₀+1))), k3 likewise with ‖z‖_J (v₁ = k2 s₁ − k3 z₁).
-            // Loads and stores by tile and a branch-free body, so the lanes vectorise.
-            let (mut k2, mut k3) = ([0.0f64; L], [0.0f64; L]);
-            let (s0t, z0t): ([f64; L], [f64; L]) = (*tile::<L>(&w.s0, c0), *tile::<L>(&w.z0, c0));
-            let (mut v0t, mut betat) = ([0.0f64; L], [0.0f64; L]);
-            let mut okt = [true; L];
-            for l in 0..L {
-                let (s0, z0) = (s0t[l], z0t[l]);
-                let ns = ss[l].sqrt();
-                let nz = zz[l].sqrt();
-                let sres = (s0 - ns) * (s0 + ns);
-                let zres = (z0 - nz) * (z0 + nz);
-                let mut ok_l = sres > 0.0 && zres > 0.0 && s0 > 0.0 && z0 > 0.0;
-                let sn = sres.sqrt();
-                let zn = zres.sqrt();
-                let szn = (s0 * z0 + sz[l]) / (sn * zn);
-                let gamma = ((1.0 + szn) * 0.5).max(0.0).sqrt();
-                ok_l &= gamma > 0.0 && gamma.is_finite();
-                let w0 = (s0 / sn + z0 / zn) / (2.0 * gamma);
-                let root = (2.0 * (w0 + 1.0)).sqrt();
-                let scale = 1.0 / root / (2.0 * gamma);
-                let v0 = (w0 + 1.0) / root;
-                let beta = (sn / zn).sqrt();
-                ok_l &= beta.is_finite() && v0.is_finite();
-                okt[l] = ok_l;
-                v0t[l] = v0;
-                betat[l] = beta;
-                k2[l] = scale / sn;
-                k3[l] = scale / zn;
-            }
-            ok &= okt.iter().all(|&x| x);
-            w.v0[c0..c0 + L].copy_from_slice(&v0t);
-            w.beta[c0..c0 + L].copy_from_slice(&betat);
-            w.ss[c0..c0 + L].copy_from_slice(&ss);
-            w.zz[c0..c0 + L].copy_from_slice(&zz);
-            // (2) v₁ = k2 s₁ − k3 z₁, with ‖v₁‖² and v₁ᵀz₁.
-            let (mut a, mut vz) = ([0.0f64; L], [0.0f64; L]);
-            for i in 0..h {
-                let o = tail_base(c0, h) + i * LANES;
-                let (s, z) = (tile::<L>(s1_t, o), tile::<L>(z1_t, o));
-                let mut v = [0.0f64; L];
-                for l in 0..L {
-                    let x = s[l] * k2[l] - z[l] * k3[l];
-                    v[l] = x;
-                    a[l] += x * x;
-                    vz[l] += x * z[l];
-                }
-                *tile_mut::<L>(v1_t, o) = v;
-            }
-            // λ = W z = β(2v(vᵀz) − Jz): λ₀ = β(2v₀vᵀz − z₀), λ₁ = β(2vᵀz v₁ + z₁); k5 = 2vᵀz.
-            let beta: [f64; L] = *tile::<L>(&w.beta, c0);
-            let mut k5 = [0.0f64; L];
-            let mut lam0t = [0.0f64; L];
-            for l in 0..L {
-                let vzf = v0t[l] * z0t[l] + vz[l];
-                lam0t[l] = beta[l] * (2.0 * v0t[l] * vzf - z0t[l]);
-                k5[l] = 2.0 * vzf;
-            }
-            w.a[c0..c0 + L].copy_from_slice(&a);
-            w.lam0[c0..c0 + L].copy_from_slice(&lam0t);
-            // (3) λ₁ and ‖λ₁‖².
-            let mut ll = [0.0f64; L];
-            for i in 0..h {
-                let o = tail_base(c0, h) + i * LANES;
-                let (v, z) = (tile::<L>(v1_t, o), tile::<L>(z1_t, o));
-                let mut lam = [0.0f64; L];
-                for l in 0..L {
-                    let x = beta[l] * (k5[l] * v[l] + z[l]);
-                    lam[l] = x;
-                    ll[l] += x * x;
-                }
-                *tile_mut::<L>(lam1_t, o) = lam;
-            }
-            w.ll[c0..c0 + L].copy_from_slice(&ll);
-        });
-        if !ok {
-            return false;
-        }
+        // The predictor's row sums.
+        w.acc.copy_from_slice(&w.gu);
+        gt_apply_in_place(pb.g, &mut w.acc);
+        w.acc_i.copy_from_slice(&w.md);
         for i in 0..2 * h {
-            if !(w.s_box[i] > 0.0 && w.z_box[i] > 0.0) {
-                return false;
-            }
+            ok &= w.s_box[i] > 0.0 && w.z_box[i] > 0.0;
             w.lam_box[i] = (w.s_box[i] * w.z_box[i]).sqrt();
         }
-        true
+        (
+            pinf / w.bnorm.max(1.0),
+            dinf / cnorm.max(1.0),
+            pcost,
+            gap,
+            ok,
+        )
     }
 
-    /// Predictor right-hand side: `bx = −r_x`, `bz = −r_z − Wξ` with `ξ = −λ`, so `Wξ = −s`
-    /// exactly (`Wλ = W²z = s` by the NT property) and `bz = s − r_z`.
+    /// Rounding drift of the slack tails, `max |s₁ − (d + σ M u)|` relative to `max(1, ‖b‖∞)`
+    /// (one pass over `s₁, d₁`); the directions take it as 0 (see [`Workspace`]).
     #[inline(always)]
-    fn predictor_rhs(&mut self) {
-        let h = self.pb.h;
+    fn drift(&mut self) -> f64 {
+        let (h, pb) = (self.pb.h, self.pb);
         let w = &mut *self.w;
-        for (d, r) in w.rx_u.iter_mut().zip(&w.r_u) {
-            *d = -r;
+        let nc = w.nc;
+        g_apply(pb.g, &w.u, &mut w.gu);
+        let mut pinf_l = [0.0f64; LANES];
+        let (s1_t, d1_t): (&[f64], &[f64]) = (&w.s1, &w.d1);
+        for (part, m, _) in parts(pb.n_g, nc, &w.gu, &w.u) {
+            let m = &m[..h];
+            tiles!(part, |c0, L| {
+                let sg = tile::<L>(&pb.sigma, c0);
+                let (sr, dr) = (&rows(s1_t, c0, h)[..h], &rows(d1_t, c0, h)[..h]);
+                for i in 0..h {
+                    row_loop_barrier();
+                    let (s, d) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&dr[i], c0));
+                    for l in 0..L {
+                        pinf_l[l] = pinf_l[l].max((s[l] - (d[l] + sg[l] * m[i])).abs());
+                    }
+                }
+            });
         }
-        for (d, r) in w.rx_t.iter_mut().zip(&w.r_t) {
-            *d = -r;
-        }
-        for ((b, s), r) in w.bz0.iter_mut().zip(&w.s0).zip(&w.r0) {
-            *b = s - r;
-        }
-        // bz₁ = s₁ − r₁ = s₁ (r₁ taken as 0: its drift is rounding only, see Workspace).
-        w.bz1.copy_from_slice(&w.s1);
-        for i in 0..2 * h {
-            w.bz_box[i] = w.s_box[i] - w.r_box[i];
-        }
+        pinf_l.iter().fold(0.0f64, |a, &x| a.max(x)) / w.bnorm.max(1.0)
     }
 
     /// Corrector right-hand side: `bx = −r_x`, `bz = −r_z − Wξ` with
-    /// `ξ = λ ⧵ (−λ∘λ − (W⁻¹ds_a)∘(W dz_a) + σμe)` from the affine direction in `ds`, `dz`.
-    /// With `a₁ = W⁻¹ds`, `a₂ = W dz` (never stored: each is `(scalar)·v₁ + (scalar)·ds₁`),
-    /// four passes over the tails: `v₁ᵀds₁, v₁ᵀdz₁`; `a₁ᵀa₂, λ₁ᵀa₁, λ₁ᵀa₂`; `ξ₁` with `v₁ᵀξ₁`;
-    /// `bz₁ = −r₁ − β(2(vᵀξ)v₁ + ξ₁)`.
+    /// `ξ = λ ⧵ (−λ∘λ − (W⁻¹ds_a)∘(W dz_a) + σμe)` from the affine direction, and its
+    /// [`rhs_coeffs`] and row sums. With `a₁ = W⁻¹ds`, `a₂ = W dz` (each `(scalar)·v₁ +
+    /// (scalar)·ds₁`, resp. `dz₁`, rebuilt per row), per tile: (1) `a₁ᵀa₂, λ₁ᵀa₁, λ₁ᵀa₂` (with
+    /// `v₁ᵀds₁, v₁ᵀdz₁` from the predictor's direction pass); (2) `ξ₁` (kept in `scr_x`) with
+    /// `v₁ᵀξ₁`; (3) `bz₁ = −β(2(vᵀξ)v₁ + ξ₁)` (r₁ taken as 0) into `bz1`, with `p = v₁ᵀbz₁`;
+    /// (4) the row sums `Σ σ ρ̄`.
     #[inline(always)]
     fn corrector_rhs(&mut self, sigma_mu: f64) {
-        let h = self.pb.h;
+        let (h, pb) = (self.pb.h, self.pb);
         let w = &mut *self.w;
         let nc = w.nc;
         for (d, r) in w.rx_u.iter_mut().zip(&w.r_u) {
@@ -1097,82 +1390,82 @@ impl<'a> Ipm<'a> {
         for (d, r) in w.rx_t.iter_mut().zip(&w.r_t) {
             *d = -r;
         }
-        // One tile of cones at a time, the four passes back to back (the tile stays in L1):
-        // The tail matrices as slices: their pointers and lengths stay in registers.
+        let (s1_t, z1_t): (&[f64], &[f64]) = (&w.s1, &w.z1);
         let bz1_t: &mut [f64] = &mut w.bz1;
-        let dz1_t: &[f64] = &w.dz1;
-        let lam1_t: &[f64] = &w.lam1;
-        let v1_t: &[f64] = &w.v1;
-        let xi1_t: &mut [f64] = &mut w.xi1;
-        let (n_g, sigma) = (self.pb.n_g, &self.pb.sigma);
-        // The affine direction's ds₁ = σ M du (from gdu, du of the predictor).
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-            let mdu: &[f64] = if is_g { &w.gdu } else { &w.du };
+        let aff = &w.aff;
+        for (part, mdu, is_g) in parts(pb.n_g, nc, &aff.m, &aff.du) {
+            let mdu = &mdu[..h];
             tiles!(part, |c0, L| {
-                let sg: [f64; L] = *tile::<L>(sigma, c0);
-                // (1) v₁ᵀds₁, v₁ᵀdz₁.
-                let (mut vds, mut vdz) = ([0.0f64; L], [0.0f64; L]);
-                for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let (v, ds, dz) = (
-                        tile::<L>(v1_t, o),
-                        &slack_step_row(&sg, mdu[i]),
-                        tile::<L>(dz1_t, o),
-                    );
-                    for l in 0..L {
-                        vds[l] += v[l] * ds[l];
-                        vdz[l] += v[l] * dz[l];
-                    }
-                }
+                let sg = tile::<L>(&pb.sigma, c0);
+                let (vcs, vcz) = (tile::<L>(&w.vcs, c0), tile::<L>(&w.vcz, c0));
+                let (beta, v0t, k5) = (
+                    tile::<L>(&w.beta, c0),
+                    tile::<L>(&w.v0, c0),
+                    tile::<L>(&w.k5, c0),
+                );
+                let (ds0t, dz0t, kdz) = (
+                    tile::<L>(&aff.ds0, c0),
+                    tile::<L>(&aff.dz0, c0),
+                    tile::<L>(&aff.kdz, c0),
+                );
+                let (vds, vdz) = (tile::<L>(&w.vds, c0), tile::<L>(&w.vdz, c0));
+                let sr = &rows(s1_t, c0, h)[..h];
+                let zr = &rows(z1_t, c0, h)[..h];
                 // W⁻¹ds = (1/β)(2ṽ(ṽᵀds) − J ds): a₁₀ = (2v₀ṽᵀds − ds₀)/β, a₁₁ = (−2ṽᵀds v₁ + ds₁)/β.
                 // W dz = β(2v(vᵀdz) − J dz):     a₂₀ = β(2v₀vᵀdz − dz₀),  a₂₁ = β(2vᵀdz v₁ + dz₁).
                 // k1 = −2ṽᵀds (coefficient of v₁ in β·a₁₁), k2 = 2vᵀdz; heads a₁₀ (k3), a₂₀ (k4).
-                let beta: [f64; L] = *tile::<L>(&w.beta, c0);
-                let (mut k1, mut k2, mut k3, mut k4, mut ib) = (
+                let (mut k1, mut k2, mut k3, mut k4, mut ib, mut ib2) = (
                     [0.0f64; L],
                     [0.0f64; L],
                     [0.0f64; L],
                     [0.0f64; L],
                     [0.0f64; L],
-                );
-                let (v0t, ds0t, dz0t): ([f64; L], [f64; L], [f64; L]) = (
-                    *tile::<L>(&w.v0, c0),
-                    *tile::<L>(&w.ds0, c0),
-                    *tile::<L>(&w.dz0, c0),
+                    [0.0f64; L],
                 );
                 for l in 0..L {
                     let v0 = v0t[l];
                     let vty = v0 * ds0t[l] - vds[l];
                     let vy = v0 * dz0t[l] + vdz[l];
                     ib[l] = 1.0 / beta[l];
+                    ib2[l] = 1.0 / (beta[l] * beta[l]);
                     k3[l] = (2.0 * v0 * vty - ds0t[l]) * ib[l];
                     k4[l] = beta[l] * (2.0 * v0 * vy - dz0t[l]);
                     k1[l] = -2.0 * vty;
                     k2[l] = 2.0 * vy;
                 }
-                // (2) a₁₁ᵀa₂₁, λ₁ᵀa₁₁, λ₁ᵀa₂₁.
+                // One row of v₁, λ₁, a₁₁, a₂₁ (the affine dz₁ rebuilt from kdz).
+                let coef = CorrectorTile {
+                    sg,
+                    vcs,
+                    vcz,
+                    beta,
+                    ib,
+                    ib2,
+                    k5,
+                    kdz,
+                    k1,
+                    k2,
+                };
+                macro_rules! row {
+                    ($i:expr) => {
+                        coef.row(&sr[$i], &zr[$i], mdu[$i], c0)
+                    };
+                }
+                // (1) a₁₁ᵀa₂₁, λ₁ᵀa₁₁, λ₁ᵀa₂₁.
                 let (mut q12, mut l1, mut l2) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
                 for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let (v, ds, dz) = (
-                        tile::<L>(v1_t, o),
-                        &slack_step_row(&sg, mdu[i]),
-                        tile::<L>(dz1_t, o),
-                    );
-                    let lam = tile::<L>(lam1_t, o);
+                    row_loop_barrier();
+                    let (_, lam, a1, a2) = row!(i);
                     for l in 0..L {
-                        let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
-                        let a2 = beta[l] * (k2[l] * v[l] + dz[l]);
-                        q12[l] += a1 * a2;
-                        l1[l] += lam[l] * a1;
-                        l2[l] += lam[l] * a2;
+                        q12[l] += a1[l] * a2[l];
+                        l1[l] += lam[l] * a1[l];
+                        l2[l] += lam[l] * a2[l];
                     }
                 }
                 // r_s = −λ∘λ − a₁∘a₂ + σμe:
                 //   r₀ = −(λ₀² + ‖λ₁‖²) − (a₁₀a₂₀ + a₁₁ᵀa₂₁) + σμ,  r₁ = −2λ₀λ₁ − a₁₀a₂₁ − a₂₀a₁₁;
                 // ξ = λ ⧵ r_s: ξ₀ = (λ₀r₀ − λ₁ᵀr₁)/‖λ‖_J², ξ₁ = (r₁ − ξ₀λ₁)/λ₀.
-                let (lam0, llt): ([f64; L], [f64; L]) =
-                    (*tile::<L>(&w.lam0, c0), *tile::<L>(&w.ll, c0));
+                let (lam0, llt) = (tile::<L>(&w.lam0, c0), tile::<L>(&w.ll, c0));
                 let (mut xi0, mut il0) = ([0.0f64; L], [0.0f64; L]);
                 for l in 0..L {
                     let (l0, ll) = (lam0[l], llt[l]);
@@ -1183,148 +1476,74 @@ impl<'a> Ipm<'a> {
                     xi0[l] = (l0 * r0 - lr1) / den;
                     il0[l] = 1.0 / l0;
                 }
-                w.xi0[c0..c0 + L].copy_from_slice(&xi0);
-                // (3) ξ₁ and v₁ᵀξ₁.
+                // (2) ξ₁ and v₁ᵀξ₁ (v₁, ξ₁ kept for (3), (4)).
+                let (scr_v, scr_x) = (&mut w.scr_v[..h], &mut w.scr_x[..h]);
                 let mut vxi = [0.0f64; L];
                 for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let (v, ds, dz) = (
-                        tile::<L>(v1_t, o),
-                        &slack_step_row(&sg, mdu[i]),
-                        tile::<L>(dz1_t, o),
-                    );
-                    let lam = tile::<L>(lam1_t, o);
+                    row_loop_barrier();
+                    let (v, lam, a1, a2) = row!(i);
                     let mut xi = [0.0f64; L];
                     for l in 0..L {
-                        let a1 = (k1[l] * v[l] + ds[l]) * ib[l];
-                        let a2 = beta[l] * (k2[l] * v[l] + dz[l]);
-                        let r1 = -2.0 * lam0[l] * lam[l] - k3[l] * a2 - k4[l] * a1;
-                        let x = (r1 - xi0[l] * lam[l]) * il0[l];
-                        xi[l] = x;
-                        vxi[l] += v[l] * x;
+                        let r1 = -2.0 * lam0[l] * lam[l] - k3[l] * a2[l] - k4[l] * a1[l];
+                        xi[l] = (r1 - xi0[l] * lam[l]) * il0[l];
+                        vxi[l] += v[l] * xi[l];
                     }
-                    *tile_mut::<L>(xi1_t, o) = xi;
+                    set_lanes(&mut scr_v[i], c0, v);
+                    set_lanes(&mut scr_x[i], c0, xi);
                 }
                 // W ξ = β(2v(vᵀξ) − Jξ); bz = −r − Wξ, with k6 = 2vᵀξ.
-                let mut k6 = [0.0f64; L];
-                let r0t: [f64; L] = *tile::<L>(&w.r0, c0);
-                let mut bz0t = [0.0f64; L];
+                let (mut k6, mut bz0t) = ([0.0f64; L], [0.0f64; L]);
+                let r0t = tile::<L>(&w.r0, c0);
                 for l in 0..L {
-                    let v0 = v0t[l];
-                    let vy = v0 * xi0[l] + vxi[l];
-                    bz0t[l] = -r0t[l] - beta[l] * (2.0 * v0 * vy - xi0[l]);
+                    let vy = v0t[l] * xi0[l] + vxi[l];
+                    bz0t[l] = -r0t[l] - beta[l] * (2.0 * v0t[l] * vy - xi0[l]);
                     k6[l] = 2.0 * vy;
                 }
                 w.bz0[c0..c0 + L].copy_from_slice(&bz0t);
-                // (4) bz₁ = −r₁ − β(k6 v₁ + ξ₁) with r₁ taken as 0.
+                // (3) bz₁ = −β(k6 v₁ + ξ₁) and p = v₁ᵀbz₁.
+                let br = &mut rows_mut(bz1_t, c0, h)[..h];
+                let mut p = [0.0f64; L];
                 for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let (v, xi) = (tile::<L>(v1_t, o), tile::<L>(xi1_t, o));
+                    row_loop_barrier();
+                    let (v, xi) = (get_lanes::<L>(&scr_v[i], c0), get_lanes::<L>(&scr_x[i], c0));
                     let mut bz = [0.0f64; L];
                     for l in 0..L {
                         bz[l] = -beta[l] * (k6[l] * v[l] + xi[l]);
+                        p[l] += v[l] * bz[l];
                     }
-                    *tile_mut::<L>(bz1_t, o) = bz;
+                    set_lanes(&mut br[i], c0, bz);
+                }
+                let (at, rxt) = (tile::<L>(&w.a, c0), tile::<L>(&w.rx_t, c0));
+                let mut rc = RhsTile::<L>::default();
+                for l in 0..L {
+                    rc.set(l, rhs_coeffs(v0t[l], at[l], beta[l], sg[l], rxt[l], bz0t[l], p[l], 1.0));
+                }
+                store_rhs!(w, c0, rc, &p);
+                let (kb, kv) = (rc.kb, rc.kv);
+                // (4) Row sums Σ σ ρ̄ = Σ (kv v₁ + kb bz₁).
+                let lanes = &mut w.lanes[..h];
+                for i in 0..h {
+                    row_loop_barrier();
+                    let (v, bz) = (get_lanes::<L>(&scr_v[i], c0), get_lanes::<L>(&br[i], c0));
+                    let mut x = [0.0f64; L];
+                    for l in 0..L {
+                        x[l] = kv[l] * v[l] + kb[l] * bz[l];
+                    }
+                    add_lanes(&mut lanes[i], x);
                 }
             });
+            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
         }
+        gt_apply_in_place(pb.g, &mut w.acc);
         // Box (LP cone): W = √(s/z), ξ = r_s/λ.
         for i in 0..2 * h {
             let wi = (w.s_box[i] / w.z_box[i]).sqrt();
-            let a1 = w.ds_box[i] / wi;
-            let a2 = w.dz_box[i] * wi;
+            let a1 = aff.ds_box[i] / wi;
+            let a2 = aff.dz_box[i] * wi;
             let l = w.lam_box[i];
             let rs = -l * l - a1 * a2 + sigma_mu;
-            w.xi_box[i] = rs / l;
-            w.bz_box[i] = -w.r_box[i] - wi * w.xi_box[i];
+            w.bz_box[i] = -w.r_box[i] - wi * (rs / l);
         }
-    }
-
-    /// `ds` from the primal row of the Newton system, `A dx + ds = −r_z`:
-    /// `ds_c = (dt_c − r_{c,0}, σ_c M_c du)` (tails implicit through `gdu`), `ds_hi = −r_hi − du`,
-    /// `ds_lo = −r_lo + du`. (The algebraically equal `ds = W(ξ − W dz)` cancels
-    /// catastrophically once `W` is ill-conditioned near the optimum.)
-    #[inline(always)]
-    fn recover_ds(&mut self) {
-        let h = self.pb.h;
-        let pb = self.pb;
-        let w = &mut *self.w;
-        let nc = w.nc;
-        g_apply(pb.g, &w.du, &mut w.gdu);
-        for c in 0..nc {
-            w.ds0[c] = w.dt[c] - w.r0[c];
-        }
-        // The tails ds₁ = σ M du are never stored (gdu = G du is their data).
-        for i in 0..h {
-            w.ds_box[i] = -w.r_box[i] - w.du[i];
-            w.ds_box[h + i] = -w.r_box[h + i] + w.du[i];
-        }
-    }
-
-    /// Largest step in (ds, dz) keeping s, z in the cone: one pass for `s₁ᵀds₁, ‖ds₁‖²,
-    /// z₁ᵀdz₁, ‖dz₁‖²` (`‖s₁‖², ‖z₁‖²` are those of [`Self::scale`]), then
-    /// [`soc::max_step_scalars_branchless`] per cone.
-    #[inline(always)]
-    fn max_step(&mut self) -> f64 {
-        let w = &mut *self.w;
-        let nc = w.nc;
-        let h = self.pb.h;
-        let mut alpha = f64::INFINITY;
-        // The tail matrices as slices: their pointers and lengths stay in registers.
-        let s1_t: &[f64] = &w.s1;
-        let dz1_t: &[f64] = &w.dz1;
-        let z1_t: &[f64] = &w.z1;
-        let (n_g, sigma) = (self.pb.n_g, &self.pb.sigma);
-        for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-            let mdu: &[f64] = if is_g { &w.gdu } else { &w.du };
-            tiles!(part, |c0, L| {
-                let sg: [f64; L] = *tile::<L>(sigma, c0);
-                let (mut sds, mut dsds) = ([0.0f64; L], [0.0f64; L]);
-                let (mut zdz, mut dzdz) = ([0.0f64; L], [0.0f64; L]);
-                for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let (s, ds) = (tile::<L>(s1_t, o), &slack_step_row(&sg, mdu[i]));
-                    let (z, dz) = (tile::<L>(z1_t, o), tile::<L>(dz1_t, o));
-                    for l in 0..L {
-                        sds[l] += s[l] * ds[l];
-                        dsds[l] += ds[l] * ds[l];
-                        zdz[l] += z[l] * dz[l];
-                        dzdz[l] += dz[l] * dz[l];
-                    }
-                }
-                // Per cone, branch-free so the tile's square roots and divisions vectorise.
-                let (s0, ss, ds0): ([f64; L], [f64; L], [f64; L]) = (
-                    *tile::<L>(&w.s0, c0),
-                    *tile::<L>(&w.ss, c0),
-                    *tile::<L>(&w.ds0, c0),
-                );
-                let (z0, zz, dz0): ([f64; L], [f64; L], [f64; L]) = (
-                    *tile::<L>(&w.z0, c0),
-                    *tile::<L>(&w.zz, c0),
-                    *tile::<L>(&w.dz0, c0),
-                );
-                let mut a = [0.0f64; L];
-                for l in 0..L {
-                    let a_s =
-                        soc::max_step_scalars_branchless(s0[l], ss[l], sds[l], ds0[l], dsds[l]);
-                    let a_z =
-                        soc::max_step_scalars_branchless(z0[l], zz[l], zdz[l], dz0[l], dzdz[l]);
-                    a[l] = a_s.min(a_z);
-                }
-                for x in a {
-                    alpha = alpha.min(x);
-                }
-            });
-        }
-        for i in 0..w.s_box.len() {
-            if w.ds_box[i] < 0.0 {
-                alpha = alpha.min(-w.s_box[i] / w.ds_box[i]);
-            }
-            if w.dz_box[i] < 0.0 {
-                alpha = alpha.min(-w.z_box[i] / w.dz_box[i]);
-            }
-        }
-        alpha
     }
 
     /// Initial point: solve the system with W = I for (x, ẑ), set ŝ = −ẑ, then shift both
@@ -1336,7 +1555,7 @@ impl<'a> Ipm<'a> {
         self.w.s_box.fill(1.0);
         self.w.z_box.fill(1.0);
         self.identity_scaling();
-        let Some(red) = self.factor() else {
+        let Some(red) = self.factor(false) else {
             return false;
         };
         {
@@ -1345,43 +1564,50 @@ impl<'a> Ipm<'a> {
                 w.rx_u[i] = -pb.q[i];
                 w.bz_box[i] = pb.hi[i];
                 w.bz_box[h + i] = -pb.lo[i];
+                w.r_box[i] = 0.0;
+                w.r_box[h + i] = 0.0;
             }
             for c in 0..pb.n_cones() {
                 w.rx_t[c] = -pb.weight[c];
             }
             w.bz0.fill(0.0);
+            w.r0.fill(0.0);
             w.bz1.copy_from_slice(&w.d1);
         }
-        if !self.solve_once(&red, false) {
+        self.rhs_pass(false);
+        if !self.solve_reduced(&red, System::Corrector, false) {
             return false;
         }
-        self.w.u.copy_from_slice(&self.w.du);
-        self.w.t.copy_from_slice(&self.w.dt);
+        // Writes ẑ₁ into dz1 (the step length it returns is meaningless here).
+        let _ = self.direction_pass(System::Corrector, false);
+        self.w.u.copy_from_slice(&self.w.cor.du);
+        self.w.t.copy_from_slice(&self.w.cor.dt);
         // ŝ = −ẑ (its tails stored as d + σ M u, which ŝ₁ equals); z = ẑ.
         self.set_slack_tails();
         let w = &mut *self.w;
         let nc = w.nc;
         let mut viol_s: f64 = f64::NEG_INFINITY;
         let mut viol_z: f64 = f64::NEG_INFINITY;
+        let (dz0, dz_box) = (&w.cor.dz0, &w.cor.dz_box);
         for c in 0..nc {
-            let n1 = w.k1[c].sqrt();
-            viol_s = viol_s.max(n1 + w.dz0[c]); // −ŝ₀ + ‖ŝ₁‖ with ŝ = −ẑ
-            viol_z = viol_z.max(n1 - w.dz0[c]);
+            let n1 = w.ss[c].sqrt();
+            viol_s = viol_s.max(n1 + dz0[c]); // −ŝ₀ + ‖ŝ₁‖ with ŝ = −ẑ
+            viol_z = viol_z.max(n1 - dz0[c]);
         }
         for i in 0..2 * h {
-            viol_s = viol_s.max(w.dz_box[i]);
-            viol_z = viol_z.max(-w.dz_box[i]);
+            viol_s = viol_s.max(dz_box[i]);
+            viol_z = viol_z.max(-dz_box[i]);
         }
         let shift_s = if viol_s >= 0.0 { 1.0 + viol_s } else { 0.0 };
         let shift_z = if viol_z >= 0.0 { 1.0 + viol_z } else { 0.0 };
         for c in 0..nc {
-            w.s0[c] = -w.dz0[c] + shift_s;
-            w.z0[c] = w.dz0[c] + shift_z;
+            w.s0[c] = -dz0[c] + shift_s;
+            w.z0[c] = dz0[c] + shift_z;
         }
         w.z1.copy_from_slice(&w.dz1);
         for i in 0..2 * h {
-            w.s_box[i] = -w.dz_box[i] + shift_s;
-            w.z_box[i] = w.dz_box[i] + shift_z;
+            w.s_box[i] = -dz_box[i] + shift_s;
+            w.z_box[i] = dz_box[i] + shift_z;
         }
         w.s0.iter()
             .chain(&w.z0)
@@ -1391,27 +1617,31 @@ impl<'a> Ipm<'a> {
     }
 
     /// Puts the slack tails on their affine set at the current u, `s_{c,1} = d_c + σ_c M_c u`,
-    /// with `‖s_{c,1}‖²` into `k1`; also sets `gu = G u`.
+    /// with `‖s_{c,1}‖²` into `ss`; also sets `gu = G u`.
     #[inline(always)]
     fn set_slack_tails(&mut self) {
         let (h, pb) = (self.pb.h, self.pb);
         let w = &mut *self.w;
         let nc = w.nc;
         g_apply(pb.g, &w.u, &mut w.gu);
-        for (part, is_g) in [(0..pb.n_g, true), (pb.n_g..nc, false)] {
-            let m: &[f64] = if is_g { &w.gu } else { &w.u };
+        let (s1_t, d1_t): (&mut [f64], &[f64]) = (&mut w.s1, &w.d1);
+        for (part, m, _) in parts(pb.n_g, nc, &w.gu, &w.u) {
+            let m = &m[..h];
             tiles!(part, |c0, L| {
-                let sg: [f64; L] = *tile::<L>(&pb.sigma, c0);
+                let sg = tile::<L>(&pb.sigma, c0);
+                let (sr, dr) = (&mut rows_mut(s1_t, c0, h)[..h], &rows(d1_t, c0, h)[..h]);
                 let mut ss = [0.0f64; L];
                 for i in 0..h {
-                    let o = tail_base(c0, h) + i * LANES;
-                    let s = slack_row(tile::<L>(&w.d1, o), &sg, m[i]);
+                    row_loop_barrier();
+                    let d = get_lanes::<L>(&dr[i], c0);
+                    let mut s = [0.0f64; L];
                     for l in 0..L {
+                        s[l] = d[l] + sg[l] * m[i];
                         ss[l] += s[l] * s[l];
                     }
-                    *tile_mut::<L>(&mut w.s1, o) = s;
+                    set_lanes(&mut sr[i], c0, s);
                 }
-                w.k1[c0..c0 + L].copy_from_slice(&ss);
+                w.ss[c0..c0 + L].copy_from_slice(&ss);
             });
         }
     }
@@ -1624,7 +1854,7 @@ impl<'a> Ipm<'a> {
         self.set_slack_tails();
         let w = &mut *self.w;
         for c in 0..w.nc {
-            let t = w.k1[c].sqrt() + 1.0;
+            let t = w.ss[c].sqrt() + 1.0;
             w.s0[c] = t;
             w.t[c] = t;
         }
@@ -1645,6 +1875,15 @@ impl<'a> Ipm<'a> {
     pub fn run(&mut self) -> IpmOutput {
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+                && std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                return unsafe { self.run_avx512() };
+            }
             if std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
             {
@@ -1655,6 +1894,14 @@ impl<'a> Ipm<'a> {
         self.run_generic()
     }
 
+    /// [`Self::run`] compiled with AVX-512 (F, VL, DQ), AVX2 and FMA enabled: a tile row of
+    /// `LANES = 8` cones is one register.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
+    unsafe fn run_avx512(&mut self) -> IpmOutput {
+        self.run_generic()
+    }
+
     /// [`Self::run`] compiled with AVX2 and FMA enabled.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
@@ -1662,7 +1909,9 @@ impl<'a> Ipm<'a> {
         self.run_generic()
     }
 
-    /// The iteration itself (see [`Self::run`]).
+    /// The iteration itself (see [`Self::run`]). The step of the cone tails is applied at
+    /// the top of the next iteration, in the same pass that evaluates the residuals and the
+    /// scaling there ([`Self::top_pass`]); heads, box and u are stepped at once.
     #[inline(always)]
     fn run_generic(&mut self) -> IpmOutput {
         let h = self.pb.h;
@@ -1695,16 +1944,21 @@ impl<'a> Ipm<'a> {
             .fold(1.0f64, |a, x| a.max(x.abs()));
         let mut small_steps = 0u32;
         let mut iter = 0u32;
+        let (mut alpha, mut step) = (0.0, false);
         loop {
-            let (pres, dres, pcost, gap) = self.residuals();
+            let (mut pres, dres, pcost, gap, interior) = self.top_pass(alpha, step);
             if !(pres.is_finite() && dres.is_finite() && pcost.is_finite() && gap.is_finite()) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
             let relgap = gap / pcost.abs().max(1.0);
-            if pres <= st.tol_feas
+            let mut converged = pres <= st.tol_feas
                 && dres <= st.tol_feas
-                && (gap <= st.tol_gap_abs || relgap <= st.tol_gap_rel)
-            {
+                && (gap <= st.tol_gap_abs || relgap <= st.tol_gap_rel);
+            if converged {
+                pres = pres.max(self.drift());
+                converged = pres <= st.tol_feas;
+            }
+            if converged {
                 let u_ipm = self.w.u.clone();
                 let mut u = if st.polish {
                     self.polish(&u_ipm)
@@ -1739,30 +1993,27 @@ impl<'a> Ipm<'a> {
                 return out;
             }
             iter += 1;
-            if !self.scale() {
+            if !interior {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
-            let Some(red) = self.factor() else {
+            let Some(red) = self.factor(true) else {
                 return fail(StructuredStatus::NumericalError, iter, self);
             };
             let mu = gap / deg;
 
-            // ---- Predictor (affine) step: r_s = −λ∘λ, so ξ = −λ and Wξ = −s.
-            self.predictor_rhs();
-            if !self.solve(&red, cnorm) {
+            // ---- Predictor (affine) step: r_s = −λ∘λ, so ξ = −λ and Wξ = −s (its right-hand
+            // side was formed by top_pass).
+            let Some(alpha_aff) = self.newton(&red, System::Predictor, cnorm) else {
                 return fail(StructuredStatus::NumericalError, iter, self);
-            }
-            self.recover_ds();
-            let alpha_aff = self.max_step().min(1.0);
-            let sigma = (1.0 - alpha_aff).max(0.0).powi(3);
+            };
+            let sigma = (1.0 - alpha_aff.min(1.0)).max(0.0).powi(3);
 
             // ---- Corrector: r_s = −λ∘λ − (W⁻¹ds_a)∘(W dz_a) + σμe.
             self.corrector_rhs(sigma * mu);
-            if !self.solve(&red, cnorm) {
+            let Some(alpha_max) = self.newton(&red, System::Corrector, cnorm) else {
                 return fail(StructuredStatus::NumericalError, iter, self);
-            }
-            self.recover_ds();
-            let alpha = (st.step_fraction * self.max_step()).min(1.0);
+            };
+            alpha = (st.step_fraction * alpha_max).min(1.0);
             if !(alpha.is_finite() && alpha >= 0.0) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
@@ -1775,35 +2026,18 @@ impl<'a> Ipm<'a> {
                 small_steps = 0;
             }
             let w = &mut *self.w;
-            let step = |x: &mut [f64], d: &[f64]| {
+            let step_by = |x: &mut [f64], d: &[f64]| {
                 for (x, d) in x.iter_mut().zip(d) {
                     *x += alpha * d;
                 }
             };
-            step(&mut w.u, &w.du);
-            step(&mut w.t, &w.dt);
-            step(&mut w.s0, &w.ds0);
-            // s₁ += α σ M du (stored, so that it keeps its relative accuracy near a cone's apex,
-            // where d + σ M u would cancel).
-            let (n_g, nc, sigma) = (self.pb.n_g, w.nc, &self.pb.sigma);
-            for (part, is_g) in [(0..n_g, true), (n_g..nc, false)] {
-                let mdu: &[f64] = if is_g { &w.gdu } else { &w.du };
-                tiles!(part, |c0, L| {
-                    let sg: [f64; L] = *tile::<L>(sigma, c0);
-                    for i in 0..h {
-                        let o = tail_base(c0, h) + i * LANES;
-                        let ds = slack_step_row(&sg, mdu[i]);
-                        let s1 = tile_mut::<L>(&mut w.s1, o);
-                        for l in 0..L {
-                            s1[l] += alpha * ds[l];
-                        }
-                    }
-                });
-            }
-            step(&mut w.z0, &w.dz0);
-            step(&mut w.z1, &w.dz1);
-            step(&mut w.s_box, &w.ds_box);
-            step(&mut w.z_box, &w.dz_box);
+            step_by(&mut w.u, &w.cor.du);
+            step_by(&mut w.t, &w.cor.dt);
+            step_by(&mut w.s0, &w.cor.ds0);
+            step_by(&mut w.z0, &w.cor.dz0);
+            step_by(&mut w.s_box, &w.cor.ds_box);
+            step_by(&mut w.z_box, &w.cor.dz_box);
+            step = true;
         }
     }
 }
@@ -1873,13 +2107,35 @@ mod tests {
         s
     }
 
-    /// Cone `c`'s slack direction `(ds₀, σ_c M_c du)` (`gdu` must be `G du`).
-    fn slack_step(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
-        let (h, pb, w) = (ipm.pb.h, ipm.pb, &*ipm.w);
-        let m = if c < pb.n_g { &w.gdu } else { &w.du };
-        let mut ds = vec![w.ds0[c]];
-        ds.extend((0..h).map(|i| pb.sigma[c] * m[i]));
+    /// Cone `c`'s slack direction `(ds₀, σ_c M_c du)` of a direction.
+    fn slack_step(ipm: &Ipm<'_>, dir: &Direction, c: usize) -> Vec<f64> {
+        let pb = ipm.pb;
+        let m = if c < pb.n_g { &dir.m } else { &dir.du };
+        let mut ds = vec![dir.ds0[c]];
+        ds.extend(m.iter().map(|x| pb.sigma[c] * x));
         ds
+    }
+
+    /// Cone `c`'s NT point `v = (v₀, vcs·s₁ − vcz·z₁)` as [`Ipm::top_pass`] leaves it.
+    fn scaling_point(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
+        let (h, w) = (ipm.pb.h, &*ipm.w);
+        let mut v = vec![w.v0[c]];
+        v.extend((0..h).map(|i| {
+            let o = tail_base(c, h) + i * LANES;
+            w.vcs[c] * w.s1[o] - w.vcz[c] * w.z1[o]
+        }));
+        v
+    }
+
+    /// Cone `c`'s affine `dz = (dz₀, (−σ M du − s₁)/β² + kdz·v₁)` (`bz₁ = s₁`).
+    fn affine_dz(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
+        let (h, pb, w) = (ipm.pb.h, ipm.pb, &*ipm.w);
+        let m = if c < pb.n_g { &w.aff.m } else { &w.aff.du };
+        let (v, s) = (scaling_point(ipm, c), slack(ipm, c));
+        let ib2 = 1.0 / (w.beta[c] * w.beta[c]);
+        let mut dz = vec![w.aff.dz0[c]];
+        dz.extend((0..h).map(|i| ib2 * (-pb.sigma[c] * m[i] - s[1 + i]) + w.aff.kdz[c] * v[1 + i]));
+        dz
     }
 
     /// Random strictly interior s, z (cones and box).
@@ -1904,8 +2160,9 @@ mod tests {
         }
     }
 
-    /// The fused all-cone passes (`scale`, `corrector_rhs`, `max_step`) equal the
-    /// one-cone kernels of `soc` applied cone by cone.
+    /// The fused all-cone passes equal the one-cone kernels of `soc` applied cone by cone:
+    /// the scaling and the predictor's right-hand side of `top_pass` (against `rhs_pass` with
+    /// `bz₁ = s₁`), `corrector_rhs`, and the step length of `direction_pass`.
     #[test]
     fn fused_passes_match_the_cone_kernels() {
         for n_g in [4, 11, 16] {
@@ -1920,42 +2177,74 @@ mod tests {
         let mut ipm = Ipm::new(&pb, &st, &mut w);
         let (h, m, nc) = (pb.h, pb.h + 1, pb.n_cones());
         random_interior(&mut ipm, 21);
-        assert!(ipm.scale());
-        // Random directions and residuals.
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-11 * (1.0 + a.abs().max(b.abs()));
+        let (.., interior) = ipm.top_pass(0.0, false);
+        assert!(interior);
+        // The predictor's right-hand side fused into top_pass equals the standalone pass.
+        let fused = (
+            ipm.w.acc.clone(),
+            ipm.w.acc_i.clone(),
+            ipm.w.tau.clone(),
+            ipm.w.kv.clone(),
+        );
+        ipm.w.bz1.copy_from_slice(&ipm.w.s1);
+        ipm.rhs_pass(false);
+        let alone = (&ipm.w.acc, &ipm.w.acc_i, &ipm.w.tau, &ipm.w.kv);
+        for (x, y) in [
+            (&fused.0, alone.0),
+            (&fused.1, alone.1),
+            (&fused.2, alone.2),
+            (&fused.3, alone.3),
+        ] {
+            for (a, b) in x.iter().zip(y.iter()) {
+                assert!(close(*a, *b), "{a} vs {b}");
+            }
+        }
+        // A random affine direction (du, ds₀, dz₀, kdz, box) and residual r₀.
         let mut sd = 22u64;
-        for x in ipm.w.ds0.iter_mut().chain(ipm.w.du.iter_mut()) {
+        for x in ipm
+            .w
+            .aff
+            .du
+            .iter_mut()
+            .chain(ipm.w.aff.ds0.iter_mut())
+            .chain(ipm.w.aff.dz0.iter_mut())
+            .chain(ipm.w.aff.kdz.iter_mut())
+            .chain(ipm.w.aff.ds_box.iter_mut())
+            .chain(ipm.w.aff.dz_box.iter_mut())
+            .chain(ipm.w.r0.iter_mut())
+        {
             *x = lcg(&mut sd);
         }
-        g_apply(pb.g, &ipm.w.du, &mut ipm.w.gdu);
+        g_apply(pb.g, &ipm.w.aff.du.clone(), &mut ipm.w.aff.m);
         for c in 0..nc {
-            let dz: Vec<f64> = (0..m).map(|_| lcg(&mut sd)).collect();
-            put(&mut ipm.w.dz0, &mut ipm.w.dz1, nc, c, &dz); // real lanes only, not padding
-        }
-        for x in ipm.w.r0.iter_mut() {
-            *x = lcg(&mut sd);
-        }
-        for x in ipm.w.ds_box.iter_mut().chain(ipm.w.dz_box.iter_mut()) {
-            *x = lcg(&mut sd);
+            // v₁ᵀds₁, v₁ᵀdz₁ as the predictor's direction pass leaves them.
+            let (v, ds, dz) = (
+                scaling_point(&ipm, c),
+                slack_step(&ipm, &ipm.w.aff, c),
+                affine_dz(&ipm, c),
+            );
+            ipm.w.vds[c] = soc::dot(&v[1..], &ds[1..]);
+            ipm.w.vdz[c] = soc::dot(&v[1..], &dz[1..]);
         }
         let sigma_mu = 0.37;
         ipm.corrector_rhs(sigma_mu);
-        let alpha = ipm.max_step();
-        let close = |a: f64, b: f64| (a - b).abs() <= 1e-11 * (1.0 + a.abs().max(b.abs()));
-        let mut alpha_ref = f64::INFINITY;
+        let mut zs: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         for c in 0..nc {
             let w = &*ipm.w;
             let (s, z) = (slack(&ipm, c), get(&w.z0, &w.z1, nc, c));
             let mut v = vec![0.0; m];
             let beta = soc::nt_scaling(&s, &z, &mut v).expect("interior");
             assert!(close(beta, w.beta[c]));
-            let vv = get(&w.v0, &w.v1, nc, c);
+            let vv = scaling_point(&ipm, c);
             let mut lam = vec![0.0; m];
             soc::w_apply(beta, &v, &z, &mut lam);
-            let lam_f = get(&w.lam0, &w.lam1, nc, c);
+            assert!(close(lam[0], w.lam0[c]));
+            assert!(close(soc::dot(&lam[1..], &lam[1..]), w.ll[c]));
             for i in 0..m {
-                assert!(close(v[i], vv[i]) && close(lam[i], lam_f[i]));
+                assert!(close(v[i], vv[i]), "cone {c} v[{i}]: {} vs {}", v[i], vv[i]);
             }
-            let (ds, dz) = (slack_step(&ipm, c), get(&w.dz0, &w.dz1, nc, c));
+            let (ds, dz) = (slack_step(&ipm, &w.aff, c), affine_dz(&ipm, c));
             let (mut a1, mut a2, mut corr, mut ll, mut xi, mut wxi) = (
                 vec![0.0; m],
                 vec![0.0; m],
@@ -1985,17 +2274,28 @@ mod tests {
                     -r[i] - wxi[i]
                 );
             }
+            zs.push((s, z));
+        }
+        // The corrector's Newton direction and its step length against soc::max_step.
+        let red = ipm.factor(true).expect("factor");
+        assert!(ipm.solve_reduced(&red, System::Corrector, false));
+        let alpha = ipm.direction_pass(System::Corrector, false);
+        let mut alpha_ref = f64::INFINITY;
+        for (c, (s, z)) in zs.iter().enumerate() {
+            let w = &*ipm.w;
+            let ds = slack_step(&ipm, &w.cor, c);
+            let dz = get(&w.cor.dz0, &w.dz1, nc, c);
             alpha_ref = alpha_ref
-                .min(soc::max_step(&s, &ds))
-                .min(soc::max_step(&z, &dz));
+                .min(soc::max_step(s, &ds))
+                .min(soc::max_step(z, &dz));
         }
         for i in 0..2 * h {
             let w = &*ipm.w;
-            if w.ds_box[i] < 0.0 {
-                alpha_ref = alpha_ref.min(-w.s_box[i] / w.ds_box[i]);
+            if w.cor.ds_box[i] < 0.0 {
+                alpha_ref = alpha_ref.min(-w.s_box[i] / w.cor.ds_box[i]);
             }
-            if w.dz_box[i] < 0.0 {
-                alpha_ref = alpha_ref.min(-w.z_box[i] / w.dz_box[i]);
+            if w.cor.dz_box[i] < 0.0 {
+                alpha_ref = alpha_ref.min(-w.z_box[i] / w.cor.dz_box[i]);
             }
         }
         assert!(close(alpha, alpha_ref), "{alpha} vs {alpha_ref}");
@@ -2012,8 +2312,9 @@ mod tests {
             let (h, m, nc) = (pb.h, pb.h + 1, pb.n_cones());
             random_interior(&mut ipm, 11);
             let mut sd = 12u64;
-            assert!(ipm.scale());
-            let red = ipm.factor().expect("factor");
+            let (.., interior) = ipm.top_pass(0.0, false);
+            assert!(interior);
+            let red = ipm.factor(true).expect("factor");
             // Right-hand side.
             let nx = h + nc;
             let nz = 2 * h + nc * m;
@@ -2030,7 +2331,8 @@ mod tests {
                     &rhs[nx + 2 * h + c * m..][..m],
                 );
             }
-            assert!(ipm.solve(&red, 1.0));
+            ipm.rhs_pass(false);
+            assert!(ipm.newton(&red, System::Corrector, 1.0).is_some());
             // Dense system.
             let mut a = DMatrix::<f64>::zeros(nz, nx);
             for i in 0..h {
@@ -2056,7 +2358,7 @@ mod tests {
             }
             for c in 0..nc {
                 let r0 = 2 * h + c * m;
-                let v = &get(&ipm.w.v0, &ipm.w.v1, nc, c);
+                let v = &scaling_point(&ipm, c);
                 for j in 0..m {
                     let mut e = vec![0.0; m];
                     e[j] = 1.0;
@@ -2082,16 +2384,16 @@ mod tests {
                 .expect("dense solve");
             let mut err: f64 = 0.0;
             for i in 0..h {
-                err = err.max((sol[i] - ipm.w.du[i]).abs());
+                err = err.max((sol[i] - ipm.w.cor.du[i]).abs());
             }
             for c in 0..nc {
-                err = err.max((sol[h + c] - ipm.w.dt[c]).abs());
+                err = err.max((sol[h + c] - ipm.w.cor.dt[c]).abs());
             }
             for i in 0..2 * h {
-                err = err.max((sol[nx + i] - ipm.w.dz_box[i]).abs());
+                err = err.max((sol[nx + i] - ipm.w.cor.dz_box[i]).abs());
             }
             for c in 0..nc {
-                let dz = get(&ipm.w.dz0, &ipm.w.dz1, nc, c);
+                let dz = get(&ipm.w.cor.dz0, &ipm.w.dz1, nc, c);
                 for i in 0..m {
                     err = err.max((sol[nx + 2 * h + c * m + i] - dz[i]).abs());
                 }
