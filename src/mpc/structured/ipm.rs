@@ -240,8 +240,10 @@ pub struct Workspace {
     lanes2: Vec<[f64; LANES]>,
     scr_v: Vec<[f64; LANES]>,
     scr_x: Vec<[f64; LANES]>,
-    // scaled V of the Schur complement (H × n_g, row i at [i·n_g..]); `polish` uses it as
-    // nc × H; the identity-map cones' v₁ (n_i × H)
+    // lane sums of the Schur complement's V Vᵀ (V with columns √κ_c/β_c·v_{c,1} over the
+    // scenario cones; element (i, j ≤ i) at i·H + j); `polish`'s rank-one columns (nc × H);
+    // the identity-map cones' v₁ (n_i × H)
+    schur: Vec<[f64; LANES]>,
     vs: Vec<f64>,
     v_id: Vec<f64>,
 }
@@ -262,6 +264,8 @@ impl Workspace {
         }
         self.vs.clear();
         self.vs.resize(nc * h, 0.0);
+        self.schur.clear();
+        self.schur.resize(h * h, [0.0; LANES]);
         self.v_id.clear();
         self.v_id.resize(nc * h, 0.0);
         for v in [
@@ -440,14 +444,6 @@ fn set_lanes<const L: usize>(row: &mut [f64; LANES], c0: usize, x: [f64; L]) {
 #[inline(always)]
 fn tile<const L: usize>(x: &[f64], c0: usize) -> [f64; L] {
     x[c0..c0 + L].try_into().expect("tile inside the cone array")
-}
-
-/// Mutable [`tile`].
-#[inline(always)]
-fn tile_mut<const L: usize>(x: &mut [f64], c0: usize) -> &mut [f64; L] {
-    (&mut x[c0..c0 + L])
-        .try_into()
-        .expect("tile inside the cone array")
 }
 
 /// Adds `x` into the first `L` lane accumulators.
@@ -710,8 +706,8 @@ impl<'a> Ipm<'a> {
     }
 
     /// Builds and factorises `P + D_hi + D_lo + Σ B_cᵀX_cB_c` (see the module docs) from the
-    /// scaled `V` in `vs` (written by [`Self::top_pass`]; `with_v = false` for the identity
-    /// scaling, whose `v₁` vanish).
+    /// `V Vᵀ` that [`Self::top_pass`] accumulated (`with_v = false` for the identity scaling,
+    /// whose `v₁` vanish).
     #[inline(always)]
     fn factor(&mut self, with_v: bool) -> Option<Reduced> {
         let h = self.pb.h;
@@ -720,28 +716,14 @@ impl<'a> Ipm<'a> {
         let w = &mut *self.w;
         // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ, V (H × n_g) with columns √κ_c/β_c · v₁.
         let mut nmat = DMatrix::<f64>::zeros(h, h);
-        if with_v && n_g > 0 {
-            // V is stored row-major (element (i, c) at i·n_g + c): strides (n_g, 1) for V and
-            // (1, n_g) for Vᵀ read the same memory, without a transposed copy.
-            // SAFETY: the pointers cover `vs[..h·n_g]` for these dimensions and strides, and
-            // `nmat` is an h×h column-major matrix (strides 1, h) not aliasing `vs`.
-            unsafe {
-                matrixmultiply::dgemm(
-                    h,
-                    n_g,
-                    h,
-                    -1.0,
-                    w.vs.as_ptr(),
-                    n_g as isize,
-                    1,
-                    w.vs.as_ptr(),
-                    1,
-                    n_g as isize,
-                    0.0,
-                    nmat.as_mut_slice().as_mut_ptr(),
-                    1,
-                    h as isize,
-                );
+        if with_v {
+            // −V Vᵀ from the lane sums of its lower triangle (accumulated by top_pass).
+            for i in 0..h {
+                for j in 0..=i {
+                    let x: f64 = -w.schur[i * h + j].iter().sum::<f64>();
+                    nmat[(i, j)] = x;
+                    nmat[(j, i)] = x;
+                }
             }
         }
         for i in 0..h {
@@ -985,11 +967,9 @@ impl<'a> Ipm<'a> {
                     tile::<L>(&w.beta, c0),
                     tile::<L>(&w.r0, c0),
                 );
-                let (dtt, dz0t, kd) = (
-                    tile_mut::<L>(dt, c0),
-                    tile_mut::<L>(dz0, c0),
-                    tile_mut::<L>(kdz, c0),
-                );
+                // With `refine`, the correction is added to the direction's scalars.
+                let (mut dtt, mut dz0t, mut kd) =
+                    (tile::<L>(dt, c0), tile::<L>(dz0, c0), tile::<L>(kdz, c0));
                 let mut ds0t = [0.0f64; L];
                 for l in 0..L {
                     let dt_c = tau[l] - sg[l] * eta_h[l] * vm[l] / h0t[l];
@@ -997,18 +977,17 @@ impl<'a> Ipm<'a> {
                     let py = -sg[l] * vm[l] - zb * pt[l];
                     let (r0, c1) = soc::hinv_coeffs(v0t[l], at[l], y0, py);
                     ib2[l] = 1.0 / (betat[l] * betat[l]);
-                    if refine {
-                        dtt[l] += dt_c;
-                        dz0t[l] += ib2[l] * r0;
-                        kd[l] += ib2[l] * c1;
+                    let (dz0_c, kd_c) = (ib2[l] * r0, ib2[l] * c1);
+                    (dtt[l], dz0t[l], kd[l]) = if refine {
+                        (dtt[l] + dt_c, dz0t[l] + dz0_c, kd[l] + kd_c)
                     } else {
-                        dtt[l] = dt_c;
-                        dz0t[l] = ib2[l] * r0;
-                        kd[l] = ib2[l] * c1;
-                    }
+                        (dt_c, dz0_c, kd_c)
+                    };
                     ds0t[l] = dtt[l] - r0t[l];
                 }
-                let (kd, dz0t) = (*kd, *dz0t);
+                dt[c0..c0 + L].copy_from_slice(&dtt);
+                dz0[c0..c0 + L].copy_from_slice(&dz0t);
+                kdz[c0..c0 + L].copy_from_slice(&kd);
                 ds0[c0..c0 + L].copy_from_slice(&ds0t);
                 // (2) dz₁ rows, Σ σ dz₁ and the dots.
                 let (mut sds, mut dsds, mut zdz, mut dzdz) =
@@ -1183,6 +1162,7 @@ impl<'a> Ipm<'a> {
         let mut ok = true;
         let mut gap_l = [0.0f64; LANES];
         let mut diag_l = [0.0f64; LANES];
+        w.schur.fill([0.0; LANES]);
         let (s1_t, z1_t, dz1_t): (&mut [f64], &mut [f64], &[f64]) = (&mut w.s1, &mut w.z1, &w.dz1);
         let (cor_m, cor_du): (&[f64], &[f64]) = (&w.cor.m, &w.cor.du);
         for (part, mdu, is_g) in parts(n_g, nc, cor_m, cor_du) {
@@ -1241,7 +1221,7 @@ impl<'a> Ipm<'a> {
                 // (1) v₁ (kept in scr_v), ‖v₁‖², v₁ᵀz₁, p = v₁ᵀs₁.
                 let sr = &rows(s1_t, c0, h)[..h];
                 let zr = &rows(z1_t, c0, h)[..h];
-                let scr_v = &mut w.scr_v[..h];
+                let (scr_v, scr_x) = (&mut w.scr_v[..h], &mut w.scr_x[..h]);
                 let (mut a, mut vz, mut p) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
                 for i in 0..h {
                     row_loop_barrier();
@@ -1289,7 +1269,7 @@ impl<'a> Ipm<'a> {
                         x[l] = kv[l] * v[l] + kb[l] * s[l];
                     }
                     if is_g {
-                        w.vs[i * n_g + c0..i * n_g + c0 + L].copy_from_slice(&fv);
+                        set_lanes(&mut scr_x[i], c0, fv);
                     } else {
                         for l in 0..L {
                             w.v_id[(c0 + l - n_g) * h + i] = v[l];
@@ -1298,6 +1278,22 @@ impl<'a> Ipm<'a> {
                     add_lanes(&mut lanes2[i], x);
                 }
                 w.ll[c0..c0 + L].copy_from_slice(&ll);
+                // (3) The Schur complement's −V Vᵀ, lower triangle, lane by lane (the columns
+                // f·v₁ of this tile are in scr_x, in L1).
+                if is_g {
+                    let schur = &mut w.schur[..h * h];
+                    for i in 0..h {
+                        let fi = get_lanes::<L>(&scr_x[i], c0);
+                        let acc_row = &mut schur[i * h..i * h + i + 1];
+                        for (acc, xj) in acc_row.iter_mut().zip(scr_x.iter()) {
+                            row_loop_barrier();
+                            let fj = get_lanes::<L>(xj, c0);
+                            for l in 0..L {
+                                acc[l] += fi[l] * fj[l];
+                            }
+                        }
+                    }
+                }
             });
             // Σ σ z₁ into acc / acc_i (dual residual), the predictor's Σ σ ρ̄ into gu / md
             // (moved to acc / acc_i below).
