@@ -54,7 +54,8 @@ fn timed(
 
 /// `STRUCTURED_PROFILE=K,N`: run N structured solves at K and exit, without criterion or
 /// Clarabel (for `valgrind --tool=callgrind` / `perf`, whose instruction counts are immune
-/// to the shared machine's load). Prints iterations and the mean wall time.
+/// to the shared machine's load). Prints iterations and the mean, median and minimum wall
+/// time per solve.
 fn profile_mode() -> bool {
     let Ok(spec) = std::env::var("STRUCTURED_PROFILE") else {
         return false;
@@ -67,18 +68,30 @@ fn profile_mode() -> bool {
     let problem = lake_como_instance(k, 24, 1.0e8, 2026);
     let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
     s.warm_start = false;
-    let t = Instant::now();
+    // STRUCTURED_THREADS=n sets StructuredSettings::threads (default 0: automatic).
+    if let Some(n) = std::env::var("STRUCTURED_THREADS")
+        .ok()
+        .and_then(|x| x.trim().parse().ok())
+    {
+        s.solver_mut().settings.threads = n;
+    }
+    let mut times = Vec::with_capacity(n);
     let mut iters = 0;
     for _ in 0..n {
+        let t = Instant::now();
         let plan = s
             .solve(&problem)
             .expect("structured solves the profile instance");
+        times.push(t.elapsed().as_secs_f64());
         iters = plan.iterations;
     }
-    let el = t.elapsed().as_secs_f64() / n.max(1) as f64;
+    let mean = times.iter().sum::<f64>() / n.max(1) as f64;
+    let min = times.iter().cloned().fold(f64::INFINITY, f64::min);
     println!(
-        "profile K={k}: {n} solves, {iters} it, mean {:.3} ms",
-        el * 1e3
+        "profile K={k}: {n} solves, {iters} it, mean {:.3} ms, median {:.3} ms, min {:.3} ms",
+        mean * 1e3,
+        median(&mut times) * 1e3,
+        min * 1e3
     );
     true
 }

@@ -41,6 +41,9 @@
 //! complement of `(2ṽṽᵀ − J)²` on span{e₀, v₁} has determinant 1), so
 //! `Σ_c B_cᵀX_cB_c = gLᵀ(Σ_{scenario c} X̄_c)L g + X̄_demand`: a sum of `2K` rank-one terms,
 //! `O(K·H²)` per iteration, then one Cholesky factorisation of an `H×H` matrix.
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 
 use super::soc;
@@ -102,240 +105,6 @@ pub struct IpmOutput {
 }
 
 /// One Newton direction: `du` (and `G du`), the per-cone scalars `dt, dz₀, ds₀`, the
-/// coefficient `kdz` that with `du` determines the tails (`dz₁ = (−σ M du − bz₁)/β² + kdz·v₁`,
-/// `ds₁ = σ M du`), and the box parts.
-#[derive(Debug, Clone, Default)]
-struct Direction {
-    du: Vec<f64>,
-    m: Vec<f64>,
-    dt: Vec<f64>,
-    dz0: Vec<f64>,
-    ds0: Vec<f64>,
-    kdz: Vec<f64>,
-    dz_box: Vec<f64>,
-    ds_box: Vec<f64>,
-}
-
-impl Direction {
-    fn resize(&mut self, h: usize, nc: usize) {
-        for (v, n) in [
-            (&mut self.du, h),
-            (&mut self.m, h),
-            (&mut self.dt, nc),
-            (&mut self.dz0, nc),
-            (&mut self.ds0, nc),
-            (&mut self.kdz, nc),
-            (&mut self.dz_box, 2 * h),
-            (&mut self.ds_box, 2 * h),
-        ] {
-            v.clear();
-            v.resize(n, 0.0);
-        }
-    }
-}
-
-/// Work arrays, sized once per (H, number of cones) and reused.
-///
-/// # What is stored per cone, and what is rebuilt
-///
-/// Only four tail matrices (`H` values per cone) are stored besides the data `d₁`: the
-/// iterate `s₁, z₁`, the corrector's right-hand side `bz₁` and its direction `dz₁`. Every other
-/// cone vector of an iteration is a combination of these and of H-vectors shared by all cones,
-/// and is rebuilt row by row where it is used, from per-cone scalars:
-///
-/// - the NT scaling point `v₁ = vcs·s₁ − vcz·z₁` and `λ₁ = β(k5·v₁ + z₁)`;
-/// - slack directions `ds₁ = σ M du` (`M du` is `G du` for the scenario cones, `du` for the
-///   demand cone), from the primal row with `r₁ = 0`;
-/// - the affine direction `dz₁ = (−σ M du − s₁)/β² + kdz·v₁` (its right-hand side is `bz₁ = s₁`).
-///
-/// An iteration then reads the tails in four fused passes (`Ipm::top_pass`,
-/// `Ipm::direction_pass` twice, `Ipm::corrector_rhs`), where the previous code made about
-/// fifty passes over nine stored tail matrices: at K = 9500 each is 3.6 MB, so the passes were
-/// bound by memory bandwidth. The arithmetic of each rebuilt row is the formula that used to
-/// produce the stored vector, so the rounding of the rows is unchanged.
-///
-/// The tails of `s` are stored and updated by `α ds₁`: rebuilding them as `d + σ M u` was
-/// measured to fail near a cone's apex (the demand cone at `u = w` on a K = 1 instance),
-/// where the sum cancels and loses the relative accuracy the stored iterate keeps. The
-/// directions take `r₁ = s₁ − d − σ M u` as 0, so rounding drift in `s₁` is not corrected;
-/// `Ipm::drift` measures it into the primal residual whenever the other stopping criteria
-/// hold, so a drift that grew would show as a solve that does not converge (and the caller
-/// falls back to Clarabel), never as a wrong plan.
-///
-/// # Layout (tiles of cones)
-///
-/// A cone vector `x_c = (x_{c,0}, x_{c,1}) ∈ R × R^H` is stored as a head array `x0[c]`
-/// (length `nc`) and a tail matrix in tiles: `LANES` adjacent cones form a tile whose `H`
-/// rows of `LANES` values are stored back to back (`tail_base`; the last tile is padded
-/// with zeros). Every per-cone operation is then a loop over a tile's lanes, which the
-/// compiler vectorises, with per-cone dot products accumulated in registers over the rows.
-/// The row loops of a pass run back to back on one tile, which stays in L1 between them.
-#[derive(Debug, Clone, Default)]
-pub struct Workspace {
-    h: usize,
-    nc: usize,
-    // problem data in the tail layout
-    d1: Vec<f64>,
-    bnorm: f64,
-    // iterate
-    u: Vec<f64>,
-    t: Vec<f64>,
-    s_box: Vec<f64>,
-    z_box: Vec<f64>,
-    s0: Vec<f64>,
-    s1: Vec<f64>,
-    z0: Vec<f64>,
-    z1: Vec<f64>,
-    // NT scaling W_c = β_c(2v_cv_cᵀ − J): v₁ = vcs·s₁ − vcz·z₁, a = ‖v₁‖², λ = W z with
-    // λ₁ = β(k5·v₁ + z₁); ss, zz = ‖s₁‖², ‖z₁‖²; ll = ‖λ₁‖²
-    beta: Vec<f64>,
-    v0: Vec<f64>,
-    vcs: Vec<f64>,
-    vcz: Vec<f64>,
-    a: Vec<f64>,
-    k5: Vec<f64>,
-    lam0: Vec<f64>,
-    ss: Vec<f64>,
-    zz: Vec<f64>,
-    ll: Vec<f64>,
-    lam_box: Vec<f64>,
-    // Σ_{scenario c} 1/β_c² (the diagonal of the Schur complement's cone part)
-    diag_sum: f64,
-    // residuals
-    r_u: Vec<f64>,
-    r_t: Vec<f64>,
-    r_box: Vec<f64>,
-    r0: Vec<f64>,
-    // right-hand side of a Newton system (bx_u, bx_t, bz_box, bz₀, bz₁)
-    rx_u: Vec<f64>,
-    rx_t: Vec<f64>,
-    bz_box: Vec<f64>,
-    bz0: Vec<f64>,
-    bz1: Vec<f64>,
-    // its per-cone elimination coefficients (`rhs_coeffs`)
-    p: Vec<f64>,
-    tau: Vec<f64>,
-    eta_h: Vec<f64>,
-    h0: Vec<f64>,
-    kb: Vec<f64>,
-    kv: Vec<f64>,
-    // v₁ᵀds₁, v₁ᵀdz₁ of the affine direction (for the corrector)
-    vds: Vec<f64>,
-    vdz: Vec<f64>,
-    // the affine and the combined direction; the corrector's dz₁ tails are stored in dz1
-    aff: Direction,
-    cor: Direction,
-    dz1: Vec<f64>,
-    // refinement: dual row errors, and the correction's du and G du
-    ru_ref: Vec<f64>,
-    rt_ref: Vec<f64>,
-    dud: Vec<f64>,
-    md: Vec<f64>,
-    // H-vectors
-    gu: Vec<f64>,
-    acc: Vec<f64>,
-    acc_i: Vec<f64>,
-    // per-row lane accumulators of row sums (H rows), and a tile's rebuilt rows
-    lanes: Vec<[f64; LANES]>,
-    lanes2: Vec<[f64; LANES]>,
-    scr_v: Vec<[f64; LANES]>,
-    scr_x: Vec<[f64; LANES]>,
-    // lane sums of the Schur complement's V Vᵀ (V with columns √κ_c/β_c·v_{c,1} over the
-    // scenario cones; element (i, j ≤ i) at i·H + j); `polish`'s rank-one columns (nc × H);
-    // the identity-map cones' v₁ (n_i × H)
-    schur: Vec<[f64; LANES]>,
-    vs: Vec<f64>,
-    v_id: Vec<f64>,
-}
-
-impl Workspace {
-    fn resize(&mut self, h: usize, nc: usize) {
-        self.h = h;
-        self.nc = nc;
-        for v in [
-            &mut self.d1,
-            &mut self.s1,
-            &mut self.z1,
-            &mut self.bz1,
-            &mut self.dz1,
-        ] {
-            v.clear();
-            v.resize(tail_len(h, nc), 0.0);
-        }
-        self.vs.clear();
-        self.vs.resize(nc * h, 0.0);
-        self.schur.clear();
-        self.schur.resize(h * h, [0.0; LANES]);
-        self.v_id.clear();
-        self.v_id.resize(nc * h, 0.0);
-        for v in [
-            &mut self.t,
-            &mut self.s0,
-            &mut self.z0,
-            &mut self.beta,
-            &mut self.v0,
-            &mut self.vcs,
-            &mut self.vcz,
-            &mut self.a,
-            &mut self.k5,
-            &mut self.lam0,
-            &mut self.ss,
-            &mut self.zz,
-            &mut self.ll,
-            &mut self.r_t,
-            &mut self.r0,
-            &mut self.rx_t,
-            &mut self.bz0,
-            &mut self.p,
-            &mut self.tau,
-            &mut self.eta_h,
-            &mut self.h0,
-            &mut self.kb,
-            &mut self.kv,
-            &mut self.vds,
-            &mut self.vdz,
-            &mut self.rt_ref,
-        ] {
-            v.clear();
-            v.resize(nc, 0.0);
-        }
-        for v in [
-            &mut self.s_box,
-            &mut self.z_box,
-            &mut self.lam_box,
-            &mut self.r_box,
-            &mut self.bz_box,
-        ] {
-            v.clear();
-            v.resize(2 * h, 0.0);
-        }
-        for v in [
-            &mut self.u,
-            &mut self.r_u,
-            &mut self.rx_u,
-            &mut self.ru_ref,
-            &mut self.dud,
-            &mut self.md,
-            &mut self.gu,
-            &mut self.acc,
-            &mut self.acc_i,
-        ] {
-            v.clear();
-            v.resize(h, 0.0);
-        }
-        self.aff.resize(h, nc);
-        self.cor.resize(h, nc);
-        for v in [
-            &mut self.lanes,
-            &mut self.lanes2,
-            &mut self.scr_v,
-            &mut self.scr_x,
-        ] {
-            v.clear();
-            v.resize(h, [0.0; LANES]);
-        }
-    }
-}
 
 /// `out = g·L x` (scaled cumulative sum).
 #[inline]
@@ -652,162 +421,471 @@ enum System {
     Corrector,
 }
 
-/// One solver instance: a problem plus reusable work arrays.
-pub struct Ipm<'a> {
-    pb: &'a ScaledProblem,
-    settings: &'a StructuredSettings,
-    w: &'a mut Workspace,
-    warm: Option<Vec<f64>>,
+
+/// The per-cone scalars of one Newton direction in a shard: `dt, dz₀, ds₀`, and `kdz`, which
+/// with `du` determines the tails (`dz₁ = (−σ M du − bz₁)/β² + kdz·v₁`, `ds₁ = σ M du`).
+#[derive(Debug, Clone, Default)]
+struct DirCones {
+    dt: Vec<f64>,
+    dz0: Vec<f64>,
+    ds0: Vec<f64>,
+    kdz: Vec<f64>,
 }
 
-impl<'a> Ipm<'a> {
-    /// Wraps a problem and a workspace (resized here if needed), and copies the constants
-    /// `d_c` into the tail layout.
-    pub fn new(
-        pb: &'a ScaledProblem,
-        settings: &'a StructuredSettings,
-        w: &'a mut Workspace,
-    ) -> Self {
-        let (h, nc) = (pb.h, pb.n_cones());
-        if w.h != h || w.nc != nc || w.u.len() != h || w.d1.len() != tail_len(h, nc) {
-            w.resize(h, nc);
+/// The parts of a Newton direction shared by all cones: `du`, `G du`, and the box.
+#[derive(Debug, Clone, Default)]
+struct Direction {
+    dz_box: Vec<f64>,
+    ds_box: Vec<f64>,
+}
+
+/// The H-vectors the shard passes read (`G x` and `x` for the two maps), copied to the
+/// helper thread with every job.
+#[derive(Debug, Clone, Default)]
+struct HVecs {
+    u: Vec<f64>,
+    gu: Vec<f64>,
+    aff_du: Vec<f64>,
+    aff_m: Vec<f64>,
+    cor_du: Vec<f64>,
+    cor_m: Vec<f64>,
+    // a refinement step's correction (or the whole du of a first solve) and its G·
+    dud: Vec<f64>,
+    md: Vec<f64>,
+}
+
+impl HVecs {
+    /// `(du, G du)` of a direction.
+    fn dir(&self, sys: System) -> (&[f64], &[f64]) {
+        match sys {
+            System::Predictor => (&self.aff_du, &self.aff_m),
+            System::Corrector => (&self.cor_du, &self.cor_m),
         }
-        for c in 0..nc {
-            for i in 0..h {
-                w.d1[tail_base(c, h) + i * LANES] = pb.d[c * h + i];
+    }
+}
+
+/// A contiguous, tile-aligned range of cones with everything stored per cone.
+///
+/// # What is stored per cone, and what is rebuilt
+///
+/// Only four tail matrices (`H` values per cone) are stored besides the data `d₁`: the
+/// iterate `s₁, z₁`, the corrector's right-hand side `bz₁` and its direction `dz₁`. Every other
+/// cone vector of an iteration is a combination of these and of H-vectors shared by all cones,
+/// and is rebuilt row by row where it is used, from per-cone scalars:
+///
+/// - the NT scaling point `v₁ = vcs·s₁ − vcz·z₁` and `λ₁ = β(k5·v₁ + z₁)`;
+/// - slack directions `ds₁ = σ M du` (`M du` is `G du` for the scenario cones, `du` for the
+///   demand cone), from the primal row with `r₁ = 0`;
+/// - the affine direction `dz₁ = (−σ M du − s₁)/β² + kdz·v₁` (its right-hand side is `bz₁ = s₁`).
+///
+/// An iteration then reads the tails in four fused passes (`Shard::top`,
+/// `Shard::direction` twice, `Shard::corrector`), where the code before December 2026 made
+/// about fifty passes over nine stored tail matrices. The arithmetic of each rebuilt row is the
+/// formula that used to produce the stored vector.
+///
+/// The tails of `s` are stored and updated by `α ds₁`: rebuilding them as `d + σ M u` was
+/// measured to fail near a cone's apex (the demand cone at `u = w` on a K = 1 instance),
+/// where the sum cancels and loses the relative accuracy the stored iterate keeps. The
+/// directions take `r₁ = s₁ − d − σ M u` as 0, so rounding drift in `s₁` is not corrected;
+/// `Shard::drift` measures it into the primal residual whenever the other stopping criteria
+/// hold, so a drift that grew would show as a solve that does not converge (and the caller
+/// falls back to Clarabel), never as a wrong plan.
+///
+/// # Layout (tiles of cones)
+///
+/// A cone vector `x_c = (x_{c,0}, x_{c,1}) ∈ R × R^H` is stored as a head array `x0[c]`
+/// and a tail matrix in tiles: `LANES` adjacent cones form a tile whose `H` rows of `LANES`
+/// values are stored back to back (`tail_base`; the last tile is padded with zeros). Every
+/// per-cone operation is then a loop over a tile's lanes, which the compiler vectorises, with
+/// per-cone dot products accumulated in registers over the rows. The row loops of a pass run
+/// back to back on one tile, which stays in L1 between them.
+#[derive(Debug, Clone, Default)]
+struct Shard {
+    h: usize,
+    /// Cones of the shard, of which the first `n_g` map by `G`.
+    nc: usize,
+    n_g: usize,
+    /// Global index of the first cone.
+    first: usize,
+    sigma: Vec<f64>,
+    weight: Vec<f64>,
+    // tails: data, iterate, the corrector's bz₁ and dz₁
+    d1: Vec<f64>,
+    s1: Vec<f64>,
+    z1: Vec<f64>,
+    bz1: Vec<f64>,
+    dz1: Vec<f64>,
+    // heads of the iterate
+    t: Vec<f64>,
+    s0: Vec<f64>,
+    z0: Vec<f64>,
+    // NT scaling W_c = β_c(2v_cv_cᵀ − J): v₁ = vcs·s₁ − vcz·z₁, a = ‖v₁‖², λ = W z with
+    // λ₁ = β(k5·v₁ + z₁); ss, zz = ‖s₁‖², ‖z₁‖²; ll = ‖λ₁‖²
+    beta: Vec<f64>,
+    v0: Vec<f64>,
+    vcs: Vec<f64>,
+    vcz: Vec<f64>,
+    a: Vec<f64>,
+    k5: Vec<f64>,
+    lam0: Vec<f64>,
+    ss: Vec<f64>,
+    zz: Vec<f64>,
+    ll: Vec<f64>,
+    // residuals of the heads
+    r_t: Vec<f64>,
+    r0: Vec<f64>,
+    // right-hand side of a Newton system (bx_t, bz₀; bz₁ in bz1 or s1) and its elimination
+    // coefficients (`rhs_coeffs`); rt_ref: the dual row error of the t part
+    rx_t: Vec<f64>,
+    bz0: Vec<f64>,
+    p: Vec<f64>,
+    tau: Vec<f64>,
+    eta_h: Vec<f64>,
+    h0: Vec<f64>,
+    kb: Vec<f64>,
+    kv: Vec<f64>,
+    rt_ref: Vec<f64>,
+    // v₁ᵀds₁, v₁ᵀdz₁ of the affine direction (for the corrector)
+    vds: Vec<f64>,
+    vdz: Vec<f64>,
+    aff: DirCones,
+    cor: DirCones,
+    // per-row lane accumulators (H rows), a tile's rebuilt rows, lane sums of V Vᵀ (H × H)
+    lanes: Vec<[f64; LANES]>,
+    lanes2: Vec<[f64; LANES]>,
+    scr_v: Vec<[f64; LANES]>,
+    scr_x: Vec<[f64; LANES]>,
+    schur: Vec<[f64; LANES]>,
+}
+
+/// A shard's share of the reductions of one pass (summed, or min/max-ed, over the shards).
+#[derive(Debug, Clone, Default)]
+struct Partial {
+    /// Row sums of the scenario cones (before `gLᵀ`) and of the identity-map cones.
+    acc_g: Vec<f64>,
+    acc_i: Vec<f64>,
+    /// `top`: the predictor's row sums.
+    acc2_g: Vec<f64>,
+    acc2_i: Vec<f64>,
+    /// `top`: lane sums of `V Vᵀ` (lower triangle, `i·H + j`), `Σ 1/β²` of the scenario cones,
+    /// and the identity-map cones' `(β, ‖v₁‖², v₁)`.
+    schur: Vec<f64>,
+    diag: f64,
+    id_cones: Vec<(f64, f64, Vec<f64>)>,
+    gap: f64,
+    pcost: f64,
+    pinf: f64,
+    dinf: f64,
+    cnorm: f64,
+    interior: bool,
+    /// `direction`: largest step; dual row error of the heads.
+    alpha: f64,
+    err: f64,
+    /// `drift`, `init_viol`.
+    drift: f64,
+    viol_s: f64,
+    viol_z: f64,
+    /// The helper thread panicked while running the job.
+    failed: bool,
+}
+
+impl Partial {
+    fn new(h: usize) -> Self {
+        Partial {
+            acc_g: vec![0.0; h],
+            acc_i: vec![0.0; h],
+            interior: true,
+            alpha: f64::INFINITY,
+            viol_s: f64::NEG_INFINITY,
+            viol_z: f64::NEG_INFINITY,
+            ..Partial::default()
+        }
+    }
+
+    /// Combines two shards' parts.
+    fn merge(mut self, o: Partial) -> Partial {
+        let add = |x: &mut Vec<f64>, y: &[f64]| {
+            if x.len() < y.len() {
+                x.resize(y.len(), 0.0);
+            }
+            for (a, b) in x.iter_mut().zip(y) {
+                *a += b;
+            }
+        };
+        add(&mut self.acc_g, &o.acc_g);
+        add(&mut self.acc_i, &o.acc_i);
+        add(&mut self.acc2_g, &o.acc2_g);
+        add(&mut self.acc2_i, &o.acc2_i);
+        add(&mut self.schur, &o.schur);
+        self.diag += o.diag;
+        self.id_cones.extend(o.id_cones);
+        self.gap += o.gap;
+        self.pcost += o.pcost;
+        self.pinf = self.pinf.max(o.pinf);
+        self.dinf = self.dinf.max(o.dinf);
+        self.cnorm = self.cnorm.max(o.cnorm);
+        self.interior &= o.interior;
+        self.alpha = self.alpha.min(o.alpha);
+        self.err = self.err.max(o.err);
+        self.drift = self.drift.max(o.drift);
+        self.viol_s = self.viol_s.max(o.viol_s);
+        self.viol_z = self.viol_z.max(o.viol_z);
+        self.failed |= o.failed;
+        self
+    }
+}
+
+/// A pass over the cones of every shard.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Job {
+    /// The identity scaling (initial point).
+    Identity,
+    /// The initial point's right-hand side `bx_t = −a`, `bz = (0, d)`, and its elimination.
+    InitRhs,
+    /// After the initial solve: the slack tails `d + σ M u` and the violations of `ŝ = −ẑ`.
+    InitViol,
+    /// The initial point's shift into the interior.
+    InitShift { shift_s: f64, shift_z: f64 },
+    /// A warm start's slack tails and heads.
+    WarmSlack,
+    /// The standalone right-hand side pass (`refine`: of a dual row error).
+    Rhs { refine: bool },
+    /// Back substitution and step length.
+    Direction { sys: System, refine: bool },
+    /// Step (if `step`), residuals, scaling, predictor right-hand side, Schur complement.
+    Top { alpha: f64, step: bool },
+    /// The corrector's right-hand side.
+    Corrector { sigma_mu: f64 },
+    /// Rounding drift of the slack tails.
+    Drift,
+    /// Ends the helper thread.
+    Exit,
+}
+
+impl Shard {
+    fn resize(&mut self, pb: &ScaledProblem, first: usize, nc: usize) {
+        let h = pb.h;
+        self.h = h;
+        self.nc = nc;
+        self.first = first;
+        self.n_g = pb.n_g.saturating_sub(first).min(nc);
+        for v in [
+            &mut self.d1,
+            &mut self.s1,
+            &mut self.z1,
+            &mut self.bz1,
+            &mut self.dz1,
+        ] {
+            v.clear();
+            v.resize(tail_len(h, nc), 0.0);
+        }
+        for v in [
+            &mut self.t,
+            &mut self.s0,
+            &mut self.z0,
+            &mut self.beta,
+            &mut self.v0,
+            &mut self.vcs,
+            &mut self.vcz,
+            &mut self.a,
+            &mut self.k5,
+            &mut self.lam0,
+            &mut self.ss,
+            &mut self.zz,
+            &mut self.ll,
+            &mut self.r_t,
+            &mut self.r0,
+            &mut self.rx_t,
+            &mut self.bz0,
+            &mut self.p,
+            &mut self.tau,
+            &mut self.eta_h,
+            &mut self.h0,
+            &mut self.kb,
+            &mut self.kv,
+            &mut self.rt_ref,
+            &mut self.vds,
+            &mut self.vdz,
+            &mut self.aff.dt,
+            &mut self.aff.dz0,
+            &mut self.aff.ds0,
+            &mut self.aff.kdz,
+            &mut self.cor.dt,
+            &mut self.cor.dz0,
+            &mut self.cor.ds0,
+            &mut self.cor.kdz,
+        ] {
+            v.clear();
+            v.resize(nc, 0.0);
+        }
+        for v in [
+            &mut self.lanes,
+            &mut self.lanes2,
+            &mut self.scr_v,
+            &mut self.scr_x,
+        ] {
+            v.clear();
+            v.resize(h, [0.0; LANES]);
+        }
+        self.schur.clear();
+        self.schur.resize(h * h, [0.0; LANES]);
+    }
+
+    /// Copies the problem's per-cone data of this shard (σ, a, and `d` into the tail layout).
+    fn load(&mut self, pb: &ScaledProblem) {
+        let h = pb.h;
+        let range = self.first..self.first + self.nc;
+        self.sigma.clear();
+        self.sigma.extend_from_slice(&pb.sigma[range.clone()]);
+        self.weight.clear();
+        self.weight.extend_from_slice(&pb.weight[range.clone()]);
+        for (lc, c) in range.enumerate() {
+            let d = &pb.d[c * h..(c + 1) * h];
+            let base = tail_base(lc, h);
+            for (i, x) in d.iter().enumerate() {
+                self.d1[base + i * LANES] = *x;
             }
         }
-        // ‖b‖∞ of the conic form (box bounds and d), constant over the iteration.
-        w.bnorm = pb
-            .hi
-            .iter()
-            .chain(&pb.lo)
-            .fold(max_abs(&w.d1), |m, x| m.max(x.abs()));
-        Ipm {
-            pb,
-            settings,
-            w,
-            warm: None,
-        }
     }
 
-    /// Sets all scalings to the identity (used for the initial point).
+    /// Runs one job on this shard.
     #[inline(always)]
-    fn identity_scaling(&mut self) {
-        let w = &mut *self.w;
-        w.beta.fill(1.0);
-        w.a.fill(0.0);
-        w.v0.fill(1.0);
-        w.vcs.fill(0.0);
-        w.vcz.fill(0.0);
-        w.v_id.fill(0.0);
-        w.lam_box.fill(1.0);
-        w.diag_sum = self.pb.n_g as f64;
-    }
-
-    /// Builds and factorises `P + D_hi + D_lo + Σ B_cᵀX_cB_c` (see the module docs) from the
-    /// `V Vᵀ` that [`Self::top_pass`] accumulated (`with_v = false` for the identity scaling,
-    /// whose `v₁` vanish).
-    #[inline(always)]
-    fn factor(&mut self, with_v: bool) -> Option<Reduced> {
-        let h = self.pb.h;
-        let nc = self.w.nc;
-        let n_g = self.pb.n_g;
-        let w = &mut *self.w;
-        // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ, V (H × n_g) with columns √κ_c/β_c · v₁.
-        let mut nmat = DMatrix::<f64>::zeros(h, h);
-        if with_v {
-            // −V Vᵀ from the lane sums of its lower triangle (accumulated by top_pass).
-            for i in 0..h {
-                for j in 0..=i {
-                    let x: f64 = -w.schur[i * h + j].iter().sum::<f64>();
-                    nmat[(i, j)] = x;
-                    nmat[(j, i)] = x;
+    fn run(&mut self, pb: &ScaledProblem, hv: &HVecs, job: Job) -> Partial {
+        match job {
+            Job::Identity => {
+                self.beta.fill(1.0);
+                self.a.fill(0.0);
+                self.v0.fill(1.0);
+                self.vcs.fill(0.0);
+                self.vcz.fill(0.0);
+                let mut out = Partial::new(self.h);
+                out.diag = self.n_g as f64;
+                for _ in self.n_g..self.nc {
+                    out.id_cones.push((1.0, 0.0, vec![0.0; self.h]));
                 }
+                out
             }
-        }
-        for i in 0..h {
-            nmat[(i, i)] += w.diag_sum;
-        }
-        // gLᵀ N L g: suffix sums over rows, then over columns.
-        for j in 0..h {
-            for i in (0..h - 1).rev() {
-                let below = nmat[(i + 1, j)];
-                nmat[(i, j)] += below;
+            Job::InitRhs => {
+                for c in 0..self.nc {
+                    self.rx_t[c] = -self.weight[c];
+                }
+                self.bz0.fill(0.0);
+                self.r0.fill(0.0);
+                self.bz1.copy_from_slice(&self.d1);
+                self.rhs(pb, false)
             }
-        }
-        for i in 0..h {
-            for j in (0..h - 1).rev() {
-                let right = nmat[(i, j + 1)];
-                nmat[(i, j)] += right;
+            Job::InitViol => {
+                self.slack_tails(hv);
+                let mut out = Partial::new(self.h);
+                for c in 0..self.nc {
+                    let n1 = self.ss[c].sqrt();
+                    out.viol_s = out.viol_s.max(n1 + self.cor.dz0[c]); // −ŝ₀ + ‖ŝ₁‖, ŝ = −ẑ
+                    out.viol_z = out.viol_z.max(n1 - self.cor.dz0[c]);
+                }
+                out.interior = self
+                    .cor
+                    .dz0
+                    .iter()
+                    .chain(&self.dz1)
+                    .all(|x| x.is_finite());
+                out
             }
+            Job::InitShift { shift_s, shift_z } => {
+                for c in 0..self.nc {
+                    self.s0[c] = -self.cor.dz0[c] + shift_s;
+                    self.z0[c] = self.cor.dz0[c] + shift_z;
+                    self.t[c] = self.cor.dt[c];
+                }
+                self.z1.copy_from_slice(&self.dz1);
+                Partial::new(self.h)
+            }
+            Job::WarmSlack => {
+                self.slack_tails(hv);
+                for c in 0..self.nc {
+                    let t = self.ss[c].sqrt() + 1.0;
+                    self.s0[c] = t;
+                    self.t[c] = t;
+                }
+                Partial::new(self.h)
+            }
+            Job::Rhs { refine } => self.rhs(pb, refine),
+            Job::Direction { sys, refine } => self.direction(hv, sys, refine),
+            Job::Top { alpha, step } => self.top(hv, alpha, step),
+            Job::Corrector { sigma_mu } => self.corrector(hv, sigma_mu),
+            Job::Drift => self.drift(hv),
+            Job::Exit => Partial::new(self.h),
         }
-        let g2 = self.pb.g * self.pb.g;
-        let mut mmat = nmat * g2;
-        // Identity-map cones (demand): X̄_c directly.
-        for c in n_g..nc {
-            let b2 = 1.0 / (w.beta[c] * w.beta[c]);
-            let a = w.a[c];
-            let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
-            let v = &w.v_id[(c - n_g) * h..(c - n_g + 1) * h];
-            for j in 0..h {
+    }
+
+    /// Puts the slack tails on their affine set at the current u, `s_{c,1} = d_c + σ_c M_c u`,
+    /// with `‖s_{c,1}‖²` into `ss`.
+    #[inline(always)]
+    fn slack_tails(&mut self, hv: &HVecs) {
+        let (h, nc) = (self.h, self.nc);
+        let (s1_t, d1_t): (&mut [f64], &[f64]) = (&mut self.s1, &self.d1);
+        for (part, m, _) in parts(self.n_g, nc, &hv.gu, &hv.u) {
+            let m = &m[..h];
+            tiles!(part, |c0, L| {
+                let sg = tile::<L>(&self.sigma, c0);
+                let (sr, dr) = (&mut rows_mut(s1_t, c0, h)[..h], &rows(d1_t, c0, h)[..h]);
+                let mut ss = [0.0f64; L];
                 for i in 0..h {
-                    mmat[(i, j)] -= kappa * b2 * v[i] * v[j];
+                    row_loop_barrier();
+                    let d = get_lanes::<L>(&dr[i], c0);
+                    let mut s = [0.0f64; L];
+                    for l in 0..L {
+                        s[l] = d[l] + sg[l] * m[i];
+                        ss[l] += s[l] * s[l];
+                    }
+                    set_lanes(&mut sr[i], c0, s);
                 }
-                mmat[(j, j)] += b2;
-            }
+                self.ss[c0..c0 + L].copy_from_slice(&ss);
+            });
         }
-        // Box: D = z/s.
-        for i in 0..h {
-            mmat[(i, i)] += w.z_box[i] / w.s_box[i] + w.z_box[h + i] / w.s_box[h + i];
+    }
+
+    /// Rounding drift of the slack tails, `max |s₁ − (d + σ M u)|` (one pass over `s₁, d₁`);
+    /// the directions take it as 0 (see [`Shard`]).
+    #[inline(always)]
+    fn drift(&mut self, hv: &HVecs) -> Partial {
+        let h = self.h;
+        let mut pinf_l = [0.0f64; LANES];
+        let (s1_t, d1_t): (&[f64], &[f64]) = (&self.s1, &self.d1);
+        for (part, m, _) in parts(self.n_g, self.nc, &hv.gu, &hv.u) {
+            let m = &m[..h];
+            tiles!(part, |c0, L| {
+                let sg = tile::<L>(&self.sigma, c0);
+                let (sr, dr) = (&rows(s1_t, c0, h)[..h], &rows(d1_t, c0, h)[..h]);
+                for i in 0..h {
+                    row_loop_barrier();
+                    let (s, d) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&dr[i], c0));
+                    for l in 0..L {
+                        pinf_l[l] = pinf_l[l].max((s[l] - (d[l] + sg[l] * m[i])).abs());
+                    }
+                }
+            });
         }
-        if let Some(p) = &self.pb.p {
-            mmat += p;
-        }
-        // Symmetrise (rounding) and factor; on failure add a small, growing regularisation.
-        let mut maxdiag: f64 = 0.0;
-        for i in 0..h {
-            maxdiag = maxdiag.max(mmat[(i, i)].abs());
-        }
-        if !maxdiag.is_finite() {
-            return None;
-        }
-        let sym = (&mmat + mmat.transpose()) * 0.5;
-        let mut reg = 0.0;
-        for _ in 0..4 {
-            let mut trial = sym.clone();
-            for i in 0..h {
-                trial[(i, i)] += reg;
-            }
-            if let Some(chol) = Cholesky::new(trial) {
-                return Some(Reduced { chol });
-            }
-            reg = if reg == 0.0 {
-                1e-13 * maxdiag.max(1e-300)
-            } else {
-                reg * 1e3
-            };
-        }
-        None
+        let mut out = Partial::new(h);
+        out.drift = pinf_l.iter().fold(0.0f64, |a, &x| a.max(x));
+        out
     }
 
     /// Right-hand side of a Newton system, standalone (the initial point, refinement steps and
-    /// the tests; the predictor's and corrector's are fused into [`Self::top_pass`] and
-    /// [`Self::corrector_rhs`]): `p_c = v₁ᵀbz₁`, [`rhs_coeffs`], and the row sums
-    /// `Σ_c σ ρ̄_c` into `acc` (scenario cones, after `gLᵀ`) and `acc_i`. With `refine`, the
-    /// right-hand side is the dual row error `(ru_ref, rt_ref)` with `bz = 0`; otherwise
-    /// `(rx_t, bz0, bz1)`.
+    /// the tests; the predictor's and corrector's are fused into [`Self::top`] and
+    /// [`Self::corrector`]): `p_c = v₁ᵀbz₁`, [`rhs_coeffs`], and the row sums `Σ_c σ ρ̄_c`.
+    /// With `refine`, the right-hand side is the dual row error `rt_ref` (and `ru_ref`, used
+    /// by the caller) with `bz = 0`; otherwise `(rx_t, bz0, bz1)`.
     #[inline(always)]
-    fn rhs_pass(&mut self, refine: bool) {
-        let (h, pb) = (self.pb.h, self.pb);
-        let w = &mut *self.w;
-        let nc = w.nc;
+    fn rhs(&mut self, pb: &ScaledProblem, refine: bool) -> Partial {
+        let _ = pb;
+        let (h, nc) = (self.h, self.nc);
         let zb = if refine { 0.0 } else { 1.0 };
-        let (s1_t, z1_t, bz1_t): (&[f64], &[f64], &[f64]) = (&w.s1, &w.z1, &w.bz1);
-        let bx_t: &[f64] = if refine { &w.rt_ref } else { &w.rx_t };
-        for (part, _, is_g) in parts(pb.n_g, nc, &[], &[]) {
+        let mut out = Partial::new(h);
+        let (s1_t, z1_t, bz1_t): (&[f64], &[f64], &[f64]) = (&self.s1, &self.z1, &self.bz1);
+        let bx_t: &[f64] = if refine { &self.rt_ref } else { &self.rx_t };
+        for (part, _, is_g) in parts(self.n_g, nc, &[], &[]) {
             tiles!(part, |c0, L| {
-                let (vcs, vcz) = (tile::<L>(&w.vcs, c0), tile::<L>(&w.vcz, c0));
+                let (vcs, vcz) = (tile::<L>(&self.vcs, c0), tile::<L>(&self.vcz, c0));
                 let (sr, zr, br) = (
                     &rows(s1_t, c0, h)[..h],
                     &rows(z1_t, c0, h)[..h],
@@ -825,19 +903,22 @@ impl<'a> Ipm<'a> {
                     }
                 }
                 let (v0t, at, betat, sg) = (
-                    tile::<L>(&w.v0, c0),
-                    tile::<L>(&w.a, c0),
-                    tile::<L>(&w.beta, c0),
-                    tile::<L>(&pb.sigma, c0),
+                    tile::<L>(&self.v0, c0),
+                    tile::<L>(&self.a, c0),
+                    tile::<L>(&self.beta, c0),
+                    tile::<L>(&self.sigma, c0),
                 );
-                let (bxt, bz0t) = (tile::<L>(bx_t, c0), tile::<L>(&w.bz0, c0));
+                let (bxt, bz0t) = (tile::<L>(bx_t, c0), tile::<L>(&self.bz0, c0));
                 let mut rc = RhsTile::<L>::default();
                 for l in 0..L {
-                    rc.set(l, rhs_coeffs(v0t[l], at[l], betat[l], sg[l], bxt[l], bz0t[l], p[l], zb));
+                    rc.set(
+                        l,
+                        rhs_coeffs(v0t[l], at[l], betat[l], sg[l], bxt[l], bz0t[l], p[l], zb),
+                    );
                 }
-                store_rhs!(w, c0, rc, &p);
+                store_rhs!(self, c0, rc, &p);
                 let (kb, kv) = (rc.kb, rc.kv);
-                let lanes = &mut w.lanes[..h];
+                let lanes = &mut self.lanes[..h];
                 for i in 0..h {
                     row_loop_barrier();
                     let (s, z) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&zr[i], c0));
@@ -849,93 +930,47 @@ impl<'a> Ipm<'a> {
                     add_lanes(&mut lanes[i], x);
                 }
             });
-            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
+            fold_lanes(
+                &mut self.lanes,
+                if is_g { &mut out.acc_g } else { &mut out.acc_i },
+            );
         }
-        gt_apply_in_place(pb.g, &mut w.acc);
-    }
-
-    /// Solves the reduced `H×H` system for the right-hand side whose row sums are in
-    /// `acc, acc_i`: into the direction's `du` (or, with `refine`, the correction `dud`,
-    /// added to it), and `G du` into its `m`. False if the solution is not finite.
-    #[inline(always)]
-    fn solve_reduced(&mut self, red: &Reduced, sys: System, refine: bool) -> bool {
-        let (h, g) = (self.pb.h, self.pb.g);
-        let w = &mut *self.w;
-        let mut rhs = DVector::<f64>::zeros(h);
-        for i in 0..h {
-            rhs[i] = if refine {
-                w.ru_ref[i]
-            } else {
-                let dhi = w.z_box[i] / w.s_box[i];
-                let dlo = w.z_box[h + i] / w.s_box[h + i];
-                w.rx_u[i] + dhi * w.bz_box[i] - dlo * w.bz_box[h + i]
-            } - (w.acc[i] + w.acc_i[i]);
-        }
-        red.chol.solve_mut(&mut rhs);
-        if rhs.iter().any(|x| !x.is_finite()) {
-            return false;
-        }
-        let dir = match sys {
-            System::Predictor => &mut w.aff,
-            System::Corrector => &mut w.cor,
-        };
-        if refine {
-            w.dud.copy_from_slice(rhs.as_slice());
-            for (x, d) in dir.du.iter_mut().zip(&w.dud) {
-                *x += d;
-            }
-        } else {
-            dir.du.copy_from_slice(rhs.as_slice());
-            w.dud.copy_from_slice(&dir.du);
-        }
-        g_apply(g, &w.dud, &mut w.md);
-        g_apply(g, &dir.du, &mut dir.m);
-        true
+        out
     }
 
     /// Back substitution of a solved `du` and the step length along the direction, in one pass
     /// over the tails. Per tile: `vm = v₁ᵀM du_δ` (`du_δ` = `dud`, the whole `du` or a
     /// refinement's correction), then the scalars `dt = τ − σ η_h vm/h₀`,
-    /// `dz₀ = W⁻²`'s head and `kdz` (added to the direction's with `refine`, so that the
-    /// direction is that of the refined `du`), `ds₀ = dt − r₀`; then the rows
-    /// `dz₁ = (−σ M du − bz₁)/β² + kdz·v₁` (written to `dz1` for the corrector), their row sums
-    /// `Σ σ dz₁` (the dual row check, into `acc, acc_i`), and the step-length dots
-    /// `s₁ᵀds₁, ‖ds₁‖², z₁ᵀdz₁, ‖dz₁‖²` (for the predictor also `v₁ᵀds₁, v₁ᵀdz₁`). Returns the
-    /// largest step keeping `s, z` in their cones ([`soc::max_step_scalars_branchless`] per
-    /// cone, the box directly).
+    /// `dz₀` and `kdz` (added to the direction's with `refine`, so that the direction is that
+    /// of the refined `du`), `ds₀ = dt − r₀`; then the rows `dz₁ = (−σ M du − bz₁)/β² + kdz·v₁`
+    /// (written to `dz1` for the corrector), their row sums `Σ σ dz₁` (the dual row check),
+    /// and the step-length dots `s₁ᵀds₁, ‖ds₁‖², z₁ᵀdz₁, ‖dz₁‖²` (for the predictor also
+    /// `v₁ᵀds₁, v₁ᵀdz₁`). Returns the largest step keeping the cones' `s, z` inside
+    /// ([`soc::max_step_scalars_branchless`] per cone) and the heads' dual row error
+    /// `rt_ref = rx_t + dz₀`.
     #[inline(always)]
-    fn direction_pass(&mut self, sys: System, refine: bool) -> f64 {
-        let (h, pb) = (self.pb.h, self.pb);
-        let w = &mut *self.w;
-        let nc = w.nc;
+    fn direction(&mut self, hv: &HVecs, sys: System, refine: bool) -> Partial {
+        let (h, nc) = (self.h, self.nc);
         let pred = sys == System::Predictor;
         let zb = if refine { 0.0 } else { 1.0 };
-        let (s1_t, z1_t): (&[f64], &[f64]) = (&w.s1, &w.z1);
-        let bz1_t: &[f64] = if pred { &w.s1 } else { &w.bz1 };
-        let dz1_t: &mut [f64] = &mut w.dz1;
-        let dir = match sys {
-            System::Predictor => &mut w.aff,
-            System::Corrector => &mut w.cor,
+        let mut out = Partial::new(h);
+        let (s1_t, z1_t): (&[f64], &[f64]) = (&self.s1, &self.z1);
+        let bz1_t: &[f64] = if pred { &self.s1 } else { &self.bz1 };
+        let dz1_t: &mut [f64] = &mut self.dz1;
+        let DirCones { dt, dz0, ds0, kdz } = match sys {
+            System::Predictor => &mut self.aff,
+            System::Corrector => &mut self.cor,
         };
-        let Direction {
-            du,
-            m,
-            dt,
-            dz0,
-            ds0,
-            kdz,
-            dz_box,
-            ds_box,
-        } = dir;
+        let (du, m) = hv.dir(sys);
         let mut alpha = f64::INFINITY;
         for (part, (m_tot, m_del), is_g) in [
-            (0..pb.n_g, (&m[..], &w.md[..]), true),
-            (pb.n_g..nc, (&du[..], &w.dud[..]), false),
+            (0..self.n_g, (m, &hv.md[..]), true),
+            (self.n_g..nc, (du, &hv.dud[..]), false),
         ] {
             let (m_tot, m_del) = (&m_tot[..h], &m_del[..h]);
             tiles!(part, |c0, L| {
-                let sg = tile::<L>(&pb.sigma, c0);
-                let (vcs, vcz) = (tile::<L>(&w.vcs, c0), tile::<L>(&w.vcz, c0));
+                let sg = tile::<L>(&self.sigma, c0);
+                let (vcs, vcz) = (tile::<L>(&self.vcs, c0), tile::<L>(&self.vcz, c0));
                 let (sr, zr, br) = (
                     &rows(s1_t, c0, h)[..h],
                     &rows(z1_t, c0, h)[..h],
@@ -952,24 +987,25 @@ impl<'a> Ipm<'a> {
                     }
                 }
                 // dt, dz₀ and kdz: dz = W⁻² y with y = (−dt − bz₀, −σ M du − bz₁), whose
-                // v₁ᵀy₁ = −σ vm − p is known.
+                // v₁ᵀy₁ = −σ vm − p is known. With `refine`, the correction is added to the
+                // direction's scalars.
                 let mut ib2 = [0.0f64; L];
                 let (tau, eta_h, h0t) = (
-                    tile::<L>(&w.tau, c0),
-                    tile::<L>(&w.eta_h, c0),
-                    tile::<L>(&w.h0, c0),
+                    tile::<L>(&self.tau, c0),
+                    tile::<L>(&self.eta_h, c0),
+                    tile::<L>(&self.h0, c0),
                 );
                 let (bz0t, pt, v0t, at, betat, r0t) = (
-                    tile::<L>(&w.bz0, c0),
-                    tile::<L>(&w.p, c0),
-                    tile::<L>(&w.v0, c0),
-                    tile::<L>(&w.a, c0),
-                    tile::<L>(&w.beta, c0),
-                    tile::<L>(&w.r0, c0),
+                    tile::<L>(&self.bz0, c0),
+                    tile::<L>(&self.p, c0),
+                    tile::<L>(&self.v0, c0),
+                    tile::<L>(&self.a, c0),
+                    tile::<L>(&self.beta, c0),
+                    tile::<L>(&self.r0, c0),
                 );
-                // With `refine`, the correction is added to the direction's scalars.
                 let (mut dtt, mut dz0t, mut kd) =
                     (tile::<L>(dt, c0), tile::<L>(dz0, c0), tile::<L>(kdz, c0));
+                let (rxt, mut rtr) = (tile::<L>(&self.rx_t, c0), [0.0f64; L]);
                 let mut ds0t = [0.0f64; L];
                 for l in 0..L {
                     let dt_c = tau[l] - sg[l] * eta_h[l] * vm[l] / h0t[l];
@@ -984,16 +1020,21 @@ impl<'a> Ipm<'a> {
                         (dt_c, dz0_c, kd_c)
                     };
                     ds0t[l] = dtt[l] - r0t[l];
+                    rtr[l] = rxt[l] + dz0t[l];
                 }
                 dt[c0..c0 + L].copy_from_slice(&dtt);
                 dz0[c0..c0 + L].copy_from_slice(&dz0t);
                 kdz[c0..c0 + L].copy_from_slice(&kd);
                 ds0[c0..c0 + L].copy_from_slice(&ds0t);
+                self.rt_ref[c0..c0 + L].copy_from_slice(&rtr);
+                for x in rtr {
+                    out.err = out.err.max(x.abs());
+                }
                 // (2) dz₁ rows, Σ σ dz₁ and the dots.
                 let (mut sds, mut dsds, mut zdz, mut dzdz) =
                     ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
                 let (mut vds, mut vdz) = ([0.0f64; L], [0.0f64; L]);
-                let lanes = &mut w.lanes[..h];
+                let lanes = &mut self.lanes[..h];
                 let dzr = &mut rows_mut(dz1_t, c0, h)[..h];
                 for i in 0..h {
                     row_loop_barrier();
@@ -1017,14 +1058,14 @@ impl<'a> Ipm<'a> {
                     add_lanes(&mut lanes[i], sdz);
                 }
                 if pred {
-                    w.vds[c0..c0 + L].copy_from_slice(&vds);
-                    w.vdz[c0..c0 + L].copy_from_slice(&vdz);
+                    self.vds[c0..c0 + L].copy_from_slice(&vds);
+                    self.vdz[c0..c0 + L].copy_from_slice(&vdz);
                 }
                 let (s0, ss, z0, zz) = (
-                    tile::<L>(&w.s0, c0),
-                    tile::<L>(&w.ss, c0),
-                    tile::<L>(&w.z0, c0),
-                    tile::<L>(&w.zz, c0),
+                    tile::<L>(&self.s0, c0),
+                    tile::<L>(&self.ss, c0),
+                    tile::<L>(&self.z0, c0),
+                    tile::<L>(&self.zz, c0),
                 );
                 let mut a = [0.0f64; L];
                 for l in 0..L {
@@ -1038,144 +1079,64 @@ impl<'a> Ipm<'a> {
                     alpha = alpha.min(x);
                 }
             });
-            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
+            fold_lanes(
+                &mut self.lanes,
+                if is_g { &mut out.acc_g } else { &mut out.acc_i },
+            );
         }
-        gt_apply_in_place(pb.g, &mut w.acc);
-        // Box: dz = D(±du − bz), ds = −r ∓ du.
-        for i in 0..h {
-            let dhi = w.z_box[i] / w.s_box[i];
-            let dlo = w.z_box[h + i] / w.s_box[h + i];
-            dz_box[i] = dhi * (du[i] - w.bz_box[i]);
-            dz_box[h + i] = dlo * (-du[i] - w.bz_box[h + i]);
-            ds_box[i] = -w.r_box[i] - du[i];
-            ds_box[h + i] = -w.r_box[h + i] + du[i];
-        }
-        for i in 0..2 * h {
-            if ds_box[i] < 0.0 {
-                alpha = alpha.min(-w.s_box[i] / ds_box[i]);
-            }
-            if dz_box[i] < 0.0 {
-                alpha = alpha.min(-w.z_box[i] / dz_box[i]);
-            }
-        }
-        alpha
-    }
-
-    /// Error of the dual row `P̂dx + Aᵀdz = bx` of a direction whose row sums `Σ σ dz₁` are in
-    /// `acc, acc_i` (as [`Self::direction_pass`] leaves them), into `ru_ref, rt_ref`; returns
-    /// its ∞-norm.
-    #[inline(always)]
-    fn dual_row_error(&mut self, sys: System) -> f64 {
-        let (h, pb) = (self.pb.h, self.pb);
-        let w = &mut *self.w;
-        let dir = match sys {
-            System::Predictor => &w.aff,
-            System::Corrector => &w.cor,
-        };
-        let mut err: f64 = 0.0;
-        for c in 0..w.nc {
-            w.rt_ref[c] = w.rx_t[c] + dir.dz0[c];
-            err = err.max(w.rt_ref[c].abs());
-        }
-        for i in 0..h {
-            let mut pdu = 0.0;
-            if let Some(p) = &pb.p {
-                for j in 0..h {
-                    pdu += p[(i, j)] * dir.du[j];
-                }
-            }
-            w.ru_ref[i] = w.rx_u[i]
-                - (pdu + dir.dz_box[i] - dir.dz_box[h + i] - w.acc[i] - w.acc_i[i]);
-            err = err.max(w.ru_ref[i].abs());
-        }
-        err
-    }
-
-    /// Solves a Newton system whose right-hand side (row sums in `acc, acc_i`, per-cone
-    /// coefficients) has been formed, then refines it on the dual row: at most `refine_steps`
-    /// steps while the error exceeds `tol_feas·max(1, ‖c‖∞)/100` (a step along such a direction
-    /// leaves a dual residual two orders below the stopping tolerance) and halves each step.
-    /// The primal row holds exactly through `ds = σ M du` (with `r₁` taken as 0, see
-    /// [`Workspace`]). Returns the largest step to the cone boundaries, `None` if the solve
-    /// was not finite.
-    #[inline(always)]
-    fn newton(&mut self, red: &Reduced, sys: System, cnorm: f64) -> Option<f64> {
-        if !self.solve_reduced(red, sys, false) {
-            return None;
-        }
-        let mut alpha = self.direction_pass(sys, false);
-        let threshold = 0.01 * self.settings.tol_feas * cnorm.max(1.0);
-        let mut prev = f64::INFINITY;
-        for _ in 0..self.settings.refine_steps {
-            let err = self.dual_row_error(sys);
-            if !(err > threshold) || err >= 0.5 * prev {
-                break;
-            }
-            prev = err;
-            self.rhs_pass(true);
-            if !self.solve_reduced(red, sys, true) {
-                return None;
-            }
-            alpha = self.direction_pass(sys, true);
-        }
-        Some(alpha)
+        out.alpha = alpha;
+        out
     }
 
     /// Top of an iteration, one pass over the tails. Per tile:
-    /// (0) the step of the previous iteration, `s₁ += α σ M du`, `z₁ += α dz₁` (if `step`),
-    /// then `‖s₁‖², ‖z₁‖², s₁ᵀz₁` and the row sums `Σ σ z₁` of the dual residual;
-    /// the NT scaling ([`nt_coeffs`]);
+    /// (0) the step of the previous iteration, `s += α ds`, `z += α dz` (heads and tails; if
+    /// `step`), the residuals of the heads, `‖s₁‖², ‖z₁‖², s₁ᵀz₁` and the row sums `Σ σ z₁` of
+    /// the dual residual; the NT scaling ([`nt_coeffs`]);
     /// (1) `v₁` with `‖v₁‖², v₁ᵀz₁` and the predictor's `p = v₁ᵀs₁`; then `λ₀`, and the
     /// predictor's [`rhs_coeffs`] (its right-hand side is `bx = −r_x`, `bz = s − r_z`, with
     /// `bz₁ = s₁` as `r₁` is taken as 0);
-    /// (2) `λ₁` with `‖λ₁‖²`, the Schur complement's scaled `V` into `vs`, and the predictor's
-    /// row sums `Σ σ ρ̄` (into `lanes2`).
-    /// Returns the residuals `(pres, dres, pcost, gap)` at the (stepped) iterate, without the
-    /// drift of `r₁` (see [`Self::drift`]), and whether every iterate was interior.
+    /// (2) `λ₁` with `‖λ₁‖²`, and the predictor's row sums `Σ σ ρ̄`;
+    /// (3) the Schur complement's `V Vᵀ` (columns `√κ/β · v₁`), lane by lane.
     #[inline(always)]
-    fn top_pass(&mut self, alpha: f64, step: bool) -> (f64, f64, f64, f64, bool) {
-        let (h, pb) = (self.pb.h, self.pb);
-        let (n_g, nc) = (pb.n_g, self.w.nc);
-        let w = &mut *self.w;
-        // Heads and box: residuals, the predictor's right-hand side.
-        let mut pinf: f64 = 0.0;
-        for i in 0..h {
-            w.r_box[i] = w.s_box[i] + w.u[i] - pb.hi[i];
-            w.r_box[h + i] = w.s_box[h + i] - w.u[i] + pb.lo[i];
-            pinf = pinf.max(w.r_box[i].abs()).max(w.r_box[h + i].abs());
-        }
-        for i in 0..2 * h {
-            w.bz_box[i] = w.s_box[i] - w.r_box[i];
-        }
-        let (mut pcost, mut gap, mut dinf, mut cnorm) = (0.0, 0.0, 0.0f64, 0.0f64);
+    fn top(&mut self, hv: &HVecs, alpha: f64, step: bool) -> Partial {
+        let (h, nc, n_g) = (self.h, self.nc, self.n_g);
+        let mut out = Partial::new(h);
+        out.acc2_g = vec![0.0; h];
+        out.acc2_i = vec![0.0; h];
+        // Heads: step, residuals, the predictor's right-hand side.
         for c in 0..nc {
-            w.r0[c] = w.s0[c] - w.t[c];
-            pinf = pinf.max(w.r0[c].abs());
-            w.r_t[c] = pb.weight[c] - w.z0[c];
-            dinf = dinf.max(w.r_t[c].abs());
-            cnorm = cnorm.max(pb.weight[c].abs());
-            pcost += pb.weight[c] * w.t[c];
-            gap += w.s0[c] * w.z0[c];
-            w.rx_t[c] = -w.r_t[c];
-            w.bz0[c] = w.s0[c] - w.r0[c];
+            if step {
+                self.t[c] += alpha * self.cor.dt[c];
+                self.s0[c] += alpha * self.cor.ds0[c];
+                self.z0[c] += alpha * self.cor.dz0[c];
+            }
+            self.r0[c] = self.s0[c] - self.t[c];
+            out.pinf = out.pinf.max(self.r0[c].abs());
+            self.r_t[c] = self.weight[c] - self.z0[c];
+            out.dinf = out.dinf.max(self.r_t[c].abs());
+            out.cnorm = out.cnorm.max(self.weight[c].abs());
+            out.pcost += self.weight[c] * self.t[c];
+            out.gap += self.s0[c] * self.z0[c];
+            self.rx_t[c] = -self.r_t[c];
+            self.bz0[c] = self.s0[c] - self.r0[c];
         }
         let mut ok = true;
         let mut gap_l = [0.0f64; LANES];
         let mut diag_l = [0.0f64; LANES];
-        w.schur.fill([0.0; LANES]);
-        let (s1_t, z1_t, dz1_t): (&mut [f64], &mut [f64], &[f64]) = (&mut w.s1, &mut w.z1, &w.dz1);
-        let (cor_m, cor_du): (&[f64], &[f64]) = (&w.cor.m, &w.cor.du);
-        for (part, mdu, is_g) in parts(n_g, nc, cor_m, cor_du) {
+        self.schur.fill([0.0; LANES]);
+        let (s1_t, z1_t, dz1_t): (&mut [f64], &mut [f64], &[f64]) =
+            (&mut self.s1, &mut self.z1, &self.dz1);
+        for (part, mdu, is_g) in parts(n_g, nc, &hv.cor_m, &hv.cor_du) {
             let mdu = &mdu[..h];
             tiles!(part, |c0, L| {
-                let sg = tile::<L>(&pb.sigma, c0);
+                let sg = tile::<L>(&self.sigma, c0);
                 // (0) Step and the dots of the new iterate.
                 let (mut ss, mut zz, mut sz) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
                 {
                     let sr = &mut rows_mut(s1_t, c0, h)[..h];
                     let zr = &mut rows_mut(z1_t, c0, h)[..h];
                     let dzr = &rows(dz1_t, c0, h)[..h];
-                    let lanes = &mut w.lanes[..h];
+                    let lanes = &mut self.lanes[..h];
                     for i in 0..h {
                         row_loop_barrier();
                         let (mut s, mut z) =
@@ -1202,10 +1163,10 @@ impl<'a> Ipm<'a> {
                 for l in 0..L {
                     gap_l[l] += sz[l];
                 }
-                w.ss[c0..c0 + L].copy_from_slice(&ss);
-                w.zz[c0..c0 + L].copy_from_slice(&zz);
+                self.ss[c0..c0 + L].copy_from_slice(&ss);
+                self.zz[c0..c0 + L].copy_from_slice(&zz);
                 // Scaling.
-                let (s0t, z0t) = (tile::<L>(&w.s0, c0), tile::<L>(&w.z0, c0));
+                let (s0t, z0t) = (tile::<L>(&self.s0, c0), tile::<L>(&self.z0, c0));
                 let (mut v0t, mut betat, mut vcs, mut vcz) =
                     ([0.0f64; L], [0.0f64; L], [0.0f64; L], [0.0f64; L]);
                 let mut okt = [true; L];
@@ -1214,14 +1175,14 @@ impl<'a> Ipm<'a> {
                         nt_coeffs(s0t[l], z0t[l], ss[l], zz[l], sz[l]);
                 }
                 ok &= okt.iter().all(|&x| x);
-                w.v0[c0..c0 + L].copy_from_slice(&v0t);
-                w.beta[c0..c0 + L].copy_from_slice(&betat);
-                w.vcs[c0..c0 + L].copy_from_slice(&vcs);
-                w.vcz[c0..c0 + L].copy_from_slice(&vcz);
+                self.v0[c0..c0 + L].copy_from_slice(&v0t);
+                self.beta[c0..c0 + L].copy_from_slice(&betat);
+                self.vcs[c0..c0 + L].copy_from_slice(&vcs);
+                self.vcz[c0..c0 + L].copy_from_slice(&vcz);
                 // (1) v₁ (kept in scr_v), ‖v₁‖², v₁ᵀz₁, p = v₁ᵀs₁.
                 let sr = &rows(s1_t, c0, h)[..h];
                 let zr = &rows(z1_t, c0, h)[..h];
-                let (scr_v, scr_x) = (&mut w.scr_v[..h], &mut w.scr_x[..h]);
+                let (scr_v, scr_x) = (&mut self.scr_v[..h], &mut self.scr_x[..h]);
                 let (mut a, mut vz, mut p) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
                 for i in 0..h {
                     row_loop_barrier();
@@ -1237,7 +1198,7 @@ impl<'a> Ipm<'a> {
                 // λ₀ = β(2v₀vᵀz − z₀), k5 = 2vᵀz; the Schur weight f = √κ/β; the predictor's
                 // coefficients.
                 let (mut k5, mut lam0, mut f) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
-                let (rxt, bz0t) = (tile::<L>(&w.rx_t, c0), tile::<L>(&w.bz0, c0));
+                let (rxt, bz0t) = (tile::<L>(&self.rx_t, c0), tile::<L>(&self.bz0, c0));
                 let mut rc = RhsTile::<L>::default();
                 for l in 0..L {
                     let vzf = v0t[l] * z0t[l] + vz[l];
@@ -1247,15 +1208,18 @@ impl<'a> Ipm<'a> {
                     let kappa = 8.0 * (1.0 + a[l]) / (1.0 + 8.0 * a[l] * (1.0 + a[l]));
                     f[l] = (kappa * b2).sqrt();
                     diag_l[l] += if is_g { b2 } else { 0.0 };
-                    rc.set(l, rhs_coeffs(v0t[l], a[l], betat[l], sg[l], rxt[l], bz0t[l], p[l], 1.0));
+                    rc.set(
+                        l,
+                        rhs_coeffs(v0t[l], a[l], betat[l], sg[l], rxt[l], bz0t[l], p[l], 1.0),
+                    );
                 }
-                store_rhs!(w, c0, rc, &p);
+                store_rhs!(self, c0, rc, &p);
                 let (kb, kv) = (rc.kb, rc.kv);
-                w.a[c0..c0 + L].copy_from_slice(&a);
-                w.k5[c0..c0 + L].copy_from_slice(&k5);
-                w.lam0[c0..c0 + L].copy_from_slice(&lam0);
-                // (2) λ₁ and ‖λ₁‖²; V; the predictor's row sums.
-                let lanes2 = &mut w.lanes2[..h];
+                self.a[c0..c0 + L].copy_from_slice(&a);
+                self.k5[c0..c0 + L].copy_from_slice(&k5);
+                self.lam0[c0..c0 + L].copy_from_slice(&lam0);
+                // (2) λ₁ and ‖λ₁‖²; f·v₁ into scr_x; the predictor's row sums.
+                let lanes2 = &mut self.lanes2[..h];
                 let mut ll = [0.0f64; L];
                 for i in 0..h {
                     row_loop_barrier();
@@ -1268,20 +1232,13 @@ impl<'a> Ipm<'a> {
                         fv[l] = f[l] * v[l];
                         x[l] = kv[l] * v[l] + kb[l] * s[l];
                     }
-                    if is_g {
-                        set_lanes(&mut scr_x[i], c0, fv);
-                    } else {
-                        for l in 0..L {
-                            w.v_id[(c0 + l - n_g) * h + i] = v[l];
-                        }
-                    }
+                    set_lanes(&mut scr_x[i], c0, fv);
                     add_lanes(&mut lanes2[i], x);
                 }
-                w.ll[c0..c0 + L].copy_from_slice(&ll);
-                // (3) The Schur complement's −V Vᵀ, lower triangle, lane by lane (the columns
-                // f·v₁ of this tile are in scr_x, in L1).
+                self.ll[c0..c0 + L].copy_from_slice(&ll);
                 if is_g {
-                    let schur = &mut w.schur[..h * h];
+                    // (3) V Vᵀ, lower triangle, lane by lane (this tile's columns in scr_x).
+                    let schur = &mut self.schur[..h * h];
                     for i in 0..h {
                         let fi = get_lanes::<L>(&scr_x[i], c0);
                         let acc_row = &mut schur[i * h..i * h + i + 1];
@@ -1293,79 +1250,26 @@ impl<'a> Ipm<'a> {
                             }
                         }
                     }
-                }
-            });
-            // Σ σ z₁ into acc / acc_i (dual residual), the predictor's Σ σ ρ̄ into gu / md
-            // (moved to acc / acc_i below).
-            if is_g {
-                fold_lanes(&mut w.lanes, &mut w.acc);
-                fold_lanes(&mut w.lanes2, &mut w.gu);
-            } else {
-                fold_lanes(&mut w.lanes, &mut w.acc_i);
-                fold_lanes(&mut w.lanes2, &mut w.md);
-            }
-        }
-        w.diag_sum = diag_l.iter().sum();
-        gap += gap_l.iter().sum::<f64>();
-        gt_apply_in_place(pb.g, &mut w.acc);
-        let mut pu = vec![0.0; h];
-        if let Some(p) = &pb.p {
-            for j in 0..h {
-                for i in 0..h {
-                    pu[i] += p[(i, j)] * w.u[j];
-                }
-            }
-        }
-        for i in 0..h {
-            w.r_u[i] = pu[i] + pb.q[i] + w.z_box[i] - w.z_box[h + i] - w.acc[i] - w.acc_i[i];
-            dinf = dinf.max(w.r_u[i].abs());
-            cnorm = cnorm.max(pb.q[i].abs());
-            pcost += pb.q[i] * w.u[i] + 0.5 * pu[i] * w.u[i];
-            gap += w.s_box[i] * w.z_box[i] + w.s_box[h + i] * w.z_box[h + i];
-            w.rx_u[i] = -w.r_u[i];
-        }
-        // The predictor's row sums.
-        w.acc.copy_from_slice(&w.gu);
-        gt_apply_in_place(pb.g, &mut w.acc);
-        w.acc_i.copy_from_slice(&w.md);
-        for i in 0..2 * h {
-            ok &= w.s_box[i] > 0.0 && w.z_box[i] > 0.0;
-            w.lam_box[i] = (w.s_box[i] * w.z_box[i]).sqrt();
-        }
-        (
-            pinf / w.bnorm.max(1.0),
-            dinf / cnorm.max(1.0),
-            pcost,
-            gap,
-            ok,
-        )
-    }
-
-    /// Rounding drift of the slack tails, `max |s₁ − (d + σ M u)|` relative to `max(1, ‖b‖∞)`
-    /// (one pass over `s₁, d₁`); the directions take it as 0 (see [`Workspace`]).
-    #[inline(always)]
-    fn drift(&mut self) -> f64 {
-        let (h, pb) = (self.pb.h, self.pb);
-        let w = &mut *self.w;
-        let nc = w.nc;
-        g_apply(pb.g, &w.u, &mut w.gu);
-        let mut pinf_l = [0.0f64; LANES];
-        let (s1_t, d1_t): (&[f64], &[f64]) = (&w.s1, &w.d1);
-        for (part, m, _) in parts(pb.n_g, nc, &w.gu, &w.u) {
-            let m = &m[..h];
-            tiles!(part, |c0, L| {
-                let sg = tile::<L>(&pb.sigma, c0);
-                let (sr, dr) = (&rows(s1_t, c0, h)[..h], &rows(d1_t, c0, h)[..h]);
-                for i in 0..h {
-                    row_loop_barrier();
-                    let (s, d) = (get_lanes::<L>(&sr[i], c0), get_lanes::<L>(&dr[i], c0));
+                } else {
                     for l in 0..L {
-                        pinf_l[l] = pinf_l[l].max((s[l] - (d[l] + sg[l] * m[i])).abs());
+                        let v: Vec<f64> = scr_v.iter().map(|r| r[(c0 + l) % LANES]).collect();
+                        out.id_cones.push((betat[l], a[l], v));
                     }
                 }
             });
+            if is_g {
+                fold_lanes(&mut self.lanes, &mut out.acc_g);
+                fold_lanes(&mut self.lanes2, &mut out.acc2_g);
+            } else {
+                fold_lanes(&mut self.lanes, &mut out.acc_i);
+                fold_lanes(&mut self.lanes2, &mut out.acc2_i);
+            }
         }
-        pinf_l.iter().fold(0.0f64, |a, &x| a.max(x)) / w.bnorm.max(1.0)
+        out.schur = self.schur.iter().map(|x| x.iter().sum()).collect();
+        out.diag = diag_l.iter().sum();
+        out.gap += gap_l.iter().sum::<f64>();
+        out.interior = ok;
+        out
     }
 
     /// Corrector right-hand side: `bx = −r_x`, `bz = −r_z − Wξ` with
@@ -1376,35 +1280,31 @@ impl<'a> Ipm<'a> {
     /// `v₁ᵀξ₁`; (3) `bz₁ = −β(2(vᵀξ)v₁ + ξ₁)` (r₁ taken as 0) into `bz1`, with `p = v₁ᵀbz₁`;
     /// (4) the row sums `Σ σ ρ̄`.
     #[inline(always)]
-    fn corrector_rhs(&mut self, sigma_mu: f64) {
-        let (h, pb) = (self.pb.h, self.pb);
-        let w = &mut *self.w;
-        let nc = w.nc;
-        for (d, r) in w.rx_u.iter_mut().zip(&w.r_u) {
-            *d = -r;
+    fn corrector(&mut self, hv: &HVecs, sigma_mu: f64) -> Partial {
+        let (h, nc) = (self.h, self.nc);
+        let mut out = Partial::new(h);
+        for c in 0..nc {
+            self.rx_t[c] = -self.r_t[c];
         }
-        for (d, r) in w.rx_t.iter_mut().zip(&w.r_t) {
-            *d = -r;
-        }
-        let (s1_t, z1_t): (&[f64], &[f64]) = (&w.s1, &w.z1);
-        let bz1_t: &mut [f64] = &mut w.bz1;
-        let aff = &w.aff;
-        for (part, mdu, is_g) in parts(pb.n_g, nc, &aff.m, &aff.du) {
+        let (s1_t, z1_t): (&[f64], &[f64]) = (&self.s1, &self.z1);
+        let bz1_t: &mut [f64] = &mut self.bz1;
+        let aff = &self.aff;
+        for (part, mdu, is_g) in parts(self.n_g, nc, &hv.aff_m, &hv.aff_du) {
             let mdu = &mdu[..h];
             tiles!(part, |c0, L| {
-                let sg = tile::<L>(&pb.sigma, c0);
-                let (vcs, vcz) = (tile::<L>(&w.vcs, c0), tile::<L>(&w.vcz, c0));
+                let sg = tile::<L>(&self.sigma, c0);
+                let (vcs, vcz) = (tile::<L>(&self.vcs, c0), tile::<L>(&self.vcz, c0));
                 let (beta, v0t, k5) = (
-                    tile::<L>(&w.beta, c0),
-                    tile::<L>(&w.v0, c0),
-                    tile::<L>(&w.k5, c0),
+                    tile::<L>(&self.beta, c0),
+                    tile::<L>(&self.v0, c0),
+                    tile::<L>(&self.k5, c0),
                 );
                 let (ds0t, dz0t, kdz) = (
                     tile::<L>(&aff.ds0, c0),
                     tile::<L>(&aff.dz0, c0),
                     tile::<L>(&aff.kdz, c0),
                 );
-                let (vds, vdz) = (tile::<L>(&w.vds, c0), tile::<L>(&w.vdz, c0));
+                let (vds, vdz) = (tile::<L>(&self.vds, c0), tile::<L>(&self.vdz, c0));
                 let sr = &rows(s1_t, c0, h)[..h];
                 let zr = &rows(z1_t, c0, h)[..h];
                 // W⁻¹ds = (1/β)(2ṽ(ṽᵀds) − J ds): a₁₀ = (2v₀ṽᵀds − ds₀)/β, a₁₁ = (−2ṽᵀds v₁ + ds₁)/β.
@@ -1461,7 +1361,7 @@ impl<'a> Ipm<'a> {
                 // r_s = −λ∘λ − a₁∘a₂ + σμe:
                 //   r₀ = −(λ₀² + ‖λ₁‖²) − (a₁₀a₂₀ + a₁₁ᵀa₂₁) + σμ,  r₁ = −2λ₀λ₁ − a₁₀a₂₁ − a₂₀a₁₁;
                 // ξ = λ ⧵ r_s: ξ₀ = (λ₀r₀ − λ₁ᵀr₁)/‖λ‖_J², ξ₁ = (r₁ − ξ₀λ₁)/λ₀.
-                let (lam0, llt) = (tile::<L>(&w.lam0, c0), tile::<L>(&w.ll, c0));
+                let (lam0, llt) = (tile::<L>(&self.lam0, c0), tile::<L>(&self.ll, c0));
                 let (mut xi0, mut il0) = ([0.0f64; L], [0.0f64; L]);
                 for l in 0..L {
                     let (l0, ll) = (lam0[l], llt[l]);
@@ -1473,7 +1373,7 @@ impl<'a> Ipm<'a> {
                     il0[l] = 1.0 / l0;
                 }
                 // (2) ξ₁ and v₁ᵀξ₁ (v₁, ξ₁ kept for (3), (4)).
-                let (scr_v, scr_x) = (&mut w.scr_v[..h], &mut w.scr_x[..h]);
+                let (scr_v, scr_x) = (&mut self.scr_v[..h], &mut self.scr_x[..h]);
                 let mut vxi = [0.0f64; L];
                 for i in 0..h {
                     row_loop_barrier();
@@ -1489,13 +1389,13 @@ impl<'a> Ipm<'a> {
                 }
                 // W ξ = β(2v(vᵀξ) − Jξ); bz = −r − Wξ, with k6 = 2vᵀξ.
                 let (mut k6, mut bz0t) = ([0.0f64; L], [0.0f64; L]);
-                let r0t = tile::<L>(&w.r0, c0);
+                let r0t = tile::<L>(&self.r0, c0);
                 for l in 0..L {
                     let vy = v0t[l] * xi0[l] + vxi[l];
                     bz0t[l] = -r0t[l] - beta[l] * (2.0 * v0t[l] * vy - xi0[l]);
                     k6[l] = 2.0 * vy;
                 }
-                w.bz0[c0..c0 + L].copy_from_slice(&bz0t);
+                self.bz0[c0..c0 + L].copy_from_slice(&bz0t);
                 // (3) bz₁ = −β(k6 v₁ + ξ₁) and p = v₁ᵀbz₁.
                 let br = &mut rows_mut(bz1_t, c0, h)[..h];
                 let mut p = [0.0f64; L];
@@ -1509,15 +1409,18 @@ impl<'a> Ipm<'a> {
                     }
                     set_lanes(&mut br[i], c0, bz);
                 }
-                let (at, rxt) = (tile::<L>(&w.a, c0), tile::<L>(&w.rx_t, c0));
+                let (at, rxt) = (tile::<L>(&self.a, c0), tile::<L>(&self.rx_t, c0));
                 let mut rc = RhsTile::<L>::default();
                 for l in 0..L {
-                    rc.set(l, rhs_coeffs(v0t[l], at[l], beta[l], sg[l], rxt[l], bz0t[l], p[l], 1.0));
+                    rc.set(
+                        l,
+                        rhs_coeffs(v0t[l], at[l], beta[l], sg[l], rxt[l], bz0t[l], p[l], 1.0),
+                    );
                 }
-                store_rhs!(w, c0, rc, &p);
+                store_rhs!(self, c0, rc, &p);
                 let (kb, kv) = (rc.kb, rc.kv);
                 // (4) Row sums Σ σ ρ̄ = Σ (kv v₁ + kb bz₁).
-                let lanes = &mut w.lanes[..h];
+                let lanes = &mut self.lanes[..h];
                 for i in 0..h {
                     row_loop_barrier();
                     let (v, bz) = (get_lanes::<L>(&scr_v[i], c0), get_lanes::<L>(&br[i], c0));
@@ -1528,34 +1431,779 @@ impl<'a> Ipm<'a> {
                     add_lanes(&mut lanes[i], x);
                 }
             });
-            fold_lanes(&mut w.lanes, if is_g { &mut w.acc } else { &mut w.acc_i });
+            fold_lanes(
+                &mut self.lanes,
+                if is_g { &mut out.acc_g } else { &mut out.acc_i },
+            );
         }
-        gt_apply_in_place(pb.g, &mut w.acc);
+        out
+    }
+}
+
+/// The helper thread's mailbox: a job, the H-vectors it reads, and the result, with
+/// sequence numbers the two threads spin on (a solve's passes take 10 µs to a few ms, so a
+/// blocking hand-off, tens of µs per wake-up, would cost more than it saves).
+struct Mailbox {
+    posted: AtomicU64,
+    done: AtomicU64,
+    job: Mutex<(Job, HVecs)>,
+    result: Mutex<Partial>,
+}
+
+impl Mailbox {
+    fn new() -> Self {
+        Mailbox {
+            posted: AtomicU64::new(0),
+            done: AtomicU64::new(0),
+            job: Mutex::new((Job::Exit, HVecs::default())),
+            result: Mutex::new(Partial::default()),
+        }
+    }
+
+    /// Posts a job for the helper.
+    fn post(&self, job: Job, hv: &HVecs) {
+        {
+            let mut slot = self.job.lock().unwrap_or_else(|e| e.into_inner());
+            slot.0 = job;
+            slot.1.clone_from(hv);
+        }
+        self.posted.fetch_add(1, Ordering::Release);
+    }
+
+    /// Waits for the helper to finish the last posted job and takes its result.
+    fn wait(&self) -> Partial {
+        let target = self.posted.load(Ordering::Relaxed);
+        spin_until(|| self.done.load(Ordering::Acquire) >= target);
+        std::mem::take(&mut *self.result.lock().unwrap_or_else(|e| e.into_inner()))
+    }
+}
+
+/// Spins (then yields) until `ready()`: the helper and the caller each own a core during a
+/// solve; yielding after a while keeps a descheduled peer from being starved.
+#[inline]
+fn spin_until(ready: impl Fn() -> bool) {
+    let mut spins = 0u32;
+    while !ready() {
+        if spins < 20_000 {
+            std::hint::spin_loop();
+            spins += 1;
+        } else {
+            std::thread::yield_now();
+        }
+    }
+}
+
+/// The CPU the calling thread runs on (Linux), to start the helper on another one.
+fn current_cpu() -> Option<usize> {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: sched_getcpu has no preconditions.
+        let cpu = unsafe { libc::sched_getcpu() };
+        if cpu >= 0 {
+            return Some(cpu as usize);
+        }
+    }
+    None
+}
+
+/// Restricts the calling (helper) thread to the CPUs it may use except `cpu`, if any remain
+/// (Linux). Measured: left to the scheduler, a helper spawned per solve started on the
+/// caller's busy CPU and the two threads took turns there (K = 380: median 18 ms against
+/// 8.6 ms on one thread); kept off the caller's CPU it runs beside it from the start.
+fn keep_off_cpu(cpu: usize) {
+    #[cfg(target_os = "linux")]
+    // SAFETY: the set is a plain bit mask initialised by sched_getaffinity; the calls only
+    // read and write it and this thread's affinity.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        let size = std::mem::size_of::<libc::cpu_set_t>();
+        if libc::sched_getaffinity(0, size, &mut set) != 0 || cpu >= libc::CPU_SETSIZE as usize {
+            return;
+        }
+        libc::CPU_CLR(cpu, &mut set);
+        if libc::CPU_COUNT(&set) > 0 {
+            let _ = libc::sched_setaffinity(0, size, &set);
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = cpu;
+}
+
+/// The helper thread: runs posted jobs on its shard until `Exit`. A panic in a job is caught
+/// and reported as a failed part (the solve then ends with a numerical error).
+fn helper_loop(shard: &mut Shard, pb: &ScaledProblem, mb: &Mailbox, isa: Isa) {
+    let mut seen = 0u64;
+    loop {
+        spin_until(|| mb.posted.load(Ordering::Acquire) > seen);
+        seen = mb.posted.load(Ordering::Acquire);
+        let (job, hv) = {
+            let slot = mb.job.lock().unwrap_or_else(|e| e.into_inner());
+            (slot.0, slot.1.clone())
+        };
+        let out = if job == Job::Exit {
+            Partial::new(pb.h)
+        } else {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                isa.run_shard(shard, pb, &hv, job)
+            }))
+            .unwrap_or_else(|_| Partial {
+                failed: true,
+                interior: false,
+                ..Partial::new(pb.h)
+            })
+        };
+        *mb.result.lock().unwrap_or_else(|e| e.into_inner()) = out;
+        mb.done.store(seen, Ordering::Release);
+        if job == Job::Exit {
+            return;
+        }
+    }
+}
+
+/// The instruction set the passes were compiled for, chosen once per solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Isa {
+    Generic,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Isa {
+    fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx2") && has!("fma")
+            {
+                return Isa::Avx512;
+            }
+            if has!("avx2") && has!("fma") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Generic
+    }
+
+    /// One job on one shard, in this instruction set (the helper thread's entry).
+    fn run_shard(self, shard: &mut Shard, pb: &ScaledProblem, hv: &HVecs, job: Job) -> Partial {
+        match self {
+            Isa::Generic => shard.run(pb, hv, job),
+            // SAFETY: `detect` chose these only if the CPU supports their features.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { shard_avx2(shard, pb, hv, job) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { shard_avx512(shard, pb, hv, job) },
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn shard_avx2(shard: &mut Shard, pb: &ScaledProblem, hv: &HVecs, job: Job) -> Partial {
+    shard.run(pb, hv, job)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
+unsafe fn shard_avx512(shard: &mut Shard, pb: &ScaledProblem, hv: &HVecs, job: Job) -> Partial {
+    shard.run(pb, hv, job)
+}
+
+/// Work arrays, sized once per (H, number of cones, shards) and reused: the cones in one or
+/// two [`Shard`]s (one per thread, see [`StructuredSettings::threads`]) and the H-sized
+/// rest of the iteration.
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    g: Global,
+    shards: Vec<Shard>,
+}
+
+/// The H-sized part of the iteration (u, the box, the reduced system's right-hand sides).
+#[derive(Debug, Clone, Default)]
+struct Global {
+    h: usize,
+    nc: usize,
+    bnorm: f64,
+    hv: HVecs,
+    s_box: Vec<f64>,
+    z_box: Vec<f64>,
+    lam_box: Vec<f64>,
+    r_u: Vec<f64>,
+    r_box: Vec<f64>,
+    rx_u: Vec<f64>,
+    bz_box: Vec<f64>,
+    ru_ref: Vec<f64>,
+    acc: Vec<f64>,
+    acc_i: Vec<f64>,
+    aff: Direction,
+    cor: Direction,
+    // the last top pass's Schur parts: Σ 1/β², lane sums of V Vᵀ, identity-map cones
+    diag_sum: f64,
+    schur: Vec<f64>,
+    id_cones: Vec<(f64, f64, Vec<f64>)>,
+    // polish: rank-one columns (nc × H) and the identity-map cones' weights
+    vs: Vec<f64>,
+    polish_dw: Vec<f64>,
+}
+
+impl Global {
+    fn resize(&mut self, h: usize, nc: usize) {
+        self.h = h;
+        self.nc = nc;
+        for v in [
+            &mut self.s_box,
+            &mut self.z_box,
+            &mut self.lam_box,
+            &mut self.r_box,
+            &mut self.bz_box,
+            &mut self.aff.dz_box,
+            &mut self.aff.ds_box,
+            &mut self.cor.dz_box,
+            &mut self.cor.ds_box,
+        ] {
+            v.clear();
+            v.resize(2 * h, 0.0);
+        }
+        for v in [
+            &mut self.r_u,
+            &mut self.rx_u,
+            &mut self.ru_ref,
+            &mut self.acc,
+            &mut self.acc_i,
+            &mut self.hv.u,
+            &mut self.hv.gu,
+            &mut self.hv.aff_du,
+            &mut self.hv.aff_m,
+            &mut self.hv.cor_du,
+            &mut self.hv.cor_m,
+            &mut self.hv.dud,
+            &mut self.hv.md,
+        ] {
+            v.clear();
+            v.resize(h, 0.0);
+        }
+        self.vs.clear();
+        self.vs.resize(nc * h, 0.0);
+        self.polish_dw.clear();
+        self.polish_dw.resize(nc, 0.0);
+    }
+
+    /// Moves a pass's row sums into `acc` (scenario cones, after `gLᵀ`) and `acc_i`.
+    fn take_row_sums(&mut self, g: f64, acc_g: &[f64], acc_i: &[f64]) {
+        self.acc.copy_from_slice(acc_g);
+        gt_apply_in_place(g, &mut self.acc);
+        self.acc_i.copy_from_slice(acc_i);
+    }
+}
+
+/// Cones per shard below which a second thread does not pay for its hand-offs (measured:
+/// see the module docs' performance section).
+const MIN_CONES_PER_THREAD: usize = 256;
+
+/// One solver instance: a problem plus reusable work arrays.
+pub struct Ipm<'a> {
+    pb: &'a ScaledProblem,
+    settings: &'a StructuredSettings,
+    w: &'a mut Workspace,
+    warm: Option<Vec<f64>>,
+}
+
+/// The running iteration: the problem, the H-sized state, the shard(s) this thread runs,
+/// and the helper thread's mailbox if the other shard runs there.
+struct Solve<'x> {
+    pb: &'x ScaledProblem,
+    settings: &'x StructuredSettings,
+    g: &'x mut Global,
+    local: &'x mut [Shard],
+    helper: Option<&'x Mailbox>,
+    isa: Isa,
+}
+
+impl<'a> Ipm<'a> {
+    /// Wraps a problem and a workspace (resized here if needed), and copies the per-cone
+    /// data into the shards' layout.
+    pub fn new(
+        pb: &'a ScaledProblem,
+        settings: &'a StructuredSettings,
+        w: &'a mut Workspace,
+    ) -> Self {
+        let (h, nc) = (pb.h, pb.n_cones());
+        let parallel = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let threads = match settings.threads {
+            0 if parallel >= 2 && nc >= 2 * MIN_CONES_PER_THREAD => 2,
+            0 => 1,
+            n => n.min(2),
+        };
+        // Shard boundaries on tiles, the first shard the larger.
+        let cut = if threads == 2 && nc > LANES {
+            (nc / 2).div_ceil(LANES) * LANES
+        } else {
+            nc
+        };
+        let ranges: Vec<(usize, usize)> = if cut < nc {
+            vec![(0, cut), (cut, nc - cut)]
+        } else {
+            vec![(0, nc)]
+        };
+        if w.g.h != h || w.g.nc != nc {
+            w.g.resize(h, nc);
+        }
+        w.shards.resize_with(ranges.len(), Shard::default);
+        for (sh, &(first, n)) in w.shards.iter_mut().zip(&ranges) {
+            if sh.h != h || sh.nc != n || sh.first != first || sh.n_g != pb.n_g.saturating_sub(first).min(n)
+            {
+                sh.resize(pb, first, n);
+            }
+            sh.load(pb);
+        }
+        // ‖b‖∞ of the conic form (box bounds and d), constant over the iteration.
+        w.g.bnorm = pb
+            .hi
+            .iter()
+            .chain(&pb.lo)
+            .fold(max_abs(&pb.d), |m, x| m.max(x.abs()));
+        Ipm {
+            pb,
+            settings,
+            w,
+            warm: None,
+        }
+    }
+
+    /// Runs the interior-point iteration from the given primal start (see `warm_primal`).
+    pub fn run_from(&mut self, u_start: &[f64]) -> IpmOutput {
+        self.warm = Some(u_start.to_vec());
+        self.run()
+    }
+
+    /// Runs the interior-point iteration, on one thread or, with two shards, on this thread
+    /// and a helper thread that lives for the solve.
+    pub fn run(&mut self) -> IpmOutput {
+        let isa = Isa::detect();
+        let (pb, settings, warm) = (self.pb, self.settings, self.warm.take());
+        let Workspace { g, shards } = &mut *self.w;
+        let mut out = if shards.len() == 2 {
+            let (first, rest) = shards.split_at_mut(1);
+            let mb = Mailbox::new();
+            let caller_cpu = current_cpu();
+            std::thread::scope(|scope| {
+                let helper_shard = &mut rest[0];
+                let mbr = &mb;
+                scope.spawn(move || {
+                    if let Some(cpu) = caller_cpu {
+                        keep_off_cpu(cpu);
+                    }
+                    helper_loop(helper_shard, pb, mbr, isa)
+                });
+                let mut solve = Solve {
+                    pb,
+                    settings,
+                    g: &mut *g,
+                    local: first,
+                    helper: Some(&mb),
+                    isa,
+                };
+                let out = solve.run(warm.as_deref());
+                mb.post(Job::Exit, &solve.g.hv);
+                let _ = mb.wait();
+                out
+            })
+        } else {
+            let mut solve = Solve {
+                pb,
+                settings,
+                g: &mut *g,
+                local: &mut shards[..],
+                helper: None,
+                isa,
+            };
+            solve.run(warm.as_deref())
+        };
+        out.t = shards.iter().flat_map(|s| s.t.iter().copied()).collect();
+        out
+    }
+}
+
+impl Solve<'_> {
+    /// Runs a job on every shard (the helper's in parallel) and merges their parts.
+    #[inline(always)]
+    fn each(&mut self, job: Job) -> Partial {
+        if let Some(mb) = self.helper {
+            mb.post(job, &self.g.hv);
+        }
+        let mut out: Option<Partial> = None;
+        for sh in self.local.iter_mut() {
+            let part = sh.run(self.pb, &self.g.hv, job);
+            out = Some(match out {
+                None => part,
+                Some(o) => o.merge(part),
+            });
+        }
+        let mut out = out.unwrap_or_else(|| Partial::new(self.pb.h));
+        if let Some(mb) = self.helper {
+            out = out.merge(mb.wait());
+        }
+        out
+    }
+
+    /// Dispatches to the iteration compiled for the chosen instruction set.
+    fn run(&mut self, warm: Option<&[f64]>) -> IpmOutput {
+        match self.isa {
+            Isa::Generic => self.run_generic(warm),
+            // SAFETY: `Isa::detect` chose these only if the CPU supports their features.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.run_avx2(warm) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.run_avx512(warm) },
+        }
+    }
+
+    /// [`Self::run_generic`] compiled with AVX2 and FMA enabled.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_avx2(&mut self, warm: Option<&[f64]>) -> IpmOutput {
+        self.run_generic(warm)
+    }
+
+    /// [`Self::run_generic`] compiled with AVX-512 (F, VL, DQ), AVX2 and FMA enabled: a tile
+    /// row of `LANES = 8` cones is one register.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
+    unsafe fn run_avx512(&mut self, warm: Option<&[f64]>) -> IpmOutput {
+        self.run_generic(warm)
+    }
+
+    /// Builds and factorises `P + D_hi + D_lo + Σ B_cᵀX_cB_c` (see the module docs) from the
+    /// Schur parts of the last top pass (or of the identity scaling).
+    #[inline(always)]
+    fn factor(&mut self) -> Option<Reduced> {
+        let h = self.pb.h;
+        let g = &*self.g;
+        // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ, V with columns √κ_c/β_c · v₁.
+        let mut nmat = DMatrix::<f64>::zeros(h, h);
+        if g.schur.len() == h * h {
+            for i in 0..h {
+                for j in 0..=i {
+                    let x = -g.schur[i * h + j];
+                    nmat[(i, j)] = x;
+                    nmat[(j, i)] = x;
+                }
+            }
+        }
+        for i in 0..h {
+            nmat[(i, i)] += g.diag_sum;
+        }
+        // gLᵀ N L g: suffix sums over rows, then over columns.
+        for j in 0..h {
+            for i in (0..h - 1).rev() {
+                let below = nmat[(i + 1, j)];
+                nmat[(i, j)] += below;
+            }
+        }
+        for i in 0..h {
+            for j in (0..h - 1).rev() {
+                let right = nmat[(i, j + 1)];
+                nmat[(i, j)] += right;
+            }
+        }
+        let g2 = self.pb.g * self.pb.g;
+        let mut mmat = nmat * g2;
+        // Identity-map cones (demand): X̄_c directly.
+        for (beta, a, v) in &g.id_cones {
+            let b2 = 1.0 / (beta * beta);
+            let kappa = 8.0 * (1.0 + a) / (1.0 + 8.0 * a * (1.0 + a));
+            for j in 0..h {
+                for i in 0..h {
+                    mmat[(i, j)] -= kappa * b2 * v[i] * v[j];
+                }
+                mmat[(j, j)] += b2;
+            }
+        }
+        // Box: D = z/s.
+        for i in 0..h {
+            mmat[(i, i)] += g.z_box[i] / g.s_box[i] + g.z_box[h + i] / g.s_box[h + i];
+        }
+        if let Some(p) = &self.pb.p {
+            mmat += p;
+        }
+        // Symmetrise (rounding) and factor; on failure add a small, growing regularisation.
+        let mut maxdiag: f64 = 0.0;
+        for i in 0..h {
+            maxdiag = maxdiag.max(mmat[(i, i)].abs());
+        }
+        if !maxdiag.is_finite() {
+            return None;
+        }
+        let sym = (&mmat + mmat.transpose()) * 0.5;
+        let mut reg = 0.0;
+        for _ in 0..4 {
+            let mut trial = sym.clone();
+            for i in 0..h {
+                trial[(i, i)] += reg;
+            }
+            if let Some(chol) = Cholesky::new(trial) {
+                return Some(Reduced { chol });
+            }
+            reg = if reg == 0.0 {
+                1e-13 * maxdiag.max(1e-300)
+            } else {
+                reg * 1e3
+            };
+        }
+        None
+    }
+
+    /// Keeps the Schur parts of a top pass (or of the identity scaling) for [`Self::factor`].
+    fn keep_schur(&mut self, part: &mut Partial) {
+        self.g.diag_sum = part.diag;
+        self.g.schur = std::mem::take(&mut part.schur);
+        self.g.id_cones = std::mem::take(&mut part.id_cones);
+    }
+
+    /// Solves the reduced `H×H` system for the right-hand side whose row sums are in
+    /// `acc, acc_i`: into the direction's `du` (or, with `refine`, the correction `dud`,
+    /// added to it), and `G du` into its `m`. False if the solution is not finite.
+    #[inline(always)]
+    fn solve_reduced(&mut self, red: &Reduced, sys: System, refine: bool) -> bool {
+        let (h, gg) = (self.pb.h, self.pb.g);
+        let w = &mut *self.g;
+        let mut rhs = DVector::<f64>::zeros(h);
+        for i in 0..h {
+            rhs[i] = if refine {
+                w.ru_ref[i]
+            } else {
+                let dhi = w.z_box[i] / w.s_box[i];
+                let dlo = w.z_box[h + i] / w.s_box[h + i];
+                w.rx_u[i] + dhi * w.bz_box[i] - dlo * w.bz_box[h + i]
+            } - (w.acc[i] + w.acc_i[i]);
+        }
+        red.chol.solve_mut(&mut rhs);
+        if rhs.iter().any(|x| !x.is_finite()) {
+            return false;
+        }
+        let hv = &mut w.hv;
+        let (du, m) = match sys {
+            System::Predictor => (&mut hv.aff_du, &mut hv.aff_m),
+            System::Corrector => (&mut hv.cor_du, &mut hv.cor_m),
+        };
+        if refine {
+            hv.dud.copy_from_slice(rhs.as_slice());
+            for (x, d) in du.iter_mut().zip(&hv.dud) {
+                *x += d;
+            }
+        } else {
+            du.copy_from_slice(rhs.as_slice());
+            hv.dud.copy_from_slice(du);
+        }
+        g_apply(gg, &hv.dud, &mut hv.md);
+        g_apply(gg, du, m);
+        true
+    }
+
+    /// The cone part of a direction ([`Shard::direction`] on every shard), then its box part
+    /// and the dual row error `(ru_ref, rt_ref)`. Returns the largest step to the cone
+    /// boundaries and the error's ∞-norm; `None` if a shard failed.
+    #[inline(always)]
+    fn direction(&mut self, sys: System, refine: bool) -> Option<(f64, f64)> {
+        let (h, pb) = (self.pb.h, self.pb);
+        let part = self.each(Job::Direction { sys, refine });
+        if part.failed {
+            return None;
+        }
+        let w = &mut *self.g;
+        w.take_row_sums(pb.g, &part.acc_g, &part.acc_i);
+        let (du, _) = w.hv.dir(sys);
+        let dir = match sys {
+            System::Predictor => &mut w.aff,
+            System::Corrector => &mut w.cor,
+        };
+        // Box: dz = D(±du − bz), ds = −r ∓ du.
+        let mut alpha = part.alpha;
+        for i in 0..h {
+            let dhi = w.z_box[i] / w.s_box[i];
+            let dlo = w.z_box[h + i] / w.s_box[h + i];
+            dir.dz_box[i] = dhi * (du[i] - w.bz_box[i]);
+            dir.dz_box[h + i] = dlo * (-du[i] - w.bz_box[h + i]);
+            dir.ds_box[i] = -w.r_box[i] - du[i];
+            dir.ds_box[h + i] = -w.r_box[h + i] + du[i];
+        }
+        for i in 0..2 * h {
+            if dir.ds_box[i] < 0.0 {
+                alpha = alpha.min(-w.s_box[i] / dir.ds_box[i]);
+            }
+            if dir.dz_box[i] < 0.0 {
+                alpha = alpha.min(-w.z_box[i] / dir.dz_box[i]);
+            }
+        }
+        // Dual row error P̂dx + Aᵀdz − bx (u part; the t part is the shards' rt_ref).
+        let mut err = part.err;
+        for i in 0..h {
+            let mut pdu = 0.0;
+            if let Some(p) = &pb.p {
+                for j in 0..h {
+                    pdu += p[(i, j)] * du[j];
+                }
+            }
+            w.ru_ref[i] =
+                w.rx_u[i] - (pdu + dir.dz_box[i] - dir.dz_box[h + i] - w.acc[i] - w.acc_i[i]);
+            err = err.max(w.ru_ref[i].abs());
+        }
+        Some((alpha, err))
+    }
+
+    /// Solves a Newton system whose right-hand side (row sums in `acc, acc_i`, per-cone
+    /// coefficients) has been formed, then refines it on the dual row: at most `refine_steps`
+    /// steps while the error exceeds `tol_feas·max(1, ‖c‖∞)/100` (a step along such a direction
+    /// leaves a dual residual two orders below the stopping tolerance) and halves each step.
+    /// The primal row holds exactly through `ds = σ M du` (with `r₁` taken as 0, see
+    /// [`Shard`]). Returns the largest step to the cone boundaries, `None` if the solve was
+    /// not finite.
+    #[inline(always)]
+    fn newton(&mut self, red: &Reduced, sys: System, cnorm: f64) -> Option<f64> {
+        if !self.solve_reduced(red, sys, false) {
+            return None;
+        }
+        let (mut alpha, mut err) = self.direction(sys, false)?;
+        let threshold = 0.01 * self.settings.tol_feas * cnorm.max(1.0);
+        let mut prev = f64::INFINITY;
+        for _ in 0..self.settings.refine_steps {
+            if err.is_nan() || err <= threshold || err >= 0.5 * prev {
+                break;
+            }
+            prev = err;
+            let part = self.each(Job::Rhs { refine: true });
+            if part.failed {
+                return None;
+            }
+            self.g.take_row_sums(self.pb.g, &part.acc_g, &part.acc_i);
+            if !self.solve_reduced(red, sys, true) {
+                return None;
+            }
+            (alpha, err) = self.direction(sys, true)?;
+        }
+        Some(alpha)
+    }
+
+    /// The top pass ([`Shard::top`] on every shard) plus the box and u parts: returns the
+    /// residuals `(pres, dres, pcost, gap)` at the stepped iterate (without the drift of
+    /// `r₁`, see [`Shard::drift`]) and whether every iterate is interior; leaves the
+    /// predictor's right-hand side and the Schur parts.
+    #[inline(always)]
+    fn top(&mut self, alpha: f64, step: bool) -> (f64, f64, f64, f64, bool) {
+        let (h, pb) = (self.pb.h, self.pb);
+        {
+            let w = &mut *self.g;
+            if step {
+                for i in 0..h {
+                    w.hv.u[i] += alpha * w.hv.cor_du[i];
+                }
+                for i in 0..2 * h {
+                    w.s_box[i] += alpha * w.cor.ds_box[i];
+                    w.z_box[i] += alpha * w.cor.dz_box[i];
+                }
+            }
+        }
+        let mut part = self.each(Job::Top { alpha, step });
+        self.keep_schur(&mut part);
+        let w = &mut *self.g;
+        let mut pinf = part.pinf;
+        for i in 0..h {
+            w.r_box[i] = w.s_box[i] + w.hv.u[i] - pb.hi[i];
+            w.r_box[h + i] = w.s_box[h + i] - w.hv.u[i] + pb.lo[i];
+            pinf = pinf.max(w.r_box[i].abs()).max(w.r_box[h + i].abs());
+        }
+        for i in 0..2 * h {
+            w.bz_box[i] = w.s_box[i] - w.r_box[i];
+        }
+        let (mut pcost, mut gap, mut dinf, mut cnorm) = (part.pcost, part.gap, part.dinf, part.cnorm);
+        // Dual residual r_u = P u + q + z_hi − z_lo − Σ σ M_cᵀ z_{c,1}.
+        w.take_row_sums(pb.g, &part.acc_g, &part.acc_i);
+        let mut pu = vec![0.0; h];
+        if let Some(p) = &pb.p {
+            for j in 0..h {
+                for i in 0..h {
+                    pu[i] += p[(i, j)] * w.hv.u[j];
+                }
+            }
+        }
+        for i in 0..h {
+            w.r_u[i] =
+                pu[i] + pb.q[i] + w.z_box[i] - w.z_box[h + i] - w.acc[i] - w.acc_i[i];
+            dinf = dinf.max(w.r_u[i].abs());
+            cnorm = cnorm.max(pb.q[i].abs());
+            pcost += pb.q[i] * w.hv.u[i] + 0.5 * pu[i] * w.hv.u[i];
+            gap += w.s_box[i] * w.z_box[i] + w.s_box[h + i] * w.z_box[h + i];
+            w.rx_u[i] = -w.r_u[i];
+        }
+        // The predictor's row sums.
+        w.take_row_sums(pb.g, &part.acc2_g, &part.acc2_i);
+        let mut ok = part.interior && !part.failed;
+        for i in 0..2 * h {
+            ok &= w.s_box[i] > 0.0 && w.z_box[i] > 0.0;
+            w.lam_box[i] = (w.s_box[i] * w.z_box[i]).sqrt();
+        }
+        (
+            pinf / w.bnorm.max(1.0),
+            dinf / cnorm.max(1.0),
+            pcost,
+            gap,
+            ok,
+        )
+    }
+
+    /// Rounding drift of the slack tails relative to `max(1, ‖b‖∞)` (see [`Shard::drift`]);
+    /// +∞ if a shard failed.
+    fn drift(&mut self) -> f64 {
+        g_apply(self.pb.g, &self.g.hv.u.clone(), &mut self.g.hv.gu);
+        let part = self.each(Job::Drift);
+        if part.failed {
+            return f64::INFINITY;
+        }
+        part.drift / self.g.bnorm.max(1.0)
+    }
+
+    /// The corrector's right-hand side ([`Shard::corrector`] on every shard, and the box).
+    #[inline(always)]
+    fn corrector_rhs(&mut self, sigma_mu: f64) -> bool {
+        let h = self.pb.h;
+        let part = self.each(Job::Corrector { sigma_mu });
+        let w = &mut *self.g;
+        w.take_row_sums(self.pb.g, &part.acc_g, &part.acc_i);
+        for (d, r) in w.rx_u.iter_mut().zip(&w.r_u) {
+            *d = -r;
+        }
         // Box (LP cone): W = √(s/z), ξ = r_s/λ.
         for i in 0..2 * h {
             let wi = (w.s_box[i] / w.z_box[i]).sqrt();
-            let a1 = aff.ds_box[i] / wi;
-            let a2 = aff.dz_box[i] * wi;
+            let a1 = w.aff.ds_box[i] / wi;
+            let a2 = w.aff.dz_box[i] * wi;
             let l = w.lam_box[i];
             let rs = -l * l - a1 * a2 + sigma_mu;
             w.bz_box[i] = -w.r_box[i] - wi * (rs / l);
         }
+        !part.failed
     }
 
     /// Initial point: solve the system with W = I for (x, ẑ), set ŝ = −ẑ, then shift both
     /// into the interior by (1 + max violation)·e.
     #[inline(always)]
     fn initial_point(&mut self) -> bool {
-        let h = self.pb.h;
-        let pb = self.pb;
-        self.w.s_box.fill(1.0);
-        self.w.z_box.fill(1.0);
-        self.identity_scaling();
-        let Some(red) = self.factor(false) else {
+        let (h, pb) = (self.pb.h, self.pb);
+        {
+            let w = &mut *self.g;
+            w.s_box.fill(1.0);
+            w.z_box.fill(1.0);
+            w.lam_box.fill(1.0);
+        }
+        let mut part = self.each(Job::Identity);
+        self.keep_schur(&mut part);
+        let Some(red) = self.factor() else {
             return false;
         };
         {
-            let w = &mut *self.w;
+            let w = &mut *self.g;
             for i in 0..h {
                 w.rx_u[i] = -pb.q[i];
                 w.bz_box[i] = pb.hi[i];
@@ -1563,83 +2211,66 @@ impl<'a> Ipm<'a> {
                 w.r_box[i] = 0.0;
                 w.r_box[h + i] = 0.0;
             }
-            for c in 0..pb.n_cones() {
-                w.rx_t[c] = -pb.weight[c];
-            }
-            w.bz0.fill(0.0);
-            w.r0.fill(0.0);
-            w.bz1.copy_from_slice(&w.d1);
         }
-        self.rhs_pass(false);
+        let part = self.each(Job::InitRhs);
+        if part.failed {
+            return false;
+        }
+        self.g.take_row_sums(pb.g, &part.acc_g, &part.acc_i);
         if !self.solve_reduced(&red, System::Corrector, false) {
             return false;
         }
-        // Writes ẑ₁ into dz1 (the step length it returns is meaningless here).
-        let _ = self.direction_pass(System::Corrector, false);
-        self.w.u.copy_from_slice(&self.w.cor.du);
-        self.w.t.copy_from_slice(&self.w.cor.dt);
-        // ŝ = −ẑ (its tails stored as d + σ M u, which ŝ₁ equals); z = ẑ.
-        self.set_slack_tails();
-        let w = &mut *self.w;
-        let nc = w.nc;
-        let mut viol_s: f64 = f64::NEG_INFINITY;
-        let mut viol_z: f64 = f64::NEG_INFINITY;
-        let (dz0, dz_box) = (&w.cor.dz0, &w.cor.dz_box);
-        for c in 0..nc {
-            let n1 = w.ss[c].sqrt();
-            viol_s = viol_s.max(n1 + dz0[c]); // −ŝ₀ + ‖ŝ₁‖ with ŝ = −ẑ
-            viol_z = viol_z.max(n1 - dz0[c]);
+        // Writes ẑ₁ into dz1 (the step length is meaningless here).
+        if self.direction(System::Corrector, false).is_none() {
+            return false;
         }
+        {
+            let w = &mut *self.g;
+            w.hv.u.copy_from_slice(&w.hv.cor_du);
+            g_apply(pb.g, &w.hv.u.clone(), &mut w.hv.gu);
+        }
+        // ŝ = −ẑ (its tails stored as d + σ M u, which ŝ₁ equals); z = ẑ.
+        let part = self.each(Job::InitViol);
+        if part.failed || !part.interior {
+            return false;
+        }
+        let (mut viol_s, mut viol_z) = (part.viol_s, part.viol_z);
+        let w = &mut *self.g;
+        let dz_box = &w.cor.dz_box;
         for i in 0..2 * h {
             viol_s = viol_s.max(dz_box[i]);
             viol_z = viol_z.max(-dz_box[i]);
         }
         let shift_s = if viol_s >= 0.0 { 1.0 + viol_s } else { 0.0 };
         let shift_z = if viol_z >= 0.0 { 1.0 + viol_z } else { 0.0 };
-        for c in 0..nc {
-            w.s0[c] = -dz0[c] + shift_s;
-            w.z0[c] = dz0[c] + shift_z;
-        }
-        w.z1.copy_from_slice(&w.dz1);
         for i in 0..2 * h {
             w.s_box[i] = -dz_box[i] + shift_s;
             w.z_box[i] = dz_box[i] + shift_z;
         }
-        w.s0.iter()
-            .chain(&w.z0)
-            .chain(&w.z1)
-            .chain(&w.u)
-            .all(|x| x.is_finite())
+        let finite = w.hv.u.iter().all(|x| x.is_finite()) && shift_s.is_finite() && shift_z.is_finite();
+        let part = self.each(Job::InitShift { shift_s, shift_z });
+        finite && !part.failed
     }
 
-    /// Puts the slack tails on their affine set at the current u, `s_{c,1} = d_c + σ_c M_c u`,
-    /// with `‖s_{c,1}‖²` into `ss`; also sets `gu = G u`.
+    /// Replaces the primal part of the default initial point by a given `u` (scaled): u is
+    /// pulled 1 % of the box width inside the bounds, `t_c = ‖d_c + σ_c M_c u‖ + 1` and the
+    /// slacks are `s = b − Ax` (primal feasible and interior); the duals keep the default
+    /// start.
     #[inline(always)]
-    fn set_slack_tails(&mut self) {
+    fn warm_primal(&mut self, u_start: &[f64]) -> bool {
         let (h, pb) = (self.pb.h, self.pb);
-        let w = &mut *self.w;
-        let nc = w.nc;
-        g_apply(pb.g, &w.u, &mut w.gu);
-        let (s1_t, d1_t): (&mut [f64], &[f64]) = (&mut w.s1, &w.d1);
-        for (part, m, _) in parts(pb.n_g, nc, &w.gu, &w.u) {
-            let m = &m[..h];
-            tiles!(part, |c0, L| {
-                let sg = tile::<L>(&pb.sigma, c0);
-                let (sr, dr) = (&mut rows_mut(s1_t, c0, h)[..h], &rows(d1_t, c0, h)[..h]);
-                let mut ss = [0.0f64; L];
-                for i in 0..h {
-                    row_loop_barrier();
-                    let d = get_lanes::<L>(&dr[i], c0);
-                    let mut s = [0.0f64; L];
-                    for l in 0..L {
-                        s[l] = d[l] + sg[l] * m[i];
-                        ss[l] += s[l] * s[l];
-                    }
-                    set_lanes(&mut sr[i], c0, s);
-                }
-                w.ss[c0..c0 + L].copy_from_slice(&ss);
-            });
+        {
+            let w = &mut *self.g;
+            for i in 0..h {
+                let margin = 0.01 * (pb.hi[i] - pb.lo[i]);
+                w.hv.u[i] = u_start[i].clamp(pb.lo[i] + margin, pb.hi[i] - margin);
+                w.s_box[i] = pb.hi[i] - w.hv.u[i];
+                w.s_box[h + i] = w.hv.u[i] - pb.lo[i];
+            }
+            g_apply(pb.g, &w.hv.u.clone(), &mut w.hv.gu);
         }
+        // The slack tails follow u (d + σ M u); the heads t_c = ‖tail‖ + 1.
+        !self.each(Job::WarmSlack).failed
     }
 
     /// Gradient of the scaled objective `f(u) = ½uᵀPu + qᵀu + Σ_c a_c‖d_c + σ_c M_c u‖` at
@@ -1649,7 +2280,7 @@ impl<'a> Ipm<'a> {
     fn smooth_grad(&mut self, u: &[f64], grad: &mut [f64]) -> Option<f64> {
         let h = self.pb.h;
         let pb = self.pb;
-        let w = &mut *self.w;
+        let w = &mut *self.g;
         let mut gu = vec![0.0; h];
         g_apply(pb.g, u, &mut gu);
         w.acc.fill(0.0);
@@ -1685,7 +2316,7 @@ impl<'a> Ipm<'a> {
                 for i in 0..h {
                     w.vs[c * h + i] = f * y[i];
                 }
-                w.beta[c] = a / r; // reused as the cone's diagonal weight
+                w.polish_dw[c] = a / r;
             }
         }
         gt_apply_in_place(pb.g, &mut w.acc);
@@ -1714,8 +2345,8 @@ impl<'a> Ipm<'a> {
         let mut at_hi = vec![false; h];
         let mut at_lo = vec![false; h];
         for i in 0..h {
-            at_hi[i] = self.w.z_box[i] > self.w.s_box[i];
-            at_lo[i] = self.w.z_box[h + i] > self.w.s_box[h + i];
+            at_hi[i] = self.g.z_box[i] > self.g.s_box[i];
+            at_lo[i] = self.g.z_box[h + i] > self.g.s_box[h + i];
         }
         let mut u: Vec<f64> = (0..h)
             .map(|i| {
@@ -1760,7 +2391,7 @@ impl<'a> Ipm<'a> {
             // Hessian: g²·Lᵀ(diag·I − V Vᵀ)L + Σ_I (a/r)(I − ŷŷᵀ) + P.
             let mut nmat = DMatrix::<f64>::zeros(h, h);
             if n_g > 0 {
-                let vmat = nalgebra::DMatrixView::from_slice(&self.w.vs[..h * n_g], h, n_g);
+                let vmat = nalgebra::DMatrixView::from_slice(&self.g.vs[..h * n_g], h, n_g);
                 nmat.gemm(-1.0, &vmat, &vmat.transpose(), 0.0);
             }
             for i in 0..h {
@@ -1780,8 +2411,8 @@ impl<'a> Ipm<'a> {
             }
             let mut hess = nmat * (self.pb.g * self.pb.g);
             for c in n_g..self.pb.n_cones() {
-                let v = &self.w.vs[c * h..(c + 1) * h];
-                let dw = self.w.beta[c];
+                let v = &self.g.vs[c * h..(c + 1) * h];
+                let dw = self.g.polish_dw[c];
                 for j in 0..h {
                     for i in 0..h {
                         hess[(i, j)] -= v[i] * v[j];
@@ -1829,94 +2460,18 @@ impl<'a> Ipm<'a> {
         best
     }
 
-    /// Replaces the primal part of the default initial point by a given `u` (scaled): u is
-    /// pulled 1 % of the box width inside the bounds, `t_c = ‖d_c + σ_c M_c u‖ + 1` and the
-    /// slacks are `s = b − Ax` (primal feasible and interior); the duals keep the default
-    /// start.
+    /// The iteration itself (see [`Ipm::run`]). The step is applied at the top of the next
+    /// iteration: the u and box parts in [`Self::top`], the cones' in the same pass that
+    /// evaluates the residuals and the scaling there ([`Shard::top`]).
     #[inline(always)]
-    fn warm_primal(&mut self, u_start: &[f64]) {
-        let h = self.pb.h;
-        let pb = self.pb;
-        {
-            let w = &mut *self.w;
-            for i in 0..h {
-                let margin = 0.01 * (pb.hi[i] - pb.lo[i]);
-                w.u[i] = u_start[i].clamp(pb.lo[i] + margin, pb.hi[i] - margin);
-                w.s_box[i] = pb.hi[i] - w.u[i];
-                w.s_box[h + i] = w.u[i] - pb.lo[i];
-            }
-        }
-        // The slack tails follow u (d + σ M u); the heads t_c = ‖tail‖ + 1.
-        self.set_slack_tails();
-        let w = &mut *self.w;
-        for c in 0..w.nc {
-            let t = w.ss[c].sqrt() + 1.0;
-            w.s0[c] = t;
-            w.t[c] = t;
-        }
-    }
-
-    /// Runs the interior-point iteration from the given primal start (see `warm_primal`).
-    pub fn run_from(&mut self, u_start: &[f64]) -> IpmOutput {
-        self.warm = Some(u_start.to_vec());
-        self.run()
-    }
-
-    /// Runs the interior-point iteration.
-    ///
-    /// The whole iteration (every pass is inlined into it) is compiled twice: for the
-    /// baseline x86-64 target and with AVX2 + FMA, chosen at run time. Rust never contracts
-    /// `a * b + c` into an FMA nor reorders sums, so both give bit-identical results; the
-    /// AVX2 build processes 4 cones of a tile per instruction instead of 2.
-    pub fn run(&mut self) -> IpmOutput {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-                && std::arch::is_x86_feature_detected!("avx512dq")
-                && std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: the CPU supports the features the function is compiled for.
-                return unsafe { self.run_avx512() };
-            }
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: the CPU supports the features the function is compiled for.
-                return unsafe { self.run_avx2() };
-            }
-        }
-        self.run_generic()
-    }
-
-    /// [`Self::run`] compiled with AVX-512 (F, VL, DQ), AVX2 and FMA enabled: a tile row of
-    /// `LANES = 8` cones is one register.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-    unsafe fn run_avx512(&mut self) -> IpmOutput {
-        self.run_generic()
-    }
-
-    /// [`Self::run`] compiled with AVX2 and FMA enabled.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn run_avx2(&mut self) -> IpmOutput {
-        self.run_generic()
-    }
-
-    /// The iteration itself (see [`Self::run`]). The step of the cone tails is applied at
-    /// the top of the next iteration, in the same pass that evaluates the residuals and the
-    /// scaling there ([`Self::top_pass`]); heads, box and u are stepped at once.
-    #[inline(always)]
-    fn run_generic(&mut self) -> IpmOutput {
+    fn run_generic(&mut self, warm: Option<&[f64]>) -> IpmOutput {
         let h = self.pb.h;
         let st = self.settings;
-        let deg = (2 * h + self.w.nc) as f64;
+        let deg = (2 * h + self.pb.n_cones()) as f64;
         let fail = |status, it, this: &Self| IpmOutput {
             status,
-            u: this.w.u.clone(),
-            t: this.w.t.clone(),
+            u: this.g.hv.u.clone(),
+            t: Vec::new(),
             iterations: it,
             pcost: f64::NAN,
             pres: f64::NAN,
@@ -1927,9 +2482,12 @@ impl<'a> Ipm<'a> {
         if !self.initial_point() {
             return fail(StructuredStatus::NumericalError, 0, self);
         }
-        if let Some(u_start) = self.warm.take() {
-            if u_start.len() == h && u_start.iter().all(|x| x.is_finite()) {
-                self.warm_primal(&u_start);
+        if let Some(u_start) = warm {
+            if u_start.len() == h
+                && u_start.iter().all(|x| x.is_finite())
+                && !self.warm_primal(u_start)
+            {
+                return fail(StructuredStatus::NumericalError, 0, self);
             }
         }
         let cnorm = self
@@ -1942,7 +2500,7 @@ impl<'a> Ipm<'a> {
         let mut iter = 0u32;
         let (mut alpha, mut step) = (0.0, false);
         loop {
-            let (mut pres, dres, pcost, gap, interior) = self.top_pass(alpha, step);
+            let (mut pres, dres, pcost, gap, interior) = self.top(alpha, step);
             if !(pres.is_finite() && dres.is_finite() && pcost.is_finite() && gap.is_finite()) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
@@ -1955,7 +2513,7 @@ impl<'a> Ipm<'a> {
                 converged = pres <= st.tol_feas;
             }
             if converged {
-                let u_ipm = self.w.u.clone();
+                let u_ipm = self.g.hv.u.clone();
                 let mut u = if st.polish {
                     self.polish(&u_ipm)
                 } else {
@@ -1967,7 +2525,7 @@ impl<'a> Ipm<'a> {
                 return IpmOutput {
                     status: StructuredStatus::Converged,
                     u,
-                    t: self.w.t.clone(),
+                    t: Vec::new(),
                     iterations: iter,
                     pcost,
                     pres,
@@ -1992,20 +2550,22 @@ impl<'a> Ipm<'a> {
             if !interior {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
-            let Some(red) = self.factor(true) else {
+            let Some(red) = self.factor() else {
                 return fail(StructuredStatus::NumericalError, iter, self);
             };
             let mu = gap / deg;
 
             // ---- Predictor (affine) step: r_s = −λ∘λ, so ξ = −λ and Wξ = −s (its right-hand
-            // side was formed by top_pass).
+            // side was formed by the top pass).
             let Some(alpha_aff) = self.newton(&red, System::Predictor, cnorm) else {
                 return fail(StructuredStatus::NumericalError, iter, self);
             };
             let sigma = (1.0 - alpha_aff.min(1.0)).max(0.0).powi(3);
 
             // ---- Corrector: r_s = −λ∘λ − (W⁻¹ds_a)∘(W dz_a) + σμe.
-            self.corrector_rhs(sigma * mu);
+            if !self.corrector_rhs(sigma * mu) {
+                return fail(StructuredStatus::NumericalError, iter, self);
+            }
             let Some(alpha_max) = self.newton(&red, System::Corrector, cnorm) else {
                 return fail(StructuredStatus::NumericalError, iter, self);
             };
@@ -2021,18 +2581,6 @@ impl<'a> Ipm<'a> {
             } else {
                 small_steps = 0;
             }
-            let w = &mut *self.w;
-            let step_by = |x: &mut [f64], d: &[f64]| {
-                for (x, d) in x.iter_mut().zip(d) {
-                    *x += alpha * d;
-                }
-            };
-            step_by(&mut w.u, &w.cor.du);
-            step_by(&mut w.t, &w.cor.dt);
-            step_by(&mut w.s0, &w.cor.ds0);
-            step_by(&mut w.z0, &w.cor.dz0);
-            step_by(&mut w.s_box, &w.cor.ds_box);
-            step_by(&mut w.z_box, &w.cor.dz_box);
             step = true;
         }
     }
@@ -2095,70 +2643,79 @@ mod tests {
     }
 
     /// Cone `c`'s slack `(s₀, s₁)` as stored.
-    fn slack(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
-        let (h, pb, w) = (ipm.pb.h, ipm.pb, &*ipm.w);
-        let _ = pb;
-        let mut s = vec![w.s0[c]];
-        s.extend((0..h).map(|i| w.s1[tail_base(c, h) + i * LANES]));
-        s
+    fn slack(sh: &Shard, c: usize) -> Vec<f64> {
+        get(&sh.s0, &sh.s1, sh.nc, c)
     }
 
     /// Cone `c`'s slack direction `(ds₀, σ_c M_c du)` of a direction.
-    fn slack_step(ipm: &Ipm<'_>, dir: &Direction, c: usize) -> Vec<f64> {
-        let pb = ipm.pb;
-        let m = if c < pb.n_g { &dir.m } else { &dir.du };
+    fn slack_step(sh: &Shard, dir: &DirCones, du: &[f64], m: &[f64], c: usize) -> Vec<f64> {
+        let m = if c < sh.n_g { m } else { du };
         let mut ds = vec![dir.ds0[c]];
-        ds.extend(m.iter().map(|x| pb.sigma[c] * x));
+        ds.extend(m.iter().map(|x| sh.sigma[c] * x));
         ds
     }
 
-    /// Cone `c`'s NT point `v = (v₀, vcs·s₁ − vcz·z₁)` as [`Ipm::top_pass`] leaves it.
-    fn scaling_point(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
-        let (h, w) = (ipm.pb.h, &*ipm.w);
-        let mut v = vec![w.v0[c]];
+    /// Cone `c`'s NT point `v = (v₀, vcs·s₁ − vcz·z₁)` as [`Shard::top`] leaves it.
+    fn scaling_point(sh: &Shard, c: usize) -> Vec<f64> {
+        let h = sh.h;
+        let mut v = vec![sh.v0[c]];
         v.extend((0..h).map(|i| {
             let o = tail_base(c, h) + i * LANES;
-            w.vcs[c] * w.s1[o] - w.vcz[c] * w.z1[o]
+            sh.vcs[c] * sh.s1[o] - sh.vcz[c] * sh.z1[o]
         }));
         v
     }
 
     /// Cone `c`'s affine `dz = (dz₀, (−σ M du − s₁)/β² + kdz·v₁)` (`bz₁ = s₁`).
-    fn affine_dz(ipm: &Ipm<'_>, c: usize) -> Vec<f64> {
-        let (h, pb, w) = (ipm.pb.h, ipm.pb, &*ipm.w);
-        let m = if c < pb.n_g { &w.aff.m } else { &w.aff.du };
-        let (v, s) = (scaling_point(ipm, c), slack(ipm, c));
-        let ib2 = 1.0 / (w.beta[c] * w.beta[c]);
-        let mut dz = vec![w.aff.dz0[c]];
-        dz.extend((0..h).map(|i| ib2 * (-pb.sigma[c] * m[i] - s[1 + i]) + w.aff.kdz[c] * v[1 + i]));
+    fn affine_dz(sh: &Shard, hv: &HVecs, c: usize) -> Vec<f64> {
+        let h = sh.h;
+        let m = if c < sh.n_g { &hv.aff_m } else { &hv.aff_du };
+        let (v, s) = (scaling_point(sh, c), slack(sh, c));
+        let ib2 = 1.0 / (sh.beta[c] * sh.beta[c]);
+        let mut dz = vec![sh.aff.dz0[c]];
+        dz.extend(
+            (0..h).map(|i| ib2 * (-sh.sigma[c] * m[i] - s[1 + i]) + sh.aff.kdz[c] * v[1 + i]),
+        );
         dz
     }
 
-    /// Random strictly interior s, z (cones and box).
-    fn random_interior(ipm: &mut Ipm<'_>, seed: u64) {
-        let (h, nc) = (ipm.pb.h, ipm.pb.n_cones());
+    /// A workspace for the problem with all cones in one shard, at a random strictly interior
+    /// point (cones and box), after a top pass.
+    fn interior_workspace(pb: &ScaledProblem, seed: u64) -> Workspace {
+        let st = StructuredSettings {
+            threads: 1,
+            ..StructuredSettings::default()
+        };
+        let mut w = Workspace::default();
+        let _ = Ipm::new(pb, &st, &mut w);
+        let (h, nc) = (pb.h, pb.n_cones());
         let mut sd = seed;
-        // A random u; the slack tails are then set to d + σ M u, the heads above their norm.
+        let g = &mut w.g;
+        // A random u; the slack tails are then d + σ M u, the heads above their norm.
         for i in 0..h {
-            ipm.w.u[i] = lcg(&mut sd);
+            g.hv.u[i] = lcg(&mut sd);
         }
-        ipm.set_slack_tails();
+        g_apply(pb.g, &g.hv.u.clone(), &mut g.hv.gu);
+        let sh = &mut w.shards[0];
+        sh.slack_tails(&g.hv);
         for c in 0..nc {
-            let s = slack(ipm, c);
-            ipm.w.s0[c] = soc::dot(&s[1..], &s[1..]).sqrt() + 0.3 + lcg(&mut sd).abs();
+            let s = slack(sh, c);
+            sh.s0[c] = soc::dot(&s[1..], &s[1..]).sqrt() + 0.3 + lcg(&mut sd).abs();
+            sh.t[c] = sh.s0[c];
             let mut z: Vec<f64> = (0..=h).map(|_| lcg(&mut sd)).collect();
             z[0] = soc::dot(&z[1..], &z[1..]).sqrt() + 0.2 + lcg(&mut sd).abs();
-            put(&mut ipm.w.z0, &mut ipm.w.z1, nc, c, &z);
+            put(&mut sh.z0, &mut sh.z1, nc, c, &z);
         }
         for i in 0..2 * h {
-            ipm.w.s_box[i] = 0.5 + lcg(&mut sd).abs();
-            ipm.w.z_box[i] = 0.5 + lcg(&mut sd).abs();
+            g.s_box[i] = 0.5 + lcg(&mut sd).abs();
+            g.z_box[i] = 0.5 + lcg(&mut sd).abs();
         }
+        w
     }
 
-    /// The fused all-cone passes equal the one-cone kernels of `soc` applied cone by cone:
-    /// the scaling and the predictor's right-hand side of `top_pass` (against `rhs_pass` with
-    /// `bz₁ = s₁`), `corrector_rhs`, and the step length of `direction_pass`.
+    /// The fused passes equal the one-cone kernels of `soc` applied cone by cone: the
+    /// scaling and the predictor's right-hand side of `Shard::top` (against `Shard::rhs` with
+    /// `bz₁ = s₁`), `Shard::corrector`, and the step length of `Shard::direction`.
     #[test]
     fn fused_passes_match_the_cone_kernels() {
         for n_g in [4, 11, 16] {
@@ -2168,29 +2725,22 @@ mod tests {
 
     fn fused_passes_case(n_g: usize) {
         let pb = tiny_problem(false, n_g);
-        let st = StructuredSettings::default();
-        let mut w = Workspace::default();
-        let mut ipm = Ipm::new(&pb, &st, &mut w);
+        let mut w = interior_workspace(&pb, 21);
         let (h, m, nc) = (pb.h, pb.h + 1, pb.n_cones());
-        random_interior(&mut ipm, 21);
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-11 * (1.0 + a.abs().max(b.abs()));
-        let (.., interior) = ipm.top_pass(0.0, false);
-        assert!(interior);
-        // The predictor's right-hand side fused into top_pass equals the standalone pass.
-        let fused = (
-            ipm.w.acc.clone(),
-            ipm.w.acc_i.clone(),
-            ipm.w.tau.clone(),
-            ipm.w.kv.clone(),
-        );
-        ipm.w.bz1.copy_from_slice(&ipm.w.s1);
-        ipm.rhs_pass(false);
-        let alone = (&ipm.w.acc, &ipm.w.acc_i, &ipm.w.tau, &ipm.w.kv);
+        let Workspace { g, shards } = &mut w;
+        let sh = &mut shards[0];
+        let top = sh.top(&g.hv, 0.0, false);
+        assert!(top.interior);
+        // The predictor's right-hand side fused into top equals the standalone pass.
+        sh.bz1.copy_from_slice(&sh.s1);
+        let (tau, kv) = (sh.tau.clone(), sh.kv.clone());
+        let alone = sh.rhs(&pb, false);
         for (x, y) in [
-            (&fused.0, alone.0),
-            (&fused.1, alone.1),
-            (&fused.2, alone.2),
-            (&fused.3, alone.3),
+            (&top.acc2_g, &alone.acc_g),
+            (&top.acc2_i, &alone.acc_i),
+            (&tau, &sh.tau),
+            (&kv, &sh.kv),
         ] {
             for (a, b) in x.iter().zip(y.iter()) {
                 assert!(close(*a, *b), "{a} vs {b}");
@@ -2198,50 +2748,49 @@ mod tests {
         }
         // A random affine direction (du, ds₀, dz₀, kdz, box) and residual r₀.
         let mut sd = 22u64;
-        for x in ipm
-            .w
-            .aff
-            .du
+        for x in g
+            .hv
+            .aff_du
             .iter_mut()
-            .chain(ipm.w.aff.ds0.iter_mut())
-            .chain(ipm.w.aff.dz0.iter_mut())
-            .chain(ipm.w.aff.kdz.iter_mut())
-            .chain(ipm.w.aff.ds_box.iter_mut())
-            .chain(ipm.w.aff.dz_box.iter_mut())
-            .chain(ipm.w.r0.iter_mut())
+            .chain(sh.aff.ds0.iter_mut())
+            .chain(sh.aff.dz0.iter_mut())
+            .chain(sh.aff.kdz.iter_mut())
+            .chain(g.aff.ds_box.iter_mut())
+            .chain(g.aff.dz_box.iter_mut())
+            .chain(sh.r0.iter_mut())
         {
             *x = lcg(&mut sd);
         }
-        g_apply(pb.g, &ipm.w.aff.du.clone(), &mut ipm.w.aff.m);
+        g_apply(pb.g, &g.hv.aff_du.clone(), &mut g.hv.aff_m);
         for c in 0..nc {
             // v₁ᵀds₁, v₁ᵀdz₁ as the predictor's direction pass leaves them.
             let (v, ds, dz) = (
-                scaling_point(&ipm, c),
-                slack_step(&ipm, &ipm.w.aff, c),
-                affine_dz(&ipm, c),
+                scaling_point(sh, c),
+                slack_step(sh, &sh.aff, &g.hv.aff_du, &g.hv.aff_m, c),
+                affine_dz(sh, &g.hv, c),
             );
-            ipm.w.vds[c] = soc::dot(&v[1..], &ds[1..]);
-            ipm.w.vdz[c] = soc::dot(&v[1..], &dz[1..]);
+            sh.vds[c] = soc::dot(&v[1..], &ds[1..]);
+            sh.vdz[c] = soc::dot(&v[1..], &dz[1..]);
         }
         let sigma_mu = 0.37;
-        ipm.corrector_rhs(sigma_mu);
+        let corr = sh.corrector(&g.hv, sigma_mu);
         let mut zs: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         for c in 0..nc {
-            let w = &*ipm.w;
-            let (s, z) = (slack(&ipm, c), get(&w.z0, &w.z1, nc, c));
+            let (s, z) = (slack(sh, c), get(&sh.z0, &sh.z1, nc, c));
             let mut v = vec![0.0; m];
             let beta = soc::nt_scaling(&s, &z, &mut v).expect("interior");
-            assert!(close(beta, w.beta[c]));
-            let vv = scaling_point(&ipm, c);
+            assert!(close(beta, sh.beta[c]));
+            let vv = scaling_point(sh, c);
             let mut lam = vec![0.0; m];
             soc::w_apply(beta, &v, &z, &mut lam);
-            assert!(close(lam[0], w.lam0[c]));
-            assert!(close(soc::dot(&lam[1..], &lam[1..]), w.ll[c]));
+            assert!(close(lam[0], sh.lam0[c]));
+            assert!(close(soc::dot(&lam[1..], &lam[1..]), sh.ll[c]));
             for i in 0..m {
                 assert!(close(v[i], vv[i]), "cone {c} v[{i}]: {} vs {}", v[i], vv[i]);
             }
-            let (ds, dz) = (slack_step(&ipm, &w.aff, c), affine_dz(&ipm, c));
-            let (mut a1, mut a2, mut corr, mut ll, mut xi, mut wxi) = (
+            let ds = slack_step(sh, &sh.aff, &g.hv.aff_du, &g.hv.aff_m, c);
+            let dz = affine_dz(sh, &g.hv, c);
+            let (mut a1, mut a2, mut jp, mut ll, mut xi, mut wxi) = (
                 vec![0.0; m],
                 vec![0.0; m],
                 vec![0.0; m],
@@ -2251,17 +2800,17 @@ mod tests {
             );
             soc::winv_apply(beta, &v, &ds, &mut a1);
             soc::w_apply(beta, &v, &dz, &mut a2);
-            soc::jordan_prod(&a1, &a2, &mut corr);
+            soc::jordan_prod(&a1, &a2, &mut jp);
             soc::jordan_prod(&lam, &lam, &mut ll);
             for i in 0..m {
-                ll[i] = -ll[i] - corr[i];
+                ll[i] = -ll[i] - jp[i];
             }
             ll[0] += sigma_mu;
             soc::jordan_div(&lam, &ll, &mut xi);
             soc::w_apply(beta, &v, &xi, &mut wxi);
-            let mut r = vec![0.0; m]; // r₁ taken as 0 by the method (see Workspace)
-            r[0] = w.r0[c];
-            let bz = get(&w.bz0, &w.bz1, nc, c);
+            let mut r = vec![0.0; m]; // r₁ taken as 0 by the method (see Shard)
+            r[0] = sh.r0[c];
+            let bz = get(&sh.bz0, &sh.bz1, nc, c);
             for i in 0..m {
                 assert!(
                     close(bz[i], -r[i] - wxi[i]),
@@ -2273,62 +2822,86 @@ mod tests {
             zs.push((s, z));
         }
         // The corrector's Newton direction and its step length against soc::max_step.
-        let red = ipm.factor(true).expect("factor");
-        assert!(ipm.solve_reduced(&red, System::Corrector, false));
-        let alpha = ipm.direction_pass(System::Corrector, false);
+        let st = StructuredSettings::default();
+        let mut solve = Solve {
+            pb: &pb,
+            settings: &st,
+            g,
+            local: &mut shards[..],
+            helper: None,
+            isa: Isa::Generic,
+        };
+        let mut top = top;
+        solve.keep_schur(&mut top);
+        solve.g.take_row_sums(pb.g, &corr.acc_g, &corr.acc_i);
+        let red = solve.factor().expect("factor");
+        assert!(solve.solve_reduced(&red, System::Corrector, false));
+        let (alpha, _) = solve.direction(System::Corrector, false).expect("direction");
+        let (g, sh) = (&*solve.g, &solve.local[0]);
         let mut alpha_ref = f64::INFINITY;
         for (c, (s, z)) in zs.iter().enumerate() {
-            let w = &*ipm.w;
-            let ds = slack_step(&ipm, &w.cor, c);
-            let dz = get(&w.cor.dz0, &w.dz1, nc, c);
+            let ds = slack_step(sh, &sh.cor, &g.hv.cor_du, &g.hv.cor_m, c);
+            let dz = get(&sh.cor.dz0, &sh.dz1, nc, c);
             alpha_ref = alpha_ref
                 .min(soc::max_step(s, &ds))
                 .min(soc::max_step(z, &dz));
         }
         for i in 0..2 * h {
-            let w = &*ipm.w;
-            if w.cor.ds_box[i] < 0.0 {
-                alpha_ref = alpha_ref.min(-w.s_box[i] / w.cor.ds_box[i]);
+            if g.cor.ds_box[i] < 0.0 {
+                alpha_ref = alpha_ref.min(-g.s_box[i] / g.cor.ds_box[i]);
             }
-            if w.cor.dz_box[i] < 0.0 {
-                alpha_ref = alpha_ref.min(-w.z_box[i] / w.cor.dz_box[i]);
+            if g.cor.dz_box[i] < 0.0 {
+                alpha_ref = alpha_ref.min(-g.z_box[i] / g.cor.dz_box[i]);
             }
         }
         assert!(close(alpha, alpha_ref), "{alpha} vs {alpha_ref}");
     }
 
-    /// The reduced solve equals a dense solve of [P̂ Aᵀ; A −WᵀW][dx; dz] = [bx; bz].
+    /// The reduced solve (with refinement) equals a dense solve of
+    /// [P̂ Aᵀ; A −WᵀW][dx; dz] = [bx; bz].
     #[test]
     fn reduced_solve_matches_dense_kkt() {
         for (with_p, n_g) in [(false, 4), (true, 4), (false, 11), (true, 16)] {
             let pb = tiny_problem(with_p, n_g);
             let st = StructuredSettings::default();
-            let mut w = Workspace::default();
-            let mut ipm = Ipm::new(&pb, &st, &mut w);
+            let mut w = interior_workspace(&pb, 11);
             let (h, m, nc) = (pb.h, pb.h + 1, pb.n_cones());
-            random_interior(&mut ipm, 11);
             let mut sd = 12u64;
-            let (.., interior) = ipm.top_pass(0.0, false);
+            let Workspace { g, shards } = &mut w;
+            let mut solve = Solve {
+                pb: &pb,
+                settings: &st,
+                g,
+                local: &mut shards[..],
+                helper: None,
+                isa: Isa::Generic,
+            };
+            let (.., interior) = solve.top(0.0, false);
             assert!(interior);
-            let red = ipm.factor(true).expect("factor");
+            let red = solve.factor().expect("factor");
             // Right-hand side.
             let nx = h + nc;
             let nz = 2 * h + nc * m;
             let rhs: Vec<f64> = (0..nx + nz).map(|_| lcg(&mut sd)).collect();
-            ipm.w.rx_u.copy_from_slice(&rhs[..h]);
-            ipm.w.rx_t.copy_from_slice(&rhs[h..nx]);
-            ipm.w.bz_box.copy_from_slice(&rhs[nx..nx + 2 * h]);
-            for c in 0..nc {
-                put(
-                    &mut ipm.w.bz0,
-                    &mut ipm.w.bz1,
-                    nc,
-                    c,
-                    &rhs[nx + 2 * h + c * m..][..m],
-                );
+            solve.g.rx_u.copy_from_slice(&rhs[..h]);
+            solve.g.bz_box.copy_from_slice(&rhs[nx..nx + 2 * h]);
+            {
+                let sh = &mut solve.local[0];
+                sh.rx_t.copy_from_slice(&rhs[h..nx]);
+                for c in 0..nc {
+                    put(
+                        &mut sh.bz0,
+                        &mut sh.bz1,
+                        nc,
+                        c,
+                        &rhs[nx + 2 * h + c * m..][..m],
+                    );
+                }
             }
-            ipm.rhs_pass(false);
-            assert!(ipm.newton(&red, System::Corrector, 1.0).is_some());
+            let part = solve.each(Job::Rhs { refine: false });
+            solve.g.take_row_sums(pb.g, &part.acc_g, &part.acc_i);
+            assert!(solve.newton(&red, System::Corrector, 1.0).is_some());
+            let (g, sh) = (&*solve.g, &solve.local[0]);
             // Dense system.
             let mut a = DMatrix::<f64>::zeros(nz, nx);
             for i in 0..h {
@@ -2350,18 +2923,18 @@ mod tests {
             }
             let mut wtw = DMatrix::<f64>::zeros(nz, nz);
             for i in 0..2 * h {
-                wtw[(i, i)] = ipm.w.s_box[i] / ipm.w.z_box[i];
+                wtw[(i, i)] = g.s_box[i] / g.z_box[i];
             }
             for c in 0..nc {
                 let r0 = 2 * h + c * m;
-                let v = &scaling_point(&ipm, c);
+                let v = &scaling_point(sh, c);
                 for j in 0..m {
                     let mut e = vec![0.0; m];
                     e[j] = 1.0;
                     let mut t = vec![0.0; m];
                     let mut t2 = vec![0.0; m];
-                    soc::w_apply(ipm.w.beta[c], v, &e, &mut t);
-                    soc::w_apply(ipm.w.beta[c], v, &t, &mut t2);
+                    soc::w_apply(sh.beta[c], v, &e, &mut t);
+                    soc::w_apply(sh.beta[c], v, &t, &mut t2);
                     for i in 0..m {
                         wtw[(r0 + i, r0 + j)] = t2[i];
                     }
@@ -2380,16 +2953,16 @@ mod tests {
                 .expect("dense solve");
             let mut err: f64 = 0.0;
             for i in 0..h {
-                err = err.max((sol[i] - ipm.w.cor.du[i]).abs());
+                err = err.max((sol[i] - g.hv.cor_du[i]).abs());
             }
             for c in 0..nc {
-                err = err.max((sol[h + c] - ipm.w.cor.dt[c]).abs());
+                err = err.max((sol[h + c] - sh.cor.dt[c]).abs());
             }
             for i in 0..2 * h {
-                err = err.max((sol[nx + i] - ipm.w.cor.dz_box[i]).abs());
+                err = err.max((sol[nx + i] - g.cor.dz_box[i]).abs());
             }
             for c in 0..nc {
-                let dz = get(&ipm.w.cor.dz0, &ipm.w.dz1, nc, c);
+                let dz = get(&sh.cor.dz0, &sh.dz1, nc, c);
                 for i in 0..m {
                     err = err.max((sol[nx + 2 * h + c * m + i] - dz[i]).abs());
                 }
@@ -2397,6 +2970,41 @@ mod tests {
             assert!(
                 err < 1e-9,
                 "max difference {err} (with_p = {with_p}, n_g = {n_g})"
+            );
+        }
+    }
+
+    /// Two shards (the second on the helper thread) give the one-shard result: the same
+    /// iterations and the same plan up to the rounding of the reductions' order.
+    #[test]
+    fn two_threads_match_one() {
+        for n_g in [11, 40, 203] {
+            let pb = tiny_problem(false, n_g);
+            let solve = |threads: usize| {
+                let st = StructuredSettings {
+                    threads,
+                    ..StructuredSettings::default()
+                };
+                let mut w = Workspace::default();
+                let out = Ipm::new(&pb, &st, &mut w).run();
+                (out, w.shards.len())
+            };
+            let ((one, n1), (two, n2)) = (solve(1), solve(2));
+            assert_eq!((n1, n2), (1, 2), "shards for n_g = {n_g}");
+            assert_eq!(one.status, StructuredStatus::Converged, "n_g = {n_g}");
+            assert_eq!(two.status, StructuredStatus::Converged, "n_g = {n_g}");
+            assert_eq!(one.t.len(), two.t.len());
+            let du = one
+                .u
+                .iter()
+                .zip(&two.u)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(du < 1e-8, "n_g = {n_g}: max |Δu| = {du}");
+            assert!(
+                (one.pcost - two.pcost).abs() <= 1e-9 * one.pcost.abs().max(1.0),
+                "n_g = {n_g}: {} vs {}",
+                one.pcost,
+                two.pcost
             );
         }
     }

@@ -171,6 +171,11 @@ pub struct StructuredSettings {
     /// Wall-time limit per solve \[s\]; exceeding it reports [`StructuredStatus::TimeLimit`].
     /// Default +∞.
     pub time_limit_s: f64,
+    /// Threads for the passes over the cones: 1, or 2 (the cones split in two shards, the
+    /// second run by a helper thread that lives for the solve; larger values mean 2). Default
+    /// 0: 2 if the machine has two or more CPUs and the problem at least 512 cones (K ≥ 256),
+    /// else 1. Campaigns that already run one solve per core should set 1.
+    pub threads: usize,
 }
 
 impl Default for StructuredSettings {
@@ -185,6 +190,7 @@ impl Default for StructuredSettings {
             refine_steps: 3,
             polish: true,
             time_limit_s: f64::INFINITY,
+            threads: 0,
         }
     }
 }
