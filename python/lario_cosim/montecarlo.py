@@ -269,6 +269,9 @@ def run_task(task: Task, realization: Realization, controller: FmuSource, reserv
     """One closed loop; never raises: returns the time series or the error with its traceback."""
     started = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"
+    # A campaign runs one closed loop per core already: the controller's solver must not start
+    # a helper thread per solve (StructuredSettings::threads, automatic unless LARIO_THREADS).
+    os.environ.setdefault("LARIO_THREADS", "1")
     try:
         bad = np.flatnonzero(~np.isfinite(realization.inflow_m3s[:hours]))
         if bad.size:

@@ -1702,6 +1702,16 @@ impl Global {
 /// see the module docs' performance section).
 const MIN_CONES_PER_THREAD: usize = 256;
 
+/// `LARIO_THREADS`, if set to a positive integer: the thread count the automatic setting
+/// (`StructuredSettings::threads = 0`) uses (for campaigns that already run one solve per
+/// core, and FMU hosts, which cannot set the solver's settings).
+fn threads_from_env() -> Option<usize> {
+    std::env::var("LARIO_THREADS")
+        .ok()
+        .and_then(|x| x.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+}
+
 /// One solver instance: a problem plus reusable work arrays.
 pub struct Ipm<'a> {
     pb: &'a ScaledProblem,
@@ -1732,8 +1742,11 @@ impl<'a> Ipm<'a> {
         let (h, nc) = (pb.h, pb.n_cones());
         let parallel = std::thread::available_parallelism().map_or(1, |n| n.get());
         let threads = match settings.threads {
-            0 if parallel >= 2 && nc >= 2 * MIN_CONES_PER_THREAD => 2,
-            0 => 1,
+            0 => match threads_from_env() {
+                Some(n) => n.clamp(1, 2),
+                None if parallel >= 2 && nc >= 2 * MIN_CONES_PER_THREAD => 2,
+                None => 1,
+            },
             n => n.min(2),
         };
         // Shard boundaries on tiles, the first shard the larger.

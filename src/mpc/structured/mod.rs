@@ -173,8 +173,10 @@ pub struct StructuredSettings {
     pub time_limit_s: f64,
     /// Threads for the passes over the cones: 1, or 2 (the cones split in two shards, the
     /// second run by a helper thread that lives for the solve; larger values mean 2). Default
-    /// 0: 2 if the machine has two or more CPUs and the problem at least 512 cones (K ≥ 256),
-    /// else 1. Campaigns that already run one solve per core should set 1.
+    /// 0, automatic: the environment variable `LARIO_THREADS` if set (a positive integer),
+    /// else 2 if the machine has two or more CPUs and the problem at least 512 cones
+    /// (K ≥ 256), else 1. Campaigns that already run one solve per core should use 1 (the
+    /// Monte Carlo tasks set `LARIO_THREADS=1`).
     pub threads: usize,
 }
 
