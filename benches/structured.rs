@@ -111,11 +111,16 @@ fn bench(c: &mut Criterion) {
         group.measurement_time(Duration::from_secs(if slow { 20 } else { 3 }));
         let samples_s: RefCell<Vec<f64>> = RefCell::new(Vec::new());
         let samples_c: RefCell<Vec<f64>> = RefCell::new(Vec::new());
+        let samples_1: RefCell<Vec<f64>> = RefCell::new(Vec::new());
         let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
         // Re-solving the same problem: time cold solves (a warm start from the shifted
         // previous plan of the same problem is not a real MPC step; see the warm-start
         // measurement in the module docs).
         s.warm_start = false;
+        // The same with one thread (StructuredSettings::threads = 1); `s` keeps the default
+        // (automatic: two threads from K = 256 on a machine with two CPUs).
+        let mut s1 = s.clone();
+        s1.solver_mut().settings.threads = 1;
         let mut cl = ClarabelSolver::new(SolverSettings::default()).unwrap();
         let ps = s
             .solve(&problem)
@@ -126,25 +131,31 @@ fn bench(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("structured", k), |b| {
             b.iter_custom(|iters| timed(&samples_s, &mut s, &problem, iters))
         });
+        group.bench_function(BenchmarkId::new("structured_1thread", k), |b| {
+            b.iter_custom(|iters| timed(&samples_1, &mut s1, &problem, iters))
+        });
         group.bench_function(BenchmarkId::new("clarabel", k), |b| {
             b.iter_custom(|iters| timed(&samples_c, &mut cl, &problem, iters))
         });
         group.finish();
         let ms = median(&mut samples_s.borrow_mut()) * 1e3;
         let mc = median(&mut samples_c.borrow_mut()) * 1e3;
+        let m1 = median(&mut samples_1.borrow_mut()) * 1e3;
         let du = ps
             .release_plan_m3s
             .iter()
             .zip(&pc.release_plan_m3s)
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         summary.push(format!(
-            "K={k:5}: structured {ms:9.3} ms ({} it, {:?})  clarabel {mc:10.3} ms ({} it, {:?})  \
-             ratio {:7.1}x  |Δobj|/obj {:.1e}  max|Δu| {du:.1e} m³/s",
+            "K={k:5}: structured {ms:9.3} ms ({} it, {:?})  1 thread {m1:9.3} ms  clarabel \
+             {mc:10.3} ms ({} it, {:?})  ratio {:6.1}x (1 thread {:6.1}x)  |Δobj|/obj {:.1e}  \
+             max|Δu| {du:.1e} m³/s",
             ps.iterations,
             ps.status,
             pc.iterations,
             pc.status,
             mc / ms,
+            mc / m1,
             (ps.objective - pc.objective).abs() / pc.objective.abs()
         ));
         println!("{}", summary.last().unwrap());
