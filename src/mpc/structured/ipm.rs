@@ -41,6 +41,18 @@
 //! complement of `(2ṽṽᵀ − J)²` on span{e₀, v₁} has determinant 1), so
 //! `Σ_c B_cᵀX_cB_c = gLᵀ(Σ_{scenario c} X̄_c)L g + X̄_demand`: a sum of `2K` rank-one terms,
 //! `O(K·H²)` per iteration, then one Cholesky factorisation of an `H×H` matrix.
+//!
+//! # Passes, shards and threads
+//!
+//! Everything stored per cone lives in a `Shard` (see its docs for what is stored and what
+//! is rebuilt per row); the H-sized rest (u, the box, the reduced system) in `Global`. An
+//! iteration is four passes over the cones, each a `Job` run on every shard
+//! (`Solve::each`), with the H-sized steps between them: `Top` (step, residuals, scaling,
+//! predictor right-hand side, Schur complement) → factor and solve → `Direction` (predictor)
+//! → `Corrector` (its right-hand side) → solve → `Direction` (corrector). With two shards
+//! the second runs on a helper thread for the duration of the solve; the shards' parts of
+//! each reduction (`Partial`) are merged in a fixed order, so a run is deterministic for a
+//! given thread count.
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
@@ -104,8 +116,6 @@ pub struct IpmOutput {
     pub gap: f64,
 }
 
-/// One Newton direction: `du` (and `G du`), the per-cone scalars `dt, dz₀, ds₀`, the
-
 /// `out = g·L x` (scaled cumulative sum).
 #[inline]
 fn g_apply(g: f64, x: &[f64], out: &mut [f64]) {
@@ -126,7 +136,7 @@ fn gt_apply_in_place(g: f64, x: &mut [f64]) {
     }
 }
 
-/// Cones per register tile: two AVX2 vectors of f64 (four SSE2 vectors). Measured: 8 lanes
+/// Cones per register tile: one AVX-512 vector of f64 (two AVX2, four SSE2 vectors). Measured: 8 lanes
 /// beat 4 (177M against 214M instructions for four K = 380 solves), the per-row slicing of
 /// a tile being amortised over more cones.
 const LANES: usize = 8;
@@ -321,7 +331,7 @@ fn rhs_coeffs(
     (tau, eta_h, h0, zb * sg * ib2, sg * (c1 * ib2 + eta_h * tau))
 }
 
-/// Per-cone coefficients of one tile in [`Ipm::corrector_rhs`], from which a row of `v₁`,
+/// Per-cone coefficients of one tile in [`Shard::corrector`], from which a row of `v₁`,
 /// `λ₁ = β(k5 v₁ + z₁)`, `a₁₁ = (k1 v₁ + ds₁)/β` and `a₂₁ = β(k2 v₁ + dz₁)` is rebuilt (`ds₁`,
 /// `dz₁` those of the affine direction).
 struct CorrectorTile<const L: usize> {
@@ -432,7 +442,7 @@ struct DirCones {
     kdz: Vec<f64>,
 }
 
-/// The parts of a Newton direction shared by all cones: `du`, `G du`, and the box.
+/// The box part of a Newton direction (its `du` and `G du` are in [`HVecs`]).
 #[derive(Debug, Clone, Default)]
 struct Direction {
     dz_box: Vec<f64>,
@@ -1612,7 +1622,7 @@ unsafe fn shard_avx512(shard: &mut Shard, pb: &ScaledProblem, hv: &HVecs, job: J
 }
 
 /// Work arrays, sized once per (H, number of cones, shards) and reused: the cones in one or
-/// two [`Shard`]s (one per thread, see [`StructuredSettings::threads`]) and the H-sized
+/// two `Shard`s (one per thread, see [`StructuredSettings::threads`]) and the H-sized
 /// rest of the iteration.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {

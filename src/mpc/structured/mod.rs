@@ -51,7 +51,7 @@
 //! is so flat (curvature down to ~1e-6 per (m³/s)² in SI) that a 1e-9 gap leaves u only to
 //! ~1e-3 m³/s (Clarabel's own u moves by 3e-3 m³/s between tolerance 1e-8 and 1e-10). A
 //! Newton polish on the smooth reduced problem with the IPM's active bounds held fixed
-//! (`ipm::Ipm::polish`, kept only if the KKT residual drops) brings the independent
+//! (`ipm::Solve::polish`, kept only if the KKT residual drops) brings the independent
 //! certificate of [`crate::mpc::check_optimality`] to 0–1e-11.
 //!
 //! # Verification (tests/structured_agreement.rs, tests/structured_props.rs)
@@ -96,39 +96,63 @@
 //! and fused the per-cone work into three or four passes per phase: callgrind counts fell
 //! 38 % at K = 380 (245M → 153M instructions for two solves).
 //!
-//! A third pass (December 2026, [`ipm`]'s `Workspace` and `tiles!` docs):
-//! - the whole iteration is compiled a second time with AVX2 + FMA and chosen at run time
-//!   (`Ipm::run`; results are bit-identical, Rust contracts no FMAs);
-//! - the tail passes run over register tiles of 8 cones whose `H` rows are stored back to
-//!   back, the corrector's four passes fused per tile;
-//! - `ds` and `r` tails are implicit (`ds₁ = σ M du` from `G du`), so `recover_ds` has no
-//!   tail pass; the `s` tails stay stored (rebuilding them as `d + σ M u` stalled at a cone's
-//!   apex, see the `Workspace` docs);
-//! - the per-cone scalar work (square roots, divisions, the step length made branch-free)
-//!   vectorises across a tile.
+//! A third pass (December 2026, commits up to b56a201): the iteration compiled a second time
+//! with AVX2 + FMA and chosen at run time; tiles of 8 cones whose `H` rows are stored back to
+//! back; `ds`, `r` tails implicit. Callgrind, four solves at K = 380: 270M → 151M
+//! instructions; criterion 9.47 ms at K = 380 (22.7× Clarabel), 532 ms at K = 9500 (18×).
 //!
-//! Callgrind, four solves at K = 380 (`STRUCTURED_PROFILE=380,4`): 270M instructions before,
-//! 151M after. Criterion, same run, both backends through [`crate::mpc::ReleaseSolver`], this
-//! 2-core VM at load ≈ 1 with about 18 % steal (the machine of the table above was another
-//! one at load ≈ 9):
+//! A fourth pass (December 2026, the docs of [`ipm`] and of its `Shard`):
+//! - **What the compiler made of the tiles.** The generated code showed LLVM's loop
+//!   vectoriser widening the loop over a tile's *rows* with gathers of stride 8
+//!   (`vgatherqpd`), not the 8 lanes of a row; an empty `asm!` in each row loop
+//!   (`row_loop_barrier`) leaves that loop scalar and the lanes to the SLP vectoriser (one
+//!   AVX-512 register per row). K = 9500 went from 545 to 361 ms with that alone.
+//! - **Four fused passes.** Only `s₁, z₁` and the corrector's `bz₁, dz₁` tails are stored;
+//!   `v₁`, `λ₁` and the affine `dz₁` are rebuilt per row from per-cone scalars, so an
+//!   iteration reads the tails in four passes (top, predictor direction, corrector right-hand
+//!   side, corrector direction) instead of about fifty over nine arrays. The Schur
+//!   complement's `V Vᵀ` is accumulated lane-wise in the top pass while its tile is in L1 (no
+//!   copy of V, no GEMM); per-tile scalars are computed in local arrays so they vectorise.
+//! - **AVX-512** build chosen at run time before AVX2 (this VM's Xeon has AVX-512 F/VL/DQ).
+//! - **Two threads** ([`StructuredSettings::threads`], automatic from 512 cones on two or more
+//!   CPUs, `LARIO_THREADS` overrides): the cones split into two shards and every pass runs on
+//!   both, the second on a helper thread that lives for the solve, hand-offs by spinning on a
+//!   mailbox (ten to a few thousand µs per pass, so parking would cost more than it saves).
+//!   Left to the scheduler, the helper started on the caller's busy CPU and the two took
+//!   turns (K = 380: median 18 ms against 8.6 ms on one thread); it is now kept off the
+//!   caller's CPU. The Monte Carlo tasks set `LARIO_THREADS=1`, as they run one closed loop
+//!   per core already.
 //!
-//! | K | structured | iterations | Clarabel | iterations | ratio | before (same machine, same day) |
+//! Callgrind (AVX2 path; valgrind has no AVX-512), four solves at K = 380, one thread: 151M →
+//! 113M instructions. Criterion, same run, both backends through
+//! [`crate::mpc::ReleaseSolver`], this 2-core VM (load ≈ 1.2, other tenants: the same code
+//! measured 6.2 to 9 ms at K = 380 on one thread within the hour):
+//!
+//! | K | structured, 2 threads | 1 thread | iterations | Clarabel | ratio (2 threads) | ratio (1 thread) |
 //! |---|---|---|---|---|---|---|
-//! | 1 | 0.55 ms | 14 | 1.49 ms | 8 | 2.7× | 0.75 ms vs 1.38 ms, 1.8× |
-//! | 10 | 1.11 ms | 13 | 4.26 ms | 9 | 3.8× | 1.54 ms vs 4.18 ms, 2.7× |
-//! | 380 | 9.47 ms | 12 | 215 ms | 12 | 22.7× | 25.5 ms vs 231 ms, 9.0× |
-//! | 9500 | 532 ms | 16 | 9.58 s | 12 | 18.0× | about 0.96 s (profile mode) |
+//! | 1 | 0.92 ms | 0.90 ms | 12 | 1.31 ms | 1.4× | 1.5× |
+//! | 10 | 1.27 ms | 1.21 ms | 13 | 6.61 ms | 5.2× | 5.5× |
+//! | 380 | 5.90 ms | 8.85 ms | 12 | 252 ms | 42.6× | 28.4× |
+//! | 9500 | 224 ms | 346 ms | 16 | 8.86 s | 39.5× | 25.6× |
 //!
-//! The targets (5 ms at K = 380, 150 ms at K = 9500, ≥ 30× Clarabel) are still not
-//! met. What is left, from perf and callgrind: bounds checks and index arithmetic of the tile
-//! accessors (about a fifth of the instructions: each row of a tile is sliced and checked),
-//! the Schur complement's allocations and transposed copy of V around the GEMM, and about 50
-//! tail-array passes per iteration that could fuse further (the step length into the
-//! back substitution, the residual into the scaling pass). At K = 9500 the nine tail arrays
-//! (3.6 MB each) no longer fit the caches and the passes are bandwidth-bound.
+//! (K = 1 and 10 stay on one thread: below 512 cones the automatic setting uses one, so their
+//! two columns time the same code; a second run gave 0.67 against 0.90 ms at K = 1 and 1.21
+//! against 0.81 ms at K = 10, which is the machine's noise between back-to-back 3 s windows.
+//! Profile mode, `STRUCTURED_PROFILE=1,100`: median 0.55 ms, as before this pass.) Against
+//! Clarabel the ≥ 30× target is met with the default two threads at K = 380 and 9500, not on
+//! one thread; the absolute targets (5 ms at K = 380, 150 ms at K = 9500) are not met on this
+//! machine. At K = 9500 the second thread gains 1.5× rather than 2×: the four passes stream
+//! about 50 MB of tails per iteration, and the two cores share the memory bandwidth. What is
+//! left: per-tile bounds checks and reloads of the shards' vector headers (about a fifth of
+//! the instructions at K = 380), the rank-one `V Vᵀ` accumulation (one load and store per
+//! multiply-add; a four-tile batch tried here compiled to more instructions and was dropped),
+//! and rebuilding `bz₁, dz₁` from `s₁, z₁` as well (a third less memory traffic for more
+//! arithmetic).
 //!
-//! In the closed loop (2160 h, K = 380, warm start from the shifted previous plan) the
-//! median solve was 15 ms and the whole scenario run 44 s (scripts/bench_closed_loop.py).
+//! In the closed loop (`scripts/bench_closed_loop.py --solvers structured+clarabel`: 2160 h,
+//! K = 380, hourly refits, warm start from the shifted previous plan, no fallback step): 22.1 s
+//! wall and a median solve of 7.3 ms with the default threads, 26.6 s and 9.3 ms with
+//! `LARIO_THREADS=1` (the third pass: 44 s and 15 ms).
 //!
 //! # Use
 //!
@@ -166,7 +190,7 @@ pub struct StructuredSettings {
     /// Iterative-refinement steps on the dual row of each Newton solve. Default 3.
     pub refine_steps: u32,
     /// Newton polish of the converged plan on the smooth reduced problem (see
-    /// `ipm::Ipm::polish`). Default true.
+    /// `ipm::Solve::polish`). Default true.
     pub polish: bool,
     /// Wall-time limit per solve \[s\]; exceeding it reports [`StructuredStatus::TimeLimit`].
     /// Default +∞.
