@@ -1488,6 +1488,15 @@ impl Mailbox {
     }
 }
 
+/// Posts `Exit` to the helper when dropped (see `Ipm::run`).
+struct ExitOnDrop<'m>(&'m Mailbox);
+
+impl Drop for ExitOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.post(Job::Exit, &HVecs::default());
+    }
+}
+
 /// Spins (then yields) until `ready()`: the helper and the caller each own a core during a
 /// solve; yielding after a while keeps a descheduled peer from being starved.
 #[inline]
@@ -1820,6 +1829,9 @@ impl<'a> Ipm<'a> {
                     }
                     helper_loop(helper_shard, pb, mbr, isa)
                 });
+                // Ends the helper however this thread leaves the scope: on a panic here the
+                // scope would otherwise wait for a helper that never gets its `Exit`.
+                let _exit = ExitOnDrop(&mb);
                 let mut solve = Solve {
                     pb,
                     settings,
@@ -1828,10 +1840,7 @@ impl<'a> Ipm<'a> {
                     helper: Some(&mb),
                     isa,
                 };
-                let out = solve.run(warm.as_deref());
-                mb.post(Job::Exit, &solve.g.hv);
-                let _ = mb.wait();
-                out
+                solve.run(warm.as_deref())
             })
         } else {
             let mut solve = Solve {
