@@ -49,7 +49,9 @@
 //! iteration is four passes over the cones, each a `Job` run on every shard
 //! (`Solve::each`), with the H-sized steps between them: `Top` (step, residuals, scaling,
 //! predictor right-hand side, Schur complement) → factor and solve → `Direction` (predictor)
-//! → `Corrector` (its right-hand side) → solve → `Direction` (corrector). With two shards
+//! → `Corrector` (its right-hand side) → solve → `Direction` (corrector). A refinement step
+//! (rare: 60 in 480 solves at K = 380) adds an `Rhs` and a `Direction` pass, and the stopping
+//! test, once the other criteria hold, a `Drift` pass. With two shards
 //! the second runs on a helper thread for the duration of the solve; the shards' parts of
 //! each reduction (`Partial`) are merged in a fixed order, so a run is deterministic for a
 //! given thread count.
@@ -760,9 +762,18 @@ impl Shard {
 
     /// Runs one job on this shard.
     #[inline(always)]
-    fn run(&mut self, pb: &ScaledProblem, hv: &HVecs, job: Job) -> Partial {
+    fn run(&mut self, hv: &HVecs, job: Job) -> Partial {
+        // A pass cut short (a caught panic) may have left partial row sums.
+        for acc in self.lanes.iter_mut().chain(self.lanes2.iter_mut()) {
+            *acc = [0.0; LANES];
+        }
         match job {
             Job::Identity => {
+                // v₁ = vcs·s₁ − vcz·z₁ must vanish: the tails may still hold a failed previous
+                // solve's non-finite values (0·NaN is NaN), and the initial point rewrites
+                // both anyway.
+                self.s1.fill(0.0);
+                self.z1.fill(0.0);
                 self.beta.fill(1.0);
                 self.a.fill(0.0);
                 self.v0.fill(1.0);
@@ -782,7 +793,7 @@ impl Shard {
                 self.bz0.fill(0.0);
                 self.r0.fill(0.0);
                 self.bz1.copy_from_slice(&self.d1);
-                self.rhs(pb, false)
+                self.rhs(false)
             }
             Job::InitViol => {
                 self.slack_tails(hv);
@@ -818,7 +829,7 @@ impl Shard {
                 }
                 Partial::new(self.h)
             }
-            Job::Rhs { refine } => self.rhs(pb, refine),
+            Job::Rhs { refine } => self.rhs(refine),
             Job::Direction { sys, refine } => self.direction(hv, sys, refine),
             Job::Top { alpha, step } => self.top(hv, alpha, step),
             Job::Corrector { sigma_mu } => self.corrector(hv, sigma_mu),
@@ -886,8 +897,7 @@ impl Shard {
     /// With `refine`, the right-hand side is the dual row error `rt_ref` (and `ru_ref`, used
     /// by the caller) with `bz = 0`; otherwise `(rx_t, bz0, bz1)`.
     #[inline(always)]
-    fn rhs(&mut self, pb: &ScaledProblem, refine: bool) -> Partial {
-        let _ = pb;
+    fn rhs(&mut self, refine: bool) -> Partial {
         let (h, nc) = (self.h, self.nc);
         let zb = if refine { 0.0 } else { 1.0 };
         let mut out = Partial::new(h);
@@ -1549,8 +1559,9 @@ fn keep_off_cpu(cpu: usize) {
 }
 
 /// The helper thread: runs posted jobs on its shard until `Exit`. A panic in a job is caught
-/// and reported as a failed part (the solve then ends with a numerical error).
-fn helper_loop(shard: &mut Shard, pb: &ScaledProblem, mb: &Mailbox, isa: Isa) {
+/// and reported as a failed part; the solve checks every part and ends with
+/// `StructuredStatus::NumericalError` on a failed one.
+fn helper_loop(shard: &mut Shard, mb: &Mailbox, isa: Isa) {
     let mut seen = 0u64;
     loop {
         spin_until(|| mb.posted.load(Ordering::Acquire) > seen);
@@ -1560,15 +1571,15 @@ fn helper_loop(shard: &mut Shard, pb: &ScaledProblem, mb: &Mailbox, isa: Isa) {
             (slot.0, slot.1.clone())
         };
         let out = if job == Job::Exit {
-            Partial::new(pb.h)
+            Partial::new(shard.h)
         } else {
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                isa.run_shard(shard, pb, &hv, job)
+                isa.run_shard(shard, &hv, job)
             }))
             .unwrap_or_else(|_| Partial {
                 failed: true,
                 interior: false,
-                ..Partial::new(pb.h)
+                ..Partial::new(shard.h)
             })
         };
         *mb.result.lock().unwrap_or_else(|e| e.into_inner()) = out;
@@ -1606,28 +1617,28 @@ impl Isa {
     }
 
     /// One job on one shard, in this instruction set (the helper thread's entry).
-    fn run_shard(self, shard: &mut Shard, pb: &ScaledProblem, hv: &HVecs, job: Job) -> Partial {
+    fn run_shard(self, shard: &mut Shard, hv: &HVecs, job: Job) -> Partial {
         match self {
-            Isa::Generic => shard.run(pb, hv, job),
+            Isa::Generic => shard.run(hv, job),
             // SAFETY: `detect` chose these only if the CPU supports their features.
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { shard_avx2(shard, pb, hv, job) },
+            Isa::Avx2 => unsafe { shard_avx2(shard, hv, job) },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { shard_avx512(shard, pb, hv, job) },
+            Isa::Avx512 => unsafe { shard_avx512(shard, hv, job) },
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn shard_avx2(shard: &mut Shard, pb: &ScaledProblem, hv: &HVecs, job: Job) -> Partial {
-    shard.run(pb, hv, job)
+unsafe fn shard_avx2(shard: &mut Shard, hv: &HVecs, job: Job) -> Partial {
+    shard.run(hv, job)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-unsafe fn shard_avx512(shard: &mut Shard, pb: &ScaledProblem, hv: &HVecs, job: Job) -> Partial {
-    shard.run(pb, hv, job)
+unsafe fn shard_avx512(shard: &mut Shard, hv: &HVecs, job: Job) -> Partial {
+    shard.run(hv, job)
 }
 
 /// Work arrays, sized once per (H, number of cones, shards) and reused: the cones in one or
@@ -1717,8 +1728,9 @@ impl Global {
     }
 }
 
-/// Cones per shard below which a second thread does not pay for its hand-offs (measured:
-/// see the module docs' performance section).
+/// Cones per shard below which a second thread is not used by the automatic setting (the
+/// performance section of the `structured` module docs has the measurements: one thread at
+/// K = 1, 10; two at K = 380, 9500).
 const MIN_CONES_PER_THREAD: usize = 256;
 
 /// `LARIO_THREADS`, if set to a positive integer: the thread count the automatic setting
@@ -1748,6 +1760,8 @@ struct Solve<'x> {
     local: &'x mut [Shard],
     helper: Option<&'x Mailbox>,
     isa: Isa,
+    /// The last top pass did not finish on some shard (a caught panic).
+    top_failed: bool,
 }
 
 impl<'a> Ipm<'a> {
@@ -1816,19 +1830,25 @@ impl<'a> Ipm<'a> {
         let isa = Isa::detect();
         let (pb, settings, warm) = (self.pb, self.settings, self.warm.take());
         let Workspace { g, shards } = &mut *self.w;
-        let mut out = if shards.len() == 2 {
+        let threaded = if shards.len() == 2 {
             let (first, rest) = shards.split_at_mut(1);
             let mb = Mailbox::new();
             let caller_cpu = current_cpu();
             std::thread::scope(|scope| {
                 let helper_shard = &mut rest[0];
                 let mbr = &mb;
-                scope.spawn(move || {
-                    if let Some(cpu) = caller_cpu {
-                        keep_off_cpu(cpu);
-                    }
-                    helper_loop(helper_shard, pb, mbr, isa)
-                });
+                let spawned = std::thread::Builder::new()
+                    .name("lario-ipm-helper".into())
+                    .spawn_scoped(scope, move || {
+                        if let Some(cpu) = caller_cpu {
+                            keep_off_cpu(cpu);
+                        }
+                        helper_loop(helper_shard, mbr, isa)
+                    });
+                if spawned.is_err() {
+                    // No thread to be had: both shards on this thread, below.
+                    return None;
+                }
                 // Ends the helper however this thread leaves the scope: on a panic here the
                 // scope would otherwise wait for a helper that never gets its `Exit`.
                 let _exit = ExitOnDrop(&mb);
@@ -1839,19 +1859,27 @@ impl<'a> Ipm<'a> {
                     local: first,
                     helper: Some(&mb),
                     isa,
+                    top_failed: false,
                 };
-                solve.run(warm.as_deref())
+                Some(solve.run(warm.as_deref()))
             })
         } else {
-            let mut solve = Solve {
-                pb,
-                settings,
-                g: &mut *g,
-                local: &mut shards[..],
-                helper: None,
-                isa,
-            };
-            solve.run(warm.as_deref())
+            None
+        };
+        let mut out = match threaded {
+            Some(out) => out,
+            None => {
+                let mut solve = Solve {
+                    pb,
+                    settings,
+                    g: &mut *g,
+                    local: &mut shards[..],
+                    helper: None,
+                    isa,
+                    top_failed: false,
+                };
+                solve.run(warm.as_deref())
+            }
         };
         out.t = shards.iter().flat_map(|s| s.t.iter().copied()).collect();
         out
@@ -1867,7 +1895,7 @@ impl Solve<'_> {
         }
         let mut out: Option<Partial> = None;
         for sh in self.local.iter_mut() {
-            let part = sh.run(self.pb, &self.g.hv, job);
+            let part = sh.run(&self.g.hv, job);
             out = Some(match out {
                 None => part,
                 Some(o) => o.merge(part),
@@ -2138,6 +2166,7 @@ impl Solve<'_> {
             }
         }
         let mut part = self.each(Job::Top { alpha, step });
+        self.top_failed = part.failed;
         self.keep_schur(&mut part);
         let w = &mut *self.g;
         let mut pinf = part.pinf;
@@ -2230,6 +2259,9 @@ impl Solve<'_> {
             w.lam_box.fill(1.0);
         }
         let mut part = self.each(Job::Identity);
+        if part.failed {
+            return false;
+        }
         self.keep_schur(&mut part);
         let Some(red) = self.factor() else {
             return false;
@@ -2533,6 +2565,10 @@ impl Solve<'_> {
         let (mut alpha, mut step) = (0.0, false);
         loop {
             let (mut pres, dres, pcost, gap, interior) = self.top(alpha, step);
+            if self.top_failed {
+                // A shard's pass did not finish: its residuals are missing.
+                return fail(StructuredStatus::NumericalError, iter, self);
+            }
             if !(pres.is_finite() && dres.is_finite() && pcost.is_finite() && gap.is_finite()) {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
@@ -2767,7 +2803,7 @@ mod tests {
         // The predictor's right-hand side fused into top equals the standalone pass.
         sh.bz1.copy_from_slice(&sh.s1);
         let (tau, kv) = (sh.tau.clone(), sh.kv.clone());
-        let alone = sh.rhs(&pb, false);
+        let alone = sh.rhs(false);
         for (x, y) in [
             (&top.acc2_g, &alone.acc_g),
             (&top.acc2_i, &alone.acc_i),
@@ -2862,6 +2898,7 @@ mod tests {
             local: &mut shards[..],
             helper: None,
             isa: Isa::Generic,
+            top_failed: false,
         };
         let mut top = top;
         solve.keep_schur(&mut top);
@@ -2907,6 +2944,7 @@ mod tests {
                 local: &mut shards[..],
                 helper: None,
                 isa: Isa::Generic,
+                top_failed: false,
             };
             let (.., interior) = solve.top(0.0, false);
             assert!(interior);
@@ -3006,8 +3044,27 @@ mod tests {
         }
     }
 
-    /// Two shards (the second on the helper thread) give the one-shard result: the same
-    /// iterations and the same plan up to the rounding of the reductions' order.
+    /// A solve on a reused workspace does not depend on what the last solve left in the
+    /// tails: non-finite `s₁, z₁` (as a failed solve may leave them) change nothing.
+    #[test]
+    fn stale_tails_do_not_leak_into_the_next_solve() {
+        let pb = tiny_problem(true, 11);
+        let st = StructuredSettings::default();
+        let mut w = Workspace::default();
+        let first = Ipm::new(&pb, &st, &mut w).run();
+        assert_eq!(first.status, StructuredStatus::Converged);
+        for sh in &mut w.shards {
+            sh.s1.fill(f64::NAN);
+            sh.z1.fill(f64::INFINITY);
+        }
+        let again = Ipm::new(&pb, &st, &mut w).run();
+        assert_eq!(again.status, StructuredStatus::Converged);
+        assert_eq!(first.u, again.u);
+        assert_eq!(first.iterations, again.iterations);
+    }
+
+    /// Two shards (the second on the helper thread) give the one-shard result: the same plan
+    /// and cost up to the rounding of the reductions' order.
     #[test]
     fn two_threads_match_one() {
         for n_g in [11, 40, 203] {
