@@ -224,7 +224,9 @@ fn set_lanes<const L: usize>(row: &mut [f64; LANES], c0: usize, x: [f64; L]) {
 /// The values of a per-cone array for cones `c0..c0 + L`.
 #[inline(always)]
 fn tile<const L: usize>(x: &[f64], c0: usize) -> [f64; L] {
-    x[c0..c0 + L].try_into().expect("tile inside the cone array")
+    x[c0..c0 + L]
+        .try_into()
+        .expect("tile inside the cone array")
 }
 
 /// Adds `x` into the first `L` lane accumulators.
@@ -399,9 +401,14 @@ impl<const L: usize> Default for RhsTile<L> {
 impl<const L: usize> RhsTile<L> {
     #[inline(always)]
     fn set(&mut self, l: usize, (tau, eta_h, h0, kb, kv): (f64, f64, f64, f64, f64)) {
-        (self.tau[l], self.eta_h[l], self.h0[l], self.kb[l], self.kv[l]) = (tau, eta_h, h0, kb, kv);
+        (
+            self.tau[l],
+            self.eta_h[l],
+            self.h0[l],
+            self.kb[l],
+            self.kv[l],
+        ) = (tau, eta_h, h0, kb, kv);
     }
-
 }
 
 /// Stores an [`RhsTile`] and `p` of cones `c0..c0 + L` into the workspace's fields (a macro,
@@ -432,7 +439,6 @@ enum System {
     /// The combined direction and the initial point: `bz₁` in `bz1`, `dz₁` written to `dz1`.
     Corrector,
 }
-
 
 /// The per-cone scalars of one Newton direction in a shard: `dt, dz₀, ds₀`, and `kdz`, which
 /// with `du` determines the tails (`dz₁ = (−σ M du − bz₁)/β² + kdz·v₁`, `ds₁ = σ M du`).
@@ -803,12 +809,7 @@ impl Shard {
                     out.viol_s = out.viol_s.max(n1 + self.cor.dz0[c]); // −ŝ₀ + ‖ŝ₁‖, ŝ = −ẑ
                     out.viol_z = out.viol_z.max(n1 - self.cor.dz0[c]);
                 }
-                out.interior = self
-                    .cor
-                    .dz0
-                    .iter()
-                    .chain(&self.dz1)
-                    .all(|x| x.is_finite());
+                out.interior = self.cor.dz0.iter().chain(&self.dz1).all(|x| x.is_finite());
                 out
             }
             Job::InitShift { shift_s, shift_z } => {
@@ -1605,7 +1606,11 @@ impl Isa {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::is_x86_feature_detected as has;
-            if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx2") && has!("fma")
+            if has!("avx512f")
+                && has!("avx512vl")
+                && has!("avx512dq")
+                && has!("avx2")
+                && has!("fma")
             {
                 return Isa::Avx512;
             }
@@ -1798,7 +1803,10 @@ impl<'a> Ipm<'a> {
         }
         w.shards.resize_with(ranges.len(), Shard::default);
         for (sh, &(first, n)) in w.shards.iter_mut().zip(&ranges) {
-            if sh.h != h || sh.nc != n || sh.first != first || sh.n_g != pb.n_g.saturating_sub(first).min(n)
+            if sh.h != h
+                || sh.nc != n
+                || sh.first != first
+                || sh.n_g != pb.n_g.saturating_sub(first).min(n)
             {
                 sh.resize(pb, first, n);
             }
@@ -2178,7 +2186,8 @@ impl Solve<'_> {
         for i in 0..2 * h {
             w.bz_box[i] = w.s_box[i] - w.r_box[i];
         }
-        let (mut pcost, mut gap, mut dinf, mut cnorm) = (part.pcost, part.gap, part.dinf, part.cnorm);
+        let (mut pcost, mut gap, mut dinf, mut cnorm) =
+            (part.pcost, part.gap, part.dinf, part.cnorm);
         // Dual residual r_u = P u + q + z_hi − z_lo − Σ σ M_cᵀ z_{c,1}.
         w.take_row_sums(pb.g, &part.acc_g, &part.acc_i);
         let mut pu = vec![0.0; h];
@@ -2190,8 +2199,7 @@ impl Solve<'_> {
             }
         }
         for i in 0..h {
-            w.r_u[i] =
-                pu[i] + pb.q[i] + w.z_box[i] - w.z_box[h + i] - w.acc[i] - w.acc_i[i];
+            w.r_u[i] = pu[i] + pb.q[i] + w.z_box[i] - w.z_box[h + i] - w.acc[i] - w.acc_i[i];
             dinf = dinf.max(w.r_u[i].abs());
             cnorm = cnorm.max(pb.q[i].abs());
             pcost += pb.q[i] * w.hv.u[i] + 0.5 * pu[i] * w.hv.u[i];
@@ -2311,7 +2319,8 @@ impl Solve<'_> {
             w.s_box[i] = -dz_box[i] + shift_s;
             w.z_box[i] = dz_box[i] + shift_z;
         }
-        let finite = w.hv.u.iter().all(|x| x.is_finite()) && shift_s.is_finite() && shift_z.is_finite();
+        let finite =
+            w.hv.u.iter().all(|x| x.is_finite()) && shift_s.is_finite() && shift_z.is_finite();
         let part = self.each(Job::InitShift { shift_s, shift_z });
         finite && !part.failed
     }
@@ -2816,16 +2825,15 @@ mod tests {
         }
         // A random affine direction (du, ds₀, dz₀, kdz, box) and residual r₀.
         let mut sd = 22u64;
-        for x in g
-            .hv
-            .aff_du
-            .iter_mut()
-            .chain(sh.aff.ds0.iter_mut())
-            .chain(sh.aff.dz0.iter_mut())
-            .chain(sh.aff.kdz.iter_mut())
-            .chain(g.aff.ds_box.iter_mut())
-            .chain(g.aff.dz_box.iter_mut())
-            .chain(sh.r0.iter_mut())
+        for x in
+            g.hv.aff_du
+                .iter_mut()
+                .chain(sh.aff.ds0.iter_mut())
+                .chain(sh.aff.dz0.iter_mut())
+                .chain(sh.aff.kdz.iter_mut())
+                .chain(g.aff.ds_box.iter_mut())
+                .chain(g.aff.dz_box.iter_mut())
+                .chain(sh.r0.iter_mut())
         {
             *x = lcg(&mut sd);
         }
@@ -2905,7 +2913,9 @@ mod tests {
         solve.g.take_row_sums(pb.g, &corr.acc_g, &corr.acc_i);
         let red = solve.factor().expect("factor");
         assert!(solve.solve_reduced(&red, System::Corrector, false));
-        let (alpha, _) = solve.direction(System::Corrector, false).expect("direction");
+        let (alpha, _) = solve
+            .direction(System::Corrector, false)
+            .expect("direction");
         let (g, sh) = (&*solve.g, &solve.local[0]);
         let mut alpha_ref = f64::INFINITY;
         for (c, (s, z)) in zs.iter().enumerate() {
