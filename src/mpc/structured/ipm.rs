@@ -118,6 +118,14 @@ pub struct IpmOutput {
     pub gap: f64,
 }
 
+/// Clears each vector and fills it with `n` copies of `x` (work arrays sized per problem).
+fn reset_all<'v, T: Clone + 'v>(vs: impl IntoIterator<Item = &'v mut Vec<T>>, n: usize, x: T) {
+    for v in vs {
+        v.clear();
+        v.resize(n, x.clone());
+    }
+}
+
 /// `out = g·L x` (scaled cumulative sum).
 #[inline]
 fn g_apply(g: f64, x: &[f64], out: &mut [f64]) {
@@ -687,66 +695,68 @@ impl Shard {
         self.nc = nc;
         self.first = first;
         self.n_g = pb.n_g.saturating_sub(first).min(nc);
-        for v in [
-            &mut self.d1,
-            &mut self.s1,
-            &mut self.z1,
-            &mut self.bz1,
-            &mut self.dz1,
-        ] {
-            v.clear();
-            v.resize(tail_len(h, nc), 0.0);
-        }
-        for v in [
-            &mut self.t,
-            &mut self.s0,
-            &mut self.z0,
-            &mut self.beta,
-            &mut self.v0,
-            &mut self.vcs,
-            &mut self.vcz,
-            &mut self.a,
-            &mut self.k5,
-            &mut self.lam0,
-            &mut self.ss,
-            &mut self.zz,
-            &mut self.ll,
-            &mut self.r_t,
-            &mut self.r0,
-            &mut self.rx_t,
-            &mut self.bz0,
-            &mut self.p,
-            &mut self.tau,
-            &mut self.eta_h,
-            &mut self.h0,
-            &mut self.kb,
-            &mut self.kv,
-            &mut self.rt_ref,
-            &mut self.vds,
-            &mut self.vdz,
-            &mut self.aff.dt,
-            &mut self.aff.dz0,
-            &mut self.aff.ds0,
-            &mut self.aff.kdz,
-            &mut self.cor.dt,
-            &mut self.cor.dz0,
-            &mut self.cor.ds0,
-            &mut self.cor.kdz,
-        ] {
-            v.clear();
-            v.resize(nc, 0.0);
-        }
-        for v in [
-            &mut self.lanes,
-            &mut self.lanes2,
-            &mut self.scr_v,
-            &mut self.scr_x,
-        ] {
-            v.clear();
-            v.resize(h, [0.0; LANES]);
-        }
-        self.schur.clear();
-        self.schur.resize(h * h, [0.0; LANES]);
+        reset_all(
+            [
+                &mut self.d1,
+                &mut self.s1,
+                &mut self.z1,
+                &mut self.bz1,
+                &mut self.dz1,
+            ],
+            tail_len(h, nc),
+            0.0,
+        );
+        reset_all(
+            [
+                &mut self.t,
+                &mut self.s0,
+                &mut self.z0,
+                &mut self.beta,
+                &mut self.v0,
+                &mut self.vcs,
+                &mut self.vcz,
+                &mut self.a,
+                &mut self.k5,
+                &mut self.lam0,
+                &mut self.ss,
+                &mut self.zz,
+                &mut self.ll,
+                &mut self.r_t,
+                &mut self.r0,
+                &mut self.rx_t,
+                &mut self.bz0,
+                &mut self.p,
+                &mut self.tau,
+                &mut self.eta_h,
+                &mut self.h0,
+                &mut self.kb,
+                &mut self.kv,
+                &mut self.rt_ref,
+                &mut self.vds,
+                &mut self.vdz,
+                &mut self.aff.dt,
+                &mut self.aff.dz0,
+                &mut self.aff.ds0,
+                &mut self.aff.kdz,
+                &mut self.cor.dt,
+                &mut self.cor.dz0,
+                &mut self.cor.ds0,
+                &mut self.cor.kdz,
+            ],
+            nc,
+            0.0,
+        );
+        reset_all(
+            [
+                &mut self.lanes,
+                &mut self.lanes2,
+                &mut self.scr_v,
+                &mut self.scr_x,
+            ],
+            h,
+            [0.0; LANES],
+        );
+        reset_all([&mut self.schur], h * h, [0.0; LANES]);
     }
 
     /// Copies the problem's per-cone data of this shard (σ, a, and `d` into the tail layout).
@@ -1687,38 +1697,40 @@ impl Global {
     fn resize(&mut self, h: usize, nc: usize) {
         self.h = h;
         self.nc = nc;
-        for v in [
-            &mut self.s_box,
-            &mut self.z_box,
-            &mut self.lam_box,
-            &mut self.r_box,
-            &mut self.bz_box,
-            &mut self.aff.dz_box,
-            &mut self.aff.ds_box,
-            &mut self.cor.dz_box,
-            &mut self.cor.ds_box,
-        ] {
-            v.clear();
-            v.resize(2 * h, 0.0);
-        }
-        for v in [
-            &mut self.r_u,
-            &mut self.rx_u,
-            &mut self.ru_ref,
-            &mut self.acc,
-            &mut self.acc_i,
-            &mut self.hv.u,
-            &mut self.hv.gu,
-            &mut self.hv.aff_du,
-            &mut self.hv.aff_m,
-            &mut self.hv.cor_du,
-            &mut self.hv.cor_m,
-            &mut self.hv.dud,
-            &mut self.hv.md,
-        ] {
-            v.clear();
-            v.resize(h, 0.0);
-        }
+        reset_all(
+            [
+                &mut self.s_box,
+                &mut self.z_box,
+                &mut self.lam_box,
+                &mut self.r_box,
+                &mut self.bz_box,
+                &mut self.aff.dz_box,
+                &mut self.aff.ds_box,
+                &mut self.cor.dz_box,
+                &mut self.cor.ds_box,
+            ],
+            2 * h,
+            0.0,
+        );
+        reset_all(
+            [
+                &mut self.r_u,
+                &mut self.rx_u,
+                &mut self.ru_ref,
+                &mut self.acc,
+                &mut self.acc_i,
+                &mut self.hv.u,
+                &mut self.hv.gu,
+                &mut self.hv.aff_du,
+                &mut self.hv.aff_m,
+                &mut self.hv.cor_du,
+                &mut self.hv.cor_m,
+                &mut self.hv.dud,
+                &mut self.hv.md,
+            ],
+            h,
+            0.0,
+        );
         self.vs.clear();
         self.vs.resize(nc * h, 0.0);
         self.polish_dw.clear();
