@@ -1750,6 +1750,13 @@ impl Global {
 /// K = 1, 10; two at K = 380, 9500).
 const MIN_CONES_PER_THREAD: usize = 256;
 
+/// CPUs this process may use, read once: `available_parallelism` reads cgroup files on
+/// Linux, which has no place in every solve of a control step.
+fn cpu_count() -> usize {
+    static CPUS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CPUS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
 /// `LARIO_THREADS`, if set to a positive integer: the thread count the automatic setting
 /// (`StructuredSettings::threads = 0`) uses (for campaigns that already run one solve per
 /// core, and FMU hosts, which cannot set the solver's settings).
@@ -1790,7 +1797,7 @@ impl<'a> Ipm<'a> {
         w: &'a mut Workspace,
     ) -> Self {
         let (h, nc) = (pb.h, pb.n_cones());
-        let parallel = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let parallel = cpu_count();
         let threads = match settings.threads {
             0 => match threads_from_env() {
                 Some(n) => n.clamp(1, 2),
