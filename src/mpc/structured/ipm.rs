@@ -254,6 +254,51 @@ fn fold_lanes(acc: &mut [[f64; LANES]], out: &mut [f64]) {
     }
 }
 
+/// Full tiles per batch of the top pass's V Vᵀ. 8 tiles of H = 24 rows are 12 KiB of f·v₁, well
+/// inside L1.
+const VVT_BATCH: usize = 8;
+
+/// Adds `Σ_t X_t X_tᵀ` into the lane sums `schur` (H × H, lower triangle) for the `tiles`
+/// full tiles `X_t` (H rows of `LANES` cones each) at the start of `x`.
+///
+/// Why a batch: summed tile by tile, every entry's lane sums are loaded and stored once per
+/// tile, two stores per two multiply-adds, and the sweep was bound by the stores (the
+/// largest single cost of a K = 380 solve, 15 % in `perf`). Here, blocks of four entries of a
+/// row keep their lane sums in registers over the whole batch and are stored once.
+#[inline(always)]
+fn vvt_batch(x: &[[f64; LANES]], tiles: usize, h: usize, schur: &mut [[f64; LANES]]) {
+    const JB: usize = 4;
+    let x = &x[..tiles * h];
+    let schur = &mut schur[..h * h];
+    for i in 0..h {
+        let mut j0 = 0;
+        while j0 <= i {
+            // Columns j0..j0 + JB, clamped to the last row (the extra ones are dropped).
+            let js: [usize; JB] = std::array::from_fn(|q| (j0 + q).min(h - 1));
+            let mut acc = [[0.0f64; LANES]; JB];
+            for xt in x.chunks_exact(h) {
+                row_loop_barrier();
+                let xi = xt[i];
+                for q in 0..JB {
+                    let xj = xt[js[q]];
+                    for l in 0..LANES {
+                        acc[q][l] += xi[l] * xj[l];
+                    }
+                }
+            }
+            for (q, accq) in acc.iter().enumerate() {
+                if j0 + q <= i {
+                    let e = &mut schur[i * h + j0 + q];
+                    for l in 0..LANES {
+                        e[l] += accq[l];
+                    }
+                }
+            }
+            j0 += JB;
+        }
+    }
+}
+
 /// Marks the body of a loop over a tile's rows. LLVM's loop vectoriser otherwise vectorises
 /// that loop across rows, with gathers of stride `LANES` (measured in the generated code,
 /// `vgatherqpd`), instead of the lanes within each row (the SLP vectoriser's job once the
@@ -576,7 +621,8 @@ struct Shard {
     vdz: Vec<f64>,
     aff: DirCones,
     cor: DirCones,
-    // per-row lane accumulators (H rows), a tile's rebuilt rows, lane sums of V Vᵀ (H × H)
+    // per-row lane accumulators (H rows), a tile's rebuilt rows (scr_x: `VVT_BATCH` tiles of
+    // H rows, the top pass's batch of f·v₁ for V Vᵀ), lane sums of V Vᵀ (H × H)
     lanes: Vec<[f64; LANES]>,
     lanes2: Vec<[f64; LANES]>,
     scr_v: Vec<[f64; LANES]>,
@@ -747,15 +793,11 @@ impl Shard {
             0.0,
         );
         reset_all(
-            [
-                &mut self.lanes,
-                &mut self.lanes2,
-                &mut self.scr_v,
-                &mut self.scr_x,
-            ],
+            [&mut self.lanes, &mut self.lanes2, &mut self.scr_v],
             h,
             [0.0; LANES],
         );
+        reset_all([&mut self.scr_x], VVT_BATCH * h, [0.0; LANES]);
         reset_all([&mut self.schur], h * h, [0.0; LANES]);
     }
 
@@ -1159,6 +1201,8 @@ impl Shard {
             (&mut self.s1, &mut self.z1, &self.dz1);
         for (part, mdu, is_g) in parts(n_g, nc, &hv.cor_m, &hv.cor_du) {
             let mdu = &mdu[..h];
+            // Full scenario tiles whose f·v₁ wait in scr_x for the batched V Vᵀ.
+            let mut batched = 0;
             tiles!(part, |c0, L| {
                 let sg = tile::<L>(&self.sigma, c0);
                 // (0) Step and the dots of the new iterate.
@@ -1213,7 +1257,8 @@ impl Shard {
                 // (1) v₁ (kept in scr_v), ‖v₁‖², v₁ᵀz₁, p = v₁ᵀs₁.
                 let sr = &rows(s1_t, c0, h)[..h];
                 let zr = &rows(z1_t, c0, h)[..h];
-                let (scr_v, scr_x) = (&mut self.scr_v[..h], &mut self.scr_x[..h]);
+                let scr_v = &mut self.scr_v[..h];
+                let scr_x = &mut self.scr_x[batched * h..(batched + 1) * h];
                 let (mut a, mut vz, mut p) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
                 for i in 0..h {
                     row_loop_barrier();
@@ -1267,8 +1312,16 @@ impl Shard {
                     add_lanes(&mut lanes2[i], x);
                 }
                 self.ll[c0..c0 + L].copy_from_slice(&ll);
-                if is_g {
-                    // (3) V Vᵀ, lower triangle, lane by lane (this tile's columns in scr_x).
+                if is_g && L == LANES {
+                    // (3) V Vᵀ: a full tile joins the batch, summed once it is full.
+                    batched += 1;
+                    if batched == VVT_BATCH {
+                        vvt_batch(&self.scr_x, batched, h, &mut self.schur);
+                        batched = 0;
+                    }
+                } else if is_g {
+                    // (3) V Vᵀ of a partial tile, lower triangle, lane by lane (its columns in
+                    // this batch slot of scr_x).
                     let schur = &mut self.schur[..h * h];
                     for i in 0..h {
                         let fi = get_lanes::<L>(&scr_x[i], c0);
@@ -1288,6 +1341,9 @@ impl Shard {
                     }
                 }
             });
+            if batched > 0 {
+                vvt_batch(&self.scr_x, batched, h, &mut self.schur);
+            }
             if is_g {
                 fold_lanes(&mut self.lanes, &mut out.acc_g);
                 fold_lanes(&mut self.lanes2, &mut out.acc2_g);
@@ -2959,7 +3015,9 @@ mod tests {
     /// [P̂ Aᵀ; A −WᵀW][dx; dz] = [bx; bz].
     #[test]
     fn reduced_solve_matches_dense_kkt() {
-        for (with_p, n_g) in [(false, 4), (true, 4), (false, 11), (true, 16)] {
+        // 157 scenario cones: two full batches of the top pass's V Vᵀ, a partial one and five
+        // cones of a partial tile.
+        for (with_p, n_g) in [(false, 4), (true, 4), (false, 11), (true, 16), (true, 157)] {
             let pb = tiny_problem(with_p, n_g);
             let st = StructuredSettings::default();
             let mut w = interior_workspace(&pb, 11);
