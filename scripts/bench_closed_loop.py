@@ -60,8 +60,9 @@ def main() -> int:
     if len(names) > 1:
         base = names[0]
         for other in names[1:]:
-            print(f"ratio {base}/{other}: wall {rows[base]['wall_s'] / rows[other]['wall_s']:.1f}x, "
-                  f"solve median {rows[base]['solve_ms'] / rows[other]['solve_ms']:.1f}x")
+            # other over base, so that a faster base reads as a ratio above 1 (not "0.0x")
+            print(f"ratio {other}/{base}: wall {rows[other]['wall_s'] / rows[base]['wall_s']:.1f}x, "
+                  f"solve median {rows[other]['solve_ms'] / rows[base]['solve_ms']:.1f}x")
     print("paper (MATLAB/CVX/SDPT3): ~40 s per step at K = 380, about a day for the run")
     return 0
 
