@@ -4,7 +4,8 @@
 //! Each solve is a full step through the [`ReleaseSolver`] interface (validation, solve,
 //! independent certification): the structured backend cold (warm start off); Clarabel re-solving its
 //! built solver with `update_b`/`update_q` (its fastest mode, clarabel-notes §2d). After each
-//! K, the medians of the recorded samples and their ratio are printed.
+//! K, the medians of the recorded samples and their ratio are printed, then the ratios of
+//! interleaved rounds (see `interleaved`), which the shared machine's bursts of load move less.
 
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
@@ -50,6 +51,41 @@ fn timed(
         total += el;
     }
     total
+}
+
+/// Ratios from interleaved rounds. Criterion times each backend in its own window of seconds,
+/// and on this shared VM a burst of load in one window moves a ratio by half (measured: 29.6×
+/// to 47× at K = 380 within an hour). Here every round solves with all three back to back: one
+/// Clarabel solve against the median of `PER_ROUND` solves of each structured variant, so that
+/// a burst hits them alike; returns the medians over the rounds of clarabel/structured (auto
+/// threads) and clarabel/structured (one thread), and the number of rounds
+/// (`STRUCTURED_BENCH_ROUNDS`, default 40, or 6 from K = 2000).
+fn interleaved(
+    k: usize,
+    problem: &lario::mpc::ScenarioProblem,
+    s: &mut dyn ReleaseSolver,
+    s1: &mut dyn ReleaseSolver,
+    cl: &mut dyn ReleaseSolver,
+) -> (f64, f64, usize) {
+    const PER_ROUND: usize = 5;
+    let rounds = std::env::var("STRUCTURED_BENCH_ROUNDS")
+        .ok()
+        .and_then(|x| x.trim().parse().ok())
+        .unwrap_or(if k >= 2000 { 6 } else { 40 });
+    let mut time = |solver: &mut dyn ReleaseSolver| {
+        let t = Instant::now();
+        assert!(solver.solve(problem).is_ok());
+        t.elapsed().as_secs_f64()
+    };
+    let (mut ratio2, mut ratio1) = (Vec::new(), Vec::new());
+    for _ in 0..rounds {
+        let mut t2: Vec<f64> = (0..PER_ROUND).map(|_| time(&mut *s)).collect();
+        let tc = time(&mut *cl);
+        let mut t1: Vec<f64> = (0..PER_ROUND).map(|_| time(&mut *s1)).collect();
+        ratio2.push(tc / median(&mut t2));
+        ratio1.push(tc / median(&mut t1));
+    }
+    (median(&mut ratio2), median(&mut ratio1), rounds)
 }
 
 /// `STRUCTURED_PROFILE=K,N`: run N structured solves at K and exit, without criterion or
@@ -138,6 +174,7 @@ fn bench(c: &mut Criterion) {
             b.iter_custom(|iters| timed(&samples_c, &mut cl, &problem, iters))
         });
         group.finish();
+        let (r2, r1, rounds) = interleaved(k, &problem, &mut s, &mut s1, &mut cl);
         let ms = median(&mut samples_s.borrow_mut()) * 1e3;
         let mc = median(&mut samples_c.borrow_mut()) * 1e3;
         let m1 = median(&mut samples_1.borrow_mut()) * 1e3;
@@ -158,9 +195,14 @@ fn bench(c: &mut Criterion) {
             mc / m1,
             (ps.objective - pc.objective).abs() / pc.objective.abs()
         ));
+        summary.push(format!(
+            "K={k:5}: interleaved, {rounds} rounds: clarabel/structured median {r2:6.1}x, \
+             clarabel/structured_1thread median {r1:6.1}x"
+        ));
+        println!("{}", summary[summary.len() - 2]);
         println!("{}", summary.last().unwrap());
     }
-    println!("\nsummary (medians of the recorded samples, same run):");
+    println!("\nsummary (medians of the recorded samples, same run; then the interleaved ratios):");
     for line in &summary {
         println!("  {line}");
     }
