@@ -31,7 +31,7 @@
 //!   Mehrotra predictor–corrector, in about 700 lines, that works directly on the structure:
 //!   no matrix A is ever formed, `W`, `W⁻¹`, `W⁻²` of each cone cost `O(H)`, every scenario
 //!   block and its epigraph variable are eliminated in closed form, and an iteration forms
-//!   one dense `H×H` Schur complement from `2K` rank-one terms (`O(K·H²)`, a GEMM) and factors
+//!   one dense `H×H` Schur complement from `2K` rank-one terms (`O(K·H²)`, a SYRK) and factors
 //!   it with nalgebra's Cholesky. The problem is always primally and dually strictly feasible
 //!   (t is free, the dual `z_c = a_c(1, 0)` is interior), so the homogeneous embedding's
 //!   infeasibility detection is not needed; a non-converging run is reported as such
@@ -78,7 +78,7 @@
 //!
 //! # Performance
 //!
-//! Per iteration: `O(K·H)` cone kernels plus one `H×H` GEMM-formed Schur complement and a
+//! Per iteration: `O(K·H)` cone kernels plus one `H×H` Schur complement (`O(K·H²)`) and a
 //! Cholesky factorisation. `cargo bench --bench structured` (criterion, both backends
 //! through [`crate::mpc::ReleaseSolver`], Lake Como instances with s₀ = 1e8 m³, H = 24,
 //! structured cold, Clarabel re-solving with `update_b`) measured, medians, same run, on the
@@ -112,8 +112,9 @@
 //!   iteration reads the tails in four passes (top, predictor direction, corrector right-hand
 //!   side, corrector direction) instead of about fifty over nine arrays. The Schur
 //!   complement's `V Vᵀ` is accumulated lane-wise in the top pass while its tile is in L1 (no
-//!   copy of V, no GEMM); per-tile scalars are computed in local arrays so they vectorise.
-//! - **AVX-512** build chosen at run time before AVX2 (this VM's Xeon has AVX-512 F/VL/DQ).
+//!   copy of V, no GEMM; batched in the fifth pass); per-tile scalars are computed in local
+//!   arrays so they vectorise.
+//! - **AVX-512** build chosen at run time before AVX2 (that VM's Xeon has AVX-512 F/VL/DQ).
 //! - **Two threads** ([`StructuredSettings::threads`], automatic from 512 cones on two or more
 //!   CPUs, `LARIO_THREADS` overrides): the cones split into two shards and every pass runs on
 //!   both, the second on a helper thread that lives for the solve, hand-offs by spinning on a
@@ -124,35 +125,54 @@
 //!   per core already.
 //!
 //! Callgrind (AVX2 path; valgrind has no AVX-512), four solves at K = 380, one thread: 151M →
-//! 113M instructions. Criterion, same run, both backends through
-//! [`crate::mpc::ReleaseSolver`], this 2-core VM (load ≈ 1.2, other tenants: the same code
-//! measured 6.2 to 9 ms at K = 380 on one thread within the hour):
+//! 113M instructions. Criterion on that session's VM (a Xeon with AVX-512, other tenants: the
+//! same code measured 6.2 to 9 ms at K = 380 on one thread within the hour), same run: K = 380
+//! 5.90 ms on two threads, 8.85 ms on one, Clarabel 252 ms (42.6×, 28.4×); K = 9500 224 and
+//! 346 ms, Clarabel 8.86 s (39.5×, 25.6×). At K = 9500 the second thread gained 1.5×: the
+//! passes stream about 50 MB of tails per iteration and the cores share the memory bandwidth.
 //!
-//! | K | structured, 2 threads | 1 thread | iterations | Clarabel | ratio (2 threads) | ratio (1 thread) |
-//! |---|---|---|---|---|---|---|
-//! | 1 | 0.92 ms | 0.90 ms | 12 | 1.31 ms | 1.4× | 1.5× |
-//! | 10 | 1.27 ms | 1.21 ms | 13 | 6.61 ms | 5.2× | 5.5× |
-//! | 380 | 5.90 ms | 8.85 ms | 12 | 252 ms | 42.6× | 28.4× |
-//! | 9500 | 224 ms | 346 ms | 16 | 8.86 s | 39.5× | 25.6× |
+//! A fifth pass (16 December 2026, commit b973233): the top pass's `V Vᵀ` is summed over
+//! batches of 8 full tiles (`vvt_batch`), the lane sums of each block of four entries in
+//! registers for the whole batch. Tile by tile, every entry was loaded and stored once per
+//! tile (two stores per two multiply-adds), and that store-bound sweep was the largest single
+//! cost of a K = 380 solve (15 % in `perf`; 8.5 % after). Profile mode, old and new binaries
+//! in turn: K = 380 one thread 3.02 → 2.83 ms; K = 9500 one thread 121 → 103 ms, two threads
+//! 52 → 48 ms.
 //!
-//! (K = 1 and 10 stay on one thread: below 512 cones the automatic setting uses one, so their
-//! two columns time the same code; a second run gave 0.67 against 0.90 ms at K = 1 and 1.21
-//! against 0.81 ms at K = 10, which is the machine's noise between back-to-back 3 s windows.
-//! Profile mode, `STRUCTURED_PROFILE=1,100`: median 0.55 ms, as before this pass.) Against
-//! Clarabel the ≥ 30× target is met with the default two threads at K = 380 and 9500, not on
-//! one thread; the absolute targets (5 ms at K = 380, 150 ms at K = 9500) are not met on this
-//! machine. At K = 9500 the second thread gains 1.5× rather than 2×: the four passes stream
-//! about 50 MB of tails per iteration, and the two cores share the memory bandwidth. What is
-//! left: per-tile bounds checks and reloads of the shards' vector headers (about a fifth of
-//! the instructions at K = 380), the rank-one `V Vᵀ` accumulation (one load and store per
-//! multiply-add; a four-tile batch tried here compiled to more instructions and was dropped),
-//! and rebuilding `bz₁, dz₁` from `s₁, z₁` as well (a third less memory traffic for more
-//! arithmetic).
+//! Measured on the machine of 16 December 2026: a 2-core AMD EPYC VM with AVX2 and FMA (no
+//! AVX-512, so the AVX2 build runs), L2 512 KiB per core, idle apart from the bench
+//! (load ≈ 1). It runs Clarabel about three times faster than the earlier VM (88 against
+//! 252 ms at K = 380). `cargo bench --bench structured`, both backends through
+//! [`crate::mpc::ReleaseSolver`], medians of the recorded samples, same run; then the medians
+//! of the interleaved rounds' ratios (each round: one Clarabel solve against the median of five
+//! of each structured variant, back to back, so that a burst of load hits all three):
 //!
-//! In the closed loop (`scripts/bench_closed_loop.py --solvers structured+clarabel`: 2160 h,
-//! K = 380, hourly refits, warm start from the shifted previous plan, no fallback step): 22.1 s
-//! wall and a median solve of 7.3 ms with the default threads, 26.6 s and 9.3 ms with
-//! `LARIO_THREADS=1` (the third pass: 44 s and 15 ms).
+//! | K | structured, auto threads | 1 thread | iterations | Clarabel | ratio | ratio, 1 thread | interleaved ratio | interleaved, 1 thread |
+//! |---|---|---|---|---|---|---|---|---|
+//! | 1 | 0.25 ms | 0.39 ms | 12 | 0.63 ms | 2.5× | 1.6× | 1.7× | 1.7× |
+//! | 10 | 0.57 ms | 0.38 ms | 13 | 2.08 ms | 3.6× | 5.5× | 5.5× | 5.4× |
+//! | 380 | 2.04 ms | 3.41 ms | 12 | 94.4 ms | 46.2× | 27.7× | 44.2× | 28.4× |
+//! | 9500 | 63.6 ms | 113 ms | 16 | 4.01 s | 63.1× | 35.4× | 49.1× | 37.0× |
+//!
+//! (K = 1 and 10 run the same one-thread code in both columns: the automatic setting uses one
+//! thread below 512 cones, so their differences are the machine's noise between criterion's
+//! windows; the interleaved ratios agree.) Against the targets, with the default
+//! threads: K = 380 2.0 ms ≤ 5 ms, 44× Clarabel and about 20 000× the paper's ~40 s; K = 9500
+//! 64 ms ≤ 150 ms, 49–63× Clarabel and about 14 000× the paper's ~900 s. On one thread the
+//! absolute targets hold as well (3.4 and 113 ms, 11 700× and 7 900× the paper), and so does
+//! ≥ 30× Clarabel at K = 9500 (37×), but not at K = 380 (28×). Criterion runs of the same
+//! commit within the hour gave K = 380 at 2.12 and 3.23 ms on two threads (39× and 30×) and
+//! 2.84 and 3.80 ms on one (29× and 25×): read the interleaved ratios. What is left for one
+//! thread: the passes are now mostly arithmetic on rows rebuilt from `s₁, z₁` (direction 15 %,
+//! top 12 %, corrector 9 %, `V Vᵀ` 10 %, step lengths with four square roots and five
+//! divisions per cone 7 %, per solve set-up and certification about 6 %).
+//!
+//! In the closed loop (`scripts/bench_closed_loop.py --solvers structured,clarabel`: 2160 h,
+//! K = 380, hourly refits, warm start from the shifted previous plan, no fallback step), on the
+//! same machine: before the fifth pass 6.8 s wall and a median solve of 2.4 ms, against 181 s
+//! and 81.5 ms with Clarabel in the same run (26.8× wall); after it 7.3 s and 2.5 ms, and
+//! 10.7 s and 4.0 ms with `LARIO_THREADS=1` (the target: ≤ 60 s). The earlier VM: 22.1 s and
+//! 7.3 ms (26.6 s and 9.3 ms on one thread; the third pass: 44 s and 15 ms).
 //!
 //! # Use
 //!
