@@ -141,8 +141,8 @@
 //!
 //! Measured on the machine of 16 December 2026: a 2-core AMD EPYC VM with AVX2 and FMA (no
 //! AVX-512, so the AVX2 build runs), L2 512 KiB per core, idle apart from the bench
-//! (load ≈ 1). It runs Clarabel about three times faster than the earlier VM (88 against
-//! 252 ms at K = 380). `cargo bench --bench structured`, both backends through
+//! (load ≈ 1). It runs Clarabel about three times faster than the earlier VM (84–96 ms in four
+//! runs, against 252 ms, at K = 380). `cargo bench --bench structured`, both backends through
 //! [`crate::mpc::ReleaseSolver`], medians of the recorded samples, same run; then the medians
 //! of the interleaved rounds' ratios (each round: one Clarabel solve against the median of five
 //! of each structured variant, back to back, so that a burst of load hits all three):
@@ -159,8 +159,9 @@
 //! windows; the interleaved ratios agree.) Against the targets, with the default
 //! threads: K = 380 2.0 ms ≤ 5 ms, 44× Clarabel and about 20 000× the paper's ~40 s; K = 9500
 //! 64 ms ≤ 150 ms, 49–63× Clarabel and about 14 000× the paper's ~900 s. On one thread the
-//! absolute targets hold as well (3.4 and 113 ms, 11 700× and 7 900× the paper), and so does
-//! ≥ 30× Clarabel at K = 9500 (37×), but not at K = 380 (28×). Criterion runs of the same
+//! absolute targets hold as well (3.4 and 113 ms), and so does ≥ 30× Clarabel at K = 9500
+//! (37×), but not at K = 380 (28×); against the paper that is 11 700× and 7 900× (profile
+//! mode's 103 ms at K = 9500 would be 8 700×). Criterion runs of the same
 //! commit within the hour gave K = 380 at 2.12 and 3.23 ms on two threads (39× and 30×) and
 //! 2.84 and 3.80 ms on one (29× and 25×): read the interleaved ratios. What is left for one
 //! thread: the passes are now mostly arithmetic on rows rebuilt from `s₁, z₁` (direction 15 %,
