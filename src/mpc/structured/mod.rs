@@ -135,7 +135,8 @@
 //! batches of 8 full tiles (`vvt_batch`), the lane sums of each block of four entries in
 //! registers for the whole batch. Tile by tile, every entry was loaded and stored once per
 //! tile (two stores per two multiply-adds), and that store-bound sweep was the largest single
-//! cost of a K = 380 solve (15 % in `perf`; 8.5 % after). Profile mode, old and new binaries
+//! cost of a K = 380 solve (15 % in `perf`; after it, `vvt_batch` is 10 %, 8.5 % on its
+//! inner line). Profile mode, old and new binaries
 //! in turn: K = 380 one thread 3.02 → 2.83 ms; K = 9500 one thread 121 → 103 ms, two threads
 //! 52 → 48 ms.
 //!
