@@ -136,9 +136,8 @@
 //! registers for the whole batch. Tile by tile, every entry was loaded and stored once per
 //! tile (two stores per two multiply-adds), and that store-bound sweep was the largest single
 //! cost of a K = 380 solve (15 % in `perf`; after it, `vvt_batch` is 10 %, 8.5 % on its
-//! inner line). Profile mode, old and new binaries
-//! in turn: K = 380 one thread 3.02 → 2.83 ms; K = 9500 one thread 121 → 103 ms, two threads
-//! 52 → 48 ms.
+//! inner line). Profile mode, old and new binaries in turn: K = 380 one thread 3.02 → 2.83 ms;
+//! K = 9500 one thread 121 → 103 ms, two threads 52 → 48 ms.
 //!
 //! Measured on the machine of 16 December 2026: a 2-core AMD EPYC VM with AVX2 and FMA (no
 //! AVX-512, so the AVX2 build runs), L2 512 KiB per core, idle apart from the bench
