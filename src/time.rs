@@ -3,6 +3,9 @@
 
 use chrono::{Datelike, NaiveDate, NaiveDateTime, NaiveTime};
 
+/// Seconds in a calendar day (UTC has no leap seconds in chrono's arithmetic).
+pub const SECONDS_PER_DAY: f64 = 86_400.0;
+
 /// A timestamp that could not be read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("not an ISO-8601 timestamp: {0:?} (expected e.g. 2000-01-01 or 2000-01-01T00:00:00)")]
@@ -37,7 +40,7 @@ pub fn epoch_seconds(stamp: NaiveDateTime) -> f64 {
 
 /// Days since the Unix epoch, as f64 (Prophet's Fourier time, prophet-model.md).
 pub fn epoch_days(stamp: NaiveDateTime) -> f64 {
-    epoch_seconds(stamp) / 86_400.0
+    epoch_seconds(stamp) / SECONDS_PER_DAY
 }
 
 /// The timestamp `seconds` after `start` (rounded to the nanosecond).

@@ -114,7 +114,7 @@ mod tests {
             "ds,y\n2000-01-01,1\n2000-01-02,2\n2000-01-03,3\n",
         ))
         .unwrap();
-        let day = 86_400.0;
+        let day = crate::time::SECONDS_PER_DAY;
         let t0 = table.times_s[0];
         assert_eq!(table.value_at(t0), Some(1.0));
         assert_eq!(table.value_at(t0 + 0.5 * day), Some(1.0));

@@ -154,7 +154,7 @@ fn run(args: &Args) -> Result<(), ForecastError> {
         fit_times_s,
         n_rows: fit.rows,
         start: format_epoch_s(fit.scales.start_s),
-        t_scale_days: fit.scales.t_scale_s / 86_400.0,
+        t_scale_days: fit.scales.t_scale_s / crate::time::SECONDS_PER_DAY,
         step_s: forecaster.step_s(),
         feature_names: feature_names(&fit.seasonalities),
         lower_bound: options.lower_bound,

@@ -97,7 +97,7 @@ impl Climatology {
 
     /// The value at an epoch-seconds instant (UTC); `None` if out of chrono's range.
     pub fn at_epoch_s(&self, time_s: f64) -> Option<f64> {
-        let days = (time_s / 86_400.0).floor();
+        let days = (time_s / crate::time::SECONDS_PER_DAY).floor();
         let date = NaiveDate::from_ymd_opt(1970, 1, 1)?
             .checked_add_signed(chrono::Duration::try_days(days as i64)?)?;
         Some(self.on_date(date))

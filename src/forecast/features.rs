@@ -5,8 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::constants::{PROPHET_DAILY, PROPHET_WEEKLY, PROPHET_YEARLY};
 
-/// Seconds per day.
-const DAY_S: f64 = 86_400.0;
+use crate::time::SECONDS_PER_DAY as DAY_S;
 
 /// How one of Prophet's three built-in seasonalities is chosen (constructor argument).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -255,7 +255,7 @@ mod tests {
 
     #[test]
     fn daily_rows_are_held_for_each_hour() {
-        let day = 86_400.0;
+        let day = crate::time::SECONDS_PER_DAY;
         let h = History::new(vec![0.0, day, 3.0 * day], vec![1.0, 2.0, 3.0]).unwrap();
         let hourly = h.held_hourly().unwrap();
         assert_eq!(hourly.len(), 24 + 48 + 24);

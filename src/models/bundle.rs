@@ -9,6 +9,8 @@ use chrono::NaiveDate;
 use crate::data::{self, synthetic, DailySeries, LakeRecord};
 use crate::forecast::Climatology;
 
+use super::resource_files;
+
 /// One file for `resources/`.
 #[derive(Debug, Clone)]
 pub struct ResourceFile {
@@ -97,11 +99,11 @@ pub fn resources_for(model_identifier: &str, data_dir: &Path) -> Result<Vec<Reso
             let (inflow, origin) = plant_inflow(data_dir)?;
             Ok(vec![
                 ResourceFile {
-                    name: "inflow.csv".into(),
+                    name: resource_files::INFLOW_TABLE.into(),
                     bytes: daily_csv(&inflow, "inflow_m3s").into_bytes(),
                 },
                 ResourceFile {
-                    name: "DATA_SOURCE.txt".into(),
+                    name: resource_files::DATA_SOURCE.into(),
                     bytes: origin_note(origin, data_dir).into_bytes(),
                 },
             ])
@@ -136,19 +138,19 @@ pub fn resources_for(model_identifier: &str, data_dir: &Path) -> Result<Vec<Reso
             };
             Ok(vec![
                 ResourceFile {
-                    name: "history.csv".into(),
+                    name: resource_files::HISTORY.into(),
                     bytes: daily_csv(&history, "inflow_m3s").into_bytes(),
                 },
                 ResourceFile {
-                    name: "climatology.txt".into(),
+                    name: resource_files::CLIMATOLOGY.into(),
                     bytes: day_table(&climatology).into_bytes(),
                 },
                 ResourceFile {
-                    name: "demand.txt".into(),
+                    name: resource_files::DEMAND.into(),
                     bytes: day_table(&demand).into_bytes(),
                 },
                 ResourceFile {
-                    name: "DATA_SOURCE.txt".into(),
+                    name: resource_files::DATA_SOURCE.into(),
                     bytes: origin_note(origin, data_dir).into_bytes(),
                 },
             ])

@@ -4,6 +4,7 @@
 
 pub mod bundle;
 pub mod reservoir;
+pub mod resource_files;
 pub mod scenario_mpc;
 
 use crate::fmi2::ModelEntry;

@@ -13,6 +13,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::resource_files;
 use crate::constants as k;
 use crate::data::timeseries::StepTable;
 use crate::fmi2::model::{
@@ -106,7 +107,7 @@ static VARIABLES: [Variable; 26] = [
     var("above_flood", vr::ABOVE_FLOOD, Output, Discrete, Start::BooleanCalculated, None, "level > flood_level"),
     var("inflow_from_table", vr::INFLOW_FROM_TABLE, Parameter, Fixed, Start::Boolean(false), None, "Take the inflow from resources/<inflow_table> instead of the inflow input"),
     var("start_date", vr::START_DATE, Parameter, Fixed, Start::String(k::PAPER_CASE_START), None, "Calendar time of FMI time 0 (ISO 8601)"),
-    var("inflow_table", vr::INFLOW_TABLE, Parameter, Fixed, Start::String("inflow.csv"), None, "Inflow table in resources/: CSV timestamp,value [m3/s], daily or hourly, held within its step"),
+    var("inflow_table", vr::INFLOW_TABLE, Parameter, Fixed, Start::String(resource_files::INFLOW_TABLE), None, "Inflow table in resources/: CSV timestamp,value [m3/s], daily or hourly, held within its step"),
 ];
 
 /// The lake: parameters, state and last-step outputs.
@@ -293,7 +294,7 @@ impl FmuModel for Reservoir {
             ideal_actuator: false,
             inflow_from_table: false,
             start_date: k::PAPER_CASE_START.to_string(),
-            inflow_table: "inflow.csv".to_string(),
+            inflow_table: resource_files::INFLOW_TABLE.to_string(),
             start_epoch_s: 0.0,
             table: None,
         };

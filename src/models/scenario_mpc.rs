@@ -18,6 +18,7 @@ use std::time::Instant;
 use chrono::{Duration, NaiveDate};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+use super::resource_files;
 use crate::constants as k;
 use crate::data::read_day_of_year_table;
 use crate::fmi2::model::{
@@ -25,6 +26,7 @@ use crate::fmi2::model::{
     Variable,
 };
 use crate::forecast::{read_history_csv, Forecaster, ForecasterOptions};
+use crate::mpc::DEFAULT_SOLVER;
 use crate::mpc::{
     make_solver, scenario_count, CostForm, PlanStatus, ReleasePlanner, ScenarioBound,
     ScenarioProblem, SolverSettings,
@@ -524,7 +526,7 @@ const FIXED_VARIABLES: [Variable; 43] = [
         vr::HISTORY_FILE,
         Parameter,
         Fixed,
-        Start::String("history.csv"),
+        Start::String(resource_files::HISTORY),
         None,
         "Training inflow history in resources/ (timestamp,value; daily values are held hourly)",
     ),
@@ -533,7 +535,7 @@ const FIXED_VARIABLES: [Variable; 43] = [
         vr::CLIMATOLOGY_FILE,
         Parameter,
         Fixed,
-        Start::String("climatology.txt"),
+        Start::String(resource_files::CLIMATOLOGY),
         None,
         "Daily climatology in resources/: 365 values, day 1 to 365",
     ),
@@ -542,7 +544,7 @@ const FIXED_VARIABLES: [Variable; 43] = [
         vr::DEMAND_FILE,
         Parameter,
         Fixed,
-        Start::String("demand.txt"),
+        Start::String(resource_files::DEMAND),
         None,
         "Daily demand table in resources/: 365 values, day 1 to 365",
     ),
@@ -551,7 +553,7 @@ const FIXED_VARIABLES: [Variable; 43] = [
         vr::SOLVER,
         Parameter,
         Fixed,
-        Start::String("structured+clarabel"),
+        Start::String(DEFAULT_SOLVER),
         None,
         "Solver backend: structured+clarabel (the structured IPM; Clarabel whenever it does not certify its plan), structured, or clarabel",
     ),
@@ -708,10 +710,10 @@ impl Default for Parameters {
             clip_scenarios: true,
             demand_source: 0,
             start_date: k::PAPER_CASE_START.into(),
-            history_file: "history.csv".into(),
-            climatology_file: "climatology.txt".into(),
-            demand_file: "demand.txt".into(),
-            solver: "structured+clarabel".into(),
+            history_file: resource_files::HISTORY.into(),
+            climatology_file: resource_files::CLIMATOLOGY.into(),
+            demand_file: resource_files::DEMAND.into(),
+            solver: DEFAULT_SOLVER.into(),
             solver_tolerance: 1e-8,
             solver_max_iterations: 200,
             step_time_limit_s: 300.0,
@@ -905,7 +907,7 @@ impl ScenarioMpc {
 
     /// The date of FMI time `time_s`.
     fn date_at(&self, time_s: f64) -> NaiveDate {
-        let days = ((self.start_epoch_s + time_s) / 86_400.0).floor() as i64;
+        let days = ((self.start_epoch_s + time_s) / crate::time::SECONDS_PER_DAY).floor() as i64;
         NaiveDate::from_ymd_opt(1970, 1, 1).unwrap_or_default() + Duration::days(days)
     }
 

@@ -37,7 +37,7 @@ pub(crate) use problem::objective_unchecked;
 pub use problem::{objective, CostForm, ScenarioProblem};
 pub use scenario_count::{binomial_tail, scenario_count, ScenarioBound};
 pub use settings::SolverSettings;
-pub use solver::{make_solver, ReleaseSolver, SOLVER_NAMES};
+pub use solver::{make_solver, ReleaseSolver, DEFAULT_SOLVER, SOLVER_NAMES};
 pub use strategies::{
     deterministic_problem, oracle_problem, scenario_problem, storage_from_level_m3,
     ControllerConfig, ForecastKind, Strategy,

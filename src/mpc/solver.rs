@@ -7,6 +7,11 @@ use super::{ClarabelSolver, MpcError, ReleasePlan, ScenarioProblem, SolverSettin
 /// automatic fallback ([`crate::mpc::structured::StructuredWithFallback`]).
 pub const SOLVER_NAMES: &[&str] = &["clarabel", "structured", "structured+clarabel"];
 
+/// The backend the ScenarioMPC FMU and `lario solve` use unless told otherwise: the structured
+/// IPM, with Clarabel whenever it does not certify its plan (measured 44× faster than Clarabel
+/// alone at K = 380, docs/structured-solver.md).
+pub const DEFAULT_SOLVER: &str = "structured+clarabel";
+
 /// A backend for the scenario problem.
 ///
 /// Contract for implementors:
