@@ -3,7 +3,7 @@
 //!
 //! - `mpc_resolve/K`: one MPC step with the solver already built for (H, K): the data change
 //!   (new s_0 and new scenarios, alternating between two instances) and enter through
-//!   `update_b`, as in the closed loop. Targets (issue 3): K = 380 ≤ 150 ms, K = 9500 ≤ 6 s.
+//!   `update_b`, as in the closed loop. Targets: K = 380 ≤ 150 ms, K = 9500 ≤ 6 s.
 //! - `mpc_cold/K`: build + solve from scratch (the first step).
 //! - `mpc_resolve_cpu/K`: the re-solve again, measured in CPU time of the benchmark thread
 //!   (`CLOCK_THREAD_CPUTIME_ID`) instead of wall time. Clarabel with QDLDL is single-threaded,
@@ -83,7 +83,7 @@ fn resolve_group<M: Measurement>(c: &mut Criterion<M>, name: &str) {
         let problems = instances(k);
         let mut solver = ClarabelSolver::new(SolverSettings::default()).unwrap();
         for p in &problems {
-            let plan = solver.solve(p).unwrap();
+            let plan = solver.solve(p, None).unwrap();
             assert_eq!(
                 plan.status,
                 PlanStatus::Optimal,
@@ -118,7 +118,7 @@ fn resolve_group<M: Measurement>(c: &mut Criterion<M>, name: &str) {
         group.bench_function(BenchmarkId::from_parameter(format!("K={k}")), |b| {
             b.iter(|| {
                 step += 1;
-                solver.solve(&problems[step % 2]).unwrap()
+                solver.solve(&problems[step % 2], None).unwrap()
             })
         });
         assert_eq!(
@@ -140,7 +140,7 @@ fn cold(c: &mut Criterion) {
         group.bench_function(BenchmarkId::from_parameter(format!("K={k}")), |b| {
             b.iter(|| {
                 let mut solver = ClarabelSolver::new(SolverSettings::default()).unwrap();
-                solver.solve(&problem).unwrap()
+                solver.solve(&problem, None).unwrap()
             })
         });
     }

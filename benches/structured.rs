@@ -1,8 +1,8 @@
-//! Structured IPM vs Clarabel on the same realistic Lake Como instances, same run (issue 6).
+//! Structured IPM vs Clarabel on the same realistic Lake Como instances, same run.
 //!
 //! `cargo bench --bench structured` (set `STRUCTURED_BENCH_K=1,10,380` to choose the sizes).
-//! Each solve is a full step through the [`ReleaseSolver`] interface (validation, solve,
-//! independent certification): the structured backend cold (warm start off); Clarabel re-solving its
+//! Each solve is a full backend call through the [`ReleaseSolver`] interface (solve and
+//! independent certification; the planner's validation of the problem is not included): the structured backend cold (warm start off); Clarabel re-solving its
 //! built solver with `update_b`/`update_q` (its fastest mode, clarabel-notes §2d). After each
 //! K, the medians of the recorded samples and their ratio are printed, then the ratios of
 //! interleaved rounds (see `interleaved`), which the shared machine's bursts of load move less.
@@ -44,7 +44,7 @@ fn timed(
     let mut total = Duration::ZERO;
     for _ in 0..iters {
         let t = Instant::now();
-        let plan = solver.solve(problem);
+        let plan = solver.solve(problem, None);
         let el = t.elapsed();
         assert!(plan.is_ok());
         samples.borrow_mut().push(el.as_secs_f64());
@@ -72,9 +72,9 @@ fn interleaved(
         .ok()
         .and_then(|x| x.trim().parse().ok())
         .unwrap_or(if k >= 2000 { 6 } else { 40 });
-    let mut time = |solver: &mut dyn ReleaseSolver| {
+    let time = |solver: &mut dyn ReleaseSolver| {
         let t = Instant::now();
-        assert!(solver.solve(problem).is_ok());
+        assert!(solver.solve(problem, None).is_ok());
         t.elapsed().as_secs_f64()
     };
     let (mut ratio2, mut ratio1) = (Vec::new(), Vec::new());
@@ -116,7 +116,7 @@ fn profile_mode() -> bool {
     for _ in 0..n {
         let t = Instant::now();
         let plan = s
-            .solve(&problem)
+            .solve(&problem, None)
             .expect("structured solves the profile instance");
         times.push(t.elapsed().as_secs_f64());
         iters = plan.iterations;
@@ -138,7 +138,7 @@ fn bench(c: &mut Criterion) {
     }
     let mut summary = Vec::new();
     for k in sizes() {
-        // Storage about 1e8 m³ (issue 3 "Benchmarks"); seed fixed.
+        // Storage about 1e8 m³ (a typical winter storage); seed fixed.
         let problem = lake_como_instance(k, 24, 1.0e8, 2026);
         let mut group = c.benchmark_group(format!("step_K{k}"));
         let slow = k >= 2000;
@@ -159,10 +159,10 @@ fn bench(c: &mut Criterion) {
         s1.solver_mut().settings.threads = 1;
         let mut cl = ClarabelSolver::new(SolverSettings::default()).unwrap();
         let ps = s
-            .solve(&problem)
+            .solve(&problem, None)
             .expect("structured solves the bench instance");
         let pc = cl
-            .solve(&problem)
+            .solve(&problem, None)
             .expect("clarabel solves the bench instance");
         group.bench_function(BenchmarkId::new("structured", k), |b| {
             b.iter_custom(|iters| timed(&samples_s, &mut s, &problem, iters))

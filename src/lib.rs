@@ -3,6 +3,7 @@
 //!
 //! - [`fmi2`]: the generic FMI 2.0 co-simulation export layer (the 34 C functions, the
 //!   call-sequence state machine, logging, FMU state, modelDescription.xml generation).
+//! - [`controller`]: the paper's Algorithm 1 as a plain Rust type, independent of FMI.
 //! - [`models`]: the FMUs on top of it, one file per model (Reservoir, ScenarioMPC).
 //! - [`mpc`]: the paper's scenario SOCP, its solvers and strategies, independent of FMI.
 //! - [`forecast`]: the Prophet-equivalent inflow forecaster and scenario generator.
@@ -10,6 +11,7 @@
 //! - [`constants`]: every number taken from the paper or the lake model, with its source.
 
 pub mod constants;
+pub mod controller;
 pub mod data;
 pub mod fmi2;
 pub mod forecast;

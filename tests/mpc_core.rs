@@ -1,4 +1,4 @@
-//! Tests of the optimisation core (issue 3): optimality checked independently of Clarabel's
+//! Tests of the optimisation core: optimality checked independently of Clarabel's
 //! status, bounds, the strategies' limiting cases, the fallback, and the scenario count.
 
 use lario::mpc::instances::lake_como_instance;
@@ -9,7 +9,9 @@ fn default_solver() -> ClarabelSolver {
 }
 
 fn solve(problem: &ScenarioProblem) -> ReleasePlan {
-    default_solver().solve(problem).expect("solve succeeds")
+    default_solver()
+        .solve(problem, None)
+        .expect("solve succeeds")
 }
 
 /// A deterministic pseudo-random sequence in [-1, 1) (no dependence on the solver).
@@ -42,9 +44,9 @@ fn scenario_solution_is_optimal_by_independent_checks() {
     for cost in [CostForm::Norm, CostForm::Quadratic] {
         for storage0 in [1.0e8, 2.5e8] {
             let mut problem = lake_como_instance(380, 24, storage0, 1);
-            problem.cost = cost;
+            problem.config.cost = cost;
             if cost == CostForm::Quadratic {
-                problem.c = 1e-8; // comparable magnitude of the squared terms
+                problem.config.c = 1e-8; // comparable magnitude of the squared terms
             }
             let plan = solve(&problem);
             assert_eq!(
@@ -72,8 +74,8 @@ fn scenario_solution_is_optimal_by_independent_checks() {
 fn plan_stays_inside_the_release_bounds() {
     for storage0 in [5.0e7, 1.0e8, 3.0e8] {
         let mut problem = lake_como_instance(50, 24, storage0, 2);
-        problem.release_min_m3s = 100.0;
-        problem.release_max_m3s = 200.0;
+        problem.config.release_min_m3s = 100.0;
+        problem.config.release_max_m3s = 200.0;
         let plan = solve(&problem);
         assert_eq!(
             plan.status,
@@ -89,12 +91,12 @@ fn plan_stays_inside_the_release_bounds() {
 
 #[test]
 fn identical_scenarios_give_the_deterministic_solution() {
-    let config = ControllerConfig::default();
-    let one = lake_como_instance(1, 24, 2.0e8, 3);
-    let forecast = one.scenarios_m3s[0].clone();
-    let det = deterministic_problem(&config, 2.0e8, &one.demand_m3s, &forecast).unwrap();
-    let many =
-        scenario_problem(&config, 2.0e8, &one.demand_m3s, vec![forecast.clone(); 40]).unwrap();
+    let det = lake_como_instance(1, 24, 2.0e8, 3);
+    let forecast = det.scenarios_m3s.row(0).to_vec();
+    let many = ScenarioProblem {
+        scenarios_m3s: InflowScenarios::from_rows(&vec![forecast; 40]).unwrap(),
+        ..det.clone()
+    };
     let (a, b) = (solve(&det), solve(&many));
     assert_eq!(a.status, PlanStatus::Optimal);
     assert_eq!(b.status, PlanStatus::Optimal);
@@ -106,11 +108,16 @@ fn identical_scenarios_give_the_deterministic_solution() {
 
 #[test]
 fn comfortable_level_releases_the_demand() {
-    let config = ControllerConfig::default();
+    let config = ProblemConfig::default();
     let mid = 0.5 * (config.storage_min_m3 + config.storage_max_m3);
     let demand: Vec<f64> = lake_como_instance(1, 24, mid, 4).demand_m3s;
     // Inflow equal to the demand: u = w keeps the level where it is.
-    let problem = oracle_problem(&config, mid, &demand, &demand).unwrap();
+    let problem = ScenarioProblem {
+        storage0_m3: mid,
+        config,
+        scenarios_m3s: InflowScenarios::single(demand.clone()).unwrap(),
+        demand_m3s: demand.clone(),
+    };
     let plan = solve(&problem);
     assert_eq!(
         plan.status,
@@ -125,18 +132,15 @@ fn comfortable_level_releases_the_demand() {
 
 #[test]
 fn near_dry_level_releases_less_and_above_flood_releases_more() {
-    let config = ControllerConfig::default();
+    let config = ProblemConfig::default();
     let base = lake_como_instance(100, 24, 1.0e8, 5);
     let total = |p: &ReleasePlan| p.release_plan_m3s.iter().sum::<f64>();
     let demand_total: f64 = base.demand_m3s.iter().sum();
 
-    let dry = scenario_problem(
-        &config,
-        config.storage_min_m3 + 2.0e6,
-        &base.demand_m3s,
-        base.scenarios_m3s.clone(),
-    )
-    .unwrap();
+    let dry = ScenarioProblem {
+        storage0_m3: config.storage_min_m3 + 2.0e6,
+        ..base.clone()
+    };
     let plan = solve(&dry);
     assert_eq!(
         plan.status,
@@ -151,13 +155,10 @@ fn near_dry_level_releases_less_and_above_flood_releases_more() {
     );
     assert!(total(&plan) < demand_total - 24.0);
 
-    let flood = scenario_problem(
-        &config,
-        config.storage_max_m3 + 1.0e7,
-        &base.demand_m3s,
-        base.scenarios_m3s.clone(),
-    )
-    .unwrap();
+    let flood = ScenarioProblem {
+        storage0_m3: config.storage_max_m3 + 1.0e7,
+        ..base.clone()
+    };
     let plan = solve(&flood);
     assert_eq!(
         plan.status,
@@ -177,26 +178,27 @@ fn near_dry_level_releases_less_and_above_flood_releases_more() {
 fn re_solve_reuses_the_solver_and_matches_a_cold_solve() {
     let mut warm = default_solver();
     let first = lake_como_instance(60, 24, 1.0e8, 6);
-    warm.solve(&first).unwrap();
+    warm.solve(&first, None).unwrap();
     let second = lake_como_instance(60, 24, 1.4e8, 7);
-    let reused = warm.solve(&second).unwrap();
+    let reused = warm.solve(&second, None).unwrap();
     assert_eq!(warm.builds(), 1, "same H and K must not rebuild");
     let cold = solve(&second);
     for (x, y) in reused.release_plan_m3s.iter().zip(&cold.release_plan_m3s) {
         assert!((x - y).abs() < 1e-4, "{x} vs {y}");
     }
     // A different K rebuilds.
-    warm.solve(&lake_como_instance(61, 24, 1.0e8, 8)).unwrap();
+    warm.solve(&lake_como_instance(61, 24, 1.0e8, 8), None)
+        .unwrap();
     assert_eq!(warm.builds(), 2);
     // Quadratic re-solves update P and q.
     let mut q1 = lake_como_instance(10, 24, 1.0e8, 9);
-    q1.cost = CostForm::Quadratic;
-    q1.c = 1e-8;
-    warm.solve(&q1).unwrap();
+    q1.config.cost = CostForm::Quadratic;
+    q1.config.c = 1e-8;
+    warm.solve(&q1, None).unwrap();
     let mut q2 = q1.clone();
-    q2.c = 3e-8;
+    q2.config.c = 3e-8;
     q2.storage0_m3 = 2.0e8;
-    let reused = warm.solve(&q2).unwrap();
+    let reused = warm.solve(&q2, None).unwrap();
     assert_eq!(warm.builds(), 3);
     let cold = solve(&q2);
     for (x, y) in reused.release_plan_m3s.iter().zip(&cold.release_plan_m3s) {
@@ -236,7 +238,7 @@ fn failing_solver_gives_the_flagged_fallback() {
     // Without a previous plan: the demand clamped to the bounds.
     let mut planner = ReleasePlanner::new(Box::new(ClarabelSolver::new(failing).unwrap()));
     let mut narrow = problem.clone();
-    narrow.release_max_m3s = 150.0;
+    narrow.config.release_max_m3s = 150.0;
     let fallback = planner.plan(&narrow).unwrap();
     assert_eq!(fallback.status, PlanStatus::Fallback);
     assert_eq!(
@@ -270,7 +272,7 @@ fn bad_input_is_refused_with_the_field_named() {
         other => panic!("expected an invalid-problem error, got {other:?}"),
     };
     let mut p = good.clone();
-    p.scenarios_m3s[2][5] = f64::NAN;
+    p.scenarios_m3s.row_mut(2)[5] = f64::NAN;
     assert_eq!(field_of(&p), "scenarios_m3s[2][5]");
     let mut p = good.clone();
     p.storage0_m3 = f64::INFINITY;
@@ -279,34 +281,60 @@ fn bad_input_is_refused_with_the_field_named() {
     p.demand_m3s[0] = f64::NEG_INFINITY;
     assert_eq!(field_of(&p), "demand_m3s[0]");
     let mut p = good.clone();
-    p.release_min_m3s = 600.0;
+    p.config.release_min_m3s = 600.0;
     assert_eq!(field_of(&p), "release_min_m3s");
     let mut p = good.clone();
     p.demand_m3s.clear();
     assert_eq!(field_of(&p), "demand_m3s");
     let mut p = good.clone();
-    p.scenarios_m3s.clear();
+    p.scenarios_m3s = InflowScenarios::default();
     assert_eq!(field_of(&p), "scenarios_m3s");
+    // Scenarios shorter than the demand.
     let mut p = good.clone();
-    p.scenarios_m3s[1].pop();
-    assert_eq!(field_of(&p), "scenarios_m3s[1]");
+    p.demand_m3s.push(100.0);
+    assert_eq!(field_of(&p), "scenarios_m3s[0]");
+    // A ragged scenario cannot be built; in PROBLEM.json it is refused with its row named.
+    let rows: Vec<Vec<f64>> = good.scenarios_m3s.rows().map(<[f64]>::to_vec).collect();
+    let mut ragged = rows.clone();
+    ragged[1].pop();
+    match InflowScenarios::from_rows(&ragged) {
+        Err(MpcError::InvalidProblem { field, .. }) => assert_eq!(field, "scenarios_m3s[1]"),
+        other => panic!("expected an invalid-problem error, got {other:?}"),
+    }
+    let mut json = serde_json::to_value(&good).unwrap();
+    json["scenarios_m3s"][1] = serde_json::json!(ragged[1]);
+    let err = serde_json::from_value::<ScenarioProblem>(json).unwrap_err();
+    assert!(err.to_string().contains("scenarios_m3s[1]"), "{err}");
     let mut p = good.clone();
-    p.dt_s = 0.0;
+    p.config.dt_s = 0.0;
     assert_eq!(field_of(&p), "dt_s");
 
-    // Nothing is solved, and the planner reports the error rather than a fallback.
+    // The planner validates: nothing is solved, and it reports the error rather than a
+    // fallback.
     let mut p = good.clone();
-    p.scenarios_m3s[0][0] = f64::NAN;
-    let mut solver = default_solver();
-    assert!(matches!(
-        solver.solve(&p),
-        Err(MpcError::InvalidProblem { .. })
-    ));
-    assert_eq!(solver.builds(), 0);
+    p.scenarios_m3s.row_mut(0)[0] = f64::NAN;
     let mut planner = ReleasePlanner::new(Box::new(default_solver()));
     let err = planner.plan(&p).unwrap_err();
     assert!(err.to_string().contains("scenarios_m3s[0][0]"), "{err}");
     assert!(planner.previous_plan_m3s().is_none());
+    assert_eq!(planner.solver().name(), "clarabel");
+    // A backend called directly on an unvalidated problem relies on the caller: it neither
+    // panics nor certifies a plan, and a wrong shape is still an error naming the field.
+    for name in SOLVER_NAMES {
+        let mut solver = make_solver(name, SolverSettings::default()).unwrap();
+        if let Ok(plan) = solver.solve(&p, None) {
+            assert_ne!(plan.status, PlanStatus::Optimal, "{name}");
+        }
+        let mut short = good.clone();
+        short.demand_m3s.pop();
+        assert!(
+            matches!(
+                solver.solve(&short, None),
+                Err(MpcError::InvalidProblem { .. })
+            ),
+            "{name}"
+        );
+    }
     assert!(objective(&good, &[1.0; 23]).is_err());
     assert!(objective(&good, &[f64::NAN; 24]).is_err());
 }
@@ -367,7 +395,7 @@ fn the_certificate_bounds_the_true_gap_and_rejects_poor_plans() {
     assert!(check_optimality(&problem, &w).unwrap() > 1e-3);
     // Outside the bounds is an error, not a number.
     let mut outside = best.release_plan_m3s.clone();
-    outside[3] = problem.release_max_m3s + 1.0;
+    outside[3] = problem.config.release_max_m3s + 1.0;
     assert!(check_optimality(&problem, &outside).is_err());
 }
 
@@ -388,7 +416,11 @@ impl ReleaseSolver for Broken {
         self.settings = settings;
         Ok(())
     }
-    fn solve(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
+    fn solve(
+        &mut self,
+        problem: &ScenarioProblem,
+        _warm_start: Option<&[f64]>,
+    ) -> Result<ReleasePlan, MpcError> {
         if self.panic {
             panic!("deliberate panic in a test backend");
         }
@@ -403,6 +435,7 @@ impl ReleaseSolver for Broken {
             iterations: 1,
             solve_time_s: 0.0,
             suboptimality_bound: None,
+            warm_start_next_m3s: None,
         })
     }
 }
@@ -438,14 +471,14 @@ fn lake_como_units_are_the_measured_ones() {
 fn degenerate_weights_and_bounds_still_solve() {
     // Fixed release (u_min = u_max): the only feasible plan.
     let mut p = lake_como_instance(10, 24, 1.0e8, 15);
-    p.release_min_m3s = 120.0;
-    p.release_max_m3s = 120.0;
+    p.config.release_min_m3s = 120.0;
+    p.config.release_max_m3s = 120.0;
     let plan = solve(&p);
     assert!(plan.release_plan_m3s.iter().all(|&u| u == 120.0));
     assert_ne!(plan.status, PlanStatus::Fallback);
     // No storage weight: the demand is optimal.
     let mut p = lake_como_instance(10, 24, 1.0e8, 16);
-    p.c = 0.0;
+    p.config.c = 0.0;
     let plan = solve(&p);
     assert_eq!(
         plan.status,

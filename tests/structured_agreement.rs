@@ -1,4 +1,4 @@
-//! Issue 6 verification: the structured IPM agrees with Clarabel (objective to 1e-7
+//! The structured IPM agrees with Clarabel (objective to 1e-7
 //! relative, u to 1e-4 m³/s) on random and real Lake Como instances, K ∈ {1, 10, 380, 9500},
 //! and the edge cases; failures are reported, never a wrong plan.
 //!
@@ -14,8 +14,8 @@ mod structured_common;
 use lario::mpc::instances::lake_como_instance;
 use lario::mpc::structured::{StructuredBackend, StructuredWithFallback};
 use lario::mpc::{
-    objective, ClarabelSolver, CostForm, MpcError, PlanStatus, ReleaseSolver, ScenarioProblem,
-    SolverSettings,
+    objective, ClarabelSolver, CostForm, InflowScenarios, MpcError, PlanStatus, ReleasePlanner,
+    ReleaseSolver, ScenarioProblem, SolverSettings,
 };
 use structured_common::*;
 
@@ -29,7 +29,7 @@ const REF_TOL: f64 = 1e-12;
 fn agree(label: &str, problem: &ScenarioProblem) -> Vec<f64> {
     let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
     let plan = s
-        .solve(problem)
+        .solve(problem, None)
         .unwrap_or_else(|e| panic!("{label}: structured failed: {e}"));
     assert_eq!(
         plan.status,
@@ -37,8 +37,7 @@ fn agree(label: &str, problem: &ScenarioProblem) -> Vec<f64> {
         "{label}: {:?}",
         plan.fallback_reason
     );
-    let inst = from_problem(problem);
-    let r = clarabel_reference(&inst, REF_TOL);
+    let r = clarabel_reference(problem, REF_TOL);
     let j_ref = objective(problem, &r.u).unwrap();
     let rel = (plan.objective - j_ref).abs() / j_ref.abs().max(1e-300);
     let du = plan
@@ -74,7 +73,7 @@ fn agree(label: &str, problem: &ScenarioProblem) -> Vec<f64> {
         assert!(ours_better, "{label}: u differs by {du:e} m³/s");
     }
     for &u in &plan.release_plan_m3s {
-        assert!(u >= problem.release_min_m3s && u <= problem.release_max_m3s);
+        assert!(u >= problem.config.release_min_m3s && u <= problem.config.release_max_m3s);
     }
     plan.release_plan_m3s
 }
@@ -84,7 +83,7 @@ fn random_instances_k1_k10_k380() {
     for (k, seed) in [(1, 1), (10, 2), (380, 3)] {
         let p = lake_como_instance(k, 24, 1.0e8, seed);
         agree(&format!("lake_como_instance K={k}"), &p);
-        let p = to_problem(&random_instance(seed + 10, 24, k, 0.4, 0.5));
+        let p = random_instance(seed + 10, 24, k, 0.4, 0.5);
         agree(&format!("random_instance K={k}"), &p);
     }
 }
@@ -117,10 +116,7 @@ fn real_lake_como_instances() {
         let Some(inst) = real_instance(k, level, day) else {
             return;
         };
-        agree(
-            &format!("real K={k} level={level} day={day}"),
-            &to_problem(&inst),
-        );
+        agree(&format!("real K={k} level={level} day={day}"), &inst);
     }
 }
 
@@ -129,8 +125,8 @@ fn comfortable_level_gives_u_equal_w() {
     // Mid-range level, zero-spread inflow equal to the demand: u = w exactly is optimal.
     let mut inst = random_instance(5, 24, 10, 0.5, 0.0);
     let w = inst.demand_m3s.clone();
-    inst.scenarios_m3s = (0..10).flat_map(|_| w.clone()).collect();
-    let u = agree("u = w", &to_problem(&inst));
+    inst.scenarios_m3s = InflowScenarios::from_rows(&vec![w.clone(); 10]).unwrap();
+    let u = agree("u = w", &inst);
     for (a, b) in u.iter().zip(&w) {
         assert!((a - b).abs() <= U_ABS, "u = {a}, w = {b}");
     }
@@ -139,9 +135,9 @@ fn comfortable_level_gives_u_equal_w() {
 #[test]
 fn flood_start_releases_at_the_upper_bound() {
     let inst = random_instance(6, 24, 10, 1.6, 0.3);
-    let u = agree("flood start", &to_problem(&inst));
+    let u = agree("flood start", &inst);
     assert!(
-        (u[0] - inst.release_max_m3s).abs() <= U_ABS,
+        (u[0] - inst.config.release_max_m3s).abs() <= U_ABS,
         "u0 = {}",
         u[0]
     );
@@ -150,7 +146,7 @@ fn flood_start_releases_at_the_upper_bound() {
 #[test]
 fn dry_start_releases_less_than_demand() {
     let inst = random_instance(7, 24, 10, -0.35, 0.3);
-    let u = agree("dry start", &to_problem(&inst));
+    let u = agree("dry start", &inst);
     assert!(u[0] < inst.demand_m3s[0]);
 }
 
@@ -158,21 +154,20 @@ fn dry_start_releases_less_than_demand() {
 fn u_at_the_lower_bound() {
     // Far below the dry level with little inflow: the plan releases nothing at first.
     let mut inst = random_instance(8, 24, 10, -0.45, 0.1);
-    for q in &mut inst.scenarios_m3s {
+    for q in inst.scenarios_m3s.as_mut_slice() {
         *q *= 0.1;
     }
-    let u = agree("lower bound", &to_problem(&inst));
-    assert!(u[0] <= inst.release_min_m3s + U_ABS, "u0 = {}", u[0]);
+    let u = agree("lower bound", &inst);
+    assert!(u[0] <= inst.config.release_min_m3s + U_ABS, "u0 = {}", u[0]);
 }
 
 #[test]
 fn identical_scenarios_give_the_deterministic_solution() {
     let one = random_instance(9, 24, 1, 0.3, 0.3);
     let mut many = one.clone();
-    many.k = 25;
-    many.scenarios_m3s = (0..25).flat_map(|_| one.scenarios_m3s.clone()).collect();
-    let u1 = agree("K=1", &to_problem(&one));
-    let u25 = agree("25 identical", &to_problem(&many));
+    many.scenarios_m3s = InflowScenarios::from_rows(&vec![one.scenarios_m3s.row(0); 25]).unwrap();
+    let u1 = agree("K=1", &one);
+    let u25 = agree("25 identical", &many);
     let du = u1
         .iter()
         .zip(&u25)
@@ -183,19 +178,19 @@ fn identical_scenarios_give_the_deterministic_solution() {
 #[test]
 fn zero_spread_scenarios() {
     let mut inst = random_instance(10, 24, 10, 0.2, 0.0);
-    for q in &mut inst.scenarios_m3s {
+    for q in inst.scenarios_m3s.as_mut_slice() {
         *q = 120.0;
     }
-    agree("zero spread", &to_problem(&inst));
+    agree("zero spread", &inst);
 }
 
 #[test]
 fn quadratic_cost_agrees_with_the_clarabel_backend() {
     for level in [0.3, 1.6, -0.35] {
         let mut p = lake_como_instance(50, 24, storage_at(level), 11);
-        p.cost = CostForm::Quadratic;
+        p.config.cost = CostForm::Quadratic;
         let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-        let plan = s.solve(&p).unwrap();
+        let plan = s.solve(&p, None).unwrap();
         assert_eq!(
             plan.status,
             PlanStatus::Optimal,
@@ -207,7 +202,7 @@ fn quadratic_cost_agrees_with_the_clarabel_backend() {
             ..SolverSettings::default()
         };
         let mut c = ClarabelSolver::new(tight).unwrap();
-        let r = c.solve(&p).unwrap();
+        let r = c.solve(&p, None).unwrap();
         let rel = (plan.objective - r.objective).abs() / r.objective.abs();
         let du = plan
             .release_plan_m3s
@@ -228,7 +223,7 @@ fn non_convergence_is_reported_and_falls_back_to_clarabel() {
         ..SolverSettings::default()
     };
     let mut s = StructuredBackend::new(capped).unwrap();
-    match s.solve(&p) {
+    match s.solve(&p, None) {
         Err(MpcError::SolveFailed { solver_status, .. }) => {
             assert_eq!(solver_status, "MaxIterations")
         }
@@ -237,14 +232,14 @@ fn non_convergence_is_reported_and_falls_back_to_clarabel() {
     // The composition: structured capped, Clarabel with its default settings.
     let mut f = StructuredWithFallback::new(SolverSettings::default()).unwrap();
     f.structured_mut().solver_mut().settings.max_iter = 2;
-    let plan = f.solve(&p).unwrap();
+    let plan = f.solve(&p, None).unwrap();
     assert_eq!(f.fallbacks(), 1);
     assert_eq!(plan.backend, "clarabel");
     assert_eq!(plan.status, PlanStatus::Optimal);
     assert!(f.last_fallback_reason().unwrap().contains("MaxIterations"));
     // Without the cap the structured solver answers and Clarabel is not called.
     let mut f = StructuredWithFallback::new(SolverSettings::default()).unwrap();
-    let plan = f.solve(&p).unwrap();
+    let plan = f.solve(&p, None).unwrap();
     assert_eq!(f.fallbacks(), 0);
     assert_eq!(plan.backend, "structured");
 }
@@ -252,30 +247,55 @@ fn non_convergence_is_reported_and_falls_back_to_clarabel() {
 #[test]
 fn bad_input_is_an_error_not_a_plan() {
     let mut p = lake_como_instance(5, 24, 1.0e8, 13);
-    p.scenarios_m3s[2][3] = f64::NAN;
+    p.scenarios_m3s.row_mut(2)[3] = f64::NAN;
+    for backend in [
+        Box::new(StructuredBackend::new(SolverSettings::default()).unwrap())
+            as Box<dyn ReleaseSolver>,
+        Box::new(StructuredWithFallback::new(SolverSettings::default()).unwrap()),
+    ] {
+        let name = backend.name();
+        let mut planner = ReleasePlanner::new(backend);
+        match planner.plan(&p) {
+            Err(MpcError::InvalidProblem { field, .. }) => {
+                assert_eq!(field, "scenarios_m3s[2][3]", "{name}")
+            }
+            other => panic!("{name}: expected an invalid-problem error, got {other:?}"),
+        }
+    }
+    // Called directly (no validation), the structured backend gives no plan rather than a
+    // wrong one, and refuses a wrong shape.
     let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-    assert!(matches!(s.solve(&p), Err(MpcError::InvalidProblem { .. })));
-    let mut f = StructuredWithFallback::new(SolverSettings::default()).unwrap();
-    assert!(matches!(f.solve(&p), Err(MpcError::InvalidProblem { .. })));
-    let mut p = lake_como_instance(5, 24, 1.0e8, 13);
-    p.release_min_m3s = 600.0;
-    assert!(matches!(s.solve(&p), Err(MpcError::InvalidProblem { .. })));
+    assert!(s.solve(&p, None).is_err());
+    let mut short = lake_como_instance(5, 24, 1.0e8, 13);
+    short.demand_m3s.pop();
+    assert!(matches!(
+        s.solve(&short, None),
+        Err(MpcError::InvalidProblem { .. })
+    ));
 }
 
 #[test]
 fn warm_started_sequence_agrees() {
-    // One backend over a closed-loop-like sequence: each step warm-starts from the previous
-    // plan; every step must still agree with the reference.
-    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-    assert!(s.warm_start);
+    // One planner over a closed-loop-like sequence: each step warm-starts from the previous
+    // plan shifted by one step; every step must still agree with the reference and with a
+    // cold solve.
+    let mut planner = ReleasePlanner::new(Box::new(
+        StructuredBackend::new(SolverSettings::default()).unwrap(),
+    ));
     let mut storage = storage_at(1.3);
+    let mut warm_iterations = 0;
+    let mut cold_iterations = 0;
     for step in 0..6 {
         let p = lake_como_instance(40, 24, storage, 200 + step);
-        let plan = s.solve(&p).unwrap();
+        let plan = planner.plan(&p).unwrap();
         assert_eq!(plan.status, PlanStatus::Optimal);
         let mut cold = StructuredBackend::new(SolverSettings::default()).unwrap();
-        let cold_plan = cold.solve(&p).unwrap();
-        let r = clarabel_reference(&from_problem(&p), REF_TOL);
+        let cold_plan = cold.solve(&p, None).unwrap();
+        if step > 0 {
+            warm_iterations += plan.iterations;
+            cold_iterations += cold_plan.iterations;
+        }
+        let r = clarabel_reference(&p, REF_TOL);
         let j_ref = objective(&p, &r.u).unwrap();
         assert!(
             (plan.objective - j_ref).abs() <= OBJ_REL * j_ref,
@@ -290,6 +310,8 @@ fn warm_started_sequence_agrees() {
             du <= U_ABS,
             "step {step}: warm and cold plans differ by {du}"
         );
-        storage += 3600.0 * (p.scenarios_m3s[0][0] - plan.release_plan_m3s[0]);
+        storage += 3600.0 * (p.scenarios_m3s.row(0)[0] - plan.release_plan_m3s[0]);
     }
+    // The warm start reaches the solver: the warm steps differ from cold ones.
+    assert_ne!(warm_iterations, cold_iterations);
 }

@@ -13,12 +13,11 @@ proptest! {
     #[test]
     fn agrees_with_clarabel(seed in 0u64..1_000_000, k in 1usize..30, h in 2usize..30,
                             level in -0.45f64..1.6, spread in 0.0f64..0.8) {
-        let inst = random_instance(seed, h, k, level, spread);
-        let p = to_problem(&inst);
+        let p = random_instance(seed, h, k, level, spread);
         let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-        let plan = s.solve(&p).unwrap();
+        let plan = s.solve(&p, None).unwrap();
         prop_assert_eq!(plan.status, PlanStatus::Optimal);
-        let r = clarabel_reference(&inst, 1e-12);
+        let r = clarabel_reference(&p, 1e-12);
         let j_ref = objective(&p, &r.u).unwrap();
         let rel = (plan.objective - j_ref).abs() / j_ref.abs();
         let du = plan.release_plan_m3s.iter().zip(&r.u).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));

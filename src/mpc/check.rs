@@ -41,13 +41,14 @@ pub fn check_optimality(
     problem.check_plan(release_plan_m3s)?;
     let slack = flow_scale(problem) * BOUND_SLACK_REL;
     for (t, &u) in release_plan_m3s.iter().enumerate() {
-        if u < problem.release_min_m3s - slack || u > problem.release_max_m3s + slack {
+        if u < problem.config.release_min_m3s - slack || u > problem.config.release_max_m3s + slack
+        {
             return Err(MpcError::invalid(
                 format!("release_plan_m3s[{t}]"),
                 u,
                 format!(
                     "outside the release bounds [{}, {}]",
-                    problem.release_min_m3s, problem.release_max_m3s
+                    problem.config.release_min_m3s, problem.config.release_max_m3s
                 ),
             ));
         }
@@ -58,14 +59,7 @@ pub fn check_optimality(
 
 /// max(|u_min|, |u_max|, ‖w‖∞, 1) \[m³/s\].
 fn flow_scale(problem: &ScenarioProblem) -> f64 {
-    problem.demand_m3s.iter().fold(
-        problem
-            .release_min_m3s
-            .abs()
-            .max(problem.release_max_m3s.abs())
-            .max(1.0),
-        |m, w| m.max(w.abs()),
-    )
+    problem.flow_scale_m3s()
 }
 
 /// The gradient of the storage terms (1/K) Σ_k c·(…) with respect to u \[objective per m³/s\].
@@ -77,18 +71,18 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
     for k in 0..problem.scenario_count() {
         let mut s = problem.storage0_m3;
         for t in 0..h {
-            s += problem.dt_s * (problem.scenarios_m3s[k][t] - u[t]);
+            s += problem.config.dt_s * (problem.scenarios_m3s.row(k)[t] - u[t]);
             storage[t] = s;
         }
         let to_max = storage
             .iter()
-            .map(|s| (problem.storage_max_m3 - s).powi(2))
+            .map(|s| (problem.config.storage_max_m3 - s).powi(2))
             .sum::<f64>();
         let to_min = storage
             .iter()
-            .map(|s| (s - problem.storage_min_m3).powi(2))
+            .map(|s| (s - problem.config.storage_min_m3).powi(2))
             .sum::<f64>();
-        let (w_max, w_min) = match problem.cost {
+        let (w_max, w_min) = match problem.config.cost {
             // d‖a − s‖/ds = −(a − s)/‖a − s‖ (the zero subgradient at the kink).
             CostForm::Norm => (
                 if to_max > 0.0 {
@@ -105,11 +99,11 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
             CostForm::Quadratic => (2.0, 2.0),
         };
         for t in 0..h {
-            sigma[t] += -w_max * (problem.storage_max_m3 - storage[t])
-                + w_min * (storage[t] - problem.storage_min_m3);
+            sigma[t] += -w_max * (problem.config.storage_max_m3 - storage[t])
+                + w_min * (storage[t] - problem.config.storage_min_m3);
         }
     }
-    let factor = -problem.dt_s * problem.c / problem.scenario_count() as f64;
+    let factor = -problem.config.dt_s * problem.config.c / problem.scenario_count() as f64;
     let mut gradient = vec![0.0; h];
     let mut acc = 0.0;
     for t in (0..h).rev() {
@@ -126,11 +120,11 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
 fn objective_reference(problem: &ScenarioProblem, u: &[f64]) -> f64 {
     let (f0, ds) = (
         flow_scale(problem),
-        problem.storage_max_m3 - problem.storage_min_m3,
+        problem.config.storage_max_m3 - problem.config.storage_min_m3,
     );
-    let j0 = match problem.cost {
-        CostForm::Norm => problem.lambda * f0 + problem.c * ds,
-        CostForm::Quadratic => problem.lambda * f0 * f0 + problem.c * ds * ds,
+    let j0 = match problem.config.cost {
+        CostForm::Norm => problem.config.lambda * f0 + problem.config.c * ds,
+        CostForm::Quadratic => problem.config.lambda * f0 * f0 + problem.config.c * ds * ds,
     };
     objective_unchecked(problem, u)
         .abs()
@@ -142,7 +136,9 @@ fn objective_reference(problem: &ScenarioProblem, u: &[f64]) -> f64 {
 fn frank_wolfe_gap(problem: &ScenarioProblem, u: &[f64], g: impl Iterator<Item = f64>) -> f64 {
     u.iter()
         .zip(g)
-        .map(|(&u, g)| (g * (u - problem.release_min_m3s)).max(g * (u - problem.release_max_m3s)))
+        .map(|(&u, g)| {
+            (g * (u - problem.config.release_min_m3s)).max(g * (u - problem.config.release_max_m3s))
+        })
         .sum()
 }
 
@@ -155,8 +151,8 @@ fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
         .map(|(u, w)| u - w)
         .collect();
     let diff_norm = diff.iter().map(|d| d * d).sum::<f64>().sqrt();
-    let lambda = problem.lambda;
-    let exact_gap = match problem.cost {
+    let lambda = problem.config.lambda;
+    let exact_gap = match problem.config.cost {
         CostForm::Quadratic => frank_wolfe_gap(
             problem,
             u,
@@ -175,7 +171,7 @@ fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
         ),
         CostForm::Norm => f64::INFINITY,
     };
-    let gap = if problem.cost == CostForm::Norm && lambda > 0.0 {
+    let gap = if problem.config.cost == CostForm::Norm && lambda > 0.0 {
         // ε-subgradient λd of λ‖u − w‖, ‖d‖ ≤ 1, cancelling the storage gradient except
         // where it pushes u into a bound it (nearly) sits on.
         let near = flow_scale(problem) * BOUND_SLACK_REL;
@@ -183,8 +179,8 @@ fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
             .iter()
             .zip(u)
             .map(|(&g, &u)| {
-                let held = (g > 0.0 && u <= problem.release_min_m3s + near)
-                    || (g < 0.0 && u >= problem.release_max_m3s - near);
+                let held = (g > 0.0 && u <= problem.config.release_min_m3s + near)
+                    || (g < 0.0 && u >= problem.config.release_max_m3s - near);
                 if held {
                     0.0
                 } else {
@@ -300,5 +296,6 @@ pub fn certify_plan(
         iterations: run.iterations,
         solve_time_s: run.solve_time_s,
         suboptimality_bound: Some(gap),
+        warm_start_next_m3s: None,
     })
 }

@@ -52,16 +52,9 @@ pub struct Units {
 impl Units {
     /// The units for a (valid) problem.
     pub fn for_problem(problem: &ScenarioProblem) -> Units {
-        let flow_scale = problem.demand_m3s.iter().fold(
-            problem
-                .release_min_m3s
-                .abs()
-                .max(problem.release_max_m3s.abs())
-                .max(1.0),
-            |m, w| m.max(w.abs()),
-        );
+        let flow_scale = problem.flow_scale_m3s();
         let flow_m3s = 10f64.powf(flow_scale.log10().floor());
-        let storage_m3 = 10f64.powf((problem.dt_s * flow_m3s).log10().round());
+        let storage_m3 = 10f64.powf((problem.config.dt_s * flow_m3s).log10().round());
         Units {
             storage_m3,
             flow_m3s,
@@ -226,23 +219,28 @@ impl ReleaseSolver for ClarabelSolver {
         Ok(())
     }
 
-    fn solve(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
-        problem.validate()?;
+    /// Clarabel 0.11 has no warm start (clarabel-notes.md §1): `warm_start` is ignored.
+    fn solve(
+        &mut self,
+        problem: &ScenarioProblem,
+        _warm_start: Option<&[f64]>,
+    ) -> Result<ReleasePlan, MpcError> {
+        problem.check_shape()?;
         let start = Instant::now();
         let units = Units::for_problem(problem);
         let key = Key {
             horizon: problem.horizon(),
             scenarios: problem.scenario_count(),
-            cost: problem.cost,
-            dt_s: problem.dt_s,
+            cost: problem.config.cost,
+            dt_s: problem.config.dt_s,
             units,
         };
         let reuse = matches!(&self.built, Some(b) if b.key == key);
-        let data = match problem.cost {
+        let data = match problem.config.cost {
             CostForm::Norm => {
                 let (b, q) = norm_vectors(problem, units);
                 let n = q.len();
-                let g = problem.dt_s * units.flow_m3s / units.storage_m3;
+                let g = problem.config.dt_s * units.flow_m3s / units.storage_m3;
                 Data {
                     p: CscMatrix::zeros((n, n)),
                     q,
@@ -302,10 +300,10 @@ impl ReleaseSolver for ClarabelSolver {
 fn open_loop_storage(problem: &ScenarioProblem, units: Units) -> Vec<f64> {
     let h = problem.horizon();
     let mut a = Vec::with_capacity(h * problem.scenario_count());
-    for row in &problem.scenarios_m3s {
+    for row in problem.scenarios_m3s.rows() {
         let mut s = problem.storage0_m3;
         for q in row {
-            s += problem.dt_s * q;
+            s += problem.config.dt_s * q;
             a.push(s / units.storage_m3);
         }
     }
@@ -336,8 +334,8 @@ fn common_b(problem: &ScenarioProblem, units: Units, b: &mut Vec<f64>) {
     let h = problem.horizon();
     b.extend(std::iter::repeat_n(0.0, h));
     for _ in 0..h {
-        b.push(problem.release_max_m3s / units.flow_m3s);
-        b.push(-problem.release_min_m3s / units.flow_m3s);
+        b.push(problem.config.release_max_m3s / units.flow_m3s);
+        b.push(-problem.config.release_min_m3s / units.flow_m3s);
     }
 }
 
@@ -398,8 +396,8 @@ fn norm_vectors(problem: &ScenarioProblem, units: Units) -> (Vec<f64>, Vec<f64>)
     b.push(0.0);
     b.extend(problem.demand_m3s.iter().map(|w| -w / units.flow_m3s));
     let a_open = open_loop_storage(problem, units);
-    let s_max = problem.storage_max_m3 / units.storage_m3;
-    let s_min = problem.storage_min_m3 / units.storage_m3;
+    let s_max = problem.config.storage_max_m3 / units.storage_m3;
+    let s_min = problem.config.storage_min_m3 / units.storage_m3;
     for a_k in a_open.chunks_exact(h) {
         b.push(0.0);
         b.extend(a_k.iter().map(|a| s_max - a));
@@ -409,8 +407,8 @@ fn norm_vectors(problem: &ScenarioProblem, units: Units) -> (Vec<f64>, Vec<f64>)
     debug_assert_eq!(b.len(), m);
 
     // Objective × K / O, O = c·S (or λ·F when c = 0): epigraph weights O(1), not 1/K.
-    let storage_weight = problem.c * units.storage_m3;
-    let demand_weight = problem.lambda * units.flow_m3s;
+    let storage_weight = problem.config.c * units.storage_m3;
+    let demand_weight = problem.config.lambda * units.flow_m3s;
     let o = if storage_weight > 0.0 {
         storage_weight
     } else if demand_weight > 0.0 {
@@ -427,7 +425,7 @@ fn norm_vectors(problem: &ScenarioProblem, units: Units) -> (Vec<f64>, Vec<f64>)
 fn quadratic_data(problem: &ScenarioProblem, units: Units) -> Data {
     let h = problem.horizon();
     let k = problem.scenario_count();
-    let g = problem.dt_s * units.flow_m3s / units.storage_m3;
+    let g = problem.config.dt_s * units.flow_m3s / units.storage_m3;
     let n = 2 * h;
     let m = 3 * h;
     let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
@@ -445,12 +443,12 @@ fn quadratic_data(problem: &ScenarioProblem, units: Units) -> Data {
     }
     a_mean.iter_mut().for_each(|a| *a /= k as f64);
 
-    let storage_weight = problem.c * units.storage_m3 * units.storage_m3;
-    let demand_weight = problem.lambda * units.flow_m3s * units.flow_m3s;
+    let storage_weight = problem.config.c * units.storage_m3 * units.storage_m3;
+    let demand_weight = problem.config.lambda * units.flow_m3s * units.flow_m3s;
     let o = storage_weight.max(demand_weight);
     let o = if o > 0.0 { o } else { 1.0 };
     let (ws, wd) = (storage_weight / o, demand_weight / o);
-    let s_sum = (problem.storage_max_m3 + problem.storage_min_m3) / units.storage_m3;
+    let s_sum = (problem.config.storage_max_m3 + problem.config.storage_min_m3) / units.storage_m3;
     let mut q = vec![0.0; n];
     let mut diag = vec![0.0; n];
     for t in 0..h {

@@ -1,7 +1,7 @@
 //! Reproducible synthetic Lake Como instances, for tests and benchmarks.
 //!
 //! The shape follows the benchmark instances of clarabel-notes §2 ("Problem instance"),
-//! adapted to the Lake Como bounds of [`ControllerConfig::default`]: each scenario is an AR(1)
+//! adapted to the Lake Como bounds of [`ProblemConfig::default`]: each scenario is an AR(1)
 //! process (coefficient 0.9, innovation σ = 15 m³/s) around its own mean drawn uniformly from
 //! [40, 280] m³/s, clipped to [20, 300] m³/s (the inflow range of issue 3); the demand is
 //! w_t = 180 + 60 sin(2πt/24) m³/s.
@@ -10,7 +10,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
-use super::{ControllerConfig, ScenarioProblem};
+use super::{InflowScenarios, ProblemConfig, ScenarioProblem};
 
 /// A K-scenario, H-step Lake Como instance starting from `storage0_m3` (about 1e8 m³ is a
 /// typical winter storage), the same for the same arguments.
@@ -20,10 +20,9 @@ pub fn lake_como_instance(
     storage0_m3: f64,
     seed: u64,
 ) -> ScenarioProblem {
-    let config = ControllerConfig::default();
     let mut rng = StdRng::seed_from_u64(seed);
     let noise = Normal::new(0.0, 15.0).expect("constant, valid standard deviation");
-    let scenarios_m3s = (0..scenarios)
+    let rows: Vec<Vec<f64>> = (0..scenarios)
         .map(|_| {
             let mean: f64 = rng.random_range(40.0..280.0);
             let mut deviation = 0.0;
@@ -40,15 +39,9 @@ pub fn lake_como_instance(
         .collect();
     ScenarioProblem {
         storage0_m3,
-        dt_s: config.dt_s,
-        scenarios_m3s,
+        config: ProblemConfig::default(),
+        scenarios_m3s: InflowScenarios::from_rows(&rows)
+            .expect("every generated scenario has the same horizon"),
         demand_m3s,
-        release_min_m3s: config.release_min_m3s,
-        release_max_m3s: config.release_max_m3s,
-        storage_min_m3: config.storage_min_m3,
-        storage_max_m3: config.storage_max_m3,
-        c: config.c,
-        lambda: config.lambda,
-        cost: config.cost,
     }
 }

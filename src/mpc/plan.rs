@@ -64,4 +64,10 @@ pub struct ReleasePlan {
     /// Certified bound on the relative suboptimality (J(u*) − min J)/max(|J(u*)|, J₀) from the
     /// independent check [`crate::mpc::check_optimality`], when it was computed.
     pub suboptimality_bound: Option<f64>,
+    /// The plan the backend would warm-start the next step from, before the shift by one
+    /// step: its own converged iterate, which differs from `release_plan_m3s` when a composite
+    /// backend answered with its fallback solver. `None` starts the next step cold. The
+    /// [`crate::mpc::ReleasePlanner`] keeps it with the previous plan and hands it back.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start_next_m3s: Option<Vec<f64>>,
 }

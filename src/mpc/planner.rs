@@ -1,14 +1,17 @@
-//! The controller wrapper that owns the fallback: it remembers the last plan, so a failed solve
-//! can fall back to it shifted by one step.
+//! The backend wrapper that owns the previous plan: it validates each step's problem once,
+//! hands the backend its warm start, and falls back to the previous plan shifted by one step
+//! when the backend fails.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
 use super::{
-    objective_unchecked, FallbackSource, MpcError, PlanStatus, ReleasePlan, ReleaseSolver,
-    ScenarioProblem,
+    make_solver, objective_unchecked, FallbackSource, MpcError, PlanStatus, ReleasePlan,
+    ReleaseSolver, ScenarioProblem, SolverSettings,
 };
 
-/// A backend plus the last plan it produced.
+/// A backend plus the last plan it produced: the one place that keeps the previous plan.
 ///
 /// [`ReleasePlanner::plan`] never panics. It returns `Err` only for an invalid problem
 /// (nothing is solved then, and the remembered plan is kept). Any backend failure —
@@ -20,9 +23,17 @@ use super::{
 ///
 /// A [`PlanStatus::Degraded`] answer from the backend is used as it is, unless the fallback
 /// has a lower objective, in which case the fallback is returned (flagged, with both reasons).
+///
+/// The warm start handed to the backend is the previous step's
+/// [`ReleasePlan::warm_start_next_m3s`] shifted by one step the same way (the backend's own
+/// converged iterate; a step whose backend did not converge starts the next one cold).
+///
+/// `Clone` and serde keep the backend's name and settings and the remembered plans; the
+/// backend itself is built afresh (its caches are not state).
 pub struct ReleasePlanner {
     solver: Box<dyn ReleaseSolver>,
     previous_plan_m3s: Option<Vec<f64>>,
+    warm_start_m3s: Option<Vec<f64>>,
 }
 
 impl ReleasePlanner {
@@ -31,7 +42,13 @@ impl ReleasePlanner {
         ReleasePlanner {
             solver,
             previous_plan_m3s: None,
+            warm_start_m3s: None,
         }
+    }
+
+    /// A planner around the backend of this name (see [`crate::mpc::SOLVER_NAMES`]).
+    pub fn with_solver(name: &str, settings: SolverSettings) -> Result<Self, MpcError> {
+        Ok(ReleasePlanner::new(make_solver(name, settings)?))
     }
 
     /// The backend (e.g. to change its settings).
@@ -52,28 +69,22 @@ impl ReleasePlanner {
     /// Forgets the previous plan (e.g. on an FMU reset) and the backend's cached state.
     pub fn reset(&mut self) {
         self.previous_plan_m3s = None;
+        self.warm_start_m3s = None;
         self.solver.reset();
     }
 
-    /// Replaces the remembered plan (e.g. when restoring a saved FMU state).
+    /// Replaces the remembered plan; the next solve starts cold.
     pub fn set_previous_plan(&mut self, plan_m3s: Option<Vec<f64>>) {
         self.previous_plan_m3s = plan_m3s;
+        self.warm_start_m3s = None;
     }
 
     /// The fallback plan for `problem` now (see the type's documentation) and its source.
     /// The problem must be valid.
     pub fn fallback_plan(&self, problem: &ScenarioProblem) -> (Vec<f64>, FallbackSource) {
-        let h = problem.horizon();
-        match &self.previous_plan_m3s {
-            Some(prev) if prev.len() == h && prev.iter().all(|u| u.is_finite()) => {
-                let mut shifted: Vec<f64> = prev[1..].to_vec();
-                shifted.push(prev[h - 1]);
-                (
-                    problem.clamp_plan(&shifted),
-                    FallbackSource::ShiftedPrevious,
-                )
-            }
-            _ => (
+        match shifted(self.previous_plan_m3s.as_deref(), problem) {
+            Some(plan) => (plan, FallbackSource::ShiftedPrevious),
+            None => (
                 problem.clamp_plan(&problem.demand_m3s),
                 FallbackSource::ClampedDemand,
             ),
@@ -84,7 +95,10 @@ impl ReleasePlanner {
     pub fn plan(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
         problem.validate()?;
         let backend = self.solver.name();
-        let outcome = catch_unwind(AssertUnwindSafe(|| self.solver.solve(problem)));
+        let warm_start = shifted(self.warm_start_m3s.as_deref(), problem);
+        let outcome = catch_unwind(AssertUnwindSafe(|| {
+            self.solver.solve(problem, warm_start.as_deref())
+        }));
         let result = match outcome {
             Ok(Ok(plan))
                 if plan.status != PlanStatus::Fallback
@@ -158,6 +172,7 @@ impl ReleasePlanner {
             }
         };
         self.previous_plan_m3s = Some(result.release_plan_m3s.clone());
+        self.warm_start_m3s = result.warm_start_next_m3s.clone();
         Ok(result)
     }
 
@@ -182,13 +197,94 @@ impl ReleasePlanner {
             iterations,
             solve_time_s,
             suboptimality_bound: None,
+            warm_start_next_m3s: None,
         }
     }
+}
+
+/// `plan` shifted by one step (its last value repeated) and clamped to the problem's bounds,
+/// if it has H finite values.
+fn shifted(plan: Option<&[f64]>, problem: &ScenarioProblem) -> Option<Vec<f64>> {
+    let h = problem.horizon();
+    let plan = plan?;
+    if plan.len() != h || h == 0 || !plan.iter().all(|u| u.is_finite()) {
+        return None;
+    }
+    let mut shifted: Vec<f64> = plan[1..].to_vec();
+    shifted.push(plan[h - 1]);
+    Some(problem.clamp_plan(&shifted))
 }
 
 fn source_name(source: FallbackSource) -> &'static str {
     match source {
         FallbackSource::ShiftedPrevious => "previous plan shifted by one step",
         FallbackSource::ClampedDemand => "demand clamped to the release bounds",
+    }
+}
+
+/// What a planner is, apart from its backend's caches.
+#[derive(Serialize, Deserialize)]
+struct PlannerState {
+    solver: String,
+    settings: SolverSettings,
+    previous_plan_m3s: Option<Vec<f64>>,
+    warm_start_m3s: Option<Vec<f64>>,
+}
+
+impl ReleasePlanner {
+    fn state(&self) -> PlannerState {
+        PlannerState {
+            solver: self.solver.name().to_string(),
+            settings: *self.solver.settings(),
+            previous_plan_m3s: self.previous_plan_m3s.clone(),
+            warm_start_m3s: self.warm_start_m3s.clone(),
+        }
+    }
+
+    fn from_state(state: PlannerState) -> Result<Self, MpcError> {
+        Ok(ReleasePlanner {
+            solver: make_solver(&state.solver, state.settings)?,
+            previous_plan_m3s: state.previous_plan_m3s,
+            warm_start_m3s: state.warm_start_m3s,
+        })
+    }
+}
+
+impl Clone for ReleasePlanner {
+    /// The same backend (by name and settings, built afresh) and the same remembered plans.
+    fn clone(&self) -> Self {
+        ReleasePlanner::from_state(self.state()).unwrap_or_else(|_| {
+            // Unreachable: the state comes from a built backend, so its name and settings are
+            // valid. Keep the plans all the same, with the default backend.
+            ReleasePlanner {
+                solver: make_solver(super::DEFAULT_SOLVER, SolverSettings::DEFAULT)
+                    .expect("the default backend with the default settings builds"),
+                previous_plan_m3s: self.previous_plan_m3s.clone(),
+                warm_start_m3s: self.warm_start_m3s.clone(),
+            }
+        })
+    }
+}
+
+impl std::fmt::Debug for ReleasePlanner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReleasePlanner")
+            .field("solver", &self.solver.name())
+            .field("previous_plan_m3s", &self.previous_plan_m3s)
+            .field("warm_start_m3s", &self.warm_start_m3s)
+            .finish()
+    }
+}
+
+impl Serialize for ReleasePlanner {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        self.state().serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for ReleasePlanner {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        ReleasePlanner::from_state(PlannerState::deserialize(deserializer)?)
+            .map_err(serde::de::Error::custom)
     }
 }

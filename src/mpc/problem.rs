@@ -1,5 +1,5 @@
 //! The paper's scenario problem "MPC" (Section 3.2) in SI units, its validation and its
-//! objective.
+//! objective: the one problem type every backend, the controller and `lario solve` share.
 //!
 //! For a release plan u ∈ R^H and K inflow scenarios q^k ∈ R^H, the storage of scenario k
 //! after step t (t = 1..H) is
@@ -17,10 +17,17 @@
 //! J(u) = (1/K) Σ_k c (‖s_max − s^k‖₂² + ‖s^k − s_min‖₂²) + λ ‖u − w‖₂²,
 //!
 //! minimised over u_min ≤ u_t ≤ u_max.
+//!
+//! A [`ScenarioProblem`] is the step-invariant [`ProblemConfig`], the measured storage, the
+//! demand over the horizon and the [`InflowScenarios`], which hold all K·H inflows in one
+//! contiguous buffer (scenario k at `[k·H, (k+1)·H)`): the layout the sampler produces and the
+//! solvers read, so a step lays its scenarios out once. The JSON form (PROBLEM.json of
+//! `lario solve`, `docs/solve-cli.md`) is flat, with the scenarios as nested arrays.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::MpcError;
+use crate::constants;
 
 /// The form of the cost terms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -43,18 +50,45 @@ impl CostForm {
     }
 }
 
-/// One step of the scenario MPC, in SI units. This is also the PROBLEM.json format of
-/// `lario solve` (see `docs/solve-cli.md`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ScenarioProblem {
-    /// Measured storage s_0 at the start of the horizon \[m³\].
-    pub storage0_m3: f64,
+/// A lake of constant surface: storage s = A·(h − h0) (lake-como-model.md §3.2; the Polimi
+/// simulator's `src/lakecomo.cpp` l.26-36).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LakeGeometry {
+    /// Surface A \[m²\].
+    pub area_m2: f64,
+    /// Level of zero storage h0 \[m\].
+    pub h0_m: f64,
+}
+
+impl LakeGeometry {
+    /// Lake Como: A = 145.9e6 m², h0 = −0.5 m (sources in [`crate::constants`]).
+    pub const LAKE_COMO: LakeGeometry = LakeGeometry {
+        area_m2: constants::LAKE_AREA_M2,
+        h0_m: constants::LAKE_H0_M,
+    };
+
+    /// Storage \[m³\] at a level \[m\].
+    pub fn storage_m3(&self, level_m: f64) -> f64 {
+        self.area_m2 * (level_m - self.h0_m)
+    }
+
+    /// Level \[m\] at a storage \[m³\].
+    pub fn level_m(&self, storage_m3: f64) -> f64 {
+        storage_m3 / self.area_m2 + self.h0_m
+    }
+}
+
+impl Default for LakeGeometry {
+    fn default() -> Self {
+        LakeGeometry::LAKE_COMO
+    }
+}
+
+/// Everything in a step's problem that does not change from step to step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ProblemConfig {
     /// Step length Δt \[s\] (3600 in the paper).
     pub dt_s: f64,
-    /// K inflow scenarios, each H values q^k_t \[m³/s\]. K = 1 is the deterministic problem.
-    pub scenarios_m3s: Vec<Vec<f64>>,
-    /// Demand w over the horizon, H values \[m³/s\].
-    pub demand_m3s: Vec<f64>,
     /// Lower release bound u_min \[m³/s\].
     pub release_min_m3s: f64,
     /// Upper release bound u_max \[m³/s\].
@@ -72,6 +106,161 @@ pub struct ScenarioProblem {
     pub cost: CostForm,
 }
 
+impl Default for ProblemConfig {
+    /// The paper's Lake Como case: Δt = 3600 s, u ∈ [0, 491.61] m³/s, s_min and s_max at
+    /// the dry (−0.2 m) and flood (1.24 m) levels, c = 1e-4, λ = 1, norm cost (sources in
+    /// [`crate::constants`]).
+    fn default() -> Self {
+        let lake = LakeGeometry::LAKE_COMO;
+        ProblemConfig {
+            dt_s: constants::CONTROL_STEP_S,
+            release_min_m3s: constants::RELEASE_MIN_M3S,
+            release_max_m3s: constants::RELEASE_MAX_M3S,
+            storage_min_m3: lake.storage_m3(constants::DRY_LEVEL_M),
+            storage_max_m3: lake.storage_m3(constants::FLOOD_LEVEL_M),
+            c: constants::STORAGE_WEIGHT_C,
+            lambda: constants::DEMAND_WEIGHT_LAMBDA,
+            cost: CostForm::Norm,
+        }
+    }
+}
+
+/// K inflow scenarios of H values each \[m³/s\], in one contiguous buffer: scenario k is
+/// `as_slice()[k·H..(k+1)·H]`. K = 1 is the deterministic problem.
+///
+/// In JSON it is an array of K arrays of H numbers.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct InflowScenarios {
+    horizon: usize,
+    values_m3s: Vec<f64>,
+}
+
+impl InflowScenarios {
+    /// Scenarios of `horizon` values each from a buffer of K·H values, scenario after scenario.
+    /// Errors if `horizon` is 0 or the buffer is not a whole number of scenarios.
+    pub fn new(horizon: usize, values_m3s: Vec<f64>) -> Result<Self, MpcError> {
+        if horizon == 0 {
+            return Err(MpcError::invalid(
+                "scenarios_m3s",
+                "horizon 0",
+                "a scenario needs at least one value",
+            ));
+        }
+        if values_m3s.len() % horizon != 0 {
+            return Err(MpcError::invalid(
+                "scenarios_m3s",
+                format!("{} values", values_m3s.len()),
+                format!("not a whole number of scenarios of H = {horizon} values"),
+            ));
+        }
+        Ok(InflowScenarios {
+            horizon,
+            values_m3s,
+        })
+    }
+
+    /// One scenario (the deterministic and oracle strategies).
+    pub fn single(path_m3s: Vec<f64>) -> Result<Self, MpcError> {
+        InflowScenarios::new(path_m3s.len(), path_m3s)
+    }
+
+    /// Scenarios from rows, which must all have the length of the first; the error names the
+    /// first row that does not. No rows give K = 0 (refused by [`ScenarioProblem::validate`]).
+    pub fn from_rows<R: AsRef<[f64]>>(rows: &[R]) -> Result<Self, MpcError> {
+        let Some(first) = rows.first() else {
+            return Ok(InflowScenarios::default());
+        };
+        let horizon = first.as_ref().len();
+        let mut values_m3s = Vec::with_capacity(horizon * rows.len());
+        for (k, row) in rows.iter().enumerate() {
+            let row = row.as_ref();
+            if row.len() != horizon || horizon == 0 {
+                return Err(MpcError::invalid(
+                    format!("scenarios_m3s[{k}]"),
+                    format!("{} values", row.len()),
+                    format!(
+                        "every scenario needs the same number of values H ≥ 1 (the first has {horizon})"
+                    ),
+                ));
+            }
+            values_m3s.extend_from_slice(row);
+        }
+        Ok(InflowScenarios {
+            horizon,
+            values_m3s,
+        })
+    }
+
+    /// The horizon H of every scenario (0 when there is none).
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// The number of scenarios K.
+    pub fn count(&self) -> usize {
+        self.values_m3s.len().checked_div(self.horizon).unwrap_or(0)
+    }
+
+    /// Scenario k (panics if k ≥ K, like slice indexing).
+    pub fn row(&self, k: usize) -> &[f64] {
+        &self.values_m3s[k * self.horizon..(k + 1) * self.horizon]
+    }
+
+    /// Scenario k, writable.
+    pub fn row_mut(&mut self, k: usize) -> &mut [f64] {
+        &mut self.values_m3s[k * self.horizon..(k + 1) * self.horizon]
+    }
+
+    /// The scenarios in order.
+    pub fn rows(&self) -> std::slice::ChunksExact<'_, f64> {
+        self.values_m3s.chunks_exact(self.horizon.max(1))
+    }
+
+    /// All K·H values, scenario after scenario.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values_m3s
+    }
+
+    /// All K·H values, writable (the shape cannot change through it).
+    pub fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.values_m3s
+    }
+
+    /// Gives the buffer back (e.g. to reuse its allocation).
+    pub fn into_values(self) -> Vec<f64> {
+        self.values_m3s
+    }
+}
+
+impl Serialize for InflowScenarios {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.rows())
+    }
+}
+
+impl<'de> Deserialize<'de> for InflowScenarios {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let rows = Vec::<Vec<f64>>::deserialize(deserializer)?;
+        InflowScenarios::from_rows(&rows).map_err(serde::de::Error::custom)
+    }
+}
+
+/// One step of the scenario MPC, in SI units. This is also the PROBLEM.json format of
+/// `lario solve` (see `docs/solve-cli.md`): the fields of [`ProblemConfig`] sit beside the
+/// others, at the top level.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioProblem {
+    /// Measured storage s_0 at the start of the horizon \[m³\].
+    pub storage0_m3: f64,
+    /// The step-invariant part: Δt, bounds, thresholds, weights, cost form.
+    #[serde(flatten)]
+    pub config: ProblemConfig,
+    /// K inflow scenarios q^k_t of H values \[m³/s\].
+    pub scenarios_m3s: InflowScenarios,
+    /// Demand w over the horizon, H values \[m³/s\].
+    pub demand_m3s: Vec<f64>,
+}
+
 impl ScenarioProblem {
     /// The horizon H (the length of `demand_m3s`).
     pub fn horizon(&self) -> usize {
@@ -80,20 +269,12 @@ impl ScenarioProblem {
 
     /// The number of scenarios K.
     pub fn scenario_count(&self) -> usize {
-        self.scenarios_m3s.len()
+        self.scenarios_m3s.count()
     }
 
-    /// Checks every field; the error names the first bad one. Checked: H ≥ 1, K ≥ 1, every
-    /// scenario has H values, every number is finite, Δt > 0, u_min ≤ u_max,
-    /// s_min ≤ s_max, c ≥ 0, λ ≥ 0.
-    pub fn validate(&self) -> Result<(), MpcError> {
-        fn finite(field: &str, value: f64) -> Result<(), MpcError> {
-            if value.is_finite() {
-                Ok(())
-            } else {
-                Err(MpcError::invalid(field, value, "must be a finite number"))
-            }
-        }
+    /// The shape checks a backend needs before it indexes anything (O(1)): H ≥ 1, K ≥ 1, and
+    /// the scenarios have H values each. [`ScenarioProblem::validate`] includes them.
+    pub fn check_shape(&self) -> Result<(), MpcError> {
         let h = self.horizon();
         if h == 0 {
             return Err(MpcError::invalid(
@@ -102,61 +283,85 @@ impl ScenarioProblem {
                 "the horizon H (its length) must be at least 1",
             ));
         }
-        if self.scenarios_m3s.is_empty() {
+        if self.scenario_count() == 0 {
             return Err(MpcError::invalid(
                 "scenarios_m3s",
                 "[]",
                 "at least one scenario (K ≥ 1) is needed",
             ));
         }
+        if self.scenarios_m3s.horizon() != h {
+            return Err(MpcError::invalid(
+                "scenarios_m3s[0]",
+                format!("{} values", self.scenarios_m3s.horizon()),
+                format!("every scenario needs H = {h} values (the length of demand_m3s)"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks every field; the error names the first bad one. Checked: H ≥ 1, K ≥ 1, every
+    /// scenario has H values, every number is finite, Δt > 0, u_min ≤ u_max,
+    /// s_min ≤ s_max, c ≥ 0, λ ≥ 0. [`crate::mpc::ReleasePlanner::plan`] calls it once per
+    /// step; the backends rely on it.
+    pub fn validate(&self) -> Result<(), MpcError> {
+        fn finite(field: &str, value: f64) -> Result<(), MpcError> {
+            if value.is_finite() {
+                Ok(())
+            } else {
+                Err(MpcError::invalid(field, value, "must be a finite number"))
+            }
+        }
+        self.check_shape()?;
+        let config = &self.config;
         finite("storage0_m3", self.storage0_m3)?;
-        finite("dt_s", self.dt_s)?;
-        if self.dt_s <= 0.0 {
-            return Err(MpcError::invalid("dt_s", self.dt_s, "must be positive"));
+        finite("dt_s", config.dt_s)?;
+        if config.dt_s <= 0.0 {
+            return Err(MpcError::invalid("dt_s", config.dt_s, "must be positive"));
         }
         // The element's name is formatted only for the error (validation runs every solve).
         if let Some(t) = self.demand_m3s.iter().position(|w| !w.is_finite()) {
             finite(&format!("demand_m3s[{t}]"), self.demand_m3s[t])?;
         }
-        for (k, row) in self.scenarios_m3s.iter().enumerate() {
-            if row.len() != h {
-                return Err(MpcError::invalid(
-                    format!("scenarios_m3s[{k}]"),
-                    format!("{} values", row.len()),
-                    format!("every scenario needs H = {h} values (the length of demand_m3s)"),
-                ));
-            }
-            if let Some(t) = row.iter().position(|q| !q.is_finite()) {
-                finite(&format!("scenarios_m3s[{k}][{t}]"), row[t])?;
-            }
+        if let Some(i) = self
+            .scenarios_m3s
+            .as_slice()
+            .iter()
+            .position(|q| !q.is_finite())
+        {
+            let h = self.horizon();
+            finite(
+                &format!("scenarios_m3s[{}][{}]", i / h, i % h),
+                self.scenarios_m3s.as_slice()[i],
+            )?;
         }
-        finite("release_min_m3s", self.release_min_m3s)?;
-        finite("release_max_m3s", self.release_max_m3s)?;
-        if self.release_min_m3s > self.release_max_m3s {
+        finite("release_min_m3s", config.release_min_m3s)?;
+        finite("release_max_m3s", config.release_max_m3s)?;
+        if config.release_min_m3s > config.release_max_m3s {
             return Err(MpcError::invalid(
                 "release_min_m3s",
-                self.release_min_m3s,
-                format!("exceeds release_max_m3s = {}", self.release_max_m3s),
+                config.release_min_m3s,
+                format!("exceeds release_max_m3s = {}", config.release_max_m3s),
             ));
         }
-        finite("storage_min_m3", self.storage_min_m3)?;
-        finite("storage_max_m3", self.storage_max_m3)?;
-        if self.storage_min_m3 > self.storage_max_m3 {
+        finite("storage_min_m3", config.storage_min_m3)?;
+        finite("storage_max_m3", config.storage_max_m3)?;
+        if config.storage_min_m3 > config.storage_max_m3 {
             return Err(MpcError::invalid(
                 "storage_min_m3",
-                self.storage_min_m3,
-                format!("exceeds storage_max_m3 = {}", self.storage_max_m3),
+                config.storage_min_m3,
+                format!("exceeds storage_max_m3 = {}", config.storage_max_m3),
             ));
         }
-        finite("c", self.c)?;
-        if self.c < 0.0 {
-            return Err(MpcError::invalid("c", self.c, "must be non-negative"));
+        finite("c", config.c)?;
+        if config.c < 0.0 {
+            return Err(MpcError::invalid("c", config.c, "must be non-negative"));
         }
-        finite("lambda", self.lambda)?;
-        if self.lambda < 0.0 {
+        finite("lambda", config.lambda)?;
+        if config.lambda < 0.0 {
             return Err(MpcError::invalid(
                 "lambda",
-                self.lambda,
+                config.lambda,
                 "must be non-negative",
             ));
         }
@@ -186,24 +391,48 @@ impl ScenarioProblem {
 
     /// The storage trajectory s^k = (s^k_1, …, s^k_H) \[m³\] of scenario `k` under the plan.
     /// Lengths are not checked here; use [`ScenarioProblem::check_plan`] first.
-    pub fn storage_trajectory_m3(&self, k: usize, release_plan_m3s: &[f64]) -> Vec<f64> {
+    pub fn storage_trajectory_m3<'a>(
+        &'a self,
+        k: usize,
+        release_plan_m3s: &'a [f64],
+    ) -> impl Iterator<Item = f64> + 'a {
+        let dt_s = self.config.dt_s;
         let mut storage_m3 = self.storage0_m3;
-        self.scenarios_m3s[k]
+        self.scenarios_m3s
+            .row(k)
             .iter()
             .zip(release_plan_m3s)
-            .map(|(q, u)| {
-                storage_m3 += self.dt_s * (q - u);
+            .map(move |(q, u)| {
+                storage_m3 += dt_s * (q - u);
                 storage_m3
             })
-            .collect()
+    }
+
+    /// The lowest storage over the horizon and the scenarios under the plan \[m³\].
+    pub fn lowest_storage_m3(&self, release_plan_m3s: &[f64]) -> f64 {
+        (0..self.scenario_count())
+            .flat_map(|k| self.storage_trajectory_m3(k, release_plan_m3s))
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// `release_plan_m3s` with every value clamped to [u_min, u_max].
     pub fn clamp_plan(&self, release_plan_m3s: &[f64]) -> Vec<f64> {
         release_plan_m3s
             .iter()
-            .map(|u| u.clamp(self.release_min_m3s, self.release_max_m3s))
+            .map(|u| u.clamp(self.config.release_min_m3s, self.config.release_max_m3s))
             .collect()
+    }
+
+    /// max(|u_min|, |u_max|, ‖w‖∞, 1 m³/s): the flow scale of the problem \[m³/s\].
+    pub fn flow_scale_m3s(&self) -> f64 {
+        self.demand_m3s.iter().fold(
+            self.config
+                .release_min_m3s
+                .abs()
+                .max(self.config.release_max_m3s.abs())
+                .max(1.0),
+            |m, w| m.max(w.abs()),
+        )
     }
 }
 
@@ -216,8 +445,10 @@ pub fn objective(problem: &ScenarioProblem, release_plan_m3s: &[f64]) -> Result<
     Ok(objective_unchecked(problem, release_plan_m3s))
 }
 
-/// [`objective`] without the checks (the caller has validated both).
+/// [`objective`] without the checks (the caller has validated both). The one implementation
+/// of J: the backends, the planner and the certificate all use it.
 pub(crate) fn objective_unchecked(problem: &ScenarioProblem, u: &[f64]) -> f64 {
+    let config = &problem.config;
     let demand_sq: f64 = u
         .iter()
         .zip(&problem.demand_m3s)
@@ -227,28 +458,80 @@ pub(crate) fn objective_unchecked(problem: &ScenarioProblem, u: &[f64]) -> f64 {
     let mut cumulative_release_m3 = Vec::with_capacity(u.len());
     let mut acc = 0.0;
     for &u_t in u {
-        acc += problem.dt_s * u_t;
+        acc += config.dt_s * u_t;
         cumulative_release_m3.push(acc);
     }
     let mut storage_sum = 0.0;
-    for row in &problem.scenarios_m3s {
+    for row in problem.scenarios_m3s.rows() {
         let (mut to_max_sq, mut to_min_sq) = (0.0, 0.0);
         let mut inflow_m3 = 0.0;
         for (q, released) in row.iter().zip(&cumulative_release_m3) {
-            inflow_m3 += problem.dt_s * q;
+            inflow_m3 += config.dt_s * q;
             let s = problem.storage0_m3 + inflow_m3 - released;
-            to_max_sq += (problem.storage_max_m3 - s) * (problem.storage_max_m3 - s);
-            to_min_sq += (s - problem.storage_min_m3) * (s - problem.storage_min_m3);
+            to_max_sq += (config.storage_max_m3 - s) * (config.storage_max_m3 - s);
+            to_min_sq += (s - config.storage_min_m3) * (s - config.storage_min_m3);
         }
-        storage_sum += match problem.cost {
+        storage_sum += match config.cost {
             CostForm::Norm => to_max_sq.sqrt() + to_min_sq.sqrt(),
             CostForm::Quadratic => to_max_sq + to_min_sq,
         };
     }
-    let k = problem.scenarios_m3s.len() as f64;
-    let demand_term = match problem.cost {
+    let k = problem.scenario_count() as f64;
+    let demand_term = match config.cost {
         CostForm::Norm => demand_sq.sqrt(),
         CostForm::Quadratic => demand_sq,
     };
-    problem.c * storage_sum / k + problem.lambda * demand_term
+    config.c * storage_sum / k + config.lambda * demand_term
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn problem() -> ScenarioProblem {
+        ScenarioProblem {
+            storage0_m3: 1e8,
+            config: ProblemConfig::default(),
+            scenarios_m3s: InflowScenarios::from_rows(&[vec![100.0, 120.0], vec![80.0, 90.0]])
+                .unwrap(),
+            demand_m3s: vec![150.0, 150.0],
+        }
+    }
+
+    #[test]
+    fn json_keeps_the_flat_format_with_nested_scenarios() {
+        let p = problem();
+        let json = serde_json::to_value(&p).unwrap();
+        assert_eq!(json["scenarios_m3s"][1][0], 80.0);
+        assert_eq!(json["dt_s"], 3600.0);
+        assert_eq!(json["cost"], "norm");
+        assert!(json.get("config").is_none());
+        let back: ScenarioProblem = serde_json::from_value(json).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn ragged_scenarios_are_refused_with_the_row_named() {
+        let mut json = serde_json::to_value(problem()).unwrap();
+        json["scenarios_m3s"][1] = serde_json::json!([1.0]);
+        let err = serde_json::from_value::<ScenarioProblem>(json)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("scenarios_m3s[1]"), "{err}");
+    }
+
+    #[test]
+    fn the_flat_buffer_is_scenario_after_scenario() {
+        let p = problem();
+        assert_eq!(p.scenarios_m3s.as_slice(), &[100.0, 120.0, 80.0, 90.0]);
+        assert_eq!(p.scenarios_m3s.row(1), &[80.0, 90.0]);
+        assert_eq!(p.scenario_count(), 2);
+        let storages: Vec<f64> = p.storage_trajectory_m3(1, &[80.0, 100.0]).collect();
+        assert_eq!(storages, vec![1e8, 1e8 - 3600.0 * 10.0]);
+        assert_eq!(p.lowest_storage_m3(&[80.0, 100.0]), 1e8 - 3600.0 * 10.0);
+        let mut bad = p.clone();
+        bad.demand_m3s.push(1.0);
+        assert!(bad.check_shape().is_err());
+        assert!(InflowScenarios::new(3, vec![0.0; 4]).is_err());
+    }
 }

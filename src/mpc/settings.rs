@@ -27,14 +27,20 @@ pub struct SolverSettings {
     pub check_tolerance: f64,
 }
 
+impl SolverSettings {
+    /// The defaults (see each field): the one source of the ScenarioMPC FMU's start values of
+    /// `solver_tolerance`, `solver_max_iterations` and `step_time_limit`, and of `lario solve`.
+    pub const DEFAULT: SolverSettings = SolverSettings {
+        tolerance: 1e-8,
+        max_iterations: 200,
+        time_limit_s: 300.0,
+        check_tolerance: 1e-5,
+    };
+}
+
 impl Default for SolverSettings {
     fn default() -> Self {
-        SolverSettings {
-            tolerance: 1e-8,
-            max_iterations: 200,
-            time_limit_s: 300.0,
-            check_tolerance: 1e-5,
-        }
+        SolverSettings::DEFAULT
     }
 }
 

@@ -5,45 +5,10 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::*;
-use lario::mpc::structured::{CostKind, SiData, FLOW_UNIT_M3S, STORAGE_UNIT_M3};
+use lario::mpc::structured::{FLOW_UNIT_M3S, STORAGE_UNIT_M3};
+use lario::mpc::{CostForm, InflowScenarios, ProblemConfig, ScenarioProblem};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-
-/// Owned instance in SI units.
-#[derive(Debug, Clone)]
-pub struct Instance {
-    pub storage0_m3: f64,
-    pub dt_s: f64,
-    pub scenarios_m3s: Vec<f64>,
-    pub k: usize,
-    pub demand_m3s: Vec<f64>,
-    pub release_min_m3s: f64,
-    pub release_max_m3s: f64,
-    pub storage_min_m3: f64,
-    pub storage_max_m3: f64,
-    pub c: f64,
-    pub lambda: f64,
-    pub cost: CostKind,
-}
-
-impl Instance {
-    pub fn view(&self) -> SiData<'_> {
-        SiData {
-            storage0_m3: self.storage0_m3,
-            dt_s: self.dt_s,
-            scenarios_m3s: &self.scenarios_m3s,
-            k: self.k,
-            demand_m3s: &self.demand_m3s,
-            release_min_m3s: self.release_min_m3s,
-            release_max_m3s: self.release_max_m3s,
-            storage_min_m3: self.storage_min_m3,
-            storage_max_m3: self.storage_max_m3,
-            c: self.c,
-            lambda: self.lambda,
-            cost: self.cost,
-        }
-    }
-}
 
 /// Lake Como storages: area 145.9e6 m², h0 = −0.5 m, dry −0.2 m, flood 1.24 m (constants.rs).
 pub fn storage_at(level_m: f64) -> f64 {
@@ -52,7 +17,13 @@ pub fn storage_at(level_m: f64) -> f64 {
 
 /// A random Lake-Como-like instance: level `level_m`, K scenarios around a random mean inflow
 /// with the given relative spread, demand `w` around 150–250 m³/s.
-pub fn random_instance(seed: u64, h: usize, k: usize, level_m: f64, spread: f64) -> Instance {
+pub fn random_instance(
+    seed: u64,
+    h: usize,
+    k: usize,
+    level_m: f64,
+    spread: f64,
+) -> ScenarioProblem {
     let mut rng = StdRng::seed_from_u64(seed);
     let base: f64 = rng.random_range(20.0..300.0);
     let mut scen = Vec::with_capacity(h * k);
@@ -67,19 +38,20 @@ pub fn random_instance(seed: u64, h: usize, k: usize, level_m: f64, spread: f64)
     let demand = (0..h)
         .map(|t| wbase + 20.0 * (t as f64 * 0.26).cos())
         .collect();
-    Instance {
+    ScenarioProblem {
         storage0_m3: storage_at(level_m),
-        dt_s: 3600.0,
-        scenarios_m3s: scen,
-        k,
+        config: ProblemConfig {
+            dt_s: 3600.0,
+            release_min_m3s: lario::constants::RELEASE_MIN_M3S,
+            release_max_m3s: lario::constants::RELEASE_MAX_M3S,
+            storage_min_m3: storage_at(lario::constants::DRY_LEVEL_M),
+            storage_max_m3: storage_at(lario::constants::FLOOD_LEVEL_M),
+            c: lario::constants::STORAGE_WEIGHT_C,
+            lambda: lario::constants::DEMAND_WEIGHT_LAMBDA,
+            cost: CostForm::Norm,
+        },
+        scenarios_m3s: InflowScenarios::new(h, scen).expect("K whole scenarios of H values"),
         demand_m3s: demand,
-        release_min_m3s: lario::constants::RELEASE_MIN_M3S,
-        release_max_m3s: lario::constants::RELEASE_MAX_M3S,
-        storage_min_m3: storage_at(lario::constants::DRY_LEVEL_M),
-        storage_max_m3: storage_at(lario::constants::FLOOD_LEVEL_M),
-        c: lario::constants::STORAGE_WEIGHT_C,
-        lambda: lario::constants::DEMAND_WEIGHT_LAMBDA,
-        cost: CostKind::Norm,
     }
 }
 
@@ -93,12 +65,13 @@ pub struct Reference {
 /// Solves the instance with Clarabel, cumul form: variables `(u′, v, t_1..t_2K, t_d)` in
 /// scaled units, `v = g·L u′` as H equalities, box as 2H nonnegative rows, each scenario cone
 /// `(t, d + σv)`, demand cone `(t_d, u′ − w′)`, cost `Σ t_c + (λFK/(cS)) t_d`.
-pub fn clarabel_reference(inst: &Instance, tol: f64) -> Reference {
-    assert_eq!(inst.cost, CostKind::Norm);
-    let h = inst.demand_m3s.len();
-    let k = inst.k;
+pub fn clarabel_reference(inst: &ScenarioProblem, tol: f64) -> Reference {
+    assert_eq!(inst.config.cost, CostForm::Norm);
+    let h = inst.horizon();
+    let k = inst.scenario_count();
     let (su, fu) = (STORAGE_UNIT_M3, FLOW_UNIT_M3S);
-    let g = inst.dt_s * fu / su;
+    let config = &inst.config;
+    let g = config.dt_s * fu / su;
     let n = 2 * h + 2 * k + 1; // u, v, t, t_d
     let iu = |i: usize| i;
     let iv = |i: usize| h + i;
@@ -125,21 +98,21 @@ pub fn clarabel_reference(inst: &Instance, tol: f64) -> Reference {
         ri.push(row);
         ci.push(iu(i));
         vi.push(1.0);
-        b.push(inst.release_max_m3s / fu);
+        b.push(config.release_max_m3s / fu);
         row += 1;
     }
     for i in 0..h {
         ri.push(row);
         ci.push(iu(i));
         vi.push(-1.0);
-        b.push(-inst.release_min_m3s / fu);
+        b.push(-config.release_min_m3s / fu);
         row += 1;
     }
-    let c1 = (inst.storage_max_m3 - inst.storage0_m3) / su;
-    let c2 = (inst.storage0_m3 - inst.storage_min_m3) / su;
+    let c1 = (config.storage_max_m3 - inst.storage0_m3) / su;
+    let c2 = (inst.storage0_m3 - config.storage_min_m3) / su;
     let mut cones = vec![ZeroConeT(h), NonnegativeConeT(2 * h)];
     for kk in 0..k {
-        let q = &inst.scenarios_m3s[kk * h..(kk + 1) * h];
+        let q = inst.scenarios_m3s.row(kk);
         let mut cum = vec![0.0; h];
         let mut acc = 0.0;
         for i in 0..h {
@@ -182,7 +155,7 @@ pub fn clarabel_reference(inst: &Instance, tol: f64) -> Reference {
     for c in 0..2 * k {
         q[it(c)] = 1.0;
     }
-    q[itd] = inst.lambda * fu * k as f64 / (inst.c * su);
+    q[itd] = config.lambda * fu * k as f64 / (config.c * su);
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(400)
@@ -195,7 +168,9 @@ pub fn clarabel_reference(inst: &Instance, tol: f64) -> Reference {
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
     solver.solve();
     let u = (0..h)
-        .map(|i| (solver.solution.x[iu(i)] * fu).clamp(inst.release_min_m3s, inst.release_max_m3s))
+        .map(|i| {
+            (solver.solution.x[iu(i)] * fu).clamp(config.release_min_m3s, config.release_max_m3s)
+        })
         .collect();
     Reference {
         u,
@@ -204,53 +179,11 @@ pub fn clarabel_reference(inst: &Instance, tol: f64) -> Reference {
     }
 }
 
-/// The owned instance of an issue-3 problem.
-pub fn from_problem(p: &lario::mpc::ScenarioProblem) -> Instance {
-    Instance {
-        storage0_m3: p.storage0_m3,
-        dt_s: p.dt_s,
-        scenarios_m3s: p.scenarios_m3s.iter().flatten().copied().collect(),
-        k: p.scenarios_m3s.len(),
-        demand_m3s: p.demand_m3s.clone(),
-        release_min_m3s: p.release_min_m3s,
-        release_max_m3s: p.release_max_m3s,
-        storage_min_m3: p.storage_min_m3,
-        storage_max_m3: p.storage_max_m3,
-        c: p.c,
-        lambda: p.lambda,
-        cost: match p.cost {
-            lario::mpc::CostForm::Norm => CostKind::Norm,
-            lario::mpc::CostForm::Quadratic => CostKind::Quadratic,
-        },
-    }
-}
-
-/// The issue-3 problem of an owned instance.
-pub fn to_problem(i: &Instance) -> lario::mpc::ScenarioProblem {
-    let h = i.demand_m3s.len();
-    lario::mpc::ScenarioProblem {
-        storage0_m3: i.storage0_m3,
-        dt_s: i.dt_s,
-        scenarios_m3s: i.scenarios_m3s.chunks(h).map(|c| c.to_vec()).collect(),
-        demand_m3s: i.demand_m3s.clone(),
-        release_min_m3s: i.release_min_m3s,
-        release_max_m3s: i.release_max_m3s,
-        storage_min_m3: i.storage_min_m3,
-        storage_max_m3: i.storage_max_m3,
-        c: i.c,
-        lambda: i.lambda,
-        cost: match i.cost {
-            CostKind::Norm => lario::mpc::CostForm::Norm,
-            CostKind::Quadratic => lario::mpc::CostForm::Quadratic,
-        },
-    }
-}
-
 /// A real Lake Como instance: K scenarios taken from the observed daily inflow record
 /// (1946–2010) on the days around `day` of successive years (each day's mean inflow held for
 /// the 24 hourly steps of the horizon), start level `level_m`, demand the simulator's
 /// day-of-year table. `None` when the data folder is absent.
-pub fn real_instance(k: usize, level_m: f64, day_of_year: usize) -> Option<Instance> {
+pub fn real_instance(k: usize, level_m: f64, day_of_year: usize) -> Option<ScenarioProblem> {
     let dir = lario::data::data_dir();
     if !lario::data::data_available(&dir) {
         eprintln!(
@@ -280,7 +213,7 @@ pub fn real_instance(k: usize, level_m: f64, day_of_year: usize) -> Option<Insta
         }
     }
     let mut inst = random_instance(0, h, k, level_m, 0.0);
-    inst.scenarios_m3s = scen;
+    inst.scenarios_m3s = InflowScenarios::new(h, scen).ok()?;
     inst.demand_m3s = vec![w; h];
     Some(inst)
 }

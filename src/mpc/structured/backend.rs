@@ -1,4 +1,4 @@
-//! The structured solver behind the issue-3 interface ([`ReleaseSolver`]), and its
+//! The structured solver behind the backend interface ([`ReleaseSolver`]), and its
 //! composition with the Clarabel reference as automatic fallback.
 //!
 //! - [`StructuredBackend`] (`"structured"`): the dedicated IPM alone. A run that does not
@@ -11,10 +11,10 @@
 //! Choosing it is one line: `Box::new(StructuredWithFallback::new(settings)?)` in place of
 //! `Box::new(ClarabelSolver::new(settings)?)`, or `make_solver("structured+clarabel", ..)`.
 
-use super::{CostKind, SiData, StructuredSettings, StructuredSolver, StructuredStatus};
+use super::{StructuredSettings, StructuredSolver, StructuredStatus};
 use crate::mpc::{
-    certify_plan, BackendRun, ClarabelSolver, CostForm, MpcError, PlanStatus, ReleasePlan,
-    ReleaseSolver, ScenarioProblem, SolverSettings,
+    certify_plan, BackendRun, ClarabelSolver, MpcError, PlanStatus, ReleasePlan, ReleaseSolver,
+    ScenarioProblem, SolverSettings,
 };
 
 const NAME: &str = "structured";
@@ -41,12 +41,11 @@ pub fn structured_settings(settings: &SolverSettings) -> StructuredSettings {
 pub struct StructuredBackend {
     settings: SolverSettings,
     solver: StructuredSolver,
-    flat: Vec<f64>,
-    /// Whether to warm-start from the previous plan shifted by one step. Default true:
-    /// measured over a 24-step sequence at K = 380, 7.3 instead of 13.1 iterations and
-    /// about 40 % less time (module docs). A warm run that does not converge is retried cold.
+    /// Whether to use the warm start the planner hands over (the previous plan shifted by one
+    /// step). Default true: measured over a 24-step sequence at K = 380, 7.3 instead of 13.1
+    /// iterations and about 40 % less time (module docs). A warm run that does not converge
+    /// is retried cold.
     pub warm_start: bool,
-    previous: Option<Vec<f64>>,
 }
 
 impl StructuredBackend {
@@ -56,9 +55,7 @@ impl StructuredBackend {
         Ok(StructuredBackend {
             settings,
             solver: StructuredSolver::new(structured_settings(&settings)),
-            flat: Vec::new(),
             warm_start: true,
-            previous: None,
         })
     }
 
@@ -84,48 +81,23 @@ impl ReleaseSolver for StructuredBackend {
         Ok(())
     }
 
-    fn solve(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
-        problem.validate()?;
-        self.flat.clear();
-        for row in &problem.scenarios_m3s {
-            self.flat.extend_from_slice(row);
-        }
-        let data = SiData {
-            storage0_m3: problem.storage0_m3,
-            dt_s: problem.dt_s,
-            scenarios_m3s: &self.flat,
-            k: problem.scenario_count(),
-            demand_m3s: &problem.demand_m3s,
-            release_min_m3s: problem.release_min_m3s,
-            release_max_m3s: problem.release_max_m3s,
-            storage_min_m3: problem.storage_min_m3,
-            storage_max_m3: problem.storage_max_m3,
-            c: problem.c,
-            lambda: problem.lambda,
-            cost: match problem.cost {
-                CostForm::Norm => CostKind::Norm,
-                CostForm::Quadratic => CostKind::Quadratic,
-            },
-        };
-        let start = self
-            .previous
-            .as_ref()
-            .filter(|p| self.warm_start && p.len() == data.h())
-            .map(|p| {
-                let mut shifted = p[1..].to_vec();
-                shifted.push(p[p.len() - 1]);
-                shifted
-            });
-        let mut sol = match &start {
-            Some(u0) => self.solver.solve_from(&data, u0),
-            None => self.solver.solve(&data),
+    /// A converged plan comes back with itself as [`ReleasePlan::warm_start_next_m3s`].
+    fn solve(
+        &mut self,
+        problem: &ScenarioProblem,
+        warm_start: Option<&[f64]>,
+    ) -> Result<ReleasePlan, MpcError> {
+        problem.check_shape()?;
+        let start = warm_start.filter(|u| self.warm_start && u.len() == problem.horizon());
+        let mut sol = match start {
+            Some(u0) => self.solver.solve_from(problem, u0),
+            None => self.solver.solve(problem),
         };
         if start.is_some() && sol.status != StructuredStatus::Converged {
             let warm_iterations = sol.iterations;
-            sol = self.solver.solve(&data);
+            sol = self.solver.solve(problem);
             sol.iterations += warm_iterations;
         }
-        self.previous = None;
         let status_text = format!("{:?}", sol.status);
         if sol.status != StructuredStatus::Converged {
             return Err(MpcError::SolveFailed {
@@ -136,7 +108,7 @@ impl ReleaseSolver for StructuredBackend {
                 reason: "the structured interior-point method did not converge".into(),
             });
         }
-        let plan = certify_plan(
+        let mut plan = certify_plan(
             problem,
             &sol.release_plan_m3s,
             BackendRun {
@@ -148,12 +120,8 @@ impl ReleaseSolver for StructuredBackend {
             },
             &self.settings,
         )?;
-        self.previous = Some(plan.release_plan_m3s.clone());
+        plan.warm_start_next_m3s = Some(plan.release_plan_m3s.clone());
         Ok(plan)
-    }
-
-    fn reset(&mut self) {
-        self.previous = None;
     }
 }
 
@@ -207,19 +175,30 @@ impl ReleaseSolver for StructuredWithFallback {
         self.clarabel.set_settings(settings)
     }
 
-    fn solve(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
-        let reason = match self.structured.solve(problem) {
+    /// When Clarabel answers, the structured plan (if it converged) stays the warm start of
+    /// the next step: the structured solver starts from its own last iterate.
+    fn solve(
+        &mut self,
+        problem: &ScenarioProblem,
+        warm_start: Option<&[f64]>,
+    ) -> Result<ReleasePlan, MpcError> {
+        let (reason, structured_plan) = match self.structured.solve(problem, warm_start) {
             Ok(plan) if plan.status == PlanStatus::Optimal => return Ok(plan),
             Err(e @ MpcError::InvalidProblem { .. }) => return Err(e),
-            Ok(plan) => format!(
-                "structured plan not certified: {}",
-                plan.fallback_reason.as_deref().unwrap_or("degraded")
+            Ok(plan) => (
+                format!(
+                    "structured plan not certified: {}",
+                    plan.fallback_reason.as_deref().unwrap_or("degraded")
+                ),
+                plan.warm_start_next_m3s,
             ),
-            Err(e) => e.to_string(),
+            Err(e) => (e.to_string(), None),
         };
         self.fallbacks += 1;
         self.last_fallback_reason = Some(reason);
-        self.clarabel.solve(problem)
+        let mut plan = self.clarabel.solve(problem, None)?;
+        plan.warm_start_next_m3s = structured_plan;
+        Ok(plan)
     }
 
     fn reset(&mut self) {

@@ -189,7 +189,9 @@ pub mod soc;
 use std::time::Instant;
 
 pub use backend::{structured_settings, StructuredBackend, StructuredWithFallback};
-pub use scaling::{objective_si, CostKind, SiData, FLOW_UNIT_M3S, STORAGE_UNIT_M3};
+pub use scaling::{FLOW_UNIT_M3S, STORAGE_UNIT_M3};
+
+use crate::mpc::{objective_unchecked, ScenarioProblem};
 
 /// Settings of the structured IPM. Tolerances refer to the scaled problem (storage 1e6 m³,
 /// flow 100 m³/s, scenario epigraph cost 1).
@@ -297,19 +299,28 @@ impl StructuredSolver {
         }
     }
 
-    /// Solves one problem given in SI units. Never panics; any failure is in the status.
-    pub fn solve(&mut self, data: &SiData<'_>) -> StructuredSolution {
-        self.solve_impl(data, None)
+    /// Solves one problem given in SI units (valid: [`ScenarioProblem::validate`]). Never
+    /// panics; any failure is in the status.
+    pub fn solve(&mut self, problem: &ScenarioProblem) -> StructuredSolution {
+        self.solve_impl(problem, None)
     }
 
-    /// [`Self::solve`] warm-started from a plan `u_start_m3s` (e.g. the previous step's plan
-    /// shifted by one): the primal start is built around it, the dual start is the default.
-    /// Measured to give no gain (see the module docs), so the backends do not use it.
-    pub fn solve_from(&mut self, data: &SiData<'_>, u_start_m3s: &[f64]) -> StructuredSolution {
-        self.solve_impl(data, Some(u_start_m3s))
+    /// [`Self::solve`] warm-started from a plan `u_start_m3s` (the previous step's plan
+    /// shifted by one, as [`StructuredBackend`] passes it): the primal start is built around
+    /// it, the dual start is the default.
+    pub fn solve_from(
+        &mut self,
+        problem: &ScenarioProblem,
+        u_start_m3s: &[f64],
+    ) -> StructuredSolution {
+        self.solve_impl(problem, Some(u_start_m3s))
     }
 
-    fn solve_impl(&mut self, data: &SiData<'_>, u_start_m3s: Option<&[f64]>) -> StructuredSolution {
+    fn solve_impl(
+        &mut self,
+        problem: &ScenarioProblem,
+        u_start_m3s: Option<&[f64]>,
+    ) -> StructuredSolution {
         let start = Instant::now();
         let mut out = StructuredSolution {
             status: StructuredStatus::NumericalError,
@@ -321,7 +332,7 @@ impl StructuredSolver {
             dual_residual: f64::NAN,
             gap: f64::NAN,
         };
-        let pb = match scaling::build(data) {
+        let pb = match scaling::build(problem) {
             Ok(pb) => pb,
             Err(why) => {
                 out.status = StructuredStatus::Unsupported(why);
@@ -329,10 +340,14 @@ impl StructuredSolver {
                 return out;
             }
         };
-        if data.release_min_m3s == data.release_max_m3s {
+        let (lo, hi) = (
+            problem.config.release_min_m3s,
+            problem.config.release_max_m3s,
+        );
+        if lo == hi {
             // The box is a single point: that point is the only feasible plan.
-            let u = vec![data.release_min_m3s; data.h()];
-            out.objective = objective_si(data, &u);
+            let u = vec![lo; problem.horizon()];
+            out.objective = objective_unchecked(problem, &u);
             out.release_plan_m3s = u;
             out.status = StructuredStatus::Converged;
             out.primal_residual = 0.0;
@@ -355,13 +370,12 @@ impl StructuredSolver {
         out.dual_residual = res.dres;
         out.gap = res.gap;
         if res.status == StructuredStatus::Converged {
-            let (lo, hi) = (data.release_min_m3s, data.release_max_m3s);
             let u: Vec<f64> = res
                 .u
                 .iter()
                 .map(|x| (x * FLOW_UNIT_M3S).clamp(lo, hi))
                 .collect();
-            let obj = objective_si(data, &u);
+            let obj = objective_unchecked(problem, &u);
             if u.iter().all(|x| x.is_finite()) && obj.is_finite() {
                 out.objective = obj;
                 out.release_plan_m3s = u;

@@ -21,97 +21,35 @@
 use nalgebra::DMatrix;
 
 use super::ipm::ScaledProblem;
+use crate::mpc::{CostForm, ScenarioProblem};
 
 /// Storage unit `S` \[m³\] of the scaled problem.
 pub const STORAGE_UNIT_M3: f64 = 1e6;
 /// Flow unit `F` [m³/s] of the scaled problem.
 pub const FLOW_UNIT_M3S: f64 = 100.0;
 
-/// Which cost the problem uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CostKind {
-    /// The paper's norm form (a second-order-cone program).
-    Norm,
-    /// The squared form (a box-constrained QP).
-    Quadratic,
-}
-
-/// The SI data the structured solver needs (a view of the issue-3 problem).
-#[derive(Debug, Clone, Copy)]
-pub struct SiData<'a> {
-    /// Measured storage s₀ \[m³\].
-    pub storage0_m3: f64,
-    /// Step Δt \[s\].
-    pub dt_s: f64,
-    /// K scenarios of H inflows [m³/s], row-major (scenario k is `[k*H..(k+1)*H]`).
-    pub scenarios_m3s: &'a [f64],
-    /// Number of scenarios K.
-    pub k: usize,
-    /// Demand w over the horizon [m³/s], length H.
-    pub demand_m3s: &'a [f64],
-    /// Release bounds [m³/s].
-    pub release_min_m3s: f64,
-    /// Release bounds [m³/s].
-    pub release_max_m3s: f64,
-    /// Storage at the dry level \[m³\].
-    pub storage_min_m3: f64,
-    /// Storage at the flood level \[m³\].
-    pub storage_max_m3: f64,
-    /// Weight c.
-    pub c: f64,
-    /// Weight λ.
-    pub lambda: f64,
-    /// Cost form.
-    pub cost: CostKind,
-}
-
-impl SiData<'_> {
-    /// Horizon H.
-    pub fn h(&self) -> usize {
-        self.demand_m3s.len()
-    }
-}
-
 /// Builds the scaled problem, or a reason it cannot be built (which callers treat as
 /// "not converged", i.e. fall back to the reference solver).
-pub(crate) fn build(data: &SiData<'_>) -> Result<ScaledProblem, &'static str> {
-    let h = data.h();
-    let k = data.k;
-    if h == 0 || k == 0 || data.scenarios_m3s.len() != h * k {
+///
+/// The problem must be valid ([`ScenarioProblem::validate`]); only its shape is checked here.
+pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static str> {
+    if problem.check_shape().is_err() {
         return Err("empty horizon, no scenario, or mismatched scenario length");
     }
-    let all = [
-        data.storage0_m3,
-        data.dt_s,
-        data.release_min_m3s,
-        data.release_max_m3s,
-        data.storage_min_m3,
-        data.storage_max_m3,
-        data.c,
-        data.lambda,
-    ];
-    if all.iter().any(|x| !x.is_finite())
-        || data.scenarios_m3s.iter().any(|x| !x.is_finite())
-        || data.demand_m3s.iter().any(|x| !x.is_finite())
-    {
-        return Err("non-finite input");
-    }
-    if data.release_min_m3s > data.release_max_m3s || data.c < 0.0 || data.lambda < 0.0 {
-        return Err("release_min > release_max or negative weight");
-    }
-    if !(data.dt_s > 0.0) {
-        return Err("dt must be positive");
-    }
+    let h = problem.horizon();
+    let k = problem.scenario_count();
+    let data = &problem.config;
+    let scenarios_m3s = problem.scenarios_m3s.as_slice();
     let (s_u, f_u) = (STORAGE_UNIT_M3, FLOW_UNIT_M3S);
     let g = data.dt_s * f_u / s_u;
     let lo = vec![data.release_min_m3s / f_u; h];
     let hi = vec![data.release_max_m3s / f_u; h];
-    let w: Vec<f64> = data.demand_m3s.iter().map(|x| x / f_u).collect();
-    let c1 = (data.storage_max_m3 - data.storage0_m3) / s_u;
-    let c2 = (data.storage0_m3 - data.storage_min_m3) / s_u;
+    let w: Vec<f64> = problem.demand_m3s.iter().map(|x| x / f_u).collect();
+    let c1 = (data.storage_max_m3 - problem.storage0_m3) / s_u;
+    let c2 = (problem.storage0_m3 - data.storage_min_m3) / s_u;
     // g·L q′^k for every scenario, as d_{k,1} and d_{k,2}.
     let scenario_d = |kk: usize, out1: &mut [f64], out2: &mut [f64]| {
-        let q = &data.scenarios_m3s[kk * h..(kk + 1) * h];
+        let q = &scenarios_m3s[kk * h..(kk + 1) * h];
         let mut acc = 0.0;
         for i in 0..h {
             acc += q[i] / f_u;
@@ -120,7 +58,7 @@ pub(crate) fn build(data: &SiData<'_>) -> Result<ScaledProblem, &'static str> {
         }
     };
     match data.cost {
-        CostKind::Norm => {
+        CostForm::Norm => {
             let has_s = data.c > 0.0;
             let has_d = data.lambda > 0.0;
             if !has_s && !has_d {
@@ -166,7 +104,7 @@ pub(crate) fn build(data: &SiData<'_>) -> Result<ScaledProblem, &'static str> {
                 weight,
             })
         }
-        CostKind::Quadratic => {
+        CostForm::Quadratic => {
             // Σ_k (d_{k,1} − d_{k,2})
             let mut sum = vec![0.0; h];
             let mut d1 = vec![0.0; h];
@@ -217,38 +155,4 @@ pub(crate) fn build(data: &SiData<'_>) -> Result<ScaledProblem, &'static str> {
             })
         }
     }
-}
-
-/// The SI objective of a plan (the issue-3 definition), computed directly:
-/// norm `(1/K)Σ_k c(‖s_max − s^k‖ + ‖s^k − s_min‖) + λ‖u − w‖`, or the squared form.
-pub fn objective_si(data: &SiData<'_>, u: &[f64]) -> f64 {
-    let h = data.h();
-    let k = data.k;
-    let mut total = 0.0;
-    let mut s = vec![0.0; h];
-    for kk in 0..k {
-        let q = &data.scenarios_m3s[kk * h..(kk + 1) * h];
-        let mut st = data.storage0_m3;
-        for i in 0..h {
-            st += data.dt_s * (q[i] - u[i]);
-            s[i] = st;
-        }
-        let a: f64 = s.iter().map(|x| (data.storage_max_m3 - x).powi(2)).sum();
-        let b: f64 = s.iter().map(|x| (x - data.storage_min_m3).powi(2)).sum();
-        total += match data.cost {
-            CostKind::Norm => data.c * (a.sqrt() + b.sqrt()),
-            CostKind::Quadratic => data.c * (a + b),
-        };
-    }
-    let dd: f64 = u
-        .iter()
-        .zip(data.demand_m3s)
-        .map(|(u, w)| (u - w).powi(2))
-        .sum();
-    total / k as f64
-        + data.lambda
-            * match data.cost {
-                CostKind::Norm => dd.sqrt(),
-                CostKind::Quadratic => dd,
-            }
 }

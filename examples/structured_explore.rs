@@ -1,14 +1,33 @@
-//! Measurement tools for the structured IPM (all `#[ignore]`; run with `--ignored --nocapture`):
-//! `explore` (agreement table), `explore_detail` (u of both solvers, `LEVEL=`),
-//! `explore_speed` (time per solve, `K=`), `explore_warm_start` (the warm-start measurement
-//! of the module docs, `K=`). Best run with `--release`.
+//! Measurement tools for the structured IPM:
+//!
+//! ```text
+//! cargo run --release --example structured_explore -- agreement   # agreement table (CASES=)
+//! cargo run --release --example structured_explore -- detail      # u of both solvers (LEVEL=)
+//! cargo run --release --example structured_explore -- speed       # time per solve (K=)
+//! cargo run --release --example structured_explore -- warm-start  # warm-start measurement (K=)
+//! ```
+//!
+//! The warm-start measurement is the one docs/structured-solver.md quotes.
 
+#[path = "../tests/structured_common/mod.rs"]
 mod structured_common;
+use lario::mpc::objective;
 use lario::mpc::structured::*;
 use structured_common::*;
 
-#[test]
-#[ignore]
+fn main() {
+    match std::env::args().nth(1).as_deref() {
+        Some("agreement") => explore(),
+        Some("detail") => explore_detail(),
+        Some("speed") => explore_speed(),
+        Some("warm-start") => explore_warm_start(),
+        _ => {
+            eprintln!("usage: structured_explore <agreement|detail|speed|warm-start>");
+            std::process::exit(2);
+        }
+    }
+}
+
 fn explore() {
     let cases: Vec<(usize, f64, f64)> = std::env::var("CASES")
         .ok()
@@ -32,10 +51,10 @@ fn explore() {
         let inst = random_instance(7, 24, k, level, spread);
         let mut s = StructuredSolver::default();
         let t0 = std::time::Instant::now();
-        let sol = s.solve(&inst.view());
+        let sol = s.solve(&inst);
         let el = t0.elapsed();
         let r = clarabel_reference(&inst, 1e-10);
-        let fr = objective_si(&inst.view(), &r.u);
+        let fr = objective(&inst, &r.u).unwrap();
         let du = sol
             .release_plan_m3s
             .iter()
@@ -47,8 +66,6 @@ fn explore() {
     }
 }
 
-#[test]
-#[ignore]
 fn explore_detail() {
     let level: f64 = std::env::var("LEVEL")
         .unwrap_or("1.4".into())
@@ -56,10 +73,10 @@ fn explore_detail() {
         .unwrap_or(1.4);
     let inst = random_instance(7, 24, 10, level, 0.3);
     let mut s = StructuredSolver::default();
-    let sol = s.solve(&inst.view());
+    let sol = s.solve(&inst);
     for tol in [1e-8, 1e-10, 1e-12] {
         let r = clarabel_reference(&inst, tol);
-        let fr = objective_si(&inst.view(), &r.u);
+        let fr = objective(&inst, &r.u).unwrap();
         println!("tol {tol:e} {:?} obj {fr:.12} ", r.status);
         for i in 0..24 {
             print!("{:.5} ", r.u[i]);
@@ -73,26 +90,10 @@ fn explore_detail() {
     println!();
 }
 
-#[test]
-#[ignore]
 fn explore_speed() {
     let k: usize = std::env::var("K").unwrap_or("380".into()).parse().unwrap();
     let p = lario::mpc::instances::lake_como_instance(k, 24, 1.0e8, 2026);
-    let flat: Vec<f64> = p.scenarios_m3s.iter().flatten().copied().collect();
-    let d = SiData {
-        storage0_m3: p.storage0_m3,
-        dt_s: p.dt_s,
-        scenarios_m3s: &flat,
-        k,
-        demand_m3s: &p.demand_m3s,
-        release_min_m3s: p.release_min_m3s,
-        release_max_m3s: p.release_max_m3s,
-        storage_min_m3: p.storage_min_m3,
-        storage_max_m3: p.storage_max_m3,
-        c: p.c,
-        lambda: p.lambda,
-        cost: CostKind::Norm,
-    };
+    let d = p;
     let mut s = StructuredSolver::default();
     let n = 20;
     let t0 = std::time::Instant::now();
@@ -106,8 +107,6 @@ fn explore_speed() {
 /// Warm-start measurement: iterations and time cold vs started from (a) the exact solution of
 /// the same problem (the best case) and (b) the previous step's plan shifted by one, along a
 /// 24-step sequence of instances whose storage follows the plan.
-#[test]
-#[ignore]
 fn explore_warm_start() {
     let k: usize = std::env::var("K").unwrap_or("380".into()).parse().unwrap();
     let mut s = StructuredSolver::default();
@@ -118,25 +117,11 @@ fn explore_warm_start() {
     let steps = 24;
     for step in 0..steps {
         let p = lario::mpc::instances::lake_como_instance(k, 24, storage, 100 + step);
-        let flat: Vec<f64> = p.scenarios_m3s.iter().flatten().copied().collect();
-        let d = SiData {
-            storage0_m3: p.storage0_m3,
-            dt_s: p.dt_s,
-            scenarios_m3s: &flat,
-            k,
-            demand_m3s: &p.demand_m3s,
-            release_min_m3s: p.release_min_m3s,
-            release_max_m3s: p.release_max_m3s,
-            storage_min_m3: p.storage_min_m3,
-            storage_max_m3: p.storage_max_m3,
-            c: p.c,
-            lambda: p.lambda,
-            cost: CostKind::Norm,
-        };
-        let c = s.solve(&d);
+        let d = &p;
+        let c = s.solve(d);
         cold_it += c.iterations;
         cold_t += c.solve_time_s;
-        let w = s.solve_from(&d, &c.release_plan_m3s);
+        let w = s.solve_from(d, &c.release_plan_m3s);
         assert_eq!(w.status, StructuredStatus::Converged);
         assert!((w.objective - c.objective).abs() <= 1e-7 * c.objective);
         same_it += w.iterations;
@@ -144,12 +129,12 @@ fn explore_warm_start() {
         if let Some(pr) = &prev {
             let mut shifted = pr[1..].to_vec();
             shifted.push(*pr.last().unwrap());
-            let w2 = s.solve_from(&d, &shifted);
+            let w2 = s.solve_from(d, &shifted);
             assert_eq!(w2.status, StructuredStatus::Converged);
             shift_it += w2.iterations;
             shift_t += w2.solve_time_s;
         }
-        storage += 3600.0 * (p.scenarios_m3s[0][0] - c.release_plan_m3s[0]);
+        storage += 3600.0 * (p.scenarios_m3s.row(0)[0] - c.release_plan_m3s[0]);
         prev = Some(c.release_plan_m3s.clone());
     }
     let n = steps as f64;

@@ -1,0 +1,359 @@
+//! The controller's configuration: typed, validated once, with the paper's case as the
+//! default.
+//!
+//! [`defaults`] holds one constant per default that is not a number of the paper or the lake
+//! (those live in [`crate::constants`]); the ScenarioMPC variable table, the FMU's parameter
+//! start values and [`ControllerConfig::default`] all read them, so the XML and the code
+//! cannot disagree.
+
+use serde::{Deserialize, Serialize};
+
+use super::ControllerError;
+use crate::constants as k;
+use crate::mpc::{
+    scenario_count, CostForm, LakeGeometry, ProblemConfig, ScenarioBound, SolverSettings,
+    DEFAULT_SOLVER,
+};
+
+/// Defaults of the controller's settings that are lario's choices, not the paper's numbers.
+pub mod defaults {
+    use super::{DemandSource, ScenarioBound, Strategy};
+    use crate::mpc::CostForm;
+
+    /// The paper's strategy.
+    pub const STRATEGY: Strategy = Strategy::Scenario;
+    /// Refit on every new observation (Algorithm 1 refits at every step).
+    pub const RETRAIN_INTERVAL: usize = 1;
+    /// Seed of the scenario sampler.
+    pub const SEED: u64 = 1;
+    /// Clip forecasts and scenarios at 0 m³/s (an inflow cannot be negative).
+    pub const CLIP_SCENARIOS: bool = true;
+    /// The daily demand table.
+    pub const DEMAND_SOURCE: DemandSource = DemandSource::Table;
+    /// The paper's norm cost.
+    pub const COST_FORM: CostForm = CostForm::Norm;
+    /// The paper's closed form for K when it is derived from ε and β.
+    pub const SCENARIO_BOUND: ScenarioBound = ScenarioBound::Explicit;
+}
+
+/// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
+/// FMU.
+pub const HORIZON_MAX: usize = 48;
+
+/// Where a step's inflow over the horizon comes from (paper §2; Algorithm 1 for `Scenario`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Strategy {
+    /// K scenarios sampled from the forecaster (the paper's scenario MPC).
+    Scenario,
+    /// One path, the daily climatology (paper §2, benchmark 1).
+    DeterministicClimatology,
+    /// One path, the forecaster's nominal forecast (paper §2, benchmark 3).
+    DeterministicForecast,
+    /// One path given by the caller each step (the oracle when it is the true future).
+    External,
+}
+
+impl Strategy {
+    /// Every strategy, in the order of their codes.
+    pub const ALL: [Strategy; 4] = [
+        Strategy::Scenario,
+        Strategy::DeterministicClimatology,
+        Strategy::DeterministicForecast,
+        Strategy::External,
+    ];
+
+    /// The FMU's `strategy` code: 0 scenario, 1 deterministic-climatology,
+    /// 2 deterministic-forecast, 3 external.
+    pub const fn code(self) -> i32 {
+        match self {
+            Strategy::Scenario => 0,
+            Strategy::DeterministicClimatology => 1,
+            Strategy::DeterministicForecast => 2,
+            Strategy::External => 3,
+        }
+    }
+
+    /// The strategy of a code, if it is one.
+    pub fn from_code(code: i32) -> Option<Strategy> {
+        Strategy::ALL.into_iter().find(|s| s.code() == code)
+    }
+
+    /// The strategy's name, as `lario-cosim` and the reports call it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Strategy::Scenario => "scenario",
+            Strategy::DeterministicClimatology => "deterministic-climatology",
+            Strategy::DeterministicForecast => "deterministic-forecast",
+            Strategy::External => "external",
+        }
+    }
+
+    /// Whether the strategy needs the forecaster (and so the history).
+    pub fn uses_forecaster(self) -> bool {
+        matches!(self, Strategy::Scenario | Strategy::DeterministicForecast)
+    }
+}
+
+/// Where the demand w over the horizon comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DemandSource {
+    /// The daily demand table, by day of the 365-day year (code 0).
+    Table,
+    /// The caller's demand of the step, held over the horizon (code 1).
+    Input,
+}
+
+impl DemandSource {
+    /// The FMU's `demand_source` code.
+    pub const fn code(self) -> i32 {
+        match self {
+            DemandSource::Table => 0,
+            DemandSource::Input => 1,
+        }
+    }
+
+    /// The source of a code, if it is one.
+    pub fn from_code(code: i32) -> Option<DemandSource> {
+        [DemandSource::Table, DemandSource::Input]
+            .into_iter()
+            .find(|s| s.code() == code)
+    }
+}
+
+/// How many scenarios the scenario strategy samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScenarioCount {
+    /// Exactly K.
+    Fixed(usize),
+    /// K from the violation level ε, the confidence β and the horizon, by the chosen bound
+    /// ([`crate::mpc::scenario_count()`]).
+    FromGuarantee {
+        /// ε.
+        epsilon: f64,
+        /// β.
+        beta: f64,
+        /// The bound.
+        bound: ScenarioBound,
+    },
+}
+
+impl ScenarioCount {
+    /// K for a horizon.
+    pub fn resolve(self, horizon: usize) -> Result<usize, ControllerError> {
+        match self {
+            ScenarioCount::Fixed(k) => Ok(k),
+            ScenarioCount::FromGuarantee {
+                epsilon,
+                beta,
+                bound,
+            } => scenario_count(epsilon, beta, horizon, bound)
+                .map_err(|e| ControllerError::Setup(format!("scenario count: {e}"))),
+        }
+    }
+}
+
+/// Everything the controller is built from, apart from its tables and history.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerConfig {
+    /// The strategy.
+    pub strategy: Strategy,
+    /// Horizon H \[steps\], 1 to [`HORIZON_MAX`].
+    pub horizon_steps: usize,
+    /// K, or the rule that derives it.
+    pub scenario_count: ScenarioCount,
+    /// Seed of the scenario sampler; each step draws from the seed and its step index.
+    pub seed: u64,
+    /// The step-invariant problem: Δt (the control step), release bounds, s_min and s_max,
+    /// c, λ and the cost form.
+    pub problem: ProblemConfig,
+    /// Turns the measured level into the storage s_0, and storages back into levels.
+    pub lake: LakeGeometry,
+    /// Refit the forecaster every N new observations (≥ 1).
+    pub retrain_interval: usize,
+    /// Clip forecasts and scenarios at 0 m³/s.
+    pub clip_scenarios: bool,
+    /// Where the demand comes from.
+    pub demand_source: DemandSource,
+    /// FMI time 0 [s since 1970-01-01 UTC].
+    pub start_epoch_s: f64,
+    /// Backend name (one of [`crate::mpc::SOLVER_NAMES`]; checked when the controller builds
+    /// it).
+    pub solver: String,
+    /// Backend settings.
+    pub solver_settings: SolverSettings,
+}
+
+impl Default for ControllerConfig {
+    /// The paper's case: scenario strategy, H = 24, K = 380, Lake Como, from 2000-01-01.
+    fn default() -> Self {
+        ControllerConfig {
+            strategy: defaults::STRATEGY,
+            horizon_steps: k::HORIZON_STEPS,
+            scenario_count: ScenarioCount::Fixed(k::SCENARIO_COUNT),
+            seed: defaults::SEED,
+            problem: ProblemConfig::default(),
+            lake: LakeGeometry::LAKE_COMO,
+            retrain_interval: defaults::RETRAIN_INTERVAL,
+            clip_scenarios: defaults::CLIP_SCENARIOS,
+            demand_source: defaults::DEMAND_SOURCE,
+            start_epoch_s: crate::time::parse_timestamp(k::PAPER_CASE_START)
+                .map(crate::time::epoch_seconds)
+                .unwrap_or(0.0),
+            solver: DEFAULT_SOLVER.to_string(),
+            solver_settings: SolverSettings::DEFAULT,
+        }
+    }
+}
+
+/// `Ok` if `condition`, else the error naming the parameter, its value and the rule.
+pub(crate) fn check(
+    condition: bool,
+    name: &str,
+    value: impl std::fmt::Display,
+    rule: &str,
+) -> Result<(), ControllerError> {
+    if condition {
+        Ok(())
+    } else {
+        Err(ControllerError::Parameter {
+            name: name.to_string(),
+            value: value.to_string(),
+            rule: rule.to_string(),
+        })
+    }
+}
+
+impl ControllerConfig {
+    /// Checks every setting; the error names the first bad one as the FMU calls it. The
+    /// problem's thresholds and bounds are checked in storage and flow units.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        check(
+            (1..=HORIZON_MAX).contains(&self.horizon_steps),
+            "horizon",
+            self.horizon_steps,
+            &format!("1 to {HORIZON_MAX}"),
+        )?;
+        if let ScenarioCount::FromGuarantee { epsilon, beta, .. } = self.scenario_count {
+            check(
+                epsilon > 0.0 && epsilon < 1.0,
+                "epsilon",
+                epsilon,
+                "in (0, 1)",
+            )?;
+            check(beta > 0.0 && beta < 1.0, "beta", beta, "in (0, 1)")?;
+        }
+        let p = &self.problem;
+        check(
+            p.dt_s.is_finite() && p.dt_s > 0.0,
+            "control_step",
+            p.dt_s,
+            "> 0",
+        )?;
+        check(p.c >= 0.0, "storage_weight", p.c, ">= 0")?;
+        check(p.lambda >= 0.0, "demand_weight", p.lambda, ">= 0")?;
+        check(self.lake.area_m2 > 0.0, "area", self.lake.area_m2, "> 0")?;
+        check(
+            p.storage_min_m3 < p.storage_max_m3,
+            "dry_level",
+            self.lake.level_m(p.storage_min_m3),
+            "below flood_level",
+        )?;
+        check(
+            p.storage_min_m3 >= 0.0,
+            "dry_level",
+            self.lake.level_m(p.storage_min_m3),
+            "at or above h0",
+        )?;
+        check(
+            p.release_min_m3s >= 0.0,
+            "release_min",
+            p.release_min_m3s,
+            ">= 0",
+        )?;
+        check(
+            p.release_min_m3s <= p.release_max_m3s,
+            "release_max",
+            p.release_max_m3s,
+            "at least release_min",
+        )?;
+        check(
+            self.retrain_interval >= 1,
+            "retrain_interval",
+            self.retrain_interval,
+            ">= 1",
+        )?;
+        check(
+            self.start_epoch_s.is_finite(),
+            "start_date",
+            self.start_epoch_s,
+            "a finite time",
+        )?;
+        let s = &self.solver_settings;
+        check(
+            s.tolerance > 0.0 && s.tolerance < 0.1,
+            "solver_tolerance",
+            s.tolerance,
+            "in (0, 0.1)",
+        )?;
+        check(
+            s.max_iterations >= 1,
+            "solver_max_iterations",
+            s.max_iterations,
+            ">= 1",
+        )?;
+        check(
+            s.time_limit_s > 0.0,
+            "step_time_limit",
+            s.time_limit_s,
+            "> 0",
+        )?;
+        Ok(())
+    }
+
+    /// The forecaster's options: Prophet's model (spec §8) with the refit interval and the
+    /// clipping of this configuration.
+    pub fn forecaster_options(&self) -> crate::forecast::ForecasterOptions {
+        crate::forecast::ForecasterOptions {
+            refit_every: self.retrain_interval,
+            lower_bound: self.clip_scenarios.then_some(0.0),
+            ..crate::forecast::ForecasterOptions::default()
+        }
+    }
+}
+
+impl CostForm {
+    /// The FMU's `cost_form` code: 0 norm, 1 quadratic.
+    pub const fn code(self) -> i32 {
+        match self {
+            CostForm::Norm => 0,
+            CostForm::Quadratic => 1,
+        }
+    }
+
+    /// The cost form of a code, if it is one.
+    pub fn from_code(code: i32) -> Option<CostForm> {
+        [CostForm::Norm, CostForm::Quadratic]
+            .into_iter()
+            .find(|c| c.code() == code)
+    }
+}
+
+impl ScenarioBound {
+    /// The FMU's `scenario_bound` code: 0 the paper's formula, 1 the Campi–Garatti bound.
+    pub const fn code(self) -> i32 {
+        match self {
+            ScenarioBound::Explicit => 0,
+            ScenarioBound::CampiGaratti => 1,
+        }
+    }
+
+    /// The bound of a code, if it is one.
+    pub fn from_code(code: i32) -> Option<ScenarioBound> {
+        [ScenarioBound::Explicit, ScenarioBound::CampiGaratti]
+            .into_iter()
+            .find(|b| b.code() == code)
+    }
+}

@@ -1,0 +1,441 @@
+//! Algorithm 1 of the paper as a plain Rust type, with no FMI in it.
+//!
+//! Each [`Controller::step`] at FMI time t (the start of the step [t, t + Δt)):
+//! 1. appends the inflow measured over the step that just ended, [t − Δt, t), to the
+//!    forecaster's expanding history and refits it (every `retrain_interval` points);
+//! 2. builds the inflow over the horizon [t, t + H·Δt) from the [`Strategy`]: K sampled
+//!    scenarios, the daily climatology, the forecaster's nominal forecast, or the caller's
+//!    external forecast (the oracle when it is the true future);
+//! 3. solves the scenario problem from the measured level and the demand over the horizon
+//!    through the [`ReleasePlanner`] (which owns the previous plan, the warm start and the
+//!    fallback);
+//! 4. reports the plan, whose first move is the release decision for [t, t + Δt), with the
+//!    step's diagnostics.
+//!
+//! The ScenarioMPC FMU (`crate::models::scenario_mpc`) maps its variables to
+//! [`ControllerConfig`], [`StepInput`] and [`StepReport`] and does nothing else.
+
+pub mod config;
+pub mod horizon;
+
+use std::time::Instant;
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+pub use config::{defaults, ControllerConfig, DemandSource, ScenarioCount, Strategy, HORIZON_MAX};
+pub use horizon::{Calendar, DayOfYearTable};
+
+use crate::forecast::{Forecaster, History};
+use crate::mpc::{InflowScenarios, ProblemConfig, ReleasePlan, ReleasePlanner, ScenarioProblem};
+
+/// Why the controller could not be built or could not step.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    /// A setting is out of range; `name` is the FMU parameter's name.
+    #[error("parameter {name} = {value} is out of range: {rule}")]
+    Parameter {
+        /// The parameter.
+        name: String,
+        /// Its value as text.
+        value: String,
+        /// The rule it breaks.
+        rule: String,
+    },
+    /// The tables, the forecaster or the backend could not be set up.
+    #[error("{0}")]
+    Setup(String),
+    /// The training history is unusable (e.g. it runs past FMI time 0).
+    #[error("{0}")]
+    History(String),
+    /// A step could not be taken (bad input, a failed forecast); the controller is unchanged
+    /// apart from the history, which may hold the new measurement.
+    #[error("{0}")]
+    Step(String),
+}
+
+/// The data a controller is built from besides its configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerData {
+    /// Daily climatology, by day of the 365-day year (strategy deterministic-climatology).
+    pub climatology: DayOfYearTable,
+    /// Daily downstream demand, by day of the 365-day year (demand source table).
+    pub demand: DayOfYearTable,
+    /// The training history of the forecaster, which must end before FMI time 0 (needed by
+    /// the strategies that use the forecaster, ignored by the others). Daily values are held
+    /// for each hour of an hourly control step.
+    pub history: Option<History>,
+}
+
+/// What was done when the controller was built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerStart {
+    /// Rows the forecaster was fitted on (0 without a forecaster).
+    pub history_rows: usize,
+    /// Time of that fit \[s\].
+    pub fit_time_s: f64,
+}
+
+/// One step's inputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInput<'a> {
+    /// FMI time t at the start of the step \[s\].
+    pub time_s: f64,
+    /// The step Δt \[s\]; must equal the control step of the configuration.
+    pub step_s: f64,
+    /// The measured level at t \[m\].
+    pub level_m: f64,
+    /// The mean inflow over [t − Δt, t) \[m³/s\].
+    pub inflow_m3s: f64,
+    /// The demand of the step \[m³/s\], used over the horizon when the demand source is the
+    /// input.
+    pub demand_m3s: f64,
+    /// The external forecast, at least H values \[m³/s\] (strategy external).
+    pub forecast_m3s: Option<&'a [f64]>,
+}
+
+/// The inflow the scenarios give for the first step of the horizon, over the K scenarios.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NextInflow {
+    /// Mean \[m³/s\].
+    pub mean_m3s: f64,
+    /// 10th percentile \[m³/s\].
+    pub p10_m3s: f64,
+    /// 90th percentile \[m³/s\].
+    pub p90_m3s: f64,
+}
+
+/// One step's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport {
+    /// The plan, its status and the backend's account of the solve.
+    pub plan: ReleasePlan,
+    /// The plan's first move, for [t, t + Δt) \[m³/s\].
+    pub release_decision_m3s: f64,
+    /// The demand w of the step, as planned for \[m³/s\].
+    pub demand_now_m3s: f64,
+    /// The lowest level over the horizon and the scenarios under the plan \[m\].
+    pub predicted_min_level_m: f64,
+    /// The scenarios' inflow of the first step.
+    pub next_inflow: NextInflow,
+    /// K of the step's problem.
+    pub scenarios_used: usize,
+    /// Time spent appending the measurement and refitting \[s\].
+    pub refit_time_s: f64,
+    /// Time spent building the horizon's inflow (sampling for the scenario strategy) \[s\].
+    pub sample_time_s: f64,
+}
+
+/// The controller: Algorithm 1 (see the module documentation).
+///
+/// `Clone` and serde capture its whole state (the forecaster's history and fit, the planner's
+/// remembered plans); the backend's caches are rebuilt.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Controller {
+    config: ControllerConfig,
+    scenario_count: usize,
+    calendar: Calendar,
+    climatology: DayOfYearTable,
+    demand: DayOfYearTable,
+    forecaster: ForecasterSlot,
+    planner: ReleasePlanner,
+}
+
+impl Controller {
+    /// Builds the controller: validates the configuration, resolves K, fits the forecaster
+    /// on the history (for the strategies that use it) and builds the backend.
+    pub fn new(
+        config: ControllerConfig,
+        data: ControllerData,
+    ) -> Result<(Controller, ControllerStart), ControllerError> {
+        config.validate()?;
+        let scenario_count = config.scenario_count.resolve(config.horizon_steps)?;
+        let mut start = ControllerStart {
+            history_rows: 0,
+            fit_time_s: 0.0,
+        };
+        let forecaster = if config.strategy.uses_forecaster() {
+            let history = data.history.ok_or_else(|| {
+                ControllerError::Setup(format!(
+                    "the {} strategy needs a training history",
+                    config.strategy.name()
+                ))
+            })?;
+            let (forecaster, fit_time_s) = fit_forecaster(&config, history)?;
+            start = ControllerStart {
+                history_rows: forecaster.history().len(),
+                fit_time_s,
+            };
+            Some(forecaster)
+        } else {
+            None
+        };
+        let planner = ReleasePlanner::with_solver(&config.solver, config.solver_settings)
+            .map_err(|e| ControllerError::Setup(format!("parameter solver: {e}")))?;
+        Ok((
+            Controller {
+                calendar: Calendar {
+                    start_epoch_s: config.start_epoch_s,
+                },
+                config,
+                scenario_count,
+                climatology: data.climatology,
+                demand: data.demand,
+                forecaster: ForecasterSlot(forecaster),
+                planner,
+            },
+            start,
+        ))
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// K of the scenario strategy (1 for the others).
+    pub fn scenarios_per_step(&self) -> usize {
+        match self.config.strategy {
+            Strategy::Scenario => self.scenario_count,
+            _ => 1,
+        }
+    }
+
+    /// The forecaster, for the strategies that use one.
+    pub fn forecaster(&self) -> Option<&Forecaster> {
+        self.forecaster.0.as_ref()
+    }
+
+    /// The planner (its previous plan, its backend).
+    pub fn planner(&self) -> &ReleasePlanner {
+        &self.planner
+    }
+
+    /// The calendar of FMI time.
+    pub fn calendar(&self) -> &Calendar {
+        &self.calendar
+    }
+
+    /// One step of Algorithm 1 (see the module documentation).
+    pub fn step(&mut self, input: &StepInput<'_>) -> Result<StepReport, ControllerError> {
+        let control_step_s = self.config.problem.dt_s;
+        if (input.step_s - control_step_s).abs() > 1e-6 {
+            return Err(ControllerError::Step(format!(
+                "the communication step {} s must equal the control step {control_step_s} s of the plan",
+                input.step_s
+            )));
+        }
+        let started = Instant::now();
+        self.append_measurement(input.time_s, input.step_s, input.inflow_m3s)?;
+        let refit_time_s = started.elapsed().as_secs_f64();
+        let sampling = Instant::now();
+        let scenarios = self.inflow_over_horizon(input)?;
+        let sample_time_s = sampling.elapsed().as_secs_f64();
+        let problem = ScenarioProblem {
+            storage0_m3: self.config.lake.storage_m3(input.level_m),
+            config: ProblemConfig {
+                dt_s: input.step_s,
+                ..self.config.problem
+            },
+            scenarios_m3s: scenarios,
+            demand_m3s: self.demand_over_horizon(input),
+        };
+        let plan = self
+            .planner
+            .plan(&problem)
+            .map_err(|e| ControllerError::Step(format!("the step's problem is invalid: {e}")))?;
+        Ok(StepReport {
+            release_decision_m3s: plan.release_plan_m3s[0],
+            demand_now_m3s: problem.demand_m3s[0],
+            predicted_min_level_m: self
+                .config
+                .lake
+                .level_m(problem.lowest_storage_m3(&plan.release_plan_m3s)),
+            next_inflow: next_inflow(&problem.scenarios_m3s),
+            scenarios_used: problem.scenario_count(),
+            refit_time_s,
+            sample_time_s,
+            plan,
+        })
+    }
+
+    /// The date of FMI time `time_s`.
+    pub fn date_at(&self, time_s: f64) -> chrono::NaiveDate {
+        self.calendar.date_at(time_s)
+    }
+
+    /// Appends the mean inflow of [t − Δt, t) to the history, stamped at t − Δt, unless the
+    /// history already reaches that far (a repeated step).
+    fn append_measurement(
+        &mut self,
+        time_s: f64,
+        step_s: f64,
+        inflow_m3s: f64,
+    ) -> Result<(), ControllerError> {
+        let Some(forecaster) = self.forecaster.0.as_mut() else {
+            return Ok(());
+        };
+        let stamp = self.config.start_epoch_s + time_s - step_s;
+        if stamp > forecaster.history().last_time_s() {
+            forecaster.append_epoch_s(stamp, inflow_m3s).map_err(|e| {
+                ControllerError::Step(format!("cannot append the inflow measurement: {e}"))
+            })?;
+        }
+        Ok(())
+    }
+
+    fn demand_over_horizon(&self, input: &StepInput<'_>) -> Vec<f64> {
+        let h = self.config.horizon_steps;
+        match self.config.demand_source {
+            DemandSource::Input => vec![input.demand_m3s; h],
+            DemandSource::Table => {
+                self.demand
+                    .over_horizon(&self.calendar, input.time_s, input.step_s, h)
+            }
+        }
+    }
+
+    /// The inflow paths the step plans for.
+    fn inflow_over_horizon(
+        &self,
+        input: &StepInput<'_>,
+    ) -> Result<InflowScenarios, ControllerError> {
+        let horizon = self.config.horizon_steps;
+        let single = |path: Vec<f64>| {
+            InflowScenarios::single(path).map_err(|e| ControllerError::Step(e.to_string()))
+        };
+        match self.config.strategy {
+            Strategy::DeterministicClimatology => single(self.climatology.over_horizon(
+                &self.calendar,
+                input.time_s,
+                input.step_s,
+                horizon,
+            )),
+            Strategy::External => {
+                let forecast = input.forecast_m3s.unwrap_or_default();
+                if forecast.len() < horizon {
+                    return Err(ControllerError::Step(format!(
+                        "the external strategy needs a forecast of H = {horizon} values, got {}",
+                        forecast.len()
+                    )));
+                }
+                single(forecast[..horizon].to_vec())
+            }
+            Strategy::Scenario | Strategy::DeterministicForecast => {
+                let forecaster = self.forecaster.0.as_ref().ok_or_else(|| {
+                    ControllerError::Step("the forecaster is not initialized".into())
+                })?;
+                // Steps from the newest observation to t (0 when the history is current).
+                let next = forecaster.history().last_time_s() + forecaster.step_s();
+                let skip = ((self.config.start_epoch_s + input.time_s - next) / forecaster.step_s())
+                    .round()
+                    .max(0.0) as usize;
+                if self.config.strategy == Strategy::DeterministicForecast {
+                    let forecast = forecaster
+                        .forecast(skip + horizon)
+                        .map_err(|e| ControllerError::Step(format!("forecast: {e}")))?;
+                    return single(forecast.yhat[skip..].to_vec());
+                }
+                let sampled = forecaster
+                    .sample(
+                        skip + horizon,
+                        self.scenario_count,
+                        step_seed(self.config.seed, input.time_s, input.step_s),
+                    )
+                    .map_err(|e| ControllerError::Step(format!("scenario sampling: {e}")))?;
+                // The sampler's matrix is column-major with one column per path: its buffer is
+                // already the problem's layout when no step is skipped.
+                let values = if skip == 0 {
+                    sampled.yhat.data.into()
+                } else {
+                    sampled
+                        .yhat
+                        .column_iter()
+                        .flat_map(|path| path.iter().skip(skip).copied().collect::<Vec<_>>())
+                        .collect()
+                };
+                InflowScenarios::new(horizon, values)
+                    .map_err(|e| ControllerError::Step(e.to_string()))
+            }
+        }
+    }
+}
+
+/// The sampler's seed of a step: the configured seed mixed with the step index, so every step
+/// draws fresh scenarios and a run is reproducible.
+fn step_seed(seed: u64, time_s: f64, step_s: f64) -> u64 {
+    let step_index = (time_s / step_s).round() as u64;
+    // The golden-ratio multiplier spreads consecutive seeds over the 64-bit range.
+    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(step_index)
+}
+
+/// Mean, p10 and p90 of the scenarios' first values.
+fn next_inflow(scenarios: &InflowScenarios) -> NextInflow {
+    let mut first: Vec<f64> = scenarios.rows().map(|row| row[0]).collect();
+    first.sort_by(f64::total_cmp);
+    NextInflow {
+        mean_m3s: first.iter().sum::<f64>() / first.len() as f64,
+        p10_m3s: percentile(&first, 0.1),
+        p90_m3s: percentile(&first, 0.9),
+    }
+}
+
+/// The linearly interpolated `q`-quantile of sorted values.
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    let position = q * (sorted.len() - 1) as f64;
+    let (low, high) = (position.floor() as usize, position.ceil() as usize);
+    sorted[low] + (sorted[high] - sorted[low]) * (position - low as f64)
+}
+
+/// Holds daily values for each hour of an hourly control step, checks that the history ends
+/// before FMI time 0, and fits the forecaster cold. Returns it with the fit time.
+fn fit_forecaster(
+    config: &ControllerConfig,
+    history: History,
+) -> Result<(Forecaster, f64), ControllerError> {
+    let history = if history.step_s() > config.problem.dt_s {
+        history
+            .held_hourly()
+            .map_err(|e| ControllerError::History(e.to_string()))?
+    } else {
+        history
+    };
+    if history.last_time_s() >= config.start_epoch_s {
+        return Err(ControllerError::History(
+            "it runs past start_date: a training history must end before FMI time 0".into(),
+        ));
+    }
+    let started = Instant::now();
+    let forecaster = Forecaster::new(history, config.forecaster_options())
+        .map_err(|e| ControllerError::Setup(format!("forecaster fit: {e}")))?;
+    Ok((forecaster, started.elapsed().as_secs_f64()))
+}
+
+/// The forecaster with its state serialized through its own byte format.
+#[derive(Debug, Clone)]
+struct ForecasterSlot(Option<Forecaster>);
+
+impl Serialize for ForecasterSlot {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let bytes = match &self.0 {
+            Some(f) => Some(f.to_bytes().map_err(serde::ser::Error::custom)?),
+            None => None,
+        };
+        bytes.serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for ForecasterSlot {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let bytes: Option<Vec<u8>> = Option::deserialize(deserializer)?;
+        match bytes {
+            Some(b) => Forecaster::from_bytes(&b)
+                .map(|f| ForecasterSlot(Some(f)))
+                .map_err(serde::de::Error::custom),
+            None => Ok(ForecasterSlot(None)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
