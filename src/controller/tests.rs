@@ -1,1 +1,461 @@
-//! Unit tests of the controller.
+//! Unit tests of the controller, without FMI: every strategy, the horizon tables, the seed,
+//! the fallback, the history, the state, and bad configurations.
+
+use chrono::NaiveDate;
+
+use super::*;
+use crate::data::synthetic;
+use crate::mpc::{FallbackSource, PlanStatus, ScenarioBound};
+use crate::time::{epoch_seconds, parse_timestamp};
+
+const HOUR_S: f64 = 3600.0;
+/// Small K keeps the tests quick; the paper's 380 is exercised by the closed-loop tests.
+const K: usize = 20;
+
+fn epoch(text: &str) -> f64 {
+    epoch_seconds(parse_timestamp(text).unwrap())
+}
+
+/// A daily climatology whose value is 100 + the day of the year, so a lookup shows its day.
+fn climatology() -> DayOfYearTable {
+    DayOfYearTable::new("climatology", (1..=365).map(|d| 100.0 + d as f64).collect()).unwrap()
+}
+
+/// The synthetic 1999 daily history (one row per day at 00:00).
+fn history_1999() -> History {
+    let start = NaiveDate::from_ymd_opt(1999, 1, 1).unwrap();
+    let series = synthetic::synthetic_daily_inflow(start, 365, 1999);
+    let t0 = epoch("1999-01-01");
+    History::new(
+        (0..365).map(|d| t0 + d as f64 * 86_400.0).collect(),
+        series.values,
+    )
+    .unwrap()
+}
+
+fn data() -> ControllerData {
+    ControllerData {
+        climatology: climatology(),
+        demand: DayOfYearTable::new("demand", synthetic::synthetic_demand()).unwrap(),
+        history: Some(history_1999()),
+    }
+}
+
+fn config(strategy: Strategy) -> ControllerConfig {
+    ControllerConfig {
+        strategy,
+        scenario_count: ScenarioCount::Fixed(K),
+        ..ControllerConfig::default()
+    }
+}
+
+fn build(config: ControllerConfig) -> Controller {
+    Controller::new(config, data())
+        .expect("the controller builds")
+        .0
+}
+
+fn input(k: usize, forecast: Option<&[f64]>) -> StepInput<'_> {
+    StepInput {
+        time_s: k as f64 * HOUR_S,
+        step_s: HOUR_S,
+        level_m: 0.02 - 0.001 * k as f64,
+        inflow_m3s: 40.0 + k as f64,
+        demand_m3s: 120.0,
+        forecast_m3s: forecast,
+    }
+}
+
+fn run(controller: &mut Controller, steps: std::ops::Range<usize>) -> Vec<StepReport> {
+    steps
+        .map(|k| controller.step(&input(k, None)).expect("the step succeeds"))
+        .collect()
+}
+
+fn assert_plan_is_sane(report: &StepReport, config: &ControllerConfig) {
+    let p = &config.problem;
+    assert_eq!(report.plan.release_plan_m3s.len(), config.horizon_steps);
+    for &u in &report.plan.release_plan_m3s {
+        assert!(u >= p.release_min_m3s && u <= p.release_max_m3s, "u = {u}");
+    }
+    assert_eq!(report.release_decision_m3s, report.plan.release_plan_m3s[0]);
+    assert!(report.predicted_min_level_m.is_finite());
+    assert!(report.next_inflow.p10_m3s <= report.next_inflow.p90_m3s);
+}
+
+#[test]
+fn every_strategy_plans_within_the_bounds() {
+    let forecast: Vec<f64> = (0..HORIZON_MAX).map(|i| 50.0 + i as f64).collect();
+    for strategy in Strategy::ALL {
+        let config = config(strategy);
+        let mut controller = build(config.clone());
+        let expected_k = if strategy == Strategy::Scenario { K } else { 1 };
+        assert_eq!(controller.scenarios_per_step(), expected_k);
+        assert_eq!(
+            controller.forecaster().is_some(),
+            strategy.uses_forecaster()
+        );
+        for k in 0..3 {
+            let report = controller.step(&input(k, Some(&forecast))).unwrap();
+            assert_plan_is_sane(&report, &config);
+            assert_eq!(report.scenarios_used, expected_k, "{strategy:?}");
+            assert_eq!(report.plan.status, PlanStatus::Optimal, "{strategy:?}");
+            if expected_k == 1 {
+                assert_eq!(report.next_inflow.p10_m3s, report.next_inflow.mean_m3s);
+                assert_eq!(report.next_inflow.p90_m3s, report.next_inflow.mean_m3s);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_external_strategy_plans_for_the_given_forecast() {
+    let mut controller = build(config(Strategy::External));
+    let forecast: Vec<f64> = (0..HORIZON_MAX).map(|i| 300.0 - i as f64).collect();
+    let report = controller.step(&input(0, Some(&forecast))).unwrap();
+    assert_eq!(report.next_inflow.mean_m3s, 300.0);
+    // The predicted minimum level is that of the forecast path under the plan.
+    let lake = controller.config().lake;
+    let mut storage = lake.storage_m3(input(0, None).level_m);
+    let mut lowest = f64::INFINITY;
+    for (q, u) in forecast.iter().zip(&report.plan.release_plan_m3s) {
+        storage += HOUR_S * (q - u);
+        lowest = lowest.min(storage);
+    }
+    assert_eq!(report.predicted_min_level_m, lake.level_m(lowest));
+    // No forecast, or a short one, is an error naming what is missing.
+    let err = controller.step(&input(1, None)).unwrap_err().to_string();
+    assert!(
+        err.contains("needs a forecast of H = 24 values, got 0"),
+        "{err}"
+    );
+    let err = controller
+        .step(&input(1, Some(&forecast[..10])))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("got 10"), "{err}");
+}
+
+#[test]
+fn the_climatology_and_the_demand_follow_the_calendar() {
+    // FMI time 0 is 2000-03-01 23:00; the 365-day year folds the leap day, so 1 March is day 60.
+    let mut config = config(Strategy::DeterministicClimatology);
+    config.start_epoch_s = epoch("2000-03-01T23:00:00");
+    let mut controller = build(config.clone());
+    let demand = synthetic::synthetic_demand();
+    let first = controller.step(&input(0, None)).unwrap();
+    assert_eq!(first.next_inflow.mean_m3s, 100.0 + 60.0);
+    assert_eq!(first.demand_now_m3s, demand[59]);
+    // One hour later it is 2 March, day 61.
+    let second = controller.step(&input(1, None)).unwrap();
+    assert_eq!(second.next_inflow.mean_m3s, 100.0 + 61.0);
+    assert_eq!(second.demand_now_m3s, demand[60]);
+    assert_eq!(
+        controller.date_at(HOUR_S),
+        NaiveDate::from_ymd_opt(2000, 3, 2).unwrap()
+    );
+    // The demand input replaces the table over the whole horizon.
+    config.demand_source = DemandSource::Input;
+    let mut controller = build(config);
+    let report = controller.step(&input(0, None)).unwrap();
+    assert_eq!(report.demand_now_m3s, 120.0);
+}
+
+#[test]
+fn the_nominal_forecast_is_the_forecasters_own() {
+    let mut controller = build(config(Strategy::DeterministicForecast));
+    // The held-hourly history already covers [t − Δt, t) = 1999-12-31T23:00 at step 0; the
+    // step at 01:00 appends the inflow of 00:00–01:00.
+    controller.step(&input(0, None)).unwrap();
+    let rows = controller.forecaster().unwrap().history().len();
+    let report = controller.step(&input(1, None)).unwrap();
+    let forecaster = controller.forecaster().unwrap();
+    assert_eq!(forecaster.history().len(), rows + 1);
+    assert_eq!(
+        forecaster.history().last_time_s(),
+        epoch("2000-01-01T00:00:00")
+    );
+    assert_eq!(*forecaster.history().values().last().unwrap(), 41.0);
+    // The forecast of the refitted model starts at t.
+    let nominal = forecaster.forecast(1).unwrap().yhat[0];
+    assert_eq!(report.next_inflow.mean_m3s, nominal);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_scenarios_and_another_seed_others() {
+    let reports = |seed: u64| {
+        let mut controller = build(ControllerConfig {
+            seed,
+            ..config(Strategy::Scenario)
+        });
+        run(&mut controller, 0..3)
+    };
+    let (a, b, c) = (reports(7), reports(7), reports(8));
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.next_inflow, y.next_inflow);
+        assert_eq!(x.plan.release_plan_m3s, y.plan.release_plan_m3s);
+    }
+    assert!(a
+        .iter()
+        .zip(&c)
+        .all(|(x, z)| x.next_inflow != z.next_inflow));
+    // Each step draws afresh (the seed is mixed with the step index).
+    assert_ne!(a[1].next_inflow, a[2].next_inflow);
+    assert_ne!(step_seed(7, 0.0, HOUR_S), step_seed(7, HOUR_S, HOUR_S));
+    assert_eq!(
+        step_seed(7, 2.0 * HOUR_S, HOUR_S),
+        step_seed(7, 2.0 * HOUR_S, HOUR_S)
+    );
+}
+
+#[test]
+fn scenarios_start_at_fmi_time_when_the_history_is_behind() {
+    // The history (held hourly) ends 1999-12-31 23:00 and FMI time 0 is 2000-01-01 05:00. A
+    // missing measurement (NaN, skipped as Prophet drops NaN rows) leaves the history five
+    // forecast steps behind t: the horizon's first hour is row 5 of the sampled paths.
+    let mut config = config(Strategy::Scenario);
+    config.start_epoch_s = epoch("2000-01-01T05:00:00");
+    let mut controller = build(config.clone());
+    let rows = controller.forecaster().unwrap().history().len();
+    let report = controller
+        .step(&StepInput {
+            inflow_m3s: f64::NAN,
+            ..input(0, None)
+        })
+        .unwrap();
+    let forecaster = controller.forecaster().unwrap();
+    assert_eq!(forecaster.history().len(), rows);
+    let skip = 5;
+    let sampled = forecaster
+        .sample(
+            skip + config.horizon_steps,
+            K,
+            step_seed(config.seed, 0.0, HOUR_S),
+        )
+        .unwrap();
+    let mut first: Vec<f64> = (0..K).map(|k| sampled.yhat[(skip, k)]).collect();
+    first.sort_by(f64::total_cmp);
+    assert_eq!(
+        report.next_inflow.mean_m3s,
+        first.iter().sum::<f64>() / K as f64
+    );
+    assert_eq!(report.next_inflow.p90_m3s, percentile(&first, 0.9));
+    // With the measurement there, the history is current and nothing is skipped.
+    let report = controller.step(&input(1, None)).unwrap();
+    let forecaster = controller.forecaster().unwrap();
+    assert_eq!(
+        forecaster.history().last_time_s(),
+        epoch("2000-01-01T05:00:00")
+    );
+    let sampled = forecaster
+        .sample(
+            config.horizon_steps,
+            K,
+            step_seed(config.seed, HOUR_S, HOUR_S),
+        )
+        .unwrap();
+    let mut first: Vec<f64> = (0..K).map(|k| sampled.yhat[(0, k)]).collect();
+    first.sort_by(f64::total_cmp);
+    assert_eq!(report.next_inflow.p10_m3s, percentile(&first, 0.1));
+}
+
+#[test]
+fn a_repeated_step_does_not_append_twice() {
+    let mut controller = build(config(Strategy::Scenario));
+    controller.step(&input(0, None)).unwrap();
+    let rows = controller.forecaster().unwrap().history().len();
+    controller.step(&input(0, None)).unwrap();
+    assert_eq!(controller.forecaster().unwrap().history().len(), rows);
+}
+
+#[test]
+fn a_failing_solver_gives_the_fallback_and_the_loop_goes_on() {
+    let mut config = config(Strategy::DeterministicClimatology);
+    config.solver_settings.max_iterations = 1;
+    let mut controller = build(config.clone());
+    let reports = run(&mut controller, 0..4);
+    assert!(reports
+        .iter()
+        .all(|r| r.plan.status == PlanStatus::Fallback));
+    // The first fallback is the demand clamped to the bounds, later ones the shifted plan.
+    assert_eq!(
+        reports[0].plan.fallback_source,
+        Some(FallbackSource::ClampedDemand)
+    );
+    assert_eq!(reports[0].release_decision_m3s, reports[0].demand_now_m3s);
+    for pair in reports.windows(2) {
+        assert_eq!(
+            pair[1].plan.fallback_source,
+            Some(FallbackSource::ShiftedPrevious)
+        );
+        assert_eq!(
+            pair[1].plan.release_plan_m3s[..23],
+            pair[0].plan.release_plan_m3s[1..]
+        );
+    }
+    for r in &reports {
+        assert_plan_is_sane(r, &config);
+    }
+}
+
+#[test]
+fn a_clone_and_a_serialized_copy_continue_like_the_original() {
+    let mut controller = build(config(Strategy::Scenario));
+    run(&mut controller, 0..3);
+    let mut copy = controller.clone();
+    let bytes = postcard::to_allocvec(&controller).unwrap();
+    let mut restored: Controller = postcard::from_bytes(&bytes).unwrap();
+    // The remembered plan is part of the state.
+    assert!(controller.planner().previous_plan_m3s().is_some());
+    assert_eq!(
+        restored.planner().previous_plan_m3s(),
+        controller.planner().previous_plan_m3s()
+    );
+    let first = run(&mut controller, 3..6);
+    for other in [run(&mut copy, 3..6), run(&mut restored, 3..6)] {
+        for (a, b) in first.iter().zip(&other) {
+            // The forecaster's history and fit are state: the scenarios are bit-identical.
+            assert_eq!(a.next_inflow, b.next_inflow);
+            // The backend's caches are not: plans agree to the solver's accuracy.
+            let scale = a.release_decision_m3s.abs().max(1.0);
+            assert!((a.release_decision_m3s - b.release_decision_m3s).abs() <= 1e-9 * scale);
+        }
+    }
+}
+
+#[test]
+fn k_follows_from_epsilon_and_beta() {
+    for (bound, expected) in [
+        (ScenarioBound::Explicit, 379),
+        (ScenarioBound::CampiGaratti, 258),
+    ] {
+        let config = ControllerConfig {
+            scenario_count: ScenarioCount::FromGuarantee {
+                epsilon: 0.2,
+                beta: 1e-6,
+                bound,
+            },
+            ..ControllerConfig::default()
+        };
+        let (controller, _) = Controller::new(config, data()).unwrap();
+        assert_eq!(controller.scenarios_per_step(), expected);
+    }
+}
+
+#[test]
+fn bad_configurations_are_refused_with_the_parameter_named() {
+    let refused = |config: ControllerConfig, data: ControllerData| {
+        Controller::new(config, data).unwrap_err().to_string()
+    };
+    let base = config(Strategy::Scenario);
+    let cases: Vec<(ControllerConfig, &str)> = vec![
+        (
+            ControllerConfig {
+                horizon_steps: 0,
+                ..base.clone()
+            },
+            "parameter horizon = 0 is out of range: 1 to 48",
+        ),
+        (
+            ControllerConfig {
+                horizon_steps: 49,
+                ..base.clone()
+            },
+            "parameter horizon = 49",
+        ),
+        (
+            ControllerConfig {
+                scenario_count: ScenarioCount::FromGuarantee {
+                    epsilon: 1.5,
+                    beta: 1e-6,
+                    bound: ScenarioBound::Explicit,
+                },
+                ..base.clone()
+            },
+            "parameter epsilon = 1.5",
+        ),
+        (
+            ControllerConfig {
+                problem: ProblemConfig {
+                    release_min_m3s: 100.0,
+                    release_max_m3s: 50.0,
+                    ..base.problem
+                },
+                ..base.clone()
+            },
+            "parameter release_max = 50",
+        ),
+        (
+            ControllerConfig {
+                retrain_interval: 0,
+                ..base.clone()
+            },
+            "parameter retrain_interval = 0",
+        ),
+        (
+            ControllerConfig {
+                solver: "simplex".into(),
+                ..base.clone()
+            },
+            "parameter solver: unknown solver \"simplex\"",
+        ),
+        (
+            ControllerConfig {
+                solver_settings: crate::mpc::SolverSettings {
+                    tolerance: 0.5,
+                    ..crate::mpc::SolverSettings::DEFAULT
+                },
+                ..base.clone()
+            },
+            "parameter solver_tolerance = 0.5",
+        ),
+    ];
+    for (config, needle) in cases {
+        let message = refused(config, data());
+        assert!(message.contains(needle), "{message:?} lacks {needle:?}");
+    }
+    // The forecasting strategies need a history that ends before FMI time 0.
+    let no_history = ControllerData {
+        history: None,
+        ..data()
+    };
+    assert!(refused(base.clone(), no_history).contains("needs a training history"));
+    let late = ControllerConfig {
+        start_epoch_s: epoch("1999-06-01"),
+        ..base.clone()
+    };
+    assert!(matches!(
+        Controller::new(late, data()),
+        Err(ControllerError::History(_))
+    ));
+    // The others do not.
+    let no_history = ControllerData {
+        history: None,
+        ..data()
+    };
+    assert!(Controller::new(config(Strategy::External), no_history).is_ok());
+}
+
+#[test]
+fn a_wrong_step_or_a_nan_input_is_an_error() {
+    let mut controller = build(config(Strategy::DeterministicClimatology));
+    let err = controller
+        .step(&StepInput {
+            step_s: 7200.0,
+            ..input(0, None)
+        })
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("the communication step 7200 s must equal the control step 3600 s"),
+        "{err}"
+    );
+    let err = controller
+        .step(&StepInput {
+            level_m: f64::NAN,
+            ..input(0, None)
+        })
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("storage0_m3"), "{err}");
+}

@@ -1,6 +1,6 @@
-//! The ScenarioMPC FMU: the paper's controller ([`crate::controller::Controller`], Algorithm
-//! 1) as a co-simulation slave. This file maps the FMU's variables to the controller and does
-//! nothing else.
+//! The ScenarioMPC FMU: the paper's controller (Algorithm 1,
+//! [`crate::controller::Controller`]) as a co-simulation slave. This file maps the FMU's
+//! variables to the controller and does nothing else.
 //!
 //! Each `fmi2DoStep(t, h)` is one [`Controller::step`]: the `inflow` input (the mean over
 //! [t − h, t)) goes into the history, the horizon's inflow comes from the `strategy`, the

@@ -146,7 +146,7 @@ impl InflowScenarios {
                 "a scenario needs at least one value",
             ));
         }
-        if values_m3s.len() % horizon != 0 {
+        if !values_m3s.len().is_multiple_of(horizon) {
             return Err(MpcError::invalid(
                 "scenarios_m3s",
                 format!("{} values", values_m3s.len()),
