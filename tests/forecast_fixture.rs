@@ -162,7 +162,7 @@ fn fit_is_the_exact_map_and_close_to_prophet() {
     // The reported lp is recomputed from the rows, not taken from the solver.
     assert!((f.log_posterior_at(&fit.params).unwrap() - fit.log_posterior).abs() < 1e-9);
 
-    // Tolerances of the issue / spec §6.3: Prophet's L-BFGS is itself this far from the MAP.
+    // Tolerances of spec §6.3: Prophet's L-BFGS is itself this far from the MAP.
     let y_scale = fit.scales.y_scale;
     let ours = f.forecast(24).unwrap().yhat;
     let diff = max_abs_diff(&ours, &vector(&e["forecast_24h"]["yhat"]));

@@ -3,8 +3,7 @@
 //! The shape follows the benchmark instances of clarabel-notes §2 ("Problem instance"),
 //! adapted to the Lake Como bounds of [`ProblemConfig::default`]: each scenario is an AR(1)
 //! process (coefficient 0.9, innovation σ = 15 m³/s) around its own mean drawn uniformly from
-//! [40, 280] m³/s, clipped to [20, 300] m³/s (the inflow range of issue 3); the demand is
-//! w_t = 180 + 60 sin(2πt/24) m³/s.
+//! [40, 280] m³/s, clipped to [20, 300] m³/s; the demand is w_t = 180 + 60 sin(2πt/24) m³/s.
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
