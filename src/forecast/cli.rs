@@ -1,10 +1,10 @@
-//! `lario forecast`: fit a history CSV, forecast and sample, write JSON (docs/forecast.md).
+//! `lario forecast`: fit a history CSV, forecast and sample (docs/forecast.md).
+//! `src/main.rs` parses the command line and writes the JSON.
 
 use std::path::PathBuf;
-use std::process::ExitCode;
 use std::time::Instant;
 
-use clap::Parser;
+use clap::builder::RangedU64ValueParser;
 use serde::Serialize;
 
 use super::csv::read_history_csv;
@@ -12,41 +12,54 @@ use super::error::ForecastError;
 use super::features::feature_names;
 use super::forecaster::{Forecaster, ForecasterOptions};
 use super::history::format_epoch_s;
+use crate::constants::{HORIZON_STEPS, PROPHET_UNCERTAINTY_SAMPLES};
 
-/// Fit Prophet's default model to a history (exact MAP), forecast it and simulate paths.
-#[derive(Debug, Parser)]
-#[command(name = "lario forecast", about)]
-struct Args {
+/// The arguments of `lario forecast`. The defaults come from `crate::constants`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ForecastArgs {
     /// History CSV: header row, then `timestamp,value` rows (ISO-8601; Prophet's `ds,y`).
     #[arg(long)]
-    history: PathBuf,
-    /// Forecast steps H, at the history's own step.
-    #[arg(long, default_value_t = 24)]
-    horizon: usize,
-    /// Simulated paths K.
-    #[arg(long, default_value_t = 1000)]
-    samples: usize,
+    pub history: PathBuf,
+    /// Forecast steps H, at the history's own step (the paper's horizon).
+    #[arg(long, default_value_t = HORIZON_STEPS)]
+    pub horizon: usize,
+    /// Simulated paths (scenarios) K (Prophet's `uncertainty_samples`).
+    // `--samples`, the option's former name, is kept as a hidden alias for old scripts.
+    #[arg(long, alias = "samples", default_value_t = PROPHET_UNCERTAINTY_SAMPLES)]
+    pub scenarios: usize,
     /// Seed of the path simulation.
     #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Output JSON file (stdout if omitted).
+    pub seed: u64,
+    /// Output JSON file (standard output if absent).
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub out: Option<PathBuf>,
     /// Do not clip the forecast and the paths at 0 (clipping is on by default: inflow).
     #[arg(long)]
-    no_clip: bool,
+    pub no_clip: bool,
     /// Hold each row's value for every hour until the next row (a daily history becomes
     /// hourly, the forecast then runs hourly).
     #[arg(long)]
-    hold_hourly: bool,
+    pub hold_hourly: bool,
     /// Fit this many times and also report every fit time (`fit_times_s`); for timing.
-    #[arg(long, default_value_t = 1)]
-    repeat: usize,
+    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
+    pub repeat: usize,
+}
+
+/// True when `error` is bad input (exit status 2): a malformed or unusable history CSV or an
+/// option out of its domain. An I/O failure, or a fit that failed, is exit status 1.
+pub fn is_bad_input(error: &ForecastError) -> bool {
+    matches!(
+        error,
+        ForecastError::CsvLine { .. }
+            | ForecastError::CsvFile { .. }
+            | ForecastError::InvalidHistory(_)
+            | ForecastError::InvalidOption(_)
+    )
 }
 
 /// The JSON written by `lario forecast`.
 #[derive(Debug, Serialize)]
-struct Output {
+pub struct ForecastOutput {
     params: OutputParams,
     y_scale: f64,
     log_posterior: f64,
@@ -79,34 +92,8 @@ struct OutputParams {
     sigma_obs: f64,
 }
 
-/// Runs the subcommand with the arguments after its name.
-pub fn main(args: &[String]) -> ExitCode {
-    let args = match Args::try_parse_from(
-        std::iter::once("lario forecast".to_string()).chain(args.iter().cloned()),
-    ) {
-        Ok(args) => args,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("lario forecast: {e}");
-            ExitCode::FAILURE
-        }
-    }
-}
-
-fn run(args: &Args) -> Result<(), ForecastError> {
-    if args.repeat == 0 {
-        return Err(ForecastError::InvalidOption("--repeat must be ≥ 1".into()));
-    }
+/// Fits the history (`--repeat` times), forecasts and samples; returns the JSON document.
+pub fn run(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
     let mut history = read_history_csv(&args.history)?;
     if args.hold_hourly {
         history = history.held_hourly()?;
@@ -117,7 +104,7 @@ fn run(args: &Args) -> Result<(), ForecastError> {
     };
     let mut fit_times_s = Vec::with_capacity(args.repeat);
     let mut forecaster = None;
-    for _ in 0..args.repeat {
+    for _ in 0..args.repeat.max(1) {
         let clock = Instant::now();
         let fitted = Forecaster::new(history.clone(), options.clone())?;
         fit_times_s.push(clock.elapsed().as_secs_f64());
@@ -125,9 +112,9 @@ fn run(args: &Args) -> Result<(), ForecastError> {
     }
     let forecaster = forecaster.ok_or_else(|| ForecastError::InvalidOption("no fit".into()))?;
     let forecast = forecaster.forecast(args.horizon)?;
-    let scenarios = forecaster.sample(args.horizon, args.samples, args.seed)?;
+    let scenarios = forecaster.sample(args.horizon, args.scenarios, args.seed)?;
     let fit = forecaster.fit();
-    let output = Output {
+    Ok(ForecastOutput {
         params: OutputParams {
             k: fit.params.k,
             m: fit.params.m,
@@ -161,16 +148,5 @@ fn run(args: &Args) -> Result<(), ForecastError> {
         seed: args.seed,
         solver_outer_iterations: fit.stats.outer_iterations,
         solver_active_set_iterations: fit.stats.active_set_iterations,
-    };
-    let json = serde_json::to_string(&output).map_err(|e| ForecastError::State(e.to_string()))?;
-    match &args.out {
-        Some(path) => std::fs::write(path, json).map_err(|source| ForecastError::Io {
-            path: path.clone(),
-            source,
-        }),
-        None => {
-            println!("{json}");
-            Ok(())
-        }
-    }
+    })
 }
