@@ -18,9 +18,11 @@ $(VENV)/.installed: python-tests/requirements.txt python/pyproject.toml
 	$(PIP) install --quiet --no-deps -e python
 	touch $@
 
-## fmus: build the library in release mode and package dist/*.fmu
+## fmus: build the library in release mode and package dist/*.fmu; also build the `lario`
+## binary (target/release/lario) that the Monte Carlo campaign and the Python checks call
 fmus:
 	cargo run --release --quiet -p fmu-build
+	cargo build --release --quiet --bin lario
 
 ## xml: regenerate the committed modelDescription/*.xml from the variable tables
 xml:
@@ -29,7 +31,7 @@ xml:
 ## demo: the main job on the embedded default (the real record where the data folder is):
 ## the paper's 2160-hour case with all four strategies, then the plant replay of 2000
 demo: venv fmus
-	$(COSIM) simulate --strategy all --hours 2160 --out out/demo
+	$(COSIM) simulate --strategies all --out out/demo
 	$(COSIM) replay --out out/demo/replay
 
 ## test: cargo test plus pytest

@@ -1,4 +1,5 @@
-"""Shared fixtures: the FMUs in dist/ (built by `make fmus`, or here if missing) and the data."""
+"""Shared fixtures: the FMUs in dist/ and the `lario` binary (built by `make fmus`, or here with
+the same cargo commands if missing), and the data folder. Where they are is lario_cosim.paths'."""
 
 from __future__ import annotations
 
@@ -8,34 +9,49 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
-from lario_cosim import lake_data  # noqa: E402
+from lario_cosim import lake_data, paths  # noqa: E402
 
-DIST = ROOT / "dist"
+ROOT = paths.REPO_ROOT
+
+#: What `make fmus` runs (Makefile), in order: the FMUs, then the `lario` binary.
+BUILD_FMUS = ["cargo", "run", "--release", "-q", "-p", "fmu-build"]
+BUILD_BINARY = ["cargo", "build", "--release", "-q", "--bin", "lario"]
 
 
-def _fmu(name: str) -> Path:
-    path = DIST / f"{name}.fmu"
+def _fmu(path: Path) -> Path:
     if not path.is_file():
-        subprocess.run(["cargo", "run", "--release", "-q", "-p", "fmu-build"], cwd=ROOT, check=True)
-    return path
+        subprocess.run(BUILD_FMUS, cwd=ROOT, check=True)
+    return paths.require_fmu(path)
 
 
 @pytest.fixture(scope="session")
 def reservoir_fmu() -> Path:
-    return _fmu("Reservoir")
-
-
-@pytest.fixture(scope="session")
-def lake_data_dir() -> Path:
-    directory = lake_data.data_dir()
-    if not lake_data.data_available(directory):
-        pytest.skip(f"no Lake Como data folder at {directory} (set LARIO_DATA to run this check)")
-    return directory
+    return _fmu(paths.RESERVOIR_FMU)
 
 
 @pytest.fixture(scope="session")
 def controller_fmu() -> Path:
-    return _fmu("ScenarioMPC")
+    return _fmu(paths.CONTROLLER_FMU)
+
+
+@pytest.fixture(scope="session")
+def lario_bin() -> Path:
+    """The `lario` binary by paths.lario_binary's rule; built first if it is missing and
+    LARIO_BIN does not name another one."""
+    try:
+        return paths.lario_binary()
+    except paths.MissingBuild:
+        if paths.RELEASE_BINARY.is_file():
+            raise  # LARIO_BIN names something else, which is missing: say so
+        subprocess.run(BUILD_BINARY, cwd=ROOT, check=True)
+        return paths.lario_binary()
+
+
+@pytest.fixture(scope="session")
+def lake_data_dir() -> Path:
+    directory = paths.data_dir()
+    if not lake_data.data_available(directory):
+        pytest.skip(f"no Lake Como data folder at {directory} (set LARIO_DATA to run this check)")
+    return directory

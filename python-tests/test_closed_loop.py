@@ -1,6 +1,6 @@
 """The ScenarioMPC FMU in closed loop with the Reservoir FMU, as fmpy drives it: the paper's
-2160-step case for every strategy, physics invariants, determinism, the oracle's future, the
-fallback, FMU state, and bad input."""
+case (the FMUs' default experiment, 2160 steps) for every strategy, physics invariants,
+determinism, the oracle's future, the fallback, FMU state, and bad input."""
 
 from __future__ import annotations
 
@@ -11,12 +11,13 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from lario_cosim.closed_loop import STRATEGIES, compute_metrics, run_closed_loop
+from lario_cosim import defaults
+from lario_cosim.closed_loop import compute_metrics, run_closed_loop
+from lario_cosim.defaults import PLAN_STATUS, STRATEGIES
 from lario_cosim.fmu import Slave
-from lario_cosim.scenario_case import START, hourly_inflow, simulate
+from lario_cosim.scenario_case import hourly_inflow, simulate
 
-HOUR_S = 3600.0
-AREA_M2 = 145.9e6  # lake-como-model.md section 1
+FALLBACK = PLAN_STATUS["fallback"]
 # CI runs the scenario strategy with K = 20 (the benchmark runs the paper's K = 380).
 CI_SCENARIOS = 20
 
@@ -26,9 +27,21 @@ def test_controller_validates_with_no_problems(controller_fmu):
 
 
 @pytest.fixture(scope="module")
+def case(controller_fmu, reservoir_fmu):
+    """The paper's case as the FMUs declare it."""
+    c, r = defaults.start_values(controller_fmu), defaults.start_values(reservoir_fmu)
+    return {"steps": defaults.default_experiment(controller_fmu).steps,
+            "step_s": defaults.default_experiment(controller_fmu).step_s,
+            "start": defaults.start_date(reservoir_fmu), "horizon": c["horizon"],
+            "area_m2": r["area"], "h0_m": r["h0"], "level_start_m": r["level_start"],
+            "release_min_m3s": c["release_min"], "release_max_m3s": c["release_max"]}
+
+
+@pytest.fixture(scope="module")
 def paper_case(tmp_path_factory, controller_fmu, reservoir_fmu):
     out = tmp_path_factory.mktemp("paper_case")
-    metrics = simulate(STRATEGIES, 2160, out, controller_fmu, reservoir_fmu,
+    # hours=None: the controller's DefaultExperiment (the paper's 2160 h).
+    metrics = simulate(STRATEGIES, None, out, controller_fmu, reservoir_fmu,
                        controller_parameters={"scenario_count": CI_SCENARIOS}, progress=False)
     return out, metrics
 
@@ -38,7 +51,7 @@ def _series(out, strategy):
     return {name: data[name] for name in data.dtype.names}
 
 
-def test_the_2160_step_case_runs_for_every_strategy_with_the_fixed_layout(paper_case):
+def test_the_paper_case_runs_for_every_strategy_with_the_fixed_layout(paper_case, case):
     out, metrics = paper_case
     assert (out / "report.md").is_file()
     assert (out / "level_release.png").stat().st_size > 10_000
@@ -46,7 +59,7 @@ def test_the_2160_step_case_runs_for_every_strategy_with_the_fixed_layout(paper_
     for strategy in STRATEGIES:
         series = _series(out, strategy)
         for column in ("time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s"):
-            assert len(series[column]) == 2160, column
+            assert len(series[column]) == case["steps"], column
         saved = json.loads((out / strategy / "metrics.json").read_text())
         for key in ("min_level_m", "dry_hours", "deficit_peak_m3s", "deficit_hours", "cumulative_cost", "solve_time_total_s"):
             assert key in saved
@@ -55,22 +68,24 @@ def test_the_2160_step_case_runs_for_every_strategy_with_the_fixed_layout(paper_
         assert saved["dry_hours"] == recomputed["dry_hours"]
         assert saved["cumulative_cost"] == pytest.approx(recomputed["cumulative_cost"], rel=1e-12)
         # A fallback replaces a solver answer that failed or was worse than the previous plan
-        # shifted; each one is flagged (plan_status 2) and logged. With the oracle holding the lake
+        # shifted; each one is flagged (plan_status fallback) and logged. With the oracle holding the lake
         # exactly at the dry level, the optimum sits at the apex of the storage cones, where both
         # interior-point solvers occasionally return such an answer (about 0.5 % of the steps on
         # the 2000 record): it must stay rare.
-        assert saved["fallback_steps"] == int((series["plan_status"] == 2).sum())
-        assert saved["fallback_steps"] <= 0.01 * 2160, strategy
+        assert saved["fallback_steps"] == int((series["plan_status"] == FALLBACK).sum())
+        assert saved["fallback_steps"] <= 0.01 * case["steps"], strategy
 
 
-def test_physics_and_bounds_hold_in_closed_loop(paper_case):
+def test_physics_and_bounds_hold_in_closed_loop(paper_case, case):
     out, _ = paper_case
+    area, h0 = case["area_m2"], case["h0_m"]
     for strategy in STRATEGIES:
         s = _series(out, strategy)
-        storage = np.concatenate([[AREA_M2 * (0.025 + 0.5)], s["storage_m3"]])
-        assert np.allclose(np.diff(storage), HOUR_S * (s["inflow_m3s"] - s["release_m3s"]), rtol=0, atol=1e-2)
-        assert np.allclose(s["storage_m3"], AREA_M2 * (s["level_m"] + 0.5), rtol=1e-12)
-        assert (s["release_decision_m3s"] >= -1e-9).all() and (s["release_decision_m3s"] <= 491.61 + 1e-9).all()
+        storage = np.concatenate([[area * (case["level_start_m"] - h0)], s["storage_m3"]])
+        assert np.allclose(np.diff(storage), case["step_s"] * (s["inflow_m3s"] - s["release_m3s"]), rtol=0, atol=1e-2)
+        assert np.allclose(s["storage_m3"], area * (s["level_m"] - h0), rtol=1e-12)
+        assert (s["release_decision_m3s"] >= case["release_min_m3s"] - 1e-9).all()
+        assert (s["release_decision_m3s"] <= case["release_max_m3s"] + 1e-9).all()
         assert (s["release_m3s"] >= 0).all()
         assert np.isfinite(s["level_m"]).all()
 
@@ -83,8 +98,8 @@ def test_the_scenario_strategy_is_more_cautious_than_the_climatology(paper_case)
     assert metrics["scenario"]["min_level_m"] >= metrics["deterministic-climatology"]["min_level_m"] - 1e-3
 
 
-def test_the_oracle_receives_the_true_future(controller_fmu, reservoir_fmu):
-    inflow, previous, _ = hourly_inflow(reservoir_fmu, START, 48 + 24)
+def test_the_oracle_receives_the_true_future(controller_fmu, reservoir_fmu, case):
+    inflow, previous, _ = hourly_inflow(reservoir_fmu, case["start"], 48 + case["horizon"])
     result = run_closed_loop(controller_fmu, reservoir_fmu, "oracle", inflow, 48, progress=False,
                              previous_inflow_m3s=previous)
     # The planned next-hour inflow is the inflow that then happened, hour by hour.
@@ -109,12 +124,12 @@ def test_the_same_seed_gives_an_identical_csv(tmp_path, controller_fmu, reservoi
     assert [row[column] for row in texts[0][1:]] != [line.split(",")[other[0].split(",").index("inflow_next_p90_m3s")] for line in other[1:]]
 
 
-def test_a_deliberately_failing_solver_shows_the_fallback_and_the_loop_goes_on(controller_fmu, reservoir_fmu):
-    inflow, previous, _ = hourly_inflow(reservoir_fmu, START, 30)
+def test_a_deliberately_failing_solver_shows_the_fallback_and_the_loop_goes_on(controller_fmu, reservoir_fmu, case):
+    inflow, previous, _ = hourly_inflow(reservoir_fmu, case["start"], 30)
     result = run_closed_loop(controller_fmu, reservoir_fmu, "deterministic-climatology", inflow, 6,
                              controller_parameters={"solver_max_iterations": 1}, progress=False,
                              previous_inflow_m3s=previous)
-    assert (result.columns["plan_status"] == 2).all()
+    assert (result.columns["plan_status"] == FALLBACK).all()
     assert any("fallback" in line for line in result.log)
     # The first fallback is the demand clamped to the bounds, later ones the shifted plan.
     assert result.columns["release_decision_m3s"][0] == pytest.approx(result.columns["demand_m3s"][0])
@@ -129,14 +144,15 @@ def _controller(fmu, **parameters):
     return ctrl
 
 
-def test_fmu_state_covers_the_forecaster_and_the_last_plan(controller_fmu):
+def test_fmu_state_covers_the_forecaster_and_the_last_plan(controller_fmu, case):
+    step = case["step_s"]
     ctrl = _controller(controller_fmu, scenario_count=CI_SCENARIOS)
     try:
         def steps(first, n):
             decisions = []
             for k in range(first, first + n):
                 ctrl.set(level=0.02 - 0.001 * k, inflow=40.0 + k)
-                ctrl.slave.doStep(currentCommunicationPoint=k * HOUR_S, communicationStepSize=HOUR_S)
+                ctrl.slave.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
                 decisions.append((ctrl.get("release_decision"), ctrl.get("inflow_next_p90")))
             return decisions
 
@@ -156,7 +172,7 @@ def test_fmu_state_covers_the_forecaster_and_the_last_plan(controller_fmu):
         decisions = []
         for k in range(5, 9):
             fresh.set(level=0.02 - 0.001 * k, inflow=40.0 + k)
-            fresh.slave.doStep(currentCommunicationPoint=k * HOUR_S, communicationStepSize=HOUR_S)
+            fresh.slave.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
             decisions.append((fresh.get("release_decision"), fresh.get("inflow_next_p90")))
     finally:
         fresh.free()

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from lario_cosim import lake_data
-from lario_cosim.closed_loop import STRATEGIES, compute_metrics
+from lario_cosim.closed_loop import compute_metrics
+from lario_cosim.defaults import STRATEGIES
 from lario_cosim.montecarlo import (CampaignConfig, CampaignError, Realization, Task, prepare, read_task,
                                     record_realizations, run_campaign, synthetic_realizations, task_file)
 
@@ -24,14 +25,6 @@ from conftest import ROOT
 # It starts near the dry level (-0.2 m) so that 48 h have demand deficits and J_oracle > 0.
 SMALL = dict(realizations=3, hours=48, seed=7, level_start_m=-0.15, controller_parameters={"scenario_count": 10})
 TASKS = 3 * len(STRATEGIES)
-
-
-@pytest.fixture(scope="session")
-def lario_bin():
-    path = ROOT / "target" / "release" / "lario"
-    if not path.is_file():
-        subprocess.run(["cargo", "build", "--release", "-q", "--bin", "lario"], cwd=ROOT, check=True)
-    return path
 
 
 @pytest.fixture(scope="module")

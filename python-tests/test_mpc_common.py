@@ -1,46 +1,39 @@
-"""Shared helpers of the issue-3 Python checks (no tests here): the `lario` binary, synthetic
-Lake Como instances, the SI objective, and an independent cvxpy formulation of the same
-problem. Used by test_mpc_cvxpy.py and scripts/bench_mpc_vs_cvxpy.py."""
+"""Shared helpers of the Python checks of `lario solve` (no tests here): synthetic Lake Como
+instances, the SI objective, and an independent cvxpy formulation of the same problem. Used by
+test_mpc_cvxpy.py and scripts/bench_mpc_vs_cvxpy.py. The `lario` binary is
+lario_cosim.paths.lario_binary()."""
 
+import functools
 import json
 import math
-import os
-import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
-# Lake Como bounds (src/constants.rs): dry level -0.2 m, flood level 1.24 m, h0 = -0.5 m,
-# area 145.9e6 m², release range [0, 491.61] m³/s.
-AREA_M2 = 145.9e6
-STORAGE_MIN_M3 = AREA_M2 * (-0.2 + 0.5)
-STORAGE_MAX_M3 = AREA_M2 * (1.24 + 0.5)
-RELEASE_MAX_M3S = 491.61
+from lario_cosim import defaults, paths  # noqa: E402
 
 
-def lario_binary():
-    """Path of the `lario` binary: $LARIO_BIN, else the newer of target/release and
-    target/debug (so a stale build is not preferred), else built with cargo. None when it
-    cannot be found or built."""
-    env = os.environ.get("LARIO_BIN")
-    if env:
-        return Path(env)
-    built = [p for p in (ROOT / "target" / prof / "lario" for prof in ("release", "debug")) if p.is_file()]
-    if built:
-        return max(built, key=lambda p: p.stat().st_mtime)
-    if shutil.which("cargo") is None:
-        return None
-    built = subprocess.run(
-        ["cargo", "build", "--release", "--bin", "lario"], cwd=ROOT, capture_output=True, text=True
-    )
-    path = ROOT / "target" / "release" / "lario"
-    return path if built.returncode == 0 and path.is_file() else None
+@functools.lru_cache(maxsize=None)
+def lake_bounds(controller_fmu=paths.CONTROLLER_FMU):
+    """The Lake Como bounds of the ScenarioMPC FMU's modelDescription.xml: storages at the dry
+    and flood levels (area·(h − h0)) and the release range [m³, m³/s]."""
+    v = defaults.start_values(controller_fmu)
+    return {
+        "storage_min_m3": v["area"] * (v["dry_level"] - v["h0"]),
+        "storage_max_m3": v["area"] * (v["flood_level"] - v["h0"]),
+        "release_min_m3s": v["release_min"],
+        "release_max_m3s": v["release_max"],
+        "dt_s": defaults.default_experiment(controller_fmu).step_s,
+        "c": v["storage_weight"],
+        "lambda": v["demand_weight"],
+    }
 
 
-def instance(k, storage0_m3, seed, horizon=24, cost="norm", c=1e-4):
+def instance(k, storage0_m3, seed, horizon=24, cost="norm", c=None):
     """K AR(1) inflow scenarios around means in [40, 280] m³/s, clipped to [20, 300] m³/s;
     demand 180 + 60 sin(2πt/24) m³/s (the shape of the instances of clarabel-notes §2)."""
     rng = np.random.default_rng(seed)
@@ -52,17 +45,18 @@ def instance(k, storage0_m3, seed, horizon=24, cost="norm", c=1e-4):
             dev = 0.9 * dev + rng.normal(0.0, 15.0)
             scenarios[j, t] = min(max(mean + dev, 20.0), 300.0)
     demand = 180.0 + 60.0 * np.sin(2.0 * math.pi * np.arange(horizon) / 24.0)
+    bounds = lake_bounds()
     return {
         "storage0_m3": storage0_m3,
-        "dt_s": 3600.0,
+        "dt_s": bounds["dt_s"],
         "scenarios_m3s": scenarios.tolist(),
         "demand_m3s": demand.tolist(),
-        "release_min_m3s": 0.0,
-        "release_max_m3s": RELEASE_MAX_M3S,
-        "storage_min_m3": STORAGE_MIN_M3,
-        "storage_max_m3": STORAGE_MAX_M3,
-        "c": c,
-        "lambda": 1.0,
+        "release_min_m3s": bounds["release_min_m3s"],
+        "release_max_m3s": bounds["release_max_m3s"],
+        "storage_min_m3": bounds["storage_min_m3"],
+        "storage_max_m3": bounds["storage_max_m3"],
+        "c": bounds["c"] if c is None else c,
+        "lambda": bounds["lambda"],
         "cost": cost,
     }
 

@@ -1,4 +1,4 @@
-"""Issue 3: `lario solve` is optimal against an independent cvxpy reference (CLARABEL and
+"""`lario solve` is optimal against an independent cvxpy reference (CLARABEL and
 ECOS for the norm form, CLARABEL and OSQP for the quadratic form) on the same instances, and
 reports bad input and failed solves as documented."""
 
@@ -8,17 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from test_mpc_common import cvxpy_problem, instance, lario_binary, objective, run_lario
+from test_mpc_common import cvxpy_problem, instance, objective, run_lario
 
 cp = pytest.importorskip("cvxpy", reason="cvxpy is not installed (pip install -r python-tests/requirements.txt)")
 
 
 @pytest.fixture(scope="module")
-def lario():
-    binary = lario_binary()
-    if binary is None:
-        pytest.skip("the lario binary is not built and cargo is not available (set LARIO_BIN)")
-    return binary
+def lario(lario_bin):
+    return lario_bin
 
 
 CASES = [

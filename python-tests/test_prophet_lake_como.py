@@ -3,24 +3,22 @@
 The paper trains Prophet on 1999 (hourly, from the daily record: each day's value held for
 its 24 hours) and forecasts the next 24 h. Both tools fit the same CSV; we compare the
 objective, the nominal forecast and the 10th/90th percentiles of the predictive distribution.
-Skipped only if the Lake Como data folder is absent (LARIO_DATA overrides its location).
+The horizon is the ScenarioMPC FMU's (`horizon`, 24 h in the paper). Skipped only if the Lake
+Como data folder is absent (lario_cosim.paths.data_dir: LARIO_DATA overrides its location).
 """
 import json
 import logging
 import math
-import os
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-DATA = Path(os.environ.get("LARIO_DATA") or ROOT.parent / "shared" / "data" / "lake_como")
+from lario_cosim import defaults, paths
+
+DATA = paths.data_dir()
 INFLOW = [DATA / "gym4real" / "water_inflow_train.csv", DATA / "gym4real" / "water_inflow_test.csv"]
-BINARY = ROOT / "target" / "release" / "lario"
-HORIZON = 24
 RUST_SAMPLES = 10_000
 PROPHET_SAMPLES = 1000  # Prophet's default uncertainty_samples
 
@@ -40,10 +38,13 @@ def daily_inflow(year):
     raise AssertionError(f"year {year} not in {INFLOW}")
 
 
-def lario(*args):
-    if not BINARY.is_file():
-        subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
-    return subprocess.run([str(BINARY), "forecast", *map(str, args)], check=True, capture_output=True, text=True)
+def lario(binary, *args):
+    return subprocess.run([str(binary), "forecast", *map(str, args)], check=True, capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def horizon(controller_fmu):
+    return defaults.start_value(controller_fmu, "horizon")
 
 
 def objective(df, params, changepoints_t, y_scale, features):
@@ -60,7 +61,7 @@ def objective(df, params, changepoints_t, y_scale, features):
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, lario_bin, horizon):
     from prophet import Prophet
 
     logging.getLogger("prophet").setLevel(logging.WARNING)
@@ -79,10 +80,10 @@ def runs(tmp_path_factory):
 
     model = Prophet()
     model.fit(df)
-    future = model.make_future_dataframe(periods=HORIZON, freq="h", include_history=False)
+    future = model.make_future_dataframe(periods=horizon, freq="h", include_history=False)
     forecast = model.predict(future)
     np.random.seed(1)
-    samples = model.predictive_samples(future)["yhat"]  # HORIZON × 1000
+    samples = model.predictive_samples(future)["yhat"]  # horizon × 1000
     seasonal = model.make_all_seasonality_features(model.history)
     prophet = {
         "params": {p: model.params[p].reshape(-1).tolist() for p in ("delta", "beta")}
@@ -97,11 +98,12 @@ def runs(tmp_path_factory):
         "feature_names": list(seasonal[0].columns),
     }
     out = tmp / "rust.json"
-    lario("--history", hourly_csv, "--horizon", HORIZON, "--samples", RUST_SAMPLES, "--seed", 1, "--no-clip", "--out", out)
+    lario(lario_bin, "--history", hourly_csv, "--horizon", horizon, "--scenarios", RUST_SAMPLES, "--seed", 1,
+          "--no-clip", "--out", out)
     rust = json.loads(out.read_text())
     out_daily = tmp / "rust_daily.json"
-    lario("--history", daily_csv, "--hold-hourly", "--horizon", HORIZON, "--samples", 100, "--seed", 1, "--no-clip",
-          "--out", out_daily)
+    lario(lario_bin, "--history", daily_csv, "--hold-hourly", "--horizon", horizon, "--scenarios", 100, "--seed", 1,
+          "--no-clip", "--out", out_daily)
     return df, prophet, rust, json.loads(out_daily.read_text())
 
 
@@ -148,16 +150,16 @@ def quantile_sd(values, q, n):
     return math.sqrt(q * (1 - q) / n) * (hi - lo) / 0.1
 
 
-def test_predictive_percentiles_agree(runs):
+def test_predictive_percentiles_agree(runs, horizon):
     _, prophet, rust, _ = runs
-    ours = np.asarray(rust["samples"]).T  # HORIZON × RUST_SAMPLES
-    assert ours.shape == (HORIZON, RUST_SAMPLES)
+    ours = np.asarray(rust["samples"]).T  # horizon × RUST_SAMPLES
+    assert ours.shape == (horizon, RUST_SAMPLES)
     theirs = prophet["samples"]
     gap = np.abs(np.asarray(rust["yhat"]) - prophet["yhat"])
     for q, key in ((0.1, "p10"), (0.9, "p90")):
         np.testing.assert_allclose(rust[key], np.percentile(ours, 100 * q, axis=1), rtol=1e-12)
         theirs_q = np.percentile(theirs, 100 * q, axis=1)
-        for h in range(HORIZON):
+        for h in range(horizon):
             sd = math.hypot(quantile_sd(ours[h], q, PROPHET_SAMPLES), quantile_sd(ours[h], q, RUST_SAMPLES))
             # Two independent MC estimates: 4.5 sd (48 comparisons; P(any > 4.5 sd) ≈ 3e-4)
             # plus the gap of the two point forecasts.

@@ -1,6 +1,7 @@
-"""The Reservoir FMU as fmpy sees it: validation, a simulate_fmu smoke run, a hand-driven
-2160-step loop with mass-balance and bounds checks, the replay of the observed 2000, and the
-bad-input and illegal-call cases."""
+"""The Reservoir FMU as fmpy sees it: validation, a simulate_fmu smoke run, a hand-driven loop
+over the default experiment (2160 steps) with mass-balance and bounds checks, the replay of the
+observed 2000, and the bad-input and illegal-call cases. The lake's constants are the FMU's own
+start values (lario_cosim.defaults), so the checks follow the modelDescription.xml."""
 
 from __future__ import annotations
 
@@ -12,19 +13,24 @@ from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from lario_cosim import lake_data, replay
+from lario_cosim import defaults, replay
 from lario_cosim.fmu import Slave
 
-AREA_M2 = 145.9e6  # lake-como-model.md section 1
-H0_M = -0.5
+#: The communication step of the hand-driven checks (the FMU accepts any; hourly like the loop).
 HOUR_S = 3600.0
+
+
+@pytest.fixture(scope="module")
+def lake_values(reservoir_fmu):
+    """The Reservoir's start values, by name (area, h0, level_start, the release curves)."""
+    return defaults.start_values(reservoir_fmu)
 
 
 def test_validates_with_no_problems(reservoir_fmu):
     assert validate_fmu(str(reservoir_fmu)) == []
 
 
-def test_simulate_fmu_smoke_run_with_an_input_signal(reservoir_fmu):
+def test_simulate_fmu_smoke_run_with_an_input_signal(reservoir_fmu, lake_values):
     signal = np.array(
         [(0.0, 100.0, 50.0), (86400.0, 100.0, 50.0), (86400.0, 100.0, 150.0), (172800.0, 100.0, 150.0)],
         dtype=[("time", np.double), ("inflow", np.double), ("release_decision", np.double)],
@@ -41,29 +47,31 @@ def test_simulate_fmu_smoke_run_with_an_input_signal(reservoir_fmu):
     assert len(result) == 49
     assert np.allclose(np.diff(result["time"]), HOUR_S)
     # Day 1 gains 50 m3/s net, day 2 loses 50: the level returns to its start.
-    gain_m = 86400 * 50.0 / AREA_M2
-    assert result["level"][24] == pytest.approx(0.025 + gain_m, abs=1e-9)
-    assert result["level"][-1] == pytest.approx(0.025, abs=1e-9)
+    gain_m = 86400 * 50.0 / lake_values["area"]
+    assert result["level"][24] == pytest.approx(lake_values["level_start"] + gain_m, abs=1e-9)
+    assert result["level"][-1] == pytest.approx(lake_values["level_start"], abs=1e-9)
 
 
 def _lake(fmu, **parameters) -> Slave:
     lake = Slave(fmu, "lake")
-    lake.slave.setupExperiment(startTime=0.0, stopTime=2160 * HOUR_S)
+    lake.slave.setupExperiment(startTime=0.0, stopTime=defaults.default_experiment(fmu).steps * HOUR_S)
     lake.set(**parameters)
     lake.slave.enterInitializationMode()
     lake.slave.exitInitializationMode()
     return lake
 
 
-def test_a_2160_step_hand_driven_loop_keeps_mass_balance_and_bounds(reservoir_fmu):
+def test_a_hand_driven_loop_over_the_default_experiment_keeps_mass_balance_and_bounds(reservoir_fmu, lake_values):
+    c = lake_values
+    steps = defaults.default_experiment(reservoir_fmu).steps
     rng = np.random.default_rng(1)
     lake = _lake(reservoir_fmu)
     try:
         storage = [lake.get("storage")]
-        inflow = 80 + 60 * np.abs(np.sin(np.arange(2160) / 200.0)) + rng.uniform(0, 40, 2160)
-        decision = rng.uniform(-50.0, 600.0, 2160)  # includes infeasible decisions
+        inflow = 80 + 60 * np.abs(np.sin(np.arange(steps) / 200.0)) + rng.uniform(0, 40, steps)
+        decision = rng.uniform(-50.0, 600.0, steps)  # includes infeasible decisions
         released, inflowed, levels = [], [], []
-        for k in range(2160):
+        for k in range(steps):
             lake.set(inflow=inflow[k], release_decision=decision[k])
             lake.slave.doStep(currentCommunicationPoint=k * HOUR_S, communicationStepSize=HOUR_S)
             level, s, r, q = lake.get_reals(["level", "storage", "release", "inflow_mean"])
@@ -71,34 +79,37 @@ def test_a_2160_step_hand_driven_loop_keeps_mass_balance_and_bounds(reservoir_fm
             released.append(r)
             inflowed.append(q)
             levels.append(level)
-            assert s == pytest.approx(AREA_M2 * (level - H0_M), rel=1e-12)
+            assert s == pytest.approx(c["area"] * (level - c["h0"]), rel=1e-12)
         released = np.array(released)
         storage = np.array(storage)
         # Mass balance, step by step and in total.
         assert np.allclose(np.diff(storage), HOUR_S * (np.array(inflowed) - released), rtol=0, atol=1e-3)
         assert np.allclose(np.array(inflowed), inflow, rtol=1e-14, atol=0)
-        # Release bounds: never negative, at least the 5 m3/s environmental flow above h0, and
-        # never above the rating curve 33.37 (h + 2.5)^2.015 (lake-como-model.md section 3.3).
-        before = np.concatenate([[0.025], np.array(levels)[:-1]])
-        assert (released >= 5.0 - 1e-9).all()
-        assert (released <= 33.37 * (before + 2.5) ** 2.015 + 1e-9).all()
+        # Release bounds: never negative, at least the environmental flow above h0, and never
+        # above the rating curve C_r (h - alpha)^beta (lake-como-model.md section 3.3).
+        before = np.concatenate([[c["level_start"]], np.array(levels)[:-1]])
+        assert (released >= c["environmental_flow"] - 1e-9).all()
+        rating = c["rating_coefficient"] * (before - c["rating_offset"]) ** c["rating_exponent"]
+        assert (released <= rating + 1e-9).all()
         assert (storage >= 0).all()
         lake.slave.terminate()
     finally:
         lake.free()
 
 
-def test_the_table_inflow_equals_the_same_values_given_as_input(reservoir_fmu):
+def test_the_table_inflow_equals_the_same_values_given_as_input(reservoir_fmu, lake_values):
     days = 10
     # The bundled table starts 1999-01-01; FMI time 0 is start_date.
-    from_table = replay.run_reservoir(reservoir_fmu, np.zeros(days), np.full(days, 60.0), 0.025, from_table=True, progress=False)
+    from_table = replay.run_reservoir(reservoir_fmu, np.zeros(days), np.full(days, 60.0), lake_values["level_start"],
+                                      from_table=True, progress=False)
     import zipfile
 
     with zipfile.ZipFile(reservoir_fmu) as archive:
         rows = [line.split(",") for line in archive.read("resources/inflow.csv").decode().splitlines()[1:]]
     by_day = {r[0][:10]: float(r[1]) for r in rows}
-    inflow = np.array([by_day[(dt.date(2000, 1, 1) + dt.timedelta(days=d)).isoformat()] for d in range(days)])
-    from_input = replay.run_reservoir(reservoir_fmu, inflow, np.full(days, 60.0), 0.025, progress=False)
+    start = defaults.start_date(reservoir_fmu).date()
+    inflow = np.array([by_day[(start + dt.timedelta(days=d)).isoformat()] for d in range(days)])
+    from_input = replay.run_reservoir(reservoir_fmu, inflow, np.full(days, 60.0), lake_values["level_start"], progress=False)
     assert np.array_equal(from_table, from_input)
 
 

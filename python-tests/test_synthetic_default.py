@@ -10,16 +10,17 @@ from pathlib import Path
 
 import pytest
 
-from lario_cosim.closed_loop import STRATEGIES
+from lario_cosim import paths
+from lario_cosim.defaults import STRATEGIES
 from lario_cosim.scenario_case import simulate
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = paths.REPO_ROOT
 
 
 @pytest.fixture(scope="module")
 def synthetic_dist(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("synthetic-dist")
-    env = {**os.environ, "LARIO_DATA": str(out / "no-such-data-folder")}
+    env = {**os.environ, paths.DATA_ENV: str(out / "no-such-data-folder")}
     subprocess.run(["cargo", "run", "--release", "-q", "-p", "fmu-build", "--", "--out", str(out)],
                    cwd=ROOT, env=env, check=True)
     return out

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Benchmark: the full scenario closed loop (paper's case: K = 380, hourly refits, 2160 h) with a
-per-step breakdown of refit, sampling and solve, for one or more solver backends in one run.
+"""Benchmark: the full scenario closed loop (the paper's case as the FMUs declare it: K = 380,
+hourly refits, 2160 h) with a per-step breakdown of refit, sampling and solve, for one or more
+solver backends in one run.
 
-    .venv/bin/python scripts/bench_closed_loop.py [--hours 2160] [--scenarios 380] [--solvers clarabel,structured]
+    .venv/bin/python scripts/bench_closed_loop.py [--hours H] [--scenarios K] [--solvers clarabel,structured]
 
 Prints medians and totals per backend and their ratios side by side. The machine is shared and
 noisy: read the ratios, and the medians rather than the means.
@@ -19,23 +20,27 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
-from lario_cosim import DIST  # noqa: E402
+from lario_cosim import defaults, paths  # noqa: E402
 from lario_cosim.closed_loop import run_closed_loop  # noqa: E402
-from lario_cosim.scenario_case import START, hourly_inflow  # noqa: E402
+from lario_cosim.defaults import PLAN_STATUS  # noqa: E402
+from lario_cosim.scenario_case import hourly_inflow  # noqa: E402
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--hours", type=int, default=2160)
-    parser.add_argument("--scenarios", type=int, default=380)
+    controller, reservoir = paths.require_fmu(paths.CONTROLLER_FMU), paths.require_fmu(paths.RESERVOIR_FMU)
+    parser.add_argument("--hours", type=int, default=defaults.default_experiment(controller).steps,
+                        help="closed-loop steps (default: the controller's DefaultExperiment)")
+    parser.add_argument("--scenarios", type=int, default=defaults.start_value(controller, "scenario_count"),
+                        help="K (default: the controller's scenario_count)")
     parser.add_argument("--solvers", default="clarabel")
     parser.add_argument("--strategy", default="scenario")
     args = parser.parse_args()
-    inflow, previous, origin = hourly_inflow(DIST / "Reservoir.fmu", START, args.hours + 48)
+    inflow, previous, origin = hourly_inflow(reservoir, defaults.start_date(reservoir), args.hours + 48)
     print(f"{args.strategy}, K = {args.scenarios}, {args.hours} h, {origin} inflow, hourly refits")
     rows = {}
     for solver in args.solvers.split(","):
-        result = run_closed_loop(DIST / "ScenarioMPC.fmu", DIST / "Reservoir.fmu", args.strategy, inflow, args.hours,
+        result = run_closed_loop(controller, reservoir, args.strategy, inflow, args.hours,
                                  controller_parameters={"scenario_count": args.scenarios, "solver": solver},
                                  previous_inflow_m3s=previous)
         c = result.columns
@@ -48,7 +53,7 @@ def main() -> int:
             "refit_total_s": float(np.sum(c["refit_time_s"])),
             "sample_total_s": float(np.sum(c["sample_time_s"])),
             "iterations": float(np.median(c["solver_iterations"])),
-            "fallbacks": int((c["plan_status"] == 2).sum()),
+            "fallbacks": int((c["plan_status"] == PLAN_STATUS["fallback"]).sum()),
         }
     names = list(rows)
     print(f"{'':28}" + "".join(f"{n:>22}" for n in names))

@@ -7,15 +7,15 @@ is `Prophet().fit(df)` (wall clock, in this process); lario's is `fit_time_s`, t
 binary around `Forecaster::new` (CSV reading and process start excluded, as for Prophet).
 Prints medians, the ratio, and both log posteriors.
 
-Usage (from the repo root, after `cargo build --release`):
+Usage (from the repo root, after `make fmus`, which builds the `lario` binary):
     .venv/bin/python scripts/bench_forecast_vs_prophet.py [--prophet-reps 3] [--lario-reps 30]
 """
 import argparse
 import json
 import logging
-import os
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,9 +23,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-ROOT = Path(__file__).resolve().parents[1]
-DATA = Path(os.environ.get("LARIO_DATA") or ROOT.parent / "shared" / "data" / "lake_como")
-BINARY = ROOT / "target" / "release" / "lario"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+
+from lario_cosim import defaults, paths  # noqa: E402
+
+DATA = paths.data_dir()
 
 
 def daily_inflow():
@@ -49,8 +51,11 @@ def main():
     parser.add_argument("--prophet-reps", type=int, default=3)
     parser.add_argument("--lario-reps", type=int, default=30)
     args = parser.parse_args()
-    if not BINARY.is_file():
-        subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
+    try:
+        binary = paths.lario_binary()
+        scenarios = defaults.start_value(paths.CONTROLLER_FMU, "scenario_count")
+    except paths.MissingBuild as error:
+        sys.exit(str(error))
     from prophet import Prophet
 
     logging.getLogger("prophet").setLevel(logging.WARNING)
@@ -71,7 +76,7 @@ def main():
                 times.append(time.perf_counter() - start)
                 lp_prophet = float(model.params["lp__"].reshape(-1)[0])
             out = Path(tmp) / "out.json"
-            subprocess.run([str(BINARY), "forecast", "--history", str(csv), "--samples", "380", "--repeat",
+            subprocess.run([str(binary), "forecast", "--history", str(csv), "--scenarios", str(scenarios), "--repeat",
                             str(args.lario_reps), "--out", str(out)], check=True)
             result = json.loads(out.read_text())
             prophet_s = statistics.median(times)

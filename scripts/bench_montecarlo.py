@@ -1,7 +1,7 @@
 """Wall time and tasks per second of the Monte Carlo campaign (issue 7's benchmark).
 
 The full campaign is the paper's: 50 realizations x 4 strategies of 2160 h, K = 380
-(paper Section 4.2 and Section 3.1). It takes long with Clarabel; --realizations, --hours and
+(paper Section 4.2 and Section 3.1; the hours and K as the FMUs declare them). It takes long with Clarabel; --realizations, --hours and
 --scenarios give a reduced one, and the script says what it ran (and extrapolates). It starts
 from an empty output folder (a resumed campaign would time only the rest) unless --resume.
 
@@ -23,8 +23,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
-from lario_cosim import DIST  # noqa: E402
-from lario_cosim.closed_loop import STRATEGIES  # noqa: E402
+from lario_cosim import defaults, paths  # noqa: E402
+from lario_cosim.defaults import PAPER_REALIZATIONS, STRATEGIES  # noqa: E402
 from lario_cosim.montecarlo import CampaignConfig, Task, read_task, run_campaign, task_file  # noqa: E402
 
 
@@ -52,23 +52,26 @@ def per_strategy_times(out: Path, realizations: list[str], strategies: list[str]
     return times
 
 
-def extrapolation(times: dict[str, float], hours: int, run, out: Path) -> str:
-    """The full campaign's wall time from a reduced one: each strategy's per-step time x 2160 h
-    x 50 realizations, over the parallel speed-up measured here (sum of task times / wall time).
-    Linear in the hours (the fixed start-up cost per task is counted 2160/hours times too), and
-    valid only for the same K and solver."""
+def extrapolation(times: dict[str, float], hours: int, full_hours: int, run, out: Path) -> str:
+    """The full campaign's wall time from a reduced one: each strategy's per-step time x
+    full_hours x the paper's realizations, over the parallel speed-up measured here (sum of task
+    times / wall time). Linear in the hours (the fixed start-up cost per task is counted
+    full_hours/hours times too), and valid only for the same K and solver."""
     busy = sum(read_task(p)[0]["wall_time_s"] for p in (out / "tasks").glob("*.csv"))
     speedup = busy / run.elapsed_s
-    serial_s = sum(50 * t * 2160 / hours for t in times.values())
-    return (f"extrapolated full 50 x {len(times)} x 2160 h campaign: ~{serial_s / speedup / 60:.0f} min "
-            f"(serial {serial_s / 3600:.1f} h over the measured speed-up {speedup:.2f})")
+    serial_s = sum(PAPER_REALIZATIONS * t * full_hours / hours for t in times.values())
+    return (f"extrapolated full {PAPER_REALIZATIONS} x {len(times)} x {full_hours} h campaign: "
+            f"~{serial_s / speedup / 60:.0f} min (serial {serial_s / 3600:.1f} h over the measured speed-up {speedup:.2f})")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--realizations", type=int, default=50)
-    parser.add_argument("--hours", type=int, default=2160)
-    parser.add_argument("--scenarios", type=int, default=380)
+    controller, reservoir = paths.require_fmu(paths.CONTROLLER_FMU), paths.require_fmu(paths.RESERVOIR_FMU)
+    full_hours = defaults.default_experiment(controller).steps
+    full_scenarios = defaults.start_value(controller, "scenario_count")
+    parser.add_argument("--realizations", type=int, default=PAPER_REALIZATIONS)
+    parser.add_argument("--hours", type=int, default=full_hours, help="default: the controller's DefaultExperiment")
+    parser.add_argument("--scenarios", type=int, default=full_scenarios, help="K (default: the controller's scenario_count)")
     parser.add_argument("--strategies", default=",".join(STRATEGIES))
     parser.add_argument("--solver", help="FMU parameter solver (default: the FMU's)")
     parser.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
@@ -86,14 +89,14 @@ def main() -> int:
         shutil.rmtree(out)
     load = os.getloadavg()
     started = time.perf_counter()
-    run = run_campaign(config, out, DIST / "ScenarioMPC.fmu", DIST / "Reservoir.fmu", workers=args.workers)
+    run = run_campaign(config, out, controller, reservoir, workers=args.workers)
     wall = time.perf_counter() - started
     settings = json.loads((out / "campaign.json").read_text())
     times = per_strategy_times(out, settings["realization_names"], settings["strategies"])
-    full = args.realizations == 50 and args.hours == 2160 and args.scenarios == 380
+    full = args.realizations == PAPER_REALIZATIONS and args.hours == full_hours and args.scenarios == full_scenarios
     lines = [
         f"campaign: {args.realizations} realizations x {len(settings['strategies'])} strategies, {args.hours} h, "
-        f"K = {args.scenarios}, solver {args.solver or '(FMU default)'}{'' if full else ' (REDUCED, not the full 50 x 4 x 2160 h)'}",
+        f"K = {args.scenarios}, solver {args.solver or '(FMU default)'}{'' if full else f' (REDUCED, not the full {PAPER_REALIZATIONS} x 4 x {full_hours} h)'}",
         f"executor: {run.executor}; {os.cpu_count()} cores; load average before start {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}",
         f"tasks: {run.tasks_run} run, {run.tasks_failed} failed, {run.tasks_skipped} skipped",
         f"wall time: {wall:.1f} s (campaign loop {run.elapsed_s:.1f} s, the rest is drawing realizations and aggregates)",
@@ -102,7 +105,7 @@ def main() -> int:
     ]
     lines.append(step_breakdown(out, "scenario"))
     if not full and run.tasks_run:
-        lines.append(extrapolation(times, args.hours, run, out))
+        lines.append(extrapolation(times, args.hours, full_hours, run, out))
     print("\n".join(lines))
     (out / "bench.txt").write_text("\n".join(lines) + "\n")
     print(f"results in {out}")

@@ -1,4 +1,8 @@
-"""`lario-cosim`: co-simulation commands."""
+"""`lario-cosim`: co-simulation commands.
+
+An option left out keeps what the FMUs declare in their modelDescription.xml (the number of
+steps, K, the start level, the solver); the help shows those values for the FMUs in dist/.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import DIST, lake_data
+from . import defaults, lake_data, paths
+from .defaults import PAPER_REALIZATIONS, STRATEGIES
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -20,38 +25,50 @@ def _replay(args: argparse.Namespace) -> int:
     if lake_data.data_available():
         result = replay.replay_2000(fmu, days=args.days)
     else:
-        print(f"No Lake Como data at {lake_data.data_dir()} (set LARIO_DATA): running the synthetic default instead.")
+        print(f"No Lake Como data at {paths.data_dir()} (set LARIO_DATA): running the synthetic default instead.")
         result = replay.synthetic_case(fmu, days=min(args.days, 30))
     text = replay.summary(result)
     print(text)
     out.mkdir(parents=True, exist_ok=True)
     (out / "replay_summary.txt").write_text(text + "\n")
-    replay.plot(result, out / "replay_level.png")
+    replay.plot(result, out / "replay_level.png", dry_level_m=defaults.start_value(fmu, "dry_level"))
     print(f"wrote {out / 'replay_level.png'} and {out / 'replay_summary.txt'}")
     return 0
 
 
-def _simulate(args: argparse.Namespace) -> int:
-    from .closed_loop import STRATEGIES
-    from .scenario_case import simulate
+def parse_strategies(text: str) -> list[str]:
+    """`all`, or a comma list of strategy names (blanks dropped); the names are checked later."""
+    return list(STRATEGIES) if text.strip() == "all" else [s.strip() for s in text.split(",") if s.strip()]
 
-    strategies = STRATEGIES if args.strategy == "all" else [s.strip() for s in args.strategy.split(",")]
-    parameters = {}
-    if args.scenarios is not None:
-        parameters["scenario_count"] = args.scenarios
-    if args.seed is not None:
-        parameters["seed"] = args.seed
-    if args.solver is not None:
-        parameters["solver"] = args.solver
-    if args.retrain_interval is not None:
-        parameters["retrain_interval"] = args.retrain_interval
-    for fmu in (Path(args.controller), Path(args.reservoir)):
+
+#: Options that set a ScenarioMPC parameter, and the parameter.
+CONTROLLER_OPTIONS = {"scenarios": "scenario_count", "seed": "seed", "solver": "solver",
+                      "retrain_interval": "retrain_interval"}
+
+
+def controller_parameters(args: argparse.Namespace, options: tuple[str, ...]) -> dict:
+    """The ScenarioMPC parameters that `options` (of CONTROLLER_OPTIONS) set on the command
+    line; the others keep the FMU's start values."""
+    return {CONTROLLER_OPTIONS[o]: getattr(args, o) for o in options if getattr(args, o) is not None}
+
+
+def _missing_fmu(*fmus: str) -> bool:
+    for fmu in map(Path, fmus):
         if not fmu.is_file():
             print(f"lario-cosim: {fmu} does not exist; run `make fmus` first", file=sys.stderr)
-            return 2
+            return True
+    return False
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .scenario_case import simulate
+
+    if _missing_fmu(args.controller, args.reservoir):
+        return 2
     try:
-        simulate(strategies, args.hours, Path(args.out), Path(args.controller), Path(args.reservoir),
-                 controller_parameters=parameters, progress=not args.quiet)
+        simulate(parse_strategies(args.strategies), args.hours, Path(args.out), Path(args.controller),
+                 Path(args.reservoir), controller_parameters=controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval")),
+                 progress=not args.quiet)
     except ValueError as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
@@ -59,21 +76,15 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _montecarlo(args: argparse.Namespace) -> int:
-    from .closed_loop import STRATEGIES
     from .montecarlo import CampaignConfig, CampaignError, run_campaign
 
-    strategies = STRATEGIES if args.strategies == "all" else [s.strip() for s in args.strategies.split(",") if s.strip()]
-    parameters = {}
-    if args.scenarios is not None:
-        parameters["scenario_count"] = args.scenarios
-    if args.solver is not None:
-        parameters["solver"] = args.solver
-    config = CampaignConfig(realizations=args.realizations, hours=args.hours, strategies=strategies,
-                            seed=args.seed, record_years=args.record_years, controller_parameters=parameters,
-                            level_start_m=args.level_start)
     if args.workers is not None and args.workers < 0:
         print("lario-cosim: --workers must be >= 0 (0 runs the tasks serially, without Dask)", file=sys.stderr)
         return 2
+    config = CampaignConfig(realizations=args.realizations, hours=args.hours, strategies=parse_strategies(args.strategies),
+                            seed=args.seed, record_years=args.record_years,
+                            controller_parameters=controller_parameters(args, ("scenarios", "solver")),
+                            level_start_m=args.level_start)
     upload = {"auto": None, "path": False, "upload": True}[args.fmu_transfer]
     try:
         run = run_campaign(config, Path(args.out), Path(args.controller), Path(args.reservoir), workers=args.workers,
@@ -89,33 +100,56 @@ def _montecarlo(args: argparse.Namespace) -> int:
     return 1 if run.tasks_failed else 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="lario-cosim", description=__doc__)
+def _declared(read) -> str:
+    """What the FMUs in dist/ declare, for a help text; a placeholder when they are not built."""
+    try:
+        return str(read())
+    except (OSError, KeyError, ValueError):
+        return "not built yet"
+
+
+def _add_common(parser: argparse.ArgumentParser, out: str, strategies_help: str) -> None:
+    """The options simulate and montecarlo share, with the same names and meanings."""
+    parser.add_argument("--strategies", default="all",
+                        help="all, or a comma list of " + ", ".join(STRATEGIES) + strategies_help)
+    # The older name, kept for existing commands (`simulate --strategy all`).
+    parser.add_argument("--strategy", dest="strategies", help=argparse.SUPPRESS)
+    parser.add_argument("--hours", type=int,
+                        help="closed-loop steps (default: the controller FMU's DefaultExperiment, "
+                             f"{_declared(lambda: defaults.default_experiment(paths.CONTROLLER_FMU).steps)})")
+    parser.add_argument("--scenarios", type=int,
+                        help="K, the number of inflow scenarios (default: the controller's scenario_count, "
+                             f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'scenario_count'))}; "
+                             "0 derives K from epsilon and beta)")
+    parser.add_argument("--solver", help="solver backend, the controller's parameter solver (default: "
+                        f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'solver'))})")
+    parser.add_argument("--controller", default=str(paths.CONTROLLER_FMU))
+    parser.add_argument("--reservoir", default=str(paths.RESERVOIR_FMU))
+    parser.add_argument("--out", default=out)
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lario-cosim", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
     replay = commands.add_parser("replay", help="replay observed Jan-Mar 2000 through the Reservoir FMU")
-    replay.add_argument("--fmu", default=str(DIST / "Reservoir.fmu"))
+    replay.add_argument("--fmu", default=str(paths.RESERVOIR_FMU))
     replay.add_argument("--days", type=int, default=91)
     replay.add_argument("--out", default="out/replay")
     replay.set_defaults(run=_replay)
+
     sim = commands.add_parser("simulate", help="closed loop ScenarioMPC + Reservoir over the paper's case")
-    sim.add_argument("--strategy", default="all",
-                     help="all, or a comma list of scenario, deterministic-climatology, deterministic-forecast, oracle")
-    sim.add_argument("--hours", type=int, default=2160)
-    sim.add_argument("--scenarios", type=int, help="K (overrides scenario_count; 0 derives it from epsilon, beta)")
-    sim.add_argument("--seed", type=int)
-    sim.add_argument("--solver", help="solver backend (FMU parameter solver)")
+    _add_common(sim, "out/simulate", "")
+    sim.add_argument("--seed", type=int, help="seed of the scenario sampler (default: the controller's seed, "
+                     f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'seed'))})")
     sim.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")
-    sim.add_argument("--controller", default=str(DIST / "ScenarioMPC.fmu"))
-    sim.add_argument("--reservoir", default=str(DIST / "Reservoir.fmu"))
-    sim.add_argument("--out", default="out/simulate")
-    sim.add_argument("--quiet", action="store_true", help="no progress bars")
     sim.set_defaults(run=_simulate)
+
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")
-    mc.add_argument("--realizations", type=int, default=50, help="N synthetic inflow realizations (paper: 50)")
-    mc.add_argument("--hours", type=int, default=2160, help="closed-loop steps per task (paper: 2160)")
-    mc.add_argument("--strategies", default="all",
-                    help="all, or a comma list of scenario, deterministic-climatology, deterministic-forecast, oracle "
-                         "(the oracle is always added: costs are normalised by it)")
+    _add_common(mc, "out/montecarlo", " (the oracle is always added: costs are normalised by it)")
+    mc.add_argument("--realizations", type=int, default=PAPER_REALIZATIONS,
+                    help=f"N synthetic inflow realizations (default: the paper's {PAPER_REALIZATIONS})")
     where = mc.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core; 0: serial, no Dask)")
     where.add_argument("--scheduler", help="an existing Dask scheduler, tcp://host:port")
@@ -124,15 +158,15 @@ def main(argv: list[str] | None = None) -> int:
     mc.add_argument("--seed", type=int, default=1, help="seed of the synthetic realizations")
     mc.add_argument("--record-years", action="store_true",
                     help="add the record's test years (Jan-Mar) as realizations, where the data folder is")
-    mc.add_argument("--level-start", type=float, help="lake level at t = 0 [m] (default: the paper's case, 0.025)")
-    mc.add_argument("--scenarios", type=int, help="K (overrides scenario_count; 0 derives it from epsilon, beta)")
-    mc.add_argument("--solver", help="solver backend (FMU parameter solver)")
-    mc.add_argument("--controller", default=str(DIST / "ScenarioMPC.fmu"))
-    mc.add_argument("--reservoir", default=str(DIST / "Reservoir.fmu"))
-    mc.add_argument("--out", default="out/montecarlo")
-    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    mc.add_argument("--level-start", type=float,
+                    help="lake level at t = 0 [m] (default: the Reservoir's level_start, "
+                         f"{_declared(lambda: defaults.start_value(paths.RESERVOIR_FMU, 'level_start'))})")
     mc.set_defaults(run=_montecarlo)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     return args.run(args)
 
 

@@ -1,6 +1,7 @@
 """The closed loop: the ScenarioMPC controller FMU drives the Reservoir FMU, hour by hour.
 
-Master algorithm (one communication step of 3600 s, k = 0 .. hours-1):
+Master algorithm (one communication step of the controller's DefaultExperiment stepSize, 3600 s,
+k = 0 .. hours-1):
 1. the controller's inputs get the plant's measurements at t_k: `level` h(t_k) and `inflow`,
    the mean inflow of the step that just ended (the controller appends it to its expanding
    history); for the oracle (`strategy` external) `forecast[1..H]` gets the true inflow of
@@ -25,26 +26,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from . import defaults
+from .defaults import DRY_COST_WEIGHT, PLAN_STATUS, STRATEGIES, STRATEGY_CODES
 from .fmu import Slave
-
-HOUR_S = 3600.0
-
-#: Controller `strategy` parameter values (fixed names of the ScenarioMPC FMU).
-STRATEGY_CODES = {"scenario": 0, "deterministic-climatology": 1, "deterministic-forecast": 2, "oracle": 3}
-STRATEGIES = list(STRATEGY_CODES)
-
-#: Paper, eq. (non-linear cost): c_d = 1e3; h_D is not stated by the paper, lario uses the
-#: Polimi simulator's static dry threshold -0.2 m (lake-como-model.md section 1).
-DRY_COST_WEIGHT = 1e3
-DRY_LEVEL_M = -0.2
-
-#: Paper, Table 2 (scenario, deterministic = climatology, oracle). The paper writes the deficit
-#: peak as a negative number (u - w); lario reports w - u, so the signs differ.
-PAPER_TABLE2 = {
-    "scenario": {"min_level_m": -0.185, "dry_hours": 0, "deficit_peak_m3s": -86.4, "deficit_hours": 1974},
-    "deterministic-climatology": {"min_level_m": -0.205, "dry_hours": 1316, "deficit_peak_m3s": -92.4, "deficit_hours": 1941},
-    "oracle": {"min_level_m": -0.202, "dry_hours": 41, "deficit_peak_m3s": -82.9, "deficit_hours": 1960},
-}
 
 DIAGNOSTICS = [
     ("solve_time_s", "solve_time"),
@@ -66,26 +50,31 @@ class LoopResult:
     columns: dict[str, np.ndarray]
     wall_time_s: float
     log: list[str] = field(default_factory=list)
+    #: h_D of the metrics: the dry level of the controller FMU that ran the loop.
+    dry_level_m: float | None = None
 
     def metrics(self) -> dict:
-        return compute_metrics(self.columns, self.wall_time_s)
+        return compute_metrics(self.columns, self.wall_time_s, dry_level_m=self.dry_level_m)
 
 
-def compute_metrics(columns: dict[str, np.ndarray], wall_time_s: float = float("nan")) -> dict:
+def compute_metrics(columns: dict[str, np.ndarray], wall_time_s: float = float("nan"),
+                    dry_level_m: float | None = None) -> dict:
     """The paper's metrics (Table 2 and eq. (non-linear cost)) of one run.
 
     J(t) = c_d C_dry(t) + C_dmd(t), C_dry = max(h_D - h(t), 0) [m], C_dmd = max(w(t) - r(t), 0)
-    [m3/s], with r the actual mean release of the step and h the level at its end.
+    [m3/s], with r the actual mean release of the step and h the level at its end. h_D is
+    `dry_level_m`, by default the controller FMU's `dry_level` (defaults.dry_level_m).
     """
+    dry_level = defaults.dry_level_m() if dry_level_m is None else dry_level_m
     level = columns["level_m"]
     deficit = np.maximum(columns["demand_m3s"] - columns["release_m3s"], 0.0)
-    dry = np.maximum(DRY_LEVEL_M - level, 0.0)
+    dry = np.maximum(dry_level - level, 0.0)
     cost = DRY_COST_WEIGHT * dry + deficit
     solve = columns.get("solve_time_s", np.zeros_like(level))
     return {
         "hours": int(len(level)),
         "min_level_m": float(level.min()),
-        "dry_hours": int((level < DRY_LEVEL_M).sum()),
+        "dry_hours": int((level < dry_level).sum()),
         # A deficit below 1e-6 m3/s is solver rounding, not a deficit hour.
         "deficit_hours": int((deficit > 1e-6).sum()),
         "deficit_peak_m3s": float(deficit.max()),
@@ -97,8 +86,8 @@ def compute_metrics(columns: dict[str, np.ndarray], wall_time_s: float = float("
         "solve_time_per_step_s": float(np.mean(solve)),
         "refit_time_total_s": float(np.sum(columns.get("refit_time_s", 0.0))),
         "sample_time_total_s": float(np.sum(columns.get("sample_time_s", 0.0))),
-        "fallback_steps": int((columns.get("plan_status", np.zeros_like(level)) == 2).sum()),
-        "degraded_steps": int((columns.get("plan_status", np.zeros_like(level)) == 1).sum()),
+        "fallback_steps": int((columns.get("plan_status", np.zeros_like(level)) == PLAN_STATUS["fallback"]).sum()),
+        "degraded_steps": int((columns.get("plan_status", np.zeros_like(level)) == PLAN_STATUS["degraded"]).sum()),
         "wall_time_s": float(wall_time_s),
     }
 
@@ -109,23 +98,28 @@ def run_closed_loop(
     strategy: str,
     inflow_m3s: np.ndarray,
     hours: int,
-    level_start_m: float = 0.025,
+    level_start_m: float | None = None,
     controller_parameters: dict | None = None,
     reservoir_parameters: dict | None = None,
     progress: bool = True,
     previous_inflow_m3s: float | None = None,
 ) -> LoopResult:
     """Runs `hours` hourly steps. `inflow_m3s` is the true hourly inflow from FMI time 0, at
-    least `hours` values (plus the horizon, for the oracle)."""
+    least `hours` values (plus the horizon, for the oracle). The step is the controller's
+    DefaultExperiment stepSize; `level_start_m` None keeps the Reservoir's `level_start`."""
     if strategy not in STRATEGY_CODES:
         raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
     inflow_m3s = np.asarray(inflow_m3s, dtype=float)
     if len(inflow_m3s) < hours:
         raise ValueError(f"the inflow series has {len(inflow_m3s)} hours, the run needs {hours}")
     parameters = {"strategy": STRATEGY_CODES[strategy], **(controller_parameters or {})}
+    step_s = defaults.default_experiment(controller_fmu).step_s
+    if level_start_m is None:
+        level_start_m = defaults.start_value(reservoir_fmu, "level_start")
+    dry_level_m = defaults.dry_level_m(controller_fmu)
     started = time.perf_counter()
     with Slave(controller_fmu, f"mpc-{strategy}") as ctrl, Slave(reservoir_fmu, "lake") as lake:
-        stop = hours * HOUR_S
+        stop = hours * step_s
         for slave in (ctrl, lake):
             slave.slave.setupExperiment(startTime=0.0, stopTime=stop)
         lake.set(level_start=level_start_m, **(reservoir_parameters or {}))
@@ -141,19 +135,19 @@ def run_closed_loop(
             *[column for column, _ in DIAGNOSTICS])}
         last_inflow = inflow_m3s[0] if previous_inflow_m3s is None else previous_inflow_m3s
         for k in tqdm(range(hours), desc=strategy, unit="h", disable=not progress):
-            t = k * HOUR_S
+            t = k * step_s
             ctrl.set(level=lake.get("level"), inflow=last_inflow)
             if strategy == "oracle":
                 future = inflow_m3s[k : k + horizon]
                 future = np.concatenate([future, np.full(horizon - len(future), future[-1])])
                 ctrl.slave.setReal(forecast_vrs, list(map(float, future)))
-            ctrl.slave.doStep(currentCommunicationPoint=t, communicationStepSize=HOUR_S)
+            ctrl.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
             decision = ctrl.get("release_decision")
             lake.set(release_decision=decision, inflow=float(inflow_m3s[k]))
-            lake.slave.doStep(currentCommunicationPoint=t, communicationStepSize=HOUR_S)
+            lake.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
             level, storage, release, inflow_mean = lake.get_reals(["level", "storage", "release", "inflow_mean"])
             last_inflow = inflow_mean
-            rows["time_s"].append(t + HOUR_S)
+            rows["time_s"].append(t + step_s)
             rows["level_m"].append(level)
             rows["storage_m3"].append(storage)
             rows["inflow_m3s"].append(inflow_mean)
@@ -166,7 +160,8 @@ def run_closed_loop(
             slave.slave.terminate()
         log = [text for _, _, text in ctrl.log + lake.log]
     columns = {name: np.asarray(values, dtype=float) for name, values in rows.items()}
-    return LoopResult(strategy=strategy, columns=columns, wall_time_s=time.perf_counter() - started, log=log)
+    return LoopResult(strategy=strategy, columns=columns, wall_time_s=time.perf_counter() - started, log=log,
+                      dry_level_m=dry_level_m)
 
 
 def write_run(result: LoopResult, directory: Path) -> dict:

@@ -8,21 +8,15 @@ from __future__ import annotations
 
 import csv
 import datetime as dt
-import os
 from pathlib import Path
 
 import numpy as np
 
-from . import REPO_ROOT
-
-
-def data_dir() -> Path:
-    """LARIO_DATA if set, else ../shared/data/lake_como beside the repository."""
-    override = os.environ.get("LARIO_DATA")
-    return Path(override) if override else REPO_ROOT.parent / "shared" / "data" / "lake_como"
+from .paths import data_dir
 
 
 def data_available(directory: Path | None = None) -> bool:
+    """Whether the data folder (default: paths.data_dir()) holds the gym4real record."""
     return ((directory or data_dir()) / "gym4real" / "water_inflow_train.csv").is_file()
 
 

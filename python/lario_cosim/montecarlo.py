@@ -1,7 +1,7 @@
 """The Monte Carlo validation campaign (paper, Section 4.2 and Fig. 5), on Dask distributed.
 
-The paper draws 50 inflow realizations of 2160 h from the Prophet model trained on the 1999
-inflow, runs every strategy in closed loop on each, and shows each cost J normalised by the
+The paper draws 50 inflow realizations of 2160 h (the FMUs' default experiment) from the
+Prophet model trained on the 1999 inflow, runs every strategy in closed loop on each, and shows each cost J normalised by the
 oracle's cost on the same realization as boxplots. Here:
 
 - the synthetic realizations come from `lario forecast` (the Rust Prophet-equivalent) fitted
@@ -28,7 +28,6 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import hashlib
-import inspect
 import json
 import os
 import socket
@@ -37,21 +36,19 @@ import tempfile
 import time
 import traceback
 import zipfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterable
 
 import numpy as np
 from tqdm import tqdm
 
-from . import DIST, REPO_ROOT, lake_data
-from .closed_loop import STRATEGIES, compute_metrics, run_closed_loop
+from . import defaults, lake_data, paths
+from .closed_loop import compute_metrics, run_closed_loop
+from .defaults import DRY_COST_WEIGHT, PAPER_REALIZATIONS, STRATEGIES
 
 #: The years the gym4real data set holds out as test years (../shared/data/lake_como/SOURCE.md, section A).
 RECORD_TEST_YEARS = (1950, 1952, 1961, 1966, 1970, 1971, 1974, 1994, 1996, 1998, 2007, 2009, 2010)
-#: The paper's campaign: 50 realizations of T = 2160 h (Section 4.2 and Section 4, first paragraph).
-PAPER_REALIZATIONS = 50
-PAPER_HOURS = 2160
 #: The strategy every cost is normalised by (paper, Section 4.2).
 REFERENCE = "oracle"
 TASK_HEADER = "# lario-montecarlo-task "
@@ -82,26 +79,10 @@ class Realization:
     previous_inflow_m3s: float
 
 
-def lario_binary() -> Path:
-    """The `lario` CLI: LARIO_BIN if set, else target/release/lario of this repository."""
-    path = Path(os.environ.get("LARIO_BIN", REPO_ROOT / "target" / "release" / "lario"))
-    if not path.is_file():
-        raise CampaignError(f"the lario binary {path} does not exist; run `cargo build --release --bin lario`")
-    return path
-
-
 def bundled_history_csv(controller_fmu: Path) -> str:
     """The training history the ScenarioMPC FMU bundles (daily `date,value` rows)."""
     with zipfile.ZipFile(controller_fmu) as archive:
         return archive.read("resources/history.csv").decode()
-
-
-def controller_defaults(controller_fmu: Path) -> dict[str, str]:
-    """Start values of the controller's parameters, from its modelDescription.xml."""
-    from fmpy import read_model_description
-
-    return {v.name: v.start for v in read_model_description(str(controller_fmu)).modelVariables
-            if v.causality == "parameter"}
 
 
 def synthetic_realizations(controller_fmu: Path, count: int, length: int, seed: int,
@@ -116,18 +97,22 @@ def synthetic_realizations(controller_fmu: Path, count: int, length: int, seed: 
         raise CampaignError(f"need count >= 0 and length >= 1 (got {count}, {length})")
     if count == 0:
         return []
-    binary = binary or lario_binary()
+    if binary is None:
+        try:
+            binary = paths.lario_binary()
+        except paths.MissingBuild as error:
+            raise CampaignError(str(error)) from error
     history = bundled_history_csv(controller_fmu)
     with tempfile.TemporaryDirectory(prefix="lario-mc-") as tmp:
         history_path, out_path = Path(tmp) / "history.csv", Path(tmp) / "forecast.json"
         history_path.write_text(history)
         command = [str(binary), "forecast", "--history", str(history_path), "--hold-hourly",
-                   "--horizon", str(length), "--samples", str(count), "--seed", str(seed), "--out", str(out_path)]
+                   "--horizon", str(length), "--scenarios", str(count), "--seed", str(seed), "--out", str(out_path)]
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:
             raise CampaignError(f"`{' '.join(command)}` failed: {done.stderr.strip()}")
         forecast = json.loads(out_path.read_text())
-    start = dt.datetime.fromisoformat(controller_defaults(controller_fmu)["start_date"])
+    start = defaults.start_date(controller_fmu)
     first = dt.datetime.fromisoformat(forecast["ds"][0])  # naive wall clock, as the FMU's start_date
     if first != start:
         raise CampaignError(f"the forecast starts at {first}, the controller's time 0 is {start}")
@@ -177,15 +162,18 @@ class CampaignConfig:
     """What a campaign computes. `controller_parameters` go to the ScenarioMPC FMU as they are."""
 
     realizations: int = PAPER_REALIZATIONS
-    hours: int = PAPER_HOURS
+    #: Closed-loop steps per task; None: the controller's DefaultExperiment (the paper's 2160 h).
+    hours: int | None = None
     strategies: list[str] = field(default_factory=lambda: list(STRATEGIES))
     seed: int = 1
     record_years: bool = False
     controller_parameters: dict = field(default_factory=dict)
-    #: Lake level at t = 0 [m]; None keeps run_closed_loop's (the paper's case, 0.025 m).
+    #: Lake level at t = 0 [m]; None: the Reservoir's `level_start` (the paper's case).
     level_start_m: float | None = None
 
     def validate(self) -> None:
+        if self.hours is None:
+            raise CampaignError("the campaign's hours are not resolved (see resolve_defaults)")
         if self.realizations < 0:
             raise CampaignError(f"--realizations must be >= 0 (got {self.realizations})")
         if self.hours < 1:
@@ -330,18 +318,31 @@ class CampaignRun:
     executor: str = ""
 
 
+def resolve_defaults(config: CampaignConfig, controller_fmu: Path, reservoir_fmu: Path) -> CampaignConfig:
+    """`config` with its unset values (None) taken from the FMUs' modelDescription.xml: the
+    hours from the controller's DefaultExperiment, the start level from the Reservoir."""
+    for fmu in (controller_fmu, reservoir_fmu):
+        if not Path(fmu).is_file():
+            raise CampaignError(f"{fmu} does not exist; run `make fmus` first")
+    if config.hours is not None and config.level_start_m is not None:
+        return config
+    hours = defaults.default_experiment(controller_fmu).steps if config.hours is None else config.hours
+    level = defaults.start_value(reservoir_fmu, "level_start") if config.level_start_m is None else config.level_start_m
+    return replace(config, hours=hours, level_start_m=float(level))
+
+
 def prepare(config: CampaignConfig, out: Path, controller_fmu: Path,
-            extra_realizations: list[Realization] | None = None) -> list[Realization]:
+            extra_realizations: list[Realization] | None = None,
+            reservoir_fmu: Path = paths.RESERVOIR_FMU) -> list[Realization]:
     """Creates or checks DIR/campaign.json and returns the realizations (drawn once, then read
-    back from DIR/realizations/ on every rerun)."""
+    back from DIR/realizations/ on every rerun). Unset values of `config` come from the FMUs
+    (resolve_defaults)."""
+    config = resolve_defaults(config, controller_fmu, reservoir_fmu)
     config.validate()
-    if not controller_fmu.is_file():
-        raise CampaignError(f"{controller_fmu} does not exist; run `make fmus` first")
     check_controller_parameters(controller_fmu, config.controller_parameters)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tasks").mkdir(exist_ok=True)
-    defaults = controller_defaults(controller_fmu)
-    horizon = int(config.controller_parameters.get("horizon", defaults["horizon"]))
+    horizon = int(config.controller_parameters.get("horizon", defaults.start_value(controller_fmu, "horizon")))
     settings_path = out / "campaign.json"
     if settings_path.is_file():
         saved = json.loads(settings_path.read_text())
@@ -361,7 +362,7 @@ def prepare(config: CampaignConfig, out: Path, controller_fmu: Path,
         if lake_data.data_available():
             realizations += record_realizations(config.hours + horizon)
         else:
-            print(f"No Lake Como data at {lake_data.data_dir()} (set LARIO_DATA): the record's test years are skipped.")
+            print(f"No Lake Como data at {paths.data_dir()} (set LARIO_DATA): the record's test years are skipped.")
     realizations += extra_realizations or []
     if not realizations:
         raise CampaignError("the campaign has no realizations")
@@ -384,7 +385,7 @@ def check_controller_parameters(controller_fmu: Path, parameters: dict) -> None:
 
     with Slave(controller_fmu, "mpc-check") as ctrl:
         try:
-            ctrl.slave.setupExperiment(startTime=0.0, stopTime=3600.0)
+            ctrl.slave.setupExperiment(startTime=0.0, stopTime=defaults.default_experiment(controller_fmu).step_s)
             ctrl.set(**parameters)
             ctrl.slave.enterInitializationMode()
             ctrl.slave.exitInitializationMode()
@@ -397,19 +398,16 @@ def check_controller_parameters(controller_fmu: Path, parameters: dict) -> None:
 
 
 def _identity(config: CampaignConfig, horizon: int) -> dict:
-    level = config.level_start_m
-    if level is None:
-        level = inspect.signature(run_closed_loop).parameters["level_start_m"].default
     return {"hours": config.hours, "horizon": horizon, "seed": config.seed, "realizations": config.realizations,
             "record_years": config.record_years, "controller_parameters": config.controller_parameters,
-            "level_start_m": float(level)}
+            "level_start_m": float(config.level_start_m)}
 
 
 def run_campaign(
     config: CampaignConfig,
     out: Path,
-    controller_fmu: Path = DIST / "ScenarioMPC.fmu",
-    reservoir_fmu: Path = DIST / "Reservoir.fmu",
+    controller_fmu: Path = paths.CONTROLLER_FMU,
+    reservoir_fmu: Path = paths.RESERVOIR_FMU,
     workers: int | None = None,
     scheduler: str | None = None,
     upload_fmus: bool | None = None,
@@ -425,7 +423,8 @@ def run_campaign(
     a scheduler is given). `on_result(task, result)` is called after each task is recorded.
     A KeyboardInterrupt stops the campaign; what finished is on disk and a rerun resumes.
     """
-    realizations = prepare(config, out, controller_fmu, extra_realizations)
+    config = resolve_defaults(config, controller_fmu, reservoir_fmu)
+    realizations = prepare(config, out, controller_fmu, extra_realizations, reservoir_fmu)
     settings = json.loads((out / "campaign.json").read_text())
     strategies = settings["strategies"]
     tasks = [Task(r.name, s) for r in realizations for s in strategies]
@@ -475,7 +474,7 @@ def run_campaign(
         print(f"interrupted: {done} of {len(tasks)} tasks finished are in {out / 'tasks'}; "
               "rerun the same command to resume")
         return run
-    write_aggregates(out, realizations, strategies)
+    write_aggregates(out, realizations, strategies, dry_level_m=defaults.dry_level_m(controller_fmu))
     return run
 
 
@@ -543,8 +542,10 @@ SUMMARY_COLUMNS = ["realization", "origin", "strategy", "status", "cost", "norma
                    "fallback_steps", "wall_time_s", "error"]
 
 
-def summary_rows(out: Path, realizations: list[Realization], strategies: list[str]) -> list[dict]:
-    """One row per (realization, strategy): the task's metrics, J/J_oracle, or its status."""
+def summary_rows(out: Path, realizations: list[Realization], strategies: list[str],
+                 dry_level_m: float | None = None) -> list[dict]:
+    """One row per (realization, strategy): the task's metrics, J/J_oracle, or its status.
+    `dry_level_m` is h_D of the metrics (compute_metrics; None: the default controller's)."""
     rows = []
     for realization in realizations:
         by_strategy = {}
@@ -554,7 +555,7 @@ def summary_rows(out: Path, realizations: list[Realization], strategies: list[st
                                                      "strategy": strategy}
             if task_file(out, task).is_file():
                 info, columns = read_task(task_file(out, task))
-                m = compute_metrics(columns)
+                m = compute_metrics(columns, dry_level_m=dry_level_m)
                 row.update(status="ok", cost=m["cumulative_cost"], dry_hours=m["dry_hours"],
                            deficit_hours=m["deficit_hours"], deficit_peak_m3s=m["deficit_peak_m3s"],
                            demand_cost=m["demand_cost"], dry_cost=m["dry_cost"], min_level_m=m["min_level_m"],
@@ -634,8 +635,9 @@ def _stat_line(values: np.ndarray, fmt: str = "{:.3f}") -> list[str]:
     return [str(values.size), fmt.format(median), fmt.format(q1), fmt.format(q3), fmt.format(q3 - q1)]
 
 
-def write_report(out: Path, rows: list[dict], strategies: list[str]) -> Path:
+def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m: float | None = None) -> Path:
     """DIR/report.md: settings, J/J_oracle median and IQR, win rates, dry hours and deficits."""
+    dry_level = defaults.dry_level_m() if dry_level_m is None else dry_level_m
     settings = json.loads((out / "campaign.json").read_text())
     runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()] if (out / "runs.jsonl").is_file() else []
     origins = [o for o in ("synthetic", "record") if any(r["origin"] == o for r in rows)]
@@ -655,7 +657,7 @@ def write_report(out: Path, rows: list[dict], strategies: list[str]) -> Path:
         *([f"- **Warning: the invocations used {len(_fmu_hashes(out))} different FMU versions** (sha256 of "
              "controller/reservoir in runs.jsonl): the tasks may not all come from the same build."]
           if len(_fmu_hashes(out)) > 1 else []),
-        "- J = c_d C_dry + C_dmd summed over the run (paper eq. non-linear cost, c_d = 1e3); J/J_oracle uses the "
+        f"- J = c_d C_dry + C_dmd summed over the run (paper eq. non-linear cost, c_d = {DRY_COST_WEIGHT:g}); J/J_oracle uses the "
         "oracle's J on the same realization (undefined where J_oracle = 0 or the oracle task failed).",
         "",
     ]
@@ -681,7 +683,7 @@ def write_report(out: Path, rows: list[dict], strategies: list[str]) -> Path:
                 wins, ties, compared = win_rate(rows, "scenario", other, origin)
                 rate = f"{wins / compared:.0%}" if compared else "-"
                 lines.append(f"| {other} | {wins} | {ties} | {compared} | {rate} |")
-        lines += ["", "Dry hours (h < -0.2 m) and demand deficit:", "",
+        lines += ["", f"Dry hours (h < {dry_level:g} m) and demand deficit:", "",
                   "| strategy | dry hours median | mean | max | realizations with dry hours | deficit hours median | "
                   "deficit peak median [m3/s] | demand cost median | fallback steps |",
                   "|---|---|---|---|---|---|---|---|---|"]
@@ -709,10 +711,12 @@ def write_report(out: Path, rows: list[dict], strategies: list[str]) -> Path:
     return report
 
 
-def write_aggregates(out: Path, realizations: list[Realization], strategies: list[str]) -> list[dict]:
-    """DIR/summary.csv, DIR/boxplot.png and DIR/report.md from the task files on disk."""
-    rows = summary_rows(out, realizations, strategies)
+def write_aggregates(out: Path, realizations: list[Realization], strategies: list[str],
+                     dry_level_m: float | None = None) -> list[dict]:
+    """DIR/summary.csv, DIR/boxplot.png and DIR/report.md from the task files on disk; h_D of
+    the metrics is `dry_level_m` (None: the default controller's dry_level)."""
+    rows = summary_rows(out, realizations, strategies, dry_level_m)
     write_summary(rows, out / "summary.csv")
     plot_boxplot(rows, strategies, out / "boxplot.png")
-    write_report(out, rows, strategies)
+    write_report(out, rows, strategies, dry_level_m)
     return rows

@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from . import DIST
-from . import lake_data
+from . import defaults, lake_data, paths
 from .fmu import Slave
 
+#: Seconds per hour: the replay steps the Reservoir hour by hour, as the record's daily values
+#: are held for 24 hours.
 HOUR_S = 3600.0
 
 
@@ -71,7 +72,7 @@ def run_reservoir(
     return np.array(levels)
 
 
-def replay_2000(fmu_path: Path = DIST / "Reservoir.fmu", days: int = 91, progress: bool = True) -> ReplayResult:
+def replay_2000(fmu_path: Path = paths.RESERVOIR_FMU, days: int = 91, progress: bool = True) -> ReplayResult:
     """The observed first `days` days of 2000 (91 = Jan-Mar, a leap year)."""
     first = dt.date(2000, 1, 1)
     last = first + dt.timedelta(days=days - 1)
@@ -89,11 +90,17 @@ def replay_2000(fmu_path: Path = DIST / "Reservoir.fmu", days: int = 91, progres
     )
 
 
-def synthetic_case(fmu_path: Path = DIST / "Reservoir.fmu", days: int = 30, progress: bool = True) -> ReplayResult:
-    """Without the data folder: the bundled synthetic inflow table, a constant 88.2 m3/s release
-    (the January mean of the downstream demand, src/data/synthetic.rs), no observed level."""
-    release = np.full(days, 88.2)
-    simulated = run_reservoir(fmu_path, np.zeros(days), release, 0.025, from_table=True, progress=progress)
+#: The synthetic replay's constant release [m3/s]: the January mean of the downstream demand
+#: (src/data/synthetic.rs).
+SYNTHETIC_RELEASE_M3S = 88.2
+
+
+def synthetic_case(fmu_path: Path = paths.RESERVOIR_FMU, days: int = 30, progress: bool = True) -> ReplayResult:
+    """Without the data folder: the bundled synthetic inflow table, a constant release
+    (SYNTHETIC_RELEASE_M3S), from the Reservoir's `level_start`, no observed level."""
+    release = np.full(days, SYNTHETIC_RELEASE_M3S)
+    simulated = run_reservoir(fmu_path, np.zeros(days), release, defaults.start_value(fmu_path, "level_start"),
+                              from_table=True, progress=progress)
     return ReplayResult(
         days=[dt.date(2000, 1, 1) + dt.timedelta(days=d) for d in range(days + 1)],
         observed_level_m=np.full(days + 1, np.nan),
@@ -104,7 +111,8 @@ def synthetic_case(fmu_path: Path = DIST / "Reservoir.fmu", days: int = 30, prog
     )
 
 
-def plot(result: ReplayResult, path: Path) -> None:
+def plot(result: ReplayResult, path: Path, dry_level_m: float) -> None:
+    """The simulated (and observed) level with the dry level `dry_level_m` (the Reservoir's)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -114,7 +122,7 @@ def plot(result: ReplayResult, path: Path) -> None:
     ax.plot(result.days, result.simulated_level_m, label="Reservoir FMU (ideal actuator)", lw=2)
     if not result.synthetic:
         ax.plot(result.days, result.observed_level_m, "k--", label="observed (Malgrate gauge)", lw=1)
-    ax.axhline(-0.2, color="tab:red", lw=0.8, ls=":", label="dry level -0.2 m")
+    ax.axhline(dry_level_m, color="tab:red", lw=0.8, ls=":", label=f"dry level {dry_level_m:g} m")
     ax.set_ylabel("level [m]")
     title = "synthetic default (no data folder)" if result.synthetic else "replay of the observed Jan-Mar 2000"
     ax.set_title(f"Lake Como: {title}")

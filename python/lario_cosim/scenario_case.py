@@ -1,4 +1,5 @@
-"""The paper's case: 2160 hourly steps from 2000-01-01, every strategy, with a report."""
+"""The paper's case: the FMUs' default experiment (2160 hourly steps) from their start date
+(2000-01-01), every strategy, with a report."""
 
 from __future__ import annotations
 
@@ -9,10 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import DIST
-from .closed_loop import PAPER_TABLE2, STRATEGIES, LoopResult, compute_metrics, run_closed_loop, write_run
-
-START = dt.datetime(2000, 1, 1)
+from . import defaults, paths
+from .closed_loop import LoopResult, compute_metrics, run_closed_loop, write_run
+from .defaults import PAPER_TABLE2, STRATEGIES
 
 
 def bundled_inflow(reservoir_fmu: Path) -> tuple[list[dt.datetime], np.ndarray, str]:
@@ -39,7 +39,7 @@ def hourly_inflow(reservoir_fmu: Path, start: dt.datetime, hours: int) -> tuple[
     return np.array(series[1:]), float(series[0]), origin
 
 
-def plot_runs(results: dict[str, LoopResult], out: Path, origin: str) -> list[Path]:
+def plot_runs(results: dict[str, LoopResult], out: Path, origin: str, case: dict) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -48,16 +48,17 @@ def plot_runs(results: dict[str, LoopResult], out: Path, origin: str) -> list[Pa
     colors = {"scenario": "tab:blue", "deterministic-climatology": "tab:red",
               "deterministic-forecast": "tab:orange", "oracle": "tab:green"}
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    step_s, start = case["step_s"], case["start"]
     for name, result in results.items():
-        hours = result.columns["time_s"] / 3600.0
+        hours = result.columns["time_s"] / step_s
         top.plot(hours, result.columns["level_m"], label=name, color=colors.get(name), lw=1.2)
         bottom.plot(hours, result.columns["release_m3s"], label=name, color=colors.get(name), lw=0.9)
     any_result = next(iter(results.values()))
-    bottom.plot(any_result.columns["time_s"] / 3600.0, any_result.columns["demand_m3s"], "k:", lw=1, label="demand w")
-    top.axhline(-0.2, color="k", lw=0.8, ls="--", label="dry level h_D = -0.2 m")
+    bottom.plot(any_result.columns["time_s"] / step_s, any_result.columns["demand_m3s"], "k:", lw=1, label="demand w")
+    top.axhline(case["dry_level_m"], color="k", lw=0.8, ls="--", label=f"dry level h_D = {case['dry_level_m']:g} m")
     top.set_ylabel("level [m]")
     bottom.set_ylabel("release [m3/s]")
-    bottom.set_xlabel("hour from 2000-01-01")
+    bottom.set_xlabel(f"hour from {start:%Y-%m-%d}")
     top.set_title(f"Lake Como, Jan-Mar 2000 ({origin} inflow): level and release (paper Fig. 3)")
     top.legend(fontsize=8)
     bottom.legend(fontsize=8)
@@ -70,9 +71,9 @@ def plot_runs(results: dict[str, LoopResult], out: Path, origin: str) -> list[Pa
 
     fig, ax = plt.subplots(figsize=(10, 4))
     for name, result in results.items():
-        series = compute_metrics(result.columns)["cumulative_cost_series"]
-        ax.plot(result.columns["time_s"] / 3600.0, series, label=name, color=colors.get(name))
-    ax.set_xlabel("hour from 2000-01-01")
+        series = compute_metrics(result.columns, dry_level_m=result.dry_level_m)["cumulative_cost_series"]
+        ax.plot(result.columns["time_s"] / step_s, series, label=name, color=colors.get(name))
+    ax.set_xlabel(f"hour from {start:%Y-%m-%d}")
     ax.set_ylabel("cumulative J")
     ax.set_title("Cumulative cost J = c_d C_dry + C_dmd (paper Fig. 4)")
     ax.legend(fontsize=8)
@@ -84,13 +85,16 @@ def plot_runs(results: dict[str, LoopResult], out: Path, origin: str) -> list[Pa
     return [level_png, cost_png]
 
 
-def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: Path, origin: str, notes: list[str]) -> Path:
-    pngs = plot_runs(results, out, origin)
+def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: Path, origin: str, notes: list[str],
+                 case: dict) -> Path:
+    """DIR/report.md and its two plots. `case` holds the run's settings from the FMUs
+    (`case_settings`): start, step_s, level_start_m, dry_level_m, release_min_m3s, release_max_m3s."""
+    pngs = plot_runs(results, out, origin, case)
     lines = [
         "# lario closed loop: the paper's case",
         "",
         f"- Inflow: **{origin}** ({'the Lake Como record, 2000' if origin == 'observed' else 'no data folder: the synthetic Lake-Como-like default'}), daily values held for each hour.",
-        f"- {next(iter(metrics.values()))['hours']} hourly steps from 2000-01-01, start level 0.025 m.",
+        f"- {next(iter(metrics.values()))['hours']} hourly steps from {case['start']:%Y-%m-%d}, start level {case['level_start_m']:g} m.",
         *[f"- {note}" for note in notes],
         "",
         "| metric | " + " | ".join(metrics) + " |",
@@ -98,7 +102,7 @@ def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: 
     ]
     rows = [
         ("minimum level [m]", "min_level_m", "{:.3f}"),
-        ("dry hours (h < -0.2 m)", "dry_hours", "{}"),
+        (f"dry hours (h < {case['dry_level_m']:g} m)", "dry_hours", "{}"),
         ("demand deficit peak [m3/s]", "deficit_peak_m3s", "{:.1f}"),
         ("demand deficit hours", "deficit_hours", "{}"),
         ("cumulative cost J", "cumulative_cost", "{:.1f}"),
@@ -127,8 +131,8 @@ def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: 
     lines += [
         "",
         "Where the setup may differ from the paper's: the paper does not state the dry level h_D, the "
-        "release bounds or the demand series. lario uses h_D = -0.2 m (Polimi simulator), release "
-        "bounds 0..491.61 m3/s (Polimi EMODPS settings) and the Polimi downstream demand "
+        f"release bounds or the demand series. lario uses h_D = {case['dry_level_m']:g} m (Polimi simulator), release "
+        f"bounds {case['release_min_m3s']:g}..{case['release_max_m3s']:g} m3/s (Polimi EMODPS settings) and the Polimi downstream demand "
         "`comoDemand.txt` (mean 140 m3/s); the plant applies the Polimi minimum/maximum release "
         "curves to the decision. See ../shared/docs/lake-como-model.md.",
         "",
@@ -140,21 +144,40 @@ def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: 
     return report
 
 
+def case_settings(controller_fmu: Path, reservoir_fmu: Path, controller_parameters: dict | None = None) -> dict:
+    """What the report states about the run, from the FMUs' modelDescription.xml (and the
+    controller parameters the run overrides)."""
+    controller = {**defaults.start_values(controller_fmu), **(controller_parameters or {})}
+    return {
+        "start": defaults.start_date(reservoir_fmu),
+        "step_s": defaults.default_experiment(controller_fmu).step_s,
+        "level_start_m": defaults.start_value(reservoir_fmu, "level_start"),
+        "dry_level_m": defaults.dry_level_m(controller_fmu),
+        "release_min_m3s": float(controller["release_min"]),
+        "release_max_m3s": float(controller["release_max"]),
+        "horizon": int(controller["horizon"]),
+    }
+
+
 def simulate(
     strategies: list[str],
-    hours: int,
+    hours: int | None,
     out: Path,
-    controller_fmu: Path = DIST / "ScenarioMPC.fmu",
-    reservoir_fmu: Path = DIST / "Reservoir.fmu",
+    controller_fmu: Path = paths.CONTROLLER_FMU,
+    reservoir_fmu: Path = paths.RESERVOIR_FMU,
     controller_parameters: dict | None = None,
     progress: bool = True,
     notes: list[str] | None = None,
 ) -> dict[str, dict]:
+    """Runs each strategy for `hours` steps (None: the controller's DefaultExperiment, the
+    paper's 2160) from the Reservoir's start_date and writes DIR/<strategy>/, DIR/report.md."""
     unknown = [s for s in strategies if s not in STRATEGIES]
     if unknown:
         raise ValueError(f"unknown strategies {unknown}; choose from {STRATEGIES}")
-    horizon = int((controller_parameters or {}).get("horizon", 24))
-    inflow, previous, origin = hourly_inflow(reservoir_fmu, START, hours + horizon)
+    if hours is None:
+        hours = defaults.default_experiment(controller_fmu).steps
+    case = case_settings(controller_fmu, reservoir_fmu, controller_parameters)
+    inflow, previous, origin = hourly_inflow(reservoir_fmu, case["start"], hours + case["horizon"])
     out.mkdir(parents=True, exist_ok=True)
     results, metrics = {}, {}
     for strategy in strategies:
@@ -167,7 +190,7 @@ def simulate(
         print(f"{strategy}: min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
               f"deficit hours {m['deficit_hours']}, J {m['cumulative_cost']:.1f}, "
               f"solve {m['solve_time_total_s']:.1f} s, wall {m['wall_time_s']:.1f} s")
-    report = write_report(results, metrics, out, origin, notes or [])
+    report = write_report(results, metrics, out, origin, notes or [], case)
     (out / "metrics.json").write_text(json.dumps({s: {k: v for k, v in m.items() if k != "cumulative_cost_series"} for s, m in metrics.items()}, indent=1) + "\n")
     print(f"wrote {report}")
     return metrics

@@ -1,0 +1,128 @@
+"""The numbers of the paper's case, each in one place.
+
+Whatever the FMUs declare is read from their modelDescription.xml, never re-typed: start values
+of parameters (`start_value`, e.g. the Reservoir's `level_start`, the controller's `dry_level`,
+`horizon`, `scenario_count`, `solver`) and the DefaultExperiment (`default_experiment`: the
+paper's 2160 steps of 3600 s). The few numbers the XML does not hold are below, with their source.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import paths
+
+# ---------------------------------------------------------------------------------------------
+# Not in the modelDescription.xml
+
+#: Weight c_d of the dry cost in the a-posteriori cost J(t) = c_d C_dry(t) + C_dmd(t).
+#: Paper, eq. (non-linear cost); src/constants.rs DRY_COST_WEIGHT_CD.
+DRY_COST_WEIGHT = 1e3
+
+#: The paper's campaign size: 50 inflow realizations (paper, Section 4.2).
+PAPER_REALIZATIONS = 50
+
+#: Paper, Table 2 (scenario, deterministic = climatology, oracle). The paper writes the deficit
+#: peak as a negative number (u - w); lario reports w - u, so the signs differ.
+PAPER_TABLE2 = {
+    "scenario": {"min_level_m": -0.185, "dry_hours": 0, "deficit_peak_m3s": -86.4, "deficit_hours": 1974},
+    "deterministic-climatology": {"min_level_m": -0.205, "dry_hours": 1316, "deficit_peak_m3s": -92.4, "deficit_hours": 1941},
+    "oracle": {"min_level_m": -0.202, "dry_hours": 41, "deficit_peak_m3s": -82.9, "deficit_hours": 1960},
+}
+
+#: Values of the controller's `plan_status` output, as its description in the modelDescription.xml
+#: states them ("0 optimal, 1 degraded, 2 fallback"; src/mpc/plan.rs, PlanStatus).
+PLAN_STATUS = {"optimal": 0, "degraded": 1, "fallback": 2}
+
+#: Values of the controller's `strategy` parameter, as its description states them ("0 scenario,
+#: 1 deterministic-climatology, 2 deterministic-forecast, 3 external (oracle)"). The oracle is the
+#: external strategy fed the true future by the master.
+STRATEGY_CODES = {"scenario": 0, "deterministic-climatology": 1, "deterministic-forecast": 2, "oracle": 3}
+STRATEGIES = list(STRATEGY_CODES)
+
+# ---------------------------------------------------------------------------------------------
+# From the modelDescription.xml
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """An FMU's DefaultExperiment [s]."""
+
+    start_s: float
+    stop_s: float
+    step_s: float
+
+    @property
+    def steps(self) -> int:
+        """Communication steps from start to stop (2160 for the paper's case)."""
+        return round((self.stop_s - self.start_s) / self.step_s)
+
+
+@functools.lru_cache(maxsize=None)
+def _read(path: str, mtime_ns: int):
+    from fmpy import read_model_description
+
+    return read_model_description(path)
+
+
+def model_description(fmu: str | Path):
+    """fmpy's ModelDescription of `fmu` (an .fmu, or a modelDescription.xml), read once per file
+    version."""
+    path = paths.require_fmu(fmu)
+    return _read(str(path.resolve()), path.stat().st_mtime_ns)
+
+
+def _typed(variable):
+    text = variable.start
+    if text is None:
+        return None
+    if variable.type == "Real":
+        return float(text)
+    if variable.type in ("Integer", "Enumeration"):
+        return int(text)
+    if variable.type == "Boolean":
+        return text in ("true", "1")
+    return text
+
+
+def start_values(fmu: str | Path) -> dict:
+    """Every variable's start value, typed (float, int, bool, str), by name; None where none."""
+    return {v.name: _typed(v) for v in model_description(fmu).modelVariables}
+
+
+def start_value(fmu: str | Path, name: str):
+    """The start value of variable `name` of `fmu`, typed. KeyError naming it if there is none."""
+    values = start_values(fmu)
+    if name not in values:
+        raise KeyError(f"{fmu} has no variable {name!r}")
+    return values[name]
+
+
+def description(fmu: str | Path, name: str) -> str:
+    """The description text of variable `name` of `fmu`."""
+    for variable in model_description(fmu).modelVariables:
+        if variable.name == name:
+            return variable.description or ""
+    raise KeyError(f"{fmu} has no variable {name!r}")
+
+
+def default_experiment(fmu: str | Path) -> Experiment:
+    """The DefaultExperiment of `fmu`; a clear error if it declares none or no step size."""
+    experiment = model_description(fmu).defaultExperiment
+    if experiment is None or experiment.stopTime is None or experiment.stepSize is None:
+        raise ValueError(f"{fmu} declares no DefaultExperiment with stopTime and stepSize")
+    return Experiment(float(experiment.startTime or 0.0), float(experiment.stopTime), float(experiment.stepSize))
+
+
+def start_date(fmu: str | Path) -> dt.datetime:
+    """The calendar time of FMI time 0 (the `start_date` parameter's start value)."""
+    return dt.datetime.fromisoformat(start_value(fmu, "start_date"))
+
+
+def dry_level_m(controller_fmu: str | Path = paths.CONTROLLER_FMU) -> float:
+    """h_D of the cost J(t) and of the dry-hour count: the controller's `dry_level` (the Polimi
+    simulator's static dry threshold; the paper does not state h_D)."""
+    return start_value(controller_fmu, "dry_level")
