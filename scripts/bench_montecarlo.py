@@ -1,4 +1,4 @@
-"""Wall time and tasks per second of the Monte Carlo campaign (issue 7's benchmark).
+"""Wall time and tasks per second of the Monte Carlo campaign (paper Fig. 5; docs/montecarlo.md).
 
 The full campaign is the paper's: 50 realizations x 4 strategies of 2160 h, K = 380
 (paper Section 4.2 and Section 3.1; the hours and K as the FMUs declare them). It takes long with Clarabel; --realizations, --hours and
