@@ -50,7 +50,8 @@ class LoopResult:
     columns: dict[str, np.ndarray]
     wall_time_s: float
     log: list[str] = field(default_factory=list)
-    #: h_D of the metrics: the dry level of the controller FMU that ran the loop.
+    #: h_D of the metrics: the `dry_level` start value of the controller FMU that ran the loop
+    #: (the metric's h_D stays the case's even when a run overrides the parameter).
     dry_level_m: float | None = None
 
     def metrics(self) -> dict:

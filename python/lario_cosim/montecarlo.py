@@ -1,8 +1,8 @@
 """The Monte Carlo validation campaign (paper, Section 4.2 and Fig. 5), on Dask distributed.
 
 The paper draws 50 inflow realizations of 2160 h (the FMUs' default experiment) from the
-Prophet model trained on the 1999 inflow, runs every strategy in closed loop on each, and shows each cost J normalised by the
-oracle's cost on the same realization as boxplots. Here:
+Prophet model trained on the 1999 inflow, runs every strategy in closed loop on each, and shows
+each cost J normalised by the oracle's cost on the same realization as boxplots. Here:
 
 - the synthetic realizations come from `lario forecast` (the Rust Prophet-equivalent) fitted
   on the history the ScenarioMPC FMU bundles (resources/history.csv), seeded; optionally the
