@@ -13,8 +13,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
 use lario::fmi2::xml::model_description;
-use lario::models::{bundle, registry};
+use lario::models::registry;
 use zip::write::SimpleFileOptions;
+
+mod bundle;
 
 fn main() -> ExitCode {
     match run() {

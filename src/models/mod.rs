@@ -2,7 +2,6 @@
 //! passed to fmi2Instantiate picks the model, and fmu-build packages the same `.so` under each
 //! model's identifier.
 
-pub mod bundle;
 pub mod reservoir;
 pub mod resource_files;
 pub mod scenario_mpc;

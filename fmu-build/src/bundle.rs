@@ -1,15 +1,16 @@
 //! The files fmu-build puts in each FMU's `resources/`, made at build time from the data folder
-//! (the repository holds no copy of the data), or from the synthetic default without it.
+//! (the repository holds no copy of the data), or from the synthetic default without it. The
+//! data are read with lario's own readers, and the file names are the ones the models take as
+//! the start values of their file parameters ([`lario::models::resource_files`]).
 
 use std::fmt::Write;
 use std::path::Path;
 
 use chrono::NaiveDate;
 
-use crate::data::{self, synthetic, DailySeries, LakeRecord};
-use crate::forecast::Climatology;
-
-use super::resource_files;
+use lario::data::{self, synthetic, DailySeries, LakeRecord};
+use lario::forecast::Climatology;
+use lario::models::resource_files;
 
 /// One file for `resources/`.
 #[derive(Debug, Clone)]
@@ -25,7 +26,7 @@ pub struct ResourceFile {
 pub enum DataOrigin {
     /// The observed Lake Como record from the data folder.
     Observed,
-    /// lario's synthetic default ([`crate::data::synthetic`]).
+    /// lario's synthetic default ([`lario::data::synthetic`]).
     Synthetic,
 }
 
