@@ -1,9 +1,11 @@
 //! lario: scenario-based model predictive control of water reservoirs, shipped as FMI 2.0
 //! co-simulation FMUs.
 //!
-//! - [`fmi2`]: the generic FMI 2.0 co-simulation export layer (the 34 C functions, the
-//!   call-sequence state machine, logging, FMU state, modelDescription.xml generation).
-//! - [`models`]: the FMUs on top of it, one file per model (Reservoir, ScenarioMPC).
+//! - [`fmi2`]: the generic FMI 2.0 co-simulation export layer (the 34 FMI functions and the
+//!   macro that exports them for a list of models, the call-sequence state machine, logging,
+//!   FMU state, modelDescription.xml generation). It names no model.
+//! - [`models`]: the FMUs on top of it, one file per model (Reservoir, ScenarioMPC), and the
+//!   one list of models, which exports the C API ([`models::c_api`]).
 //! - [`mpc`]: the paper's scenario SOCP, its solvers and strategies, independent of FMI.
 //! - [`forecast`]: the Prophet-equivalent inflow forecaster and scenario generator.
 //! - [`data`]: readers of the Lake Como record and the synthetic default.

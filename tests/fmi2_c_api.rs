@@ -7,8 +7,8 @@ use std::ptr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fmi2_test_logger::{lario_test_logger, take, LogLine};
-use lario::fmi2::export::*;
 use lario::fmi2::types::*;
+use lario::models::c_api::*;
 use lario::models::{by_identifier, reservoir::vr};
 
 static NEXT_ENVIRONMENT: AtomicUsize = AtomicUsize::new(1);

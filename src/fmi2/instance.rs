@@ -144,6 +144,9 @@ impl<M: FmuModel> DynModel for M {
     }
 }
 
+/// A new model behind the dynamic interface, or why there is none.
+pub type BoxedModel = Result<Box<dyn DynModel>, String>;
+
 /// A model as the library knows it: its description, its variables and how to make one.
 pub struct ModelEntry {
     /// Identity and defaults.
@@ -151,9 +154,9 @@ pub struct ModelEntry {
     /// The variable table.
     pub variables: fn() -> &'static [Variable],
     /// A fresh instance.
-    pub instantiate: fn(&Resources) -> Result<Box<dyn DynModel>, String>,
+    pub instantiate: fn(&Resources) -> BoxedModel,
     /// An instance from [`DynModel::to_bytes`].
-    pub from_bytes: fn(&[u8]) -> Result<Box<dyn DynModel>, String>,
+    pub from_bytes: fn(&[u8]) -> BoxedModel,
     /// The GUID, hashed once: instantiate, GetFMUstate and SetFMUstate all ask for it.
     guid: std::sync::OnceLock<String>,
 }
@@ -208,11 +211,11 @@ impl ModelEntry {
     }
 }
 
-fn instantiate_boxed<M: FmuModel>(resources: &Resources) -> Result<Box<dyn DynModel>, String> {
+fn instantiate_boxed<M: FmuModel>(resources: &Resources) -> BoxedModel {
     M::instantiate(resources).map(|m| Box::new(m) as Box<dyn DynModel>)
 }
 
-fn from_bytes_boxed<M: FmuModel>(bytes: &[u8]) -> Result<Box<dyn DynModel>, String> {
+fn from_bytes_boxed<M: FmuModel>(bytes: &[u8]) -> BoxedModel {
     postcard::from_bytes::<M>(bytes)
         .map(|m| Box::new(m) as Box<dyn DynModel>)
         .map_err(|e| format!("the model state does not decode: {e}"))

@@ -32,13 +32,21 @@ pub struct Logger {
     pub errors: bool,
 }
 
-// The environment pointer is the importer's; it is only passed back to its own callback.
+// SAFETY: the environment pointer is the importer's and is never dereferenced here, only
+// passed back to the importer's own callback, which the C API contract (part 6, see
+// `export`) lets any call on the instance make, whichever thread the importer calls from.
 unsafe impl Send for Logger {}
 
 impl Logger {
     /// A logger for one instance. Warnings and errors are on from the start (an FMU that cannot
     /// go on says why); events follow `logging_on`, as in the Reference FMUs.
-    pub fn new(
+    ///
+    /// # Safety
+    ///
+    /// `callback`, if any, and `environment` are an importer's and keep part 6 of the C API
+    /// contract ([`export`](super::export#safety)) while the logger lives: the callback has the
+    /// standard's variadic signature and may be called with `environment`.
+    pub unsafe fn new(
         callback: Option<fmi2CallbackLogger>,
         environment: fmi2ComponentEnvironment,
         instance_name: &str,
@@ -68,6 +76,9 @@ impl Logger {
             let category = to_c_string(category);
             let message = to_c_string(message);
             // "%s" keeps a '%' inside a message harmless (fmi2-notes.md §3, Logging).
+            // SAFETY: part 6 of the contract, as `Logger::new` requires; the three strings are
+            // NUL-terminated and live during the call, and "%s" consumes exactly the one
+            // `char*` that follows it.
             unsafe {
                 callback(
                     self.environment,

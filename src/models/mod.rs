@@ -1,6 +1,7 @@
 //! The FMUs built on [`crate::fmi2`], one file per model. One library serves them all: the GUID
 //! passed to fmi2Instantiate picks the model, and fmu-build packages the same `.so` under each
-//! model's identifier.
+//! model's identifier. This is the one place that lists the models: [`MODELS`] and the exported
+//! C API in [`c_api`] come from the one [`export_fmi2!`](crate::fmi2::export_fmi2) below.
 
 pub mod reservoir;
 pub mod resource_files;
@@ -11,14 +12,17 @@ use crate::fmi2::ModelEntry;
 pub use reservoir::Reservoir;
 pub use scenario_mpc::ScenarioMpc;
 
-static REGISTRY: [ModelEntry; 2] = [
-    ModelEntry::of::<Reservoir>(),
-    ModelEntry::of::<ScenarioMpc>(),
-];
+crate::fmi2::export_fmi2! {
+    /// Every model this library exports, in the order fmu-build packages them.
+    pub static MODELS = [Reservoir, ScenarioMpc];
+    /// The library's C API: the 34 FMI 2.0 common and co-simulation functions under the
+    /// standard's unprefixed names, serving every model of [`MODELS`].
+    pub mod c_api;
+}
 
 /// Every model this library exports.
 pub fn registry() -> &'static [ModelEntry] {
-    &REGISTRY
+    &MODELS
 }
 
 /// The model with this identifier.
