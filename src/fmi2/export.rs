@@ -1396,7 +1396,7 @@ pub(crate) unsafe fn get_string_status(
 /// Exports the FMI 2.0 C API of a library for a list of models: invoked once, by the module that
 /// owns the models, so the generic layer never names them.
 ///
-/// ```ignore
+/// ```text
 /// crate::fmi2::export_fmi2! {
 ///     /// Every model of this library.
 ///     pub static MODELS = [Reservoir, ScenarioMpc];
