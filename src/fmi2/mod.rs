@@ -1,7 +1,7 @@
 //! The generic FMI 2.0 co-simulation export layer, in the style of the Modelica Reference-FMUs:
 //! one layer for every model, each model a small file against [`model::FmuModel`]. The layer
 //! does not know which models exist: the module that owns them lists them once in
-//! [`export_fmi2!`], which generates the exported C functions over that list.
+//! `export_fmi2!`, which generates the exported C functions over that list.
 //!
 //! - [`types`]: the standard's C types, declared once.
 //! - [`model`]: the trait and the variable table a model provides.
