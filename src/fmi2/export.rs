@@ -1,9 +1,9 @@
 //! The FMI 2.0 common and co-simulation functions, written once for every model, and
-//! `export_fmi2!` (below), which exports them under the standard's
-//! unprefixed C names (fmpy resolves all 34, fmi2-notes.md §1.2) for a list of models given by
-//! the module that owns them. The generic functions here know models only as
-//! [`ModelEntry`] values: `instantiate` receives the list and picks the entry whose GUID the
-//! importer passed; every other function finds it through its instance.
+//! `export_fmi2!` (below), which exports them under the standard's unprefixed C names (fmpy
+//! resolves all 34, fmi2-notes.md §1.2) for a list of models given by the module that owns
+//! them. The generic functions here know models only as [`ModelEntry`] values: `instantiate`
+//! receives the list and picks the entry whose GUID the importer passed; every other function
+//! finds it through its instance.
 //!
 //! Every body runs inside `guarded` (or, for fmi2Instantiate and fmi2FreeInstance, its own
 //! `catch_unwind`): a panic becomes fmi2Fatal with a log line and never crosses the C boundary.
@@ -1407,8 +1407,8 @@ pub(crate) unsafe fn get_string_status(
 ///
 /// expands to
 ///
-/// - `pub static MODELS: [ModelEntry; 2]`, one [`ModelEntry`] per
-///   model type (each an [`FmuModel`](crate::fmi2::FmuModel)), in the order given;
+/// - `pub static MODELS: [ModelEntry; 2]`, one [`ModelEntry`] per model type (each an
+///   [`FmuModel`](crate::fmi2::FmuModel)), in the order given;
 /// - `pub mod c_api`, holding the 34 common and co-simulation functions of the standard as
 ///   `#[no_mangle] extern "C"` functions with its unprefixed names, each a forward to the
 ///   generic function of [`crate::fmi2::export`]. fmi2Instantiate passes `MODELS`, and the
