@@ -35,7 +35,7 @@ pub struct SolveArgs {
     /// Iteration limit (1 makes the solve fail, to exercise the fallback).
     #[arg(long, default_value_t = SolverSettings::default().max_iterations)]
     pub max_iter: u32,
-    /// Time limit per solve \[s\].
+    /// Time limit per solve, in seconds.
     #[arg(long, default_value_t = SolverSettings::default().time_limit_s)]
     pub time_limit: f64,
 }
