@@ -27,9 +27,6 @@ pub const STORAGE_WEIGHT_C: f64 = 1e-4;
 /// Weight λ of the demand term. Paper eq. (MPC) has λ = 1 (the term has no factor).
 pub const DEMAND_WEIGHT_LAMBDA: f64 = 1.0;
 
-/// Weight c_d of the dry cost in the a-posteriori metric J(t). Paper eq. (non-linear cost).
-pub const DRY_COST_WEIGHT_CD: f64 = 1e3;
-
 /// Closed-loop length of the paper's case \[h\]. Paper §4, "T = 2160 h, 3 months".
 pub const PAPER_CASE_HOURS: usize = 2160;
 

@@ -3,6 +3,7 @@
 //! data are read with lario's own readers, and the file names are the ones the models take as
 //! the start values of their file parameters ([`lario::models::resource_files`]).
 
+use lario::constants::TRAINING_WINDOW_YEAR;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -34,9 +35,11 @@ pub enum DataOrigin {
 pub const SYNTHETIC_SEED: u64 = 2000;
 
 /// First and last day of the bundled plant inflow table.
+/// The table starts with the paper's training year, so the controller's history is its first
+/// year.
 fn inflow_table_span() -> (NaiveDate, NaiveDate) {
     (
-        NaiveDate::from_ymd_opt(1999, 1, 1).unwrap_or_default(),
+        NaiveDate::from_ymd_opt(TRAINING_WINDOW_YEAR, 1, 1).unwrap_or_default(),
         NaiveDate::from_ymd_opt(2010, 12, 31).unwrap_or_default(),
     )
 }
@@ -112,10 +115,11 @@ pub fn resources_for(model_identifier: &str, data_dir: &Path) -> Result<Vec<Reso
         "ScenarioMPC" => {
             let (inflow, origin) = plant_inflow(data_dir)?;
             let (first, _) = inflow_table_span();
-            let last_training_day = NaiveDate::from_ymd_opt(1999, 12, 31).unwrap_or_default();
-            let history = inflow
-                .between(first, last_training_day)
-                .ok_or("the inflow series does not cover 1999, the paper's training window")?;
+            let last_training_day =
+                NaiveDate::from_ymd_opt(TRAINING_WINDOW_YEAR, 12, 31).unwrap_or_default();
+            let history = inflow.between(first, last_training_day).ok_or(format!(
+                "the inflow series does not cover {TRAINING_WINDOW_YEAR}, the paper's training window"
+            ))?;
             let (climatology, demand) = match origin {
                 DataOrigin::Observed => {
                     let record = LakeRecord::load(data_dir).map_err(|e| e.to_string())?;

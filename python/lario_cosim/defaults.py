@@ -19,7 +19,7 @@ from . import paths
 # Not in the modelDescription.xml
 
 #: Weight c_d of the dry cost in the a-posteriori cost J(t) = c_d C_dry(t) + C_dmd(t).
-#: Paper, eq. (non-linear cost); src/constants.rs DRY_COST_WEIGHT_CD.
+#: Paper, eq. (non-linear cost). Only the Python side computes J, so the number lives here.
 DRY_COST_WEIGHT = 1e3
 
 #: The paper's campaign size: 50 inflow realizations (paper, Section 4.2).

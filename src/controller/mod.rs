@@ -25,6 +25,9 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 pub use config::{defaults, ControllerConfig, DemandSource, ScenarioCount, Strategy, HORIZON_MAX};
 pub use horizon::{Calendar, DayOfYearTable};
 
+use crate::forecast::sample::{
+    percentile_of_sorted, INTERVAL_LOWER_PERCENTILE, INTERVAL_UPPER_PERCENTILE,
+};
 use crate::forecast::{Forecaster, History};
 use crate::mpc::{InflowScenarios, ProblemConfig, ReleasePlan, ReleasePlanner, ScenarioProblem};
 
@@ -369,22 +372,15 @@ fn step_seed(seed: u64, time_s: f64, step_s: f64) -> u64 {
         .wrapping_add(step_index)
 }
 
-/// Mean, p10 and p90 of the scenarios' first values.
+/// Mean and predictive interval (p10, p90) of the scenarios' first values.
 fn next_inflow(scenarios: &InflowScenarios) -> NextInflow {
     let mut first: Vec<f64> = scenarios.rows().map(|row| row[0]).collect();
     first.sort_by(f64::total_cmp);
     NextInflow {
         mean_m3s: first.iter().sum::<f64>() / first.len() as f64,
-        p10_m3s: percentile(&first, 0.1),
-        p90_m3s: percentile(&first, 0.9),
+        p10_m3s: percentile_of_sorted(&first, INTERVAL_LOWER_PERCENTILE),
+        p90_m3s: percentile_of_sorted(&first, INTERVAL_UPPER_PERCENTILE),
     }
-}
-
-/// The linearly interpolated `q`-quantile of sorted values.
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    let position = q * (sorted.len() - 1) as f64;
-    let (low, high) = (position.floor() as usize, position.ceil() as usize);
-    sorted[low] + (sorted[high] - sorted[low]) * (position - low as f64)
 }
 
 /// Holds daily values for each hour of an hourly control step, checks that the history ends

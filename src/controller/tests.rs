@@ -239,7 +239,10 @@ fn scenarios_start_at_fmi_time_when_the_history_is_behind() {
         report.next_inflow.mean_m3s,
         first.iter().sum::<f64>() / K as f64
     );
-    assert_eq!(report.next_inflow.p90_m3s, percentile(&first, 0.9));
+    assert_eq!(
+        report.next_inflow.p90_m3s,
+        percentile_of_sorted(&first, 90.0)
+    );
     // With the measurement there, the history is current and nothing is skipped.
     let report = controller.step(&input(1, None)).unwrap();
     let forecaster = controller.forecaster().unwrap();
@@ -256,7 +259,10 @@ fn scenarios_start_at_fmi_time_when_the_history_is_behind() {
         .unwrap();
     let mut first: Vec<f64> = (0..K).map(|k| sampled.yhat[(0, k)]).collect();
     first.sort_by(f64::total_cmp);
-    assert_eq!(report.next_inflow.p10_m3s, percentile(&first, 0.1));
+    assert_eq!(
+        report.next_inflow.p10_m3s,
+        percentile_of_sorted(&first, 10.0)
+    );
 }
 
 #[test]

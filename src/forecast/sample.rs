@@ -12,7 +12,12 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::model::Fit;
-use crate::constants::PROPHET_LAPLACE_SCALE_EPSILON;
+use crate::constants::{PROPHET_INTERVAL_WIDTH, PROPHET_LAPLACE_SCALE_EPSILON};
+
+/// Lower percentile of the predictive interval: 10 for Prophet's `interval_width = 0.8`.
+pub const INTERVAL_LOWER_PERCENTILE: f64 = 50.0 - 50.0 * PROPHET_INTERVAL_WIDTH;
+/// Upper percentile of the predictive interval: 90 for Prophet's `interval_width = 0.8`.
+pub const INTERVAL_UPPER_PERCENTILE: f64 = 50.0 + 50.0 * PROPHET_INTERVAL_WIDTH;
 
 /// K simulated paths over H future steps (one column per path).
 #[derive(Debug, Clone, PartialEq)]
@@ -44,7 +49,7 @@ impl Scenarios {
 
     /// 10th percentile per step (Prophet's `yhat_lower`).
     pub fn p10(&self) -> Vec<f64> {
-        self.percentile(10.0)
+        self.percentile(INTERVAL_LOWER_PERCENTILE)
     }
 
     /// Median per step.
@@ -54,7 +59,7 @@ impl Scenarios {
 
     /// 90th percentile per step (Prophet's `yhat_upper`).
     pub fn p90(&self) -> Vec<f64> {
-        self.percentile(90.0)
+        self.percentile(INTERVAL_UPPER_PERCENTILE)
     }
 }
 
@@ -192,6 +197,12 @@ pub fn sample_paths<R: Rng + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_interval_is_the_10th_to_90th_percentile() {
+        assert_eq!(INTERVAL_LOWER_PERCENTILE, 10.0);
+        assert_eq!(INTERVAL_UPPER_PERCENTILE, 90.0);
+    }
 
     #[test]
     fn percentiles_interpolate_like_numpy() {
