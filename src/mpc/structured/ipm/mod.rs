@@ -79,11 +79,12 @@
 //!
 //! The iteration is compiled once per instruction set (see `isa`): `Solve::run_generic` is
 //! inlined into each `target_feature` entry point, and with it everything it reaches that is
-//! `#[inline(always)]`: `Solve::each`, the Newton steps, `Shard::run`, the passes and the lane
-//! helpers. Those attributes are what makes the hot loops of the other files part of the
-//! AVX2 and AVX-512 builds; what is not marked (per solve set-up, the polish, the reductions'
-//! `Partial` bookkeeping) is compiled once, for the generic target, as before the split into
-//! files.
+//! `#[inline(always)]`: `Solve::each`, the Newton steps, `Shard::run`, the passes, the kernels
+//! and the lane helpers. Those attributes, not the file a function is in, are what puts the hot
+//! loops of the other files into the AVX2 and AVX-512 builds. What is not marked (the per-solve
+//! set-up, the polish, the drift test, the `Partial` bookkeeping) is left to the compiler, which
+//! keeps it out of line; the entry points make the same calls as when all of this was one file
+//! (measured, docs/structured-solver.md).
 
 mod isa;
 mod kernels;
