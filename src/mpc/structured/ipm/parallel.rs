@@ -25,7 +25,7 @@ use super::shard::{HVecs, Job, Partial, Shard};
 use crate::mpc::structured::StructuredSettings;
 
 /// Cones per shard below which a second thread is not used by the automatic setting
-/// (measured in docs/structured-solver.md: one thread is faster at K = 1, 10; two at K = 380,
+/// (docs/structured-solver.md has the measurements: one thread at K = 1, 10; two at K = 380,
 /// 9500).
 const MIN_CONES_PER_THREAD: usize = 256;
 
