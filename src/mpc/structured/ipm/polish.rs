@@ -1,8 +1,8 @@
 //! Newton polish of a converged plan on the smooth reduced problem.
 //!
 //! Why: on flood and dry starts the objective is so flat (curvature down to ~1e-6 per
-//! (m³/s)² in SI) that the IPM's gap of about 1e-10 relative leaves u accurate only to about
-//! 1e-3 m³/s. With the bounds the IPM identifies as active held fixed, the objective
+//! (m³/s)² in SI) that a gap of 1e-9 at the IPM's stopping point leaves u accurate only to
+//! about 1e-3 m³/s. With the bounds the IPM identifies as active held fixed, the objective
 //! `f(u) = ½uᵀPu + qᵀu + Σ_c a_c‖d_c + σ_c M_c u‖` is smooth in the free components (unless a
 //! norm vanishes), and a few Newton steps on it ([`Solve::polish`], the gradient and Hessian
 //! parts from `Solve::smooth_grad`) bring the independent certificate of
