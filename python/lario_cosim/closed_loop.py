@@ -27,8 +27,9 @@ import numpy as np
 from tqdm import tqdm
 
 from . import defaults
-from .defaults import DRY_COST_WEIGHT, PLAN_STATUS, STRATEGIES, STRATEGY_CODES
+from .defaults import STRATEGIES, STRATEGY_CODES
 from .fmu import Slave
+from .metrics import run_metrics
 
 DIAGNOSTICS = [
     ("solve_time_s", "solve_time"),
@@ -60,37 +61,12 @@ class LoopResult:
 
 def compute_metrics(columns: dict[str, np.ndarray], wall_time_s: float = float("nan"),
                     dry_level_m: float | None = None) -> dict:
-    """The paper's metrics (Table 2 and eq. (non-linear cost)) of one run.
-
-    J(t) = c_d C_dry(t) + C_dmd(t), C_dry = max(h_D - h(t), 0) [m], C_dmd = max(w(t) - r(t), 0)
-    [m3/s], with r the actual mean release of the step and h the level at its end. h_D is
-    `dry_level_m`, by default the controller FMU's `dry_level` (defaults.dry_level_m).
-    """
+    """The metrics of one run (`metrics.run_metrics`): the paper's (Table 2, and the cost J of
+    eq. non-linear cost split into its dry and demand parts), dry hours by depth, deficit hours
+    at thresholds, steps per plan status. h_D is `dry_level_m`, by default the controller FMU's
+    `dry_level` (defaults.dry_level_m)."""
     dry_level = defaults.dry_level_m() if dry_level_m is None else dry_level_m
-    level = columns["level_m"]
-    deficit = np.maximum(columns["demand_m3s"] - columns["release_m3s"], 0.0)
-    dry = np.maximum(dry_level - level, 0.0)
-    cost = DRY_COST_WEIGHT * dry + deficit
-    solve = columns.get("solve_time_s", np.zeros_like(level))
-    return {
-        "hours": int(len(level)),
-        "min_level_m": float(level.min()),
-        "dry_hours": int((level < dry_level).sum()),
-        # A deficit below 1e-6 m3/s is solver rounding, not a deficit hour.
-        "deficit_hours": int((deficit > 1e-6).sum()),
-        "deficit_peak_m3s": float(deficit.max()),
-        "cumulative_cost": float(cost.sum()),
-        "cumulative_cost_series": np.cumsum(cost).tolist(),
-        "dry_cost": float(DRY_COST_WEIGHT * dry.sum()),
-        "demand_cost": float(deficit.sum()),
-        "solve_time_total_s": float(np.sum(solve)),
-        "solve_time_per_step_s": float(np.mean(solve)),
-        "refit_time_total_s": float(np.sum(columns.get("refit_time_s", 0.0))),
-        "sample_time_total_s": float(np.sum(columns.get("sample_time_s", 0.0))),
-        "fallback_steps": int((columns.get("plan_status", np.zeros_like(level)) == PLAN_STATUS["fallback"]).sum()),
-        "degraded_steps": int((columns.get("plan_status", np.zeros_like(level)) == PLAN_STATUS["degraded"]).sum()),
-        "wall_time_s": float(wall_time_s),
-    }
+    return run_metrics(columns, wall_time_s, dry_level)
 
 
 def run_closed_loop(
