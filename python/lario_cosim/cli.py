@@ -68,7 +68,7 @@ def _simulate(args: argparse.Namespace) -> int:
     try:
         simulate(parse_strategies(args.strategies), args.hours, Path(args.out), Path(args.controller),
                  Path(args.reservoir), controller_parameters=controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval")),
-                 progress=not args.quiet)
+                 progress=not args.quiet, seed_count=args.seeds)
     except ValueError as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
@@ -144,6 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, help="seed of the scenario sampler (default: the controller's seed, "
                      f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'seed'))})")
     sim.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")
+    sim.add_argument("--seeds", type=int, default=1,
+                     help="run the strategies that sample (scenario) with N seeds, --seed and the next N-1, and "
+                          "report the spread (min, median, max); default 1")
     sim.set_defaults(run=_simulate)
 
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")

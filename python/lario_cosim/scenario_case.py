@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import defaults, paths
-from .closed_loop import LoopResult, compute_metrics, run_closed_loop, write_run
-from .defaults import PAPER_TABLE2, STRATEGIES
+from . import defaults, paths, report, seeds
+from .closed_loop import LoopResult, run_closed_loop, write_run
+from .defaults import STRATEGIES
 
 
 def bundled_inflow(reservoir_fmu: Path) -> tuple[list[dt.datetime], np.ndarray, str]:
@@ -39,109 +39,11 @@ def hourly_inflow(reservoir_fmu: Path, start: dt.datetime, hours: int) -> tuple[
     return np.array(series[1:]), float(series[0]), origin
 
 
-def plot_runs(results: dict[str, LoopResult], out: Path, origin: str, case: dict) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    colors = {"scenario": "tab:blue", "deterministic-climatology": "tab:red",
-              "deterministic-forecast": "tab:orange", "oracle": "tab:green"}
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
-    step_s, start = case["step_s"], case["start"]
-    for name, result in results.items():
-        hours = result.columns["time_s"] / step_s
-        top.plot(hours, result.columns["level_m"], label=name, color=colors.get(name), lw=1.2)
-        bottom.plot(hours, result.columns["release_m3s"], label=name, color=colors.get(name), lw=0.9)
-    any_result = next(iter(results.values()))
-    bottom.plot(any_result.columns["time_s"] / step_s, any_result.columns["demand_m3s"], "k:", lw=1, label="demand w")
-    top.axhline(case["dry_level_m"], color="k", lw=0.8, ls="--", label=f"dry level h_D = {case['dry_level_m']:g} m")
-    top.set_ylabel("level [m]")
-    bottom.set_ylabel("release [m3/s]")
-    bottom.set_xlabel(f"hour from {start:%Y-%m-%d}")
-    top.set_title(f"Lake Como, Jan-Mar 2000 ({origin} inflow): level and release (paper Fig. 3)")
-    top.legend(fontsize=8)
-    bottom.legend(fontsize=8)
-    for ax in (top, bottom):
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    level_png = out / "level_release.png"
-    fig.savefig(level_png, dpi=110)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(10, 4))
-    for name, result in results.items():
-        series = compute_metrics(result.columns, dry_level_m=result.dry_level_m)["cumulative_cost_series"]
-        ax.plot(result.columns["time_s"] / step_s, series, label=name, color=colors.get(name))
-    ax.set_xlabel(f"hour from {start:%Y-%m-%d}")
-    ax.set_ylabel("cumulative J")
-    ax.set_title("Cumulative cost J = c_d C_dry + C_dmd (paper Fig. 4)")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    cost_png = out / "cumulative_cost.png"
-    fig.savefig(cost_png, dpi=110)
-    plt.close(fig)
-    return [level_png, cost_png]
-
-
 def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: Path, origin: str, notes: list[str],
-                 case: dict) -> Path:
-    """DIR/report.md and its two plots. `case` holds the run's settings from the FMUs
-    (`case_settings`): start, step_s, level_start_m, dry_level_m, release_min_m3s, release_max_m3s."""
-    pngs = plot_runs(results, out, origin, case)
-    lines = [
-        "# lario closed loop: the paper's case",
-        "",
-        f"- Inflow: **{origin}** ({'the Lake Como record, 2000' if origin == 'observed' else 'no data folder: the synthetic Lake-Como-like default'}), daily values held for each hour.",
-        f"- {next(iter(metrics.values()))['hours']} hourly steps from {case['start']:%Y-%m-%d}, start level {case['level_start_m']:g} m.",
-        *[f"- {note}" for note in notes],
-        "",
-        "| metric | " + " | ".join(metrics) + " |",
-        "|---|" + "---|" * len(metrics),
-    ]
-    rows = [
-        ("minimum level [m]", "min_level_m", "{:.3f}"),
-        (f"dry hours (h < {case['dry_level_m']:g} m)", "dry_hours", "{}"),
-        ("demand deficit peak [m3/s]", "deficit_peak_m3s", "{:.1f}"),
-        ("demand deficit hours", "deficit_hours", "{}"),
-        ("cumulative cost J", "cumulative_cost", "{:.1f}"),
-        ("solve time total [s]", "solve_time_total_s", "{:.2f}"),
-        ("solve time per step [ms]", "solve_time_per_step_s", None),
-        ("fallback steps", "fallback_steps", "{}"),
-        ("wall time [s]", "wall_time_s", "{:.1f}"),
-    ]
-    for label, key, fmt in rows:
-        cells = []
-        for name in metrics:
-            value = metrics[name][key]
-            cells.append(f"{1e3 * value:.2f}" if fmt is None else fmt.format(value))
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines += [
-        "",
-        "The paper's Table 2, for comparison (its deterministic strategy is the climatology one; it "
-        "writes the deficit peak as u - w, a negative number):",
-        "",
-        "| metric | " + " | ".join(PAPER_TABLE2) + " |",
-        "|---|" + "---|" * len(PAPER_TABLE2),
-    ]
-    for label, key in [("minimum level [m]", "min_level_m"), ("dry hours", "dry_hours"),
-                       ("demand deficit peak [m3/s]", "deficit_peak_m3s"), ("demand deficit hours", "deficit_hours")]:
-        lines.append(f"| {label} | " + " | ".join(str(PAPER_TABLE2[s][key]) for s in PAPER_TABLE2) + " |")
-    lines += [
-        "",
-        "Where the setup may differ from the paper's: the paper does not state the dry level h_D, the "
-        f"release bounds or the demand series. lario uses h_D = {case['dry_level_m']:g} m (Polimi simulator), release "
-        f"bounds {case['release_min_m3s']:g}..{case['release_max_m3s']:g} m3/s (Polimi EMODPS settings) and the Polimi downstream demand "
-        "`comoDemand.txt` (mean 140 m3/s); the plant applies the Polimi minimum/maximum release "
-        "curves to the decision. See ../shared/docs/lake-como-model.md.",
-        "",
-        *[f"![{p.stem}]({p.name})" for p in pngs],
-        "",
-    ]
-    report = out / "report.md"
-    report.write_text("\n".join(lines))
-    return report
+                 case: dict, spreads: dict[str, dict] | None = None) -> Path:
+    """DIR/report.md and its figures (`report.write_case_report`). `case` holds the run's
+    settings from the FMUs (`case_settings`)."""
+    return report.write_case_report({s: r.columns for s, r in results.items()}, metrics, out, origin, notes, case, spreads)
 
 
 def case_settings(controller_fmu: Path, reservoir_fmu: Path, controller_parameters: dict | None = None) -> dict:
@@ -156,6 +58,13 @@ def case_settings(controller_fmu: Path, reservoir_fmu: Path, controller_paramete
         "release_min_m3s": float(controller["release_min"]),
         "release_max_m3s": float(controller["release_max"]),
         "horizon": int(controller["horizon"]),
+        # For the report's list of choices (report.choices).
+        "controller": controller,
+        "declared": defaults.start_values(controller_fmu),
+        "reservoir": defaults.start_values(reservoir_fmu),
+        "paper_hours": defaults.default_experiment(controller_fmu).steps,
+        "demand_table_m3s": report.bundled_table(controller_fmu, "demand.txt"),
+        "data_origin": report.bundled_origin(controller_fmu),
     }
 
 
@@ -168,12 +77,17 @@ def simulate(
     controller_parameters: dict | None = None,
     progress: bool = True,
     notes: list[str] | None = None,
+    seed_count: int = 1,
 ) -> dict[str, dict]:
     """Runs each strategy for `hours` steps (None: the controller's DefaultExperiment, the
-    paper's 2160) from the Reservoir's start_date and writes DIR/<strategy>/, DIR/report.md."""
+    paper's 2160) from the Reservoir's start_date and writes DIR/<strategy>/, DIR/report.md.
+    With `seed_count` > 1 the strategies that sample also run with the next seed_count - 1
+    seeds (`seeds`), and their metrics gain `seed_spread`."""
     unknown = [s for s in strategies if s not in STRATEGIES]
     if unknown:
         raise ValueError(f"unknown strategies {unknown}; choose from {STRATEGIES}")
+    seed_values = seeds.seed_list(int((controller_parameters or {}).get("seed", defaults.start_value(controller_fmu, "seed"))),
+                                  seed_count)
     if hours is None:
         hours = defaults.default_experiment(controller_fmu).steps
     case = case_settings(controller_fmu, reservoir_fmu, controller_parameters)
@@ -190,7 +104,19 @@ def simulate(
         print(f"{strategy}: min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
               f"deficit hours {m['deficit_hours']}, J {m['cumulative_cost']:.1f}, "
               f"solve {m['solve_time_total_s']:.1f} s, wall {m['wall_time_s']:.1f} s")
-    report = write_report(results, metrics, out, origin, notes or [], case)
+
+    def another_seed(strategy: str, seed: int, directory: Path) -> dict:
+        result = run_closed_loop(controller_fmu, reservoir_fmu, strategy, inflow, hours,
+                                 controller_parameters={**(controller_parameters or {}), "seed": seed},
+                                 progress=progress, previous_inflow_m3s=previous)
+        m = write_run(result, directory)
+        print(f"{strategy}, seed {seed}: dry hours {m['dry_hours']}, J {m['cumulative_cost']:.1f}")
+        return m
+
+    spreads = seeds.run_seed_spreads(strategies, seed_values, metrics, out, another_seed)
+    for strategy, spread in spreads.items():
+        metrics[strategy]["seed_spread"] = spread
+    report_md = write_report(results, metrics, out, origin, notes or [], case, spreads)
     (out / "metrics.json").write_text(json.dumps({s: {k: v for k, v in m.items() if k != "cumulative_cost_series"} for s, m in metrics.items()}, indent=1) + "\n")
-    print(f"wrote {report}")
+    print(f"wrote {report_md}")
     return metrics
