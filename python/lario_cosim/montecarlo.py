@@ -46,6 +46,7 @@ from tqdm import tqdm
 from . import defaults, lake_data, paths
 from .closed_loop import compute_metrics, run_closed_loop
 from .defaults import DRY_COST_WEIGHT, PAPER_REALIZATIONS, STRATEGIES
+from .report import MONTECARLO_FIELDS, montecarlo_depth_table
 
 #: The years the gym4real data set holds out as test years (../shared/data/lake_como/SOURCE.md, section A).
 RECORD_TEST_YEARS = (1950, 1952, 1961, 1966, 1970, 1971, 1974, 1994, 1996, 1998, 2007, 2009, 2010)
@@ -539,7 +540,7 @@ def _run_on_dask(pending: list[Task], realizations: dict[str, Realization], argu
 
 SUMMARY_COLUMNS = ["realization", "origin", "strategy", "status", "cost", "normalized_cost", "dry_hours",
                    "deficit_hours", "deficit_peak_m3s", "demand_cost", "dry_cost", "min_level_m",
-                   "fallback_steps", "wall_time_s", "error"]
+                   "fallback_steps", "wall_time_s", "error", *MONTECARLO_FIELDS]
 
 
 def summary_rows(out: Path, realizations: list[Realization], strategies: list[str],
@@ -560,6 +561,7 @@ def summary_rows(out: Path, realizations: list[Realization], strategies: list[st
                            deficit_hours=m["deficit_hours"], deficit_peak_m3s=m["deficit_peak_m3s"],
                            demand_cost=m["demand_cost"], dry_cost=m["dry_cost"], min_level_m=m["min_level_m"],
                            fallback_steps=m["fallback_steps"], wall_time_s=info["wall_time_s"])
+                row.update({key: m[key] for key in MONTECARLO_FIELDS})
             elif error_file(out, task).is_file():
                 row.update(status="failed", error=json.loads(error_file(out, task).read_text())["error"])
             else:
@@ -697,7 +699,7 @@ def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m
                          f"| {np.median(_values(rows, s, 'deficit_peak_m3s', origin)):.1f} "
                          f"| {np.median(_values(rows, s, 'demand_cost', origin)):.1f} "
                          f"| {int(_values(rows, s, 'fallback_steps', origin).sum())} |")
-        lines.append("")
+        lines += ["", *montecarlo_depth_table(rows, strategies, origin, dry_level), ""]
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
         lines += ["## Failed tasks", "", "| realization | strategy | error |", "|---|---|---|"]

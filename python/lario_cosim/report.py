@@ -208,20 +208,23 @@ def choices_table(rows: list[tuple[str, str, str, str]]) -> list[str]:
 # The paper's Table 2
 
 
-def deficit_bound_m3s(columns: dict[str, np.ndarray], reservoir: dict) -> tuple[float, str]:
-    """The largest deficit w - r the run could have, and why: the largest demand, less the
-    environmental flow when the plant applies it at every hour of the run (its level between h0
-    and the free-spill level at the start and end of every step, and the actuator not ideal)."""
-    demand_max = float(np.max(columns["demand_m3s"]))
-    level = np.asarray(columns["level_m"], dtype=float)
+def deficit_bound_m3s(results_columns: dict[str, dict[str, np.ndarray]], reservoir: dict) -> tuple[float, str]:
+    """The largest deficit w - r any of the runs could have, and why: the largest demand, less
+    the environmental flow when the plant applies it at every hour of every run (the level
+    between h0 and the free-spill level at the end of every step, and the actuator not ideal)."""
+    demand_max = max(float(np.max(c["demand_m3s"])) for c in results_columns.values())
+    low = min(float(np.min(c["level_m"])) for c in results_columns.values())
+    high = max(float(np.max(c["level_m"])) for c in results_columns.values())
+    smallest = min(float(np.min(c["release_m3s"])) for c in results_columns.values())
     flow = reservoir.get("environmental_flow")
     h0, spill = reservoir.get("h0"), reservoir.get("free_spill_level")
     if (flow and h0 is not None and spill is not None and not reservoir.get("ideal_actuator")
-            and level.min() > h0 and level.max() <= spill and reservoir.get("level_start", level[0]) > h0):
-        return demand_max - flow, (f"the demand never exceeds {demand_max:.3f} m3/s over the run, and the plant releases at "
-                                   f"least the environmental flow {flow:g} m3/s while {h0:g} m < h <= {spill:g} m, which holds at "
-                                   f"every hour of the run")
-    return demand_max, f"the demand never exceeds {demand_max:.3f} m3/s over the run and the release is never negative"
+            and h0 < low and high <= spill and h0 < reservoir.get("level_start", low) <= spill):
+        return demand_max - flow, (f"the demand never exceeds {demand_max:.3f} m3/s, and the plant releases at least the "
+                                   f"environmental flow {flow:g} m3/s while {h0:g} m < h <= {spill:g} m, which holds at every "
+                                   f"hour of every strategy's run (levels {low:.3f} .. {high:.3f} m; smallest release "
+                                   f"{smallest:.1f} m3/s)")
+    return demand_max, f"the demand never exceeds {demand_max:.3f} m3/s and the release is never negative"
 
 
 def table2_findings(metrics: dict[str, dict], results_columns: dict[str, dict[str, np.ndarray]], case: dict) -> list[str]:
@@ -235,8 +238,7 @@ def table2_findings(metrics: dict[str, dict], results_columns: dict[str, dict[st
         return [f"- This run has {hours} hours, the paper's case {case.get('paper_hours')}: it is not compared with "
                 "Table 2 (run the default length for that)."]
     lines = []
-    columns = next(iter(results_columns.values()))
-    bound, why = deficit_bound_m3s(columns, case["reservoir"])
+    bound, why = deficit_bound_m3s(results_columns, case["reservoir"])
     paper_peak = {s: -PAPER_TABLE2[s]["deficit_peak_m3s"] for s in shared}
     beyond = {s: v for s, v in paper_peak.items() if v > bound}
     ours = ", ".join(f"{metrics[s]['deficit_peak_m3s']:.1f} ({s})" for s in shared)
@@ -259,7 +261,8 @@ def table2_findings(metrics: dict[str, dict], results_columns: dict[str, dict[st
         + " of " + str(hours) + " hours, with no threshold stated. lario at > 1e-6 / > 1 / > 5 m3/s: "
         + "; ".join(" / ".join(map(str, c)) + f" ({s})" for s, c in counts.items()) + ". "
         + ("lario has fewer at every threshold for every strategy, so no choice of threshold matches them: in the paper the "
-           "release falls short of its (unstated) demand in more hours than it can fall short of lario's. " if fewer else "")
+           "release falls short of the demand in more hours than in this run, and the paper does not give its demand "
+           "series. " if fewer else "The paper does not give its demand series. ")
         + _order_sentence(metrics, shared, "deficit_hours", "most deficit hours"))
     dry = case["dry_level_m"]
     near = {s: int((np.asarray(results_columns[s]["level_m"]) < dry + run_metrics.DRY_DEPTHS_M["_over_1mm"]).sum())
@@ -270,16 +273,16 @@ def table2_findings(metrics: dict[str, dict], results_columns: dict[str, dict[st
         + "; ".join(f"{metrics[s]['dry_hours']} / {metrics[s]['dry_hours_over_1mm']} / {metrics[s]['dry_hours_over_1cm']} ({s})"
                     for s in shared)
         + "; counted on the same level paths with h_D 1 mm higher: " + ", ".join(f"{near[s]} ({s})" for s in shared)
-        + ". A count that moves this much with 1 mm of h_D cannot be matched without the paper's h_D; the paper's 0 "
-          "dry hours for the scenario strategy is compared with lario's hours deeper than 1 mm "
-          f"({metrics['scenario']['dry_hours_over_1mm'] if 'scenario' in shared else '-'}).")
+        + ". A count that moves this much with 1 mm of h_D cannot be matched without the paper's h_D."
+        + (f" The paper's 0 dry hours of the scenario strategy: lario's has {metrics['scenario']['dry_hours']} hours below "
+           f"h_D, {metrics['scenario']['dry_hours_over_1mm']} of them deeper than 1 mm." if "scenario" in shared else ""))
     level_text = "; lario: " + ", ".join(f"{metrics[s]['min_level_m']:.3f} m ({s})" for s in shared) + "."
     if "scenario" in shared:
         gap_paper = (PAPER_TABLE2["scenario"]["min_level_m"] - dry) * 1e3
         gap_ours = (metrics["scenario"]["min_level_m"] - dry) * 1e3
-        level_text += (f" The paper's scenario minimum is {gap_paper:.1f} mm above lario's h_D, lario's {gap_ours:+.1f} mm "
-                       "from it: lario's scenario strategy goes down to the dry level, the paper's does not; the scenario "
-                       "model, the seed and the unstated h_D all enter this number.")
+        level_text += (f" The paper's scenario minimum is {gap_paper:+.1f} mm from lario's h_D, lario's {gap_ours:+.1f} mm"
+                       + (": lario's scenario strategy goes closer to the dry level than the paper's" if gap_ours < gap_paper - 1
+                          else "") + "; the scenario model, the seed and the unstated h_D all enter this number.")
     lines.append("- **Minimum level.** The paper: "
                  + ", ".join(f"{PAPER_TABLE2[s]['min_level_m']:g} m ({s})" for s in shared) + level_text)
     ranked = sorted(shared, key=lambda s: metrics[s]["cumulative_cost"], reverse=True)
@@ -344,7 +347,7 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
         first, last, low, high = band
         low = min(low, dry - run_metrics.DRY_DEPTHS_M["_over_1cm"])
         pad = 0.05 * (high - low)
-        fig, ax = plt.subplots(figsize=(10, 4.5))
+        fig, ax = plt.subplots(figsize=(12, 4.5))
         for name, columns in results_columns.items():
             ax.plot(columns["time_s"] / step_s, columns["level_m"], label=name, color=COLORS.get(name), lw=1.0)
         for suffix, depth, style in (("", 0.0, "--"), ("_over_1mm", run_metrics.DRY_DEPTHS_M["_over_1mm"], ":"),
@@ -357,7 +360,7 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
         ax.set_ylabel("level [m]")
         ax.set_title(f"Level where the strategies differ by > 1 mm (hours {first}-{last + 1}; levels above the "
                      "95th percentile of that window are cut)", fontsize=10)
-        ax.legend(fontsize=8, ncol=2)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         ax.grid(alpha=0.3)
         fig.tight_layout()
         pngs.append(out / "level_zoom.png")
@@ -377,6 +380,44 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
     fig.savefig(pngs[-1], dpi=110)
     plt.close(fig)
     return pngs
+
+
+# ---------------------------------------------------------------------------------------------
+# The Monte Carlo summary
+
+#: The metrics the Monte Carlo summary.csv carries beyond its first columns (one per task).
+MONTECARLO_FIELDS = ["dry_hours_over_1mm", "dry_hours_over_1cm", "deepest_dry_excursion_m", "deficit_hours_over_1m3s",
+                     "deficit_hours_over_5m3s", "dry_depth_sum_m_h", "degraded_steps"]
+
+
+def montecarlo_depth_table(rows: list[dict], strategies: list[str], origin: str, dry_level_m: float) -> list[str]:
+    """The Monte Carlo report's table of dry hours by depth, deficit hours at thresholds, the cost
+    split and the status counts: medians over the realizations of `origin` (maximum of the depth),
+    totals of the status counts."""
+    def values(strategy: str, key: str) -> np.ndarray:
+        return np.array([r[key] for r in rows if r["strategy"] == strategy and r["origin"] == origin
+                         and r["status"] == "ok"], dtype=float)
+
+    lines = [f"By depth below h_D = {dry_level_m:g} m, deficit threshold (w - r, positive when the release falls short), "
+             "and the cost's two parts (medians over the realizations; the deepest excursion is the maximum; status "
+             "counts are totals):", "",
+             "| strategy | n | dry h | > 1 mm | > 1 cm | deepest [mm] | deficit h > 1e-6 | > 1 m3/s | > 5 m3/s | "
+             "dry cost | demand cost | degraded steps | fallback steps |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s in strategies:
+        n = values(s, "cost").size
+        if n == 0:
+            lines.append(f"| {s} | 0 |" + " - |" * 11)
+            continue
+        median = {k: float(np.median(values(s, k))) for k in ("dry_hours", "dry_hours_over_1mm", "dry_hours_over_1cm",
+                                                              "deficit_hours", "deficit_hours_over_1m3s",
+                                                              "deficit_hours_over_5m3s", "dry_cost", "demand_cost")}
+        lines.append(f"| {s} | {n} | {median['dry_hours']:.0f} | {median['dry_hours_over_1mm']:.0f} | "
+                     f"{median['dry_hours_over_1cm']:.0f} | {1e3 * values(s, 'deepest_dry_excursion_m').max():.2f} | "
+                     f"{median['deficit_hours']:.0f} | {median['deficit_hours_over_1m3s']:.0f} | "
+                     f"{median['deficit_hours_over_5m3s']:.0f} | {median['dry_cost']:.1f} | {median['demand_cost']:.1f} | "
+                     f"{int(values(s, 'degraded_steps').sum())} | {int(values(s, 'fallback_steps').sum())} |")
+    return lines
 
 
 # ---------------------------------------------------------------------------------------------
