@@ -24,6 +24,8 @@ Definitions (one row k of a run describes the step [t_k, t_k+1); see `closed_loo
   (DEFICIT_CONVENTION). Deficit hours are the hours with w - r > 1e-6 m3/s (`deficit_hours`;
   below that it is solver rounding), > 1 m3/s and > 5 m3/s; the peak is max(w - r, 0). The
   paper's Table 2 writes the peak as u - w, a negative number: its -92.4 is a deficit of 92.4;
+- rows: `deepest_dry_row` and `deficit_peak_row` are row indices k of the time series (the step
+  from hour k to k + 1), None when the lake never went below h_D / there was no deficit;
 - plan status: the controller's `plan_status` output of each step, counted per code
   (`plan_status_steps`, names from defaults.PLAN_STATUS, which a test checks against the FMU's
   description of the output). `degraded_steps` counts the code named "degraded" and
@@ -132,11 +134,11 @@ def run_metrics(columns: dict[str, np.ndarray], wall_time_s: float, dry_level_m:
             metrics[f"dry_hours{suffix}"] = int((dry_level_m - level > below_m).sum())
     deepest = int(np.argmax(dry_level_m - level))
     metrics["deepest_dry_excursion_m"] = float(depth[deepest])
-    metrics["deepest_dry_hour"] = deepest if depth[deepest] > 0 else None
+    metrics["deepest_dry_row"] = deepest if depth[deepest] > 0 else None
     for suffix, threshold in DEFICIT_THRESHOLDS_M3S.items():
         if suffix:
             metrics[f"deficit_hours{suffix}"] = int((deficit > threshold).sum())
-    metrics["deficit_peak_hour"] = int(np.argmax(deficit)) if deficit.max() > 0 else None
+    metrics["deficit_peak_row"] = int(np.argmax(deficit)) if deficit.max() > 0 else None
     metrics["deficit_convention"] = DEFICIT_CONVENTION
     metrics["dry_level_m"] = float(dry_level_m)
     metrics["dry_cost_weight"] = float(DRY_COST_WEIGHT)

@@ -311,6 +311,23 @@ def paper_table(strategies: list[str] | None = None) -> list[str]:
 # Figures
 
 
+def level_zoom_window(levels: dict[str, np.ndarray], dry_level_m: float,
+                      pad_fraction: float = 0.05) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """The axes of the zoomed level figure: hours (from the start of the first step where the
+    strategies' levels differ by more than 1 mm, hour k, to the end of the last, hour k' + 1) and
+    levels (the band of
+    `metrics.differing_band`, extended down to h_D - 1 cm so the depth lines show, padded by
+    `pad_fraction`). None when the strategies do not differ."""
+    band = run_metrics.differing_band(levels, tolerance_m=run_metrics.DRY_DEPTHS_M["_over_1mm"])
+    if band is None:
+        return None
+    first, last, low, high = band
+    low = min(low, dry_level_m - run_metrics.DRY_DEPTHS_M["_over_1cm"])
+    high = max(high, dry_level_m)
+    pad = pad_fraction * (high - low)
+    return (float(first), float(last + 1)), (low - pad, high + pad)
+
+
 def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[str, dict], out: Path, origin: str,
               case: dict) -> list[Path]:
     """level_release.png (paper Fig. 3), level_zoom.png (the band where the strategies
@@ -342,11 +359,9 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
     fig.savefig(pngs[-1], dpi=110)
     plt.close(fig)
 
-    band = run_metrics.differing_band({s: c["level_m"] for s, c in results_columns.items()})
-    if band is not None:
-        first, last, low, high = band
-        low = min(low, dry - run_metrics.DRY_DEPTHS_M["_over_1cm"])
-        pad = 0.05 * (high - low)
+    window = level_zoom_window({s: c["level_m"] for s, c in results_columns.items()}, dry)
+    if window is not None:
+        (first, last), (low, high) = window
         fig, ax = plt.subplots(figsize=(12, 4.5))
         for name, columns in results_columns.items():
             ax.plot(columns["time_s"] / step_s, columns["level_m"], label=name, color=COLORS.get(name), lw=1.0)
@@ -354,11 +369,11 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
                                      ("_over_1cm", run_metrics.DRY_DEPTHS_M["_over_1cm"], "-.")):
             ax.axhline(dry - depth, color="k", lw=0.8, ls=style,
                        label=f"h_D = {dry:g} m" if not depth else f"h_D - {depth * 1e3:g} mm")
-        ax.set_xlim(first, last + 1)
-        ax.set_ylim(low - pad, high + pad)
+        ax.set_xlim(first, last)
+        ax.set_ylim(low, high)
         ax.set_xlabel(f"hour from {start:%Y-%m-%d}")
         ax.set_ylabel("level [m]")
-        ax.set_title(f"Level where the strategies differ by > 1 mm (hours {first}-{last + 1}; levels above the "
+        ax.set_title(f"Level where the strategies differ by > 1 mm (hours {first:g}-{last:g}; levels above the "
                      "95th percentile of that window are cut)", fontsize=10)
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         ax.grid(alpha=0.3)

@@ -1,0 +1,188 @@
+"""The run metrics (lario_cosim.metrics) on small synthetic columns whose answers are worked out
+by hand, the Monte Carlo summary's new fields, and the report's findings against the paper's
+Table 2 on columns built to cross (or not) the largest possible deficit."""
+
+from __future__ import annotations
+
+import datetime as dt
+
+import numpy as np
+import pytest
+
+from lario_cosim import metrics, report
+from lario_cosim.defaults import DRY_COST_WEIGHT, PAPER_TABLE2, PLAN_STATUS
+from lario_cosim.montecarlo import Realization, Task, record_result, summary_rows
+
+H_D = -0.2
+
+
+def _columns():
+    """Six hours. Levels: depths below h_D 0, 0.5 mm, 1.5 mm, 15 mm, 0 (h = h_D exactly, not
+    dry), 0 (10 um above). Deficits w - r: 0, 5e-7 (rounding), 0.5, 4, 10, -1 (a surplus)."""
+    return {
+        "time_s": 3600.0 * np.arange(1, 7),
+        "level_m": np.array([-0.1, -0.2005, -0.2015, -0.215, -0.2, -0.19999]),
+        "demand_m3s": np.full(6, 80.0),
+        "release_m3s": np.array([80.0, 80.0 - 5e-7, 79.5, 76.0, 70.0, 81.0]),
+        "release_decision_m3s": np.array([80.0, 80.0 - 5e-7, 79.5, 76.0, 70.0, 90.0]),
+        "plan_status": np.array([PLAN_STATUS["optimal"], PLAN_STATUS["degraded"], PLAN_STATUS["fallback"],
+                                 PLAN_STATUS["degraded"], PLAN_STATUS["optimal"], 7]),
+    }
+
+
+def test_dry_hours_by_depth_and_the_deepest_excursion():
+    m = metrics.run_metrics(_columns(), 1.0, H_D)
+    assert (m["dry_hours"], m["dry_hours_over_1mm"], m["dry_hours_over_1cm"]) == (3, 2, 1)
+    assert m["deepest_dry_excursion_m"] == pytest.approx(0.015, abs=1e-12)
+    assert m["min_level_m"] == -0.215
+    assert m["deepest_dry_row"] == 3
+    # A lake that never goes below h_D has no excursion and no row for it.
+    above = {**_columns(), "level_m": np.full(6, -0.1)}
+    m = metrics.run_metrics(above, 1.0, H_D)
+    assert (m["dry_hours"], m["deepest_dry_excursion_m"], m["deepest_dry_row"]) == (0, 0.0, None)
+
+
+def test_deficit_hours_at_the_thresholds_and_the_peak_with_its_sign():
+    m = metrics.run_metrics(_columns(), 1.0, H_D)
+    assert (m["deficit_hours"], m["deficit_hours_over_1m3s"], m["deficit_hours_over_5m3s"]) == (3, 2, 1)
+    # The peak is w - r = 80 - 70 (positive: the release fell short), in row 4; the surplus of
+    # row 5 (w - r = -1) is no deficit.
+    assert m["deficit_peak_m3s"] == pytest.approx(10.0)
+    assert m["deficit_peak_row"] == 4
+    assert "w - r" in m["deficit_convention"] and "u - w" in m["deficit_convention"]
+
+
+def test_the_cost_splits_into_its_dry_and_demand_parts():
+    m = metrics.run_metrics(_columns(), 1.0, H_D)
+    # C_dry summed: 0.5 + 1.5 + 15 mm = 0.017 m h; C_dmd summed: 5e-7 + 0.5 + 4 + 10 m3/s h.
+    assert m["dry_depth_sum_m_h"] == pytest.approx(0.017, abs=1e-12)
+    assert m["dry_cost"] == pytest.approx(DRY_COST_WEIGHT * 0.017, abs=1e-9)
+    assert m["demand_cost"] == pytest.approx(14.5000005, abs=1e-9)
+    assert m["cumulative_cost"] == pytest.approx(m["dry_cost"] + m["demand_cost"], rel=1e-15)
+    assert m["cumulative_cost_series"][-1] == pytest.approx(m["cumulative_cost"], rel=1e-15)
+    assert m["dry_cost_share"] == pytest.approx(m["dry_cost"] / m["cumulative_cost"])
+    assert m["dry_cost_weight"] == DRY_COST_WEIGHT
+    # The plant released 81 where the decision was 90: one clipped hour.
+    assert m["release_clipped_hours"] == 1
+
+
+def test_steps_are_counted_per_plan_status_and_an_unknown_code_is_kept():
+    m = metrics.run_metrics(_columns(), 1.0, H_D)
+    assert m["plan_status_steps"] == {"optimal": 2, "degraded": 2, "fallback": 1, "code_7": 1}
+    assert (m["degraded_steps"], m["fallback_steps"]) == (2, 1)
+    # Without the column (a plant-only series), every step is counted optimal.
+    columns = {k: v for k, v in _columns().items() if k != "plan_status"}
+    assert metrics.run_metrics(columns, 1.0, H_D)["plan_status_steps"]["optimal"] == 6
+
+
+@pytest.mark.parametrize("column, value, needle", [
+    ("level_m", np.nan, "'level_m' has 1 non-finite"),
+    ("release_m3s", np.inf, "'release_m3s' has 1 non-finite"),
+])
+def test_a_non_finite_value_is_an_error_naming_the_column(column, value, needle):
+    columns = _columns()
+    columns[column] = columns[column].copy()
+    columns[column][2] = value
+    with pytest.raises(ValueError, match=needle):
+        metrics.run_metrics(columns, 1.0, H_D)
+
+
+def test_missing_or_short_columns_and_an_empty_run_are_errors():
+    with pytest.raises(ValueError, match="no column 'demand_m3s'"):
+        metrics.run_metrics({k: v for k, v in _columns().items() if k != "demand_m3s"}, 1.0, H_D)
+    with pytest.raises(ValueError, match="'release_m3s' has shape"):
+        metrics.run_metrics({**_columns(), "release_m3s": np.zeros(5)}, 1.0, H_D)
+    with pytest.raises(ValueError, match="no hours"):
+        metrics.run_metrics({k: np.zeros(0) for k in _columns()}, 1.0, H_D)
+
+
+def test_the_seed_spread_is_min_median_max():
+    by_seed = {3: {"cumulative_cost": 30.0, "dry_hours": 7}, 1: {"cumulative_cost": 10.0, "dry_hours": 4},
+               2: {"cumulative_cost": 20.0, "dry_hours": 4}, 4: {"cumulative_cost": 25.0, "dry_hours": 5}}
+    spread = metrics.seed_spread(by_seed, ("cumulative_cost", "dry_hours"))
+    assert spread["seeds"] == [1, 2, 3, 4]
+    assert spread["cumulative_cost"] == {"min": 10.0, "median": 22.5, "max": 30.0}
+    assert spread["dry_hours"] == {"min": 4.0, "median": 4.5, "max": 7.0}
+    with pytest.raises(ValueError):
+        metrics.seed_spread({})
+
+
+def test_the_band_where_the_level_paths_differ():
+    a = np.array([0.0, -0.1, -0.2, -0.2, -0.19, 0.0])
+    b = np.array([0.0, -0.1, -0.205, -0.2002, -0.2, 0.0])
+    # Rows 2 (5 mm) and 4 (10 mm) differ by more than 1 mm; row 3 (0.2 mm) does not.
+    first, last, low, high = metrics.differing_band({"a": a, "b": b}, tolerance_m=1e-3, upper_percentile=100.0)
+    assert (first, last) == (2, 4)
+    assert low == -0.205
+    assert high == -0.19
+    assert metrics.differing_band({"a": a}) is None
+    assert metrics.differing_band({"a": a, "b": a.copy()}) is None
+
+
+def test_the_montecarlo_summary_carries_the_new_metrics(tmp_path):
+    columns = _columns()
+    realization = Realization("synthetic-000", "synthetic", np.zeros(6), 0.0)
+    for strategy in ("scenario", "oracle"):
+        (tmp_path / "tasks").mkdir(exist_ok=True)
+        record_result(tmp_path, Task(realization.name, strategy),
+                      {"ok": True, "columns": columns, "wall_time_s": 1.0, "worker": "test"})
+    rows = summary_rows(tmp_path, [realization], ["scenario", "oracle"], dry_level_m=H_D)
+    expected = metrics.run_metrics(columns, 1.0, H_D)
+    for row in rows:
+        for key in report.MONTECARLO_FIELDS:
+            assert row[key] == expected[key], key
+    table = "\n".join(report.montecarlo_depth_table(rows, ["scenario", "oracle"], "synthetic", H_D))
+    # dry h, > 1 mm, > 1 cm, deepest [mm], deficit hours at the three thresholds.
+    assert "| scenario | 1 | 3 | 2 | 1 | 15.00 | 3 | 2 | 1 |" in table
+
+
+def _case(hours: int, environmental_flow: float = 5.0) -> dict:
+    return {"paper_hours": hours, "dry_level_m": H_D, "start": dt.datetime(2000, 1, 1),
+            "reservoir": {"environmental_flow": environmental_flow, "h0": -0.5, "free_spill_level": 1.25,
+                          "ideal_actuator": False, "level_start": 0.025}}
+
+
+def _paper_columns(demand_max: float) -> dict[str, dict[str, np.ndarray]]:
+    columns = {**_columns(), "demand_m3s": np.array([60.0, 70.0, demand_max, 80.0, 80.0, 80.0])}
+    return {s: columns for s in PAPER_TABLE2}
+
+
+def test_the_paper_peaks_beyond_the_largest_possible_deficit_are_named():
+    # A demand of at most 88.234 m3/s (lario's Jan-Mar) less the 5 m3/s environmental flow:
+    # no deficit can exceed 83.234, so 86.4 and 92.4 cannot be matched and 82.9 can.
+    results = _paper_columns(88.234)
+    bound, why = report.deficit_bound_m3s(results, _case(6)["reservoir"])
+    assert bound == pytest.approx(83.234)
+    assert "environmental flow 5" in why
+    m = {s: metrics.run_metrics(results[s], 1.0, H_D) for s in PAPER_TABLE2}
+    findings = "\n".join(report.table2_findings(m, results, _case(6)))
+    peak_line = next(line for line in findings.splitlines() if "**Deficit peak.**" in line)
+    assert "no deficit can exceed 83.234 m3/s" in peak_line
+    assert "So 86.4 (scenario), 92.4 (deterministic-climatology) cannot be matched" in peak_line
+    # Without the environmental flow (an ideal actuator), the bound is the demand itself.
+    bound, _ = report.deficit_bound_m3s(results, {**_case(6)["reservoir"], "ideal_actuator": True})
+    assert bound == 88.234
+    # A demand that allows every paper peak: no "cannot be matched".
+    results = _paper_columns(100.0)
+    m = {s: metrics.run_metrics(results[s], 1.0, H_D) for s in PAPER_TABLE2}
+    findings = "\n".join(report.table2_findings(m, results, _case(6)))
+    assert "cannot be matched with this demand series" not in findings
+    assert "Every paper peak is within the largest deficit this run allows (95.000 m3/s" in findings
+
+
+def test_a_run_of_another_length_is_not_compared_with_table_2():
+    results = _paper_columns(88.234)
+    m = {s: metrics.run_metrics(results[s], 1.0, H_D) for s in PAPER_TABLE2}
+    findings = report.table2_findings(m, results, _case(2160))
+    assert len(findings) == 1 and "not compared" in findings[0]
+
+
+def test_the_dry_hour_finding_counts_the_hours_within_a_millimetre():
+    results = _paper_columns(88.234)
+    m = {s: metrics.run_metrics(results[s], 1.0, H_D) for s in PAPER_TABLE2}
+    findings = "\n".join(report.table2_findings(m, results, _case(6)))
+    dry_line = next(line for line in findings.splitlines() if "**Dry hours.**" in line)
+    # Below h_D / deeper than 1 mm / deeper than 1 cm: 3 / 2 / 1; with h_D 1 mm higher the
+    # level -0.2 and -0.19999 (rows 4, 5) count too: 5.
+    assert "3 / 2 / 1 (scenario)" in dry_line
+    assert "with h_D 1 mm higher: 5 (scenario)" in dry_line
