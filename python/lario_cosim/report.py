@@ -460,8 +460,9 @@ def write_case_report(results_columns: dict[str, dict[str, np.ndarray]], metrics
         "the demand minus the actual mean release of the hour, positive when the release falls short (the paper's Table 2 "
         f"writes the peak as u - w, a negative number). J = c_d C_dry + C_dmd summed over the hours (paper eq. non-linear "
         f"cost, c_d = {DRY_COST_WEIGHT:g}): its dry part c_d sum max(h_D - h, 0) [m h] and its demand part sum max(w - r, 0) "
-        "[m3/s h] add up to J. Steps per plan status are the controller's `plan_status` output (optimal, degraded: the "
-        "solver's answer at reduced accuracy or not certified, fallback: the documented fallback plan).",
+        "[m3/s h] add up to J. Steps per plan status count the controller's `plan_status` output (src/mpc/plan.rs, "
+        "PlanStatus: optimal = certified by the independent check, degraded = a solver plan that is not certified, "
+        "fallback = the documented fallback plan; a code the table does not know gets a row of its own).",
         "",
         *metrics_table({s: m for s, m in metrics.items()}),
         "",
