@@ -13,12 +13,15 @@
 //! - [`model`]: a fitted model and its curves; [`sample`]: predictive paths.
 //! - [`forecaster`]: the expanding-window [`Forecaster`] used by the ScenarioMPC FMU.
 //! - [`climatology`]: the daily cyclostationary mean (the deterministic benchmark).
+//! - [`daily`]: the `prophet-daily-ar` model (daily log means, AR errors, held hourly);
+//!   [`scenario_model`]: both scenario models behind one type ([`InflowModel`]).
 //! - [`cli`]: `lario forecast`.
 
 pub mod changepoints;
 pub mod cli;
 pub mod climatology;
 pub mod csv;
+pub mod daily;
 pub mod error;
 pub mod features;
 pub mod fit;
@@ -28,9 +31,11 @@ pub mod history;
 pub mod model;
 pub mod sample;
 pub mod scaling;
+pub mod scenario_model;
 
 pub use climatology::Climatology;
 pub use csv::read_history_csv;
+pub use daily::{DailyArForecaster, DailyArOptions};
 pub use error::ForecastError;
 pub use features::{Seasonality, SeasonalityChoice};
 pub use fit::Params;
@@ -39,3 +44,4 @@ pub use history::History;
 pub use model::Fit;
 pub use sample::Scenarios;
 pub use scaling::Scales;
+pub use scenario_model::{InflowModel, InflowModelSettings, ScenarioModel};

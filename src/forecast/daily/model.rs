@@ -1,0 +1,672 @@
+//! The `prophet-daily-ar` scenario model: Prophet's model fitted at the record's own daily
+//! resolution on the log inflow, with AR(p) errors, disaggregated to the control step.
+//!
+//! For day d (a calendar day, its mean inflow `q_d`):
+//!
+//! * `ln q_d = μ_d + r_d`, where `μ_d` is the exact-MAP Prophet fit ([`Forecaster`], trend
+//!   with changepoints plus Prophet's automatic seasonalities: weekly on a daily series, whose
+//!   Saturday and Sunday dips are the upstream hydropower's weekly cycle) on the daily log
+//!   means;
+//! * `r_d = Σ_i φ_i r_{d−i} + e_d`, the residuals' own serial correlation ([`ArErrors`]: Yule–
+//!   Walker on the residuals of the fit, innovations resampled from the fit's own);
+//! * positivity without clipping: every path is `exp(μ_d + r_d) > 0`, and the nominal
+//!   forecast is the predictive **mean** `E[q_d] = exp(μ_d + a_d) · Π_j E[exp(ψ_j e)]`
+//!   (a_d the AR's conditional mean, ψ_j its MA(∞) weights, the expectation over the
+//!   innovation pool: Duan's smearing, exact for the bootstrap), not the median `exp(μ_d + a_d)`;
+//! * disaggregation: each hour holds its day's mean, as the daily record and the Reservoir's
+//!   inflow table are held.
+//!
+//! Observations at the control step fill the current day ([`PartialDay`]); once its hours
+//! cover it, the day's mean joins the daily history and the model refits (the log fit warm-
+//! started, then the error model). A day being filled is known from the hours it has so far:
+//! under the hold model they are its mean. Days without any observation before the newest
+//! one take the AR's conditional mean. Prophet's simulated trend changes are left out: over
+//! the one to three days of a horizon they are far below the daily innovations.
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::aggregate::{daily_means, day_start_s, PartialDay};
+use super::ar::{mean_exp_factor, psi_weights, ArErrors};
+use crate::forecast::{ForecastError, Forecaster, ForecasterOptions, History, SeasonalityChoice};
+use crate::time::SECONDS_PER_DAY;
+
+/// Inflows below this are taken as this before the logarithm [m³/s]: the record has none
+/// (its minimum is 3.2 m³/s), but a plant can report 0.
+pub const LOG_FLOOR_M3S: f64 = 0.01;
+
+/// Settings of the daily model. The defaults were chosen on the record's training years
+/// (docs/scenarios.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DailyArOptions {
+    /// Order p of the AR error model.
+    pub ar_order: usize,
+    /// Residuals of the last N complete days fit the error model and form the innovation
+    /// pool (0: the whole history).
+    pub fit_window_days: usize,
+    /// The Prophet fit of the daily log means.
+    pub log_fit: ForecasterOptions,
+}
+
+/// AR order of the default model (chosen on the training years, docs/scenarios.md).
+pub const DEFAULT_AR_ORDER: usize = 2;
+/// Error-model window of the default model, days (0: the whole history).
+pub const DEFAULT_FIT_WINDOW_DAYS: usize = 0;
+
+impl Default for DailyArOptions {
+    fn default() -> Self {
+        DailyArOptions {
+            ar_order: DEFAULT_AR_ORDER,
+            fit_window_days: DEFAULT_FIT_WINDOW_DAYS,
+            log_fit: log_fit_options(),
+        }
+    }
+}
+
+/// Prophet's defaults for the log fit, unclipped (a logarithm may be negative), refitted on
+/// every new day, with Prophet's automatic seasonality rules (weekly on, daily off for daily
+/// rows, yearly from two years of history).
+pub fn log_fit_options() -> ForecasterOptions {
+    ForecasterOptions {
+        seasonalities: [SeasonalityChoice::Auto; 3],
+        refit_every: 1,
+        lower_bound: None,
+        ..ForecasterOptions::default()
+    }
+}
+
+impl DailyArOptions {
+    fn validate(&self) -> Result<(), ForecastError> {
+        if self.ar_order == 0 {
+            return Err(ForecastError::InvalidOption(
+                "the AR order must be >= 1".into(),
+            ));
+        }
+        if self.fit_window_days != 0 && self.fit_window_days < self.ar_order + 2 {
+            return Err(ForecastError::InvalidOption(format!(
+                "the error-model window of {} days is too short for AR({}) (0 or >= {})",
+                self.fit_window_days,
+                self.ar_order,
+                self.ar_order + 2
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// `ln q`, with q floored at [`LOG_FLOOR_M3S`].
+pub fn log_inflow(q: f64) -> f64 {
+    q.max(LOG_FLOOR_M3S).ln()
+}
+
+/// The daily model on an expanding history (see the module documentation).
+#[derive(Debug, Clone)]
+pub struct DailyArForecaster {
+    options: DailyArOptions,
+    log_fit: Forecaster,
+    partial: Option<PartialDay>,
+    errors: ArErrors,
+    /// The newest p residuals of the complete days, oldest first.
+    recent: Vec<f64>,
+}
+
+/// The serialized form.
+#[derive(Serialize, Deserialize)]
+struct DailyArState {
+    format: u32,
+    options: DailyArOptions,
+    log_fit: Vec<u8>,
+    partial: Option<PartialDay>,
+    errors: ArErrors,
+    recent: Vec<f64>,
+}
+
+/// Version of [`DailyArState`].
+const STATE_FORMAT: u32 = 1;
+
+/// What a day of the horizon is: known from its observations, or to be simulated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum DayKind {
+    /// Observed so far (hold model: its mean), with its residual.
+    Known { mean: f64, residual: f64 },
+    /// No observation, before the newest observed day: the AR's conditional mean.
+    Filled,
+    /// In the future: simulated.
+    Simulated,
+}
+
+/// The days from the one after the last complete day to the horizon's last, in order.
+#[derive(Debug, Clone)]
+struct DayPlan {
+    /// μ_d of each day (log units).
+    mu: Vec<f64>,
+    kinds: Vec<DayKind>,
+    /// For each hour of the horizon, its day's index in `mu`.
+    hour_day: Vec<usize>,
+}
+
+impl DailyArForecaster {
+    /// Fits the model on `history` (daily or finer rows; see [`daily_means`]).
+    pub fn new(history: History, options: DailyArOptions) -> Result<Self, ForecastError> {
+        options.validate()?;
+        let (days, partial) = daily_means(&history);
+        let needed = options.ar_order + 2;
+        if days.len() < needed {
+            return Err(ForecastError::InvalidHistory(format!(
+                "{} complete days; the daily model needs at least {needed}",
+                days.len()
+            )));
+        }
+        let log_history = History::new(
+            days.iter().map(|d| d.0).collect(),
+            days.iter().map(|d| log_inflow(d.1)).collect(),
+        )?;
+        let log_fit = Forecaster::new(log_history, options.log_fit.clone())?;
+        let mut model = DailyArForecaster {
+            options,
+            log_fit,
+            partial,
+            errors: ArErrors {
+                phi: vec![],
+                innovations: vec![],
+                innovation_sd: 0.0,
+            },
+            recent: vec![],
+        };
+        model.refit_errors()?;
+        Ok(model)
+    }
+
+    /// The options.
+    pub fn options(&self) -> &DailyArOptions {
+        &self.options
+    }
+
+    /// The Prophet fit of the daily log means (its history holds `ln q_d`).
+    pub fn log_fit(&self) -> &Forecaster {
+        &self.log_fit
+    }
+
+    /// The fitted error model.
+    pub fn errors(&self) -> &ArErrors {
+        &self.errors
+    }
+
+    /// The day being filled, if any.
+    pub fn partial_day(&self) -> Option<&PartialDay> {
+        self.partial.as_ref()
+    }
+
+    /// Complete days in the history.
+    pub fn days(&self) -> usize {
+        self.log_fit.history().len()
+    }
+
+    /// The end of the observed time [epoch s]: of the day being filled, else of the last
+    /// complete day.
+    pub fn covered_until_s(&self) -> f64 {
+        match &self.partial {
+            Some(day) => day.end_s,
+            None => self.log_fit.history().last_time_s() + SECONDS_PER_DAY,
+        }
+    }
+
+    /// Adds the mean inflow over `[start_s, start_s + duration_s)`; returns whether a day was
+    /// completed (and the model refitted). A NaN value is skipped. The observation must start
+    /// at or after [`covered_until_s`](Self::covered_until_s).
+    pub fn observe(
+        &mut self,
+        start_s: f64,
+        duration_s: f64,
+        value: f64,
+    ) -> Result<bool, ForecastError> {
+        if !(duration_s > 0.0 && duration_s.is_finite()) {
+            return Err(ForecastError::InvalidOption(format!(
+                "an observation must last > 0 s, got {duration_s}"
+            )));
+        }
+        if value.is_infinite() || !start_s.is_finite() {
+            return Err(ForecastError::InvalidHistory(format!(
+                "observation {value} at {start_s} s is not finite"
+            )));
+        }
+        if value.is_nan() {
+            return Ok(false);
+        }
+        let covered = self.covered_until_s();
+        if start_s < covered - 1e-6 {
+            return Err(ForecastError::InvalidHistory(format!(
+                "an observation at {} starts before the observed time ends ({})",
+                crate::forecast::history::format_epoch_s(start_s),
+                crate::forecast::history::format_epoch_s(covered)
+            )));
+        }
+        let day = day_start_s(start_s);
+        let mut completed = false;
+        match self.partial.as_mut() {
+            Some(partial) if partial.day_start_s == day => partial.add(start_s, duration_s, value),
+            _ => {
+                if let Some(previous) = self.partial.take() {
+                    self.close_day(previous)?;
+                    completed = true;
+                }
+                self.partial = Some(PartialDay::first(start_s, duration_s, value));
+            }
+        }
+        if self.partial.is_some_and(|p| p.is_complete()) {
+            if let Some(day) = self.partial.take() {
+                self.close_day(day)?;
+            }
+            completed = true;
+        }
+        Ok(completed)
+    }
+
+    /// Appends a finished day's mean to the daily history and refits.
+    fn close_day(&mut self, day: PartialDay) -> Result<(), ForecastError> {
+        self.log_fit
+            .append_epoch_s(day.day_start_s, log_inflow(day.mean()))?;
+        self.refit_errors()
+    }
+
+    /// The residuals `ln q_d − μ_d` of the complete days in the error-model window.
+    fn window_residuals(&self) -> Vec<f64> {
+        let history = self.log_fit.history();
+        let fit = self.log_fit.fit();
+        let rows = history.len();
+        let first = match self.options.fit_window_days {
+            0 => 0,
+            w => rows.saturating_sub(w),
+        };
+        history.times_s()[first..]
+            .iter()
+            .zip(&history.values()[first..])
+            .map(|(&t, &y)| y - fit.yhat(t))
+            .collect()
+    }
+
+    fn refit_errors(&mut self) -> Result<(), ForecastError> {
+        let residuals = self.window_residuals();
+        self.errors = ArErrors::fit(&residuals, self.options.ar_order)?;
+        let p = self.options.ar_order;
+        self.recent = residuals[residuals.len() - p..].to_vec();
+        Ok(())
+    }
+
+    /// μ_d, the log fit's nominal value of the day starting at `day_s` (log units).
+    fn mu(&self, day_s: f64) -> f64 {
+        self.log_fit.fit().yhat(day_s)
+    }
+
+    /// The days of a horizon of `horizon` steps of `step_s` from `start_s`.
+    fn plan(&self, start_s: f64, step_s: f64, horizon: usize) -> Result<DayPlan, ForecastError> {
+        if horizon == 0 || !(step_s > 0.0) {
+            return Err(ForecastError::InvalidOption(format!(
+                "a forecast needs >= 1 step of > 0 s (got {horizon} of {step_s} s)"
+            )));
+        }
+        let first_day = self.log_fit.history().last_time_s() + SECONDS_PER_DAY;
+        if start_s < first_day {
+            return Err(ForecastError::InvalidOption(format!(
+                "the forecast starts at {}, inside the last complete day",
+                crate::forecast::history::format_epoch_s(start_s)
+            )));
+        }
+        let last_day = day_start_s(start_s + (horizon - 1) as f64 * step_s);
+        let count = ((last_day - first_day) / SECONDS_PER_DAY).round() as usize + 1;
+        let mut mu = Vec::with_capacity(count);
+        let mut kinds = Vec::with_capacity(count);
+        for i in 0..count {
+            let day = first_day + i as f64 * SECONDS_PER_DAY;
+            let m = self.mu(day);
+            mu.push(m);
+            kinds.push(match &self.partial {
+                Some(p) if p.day_start_s == day => DayKind::Known {
+                    mean: p.mean(),
+                    residual: log_inflow(p.mean()) - m,
+                },
+                Some(p) if day < p.day_start_s => DayKind::Filled,
+                _ => DayKind::Simulated,
+            });
+        }
+        let hour_day = (0..horizon)
+            .map(|j| {
+                let day = day_start_s(start_s + j as f64 * step_s);
+                ((day - first_day) / SECONDS_PER_DAY).round() as usize
+            })
+            .collect();
+        Ok(DayPlan {
+            mu,
+            kinds,
+            hour_day,
+        })
+    }
+
+    /// The predictive mean of each day of the plan [m³/s].
+    fn mean_days(&self, plan: &DayPlan) -> Vec<f64> {
+        let psi = psi_weights(&self.errors.phi, plan.kinds.len());
+        let mut residuals = self.recent.clone();
+        let mut simulated = 0;
+        let mut factor = 1.0;
+        plan.kinds
+            .iter()
+            .zip(&plan.mu)
+            .map(|(kind, &mu)| {
+                let conditional = self.errors.conditional_mean(&residuals);
+                match *kind {
+                    DayKind::Known { mean, residual } => {
+                        residuals.push(residual);
+                        mean
+                    }
+                    DayKind::Filled => {
+                        residuals.push(conditional);
+                        (mu + conditional).exp()
+                    }
+                    DayKind::Simulated => {
+                        // E[exp(Σ_j ψ_j e_j)] = Π_j E[exp(ψ_j e)] for independent draws.
+                        factor *= mean_exp_factor(&self.errors.innovations, psi[simulated]);
+                        simulated += 1;
+                        residuals.push(conditional);
+                        (mu + conditional).exp() * factor
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// The nominal forecast: the predictive mean of each of `horizon` steps of `step_s` from
+    /// `start_s` [m³/s].
+    pub fn mean_forecast(
+        &self,
+        start_s: f64,
+        step_s: f64,
+        horizon: usize,
+    ) -> Result<Vec<f64>, ForecastError> {
+        let plan = self.plan(start_s, step_s, horizon)?;
+        let days = self.mean_days(&plan);
+        Ok(plan.hour_day.iter().map(|&d| days[d]).collect())
+    }
+
+    /// `n_paths` scenario paths of `horizon` steps of `step_s` from `start_s`, path after
+    /// path (`n_paths × horizon` values) [m³/s], reproducible from `seed`.
+    pub fn sample(
+        &self,
+        start_s: f64,
+        step_s: f64,
+        horizon: usize,
+        n_paths: usize,
+        seed: u64,
+    ) -> Result<Vec<f64>, ForecastError> {
+        self.sample_with_rng(
+            start_s,
+            step_s,
+            horizon,
+            n_paths,
+            &mut StdRng::seed_from_u64(seed),
+        )
+    }
+
+    /// [`sample`](Self::sample) drawing from the caller's generator.
+    pub fn sample_with_rng<R: Rng + ?Sized>(
+        &self,
+        start_s: f64,
+        step_s: f64,
+        horizon: usize,
+        n_paths: usize,
+        rng: &mut R,
+    ) -> Result<Vec<f64>, ForecastError> {
+        if n_paths == 0 {
+            return Err(ForecastError::InvalidOption(
+                "the number of paths must be >= 1".into(),
+            ));
+        }
+        let plan = self.plan(start_s, step_s, horizon)?;
+        let pool = &self.errors.innovations;
+        let p = self.recent.len();
+        let mut residuals = Vec::with_capacity(p + plan.kinds.len());
+        let mut days = vec![0.0; plan.kinds.len()];
+        let mut values = Vec::with_capacity(n_paths * horizon);
+        for _ in 0..n_paths {
+            residuals.clear();
+            residuals.extend_from_slice(&self.recent);
+            for (d, (kind, &mu)) in plan.kinds.iter().zip(&plan.mu).enumerate() {
+                let conditional = self.errors.conditional_mean(&residuals);
+                let (residual, value) = match *kind {
+                    DayKind::Known { mean, residual } => (residual, mean),
+                    DayKind::Filled => (conditional, (mu + conditional).exp()),
+                    DayKind::Simulated => {
+                        let r = conditional + pool[rng.random_range(0..pool.len())];
+                        (r, (mu + r).exp())
+                    }
+                };
+                residuals.push(residual);
+                days[d] = value;
+            }
+            values.extend(plan.hour_day.iter().map(|&d| days[d]));
+        }
+        Ok(values)
+    }
+
+    /// The whole state as bytes (JSON; floats round-trip exactly).
+    pub fn to_bytes(&self) -> Result<Vec<u8>, ForecastError> {
+        let state = DailyArState {
+            format: STATE_FORMAT,
+            options: self.options.clone(),
+            log_fit: self.log_fit.to_bytes()?,
+            partial: self.partial,
+            errors: self.errors.clone(),
+            recent: self.recent.clone(),
+        };
+        serde_json::to_vec(&state).map_err(|e| ForecastError::State(e.to_string()))
+    }
+
+    /// Restores a model from [`to_bytes`](Self::to_bytes); it behaves bit-identically.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, ForecastError> {
+        let state: DailyArState =
+            serde_json::from_slice(bytes).map_err(|e| ForecastError::State(e.to_string()))?;
+        if state.format != STATE_FORMAT {
+            return Err(ForecastError::State(format!(
+                "daily model format {} (expected {STATE_FORMAT})",
+                state.format
+            )));
+        }
+        state.options.validate()?;
+        if state.errors.phi.len() != state.options.ar_order
+            || state.recent.len() != state.options.ar_order
+            || state.errors.innovations.is_empty()
+        {
+            return Err(ForecastError::State(
+                "the error model does not match the options".into(),
+            ));
+        }
+        Ok(DailyArForecaster {
+            options: state.options,
+            log_fit: Forecaster::from_bytes(&state.log_fit)?,
+            partial: state.partial,
+            errors: state.errors,
+            recent: state.recent,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_distr::{Distribution, StandardNormal};
+
+    const H: f64 = 3600.0;
+    const D: f64 = SECONDS_PER_DAY;
+    /// 2000-01-01T00:00 [epoch s].
+    const T2000: f64 = 946_684_800.0;
+
+    /// A year of daily log-AR(1) inflow with a weekly dip on day 6 of each week.
+    fn daily_history(days: usize, seed: u64) -> History {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut r = 0.0;
+        let mut values = Vec::new();
+        for d in 0..days {
+            let e: f64 = StandardNormal.sample(&mut rng);
+            r = 0.7 * r + 0.25 * e;
+            let weekly = if d % 7 == 6 { -0.4 } else { 0.0 };
+            values.push((4.5 + weekly + r).exp());
+        }
+        let start = T2000 - days as f64 * D;
+        History::new((0..days).map(|d| start + d as f64 * D).collect(), values).unwrap()
+    }
+
+    fn model() -> DailyArForecaster {
+        DailyArForecaster::new(daily_history(365, 3), DailyArOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn the_fit_finds_the_ar_coefficient_of_the_residuals() {
+        let m = DailyArForecaster::new(
+            daily_history(730, 9),
+            DailyArOptions {
+                ar_order: 1,
+                ..DailyArOptions::default()
+            },
+        )
+        .unwrap();
+        // The Prophet trend absorbs part of the slow AR component: φ a little below 0.7.
+        assert!(
+            (0.45..0.8).contains(&m.errors().phi[0]),
+            "{:?}",
+            m.errors().phi
+        );
+        assert!((0.2..0.3).contains(&m.errors().innovation_sd));
+        assert_eq!(m.days(), 730);
+        assert_eq!(m.covered_until_s(), T2000);
+    }
+
+    #[test]
+    fn paths_are_positive_and_their_mean_is_the_nominal_forecast() {
+        let m = model();
+        let horizon = 48;
+        let paths = m.sample(T2000, H, horizon, 20_000, 1).unwrap();
+        assert!(paths.iter().all(|&v| v > 0.0));
+        let nominal = m.mean_forecast(T2000, H, horizon).unwrap();
+        for j in [0, 23, 24, 47] {
+            let column: Vec<f64> = paths.chunks(horizon).map(|p| p[j]).collect();
+            let mean = column.iter().sum::<f64>() / column.len() as f64;
+            let sd = (column.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / column.len() as f64)
+                .sqrt();
+            // Monte Carlo error of the mean of 20 000 paths: 5 standard errors.
+            assert!(
+                (mean - nominal[j]).abs() < 5.0 * sd / (column.len() as f64).sqrt(),
+                "hour {j}: paths {mean}, nominal {}",
+                nominal[j]
+            );
+        }
+        // Hours hold their day's value.
+        assert_eq!(nominal[0], nominal[23]);
+        assert_ne!(nominal[23], nominal[24]);
+        assert!(paths[..24].iter().all(|&v| v == paths[0]));
+    }
+
+    #[test]
+    fn hours_fill_the_day_which_is_then_known() {
+        let mut m = model();
+        for h in 0..6 {
+            assert!(!m.observe(T2000 + h as f64 * H, H, 80.0 + h as f64).unwrap());
+        }
+        assert_eq!(m.covered_until_s(), T2000 + 6.0 * H);
+        let paths = m.sample(T2000 + 6.0 * H, H, 24, 50, 2).unwrap();
+        // The rest of the day (18 h) is the day's mean so far in every path; the next day varies.
+        for path in paths.chunks(24) {
+            assert!(path[..18].iter().all(|&v| v == 82.5));
+        }
+        let next: Vec<f64> = paths.chunks(24).map(|p| p[18]).collect();
+        assert!(next.iter().any(|&v| v != next[0]));
+        let days = m.days();
+        for h in 6..24 {
+            let completed = m.observe(T2000 + h as f64 * H, H, 90.0).unwrap();
+            assert_eq!(completed, h == 23);
+        }
+        assert_eq!(m.days(), days + 1);
+        assert!(m.partial_day().is_none());
+        let last = *m.log_fit().history().values().last().unwrap();
+        let mean: f64 = (80.0 + 81.0 + 82.0 + 83.0 + 84.0 + 85.0 + 18.0 * 90.0) / 24.0;
+        assert!((last - mean.ln()).abs() < 1e-12, "{last} vs {}", mean.ln());
+        // Observations before the observed time are refused; NaN is skipped.
+        assert!(m.observe(T2000 + 3.0 * H, H, 1.0).is_err());
+        assert!(!m.observe(T2000 + D, H, f64::NAN).unwrap());
+        assert_eq!(m.covered_until_s(), T2000 + D);
+    }
+
+    #[test]
+    fn a_later_day_closes_a_day_with_a_gap() {
+        let mut m = model();
+        m.observe(T2000, H, 50.0).unwrap();
+        // The next observation is two days later: day 1 closes with its one hour, day 2 has
+        // nothing and is filled with the AR's conditional mean.
+        assert!(m.observe(T2000 + 2.0 * D, H, 70.0).unwrap());
+        assert_eq!(*m.log_fit().history().values().last().unwrap(), 50f64.ln());
+        let nominal = m.mean_forecast(T2000 + 2.0 * D + H, H, 3).unwrap();
+        assert_eq!(nominal, vec![70.0; 3]);
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_paths() {
+        let m = model();
+        let a = m.sample(T2000, H, 24, 10, 7).unwrap();
+        assert_eq!(a, m.sample(T2000, H, 24, 10, 7).unwrap());
+        assert_ne!(a, m.sample(T2000, H, 24, 10, 8).unwrap());
+    }
+
+    #[test]
+    fn the_state_round_trips_bit_identically() {
+        let mut m = model();
+        for h in 0..30 {
+            m.observe(T2000 + h as f64 * H, H, 60.0 + (h % 5) as f64)
+                .unwrap();
+        }
+        let restored = DailyArForecaster::from_bytes(&m.to_bytes().unwrap()).unwrap();
+        let start = T2000 + 30.0 * H;
+        assert_eq!(
+            m.sample(start, H, 48, 20, 4).unwrap(),
+            restored.sample(start, H, 48, 20, 4).unwrap()
+        );
+        let (mut a, mut b) = (m.clone(), restored);
+        for h in 30..60 {
+            a.observe(T2000 + h as f64 * H, H, 70.0).unwrap();
+            b.observe(T2000 + h as f64 * H, H, 70.0).unwrap();
+        }
+        let start = T2000 + 60.0 * H;
+        assert_eq!(
+            a.mean_forecast(start, H, 24).unwrap(),
+            b.mean_forecast(start, H, 24).unwrap()
+        );
+        assert!(DailyArForecaster::from_bytes(b"{}").is_err());
+    }
+
+    #[test]
+    fn bad_input_is_refused() {
+        let history = daily_history(3, 1);
+        assert!(DailyArForecaster::new(history, DailyArOptions::default())
+            .unwrap_err()
+            .to_string()
+            .contains("at least 4"));
+        let bad = DailyArOptions {
+            ar_order: 0,
+            ..DailyArOptions::default()
+        };
+        assert!(DailyArForecaster::new(daily_history(30, 1), bad).is_err());
+        let m = model();
+        assert!(m.sample(T2000 - D, H, 24, 10, 1).is_err());
+        assert!(m.sample(T2000, H, 0, 10, 1).is_err());
+        assert!(m.sample(T2000, H, 24, 0, 1).is_err());
+        let mut m = model();
+        assert!(m.observe(T2000, 0.0, 1.0).is_err());
+        assert!(m.observe(T2000, H, f64::INFINITY).is_err());
+        // Zero inflow is floored before the logarithm, not an error.
+        for h in 0..24 {
+            m.observe(T2000 + h as f64 * H, H, 0.0).unwrap();
+        }
+        assert_eq!(
+            *m.log_fit().history().values().last().unwrap(),
+            LOG_FLOOR_M3S.ln()
+        );
+    }
+}
