@@ -10,6 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use super::ControllerError;
 use crate::constants as k;
+pub use crate::forecast::ScenarioModel;
+use crate::forecast::{DailyArOptions, InflowModelSettings};
 use crate::mpc::{
     scenario_count, CostForm, LakeGeometry, ProblemConfig, ScenarioBound, SolverSettings,
     DEFAULT_SOLVER,
@@ -17,7 +19,7 @@ use crate::mpc::{
 
 /// Defaults of the controller's settings that are lario's choices, not the paper's numbers.
 pub mod defaults {
-    use super::{DemandSource, ScenarioBound, Strategy};
+    use super::{DemandSource, ScenarioBound, ScenarioModel, Strategy};
     use crate::mpc::CostForm;
 
     /// The paper's strategy.
@@ -34,6 +36,8 @@ pub mod defaults {
     pub const COST_FORM: CostForm = CostForm::Norm;
     /// The paper's closed form for K when it is derived from ε and β.
     pub const SCENARIO_BOUND: ScenarioBound = ScenarioBound::Explicit;
+    /// The scenario model (docs/scenarios.md says why).
+    pub const SCENARIO_MODEL: ScenarioModel = ScenarioModel::ProphetHourly;
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
@@ -171,9 +175,13 @@ pub struct ControllerConfig {
     pub problem: ProblemConfig,
     /// Turns the measured level into the storage s_0, and storages back into levels.
     pub lake: LakeGeometry,
-    /// Refit the forecaster every N new observations (≥ 1).
+    /// The scenario model of the strategies that use a forecaster.
+    pub scenario_model: ScenarioModel,
+    /// Refit the `prophet-hourly` forecaster every N new observations (≥ 1);
+    /// `prophet-daily-ar` refits on every completed day.
     pub retrain_interval: usize,
-    /// Clip forecasts and scenarios at 0 m³/s.
+    /// Clip `prophet-hourly`'s forecasts and scenarios at 0 m³/s (`prophet-daily-ar`'s are
+    /// positive by construction).
     pub clip_scenarios: bool,
     /// Where the demand comes from.
     pub demand_source: DemandSource,
@@ -196,6 +204,7 @@ impl Default for ControllerConfig {
             seed: defaults::SEED,
             problem: ProblemConfig::default(),
             lake: LakeGeometry::LAKE_COMO,
+            scenario_model: defaults::SCENARIO_MODEL,
             retrain_interval: defaults::RETRAIN_INTERVAL,
             clip_scenarios: defaults::CLIP_SCENARIOS,
             demand_source: defaults::DEMAND_SOURCE,
@@ -320,6 +329,15 @@ impl ControllerConfig {
             refit_every: self.retrain_interval,
             lower_bound: self.clip_scenarios.then_some(0.0),
             ..crate::forecast::ForecasterOptions::default()
+        }
+    }
+
+    /// The scenario model and the options of both models.
+    pub fn inflow_model_settings(&self) -> InflowModelSettings {
+        InflowModelSettings {
+            model: self.scenario_model,
+            hourly: self.forecaster_options(),
+            daily: DailyArOptions::default(),
         }
     }
 }

@@ -22,13 +22,15 @@ use std::time::Instant;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-pub use config::{defaults, ControllerConfig, DemandSource, ScenarioCount, Strategy, HORIZON_MAX};
+pub use config::{
+    defaults, ControllerConfig, DemandSource, ScenarioCount, ScenarioModel, Strategy, HORIZON_MAX,
+};
 pub use horizon::{Calendar, DayOfYearTable};
 
 use crate::forecast::sample::{
     percentile_of_sorted, INTERVAL_LOWER_PERCENTILE, INTERVAL_UPPER_PERCENTILE,
 };
-use crate::forecast::{Forecaster, History};
+use crate::forecast::{Forecaster, History, InflowModel};
 use crate::mpc::{InflowScenarios, ProblemConfig, ReleasePlan, ReleasePlanner, ScenarioProblem};
 
 /// Why the controller could not be built or could not step.
@@ -72,7 +74,8 @@ pub struct ControllerData {
 /// What was done when the controller was built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerStart {
-    /// Rows the forecaster was fitted on (0 without a forecaster).
+    /// Rows the forecaster was fitted on (0 without a forecaster), in the scenario model's
+    /// unit (hours for `prophet-hourly`, days for `prophet-daily-ar`).
     pub history_rows: usize,
     /// Time of that fit \[s\].
     pub fit_time_s: f64,
@@ -130,8 +133,8 @@ pub struct StepReport {
 
 /// The controller: Algorithm 1 (see the module documentation).
 ///
-/// `Clone` and serde capture its whole state (the forecaster's history and fit, the planner's
-/// remembered plans); the backend's caches are rebuilt.
+/// `Clone` and serde capture its whole state (the scenario model's history, its fit and the
+/// day being filled, the planner's remembered plans); the backend's caches are rebuilt.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Controller {
     config: ControllerConfig,
@@ -165,7 +168,7 @@ impl Controller {
             })?;
             let (forecaster, fit_time_s) = fit_forecaster(&config, history)?;
             start = ControllerStart {
-                history_rows: forecaster.history().len(),
+                history_rows: forecaster.rows(),
                 fit_time_s,
             };
             Some(forecaster)
@@ -203,9 +206,17 @@ impl Controller {
         }
     }
 
-    /// The forecaster, for the strategies that use one.
-    pub fn forecaster(&self) -> Option<&Forecaster> {
+    /// The scenario model, for the strategies that use one.
+    pub fn inflow_model(&self) -> Option<&InflowModel> {
         self.forecaster.0.as_ref()
+    }
+
+    /// The `prophet-hourly` forecaster, when it is the scenario model.
+    pub fn forecaster(&self) -> Option<&Forecaster> {
+        match self.forecaster.0.as_ref() {
+            Some(InflowModel::ProphetHourly(f)) => Some(f),
+            _ => None,
+        }
     }
 
     /// The planner (its previous plan, its backend).
@@ -267,7 +278,7 @@ impl Controller {
     }
 
     /// Appends the mean inflow of [t − Δt, t) to the history, stamped at t − Δt, unless the
-    /// history already reaches that far (a repeated step).
+    /// history already covers that time (a repeated step).
     fn append_measurement(
         &mut self,
         time_s: f64,
@@ -278,11 +289,9 @@ impl Controller {
             return Ok(());
         };
         let stamp = self.config.start_epoch_s + time_s - step_s;
-        if stamp > forecaster.history().last_time_s() {
-            forecaster.append_epoch_s(stamp, inflow_m3s).map_err(|e| {
-                ControllerError::Step(format!("cannot append the inflow measurement: {e}"))
-            })?;
-        }
+        forecaster.observe(stamp, step_s, inflow_m3s).map_err(|e| {
+            ControllerError::Step(format!("cannot append the inflow measurement: {e}"))
+        })?;
         Ok(())
     }
 
@@ -324,38 +333,25 @@ impl Controller {
                 single(forecast[..horizon].to_vec())
             }
             Strategy::Scenario | Strategy::DeterministicForecast => {
-                let forecaster = self.forecaster.0.as_ref().ok_or_else(|| {
+                let model = self.forecaster.0.as_ref().ok_or_else(|| {
                     ControllerError::Step("the forecaster is not initialized".into())
                 })?;
-                // Steps from the newest observation to t (0 when the history is current).
-                let next = forecaster.history().last_time_s() + forecaster.step_s();
-                let skip = ((self.config.start_epoch_s + input.time_s - next) / forecaster.step_s())
-                    .round()
-                    .max(0.0) as usize;
+                let start_s = self.config.start_epoch_s + input.time_s;
                 if self.config.strategy == Strategy::DeterministicForecast {
-                    let forecast = forecaster
-                        .forecast(skip + horizon)
+                    let forecast = model
+                        .nominal(start_s, input.step_s, horizon)
                         .map_err(|e| ControllerError::Step(format!("forecast: {e}")))?;
-                    return single(forecast.yhat[skip..].to_vec());
+                    return single(forecast);
                 }
-                let sampled = forecaster
-                    .sample(
-                        skip + horizon,
+                let values = model
+                    .scenarios(
+                        start_s,
+                        input.step_s,
+                        horizon,
                         self.scenario_count,
                         step_seed(self.config.seed, input.time_s, input.step_s),
                     )
                     .map_err(|e| ControllerError::Step(format!("scenario sampling: {e}")))?;
-                // The sampler's matrix is column-major with one column per path: its buffer is
-                // already the problem's layout when no step is skipped.
-                let values = if skip == 0 {
-                    sampled.yhat.data.into()
-                } else {
-                    sampled
-                        .yhat
-                        .column_iter()
-                        .flat_map(|path| path.iter().skip(skip).copied().collect::<Vec<_>>())
-                        .collect()
-                };
                 InflowScenarios::new(horizon, values)
                     .map_err(|e| ControllerError::Step(e.to_string()))
             }
@@ -383,33 +379,41 @@ fn next_inflow(scenarios: &InflowScenarios) -> NextInflow {
     }
 }
 
-/// Holds daily values for each hour of an hourly control step, checks that the history ends
-/// before FMI time 0, and fits the forecaster cold. Returns it with the fit time.
+/// Checks that the history ends before FMI time 0 and fits the scenario model cold
+/// (`prophet-hourly` holds daily values for each hour of an hourly control step). Returns it
+/// with the fit time.
 fn fit_forecaster(
     config: &ControllerConfig,
     history: History,
-) -> Result<(Forecaster, f64), ControllerError> {
-    let history = if history.step_s() > config.problem.dt_s {
-        history
-            .held_hourly()
-            .map_err(|e| ControllerError::History(e.to_string()))?
-    } else {
-        history
-    };
+) -> Result<(InflowModel, f64), ControllerError> {
     if history.last_time_s() >= config.start_epoch_s {
         return Err(ControllerError::History(
             "it runs past start_date: a training history must end before FMI time 0".into(),
         ));
     }
     let started = Instant::now();
-    let forecaster = Forecaster::new(history, config.forecaster_options())
-        .map_err(|e| ControllerError::Setup(format!("forecaster fit: {e}")))?;
-    Ok((forecaster, started.elapsed().as_secs_f64()))
+    let model = InflowModel::fit(
+        &config.inflow_model_settings(),
+        history,
+        config.problem.dt_s,
+    )
+    .map_err(|e| match e {
+        crate::forecast::ForecastError::InvalidHistory(why) => ControllerError::History(why),
+        other => ControllerError::Setup(format!("forecaster fit: {other}")),
+    })?;
+    let fit_time_s = started.elapsed().as_secs_f64();
+    // A daily row stands for its whole day (held hourly, or a day's mean).
+    if model.covered_until_s() > config.start_epoch_s + 1e-6 {
+        return Err(ControllerError::History(
+            "it runs past start_date: a training history must end before FMI time 0".into(),
+        ));
+    }
+    Ok((model, fit_time_s))
 }
 
-/// The forecaster with its state serialized through its own byte format.
+/// The scenario model with its state serialized through its own byte format.
 #[derive(Debug, Clone)]
-struct ForecasterSlot(Option<Forecaster>);
+struct ForecasterSlot(Option<InflowModel>);
 
 impl Serialize for ForecasterSlot {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
@@ -425,7 +429,7 @@ impl<'de> Deserialize<'de> for ForecasterSlot {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
         let bytes: Option<Vec<u8>> = Option::deserialize(deserializer)?;
         match bytes {
-            Some(b) => Forecaster::from_bytes(&b)
+            Some(b) => InflowModel::from_bytes(&b)
                 .map(|f| ForecasterSlot(Some(f)))
                 .map_err(serde::de::Error::custom),
             None => Ok(ForecasterSlot(None)),

@@ -41,9 +41,15 @@ fn data() -> ControllerData {
     }
 }
 
+/// The `prophet-hourly` model, whose forecaster most tests below inspect.
 fn config(strategy: Strategy) -> ControllerConfig {
+    config_with(strategy, ScenarioModel::ProphetHourly)
+}
+
+fn config_with(strategy: Strategy, scenario_model: ScenarioModel) -> ControllerConfig {
     ControllerConfig {
         strategy,
+        scenario_model,
         scenario_count: ScenarioCount::Fixed(K),
         ..ControllerConfig::default()
     }
@@ -86,14 +92,17 @@ fn assert_plan_is_sane(report: &StepReport, config: &ControllerConfig) {
 #[test]
 fn every_strategy_plans_within_the_bounds() {
     let forecast: Vec<f64> = (0..HORIZON_MAX).map(|i| 50.0 + i as f64).collect();
-    for strategy in Strategy::ALL {
-        let config = config(strategy);
+    for (strategy, model) in Strategy::ALL
+        .into_iter()
+        .flat_map(|s| ScenarioModel::ALL.map(|m| (s, m)))
+    {
+        let config = config_with(strategy, model);
         let mut controller = build(config.clone());
         let expected_k = if strategy == Strategy::Scenario { K } else { 1 };
         assert_eq!(controller.scenarios_per_step(), expected_k);
         assert_eq!(
-            controller.forecaster().is_some(),
-            strategy.uses_forecaster()
+            controller.inflow_model().map(|m| m.model()),
+            strategy.uses_forecaster().then_some(model)
         );
         for k in 0..3 {
             let report = controller.step(&input(k, Some(&forecast))).unwrap();
@@ -306,7 +315,13 @@ fn a_failing_solver_gives_the_fallback_and_the_loop_goes_on() {
 
 #[test]
 fn a_clone_and_a_serialized_copy_continue_like_the_original() {
-    let mut controller = build(config(Strategy::Scenario));
+    for model in ScenarioModel::ALL {
+        clone_and_serialized_copy_continue(model);
+    }
+}
+
+fn clone_and_serialized_copy_continue(model: ScenarioModel) {
+    let mut controller = build(config_with(Strategy::Scenario, model));
     run(&mut controller, 0..3);
     let mut copy = controller.clone();
     let bytes = postcard::to_allocvec(&controller).unwrap();
@@ -317,16 +332,53 @@ fn a_clone_and_a_serialized_copy_continue_like_the_original() {
         restored.planner().previous_plan_m3s(),
         controller.planner().previous_plan_m3s()
     );
-    let first = run(&mut controller, 3..6);
-    for other in [run(&mut copy, 3..6), run(&mut restored, 3..6)] {
+    // Across midnight, so the daily model completes a day and refits in the copies too.
+    let first = run(&mut controller, 3..27);
+    for other in [run(&mut copy, 3..27), run(&mut restored, 3..27)] {
         for (a, b) in first.iter().zip(&other) {
             // The forecaster's history and fit are state: the scenarios are bit-identical.
-            assert_eq!(a.next_inflow, b.next_inflow);
+            assert_eq!(a.next_inflow, b.next_inflow, "{model}");
             // The backend's caches are not: plans agree to the solver's accuracy.
             let scale = a.release_decision_m3s.abs().max(1.0);
             assert!((a.release_decision_m3s - b.release_decision_m3s).abs() <= 1e-9 * scale);
         }
     }
+}
+
+#[test]
+fn the_daily_model_knows_the_day_it_is_filling_and_plans_for_its_mean() {
+    let mut forecast = build(config_with(
+        Strategy::DeterministicForecast,
+        ScenarioModel::ProphetDailyAr,
+    ));
+    let mut scenario = build(config_with(
+        Strategy::Scenario,
+        ScenarioModel::ProphetDailyAr,
+    ));
+    // At t = 0 nothing of 1 January is known: the nominal forecast is the model's mean and the
+    // scenarios spread.
+    let model = forecast.inflow_model().unwrap();
+    let mean = model.nominal(epoch("2000-01-01"), HOUR_S, 24).unwrap();
+    let report = forecast.step(&input(0, None)).unwrap();
+    assert_eq!(report.next_inflow.mean_m3s, mean[0]);
+    let report = scenario.step(&input(0, None)).unwrap();
+    assert!(report.next_inflow.p10_m3s < report.next_inflow.p90_m3s);
+    // The hour -1 measurement was already in the daily history: nothing was added.
+    assert!(scenario.inflow_model().unwrap().covered_until_s() == epoch("2000-01-01"));
+    // From t = 1 h the day is being filled (41 m³/s, then 42): its remaining hours are the
+    // mean so far, in every scenario.
+    for (k, day_mean) in [(1, 41.0), (2, 41.5)] {
+        let report = forecast.step(&input(k, None)).unwrap();
+        assert_eq!(report.next_inflow.mean_m3s, day_mean);
+        let report = scenario.step(&input(k, None)).unwrap();
+        assert_eq!(report.next_inflow.p10_m3s, day_mean);
+        assert_eq!(report.next_inflow.p90_m3s, day_mean);
+    }
+    let Some(InflowModel::ProphetDailyAr(daily)) = scenario.inflow_model() else {
+        panic!("not the daily model")
+    };
+    assert_eq!(daily.partial_day().unwrap().covered_s, 2.0 * HOUR_S);
+    assert_eq!(daily.days(), 365);
 }
 
 #[test]
@@ -434,6 +486,27 @@ fn bad_configurations_are_refused_with_the_parameter_named() {
         Controller::new(late, data()),
         Err(ControllerError::History(_))
     ));
+    // The daily model needs a few days of history.
+    let history = history_1999();
+    let short = ControllerData {
+        history: Some(
+            History::new(
+                history.times_s()[..3].to_vec(),
+                history.values()[..3].to_vec(),
+            )
+            .unwrap(),
+        ),
+        ..data()
+    };
+    let err = Controller::new(
+        config_with(Strategy::Scenario, ScenarioModel::ProphetDailyAr),
+        short,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&err, ControllerError::History(why) if why.contains("3 complete days")),
+        "{err}"
+    );
     // The others do not.
     let no_history = ControllerData {
         history: None,

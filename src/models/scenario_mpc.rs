@@ -15,7 +15,7 @@ use super::resource_files;
 use crate::constants as k;
 use crate::controller::{
     defaults, Controller, ControllerConfig, ControllerData, ControllerError, DayOfYearTable,
-    DemandSource, ScenarioCount, StepInput, StepReport, Strategy,
+    DemandSource, ScenarioCount, ScenarioModel, StepInput, StepReport, Strategy,
 };
 use crate::data::read_day_of_year_table;
 use crate::fmi2::model::{
@@ -121,6 +121,8 @@ pub mod vr {
     pub const DEMAND_FILE: u32 = 3;
     /// String parameter: solver name.
     pub const SOLVER: u32 = 4;
+    /// String parameter: scenario model name.
+    pub const SCENARIO_MODEL: u32 = 5;
 }
 
 const M3S: Option<&str> = Some("m3/s");
@@ -129,7 +131,7 @@ const S: Option<&str> = Some("s");
 const SOLVER: SolverSettings = SolverSettings::DEFAULT;
 
 #[rustfmt::skip]
-static FIXED_VARIABLES: [Variable; 43] = [
+static FIXED_VARIABLES: [Variable; 44] = [
     var("level", vr::LEVEL, Input, Continuous, Start::Real(k::LEVEL_2000_01_01_M), M, "Measured lake level"),
     var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow measured over the last step; appended to the history"),
     var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = 1"),
@@ -173,6 +175,7 @@ static FIXED_VARIABLES: [Variable; 43] = [
     var("solver_tolerance", vr::SOLVER_TOLERANCE, Parameter, Fixed, Start::Real(SOLVER.tolerance), None, "Interior-point tolerance").bounded(1e-14, 0.1),
     var("solver_max_iterations", vr::SOLVER_MAX_ITERATIONS, Parameter, Fixed, Start::Integer(SOLVER.max_iterations as i32), None, "Interior-point iteration limit (1 forces the fallback)").bounded(1.0, 100000.0),
     var("step_time_limit", vr::STEP_TIME_LIMIT, Parameter, Fixed, Start::Real(SOLVER.time_limit_s), S, "Solver wall-time limit per step").bounded(1e-6, 1e9),
+    var("scenario_model", vr::SCENARIO_MODEL, Parameter, Fixed, Start::String(defaults::SCENARIO_MODEL.name()), None, "Scenario model of strategies 0 and 2: prophet-daily-ar (Prophet on daily log means, AR errors, held hourly) or prophet-hourly (the paper's Prophet on the hourly series)"),
 ];
 
 /// The variable table: the fixed variables, then `forecast[1]` … `forecast[HORIZON_MAX]`.
@@ -217,6 +220,7 @@ struct Parameters {
     release_max_m3s: f64,
     retrain_interval: i32,
     seed: i32,
+    scenario_model: String,
     clip_scenarios: bool,
     demand_source: i32,
     start_date: String,
@@ -250,6 +254,7 @@ impl Default for Parameters {
             release_max_m3s: k::RELEASE_MAX_M3S,
             retrain_interval: defaults::RETRAIN_INTERVAL as i32,
             seed: defaults::SEED as i32,
+            scenario_model: defaults::SCENARIO_MODEL.name().into(),
             clip_scenarios: defaults::CLIP_SCENARIOS,
             demand_source: defaults::DEMAND_SOURCE.code(),
             start_date: k::PAPER_CASE_START.into(),
@@ -356,6 +361,8 @@ impl Parameters {
             self.solver_max_iterations,
             ">= 1",
         )?;
+        let scenario_model = ScenarioModel::from_name(&self.scenario_model)
+            .map_err(|e| ControllerError::Setup(format!("parameter scenario_model: {e}")))?;
         let start = parse_timestamp(&self.start_date)
             .map_err(|e| ControllerError::Setup(format!("parameter start_date: {e}")))?;
         let (Some(strategy), Some(bound), Some(cost), Some(demand_source)) =
@@ -391,6 +398,7 @@ impl Parameters {
                 cost,
             },
             lake,
+            scenario_model,
             retrain_interval: self.retrain_interval as usize,
             clip_scenarios: self.clip_scenarios,
             demand_source,
@@ -614,6 +622,7 @@ impl FmuModel for ScenarioMpc {
             vr::CLIMATOLOGY_FILE => p.climatology_file.clone(),
             vr::DEMAND_FILE => p.demand_file.clone(),
             vr::SOLVER => p.solver.clone(),
+            vr::SCENARIO_MODEL => p.scenario_model.clone(),
             _ => String::new(),
         }
     }
@@ -626,6 +635,7 @@ impl FmuModel for ScenarioMpc {
             vr::CLIMATOLOGY_FILE => &mut p.climatology_file,
             vr::DEMAND_FILE => &mut p.demand_file,
             vr::SOLVER => &mut p.solver,
+            vr::SCENARIO_MODEL => &mut p.scenario_model,
             _ => return,
         };
         *slot = value.to_string();
@@ -658,11 +668,12 @@ impl FmuModel for ScenarioMpc {
             ControllerError::History(why) => format!("history {}: {why}", history_path.display()),
             other => other.to_string(),
         })?;
-        if let Some(forecaster) = controller.forecaster() {
+        if let Some(model) = controller.inflow_model() {
             self.out.refit_time_s = start.fit_time_s;
             log.event(&format!(
-                "fitted the forecaster on {} hourly points in {:.3} s",
-                forecaster.history().len(),
+                "fitted the {} scenario model on {} in {:.3} s",
+                model.model(),
+                model.rows_description(),
                 start.fit_time_s
             ));
         }
