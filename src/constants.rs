@@ -131,3 +131,10 @@ pub const CLIMATOLOGY_YEARS: (i32, i32) = (1946, 1999);
 /// Initial Prophet training window W₀, one year. Paper §3.3: "initialized using one year
 /// W₀: 01-01-1999 - 31-12-1999".
 pub const TRAINING_WINDOW_YEAR: i32 = 1999;
+
+/// The years the gym4real data set holds out as test years (Daveonwave/gym4ReaL dam data;
+/// ../shared/data/lake_como/SOURCE.md, section A). Forecast verification and the Monte Carlo
+/// campaign's record windows use them; every setting is chosen on the other years.
+pub const RECORD_TEST_YEARS: [i32; 13] = [
+    1950, 1952, 1961, 1966, 1970, 1971, 1974, 1994, 1996, 1998, 2007, 2009, 2010,
+];

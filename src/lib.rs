@@ -9,6 +9,7 @@
 //!   one list of models, which exports the C API ([`models::c_api`]).
 //! - [`mpc`]: the paper's scenario SOCP and its solvers, independent of FMI.
 //! - [`forecast`]: the Prophet-equivalent inflow forecaster and scenario generator.
+//! - [`verify`]: forecast verification of the scenario models on the record (`lario verify`).
 //! - [`data`]: readers of the Lake Como record and the synthetic default.
 //! - [`constants`]: every number taken from the paper or the lake model, with its source.
 
@@ -20,3 +21,4 @@ pub mod forecast;
 pub mod models;
 pub mod mpc;
 pub mod time;
+pub mod verify;

@@ -1,4 +1,4 @@
-//! `lario`: the command line (`lario solve`, `lario forecast`).
+//! `lario`: the command line (`lario solve`, `lario forecast`, `lario verify`).
 //!
 //! One convention for every subcommand:
 //! - the result is one JSON document, pretty-printed with a trailing newline, written to
@@ -17,6 +17,7 @@ use serde::Serialize;
 
 use lario::forecast::cli::ForecastArgs;
 use lario::mpc::cli::SolveArgs;
+use lario::verify::cli::VerifyArgs;
 
 /// Scenario-based MPC for water reservoirs: one step of the scenario problem, or the inflow
 /// forecaster, from the command line.
@@ -40,6 +41,9 @@ enum Command {
     /// Fit Prophet's default model to a history (exact MAP), forecast it and simulate K
     /// scenario paths (docs/forecast.md).
     Forecast(ForecastArgs),
+    /// Verify the scenario models' forecasts on the Lake Como record's windows: coverage,
+    /// PIT, CRPS and skill against climatology and persistence (docs/scenarios.md).
+    Verify(VerifyArgs),
 }
 
 /// How a subcommand failed.
@@ -72,6 +76,15 @@ fn main() -> ExitCode {
             lario::forecast::cli::run(args)
                 .map_err(|e| Failure {
                     bad_input: lario::forecast::cli::is_bad_input(&e),
+                    message: e.to_string(),
+                })
+                .and_then(|output| write_json(&output, args.out.as_deref())),
+        ),
+        Command::Verify(args) => (
+            "verify",
+            lario::verify::cli::run_cli(args)
+                .map_err(|e| Failure {
+                    bad_input: e.is_bad_input(),
                     message: e.to_string(),
                 })
                 .and_then(|output| write_json(&output, args.out.as_deref())),
@@ -130,6 +143,7 @@ mod tests {
             &["lario", "help"],
             &["lario", "solve", "--help"],
             &["lario", "forecast", "--help"],
+            &["lario", "verify", "--help"],
         ] {
             let error = parse(argv).unwrap_err();
             assert_eq!(error.kind(), ErrorKind::DisplayHelp, "{argv:?}");

@@ -16,7 +16,7 @@ use super::daily::{DailyArForecaster, DailyArOptions};
 use super::{ForecastError, Forecaster, ForecasterOptions, History};
 
 /// Which scenario model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ScenarioModel {
     /// Prophet's default model on the hourly series (the paper's setting).
