@@ -37,7 +37,7 @@ pub mod defaults {
     /// The paper's closed form for K when it is derived from ε and β.
     pub const SCENARIO_BOUND: ScenarioBound = ScenarioBound::Explicit;
     /// The scenario model (docs/scenarios.md says why).
-    pub const SCENARIO_MODEL: ScenarioModel = ScenarioModel::ProphetHourly;
+    pub const SCENARIO_MODEL: ScenarioModel = ScenarioModel::ProphetDailyAr;
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the

@@ -48,6 +48,12 @@ pub struct VerifyArgs {
     /// prophet-daily-ar: residual window of the error model, days (0: the whole history).
     #[arg(long)]
     pub fit_window_days: Option<usize>,
+    /// prophet-daily-ar: local-level window, days (0: off).
+    #[arg(long)]
+    pub level_window_days: Option<usize>,
+    /// prophet-daily-ar: scale of the innovation pool.
+    #[arg(long)]
+    pub innovation_scale: Option<f64>,
     /// prophet-daily-ar: weekly seasonality of the log fit, `auto` (Prophet's rule) or `off`.
     #[arg(long, default_value = "auto")]
     pub weekly: String,
@@ -123,6 +129,12 @@ pub fn settings(args: &VerifyArgs) -> Result<VerifySettings, VerifyCliError> {
     if let Some(w) = args.fit_window_days {
         daily.fit_window_days = w;
     }
+    if let Some(w) = args.level_window_days {
+        daily.level_window_days = w;
+    }
+    if let Some(k) = args.innovation_scale {
+        daily.innovation_scale = k;
+    }
     daily.log_fit.seasonalities[1] = match args.weekly.as_str() {
         "auto" => SeasonalityChoice::Auto,
         "off" => SeasonalityChoice::Off,
@@ -155,6 +167,8 @@ pub struct SourceSummary {
     pub mean24_midnight: Summary,
     /// Every lead hour pooled.
     pub hourly: Summary,
+    /// The lead hours of days not yet begun at the origin, pooled.
+    pub hourly_ahead: Summary,
     /// Lead hour 24.
     pub lead24: Summary,
     /// CRPS skill of the 24-hour mean against the climatology ensemble (every origin).
@@ -241,6 +255,7 @@ pub fn run_cli(args: &VerifyArgs) -> Result<VerifyOutput, VerifyCliError> {
                     mean24,
                     mean24_midnight: summary(&results, source, Origins::Midnight, Target::Mean24),
                     hourly: summary(&results, source, Origins::All, Target::Hourly),
+                    hourly_ahead: summary(&results, source, Origins::All, Target::HourlyAhead),
                     lead24: summary(&results, source, Origins::All, Target::Lead(24)),
                     skill_vs_climatology: 1.0 - mean24.crps / climatology,
                     skill_vs_prophet_hourly: hourly.map(|h| 1.0 - mean24.crps / h),
@@ -375,13 +390,16 @@ pub fn report_text(settings: &VerifySettings, results: &VerifyResults) -> String
     let d = &settings.daily;
     let _ = writeln!(
         text,
-        "- prophet-daily-ar: AR({}), error-model window {}, weekly seasonality {:?}.\n",
+        "- prophet-daily-ar: AR({}), error-model window {}, local level over the last {} days, \
+         innovations scaled by {}, weekly seasonality {:?}.\n",
         d.ar_order,
         if d.fit_window_days == 0 {
             "the whole history".to_string()
         } else {
             format!("{} days", d.fit_window_days)
         },
+        d.level_window_days,
+        d.innovation_scale,
         d.log_fit.seasonalities[1]
     );
     let table = |text: &mut String, title: &str, origins: Origins, target: Target| {
@@ -435,6 +453,16 @@ pub fn report_text(settings: &VerifySettings, results: &VerifyResults) -> String
         &format!("Hourly inflow, leads 1-{} h pooled", settings.horizon_h),
         Origins::All,
         Target::Hourly,
+    );
+    table(
+        &mut text,
+        &format!(
+            "Hourly inflow, leads 1-{} h in days not yet begun at the origin (the hours of the \
+             day being filled left out)",
+            settings.horizon_h
+        ),
+        Origins::All,
+        Target::HourlyAhead,
     );
     if settings.horizon_h >= 24 {
         table(

@@ -112,6 +112,9 @@ pub enum Target {
     Mean24,
     /// Every lead hour 1..H pooled.
     Hourly,
+    /// The lead hours of days not yet begun at the origin, pooled (the hours of the day being
+    /// filled are known to `prophet-daily-ar` from its hours so far).
+    HourlyAhead,
     /// The inflow of lead hour h (1-based).
     Lead(usize),
 }
@@ -122,6 +125,7 @@ impl Target {
         match self {
             Target::Mean24 => "mean24".into(),
             Target::Hourly => "hourly".into(),
+            Target::HourlyAhead => "hourly-ahead".into(),
             Target::Lead(h) => format!("lead-{h:02}"),
         }
     }
@@ -295,6 +299,10 @@ fn score_paths(
         let case = score(&mut members, window.value(origin_h + lead), rng.random());
         results.add(source, midnight, Target::Lead(lead + 1), &case);
         results.add(source, midnight, Target::Hourly, &case);
+        let day_begun = origin_h % 24 != 0 && (origin_h + lead) / 24 == origin_h / 24;
+        if !day_begun {
+            results.add(source, midnight, Target::HourlyAhead, &case);
+        }
     }
     if horizon >= 24 {
         members.clear();

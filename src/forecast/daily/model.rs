@@ -45,6 +45,10 @@ pub struct DailyArOptions {
     /// Residuals of the last N complete days fit the error model and form the innovation
     /// pool (0: the whole history).
     pub fit_window_days: usize,
+    /// The AR reverts to the mean residual of the last N days instead of 0 (0: off).
+    pub level_window_days: usize,
+    /// The innovation pool is scaled by this factor (1: the fit's own innovations).
+    pub innovation_scale: f64,
     /// The Prophet fit of the daily log means.
     pub log_fit: ForecasterOptions,
 }
@@ -53,12 +57,18 @@ pub struct DailyArOptions {
 pub const DEFAULT_AR_ORDER: usize = 2;
 /// Error-model window of the default model, days (0: the whole history).
 pub const DEFAULT_FIT_WINDOW_DAYS: usize = 0;
+/// Local-level window of the default model, days (0: off).
+pub const DEFAULT_LEVEL_WINDOW_DAYS: usize = 14;
+/// Innovation scale of the default model.
+pub const DEFAULT_INNOVATION_SCALE: f64 = 1.05;
 
 impl Default for DailyArOptions {
     fn default() -> Self {
         DailyArOptions {
             ar_order: DEFAULT_AR_ORDER,
             fit_window_days: DEFAULT_FIT_WINDOW_DAYS,
+            level_window_days: DEFAULT_LEVEL_WINDOW_DAYS,
+            innovation_scale: DEFAULT_INNOVATION_SCALE,
             log_fit: log_fit_options(),
         }
     }
@@ -78,6 +88,12 @@ pub fn log_fit_options() -> ForecasterOptions {
 
 impl DailyArOptions {
     fn validate(&self) -> Result<(), ForecastError> {
+        if !(self.innovation_scale > 0.0 && self.innovation_scale.is_finite()) {
+            return Err(ForecastError::InvalidOption(format!(
+                "the innovation scale must be > 0, got {}",
+                self.innovation_scale
+            )));
+        }
         if self.ar_order == 0 {
             return Err(ForecastError::InvalidOption(
                 "the AR order must be >= 1".into(),
@@ -107,8 +123,10 @@ pub struct DailyArForecaster {
     log_fit: Forecaster,
     partial: Option<PartialDay>,
     errors: ArErrors,
-    /// The newest p residuals of the complete days, oldest first.
+    /// The newest p residuals of the complete days less `level`, oldest first.
     recent: Vec<f64>,
+    /// The level c the residuals revert to (0 unless `level_window_days`).
+    level: f64,
 }
 
 /// The serialized form.
@@ -120,6 +138,7 @@ struct DailyArState {
     partial: Option<PartialDay>,
     errors: ArErrors,
     recent: Vec<f64>,
+    level: f64,
 }
 
 /// Version of [`DailyArState`].
@@ -173,6 +192,7 @@ impl DailyArForecaster {
                 innovation_sd: 0.0,
             },
             recent: vec![],
+            level: 0.0,
         };
         model.refit_errors()?;
         Ok(model)
@@ -289,14 +309,26 @@ impl DailyArForecaster {
     fn refit_errors(&mut self) -> Result<(), ForecastError> {
         let residuals = self.window_residuals();
         self.errors = ArErrors::fit(&residuals, self.options.ar_order)?;
+        let scale = self.options.innovation_scale;
+        self.errors.innovations.iter_mut().for_each(|e| *e *= scale);
+        self.errors.innovation_sd *= scale;
+        let n = residuals.len();
+        self.level = match self.options.level_window_days {
+            0 => 0.0,
+            w => {
+                let recent = &residuals[n.saturating_sub(w)..];
+                recent.iter().sum::<f64>() / recent.len() as f64
+            }
+        };
         let p = self.options.ar_order;
-        self.recent = residuals[residuals.len() - p..].to_vec();
+        self.recent = residuals[n - p..].iter().map(|r| r - self.level).collect();
         Ok(())
     }
 
-    /// μ_d, the log fit's nominal value of the day starting at `day_s` (log units).
+    /// μ_d, the log fit's nominal value of the day starting at `day_s`, plus the level c
+    /// (log units).
     fn mu(&self, day_s: f64) -> f64 {
-        self.log_fit.fit().yhat(day_s)
+        self.log_fit.fit().yhat(day_s) + self.level
     }
 
     /// The days of a horizon of `horizon` steps of `step_s` from `start_s`.
@@ -457,6 +489,7 @@ impl DailyArForecaster {
             partial: self.partial,
             errors: self.errors.clone(),
             recent: self.recent.clone(),
+            level: self.level,
         };
         serde_json::to_vec(&state).map_err(|e| ForecastError::State(e.to_string()))
     }
@@ -486,6 +519,7 @@ impl DailyArForecaster {
             partial: state.partial,
             errors: state.errors,
             recent: state.recent,
+            level: state.level,
         })
     }
 }
@@ -605,6 +639,32 @@ mod tests {
         assert_eq!(*m.log_fit().history().values().last().unwrap(), 50f64.ln());
         let nominal = m.mean_forecast(T2000 + 2.0 * D + H, H, 3).unwrap();
         assert_eq!(nominal, vec![70.0; 3]);
+    }
+
+    #[test]
+    fn the_level_and_the_innovation_scale_act_as_documented() {
+        let options = |level_window_days, innovation_scale| DailyArOptions {
+            level_window_days,
+            innovation_scale,
+            ..DailyArOptions::default()
+        };
+        let plain = DailyArForecaster::new(daily_history(365, 3), options(0, 1.0)).unwrap();
+        let wide = DailyArForecaster::new(daily_history(365, 3), options(0, 2.0)).unwrap();
+        assert!((wide.errors().innovation_sd - 2.0 * plain.errors().innovation_sd).abs() < 1e-12);
+        assert_eq!(wide.errors().phi, plain.errors().phi);
+        // Far ahead the AR forgets the last residuals: the forecast's log reverts to μ_d + c,
+        // c the mean residual of the last 14 days; without the level, to μ_d.
+        let level = DailyArForecaster::new(daily_history(365, 3), options(14, 1.0)).unwrap();
+        let residuals = plain.window_residuals();
+        let c = residuals[residuals.len() - 14..].iter().sum::<f64>() / 14.0;
+        assert!((level.level - c).abs() < 1e-12 && c.abs() > 1e-3, "{c}");
+        let far = T2000 + 40.0 * D;
+        let m_plain = plain.mean_forecast(far, H, 1).unwrap()[0];
+        let m_level = level.mean_forecast(far, H, 1).unwrap()[0];
+        assert!(
+            ((m_level / m_plain).ln() - c).abs() < 1e-6,
+            "{m_level} {m_plain} {c}"
+        );
     }
 
     #[test]
