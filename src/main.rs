@@ -183,6 +183,33 @@ mod tests {
             lario::constants::PROPHET_UNCERTAINTY_SAMPLES
         );
         assert_eq!(args.horizon, lario::constants::HORIZON_STEPS);
+        // The command's default model is Prophet's (its agreement with Prophet is tested
+        // through it); --model selects the other, and an unknown one is a usage error.
+        assert_eq!(args.model, lario::forecast::ScenarioModel::ProphetHourly);
+        let cli = parse(&[
+            "lario",
+            "forecast",
+            "--history",
+            "h.csv",
+            "--model",
+            "prophet-daily-ar",
+        ])
+        .unwrap();
+        let Command::Forecast(args) = cli.command else {
+            panic!("not forecast")
+        };
+        assert_eq!(args.model, lario::forecast::ScenarioModel::ProphetDailyAr);
+        let error = parse(&[
+            "lario",
+            "forecast",
+            "--history",
+            "h.csv",
+            "--model",
+            "arima",
+        ])
+        .unwrap_err();
+        assert_eq!(error.exit_code(), 2);
+        assert!(error.to_string().contains("prophet-daily-ar"), "{error}");
         // The older name works but is not advertised.
         let mut command = Cli::command();
         let help = command

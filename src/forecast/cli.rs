@@ -8,10 +8,13 @@ use clap::builder::RangedU64ValueParser;
 use serde::Serialize;
 
 use super::csv::read_history_csv;
+use super::daily::{DailyArForecaster, DailyArOptions};
 use super::error::ForecastError;
 use super::features::feature_names;
 use super::forecaster::{Forecaster, ForecasterOptions};
-use super::history::format_epoch_s;
+use super::history::{format_epoch_s, History};
+use super::sample::{percentiles_of_rows, INTERVAL_LOWER_PERCENTILE, INTERVAL_UPPER_PERCENTILE};
+use super::scenario_model::ScenarioModel;
 use crate::constants::{HORIZON_STEPS, PROPHET_UNCERTAINTY_SAMPLES};
 
 /// The arguments of `lario forecast`. The defaults come from `crate::constants`.
@@ -20,7 +23,13 @@ pub struct ForecastArgs {
     /// History CSV: header row, then `timestamp,value` rows (ISO-8601; Prophet's `ds,y`).
     #[arg(long)]
     pub history: PathBuf,
-    /// Forecast steps H, at the history's own step (the paper's horizon).
+    /// Scenario model: prophet-hourly (Prophet's default model at the history's own step)
+    /// or prophet-daily-ar (Prophet on the daily log means with AR errors, hourly output;
+    /// docs/scenarios.md).
+    #[arg(long, default_value = "prophet-hourly", value_parser = parse_model)]
+    pub model: ScenarioModel,
+    /// Forecast steps H: at the history's own step for prophet-hourly, hours for
+    /// prophet-daily-ar (the paper's horizon).
     #[arg(long, default_value_t = HORIZON_STEPS)]
     pub horizon: usize,
     /// Simulated paths (scenarios) K (Prophet's `uncertainty_samples`).
@@ -33,16 +42,21 @@ pub struct ForecastArgs {
     /// Output JSON file (standard output if absent).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Do not clip the forecast and the paths at 0 (clipping is on by default: inflow).
+    /// Do not clip the forecast and the paths at 0 (clipping is on by default: inflow;
+    /// prophet-hourly only, prophet-daily-ar's paths are positive).
     #[arg(long)]
     pub no_clip: bool,
     /// Hold each row's value for every hour until the next row (a daily history becomes
-    /// hourly, the forecast then runs hourly).
+    /// hourly, the forecast then runs hourly; prophet-hourly only).
     #[arg(long)]
     pub hold_hourly: bool,
     /// Fit this many times and also report every fit time (`fit_times_s`); for timing.
     #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
     pub repeat: usize,
+}
+
+fn parse_model(text: &str) -> Result<ScenarioModel, String> {
+    ScenarioModel::from_name(text).map_err(|e| e.to_string())
 }
 
 /// True when `error` is bad input (exit status 2): a malformed or unusable history CSV or an
@@ -57,9 +71,20 @@ pub fn is_bad_input(error: &ForecastError) -> bool {
     )
 }
 
-/// The JSON written by `lario forecast`.
+/// The JSON written by `lario forecast`: one document per model.
+#[derive(Debug, Serialize)]
+#[serde(untagged)]
+pub enum ForecastDocument {
+    /// `prophet-hourly`.
+    Prophet(ForecastOutput),
+    /// `prophet-daily-ar`.
+    Daily(DailyForecastOutput),
+}
+
+/// The JSON of `prophet-hourly`.
 #[derive(Debug, Serialize)]
 pub struct ForecastOutput {
+    model: &'static str,
     params: OutputParams,
     y_scale: f64,
     log_posterior: f64,
@@ -92,8 +117,104 @@ struct OutputParams {
     sigma_obs: f64,
 }
 
+/// The JSON of `prophet-daily-ar`.
+#[derive(Debug, Serialize)]
+pub struct DailyForecastOutput {
+    model: &'static str,
+    /// The H hourly timestamps, from the end of the observed time.
+    ds: Vec<String>,
+    /// The predictive mean of each hour (the nominal forecast).
+    yhat: Vec<f64>,
+    p10: Vec<f64>,
+    p50: Vec<f64>,
+    p90: Vec<f64>,
+    samples: Vec<Vec<f64>>,
+    fit_time_s: f64,
+    fit_times_s: Vec<f64>,
+    /// Complete days fitted.
+    n_rows: usize,
+    start: String,
+    step_s: f64,
+    seed: u64,
+    options: DailyArOptions,
+    /// AR coefficients φ_1..φ_p of the residuals.
+    ar_phi: Vec<f64>,
+    /// Standard deviation of the (scaled) innovation pool, log units.
+    innovation_sd: f64,
+    innovation_count: usize,
+    /// The log fit (Prophet's parameters in its scaled units, on `ln q`).
+    log_fit: OutputParams,
+    log_fit_y_scale: f64,
+    log_fit_log_posterior: f64,
+    log_fit_feature_names: Vec<String>,
+}
+
 /// Fits the history (`--repeat` times), forecasts and samples; returns the JSON document.
-pub fn run(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
+pub fn run(args: &ForecastArgs) -> Result<ForecastDocument, ForecastError> {
+    match args.model {
+        ScenarioModel::ProphetHourly => run_prophet(args).map(ForecastDocument::Prophet),
+        ScenarioModel::ProphetDailyAr => run_daily(args).map(ForecastDocument::Daily),
+    }
+}
+
+fn run_daily(args: &ForecastArgs) -> Result<DailyForecastOutput, ForecastError> {
+    if args.no_clip || args.hold_hourly {
+        return Err(ForecastError::InvalidOption(
+            "--no-clip and --hold-hourly apply to --model prophet-hourly only".into(),
+        ));
+    }
+    let history: History = read_history_csv(&args.history)?;
+    let options = DailyArOptions::default();
+    let mut fit_times_s = Vec::with_capacity(args.repeat);
+    let mut model = None;
+    for _ in 0..args.repeat.max(1) {
+        let clock = Instant::now();
+        let fitted = DailyArForecaster::new(history.clone(), options.clone())?;
+        fit_times_s.push(clock.elapsed().as_secs_f64());
+        model = Some(fitted);
+    }
+    let model = model.ok_or_else(|| ForecastError::InvalidOption("no fit".into()))?;
+    let step_s = 3600.0;
+    let start_s = model.covered_until_s();
+    let horizon = args.horizon;
+    let yhat = model.mean_forecast(start_s, step_s, horizon)?;
+    let paths = model.sample(start_s, step_s, horizon, args.scenarios, args.seed)?;
+    let matrix = nalgebra::DMatrix::from_column_slice(horizon, args.scenarios, &paths);
+    let fit = model.log_fit().fit();
+    Ok(DailyForecastOutput {
+        model: ScenarioModel::ProphetDailyAr.name(),
+        ds: (0..horizon)
+            .map(|h| format_epoch_s(start_s + h as f64 * step_s))
+            .collect(),
+        yhat,
+        p10: percentiles_of_rows(&matrix, INTERVAL_LOWER_PERCENTILE),
+        p50: percentiles_of_rows(&matrix, 50.0),
+        p90: percentiles_of_rows(&matrix, INTERVAL_UPPER_PERCENTILE),
+        samples: paths.chunks(horizon).map(<[f64]>::to_vec).collect(),
+        fit_time_s: fit_times_s[0],
+        fit_times_s,
+        n_rows: model.days(),
+        start: format_epoch_s(model.log_fit().history().times_s()[0]),
+        step_s,
+        seed: args.seed,
+        options,
+        ar_phi: model.errors().phi.clone(),
+        innovation_sd: model.errors().innovation_sd,
+        innovation_count: model.errors().innovations.len(),
+        log_fit: OutputParams {
+            k: fit.params.k,
+            m: fit.params.m,
+            delta: fit.params.delta.clone(),
+            beta: fit.params.beta.clone(),
+            sigma_obs: fit.params.sigma_obs,
+        },
+        log_fit_y_scale: fit.scales.y_scale,
+        log_fit_log_posterior: fit.log_posterior,
+        log_fit_feature_names: feature_names(&fit.seasonalities),
+    })
+}
+
+fn run_prophet(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
     let mut history = read_history_csv(&args.history)?;
     if args.hold_hourly {
         history = history.held_hourly()?;
@@ -115,6 +236,7 @@ pub fn run(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
     let scenarios = forecaster.sample(args.horizon, args.scenarios, args.seed)?;
     let fit = forecaster.fit();
     Ok(ForecastOutput {
+        model: ScenarioModel::ProphetHourly.name(),
         params: OutputParams {
             k: fit.params.k,
             m: fit.params.m,
