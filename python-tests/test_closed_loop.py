@@ -13,11 +13,13 @@ from fmpy.validation import validate_fmu
 
 from lario_cosim import defaults
 from lario_cosim.closed_loop import compute_metrics, run_closed_loop
-from lario_cosim.defaults import PLAN_STATUS, STRATEGIES
+from lario_cosim.defaults import PLAN_STATUS, SCENARIO_MODELS, STRATEGIES
 from lario_cosim.fmu import Slave
 from lario_cosim.scenario_case import hourly_inflow, simulate
 
 FALLBACK = PLAN_STATUS["fallback"]
+#: Every closed-loop run of the paper's case: the forecasting strategies once per scenario model.
+RUNS = defaults.runs(STRATEGIES, SCENARIO_MODELS)
 # CI runs the scenario strategy with K = 20 (the benchmark runs the paper's K = 380).
 CI_SCENARIOS = 20
 
@@ -56,7 +58,8 @@ def test_the_paper_case_runs_for_every_strategy_with_the_fixed_layout(paper_case
     assert (out / "report.md").is_file()
     assert (out / "level_release.png").stat().st_size > 10_000
     assert (out / "cumulative_cost.png").stat().st_size > 10_000
-    for strategy in STRATEGIES:
+    assert set(metrics) == set(RUNS) and len(RUNS) == 6
+    for strategy in RUNS:
         series = _series(out, strategy)
         for column in ("time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s"):
             assert len(series[column]) == case["steps"], column
@@ -79,7 +82,7 @@ def test_the_paper_case_runs_for_every_strategy_with_the_fixed_layout(paper_case
 def test_physics_and_bounds_hold_in_closed_loop(paper_case, case):
     out, _ = paper_case
     area, h0 = case["area_m2"], case["h0_m"]
-    for strategy in STRATEGIES:
+    for strategy in RUNS:
         s = _series(out, strategy)
         storage = np.concatenate([[area * (case["level_start_m"] - h0)], s["storage_m3"]])
         assert np.allclose(np.diff(storage), case["step_s"] * (s["inflow_m3s"] - s["release_m3s"]), rtol=0, atol=1e-2)
@@ -95,7 +98,19 @@ def test_the_scenario_strategy_is_more_cautious_than_the_climatology(paper_case)
     # at its lowest point than planning against the climatology (which over-predicts the dry
     # 2000 inflow). 1 mm of slack for the rounding of two different solves.
     _, metrics = paper_case
-    assert metrics["scenario"]["min_level_m"] >= metrics["deterministic-climatology"]["min_level_m"] - 1e-3
+    for model in SCENARIO_MODELS:
+        assert metrics[f"scenario@{model}"]["min_level_m"] >= metrics["deterministic-climatology"]["min_level_m"] - 1e-3
+
+
+def test_both_scenario_models_ran_with_their_own_scenarios(paper_case):
+    # The daily model knows the day it is filling: from the second hour of each day its next-hour
+    # band is one value; the hourly Prophet's next-hour band is always wide (clipped at 0 below).
+    out, _ = paper_case
+    daily, hourly = _series(out, "scenario@prophet-daily-ar"), _series(out, "scenario@prophet-hourly")
+    within_day = (np.arange(len(daily["time_s"])) % 24) != 0
+    assert np.array_equal(daily["inflow_next_p10_m3s"][within_day], daily["inflow_next_p90_m3s"][within_day])
+    assert (hourly["inflow_next_p90_m3s"] - hourly["inflow_next_p10_m3s"] > 1.0).all()
+    assert (daily["inflow_next_p10_m3s"] > 0).all()
 
 
 def test_the_oracle_receives_the_true_future(controller_fmu, reservoir_fmu, case):
@@ -110,16 +125,18 @@ def test_the_same_seed_gives_an_identical_csv(tmp_path, controller_fmu, reservoi
     texts = []
     for run in ("a", "b"):
         simulate(["scenario"], 24, tmp_path / run, controller_fmu, reservoir_fmu,
-                 controller_parameters={"scenario_count": CI_SCENARIOS, "seed": 7}, progress=False)
-        text = (tmp_path / run / "scenario" / "timeseries.csv").read_text()
+                 controller_parameters={"scenario_count": CI_SCENARIOS, "seed": 7}, progress=False,
+                 scenario_models=["prophet-daily-ar"])
+        text = (tmp_path / run / "scenario@prophet-daily-ar" / "timeseries.csv").read_text()
         # Solve and fit times are wall-clock measurements; everything else must be identical.
         columns = text.splitlines()[0].split(",")
         timed = {columns.index(c) for c in ("solve_time_s", "refit_time_s", "sample_time_s")}
         texts.append([[cell for i, cell in enumerate(line.split(",")) if i not in timed] for line in text.splitlines()])
     assert texts[0] == texts[1]
     simulate(["scenario"], 24, tmp_path / "c", controller_fmu, reservoir_fmu,
-             controller_parameters={"scenario_count": CI_SCENARIOS, "seed": 8}, progress=False)
-    other = (tmp_path / "c" / "scenario" / "timeseries.csv").read_text().splitlines()
+             controller_parameters={"scenario_count": CI_SCENARIOS, "seed": 8}, progress=False,
+             scenario_models=["prophet-daily-ar"])
+    other = (tmp_path / "c" / "scenario@prophet-daily-ar" / "timeseries.csv").read_text().splitlines()
     column = texts[0][0].index("inflow_next_p90_m3s")
     assert [row[column] for row in texts[0][1:]] != [line.split(",")[other[0].split(",").index("inflow_next_p90_m3s")] for line in other[1:]]
 

@@ -1,6 +1,7 @@
 """The Monte Carlo campaign (lario_cosim.montecarlo, `lario-cosim montecarlo`): a small campaign
-on a LocalCluster of 2 workers, its fixed layout, the same results as a serial run, resume after
-an interruption, failing tasks, the realizations and bad input."""
+on a LocalCluster of 2 workers, its fixed layout, both scenario models side by side, the same
+results as a serial run, resume after an interruption, failing tasks, the realizations (the
+record's windows and the daily generator) and bad input."""
 
 from __future__ import annotations
 
@@ -13,18 +14,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lario_cosim import lake_data
+from lario_cosim import defaults, lake_data
 from lario_cosim.closed_loop import compute_metrics
-from lario_cosim.defaults import STRATEGIES
-from lario_cosim.montecarlo import (CampaignConfig, CampaignError, Realization, Task, prepare, read_task,
-                                    record_realizations, run_campaign, synthetic_realizations, task_file)
+from lario_cosim.defaults import SCENARIO_MODELS, STRATEGIES
+from lario_cosim.inflow_generator import STATISTICS
+from lario_cosim.montecarlo import (STATISTICS_TOLERANCE, CampaignConfig, CampaignError, Realization, Task,
+                                    fit_generator, generator_realizations, prepare, read_task, realization_statistics,
+                                    record_realizations, record_start, record_statistics, run_campaign, task_file)
 
 from conftest import ROOT
 
-# CI campaign: 3 realizations x 4 strategies of 48 h, K = 10 (the paper: 50 x 4 of 2160 h, K = 380).
+# CI campaign: 3 generator realizations x 6 runs of 48 h (the 4 strategies, scenario and
+# deterministic-forecast once per scenario model), K = 10 (the paper: 50 x 4 of 2160 h, K = 380).
 # It starts near the dry level (-0.2 m) so that 48 h have demand deficits and J_oracle > 0.
-SMALL = dict(realizations=3, hours=48, seed=7, level_start_m=-0.15, controller_parameters={"scenario_count": 10})
-TASKS = 3 * len(STRATEGIES)
+SMALL = dict(realizations=3, hours=48, seed=7, level_start_m=-0.15, record_windows=False,
+             controller_parameters={"scenario_count": 10})
+RUNS = defaults.runs(STRATEGIES, SCENARIO_MODELS)
+TASKS = 3 * len(RUNS)
 
 
 @pytest.fixture(scope="module")
@@ -57,12 +63,12 @@ def test_small_campaign_on_two_workers_writes_the_fixed_layout(dask_campaign):
     out, run = dask_campaign
     assert run.executor.startswith("dask LocalCluster, 2 worker")
     assert (run.tasks_total, run.tasks_run, run.tasks_failed, run.tasks_skipped) == (TASKS, TASKS, 0, 0)
-    names = {f"synthetic-{i:03d}__{s}.csv" for i in range(3) for s in STRATEGIES}
+    names = {f"generator-{i:03d}__{s}.csv" for i in range(3) for s in RUNS}
     assert {p.name for p in _task_files(out)} == names
     rows = _summary(out)
     assert len(rows) == TASKS
     assert {"realization", "strategy", "cost", "normalized_cost", "dry_hours"} <= set(rows[0])
-    assert {(r["realization"], r["strategy"]) for r in rows} == {(f"synthetic-{i:03d}", s) for i in range(3) for s in STRATEGIES}
+    assert {(r["realization"], r["strategy"]) for r in rows} == {(f"generator-{i:03d}", s) for i in range(3) for s in RUNS}
     for row in rows:
         info, columns = read_task(out / "tasks" / f"{row['realization']}__{row['strategy']}.csv")
         assert (info["realization"], info["strategy"]) == (row["realization"], row["strategy"])
@@ -80,17 +86,27 @@ def test_small_campaign_on_two_workers_writes_the_fixed_layout(dask_campaign):
     report = (out / "report.md").read_text()
     assert "| strategy | n | median | Q1 | Q3 | IQR |" in report
     assert "Win rate of the scenario strategy" in report and "Dry hours" in report
+    # Both scenario models side by side, each against the other too.
+    assert "| scenario@prophet-daily-ar | scenario@prophet-hourly |" in report
+    assert "| scenario@prophet-hourly | deterministic-climatology |" in report
+    # 72-hour realizations: too short for the statistics, which need 90 days.
+    assert "## Realization statistics\n\nNone: the statistics need realizations of at least 90 days." in report
+    assert (out / "realization_statistics.csv").is_file()
     assert (out / "boxplot.png").stat().st_size > 10_000
+    # The two models' runs differ: each controller sampled its own scenarios.
+    a = read_task(out / "tasks" / "generator-000__scenario@prophet-daily-ar.csv")[1]
+    b = read_task(out / "tasks" / "generator-000__scenario@prophet-hourly.csv")[1]
+    assert not np.array_equal(a["inflow_next_p90_m3s"], b["inflow_next_p90_m3s"])
 
 
 def test_the_tasks_ran_on_the_true_realizations(dask_campaign):
     # The plant's inflow in each task is the realization's, hour by hour, for every strategy.
     out, _ = dask_campaign
     for i in range(3):
-        lines = (out / "realizations" / f"synthetic-{i:03d}.csv").read_text().splitlines()[3:]
+        lines = (out / "realizations" / f"generator-{i:03d}.csv").read_text().splitlines()[4:]
         truth = np.array([float(line.split(",")[1]) for line in lines])
-        for strategy in STRATEGIES:
-            _, columns = read_task(out / "tasks" / f"synthetic-{i:03d}__{strategy}.csv")
+        for strategy in RUNS:
+            _, columns = read_task(out / "tasks" / f"generator-{i:03d}__{strategy}.csv")
             assert np.allclose(columns["inflow_m3s"], truth[:48], rtol=1e-12, atol=1e-9)
 
 
@@ -145,10 +161,12 @@ def test_an_interrupted_campaign_resumes_without_recomputing_or_losing_a_task(da
 
 
 def test_a_failing_task_is_recorded_and_the_others_finish(fmus, tmp_path):
-    good = synthetic_realizations(fmus[0], 1, 48 + 24, seed=3)[0]
+    import datetime as dt
+
+    good = generator_realizations(fit_generator(fmus[1]), 1, 48 + 24, 3, dt.date(2000, 1, 1))[0]
     bad_inflow = good.inflow_m3s.copy()
     bad_inflow[5] = np.nan
-    bad = Realization("broken", "synthetic", bad_inflow, good.previous_inflow_m3s)
+    bad = Realization("broken", "generator", bad_inflow, good.previous_inflow_m3s)
     config = {"realizations": 1, "strategies": ["deterministic-climatology"]}
     run = _campaign(tmp_path, fmus, workers=2, config=config, extra_realizations=[bad])
     assert (run.tasks_total, run.tasks_run, run.tasks_failed) == (4, 4, 2)
@@ -157,9 +175,9 @@ def test_a_failing_task_is_recorded_and_the_others_finish(fmus, tmp_path):
         assert "non-finite inflow" in error["error"] and "hour 5" in error["error"]
         assert "Traceback" in error["traceback"]
         assert not task_file(tmp_path, Task("broken", strategy)).exists()
-        assert task_file(tmp_path, Task("synthetic-000", strategy)).is_file()
+        assert task_file(tmp_path, Task("generator-000", strategy)).is_file()
     status = {(r["realization"], r["strategy"]): r["status"] for r in _summary(tmp_path)}
-    assert status == {("synthetic-000", "deterministic-climatology"): "ok", ("synthetic-000", "oracle"): "ok",
+    assert status == {("generator-000", "deterministic-climatology"): "ok", ("generator-000", "oracle"): "ok",
                       ("broken", "deterministic-climatology"): "failed", ("broken", "oracle"): "failed"}
     assert "## Failed tasks" in (tmp_path / "report.md").read_text()
     # A rerun retries the failed tasks only.
@@ -167,29 +185,67 @@ def test_a_failing_task_is_recorded_and_the_others_finish(fmus, tmp_path):
     assert (again.tasks_skipped, again.tasks_run, again.tasks_failed) == (2, 2, 2)
 
 
-def test_synthetic_realizations_are_seeded_paths_from_the_controllers_time_zero(fmus):
-    a = synthetic_realizations(fmus[0], 4, 72, seed=11)
-    b = synthetic_realizations(fmus[0], 4, 72, seed=11)
-    c = synthetic_realizations(fmus[0], 4, 72, seed=12)
-    assert [r.name for r in a] == [f"synthetic-{i:03d}" for i in range(4)]
+def test_generator_realizations_are_seeded_held_daily_paths(fmus):
+    import datetime as dt
+
+    generator = fit_generator(fmus[1])
+    start = dt.date(2000, 1, 1)
+    a = generator_realizations(generator, 4, 72, 11, start)
+    b = generator_realizations(generator, 4, 72, 11, start)
+    c = generator_realizations(generator, 4, 72, 12, start)
+    assert [r.name for r in a] == [f"generator-{i:03d}" for i in range(4)]
     for x, y, z in zip(a, b, c):
-        assert x.origin == "synthetic" and len(x.inflow_m3s) == 72
+        assert x.origin == "generator" and len(x.inflow_m3s) == 72 and x.level_start_m is None
         assert np.array_equal(x.inflow_m3s, y.inflow_m3s)
         assert not np.array_equal(x.inflow_m3s, z.inflow_m3s)
-        assert np.isfinite(x.inflow_m3s).all() and (x.inflow_m3s >= 0).all()
-    # Distinct paths, not one path repeated.
+        assert np.isfinite(x.inflow_m3s).all() and (x.inflow_m3s > 0).all()
+        # Each day's value is held for its 24 hours.
+        assert (np.diff(x.inflow_m3s.reshape(3, 24), axis=1) == 0).all()
     assert len({tuple(r.inflow_m3s) for r in a}) == 4
 
 
-def test_record_realizations_are_the_observed_test_years(lake_data_dir):
+def test_the_generator_reproduces_the_records_statistics(lake_data_dir, fmus):
+    # Fitted on the record's training years; 40 realizations of 90 days against the training
+    # years' first 90 days of each year (the report's table is the full campaign's).
     import datetime as dt
 
-    realizations = record_realizations(72, years=[1950, 1996])
+    generator = fit_generator(fmus[1], lake_data_dir)
+    assert "training years" in generator.source and 1950 not in generator.years and 1999 in generator.years
+    realizations = generator_realizations(generator, 40, 90 * 24, 5, dt.date(2000, 1, 1))
+    simulated = realization_statistics(realizations)["generator"]
+    record = record_statistics(list(generator.years), lake_data_dir)
+    for key in STATISTICS:
+        assert abs(simulated[key] / record[key] - 1) <= STATISTICS_TOLERANCE, (key, simulated[key], record[key])
+
+
+def test_record_realizations_are_the_observed_test_years_on_the_controllers_weekdays(lake_data_dir):
+    import datetime as dt
+
+    saturday = dt.date(2000, 1, 1).weekday()
+    realizations = record_realizations(72, years=[1950, 1996], weekday=saturday)
     assert [r.name for r in realizations] == ["record-1950", "record-1996"]
     for realization, year in zip(realizations, (1950, 1996)):
-        daily = lake_data.daily("inflow", dt.date(year - 1, 12, 31), dt.date(year, 1, 3), lake_data_dir)
+        first = record_start(year, saturday)
+        assert first.weekday() == saturday and first.year == year and first.day <= 7
+        daily = lake_data.daily("inflow", first - dt.timedelta(days=1), first + dt.timedelta(days=2), lake_data_dir)
         assert realization.previous_inflow_m3s == daily[0]
         assert np.array_equal(realization.inflow_m3s, np.repeat(daily[1:], 24))
+        assert realization.level_start_m == lake_data.daily("level", first, first, lake_data_dir)[0]
+
+
+def test_the_default_campaign_puts_the_record_windows_first(lake_data_dir, fmus, tmp_path):
+    config = CampaignConfig(realizations=15, hours=24, strategies=["deterministic-climatology"])
+    realizations = prepare(config, tmp_path, fmus[0], reservoir_fmu=fmus[1])
+    names = [r.name for r in realizations]
+    assert names[:13] == [f"record-{y}" for y in (1950, 1952, 1961, 1966, 1970, 1971, 1974, 1994, 1996, 1998,
+                                                     2007, 2009, 2010)]
+    assert names[13:] == ["generator-000", "generator-001"]
+    settings = json.loads((tmp_path / "campaign.json").read_text())
+    assert "training years" in settings["generator"]
+    # A realization's start level is saved with it.
+    reread = prepare(config, tmp_path, fmus[0], reservoir_fmu=fmus[1])
+    assert [r.level_start_m for r in reread] == [r.level_start_m for r in realizations]
+    assert reread[0].level_start_m is not None and reread[-1].level_start_m is None
 
 
 def test_a_rerun_with_other_settings_is_refused(dask_campaign, fmus):
@@ -204,6 +260,8 @@ def test_bad_input_is_refused_with_a_clear_error(fmus, tmp_path):
         prepare(CampaignConfig(**{**SMALL, "strategies": ["scenario", "nonsense"]}), tmp_path, fmus[0])
     with pytest.raises(CampaignError, match="--hours"):
         prepare(CampaignConfig(**{**SMALL, "hours": 0}), tmp_path, fmus[0])
+    with pytest.raises(CampaignError, match="unknown scenario models"):
+        prepare(CampaignConfig(**{**SMALL, "scenario_models": ["arima"]}), tmp_path, fmus[0])
     # A parameter the controller rejects stops the campaign before any task, with the FMU's reason.
     with pytest.raises(CampaignError, match='unknown solver "no-such-solver"'):
         prepare(CampaignConfig(**{**SMALL, "controller_parameters": {"solver": "no-such-solver"}}), tmp_path, fmus[0])
@@ -233,7 +291,7 @@ def test_ctrl_c_on_the_cli_loses_nothing_and_a_rerun_completes(fmus, tmp_path):
 
     out = tmp_path / "mc"
     command = [sys.executable, "-m", "lario_cosim.cli", "montecarlo", "--realizations", "3", "--hours", "48",
-               "--scenarios", "10", "--level-start", "-0.15", "--seed", "7", "--workers", "2", "--quiet",
+               "--scenarios", "10", "--level-start", "-0.15", "--seed", "7", "--workers", "2", "--no-record", "--quiet",
                "--controller", str(fmus[0]), "--reservoir", str(fmus[1]), "--out", str(out)]
     process = subprocess.Popen(command, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)

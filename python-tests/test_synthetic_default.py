@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from lario_cosim import paths
+from lario_cosim import defaults, paths
 from lario_cosim.defaults import STRATEGIES
 from lario_cosim.scenario_case import simulate
 
@@ -38,5 +38,5 @@ def test_fmu_build_bundles_the_synthetic_default_and_records_it(synthetic_dist):
 def test_the_closed_loop_and_report_run_on_the_synthetic_default(synthetic_dist, tmp_path):
     metrics = simulate(STRATEGIES, 24, tmp_path, synthetic_dist / "ScenarioMPC.fmu", synthetic_dist / "Reservoir.fmu",
                        controller_parameters={"scenario_count": 10}, progress=False)
-    assert set(metrics) == set(STRATEGIES)
+    assert set(metrics) == set(defaults.runs(STRATEGIES, defaults.SCENARIO_MODELS))
     assert "**synthetic**" in (tmp_path / "report.md").read_text()

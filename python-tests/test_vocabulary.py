@@ -19,7 +19,7 @@ import pytest
 
 from lario_cosim import cli, defaults, paths
 from lario_cosim.defaults import PLAN_STATUS, STRATEGIES, STRATEGY_CODES
-from lario_cosim.montecarlo import CampaignConfig, CampaignError, resolve_defaults, synthetic_realizations
+from lario_cosim.montecarlo import CampaignConfig, CampaignError, resolve_defaults
 from test_mpc_common import instance
 
 from conftest import ROOT
@@ -189,27 +189,33 @@ def test_simulate_takes_scenarios_and_strategies_and_the_older_strategy(controll
               "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu)]
     assert cli.main(["simulate", "--strategies", "scenario,oracle", "--out", str(tmp_path / "new"), *common]) == 0
     assert cli.main(["simulate", "--strategy", "scenario,oracle", "--out", str(tmp_path / "old"), *common]) == 0
-    for strategy in ("scenario", "oracle"):
+    # The scenario strategy runs once per scenario model.
+    for strategy in ("scenario@prophet-daily-ar", "scenario@prophet-hourly", "oracle"):
         new = _rows(tmp_path / "new" / strategy / "timeseries.csv")
         assert new == _rows(tmp_path / "old" / strategy / "timeseries.csv")
         assert len(new) == 3
-    # K reached the controller: the scenario strategy planned against 5 scenarios.
-    assert {row["scenarios_used"] for row in _rows(tmp_path / "new" / "scenario" / "timeseries.csv")} == {"5.0"}
+        if strategy != "oracle":
+            # K reached the controller: the scenario strategy planned against 5 scenarios.
+            assert {row["scenarios_used"] for row in new} == {"5.0"}
+    assert cli.main(["simulate", "--strategies", "scenario", "--scenario-models", "prophet-hourly",
+                     "--out", str(tmp_path / "one"), *common]) == 0
+    assert sorted(p.name for p in (tmp_path / "one").iterdir() if p.is_dir()) == ["scenario@prophet-hourly"]
     assert not (tmp_path / "new" / "deterministic-climatology").exists()
 
 
 def test_montecarlo_takes_scenarios_and_strategies(controller_fmu, reservoir_fmu, lario_bin, tmp_path):
     out = tmp_path / "mc"
     argv = ["montecarlo", "--realizations", "1", "--hours", "3", "--strategies", "scenario", "--scenarios", "5",
-            "--workers", "0", "--quiet", "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu),
-            "--out", str(out)]
+            "--workers", "0", "--no-record", "--quiet", "--controller", str(controller_fmu),
+            "--reservoir", str(reservoir_fmu), "--out", str(out)]
     assert cli.main(argv) == 0
     settings = json.loads((out / "campaign.json").read_text())
     assert settings["controller_parameters"] == {"scenario_count": 5}
-    assert settings["strategies"] == ["scenario", "oracle"]
-    header, *rows = (out / "tasks" / "synthetic-000__scenario.csv").read_text().splitlines()[1:]
-    used = header.split(",").index("scenarios_used")
-    assert {row.split(",")[used] for row in rows} == {"5.0"}
+    assert settings["strategies"] == ["scenario@prophet-daily-ar", "scenario@prophet-hourly", "oracle"]
+    for run in ("scenario@prophet-daily-ar", "scenario@prophet-hourly"):
+        header, *rows = (out / "tasks" / f"generator-000__{run}.csv").read_text().splitlines()[1:]
+        used = header.split(",").index("scenarios_used")
+        assert {row.split(",")[used] for row in rows} == {"5.0"}
 
 
 def test_unset_options_keep_the_fmus_values():
@@ -331,10 +337,12 @@ def test_the_data_folder_and_the_binary_follow_the_environment(monkeypatch, tmp_
         paths.lario_binary()
 
 
-def test_the_campaign_finds_the_binary_by_the_same_rule(controller_fmu, monkeypatch, tmp_path):
+def test_verify_finds_the_binary_by_the_same_rule(monkeypatch, tmp_path):
+    from lario_cosim.verify import VerifyError, verify
+
     monkeypatch.setenv(paths.BINARY_ENV, str(tmp_path / "missing"))
-    with pytest.raises(CampaignError, match=paths.BINARY_ENV):
-        synthetic_realizations(controller_fmu, 1, 24, seed=1)
+    with pytest.raises(VerifyError, match=paths.BINARY_ENV):
+        verify(tmp_path / "verify")
 
 
 def test_only_paths_reads_the_environment_or_builds_binary_paths():

@@ -35,13 +35,16 @@ def main() -> int:
                         help="K (default: the controller's scenario_count)")
     parser.add_argument("--solvers", default="clarabel")
     parser.add_argument("--strategy", default="scenario")
+    parser.add_argument("--scenario-model", default=defaults.start_value(controller, "scenario_model"),
+                        help="the controller's scenario_model (default: its start value)")
     args = parser.parse_args()
     inflow, previous, origin = hourly_inflow(reservoir, defaults.start_date(reservoir), args.hours + 48)
-    print(f"{args.strategy}, K = {args.scenarios}, {args.hours} h, {origin} inflow, hourly refits")
+    print(f"{args.strategy} ({args.scenario_model}), K = {args.scenarios}, {args.hours} h, {origin} inflow")
     rows = {}
     for solver in args.solvers.split(","):
         result = run_closed_loop(controller, reservoir, args.strategy, inflow, args.hours,
-                                 controller_parameters={"scenario_count": args.scenarios, "solver": solver},
+                                 controller_parameters={"scenario_count": args.scenarios, "solver": solver,
+                                                        "scenario_model": args.scenario_model},
                                  previous_inflow_m3s=previous)
         c = result.columns
         rows[solver] = {

@@ -1,7 +1,8 @@
 """Wall time and tasks per second of the Monte Carlo campaign (paper Fig. 5; docs/montecarlo.md).
 
 The full campaign is the paper's: 50 realizations x 4 strategies of 2160 h, K = 380
-(paper Section 4.2 and Section 3.1; the hours and K as the FMUs declare them). It takes long with Clarabel; --realizations, --hours and
+(paper Section 4.2 and Section 3.1; the hours and K as the FMUs declare them), with the strategies
+that use a scenario model run once per model (6 runs per realization by default). It takes long with Clarabel; --realizations, --hours and
 --scenarios give a reduced one, and the script says what it ran (and extrapolates). It starts
 from an empty output folder (a resumed campaign would time only the rest) unless --resume.
 
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
 from lario_cosim import defaults, paths  # noqa: E402
-from lario_cosim.defaults import PAPER_REALIZATIONS, STRATEGIES  # noqa: E402
+from lario_cosim.defaults import PAPER_REALIZATIONS, SCENARIO_MODELS, STRATEGIES  # noqa: E402
 from lario_cosim.montecarlo import CampaignConfig, Task, read_task, run_campaign, task_file  # noqa: E402
 
 
@@ -73,6 +74,7 @@ def main() -> int:
     parser.add_argument("--hours", type=int, default=full_hours, help="default: the controller's DefaultExperiment")
     parser.add_argument("--scenarios", type=int, default=full_scenarios, help="K (default: the controller's scenario_count)")
     parser.add_argument("--strategies", default=",".join(STRATEGIES))
+    parser.add_argument("--scenario-models", default=",".join(SCENARIO_MODELS))
     parser.add_argument("--solver", help="FMU parameter solver (default: the FMU's)")
     parser.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
     parser.add_argument("--out", help="output folder, emptied first unless --resume (default: a new temporary folder, kept)")
@@ -83,7 +85,8 @@ def main() -> int:
     if args.solver:
         parameters["solver"] = args.solver
     config = CampaignConfig(realizations=args.realizations, hours=args.hours, seed=1,
-                            strategies=args.strategies.split(","), controller_parameters=parameters)
+                            strategies=args.strategies.split(","), scenario_models=args.scenario_models.split(","),
+                            controller_parameters=parameters)
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="lario-bench-mc-"))
     if out.exists() and not args.resume and args.out:
         shutil.rmtree(out)
@@ -95,15 +98,15 @@ def main() -> int:
     times = per_strategy_times(out, settings["realization_names"], settings["strategies"])
     full = args.realizations == PAPER_REALIZATIONS and args.hours == full_hours and args.scenarios == full_scenarios
     lines = [
-        f"campaign: {args.realizations} realizations x {len(settings['strategies'])} strategies, {args.hours} h, "
-        f"K = {args.scenarios}, solver {args.solver or '(FMU default)'}{'' if full else f' (REDUCED, not the full {PAPER_REALIZATIONS} x 4 x {full_hours} h)'}",
+        f"campaign: {args.realizations} realizations x {len(settings['strategies'])} runs, {args.hours} h, "
+        f"K = {args.scenarios}, solver {args.solver or '(FMU default)'}{'' if full else f' (REDUCED, not the full {PAPER_REALIZATIONS} realizations x {full_hours} h)'}",
         f"executor: {run.executor}; {os.cpu_count()} cores; load average before start {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}",
         f"tasks: {run.tasks_run} run, {run.tasks_failed} failed, {run.tasks_skipped} skipped",
         f"wall time: {wall:.1f} s (campaign loop {run.elapsed_s:.1f} s, the rest is drawing realizations and aggregates)",
         f"throughput: {run.tasks_run / run.elapsed_s:.4f} tasks/s, {run.tasks_run * args.hours / run.elapsed_s:.1f} closed-loop steps/s",
-        "mean task wall time per strategy: " + ", ".join(f"{s} {t:.1f} s ({1e3 * t / args.hours:.1f} ms/step)" for s, t in times.items()),
+        "mean task wall time per run: " + ", ".join(f"{s} {t:.1f} s ({1e3 * t / args.hours:.1f} ms/step)" for s, t in times.items()),
     ]
-    lines.append(step_breakdown(out, "scenario"))
+    lines += [step_breakdown(out, s) for s in settings["strategies"] if defaults.parse_run(s)[0] == "scenario"]
     if not full and run.tasks_run:
         lines.append(extrapolation(times, args.hours, full_hours, run, out))
     print("\n".join(lines))

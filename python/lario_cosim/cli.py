@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from . import defaults, lake_data, paths
-from .defaults import PAPER_REALIZATIONS, STRATEGIES
+from .defaults import PAPER_REALIZATIONS, SCENARIO_MODELS, STRATEGIES
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -41,6 +41,11 @@ def parse_strategies(text: str) -> list[str]:
     return list(STRATEGIES) if text.strip() == "all" else [s.strip() for s in text.split(",") if s.strip()]
 
 
+def parse_models(text: str) -> list[str]:
+    """`both`, or a comma list of scenario model names; the names are checked later."""
+    return list(SCENARIO_MODELS) if text.strip() == "both" else [s.strip() for s in text.split(",") if s.strip()]
+
+
 #: Options that set a ScenarioMPC parameter, and the parameter.
 CONTROLLER_OPTIONS = {"scenarios": "scenario_count", "seed": "seed", "solver": "solver",
                       "retrain_interval": "retrain_interval"}
@@ -68,7 +73,7 @@ def _simulate(args: argparse.Namespace) -> int:
     try:
         simulate(parse_strategies(args.strategies), args.hours, Path(args.out), Path(args.controller),
                  Path(args.reservoir), controller_parameters=controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval")),
-                 progress=not args.quiet)
+                 progress=not args.quiet, scenario_models=parse_models(args.scenario_models))
     except ValueError as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
@@ -82,7 +87,8 @@ def _montecarlo(args: argparse.Namespace) -> int:
         print("lario-cosim: --workers must be >= 0 (0 runs the tasks serially, without Dask)", file=sys.stderr)
         return 2
     config = CampaignConfig(realizations=args.realizations, hours=args.hours, strategies=parse_strategies(args.strategies),
-                            seed=args.seed, record_years=args.record_years,
+                            scenario_models=parse_models(args.scenario_models), seed=args.seed,
+                            record_windows=not args.no_record,
                             controller_parameters=controller_parameters(args, ("scenarios", "solver")),
                             level_start_m=args.level_start)
     upload = {"auto": None, "path": False, "upload": True}[args.fmu_transfer]
@@ -98,6 +104,19 @@ def _montecarlo(args: argparse.Namespace) -> int:
         return 130
     print(f"wrote {Path(args.out) / 'summary.csv'}, {Path(args.out) / 'report.md'}, {Path(args.out) / 'boxplot.png'}")
     return 1 if run.tasks_failed else 0
+
+
+def _verify(args: argparse.Namespace) -> int:
+    from .verify import VerifyError, verify
+
+    try:
+        verify(Path(args.out), years=args.years, models=args.models, scenarios=args.scenarios,
+               horizon=args.horizon, origin_step=args.origin_step, window_days=args.window_days,
+               seed=args.seed, quiet=args.quiet)
+    except VerifyError as error:
+        print(f"lario-cosim: {error}", file=sys.stderr)
+        return error.exit_code
+    return 0
 
 
 def _declared(read) -> str:
@@ -123,6 +142,9 @@ def _add_common(parser: argparse.ArgumentParser, out: str, strategies_help: str)
                              "0 derives K from epsilon and beta)")
     parser.add_argument("--solver", help="solver backend, the controller's parameter solver (default: "
                         f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'solver'))})")
+    parser.add_argument("--scenario-models", default="both",
+                        help="both, or a comma list of " + ", ".join(SCENARIO_MODELS) + ": the strategies that use a "
+                             "scenario model (scenario, deterministic-forecast) run once per model, side by side")
     parser.add_argument("--controller", default=str(paths.CONTROLLER_FMU))
     parser.add_argument("--reservoir", default=str(paths.RESERVOIR_FMU))
     parser.add_argument("--out", default=out)
@@ -149,19 +171,34 @@ def build_parser() -> argparse.ArgumentParser:
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")
     _add_common(mc, "out/montecarlo", " (the oracle is always added: costs are normalised by it)")
     mc.add_argument("--realizations", type=int, default=PAPER_REALIZATIONS,
-                    help=f"N synthetic inflow realizations (default: the paper's {PAPER_REALIZATIONS})")
+                    help="N inflow realizations: the record's 13 test-year windows first, the rest from the daily "
+                         f"generator fitted on the training years (default: the paper's {PAPER_REALIZATIONS})")
     where = mc.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core; 0: serial, no Dask)")
     where.add_argument("--scheduler", help="an existing Dask scheduler, tcp://host:port")
     mc.add_argument("--fmu-transfer", choices=["auto", "path", "upload"], default="auto",
                     help="how the FMUs reach the workers: a shared path, or uploaded (auto: upload with --scheduler)")
-    mc.add_argument("--seed", type=int, default=1, help="seed of the synthetic realizations")
-    mc.add_argument("--record-years", action="store_true",
-                    help="add the record's test years (Jan-Mar) as realizations, where the data folder is")
+    mc.add_argument("--seed", type=int, default=1, help="seed of the generator's realizations")
+    mc.add_argument("--no-record", action="store_true",
+                    help="draw every realization from the generator (no record windows)")
     mc.add_argument("--level-start", type=float,
-                    help="lake level at t = 0 [m] (default: the Reservoir's level_start, "
+                    help="lake level at t = 0 of the generator's realizations [m] (the record's windows start from "
+                         "their observed level; default: the Reservoir's level_start, "
                          f"{_declared(lambda: defaults.start_value(paths.RESERVOIR_FMU, 'level_start'))})")
     mc.set_defaults(run=_montecarlo)
+
+    ver = commands.add_parser("verify", help="verify the scenario models' forecasts on the record (lario verify) "
+                                             "and plot coverage, PIT and CRPS")
+    ver.add_argument("--years", default="test", help="test (the record's test years), train, or a comma list")
+    ver.add_argument("--models", default=",".join(SCENARIO_MODELS), help="scenario models, comma-separated")
+    ver.add_argument("--scenarios", type=int, help="paths per forecast K (default: lario verify's, 380)")
+    ver.add_argument("--horizon", type=int, help="forecast hours (default: lario verify's, 48)")
+    ver.add_argument("--origin-step", type=int, help="hours between origins (default: 6)")
+    ver.add_argument("--window-days", type=int, help="days of each window from 1 January (default: 90)")
+    ver.add_argument("--seed", type=int, help="seed of the paths (default: 1)")
+    ver.add_argument("--out", default="out/verify")
+    ver.add_argument("--quiet", action="store_true", help="no progress lines")
+    ver.set_defaults(run=_verify)
     return parser
 
 

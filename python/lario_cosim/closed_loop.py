@@ -104,10 +104,12 @@ def run_closed_loop(
     reservoir_parameters: dict | None = None,
     progress: bool = True,
     previous_inflow_m3s: float | None = None,
+    run_name: str | None = None,
 ) -> LoopResult:
     """Runs `hours` hourly steps. `inflow_m3s` is the true hourly inflow from FMI time 0, at
     least `hours` values (plus the horizon, for the oracle). The step is the controller's
-    DefaultExperiment stepSize; `level_start_m` None keeps the Reservoir's `level_start`."""
+    DefaultExperiment stepSize; `level_start_m` None keeps the Reservoir's `level_start`.
+    `run_name` names the run (its result, its folder in `write_run`; default the strategy)."""
     if strategy not in STRATEGY_CODES:
         raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
     inflow_m3s = np.asarray(inflow_m3s, dtype=float)
@@ -135,7 +137,7 @@ def run_closed_loop(
             "time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s",
             *[column for column, _ in DIAGNOSTICS])}
         last_inflow = inflow_m3s[0] if previous_inflow_m3s is None else previous_inflow_m3s
-        for k in tqdm(range(hours), desc=strategy, unit="h", disable=not progress):
+        for k in tqdm(range(hours), desc=run_name or strategy, unit="h", disable=not progress):
             t = k * step_s
             ctrl.set(level=lake.get("level"), inflow=last_inflow)
             if strategy == "oracle":
@@ -161,7 +163,7 @@ def run_closed_loop(
             slave.slave.terminate()
         log = [text for _, _, text in ctrl.log + lake.log]
     columns = {name: np.asarray(values, dtype=float) for name, values in rows.items()}
-    return LoopResult(strategy=strategy, columns=columns, wall_time_s=time.perf_counter() - started, log=log,
+    return LoopResult(strategy=run_name or strategy, columns=columns, wall_time_s=time.perf_counter() - started, log=log,
                       dry_level_m=dry_level_m)
 
 

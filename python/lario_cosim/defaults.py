@@ -43,6 +43,43 @@ PLAN_STATUS = {"optimal": 0, "degraded": 1, "fallback": 2}
 STRATEGY_CODES = {"scenario": 0, "deterministic-climatology": 1, "deterministic-forecast": 2, "oracle": 3}
 STRATEGIES = list(STRATEGY_CODES)
 
+#: Values of the controller's `scenario_model` parameter, as its description states them: the
+#: daily model (Prophet on daily log means with AR errors) and the paper's hourly Prophet.
+SCENARIO_MODELS = ["prophet-daily-ar", "prophet-hourly"]
+#: The strategies that use the scenario model (the others ignore it).
+MODEL_STRATEGIES = ("scenario", "deterministic-forecast")
+#: Separates a strategy from its scenario model in a run name: `scenario@prophet-hourly`.
+RUN_SEPARATOR = "@"
+
+
+def runs(strategies: list[str], models: list[str]) -> list[str]:
+    """The closed-loop runs of `strategies`: one per scenario model for the strategies that use
+    one (`scenario@prophet-daily-ar`, ...), the strategy's own name for the others."""
+    return [name for s in strategies
+            for name in ([f"{s}{RUN_SEPARATOR}{m}" for m in models] if s in MODEL_STRATEGIES else [s])]
+
+
+def parse_run(name: str) -> tuple[str, str | None]:
+    """(strategy, scenario model or None) of a run name; ValueError naming what is unknown."""
+    strategy, _, model = name.partition(RUN_SEPARATOR)
+    if strategy not in STRATEGY_CODES:
+        raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
+    if model and model not in SCENARIO_MODELS:
+        raise ValueError(f"unknown scenario model {model!r}; choose from {', '.join(SCENARIO_MODELS)}")
+    if model and strategy not in MODEL_STRATEGIES:
+        raise ValueError(f"the {strategy} strategy uses no scenario model (run {name!r})")
+    return strategy, model or None
+
+
+def run_parameters(name: str, controller_parameters: dict | None = None) -> tuple[str, dict]:
+    """The strategy of a run and the controller parameters it runs with (its scenario model
+    added to `controller_parameters`)."""
+    strategy, model = parse_run(name)
+    parameters = dict(controller_parameters or {})
+    if model:
+        parameters["scenario_model"] = model
+    return strategy, parameters
+
 # ---------------------------------------------------------------------------------------------
 # From the modelDescription.xml
 

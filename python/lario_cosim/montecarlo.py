@@ -2,25 +2,32 @@
 
 The paper draws 50 inflow realizations of 2160 h (the FMUs' default experiment) from the
 Prophet model trained on the 1999 inflow, runs every strategy in closed loop on each, and shows
-each cost J normalised by the oracle's cost on the same realization as boxplots. Here:
+each cost J normalised by the oracle's cost on the same realization as boxplots. Here the
+realizations look like Lake Como's inflow and never come from the controller's own scenario
+models:
 
-- the synthetic realizations come from `lario forecast` (the Rust Prophet-equivalent) fitted
-  on the history the ScenarioMPC FMU bundles (resources/history.csv), seeded; optionally the
-  record's test years (Jan-Mar of each) are further realizations, which the paper did not run;
-- one Dask task per (realization, strategy), each a full closed loop of the two FMUs
-  (`closed_loop.run_closed_loop`); a LocalCluster of single-threaded worker processes by
-  default, or any scheduler;
-- each finished task is written at once to DIR/tasks/<realization>__<strategy>.csv (its time
+- the record's windows first: January to March of each of the record's test years (13), from
+  the day in 1-7 January with the weekday of the controller's time 0 (so the weekly cycle of the
+  inflow falls on the controller's weekdays), each with the level observed that day;
+- then draws of a stochastic daily generator fitted on the record's training years
+  (`inflow_generator.SeasonalLogAR`, a seasonal AR model on the log inflow), for the rest of
+  the `--realizations`; without the data folder, fitted on the Reservoir FMU's bundled table;
+- one Dask task per (realization, run), each a full closed loop of the two FMUs
+  (`closed_loop.run_closed_loop`); the strategies that use a scenario model run once per model
+  (`scenario@prophet-daily-ar`, `scenario@prophet-hourly`, ...); a LocalCluster of
+  single-threaded worker processes by default, or any scheduler;
+- each finished task is written at once to DIR/tasks/<realization>__<run>.csv (its time
   series, with a one-line JSON header); a failed task to DIR/tasks/<name>.error.json. A rerun
   skips the tasks whose .csv exists and retries the failed ones;
-- the aggregates are DIR/summary.csv, DIR/report.md and DIR/boxplot.png.
+- the aggregates are DIR/summary.csv, DIR/realization_statistics.csv, DIR/report.md and
+  DIR/boxplot.png.
 
 Layout of DIR:
     campaign.json          the campaign's settings (a rerun must match them)
     realizations/<r>.csv   each realization's true hourly inflow (hour -1 is the hour before t = 0)
-    tasks/<r>__<s>.csv     a finished task; tasks/<r>__<s>.error.json a failed one
+    tasks/<r>__<run>.csv   a finished task; tasks/<r>__<run>.error.json a failed one
     runs.jsonl             one line per invocation: tasks run, failed, skipped, wall time
-    summary.csv, report.md, boxplot.png
+    summary.csv, realization_statistics.csv, report.md, boxplot.png
 """
 
 from __future__ import annotations
@@ -31,11 +38,9 @@ import hashlib
 import json
 import os
 import socket
-import subprocess
 import tempfile
 import time
 import traceback
-import zipfile
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterable
@@ -45,10 +50,13 @@ from tqdm import tqdm
 
 from . import defaults, lake_data, paths
 from .closed_loop import compute_metrics, run_closed_loop
-from .defaults import DRY_COST_WEIGHT, PAPER_REALIZATIONS, STRATEGIES
+from .defaults import DRY_COST_WEIGHT, PAPER_REALIZATIONS, SCENARIO_MODELS, STRATEGIES
+from .inflow_generator import STATISTICS, SeasonalLogAR, window_statistics
 
 #: The years the gym4real data set holds out as test years (../shared/data/lake_como/SOURCE.md, section A).
 RECORD_TEST_YEARS = (1950, 1952, 1961, 1966, 1970, 1971, 1974, 1994, 1996, 1998, 2007, 2009, 2010)
+#: First and last year of the record (SOURCE.md, section A).
+RECORD_YEARS = (1946, 2010)
 #: The strategy every cost is normalised by (paper, Section 4.2).
 REFERENCE = "oracle"
 TASK_HEADER = "# lario-montecarlo-task "
@@ -56,8 +64,10 @@ TASK_HEADER = "# lario-montecarlo-task "
 #: deficits (1e-6 .. 1e-4 m3/s an hour in the runs seen): the report flags ratios of such costs.
 NEGLIGIBLE_COST = 1.0
 #: campaign.json keys a rerun must match: otherwise old and new results would be mixed.
-IDENTITY_KEYS = ("hours", "horizon", "seed", "realizations", "record_years", "realization_names",
+IDENTITY_KEYS = ("hours", "horizon", "seed", "realizations", "record_windows", "realization_names",
                  "controller_parameters", "level_start_m")
+#: Realizations' statistics within this relative distance of the record's are reported as matching.
+STATISTICS_TOLERANCE = 0.15
 
 
 class CampaignError(ValueError):
@@ -71,77 +81,104 @@ class CampaignError(ValueError):
 @dataclass(frozen=True)
 class Realization:
     """One true inflow series: `inflow_m3s[k]` is the mean inflow of hour k from FMI time 0
-    (hours + horizon values, for the oracle's look-ahead); `previous_inflow_m3s` that of hour -1."""
+    (hours + horizon values, for the oracle's look-ahead); `previous_inflow_m3s` that of hour -1;
+    `level_start_m` the lake level at t = 0 (None: the campaign's)."""
 
     name: str
     origin: str
     inflow_m3s: np.ndarray
     previous_inflow_m3s: float
+    level_start_m: float | None = None
 
 
-def bundled_history_csv(controller_fmu: Path) -> str:
-    """The training history the ScenarioMPC FMU bundles (daily `date,value` rows)."""
-    with zipfile.ZipFile(controller_fmu) as archive:
-        return archive.read("resources/history.csv").decode()
+def _training_years() -> list[int]:
+    first, last = RECORD_YEARS
+    return [y for y in range(first, last + 1) if y not in RECORD_TEST_YEARS]
 
 
-def synthetic_realizations(controller_fmu: Path, count: int, length: int, seed: int,
-                           binary: Path | None = None) -> list[Realization]:
-    """`count` inflow paths of `length` hours drawn by `lario forecast` from the model fitted on
-    the FMU's bundled history (held hourly, clipped at 0, as the controller fits it).
+def fit_generator(reservoir_fmu: Path, directory: Path | None = None) -> SeasonalLogAR:
+    """The generator fitted on the record's training years; without the data folder, on the
+    complete years of the Reservoir FMU's bundled inflow table (the synthetic default there)."""
+    if lake_data.data_available(directory):
+        daily = {y: lake_data.daily("inflow", dt.date(y, 1, 1), dt.date(y, 12, 31), directory)
+                 for y in _training_years()}
+        return SeasonalLogAR.fit(daily, f"the record's {len(daily)} training years "
+                                        f"({RECORD_YEARS[0]}-{RECORD_YEARS[1]} without the test years)")
+    from .scenario_case import bundled_inflow
 
-    The paths start right after the history, which must be FMI time 0 of the controller
-    (`start_date`); hour -1 is the history's last value.
-    """
+    days, values, origin = bundled_inflow(reservoir_fmu)
+    by_year: dict[int, list[float]] = {}
+    for day, value in zip(days, values):
+        by_year.setdefault(day.year, []).append(float(value))
+    daily = {y: np.array(v) for y, v in by_year.items() if len(v) in (365, 366)}
+    return SeasonalLogAR.fit(daily, f"the {len(daily)} complete years of the Reservoir FMU's bundled table ({origin})")
+
+
+def generator_realizations(generator: SeasonalLogAR, count: int, length: int, seed: int,
+                           start: dt.date) -> list[Realization]:
+    """`count` hourly realizations of `length` hours from `start` (the controller's time 0),
+    each day's value held for its hours; hour -1 is the day before `start`."""
     if count < 0 or length < 1:
         raise CampaignError(f"need count >= 0 and length >= 1 (got {count}, {length})")
-    if count == 0:
-        return []
-    if binary is None:
-        try:
-            binary = paths.lario_binary()
-        except paths.MissingBuild as error:
-            raise CampaignError(str(error)) from error
-    history = bundled_history_csv(controller_fmu)
-    with tempfile.TemporaryDirectory(prefix="lario-mc-") as tmp:
-        history_path, out_path = Path(tmp) / "history.csv", Path(tmp) / "forecast.json"
-        history_path.write_text(history)
-        command = [str(binary), "forecast", "--history", str(history_path), "--hold-hourly",
-                   "--horizon", str(length), "--scenarios", str(count), "--seed", str(seed), "--out", str(out_path)]
-        done = subprocess.run(command, capture_output=True, text=True)
-        if done.returncode != 0:
-            raise CampaignError(f"`{' '.join(command)}` failed: {done.stderr.strip()}")
-        forecast = json.loads(out_path.read_text())
-    start = defaults.start_date(controller_fmu)
-    first = dt.datetime.fromisoformat(forecast["ds"][0])  # naive wall clock, as the FMU's start_date
-    if first != start:
-        raise CampaignError(f"the forecast starts at {first}, the controller's time 0 is {start}")
-    last_value = float(history.strip().splitlines()[-1].split(",")[1])
-    return [Realization(f"synthetic-{i:03d}", "synthetic", np.asarray(path, dtype=float), last_value)
-            for i, path in enumerate(forecast["samples"])]
+    rng = np.random.default_rng(seed)
+    days = -(-length // 24) + 1
+    realizations = []
+    for i in range(count):
+        daily = generator.simulate(start - dt.timedelta(days=1), days, rng)
+        realizations.append(Realization(f"generator-{i:03d}", "generator", np.repeat(daily[1:], 24)[:length],
+                                        float(daily[0])))
+    return realizations
 
 
-def record_realizations(length: int, years: Iterable[int] = RECORD_TEST_YEARS,
-                        directory: Path | None = None) -> list[Realization]:
-    """The observed inflow from 1 January of each year, daily values held for each hour.
+def record_start(year: int, weekday: int) -> dt.date:
+    """The day in 1-7 January of `year` with `weekday` (Monday = 0)."""
+    first = dt.date(year, 1, 1)
+    return first + dt.timedelta(days=(weekday - first.weekday()) % 7)
+
+
+def record_realizations(length: int, years: Iterable[int] = RECORD_TEST_YEARS, directory: Path | None = None,
+                        weekday: int = dt.date(2000, 1, 1).weekday()) -> list[Realization]:
+    """The observed inflow of each year from `record_start(year, weekday)` (the controller's time
+    0 is a Saturday, 2000-01-01), daily values held for each hour, with the level observed that
+    day.
 
     The controller keeps its calendar (FMI time 0 = 2000-01-01) and its 1999 history: a test
-    year is used as one more plausible Jan-Mar inflow, as the synthetic paths are.
+    year is used as one more plausible Jan-Mar inflow, on the controller's weekdays.
     """
     days = -(-length // 24)
     realizations = []
     for year in years:
-        first = dt.date(year, 1, 1)
+        first = record_start(year, weekday)
         daily = lake_data.daily("inflow", first - dt.timedelta(days=1), first + dt.timedelta(days=days - 1), directory)
+        level = float(lake_data.daily("level", first, first, directory)[0])
         hourly = np.repeat(daily[1:], 24)[:length]
-        realizations.append(Realization(f"record-{year}", "record", hourly, float(daily[0])))
+        realizations.append(Realization(f"record-{year}", "record", hourly, float(daily[0]), level))
     return realizations
 
 
+def realization_statistics(realizations: list[Realization]) -> dict[str, dict[str, float]]:
+    """`window_statistics` of the first 90 days of the realizations of each origin (the day's
+    value of each held day)."""
+    by_origin: dict[str, list[np.ndarray]] = {}
+    for r in realizations:
+        if len(r.inflow_m3s) >= 90 * 24:
+            by_origin.setdefault(r.origin, []).append(r.inflow_m3s[: 90 * 24 : 24])
+    return {origin: window_statistics(windows) for origin, windows in by_origin.items()}
+
+
+def record_statistics(years: Iterable[int], directory: Path | None = None) -> dict[str, float]:
+    """`window_statistics` of the record's first 90 days from 1 January of each year."""
+    return window_statistics([lake_data.daily("inflow", dt.date(y, 1, 1), dt.date(y, 3, 31), directory)[:90]
+                              for y in years])
+
+
 def save_realization(realization: Realization, directory: Path) -> None:
-    """Writes DIR/<name>.csv: `hour,inflow_m3s`, hour -1 first; the origin in a comment line."""
+    """Writes DIR/<name>.csv: `hour,inflow_m3s`, hour -1 first; the origin and the start level
+    in comment lines."""
     directory.mkdir(parents=True, exist_ok=True)
-    lines = [f"# origin: {realization.origin}", "hour,inflow_m3s", f"-1,{realization.previous_inflow_m3s!r}"]
+    level = "" if realization.level_start_m is None else repr(realization.level_start_m)
+    lines = [f"# origin: {realization.origin}", f"# level_start_m: {level}", "hour,inflow_m3s",
+             f"-1,{realization.previous_inflow_m3s!r}"]
     lines += [f"{k},{float(v)!r}" for k, v in enumerate(realization.inflow_m3s)]
     _write_atomic(directory / f"{realization.name}.csv", "\n".join(lines) + "\n")
 
@@ -149,8 +186,9 @@ def save_realization(realization: Realization, directory: Path) -> None:
 def load_realization(path: Path) -> Realization:
     lines = path.read_text().splitlines()
     origin = lines[0].removeprefix("# origin: ")
-    values = [float(line.split(",")[1]) for line in lines[2:]]
-    return Realization(path.stem, origin, np.asarray(values[1:]), values[0])
+    level = lines[1].removeprefix("# level_start_m: ").strip()
+    values = [float(line.split(",")[1]) for line in lines[3:]]
+    return Realization(path.stem, origin, np.asarray(values[1:]), values[0], float(level) if level else None)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -161,14 +199,19 @@ def load_realization(path: Path) -> Realization:
 class CampaignConfig:
     """What a campaign computes. `controller_parameters` go to the ScenarioMPC FMU as they are."""
 
+    #: Realizations in all: the record's windows first (when `record_windows`), then the generator's.
     realizations: int = PAPER_REALIZATIONS
     #: Closed-loop steps per task; None: the controller's DefaultExperiment (the paper's 2160 h).
     hours: int | None = None
     strategies: list[str] = field(default_factory=lambda: list(STRATEGIES))
+    #: The scenario models the strategies that use one run with, side by side.
+    scenario_models: list[str] = field(default_factory=lambda: list(SCENARIO_MODELS))
     seed: int = 1
-    record_years: bool = False
+    #: The record's test-year windows come first (where the data folder is).
+    record_windows: bool = True
     controller_parameters: dict = field(default_factory=dict)
-    #: Lake level at t = 0 [m]; None: the Reservoir's `level_start` (the paper's case).
+    #: Lake level at t = 0 [m] of the generator's realizations; None: the Reservoir's
+    #: `level_start` (the paper's case). The record's windows start from their observed level.
     level_start_m: float | None = None
 
     def validate(self) -> None:
@@ -185,9 +228,19 @@ class CampaignConfig:
             raise CampaignError(f"unknown strategies {unknown}; choose from {', '.join(STRATEGIES)}")
         if not self.strategies:
             raise CampaignError("no strategies given")
+        unknown = [m for m in self.scenario_models if m not in SCENARIO_MODELS]
+        if unknown or not self.scenario_models:
+            raise CampaignError(f"unknown scenario models {unknown}; choose from {', '.join(SCENARIO_MODELS)}")
+        if "scenario_model" in self.controller_parameters:
+            raise CampaignError("set the scenario models with --scenario-models, not as a controller parameter")
         if REFERENCE not in self.strategies:
             # The normalised cost J/J_oracle needs the oracle on every realization.
             self.strategies = [*self.strategies, REFERENCE]
+
+    @property
+    def runs(self) -> list[str]:
+        """The closed-loop runs per realization (defaults.runs)."""
+        return defaults.runs(self.strategies, self.scenario_models)
 
 
 @dataclass(frozen=True)
@@ -254,7 +307,9 @@ def _write_atomic(path: Path, text: str) -> None:
 
 def run_task(task: Task, realization: Realization, controller: FmuSource, reservoir: FmuSource,
              hours: int, controller_parameters: dict, level_start_m: float) -> dict:
-    """One closed loop; never raises: returns the time series or the error with its traceback."""
+    """One closed loop (the task's `strategy` is a run name, `strategy@model` or a strategy),
+    from the realization's start level if it has one, else `level_start_m`; never raises:
+    returns the time series or the error with its traceback."""
     started = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"
     # A campaign runs one closed loop per core already: the controller's solver must not start
@@ -265,10 +320,12 @@ def run_task(task: Task, realization: Realization, controller: FmuSource, reserv
         if bad.size:
             raise ValueError(f"realization {realization.name} has {bad.size} non-finite inflow values "
                              f"(first at hour {int(bad[0])})")
-        result = run_closed_loop(controller.local_path(), reservoir.local_path(), task.strategy,
-                                 realization.inflow_m3s, hours, level_start_m=level_start_m,
-                                 controller_parameters=controller_parameters,
-                                 progress=False, previous_inflow_m3s=realization.previous_inflow_m3s)
+        strategy, parameters = defaults.run_parameters(task.strategy, controller_parameters)
+        level = level_start_m if realization.level_start_m is None else realization.level_start_m
+        result = run_closed_loop(controller.local_path(), reservoir.local_path(), strategy,
+                                 realization.inflow_m3s, hours, level_start_m=level,
+                                 controller_parameters=parameters, progress=False,
+                                 previous_inflow_m3s=realization.previous_inflow_m3s, run_name=task.strategy)
         return {"ok": True, "columns": result.columns, "wall_time_s": time.perf_counter() - started, "worker": worker}
     except Exception as error:  # noqa: BLE001 - a task's failure is data, recorded by the caller
         return {"ok": False, "error": f"{type(error).__name__}: {error}", "traceback": traceback.format_exc(),
@@ -354,15 +411,23 @@ def prepare(config: CampaignConfig, out: Path, controller_fmu: Path,
         if differing:
             raise CampaignError(f"{out} holds a campaign with other settings ({', '.join(differing)}: "
                                 f"{ {k: saved.get(k) for k in differing} }); use another --out or the same settings")
-        saved["strategies"] = [*saved["strategies"], *[s for s in config.strategies if s not in saved["strategies"]]]
+        saved["strategies"] = [*saved["strategies"], *[s for s in config.runs if s not in saved["strategies"]]]
         _write_atomic(settings_path, json.dumps(saved, indent=1) + "\n")
         return [load_realization(out / "realizations" / f"{name}.csv") for name in names]
-    realizations = synthetic_realizations(controller_fmu, config.realizations, config.hours + horizon, config.seed)
-    if config.record_years:
+    length = config.hours + horizon
+    realizations: list[Realization] = []
+    if config.record_windows and config.realizations:
         if lake_data.data_available():
-            realizations += record_realizations(config.hours + horizon)
+            weekday = defaults.start_date(controller_fmu).weekday()
+            realizations += record_realizations(length, RECORD_TEST_YEARS[: config.realizations], weekday=weekday)
         else:
-            print(f"No Lake Como data at {paths.data_dir()} (set LARIO_DATA): the record's test years are skipped.")
+            print(f"No Lake Como data at {paths.data_dir()} (set LARIO_DATA): the record's windows are skipped.")
+    generated = config.realizations - len(realizations)
+    generator = None
+    if generated > 0:
+        generator = fit_generator(reservoir_fmu)
+        realizations += generator_realizations(generator, generated, length, config.seed,
+                                               defaults.start_date(controller_fmu).date())
     realizations += extra_realizations or []
     if not realizations:
         raise CampaignError("the campaign has no realizations")
@@ -372,7 +437,8 @@ def prepare(config: CampaignConfig, out: Path, controller_fmu: Path,
                                 f"the campaign needs {config.hours}")
         save_realization(realization, out / "realizations")
     identity = {**_identity(config, horizon), "realization_names": [r.name for r in realizations]}
-    settings = {**identity, "strategies": config.strategies,
+    settings = {**identity, "strategies": config.runs, "scenario_models": config.scenario_models,
+                "generator": generator.source if generator else None,
                 "created_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")}
     _write_atomic(settings_path, json.dumps(settings, indent=1) + "\n")
     return realizations
@@ -399,7 +465,7 @@ def check_controller_parameters(controller_fmu: Path, parameters: dict) -> None:
 
 def _identity(config: CampaignConfig, horizon: int) -> dict:
     return {"hours": config.hours, "horizon": horizon, "seed": config.seed, "realizations": config.realizations,
-            "record_years": config.record_years, "controller_parameters": config.controller_parameters,
+            "record_windows": config.record_windows, "controller_parameters": config.controller_parameters,
             "level_start_m": float(config.level_start_m)}
 
 
@@ -606,12 +672,11 @@ def plot_boxplot(rows: list[dict], strategies: list[str], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     shown = [s for s in strategies if s != REFERENCE]
-    origins = [o for o in ("synthetic", "record") if any(r["origin"] == o for r in rows)]
-    origins += sorted({r["origin"] for r in rows} - set(origins))
-    fig, axes = plt.subplots(1, len(origins), figsize=(4.2 * len(origins) + 1.5, 4.8), squeeze=False)
+    origins = _origins(rows)
+    fig, axes = plt.subplots(1, len(origins), figsize=(1.1 * len(shown) * len(origins) + 1.5, 5.2), squeeze=False)
     for ax, origin in zip(axes[0], origins):
         data = [_values(rows, s, "normalized_cost", origin) for s in shown]
-        ax.boxplot(data, tick_labels=[s.replace("deterministic-", "det.-\n") for s in shown],
+        ax.boxplot(data, tick_labels=[s.replace("deterministic-", "det.-\n").replace("@", "\n") for s in shown],
                    flierprops={"marker": "+", "markeredgecolor": "red"}, medianprops={"color": "tab:red"})
         jitter = np.random.default_rng(0)  # fixed: the same figure for the same results
         for i, values in enumerate(data, start=1):
@@ -620,12 +685,71 @@ def plot_boxplot(rows: list[dict], strategies: list[str], path: Path) -> None:
         n = max((len(d) for d in data), default=0)
         ax.set_title(f"{origin} realizations (n = {n})")
         ax.set_ylabel("J / J_oracle")
+        ax.tick_params(axis="x", labelsize=7)
         ax.grid(alpha=0.3, axis="y")
         ax.legend(fontsize=8)
     fig.suptitle("Normalised closed-loop cost per realization (paper Fig. 5)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _origins(rows: list[dict]) -> list[str]:
+    """The realization origins present, the record's first."""
+    origins = [o for o in ("record", "generator") if any(r["origin"] == o for r in rows)]
+    return origins + sorted({r["origin"] for r in rows} - set(origins))
+
+
+def statistics_rows(realizations: list[Realization], directory: Path | None = None) -> list[dict]:
+    """One row per statistic: the realizations' of each origin, the record's training and test
+    years' (where the data folder is), and each origin's relative difference from the training
+    years'."""
+    by_origin = realization_statistics(realizations)
+    if not by_origin:
+        return []
+    references = {}
+    if lake_data.data_available(directory):
+        references = {"record training years": record_statistics(_training_years(), directory),
+                      "record test years": record_statistics(RECORD_TEST_YEARS, directory)}
+    rows = []
+    for key, label in STATISTICS.items():
+        row = {"statistic": key, "label": label}
+        row.update({name: stats[key] for name, stats in references.items()})
+        for origin, stats in by_origin.items():
+            row[origin] = stats[key]
+            for name, reference in references.items():
+                row[f"{origin} vs {name.removeprefix('record ')}"] = stats[key] / reference[key] - 1.0
+        rows.append(row)
+    return rows
+
+
+def write_statistics(rows: list[dict], path: Path) -> None:
+    columns = list(dict.fromkeys(k for row in rows for k in row))
+    with open(path.with_name(path.name + ".part"), "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
+    os.replace(path.with_name(path.name + ".part"), path)
+
+
+def _statistics_table(rows: list[dict]) -> list[str]:
+    if not rows:
+        return []
+    columns = [c for c in rows[0] if c not in ("statistic", "label")]
+    lines = ["| statistic | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
+    for row in rows:
+        cells = []
+        for c in columns:
+            value = row.get(c, "")
+            if " vs " in c:
+                # The target is the generator's agreement with the years it was fitted on.
+                outside = c == "generator vs training years" and abs(value) > STATISTICS_TOLERANCE
+                cells.append(f"{100 * value:+.1f} %" + (" **(outside 15 %)**" if outside else ""))
+            else:
+                cells.append(f"{value:.3f}" if row["statistic"].startswith("lag") else f"{value:.1f}")
+        lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _stat_line(values: np.ndarray, fmt: str = "{:.3f}") -> list[str]:
@@ -635,22 +759,29 @@ def _stat_line(values: np.ndarray, fmt: str = "{:.3f}") -> list[str]:
     return [str(values.size), fmt.format(median), fmt.format(q1), fmt.format(q3), fmt.format(q3 - q1)]
 
 
-def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m: float | None = None) -> Path:
-    """DIR/report.md: settings, J/J_oracle median and IQR, win rates, dry hours and deficits."""
+def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m: float | None = None,
+                 statistics: list[dict] | None = None) -> Path:
+    """DIR/report.md: settings, realization statistics, J/J_oracle median and IQR, the two
+    scenario models side by side, win rates, dry hours and deficits."""
     dry_level = defaults.dry_level_m() if dry_level_m is None else dry_level_m
     settings = json.loads((out / "campaign.json").read_text())
     runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()] if (out / "runs.jsonl").is_file() else []
-    origins = [o for o in ("synthetic", "record") if any(r["origin"] == o for r in rows)]
+    origins = _origins(rows)
     status = {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "missing")}
+    n_origin = {o: len({r["realization"] for r in rows if r["origin"] == o}) for o in _origins(rows)}
     lines = [
         "# lario Monte Carlo validation (paper Section 4.2, Fig. 5)",
         "",
-        f"- Realizations: {settings['realizations']} synthetic (drawn by `lario forecast` from the model fitted on the "
-        f"FMU's bundled 1999 history, seed {settings['seed']})"
-        + (f", plus the record's test years Jan-Mar ({sum(r['origin'] == 'record' for r in rows) // max(len(strategies), 1)} found)"
-           if settings["record_years"] else "") + ".",
-        f"- {settings['hours']} hourly steps each from 2000-01-01 (the controller's calendar), controller horizon "
-        f"{settings['horizon']} h, start level {settings['level_start_m']} m, controller parameters {settings['controller_parameters'] or '(FMU defaults)'}.",
+        f"- Realizations: {', '.join(f'{n} {o}' for o, n in n_origin.items())}. record: January-March of the "
+        "record's test years from the day in 1-7 January with the controller's weekday of time 0, each from "
+        "the level observed that day. generator: a seasonal AR model on the log daily inflow "
+        f"(lario_cosim.inflow_generator) fitted on {settings.get('generator') or '-'}, seed {settings['seed']}, "
+        f"from the campaign's start level. No realization comes from the controller's scenario models.",
+        f"- {settings['hours']} hourly steps each from the controller's time 0 (its calendar and its 1999 history), "
+        f"controller horizon {settings['horizon']} h, start level {settings['level_start_m']} m (generator), "
+        f"controller parameters {settings['controller_parameters'] or '(FMU defaults)'}.",
+        "- Runs: the strategies that use a scenario model run once per model (`strategy@model`): prophet-daily-ar "
+        "(the controller's default) and prophet-hourly (the paper's setting).",
         f"- Tasks: {status['ok']} finished, {status['failed']} failed, {status['missing']} missing.",
         f"- Invocations: {len(runs)}; tasks run {sum(r['tasks_run'] for r in runs)}, wall time "
         f"{sum(r['elapsed_s'] for r in runs):.1f} s ({'; '.join(sorted({r['executor'] for r in runs if r['executor']}))}).",
@@ -661,6 +792,14 @@ def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m
         "oracle's J on the same realization (undefined where J_oracle = 0 or the oracle task failed).",
         "",
     ]
+    if not statistics:
+        lines += ["## Realization statistics", "", "None: the statistics need realizations of at least 90 days.", ""]
+    else:
+        lines += ["## Realization statistics", "",
+                  "Daily values of the first 90 days of each realization against the record's first 90 days from 1 January "
+                  f"(the target: the generator's statistics within {100 * STATISTICS_TOLERANCE:.0f} % of the training "
+                  "years' it was fitted on; the record's windows and test years show how much 13 winters differ from "
+                  "the training years by themselves; realization_statistics.csv):", "", *_statistics_table(statistics), ""]
     for origin in origins:
         lines += [f"## {origin} realizations", "", "J/J_oracle:", "",
                   "| strategy | n | median | Q1 | Q3 | IQR | realizations with J < J_oracle | median J |",
@@ -674,15 +813,16 @@ def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m
         if negligible:
             lines += ["", f"On {negligible} of these realizations J_oracle < {NEGLIGIBLE_COST:g}: the oracle pays practically "
                       "nothing, J is made of solver-rounding deficits, and J/J_oracle there is a ratio of rounding noise."]
-        if "scenario" in strategies:
+        scenario_runs = [s for s in strategies if defaults.parse_run(s)[0] == "scenario"]
+        others = [s for s in strategies if defaults.parse_run(s)[0] not in ("scenario", REFERENCE)]
+        if scenario_runs:
             lines += ["", "Win rate of the scenario strategy (J_scenario < J_other on the same realization):", "",
-                      "| over | wins | ties | compared | win rate |", "|---|---|---|---|---|"]
-            for other in strategies:
-                if other in ("scenario", REFERENCE):
-                    continue
-                wins, ties, compared = win_rate(rows, "scenario", other, origin)
-                rate = f"{wins / compared:.0%}" if compared else "-"
-                lines.append(f"| {other} | {wins} | {ties} | {compared} | {rate} |")
+                      "| scenario run | over | wins | ties | compared | win rate |", "|---|---|---|---|---|---|"]
+            for run_name in scenario_runs:
+                for other in others + [s for s in scenario_runs if s != run_name]:
+                    wins, ties, compared = win_rate(rows, run_name, other, origin)
+                    rate = f"{wins / compared:.0%}" if compared else "-"
+                    lines.append(f"| {run_name} | {other} | {wins} | {ties} | {compared} | {rate} |")
         lines += ["", f"Dry hours (h < {dry_level:g} m) and demand deficit:", "",
                   "| strategy | dry hours median | mean | max | realizations with dry hours | deficit hours median | "
                   "deficit peak median [m3/s] | demand cost median | fallback steps |",
@@ -717,6 +857,8 @@ def write_aggregates(out: Path, realizations: list[Realization], strategies: lis
     the metrics is `dry_level_m` (None: the default controller's dry_level)."""
     rows = summary_rows(out, realizations, strategies, dry_level_m)
     write_summary(rows, out / "summary.csv")
+    statistics = statistics_rows(realizations)
+    write_statistics(statistics, out / "realization_statistics.csv")
     plot_boxplot(rows, strategies, out / "boxplot.png")
-    write_report(out, rows, strategies, dry_level_m)
+    write_report(out, rows, strategies, dry_level_m, statistics)
     return rows

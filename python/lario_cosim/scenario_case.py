@@ -12,7 +12,7 @@ import numpy as np
 
 from . import defaults, paths
 from .closed_loop import LoopResult, compute_metrics, run_closed_loop, write_run
-from .defaults import PAPER_TABLE2, STRATEGIES
+from .defaults import PAPER_TABLE2, SCENARIO_MODELS, STRATEGIES
 
 
 def bundled_inflow(reservoir_fmu: Path) -> tuple[list[dt.datetime], np.ndarray, str]:
@@ -47,12 +47,16 @@ def plot_runs(results: dict[str, LoopResult], out: Path, origin: str, case: dict
 
     colors = {"scenario": "tab:blue", "deterministic-climatology": "tab:red",
               "deterministic-forecast": "tab:orange", "oracle": "tab:green"}
+    # The paper's hourly Prophet dashed, the daily model solid, in the strategy's colour.
+    styles = {model: style for model, style in zip(SCENARIO_MODELS, ("-", "--"))}
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
     step_s, start = case["step_s"], case["start"]
     for name, result in results.items():
+        strategy, model = defaults.parse_run(name)
+        look = {"color": colors.get(strategy), "ls": styles.get(model, "-")}
         hours = result.columns["time_s"] / step_s
-        top.plot(hours, result.columns["level_m"], label=name, color=colors.get(name), lw=1.2)
-        bottom.plot(hours, result.columns["release_m3s"], label=name, color=colors.get(name), lw=0.9)
+        top.plot(hours, result.columns["level_m"], label=name, lw=1.2, **look)
+        bottom.plot(hours, result.columns["release_m3s"], label=name, lw=0.9, **look)
     any_result = next(iter(results.values()))
     bottom.plot(any_result.columns["time_s"] / step_s, any_result.columns["demand_m3s"], "k:", lw=1, label="demand w")
     top.axhline(case["dry_level_m"], color="k", lw=0.8, ls="--", label=f"dry level h_D = {case['dry_level_m']:g} m")
@@ -71,8 +75,10 @@ def plot_runs(results: dict[str, LoopResult], out: Path, origin: str, case: dict
 
     fig, ax = plt.subplots(figsize=(10, 4))
     for name, result in results.items():
+        strategy, model = defaults.parse_run(name)
         series = compute_metrics(result.columns, dry_level_m=result.dry_level_m)["cumulative_cost_series"]
-        ax.plot(result.columns["time_s"] / step_s, series, label=name, color=colors.get(name))
+        ax.plot(result.columns["time_s"] / step_s, series, label=name, color=colors.get(strategy),
+                ls=styles.get(model, "-"))
     ax.set_xlabel(f"hour from {start:%Y-%m-%d}")
     ax.set_ylabel("cumulative J")
     ax.set_title("Cumulative cost J = c_d C_dry + C_dmd (paper Fig. 4)")
@@ -95,6 +101,9 @@ def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: 
         "",
         f"- Inflow: **{origin}** ({'the Lake Como record, 2000' if origin == 'observed' else 'no data folder: the synthetic Lake-Como-like default'}), daily values held for each hour.",
         f"- {next(iter(metrics.values()))['hours']} hourly steps from {case['start']:%Y-%m-%d}, start level {case['level_start_m']:g} m.",
+        "- Runs: the strategies that use a scenario model (scenario, deterministic-forecast) run once per model, "
+        "`strategy@model`: prophet-daily-ar (Prophet on the daily log means with AR errors, held hourly; the "
+        "controller's default) and prophet-hourly (the paper's Prophet on the hourly series, clipped at 0).",
         *[f"- {note}" for note in notes],
         "",
         "| metric | " + " | ".join(metrics) + " |",
@@ -119,8 +128,8 @@ def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: 
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        "The paper's Table 2, for comparison (its deterministic strategy is the climatology one; it "
-        "writes the deficit peak as u - w, a negative number):",
+        "The paper's Table 2, for comparison (its scenario strategy is lario's scenario@prophet-hourly, its "
+        "deterministic strategy the climatology one; it writes the deficit peak as u - w, a negative number):",
         "",
         "| metric | " + " | ".join(PAPER_TABLE2) + " |",
         "|---|" + "---|" * len(PAPER_TABLE2),
@@ -168,26 +177,34 @@ def simulate(
     controller_parameters: dict | None = None,
     progress: bool = True,
     notes: list[str] | None = None,
+    scenario_models: list[str] | None = None,
 ) -> dict[str, dict]:
     """Runs each strategy for `hours` steps (None: the controller's DefaultExperiment, the
-    paper's 2160) from the Reservoir's start_date and writes DIR/<strategy>/, DIR/report.md."""
+    paper's 2160) from the Reservoir's start_date, the strategies that use a scenario model once
+    per model of `scenario_models` (None: both), and writes DIR/<run>/, DIR/report.md."""
     unknown = [s for s in strategies if s not in STRATEGIES]
     if unknown:
         raise ValueError(f"unknown strategies {unknown}; choose from {STRATEGIES}")
+    models = list(SCENARIO_MODELS) if scenario_models is None else scenario_models
+    unknown = [m for m in models if m not in SCENARIO_MODELS]
+    if unknown or not models:
+        raise ValueError(f"unknown scenario models {unknown}; choose from {SCENARIO_MODELS}")
     if hours is None:
         hours = defaults.default_experiment(controller_fmu).steps
     case = case_settings(controller_fmu, reservoir_fmu, controller_parameters)
     inflow, previous, origin = hourly_inflow(reservoir_fmu, case["start"], hours + case["horizon"])
     out.mkdir(parents=True, exist_ok=True)
     results, metrics = {}, {}
-    for strategy in strategies:
+    for name in defaults.runs(strategies, models):
+        strategy, parameters = defaults.run_parameters(name, controller_parameters)
         result = run_closed_loop(controller_fmu, reservoir_fmu, strategy, inflow, hours,
-                                 controller_parameters=controller_parameters, progress=progress,
-                                 previous_inflow_m3s=previous)
-        results[strategy] = result
-        metrics[strategy] = write_run(result, out)
-        m = metrics[strategy]
-        print(f"{strategy}: min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
+                                 controller_parameters=parameters, progress=progress,
+                                 previous_inflow_m3s=previous, run_name=name)
+        results[name] = result
+        metrics[name] = write_run(result, out)
+        metrics[name]["mean_inflow_m3s"] = float(np.mean(result.columns["inflow_m3s"]))
+        m = metrics[name]
+        print(f"{name}: min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
               f"deficit hours {m['deficit_hours']}, J {m['cumulative_cost']:.1f}, "
               f"solve {m['solve_time_total_s']:.1f} s, wall {m['wall_time_s']:.1f} s")
     report = write_report(results, metrics, out, origin, notes or [], case)

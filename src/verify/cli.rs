@@ -306,7 +306,7 @@ fn write_files(
 ) -> std::io::Result<Vec<String>> {
     std::fs::create_dir_all(dir)?;
     let mut csv =
-        String::from("source,origins,target,n,coverage,below_p10,above_p90,crps,mae,rmse,bias");
+        String::from("source,origins,quantity,n,coverage,below_p10,above_p90,crps,mae,rmse,bias");
     for b in 1..=super::scores::PIT_BINS {
         let _ = write!(csv, ",pit_{b:02}");
     }
