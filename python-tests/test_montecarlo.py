@@ -92,6 +92,10 @@ def test_small_campaign_on_two_workers_writes_the_fixed_layout(dask_campaign):
     # 72-hour realizations: too short for the statistics, which need 90 days.
     assert "## Realization statistics\n\nNone: the statistics need realizations of at least 90 days." in report
     assert (out / "realization_statistics.csv").is_file()
+    # Each realization's source and start level.
+    assert "## Source of each realization" in report
+    for i in range(3):
+        assert f"| generator-{i:03d} | the daily generator (seasonal log-AR) | -0.150 |" in report
     assert (out / "boxplot.png").stat().st_size > 10_000
     # The two models' runs differ: each controller sampled its own scenarios.
     a = read_task(out / "tasks" / "generator-000__scenario@prophet-daily-ar.csv")[1]
@@ -216,6 +220,39 @@ def test_the_generator_reproduces_the_records_statistics(lake_data_dir, fmus):
     record = record_statistics(list(generator.years), lake_data_dir)
     for key in STATISTICS:
         assert abs(simulated[key] / record[key] - 1) <= STATISTICS_TOLERANCE, (key, simulated[key], record[key])
+
+
+def test_the_statistics_table_compares_each_origin_with_the_record(lake_data_dir, fmus, tmp_path):
+    import datetime as dt
+
+    from lario_cosim.montecarlo import _statistics_table, plot_statistics, statistics_rows
+
+    realizations = record_realizations(90 * 24, years=[1950, 1996]) + generator_realizations(
+        fit_generator(fmus[1], lake_data_dir), 3, 90 * 24, 2, dt.date(2000, 1, 1))
+    # A nearly flat realization (1 m3/s swings around 90 with a 5-day period): far from the record.
+    flat = Realization("flat", "flat", np.repeat(90.0 + np.sin(2 * np.pi * np.arange(90) / 5), 24), 90.0)
+    rows = statistics_rows(realizations + [flat], lake_data_dir)
+    assert [r["statistic"] for r in rows] == list(STATISTICS)
+    by_key = {r["statistic"]: r for r in rows}
+    record = record_statistics([1950, 1996], lake_data_dir)
+    windows = [r.inflow_m3s[: 90 * 24 : 24] for r in realizations[:2]]
+    assert by_key["mean"]["record"] == pytest.approx(float(np.mean(np.concatenate(windows))))
+    for key, row in by_key.items():
+        assert row["generator vs training years"] == pytest.approx(row["generator"] / row["record training years"] - 1)
+    # The record windows start on the controller's weekday, within a week of 1 January: their
+    # mean is close to, not equal to, that of the same years from 1 January.
+    assert by_key["mean"]["record"] == pytest.approx(record["mean"], rel=0.05)
+    assert by_key["sd"]["flat vs training years"] < -0.95
+    table = _statistics_table(rows)
+    sd_line = next(line for line in table if line.startswith("| standard deviation [m3/s] |"))
+    assert f"{100 * by_key['sd']['flat vs training years']:+.1f} %" in sd_line
+    # Only the generator's distance from the years it was fitted on is flagged, exactly when it
+    # is beyond the tolerance.
+    flagged = abs(by_key["sd"]["generator vs training years"]) > STATISTICS_TOLERANCE
+    assert sd_line.count("(outside 15 %)") == int(flagged)
+    assert plot_statistics(realizations, tmp_path / "stats.png", lake_data_dir)
+    assert (tmp_path / "stats.png").stat().st_size > 10_000
+    assert not plot_statistics(realizations[:0], tmp_path / "none.png", lake_data_dir)
 
 
 def test_record_realizations_are_the_observed_test_years_on_the_controllers_weekdays(lake_data_dir):

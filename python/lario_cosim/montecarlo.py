@@ -723,6 +723,67 @@ def statistics_rows(realizations: list[Realization], directory: Path | None = No
     return rows
 
 
+def _windows(realizations: list[Realization], origin: str) -> list[np.ndarray]:
+    """The first 90 daily values of the realizations of `origin` that are that long."""
+    return [r.inflow_m3s[: 90 * 24 : 24] for r in realizations if r.origin == origin and len(r.inflow_m3s) >= 90 * 24]
+
+
+def _autocorrelations(windows: list[np.ndarray], lags: range) -> list[float]:
+    """Autocorrelation of daily windows at each lag, pooled within windows (as window_statistics)."""
+    out = []
+    for lag in lags:
+        a = np.concatenate([w[:-lag] for w in windows])
+        b = np.concatenate([w[lag:] for w in windows])
+        out.append(float(np.corrcoef(a, b)[0, 1]))
+    return out
+
+
+def plot_statistics(realizations: list[Realization], path: Path, directory: Path | None = None) -> bool:
+    """DIR/realization_statistics.png: the mean inflow per day of the window (the seasonal
+    cycle, with the 10-90 % range of the days across windows) and the autocorrelation at lags
+    1-14 days, for each origin of the realizations and the record's training and test years.
+    False (nothing written) without realizations of 90 days."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = {o: _windows(realizations, o) for o in ("record", "generator")}
+    groups = {o: w for o, w in groups.items() if w}
+    if not groups:
+        return False
+    if lake_data.data_available(directory):
+        for name, years in (("record training years", _training_years()), ("record test years", RECORD_TEST_YEARS)):
+            groups[name] = [lake_data.daily("inflow", dt.date(y, 1, 1), dt.date(y, 3, 31), directory)[:90] for y in years]
+    styles = {"record": ("tab:green", "-"), "generator": ("tab:blue", "-"),
+              "record training years": ("k", "--"), "record test years": ("tab:gray", ":")}
+    fig, (cycle, acf) = plt.subplots(1, 2, figsize=(11, 4.2))
+    days = np.arange(1, 91)
+    lags = range(1, 15)
+    for name, windows in groups.items():
+        color, ls = styles[name]
+        stack = np.stack(windows)
+        label = f"{name} (n = {len(windows)})"
+        cycle.plot(days, stack.mean(axis=0), color=color, ls=ls, lw=1.3, label=label)
+        if name in ("generator", "record training years"):
+            cycle.fill_between(days, *np.percentile(stack, [10, 90], axis=0), color=color, alpha=0.12)
+        acf.plot(list(lags), _autocorrelations(windows, lags), color=color, ls=ls, marker="o", ms=3, label=label)
+    cycle.set_xlabel("day of the window (1 = first day)")
+    cycle.set_ylabel("mean daily inflow [m3/s]")
+    cycle.set_title("Seasonal cycle (bands: 10-90 % across windows)")
+    acf.set_xlabel("lag [days]")
+    acf.set_ylabel("autocorrelation")
+    acf.set_title("Autocorrelation of the daily inflow")
+    for ax in (cycle, acf):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Monte Carlo realizations against the record (first 90 days)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
 def write_statistics(rows: list[dict], path: Path) -> None:
     columns = list(dict.fromkeys(k for row in rows for k in row))
     with open(path.with_name(path.name + ".part"), "w", newline="") as handle:
@@ -750,6 +811,16 @@ def _statistics_table(rows: list[dict]) -> list[str]:
                 cells.append(f"{value:.3f}" if row["statistic"].startswith("lag") else f"{value:.1f}")
         lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
     return lines
+
+
+#: What each origin of a realization is, for the report.
+_SOURCES = {"record": "the record: observed Jan-Mar of a test year", "generator": "the daily generator (seasonal log-AR)"}
+
+
+def _realization_level(out: Path, name: str) -> float | None:
+    """The start level saved with a realization (None: the campaign's)."""
+    path = out / "realizations" / f"{name}.csv"
+    return load_realization(path).level_start_m if path.is_file() else None
 
 
 def _stat_line(values: np.ndarray, fmt: str = "{:.3f}") -> list[str]:
@@ -800,6 +871,15 @@ def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m
                   f"(the target: the generator's statistics within {100 * STATISTICS_TOLERANCE:.0f} % of the training "
                   "years' it was fitted on; the record's windows and test years show how much 13 winters differ from "
                   "the training years by themselves; realization_statistics.csv):", "", *_statistics_table(statistics), ""]
+        if (out / "realization_statistics.png").is_file():
+            lines += ["![realization_statistics](realization_statistics.png)", ""]
+    lines += ["## Source of each realization", "", "| realization | source | start level [m] |", "|---|---|---|"]
+    for name in settings["realization_names"]:
+        origin = next((r["origin"] for r in rows if r["realization"] == name), "-")
+        level = _realization_level(out, name)
+        level = float(settings["level_start_m"]) if level is None else level
+        lines.append(f"| {name} | {_SOURCES.get(origin, origin)} | {level:.3f} |")
+    lines.append("")
     for origin in origins:
         lines += [f"## {origin} realizations", "", "J/J_oracle:", "",
                   "| strategy | n | median | Q1 | Q3 | IQR | realizations with J < J_oracle | median J |",
@@ -859,6 +939,7 @@ def write_aggregates(out: Path, realizations: list[Realization], strategies: lis
     write_summary(rows, out / "summary.csv")
     statistics = statistics_rows(realizations)
     write_statistics(statistics, out / "realization_statistics.csv")
+    plot_statistics(realizations, out / "realization_statistics.png")
     plot_boxplot(rows, strategies, out / "boxplot.png")
     write_report(out, rows, strategies, dry_level_m, statistics)
     return rows
