@@ -285,6 +285,19 @@ def test_the_default_campaign_puts_the_record_windows_first(lake_data_dir, fmus,
     assert reread[0].level_start_m is not None and reread[-1].level_start_m is None
 
 
+def test_no_realization_comes_from_the_controllers_scenario_model(fmus, tmp_path):
+    # The realizations are the same whichever scenario model (or seed) the controller samples,
+    # and their origins are the record or the generator only.
+    drawn = []
+    for i, (model, seed) in enumerate((("prophet-daily-ar", 1), ("prophet-hourly", 9))):
+        config = CampaignConfig(realizations=2, hours=48, record_windows=False, strategies=["scenario"],
+                                scenario_models=[model], controller_parameters={"seed": seed})
+        drawn.append(prepare(config, tmp_path / str(i), fmus[0], reservoir_fmu=fmus[1]))
+    assert {r.origin for r in drawn[0] + drawn[1]} == {"generator"}
+    for a, b in zip(*drawn):
+        assert a.name == b.name and np.array_equal(a.inflow_m3s, b.inflow_m3s)
+
+
 def test_a_rerun_with_other_settings_is_refused(dask_campaign, fmus):
     out, _ = dask_campaign
     for change in ({"seed": 8}, {"hours": 24}, {"controller_parameters": {"scenario_count": 20}}):
