@@ -26,6 +26,8 @@ import numpy as np
 from . import metrics as run_metrics
 from .defaults import DRY_COST_WEIGHT, PAPER_TABLE2, PLAN_STATUS
 
+#: Line colour per strategy; the scenario model of a run `strategy@model` sets the line style
+#: (the paper's prophet-hourly dashed).
 COLORS = {"scenario": "tab:blue", "deterministic-climatology": "tab:red",
           "deterministic-forecast": "tab:orange", "oracle": "tab:green"}
 
@@ -66,6 +68,23 @@ SPREAD_ROWS = [
     ("degraded steps", "degraded_steps", "{:.0f}"),
     ("fallback steps", "fallback_steps", "{:.0f}"),
 ]
+
+
+def _look(name: str) -> dict:
+    """Matplotlib colour and line style of a run name (`strategy` or `strategy@model`)."""
+    strategy, _, model = name.partition("@")
+    return {"color": COLORS.get(strategy), "ls": "--" if model == "prophet-hourly" else "-"}
+
+
+def paper_view(metrics: dict) -> dict:
+    """The runs under the paper's strategy names: its scenario strategy is lario's
+    scenario@prophet-hourly (the paper's hourly Prophet), when that run is there."""
+    view = {name: m for name, m in metrics.items() if "@" not in name}
+    for name, m in metrics.items():
+        strategy, _, model = name.partition("@")
+        if model == "prophet-hourly" and strategy not in view:
+            view[strategy] = m
+    return view
 
 
 def _format(value, fmt: str | None) -> str:
@@ -146,7 +165,7 @@ def choices(case: dict, results_columns: dict[str, dict[str, np.ndarray]], metri
                 "as the paper" if value == declared[key] else "differs")
 
     # K of the strategies that sample (the others plan on one path).
-    k_used = sorted({int(v) for s, c in results_columns.items() if s in run_metrics.SEEDED_STRATEGIES
+    k_used = sorted({int(v) for s, c in results_columns.items() if s.partition("@")[0] in run_metrics.SEEDED_STRATEGIES
                      and "scenarios_used" in c for v in c["scenarios_used"]})
     rows = [
         ("demand series w", "not stated (\"the agricultural water demand\")",
@@ -341,8 +360,8 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
     for name, columns in results_columns.items():
         hours = columns["time_s"] / step_s
-        top.plot(hours, columns["level_m"], label=name, color=COLORS.get(name), lw=1.2)
-        bottom.plot(hours, columns["release_m3s"], label=name, color=COLORS.get(name), lw=0.9)
+        top.plot(hours, columns["level_m"], label=name, **_look(name), lw=1.2)
+        bottom.plot(hours, columns["release_m3s"], label=name, **_look(name), lw=0.9)
     any_columns = next(iter(results_columns.values()))
     bottom.plot(any_columns["time_s"] / step_s, any_columns["demand_m3s"], "k:", lw=1, label="demand w")
     top.axhline(dry, color="k", lw=0.8, ls="--", label=f"dry level h_D = {dry:g} m")
@@ -364,7 +383,7 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
         (first, last), (low, high) = window
         fig, ax = plt.subplots(figsize=(12, 4.5))
         for name, columns in results_columns.items():
-            ax.plot(columns["time_s"] / step_s, columns["level_m"], label=name, color=COLORS.get(name), lw=1.0)
+            ax.plot(columns["time_s"] / step_s, columns["level_m"], label=name, **_look(name), lw=1.0)
         for suffix, depth, style in (("", 0.0, "--"), ("_over_1mm", run_metrics.DRY_DEPTHS_M["_over_1mm"], ":"),
                                      ("_over_1cm", run_metrics.DRY_DEPTHS_M["_over_1cm"], "-.")):
             ax.axhline(dry - depth, color="k", lw=0.8, ls=style,
@@ -384,7 +403,7 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
 
     fig, ax = plt.subplots(figsize=(10, 4))
     for name, columns in results_columns.items():
-        ax.plot(columns["time_s"] / step_s, metrics[name]["cumulative_cost_series"], label=name, color=COLORS.get(name))
+        ax.plot(columns["time_s"] / step_s, metrics[name]["cumulative_cost_series"], label=name, **_look(name))
     ax.set_xlabel(f"hour from {start:%Y-%m-%d}")
     ax.set_ylabel("cumulative J")
     ax.set_title("Cumulative cost J = c_d C_dry + C_dmd (paper Fig. 4)")
@@ -452,6 +471,9 @@ def write_case_report(results_columns: dict[str, dict[str, np.ndarray]], metrics
         "",
         f"- Inflow: **{origin}** ({'the Lake Como record, 2000' if origin == 'observed' else 'no data folder: the synthetic Lake-Como-like default'}), daily values held for each hour.",
         f"- {first['hours']} hourly steps from {case['start']:%Y-%m-%d}, start level {case['level_start_m']:g} m.",
+        "- Runs: the strategies that use a scenario model (scenario, deterministic-forecast) run once per model, "
+        "`strategy@model`: prophet-daily-ar (Prophet on the daily log means with AR errors, held hourly; the "
+        "controller's default, docs/scenarios.md) and prophet-hourly (the paper's Prophet on the hourly series).",
         *[f"- {note}" for note in notes],
         "",
         "## Metrics",
@@ -475,10 +497,11 @@ def write_case_report(results_columns: dict[str, dict[str, np.ndarray]], metrics
     lines += ["## Choices the paper does not state, or where this run differs", "",
               *choices_table(choices(case, results_columns, metrics)), "",
               "## The paper's Table 2", "",
-              "Its deterministic strategy is the climatology one; it writes the deficit peak as u - w.", "",
+              "Its deterministic strategy is the climatology one, its scenario strategy lario's "
+              "scenario@prophet-hourly (the paper's hourly Prophet); it writes the deficit peak as u - w.", "",
               *paper_table(), "",
               "Where it cannot be matched, and why:", "",
-              *table2_findings(metrics, results_columns, case), "",
+              *table2_findings(paper_view(metrics), paper_view(results_columns), case), "",
               "See ../shared/docs/lake-como-model.md for the sources of the lake model's numbers.", "",
               *[f"![{p.stem}]({p.name})" for p in pngs], ""]
     report = out / "report.md"

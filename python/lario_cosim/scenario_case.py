@@ -12,7 +12,7 @@ import numpy as np
 
 from . import defaults, paths, report, seeds
 from .closed_loop import LoopResult, run_closed_loop, write_run
-from .defaults import STRATEGIES
+from .defaults import SCENARIO_MODELS, STRATEGIES
 
 
 def bundled_inflow(reservoir_fmu: Path) -> tuple[list[dt.datetime], np.ndarray, str]:
@@ -78,14 +78,20 @@ def simulate(
     progress: bool = True,
     notes: list[str] | None = None,
     seed_count: int = 1,
+    scenario_models: list[str] | None = None,
 ) -> dict[str, dict]:
     """Runs each strategy for `hours` steps (None: the controller's DefaultExperiment, the
-    paper's 2160) from the Reservoir's start_date and writes DIR/<strategy>/, DIR/report.md.
-    With `seed_count` > 1 the strategies that sample also run with the next seed_count - 1
+    paper's 2160) from the Reservoir's start_date, the strategies that use a scenario model once
+    per model of `scenario_models` (None: both), and writes DIR/<run>/, DIR/report.md.
+    With `seed_count` > 1 the runs that sample also run with the next seed_count - 1
     seeds (`seeds`), and their metrics gain `seed_spread`."""
     unknown = [s for s in strategies if s not in STRATEGIES]
     if unknown:
         raise ValueError(f"unknown strategies {unknown}; choose from {STRATEGIES}")
+    models = list(SCENARIO_MODELS) if scenario_models is None else scenario_models
+    unknown = [m for m in models if m not in SCENARIO_MODELS]
+    if unknown or not models:
+        raise ValueError(f"unknown scenario models {unknown}; choose from {SCENARIO_MODELS}")
     seed_values = seeds.seed_list(int((controller_parameters or {}).get("seed", defaults.start_value(controller_fmu, "seed"))),
                                   seed_count)
     if hours is None:
@@ -94,26 +100,29 @@ def simulate(
     inflow, previous, origin = hourly_inflow(reservoir_fmu, case["start"], hours + case["horizon"])
     out.mkdir(parents=True, exist_ok=True)
     results, metrics = {}, {}
-    for strategy in strategies:
+    for name in defaults.runs(strategies, models):
+        strategy, parameters = defaults.run_parameters(name, controller_parameters)
         result = run_closed_loop(controller_fmu, reservoir_fmu, strategy, inflow, hours,
-                                 controller_parameters=controller_parameters, progress=progress,
-                                 previous_inflow_m3s=previous)
-        results[strategy] = result
-        metrics[strategy] = write_run(result, out)
-        m = metrics[strategy]
-        print(f"{strategy}: min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
+                                 controller_parameters=parameters, progress=progress,
+                                 previous_inflow_m3s=previous, run_name=name)
+        results[name] = result
+        metrics[name] = write_run(result, out)
+        metrics[name]["mean_inflow_m3s"] = float(np.mean(result.columns["inflow_m3s"]))
+        m = metrics[name]
+        print(f"{name}: min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
               f"deficit hours {m['deficit_hours']}, J {m['cumulative_cost']:.1f}, "
               f"solve {m['solve_time_total_s']:.1f} s, wall {m['wall_time_s']:.1f} s")
 
-    def another_seed(strategy: str, seed: int, directory: Path) -> dict:
+    def another_seed(name: str, seed: int, directory: Path) -> dict:
+        strategy, parameters = defaults.run_parameters(name, controller_parameters)
         result = run_closed_loop(controller_fmu, reservoir_fmu, strategy, inflow, hours,
-                                 controller_parameters={**(controller_parameters or {}), "seed": seed},
-                                 progress=progress, previous_inflow_m3s=previous)
+                                 controller_parameters={**parameters, "seed": seed},
+                                 progress=progress, previous_inflow_m3s=previous, run_name=name)
         m = write_run(result, directory)
-        print(f"{strategy}, seed {seed}: dry hours {m['dry_hours']}, J {m['cumulative_cost']:.1f}")
+        print(f"{name}, seed {seed}: dry hours {m['dry_hours']}, J {m['cumulative_cost']:.1f}")
         return m
 
-    spreads = seeds.run_seed_spreads(strategies, seed_values, metrics, out, another_seed)
+    spreads = seeds.run_seed_spreads(list(results), seed_values, metrics, out, another_seed)
     for strategy, spread in spreads.items():
         metrics[strategy]["seed_spread"] = spread
     report_md = write_report(results, metrics, out, origin, notes or [], case, spreads)

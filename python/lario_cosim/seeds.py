@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
+from .defaults import parse_run
 from .metrics import SEEDED_STRATEGIES, seed_spread
 
 
@@ -26,11 +27,11 @@ def seed_list(base_seed: int, count: int) -> list[int]:
 
 def run_seed_spreads(strategies: list[str], seeds: list[int], first_metrics: dict[str, dict], out: Path,
                      run: Callable[[str, int, Path], dict]) -> dict[str, dict]:
-    """The seed spread of each seeded strategy among `strategies`. `first_metrics` are the main
+    """The seed spread of each seeded run among `strategies` (run names, `scenario@model`). `first_metrics` are the main
     run's metrics (seed `seeds[0]`); `run(strategy, seed, directory)` runs one more closed loop,
     writes it under `directory` and returns its metrics."""
     spreads = {}
-    for strategy in (s for s in strategies if s in SEEDED_STRATEGIES):
+    for strategy in (s for s in strategies if parse_run(s)[0] in SEEDED_STRATEGIES):
         by_seed = {seeds[0]: first_metrics[strategy]}
         for seed in seeds[1:]:
             by_seed[seed] = run(strategy, seed, out / "seeds" / f"seed-{seed}")
