@@ -39,6 +39,18 @@ pub const LAKE_AREA_M2: f64 = 145.9e6;
 /// Level of zero storage h0 [m, Malgrate gauge]. lake-como-model.md §3.2: MG `src/lakecomo.cpp` l.26-36.
 pub const LAKE_H0_M: f64 = -0.5;
 
+/// Lowest level the Reservoir simulates, below h0 (negative regulated storage) \[m\].
+/// h0 is the zero of the regulated storage, not the bottom of the lake (lake-como-model.md,
+/// "Observed levels below h0"): the daily record has 109 days below it, down to −0.705 m on
+/// 1984-02-13 (gym4real `water_level_train.csv`). No source gives the lake's bathymetry, and
+/// the lake model holds the area constant (145.9 km², lake-como-model.md §3.2), so the model
+/// is backed by observations down to that minimum only. The floor is that minimum lowered to
+/// the round −1.0 m, a margin of 0.295 m for hourly levels below the record's daily means and
+/// for what-if runs drier than 1984. Lake Como is hundreds of metres deep, so this bounds the
+/// model's validity, not the water; at it the ideal actuator stops releasing (the release
+/// curves already give nothing at or below h0).
+pub const LEVEL_FLOOR_M: f64 = -1.0;
+
 /// Static dry ("low-level") threshold h_D \[m\]. lake-como-model.md §1: EILab `model_lakecomo2023.cpp` l.67.
 /// The paper does not state h_D; this is the Polimi simulator's value.
 pub const DRY_LEVEL_M: f64 = -0.2;

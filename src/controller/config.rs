@@ -40,6 +40,11 @@ pub mod defaults {
 /// FMU.
 pub const HORIZON_MAX: usize = 48;
 
+/// The most scenarios K per step, fixed or derived from ε and β: the problem type's cap
+/// ([`crate::mpc::problem::MAX_SCENARIO_COUNT`]), checked when the controller is built, before
+/// the sampler or a backend allocates K·H values.
+pub const SCENARIO_COUNT_MAX: usize = crate::mpc::problem::MAX_SCENARIO_COUNT;
+
 /// Where a step's inflow over the horizon comes from (paper §2; Algorithm 1 for `Scenario`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -144,13 +149,31 @@ impl ScenarioCount {
     /// K for a horizon.
     pub fn resolve(self, horizon: usize) -> Result<usize, ControllerError> {
         match self {
-            ScenarioCount::Fixed(k) => Ok(k),
+            ScenarioCount::Fixed(k) => {
+                check(
+                    (1..=SCENARIO_COUNT_MAX).contains(&k),
+                    "scenario_count",
+                    k,
+                    &format!("1 to {SCENARIO_COUNT_MAX} (0 derives K from epsilon and beta)"),
+                )?;
+                Ok(k)
+            }
             ScenarioCount::FromGuarantee {
                 epsilon,
                 beta,
                 bound,
-            } => scenario_count(epsilon, beta, horizon, bound)
-                .map_err(|e| ControllerError::Setup(format!("scenario count: {e}"))),
+            } => {
+                let k = scenario_count(epsilon, beta, horizon, bound)
+                    .map_err(|e| ControllerError::Setup(format!("scenario count: {e}")))?;
+                if k > SCENARIO_COUNT_MAX {
+                    return Err(ControllerError::Setup(format!(
+                        "parameters epsilon = {epsilon} and beta = {beta} with horizon = \
+                         {horizon} give K = {k} scenarios, more than the {SCENARIO_COUNT_MAX} \
+                         supported; raise epsilon or beta, or set scenario_count"
+                    )));
+                }
+                Ok(k)
+            }
         }
     }
 }

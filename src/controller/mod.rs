@@ -22,7 +22,10 @@ use std::time::Instant;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-pub use config::{defaults, ControllerConfig, DemandSource, ScenarioCount, Strategy, HORIZON_MAX};
+pub use config::{
+    defaults, ControllerConfig, DemandSource, ScenarioCount, Strategy, HORIZON_MAX,
+    SCENARIO_COUNT_MAX,
+};
 pub use horizon::{Calendar, DayOfYearTable};
 
 use crate::forecast::sample::{
@@ -188,6 +191,35 @@ impl Controller {
             },
             start,
         ))
+    }
+
+    /// Checks a controller read back from an FMU state, whose fields are input like any
+    /// other: the configuration is valid, K is what it resolves to (so no step allocates a
+    /// size the configuration did not allow), the planner's plans span the horizon, and the
+    /// forecaster is there exactly when the strategy uses one.
+    pub fn check_restored(&self) -> Result<(), ControllerError> {
+        self.config.validate()?;
+        let k = self.config.scenario_count.resolve(self.config.horizon_steps)?;
+        let restored = |why: String| ControllerError::Setup(format!("the controller {why}"));
+        if k != self.scenario_count {
+            return Err(restored(format!(
+                "holds K = {}, its configuration gives {k}",
+                self.scenario_count
+            )));
+        }
+        if self.calendar.start_epoch_s != self.config.start_epoch_s {
+            return Err(restored("calendar does not start at start_date".into()));
+        }
+        if self.config.strategy.uses_forecaster() != self.forecaster.0.is_some() {
+            return Err(restored(format!(
+                "has {} forecaster for the {} strategy",
+                if self.forecaster.0.is_some() { "a" } else { "no" },
+                self.config.strategy.name()
+            )));
+        }
+        self.planner
+            .check_horizon(self.config.horizon_steps)
+            .map_err(restored)
     }
 
     /// The configuration.

@@ -201,6 +201,12 @@ fn merge_years(mut years: Vec<YearRow>, label: &Path) -> Result<DailySeries, Dat
 /// one value per line, day 1 to 365, no leap day.
 pub fn read_day_of_year_table(path: &Path) -> Result<Vec<f64>, DataError> {
     let text = read_text(path)?;
+    parse_day_of_year_table(&text, path)
+}
+
+/// Parses the text of [`read_day_of_year_table`]'s format; `path` only labels the errors,
+/// which name the line and what was expected but never quote the file.
+pub fn parse_day_of_year_table(text: &str, path: &Path) -> Result<Vec<f64>, DataError> {
     let mut values = Vec::with_capacity(365);
     for (index, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
@@ -208,7 +214,7 @@ pub fn read_day_of_year_table(path: &Path) -> Result<Vec<f64>, DataError> {
         }
         let value: f64 = line.trim().parse().map_err(|_| DataError::Format {
             path: path.to_path_buf(),
-            message: format!("line {}: {:?} is not a number", index + 1, line.trim()),
+            message: format!("line {}: expected one number per line", index + 1),
         })?;
         if !value.is_finite() {
             return Err(DataError::Format {

@@ -26,6 +26,13 @@ impl StepTable {
             path: path.to_path_buf(),
             source,
         })?;
+        Self::parse_csv(&text, path)
+    }
+
+    /// Parses the text of [`StepTable::read_csv`]'s format; `path` only labels the errors,
+    /// which name the line and what was expected but never quote the file (it may be any
+    /// file a careless parameter named).
+    pub fn parse_csv(text: &str, path: &Path) -> Result<StepTable, DataError> {
         let format = |line: usize, message: String| DataError::Format {
             path: path.to_path_buf(),
             message: format!("line {line}: {message}"),
@@ -42,11 +49,15 @@ impl StepTable {
             let value_cell = cells
                 .next()
                 .ok_or_else(|| format(line_no, "expected `timestamp,value`".into()))?;
-            let time = parse_timestamp(stamp).map_err(|e| format(line_no, e.to_string()))?;
-            let value: f64 = value_cell
-                .trim()
-                .parse()
-                .map_err(|_| format(line_no, format!("{:?} is not a number", value_cell.trim())))?;
+            let time = parse_timestamp(stamp).map_err(|_| {
+                format(
+                    line_no,
+                    "the first column is not an ISO-8601 timestamp".into(),
+                )
+            })?;
+            let value: f64 = value_cell.trim().parse().map_err(|_| {
+                format(line_no, "the second column is not a number".into())
+            })?;
             if !value.is_finite() {
                 return Err(format(line_no, format!("the value {value} is not finite")));
             }
@@ -55,7 +66,7 @@ impl StepTable {
                 if t <= last {
                     return Err(format(
                         line_no,
-                        format!("timestamp {stamp} is not after the previous row"),
+                        "the timestamp is not after the previous row's".into(),
                     ));
                 }
             }
@@ -72,6 +83,28 @@ impl StepTable {
             });
         }
         Ok(StepTable { times_s, values })
+    }
+
+    /// Checks what [`StepTable::parse_csv`] guarantees, for a table that did not come from it
+    /// (one read back from an FMU state): at least two rows, as many times as values, finite
+    /// values, finite and strictly increasing times.
+    pub fn check(&self) -> Result<(), String> {
+        if self.times_s.len() != self.values.len() || self.values.len() < 2 {
+            return Err(format!(
+                "{} times and {} values; a table needs as many of each, at least 2",
+                self.times_s.len(),
+                self.values.len()
+            ));
+        }
+        if let Some(i) = self.values.iter().position(|v| !v.is_finite()) {
+            return Err(format!("value {i} is not finite"));
+        }
+        if self.times_s.iter().any(|t| !t.is_finite())
+            || self.times_s.windows(2).any(|w| !(w[1] > w[0]))
+        {
+            return Err("its times are not finite and strictly increasing".into());
+        }
+        Ok(())
     }
 
     /// The value that holds at epoch second `t`, or None outside the table.

@@ -90,6 +90,8 @@ pub trait DynModel: Send {
         step_s: f64,
         log: &mut dyn Log,
     ) -> Result<StepOutcome, String>;
+    /// See [`FmuModel::check_restored`].
+    fn check_restored(&self) -> Result<(), String>;
     /// A deep copy, for fmi2GetFMUstate.
     fn clone_box(&self) -> Box<dyn DynModel>;
     /// The model's bytes, for fmi2SerializeFMUstate.
@@ -135,6 +137,9 @@ impl<M: FmuModel> DynModel for M {
         log: &mut dyn Log,
     ) -> Result<StepOutcome, String> {
         FmuModel::do_step(self, time_s, step_s, log)
+    }
+    fn check_restored(&self) -> Result<(), String> {
+        FmuModel::check_restored(self)
     }
     fn clone_box(&self) -> Box<dyn DynModel> {
         Box::new(self.clone())
@@ -305,6 +310,22 @@ impl Snapshot {
         }
     }
 
+    /// Checks a state before it is restored or handed out from bytes: its times, and, for a
+    /// state past initialization (whose parameters `fmi2ExitInitializationMode` checked when
+    /// it was taken), the declared bounds of its parameters and the model's own checks. A
+    /// state from before initialization is checked when it is initialized, like any other.
+    pub fn validate(&self, entry: &ModelEntry) -> Result<(), String> {
+        let invalid = |why: String| format!("the FMU state is invalid: {why}");
+        super::bounds::check_snapshot_times(self.start_time, self.stop_time, self.time)
+            .map_err(invalid)?;
+        if matches!(self.state, State::Instantiated | State::InitializationMode) {
+            return Ok(());
+        }
+        super::bounds::check_declared_bounds((entry.variables)(), self.model.as_ref())
+            .map_err(invalid)?;
+        self.model.check_restored().map_err(invalid)
+    }
+
     /// Restores it into `instance`, which must be of the same model.
     pub fn restore(&self, instance: &mut Instance) -> Result<(), String> {
         if self.guid != instance.entry.guid() {
@@ -314,6 +335,7 @@ impl Snapshot {
                 instance.entry.guid()
             ));
         }
+        self.validate(instance.entry)?;
         instance.state = self.state;
         instance.start_time = self.start_time;
         instance.stop_time = self.stop_time;
@@ -398,14 +420,16 @@ impl Snapshot {
             return Err(corrupt("trailing bytes"));
         }
         let model = (entry.from_bytes)(model_bytes)?;
-        Ok(Snapshot {
+        let snapshot = Snapshot {
             guid,
             state,
             start_time,
             stop_time: has_stop.then_some(stop),
             time,
             model,
-        })
+        };
+        snapshot.validate(entry)?;
+        Ok(snapshot)
     }
 }
 

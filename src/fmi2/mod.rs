@@ -9,12 +9,17 @@
 //! - [`export`]: the 34 FMI functions, generic over the models, with the C API's pointer
 //!   contract; `export_fmi2!` exports them for a list of models. No panic crosses them.
 //! - [`logging`]: the importer's logger, by category.
+//! - [`bounds`]: the declared bounds, the step and the FMU state's times, checked from the
+//!   variable table.
+//! - [`files`]: resource files named by parameters, confined to `resources/`.
 //! - [`resources`]: decoding `fmuResourceLocation`.
 //! - [`xml`]: modelDescription.xml from the variable table.
 
 #![warn(clippy::undocumented_unsafe_blocks)]
 
+pub mod bounds;
 pub mod export;
+pub mod files;
 pub mod instance;
 pub mod logging;
 pub mod model;

@@ -193,14 +193,24 @@ pub struct Resources {
 }
 
 impl Resources {
-    /// The path of a bundled file, or an error that says why there is none.
-    pub fn file(&self, name: &str) -> Result<PathBuf, String> {
+    /// The path of a bundled file, or an error that says why there is none: `name` must lie
+    /// inside `resources/` ([`super::files::confine`]); `parameter` is the String parameter
+    /// that named it, for the message.
+    pub fn file(&self, parameter: &str, name: &str) -> Result<PathBuf, String> {
         match &self.dir {
-            Some(dir) => Ok(dir.join(name)),
+            Some(dir) => super::files::confine(dir, parameter, name),
             None => Err(format!(
-                "no resource location was given, so {name:?} cannot be read"
+                "parameter {parameter}: no resource location was given, so {name:?} cannot be read"
             )),
         }
+    }
+
+    /// The text of a bundled regular file named by `parameter` ([`Resources::file`],
+    /// [`super::files::read_regular_text`]), with its resolved path for messages.
+    pub fn read_text(&self, parameter: &str, name: &str) -> Result<(PathBuf, String), String> {
+        let path = self.file(parameter, name)?;
+        let text = super::files::read_regular_text(&path, parameter)?;
+        Ok((path, text))
     }
 
     /// The resources folder, if any.
@@ -278,4 +288,14 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + Send + 'static {
         step_s: f64,
         log: &mut dyn Log,
     ) -> Result<StepOutcome, String>;
+
+    /// Checks an initialized model that was restored from an FMU state (fmi2SetFMUstate) or
+    /// read back from bytes (fmi2DeSerializeFMUstate), whose fields are as untrusted as any
+    /// input. The layer has already checked the declared bounds of the parameters
+    /// ([`super::bounds::check_declared_bounds`]); this checks what the table cannot say: the
+    /// relations between parameters and the model's own state (sizes, finiteness). The
+    /// default accepts everything, for a model whose every field is a bounded parameter.
+    fn check_restored(&self) -> Result<(), String> {
+        Ok(())
+    }
 }

@@ -7,9 +7,12 @@
 //!   sub-steps a day, the decision held, the release re-clipped every sub-step);
 //! - r = min(max_release(h), max(min_release(h), u)) (MG `src/lake.cpp` l.62-71), or with
 //!   `ideal_actuator` r = max(u, 0);
-//! - in both modes r is further limited to the water available in the sub-step,
-//!   s/Δ + q, so the storage never goes negative (the real curves already release nothing
-//!   below h0; the limit matters for the ideal actuator).
+//! - in both modes r is further limited to the water above the floor in the sub-step,
+//!   (s − s_floor)/Δ + q with s_floor = area·(`level_floor` − h0) < 0, so the level never
+//!   goes below `level_floor` ([`crate::constants::LEVEL_FLOOR_M`]). Levels below h0 are
+//!   negative regulated storage: h0 is the zero of the regulated storage, not the bottom of
+//!   the lake, and the record goes below it. The real curves release nothing at or below h0,
+//!   so only the ideal actuator, or a negative inflow, takes the lake below it.
 
 use serde::{Deserialize, Serialize};
 
@@ -76,38 +79,58 @@ pub mod vr {
     pub const START_DATE: u32 = 0;
     /// String parameter: the inflow table's file name in resources/.
     pub const INFLOW_TABLE: u32 = 1;
+    /// Parameter: the lowest level simulated \[m\].
+    pub const LEVEL_FLOOR: u32 = 24;
+}
+
+/// The most integration sub-steps one doStep may take: a step that would need more (a huge
+/// step, or a tiny `max_substep`) is refused with a message instead of running for hours. At
+/// the smallest `max_substep`, 1 s, it allows steps of 11 days.
+pub const MAX_SUBSTEPS_PER_STEP: f64 = 1.0e6;
+
+/// The sub-step count and length of a step of `step_s`, or why the step is refused.
+fn substeps(step_s: f64, max_substep_s: f64) -> Result<(usize, f64), String> {
+    let count = (step_s / max_substep_s).ceil().max(1.0);
+    if !(count <= MAX_SUBSTEPS_PER_STEP) {
+        return Err(format!(
+            "communicationStepSize {step_s} s needs {count:e} sub-steps of at most max_substep = \
+             {max_substep_s} s, more than the {MAX_SUBSTEPS_PER_STEP:e} one step may take"
+        ));
+    }
+    Ok((count as usize, step_s / count))
 }
 
 const M3S: Option<&str> = Some("m3/s");
 const M: Option<&str> = Some("m");
 
-static VARIABLES: [Variable; 26] = [
+static VARIABLES: [Variable; 27] = [
     var("release_decision", vr::RELEASE_DECISION, Input, Continuous, Start::Real(0.0), M3S, "Release decision u from the controller"),
     var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used unless inflow_from_table"),
     var("level", vr::LEVEL, Output, Continuous, Start::RealCalculated, M, "Lake level h (Malgrate gauge)"),
     var("storage", vr::STORAGE, Output, Continuous, Start::RealCalculated, Some("m3"), "Storage s = area (h - h0)"),
     var("release", vr::RELEASE, Output, Continuous, Start::RealCalculated, M3S, "Mean actual release over the last step"),
     var("inflow_mean", vr::INFLOW_MEAN, Output, Continuous, Start::RealCalculated, M3S, "Mean inflow over the last step"),
-    var("level_start", vr::LEVEL_START, Parameter, Fixed, Start::Real(k::LEVEL_2000_01_01_M), M, "Level at FMI time 0 (observed 2000-01-01)").bounded(-10.0, 10.0),
+    var("level_start", vr::LEVEL_START, Parameter, Fixed, Start::Real(k::LEVEL_2000_01_01_M), M, "Level at FMI time 0 (observed 2000-01-01); at or above level_floor").bounded(-10.0, 10.0),
     var("area", vr::AREA, Parameter, Fixed, Start::Real(k::LAKE_AREA_M2), Some("m2"), "Lake surface, constant").bounded(1.0, 1e12),
-    var("h0", vr::H0, Parameter, Fixed, Start::Real(k::LAKE_H0_M), M, "Level of zero storage"),
+    var("h0", vr::H0, Parameter, Fixed, Start::Real(k::LAKE_H0_M), M, "Level of zero regulated storage (not the bottom of the lake)").bounded(-10.0, 10.0),
     var("environmental_flow", vr::ENVIRONMENTAL_FLOW, Parameter, Fixed, Start::Real(k::ENVIRONMENTAL_FLOW_M3S), M3S, "Minimum environmental flow while h0 < h <= free_spill_level").bounded(0.0, 1e5),
-    var("dry_level", vr::DRY_LEVEL, Parameter, Fixed, Start::Real(k::DRY_LEVEL_M), M, "Dry (low-level) threshold for below_dry"),
-    var("flood_level", vr::FLOOD_LEVEL, Parameter, Fixed, Start::Real(k::FLOOD_LEVEL_M), M, "Flood threshold for above_flood"),
+    var("dry_level", vr::DRY_LEVEL, Parameter, Fixed, Start::Real(k::DRY_LEVEL_M), M, "Dry (low-level) threshold for below_dry").bounded(-10.0, 10.0),
+    var("flood_level", vr::FLOOD_LEVEL, Parameter, Fixed, Start::Real(k::FLOOD_LEVEL_M), M, "Flood threshold for above_flood").bounded(-10.0, 10.0),
     var("max_substep", vr::MAX_SUBSTEP, Parameter, Fixed, Start::Real(k::CONTROL_STEP_S), Some("s"), "Longest integration sub-step").bounded(1.0, 1e7),
     var("rating_coefficient", vr::RATING_COEFFICIENT, Parameter, Fixed, Start::Real(k::RATING_COEFF_M3S), None, "Rating curve C_r (h - alpha)^beta: C_r [m3/s per m^beta]").bounded(0.0, 1e6),
-    var("rating_offset", vr::RATING_OFFSET, Parameter, Fixed, Start::Real(k::RATING_OFFSET_M), M, "Rating curve offset alpha"),
+    var("rating_offset", vr::RATING_OFFSET, Parameter, Fixed, Start::Real(k::RATING_OFFSET_M), M, "Rating curve offset alpha").bounded(-10.0, 10.0),
     var("rating_exponent", vr::RATING_EXPONENT, Parameter, Fixed, Start::Real(k::RATING_EXPONENT), None, "Rating curve exponent beta").bounded(0.0, 10.0),
-    var("free_spill_level", vr::FREE_SPILL_LEVEL, Parameter, Fixed, Start::Real(k::FREE_SPILL_LEVEL_M), M, "Above this level the minimum release is the rating curve"),
-    var("linear_branch_top", vr::LINEAR_BRANCH_TOP, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_TOP_M), M, "Between h0 and this level the maximum release is linear"),
-    var("linear_branch_slope", vr::LINEAR_BRANCH_SLOPE, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_SLOPE), None, "Slope of the linear maximum-release branch [m3/s per m]"),
-    var("linear_branch_intercept", vr::LINEAR_BRANCH_INTERCEPT, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_INTERCEPT_M3S), M3S, "Intercept of the linear maximum-release branch"),
+    var("free_spill_level", vr::FREE_SPILL_LEVEL, Parameter, Fixed, Start::Real(k::FREE_SPILL_LEVEL_M), M, "Above this level the minimum release is the rating curve").bounded(-10.0, 10.0),
+    var("linear_branch_top", vr::LINEAR_BRANCH_TOP, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_TOP_M), M, "Between h0 and this level the maximum release is linear").bounded(-10.0, 10.0),
+    var("linear_branch_slope", vr::LINEAR_BRANCH_SLOPE, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_SLOPE), None, "Slope of the linear maximum-release branch [m3/s per m]").bounded(-1e7, 1e7),
+    var("linear_branch_intercept", vr::LINEAR_BRANCH_INTERCEPT, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_INTERCEPT_M3S), M3S, "Intercept of the linear maximum-release branch").bounded(-1e7, 1e7),
     var("ideal_actuator", vr::IDEAL_ACTUATOR, Parameter, Fixed, Start::Boolean(false), None, "Release exactly u (clipped at 0 and by the water available) instead of the min/max release curves"),
     var("below_dry", vr::BELOW_DRY, Output, Discrete, Start::BooleanCalculated, None, "level < dry_level"),
     var("above_flood", vr::ABOVE_FLOOD, Output, Discrete, Start::BooleanCalculated, None, "level > flood_level"),
     var("inflow_from_table", vr::INFLOW_FROM_TABLE, Parameter, Fixed, Start::Boolean(false), None, "Take the inflow from resources/<inflow_table> instead of the inflow input"),
     var("start_date", vr::START_DATE, Parameter, Fixed, Start::String(k::PAPER_CASE_START), None, "Calendar time of FMI time 0 (ISO 8601)"),
     var("inflow_table", vr::INFLOW_TABLE, Parameter, Fixed, Start::String(resource_files::INFLOW_TABLE), None, "Inflow table in resources/: CSV timestamp,value [m3/s], daily or hourly, held within its step"),
+    var("level_floor", vr::LEVEL_FLOOR, Parameter, Fixed, Start::Real(k::LEVEL_FLOOR_M), M, "Lowest level simulated, at or below h0: no release below it (levels below h0 are negative regulated storage)").bounded(-10.0, 10.0),
 ];
 
 /// The lake: parameters, state and last-step outputs.
@@ -132,6 +155,7 @@ pub struct Reservoir {
     linear_branch_top_m: f64,
     linear_branch_slope: f64,
     linear_branch_intercept_m3s: f64,
+    level_floor_m: f64,
     ideal_actuator: bool,
     inflow_from_table: bool,
     start_date: String,
@@ -144,6 +168,11 @@ pub struct Reservoir {
 impl Reservoir {
     fn level_m(&self) -> f64 {
         self.storage_m3 / self.area_m2 + self.h0_m
+    }
+
+    /// The (negative) regulated storage at `level_floor`.
+    fn floor_storage_m3(&self) -> f64 {
+        self.area_m2 * (self.level_floor_m - self.h0_m)
     }
 
     fn rating_curve_m3s(&self, level_m: f64) -> f64 {
@@ -185,7 +214,7 @@ impl Reservoir {
             self.max_release_m3s(level)
                 .min(self.min_release_m3s(level).max(u))
         };
-        let available = (self.storage_m3 / dt_s + inflow_m3s).max(0.0);
+        let available = ((self.storage_m3 - self.floor_storage_m3()) / dt_s + inflow_m3s).max(0.0);
         wanted.min(available)
     }
 
@@ -213,6 +242,7 @@ impl Reservoir {
             ("linear_branch_top", self.linear_branch_top_m),
             ("linear_branch_slope", self.linear_branch_slope),
             ("linear_branch_intercept", self.linear_branch_intercept_m3s),
+            ("level_floor", self.level_floor_m),
         ];
         for (name, value) in finite {
             if !value.is_finite() {
@@ -235,10 +265,17 @@ impl Reservoir {
                 return Err(format!("parameter {name} = {value} must be >= 0"));
             }
         }
-        if self.level_start_m < self.h0_m {
+        if self.level_floor_m > self.h0_m {
             return Err(format!(
-                "parameter level_start = {} m is below h0 = {} m, the level of zero storage",
-                self.level_start_m, self.h0_m
+                "parameter level_floor = {} m is above h0 = {} m; it must be at or below it",
+                self.level_floor_m, self.h0_m
+            ));
+        }
+        if self.level_start_m < self.level_floor_m {
+            return Err(format!(
+                "parameter level_start = {} m is below level_floor = {} m, the lowest level \
+                 simulated",
+                self.level_start_m, self.level_floor_m
             ));
         }
         if self.dry_level_m >= self.flood_level_m {
@@ -291,6 +328,7 @@ impl FmuModel for Reservoir {
             linear_branch_top_m: k::LINEAR_BRANCH_TOP_M,
             linear_branch_slope: k::LINEAR_BRANCH_SLOPE,
             linear_branch_intercept_m3s: k::LINEAR_BRANCH_INTERCEPT_M3S,
+            level_floor_m: k::LEVEL_FLOOR_M,
             ideal_actuator: false,
             inflow_from_table: false,
             start_date: k::PAPER_CASE_START.to_string(),
@@ -324,6 +362,7 @@ impl FmuModel for Reservoir {
             vr::LINEAR_BRANCH_TOP => self.linear_branch_top_m,
             vr::LINEAR_BRANCH_SLOPE => self.linear_branch_slope,
             vr::LINEAR_BRANCH_INTERCEPT => self.linear_branch_intercept_m3s,
+            vr::LEVEL_FLOOR => self.level_floor_m,
             _ => f64::NAN,
         }
     }
@@ -346,6 +385,7 @@ impl FmuModel for Reservoir {
             vr::LINEAR_BRANCH_TOP => &mut self.linear_branch_top_m,
             vr::LINEAR_BRANCH_SLOPE => &mut self.linear_branch_slope,
             vr::LINEAR_BRANCH_INTERCEPT => &mut self.linear_branch_intercept_m3s,
+            vr::LEVEL_FLOOR => &mut self.level_floor_m,
             _ => return,
         };
         *slot = value;
@@ -400,8 +440,9 @@ impl FmuModel for Reservoir {
         self.start_epoch_s = epoch_seconds(start);
         self.table = None;
         if self.inflow_from_table {
-            let path = resources.file(&self.inflow_table)?;
-            let table = StepTable::read_csv(&path).map_err(|e| format!("inflow table: {e}"))?;
+            let (path, text) = resources.read_text("inflow_table", &self.inflow_table)?;
+            let table = StepTable::parse_csv(&text, &path)
+                .map_err(|e| format!("parameter inflow_table: {e}"))?;
             if table.value_at(self.start_epoch_s).is_none() {
                 return Err(format!(
                     "inflow table {} does not cover start_date {}",
@@ -428,20 +469,50 @@ impl FmuModel for Reservoir {
         step_s: f64,
         _log: &mut dyn Log,
     ) -> Result<StepOutcome, String> {
-        let substeps = (step_s / self.max_substep_s).ceil().max(1.0) as usize;
-        let dt_s = step_s / substeps as f64;
+        let (substeps, dt_s) = substeps(step_s, self.max_substep_s)?;
         let (mut released_m3, mut inflowed_m3) = (0.0, 0.0);
         for i in 0..substeps {
             let inflow = self.inflow_at(time_s + i as f64 * dt_s)?;
             let release = self.actual_release_m3s(inflow, dt_s);
-            // Negative inflow (net evaporation) can only empty the lake, not go below zero.
-            self.storage_m3 = (self.storage_m3 + dt_s * (inflow - release)).max(0.0);
+            // Negative inflow (net evaporation) can only empty the lake down to the floor.
+            self.storage_m3 =
+                (self.storage_m3 + dt_s * (inflow - release)).max(self.floor_storage_m3());
             released_m3 += release * dt_s;
             inflowed_m3 += inflow * dt_s;
         }
         self.release_mean_m3s = released_m3 / step_s;
         self.inflow_mean_m3s = inflowed_m3 / step_s;
         Ok(StepOutcome::Ok)
+    }
+
+    fn check_restored(&self) -> Result<(), String> {
+        self.validate()?;
+        let state = [
+            ("release_decision", self.release_decision_m3s),
+            ("inflow", self.inflow_input_m3s),
+            ("storage", self.storage_m3),
+            ("release", self.release_mean_m3s),
+            ("inflow_mean", self.inflow_mean_m3s),
+            ("the start epoch", self.start_epoch_s),
+        ];
+        for (name, value) in state {
+            if !value.is_finite() {
+                return Err(format!("{name} = {value} is not finite"));
+            }
+        }
+        if self.storage_m3 < self.floor_storage_m3() {
+            return Err(format!(
+                "storage = {} m3 is below the storage at level_floor, {} m3",
+                self.storage_m3,
+                self.floor_storage_m3()
+            ));
+        }
+        if let Some(table) = &self.table {
+            table
+                .check()
+                .map_err(|why| format!("its inflow table is invalid: {why}"))?;
+        }
+        Ok(())
     }
 }
 
@@ -488,15 +559,64 @@ mod tests {
     }
 
     #[test]
-    fn the_ideal_actuator_cannot_release_water_that_is_not_there() {
+    fn the_ideal_actuator_cannot_release_water_below_the_floor() {
         let mut lake = lake();
         lake.ideal_actuator = true;
-        lake.storage_m3 = 1e6;
+        let floor = lake.floor_storage_m3();
+        lake.storage_m3 = floor + 1e6;
         lake.inflow_input_m3s = 0.0;
         lake.release_decision_m3s = 1000.0;
         lake.do_step(0.0, 3600.0, &mut Quiet).unwrap();
-        assert_eq!(lake.storage_m3, 0.0);
-        assert!((lake.release_mean_m3s - 1e6 / 3600.0).abs() < 1e-9);
+        assert_eq!(lake.storage_m3, floor);
+        assert!((lake.level_m() - k::LEVEL_FLOOR_M).abs() < 1e-12);
+        assert!((lake.release_mean_m3s - 1e6 / 3600.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn below_h0_the_curves_release_nothing_and_the_ideal_actuator_what_it_is_told() {
+        // 1984-02-13, the record's minimum: -0.705 m, negative regulated storage.
+        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.level_start_m = -0.705;
+        lake.exit_initialization(&Resources::default(), &mut Quiet)
+            .unwrap();
+        assert!(lake.storage_m3 < 0.0);
+        lake.inflow_input_m3s = 20.0;
+        lake.release_decision_m3s = 100.0;
+        let before = lake.storage_m3;
+        lake.do_step(0.0, 3600.0, &mut Quiet).unwrap();
+        assert_eq!(lake.release_mean_m3s, 0.0, "no release below h0 on the curves");
+        assert!((lake.storage_m3 - before - 3600.0 * 20.0).abs() < 1e-6);
+        lake.ideal_actuator = true;
+        let before = lake.storage_m3;
+        lake.do_step(3600.0, 3600.0, &mut Quiet).unwrap();
+        assert_eq!(lake.release_mean_m3s, 100.0);
+        assert!((lake.storage_m3 - before + 3600.0 * 80.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_step_needing_too_many_substeps_is_refused_at_once() {
+        let mut lake = lake();
+        let started = std::time::Instant::now();
+        let err = lake.do_step(0.0, 1e300, &mut Quiet).unwrap_err();
+        assert!(err.contains("sub-steps") && err.contains("max_substep"), "{err}");
+        lake.max_substep_s = 1.0;
+        assert!(lake.do_step(0.0, 2e6, &mut Quiet).is_err());
+        assert!(lake.do_step(0.0, 86_400.0, &mut Quiet).is_ok());
+        assert!(started.elapsed().as_secs_f64() < 5.0);
+    }
+
+    #[test]
+    fn a_restored_state_is_checked() {
+        let mut lake = lake();
+        assert!(lake.check_restored().is_ok());
+        lake.storage_m3 = f64::NAN;
+        assert!(lake.check_restored().unwrap_err().contains("storage"));
+        let mut lake = self::lake();
+        lake.storage_m3 = lake.floor_storage_m3() - 1.0;
+        assert!(lake.check_restored().unwrap_err().contains("level_floor"));
+        let mut lake = self::lake();
+        lake.dry_level_m = 2.0;
+        assert!(lake.check_restored().unwrap_err().contains("dry_level"));
     }
 
     #[test]
@@ -517,11 +637,17 @@ mod tests {
             .unwrap_err();
         assert!(err.contains("area"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.level_start_m = -0.6;
+        lake.level_start_m = -1.1;
         let err = lake
             .exit_initialization(&Resources::default(), &mut Quiet)
             .unwrap_err();
-        assert!(err.contains("level_start") && err.contains("h0"), "{err}");
+        assert!(err.contains("level_start") && err.contains("level_floor"), "{err}");
+        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.level_floor_m = -0.4;
+        let err = lake
+            .exit_initialization(&Resources::default(), &mut Quiet)
+            .unwrap_err();
+        assert!(err.contains("level_floor") && err.contains("h0"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.start_date = "tomorrow".into();
         let err = lake

@@ -15,14 +15,15 @@ use super::resource_files;
 use crate::constants as k;
 use crate::controller::{
     defaults, Controller, ControllerConfig, ControllerData, ControllerError, DayOfYearTable,
-    DemandSource, ScenarioCount, StepInput, StepReport, Strategy,
+    DemandSource, ScenarioCount, StepInput, StepReport, Strategy, SCENARIO_COUNT_MAX,
 };
-use crate::data::read_day_of_year_table;
+use crate::data::parse_day_of_year_table;
 use crate::fmi2::model::{
     var, Causality::*, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability::*,
     Variable,
 };
-use crate::forecast::read_history_csv;
+use crate::forecast::csv::parse_history_csv;
+use crate::forecast::{ForecastError, History};
 use crate::mpc::{
     CostForm, LakeGeometry, PlanStatus, ProblemConfig, ScenarioBound, SolverSettings,
     DEFAULT_SOLVER,
@@ -148,21 +149,21 @@ static FIXED_VARIABLES: [Variable; 43] = [
     var("scenarios_used", vr::SCENARIOS_USED, Output, Discrete, Start::IntegerCalculated, None, "Number of inflow scenarios K of the last solve"),
     var("strategy", vr::STRATEGY, Parameter, Fixed, Start::Integer(defaults::STRATEGY.code()), None, "0 scenario, 1 deterministic-climatology, 2 deterministic-forecast, 3 external (oracle)").bounded(0.0, 3.0),
     var("horizon", vr::HORIZON, Parameter, Fixed, Start::Integer(k::HORIZON_STEPS as i32), None, "Prediction horizon H [steps]").bounded(1.0, HORIZON_MAX as f64),
-    var("scenario_count", vr::SCENARIO_COUNT, Parameter, Fixed, Start::Integer(k::SCENARIO_COUNT as i32), None, "K; 0 derives K from epsilon and beta").bounded(0.0, 100000.0),
+    var("scenario_count", vr::SCENARIO_COUNT, Parameter, Fixed, Start::Integer(k::SCENARIO_COUNT as i32), None, "K; 0 derives K from epsilon and beta").bounded(0.0, SCENARIO_COUNT_MAX as f64),
     var("epsilon", vr::EPSILON, Parameter, Fixed, Start::Real(k::SCENARIO_EPSILON), None, "Tolerated violation level, used when scenario_count = 0").bounded(1e-9, 0.999999),
     var("beta", vr::BETA, Parameter, Fixed, Start::Real(k::SCENARIO_BETA), None, "Confidence parameter, used when scenario_count = 0").bounded(1e-300, 0.999999),
     var("scenario_bound", vr::SCENARIO_BOUND, Parameter, Fixed, Start::Integer(defaults::SCENARIO_BOUND.code()), None, "0 the paper's formula, 1 the exact Campi-Garatti binomial bound").bounded(0.0, 1.0),
     var("storage_weight", vr::STORAGE_WEIGHT, Parameter, Fixed, Start::Real(k::STORAGE_WEIGHT_C), None, "c, weight of the storage terms").bounded(0.0, 1e6),
     var("demand_weight", vr::DEMAND_WEIGHT, Parameter, Fixed, Start::Real(k::DEMAND_WEIGHT_LAMBDA), None, "lambda, weight of the demand term").bounded(0.0, 1e6),
     var("cost_form", vr::COST_FORM, Parameter, Fixed, Start::Integer(defaults::COST_FORM.code()), None, "0 norms (paper eq. MPC), 1 squared norms (eq. 1/3)").bounded(0.0, 1.0),
-    var("dry_level", vr::DRY_LEVEL, Parameter, Fixed, Start::Real(k::DRY_LEVEL_M), M, "Dry level behind s_min"),
-    var("flood_level", vr::FLOOD_LEVEL, Parameter, Fixed, Start::Real(k::FLOOD_LEVEL_M), M, "Flood level behind s_max"),
+    var("dry_level", vr::DRY_LEVEL, Parameter, Fixed, Start::Real(k::DRY_LEVEL_M), M, "Dry level behind s_min").bounded(-10.0, 10.0),
+    var("flood_level", vr::FLOOD_LEVEL, Parameter, Fixed, Start::Real(k::FLOOD_LEVEL_M), M, "Flood level behind s_max").bounded(-10.0, 10.0),
     var("area", vr::AREA, Parameter, Fixed, Start::Real(k::LAKE_AREA_M2), Some("m2"), "Lake surface, to turn levels into storages").bounded(1.0, 1e12),
-    var("h0", vr::H0, Parameter, Fixed, Start::Real(k::LAKE_H0_M), M, "Level of zero storage"),
-    var("release_min", vr::RELEASE_MIN, Parameter, Fixed, Start::Real(k::RELEASE_MIN_M3S), M3S, "Lower release bound u_min"),
-    var("release_max", vr::RELEASE_MAX, Parameter, Fixed, Start::Real(k::RELEASE_MAX_M3S), M3S, "Upper release bound u_max"),
+    var("h0", vr::H0, Parameter, Fixed, Start::Real(k::LAKE_H0_M), M, "Level of zero storage").bounded(-10.0, 10.0),
+    var("release_min", vr::RELEASE_MIN, Parameter, Fixed, Start::Real(k::RELEASE_MIN_M3S), M3S, "Lower release bound u_min").bounded(0.0, 1e5),
+    var("release_max", vr::RELEASE_MAX, Parameter, Fixed, Start::Real(k::RELEASE_MAX_M3S), M3S, "Upper release bound u_max").bounded(0.0, 1e5),
     var("retrain_interval", vr::RETRAIN_INTERVAL, Parameter, Fixed, Start::Integer(defaults::RETRAIN_INTERVAL as i32), None, "Refit the forecaster every N new observations").bounded(1.0, 100000.0),
-    var("seed", vr::SEED, Parameter, Fixed, Start::Integer(defaults::SEED as i32), None, "Seed of the scenario sampler (each step draws from seed and step index)"),
+    var("seed", vr::SEED, Parameter, Fixed, Start::Integer(defaults::SEED as i32), None, "Seed of the scenario sampler (each step draws from seed and step index)").bounded(0.0, i32::MAX as f64),
     var("clip_scenarios", vr::CLIP_SCENARIOS, Parameter, Fixed, Start::Boolean(defaults::CLIP_SCENARIOS), None, "Clip forecasts and scenarios at 0 (an inflow cannot be negative)"),
     var("demand_source", vr::DEMAND_SOURCE, Parameter, Fixed, Start::Integer(defaults::DEMAND_SOURCE.code()), None, "0 the daily demand table, 1 the demand input").bounded(0.0, 1.0),
     var("start_date", vr::START_DATE, Parameter, Fixed, Start::String(k::PAPER_CASE_START), None, "Calendar time of FMI time 0 (ISO 8601)"),
@@ -465,10 +466,31 @@ pub struct ScenarioMpc {
 }
 
 impl ScenarioMpc {
-    fn read_table(resources: &Resources, file: &str, what: &str) -> Result<DayOfYearTable, String> {
-        let path = resources.file(file)?;
-        let values = read_day_of_year_table(&path).map_err(|e| format!("{what}: {e}"))?;
+    fn read_table(
+        resources: &Resources,
+        parameter: &str,
+        file: &str,
+        what: &str,
+    ) -> Result<DayOfYearTable, String> {
+        let (path, text) = resources.read_text(parameter, file)?;
+        let values = parse_day_of_year_table(&text, &path)
+            .map_err(|e| format!("parameter {parameter} ({what}): {e}"))?;
         DayOfYearTable::new(what, values).map_err(|e| e.to_string())
+    }
+
+    /// The training history named by `history_file`. A malformed line is reported by file and
+    /// line with what was expected: the parser's own message quotes the line, and the file
+    /// may be anything a careless parameter named.
+    fn read_history(resources: &Resources, file: &str) -> Result<History, String> {
+        let (path, text) = resources.read_text("history_file", file)?;
+        parse_history_csv(&text, &path).map_err(|e| match e {
+            ForecastError::CsvLine { path, line, .. } => format!(
+                "parameter history_file: {}, line {line}: expected `timestamp,value` (an \
+                 ISO-8601 timestamp and a number, rows sorted by time, no duplicates)",
+                path.display()
+            ),
+            other => format!("parameter history_file: {other}"),
+        })
     }
 }
 
@@ -638,14 +660,19 @@ impl FmuModel for ScenarioMpc {
     ) -> Result<(), String> {
         self.controller = None;
         let config = self.p.to_config().map_err(|e| e.to_string())?;
-        let demand = Self::read_table(resources, &self.p.demand_file, "demand table")?;
-        let climatology = Self::read_table(resources, &self.p.climatology_file, "climatology")?;
-        let history_path = resources.file(&self.p.history_file)?;
+        let demand =
+            Self::read_table(resources, "demand_file", &self.p.demand_file, "demand table")?;
+        let climatology = Self::read_table(
+            resources,
+            "climatology_file",
+            &self.p.climatology_file,
+            "climatology",
+        )?;
+        // Resolved whatever the strategy, so that a name outside resources/ is refused even
+        // where the file would not be read.
+        let history_path = resources.file("history_file", &self.p.history_file)?;
         let history = if config.strategy.uses_forecaster() {
-            Some(
-                read_history_csv(&history_path)
-                    .map_err(|e| format!("history {}: {e}", history_path.display()))?,
-            )
+            Some(Self::read_history(resources, &self.p.history_file)?)
         } else {
             None
         };
@@ -709,5 +736,34 @@ impl FmuModel for ScenarioMpc {
                 plan.fallback_source
             )),
         })
+    }
+
+    fn check_restored(&self) -> Result<(), String> {
+        let config = self.p.to_config().map_err(|e| e.to_string())?;
+        for (name, value) in [
+            ("level", self.level_m),
+            ("inflow", self.inflow_m3s),
+            ("demand", self.demand_m3s),
+        ] {
+            if !value.is_finite() {
+                return Err(format!("input {name} = {value} is not finite"));
+            }
+        }
+        if self.forecast_m3s.len() != HORIZON_MAX
+            || self.forecast_m3s.iter().any(|v| !v.is_finite())
+        {
+            return Err(format!(
+                "the forecast inputs are {} values or hold a non-finite one; {HORIZON_MAX} \
+                 finite values are expected",
+                self.forecast_m3s.len()
+            ));
+        }
+        if let Some(controller) = &self.controller {
+            if controller.config() != &config {
+                return Err("the controller's configuration is not the parameters'".into());
+            }
+            controller.check_restored().map_err(|e| e.to_string())?;
+        }
+        Ok(())
     }
 }

@@ -51,6 +51,26 @@ impl ReleasePlanner {
         Ok(ReleasePlanner::new(make_solver(name, settings)?))
     }
 
+    /// Checks that the remembered plans (the previous plan, the warm start) have `horizon`
+    /// values each, for a planner read back from an FMU state: the fallback shifts the
+    /// previous plan and the backend starts from the warm start, both over the horizon.
+    pub fn check_horizon(&self, horizon: usize) -> Result<(), String> {
+        for (name, plan) in [
+            ("previous plan", &self.previous_plan_m3s),
+            ("warm start", &self.warm_start_m3s),
+        ] {
+            if let Some(plan) = plan {
+                if plan.len() != horizon || plan.iter().any(|u| !u.is_finite()) {
+                    return Err(format!(
+                        "the {name} has {} values or a non-finite one; the horizon is {horizon}",
+                        plan.len()
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The backend (e.g. to change its settings).
     pub fn solver_mut(&mut self) -> &mut dyn ReleaseSolver {
         self.solver.as_mut()

@@ -125,6 +125,46 @@ impl Default for ProblemConfig {
     }
 }
 
+/// The most scenarios K a problem may have. The backends' work space grows with K (the
+/// structured solver's cones, Clarabel's matrix); past this cap a problem is refused before
+/// any of it is allocated. It is the ScenarioMPC FMU's declared maximum of `scenario_count`,
+/// ten times the paper's largest K (9500).
+pub const MAX_SCENARIO_COUNT: usize = 100_000;
+
+/// The most horizon steps H a problem may have.
+pub const MAX_HORIZON: usize = 8_760;
+
+/// The most scenario values K·H a problem may have: K = [`MAX_SCENARIO_COUNT`] at H = 48
+/// (38 MB of f64 for the scenarios, a few times that for a backend).
+pub const MAX_SCENARIO_VALUES: usize = MAX_SCENARIO_COUNT * 48;
+
+/// Checks K and H against [`MAX_SCENARIO_COUNT`], [`MAX_HORIZON`] and [`MAX_SCENARIO_VALUES`]
+/// before anything of that size is allocated; `field` names the input in the error.
+pub fn check_scenario_size(field: &str, count: usize, horizon: usize) -> Result<(), MpcError> {
+    if count > MAX_SCENARIO_COUNT {
+        return Err(MpcError::invalid(
+            field,
+            format!("K = {count} scenarios"),
+            format!("at most {MAX_SCENARIO_COUNT} scenarios are supported"),
+        ));
+    }
+    if horizon > MAX_HORIZON {
+        return Err(MpcError::invalid(
+            field,
+            format!("H = {horizon} steps"),
+            format!("at most {MAX_HORIZON} horizon steps are supported"),
+        ));
+    }
+    if count.saturating_mul(horizon) > MAX_SCENARIO_VALUES {
+        return Err(MpcError::invalid(
+            field,
+            format!("K = {count} scenarios of H = {horizon} steps"),
+            format!("at most {MAX_SCENARIO_VALUES} scenario values K·H are supported"),
+        ));
+    }
+    Ok(())
+}
+
 /// K inflow scenarios of H values each \[m³/s\], in one contiguous buffer: scenario k is
 /// `as_slice()[k·H..(k+1)·H]`. K = 1 is the deterministic problem.
 ///
@@ -153,6 +193,7 @@ impl InflowScenarios {
                 format!("not a whole number of scenarios of H = {horizon} values"),
             ));
         }
+        check_scenario_size("scenarios_m3s", values_m3s.len() / horizon, horizon)?;
         Ok(InflowScenarios {
             horizon,
             values_m3s,
@@ -171,6 +212,7 @@ impl InflowScenarios {
             return Ok(InflowScenarios::default());
         };
         let horizon = first.as_ref().len();
+        check_scenario_size("scenarios_m3s", rows.len(), horizon)?;
         let mut values_m3s = Vec::with_capacity(horizon * rows.len());
         for (k, row) in rows.iter().enumerate() {
             let row = row.as_ref();
@@ -297,7 +339,7 @@ impl ScenarioProblem {
                 format!("every scenario needs H = {h} values (the length of demand_m3s)"),
             ));
         }
-        Ok(())
+        check_scenario_size("scenarios_m3s", self.scenario_count(), h)
     }
 
     /// Checks every field; the error names the first bad one. Checked: H ≥ 1, K ≥ 1, every

@@ -261,6 +261,8 @@ pub(crate) unsafe fn exit_initialization_mode(c: fmi2Component) -> fmi2Status {
         "fmi2ExitInitializationMode",
         allowed::EXIT_INIT,
         |instance| {
+            check_declared_bounds((instance.entry.variables)(), instance.model.as_ref())
+                .map_err(Failure::Error)?;
             let mut log = Instance::model_log(&instance.logger);
             instance
                 .model

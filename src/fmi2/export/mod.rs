@@ -45,6 +45,7 @@ use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
 
+use super::bounds::{check_declared_bounds, check_step_advances};
 use super::instance::{DynModel, Instance, ModelEntry, Snapshot, State};
 use super::logging::{to_c_string, Logger};
 use super::model::{Causality, Resources, StepOutcome, VarType, Variability};

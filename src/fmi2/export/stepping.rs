@@ -137,6 +137,7 @@ pub(crate) unsafe fn do_step(
         if !(h.is_finite() && h > 0.0) {
             return error(format!("communicationStepSize {h} must be > 0"));
         }
+        check_step_advances(t, h).map_err(Failure::Error)?;
         if let Some(stop) = instance.stop_time {
             if t + h > stop && !is_close(t + h, stop) {
                 return error(format!("the step to {} passes the stop time {stop}", t + h));
