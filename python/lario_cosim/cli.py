@@ -7,11 +7,52 @@ steps, K, the start level, the solver); the help shows those values for the FMUs
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
-from . import defaults, lake_data, paths
+from . import arguments, defaults, lake_data, paths
 from .defaults import PAPER_REALIZATIONS, STRATEGIES
+
+#: The file an unfinished run's folder holds, from its start until it is complete.
+INCOMPLETE_MARKER = "INCOMPLETE"
+
+
+def _fmu_failure(error: Exception) -> str:
+    """One line for a failed FMI call: the function and the FMU's own message."""
+    from . import fmu
+
+    message = fmu.last_error()
+    return f"{error} {message}" if message else str(error)
+
+
+def _fresh_run_folder(out: Path) -> Path:
+    """A new, empty folder beside `out` holding only the INCOMPLETE marker. A run writes there
+    and `_finish_run` renames it to `out` at the end, so `out` holds one whole run, the previous
+    or the new one, never a mix; an interrupted run stays behind, marked."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    (partial / INCOMPLETE_MARKER).write_text(
+        f"lario-cosim is writing this run (process {os.getpid()}); it is incomplete until this file "
+        f"is gone and the folder is renamed to {out.name}.\n")
+    return partial
+
+
+def _finish_run(partial: Path, out: Path) -> None:
+    """Puts the complete run in `partial` at `out`, replacing an earlier run there."""
+    (partial / INCOMPLETE_MARKER).unlink()
+    previous = None
+    if out.exists():
+        previous = Path(tempfile.mkdtemp(prefix=f".{out.name}.previous-", dir=out.parent))
+        previous.rmdir()
+        out.rename(previous)
+    partial.rename(out)
+    if previous is not None:
+        shutil.rmtree(previous, ignore_errors=True)
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -22,6 +63,9 @@ def _replay(args: argparse.Namespace) -> int:
         print(f"lario-cosim: {fmu} does not exist; run `make fmus` first", file=sys.stderr)
         return 2
     out = Path(args.out)
+    if args.days < 1 or (out.exists() and not out.is_dir()):
+        print(f"lario-cosim: need --days >= 1 and an --out folder (got {args.days}, {out})", file=sys.stderr)
+        return 2
     if lake_data.data_available():
         result = replay.replay_2000(fmu, days=args.days)
     else:
@@ -60,18 +104,43 @@ def _missing_fmu(*fmus: str) -> bool:
     return False
 
 
+#: The command-line option behind each ScenarioMPC parameter, for messages.
+OPTION_NAMES = {"scenario_count": "--scenarios", "seed": "--seed", "retrain_interval": "--retrain-interval"}
+
+
 def _simulate(args: argparse.Namespace) -> int:
+    from fmpy.fmi1 import FMICallException
+
     from .scenario_case import simulate
 
     if _missing_fmu(args.controller, args.reservoir):
         return 2
+    out = Path(args.out)
+    parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval"))
     try:
-        simulate(parse_strategies(args.strategies), args.hours, Path(args.out), Path(args.controller),
-                 Path(args.reservoir), controller_parameters=controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval")),
-                 progress=not args.quiet)
-    except ValueError as error:
+        arguments.check_hours(args.hours)
+        arguments.check_parameters(args.controller, parameters, OPTION_NAMES)
+        partial = _fresh_run_folder(out)
+    except (ValueError, OSError) as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
+    try:
+        simulate(parse_strategies(args.strategies), args.hours, partial, Path(args.controller),
+                 Path(args.reservoir), controller_parameters=parameters, progress=not args.quiet)
+        _finish_run(partial, out)
+    except KeyboardInterrupt:
+        print(f"lario-cosim: interrupted; the unfinished run is in {partial} (marked {INCOMPLETE_MARKER}), "
+              f"{out} is unchanged", file=sys.stderr)
+        return 130
+    except FMICallException as error:
+        print(f"lario-cosim: {_fmu_failure(error)}", file=sys.stderr)
+        shutil.rmtree(partial, ignore_errors=True)
+        return 1
+    except ValueError as error:
+        print(f"lario-cosim: {error}", file=sys.stderr)
+        shutil.rmtree(partial, ignore_errors=True)
+        return 2
+    print(f"wrote {out}")
     return 0
 
 
@@ -80,6 +149,16 @@ def _montecarlo(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 0:
         print("lario-cosim: --workers must be >= 0 (0 runs the tasks serially, without Dask)", file=sys.stderr)
+        return 2
+    if _missing_fmu(args.controller, args.reservoir):
+        return 2
+    try:
+        arguments.check_hours(args.hours)
+        arguments.check_parameters(args.controller, controller_parameters(args, ("scenarios", "solver")), OPTION_NAMES)
+        if args.level_start is not None:
+            arguments.check_parameter(args.reservoir, "level_start", args.level_start, "--level-start")
+    except ValueError as error:
+        print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
     config = CampaignConfig(realizations=args.realizations, hours=args.hours, strategies=parse_strategies(args.strategies),
                             seed=args.seed, record_years=args.record_years,

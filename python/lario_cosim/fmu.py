@@ -9,6 +9,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy import calloc, free
+import collections
 import itertools
 from ctypes import byref
 
@@ -19,12 +20,28 @@ def _route(environment, instance_name, status, category, message):
     """The one Python logger behind fmpy's native proxy: appends to the instance's log, or
     prints what belongs to no Slave (fmpy's default callbacks share the same proxy)."""
     entry = (status, category.decode(errors="replace"), message.decode(errors="replace"))
+    if status >= FMI2_ERROR:
+        name = instance_name.decode(errors="replace") if instance_name else "?"
+        ERRORS.append(f"[{name}] {entry[2]}")
     log = _LOGS.get(environment)
     if log is not None:
         log.append(entry)
     else:
         name = instance_name.decode(errors="replace") if instance_name else "?"
         print(f"[{name}] {entry[1]}: {entry[2]}")
+
+
+#: fmi2Error, the lowest status whose message `ERRORS` keeps.
+FMI2_ERROR = 3
+
+#: The last error and fatal messages of every instance, newest last: what a command line prints
+#: when an FMI call raises, since fmpy's exception only names the function and the status.
+ERRORS: collections.deque[str] = collections.deque(maxlen=20)
+
+
+def last_error() -> str | None:
+    """The newest error message an FMU logged, or None."""
+    return ERRORS[-1] if ERRORS else None
 
 
 _LOGS: dict[int, list] = {}

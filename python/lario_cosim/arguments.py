@@ -1,0 +1,63 @@
+"""Command-line values checked against what the FMUs declare, before anything is instantiated.
+
+The FMUs refuse an out-of-range parameter themselves at fmi2ExitInitializationMode; checking
+here first gives the message before a campaign starts N tasks that would all fail, and catches
+what never reaches the FMU intact (an integer that does not fit fmi2Integer would be wrapped
+by ctypes: 4294967676 became 380).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from . import defaults
+
+#: fmi2Integer is a C int.
+INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
+
+
+def declared_range(fmu: str | Path, name: str) -> tuple[float | None, float | None]:
+    """The (min, max) that `fmu` declares for variable `name`, None where it declares none."""
+    for variable in defaults.model_description(fmu).modelVariables:
+        if variable.name == name:
+            low = None if variable.min is None else float(variable.min)
+            high = None if variable.max is None else float(variable.max)
+            return low, high
+    raise KeyError(f"{fmu} has no variable {name!r}")
+
+
+def check_parameter(fmu: str | Path, name: str, value, option: str | None = None) -> None:
+    """ValueError naming the option (or the parameter), the value and the declared range when
+    `value` is not a finite number within what `fmu` declares for `name`."""
+    label = option or f"parameter {name}"
+    variable = next((v for v in defaults.model_description(fmu).modelVariables if v.name == name), None)
+    if variable is None:
+        raise KeyError(f"{fmu} has no variable {name!r}")
+    if variable.type in ("String", "Boolean"):
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{label} = {value!r} is not a number")
+    if variable.type == "Integer":
+        if not float(value).is_integer():
+            raise ValueError(f"{label} = {value!r} is not an integer")
+        if not INT32_MIN <= int(value) <= INT32_MAX:
+            raise ValueError(f"{label} = {value} does not fit a 32-bit fmi2Integer")
+    elif not math.isfinite(value):
+        raise ValueError(f"{label} = {value} is not a finite number")
+    low, high = declared_range(fmu, name)
+    if (low is not None and value < low) or (high is not None and value > high):
+        bounds = f"[{'-inf' if low is None else f'{low:g}'}, {'inf' if high is None else f'{high:g}'}]"
+        raise ValueError(f"{label} = {value} is outside the range {bounds} that {Path(fmu).name} declares for {name}")
+
+
+def check_parameters(fmu: str | Path, values: dict, options: dict | None = None) -> None:
+    """`check_parameter` for each of `values`; `options` maps a parameter to its option name."""
+    for name, value in values.items():
+        check_parameter(fmu, name, value, (options or {}).get(name))
+
+
+def check_hours(hours: int | None) -> None:
+    """ValueError unless `hours` is None (the FMU's DefaultExperiment) or at least 1."""
+    if hours is not None and hours < 1:
+        raise ValueError(f"--hours = {hours}: at least 1 step is needed")
