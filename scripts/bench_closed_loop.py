@@ -4,14 +4,22 @@ hourly refits, 2160 h) with a per-step breakdown of refit, sampling and solve, f
 solver backends in one run.
 
     .venv/bin/python scripts/bench_closed_loop.py [--hours H] [--scenarios K] [--solvers clarabel,structured]
+    .venv/bin/python scripts/bench_closed_loop.py --solvers structured+clarabel --threads auto,1 --load 1 --rounds 3
 
 Prints medians and totals per backend and their ratios side by side. The machine is shared and
 noisy: read the ratios, and the medians rather than the means.
+
+`--threads auto,1` runs each backend twice, with the solver's automatic thread count and with
+LARIO_THREADS=1, alternating in `--rounds` rounds (so that a change of the machine's load hits
+both alike); `--load N` starts N busy processes (`yes > /dev/null`, one CPU each) for the
+whole run and stops them at the end: the "one busy background process" case is `--load 1`.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -35,17 +43,46 @@ def main() -> int:
                         help="K (default: the controller's scenario_count)")
     parser.add_argument("--solvers", default="clarabel")
     parser.add_argument("--strategy", default="scenario")
+    parser.add_argument("--threads", default="auto",
+                        help="comma list of thread modes: auto (the solver's choice) or a LARIO_THREADS value")
+    parser.add_argument("--rounds", type=int, default=1, help="alternating rounds of all runs; medians pool the rounds")
+    parser.add_argument("--load", type=int, default=0, help="busy background processes for the whole run")
     args = parser.parse_args()
+    if args.rounds < 1 or args.load < 0:
+        parser.error("--rounds must be >= 1 and --load >= 0")
     inflow, previous, origin = hourly_inflow(reservoir, defaults.start_date(reservoir), args.hours + 48)
-    print(f"{args.strategy}, K = {args.scenarios}, {args.hours} h, {origin} inflow, hourly refits")
+    print(f"{args.strategy}, K = {args.scenarios}, {args.hours} h, {origin} inflow, hourly refits, "
+          f"{args.load} busy background process(es), {args.rounds} round(s), {os.cpu_count()} CPUs")
+    modes = [m.strip() for m in args.threads.split(",") if m.strip()]
+    runs = [(solver, mode) for solver in args.solvers.split(",") for mode in modes]
+    busy = [subprocess.Popen(["sh", "-c", "exec yes > /dev/null"]) for _ in range(args.load)]
+    columns: dict[str, list] = {}
+    try:
+        for _ in range(args.rounds):
+            for solver, mode in runs:
+                name = solver if len(modes) == 1 else f"{solver} threads={mode}"
+                saved = os.environ.pop("LARIO_THREADS", None)
+                if mode != "auto":
+                    os.environ["LARIO_THREADS"] = mode
+                try:
+                    result = run_closed_loop(controller, reservoir, args.strategy, inflow, args.hours,
+                                             controller_parameters={"scenario_count": args.scenarios, "solver": solver},
+                                             previous_inflow_m3s=previous, progress=False)
+                finally:
+                    os.environ.pop("LARIO_THREADS", None)
+                    if saved is not None:
+                        os.environ["LARIO_THREADS"] = saved
+                columns.setdefault(name, []).append(result)
+    finally:
+        for process in busy:
+            process.kill()
+            process.wait()
     rows = {}
-    for solver in args.solvers.split(","):
-        result = run_closed_loop(controller, reservoir, args.strategy, inflow, args.hours,
-                                 controller_parameters={"scenario_count": args.scenarios, "solver": solver},
-                                 previous_inflow_m3s=previous)
-        c = result.columns
+    for solver, results in columns.items():
+        c = {key: np.concatenate([r.columns[key] for r in results]) for key in results[0].columns}
+        wall_s = float(np.median([r.wall_time_s for r in results]))
         rows[solver] = {
-            "wall_s": result.wall_time_s,
+            "wall_s": wall_s,
             "refit_ms": 1e3 * np.median(c["refit_time_s"]),
             "sample_ms": 1e3 * np.median(c["sample_time_s"]),
             "solve_ms": 1e3 * np.median(c["solve_time_s"]),
@@ -56,12 +93,13 @@ def main() -> int:
             "fallbacks": int((c["plan_status"] == PLAN_STATUS["fallback"]).sum()),
         }
     names = list(rows)
-    print(f"{'':28}" + "".join(f"{n:>22}" for n in names))
+    width = max(22, *(len(n) + 2 for n in names))
+    print(f"{'':28}" + "".join(f"{n:>{width}}" for n in names))
     for key, label in [("wall_s", "wall time [s]"), ("refit_ms", "refit median [ms]"), ("sample_ms", "sample median [ms]"),
                        ("solve_ms", "solve median [ms]"), ("refit_total_s", "refit total [s]"),
                        ("sample_total_s", "sample total [s]"), ("solve_total_s", "solve total [s]"),
                        ("iterations", "iterations median"), ("fallbacks", "fallback steps")]:
-        print(f"{label:28}" + "".join(f"{rows[n][key]:>22.3f}" for n in names))
+        print(f"{label:28}" + "".join(f"{rows[n][key]:>{width}.3f}" for n in names))
     if len(names) > 1:
         base = names[0]
         for other in names[1:]:

@@ -18,8 +18,7 @@
 
 use std::ffi::{c_char, c_void, CString};
 
-use chrono::Datelike;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::ptr;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -33,9 +32,8 @@ use lario::fmi2::ModelEntry;
 use lario::models::by_identifier;
 use lario::models::c_api::*;
 
-/// Content of the resource file that a file parameter may name but whose text must never be
-/// logged (as `/proc/self/environ` would have put the environment in the log).
-const SECRET: &str = "LARIO_SECRET_CONTENT";
+mod resources_folder;
+use resources_folder::{Resources, SECRET};
 
 /// A sequence running longer than this is a hang. The slowest legal sequence is a few
 /// ScenarioMPC steps at the largest K, seconds on this machine.
@@ -71,53 +69,6 @@ impl Rng {
     }
     fn unit(&mut self) -> f64 {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// The resources folder every fuzzed instance gets: small valid tables (so that initialization
-/// and steps are reached and stay fast), and the hostile files.
-struct Resources {
-    dir: PathBuf,
-    uri: CString,
-}
-
-impl Resources {
-    fn new(tag: &str) -> Resources {
-        let dir = std::env::temp_dir().join(format!("lario-fuzz-{}-{tag}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(dir.join("sub")).unwrap();
-        let mut history = String::from("ds,y\n");
-        for day in 1..=31 {
-            history.push_str(&format!("1999-12-{day:02},{}\n", 100.0 + 10.0 * (day as f64).sin()));
-        }
-        std::fs::write(dir.join("history.csv"), history).unwrap();
-        let mut inflow = String::from("timestamp,inflow\n");
-        let mut date = chrono::NaiveDate::from_ymd_opt(1999, 12, 1).unwrap();
-        while date < chrono::NaiveDate::from_ymd_opt(2000, 4, 1).unwrap() {
-            inflow.push_str(&format!("{date},{}\n", 80.0 + (date.ordinal() % 17) as f64));
-            date = date.succ_opt().unwrap();
-        }
-        std::fs::write(dir.join("inflow.csv"), inflow).unwrap();
-        let table: String = (0..365).map(|d| format!("{}\n", 100.0 + d as f64 / 10.0)).collect();
-        std::fs::write(dir.join("climatology.txt"), &table).unwrap();
-        std::fs::write(dir.join("demand.txt"), &table).unwrap();
-        std::fs::write(dir.join("secret.txt"), format!("{SECRET}=1\n{SECRET},2\n")).unwrap();
-        std::fs::write(dir.join("sub/bad.csv"), format!("ds,y\n{SECRET},x\n")).unwrap();
-        #[cfg(unix)]
-        {
-            let _ = std::os::unix::fs::symlink("/etc/hostname", dir.join("escape"));
-            let _ = std::process::Command::new("mkfifo")
-                .arg(dir.join("fifo"))
-                .status();
-        }
-        let uri = CString::new(format!("file://{}", dir.display())).unwrap();
-        Resources { dir, uri }
-    }
-}
-
-impl Drop for Resources {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
 

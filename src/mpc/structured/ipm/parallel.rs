@@ -4,9 +4,16 @@
 //!
 //! The cones split into two shards and every pass (a `Job`) runs on both, the first on the
 //! calling thread and the second on a helper thread that lives for the solve. The hand-off is a
-//! [`Mailbox`] both threads spin on: a pass takes 10 µs to a few ms, and a blocking wake-up,
-//! tens of µs, would cost more than it saves. The helper is kept off the caller's CPU
-//! ([`keep_off_cpu`], measured below). The shards' parts of each reduction (`Partial`) are
+//! [`Mailbox`] both threads spin on for a short, bounded while and then park on: a pass takes
+//! 10 µs to a few ms, and a blocking wake-up, tens of µs, would cost more than it saves when
+//! both threads have a core, while a waiter that keeps spinning takes the CPU from the very
+//! thread it waits for when they do not. The helper is kept off the caller's CPU
+//! ([`keep_off_cpu`], measured below).
+//!
+//! Two threads only pay when the helper gets a CPU of its own: the automatic setting asks the
+//! kernel how many tasks are runnable ([`other_runnable_tasks`]) and stays on one thread when
+//! the other CPUs are already busy (measured: with one busy process on the 2-CPU machine the
+//! two-thread closed loop took a 6.6–7.0 ms median solve against 2.9–3.2 ms on one thread). The shards' parts of each reduction (`Partial`) are
 //! merged in a fixed order (`Solve::each`), so a run is deterministic for a given thread
 //! count; a panic on the helper is caught and reported as a failed part.
 //!
@@ -16,7 +23,9 @@
 //! settings.
 
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
+use std::thread::Thread;
+use std::time::Duration;
 
 use super::isa::Isa;
 use super::lanes::LANES;
@@ -48,17 +57,43 @@ fn threads_from_env() -> Option<usize> {
 
 /// Threads for a solve with `nc` cones: `setting` ([`StructuredSettings::threads`]) if positive,
 /// at most 2; for 0 (automatic) `LARIO_THREADS` if set (clamped to 1..=2), else 2 on a machine
-/// with two or more CPUs and at least `2 · MIN_CONES_PER_THREAD` cones, else 1.
+/// with two or more CPUs, at least `2 · MIN_CONES_PER_THREAD` cones and a CPU that no other
+/// task is running on now ([`other_runnable_tasks`]), else 1.
 pub(super) fn thread_count(setting: usize, nc: usize) -> usize {
     let parallel = cpu_count();
     match setting {
         0 => match threads_from_env() {
             Some(n) => n.clamp(1, 2),
-            None if parallel >= 2 && nc >= 2 * MIN_CONES_PER_THREAD => 2,
+            None if parallel >= 2
+                && nc >= 2 * MIN_CONES_PER_THREAD
+                && other_runnable_tasks().is_none_or(|busy| busy < parallel - 1) =>
+            {
+                2
+            }
             None => 1,
         },
         n => n.min(2),
     }
+}
+
+/// Tasks runnable on the machine now besides the calling thread, from the kernel's count in
+/// `/proc/loadavg` (its fourth field, `running/total`), read at most every 100 ms; `None` where
+/// it cannot be read (not Linux). A solve asks it once, so it costs a few µs against a solve of
+/// milliseconds.
+fn other_runnable_tasks() -> Option<usize> {
+    static LAST: Mutex<Option<(std::time::Instant, usize)>> = Mutex::new(None);
+    let mut last = LAST.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((at, busy)) = *last {
+        if at.elapsed() < Duration::from_millis(100) {
+            return Some(busy);
+        }
+    }
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let running: usize = text.split_whitespace().nth(3)?.split('/').next()?.parse().ok()?;
+    // The count includes the calling thread, which is running while it reads.
+    let busy = running.saturating_sub(1);
+    *last = Some((std::time::Instant::now(), busy));
+    Some(busy)
 }
 
 /// The shards' ranges of cones, `(first, count)`, for `threads` threads: one shard, or two
@@ -115,6 +150,10 @@ pub(super) struct Mailbox {
     done: AtomicU64,
     job: Mutex<(Job, HVecs)>,
     result: Mutex<Partial>,
+    /// The thread that posts and waits, unparked when a result is ready.
+    caller: Thread,
+    /// The helper, unparked when a job is posted (set when it starts).
+    helper: OnceLock<Thread>,
 }
 
 impl Mailbox {
@@ -124,6 +163,8 @@ impl Mailbox {
             done: AtomicU64::new(0),
             job: Mutex::new((Job::Exit, HVecs::default())),
             result: Mutex::new(Partial::default()),
+            caller: std::thread::current(),
+            helper: OnceLock::new(),
         }
     }
 
@@ -135,6 +176,10 @@ impl Mailbox {
             slot.1.clone_from(hv);
         }
         self.posted.fetch_add(1, Ordering::Release);
+        // Cheap when the helper is spinning (an atomic swap); a futex wake when it parked.
+        if let Some(helper) = self.helper.get() {
+            helper.unpark();
+        }
     }
 
     /// Waits for the helper to finish the last posted job and takes its result.
@@ -154,17 +199,27 @@ impl Drop for ExitOnDrop<'_> {
     }
 }
 
-/// Spins (then yields) until `ready()`: the helper and the caller each own a core during a
-/// solve; yielding after a while keeps a descheduled peer from being starved.
+/// Spin iterations before a waiter parks: about 50 µs, longer than the gap between the
+/// passes of a solve when both threads have a core, short against a scheduler time slice.
+const SPINS_BEFORE_PARK: u32 = 20_000;
+
+/// Longest park before `ready()` is looked at again, a guard against a missed wake-up (the
+/// park token makes one unlikely: an unpark before the park is not lost).
+const PARK_TIMEOUT: Duration = Duration::from_millis(1);
+
+/// Spins until `ready()`, for a bounded while, then parks until the peer unparks this thread:
+/// the helper and the caller each own a core during a solve and rarely park; when they do not
+/// (another process took a core) a parked waiter leaves the CPU to the thread it waits for
+/// instead of spinning or yielding in a loop against it.
 #[inline]
 fn spin_until(ready: impl Fn() -> bool) {
     let mut spins = 0u32;
     while !ready() {
-        if spins < 20_000 {
+        if spins < SPINS_BEFORE_PARK {
             std::hint::spin_loop();
             spins += 1;
         } else {
-            std::thread::yield_now();
+            std::thread::park_timeout(PARK_TIMEOUT);
         }
     }
 }
@@ -209,6 +264,7 @@ fn keep_off_cpu(cpu: usize) {
 /// and reported as a failed part; the solve checks every part and ends with
 /// `StructuredStatus::NumericalError` on a failed one.
 fn helper_loop(shard: &mut Shard, mb: &Mailbox, isa: Isa) {
+    let _ = mb.helper.set(std::thread::current());
     let mut seen = 0u64;
     loop {
         spin_until(|| mb.posted.load(Ordering::Acquire) > seen);
@@ -231,6 +287,7 @@ fn helper_loop(shard: &mut Shard, mb: &Mailbox, isa: Isa) {
         };
         *mb.result.lock().unwrap_or_else(|e| e.into_inner()) = out;
         mb.done.store(seen, Ordering::Release);
+        mb.caller.unpark();
         if job == Job::Exit {
             return;
         }
