@@ -161,8 +161,9 @@ def test_setting_a_fixed_parameter_after_initialization_fails(reservoir_fmu):
 @pytest.mark.parametrize(
     "parameters, needle",
     [
-        ({"area": 0.0}, "area = 0 must be > 0"),
-        ({"level_start": -0.9}, "level_start = -0.9 m is below h0"),
+        ({"area": 0.0}, "parameter area = 0 is outside its declared range [1, 1000000000000]"),
+        ({"level_start": -1.5}, "level_start = -1.5 m is below level_floor = -1 m"),
+        ({"inflow_from_table": True, "inflow_table": "../inflow.csv"}, "parameter inflow_table"),
         ({"start_date": "2000-02-30"}, "parameter start_date"),
         ({"inflow_from_table": True, "inflow_table": "missing.csv"}, "missing.csv"),
     ],

@@ -1,0 +1,154 @@
+"""The Python master and the Reservoir as a careless user drives them: arguments checked against
+the FMUs' declared bounds before anything is instantiated, the FMU's own message instead of a
+traceback, runs written into a fresh folder and an interrupted run marked, and the record's years
+below h0 replayed."""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lario_cosim import cli, lake_data
+from lario_cosim.fmu import Slave
+
+PYTHON_DIR = Path(__file__).resolve().parents[1] / "python"
+
+
+def run_cli(capsys, *argv) -> tuple[int, str]:
+    code = cli.main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.err
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--scenarios", "4294967676"], "--scenarios = 4294967676 does not fit a 32-bit fmi2Integer"),
+    (["--scenarios", "100001"], "--scenarios = 100001 is outside the range [0, 100000]"),
+    (["--scenarios", "-1"], "--scenarios = -1 is outside the range"),
+    (["--seed", "-3"], "--seed = -3 is outside the range"),
+    (["--retrain-interval", "0"], "--retrain-interval = 0 is outside the range"),
+    (["--hours", "0"], "--hours = 0"),
+])
+def test_simulate_refuses_out_of_range_options_before_instantiating(controller_fmu, reservoir_fmu, tmp_path, capsys,
+                                                                    argv, needle):
+    code, err = run_cli(capsys, "simulate", "--strategies", "scenario", "--out", str(tmp_path / "run"),
+                        "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu), "--quiet", *argv)
+    assert code == 2
+    assert needle in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_an_fmu_parameter_error_prints_the_fmus_message_without_a_traceback(controller_fmu, reservoir_fmu, tmp_path,
+                                                                             capsys):
+    code, err = run_cli(capsys, "simulate", "--strategies", "scenario", "--hours", "2", "--solver", "no-such-solver",
+                        "--out", str(tmp_path / "run"), "--controller", str(controller_fmu),
+                        "--reservoir", str(reservoir_fmu), "--quiet")
+    assert code == 1
+    assert "fmi2ExitInitializationMode" in err and "parameter solver" in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "run").exists()
+    assert not list(tmp_path.glob(".run.partial-*")), "the failed run's folder was left behind"
+
+
+def test_out_naming_a_file_is_refused(controller_fmu, reservoir_fmu, tmp_path, capsys):
+    target = tmp_path / "file.txt"
+    target.write_text("keep me\n")
+    code, err = run_cli(capsys, "simulate", "--strategies", "scenario", "--hours", "2", "--out", str(target),
+                        "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu), "--quiet")
+    assert code == 2
+    assert "is not a folder" in err
+    assert target.read_text() == "keep me\n"
+
+
+def test_a_run_replaces_an_earlier_run_whole(controller_fmu, reservoir_fmu, tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "stale.txt").write_text("from an earlier run\n")
+    code, err = run_cli(capsys, "simulate", "--strategies", "deterministic-climatology", "--hours", "3",
+                        "--out", str(out), "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu),
+                        "--quiet")
+    assert code == 0, err
+    assert (out / "deterministic-climatology" / "timeseries.csv").is_file()
+    assert not (out / "stale.txt").exists()
+    assert not (out / cli.INCOMPLETE_MARKER).exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def test_ctrl_c_leaves_the_earlier_run_and_a_marked_incomplete_one(controller_fmu, reservoir_fmu, tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "earlier.txt").write_text("an earlier, complete run\n")
+    env = {**os.environ, "PYTHONPATH": str(PYTHON_DIR)}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "lario_cosim.cli", "simulate", "--strategies", "scenario", "--hours", "2160",
+         "--out", str(out), "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu), "--quiet"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".run.partial-*")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(2.0)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert (out / "earlier.txt").read_text() == "an earlier, complete run\n"
+    assert sorted(p.name for p in out.iterdir()) == ["earlier.txt"]
+    partial = list(tmp_path.glob(".run.partial-*"))
+    assert len(partial) == 1 and (partial[0] / cli.INCOMPLETE_MARKER).is_file()
+
+
+def test_montecarlo_level_start_nan_is_refused_before_any_task(controller_fmu, reservoir_fmu, tmp_path, capsys):
+    code, err = run_cli(capsys, "montecarlo", "--realizations", "2", "--hours", "2", "--workers", "0",
+                        "--level-start", "nan", "--out", str(tmp_path / "mc"), "--controller", str(controller_fmu),
+                        "--reservoir", str(reservoir_fmu), "--quiet")
+    assert code == 2
+    assert "--level-start = nan is not a finite number" in err
+    assert not (tmp_path / "mc").exists()
+
+
+def test_montecarlo_level_start_outside_the_declared_range_is_refused(controller_fmu, reservoir_fmu, tmp_path, capsys):
+    code, err = run_cli(capsys, "montecarlo", "--realizations", "2", "--hours", "2", "--workers", "0",
+                        "--level-start", "100", "--out", str(tmp_path / "mc"), "--controller", str(controller_fmu),
+                        "--reservoir", str(reservoir_fmu), "--quiet")
+    assert code == 2
+    assert "outside the range [-10, 10]" in err
+
+
+def test_replay_of_1983_to_1987_below_h0_works(reservoir_fmu, lake_data_dir):
+    """The record's driest years, with 106 days below h0 = -0.5 m (down to -0.705 m on
+    1984-02-13), replayed day by day with the observed inflow and release (ideal actuator) from
+    the observed level of 1983-01-01: initialization and every step succeed and the simulated
+    level follows the record below h0."""
+    first, last = dt.date(1983, 1, 1), dt.date(1987, 12, 31)
+    inflow = lake_data.daily("inflow", first, last, lake_data_dir)
+    release = lake_data.daily("demand", first, last, lake_data_dir)
+    observed = lake_data.daily("level", first, last, lake_data_dir)
+    assert np.nanmin(observed) < -0.7
+    day_s = 86_400.0
+    with Slave(reservoir_fmu, "replay-1983") as lake:
+        lake.slave.setupExperiment(startTime=0.0, stopTime=len(inflow) * day_s)
+        lake.set(level_start=float(observed[0]), ideal_actuator=True)
+        lake.slave.enterInitializationMode()
+        lake.slave.exitInitializationMode()
+        simulated = [lake.get("level")]
+        restart_errors = []
+        for day in range(len(inflow) - 1):
+            lake.set(inflow=float(np.nan_to_num(inflow[day])), release_decision=float(np.nan_to_num(release[day])))
+            lake.slave.doStep(currentCommunicationPoint=day * day_s, communicationStepSize=day_s)
+            simulated.append(lake.get("level"))
+            restart_errors.append(simulated[-1] - simulated[-2] - (observed[day + 1] - observed[day]))
+        lake.slave.terminate()
+    simulated = np.array(simulated)
+    assert simulated.min() < -0.5, "the replay never went below h0"
+    below = observed < -0.5
+    # Each day's change matches the record's (the files close the mass balance), below h0 too.
+    daily = np.abs(np.array(restart_errors))
+    assert np.nanmedian(daily[below[1:]]) < 0.01
