@@ -7,7 +7,7 @@ PIP     := $(VENV)/bin/pip
 PYTEST  := $(VENV)/bin/python -m pytest
 COSIM   := $(VENV)/bin/lario-cosim
 
-.PHONY: demo test fmus xml venv bench clean
+.PHONY: demo test fmus xml venv bench clean fuzz memcheck
 
 ## venv: the project-local virtual environment with pinned packages and lario_cosim installed
 venv: $(VENV)/.installed
@@ -38,6 +38,14 @@ demo: venv fmus
 test: venv fmus
 	cargo test --workspace
 	$(PYTEST) python-tests -q
+
+## fuzz: a long campaign of the fuzz suite CI runs briefly (1 000 000 cases; scripts/fuzz.sh)
+fuzz:
+	sh scripts/fuzz.sh
+
+## memcheck: the C-API tests and fuzzed sequences under valgrind (scripts/memcheck.sh)
+memcheck:
+	sh scripts/memcheck.sh
 
 ## bench: criterion benchmarks (not part of test)
 bench:

@@ -171,3 +171,19 @@ fn a_closed_standard_output_is_an_error_not_a_silent_success() {
         .unwrap();
     assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
 }
+
+#[cfg(unix)]
+#[test]
+fn a_device_or_a_fifo_as_input_is_refused_at_once() {
+    let dir = scratch("device");
+    let fifo = dir.join("fifo");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    for input in [Path::new("/dev/zero"), fifo.as_path()] {
+        let started = std::time::Instant::now();
+        let done = lario().args(["solve", "--input"]).arg(input).output().unwrap();
+        let stderr = String::from_utf8_lossy(&done.stderr);
+        assert_eq!(done.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains("not a regular file"), "{stderr}");
+        assert!(started.elapsed().as_secs() < 10);
+    }
+}

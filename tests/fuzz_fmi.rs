@@ -36,8 +36,11 @@ mod resources_folder;
 use resources_folder::{Resources, SECRET};
 
 /// A sequence running longer than this is a hang. The slowest legal sequence is a few
-/// ScenarioMPC steps at the largest K, seconds on this machine.
-const HANG_LIMIT: Duration = Duration::from_secs(120);
+/// ScenarioMPC steps at the largest K, seconds on this machine; `LARIO_FUZZ_HANG_S` raises it
+/// under valgrind, which runs code some fifty times slower.
+fn hang_limit() -> Duration {
+    Duration::from_secs(env_number("LARIO_FUZZ_HANG_S", 120))
+}
 
 fn env_number(name: &str, default: u64) -> u64 {
     std::env::var(name)
@@ -739,7 +742,7 @@ fn mutate(rng: &mut Rng, bytes: &mut Vec<u8>) {
     }
 }
 
-/// The watchdog: aborts the process, naming the case, when one runs past [`HANG_LIMIT`].
+/// The watchdog: aborts the process, naming the case, when one runs past [`hang_limit`].
 struct Watchdog {
     started_ms: Arc<AtomicU64>,
     case: Arc<AtomicU64>,
@@ -752,14 +755,15 @@ impl Watchdog {
         let case = Arc::new(AtomicU64::new(0));
         let epoch = Instant::now();
         let (s, k) = (started_ms.clone(), case.clone());
+        let limit = hang_limit();
         std::thread::spawn(move || loop {
             std::thread::sleep(Duration::from_millis(500));
             let started = s.load(Ordering::Relaxed);
             if started != u64::MAX {
                 let now = epoch.elapsed().as_millis() as u64;
-                if now.saturating_sub(started) > HANG_LIMIT.as_millis() as u64 {
+                if now.saturating_sub(started) > limit.as_millis() as u64 {
                     eprintln!(
-                        "fuzz {label}: case seed {} has run for more than {HANG_LIMIT:?}: a hang",
+                        "fuzz {label}: case seed {} has run for more than {limit:?}: a hang",
                         k.load(Ordering::Relaxed)
                     );
                     std::process::abort();
@@ -868,6 +872,8 @@ fn campaign(label: &'static str, cases: u64, seed: u64, threads: u64, run: fn(u6
                         let case_seed = seed.wrapping_mul(0x1000_0000_01b3).wrapping_add(case);
                         watchdog.begin(case_seed);
                         if let Err(why) = run(case_seed, &resources) {
+                            // Said at once, so that a long campaign shows a finding while it runs.
+                            eprintln!("fuzz {label}: seed {case_seed}: {why}");
                             failures.push(format!("seed {case_seed}: {why}"));
                         }
                         watchdog.end();

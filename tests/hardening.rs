@@ -423,3 +423,23 @@ fn the_record_minimum_below_h0_is_a_valid_start_and_the_floor_holds() {
     below.set_real(reservoir::vr::LEVEL_START, -1.2);
     refused_at_init(&below, &["level_start", "level_floor"]);
 }
+
+/// A start time (or a restored state's time) far outside any calendar: the controller's step
+/// is fmi2Error naming the time, not a date overflow (a panic, fmi2Fatal).
+#[test]
+fn a_controller_step_at_a_time_outside_the_calendar_is_an_error() {
+    let resources = Resources::new("calendar");
+    for start in [1e15, -1e15, 3e11] {
+        let fmu = Fmu::new("ScenarioMPC", Some(&resources));
+        fmu.set_integer(scenario_mpc::vr::STRATEGY, 1);
+        // SAFETY: `c` is live.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, start, 0, 0.0), fmi2OK);
+            assert_eq!(fmi2EnterInitializationMode(fmu.c), fmi2OK);
+            assert_eq!(fmi2ExitInitializationMode(fmu.c), fmi2OK, "{}", fmu.log());
+        }
+        assert_eq!(fmu.step(start, 3600.0), fmi2Error, "start {start}");
+        let log = fmu.log();
+        assert!(log.contains("outside the years 1 to 9999"), "{log}");
+    }
+}

@@ -17,11 +17,45 @@ pub struct Calendar {
     pub start_epoch_s: f64,
 }
 
+/// The first instant the calendar maps, 0001-01-01T00:00:00 UTC [s since 1970-01-01].
+pub const EARLIEST_EPOCH_S: f64 = -62_135_596_800.0;
+/// The end of the last day the calendar maps, 9999-12-31 [s since 1970-01-01]: chrono's dates
+/// and the forecaster's timestamps are defined well beyond both ends, so a time inside them
+/// never overflows a date computation.
+pub const LATEST_EPOCH_S: f64 = 253_402_300_800.0;
+
 impl Calendar {
-    /// The date of FMI time `time_s`.
+    /// The date of FMI time `time_s`; a time outside [`Calendar::check_time`]'s range gives the
+    /// nearest representable date instead of overflowing.
     pub fn date_at(&self, time_s: f64) -> NaiveDate {
-        let days = ((self.start_epoch_s + time_s) / SECONDS_PER_DAY).floor() as i64;
-        NaiveDate::from_ymd_opt(1970, 1, 1).unwrap_or_default() + Duration::days(days)
+        let epoch = NaiveDate::from_ymd_opt(1970, 1, 1).unwrap_or_default();
+        let days = ((self.start_epoch_s + time_s) / SECONDS_PER_DAY).floor();
+        let fallback = if days < 0.0 {
+            NaiveDate::MIN
+        } else {
+            NaiveDate::MAX
+        };
+        if !days.is_finite() {
+            return fallback;
+        }
+        Duration::try_days(days as i64)
+            .and_then(|d| epoch.checked_add_signed(d))
+            .unwrap_or(fallback)
+    }
+
+    /// Checks that FMI time `time_s` falls within the years 1 to 9999 (a huge start time or a
+    /// corrupted state would otherwise overflow the date arithmetic of the calendar and the
+    /// forecaster); the error says which time and why.
+    pub fn check_time(&self, time_s: f64) -> Result<(), String> {
+        let epoch_s = self.start_epoch_s + time_s;
+        if (EARLIEST_EPOCH_S..LATEST_EPOCH_S).contains(&epoch_s) {
+            Ok(())
+        } else {
+            Err(format!(
+                "FMI time {time_s} s from start_date is outside the years 1 to 9999 that the \
+                 calendar covers"
+            ))
+        }
     }
 
     /// The 365-day-year day (1..=365) of each of the `horizon` steps of `step_s` from `time_s`.
@@ -83,6 +117,27 @@ impl DayOfYearTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_calendar_range_is_years_1_to_9999_and_never_overflows() {
+        let to_epoch = |y, m, d| {
+            NaiveDate::from_ymd_opt(y, m, d)
+                .unwrap()
+                .and_hms_opt(0, 0, 0)
+                .unwrap()
+                .and_utc()
+                .timestamp() as f64
+        };
+        assert_eq!(EARLIEST_EPOCH_S, to_epoch(1, 1, 1));
+        assert_eq!(LATEST_EPOCH_S, to_epoch(9999, 12, 31) + SECONDS_PER_DAY);
+        let calendar = Calendar { start_epoch_s: 0.0 };
+        assert!(calendar.check_time(0.0).is_ok());
+        for t in [1e300, -1e300, f64::NAN, LATEST_EPOCH_S] {
+            assert!(calendar.check_time(t).is_err(), "{t}");
+            let _ = calendar.date_at(t);
+        }
+        assert_eq!(calendar.date_at(1e300), NaiveDate::MAX);
+    }
     use crate::time::{epoch_seconds, parse_timestamp};
 
     fn calendar(start: &str) -> Calendar {

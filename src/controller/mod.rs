@@ -259,6 +259,10 @@ impl Controller {
                 input.step_s
             )));
         }
+        let horizon_end_s = input.time_s + self.config.horizon_steps as f64 * control_step_s;
+        for time_s in [input.time_s - input.step_s, horizon_end_s] {
+            self.calendar.check_time(time_s).map_err(ControllerError::Step)?;
+        }
         let started = Instant::now();
         self.append_measurement(input.time_s, input.step_s, input.inflow_m3s)?;
         let refit_time_s = started.elapsed().as_secs_f64();

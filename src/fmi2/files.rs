@@ -85,6 +85,10 @@ pub fn read_regular_text(path: &Path, parameter: &str) -> Result<String, String>
         )));
     }
     let mut bytes = Vec::new();
+    // Fallible: a failed reservation is an error message, not an abort of the importer.
+    bytes
+        .try_reserve_exact(metadata.len() as usize)
+        .map_err(|_| label("no memory to read it".into()))?;
     // The length was checked, but a file can grow while it is read: never read past the cap.
     file.take(MAX_RESOURCE_FILE_BYTES + 1)
         .read_to_end(&mut bytes)

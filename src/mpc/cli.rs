@@ -47,6 +47,38 @@ fn default_tolerance() -> &'static str {
     TEXT.get_or_init(|| format!("{:e}", SolverSettings::default().tolerance))
 }
 
+/// The largest PROBLEM.json read, in bytes: the problem type's largest problem
+/// ([`crate::mpc::problem::MAX_SCENARIO_VALUES`] numbers) as JSON takes well under this.
+pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
+
+/// The text of PROBLEM.json: a regular file of at most [`MAX_INPUT_BYTES`] (a FIFO would wait
+/// for a writer, a device such as `/dev/zero` never ends), read into a buffer reserved
+/// fallibly.
+fn read_input(path: &std::path::Path) -> std::io::Result<String> {
+    use std::io::{Error, ErrorKind, Read};
+    let metadata = std::fs::metadata(path)?;
+    if !metadata.is_file() {
+        return Err(Error::new(ErrorKind::InvalidInput, "not a regular file"));
+    }
+    if metadata.len() > MAX_INPUT_BYTES {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!("{} bytes, more than the {MAX_INPUT_BYTES} accepted", metadata.len()),
+        ));
+    }
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(metadata.len() as usize)
+        .map_err(|_| Error::new(ErrorKind::OutOfMemory, "no memory for the file"))?;
+    std::fs::File::open(path)?
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(Error::new(ErrorKind::InvalidInput, "it grew past the size cap while read"));
+    }
+    String::from_utf8(bytes).map_err(|_| Error::new(ErrorKind::InvalidData, "not UTF-8 text"))
+}
+
 /// Why `lario solve` wrote no RESULT.json.
 #[derive(Debug, thiserror::Error)]
 pub enum SolveError {
@@ -115,7 +147,7 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
         time_limit_s: args.time_limit,
         ..SolverSettings::default()
     };
-    let text = std::fs::read_to_string(&args.input).map_err(|source| SolveError::Read {
+    let text = read_input(&args.input).map_err(|source| SolveError::Read {
         path: args.input.clone(),
         source,
     })?;
