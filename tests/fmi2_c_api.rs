@@ -316,9 +316,9 @@ fn setters_check_references_types_and_fixed_parameters() {
 #[test]
 fn invalid_parameters_fail_exit_initialization_naming_them() {
     for (vr, value, needle) in [
-        (vr::AREA, -1.0, "area = -1 must be > 0"),
-        (vr::LEVEL_START, -0.7, "level_start = -0.7 m is below h0"),
-        (vr::MAX_SUBSTEP, 0.0, "max_substep = 0 must be > 0"),
+        (vr::AREA, -1.0, "parameter area = -1 is outside its declared range [1, 1000000000000]"),
+        (vr::LEVEL_START, -1.5, "level_start = -1.5 m is below level_floor = -1 m"),
+        (vr::MAX_SUBSTEP, 0.0, "parameter max_substep = 0 is outside its declared range [1, 10000000]"),
     ] {
         let fmu = Fmu::new();
         assert_eq!(fmu.set_real(vr, value), fmi2OK);
@@ -467,6 +467,8 @@ fn corrupt_or_foreign_state_buffers_are_errors_not_crashes() {
             fmi2SerializeFMUstate(fmu.c, state, small.as_mut_ptr(), 8),
             fmi2Error
         );
+        // The importer owns the state: freed here, or valgrind (make memcheck) sees it leak.
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut state), fmi2OK);
     }
     assert!(fmu.log().contains("the buffer has 8 bytes"));
 }
