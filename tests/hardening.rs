@@ -443,3 +443,25 @@ fn a_controller_step_at_a_time_outside_the_calendar_is_an_error() {
         assert!(log.contains("outside the years 1 to 9999"), "{log}");
     }
 }
+
+/// A start time off the history's hourly grid (0.001 s): the first measurement is appended a
+/// millisecond after the history's last hour, the history's step becomes a millisecond, and
+/// the sampler would draw 3.6e6 steps for each of the K paths (the fuzz campaign's 30 GB
+/// allocation, an abort). The step is refused with a message before anything of that size is
+/// allocated.
+#[test]
+fn a_sampling_size_from_an_off_grid_time_is_refused_before_allocation() {
+    let resources = Resources::new("off-grid");
+    let fmu = Fmu::new("ScenarioMPC", Some(&resources));
+    // SAFETY: `c` is live.
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.001, 0, 0.0), fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(fmu.c), fmi2OK, "{}", fmu.log());
+    }
+    let started = Instant::now();
+    assert_eq!(fmu.step(0.001, 3600.0), fmi2Error);
+    assert!(started.elapsed() < PROMPT);
+    let log = fmu.log();
+    assert!(log.contains("history ends") && log.contains("supported"), "{log}");
+}

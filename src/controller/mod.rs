@@ -34,6 +34,11 @@ use crate::forecast::sample::{
 use crate::forecast::{Forecaster, History};
 use crate::mpc::{InflowScenarios, ProblemConfig, ReleasePlan, ReleasePlanner, ScenarioProblem};
 
+/// The most values the forecaster may draw for one step: (steps from the newest observation
+/// to t, plus H) × paths. 16 Mi f64 values are 128 MiB; at K = 380 they bridge a history that
+/// ends five years before t.
+pub const MAX_SAMPLED_VALUES: usize = 1 << 24;
+
 /// Why the controller could not be built or could not step.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControllerError {
@@ -367,7 +372,25 @@ impl Controller {
                 let next = forecaster.history().last_time_s() + forecaster.step_s();
                 let skip = ((self.config.start_epoch_s + input.time_s - next) / forecaster.step_s())
                     .round()
-                    .max(0.0) as usize;
+                    .max(0.0);
+                // The sampler draws every step from the newest observation to the horizon's
+                // end, for every path: a history that ends long before t (a history file that
+                // stops early, a restored state) would otherwise size that draw unchecked.
+                let paths = if self.config.strategy == Strategy::Scenario {
+                    self.scenario_count
+                } else {
+                    1
+                };
+                let drawn = (skip + horizon as f64) * paths as f64;
+                if !(drawn <= MAX_SAMPLED_VALUES as f64) {
+                    return Err(ControllerError::Step(format!(
+                        "the forecaster's history ends {skip} steps before t = {} s: sampling {paths} \
+                         path(s) over them and the horizon is {drawn:e} values, more than the \
+                         {MAX_SAMPLED_VALUES} supported",
+                        input.time_s
+                    )));
+                }
+                let skip = skip as usize;
                 if self.config.strategy == Strategy::DeterministicForecast {
                     let forecast = forecaster
                         .forecast(skip + horizon)
