@@ -187,3 +187,122 @@ fn a_device_or_a_fifo_as_input_is_refused_at_once() {
         assert!(started.elapsed().as_secs() < 10);
     }
 }
+
+/// Killed by SIGKILL or SIGINT at moments spread over a run that writes an 8.7 MB `--out`
+/// (K = 2000, H = 168): after each kill the target holds the previous content or the whole new
+/// document, never a partial or empty file.
+#[cfg(unix)]
+#[test]
+fn a_run_killed_by_a_signal_at_any_moment_leaves_the_previous_or_the_whole_file() {
+    let dir = scratch("signals");
+    let out = dir.join("result.json");
+    let mut killed = 0;
+    for signal in ["KILL", "INT"] {
+        for delay_ms in [30u64, 120, 250, 400, 600, 900] {
+            std::fs::write(&out, "previous good result\n").unwrap();
+            let mut child = forecast_over(&dir, "2000", "168")
+                .arg("--out")
+                .arg(&out)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+            let _ = Command::new("kill")
+                .args(["-s", signal, &child.id().to_string()])
+                .status()
+                .unwrap();
+            let status = child.wait().unwrap();
+            if !status.success() {
+                killed += 1;
+            }
+            let text = std::fs::read_to_string(&out).unwrap();
+            if text != "previous good result\n" {
+                let document: serde_json::Value = serde_json::from_str(&text)
+                    .unwrap_or_else(|e| panic!("SIG{signal} after {delay_ms} ms left a partial file ({} bytes): {e}", text.len()));
+                assert!(document.is_object(), "SIG{signal} after {delay_ms} ms");
+                assert!(status.success(), "a killed run replaced the file");
+            }
+        }
+    }
+    assert!(killed >= 2, "only {killed} of 12 runs were killed before they finished");
+}
+
+/// A tiny deterministic generator for the mutations below (SplitMix64).
+fn mix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// `text` with a few random deletions, insertions of hostile pieces and byte changes.
+fn mutate(text: &str, state: &mut u64) -> Vec<u8> {
+    let pieces: [&[u8]; 12] = [b"\n", b",", b"nan", b"-1e400", b"1e308", b"\"", b"{", b"]", b"[[]]", b"\xff", b"-0", b"9999-99-99"];
+    let mut bytes = text.as_bytes().to_vec();
+    for _ in 0..1 + mix(state) % 4 {
+        let at = (mix(state) as usize) % bytes.len().max(1);
+        match mix(state) % 3 {
+            0 if at < bytes.len() => {
+                bytes.remove(at);
+            }
+            1 => {
+                let piece = pieces[(mix(state) as usize) % pieces.len()];
+                bytes.splice(at..at, piece.iter().copied());
+            }
+            _ if at < bytes.len() => bytes[at] = mix(state) as u8,
+            _ => {}
+        }
+    }
+    bytes
+}
+
+/// The binary itself on malformed PROBLEM.json and history CSV files (the fuzz suite's
+/// mutations, 40 of each, through the real argument parsing, reading and output): every run
+/// ends with exit status 0, 1 or 2, never a signal or a panic, and a failure is one line on
+/// standard error naming the command.
+#[test]
+fn malformed_input_files_through_the_binary_are_an_error_or_a_result_never_a_crash() {
+    let dir = scratch("malformed");
+    let problem = r#"{"storage0_m3": 1.0e8, "dt_s": 3600, "scenarios_m3s": [[100, 100, 100], [150, 140, 130]], "demand_m3s": [180, 180, 180], "release_min_m3s": 0, "release_max_m3s": 491.61, "storage_min_m3": 4.377e7, "storage_max_m3": 2.53866e8, "c": 1e-4, "lambda": 1, "cost": "norm"}"#;
+    let history = std::fs::read_to_string(self::history(&dir)).unwrap();
+    let mut state = 0x11_2026;
+    let (mut results, mut errors) = (0, 0);
+    for case in 0..80 {
+        let (command, name, seed_text) = if case % 2 == 0 {
+            ("solve", "problem.json", problem)
+        } else {
+            ("forecast", "bad.csv", history.as_str())
+        };
+        let path = dir.join(name);
+        let bytes = if case < 2 { seed_text.as_bytes().to_vec() } else { mutate(seed_text, &mut state) };
+        std::fs::write(&path, &bytes).unwrap();
+        let mut run = lario();
+        if command == "solve" {
+            run.args(["solve", "--input"]).arg(&path);
+        } else {
+            run.args(["forecast", "--history"]).arg(&path).args(["--horizon", "24", "--scenarios", "3"]);
+        }
+        let done = run.output().unwrap();
+        let stderr = String::from_utf8_lossy(&done.stderr);
+        let input = String::from_utf8_lossy(&bytes);
+        match done.status.code() {
+            Some(0) => {
+                results += 1;
+                assert!(serde_json::from_slice::<serde_json::Value>(&done.stdout).is_ok(), "{command} on {input:?}");
+            }
+            Some(1 | 2) => {
+                errors += 1;
+                assert!(stderr.starts_with(&format!("lario {command}: ")), "{command} on {input:?}: {stderr}");
+                assert_eq!(stderr.trim_end().lines().count(), 1, "{command} on {input:?}: {stderr}");
+            }
+            other => panic!("{command} on {input:?} ended with {other:?} ({:?}): {stderr}", done.status),
+        }
+        assert!(!stderr.contains("panicked"), "{command} on {input:?}: {stderr}");
+        if case < 2 {
+            assert_eq!(done.status.code(), Some(0), "the unmutated {name} must work: {stderr}");
+        }
+    }
+    assert!(errors > 20 && results >= 2, "{errors} errors, {results} results");
+}

@@ -860,7 +860,25 @@ fn run_sequence(seed: u64, resources: &Resources) -> Result<(), String> {
 /// Runs `cases` sequences from `seed` on `threads` threads; panics naming the first failures.
 fn campaign(label: &'static str, cases: u64, seed: u64, threads: u64, run: fn(u64, &Resources) -> Result<(), String>) {
     let started = Instant::now();
+    let done = AtomicU64::new(0);
+    let finished = std::sync::atomic::AtomicBool::new(false);
     let failures: Vec<String> = std::thread::scope(|scope| {
+        // A long campaign (`make fuzz`) says how far it is every 30 s; CI's short runs stay quiet.
+        if cases > 20_000 {
+            let (done, finished) = (&done, &finished);
+            scope.spawn(move || {
+                let mut last = Instant::now();
+                while !finished.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(200));
+                    if last.elapsed() >= Duration::from_secs(30) {
+                        last = Instant::now();
+                        let (n, t) = (done.load(Ordering::Relaxed), started.elapsed().as_secs_f64());
+                        eprintln!("fuzz {label}: {n} of {cases} cases, {t:.0} s, {:.0} cases/s", n as f64 / t);
+                    }
+                }
+            });
+        }
+        let done = &done;
         let workers: Vec<_> = (0..threads.max(1))
             .map(|worker| {
                 scope.spawn(move || {
@@ -877,16 +895,19 @@ fn campaign(label: &'static str, cases: u64, seed: u64, threads: u64, run: fn(u6
                             failures.push(format!("seed {case_seed}: {why}"));
                         }
                         watchdog.end();
+                        done.fetch_add(1, Ordering::Relaxed);
                         case += threads.max(1);
                     }
                     failures
                 })
             })
             .collect();
-        workers
+        let failures = workers
             .into_iter()
             .flat_map(|w| w.join().unwrap_or_else(|_| vec!["a worker panicked".into()]))
-            .collect()
+            .collect();
+        finished.store(true, Ordering::Relaxed);
+        failures
     });
     eprintln!(
         "fuzz {label}: {cases} cases, {} failures, {:.1} s (all campaigns so far: {} calls, {} \
@@ -997,17 +1018,24 @@ fn mutated_fmu_states_are_refused_or_step_safely() {
     );
 }
 
+/// The valid texts the malformed ones are mutated from: a history CSV of each header, a
+/// day-of-year table, and a PROBLEM.json.
+fn text_seeds() -> [String; 4] {
+    [
+        "ds,y\n2000-01-01,1\n2000-01-02,2\n2000-01-03,3\n".to_string(),
+        "timestamp,inflow\n2000-01-01,1\n2000-01-02,2\n".to_string(),
+        (0..365).map(|d| format!("{d}\n")).collect::<String>(),
+        // docs/solve-cli.md's PROBLEM.json example, so that mutations reach the validation.
+        r#"{"storage0_m3": 1.0e8, "dt_s": 3600, "scenarios_m3s": [[100, 100, 100], [150, 140, 130]], "demand_m3s": [180, 180, 180], "release_min_m3s": 0, "release_max_m3s": 491.61, "storage_min_m3": 4.377e7, "storage_max_m3": 2.53866e8, "c": 1e-4, "lambda": 1, "cost": "norm"}"#.to_string(),
+    ]
+}
+
 /// Malformed text for the readers behind `lario solve`, `lario forecast` and the FMUs'
 /// tables: each returns an error or a value, never panics, and the FMUs' readers never quote
 /// the text.
 fn run_text_case(seed: u64, _resources: &Resources) -> Result<(), String> {
     let mut rng = Rng(seed ^ 0x7e47);
-    let seeds = [
-        "ds,y\n2000-01-01,1\n2000-01-02,2\n2000-01-03,3\n".to_string(),
-        "timestamp,inflow\n2000-01-01,1\n2000-01-02,2\n".to_string(),
-        (0..365).map(|d| format!("{d}\n")).collect::<String>(),
-        r#"{"storage0_m3": 1e8, "config": {"dt_s": 3600, "release_min_m3s": 0, "release_max_m3s": 500, "storage_min_m3": 0, "storage_max_m3": 2e8, "c": 1e-4, "lambda": 1, "cost": "norm"}, "scenarios_m3s": [[100, 120], [80, 90]], "demand_m3s": [150, 150]}"#.to_string(),
-    ];
+    let seeds = text_seeds();
     let mut text = rng.pick(&seeds).clone().into_bytes();
     let rounds = rng.below(6);
     for _ in 0..rounds {
@@ -1059,6 +1087,18 @@ fn malformed_text_for_the_readers_is_an_error_never_a_panic_or_a_quote() {
         1,
         run_text_case,
     );
+}
+
+/// The seeds of the malformed texts are valid, so that their mutations reach past the parsers'
+/// first line into the checks.
+#[test]
+fn the_text_seeds_are_valid_input() {
+    let seeds = text_seeds();
+    let path = Path::new("seed");
+    assert!(lario::forecast::csv::parse_history_csv(&seeds[0], path).is_ok());
+    assert!(lario::data::parse_day_of_year_table(&seeds[2], path).is_ok());
+    let problem: lario::mpc::ScenarioProblem = serde_json::from_str(&seeds[3]).unwrap();
+    assert!(problem.validate().is_ok());
 }
 
 /// The fuzz resources are valid for both models with their start values: initialization and

@@ -465,3 +465,139 @@ fn a_sampling_size_from_an_off_grid_time_is_refused_before_allocation() {
     let log = fmu.log();
     assert!(log.contains("history ends") && log.contains("supported"), "{log}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Restored states
+// ---------------------------------------------------------------------------------------------
+
+/// The bytes of `state`, serialized by `fmu`.
+fn serialized(fmu: &Fmu, state: fmi2FMUstate) -> Vec<u8> {
+    let mut size = 0usize;
+    // SAFETY: `state` is live; the size slot and the buffer are real.
+    unsafe {
+        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, state, &mut size), fmi2OK);
+        let mut bytes = vec![0u8; size];
+        assert_eq!(
+            fmi2SerializeFMUstate(fmu.c, state, bytes.as_mut_ptr() as *mut fmi2Byte, size),
+            fmi2OK
+        );
+        bytes
+    }
+}
+
+/// Replaces the first `from` in `bytes` by `to` and recomputes the checksum, as a deliberate
+/// or corrupting editor of a state file would.
+fn rewrite_f64(bytes: &mut [u8], from: f64, to: f64) {
+    let at = bytes
+        .windows(8)
+        .position(|w| w == from.to_le_bytes())
+        .unwrap_or_else(|| panic!("{from} in the state"));
+    bytes[at..at + 8].copy_from_slice(&to.to_le_bytes());
+    let body = bytes.len() - 8;
+    let sum = fnv1a64(&bytes[..body], 0xcbf2_9ce4_8422_2325).to_le_bytes();
+    bytes[body..].copy_from_slice(&sum);
+}
+
+/// A ScenarioMPC state past initialization whose `area` parameter is rewritten to 0.5 m²
+/// (declared min 1) is refused on deserializing, naming the parameter and its bounds.
+#[test]
+fn a_deserialized_controller_state_with_a_parameter_out_of_bounds_is_refused() {
+    let resources = Resources::new("controller-state");
+    let fmu = Fmu::new("ScenarioMPC", Some(&resources));
+    fmu.set_integer(scenario_mpc::vr::STRATEGY, 1);
+    let (status, log) = fmu.initialize();
+    assert_eq!(status, fmi2OK, "{log}");
+    let mut state: fmi2FMUstate = ptr::null_mut();
+    // SAFETY: the slot is real; the state is freed below.
+    unsafe { assert_eq!(fmi2GetFMUstate(fmu.c, &mut state), fmi2OK) };
+    let good = serialized(&fmu, state);
+    let mut bytes = good.clone();
+    rewrite_f64(&mut bytes, lario::constants::LAKE_AREA_M2, 0.5);
+    // SAFETY: the buffers are real; a state handed out is freed.
+    unsafe {
+        let mut restored: fmi2FMUstate = ptr::null_mut();
+        let status = fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut restored);
+        let log = fmu.log();
+        assert_eq!(status, fmi2Error, "{log}");
+        assert!(log.contains("area") && log.contains("0.5") && log.contains("declared range"), "{log}");
+        assert!(restored.is_null());
+        // The unmodified bytes are accepted and restore.
+        let status = fmi2DeSerializeFMUstate(fmu.c, good.as_ptr() as *const fmi2Byte, good.len(), &mut restored);
+        assert_eq!(status, fmi2OK, "{}", fmu.log());
+        assert_eq!(fmi2SetFMUstate(fmu.c, restored), fmi2OK, "{}", fmu.log());
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut restored), fmi2OK);
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut state), fmi2OK);
+    }
+}
+
+/// A state taken before initialization, holding `max_substep = 1e-6` (declared min 1), set on
+/// an initialized instance that has stepped: the instance goes back to before initialization
+/// with the state's parameters and initializing refuses them; through serialized bytes into a
+/// fresh, initialized instance, no step runs with them.
+#[test]
+fn a_state_from_before_initialization_is_checked_again_when_it_is_set() {
+    let fmu = Fmu::new("Reservoir", None);
+    fmu.set_real(reservoir::vr::MAX_SUBSTEP, 1e-6);
+    let mut early: fmi2FMUstate = ptr::null_mut();
+    // SAFETY: the slot is real; the state is freed below.
+    unsafe { assert_eq!(fmi2GetFMUstate(fmu.c, &mut early), fmi2OK, "{}", fmu.log()) };
+    let bytes = serialized(&fmu, early);
+    fmu.set_real(reservoir::vr::MAX_SUBSTEP, 3600.0);
+    assert_eq!(fmu.initialize().0, fmi2OK);
+    assert_eq!(fmu.step(0.0, 3600.0), fmi2OK);
+    // SAFETY: `early` is live.
+    unsafe { assert_eq!(fmi2SetFMUstate(fmu.c, early), fmi2OK, "{}", fmu.log()) };
+    refused_at_init(&fmu, &["max_substep", "0.000001", "[1, 10000000]"]);
+
+    let fresh = Fmu::new("Reservoir", None);
+    assert_eq!(fresh.initialize().0, fmi2OK);
+    // SAFETY: the buffers are real; the states are freed once.
+    unsafe {
+        let mut restored: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(fresh.c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut restored),
+            fmi2OK,
+            "{}",
+            fresh.log()
+        );
+        assert_eq!(fmi2SetFMUstate(fresh.c, restored), fmi2OK);
+        assert_eq!(fresh.step(0.0, 3600.0), fmi2Error, "a step ran on a state from before initialization");
+        let log = fresh.log();
+        assert!(log.contains("fmi2DoStep"), "{log}");
+        assert_eq!(fmi2FreeFMUstate(fresh.c, &mut restored), fmi2OK);
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut early), fmi2OK);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Below h0 through the C API
+// ---------------------------------------------------------------------------------------------
+
+/// At -0.6 m (below h0 = -0.5 m, above the floor) the real release curves release nothing and
+/// the storage grows by the inflow; the ideal actuator releases what it is told.
+#[test]
+fn below_h0_the_curves_release_nothing_and_the_ideal_actuator_what_it_is_told() {
+    let get = |fmu: &Fmu, vr: u32| {
+        let mut value = f64::NAN;
+        // SAFETY: one value reference, one value.
+        assert_eq!(unsafe { fmi2GetReal(fmu.c, &vr, 1, &mut value) }, fmi2OK);
+        value
+    };
+    for ideal in [false, true] {
+        let fmu = Fmu::new("Reservoir", None);
+        fmu.set_real(reservoir::vr::LEVEL_START, -0.6);
+        fmu.set_boolean(reservoir::vr::IDEAL_ACTUATOR, ideal);
+        let (status, log) = fmu.initialize();
+        assert_eq!(status, fmi2OK, "{log}");
+        let storage_before = get(&fmu, reservoir::vr::STORAGE);
+        assert!(storage_before < 0.0, "{storage_before}");
+        fmu.set_real(reservoir::vr::INFLOW, 20.0);
+        fmu.set_real(reservoir::vr::RELEASE_DECISION, 100.0);
+        assert_eq!(fmu.step(0.0, 3600.0), fmi2OK, "{}", fmu.log());
+        let release = get(&fmu, reservoir::vr::RELEASE);
+        let change = get(&fmu, reservoir::vr::STORAGE) - storage_before;
+        let expected_release = if ideal { 100.0 } else { 0.0 };
+        assert!((release - expected_release).abs() < 1e-9, "ideal {ideal}: release {release}");
+        assert!((change - 3600.0 * (20.0 - expected_release)).abs() < 1e-3, "ideal {ideal}: change {change}");
+    }
+}
