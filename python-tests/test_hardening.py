@@ -152,3 +152,37 @@ def test_replay_of_1983_to_1987_below_h0_works(reservoir_fmu, lake_data_dir):
     # Each day's change matches the record's (the files close the mass balance), below h0 too.
     daily = np.abs(np.array(restart_errors))
     assert np.nanmedian(daily[below[1:]]) < 0.01
+
+
+@pytest.mark.parametrize("year", [1984, 1987])
+def test_a_replay_of_a_year_starting_below_h0_initializes_and_runs(reservoir_fmu, lake_data_dir, year):
+    """Both years start below h0 = -0.5 m in the record (1984-01-01 at -0.57 m, 1987-01-01 at
+    -0.505 m: the replay that failed at initialization). From the observed first level, with
+    the observed inflow and release and the real release curves, initialization and every daily
+    step of the year succeed, the level stays at or above the floor, and nothing is released
+    below h0."""
+    first, last = dt.date(year, 1, 1), dt.date(year, 12, 31)
+    inflow = np.nan_to_num(lake_data.daily("inflow", first, last, lake_data_dir))
+    release = np.nan_to_num(lake_data.daily("demand", first, last, lake_data_dir))
+    observed = lake_data.daily("level", first, last, lake_data_dir)
+    assert observed[0] < -0.5
+    day_s = 86_400.0
+    with Slave(reservoir_fmu, f"replay-{year}") as lake:
+        lake.slave.setupExperiment(startTime=0.0, stopTime=len(inflow) * day_s)
+        lake.set(level_start=float(observed[0]))
+        lake.slave.enterInitializationMode()
+        lake.slave.exitInitializationMode()
+        floor = lake.get("level_floor")
+        levels, released = [lake.get("level")], []
+        for day in range(len(inflow) - 1):
+            lake.set(inflow=float(inflow[day]), release_decision=float(release[day]))
+            lake.slave.doStep(currentCommunicationPoint=day * day_s, communicationStepSize=day_s)
+            levels.append(lake.get("level"))
+            released.append(lake.get("release"))
+        lake.slave.terminate()
+    levels, released = np.array(levels), np.array(released)
+    assert levels[0] == pytest.approx(observed[0])
+    assert np.all(np.isfinite(levels)) and levels.min() >= floor - 1e-9
+    # A day that starts and ends at or below h0 releases nothing on the real curves.
+    dry_days = (levels[:-1] <= -0.5) & (levels[1:] <= -0.5)
+    assert np.all(released[dry_days] == 0.0)
