@@ -13,6 +13,9 @@ noisy: read the ratios, and the medians rather than the means.
 LARIO_THREADS=1, alternating in `--rounds` rounds (so that a change of the machine's load hits
 both alike); `--load N` starts N busy processes (`yes > /dev/null`, one CPU each) for the
 whole run and stops them at the end: the "one busy background process" case is `--load 1`.
+A comma list (`--load 1,0`) measures each level in turn in the same run, one table each:
+
+    .venv/bin/python scripts/bench_closed_loop.py --solvers structured+clarabel --threads auto,1 --load 1,0 --rounds 3
 """
 
 from __future__ import annotations
@@ -46,16 +49,31 @@ def main() -> int:
     parser.add_argument("--threads", default="auto",
                         help="comma list of thread modes: auto (the solver's choice) or a LARIO_THREADS value")
     parser.add_argument("--rounds", type=int, default=1, help="alternating rounds of all runs; medians pool the rounds")
-    parser.add_argument("--load", type=int, default=0, help="busy background processes for the whole run")
+    parser.add_argument("--load", default="0",
+                        help="busy background processes; a comma list measures each level in turn (e.g. 1,0)")
     args = parser.parse_args()
-    if args.rounds < 1 or args.load < 0:
+    try:
+        loads = [int(n) for n in args.load.split(",") if n.strip()]
+    except ValueError:
+        parser.error(f"--load {args.load!r} is not a comma list of integers")
+    if args.rounds < 1 or not loads or min(loads) < 0:
         parser.error("--rounds must be >= 1 and --load >= 0")
     inflow, previous, origin = hourly_inflow(reservoir, defaults.start_date(reservoir), args.hours + 48)
-    print(f"{args.strategy}, K = {args.scenarios}, {args.hours} h, {origin} inflow, hourly refits, "
-          f"{args.load} busy background process(es), {args.rounds} round(s), {os.cpu_count()} CPUs")
     modes = [m.strip() for m in args.threads.split(",") if m.strip()]
     runs = [(solver, mode) for solver in args.solvers.split(",") for mode in modes]
-    busy = [subprocess.Popen(["sh", "-c", "exec yes > /dev/null"]) for _ in range(args.load)]
+    for load in loads:
+        print(f"{args.strategy}, K = {args.scenarios}, {args.hours} h, {origin} inflow, hourly refits, "
+              f"{load} busy background process(es), {args.rounds} round(s), {os.cpu_count()} CPUs, "
+              f"load average before: {os.getloadavg()[0]:.1f}")
+        measure(args, controller, reservoir, inflow, previous, modes, runs, load)
+        print(f"load average after: {os.getloadavg()[0]:.1f}\n")
+    print("paper (MATLAB/CVX/SDPT3): ~40 s per step at K = 380, about a day for the run")
+    return 0
+
+
+def measure(args, controller, reservoir, inflow, previous, modes, runs, load) -> None:
+    """The rounds of all runs with `load` busy processes, and their table."""
+    busy = [subprocess.Popen(["sh", "-c", "exec yes > /dev/null"]) for _ in range(load)]
     columns: dict[str, list] = {}
     try:
         for _ in range(args.rounds):
@@ -104,10 +122,8 @@ def main() -> int:
         base = names[0]
         for other in names[1:]:
             # other over base, so that a faster base reads as a ratio above 1 (not "0.0x")
-            print(f"ratio {other}/{base}: wall {rows[other]['wall_s'] / rows[base]['wall_s']:.1f}x, "
-                  f"solve median {rows[other]['solve_ms'] / rows[base]['solve_ms']:.1f}x")
-    print("paper (MATLAB/CVX/SDPT3): ~40 s per step at K = 380, about a day for the run")
-    return 0
+            print(f"ratio {other}/{base}: wall {rows[other]['wall_s'] / rows[base]['wall_s']:.2f}x, "
+                  f"solve median {rows[other]['solve_ms'] / rows[base]['solve_ms']:.2f}x")
 
 
 if __name__ == "__main__":
