@@ -176,6 +176,8 @@ pub struct Ipm<'a> {
     settings: &'a StructuredSettings,
     w: &'a mut Workspace,
     warm: Option<Vec<f64>>,
+    /// Whether a second shard runs on a helper thread (`parallel::ThreadPlan::helper`).
+    helper: bool,
 }
 
 impl<'a> Ipm<'a> {
@@ -187,7 +189,8 @@ impl<'a> Ipm<'a> {
         w: &'a mut Workspace,
     ) -> Self {
         let (h, nc) = (pb.h, pb.n_cones());
-        let ranges = parallel::shard_ranges(parallel::thread_count(settings.threads, nc), nc);
+        let plan = parallel::thread_plan(settings.threads, nc);
+        let ranges = parallel::shard_ranges(plan.shards, nc);
         if w.g.h != h || w.g.nc != nc {
             w.g.resize(h, nc);
         }
@@ -213,6 +216,7 @@ impl<'a> Ipm<'a> {
             settings,
             w,
             warm: None,
+            helper: plan.helper,
         }
     }
 
@@ -222,13 +226,13 @@ impl<'a> Ipm<'a> {
         self.run()
     }
 
-    /// Runs the interior-point iteration, on one thread or, with two shards, on this thread
-    /// and a helper thread that lives for the solve.
+    /// Runs the interior-point iteration, on one thread or, with two shards and a helper, on
+    /// this thread and a helper thread that lives for the solve.
     pub fn run(&mut self) -> IpmOutput {
         let isa = Isa::detect();
         let (pb, settings, warm) = (self.pb, self.settings, self.warm.take());
         let Workspace { g, shards } = &mut *self.w;
-        let threaded = if shards.len() == 2 {
+        let threaded = if shards.len() == 2 && self.helper {
             let (first, rest) = shards.split_at_mut(1);
             // `None` if no thread was to be had: both shards on this thread, below.
             parallel::with_helper(&mut rest[0], isa, |mb| {

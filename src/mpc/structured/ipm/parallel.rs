@@ -1,4 +1,4 @@
-//! Two threads for one solve: how many ([`thread_count`]), how the cones split between them
+//! Two threads for one solve: how many ([`thread_plan`]), how the cones split between them
 //! ([`shard_ranges`]), and the helper thread that runs the second shard's passes
 //! ([`with_helper`], [`helper_loop`]).
 //!
@@ -11,11 +11,13 @@
 //! ([`keep_off_cpu`], measured below).
 //!
 //! Two threads only pay when the helper gets a CPU of its own: the automatic setting asks the
-//! kernel how many tasks are runnable ([`other_runnable_tasks`]) and stays on one thread when
-//! the other CPUs are already busy (measured: with one busy process on the 2-CPU machine the
-//! two-thread closed loop took a 6.6–7.0 ms median solve against 2.9–3.2 ms on one thread). The shards' parts of each reduction (`Partial`) are
-//! merged in a fixed order (`Solve::each`), so a run is deterministic for a given thread
-//! count; a panic on the helper is caught and reported as a failed part.
+//! kernel how many tasks are runnable ([`other_runnable_tasks`]) and runs both shards on the
+//! calling thread when the other CPUs are already busy (measured: with one busy process on the
+//! 2-CPU machine the two-thread closed loop took a 6.6–7.0 ms median solve against 2.9–3.2 ms
+//! on one thread; docs/hardening.md). The shards' parts of each reduction (`Partial`) are
+//! merged in a fixed order (`Solve::each`), so a run is deterministic for a given shard count,
+//! with or without the helper thread: the machine's load never changes a closed loop's
+//! numbers. A panic on the helper is caught and reported as a failed part.
 //!
 //! The automatic setting uses two threads from `2 · MIN_CONES_PER_THREAD` = 512 cones
 //! (K ≥ 256) on a machine with two or more CPUs; `LARIO_THREADS` overrides it for campaigns
@@ -55,24 +57,42 @@ fn threads_from_env() -> Option<usize> {
         .filter(|&n| n > 0)
 }
 
-/// Threads for a solve with `nc` cones: `setting` ([`StructuredSettings::threads`]) if positive,
-/// at most 2; for 0 (automatic) `LARIO_THREADS` if set (clamped to 1..=2), else 2 on a machine
-/// with two or more CPUs, at least `2 · MIN_CONES_PER_THREAD` cones and a CPU that no other
-/// task is running on now ([`other_runnable_tasks`]), else 1.
-pub(super) fn thread_count(setting: usize, nc: usize) -> usize {
+/// How a solve with `nc` cones runs: in how many shards (which fixes the order of every
+/// reduction, so the result) and whether a helper thread runs the second one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct ThreadPlan {
+    /// 1 or 2 shards ([`shard_ranges`]).
+    pub shards: usize,
+    /// Whether a helper thread runs the second shard; otherwise the calling thread runs both,
+    /// in the same order, with the same result to the bit.
+    pub helper: bool,
+}
+
+/// The plan for a solve with `nc` cones: `setting` ([`StructuredSettings::threads`]) if
+/// positive, at most 2 shards each on its own thread; for 0 (automatic) `LARIO_THREADS` if set
+/// (clamped to 1..=2), else two shards on a machine with two or more CPUs and at least
+/// `2 · MIN_CONES_PER_THREAD` cones, else one.
+///
+/// The automatic setting's shards depend only on the problem and the machine's CPU count, never
+/// on its load, so that a closed loop gives the same numbers to the bit however busy the machine
+/// is; the load decides only whether the second shard gets a helper thread: not when no CPU is
+/// free now ([`other_runnable_tasks`]), and then the calling thread runs both shards.
+pub(super) fn thread_plan(setting: usize, nc: usize) -> ThreadPlan {
     let parallel = cpu_count();
+    let threads = |n: usize| ThreadPlan {
+        shards: n,
+        helper: n == 2,
+    };
     match setting {
         0 => match threads_from_env() {
-            Some(n) => n.clamp(1, 2),
-            None if parallel >= 2
-                && nc >= 2 * MIN_CONES_PER_THREAD
-                && other_runnable_tasks().is_none_or(|busy| busy < parallel - 1) =>
-            {
-                2
-            }
-            None => 1,
+            Some(n) => threads(n.clamp(1, 2)),
+            None if parallel >= 2 && nc >= 2 * MIN_CONES_PER_THREAD => ThreadPlan {
+                shards: 2,
+                helper: other_runnable_tasks().is_none_or(|busy| busy < parallel - 1),
+            },
+            None => threads(1),
         },
-        n => n.min(2),
+        n => threads(n.min(2)),
     }
 }
 
@@ -299,6 +319,35 @@ mod tests {
     use super::super::test_support::tiny_problem;
     use super::super::{Ipm, Workspace};
     use crate::mpc::structured::{StructuredSettings, StructuredStatus};
+
+    /// Two shards give the same result to the bit whether the helper thread runs the second
+    /// or the calling thread runs both (what the automatic setting does when no CPU is free):
+    /// the machine's load never changes the numbers.
+    #[test]
+    fn two_shards_on_one_thread_match_two_threads_to_the_bit() {
+        for n_g in [40, 203] {
+            let pb = tiny_problem(false, n_g);
+            let st = StructuredSettings {
+                threads: 2,
+                ..StructuredSettings::default()
+            };
+            let solve = |helper: bool| {
+                let mut w = Workspace::default();
+                let mut ipm = Ipm::new(&pb, &st, &mut w);
+                ipm.helper = helper;
+                let out = ipm.run();
+                (out, w.shards.len())
+            };
+            let ((threaded, n2), (serial, n1)) = (solve(true), solve(false));
+            assert_eq!((n2, n1), (2, 2), "n_g = {n_g}");
+            assert_eq!(threaded.status, StructuredStatus::Converged, "n_g = {n_g}");
+            assert_eq!(threaded.iterations, serial.iterations, "n_g = {n_g}");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&threaded.u), bits(&serial.u), "n_g = {n_g}");
+            assert_eq!(bits(&threaded.t), bits(&serial.t), "n_g = {n_g}");
+            assert_eq!(threaded.pcost.to_bits(), serial.pcost.to_bits(), "n_g = {n_g}");
+        }
+    }
 
     /// Two shards (the second on the helper thread) give the one-shard result: the same plan
     /// and cost up to the rounding of the reductions' order.
