@@ -1125,3 +1125,16 @@ fn the_fuzz_resources_initialize_and_step_both_models() {
         }
     }
 }
+
+/// Sequences that failed in long campaigns (`make fuzz`), replayed on every run: a ScenarioMPC
+/// state deserialized before initialization with no forecast inputs, whose fmi2GetReal of a
+/// forecast input indexed past the end (a panic, fmi2Fatal).
+#[test]
+fn the_long_campaigns_findings_stay_fixed() {
+    let resources = Resources::new("findings");
+    for seed in [5_950_961_558_616_792_296u64] {
+        if let Err(why) = run_sequence(seed, &resources) {
+            panic!("seed {seed}: {why}");
+        }
+    }
+}

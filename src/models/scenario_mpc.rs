@@ -549,9 +549,13 @@ impl FmuModel for ScenarioMpc {
             vr::RELEASE_MAX => p.release_max_m3s,
             vr::SOLVER_TOLERANCE => p.solver_tolerance,
             vr::STEP_TIME_LIMIT => p.step_time_limit_s,
-            r if (vr::FORECAST_1..vr::FORECAST_1 + HORIZON_MAX as u32).contains(&r) => {
-                self.forecast_m3s[(r - vr::FORECAST_1) as usize]
-            }
+            // `get`: a state restored from bytes before initialization may hold fewer values
+            // (initialization refuses it); reading one is NaN, not a panic.
+            r if (vr::FORECAST_1..vr::FORECAST_1 + HORIZON_MAX as u32).contains(&r) => self
+                .forecast_m3s
+                .get((r - vr::FORECAST_1) as usize)
+                .copied()
+                .unwrap_or(f64::NAN),
             _ => f64::NAN,
         }
     }
@@ -575,7 +579,10 @@ impl FmuModel for ScenarioMpc {
             vr::SOLVER_TOLERANCE => &mut p.solver_tolerance,
             vr::STEP_TIME_LIMIT => &mut p.step_time_limit_s,
             r if (vr::FORECAST_1..vr::FORECAST_1 + HORIZON_MAX as u32).contains(&r) => {
-                &mut self.forecast_m3s[(r - vr::FORECAST_1) as usize]
+                match self.forecast_m3s.get_mut((r - vr::FORECAST_1) as usize) {
+                    Some(slot) => slot,
+                    None => return,
+                }
             }
             _ => return,
         };
@@ -660,6 +667,12 @@ impl FmuModel for ScenarioMpc {
     ) -> Result<(), String> {
         self.controller = None;
         let config = self.p.to_config().map_err(|e| e.to_string())?;
+        if self.forecast_m3s.len() != HORIZON_MAX {
+            return Err(format!(
+                "the forecast inputs are {} values, {HORIZON_MAX} expected (a corrupt FMU state)",
+                self.forecast_m3s.len()
+            ));
+        }
         let demand =
             Self::read_table(resources, "demand_file", &self.p.demand_file, "demand table")?;
         let climatology = Self::read_table(
