@@ -24,6 +24,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 pub use config::{
     defaults, ControllerConfig, DemandSource, ScenarioCount, ScenarioModel, Strategy, HORIZON_MAX,
+    SCENARIO_COUNT_MAX,
 };
 pub use horizon::{Calendar, DayOfYearTable};
 
@@ -32,6 +33,11 @@ use crate::forecast::sample::{
 };
 use crate::forecast::{Forecaster, History, InflowModel};
 use crate::mpc::{InflowScenarios, ProblemConfig, ReleasePlan, ReleasePlanner, ScenarioProblem};
+
+/// The most values the forecaster may draw for one step: (steps from the newest observation
+/// to t, plus H) × paths. 16 Mi f64 values are 128 MiB; at K = 380 they bridge a history that
+/// ends five years before t.
+pub const MAX_SAMPLED_VALUES: usize = 1 << 24;
 
 /// Why the controller could not be built or could not step.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -193,6 +199,42 @@ impl Controller {
         ))
     }
 
+    /// Checks a controller read back from an FMU state, whose fields are input like any
+    /// other: the configuration is valid, K is what it resolves to (so no step allocates a
+    /// size the configuration did not allow), the planner's plans span the horizon, and the
+    /// forecaster is there exactly when the strategy uses one.
+    pub fn check_restored(&self) -> Result<(), ControllerError> {
+        self.config.validate()?;
+        let k = self
+            .config
+            .scenario_count
+            .resolve(self.config.horizon_steps)?;
+        let restored = |why: String| ControllerError::Setup(format!("the controller {why}"));
+        if k != self.scenario_count {
+            return Err(restored(format!(
+                "holds K = {}, its configuration gives {k}",
+                self.scenario_count
+            )));
+        }
+        if self.calendar.start_epoch_s != self.config.start_epoch_s {
+            return Err(restored("calendar does not start at start_date".into()));
+        }
+        if self.config.strategy.uses_forecaster() != self.forecaster.0.is_some() {
+            return Err(restored(format!(
+                "has {} forecaster for the {} strategy",
+                if self.forecaster.0.is_some() {
+                    "a"
+                } else {
+                    "no"
+                },
+                self.config.strategy.name()
+            )));
+        }
+        self.planner
+            .check_horizon(self.config.horizon_steps)
+            .map_err(restored)
+    }
+
     /// The configuration.
     pub fn config(&self) -> &ControllerConfig {
         &self.config
@@ -237,6 +279,12 @@ impl Controller {
                 "the communication step {} s must equal the control step {control_step_s} s of the plan",
                 input.step_s
             )));
+        }
+        let horizon_end_s = input.time_s + self.config.horizon_steps as f64 * control_step_s;
+        for time_s in [input.time_s - input.step_s, horizon_end_s] {
+            self.calendar
+                .check_time(time_s)
+                .map_err(ControllerError::Step)?;
         }
         let started = Instant::now();
         self.append_measurement(input.time_s, input.step_s, input.inflow_m3s)?;
@@ -337,6 +385,33 @@ impl Controller {
                     ControllerError::Step("the forecaster is not initialized".into())
                 })?;
                 let start_s = self.config.start_epoch_s + input.time_s;
+                // The sampler draws every step from the newest observation to the horizon's
+                // end, for every path: a history that ends long before t (a history file that
+                // stops early, a restored state) would otherwise size that draw unchecked.
+                let (behind_s, model_step_s) = match model {
+                    InflowModel::ProphetHourly(f) => (
+                        start_s - (f.history().last_time_s() + f.step_s()),
+                        f.step_s(),
+                    ),
+                    InflowModel::ProphetDailyAr(_) => {
+                        (start_s - model.covered_until_s(), input.step_s)
+                    }
+                };
+                let skip = (behind_s / model_step_s).round().max(0.0);
+                let paths = if self.config.strategy == Strategy::Scenario {
+                    self.scenario_count
+                } else {
+                    1
+                };
+                let drawn = (skip + horizon as f64) * paths as f64;
+                if !(drawn <= MAX_SAMPLED_VALUES as f64) {
+                    return Err(ControllerError::Step(format!(
+                        "the scenario model's history ends {skip} steps before t = {} s: \
+                         sampling {paths} path(s) over them and the horizon is {drawn:e} values, \
+                         more than the {MAX_SAMPLED_VALUES} supported",
+                        input.time_s
+                    )));
+                }
                 if self.config.strategy == Strategy::DeterministicForecast {
                     let forecast = model
                         .nominal(start_s, input.step_s, horizon)

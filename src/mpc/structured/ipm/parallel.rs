@@ -1,14 +1,23 @@
-//! Two threads for one solve: how many ([`thread_count`]), how the cones split between them
+//! Two threads for one solve: how many ([`thread_plan`]), how the cones split between them
 //! ([`shard_ranges`]), and the helper thread that runs the second shard's passes
 //! ([`with_helper`], [`helper_loop`]).
 //!
 //! The cones split into two shards and every pass (a `Job`) runs on both, the first on the
 //! calling thread and the second on a helper thread that lives for the solve. The hand-off is a
-//! [`Mailbox`] both threads spin on: a pass takes 10 µs to a few ms, and a blocking wake-up,
-//! tens of µs, would cost more than it saves. The helper is kept off the caller's CPU
-//! ([`keep_off_cpu`], measured below). The shards' parts of each reduction (`Partial`) are
-//! merged in a fixed order (`Solve::each`), so a run is deterministic for a given thread
-//! count; a panic on the helper is caught and reported as a failed part.
+//! [`Mailbox`] both threads spin on for a short, bounded while and then park on: a pass takes
+//! 10 µs to a few ms, and a blocking wake-up, tens of µs, would cost more than it saves when
+//! both threads have a core, while a waiter that keeps spinning takes the CPU from the very
+//! thread it waits for when they do not. The helper is kept off the caller's CPU
+//! ([`keep_off_cpu`], measured below).
+//!
+//! Two threads only pay when the helper gets a CPU of its own: the automatic setting asks the
+//! kernel how many tasks are runnable ([`other_runnable_tasks`]) and runs both shards on the
+//! calling thread when the other CPUs are already busy (measured: with one busy process on the
+//! 2-CPU machine the two-thread closed loop took a 6.6–7.0 ms median solve against 2.9–3.2 ms
+//! on one thread; docs/hardening.md). The shards' parts of each reduction (`Partial`) are
+//! merged in a fixed order (`Solve::each`), so a run is deterministic for a given shard count,
+//! with or without the helper thread: the machine's load never changes a closed loop's
+//! numbers. A panic on the helper is caught and reported as a failed part.
 //!
 //! The automatic setting uses two threads from `2 · MIN_CONES_PER_THREAD` = 512 cones
 //! (K ≥ 256) on a machine with two or more CPUs; `LARIO_THREADS` overrides it for campaigns
@@ -16,7 +25,9 @@
 //! settings.
 
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
+use std::thread::Thread;
+use std::time::Duration;
 
 use super::isa::Isa;
 use super::lanes::LANES;
@@ -46,19 +57,69 @@ fn threads_from_env() -> Option<usize> {
         .filter(|&n| n > 0)
 }
 
-/// Threads for a solve with `nc` cones: `setting` ([`StructuredSettings::threads`]) if positive,
-/// at most 2; for 0 (automatic) `LARIO_THREADS` if set (clamped to 1..=2), else 2 on a machine
-/// with two or more CPUs and at least `2 · MIN_CONES_PER_THREAD` cones, else 1.
-pub(super) fn thread_count(setting: usize, nc: usize) -> usize {
+/// How a solve with `nc` cones runs: in how many shards (which fixes the order of every
+/// reduction, so the result) and whether a helper thread runs the second one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct ThreadPlan {
+    /// 1 or 2 shards ([`shard_ranges`]).
+    pub shards: usize,
+    /// Whether a helper thread runs the second shard; otherwise the calling thread runs both,
+    /// in the same order, with the same result to the bit.
+    pub helper: bool,
+}
+
+/// The plan for a solve with `nc` cones: `setting` ([`StructuredSettings::threads`]) if
+/// positive, at most 2 shards each on its own thread; for 0 (automatic) `LARIO_THREADS` if set
+/// (clamped to 1..=2), else two shards on a machine with two or more CPUs and at least
+/// `2 · MIN_CONES_PER_THREAD` cones, else one.
+///
+/// The automatic setting's shards depend only on the problem and the machine's CPU count, never
+/// on its load, so that a closed loop gives the same numbers to the bit however busy the machine
+/// is; the load decides only whether the second shard gets a helper thread: not when no CPU is
+/// free now ([`other_runnable_tasks`]), and then the calling thread runs both shards.
+pub(super) fn thread_plan(setting: usize, nc: usize) -> ThreadPlan {
     let parallel = cpu_count();
+    let threads = |n: usize| ThreadPlan {
+        shards: n,
+        helper: n == 2,
+    };
     match setting {
         0 => match threads_from_env() {
-            Some(n) => n.clamp(1, 2),
-            None if parallel >= 2 && nc >= 2 * MIN_CONES_PER_THREAD => 2,
-            None => 1,
+            Some(n) => threads(n.clamp(1, 2)),
+            None if parallel >= 2 && nc >= 2 * MIN_CONES_PER_THREAD => ThreadPlan {
+                shards: 2,
+                helper: other_runnable_tasks().is_none_or(|busy| busy < parallel - 1),
+            },
+            None => threads(1),
         },
-        n => n.min(2),
+        n => threads(n.min(2)),
     }
+}
+
+/// Tasks runnable on the machine now besides the calling thread, from the kernel's count in
+/// `/proc/loadavg` (its fourth field, `running/total`), read at most every 100 ms; `None` where
+/// it cannot be read (not Linux). A solve asks it once, so it costs a few µs against a solve of
+/// milliseconds.
+fn other_runnable_tasks() -> Option<usize> {
+    static LAST: Mutex<Option<(std::time::Instant, usize)>> = Mutex::new(None);
+    let mut last = LAST.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((at, busy)) = *last {
+        if at.elapsed() < Duration::from_millis(100) {
+            return Some(busy);
+        }
+    }
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let running: usize = text
+        .split_whitespace()
+        .nth(3)?
+        .split('/')
+        .next()?
+        .parse()
+        .ok()?;
+    // The count includes the calling thread, which is running while it reads.
+    let busy = running.saturating_sub(1);
+    *last = Some((std::time::Instant::now(), busy));
+    Some(busy)
 }
 
 /// The shards' ranges of cones, `(first, count)`, for `threads` threads: one shard, or two
@@ -115,6 +176,10 @@ pub(super) struct Mailbox {
     done: AtomicU64,
     job: Mutex<(Job, HVecs)>,
     result: Mutex<Partial>,
+    /// The thread that posts and waits, unparked when a result is ready.
+    caller: Thread,
+    /// The helper, unparked when a job is posted (set when it starts).
+    helper: OnceLock<Thread>,
 }
 
 impl Mailbox {
@@ -124,6 +189,8 @@ impl Mailbox {
             done: AtomicU64::new(0),
             job: Mutex::new((Job::Exit, HVecs::default())),
             result: Mutex::new(Partial::default()),
+            caller: std::thread::current(),
+            helper: OnceLock::new(),
         }
     }
 
@@ -135,6 +202,10 @@ impl Mailbox {
             slot.1.clone_from(hv);
         }
         self.posted.fetch_add(1, Ordering::Release);
+        // Cheap when the helper is spinning (an atomic swap); a futex wake when it parked.
+        if let Some(helper) = self.helper.get() {
+            helper.unpark();
+        }
     }
 
     /// Waits for the helper to finish the last posted job and takes its result.
@@ -154,17 +225,27 @@ impl Drop for ExitOnDrop<'_> {
     }
 }
 
-/// Spins (then yields) until `ready()`: the helper and the caller each own a core during a
-/// solve; yielding after a while keeps a descheduled peer from being starved.
+/// Spin iterations before a waiter parks: about 50 µs, longer than the gap between the
+/// passes of a solve when both threads have a core, short against a scheduler time slice.
+const SPINS_BEFORE_PARK: u32 = 20_000;
+
+/// Longest park before `ready()` is looked at again, a guard against a missed wake-up (the
+/// park token makes one unlikely: an unpark before the park is not lost).
+const PARK_TIMEOUT: Duration = Duration::from_millis(1);
+
+/// Spins until `ready()`, for a bounded while, then parks until the peer unparks this thread:
+/// the helper and the caller each own a core during a solve and rarely park; when they do not
+/// (another process took a core) a parked waiter leaves the CPU to the thread it waits for
+/// instead of spinning or yielding in a loop against it.
 #[inline]
 fn spin_until(ready: impl Fn() -> bool) {
     let mut spins = 0u32;
     while !ready() {
-        if spins < 20_000 {
+        if spins < SPINS_BEFORE_PARK {
             std::hint::spin_loop();
             spins += 1;
         } else {
-            std::thread::yield_now();
+            std::thread::park_timeout(PARK_TIMEOUT);
         }
     }
 }
@@ -209,6 +290,7 @@ fn keep_off_cpu(cpu: usize) {
 /// and reported as a failed part; the solve checks every part and ends with
 /// `StructuredStatus::NumericalError` on a failed one.
 fn helper_loop(shard: &mut Shard, mb: &Mailbox, isa: Isa) {
+    let _ = mb.helper.set(std::thread::current());
     let mut seen = 0u64;
     loop {
         spin_until(|| mb.posted.load(Ordering::Acquire) > seen);
@@ -231,6 +313,7 @@ fn helper_loop(shard: &mut Shard, mb: &Mailbox, isa: Isa) {
         };
         *mb.result.lock().unwrap_or_else(|e| e.into_inner()) = out;
         mb.done.store(seen, Ordering::Release);
+        mb.caller.unpark();
         if job == Job::Exit {
             return;
         }
@@ -242,6 +325,39 @@ mod tests {
     use super::super::test_support::tiny_problem;
     use super::super::{Ipm, Workspace};
     use crate::mpc::structured::{StructuredSettings, StructuredStatus};
+
+    /// Two shards give the same result to the bit whether the helper thread runs the second
+    /// or the calling thread runs both (what the automatic setting does when no CPU is free):
+    /// the machine's load never changes the numbers.
+    #[test]
+    fn two_shards_on_one_thread_match_two_threads_to_the_bit() {
+        for n_g in [40, 203] {
+            let pb = tiny_problem(false, n_g);
+            let st = StructuredSettings {
+                threads: 2,
+                ..StructuredSettings::default()
+            };
+            let solve = |helper: bool| {
+                let mut w = Workspace::default();
+                let mut ipm = Ipm::new(&pb, &st, &mut w);
+                ipm.helper = helper;
+                let out = ipm.run();
+                (out, w.shards.len())
+            };
+            let ((threaded, n2), (serial, n1)) = (solve(true), solve(false));
+            assert_eq!((n2, n1), (2, 2), "n_g = {n_g}");
+            assert_eq!(threaded.status, StructuredStatus::Converged, "n_g = {n_g}");
+            assert_eq!(threaded.iterations, serial.iterations, "n_g = {n_g}");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&threaded.u), bits(&serial.u), "n_g = {n_g}");
+            assert_eq!(bits(&threaded.t), bits(&serial.t), "n_g = {n_g}");
+            assert_eq!(
+                threaded.pcost.to_bits(),
+                serial.pcost.to_bits(),
+                "n_g = {n_g}"
+            );
+        }
+    }
 
     /// Two shards (the second on the helper thread) give the one-shard result: the same plan
     /// and cost up to the rounding of the reductions' order.
