@@ -17,8 +17,11 @@ A time-series row k describes the step [t_k, t_k+1): `time_s` is t_k+1, `level_m
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -97,7 +100,8 @@ def run_closed_loop(
         level_start_m = defaults.start_value(reservoir_fmu, "level_start")
     dry_level_m = defaults.dry_level_m(controller_fmu)
     started = time.perf_counter()
-    with Slave(controller_fmu, f"mpc-{strategy}") as ctrl, Slave(reservoir_fmu, "lake") as lake:
+    with deferred_interrupt() as check_interrupt, Slave(controller_fmu, f"mpc-{strategy}") as ctrl, \
+            Slave(reservoir_fmu, "lake") as lake:
         stop = hours * step_s
         for slave in (ctrl, lake):
             slave.slave.setupExperiment(startTime=0.0, stopTime=stop)
@@ -114,6 +118,7 @@ def run_closed_loop(
             *[column for column, _ in DIAGNOSTICS])}
         last_inflow = inflow_m3s[0] if previous_inflow_m3s is None else previous_inflow_m3s
         for k in tqdm(range(hours), desc=run_name or strategy, unit="h", disable=not progress):
+            check_interrupt()
             t = k * step_s
             ctrl.set(level=lake.get("level"), inflow=last_inflow)
             if strategy == "oracle":
@@ -141,6 +146,32 @@ def run_closed_loop(
     columns = {name: np.asarray(values, dtype=float) for name, values in rows.items()}
     return LoopResult(strategy=run_name or strategy, columns=columns, wall_time_s=time.perf_counter() - started, log=log,
                       dry_level_m=dry_level_m)
+
+
+@contextlib.contextmanager
+def deferred_interrupt():
+    """Ctrl-C (SIGINT) during the loop raises KeyboardInterrupt between two steps, through the
+    `check` this yields. Without it, the interrupt can land while Python runs the FMU's log
+    callback, which C calls during a doStep: ctypes reports the exception there and drops it, and
+    the run goes on. Outside the main thread, or when SIGINT has another handler, nothing changes."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield lambda: None
+        return
+    pending: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
+
+    def check() -> None:
+        if pending:
+            pending.clear()
+            raise KeyboardInterrupt
+
+    try:
+        yield check
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pending:
+        raise KeyboardInterrupt
 
 
 def write_run(result: LoopResult, directory: Path) -> dict:
