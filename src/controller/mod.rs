@@ -12,6 +12,10 @@
 //! 4. reports the plan, whose first move is the release decision for [t, t + Δt), with the
 //!    step's diagnostics.
 //!
+//! [`Controller::advance`] takes a communication step of several control periods, one step
+//! per period with the inputs held; [`Controller::first_plan`] is the plan a master can read
+//! before the first step, made without changing the controller.
+//!
 //! The ScenarioMPC FMU (`crate::models::scenario_mpc`) maps its variables to
 //! [`ControllerConfig`], [`StepInput`] and [`StepReport`] and does nothing else.
 
@@ -83,7 +87,8 @@ pub struct ControllerStart {
 pub struct StepInput<'a> {
     /// FMI time t at the start of the step \[s\].
     pub time_s: f64,
-    /// The step Δt \[s\]; must equal the control step of the configuration.
+    /// The step Δt \[s\]: the control step of the configuration for [`Controller::step`], a
+    /// whole multiple of it for [`Controller::advance`].
     pub step_s: f64,
     /// The measured level at t \[m\].
     pub level_m: f64,
@@ -190,6 +195,11 @@ impl Controller {
         ))
     }
 
+    /// The control step Δt \[s\]: the period of the plan's moves.
+    pub fn control_step_s(&self) -> f64 {
+        self.config.problem.dt_s
+    }
+
     /// The configuration.
     pub fn config(&self) -> &ControllerConfig {
         &self.config
@@ -218,7 +228,68 @@ impl Controller {
         &self.calendar
     }
 
-    /// One step of Algorithm 1 (see the module documentation).
+    /// The number of control periods in a communication step of `step_s`, or the error that
+    /// states the rule: a whole multiple (1, 2, 3, ...) of the control step.
+    pub fn periods_in(&self, step_s: f64) -> Result<usize, ControllerError> {
+        let control_step_s = self.config.problem.dt_s;
+        let periods = (step_s / control_step_s).round();
+        // The absolute part absorbs the rounding of importers that compute t + h from t.
+        let tolerance = 1e-6 + 1e-12 * step_s.abs();
+        if !(step_s.is_finite() && periods >= 1.0 && (step_s - periods * control_step_s).abs() <= tolerance) {
+            return Err(ControllerError::Step(format!(
+                "the communication step {step_s} s must be a whole multiple (1, 2, 3, ...) of the \
+                 control step {control_step_s} s: the controller plans once per control step"
+            )));
+        }
+        Ok(periods as usize)
+    }
+
+    /// A communication step of one or more control periods (see [`Controller::periods_in`]):
+    /// one [`Controller::step`] per period, at t, t + Δt, …, with the inputs held (the same
+    /// level, inflow, demand and forecast in each), so the history advances one control period
+    /// at a time. Reports the last period's plan, whose first move is the latest decision,
+    /// with the timings summed over the periods. With one period this is exactly
+    /// [`Controller::step`].
+    pub fn advance(&mut self, input: &StepInput<'_>) -> Result<StepReport, ControllerError> {
+        let periods = self.periods_in(input.step_s)?;
+        let dt_s = self.config.problem.dt_s;
+        let (mut refit_s, mut sample_s, mut solve_s) = (0.0, 0.0, 0.0);
+        let mut last = None;
+        for j in 0..periods {
+            let report = self.step(&StepInput {
+                time_s: input.time_s + j as f64 * dt_s,
+                step_s: dt_s,
+                ..*input
+            })?;
+            refit_s += report.refit_time_s;
+            sample_s += report.sample_time_s;
+            solve_s += report.plan.solve_time_s;
+            last = Some(report);
+        }
+        let mut report = last.ok_or_else(|| ControllerError::Step("no control period".into()))?;
+        if periods > 1 {
+            report.refit_time_s = refit_s;
+            report.sample_time_s = sample_s;
+            report.plan.solve_time_s = solve_s;
+        }
+        Ok(report)
+    }
+
+    /// The plan of the first control period, made when leaving initialization from the
+    /// inputs set there, so a master has a decision before the first step (an engine that
+    /// steps every unit at once applies it over the first period). It is computed on a copy:
+    /// the controller's state is unchanged, so the first [`Controller::step`] at the same time
+    /// plans again from the inputs it is then given, and gives the same numbers when they are
+    /// the same.
+    pub fn first_plan(&self, input: &StepInput<'_>) -> Result<StepReport, ControllerError> {
+        self.clone().step(&StepInput {
+            step_s: self.config.problem.dt_s,
+            ..*input
+        })
+    }
+
+    /// One control period of Algorithm 1 (see the module documentation); `input.step_s` must
+    /// be the control step.
     pub fn step(&mut self, input: &StepInput<'_>) -> Result<StepReport, ControllerError> {
         let control_step_s = self.config.problem.dt_s;
         if (input.step_s - control_step_s).abs() > 1e-6 {

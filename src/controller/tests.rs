@@ -465,3 +465,120 @@ fn a_wrong_step_or_a_nan_input_is_an_error() {
         .to_string();
     assert!(err.contains("storage0_m3"), "{err}");
 }
+
+/// The numbers of a report that the clock does not touch, for bit-for-bit comparisons.
+fn numbers(report: &StepReport) -> (Vec<f64>, f64, f64, f64, NextInflow, usize) {
+    (
+        report.plan.release_plan_m3s.clone(),
+        report.plan.objective,
+        report.release_decision_m3s,
+        report.predicted_min_level_m,
+        report.next_inflow,
+        report.scenarios_used,
+    )
+}
+
+#[test]
+fn a_step_of_several_control_periods_is_one_step_per_period_with_the_inputs_held() {
+    for strategy in [Strategy::Scenario, Strategy::DeterministicClimatology] {
+        let mut multi = build(config(strategy));
+        let mut single = multi.clone();
+        let held = input(0, None);
+        let report = multi
+            .advance(&StepInput {
+                step_s: 3.0 * HOUR_S,
+                ..held
+            })
+            .unwrap();
+        let singles: Vec<StepReport> = (0..3)
+            .map(|j| {
+                single
+                    .step(&StepInput {
+                        time_s: j as f64 * HOUR_S,
+                        ..held
+                    })
+                    .unwrap()
+            })
+            .collect();
+        assert_eq!(numbers(&report), numbers(&singles[2]), "{strategy:?}");
+        // Both are now at the same point: the next period gives the same plan.
+        let next = input(3, None);
+        assert_eq!(
+            numbers(&multi.step(&next).unwrap()),
+            numbers(&single.step(&next).unwrap()),
+            "{strategy:?}"
+        );
+        if strategy.uses_forecaster() {
+            assert_eq!(
+                multi.forecaster().unwrap().history().len(),
+                single.forecaster().unwrap().history().len()
+            );
+        }
+    }
+}
+
+#[test]
+fn a_step_of_one_control_period_is_exactly_a_step() {
+    let mut advanced = build(config(Strategy::Scenario));
+    let mut stepped = advanced.clone();
+    for k in 0..3 {
+        assert_eq!(
+            numbers(&advanced.advance(&input(k, None)).unwrap()),
+            numbers(&stepped.step(&input(k, None)).unwrap())
+        );
+    }
+}
+
+#[test]
+fn a_communication_step_that_is_not_a_whole_multiple_is_refused_with_the_rule() {
+    let mut controller = build(config(Strategy::DeterministicClimatology));
+    for step_s in [5400.0, 15_552.0, 1800.0, 0.0, -3600.0, f64::NAN, f64::INFINITY] {
+        let err = controller
+            .advance(&StepInput {
+                step_s,
+                ..input(0, None)
+            })
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("must be a whole multiple (1, 2, 3, ...) of the control step 3600 s"),
+            "{step_s}: {err}"
+        );
+    }
+    // An importer's rounding of t + h - t is not a different step.
+    assert_eq!(controller.periods_in(4.0 * HOUR_S + 2e-9).unwrap(), 4);
+    assert_eq!(controller.periods_in(HOUR_S - 1e-9).unwrap(), 1);
+}
+
+#[test]
+fn the_first_plan_is_the_first_steps_plan_and_leaves_the_controller_as_it_was() {
+    for strategy in Strategy::ALL {
+        let forecast: Vec<f64> = (0..24).map(|i| 50.0 + i as f64).collect();
+        let fresh = build(config(strategy));
+        let mut planned = fresh.clone();
+        let first = planned.first_plan(&input(0, Some(&forecast))).unwrap();
+        assert_plan_is_sane(&first, planned.config());
+        // The same inputs at the first step: the same numbers, from the same state.
+        let mut untouched = fresh.clone();
+        let expected = untouched.step(&input(0, Some(&forecast))).unwrap();
+        assert_eq!(numbers(&first), numbers(&expected), "{strategy:?}");
+        assert_eq!(
+            numbers(&planned.step(&input(0, Some(&forecast))).unwrap()),
+            numbers(&expected),
+            "{strategy:?}"
+        );
+        // Other inputs at the first step: planned afresh, as if there had been no first plan.
+        let other = StepInput {
+            level_m: 0.3,
+            inflow_m3s: 90.0,
+            ..input(0, Some(&forecast))
+        };
+        let mut planned = fresh.clone();
+        planned.first_plan(&input(0, Some(&forecast))).unwrap();
+        assert_eq!(
+            numbers(&planned.step(&other).unwrap()),
+            numbers(&fresh.clone().step(&other).unwrap()),
+            "{strategy:?}"
+        );
+    }
+}

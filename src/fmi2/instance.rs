@@ -4,7 +4,7 @@
 use std::ffi::CString;
 
 use super::logging::Logger;
-use super::model::{FmuModel, Log, ModelInfo, Resources, StepOutcome, Variable};
+use super::model::{Dependencies, FmuModel, Log, ModelInfo, Resources, StepOutcome, Variable};
 use super::types::*;
 
 /// The states of the FMI 2.0 co-simulation state machine that a synchronous slave can be in.
@@ -77,6 +77,13 @@ pub trait DynModel: Send {
     fn get_string(&self, vr: u32) -> String;
     /// See [`FmuModel::set_string`].
     fn set_string(&mut self, vr: u32, value: &str);
+    /// See [`FmuModel::initial_outputs`].
+    fn initial_outputs(
+        &mut self,
+        start_time_s: f64,
+        resources: &Resources,
+        log: &mut dyn Log,
+    ) -> Result<(), String>;
     /// See [`FmuModel::exit_initialization`].
     fn exit_initialization(
         &mut self,
@@ -121,6 +128,14 @@ impl<M: FmuModel> DynModel for M {
     fn set_string(&mut self, vr: u32, value: &str) {
         FmuModel::set_string(self, vr, value)
     }
+    fn initial_outputs(
+        &mut self,
+        start_time_s: f64,
+        resources: &Resources,
+        log: &mut dyn Log,
+    ) -> Result<(), String> {
+        FmuModel::initial_outputs(self, start_time_s, resources, log)
+    }
     fn exit_initialization(
         &mut self,
         resources: &Resources,
@@ -153,6 +168,8 @@ pub struct ModelEntry {
     pub info: ModelInfo,
     /// The variable table.
     pub variables: fn() -> &'static [Variable],
+    /// What each output depends on.
+    pub dependencies: fn() -> Vec<Dependencies>,
     /// A fresh instance.
     pub instantiate: fn(&Resources) -> BoxedModel,
     /// An instance from [`DynModel::to_bytes`].
@@ -167,6 +184,7 @@ impl ModelEntry {
         ModelEntry {
             info: M::INFO,
             variables: M::variables,
+            dependencies: M::dependencies,
             instantiate: instantiate_boxed::<M>,
             from_bytes: from_bytes_boxed::<M>,
             guid: std::sync::OnceLock::new(),
@@ -181,15 +199,19 @@ impl ModelEntry {
 
     fn hash_guid(&self) -> String {
         let mut text = format!(
-            "{}|{}|{}|{}|{}",
+            "{}|{}|{}|{}|{}|{}",
             self.info.model_identifier,
             self.info.description,
             self.info.default_step_s,
             self.info.default_stop_s,
+            self.info.variable_step,
             env!("CARGO_PKG_VERSION")
         );
         for v in (self.variables)() {
             text.push_str(&format!("|{v:?}"));
+        }
+        for d in (self.dependencies)() {
+            text.push_str(&format!("|{d:?}"));
         }
         let high = fnv1a64(text.as_bytes(), 0xcbf2_9ce4_8422_2325);
         let low = fnv1a64(text.as_bytes(), 0x8422_2325_cbf2_9ce4);
@@ -250,9 +272,25 @@ pub struct Instance {
     pub time: f64,
     /// Strings handed out by fmi2GetString, kept alive until the next call.
     pub string_buffer: Vec<CString>,
+    /// Whether the model's initial outputs reflect every value set so far (Initialization
+    /// Mode getters recompute them when not).
+    pub initial_outputs_current: bool,
 }
 
 impl Instance {
+    /// Calls the model's [`FmuModel::initial_outputs`] unless they already reflect every value
+    /// set.
+    pub fn refresh_initial_outputs(&mut self) -> Result<(), String> {
+        if self.initial_outputs_current {
+            return Ok(());
+        }
+        let mut log = Instance::model_log(&self.logger);
+        self.model
+            .initial_outputs(self.start_time, &self.resources, &mut log)?;
+        self.initial_outputs_current = true;
+        Ok(())
+    }
+
     /// A model-facing log that writes through this instance's logger.
     pub fn model_log(logger: &Logger) -> InstanceLog<'_> {
         InstanceLog { logger }
@@ -319,6 +357,7 @@ impl Snapshot {
         instance.stop_time = self.stop_time;
         instance.time = self.time;
         instance.model = self.model.clone_box();
+        instance.initial_outputs_current = false;
         Ok(())
     }
 

@@ -25,5 +25,6 @@ pub mod xml;
 pub(crate) use export::export_fmi2;
 pub use instance::ModelEntry;
 pub use model::{
-    var, Causality, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability, Variable,
+    var, Causality, Dependencies, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
+    Variability, Variable,
 };

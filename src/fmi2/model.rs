@@ -183,6 +183,25 @@ pub struct ModelInfo {
     pub default_step_s: f64,
     /// `DefaultExperiment`: stop time \[s\].
     pub default_stop_s: f64,
+    /// `canHandleVariableCommunicationStepSize`: whether consecutive doSteps may have
+    /// different sizes (each size still subject to the model's own rule, checked in
+    /// [`FmuModel::do_step`]).
+    pub variable_step: bool,
+}
+
+/// What one output depends on, for ModelStructure: by variable name, so the table's order
+/// can change without touching it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dependencies {
+    /// The output.
+    pub output: &'static str,
+    /// The inputs whose value set at a communication point changes this output at that same
+    /// point (direct feedthrough). Empty for a co-simulation output computed only by
+    /// fmi2DoStep, which is what `dependencies=""` declares.
+    pub feedthrough: Vec<&'static str>,
+    /// The knowns it is computed from in Initialization Mode: inputs and parameters with
+    /// `initial="exact"`. Empty when its initial value is a constant.
+    pub initial: Vec<&'static str>,
 }
 
 /// Where the model can read its bundled files, from the importer's `fmuResourceLocation`.
@@ -263,13 +282,30 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + Send + 'static {
     /// Writes a String.
     fn set_string(&mut self, _vr: u32, _value: &str) {}
 
-    /// Called by fmi2ExitInitializationMode: validate parameters (naming the bad one), read
-    /// resources, compute initial outputs.
-    fn exit_initialization(
+    /// The dependencies of every output. An output left out is declared as depending on every
+    /// known (no `dependencies` attribute), which is never wrong but hides the structure.
+    fn dependencies() -> Vec<Dependencies> {
+        Vec::new()
+    }
+
+    /// Validates the parameters (naming the bad one), reads the resources and computes the
+    /// initial unknowns from the parameters and inputs set so far, with `start_time_s` the
+    /// experiment's start. The layer calls it in Initialization Mode before a getter whenever a
+    /// value was set since its last call, so the getter reads what the instance would start
+    /// from, and in fmi2ExitInitializationMode unless that is already so. An error fails that
+    /// getter or fmi2ExitInitializationMode with the message.
+    fn initial_outputs(
         &mut self,
+        start_time_s: f64,
         resources: &Resources,
         log: &mut dyn Log,
     ) -> Result<(), String>;
+
+    /// Called by fmi2ExitInitializationMode after [`FmuModel::initial_outputs`]: whatever
+    /// must happen only once, when initialization ends.
+    fn exit_initialization(&mut self, _resources: &Resources, _log: &mut dyn Log) -> Result<(), String> {
+        Ok(())
+    }
 
     /// Advances from `time_s` by `step_s` > 0.
     fn do_step(

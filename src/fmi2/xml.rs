@@ -29,8 +29,8 @@ pub fn model_description(entry: &ModelEntry) -> String {
     );
     let _ = writeln!(
         w,
-        r#"  <CoSimulation modelIdentifier="{}" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" providesDirectionalDerivative="false"/>"#,
-        info.model_identifier
+        r#"  <CoSimulation modelIdentifier="{}" canHandleVariableCommunicationStepSize="{}" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" providesDirectionalDerivative="false"/>"#,
+        info.model_identifier, info.variable_step
     );
     let mut units: Vec<&str> = variables.iter().filter_map(|v| v.unit).collect();
     units.sort_unstable();
@@ -62,12 +62,18 @@ pub fn model_description(entry: &ModelEntry) -> String {
         write_variable(w, v);
     }
     let _ = writeln!(w, "  </ModelVariables>");
+    let dependencies = (entry.dependencies)();
+    let declared = |index: usize| {
+        let name = variables[index - 1].name;
+        dependencies.iter().find(|d| d.output == name)
+    };
     let _ = writeln!(w, "  <ModelStructure>");
     let outputs: Vec<usize> = indices(variables, |v| v.causality == Causality::Output);
     if !outputs.is_empty() {
         let _ = writeln!(w, "    <Outputs>");
-        for i in &outputs {
-            let _ = writeln!(w, r#"      <Unknown index="{i}"/>"#);
+        for &i in &outputs {
+            let list = declared(i).map(|d| index_list(variables, &d.feedthrough));
+            let _ = writeln!(w, r#"      <Unknown index="{i}"{}/>"#, attribute(list));
         }
         let _ = writeln!(w, "    </Outputs>");
     }
@@ -78,14 +84,41 @@ pub fn model_description(entry: &ModelEntry) -> String {
     });
     if !initial_unknowns.is_empty() {
         let _ = writeln!(w, "    <InitialUnknowns>");
-        for i in &initial_unknowns {
-            let _ = writeln!(w, r#"      <Unknown index="{i}"/>"#);
+        for &i in &initial_unknowns {
+            let list = declared(i).map(|d| index_list(variables, &d.initial));
+            let _ = writeln!(w, r#"      <Unknown index="{i}"{}/>"#, attribute(list));
         }
         let _ = writeln!(w, "    </InitialUnknowns>");
     }
     let _ = writeln!(w, "  </ModelStructure>");
     let _ = writeln!(w, "</fmiModelDescription>");
     xml
+}
+
+/// The `dependencies` attribute: absent (depends on every known) when the model declares
+/// nothing, else the list, possibly empty.
+fn attribute(list: Option<String>) -> String {
+    match list {
+        Some(list) => format!(r#" dependencies="{list}""#),
+        None => String::new(),
+    }
+}
+
+/// The 1-based indices of `names`, ascending as the standard asks. A name that is not in the
+/// table is a defect of the model's declaration, which the model-description tests catch;
+/// it is left out rather than written as a wrong index.
+fn index_list(variables: &[Variable], names: &[&str]) -> String {
+    let mut list: Vec<usize> = names
+        .iter()
+        .filter_map(|name| variables.iter().position(|v| v.name == *name))
+        .map(|i| i + 1)
+        .collect();
+    list.sort_unstable();
+    list.dedup();
+    list.iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn indices(variables: &[Variable], keep: impl Fn(&Variable) -> bool) -> Vec<usize> {

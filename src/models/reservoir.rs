@@ -17,8 +17,8 @@ use super::resource_files;
 use crate::constants as k;
 use crate::data::timeseries::StepTable;
 use crate::fmi2::model::{
-    var, Causality::*, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability::*,
-    Variable,
+    var, Causality::*, Dependencies, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
+    Variability::*, Variable,
 };
 use crate::time::{epoch_seconds, parse_timestamp};
 
@@ -264,7 +264,33 @@ impl FmuModel for Reservoir {
             "Lake Como reservoir: mass balance with the Politecnico di Milano release constraints",
         default_step_s: k::CONTROL_STEP_S,
         default_stop_s: k::CONTROL_STEP_S * k::PAPER_CASE_HOURS as f64,
+        // Any positive step: the integration sub-steps it at max_substep.
+        variable_step: true,
     };
+
+    /// The state changes only inside doStep, so no output has direct feedthrough. At the
+    /// start the level and storage come from `level_start` (and the geometry), the inflow from
+    /// the input or the table, and nothing has been released yet.
+    fn dependencies() -> Vec<Dependencies> {
+        let state = ["level_start", "area", "h0"];
+        let table = ["inflow", "inflow_from_table", "start_date", "inflow_table"];
+        let with = |extra: &'static str| [state.as_slice(), &[extra]].concat();
+        [
+            ("level", state.to_vec()),
+            ("storage", state.to_vec()),
+            ("release", Vec::new()),
+            ("inflow_mean", table.to_vec()),
+            ("below_dry", with("dry_level")),
+            ("above_flood", with("flood_level")),
+        ]
+        .into_iter()
+        .map(|(output, initial)| Dependencies {
+            output,
+            feedthrough: Vec::new(),
+            initial,
+        })
+        .collect()
+    }
 
     fn variables() -> &'static [Variable] {
         &VARIABLES
@@ -389,8 +415,11 @@ impl FmuModel for Reservoir {
         }
     }
 
-    fn exit_initialization(
+    /// The state at the start from `level_start`, and the inflow there (the input, or the
+    /// table at `start_time_s`); no water has been released yet.
+    fn initial_outputs(
         &mut self,
+        start_time_s: f64,
         resources: &Resources,
         log: &mut dyn Log,
     ) -> Result<(), String> {
@@ -418,7 +447,7 @@ impl FmuModel for Reservoir {
         }
         self.storage_m3 = self.area_m2 * (self.level_start_m - self.h0_m);
         self.release_mean_m3s = 0.0;
-        self.inflow_mean_m3s = self.inflow_at(0.0)?;
+        self.inflow_mean_m3s = self.inflow_at(start_time_s)?;
         Ok(())
     }
 
@@ -457,7 +486,7 @@ mod tests {
 
     fn lake() -> Reservoir {
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.exit_initialization(&Resources::default(), &mut Quiet)
+        lake.initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap();
         lake
     }
@@ -513,25 +542,25 @@ mod tests {
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.area_m2 = 0.0;
         let err = lake
-            .exit_initialization(&Resources::default(), &mut Quiet)
+            .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("area"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.level_start_m = -0.6;
         let err = lake
-            .exit_initialization(&Resources::default(), &mut Quiet)
+            .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("level_start") && err.contains("h0"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.start_date = "tomorrow".into();
         let err = lake
-            .exit_initialization(&Resources::default(), &mut Quiet)
+            .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("start_date"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
         lake.inflow_from_table = true;
         let err = lake
-            .exit_initialization(&Resources::default(), &mut Quiet)
+            .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("inflow.csv"), "{err}");
     }

@@ -2,12 +2,19 @@
 //! [`crate::controller::Controller`]) as a co-simulation slave. This file maps the FMU's
 //! variables to the controller and does nothing else.
 //!
-//! Each `fmi2DoStep(t, h)` is one [`Controller::step`]: the `inflow` input (the mean over
-//! [t − h, t)) goes into the history, the horizon's inflow comes from the `strategy`, the
-//! problem is solved from the measured `level`, and `release_decision` is the plan's first
-//! move, to apply over [t, t + h). The master therefore steps the controller before the plant
-//! in each communication step (python/lario_cosim/closed_loop.py). A failed solve gives the
-//! documented fallback plan, a log line and fmi2Warning; the loop goes on.
+//! Each `fmi2DoStep(t, h)` is one [`Controller::advance`]: h must be a whole multiple n of the
+//! control step Δt, and the controller takes n control periods at t, t + Δt, … with the inputs
+//! held. With h = Δt: the `inflow` input (the mean over [t − h, t)) goes into the history, the
+//! horizon's inflow comes from the `strategy`, the problem is solved from the measured `level`,
+//! and `release_decision` is the plan's first move, to apply over [t, t + h). The master
+//! therefore steps the controller before the plant in each communication step
+//! (python/lario_cosim/closed_loop.py). A failed solve gives the documented fallback plan, a
+//! log line and fmi2Warning; the loop goes on.
+//!
+//! In Initialization Mode the outputs follow the parameters and inputs set there
+//! ([`Controller::first_plan`]), so `release_decision` holds the first plan when the
+//! instance leaves it: an engine that steps every unit at once and exchanges values afterwards
+//! gives the plant that plan over the first period instead of a start value.
 
 use serde::{Deserialize, Serialize};
 
@@ -19,8 +26,8 @@ use crate::controller::{
 };
 use crate::data::read_day_of_year_table;
 use crate::fmi2::model::{
-    var, Causality::*, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome, Variability::*,
-    Variable,
+    var, Causality::*, Dependencies, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
+    Variability::*, Variable,
 };
 use crate::forecast::read_history_csv;
 use crate::mpc::{
@@ -198,7 +205,7 @@ fn variable_table() -> &'static [Variable] {
 }
 
 /// The parameters as the importer set them (checked when leaving initialization mode).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Parameters {
     strategy: i32,
     horizon: i32,
@@ -451,8 +458,17 @@ impl Outputs {
     }
 }
 
+/// The inputs a first plan was made from, compared bit for bit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct PlannedInputs {
+    level_m: f64,
+    inflow_m3s: f64,
+    demand_m3s: f64,
+    forecast_m3s: Vec<f64>,
+}
+
 /// The ScenarioMPC FMU: its parameters and inputs as set, its outputs, and the controller
-/// built when leaving initialization mode.
+/// built in initialization mode.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ScenarioMpc {
     p: Parameters,
@@ -462,9 +478,61 @@ pub struct ScenarioMpc {
     forecast_m3s: Vec<f64>,
     out: Outputs,
     controller: Option<Controller>,
+    /// The parameters `controller` was built from, so initialization rebuilds it only when
+    /// they change.
+    built_for: Option<Parameters>,
+    /// The inputs the outputs' first plan was made from.
+    planned_for: Option<PlannedInputs>,
 }
 
 impl ScenarioMpc {
+    fn planned_inputs(&self) -> PlannedInputs {
+        PlannedInputs {
+            level_m: self.level_m,
+            inflow_m3s: self.inflow_m3s,
+            demand_m3s: self.demand_m3s,
+            forecast_m3s: self.forecast_m3s.clone(),
+        }
+    }
+
+    /// The controller from the parameters and the resources (the forecaster fitted).
+    fn build_controller(&mut self, resources: &Resources, log: &mut dyn Log) -> Result<(), String> {
+        self.controller = None;
+        self.built_for = None;
+        self.planned_for = None;
+        let config = self.p.to_config().map_err(|e| e.to_string())?;
+        let demand = Self::read_table(resources, &self.p.demand_file, "demand table")?;
+        let climatology = Self::read_table(resources, &self.p.climatology_file, "climatology")?;
+        let history_path = resources.file(&self.p.history_file)?;
+        let history = if config.strategy.uses_forecaster() {
+            Some(
+                read_history_csv(&history_path)
+                    .map_err(|e| format!("history {}: {e}", history_path.display()))?,
+            )
+        } else {
+            None
+        };
+        let data = ControllerData {
+            climatology,
+            demand,
+            history,
+        };
+        let (controller, start) = Controller::new(config, data).map_err(|e| match e {
+            ControllerError::History(why) => format!("history {}: {why}", history_path.display()),
+            other => other.to_string(),
+        })?;
+        if let Some(forecaster) = controller.forecaster() {
+            log.event(&format!(
+                "fitted the forecaster on {} hourly points in {:.3} s",
+                forecaster.history().len(),
+                start.fit_time_s
+            ));
+        }
+        self.controller = Some(controller);
+        self.built_for = Some(self.p.clone());
+        Ok(())
+    }
+
     fn read_table(resources: &Resources, file: &str, what: &str) -> Result<DayOfYearTable, String> {
         let path = resources.file(file)?;
         let values = read_day_of_year_table(&path).map_err(|e| format!("{what}: {e}"))?;
@@ -478,10 +546,37 @@ impl FmuModel for ScenarioMpc {
         description: "Scenario-based MPC of a reservoir (Cestari, Castelletti and Formentin), Lake Como defaults",
         default_step_s: k::CONTROL_STEP_S,
         default_stop_s: k::CONTROL_STEP_S * k::PAPER_CASE_HOURS as f64,
+        // Any whole multiple of the control step, from one doStep to the next.
+        variable_step: true,
     };
 
     fn variables() -> &'static [Variable] {
         variable_table()
+    }
+
+    /// No output changes at a communication point without a doStep (the plan is made inside
+    /// it), so none has direct feedthrough. In Initialization Mode every output comes from the
+    /// first plan, which reads every input and parameter, apart from K, which only the
+    /// strategy and the scenario-count settings decide.
+    fn dependencies() -> Vec<Dependencies> {
+        let knowns: Vec<&'static str> = variable_table()
+            .iter()
+            .filter(|v| matches!(v.causality, Input | Parameter))
+            .map(|v| v.name)
+            .collect();
+        variable_table()
+            .iter()
+            .filter(|v| v.causality == Output)
+            .map(|v| Dependencies {
+                output: v.name,
+                feedthrough: Vec::new(),
+                initial: if v.name == "scenarios_used" {
+                    vec!["strategy", "horizon", "scenario_count", "epsilon", "beta", "scenario_bound"]
+                } else {
+                    knowns.clone()
+                },
+            })
+            .collect()
     }
 
     fn instantiate(_resources: &Resources) -> Result<Self, String> {
@@ -496,6 +591,8 @@ impl FmuModel for ScenarioMpc {
                 ..Outputs::default()
             },
             controller: None,
+            built_for: None,
+            planned_for: None,
         })
     }
 
@@ -631,43 +728,44 @@ impl FmuModel for ScenarioMpc {
         *slot = value.to_string();
     }
 
-    fn exit_initialization(
+    /// The controller (rebuilt when a parameter changed) and its first plan (made again when
+    /// an input changed), recorded as the outputs.
+    fn initial_outputs(
         &mut self,
+        start_time_s: f64,
         resources: &Resources,
         log: &mut dyn Log,
     ) -> Result<(), String> {
-        self.controller = None;
-        let config = self.p.to_config().map_err(|e| e.to_string())?;
-        let demand = Self::read_table(resources, &self.p.demand_file, "demand table")?;
-        let climatology = Self::read_table(resources, &self.p.climatology_file, "climatology")?;
-        let history_path = resources.file(&self.p.history_file)?;
-        let history = if config.strategy.uses_forecaster() {
-            Some(
-                read_history_csv(&history_path)
-                    .map_err(|e| format!("history {}: {e}", history_path.display()))?,
-            )
-        } else {
-            None
-        };
-        let data = ControllerData {
-            climatology,
-            demand,
-            history,
-        };
-        let (controller, start) = Controller::new(config, data).map_err(|e| match e {
-            ControllerError::History(why) => format!("history {}: {why}", history_path.display()),
-            other => other.to_string(),
-        })?;
-        if let Some(forecaster) = controller.forecaster() {
-            self.out.refit_time_s = start.fit_time_s;
-            log.event(&format!(
-                "fitted the forecaster on {} hourly points in {:.3} s",
-                forecaster.history().len(),
-                start.fit_time_s
+        if self.controller.is_none() || self.built_for.as_ref() != Some(&self.p) {
+            self.build_controller(resources, log)?;
+        }
+        let inputs = self.planned_inputs();
+        if self.planned_for.as_ref() == Some(&inputs) {
+            return Ok(());
+        }
+        let controller = self
+            .controller
+            .as_ref()
+            .ok_or("the controller is not initialized")?;
+        let report = controller
+            .first_plan(&StepInput {
+                time_s: start_time_s,
+                step_s: controller.control_step_s(),
+                level_m: self.level_m,
+                inflow_m3s: self.inflow_m3s,
+                demand_m3s: self.demand_m3s,
+                forecast_m3s: Some(&self.forecast_m3s),
+            })
+            .map_err(|e| format!("the first plan: {e}"))?;
+        if report.plan.status != PlanStatus::Optimal {
+            log.warning(&format!(
+                "the first plan is {:?} ({})",
+                report.plan.status,
+                report.plan.fallback_reason.clone().unwrap_or_default()
             ));
         }
-        self.out.scenarios_used = controller.scenarios_per_step() as i32;
-        self.controller = Some(controller);
+        self.out.record(&report);
+        self.planned_for = Some(inputs);
         Ok(())
     }
 
@@ -682,7 +780,7 @@ impl FmuModel for ScenarioMpc {
             .as_mut()
             .ok_or("the controller is not initialized")?;
         let report = controller
-            .step(&StepInput {
+            .advance(&StepInput {
                 time_s,
                 step_s,
                 level_m: self.level_m,

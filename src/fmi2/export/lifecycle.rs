@@ -127,6 +127,7 @@ unsafe fn instantiate_unguarded(
         stop_time: None,
         time: 0.0,
         string_buffer: Vec::new(),
+        initial_outputs_current: false,
     });
     instance.logger.log(
         fmi2OK,
@@ -243,6 +244,7 @@ pub(crate) unsafe fn enter_initialization_mode(c: fmi2Component) -> fmi2Status {
         allowed::ENTER_INIT,
         |instance| {
             instance.state = State::InitializationMode;
+            instance.initial_outputs_current = false;
             Ok(fmi2OK)
         },
     )
@@ -261,6 +263,9 @@ pub(crate) unsafe fn exit_initialization_mode(c: fmi2Component) -> fmi2Status {
         "fmi2ExitInitializationMode",
         allowed::EXIT_INIT,
         |instance| {
+            instance
+                .refresh_initial_outputs()
+                .map_err(Failure::Error)?;
             let mut log = Instance::model_log(&instance.logger);
             instance
                 .model
@@ -301,6 +306,7 @@ pub(crate) unsafe fn reset(c: fmi2Component) -> fmi2Status {
         instance.start_time = 0.0;
         instance.stop_time = None;
         instance.time = 0.0;
+        instance.initial_outputs_current = false;
         Ok(fmi2OK)
     })
 }

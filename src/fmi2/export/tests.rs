@@ -41,6 +41,7 @@ impl FmuModel for Probe {
         description: "test model of the generic FMI layer",
         default_step_s: 1.0,
         default_stop_s: 10.0,
+        variable_step: true,
     };
     fn variables() -> &'static [Variable] {
         &PROBE_VARIABLES
@@ -60,8 +61,9 @@ impl FmuModel for Probe {
             self.gain = value;
         }
     }
-    fn exit_initialization(
+    fn initial_outputs(
         &mut self,
+        _start_time_s: f64,
         _resources: &Resources,
         _log: &mut dyn Log,
     ) -> Result<(), String> {
@@ -97,6 +99,7 @@ fn probe() -> Box<Instance> {
         stop_time: None,
         time: 0.0,
         string_buffer: Vec::new(),
+        initial_outputs_current: false,
     })
 }
 

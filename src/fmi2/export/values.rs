@@ -59,6 +59,18 @@ fn check_settable(
     Ok(())
 }
 
+/// In Initialization Mode, brings the model's initial outputs up to date with every value set
+/// so far, so a getter there reads what the parameters and inputs give (FMI 2.0: the initial
+/// unknowns can be read in Initialization Mode).
+fn refresh_initial_outputs(instance: &mut Instance) -> Result<(), Failure> {
+    if instance.state != State::InitializationMode {
+        return Ok(());
+    }
+    instance
+        .refresh_initial_outputs()
+        .map_err(|e| Failure::Error(format!("the initial outputs cannot be computed: {e}")))
+}
+
 /// The body shared by fmi2GetReal, GetInteger and GetBoolean: the checks, then one read per
 /// value reference.
 ///
@@ -79,6 +91,7 @@ unsafe fn get_each<T>(
         // SAFETY: part 3: `vr` is an input and `value` an output array, both of `nvr`.
         let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(value, nvr)?) };
         lookup(instance, vrs, var_type)?;
+        refresh_initial_outputs(instance)?;
         for (slot, &r) in out.iter_mut().zip(vrs) {
             *slot = read(instance.model.as_ref(), r);
         }
@@ -113,6 +126,9 @@ unsafe fn set_each<T: Copy>(
         }
         for (&r, &v) in vrs.iter().zip(values) {
             write(instance.model.as_mut(), r, v);
+        }
+        if nvr > 0 {
+            instance.initial_outputs_current = false;
         }
         Ok(fmi2OK)
     })
@@ -212,6 +228,7 @@ pub(crate) unsafe fn get_string(
         // SAFETY: part 3: `vr` is an input and `value` an output array, both of `nvr`.
         let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(value, nvr)?) };
         lookup(instance, vrs, VarType::String)?;
+        refresh_initial_outputs(instance)?;
         instance.string_buffer = vrs
             .iter()
             .map(|&r| to_c_string(&instance.model.get_string(r)))
