@@ -1,5 +1,6 @@
-"""Shared fixtures: the FMUs in dist/ and the `lario` binary (built by `make fmus`, or here with
-the same cargo commands if missing), and the data folder. Where they are is lario_cosim.paths'."""
+"""Shared fixtures: the FMUs in dist/ and the `lario` binary (built by `make fmus`, or here by
+`make fmus-linux` and cargo if missing), and the data folder. Where they are is
+lario_cosim.paths'."""
 
 from __future__ import annotations
 
@@ -15,8 +16,8 @@ from lario_cosim import lake_data, paths  # noqa: E402
 
 ROOT = paths.REPO_ROOT
 
-#: What `make fmus` runs (Makefile), in order: the FMUs, then the `lario` binary.
-BUILD_FMUS = ["cargo", "run", "--release", "-q", "-p", "fmu-build"]
+#: The quicker of the Makefile's FMU targets (Linux binaries only), then the `lario` binary.
+BUILD_FMUS = ["make", "--no-print-directory", "fmus-linux"]
 BUILD_BINARY = ["cargo", "build", "--release", "-q", "--bin", "lario"]
 
 

@@ -656,3 +656,35 @@ fn inquiry_functions() {
     let platform = unsafe { std::ffi::CStr::from_ptr(fmi2GetTypesPlatform()) };
     assert_eq!(platform.to_str().unwrap(), "default");
 }
+
+#[test]
+fn initialization_mode_getters_follow_what_was_set_there() {
+    let fmu = Fmu::new();
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), fmi2OK);
+    }
+    assert_eq!(fmu.set_real(vr::INFLOW, 40.8), fmi2OK);
+    assert_eq!(fmu.get_real(vr::INFLOW_MEAN), 40.8);
+    assert_eq!(fmu.set_real(vr::LEVEL_START, 0.5), fmi2OK);
+    assert!((fmu.get_real(vr::LEVEL) - 0.5).abs() < 1e-12);
+    assert_eq!(fmu.set_real(vr::INFLOW, 12.0), fmi2OK);
+    assert_eq!(fmu.get_real(vr::INFLOW_MEAN), 12.0);
+    // A bad parameter makes the initial outputs uncomputable: the getter says which.
+    assert_eq!(fmu.set_real(vr::AREA, -1.0), fmi2OK);
+    let mut value = 0.0;
+    let status = unsafe { fmi2GetReal(fmu.c, &vr::LEVEL, 1, &mut value) };
+    assert_eq!(status, fmi2Error);
+    assert!(fmu.log().contains("area"));
+}
+
+#[test]
+fn the_reservoir_takes_any_positive_step() {
+    let fmu = Fmu::initialized(None);
+    let mut t = 0.0;
+    for h in [3600.0, 5000.0, 86_400.0, 0.5, 14_400.0] {
+        assert_eq!(fmu.step(t, h), fmi2OK, "{h}");
+        t += h;
+    }
+    assert!(fmu.get_real(vr::LEVEL).is_finite());
+}

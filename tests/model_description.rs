@@ -3,7 +3,8 @@
 
 use fmi_schema::fmi2::{Fmi2ModelDescription, ScalarVariableElement};
 use lario::fmi2::model::VarType;
-use lario::fmi2::xml::model_description;
+use lario::fmi2::model::{Causality, Initial};
+use lario::fmi2::xml::{model_description, variable_table_markdown};
 use lario::models::registry;
 
 #[test]
@@ -49,5 +50,80 @@ fn fmi_schema_reads_back_the_same_variables_and_guid() {
             };
             assert_eq!(parsed_type, v.var_type(), "{}", v.name);
         }
+    }
+}
+
+#[test]
+fn the_readme_variable_tables_are_the_variable_tables() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
+    let readme = std::fs::read_to_string(&path).expect("README.md");
+    for entry in registry() {
+        let id = entry.info.model_identifier;
+        let open = format!("<!-- variables:{id} -->\n");
+        let close = format!("<!-- /variables:{id} -->");
+        let start = readme.find(&open).unwrap_or_else(|| panic!("README.md has no {open:?}")) + open.len();
+        let end = start + readme[start..].find(&close).unwrap_or_else(|| panic!("README.md has no {close:?}"));
+        assert!(
+            readme[start..end] == variable_table_markdown(entry),
+            "the {id} table in README.md is stale: run `make xml` and commit it"
+        );
+    }
+}
+
+#[test]
+fn every_output_declares_its_dependencies_by_names_of_the_table() {
+    for entry in registry() {
+        let id = entry.info.model_identifier;
+        let table = (entry.variables)();
+        let declared = (entry.dependencies)();
+        for v in table.iter().filter(|v| v.causality == Causality::Output) {
+            let d = declared
+                .iter()
+                .find(|d| d.output == v.name)
+                .unwrap_or_else(|| panic!("{id}: output {} declares no dependencies", v.name));
+            for name in d.feedthrough.iter() {
+                let known = table.iter().find(|k| k.name == *name);
+                assert!(
+                    known.is_some_and(|k| k.causality == Causality::Input),
+                    "{id}.{}: feedthrough {name} is not an input",
+                    v.name
+                );
+            }
+            // FMI 2.0: an initial unknown depends on inputs and on variables with initial exact.
+            for name in d.initial.iter() {
+                let known = table.iter().find(|k| k.name == *name);
+                assert!(
+                    known.is_some_and(|k| k.causality == Causality::Input
+                        || k.initial() == Some(Initial::Exact)),
+                    "{id}.{}: initial dependency {name} is not an input or an exact variable",
+                    v.name
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_model_structure_says_no_output_has_direct_feedthrough() {
+    for entry in registry() {
+        let md: Fmi2ModelDescription =
+            fmi_schema::deserialize(&model_description(entry)).expect("fmi-schema parses the XML");
+        let outputs = &md.model_structure.outputs.unknowns;
+        assert!(!outputs.is_empty());
+        for unknown in outputs {
+            assert!(
+                unknown.dependencies.is_empty(),
+                "{}: output {} lists dependencies",
+                entry.info.model_identifier,
+                unknown.index
+            );
+        }
+        let xml = model_description(entry);
+        let outputs_xml = &xml[xml.find("<Outputs>").unwrap()..xml.find("</Outputs>").unwrap()];
+        assert_eq!(
+            outputs_xml.matches(r#"dependencies="""#).count(),
+            outputs.len(),
+            "every output says dependencies=\"\""
+        );
     }
 }

@@ -83,15 +83,22 @@ fn day_table(values: &[f64]) -> String {
     values.iter().map(|v| format!("{v}\n")).collect()
 }
 
+/// What `resources/DATA_SOURCE.txt` says: the data set by name, never the build machine's
+/// path (an FMU is shipped; where it was built is nobody's business and means nothing on the
+/// machine that runs it).
 fn origin_note(origin: DataOrigin, data_dir: &Path) -> String {
     match origin {
-        DataOrigin::Observed => format!(
-            "origin: observed\nThe Lake Como record from {} (gym4real dam data, Daveonwave/gym4ReaL, CC BY 4.0).\n",
-            data_dir.display()
-        ),
+        DataOrigin::Observed => {
+            let name = data_dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "lake_como".into());
+            format!(
+                "origin: observed\ndata set: {name}, the Lake Como record 1946-2010 (gym4real dam data, Daveonwave/gym4ReaL, CC BY 4.0)\n"
+            )
+        }
         DataOrigin::Synthetic => format!(
-            "origin: synthetic\nNo data folder at {}: lario's synthetic Lake-Como-like default (src/data/synthetic.rs, seed {SYNTHETIC_SEED}).\n",
-            data_dir.display()
+            "origin: synthetic\ndata set: lario's synthetic Lake-Como-like default (src/data/synthetic.rs, seed {SYNTHETIC_SEED}); no data folder was found at build time\n"
         ),
     }
 }

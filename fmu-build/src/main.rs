@@ -1,12 +1,18 @@
-//! fmu-build: builds the lario library in release mode and packages one FMU per model.
+//! fmu-build: packages one FMU per model from the lario library built for each platform.
 //!
-//! `cargo run -p fmu-build [-- --out DIR] [--model NAME] [--xml-only]`
+//! `cargo run -p fmu-build -- --linux64 LIB.so [--win64 LIB.dll] [--out DIR] [--model NAME]`
+//! or `cargo run -p fmu-build -- --xml-only`
 //!
-//! Each `DIR/<Model>.fmu` (default `dist/`) holds `modelDescription.xml` (generated from the
-//! model's variable table), `binaries/linux64/<Model>.so` (the one library, under the model's
-//! identifier; the GUID picks the model at fmi2Instantiate) and `resources/` (made from the
-//! Lake Como data folder, or the synthetic default without it). It also rewrites the committed
-//! `modelDescription/<Model>.xml`.
+//! The Makefile builds the libraries (`make fmus`: both platforms; `make fmus-linux`: Linux
+//! only) and passes them here. Each `DIR/<Model>.fmu` (default `dist/`) holds
+//! `modelDescription.xml` (generated from the model's variable table), the one library under
+//! the model's identifier for every platform given, `binaries/linux64/<Model>.so` and
+//! `binaries/win64/<Model>.dll` (the GUID picks the model at fmi2Instantiate), and
+//! `resources/` (made from the Lake Como data folder, or the synthetic default without it).
+//! It also rewrites the committed `modelDescription/<Model>.xml`.
+//!
+//! The Linux library must load on glibc 2.17 and later (Debian 11, Ubuntu 20.04, RHEL 7 and
+//! 8): the packaging refuses one that needs a newer GLIBC symbol version.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -17,6 +23,7 @@ use lario::models::registry;
 use zip::write::SimpleFileOptions;
 
 mod bundle;
+mod ssp;
 
 fn main() -> ExitCode {
     match run() {
@@ -32,7 +39,12 @@ struct Options {
     out: PathBuf,
     model: Option<String>,
     xml_only: bool,
+    linux64: Option<PathBuf>,
+    win64: Option<PathBuf>,
 }
+
+/// The newest glibc symbol version the Linux library may need, as (major, minor).
+const MAX_GLIBC: (u32, u32) = (2, 17);
 
 fn parse_args() -> Result<Options, String> {
     let root = workspace_root();
@@ -40,6 +52,8 @@ fn parse_args() -> Result<Options, String> {
         out: root.join("dist"),
         model: None,
         xml_only: false,
+        linux64: None,
+        win64: None,
     };
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -47,8 +61,16 @@ fn parse_args() -> Result<Options, String> {
             "--out" => options.out = PathBuf::from(args.next().ok_or("--out needs a folder")?),
             "--model" => options.model = Some(args.next().ok_or("--model needs a name")?),
             "--xml-only" => options.xml_only = true,
+            "--linux64" => {
+                options.linux64 = Some(PathBuf::from(args.next().ok_or("--linux64 needs a file")?))
+            }
+            "--win64" => {
+                options.win64 = Some(PathBuf::from(args.next().ok_or("--win64 needs a file")?))
+            }
             "-h" | "--help" => {
-                println!("usage: fmu-build [--out DIR] [--model NAME] [--xml-only]");
+                println!(
+                    "usage: fmu-build --linux64 LIB.so [--win64 LIB.dll] [--out DIR] [--model NAME]\n       fmu-build --xml-only"
+                );
                 std::process::exit(0);
             }
             other => return Err(format!("unknown argument {other:?} (see --help)")),
@@ -90,10 +112,25 @@ fn run() -> Result<(), String> {
         std::fs::write(&path, model_description(entry))
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
+    update_readme(&root.join("README.md"), &models)?;
     if options.xml_only {
         return Ok(());
     }
-    let library = build_library(&root)?;
+    let mut binaries = Vec::new();
+    match &options.linux64 {
+        Some(so) => {
+            check_glibc(so)?;
+            binaries.push(("linux64", "so", read(so)?));
+        }
+        None => {
+            return Err(
+                "give the Linux library with --linux64 (make fmus builds it; see the Makefile)".into(),
+            )
+        }
+    }
+    if let Some(dll) = &options.win64 {
+        binaries.push(("win64", "dll", read(dll)?));
+    }
     let data_dir = lario::data::data_dir();
     std::fs::create_dir_all(&options.out)
         .map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
@@ -101,45 +138,187 @@ fn run() -> Result<(), String> {
         let id = entry.info.model_identifier;
         let resources = bundle::resources_for(id, &data_dir)?;
         let fmu = options.out.join(format!("{id}.fmu"));
-        write_fmu(&fmu, id, &model_description(entry), &library, &resources)?;
+        write_fmu(&fmu, id, &model_description(entry), &binaries, &resources)?;
         println!(
             "fmu-build: wrote {} ({} resource files)",
             fmu.display(),
             resources.len()
         );
     }
+    if options.model.is_none() {
+        let path = options.out.join("LakeComo.ssp");
+        write_ssp(&path, &options.out)?;
+        println!("fmu-build: wrote {}", path.display());
+    }
     Ok(())
 }
 
-fn build_library(root: &Path) -> Result<PathBuf, String> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let status = Command::new(cargo)
-        .args(["build", "--release", "--lib", "-p", "lario"])
-        .current_dir(root)
-        .status()
-        .map_err(|e| format!("cannot run cargo: {e}"))?;
-    if !status.success() {
-        return Err("cargo build --release of the lario library failed".into());
+/// The Lake Como closed loop as an SSP 1.0 archive of the two FMUs just written.
+fn write_ssp(path: &Path, fmu_dir: &Path) -> Result<(), String> {
+    let reservoir = lario::models::by_identifier("Reservoir").ok_or("no Reservoir model")?;
+    let controller = lario::models::by_identifier("ScenarioMPC").ok_or("no ScenarioMPC model")?;
+    let components = [
+        ssp::Component {
+            name: "reservoir",
+            entry: reservoir,
+            // The plant reads the observed inflow from its table: no other unit provides it.
+            parameters: &[
+                ("level_start", None),
+                ("start_date", None),
+                ("inflow_from_table", Some("true")),
+            ],
+        },
+        ssp::Component {
+            name: "controller",
+            entry: controller,
+            parameters: &[
+                ("strategy", None),
+                ("horizon", None),
+                ("scenario_count", None),
+                ("epsilon", None),
+                ("beta", None),
+                ("seed", None),
+                ("storage_weight", None),
+                ("demand_weight", None),
+                ("dry_level", None),
+                ("flood_level", None),
+                ("area", None),
+                ("h0", None),
+                ("release_min", None),
+                ("release_max", None),
+                ("start_date", None),
+                ("solver", None),
+            ],
+        },
+    ];
+    let connections = [
+        ("reservoir", "level", "controller", "level"),
+        ("reservoir", "inflow_mean", "controller", "inflow"),
+        ("controller", "release_decision", "reservoir", "release_decision"),
+    ];
+    let info = &controller.info;
+    let ssd = ssp::system_structure(
+        "LakeComo",
+        &components,
+        &connections,
+        info.default_step_s,
+        info.default_stop_s,
+    )?;
+    let file =
+        std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let deflated =
+        SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut add = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        zip.start_file(name, deflated.unix_permissions(0o644))
+            .map_err(|e| format!("{name}: {e}"))?;
+        zip.write_all(bytes).map_err(|e| format!("{name}: {e}"))
+    };
+    add("SystemStructure.ssd", ssd.as_bytes())?;
+    for component in &components {
+        let id = component.entry.info.model_identifier;
+        add(
+            &format!("resources/{id}.fmu"),
+            &read(&fmu_dir.join(format!("{id}.fmu")))?,
+        )?;
     }
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root.join("target"));
-    let library = target.join("release/liblario.so");
-    library
-        .is_file()
-        .then_some(library.clone())
-        .ok_or_else(|| format!("{} was not built", library.display()))
+    zip.finish()
+        .map_err(|e| format!("cannot finish {}: {e}", path.display()))?;
+    Ok(())
 }
+
+/// Rewrites each model's variable table in the README, between `<!-- variables:ID -->` and
+/// `<!-- /variables:ID -->` (tests/model_description.rs checks that they are current).
+fn update_readme(readme: &Path, models: &[&lario::fmi2::ModelEntry]) -> Result<(), String> {
+    let mut text = std::fs::read_to_string(readme)
+        .map_err(|e| format!("cannot read {}: {e}", readme.display()))?;
+    for entry in models {
+        let id = entry.info.model_identifier;
+        let (open, close) = (format!("<!-- variables:{id} -->\n"), format!("<!-- /variables:{id} -->"));
+        let start = text
+            .find(&open)
+            .map(|i| i + open.len())
+            .ok_or_else(|| format!("{} has no {open:?} marker", readme.display()))?;
+        let end = text[start..]
+            .find(&close)
+            .map(|i| i + start)
+            .ok_or_else(|| format!("{} has no {close:?} marker", readme.display()))?;
+        text.replace_range(start..end, &lario::fmi2::xml::variable_table_markdown(entry));
+    }
+    std::fs::write(readme, text).map_err(|e| format!("cannot write {}: {e}", readme.display()))
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, String> {
+    std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+}
+
+/// The GLIBC symbol versions `so` needs, from `objdump -T` (binutils).
+fn glibc_versions(so: &Path) -> Result<Vec<(u32, u32)>, String> {
+    let output = Command::new("objdump")
+        .arg("-T")
+        .arg(so)
+        .output()
+        .map_err(|e| format!("cannot run objdump (binutils) on {}: {e}", so.display()))?;
+    if !output.status.success() {
+        return Err(format!(
+            "objdump -T {} failed: {}",
+            so.display(),
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    let text = String::from_utf8_lossy(&output.stdout);
+    let mut versions: Vec<(u32, u32)> = text
+        .split(|c: char| c.is_whitespace() || c == '(' || c == ')')
+        .filter_map(|word| word.strip_prefix("GLIBC_"))
+        .filter_map(|v| {
+            let mut parts = v.split('.').map(|p| p.parse::<u32>().ok());
+            Some((parts.next()??, parts.next().flatten().unwrap_or(0)))
+        })
+        .collect();
+    versions.sort_unstable();
+    versions.dedup();
+    Ok(versions)
+}
+
+/// Refuses a Linux library that needs a glibc newer than [`MAX_GLIBC`].
+fn check_glibc(so: &Path) -> Result<(), String> {
+    let versions = glibc_versions(so)?;
+    let newest = versions.last().copied().ok_or_else(|| {
+        format!("{} needs no GLIBC symbol version: not a glibc-linked library?", so.display())
+    })?;
+    if newest > MAX_GLIBC {
+        return Err(format!(
+            "{} needs GLIBC_{}.{}, newer than GLIBC_{}.{}: build it with cargo zigbuild for x86_64-unknown-linux-gnu.{}.{} (make fmus)",
+            so.display(),
+            newest.0,
+            newest.1,
+            MAX_GLIBC.0,
+            MAX_GLIBC.1,
+            MAX_GLIBC.0,
+            MAX_GLIBC.1
+        ));
+    }
+    println!(
+        "fmu-build: {} needs at most GLIBC_{}.{} (limit GLIBC_{}.{})",
+        so.display(),
+        newest.0,
+        newest.1,
+        MAX_GLIBC.0,
+        MAX_GLIBC.1
+    );
+    Ok(())
+}
+
+/// A library for one platform: the FMI platform folder, the file extension, the bytes.
+type Binary = (&'static str, &'static str, Vec<u8>);
 
 fn write_fmu(
     fmu: &Path,
     model_identifier: &str,
     xml: &str,
-    library: &Path,
+    binaries: &[Binary],
     resources: &[bundle::ResourceFile],
 ) -> Result<(), String> {
-    let so =
-        std::fs::read(library).map_err(|e| format!("cannot read {}: {e}", library.display()))?;
     let file =
         std::fs::File::create(fmu).map_err(|e| format!("cannot create {}: {e}", fmu.display()))?;
     let mut zip = zip::ZipWriter::new(file);
@@ -151,11 +330,13 @@ fn write_fmu(
         zip.write_all(bytes).map_err(|e| format!("{name}: {e}"))
     };
     add("modelDescription.xml", xml.as_bytes(), 0o644)?;
-    add(
-        &format!("binaries/linux64/{model_identifier}.so"),
-        &so,
-        0o755,
-    )?;
+    for (platform, extension, bytes) in binaries {
+        add(
+            &format!("binaries/{platform}/{model_identifier}.{extension}"),
+            bytes,
+            0o755,
+        )?;
+    }
     for resource in resources {
         add(
             &format!("resources/{}", resource.name),

@@ -11,6 +11,13 @@ k = 0 .. hours-1):
 3. the plant gets u(t_k) and the true inflow q(t_k) and steps over [t_k, t_k+1).
 So the controller acts on the measurement at t_k without delay (Gauss-Seidel, controller first).
 
+`order="parallel"` runs instead the schedule of co-simulation engines that step every unit at
+once and exchange values afterwards (libcosim, the SSP runners): the controller's inputs get
+the plant's measurements before initialization ends, so its first plan is the plant's decision
+over [t_0, t_1); at each t_k both units get the other's outputs at t_k and step, so the plant
+applies over [t_k, t_k+1) the decision the controller made at t_k-1 (one step late). It is the
+loop `dist/LakeComo.ssp` gives such an engine, for comparing with one.
+
 A time-series row k describes the step [t_k, t_k+1): `time_s` is t_k+1, `level_m` and
 `storage_m3` are the plant's state at its end, the flows are means over it.
 """
@@ -104,10 +111,14 @@ def run_closed_loop(
     reservoir_parameters: dict | None = None,
     progress: bool = True,
     previous_inflow_m3s: float | None = None,
+    order: str = "controller-first",
 ) -> LoopResult:
     """Runs `hours` hourly steps. `inflow_m3s` is the true hourly inflow from FMI time 0, at
     least `hours` values (plus the horizon, for the oracle). The step is the controller's
-    DefaultExperiment stepSize; `level_start_m` None keeps the Reservoir's `level_start`."""
+    DefaultExperiment stepSize; `level_start_m` None keeps the Reservoir's `level_start`;
+    `order` is "controller-first" or "parallel" (see the module documentation)."""
+    if order not in ("controller-first", "parallel"):
+        raise ValueError(f"unknown order {order!r}; choose controller-first or parallel")
     if strategy not in STRATEGY_CODES:
         raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
     inflow_m3s = np.asarray(inflow_m3s, dtype=float)
@@ -125,8 +136,12 @@ def run_closed_loop(
             slave.slave.setupExperiment(startTime=0.0, stopTime=stop)
         lake.set(level_start=level_start_m, **(reservoir_parameters or {}))
         ctrl.set(**parameters)
+        last_inflow = inflow_m3s[0] if previous_inflow_m3s is None else previous_inflow_m3s
         for slave in (ctrl, lake):
             slave.slave.enterInitializationMode()
+        if order == "parallel":
+            lake.set(inflow=last_inflow)
+            ctrl.set(level=lake.get("level"), inflow=lake.get("inflow_mean"))
         for slave in (ctrl, lake):
             slave.slave.exitInitializationMode()
         horizon = int(ctrl.get("horizon"))
@@ -134,16 +149,18 @@ def run_closed_loop(
         rows: dict[str, list] = {name: [] for name in (
             "time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s",
             *[column for column, _ in DIAGNOSTICS])}
-        last_inflow = inflow_m3s[0] if previous_inflow_m3s is None else previous_inflow_m3s
         for k in tqdm(range(hours), desc=strategy, unit="h", disable=not progress):
             t = k * step_s
+            if order == "parallel":
+                decision = ctrl.get("release_decision")
             ctrl.set(level=lake.get("level"), inflow=last_inflow)
             if strategy == "oracle":
                 future = inflow_m3s[k : k + horizon]
                 future = np.concatenate([future, np.full(horizon - len(future), future[-1])])
                 ctrl.slave.setReal(forecast_vrs, list(map(float, future)))
             ctrl.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
-            decision = ctrl.get("release_decision")
+            if order == "controller-first":
+                decision = ctrl.get("release_decision")
             lake.set(release_decision=decision, inflow=float(inflow_m3s[k]))
             lake.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
             level, storage, release, inflow_mean = lake.get_reals(["level", "storage", "release", "inflow_mean"])

@@ -203,3 +203,68 @@ fn escape(text: &str) -> String {
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
+
+/// The variable table as a Markdown table (name, causality, type, unit, start value,
+/// description), for the README: generated, so the documentation cannot drift from the
+/// table. Consecutive array elements `x[1]` … `x[n]` that differ only in their index share
+/// one row.
+pub fn variable_table_markdown(entry: &ModelEntry) -> String {
+    let variables = (entry.variables)();
+    let mut out = String::from("| name | causality | type | unit | start | description |\n");
+    out.push_str("|---|---|---|---|---|---|\n");
+    let mut i = 0;
+    while i < variables.len() {
+        let v = &variables[i];
+        let mut last = i;
+        if let Some((stem, _)) = array_element(v.name) {
+            while let Some(next) = variables.get(last + 1) {
+                let same = array_element(next.name).is_some_and(|(s, _)| s == stem)
+                    && next.causality == v.causality
+                    && next.start == v.start
+                    && next.unit == v.unit
+                    && next.description == v.description;
+                if !same {
+                    break;
+                }
+                last += 1;
+            }
+        }
+        let name = if last > i {
+            format!("`{}` … `{}`", v.name, variables[last].name)
+        } else {
+            format!("`{}`", v.name)
+        };
+        let causality = match v.causality {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculated parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+        };
+        let start = match v.start {
+            Start::Real(x) => real(x),
+            Start::Integer(x) => x.to_string(),
+            Start::Boolean(x) => x.to_string(),
+            Start::String(x) => format!("`{x}`"),
+            Start::RealCalculated | Start::BooleanCalculated | Start::IntegerCalculated => {
+                String::new()
+            }
+        };
+        let _ = writeln!(
+            out,
+            "| {name} | {causality} | {} | {} | {start} | {} |",
+            v.var_type().name(),
+            v.unit.unwrap_or(""),
+            v.description.replace('|', "\\|")
+        );
+        i = last + 1;
+    }
+    out
+}
+
+/// `("x", 3)` for `x[3]`.
+fn array_element(name: &str) -> Option<(&str, usize)> {
+    let (stem, rest) = name.split_once('[')?;
+    let index = rest.strip_suffix(']')?.parse().ok()?;
+    Some((stem, index))
+}

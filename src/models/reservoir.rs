@@ -447,7 +447,16 @@ impl FmuModel for Reservoir {
         }
         self.storage_m3 = self.area_m2 * (self.level_start_m - self.h0_m);
         self.release_mean_m3s = 0.0;
-        self.inflow_mean_m3s = self.inflow_at(start_time_s)?;
+        // The inflow of the step that ended at the start: the input, or the table just before
+        // the start (at the start where the table begins there), as a controller reading
+        // inflow_mean at the start expects.
+        self.inflow_mean_m3s = match &self.table {
+            Some(table) => match table.value_at(self.start_epoch_s + start_time_s - 1.0) {
+                Some(value) => value,
+                None => self.inflow_at(start_time_s)?,
+            },
+            None => self.inflow_at(start_time_s)?,
+        };
         Ok(())
     }
 
