@@ -138,7 +138,7 @@ def host_run(linux_driver, unpacked) -> dict:
     lines = parse(run([linux_driver, lib, *driver_args(unpacked, lambda p: p.as_uri())]).stdout)
     first = float(lines["first_plan"][0][0])
     assert first > 5.0, "the first plan is a real release, not the start value"
-    assert float(lines["loop"][0][0]) == first, "the first doStep re-plans from the same inputs"
+    assert float(lines["loop"][0][1]) == first, "the first doStep re-plans from the same inputs"
     return lines
 
 

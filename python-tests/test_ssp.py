@@ -39,7 +39,7 @@ def test_the_ssd_is_valid_ssp_1_0_and_holds_both_fmus(ssp, tmp_path):
         archive.extractall(tmp_path)
     assert {"SystemStructure.ssd", "resources/Reservoir.fmu", "resources/ScenarioMPC.fmu"} <= names
     # fmpy validates the SSD against the SSP 1.0 schema while reading it.
-    ssd = read_ssd(str(tmp_path / "SystemStructure.ssd"), validate=True)
+    ssd = read_ssd(str(ssp), validate=True)
     elements = {e.name: e for e in ssd.system.elements}
     assert set(elements) == {"reservoir", "controller"}
     connections = {(c.startElement, c.startConnector, c.endElement, c.endConnector)
@@ -73,14 +73,15 @@ def _libcosim_run(ssp: Path, hours: int) -> dict[str, np.ndarray]:
     def read(slave: str, names: list[str]) -> list[float]:
         return observer.last_real_values(index[slave], [refs[(slave, n)] for n in names])
 
+    # Row k: the plant's mean release over [t_k, t_k+1) and its level at t_k+1, the decision
+    # the controller made in its step over [t_k, t_k+1) (output at t_k+1).
     rows = {"release_decision": [], "release": [], "level": [], "scenarios_used": []}
     for _ in range(hours):
-        # The plant's input over the coming step is what the engine transferred to it.
-        rows["release_decision"].append(read("reservoir", ["release_decision"])[0])
         assert execution.step(1)
         release, level = read("reservoir", ["release", "level"])
         rows["release"].append(release)
         rows["level"].append(level)
+        rows["release_decision"].append(read("controller", ["release_decision"])[0])
         rows["scenarios_used"].append(
             observer.last_integer_values(index["controller"], [refs[("controller", "scenarios_used")]])[0])
     return {k: np.asarray(v, dtype=float) for k, v in rows.items()}
@@ -108,14 +109,16 @@ def test_the_first_hour_releases_the_controllers_first_plan(runs):
     first = loops["controller-first"].columns["release_decision_m3s"][0]
     # Not the start value 0 (which the curves turn into the 5 m3/s environmental flow).
     assert first > 5.0
-    assert engine["release_decision"][0] == first
-    assert engine["release"][0] == loops["controller-first"].columns["release_m3s"][0]
+    # Within the release curves the plant releases exactly the decision.
+    assert loops["controller-first"].columns["release_m3s"][0] == first
+    assert engine["release"][0] == first
 
 
 def test_libcosim_gives_lario_cosims_parallel_schedule_exactly(runs):
     engine, loops = runs
     parallel = loops["parallel"].columns
-    np.testing.assert_array_equal(engine["release_decision"], parallel["release_decision_m3s"])
+    # The decision made over step k is the one the plant applies over step k + 1.
+    np.testing.assert_array_equal(engine["release_decision"][:-1], parallel["release_decision_m3s"][1:])
     np.testing.assert_array_equal(engine["release"], parallel["release_m3s"])
     np.testing.assert_array_equal(engine["level"], parallel["level_m"])
 
