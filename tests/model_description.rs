@@ -61,8 +61,14 @@ fn the_readme_variable_tables_are_the_variable_tables() {
         let id = entry.info.model_identifier;
         let open = format!("<!-- variables:{id} -->\n");
         let close = format!("<!-- /variables:{id} -->");
-        let start = readme.find(&open).unwrap_or_else(|| panic!("README.md has no {open:?}")) + open.len();
-        let end = start + readme[start..].find(&close).unwrap_or_else(|| panic!("README.md has no {close:?}"));
+        let start = readme
+            .find(&open)
+            .unwrap_or_else(|| panic!("README.md has no {open:?}"))
+            + open.len();
+        let end = start
+            + readme[start..]
+                .find(&close)
+                .unwrap_or_else(|| panic!("README.md has no {close:?}"));
         assert!(
             readme[start..end] == variable_table_markdown(entry),
             "the {id} table in README.md is stale: run `make xml` and commit it"
@@ -93,8 +99,9 @@ fn every_output_declares_its_dependencies_by_names_of_the_table() {
             for name in d.initial.iter() {
                 let known = table.iter().find(|k| k.name == *name);
                 assert!(
-                    known.is_some_and(|k| k.causality == Causality::Input
-                        || k.initial() == Some(Initial::Exact)),
+                    known
+                        .is_some_and(|k| k.causality == Causality::Input
+                            || k.initial() == Some(Initial::Exact)),
                     "{id}.{}: initial dependency {name} is not an input or an exact variable",
                     v.name
                 );

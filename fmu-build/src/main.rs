@@ -124,7 +124,8 @@ fn run() -> Result<(), String> {
         }
         None => {
             return Err(
-                "give the Linux library with --linux64 (make fmus builds it; see the Makefile)".into(),
+                "give the Linux library with --linux64 (make fmus builds it; see the Makefile)"
+                    .into(),
             )
         }
     }
@@ -194,7 +195,12 @@ fn write_ssp(path: &Path, fmu_dir: &Path) -> Result<(), String> {
     let connections = [
         ("reservoir", "level", "controller", "level"),
         ("reservoir", "inflow_mean", "controller", "inflow"),
-        ("controller", "release_decision", "reservoir", "release_decision"),
+        (
+            "controller",
+            "release_decision",
+            "reservoir",
+            "release_decision",
+        ),
     ];
     let info = &controller.info;
     let ssd = ssp::system_structure(
@@ -204,8 +210,8 @@ fn write_ssp(path: &Path, fmu_dir: &Path) -> Result<(), String> {
         info.default_step_s,
         info.default_stop_s,
     )?;
-    let file =
-        std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    let file = std::fs::File::create(path)
+        .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let deflated =
         SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
@@ -234,7 +240,10 @@ fn update_readme(readme: &Path, models: &[&lario::fmi2::ModelEntry]) -> Result<(
         .map_err(|e| format!("cannot read {}: {e}", readme.display()))?;
     for entry in models {
         let id = entry.info.model_identifier;
-        let (open, close) = (format!("<!-- variables:{id} -->\n"), format!("<!-- /variables:{id} -->"));
+        let (open, close) = (
+            format!("<!-- variables:{id} -->\n"),
+            format!("<!-- /variables:{id} -->"),
+        );
         let start = text
             .find(&open)
             .map(|i| i + open.len())
@@ -243,7 +252,10 @@ fn update_readme(readme: &Path, models: &[&lario::fmi2::ModelEntry]) -> Result<(
             .find(&close)
             .map(|i| i + start)
             .ok_or_else(|| format!("{} has no {close:?} marker", readme.display()))?;
-        text.replace_range(start..end, &lario::fmi2::xml::variable_table_markdown(entry));
+        text.replace_range(
+            start..end,
+            &lario::fmi2::xml::variable_table_markdown(entry),
+        );
     }
     std::fs::write(readme, text).map_err(|e| format!("cannot write {}: {e}", readme.display()))
 }
@@ -284,7 +296,10 @@ fn glibc_versions(so: &Path) -> Result<Vec<(u32, u32)>, String> {
 fn check_glibc(so: &Path) -> Result<(), String> {
     let versions = glibc_versions(so)?;
     let newest = versions.last().copied().ok_or_else(|| {
-        format!("{} needs no GLIBC symbol version: not a glibc-linked library?", so.display())
+        format!(
+            "{} needs no GLIBC symbol version: not a glibc-linked library?",
+            so.display()
+        )
     })?;
     if newest > MAX_GLIBC {
         return Err(format!(

@@ -74,7 +74,10 @@ pub fn system_structure(
         real(stop_s)
     );
     let _ = writeln!(w, "    <ssd:Annotations>");
-    let _ = writeln!(w, r#"      <ssc:Annotation type="com.opensimulationplatform">"#);
+    let _ = writeln!(
+        w,
+        r#"      <ssc:Annotation type="com.opensimulationplatform">"#
+    );
     let _ = writeln!(
         w,
         r#"        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{}"/></osp:Algorithm>"#,

@@ -20,6 +20,8 @@ CONTROLLER_FMU = DIST / "ScenarioMPC.fmu"
 RESERVOIR_FMU = DIST / "Reservoir.fmu"
 #: Where `make fmus` (cargo build --release) writes the `lario` binary.
 RELEASE_BINARY = REPO_ROOT / "target" / "release" / "lario"
+#: Where `make fmus` (cargo zigbuild, glibc 2.17) writes the library of binaries/linux64.
+LINUX_LIBRARY = REPO_ROOT / "target" / "x86_64-unknown-linux-gnu" / "release" / "liblario.so"
 
 DATA_ENV = "LARIO_DATA"
 BINARY_ENV = "LARIO_BIN"

@@ -235,7 +235,10 @@ impl Controller {
         let periods = (step_s / control_step_s).round();
         // The absolute part absorbs the rounding of importers that compute t + h from t.
         let tolerance = 1e-6 + 1e-12 * step_s.abs();
-        if !(step_s.is_finite() && periods >= 1.0 && (step_s - periods * control_step_s).abs() <= tolerance) {
+        if !(step_s.is_finite()
+            && periods >= 1.0
+            && (step_s - periods * control_step_s).abs() <= tolerance)
+        {
             return Err(ControllerError::Step(format!(
                 "the communication step {step_s} s must be a whole multiple (1, 2, 3, ...) of the \
                  control step {control_step_s} s: the controller plans once per control step"

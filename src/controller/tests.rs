@@ -532,7 +532,15 @@ fn a_step_of_one_control_period_is_exactly_a_step() {
 #[test]
 fn a_communication_step_that_is_not_a_whole_multiple_is_refused_with_the_rule() {
     let mut controller = build(config(Strategy::DeterministicClimatology));
-    for step_s in [5400.0, 15_552.0, 1800.0, 0.0, -3600.0, f64::NAN, f64::INFINITY] {
+    for step_s in [
+        5400.0,
+        15_552.0,
+        1800.0,
+        0.0,
+        -3600.0,
+        f64::NAN,
+        f64::INFINITY,
+    ] {
         let err = controller
             .advance(&StepInput {
                 step_s,

@@ -303,7 +303,11 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + Send + 'static {
 
     /// Called by fmi2ExitInitializationMode after [`FmuModel::initial_outputs`]: whatever
     /// must happen only once, when initialization ends.
-    fn exit_initialization(&mut self, _resources: &Resources, _log: &mut dyn Log) -> Result<(), String> {
+    fn exit_initialization(
+        &mut self,
+        _resources: &Resources,
+        _log: &mut dyn Log,
+    ) -> Result<(), String> {
         Ok(())
     }
 

@@ -70,7 +70,10 @@ pub fn resource_path(uri: &str, platform: Platform) -> Result<String, String> {
         },
         Platform::Windows => {
             let host = host
-                .map(|h| percent_decode(h).ok_or_else(|| format!("fmuResourceLocation {uri:?} has a bad %-escape")))
+                .map(|h| {
+                    percent_decode(h)
+                        .ok_or_else(|| format!("fmuResourceLocation {uri:?} has a bad %-escape"))
+                })
                 .transpose()?;
             Ok(windows_path(host.as_deref(), &decoded))
         }
@@ -127,7 +130,10 @@ mod tests {
     #[test]
     fn decodes_the_unix_forms_importers_pass() {
         let unix = |uri| resource_path(uri, Unix);
-        assert_eq!(unix("file:///tmp/a%20b/resources").unwrap(), "/tmp/a b/resources");
+        assert_eq!(
+            unix("file:///tmp/a%20b/resources").unwrap(),
+            "/tmp/a b/resources"
+        );
         assert_eq!(unix("file:/tmp/x").unwrap(), "/tmp/x");
         assert_eq!(unix("file://localhost/tmp/x").unwrap(), "/tmp/x");
         assert_eq!(unix("FILE:///tmp/x").unwrap(), "/tmp/x");

@@ -571,7 +571,14 @@ impl FmuModel for ScenarioMpc {
                 output: v.name,
                 feedthrough: Vec::new(),
                 initial: if v.name == "scenarios_used" {
-                    vec!["strategy", "horizon", "scenario_count", "epsilon", "beta", "scenario_bound"]
+                    vec![
+                        "strategy",
+                        "horizon",
+                        "scenario_count",
+                        "epsilon",
+                        "beta",
+                        "scenario_bound",
+                    ]
                 } else {
                     knowns.clone()
                 },

@@ -263,9 +263,7 @@ pub(crate) unsafe fn exit_initialization_mode(c: fmi2Component) -> fmi2Status {
         "fmi2ExitInitializationMode",
         allowed::EXIT_INIT,
         |instance| {
-            instance
-                .refresh_initial_outputs()
-                .map_err(Failure::Error)?;
+            instance.refresh_initial_outputs().map_err(Failure::Error)?;
             let mut log = Instance::model_log(&instance.logger);
             instance
                 .model

@@ -59,11 +59,26 @@ fn check_settable(
     Ok(())
 }
 
-/// In Initialization Mode, brings the model's initial outputs up to date with every value set
-/// so far, so a getter there reads what the parameters and inputs give (FMI 2.0: the initial
-/// unknowns can be read in Initialization Mode).
-fn refresh_initial_outputs(instance: &mut Instance) -> Result<(), Failure> {
+/// In Initialization Mode, before a read of a computed variable (an output, a calculated
+/// parameter, a local), brings the model's initial outputs up to date with every value set so
+/// far, so the getter reads what the parameters and inputs give (FMI 2.0: the initial unknowns
+/// can be read in Initialization Mode). Reading back a parameter or an input computes nothing,
+/// so it cannot fail on a parameter that is still to be corrected.
+fn refresh_initial_outputs(
+    instance: &mut Instance,
+    vrs: &[fmi2ValueReference],
+    var_type: VarType,
+) -> Result<(), Failure> {
     if instance.state != State::InitializationMode {
+        return Ok(());
+    }
+    let computed = vrs.iter().any(|&vr| {
+        instance
+            .entry
+            .variable(vr, var_type)
+            .is_some_and(|v| !matches!(v.causality, Causality::Parameter | Causality::Input))
+    });
+    if !computed {
         return Ok(());
     }
     instance
@@ -91,7 +106,7 @@ unsafe fn get_each<T>(
         // SAFETY: part 3: `vr` is an input and `value` an output array, both of `nvr`.
         let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(value, nvr)?) };
         lookup(instance, vrs, var_type)?;
-        refresh_initial_outputs(instance)?;
+        refresh_initial_outputs(instance, vrs, var_type)?;
         for (slot, &r) in out.iter_mut().zip(vrs) {
             *slot = read(instance.model.as_ref(), r);
         }
@@ -228,7 +243,7 @@ pub(crate) unsafe fn get_string(
         // SAFETY: part 3: `vr` is an input and `value` an output array, both of `nvr`.
         let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(value, nvr)?) };
         lookup(instance, vrs, VarType::String)?;
-        refresh_initial_outputs(instance)?;
+        refresh_initial_outputs(instance, vrs, VarType::String)?;
         instance.string_buffer = vrs
             .iter()
             .map(|&r| to_c_string(&instance.model.get_string(r)))
