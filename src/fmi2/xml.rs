@@ -255,11 +255,18 @@ pub fn variable_table_markdown(entry: &ModelEntry) -> String {
             "| {name} | {causality} | {} | {} | {start} | {} |",
             v.var_type().name(),
             v.unit.unwrap_or(""),
-            v.description.replace('|', "\\|")
+            markdown_text(v.description)
         );
         i = last + 1;
     }
     out
+}
+
+/// Text for a Markdown table cell: `|` would end the cell and `<…>` would read as HTML.
+fn markdown_text(text: &str) -> String {
+    text.replace('|', "\\|")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// `("x", 3)` for `x[3]`.
