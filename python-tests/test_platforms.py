@@ -48,7 +48,8 @@ def platform_dir() -> Path:
             pytest.fail("LARIO_PLATFORM_DIR is not set: CI runs these checks through make test")
         pytest.skip("the platform checks run under make test (make platform-env, LARIO_PLATFORM_DIR)")
     directory = Path(value)
-    assert (directory / "bullseye" / ".lario-ready").is_file(), f"run make platform-env ({directory})"
+    for part in ("bullseye", "wine"):
+        assert (directory / part / ".lario-ready").is_file(), f"{directory / part} is not ready: run make platform-env"
     return directory
 
 
@@ -84,9 +85,15 @@ def test_the_linux_binary_needs_nothing_above_glibc_2_17(unpacked):
         assert len(exported) == FMI_FUNCTIONS, sorted(exported)
 
 
+def windows_dll(directory: Path, model: str) -> Path:
+    dll = directory / "binaries" / "win64" / f"{model}.dll"
+    assert dll.is_file(), f"{model}.fmu has no {dll.name}: make fmus builds it (make fmus-linux does not)"
+    return dll
+
+
 def test_the_windows_dll_exports_the_fmi_functions_and_imports_only_system_dlls(unpacked):
     for model, directory in unpacked.items():
-        dll = directory / "binaries" / "win64" / f"{model}.dll"
+        dll = windows_dll(directory, model)
         headers = run(["x86_64-w64-mingw32-objdump", "-p", dll]).stdout
         imports = {name.lower() for name in re.findall(r"DLL Name: (\S+)", headers)}
         imports = {name for name in imports if not name.startswith("api-ms-win-")}
@@ -229,7 +236,7 @@ def windows_uri(path: Path) -> str:
 
 
 def test_the_windows_dll_under_wine_gives_linuxs_numbers(platform_dir, windows_driver, unpacked, host_run):
-    dll = unpacked["ScenarioMPC"] / "binaries" / "win64" / "ScenarioMPC.dll"
+    dll = windows_dll(unpacked["ScenarioMPC"], "ScenarioMPC")
     env = {**os.environ, "WINEPREFIX": str(platform_dir / "wine"), "WINEDEBUG": "-all"}
     result = run(["wine", windows_driver, "Z:" + str(dll).replace("/", "\\"),
                   *driver_args(unpacked, windows_uri)], env=env, timeout=600)

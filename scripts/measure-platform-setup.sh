@@ -10,7 +10,8 @@
 # first times the Debian packages the platform targets install (scripts/debian-packages.sh) in a
 # fresh Debian 12 minbase chroot, since they are already installed on this machine. Crates and
 # wheels come from the machine's cargo and pip caches when they are there (CI downloads them).
-# Prints one line per step (seconds) and writes them to SCRATCH_DIR/times.txt. Needs root.
+# Prints one line per step (wall and CPU seconds, the load average after it) and writes them
+# to SCRATCH_DIR/times.txt. Needs root.
 set -euo pipefail
 scratch=${1:?usage: measure-platform-setup.sh SCRATCH_DIR [--apt]}
 with_apt=${2:-}
@@ -21,13 +22,19 @@ scratch=$(cd "$scratch" && pwd)
 times=$scratch/times.txt
 : >"$times"
 
+# One step: its wall time, and the CPU time (user + system) of it and its children, which on a
+# shared, loaded machine says more about a 2-core CI machine than the wall time does.
 step() {
     local name=$1
     shift
     local start=$SECONDS
     echo "== $name: $*" >&2
-    "$@" >"$scratch/$name.log" 2>&1 || { tail -30 "$scratch/$name.log" >&2; echo "$name failed" >&2; exit 1; }
-    printf '%-16s %6d s\n' "$name" $((SECONDS - start)) | tee -a "$times"
+    /usr/bin/time -f '%U %S' -o "$scratch/$name.cpu" "$@" >"$scratch/$name.log" 2>&1 \
+        || { tail -30 "$scratch/$name.log" >&2; echo "$name failed" >&2; exit 1; }
+    local cpu
+    cpu=$(awk '{printf "%d", $1 + $2}' "$scratch/$name.cpu")
+    printf '%-16s wall %6d s   cpu %6d s   load %s\n' "$name" $((SECONDS - start)) "$cpu" \
+        "$(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$times"
 }
 
 if [[ $with_apt == --apt ]]; then
