@@ -29,8 +29,8 @@ pub fn model_description(entry: &ModelEntry) -> String {
     );
     let _ = writeln!(
         w,
-        r#"  <CoSimulation modelIdentifier="{}" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" providesDirectionalDerivative="false"/>"#,
-        info.model_identifier
+        r#"  <CoSimulation modelIdentifier="{}" canHandleVariableCommunicationStepSize="{}" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" providesDirectionalDerivative="false"/>"#,
+        info.model_identifier, info.variable_step
     );
     let mut units: Vec<&str> = variables.iter().filter_map(|v| v.unit).collect();
     units.sort_unstable();
@@ -62,12 +62,18 @@ pub fn model_description(entry: &ModelEntry) -> String {
         write_variable(w, v);
     }
     let _ = writeln!(w, "  </ModelVariables>");
+    let dependencies = (entry.dependencies)();
+    let declared = |index: usize| {
+        let name = variables[index - 1].name;
+        dependencies.iter().find(|d| d.output == name)
+    };
     let _ = writeln!(w, "  <ModelStructure>");
     let outputs: Vec<usize> = indices(variables, |v| v.causality == Causality::Output);
     if !outputs.is_empty() {
         let _ = writeln!(w, "    <Outputs>");
-        for i in &outputs {
-            let _ = writeln!(w, r#"      <Unknown index="{i}"/>"#);
+        for &i in &outputs {
+            let list = declared(i).map(|d| index_list(variables, &d.feedthrough));
+            let _ = writeln!(w, r#"      <Unknown index="{i}"{}/>"#, attribute(list));
         }
         let _ = writeln!(w, "    </Outputs>");
     }
@@ -78,14 +84,41 @@ pub fn model_description(entry: &ModelEntry) -> String {
     });
     if !initial_unknowns.is_empty() {
         let _ = writeln!(w, "    <InitialUnknowns>");
-        for i in &initial_unknowns {
-            let _ = writeln!(w, r#"      <Unknown index="{i}"/>"#);
+        for &i in &initial_unknowns {
+            let list = declared(i).map(|d| index_list(variables, &d.initial));
+            let _ = writeln!(w, r#"      <Unknown index="{i}"{}/>"#, attribute(list));
         }
         let _ = writeln!(w, "    </InitialUnknowns>");
     }
     let _ = writeln!(w, "  </ModelStructure>");
     let _ = writeln!(w, "</fmiModelDescription>");
     xml
+}
+
+/// The `dependencies` attribute: absent (depends on every known) when the model declares
+/// nothing, else the list, possibly empty.
+fn attribute(list: Option<String>) -> String {
+    match list {
+        Some(list) => format!(r#" dependencies="{list}""#),
+        None => String::new(),
+    }
+}
+
+/// The 1-based indices of `names`, ascending as the standard asks. A name that is not in the
+/// table is a defect of the model's declaration, which the model-description tests catch;
+/// it is left out rather than written as a wrong index.
+fn index_list(variables: &[Variable], names: &[&str]) -> String {
+    let mut list: Vec<usize> = names
+        .iter()
+        .filter_map(|name| variables.iter().position(|v| v.name == *name))
+        .map(|i| i + 1)
+        .collect();
+    list.sort_unstable();
+    list.dedup();
+    list.iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn indices(variables: &[Variable], keep: impl Fn(&Variable) -> bool) -> Vec<usize> {
@@ -169,4 +202,76 @@ fn escape(text: &str) -> String {
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+}
+
+/// The variable table as a Markdown table (name, causality, type, unit, start value,
+/// description), for the README: generated, so the documentation cannot drift from the
+/// table. Consecutive array elements `x[1]` … `x[n]` that differ only in their index share
+/// one row.
+pub fn variable_table_markdown(entry: &ModelEntry) -> String {
+    let variables = (entry.variables)();
+    let mut out = String::from("| name | causality | type | unit | start | description |\n");
+    out.push_str("|---|---|---|---|---|---|\n");
+    let mut i = 0;
+    while i < variables.len() {
+        let v = &variables[i];
+        let mut last = i;
+        if let Some((stem, _)) = array_element(v.name) {
+            while let Some(next) = variables.get(last + 1) {
+                let same = array_element(next.name).is_some_and(|(s, _)| s == stem)
+                    && next.causality == v.causality
+                    && next.start == v.start
+                    && next.unit == v.unit
+                    && next.description == v.description;
+                if !same {
+                    break;
+                }
+                last += 1;
+            }
+        }
+        let name = if last > i {
+            format!("`{}` … `{}`", v.name, variables[last].name)
+        } else {
+            format!("`{}`", v.name)
+        };
+        let causality = match v.causality {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculated parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+        };
+        let start = match v.start {
+            Start::Real(x) => real(x),
+            Start::Integer(x) => x.to_string(),
+            Start::Boolean(x) => x.to_string(),
+            Start::String(x) => format!("`{x}`"),
+            Start::RealCalculated | Start::BooleanCalculated | Start::IntegerCalculated => {
+                String::new()
+            }
+        };
+        let _ = writeln!(
+            out,
+            "| {name} | {causality} | {} | {} | {start} | {} |",
+            v.var_type().name(),
+            v.unit.unwrap_or(""),
+            markdown_text(v.description)
+        );
+        i = last + 1;
+    }
+    out
+}
+
+/// Text for a Markdown table cell: `|` would end the cell and `<…>` would read as HTML.
+fn markdown_text(text: &str) -> String {
+    text.replace('|', "\\|")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// `("x", 3)` for `x[3]`.
+fn array_element(name: &str) -> Option<(&str, usize)> {
+    let (stem, rest) = name.split_once('[')?;
+    let index = rest.strip_suffix(']')?.parse().ok()?;
+    Some((stem, index))
 }

@@ -127,6 +127,7 @@ unsafe fn instantiate_unguarded(
         stop_time: None,
         time: 0.0,
         string_buffer: Vec::new(),
+        initial_outputs_current: false,
     });
     instance.logger.log(
         fmi2OK,
@@ -243,6 +244,7 @@ pub(crate) unsafe fn enter_initialization_mode(c: fmi2Component) -> fmi2Status {
         allowed::ENTER_INIT,
         |instance| {
             instance.state = State::InitializationMode;
+            instance.initial_outputs_current = false;
             Ok(fmi2OK)
         },
     )
@@ -263,6 +265,7 @@ pub(crate) unsafe fn exit_initialization_mode(c: fmi2Component) -> fmi2Status {
         |instance| {
             check_declared_bounds((instance.entry.variables)(), instance.model.as_ref())
                 .map_err(Failure::Error)?;
+            instance.refresh_initial_outputs().map_err(Failure::Error)?;
             let mut log = Instance::model_log(&instance.logger);
             instance
                 .model
@@ -303,6 +306,7 @@ pub(crate) unsafe fn reset(c: fmi2Component) -> fmi2Status {
         instance.start_time = 0.0;
         instance.stop_time = None;
         instance.time = 0.0;
+        instance.initial_outputs_current = false;
         Ok(fmi2OK)
     })
 }
