@@ -34,6 +34,9 @@ pub mod defaults {
     pub const COST_FORM: CostForm = CostForm::Norm;
     /// The paper's closed form for K when it is derived from ε and β.
     pub const SCENARIO_BOUND: ScenarioBound = ScenarioBound::Explicit;
+    /// Fresh inflow paths per step for the empirical check of the plan (the scenario
+    /// strategy; 0 switches the check off).
+    pub const TEST_SCENARIOS: usize = 10_000;
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
@@ -141,15 +144,16 @@ pub enum ScenarioCount {
 }
 
 impl ScenarioCount {
-    /// K for a horizon.
-    pub fn resolve(self, horizon: usize) -> Result<usize, ControllerError> {
+    /// K for a number of decision variables d: the horizon H, or 2H with the flood rows on
+    /// ([`ControllerConfig::decision_variables`]).
+    pub fn resolve(self, decision_variables: usize) -> Result<usize, ControllerError> {
         match self {
             ScenarioCount::Fixed(k) => Ok(k),
             ScenarioCount::FromGuarantee {
                 epsilon,
                 beta,
                 bound,
-            } => scenario_count(epsilon, beta, horizon, bound)
+            } => scenario_count(epsilon, beta, decision_variables, bound)
                 .map_err(|e| ControllerError::Setup(format!("scenario count: {e}"))),
         }
     }
@@ -184,6 +188,22 @@ pub struct ControllerConfig {
     pub solver: String,
     /// Backend settings.
     pub solver_settings: SolverSettings,
+    /// Fresh inflow paths per step for the empirical check of the scenario strategy's plan
+    /// (0: no check).
+    #[serde(default = "default_test_scenarios")]
+    pub test_scenarios: usize,
+    /// β of the a-posteriori violation level and of the check's Clopper–Pearson bound (the
+    /// FMU's `beta`).
+    #[serde(default = "default_beta")]
+    pub beta: f64,
+}
+
+fn default_test_scenarios() -> usize {
+    defaults::TEST_SCENARIOS
+}
+
+fn default_beta() -> f64 {
+    k::SCENARIO_BETA
 }
 
 impl Default for ControllerConfig {
@@ -204,6 +224,8 @@ impl Default for ControllerConfig {
                 .unwrap_or(0.0),
             solver: DEFAULT_SOLVER.to_string(),
             solver_settings: SolverSettings::DEFAULT,
+            test_scenarios: defaults::TEST_SCENARIOS,
+            beta: k::SCENARIO_BETA,
         }
     }
 }
@@ -227,6 +249,17 @@ pub(crate) fn check(
 }
 
 impl ControllerConfig {
+    /// The decision variables d of the scenario bound: the horizon H for the plan, and 2H when
+    /// the flood rows are on (the guarantee is then on both envelopes; `crate::mpc::guarantee`).
+    pub fn decision_variables(&self) -> usize {
+        let sides = if self.problem.dry_constraint.is_on() && self.problem.flood_constraint {
+            2
+        } else {
+            1
+        };
+        sides * self.horizon_steps
+    }
+
     /// Checks every setting; the error names the first bad one as the FMU calls it. The
     /// problem's thresholds and bounds are checked in storage and flow units.
     pub fn validate(&self) -> Result<(), ControllerError> {
@@ -245,7 +278,19 @@ impl ControllerConfig {
             )?;
             check(beta > 0.0 && beta < 1.0, "beta", beta, "in (0, 1)")?;
         }
+        check(
+            self.beta > 0.0 && self.beta < 1.0,
+            "beta",
+            self.beta,
+            "in (0, 1)",
+        )?;
         let p = &self.problem;
+        check(
+            !p.flood_constraint || p.dry_constraint.is_on(),
+            "flood_constraint",
+            p.flood_constraint,
+            "needs dry_constraint scenario or soft-scenario",
+        )?;
         check(
             p.dt_s.is_finite() && p.dt_s > 0.0,
             "control_step",

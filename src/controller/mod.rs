@@ -15,6 +15,7 @@
 //! The ScenarioMPC FMU (`crate::models::scenario_mpc`) maps its variables to
 //! [`ControllerConfig`], [`StepInput`] and [`StepReport`] and does nothing else.
 
+mod chance;
 pub mod config;
 pub mod horizon;
 
@@ -22,6 +23,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+pub use chance::Assessment;
 pub use config::{defaults, ControllerConfig, DemandSource, ScenarioCount, Strategy, HORIZON_MAX};
 pub use horizon::{Calendar, DayOfYearTable};
 
@@ -126,6 +128,8 @@ pub struct StepReport {
     pub refit_time_s: f64,
     /// Time spent building the horizon's inflow (sampling for the scenario strategy) \[s\].
     pub sample_time_s: f64,
+    /// What the scenarios guarantee about the plan, and its empirical check.
+    pub assessment: Assessment,
 }
 
 /// The controller: Algorithm 1 (see the module documentation).
@@ -151,7 +155,7 @@ impl Controller {
         data: ControllerData,
     ) -> Result<(Controller, ControllerStart), ControllerError> {
         config.validate()?;
-        let scenario_count = config.scenario_count.resolve(config.horizon_steps)?;
+        let scenario_count = config.scenario_count.resolve(config.decision_variables())?;
         let mut start = ControllerStart {
             history_rows: 0,
             fit_time_s: 0.0,
@@ -231,7 +235,8 @@ impl Controller {
         self.append_measurement(input.time_s, input.step_s, input.inflow_m3s)?;
         let refit_time_s = started.elapsed().as_secs_f64();
         let sampling = Instant::now();
-        let scenarios = self.inflow_over_horizon(input)?;
+        let seed = step_seed(self.config.seed, input.time_s, input.step_s);
+        let scenarios = self.inflow_over_horizon(input, self.scenario_count, seed)?;
         let sample_time_s = sampling.elapsed().as_secs_f64();
         let problem = ScenarioProblem {
             storage0_m3: self.config.lake.storage_m3(input.level_m),
@@ -246,6 +251,7 @@ impl Controller {
             .planner
             .plan(&problem)
             .map_err(|e| ControllerError::Step(format!("the step's problem is invalid: {e}")))?;
+        let assessment = self.assess(input, &problem, &plan.release_plan_m3s)?;
         Ok(StepReport {
             release_decision_m3s: plan.release_plan_m3s[0],
             demand_now_m3s: problem.demand_m3s[0],
@@ -257,6 +263,7 @@ impl Controller {
             scenarios_used: problem.scenario_count(),
             refit_time_s,
             sample_time_s,
+            assessment,
             plan,
         })
     }
@@ -297,10 +304,13 @@ impl Controller {
         }
     }
 
-    /// The inflow paths the step plans for.
+    /// The inflow paths the step plans for; the scenario strategy samples `count` paths from
+    /// `seed` (the planning scenarios, or the empirical check's fresh ones).
     fn inflow_over_horizon(
         &self,
         input: &StepInput<'_>,
+        count: usize,
+        seed: u64,
     ) -> Result<InflowScenarios, ControllerError> {
         let horizon = self.config.horizon_steps;
         let single = |path: Vec<f64>| {
@@ -339,11 +349,7 @@ impl Controller {
                     return single(forecast.yhat[skip..].to_vec());
                 }
                 let sampled = forecaster
-                    .sample(
-                        skip + horizon,
-                        self.scenario_count,
-                        step_seed(self.config.seed, input.time_s, input.step_s),
-                    )
+                    .sample(skip + horizon, count, seed)
                     .map_err(|e| ControllerError::Step(format!("scenario sampling: {e}")))?;
                 // The sampler's matrix is column-major with one column per path: its buffer is
                 // already the problem's layout when no step is skipped.

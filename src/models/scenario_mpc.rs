@@ -24,8 +24,8 @@ use crate::fmi2::model::{
 };
 use crate::forecast::read_history_csv;
 use crate::mpc::{
-    CostForm, LakeGeometry, PlanStatus, ProblemConfig, ScenarioBound, SolverSettings,
-    DEFAULT_SOLVER,
+    CostForm, DryConstraint, LakeGeometry, PlanStatus, ProblemConfig, ScenarioBound,
+    SolverSettings, DEFAULT_SOLVER,
 };
 use crate::time::{epoch_seconds, parse_timestamp};
 
@@ -121,6 +121,26 @@ pub mod vr {
     pub const DEMAND_FILE: u32 = 3;
     /// String parameter: solver name.
     pub const SOLVER: u32 = 4;
+    /// String parameter: the level constraints' mode (none, scenario, soft-scenario).
+    pub const DRY_CONSTRAINT: u32 = 70;
+    /// Boolean parameter: the flood rows too.
+    pub const FLOOD_CONSTRAINT: u32 = 70;
+    /// Integer parameter: fresh paths of the empirical check.
+    pub const TEST_SCENARIOS: u32 = 70;
+    /// Integer output: support scenarios of the plan's level rows.
+    pub const SUPPORT_SCENARIOS: u32 = 71;
+    /// Output: the a-posteriori violation level ε(s*).
+    pub const EPSILON_POSTERIOR: u32 = 70;
+    /// Output: the plan's largest excess over the level rows in the planned scenarios \[m\].
+    pub const CONSTRAINT_EXCESS: u32 = 71;
+    /// Output: violation frequency on the fresh paths.
+    pub const TEST_VIOLATION_FREQUENCY: u32 = 72;
+    /// Output: its Clopper–Pearson upper bound at confidence 1 − β.
+    pub const TEST_VIOLATION_UPPER: u32 = 73;
+    /// Output: time of the empirical check \[s\].
+    pub const TEST_TIME: u32 = 74;
+    /// Output: the plan's lowest level on the external path `forecast[1..H]` \[m\].
+    pub const EXTERNAL_MIN_LEVEL: u32 = 75;
 }
 
 const M3S: Option<&str> = Some("m3/s");
@@ -129,7 +149,7 @@ const S: Option<&str> = Some("s");
 const SOLVER: SolverSettings = SolverSettings::DEFAULT;
 
 #[rustfmt::skip]
-static FIXED_VARIABLES: [Variable; 43] = [
+static FIXED_VARIABLES: [Variable; 53] = [
     var("level", vr::LEVEL, Input, Continuous, Start::Real(k::LEVEL_2000_01_01_M), M, "Measured lake level"),
     var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow measured over the last step; appended to the history"),
     var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = 1"),
@@ -150,7 +170,7 @@ static FIXED_VARIABLES: [Variable; 43] = [
     var("horizon", vr::HORIZON, Parameter, Fixed, Start::Integer(k::HORIZON_STEPS as i32), None, "Prediction horizon H [steps]").bounded(1.0, HORIZON_MAX as f64),
     var("scenario_count", vr::SCENARIO_COUNT, Parameter, Fixed, Start::Integer(k::SCENARIO_COUNT as i32), None, "K; 0 derives K from epsilon and beta").bounded(0.0, 100000.0),
     var("epsilon", vr::EPSILON, Parameter, Fixed, Start::Real(k::SCENARIO_EPSILON), None, "Tolerated violation level, used when scenario_count = 0").bounded(1e-9, 0.999999),
-    var("beta", vr::BETA, Parameter, Fixed, Start::Real(k::SCENARIO_BETA), None, "Confidence parameter, used when scenario_count = 0").bounded(1e-300, 0.999999),
+    var("beta", vr::BETA, Parameter, Fixed, Start::Real(k::SCENARIO_BETA), None, "Confidence parameter: of K when scenario_count = 0, of epsilon_posterior and of the test's upper bound").bounded(1e-300, 0.999999),
     var("scenario_bound", vr::SCENARIO_BOUND, Parameter, Fixed, Start::Integer(defaults::SCENARIO_BOUND.code()), None, "0 the paper's formula, 1 the exact Campi-Garatti binomial bound").bounded(0.0, 1.0),
     var("storage_weight", vr::STORAGE_WEIGHT, Parameter, Fixed, Start::Real(k::STORAGE_WEIGHT_C), None, "c, weight of the storage terms").bounded(0.0, 1e6),
     var("demand_weight", vr::DEMAND_WEIGHT, Parameter, Fixed, Start::Real(k::DEMAND_WEIGHT_LAMBDA), None, "lambda, weight of the demand term").bounded(0.0, 1e6),
@@ -173,7 +193,20 @@ static FIXED_VARIABLES: [Variable; 43] = [
     var("solver_tolerance", vr::SOLVER_TOLERANCE, Parameter, Fixed, Start::Real(SOLVER.tolerance), None, "Interior-point tolerance").bounded(1e-14, 0.1),
     var("solver_max_iterations", vr::SOLVER_MAX_ITERATIONS, Parameter, Fixed, Start::Integer(SOLVER.max_iterations as i32), None, "Interior-point iteration limit (1 forces the fallback)").bounded(1.0, 100000.0),
     var("step_time_limit", vr::STEP_TIME_LIMIT, Parameter, Fixed, Start::Real(SOLVER.time_limit_s), S, "Solver wall-time limit per step").bounded(1e-6, 1e9),
+    var("dry_constraint", vr::DRY_CONSTRAINT, Parameter, Fixed, Start::String(DRY_CONSTRAINT_DEFAULT), None, "Storage above dry_level at every hour in every scenario: none (the paper's formulation), scenario (hard; an infeasible step solves the soft version and reports a degraded plan), soft-scenario (exact l1 penalty)"),
+    var("flood_constraint", vr::FLOOD_CONSTRAINT, Parameter, Fixed, Start::Boolean(false), None, "Also storage below flood_level in every scenario, in the mode of dry_constraint (which must be on)"),
+    var("test_scenarios", vr::TEST_SCENARIOS, Parameter, Fixed, Start::Integer(defaults::TEST_SCENARIOS as i32), None, "Fresh scenarios per step for the empirical check of the plan (scenario strategy; 0 switches it off)").bounded(0.0, 1000000.0),
+    var("support_scenarios", vr::SUPPORT_SCENARIOS, Output, Discrete, Start::IntegerCalculated, None, "Support scenarios of the plan's level rows: distinct scenarios with the least (most) cumulative inflow at some hour; 0 when dry_constraint = none"),
+    var("epsilon_posterior", vr::EPSILON_POSTERIOR, Output, Discrete, Start::RealCalculated, None, "A-posteriori violation level (wait-and-judge, Campi and Garatti 2018) of the plan at confidence 1 - beta; NaN when dry_constraint = none"),
+    var("constraint_excess", vr::CONSTRAINT_EXCESS, Output, Discrete, Start::RealCalculated, M, "Largest excess of the plan over the level rows in the planned scenarios, as a level (0 when every scenario stays inside)"),
+    var("test_violation_frequency", vr::TEST_VIOLATION_FREQUENCY, Output, Discrete, Start::RealCalculated, None, "Fraction of the test_scenarios fresh scenarios in which the plan takes the lake below dry_level (or above flood_level with flood_constraint) within the horizon; NaN without the check"),
+    var("test_violation_upper", vr::TEST_VIOLATION_UPPER, Output, Discrete, Start::RealCalculated, None, "One-sided Clopper-Pearson upper bound of that frequency at confidence 1 - beta; NaN without the check"),
+    var("test_time", vr::TEST_TIME, Output, Discrete, Start::RealCalculated, S, "Time of the empirical check of the last step"),
+    var("external_min_level", vr::EXTERNAL_MIN_LEVEL, Output, Discrete, Start::RealCalculated, M, "Lowest level over the horizon under the plan with the inflow on forecast[1..H] (the true future when the master feeds it: the plan's realized check)"),
 ];
+
+/// The `dry_constraint` start value: the paper's formulation.
+const DRY_CONSTRAINT_DEFAULT: &str = DryConstraint::None.as_str();
 
 /// The variable table: the fixed variables, then `forecast[1]` … `forecast[HORIZON_MAX]`.
 fn variable_table() -> &'static [Variable] {
@@ -227,6 +260,9 @@ struct Parameters {
     solver_tolerance: f64,
     solver_max_iterations: i32,
     step_time_limit_s: f64,
+    dry_constraint: String,
+    flood_constraint: bool,
+    test_scenarios: i32,
 }
 
 impl Default for Parameters {
@@ -260,6 +296,9 @@ impl Default for Parameters {
             solver_tolerance: SOLVER.tolerance,
             solver_max_iterations: SOLVER.max_iterations as i32,
             step_time_limit_s: SOLVER.time_limit_s,
+            dry_constraint: DRY_CONSTRAINT_DEFAULT.into(),
+            flood_constraint: false,
+            test_scenarios: defaults::TEST_SCENARIOS as i32,
         }
     }
 }
@@ -356,10 +395,23 @@ impl Parameters {
             self.solver_max_iterations,
             ">= 1",
         )?;
+        let dry_constraint = DryConstraint::from_name(&self.dry_constraint);
+        check(
+            dry_constraint.is_some(),
+            "dry_constraint",
+            &self.dry_constraint,
+            "none, scenario or soft-scenario",
+        )?;
+        check(
+            self.test_scenarios >= 0,
+            "test_scenarios",
+            self.test_scenarios,
+            ">= 0 (0 switches the check off)",
+        )?;
         let start = parse_timestamp(&self.start_date)
             .map_err(|e| ControllerError::Setup(format!("parameter start_date: {e}")))?;
-        let (Some(strategy), Some(bound), Some(cost), Some(demand_source)) =
-            (strategy, bound, cost, demand_source)
+        let (Some(strategy), Some(bound), Some(cost), Some(demand_source), Some(dry_constraint)) =
+            (strategy, bound, cost, demand_source, dry_constraint)
         else {
             return Err(ControllerError::Setup("unreachable: codes checked".into()));
         };
@@ -389,6 +441,8 @@ impl Parameters {
                 c: self.storage_weight,
                 lambda: self.demand_weight,
                 cost,
+                dry_constraint,
+                flood_constraint: self.flood_constraint,
             },
             lake,
             retrain_interval: self.retrain_interval as usize,
@@ -402,6 +456,8 @@ impl Parameters {
                 time_limit_s: self.step_time_limit_s,
                 ..SolverSettings::DEFAULT
             },
+            test_scenarios: self.test_scenarios as usize,
+            beta: self.beta,
         };
         config.validate()?;
         Ok(config)
@@ -424,11 +480,19 @@ struct Outputs {
     solver_iterations: i32,
     plan_status: i32,
     scenarios_used: i32,
+    support_scenarios: i32,
+    epsilon_posterior: f64,
+    constraint_excess_m: f64,
+    test_violation_frequency: f64,
+    test_violation_upper: f64,
+    test_time_s: f64,
+    external_min_level_m: f64,
 }
 
 impl Outputs {
-    fn record(&mut self, report: &StepReport) {
+    fn record(&mut self, report: &StepReport, area_m2: f64) {
         let plan = &report.plan;
+        let a = &report.assessment;
         *self = Outputs {
             release_decision_m3s: report.release_decision_m3s,
             solve_time_s: plan.solve_time_s,
@@ -447,6 +511,13 @@ impl Outputs {
                 PlanStatus::Fallback => 2,
             },
             scenarios_used: report.scenarios_used as i32,
+            support_scenarios: a.chance.support_scenarios as i32,
+            epsilon_posterior: a.chance.epsilon_posterior,
+            constraint_excess_m: a.chance.excess_m3 / area_m2,
+            test_violation_frequency: a.test.map_or(f64::NAN, |t| t.frequency),
+            test_violation_upper: a.test.map_or(f64::NAN, |t| t.upper_bound),
+            test_time_s: a.test_time_s,
+            external_min_level_m: a.external_min_level_m,
         };
     }
 }
@@ -493,6 +564,10 @@ impl FmuModel for ScenarioMpc {
             forecast_m3s: vec![0.0; HORIZON_MAX],
             out: Outputs {
                 predicted_min_level_m: k::LEVEL_2000_01_01_M,
+                epsilon_posterior: f64::NAN,
+                test_violation_frequency: f64::NAN,
+                test_violation_upper: f64::NAN,
+                external_min_level_m: f64::NAN,
                 ..Outputs::default()
             },
             controller: None,
@@ -515,6 +590,12 @@ impl FmuModel for ScenarioMpc {
             vr::PREDICTED_MIN_LEVEL => o.predicted_min_level_m,
             vr::DEMAND_NOW => o.demand_now_m3s,
             vr::PLAN_OBJECTIVE => o.plan_objective,
+            vr::EPSILON_POSTERIOR => o.epsilon_posterior,
+            vr::CONSTRAINT_EXCESS => o.constraint_excess_m,
+            vr::TEST_VIOLATION_FREQUENCY => o.test_violation_frequency,
+            vr::TEST_VIOLATION_UPPER => o.test_violation_upper,
+            vr::TEST_TIME => o.test_time_s,
+            vr::EXTERNAL_MIN_LEVEL => o.external_min_level_m,
             vr::EPSILON => p.epsilon,
             vr::BETA => p.beta,
             vr::STORAGE_WEIGHT => p.storage_weight,
@@ -575,6 +656,8 @@ impl FmuModel for ScenarioMpc {
             vr::SOLVER_ITERATIONS => o.solver_iterations,
             vr::PLAN_STATUS => o.plan_status,
             vr::SCENARIOS_USED => o.scenarios_used,
+            vr::TEST_SCENARIOS => p.test_scenarios,
+            vr::SUPPORT_SCENARIOS => o.support_scenarios,
             _ => 0,
         }
     }
@@ -591,18 +674,25 @@ impl FmuModel for ScenarioMpc {
             vr::COST_FORM => &mut p.cost_form,
             vr::DEMAND_SOURCE => &mut p.demand_source,
             vr::SOLVER_MAX_ITERATIONS => &mut p.solver_max_iterations,
+            vr::TEST_SCENARIOS => &mut p.test_scenarios,
             _ => return,
         };
         *slot = value;
     }
 
     fn get_boolean(&self, vr: u32) -> bool {
-        vr == vr::CLIP_SCENARIOS && self.p.clip_scenarios
+        match vr {
+            vr::CLIP_SCENARIOS => self.p.clip_scenarios,
+            vr::FLOOD_CONSTRAINT => self.p.flood_constraint,
+            _ => false,
+        }
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) {
-        if vr == vr::CLIP_SCENARIOS {
-            self.p.clip_scenarios = value;
+        match vr {
+            vr::CLIP_SCENARIOS => self.p.clip_scenarios = value,
+            vr::FLOOD_CONSTRAINT => self.p.flood_constraint = value,
+            _ => {}
         }
     }
 
@@ -614,6 +704,7 @@ impl FmuModel for ScenarioMpc {
             vr::CLIMATOLOGY_FILE => p.climatology_file.clone(),
             vr::DEMAND_FILE => p.demand_file.clone(),
             vr::SOLVER => p.solver.clone(),
+            vr::DRY_CONSTRAINT => p.dry_constraint.clone(),
             _ => String::new(),
         }
     }
@@ -626,6 +717,7 @@ impl FmuModel for ScenarioMpc {
             vr::CLIMATOLOGY_FILE => &mut p.climatology_file,
             vr::DEMAND_FILE => &mut p.demand_file,
             vr::SOLVER => &mut p.solver,
+            vr::DRY_CONSTRAINT => &mut p.dry_constraint,
             _ => return,
         };
         *slot = value.to_string();
@@ -692,7 +784,7 @@ impl FmuModel for ScenarioMpc {
             })
             .map_err(|e| e.to_string())?;
         let day = controller.date_at(time_s);
-        self.out.record(&report);
+        self.out.record(&report, controller.config().lake.area_m2);
         let plan = report.plan;
         let reason = plan.fallback_reason.unwrap_or_default();
         Ok(match plan.status {

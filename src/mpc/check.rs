@@ -17,7 +17,22 @@
 //! ε-subgradient at u with ε = 2λ‖u − w‖. The check therefore also tries g = ∇storage + λd
 //! for a d chosen to cancel the storage gradient, adds ε, and keeps the smaller bound. Both
 //! bounds are valid; the choice of d only affects how tight the result is.
+//!
+//! # With the level rows ([`crate::mpc::DryConstraint`])
+//!
+//! The feasible set P is then the box cut by the rows on the cumulative release, and the bound
+//! becomes max_{y ∈ P} gᵀ(u − y), the linear minimisation solved exactly by
+//! [`crate::mpc::constraint::min_linear`]; a hard plan must itself satisfy the rows (to
+//! [`BOUND_SLACK_REL`] of one step of the flow scale). For the soft rows the objective is
+//! J_ρ(u) = J(u) + ρ·E(u), E the total excess over the rows, and with g ∈ ∂J(u)
+//!
+//! J_ρ(u) − min J_ρ ≤ gᵀu + ρE(u) − min_{y ∈ box} (gᵀy + ρE(y)),
+//!
+//! since J(y) ≥ J(u) + gᵀ(y − u): only J is linearised, the penalty is kept exact, so the bound
+//! is 0 at the soft optimum. A certificate that ignored the rows would certify plans that are
+//! not optimal for the constrained problem (or not feasible for it).
 
+use super::constraint::{min_linear, soft_penalty_per_m3, LevelBounds};
 use super::{
     objective_unchecked, CostForm, MpcError, PlanStatus, ReleasePlan, ScenarioProblem,
     SolverSettings,
@@ -32,7 +47,9 @@ pub const BOUND_SLACK_REL: f64 = 1e-5;
 /// `release_plan_m3s` for `problem` (see the module documentation); 0 only at an exact
 /// optimum. A backend's plan is reported Optimal when this is at most
 /// [`SolverSettings::check_tolerance`]. Errors if the problem is invalid or the plan is not H
-/// finite values within the release bounds (to the relative slack [`BOUND_SLACK_REL`]).
+/// finite values within the release bounds (to the relative slack [`BOUND_SLACK_REL`]), or,
+/// with hard level rows, if the plan takes a scenario beyond a threshold (by more than
+/// [`level_slack_m3`]). With soft rows, J is J_ρ = J + ρ·(total excess).
 pub fn check_optimality(
     problem: &ScenarioProblem,
     release_plan_m3s: &[f64],
@@ -54,7 +71,52 @@ pub fn check_optimality(
         }
     }
     let plan = problem.clamp_plan(release_plan_m3s);
+    if let Some(reason) = hard_row_violation(problem, &plan) {
+        return Err(MpcError::invalid("release_plan_m3s", "the plan", reason));
+    }
     Ok(relative_gap(problem, &plan))
+}
+
+/// How far beyond a hard level row a plan may be and still count as on it \[m³\]:
+/// [`BOUND_SLACK_REL`] of one step of the flow scale, Δt·F₀ (18 m³, 0.12 µm of Lake Como's
+/// level, at the paper's case; the interior-point answers at tolerance 1e-8 are within about
+/// 1 m³).
+pub fn level_slack_m3(problem: &ScenarioProblem) -> f64 {
+    BOUND_SLACK_REL * problem.config.dt_s * flow_scale(problem)
+}
+
+/// Why a plan breaks the hard level rows of `problem` (beyond [`level_slack_m3`]), if it does.
+fn hard_row_violation(problem: &ScenarioProblem, plan: &[f64]) -> Option<String> {
+    let bounds = LevelBounds::of(problem).filter(|b| !b.soft)?;
+    let excess = bounds.excess(problem.config.dt_s, plan);
+    (excess.max_m3 > level_slack_m3(problem)).then(|| {
+        let side = if excess.flood { "flood" } else { "dry" };
+        let scenario = if excess.flood {
+            bounds.flood.as_ref().map(|s| s.scenario[excess.hour])
+        } else {
+            bounds.dry.as_ref().map(|s| s.scenario[excess.hour])
+        };
+        format!(
+            "the plan breaks the {side} constraint at hour {} in scenario {} by {:.3e} m³",
+            excess.hour + 1,
+            scenario.unwrap_or(0),
+            excess.max_m3
+        )
+    })
+}
+
+/// The level rows of a problem and the penalty ρ of the soft ones.
+fn level_rows(problem: &ScenarioProblem) -> Option<(LevelBounds, f64)> {
+    LevelBounds::of(problem).map(|b| (b, soft_penalty_per_m3(problem)))
+}
+
+/// J(u), plus ρ·(total excess) for soft rows: the objective the certificate bounds.
+fn certified_objective(problem: &ScenarioProblem, u: &[f64]) -> f64 {
+    let j = objective_unchecked(problem, u);
+    match level_rows(problem) {
+        Some((b, rho)) if b.soft => j + rho * b.excess(problem.config.dt_s, u).total_m3,
+        _ => j,
+    }
 }
 
 /// max(|u_min|, |u_max|, ‖w‖∞, 1) \[m³/s\].
@@ -116,7 +178,8 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
 /// The denominator of the relative gap: max(|J(u)|, J₀) with J₀ = λ·F₀ + c·ΔS (norm) or
 /// λ·F₀² + c·ΔS² (quadratic), F₀ the flow scale and ΔS = s_max − s_min: the size of J for a
 /// plan one flow scale away from the demand or a storage one band away from the thresholds.
-/// J₀ keeps the measure meaningful when the optimum is J = 0 (e.g. c = 0 and u = w).
+/// J₀ keeps the measure meaningful when the optimum is J = 0 (e.g. c = 0 and u = w). With soft
+/// level rows J is J_ρ.
 fn objective_reference(problem: &ScenarioProblem, u: &[f64]) -> f64 {
     let (f0, ds) = (
         flow_scale(problem),
@@ -126,10 +189,33 @@ fn objective_reference(problem: &ScenarioProblem, u: &[f64]) -> f64 {
         CostForm::Norm => problem.config.lambda * f0 + problem.config.c * ds,
         CostForm::Quadratic => problem.config.lambda * f0 * f0 + problem.config.c * ds * ds,
     };
-    objective_unchecked(problem, u)
+    certified_objective(problem, u)
         .abs()
         .max(j0)
         .max(f64::MIN_POSITIVE)
+}
+
+/// max_{y ∈ P} gᵀ(u − y) over the box cut by the level rows, or, for soft rows,
+/// gᵀu + ρE(u) − min_{y ∈ box}(gᵀy + ρE(y)) (see the module documentation); +∞ if the hard
+/// rows admit no plan.
+fn level_gap(
+    problem: &ScenarioProblem,
+    rows: &(LevelBounds, f64),
+    u: &[f64],
+    g: impl Iterator<Item = f64>,
+) -> f64 {
+    let (bounds, rho) = rows;
+    let g: Vec<f64> = g.collect();
+    let at_u: f64 = g.iter().zip(u).map(|(g, u)| g * u).sum::<f64>()
+        + if bounds.soft {
+            rho * bounds.excess(problem.config.dt_s, u).total_m3
+        } else {
+            0.0
+        };
+    match min_linear(problem, bounds, &g, *rho) {
+        Some(min) => at_u - min,
+        None => f64::INFINITY,
+    }
 }
 
 /// max_{y ∈ box} gᵀ(u − y) for a plan inside the box.
@@ -144,6 +230,13 @@ fn frank_wolfe_gap(problem: &ScenarioProblem, u: &[f64], g: impl Iterator<Item =
 
 /// The certified relative suboptimality of a plan inside the box.
 fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
+    let rows = level_rows(problem);
+    // The linear-minimisation gap over the feasible set: the box, or the box cut by the rows.
+    let gap_over_feasible =
+        |problem: &ScenarioProblem, u: &[f64], g: &mut dyn Iterator<Item = f64>| match &rows {
+            None => frank_wolfe_gap(problem, u, g),
+            Some(rows) => level_gap(problem, rows, u, g),
+        };
     let storage_grad = storage_gradient(problem, u);
     let diff: Vec<f64> = u
         .iter()
@@ -153,18 +246,18 @@ fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
     let diff_norm = diff.iter().map(|d| d * d).sum::<f64>().sqrt();
     let lambda = problem.config.lambda;
     let exact_gap = match problem.config.cost {
-        CostForm::Quadratic => frank_wolfe_gap(
+        CostForm::Quadratic => gap_over_feasible(
             problem,
             u,
-            storage_grad
+            &mut storage_grad
                 .iter()
                 .zip(&diff)
                 .map(|(g, d)| g + 2.0 * lambda * d),
         ),
-        CostForm::Norm if diff_norm > 0.0 => frank_wolfe_gap(
+        CostForm::Norm if diff_norm > 0.0 => gap_over_feasible(
             problem,
             u,
-            storage_grad
+            &mut storage_grad
                 .iter()
                 .zip(&diff)
                 .map(|(g, d)| g + lambda * d / diff_norm),
@@ -192,10 +285,10 @@ fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
         if d_norm > 1.0 {
             d.iter_mut().for_each(|x| *x /= d_norm);
         }
-        let ball_gap = frank_wolfe_gap(
+        let ball_gap = gap_over_feasible(
             problem,
             u,
-            storage_grad.iter().zip(&d).map(|(g, d)| g + lambda * d),
+            &mut storage_grad.iter().zip(&d).map(|(g, d)| g + lambda * d),
         ) + 2.0 * lambda * diff_norm;
         exact_gap.min(ball_gap)
     } else {
@@ -268,6 +361,9 @@ pub fn certify_plan(
         reasons.push(format!(
             "plan violated the release bounds by {violation:.3e} m³/s and was clamped"
         ));
+    }
+    if let Some(reason) = hard_row_violation(problem, &plan) {
+        reasons.push(reason);
     }
     let gap = relative_gap(problem, &plan);
     if gap.is_nan() || gap > settings.check_tolerance {

@@ -12,6 +12,12 @@
 //!   scenario's epigraph variable has an O(1) weight (a sum, not a mean: the mean tripled the
 //!   iterations at K = 9500, notes §2b).
 //!
+//! Level rows ([`crate::mpc::DryConstraint`]), after every other row so that a problem without
+//! them builds exactly as before: the dry bound `g·v_t ≤ V̄_t/S` and, with the flood rows,
+//! `−g·v_t ≤ −V̲_t/S` (`V̄, V̲` of [`LevelBounds`]) in one nonnegative cone; soft rows get an
+//! excess variable e_r ≥ 0 each (`±g·v_t − e_r ≤ b_r`, `−e_r ≤ 0`), appended to x, with the
+//! penalty ρ of [`soft_penalty_per_m3`] in the same scaling as the rest of the objective.
+//!
 //! For the quadratic cost the scenario terms collapse exactly,
 //! `(1/K) Σ_k ‖s_max − a^k + g v‖² + ‖a^k − g v − s_min‖² = 2g²‖v‖² + 2g vᵀ(s_max + s_min − 2ā) + const`,
 //! with ā the mean of the a^k, so the QP has only (u, v) and the box, and the scenarios enter
@@ -30,6 +36,7 @@ use clarabel::solver::{
 };
 
 use super::check::{certify_plan, BackendRun};
+use super::constraint::{soft_penalty_per_m3, LevelBounds};
 use super::{CostForm, MpcError, ReleasePlan, ReleaseSolver, ScenarioProblem, SolverSettings};
 
 const NAME: &str = "clarabel";
@@ -70,6 +77,97 @@ struct Key {
     cost: CostForm,
     dt_s: f64,
     units: Units,
+    level: Option<LevelShape>,
+}
+
+/// The structure of the level rows: which sides, hard or soft.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct LevelShape {
+    flood: bool,
+    soft: bool,
+}
+
+/// The level rows of one step in the solver's units: hour, sign (+1 dry, −1 flood) and the
+/// right-hand side, plus the scaled penalty of soft rows.
+struct LevelData {
+    shape: LevelShape,
+    rows: Vec<(usize, f64, f64)>,
+    /// Cost of one unit of excess in the scaled objective (soft rows).
+    weight: f64,
+}
+
+impl LevelData {
+    /// The rows of `problem`, with the objective scaled by `objective_per_si` (what one unit of
+    /// J in SI is in the solver's objective).
+    fn of(problem: &ScenarioProblem, units: Units, objective_per_si: f64) -> Option<LevelData> {
+        let bounds = LevelBounds::of(problem)?;
+        let h = problem.horizon();
+        let mut rows = Vec::with_capacity(bounds.rows());
+        for t in 0..h {
+            rows.push((t, 1.0, bounds.upper(t) / units.storage_m3));
+        }
+        if bounds.flood.is_some() {
+            for t in 0..h {
+                rows.push((t, -1.0, -bounds.lower(t) / units.storage_m3));
+            }
+        }
+        Some(LevelData {
+            shape: LevelShape {
+                flood: bounds.flood.is_some(),
+                soft: bounds.soft,
+            },
+            rows,
+            weight: soft_penalty_per_m3(problem) * units.storage_m3 * objective_per_si,
+        })
+    }
+
+    /// Extra variables (one excess per soft row).
+    fn variables(&self) -> usize {
+        if self.shape.soft {
+            self.rows.len()
+        } else {
+            0
+        }
+    }
+
+    /// Extra rows (the rows, and `−e ≤ 0` for soft rows).
+    fn constraint_rows(&self) -> usize {
+        self.rows.len() + self.variables()
+    }
+
+    /// Appends the rows to A's triplets (from row `first`; v at column `h + t`, the excesses
+    /// from column `first_e`) and their cone.
+    fn push_structure(
+        &self,
+        h: usize,
+        g: f64,
+        first: usize,
+        first_e: usize,
+        triplets: (&mut Vec<usize>, &mut Vec<usize>, &mut Vec<f64>),
+        cones: &mut Vec<SupportedConeT<f64>>,
+    ) {
+        let (rows, cols, vals) = triplets;
+        for (r, &(t, sign, _)) in self.rows.iter().enumerate() {
+            rows.push(first + r);
+            cols.push(h + t);
+            vals.push(sign * g);
+            if self.shape.soft {
+                rows.push(first + r);
+                cols.push(first_e + r);
+                vals.push(-1.0);
+                rows.push(first + self.rows.len() + r);
+                cols.push(first_e + r);
+                vals.push(-1.0);
+            }
+        }
+        cones.push(SupportedConeT::NonnegativeConeT(self.constraint_rows()));
+    }
+
+    /// Appends the rows' right-hand sides to b.
+    fn push_b(&self, b: &mut Vec<f64>) {
+        b.extend(self.rows.iter().map(|&(_, _, rhs)| rhs));
+        b.extend(std::iter::repeat_n(0.0, self.variables()));
+    }
 }
 
 /// The scaled problem data of one step.
@@ -228,27 +326,30 @@ impl ReleaseSolver for ClarabelSolver {
         problem.check_shape()?;
         let start = Instant::now();
         let units = Units::for_problem(problem);
+        let level = LevelData::of(problem, units, objective_per_si(problem, units));
         let key = Key {
             horizon: problem.horizon(),
             scenarios: problem.scenario_count(),
             cost: problem.config.cost,
             dt_s: problem.config.dt_s,
             units,
+            level: level.as_ref().map(|l| l.shape),
         };
         let reuse = matches!(&self.built, Some(b) if b.key == key);
         let data = match problem.config.cost {
             CostForm::Norm => {
-                let (b, q) = norm_vectors(problem, units);
+                let (b, q) = norm_vectors(problem, units, level.as_ref());
                 let n = q.len();
                 let g = problem.config.dt_s * units.flow_m3s / units.storage_m3;
                 Data {
                     p: CscMatrix::zeros((n, n)),
                     q,
                     b,
-                    structure: (!reuse).then(|| norm_structure(key.horizon, key.scenarios, g)),
+                    structure: (!reuse)
+                        .then(|| norm_structure(key.horizon, key.scenarios, g, level.as_ref())),
                 }
             }
-            CostForm::Quadratic => quadratic_data(problem, units),
+            CostForm::Quadratic => quadratic_data(problem, units, level.as_ref()),
         };
         let (x, status, iterations) = self.run(key, data)?;
         let solve_time_s = start.elapsed().as_secs_f64();
@@ -339,10 +440,43 @@ fn common_b(problem: &ScenarioProblem, units: Units, b: &mut Vec<f64>) {
     }
 }
 
-/// The parts of the norm-form data that depend only on (H, K, g): A and the cones.
-fn norm_structure(h: usize, k: usize, g: f64) -> (CscMatrix<f64>, Vec<SupportedConeT<f64>>) {
-    let n = 2 * h + 2 * k + 1;
-    let m = 3 * h + (2 * k + 1) * (h + 1);
+/// What one unit of J (SI) is in the solver's objective: K/O for the norm form (the objective
+/// is J·K/O, see [`norm_vectors`]), 1/O for the quadratic form.
+fn objective_per_si(problem: &ScenarioProblem, units: Units) -> f64 {
+    let c = &problem.config;
+    match c.cost {
+        CostForm::Norm => {
+            let storage_weight = c.c * units.storage_m3;
+            let demand_weight = c.lambda * units.flow_m3s;
+            let o = if storage_weight > 0.0 {
+                storage_weight
+            } else if demand_weight > 0.0 {
+                demand_weight
+            } else {
+                1.0
+            };
+            problem.scenario_count() as f64 / o
+        }
+        CostForm::Quadratic => {
+            let o = (c.c * units.storage_m3 * units.storage_m3)
+                .max(c.lambda * units.flow_m3s * units.flow_m3s);
+            1.0 / if o > 0.0 { o } else { 1.0 }
+        }
+    }
+}
+
+/// The parts of the norm-form data that depend only on (H, K, g) and the level rows' shape:
+/// A and the cones.
+fn norm_structure(
+    h: usize,
+    k: usize,
+    g: f64,
+    level: Option<&LevelData>,
+) -> (CscMatrix<f64>, Vec<SupportedConeT<f64>>) {
+    let n_base = 2 * h + 2 * k + 1;
+    let m_base = 3 * h + (2 * k + 1) * (h + 1);
+    let n = n_base + level.map_or(0, LevelData::variables);
+    let m = m_base + level.map_or(0, LevelData::constraint_rows);
     let nnz = 6 * h + (h + 1) + 2 * k * (h + 1);
     let (mut rows, mut cols, mut vals) = (
         Vec::with_capacity(nnz),
@@ -381,15 +515,30 @@ fn norm_structure(h: usize, k: usize, g: f64) -> (CscMatrix<f64>, Vec<SupportedC
             cones.push(SupportedConeT::SecondOrderConeT(h + 1));
         }
     }
-    debug_assert_eq!(row, m);
+    debug_assert_eq!(row, m_base);
+    if let Some(level) = level {
+        level.push_structure(
+            h,
+            g,
+            m_base,
+            n_base,
+            (&mut rows, &mut cols, &mut vals),
+            &mut cones,
+        );
+    }
     (CscMatrix::new_from_triplets(m, n, rows, cols, vals), cones)
 }
 
-/// The step data of the norm form: b (s_0, scenarios, demand, bounds) and q (weights).
-fn norm_vectors(problem: &ScenarioProblem, units: Units) -> (Vec<f64>, Vec<f64>) {
+/// The step data of the norm form: b (s_0, scenarios, demand, bounds, level rows) and q
+/// (weights).
+fn norm_vectors(
+    problem: &ScenarioProblem,
+    units: Units,
+    level: Option<&LevelData>,
+) -> (Vec<f64>, Vec<f64>) {
     let h = problem.horizon();
     let k = problem.scenario_count();
-    let n = 2 * h + 2 * k + 1;
+    let n_base = 2 * h + 2 * k + 1;
     let m = 3 * h + (2 * k + 1) * (h + 1);
     let mut b = Vec::with_capacity(m);
     common_b(problem, units, &mut b);
@@ -405,6 +554,9 @@ fn norm_vectors(problem: &ScenarioProblem, units: Units) -> (Vec<f64>, Vec<f64>)
         b.extend(a_k.iter().map(|a| a - s_min));
     }
     debug_assert_eq!(b.len(), m);
+    if let Some(level) = level {
+        level.push_b(&mut b);
+    }
 
     // Objective × K / O, O = c·S (or λ·F when c = 0): epigraph weights O(1), not 1/K.
     let storage_weight = problem.config.c * units.storage_m3;
@@ -416,22 +568,44 @@ fn norm_vectors(problem: &ScenarioProblem, units: Units) -> (Vec<f64>, Vec<f64>)
     } else {
         1.0
     };
-    let mut q = vec![0.0; n];
+    let mut q = vec![0.0; n_base];
     q[2 * h..2 * h + 2 * k].fill(storage_weight / o);
     q[2 * h + 2 * k] = k as f64 * demand_weight / o;
+    if let Some(level) = level {
+        q.extend(std::iter::repeat_n(level.weight, level.variables()));
+    }
     (b, q)
 }
 
-fn quadratic_data(problem: &ScenarioProblem, units: Units) -> Data {
+fn quadratic_data(problem: &ScenarioProblem, units: Units, level: Option<&LevelData>) -> Data {
     let h = problem.horizon();
     let k = problem.scenario_count();
     let g = problem.config.dt_s * units.flow_m3s / units.storage_m3;
-    let n = 2 * h;
-    let m = 3 * h;
+    let n_base = 2 * h;
+    let m_base = 3 * h;
+    let n = n_base + level.map_or(0, LevelData::variables);
+    let m = m_base + level.map_or(0, LevelData::constraint_rows);
     let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
     push_common_rows(h, &mut rows, &mut cols, &mut vals);
+    let mut cones = vec![
+        SupportedConeT::ZeroConeT(h),
+        SupportedConeT::NonnegativeConeT(2 * h),
+    ];
+    if let Some(level) = level {
+        level.push_structure(
+            h,
+            g,
+            m_base,
+            n_base,
+            (&mut rows, &mut cols, &mut vals),
+            &mut cones,
+        );
+    }
     let mut b = Vec::with_capacity(m);
     common_b(problem, units, &mut b);
+    if let Some(level) = level {
+        level.push_b(&mut b);
+    }
 
     // ā_t, the mean open-loop storage.
     let a_open = open_loop_storage(problem, units);
@@ -457,18 +631,16 @@ fn quadratic_data(problem: &ScenarioProblem, units: Units) -> Data {
         diag[h + t] = 4.0 * ws * g * g;
         q[h + t] = 2.0 * ws * g * (s_sum - 2.0 * a_mean[t]);
     }
+    if let Some(level) = level {
+        // The penalty per unit of excess; P stays zero on the excesses.
+        q[n_base..].fill(level.weight);
+    }
     // Diagonal P with every entry stored (zeros included) so its pattern never changes.
     let p = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), diag);
     Data {
         p,
         q,
         b,
-        structure: Some((
-            CscMatrix::new_from_triplets(m, n, rows, cols, vals),
-            vec![
-                SupportedConeT::ZeroConeT(h),
-                SupportedConeT::NonnegativeConeT(2 * h),
-            ],
-        )),
+        structure: Some((CscMatrix::new_from_triplets(m, n, rows, cols, vals), cones)),
     }
 }

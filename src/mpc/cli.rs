@@ -7,10 +7,12 @@ use std::sync::OnceLock;
 use clap::builder::{PossibleValuesParser, RangedU64ValueParser};
 use serde::Serialize;
 
+use super::guarantee::{chance_report, empirical_check};
 use super::{
-    make_solver, FallbackSource, MpcError, PlanStatus, ReleasePlanner, ScenarioProblem,
-    SolverSettings, DEFAULT_SOLVER, SOLVER_NAMES,
+    make_solver, DryConstraint, EmpiricalCheck, FallbackSource, InflowScenarios, MpcError,
+    PlanStatus, ReleasePlanner, ScenarioProblem, SolverSettings, DEFAULT_SOLVER, SOLVER_NAMES,
 };
+use crate::constants;
 
 /// The arguments of `lario solve`. Every default is the library's ([`DEFAULT_SOLVER`],
 /// [`SolverSettings::default`]).
@@ -87,6 +89,51 @@ impl SolveError {
     }
 }
 
+/// The optional fields of PROBLEM.json besides the problem itself (docs/solve-cli.md).
+#[derive(Debug, serde::Deserialize)]
+struct Extras {
+    /// Fresh inflow paths for the empirical check of the plan (N arrays of H numbers).
+    #[serde(default)]
+    test_scenarios_m3s: Option<InflowScenarios>,
+    /// β of ε_posterior and of the check's Clopper–Pearson bound; default the paper's 1e-6.
+    #[serde(default)]
+    beta: Option<f64>,
+}
+
+impl Extras {
+    /// Checks β and the test paths against the problem; the error names the field.
+    fn validate(&self, problem: &ScenarioProblem) -> Result<f64, MpcError> {
+        let beta = self.beta.unwrap_or(constants::SCENARIO_BETA);
+        if !(beta > 0.0 && beta < 1.0) {
+            return Err(MpcError::InvalidProblem {
+                field: "beta".into(),
+                value: beta.to_string(),
+                reason: "must be in (0, 1)".into(),
+            });
+        }
+        if let Some(test) = &self.test_scenarios_m3s {
+            let h = problem.horizon();
+            if test.count() > 0 && test.horizon() != h {
+                return Err(MpcError::InvalidProblem {
+                    field: "test_scenarios_m3s[0]".into(),
+                    value: format!("{} values", test.horizon()),
+                    reason: format!(
+                        "every test path needs H = {h} values (the length of demand_m3s)"
+                    ),
+                });
+            }
+            if let Some(i) = test.as_slice().iter().position(|q| !q.is_finite()) {
+                return Err(MpcError::InvalidProblem {
+                    field: format!("test_scenarios_m3s[{}][{}]", i / h, i % h),
+                    value: test.as_slice()[i].to_string(),
+                    reason: "must be a finite number".into(),
+                });
+            }
+        }
+        Ok(beta)
+    }
+}
+
 /// RESULT.json.
 #[derive(Debug, Serialize)]
 pub struct SolveOutput {
@@ -104,6 +151,19 @@ pub struct SolveOutput {
     suboptimality_bound: Option<f64>,
     horizon: usize,
     scenarios: usize,
+    dry_constraint: DryConstraint,
+    flood_constraint: bool,
+    /// Distinct scenarios attaining a level row's bound (0 without rows).
+    support_scenarios: usize,
+    /// The a-posteriori violation level at confidence 1 − β (null without rows).
+    epsilon_posterior: Option<f64>,
+    /// Whether tied scenarios made the risk-and-complexity bound replace the wait-and-judge one.
+    support_degenerate: bool,
+    /// The plan's largest excess over the level rows in the planned scenarios \[m³\].
+    constraint_excess_m3: f64,
+    beta: f64,
+    /// The empirical check on `test_scenarios_m3s`, when given.
+    test: Option<EmpiricalCheck>,
 }
 
 /// Reads PROBLEM.json, solves it `--repeat` times and returns RESULT.json. A fallback plan is
@@ -124,6 +184,16 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
             path: args.input.clone(),
             source,
         })?;
+    let extras = serde_json::from_str::<Extras>(&text).map_err(|source| SolveError::Parse {
+        path: args.input.clone(),
+        source,
+    })?;
+    let beta = extras
+        .validate(&problem)
+        .map_err(|source| SolveError::Problem {
+            path: args.input.clone(),
+            source,
+        })?;
     let solver = make_solver(&args.solver, settings).map_err(SolveError::Settings)?;
     let mut planner = ReleasePlanner::new(solver);
     let mut times = Vec::with_capacity(args.repeat);
@@ -139,6 +209,11 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
         last = Some(plan);
     }
     let plan = last.expect("at least one solve ran");
+    let chance = chance_report(&problem, &plan.release_plan_m3s, beta);
+    let test = extras
+        .test_scenarios_m3s
+        .as_ref()
+        .map(|t| empirical_check(&problem, &plan.release_plan_m3s, t, beta));
     Ok(SolveOutput {
         release_plan_m3s: plan.release_plan_m3s,
         objective: plan.objective,
@@ -154,6 +229,17 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
         suboptimality_bound: plan.suboptimality_bound,
         horizon: problem.horizon(),
         scenarios: problem.scenario_count(),
+        dry_constraint: problem.config.dry_constraint,
+        flood_constraint: problem.config.flood_constraint,
+        support_scenarios: chance.support_scenarios,
+        epsilon_posterior: chance
+            .epsilon_posterior
+            .is_finite()
+            .then_some(chance.epsilon_posterior),
+        support_degenerate: chance.degenerate,
+        constraint_excess_m3: chance.excess_m3,
+        beta,
+        test,
     })
 }
 

@@ -8,6 +8,12 @@
 //! - [`solver`]: the backend trait [`ReleaseSolver`] and [`make_solver`].
 //! - [`settings`]: [`SolverSettings`] (tolerance, iteration and time limits).
 //! - [`clarabel_backend`]: [`ClarabelSolver`], the SOCP/QP on Clarabel.
+//! - [`constraint`]: the level constraints (storage above the dry level in every scenario):
+//!   [`DryConstraint`], their rows on the cumulative release [`LevelBounds`], feasibility and
+//!   the exact penalty of the soft version.
+//! - [`guarantee`]: what the scenarios guarantee about a plan: the support scenarios, the
+//!   a-posteriori violation level of the wait-and-judge theorem, the empirical check on fresh
+//!   scenarios with its Clopper–Pearson bound.
 //! - [`check`]: the independent optimality check [`check_optimality`] and [`certify_plan`],
 //!   which every backend uses to turn its raw answer into a [`ReleasePlan`].
 //! - [`planner`]: [`ReleasePlanner`], backend plus previous plan: it validates each problem
@@ -24,7 +30,9 @@
 pub mod check;
 pub mod clarabel_backend;
 pub mod cli;
+pub mod constraint;
 pub mod error;
+pub mod guarantee;
 #[cfg(feature = "fixtures")]
 pub mod instances;
 pub mod plan;
@@ -37,7 +45,9 @@ pub mod structured;
 
 pub use check::{certify_plan, check_optimality, BackendRun};
 pub use clarabel_backend::{ClarabelSolver, Units};
+pub use constraint::{DryConstraint, LevelBounds};
 pub use error::MpcError;
+pub use guarantee::{ChanceReport, EmpiricalCheck};
 pub use plan::{FallbackSource, PlanStatus, ReleasePlan};
 pub use planner::ReleasePlanner;
 pub(crate) use problem::objective_unchecked;

@@ -1,14 +1,16 @@
 //! The backend wrapper that owns the previous plan: it validates each step's problem once,
 //! hands the backend its warm start, and falls back to the previous plan shifted by one step
-//! when the backend fails.
+//! when the backend fails. With hard level rows that no plan can satisfy it solves their soft
+//! version instead (see [`ReleasePlanner::plan`]).
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+use super::constraint::{room_slack_m3, soft_penalty_per_m3};
 use super::{
-    make_solver, objective_unchecked, FallbackSource, MpcError, PlanStatus, ReleasePlan,
-    ReleaseSolver, ScenarioProblem, SolverSettings,
+    make_solver, objective_unchecked, DryConstraint, FallbackSource, LevelBounds, MpcError,
+    PlanStatus, ReleasePlan, ReleaseSolver, ScenarioProblem, SolverSettings,
 };
 
 /// A backend plus the last plan it produced: the one place that keeps the previous plan.
@@ -23,6 +25,17 @@ use super::{
 ///
 /// A [`PlanStatus::Degraded`] answer from the backend is used as it is, unless the fallback
 /// has a lower objective, in which case the fallback is returned (flagged, with both reasons).
+/// With level rows the comparison is of J + ρ·(total excess over the rows), ρ of
+/// [`crate::mpc::constraint::soft_penalty_per_m3`], so a plan that breaks the rows does not win
+/// by its cost alone.
+///
+/// Hard level rows (`dry_constraint = "scenario"`) that no plan in the box can satisfy (the
+/// lake at the dry level with the worst scenario's inflow below the minimum release), or that
+/// leave no room for an interior-point method
+/// ([`crate::mpc::constraint::room_slack_m3`]), are solved as their soft version, whose exact
+/// penalty gives the hard plan wherever one exists. When the rows cannot hold, the plan is at
+/// most [`PlanStatus::Degraded`] and `fallback_reason` says at which hour, in which scenario and
+/// by how much; the step never fails for it.
 ///
 /// The warm start handed to the backend is the previous step's
 /// [`ReleasePlan::warm_start_next_m3s`] shifted by one step the same way (the backend's own
@@ -94,6 +107,35 @@ impl ReleasePlanner {
     /// Solves one step (see the type's documentation) and remembers the plan returned.
     pub fn plan(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
         problem.validate()?;
+        let softened = soften_if_without_room(problem);
+        let (problem, infeasible) = match &softened {
+            Some((soft, reason)) => (soft, reason.as_deref()),
+            None => (problem, None),
+        };
+        let mut result = self.solve_valid(problem)?;
+        if let Some(reason) = infeasible {
+            if result.status == PlanStatus::Optimal {
+                result.status = PlanStatus::Degraded;
+            }
+            let excess = LevelBounds::of(problem)
+                .map(|b| b.excess(problem.config.dt_s, &result.release_plan_m3s))
+                .unwrap_or_default();
+            let note = format!(
+                "{reason}; the soft version's plan minimises the excess: {:.3e} m³ at most, at hour {}",
+                excess.max_m3,
+                excess.hour + 1
+            );
+            result.fallback_reason = Some(match result.fallback_reason.take() {
+                Some(other) => format!("{note}; {other}"),
+                None => note,
+            });
+        }
+        Ok(result)
+    }
+
+    /// [`Self::plan`] for a validated problem whose rows (if any) the backend can take as they
+    /// are.
+    fn solve_valid(&mut self, problem: &ScenarioProblem) -> Result<ReleasePlan, MpcError> {
         let backend = self.solver.name();
         let warm_start = shifted(self.warm_start_m3s.as_deref(), problem);
         let outcome = catch_unwind(AssertUnwindSafe(|| {
@@ -106,12 +148,15 @@ impl ReleasePlanner {
             {
                 let (fallback, source) = self.fallback_plan(problem);
                 let fallback_objective = objective_unchecked(problem, &fallback);
-                if plan.status == PlanStatus::Degraded && fallback_objective < plan.objective {
+                let (fallback_merit, plan_merit) = (
+                    merit(problem, &fallback, fallback_objective),
+                    merit(problem, &plan.release_plan_m3s, plan.objective),
+                );
+                if plan.status == PlanStatus::Degraded && fallback_merit < plan_merit {
                     let reason = format!(
-                        "{}; the fallback ({}) has a lower objective ({fallback_objective:.6e} < {:.6e})",
+                        "{}; the fallback ({}) has a lower objective ({fallback_merit:.6e} < {plan_merit:.6e})",
                         plan.fallback_reason.as_deref().unwrap_or("degraded answer"),
                         source_name(source),
-                        plan.objective
                     );
                     ReleasePlan {
                         release_plan_m3s: fallback,
@@ -200,6 +245,53 @@ impl ReleasePlanner {
             warm_start_next_m3s: None,
         }
     }
+}
+
+/// J(u) (given as `objective`), plus ρ·(total excess over the level rows) when the problem has
+/// rows: what the planner compares plans by.
+fn merit(problem: &ScenarioProblem, plan: &[f64], objective: f64) -> f64 {
+    match LevelBounds::of(problem) {
+        None => objective,
+        Some(b) => {
+            objective + soft_penalty_per_m3(problem) * b.excess(problem.config.dt_s, plan).total_m3
+        }
+    }
+}
+
+/// For hard rows without room (see [`ReleasePlanner`]): the soft version of the problem, and,
+/// if the rows cannot hold at all, why.
+fn soften_if_without_room(problem: &ScenarioProblem) -> Option<(ScenarioProblem, Option<String>)> {
+    if problem.config.dry_constraint != DryConstraint::Scenario {
+        return None;
+    }
+    let bounds = LevelBounds::of(problem)?;
+    let feasibility = bounds.feasibility(problem);
+    if feasibility.has_room(room_slack_m3(problem)) {
+        return None;
+    }
+    let mut soft = problem.clone();
+    soft.config.dry_constraint = DryConstraint::SoftScenario;
+    let reason = (feasibility.margin_m3 < 0.0).then(|| {
+        let t = feasibility.hour;
+        let which = match (&bounds.dry, &bounds.flood) {
+            (Some(dry), Some(flood)) => format!(
+                "the dry bound of scenario {} and the flood bound of scenario {}",
+                dry.scenario[t], flood.scenario[t]
+            ),
+            (Some(dry), None) => format!(
+                "even the minimum release leaves scenario {} below the dry level",
+                dry.scenario[t]
+            ),
+            _ => "the bounds".to_string(),
+        };
+        format!(
+            "the dry constraint cannot hold in every scenario: at hour {} {which} (the reachable \
+             cumulative release misses the rows by {:.3e} m³)",
+            t + 1,
+            -feasibility.margin_m3
+        )
+    });
+    Some((soft, reason))
 }
 
 /// `plan` shifted by one step (its last value repeated) and clamped to the problem's bounds,

@@ -18,6 +18,11 @@
 //!
 //! minimised over u_min ≤ u_t ≤ u_max.
 //!
+//! With [`ProblemConfig::dry_constraint`] on, the plan must also keep every scenario's storage
+//! above s_min (and, with [`ProblemConfig::flood_constraint`], below s_max) at every hour, hard
+//! or through an exact ℓ1 penalty: H linear rows per side on the cumulative release, see
+//! [`crate::mpc::constraint`]. The cost J stays the paper's.
+//!
 //! A [`ScenarioProblem`] is the step-invariant [`ProblemConfig`], the measured storage, the
 //! demand over the horizon and the [`InflowScenarios`], which hold all K·H inflows in one
 //! contiguous buffer (scenario k at `[k·H, (k+1)·H)`): the layout the sampler produces and the
@@ -26,7 +31,7 @@
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use super::MpcError;
+use super::{DryConstraint, MpcError};
 use crate::constants;
 
 /// The form of the cost terms.
@@ -104,6 +109,14 @@ pub struct ProblemConfig {
     /// Norm (paper) or quadratic cost.
     #[serde(default)]
     pub cost: CostForm,
+    /// Whether the storage must stay above s_min in every scenario at every hour, and how
+    /// (`"none"`, the paper's formulation and the default; `"scenario"`; `"soft-scenario"`).
+    #[serde(default)]
+    pub dry_constraint: DryConstraint,
+    /// Whether the storage must also stay below s_max, in the mode of `dry_constraint`
+    /// (which must then be on). Default false.
+    #[serde(default)]
+    pub flood_constraint: bool,
 }
 
 impl Default for ProblemConfig {
@@ -121,6 +134,8 @@ impl Default for ProblemConfig {
             c: constants::STORAGE_WEIGHT_C,
             lambda: constants::DEMAND_WEIGHT_LAMBDA,
             cost: CostForm::Norm,
+            dry_constraint: DryConstraint::None,
+            flood_constraint: false,
         }
     }
 }
@@ -302,8 +317,8 @@ impl ScenarioProblem {
 
     /// Checks every field; the error names the first bad one. Checked: H ≥ 1, K ≥ 1, every
     /// scenario has H values, every number is finite, Δt > 0, u_min ≤ u_max,
-    /// s_min ≤ s_max, c ≥ 0, λ ≥ 0. [`crate::mpc::ReleasePlanner::plan`] calls it once per
-    /// step; the backends rely on it.
+    /// s_min ≤ s_max, c ≥ 0, λ ≥ 0, and `flood_constraint` only with `dry_constraint` on.
+    /// [`crate::mpc::ReleasePlanner::plan`] calls it once per step; the backends rely on it.
     pub fn validate(&self) -> Result<(), MpcError> {
         fn finite(field: &str, value: f64) -> Result<(), MpcError> {
             if value.is_finite() {
@@ -365,7 +380,7 @@ impl ScenarioProblem {
                 "must be non-negative",
             ));
         }
-        Ok(())
+        super::constraint::validate(self)
     }
 
     /// Checks that `plan` has H finite values.

@@ -49,6 +49,7 @@ pub fn random_instance(
             c: lario::constants::STORAGE_WEIGHT_C,
             lambda: lario::constants::DEMAND_WEIGHT_LAMBDA,
             cost: CostForm::Norm,
+            ..ProblemConfig::default()
         },
         scenarios_m3s: InflowScenarios::new(h, scen).expect("K whole scenarios of H values"),
         demand_m3s: demand,

@@ -17,11 +17,45 @@
 //! `½u′ᵀPu′ + qᵀu′` with `P = 2(2cS²GᵀG + λF²I)/ω_q`,
 //! `q = (2cS²/K·GᵀΣ_k(d_{k,1} − d_{k,2}) − 2λF²w′)/ω_q`, `ω_q = max_i P_ii` before division;
 //! no cone at all.
+//!
+//! Level rows ([`crate::mpc::DryConstraint`]). The dry bound V_t ≤ V̄_t of
+//! [`crate::mpc::LevelBounds`] is `(G u′)_t ≤ V̄_t/S` (`G u′` is the cumulative release in
+//! storage units), the flood bound `−(G u′)_t ≤ −V̲_t/S`; soft rows get an excess e_r ≥ 0 with
+//! cost ρS/ω (ρS/ω_q for the quadratic cost), ρ of [`crate::mpc::constraint::soft_penalty_per_m3`],
+//! the same penalty in the objective's scaling.
 
 use nalgebra::DMatrix;
 
-use super::ipm::ScaledProblem;
+use super::ipm::{LevelRows, ScaledProblem};
+use crate::mpc::constraint::{soft_penalty_per_m3, LevelBounds};
 use crate::mpc::{CostForm, ScenarioProblem};
+
+/// The level rows of `problem` in scaled units, for an objective scaled by 1/`omega`.
+fn level_rows(problem: &ScenarioProblem, omega: f64) -> Option<LevelRows> {
+    let bounds = LevelBounds::of(problem)?;
+    let h = problem.horizon();
+    let mut rows = LevelRows {
+        hour: Vec::with_capacity(bounds.rows()),
+        sign: Vec::with_capacity(bounds.rows()),
+        bound: Vec::with_capacity(bounds.rows()),
+        penalty: bounds
+            .soft
+            .then(|| soft_penalty_per_m3(problem) * STORAGE_UNIT_M3 / omega),
+    };
+    for t in 0..h {
+        rows.hour.push(t);
+        rows.sign.push(1.0);
+        rows.bound.push(bounds.upper(t) / STORAGE_UNIT_M3);
+    }
+    if bounds.flood.is_some() {
+        for t in 0..h {
+            rows.hour.push(t);
+            rows.sign.push(-1.0);
+            rows.bound.push(-bounds.lower(t) / STORAGE_UNIT_M3);
+        }
+    }
+    Some(rows)
+}
 
 /// Storage unit `S` \[m³\] of the scaled problem.
 pub const STORAGE_UNIT_M3: f64 = 1e6;
@@ -102,6 +136,7 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
                 d,
                 sigma,
                 weight,
+                level: level_rows(problem, omega),
             })
         }
         CostForm::Quadratic => {
@@ -136,6 +171,7 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
             if !(omega_q > 0.0) {
                 return Err("both weights are zero");
             }
+            let level = level_rows(problem, omega_q);
             p /= omega_q;
             for x in &mut q {
                 *x /= omega_q;
@@ -152,6 +188,7 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
                 d: Vec::new(),
                 sigma: Vec::new(),
                 weight: Vec::new(),
+                level,
             })
         }
     }

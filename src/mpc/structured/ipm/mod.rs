@@ -66,6 +66,7 @@
 //! | `mod.rs` (this file) | the driver: [`Ipm`] (set-up, one or two threads), the iteration and its stopping tests (`Solve::run_generic`), the H-sized state `Global` |
 //! | `newton.rs` | one Newton system on the H-sized side: the H-sized parts of the top and corrector passes, the reduced matrix and its Cholesky factor, the reduced solve, the box part of a direction, iterative refinement |
 //! | `start.rs` | the default initial point and a warm start's primal part |
+//! | `level.rs` | the level rows (bounds on the cumulative release `G u`, hard or soft), an H-sized part like the box |
 //! | `polish.rs` | the Newton polish of a converged plan on the smooth reduced problem |
 //! | `shard.rs` | the per-cone storage (`Shard`), the jobs a pass runs (`Job`), the H-vectors it reads (`HVecs`) and its share of the reductions (`Partial`) |
 //! | `passes.rs` | the four fused passes over a shard's tiles (standalone right-hand side, direction, top, corrector) |
@@ -89,6 +90,7 @@
 mod isa;
 mod kernels;
 mod lanes;
+mod level;
 mod newton;
 mod parallel;
 mod passes;
@@ -131,6 +133,23 @@ pub struct ScaledProblem {
     pub sigma: Vec<f64>,
     /// Cost weights a_c > 0 of the epigraph variables.
     pub weight: Vec<f64>,
+    /// Rows on the cumulative release `G u` (the level constraints), if any.
+    pub level: Option<LevelRows>,
+}
+
+/// Linear rows on the scaled cumulative release: row r is `sign_r·(G u)_{hour_r} ≤ bound_r`,
+/// hard, or, with `penalty = Some(ρ)`, softened by an excess `e_r ≥ 0` of cost `ρ e_r`
+/// (`level.rs` has the equations).
+#[derive(Debug, Clone)]
+pub struct LevelRows {
+    /// The hour (0-based) each row bounds.
+    pub hour: Vec<usize>,
+    /// +1 for an upper bound on `G u` (the dry side), −1 for a lower bound (the flood side).
+    pub sign: Vec<f64>,
+    /// The right-hand sides.
+    pub bound: Vec<f64>,
+    /// ρ of the soft rows; `None` for hard rows.
+    pub penalty: Option<f64>,
 }
 
 impl ScaledProblem {
@@ -208,6 +227,10 @@ impl<'a> Ipm<'a> {
             .iter()
             .chain(&pb.lo)
             .fold(max_abs(&pb.d), |m, x| m.max(x.abs()));
+        if let Some(rows) = &pb.level {
+            w.g.lv.resize(rows);
+            w.g.bnorm = w.g.bnorm.max(max_abs(&rows.bound));
+        }
         Ipm {
             pb,
             settings,
@@ -308,7 +331,12 @@ impl Solve<'_> {
     fn run_generic(&mut self, warm: Option<&[f64]>) -> IpmOutput {
         let h = self.pb.h;
         let st = self.settings;
-        let deg = (2 * h + self.pb.n_cones()) as f64;
+        let level_degree = if self.pb.level.is_some() {
+            self.g.lv.degree()
+        } else {
+            0
+        };
+        let deg = (2 * h + self.pb.n_cones() + level_degree) as f64;
         let fail = |status, it, this: &Self| IpmOutput {
             status,
             u: this.g.hv.u.clone(),
@@ -331,12 +359,15 @@ impl Solve<'_> {
                 return fail(StructuredStatus::NumericalError, 0, self);
             }
         }
-        let cnorm = self
+        let mut cnorm = self
             .pb
             .weight
             .iter()
             .chain(&self.pb.q)
             .fold(1.0f64, |a, x| a.max(x.abs()));
+        if self.pb.level.is_some() {
+            cnorm = cnorm.max(self.g.lv.cost_norm());
+        }
         let mut small_steps = 0u32;
         let mut iter = 0u32;
         let (mut alpha, mut step) = (0.0, false);
@@ -359,7 +390,10 @@ impl Solve<'_> {
             }
             if converged {
                 let u_ipm = self.g.hv.u.clone();
-                let mut u = if st.polish {
+                // The polish holds the box's active bounds only: with a level row active it
+                // would leave the row, so the interior-point answer stands.
+                let level_active = self.pb.level.is_some() && self.g.lv.any_active();
+                let mut u = if st.polish && !level_active {
                     self.polish(&u_ipm)
                 } else {
                     u_ipm
@@ -457,6 +491,8 @@ struct Global {
     // polish: rank-one columns (nc × H) and the identity-map cones' weights
     vs: Vec<f64>,
     polish_dw: Vec<f64>,
+    // the level rows (sized by `Ipm::new` when the problem has them)
+    lv: level::LevelState,
 }
 
 impl Global {

@@ -19,6 +19,7 @@
 
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 
+use super::level::Which;
 #[cfg(doc)]
 use super::shard::{HVecs, Shard};
 use super::shard::{Job, Partial, System};
@@ -87,6 +88,21 @@ impl Solve<'_> {
         for i in 0..h {
             mmat[(i, i)] += g.z_box[i] / g.s_box[i] + g.z_box[h + i] / g.s_box[h + i];
         }
+        // Level rows: g²·Lᵀ diag(δ) L, whose (i, j) entry is g²·Σ_{t ≥ max(i, j)} δ_t.
+        if let Some(rows) = &self.pb.level {
+            let delta = g.lv.schur_diagonal(rows, h);
+            let mut suffix = vec![0.0; h];
+            let mut acc = 0.0;
+            for t in (0..h).rev() {
+                acc += delta[t];
+                suffix[t] = g2 * acc;
+            }
+            for j in 0..h {
+                for i in 0..h {
+                    mmat[(i, j)] += suffix[i.max(j)];
+                }
+            }
+        }
         if let Some(p) = &self.pb.p {
             mmat += p;
         }
@@ -140,6 +156,9 @@ impl Solve<'_> {
                 let dlo = w.z_box[h + i] / w.s_box[h + i];
                 w.rx_u[i] + dhi * w.bz_box[i] - dlo * w.bz_box[h + i]
             } - (w.acc[i] + w.acc_i[i]);
+        }
+        if let (Some(rows), false) = (&self.pb.level, refine) {
+            w.lv.add_rhs(rows, gg, rhs.as_mut_slice());
         }
         red.chol.solve_mut(&mut rhs);
         if rhs.iter().any(|x| !x.is_finite()) {
@@ -199,6 +218,17 @@ impl Solve<'_> {
                 alpha = alpha.min(-w.z_box[i] / dir.dz_box[i]);
             }
         }
+        // Level rows: their dz, ds from G du, and their part of Aᵀdz in the u dual row.
+        let level_aty = pb.level.as_ref().map(|rows| {
+            let (_, gdu) = w.hv.dir(sys);
+            let which = match sys {
+                System::Predictor => Which::Aff,
+                System::Corrector => Which::Cor,
+            };
+            let mut aty = vec![0.0; h];
+            w.lv.direction(rows, which, pb.g, gdu, &mut alpha, &mut aty);
+            aty
+        });
         // Dual row error P̂dx + Aᵀdz − bx (u part; the t part is the shards' rt_ref).
         let mut err = part.err;
         for i in 0..h {
@@ -210,6 +240,9 @@ impl Solve<'_> {
             }
             w.ru_ref[i] =
                 w.rx_u[i] - (pdu + dir.dz_box[i] - dir.dz_box[h + i] - w.acc[i] - w.acc_i[i]);
+            if let Some(aty) = &level_aty {
+                w.ru_ref[i] -= aty[i];
+            }
             err = err.max(w.ru_ref[i].abs());
         }
         Some((alpha, err))
@@ -265,6 +298,9 @@ impl Solve<'_> {
                     w.s_box[i] += alpha * w.cor.ds_box[i];
                     w.z_box[i] += alpha * w.cor.dz_box[i];
                 }
+                if pb.level.is_some() {
+                    w.lv.step(alpha);
+                }
             }
         }
         let mut part = self.each(Job::Top { alpha, step });
@@ -282,7 +318,23 @@ impl Solve<'_> {
         }
         let (mut pcost, mut gap, mut dinf, mut cnorm) =
             (part.pcost, part.gap, part.dinf, part.cnorm);
-        // Dual residual r_u = P u + q + z_hi − z_lo − Σ σ M_cᵀ z_{c,1}.
+        // Level rows: their residuals and right-hand sides, and their part Gᵀ(σ z₁) of r_u.
+        let mut level_interior = true;
+        let level_dual = pb.level.as_ref().map(|rows| {
+            let mut gu = vec![0.0; h];
+            g_apply(pb.g, &w.hv.u, &mut gu);
+            let mut dual = vec![0.0; h];
+            let (lp, ld, lgap, lcost, inside) = w.lv.residuals(rows, &gu, &mut dual);
+            super::gt_apply_in_place(pb.g, &mut dual);
+            pinf = pinf.max(lp);
+            dinf = dinf.max(ld);
+            gap += lgap;
+            pcost += lcost;
+            cnorm = cnorm.max(w.lv.cost_norm());
+            level_interior = inside;
+            dual
+        });
+        // Dual residual r_u = P u + q + z_hi − z_lo − Σ σ M_cᵀ z_{c,1} (+ Σ_r σ_r z₁ a_r).
         w.take_row_sums(pb.g, &part.acc_g, &part.acc_i);
         let mut pu = vec![0.0; h];
         if let Some(p) = &pb.p {
@@ -294,6 +346,9 @@ impl Solve<'_> {
         }
         for i in 0..h {
             w.r_u[i] = pu[i] + pb.q[i] + w.z_box[i] - w.z_box[h + i] - w.acc[i] - w.acc_i[i];
+            if let Some(dual) = &level_dual {
+                w.r_u[i] += dual[i];
+            }
             dinf = dinf.max(w.r_u[i].abs());
             cnorm = cnorm.max(pb.q[i].abs());
             pcost += pb.q[i] * w.hv.u[i] + 0.5 * pu[i] * w.hv.u[i];
@@ -302,7 +357,7 @@ impl Solve<'_> {
         }
         // The predictor's row sums.
         w.take_row_sums(pb.g, &part.acc2_g, &part.acc2_i);
-        let mut ok = part.interior && !part.failed;
+        let mut ok = part.interior && !part.failed && level_interior;
         for i in 0..2 * h {
             ok &= w.s_box[i] > 0.0 && w.z_box[i] > 0.0;
             w.lam_box[i] = (w.s_box[i] * w.z_box[i]).sqrt();
@@ -345,6 +400,9 @@ impl Solve<'_> {
             let l = w.lam_box[i];
             let rs = -l * l - a1 * a2 + sigma_mu;
             w.bz_box[i] = -w.r_box[i] - wi * (rs / l);
+        }
+        if self.pb.level.is_some() {
+            w.lv.corrector_rhs(sigma_mu);
         }
         !part.failed
     }
@@ -475,6 +533,186 @@ mod tests {
             assert!(
                 err < 1e-9,
                 "max difference {err} (with_p = {with_p}, n_g = {n_g})"
+            );
+        }
+    }
+
+    /// The same with level rows, hard and soft (their excess eliminated in closed form): the
+    /// reduced solve equals a dense solve of the KKT system with the rows' LP blocks, for
+    /// x = (u, t, e) and z = (box, cones, rows, excess bounds).
+    #[test]
+    fn reduced_solve_with_level_rows_matches_dense_kkt() {
+        use super::super::LevelRows;
+        for (soft, with_p) in [(false, false), (true, false), (true, true), (false, true)] {
+            let mut pb = tiny_problem(with_p, 11);
+            let h = pb.h;
+            // Dry rows at every hour, flood rows at hours 0 and 2.
+            let hours = vec![0, 1, 2, 0, 2];
+            let m_rows = hours.len();
+            pb.level = Some(LevelRows {
+                sign: (0..m_rows)
+                    .map(|r| if r < h { 1.0 } else { -1.0 })
+                    .collect(),
+                bound: (0..m_rows).map(|r| 0.5 + 0.1 * r as f64).collect(),
+                hour: hours.clone(),
+                penalty: soft.then_some(7.0),
+            });
+            let st = StructuredSettings::default();
+            let mut w = interior_workspace(&pb, 13);
+            let mut sd = 21u64;
+            {
+                let lv = &mut w.g.lv;
+                for r in 0..m_rows {
+                    lv.s1[r] = 0.4 + lcg(&mut sd).abs();
+                    lv.z1[r] = 0.4 + lcg(&mut sd).abs();
+                    lv.s2[r] = 0.4 + lcg(&mut sd).abs();
+                    lv.z2[r] = 0.4 + lcg(&mut sd).abs();
+                    lv.e[r] = 0.3 + lcg(&mut sd).abs();
+                }
+            }
+            let (mc, nc) = (pb.h + 1, pb.n_cones());
+            let n_e = if soft { m_rows } else { 0 };
+            let Workspace { g, shards } = &mut w;
+            let mut solve = Solve {
+                pb: &pb,
+                settings: &st,
+                g,
+                local: &mut shards[..],
+                helper: None,
+                isa: Isa::Generic,
+                top_failed: false,
+            };
+            let (.., interior) = solve.top(0.0, false);
+            assert!(interior);
+            let red = solve.factor().expect("factor");
+            let nx = h + nc + n_e;
+            let nz = 2 * h + nc * mc + m_rows + n_e;
+            let rhs: Vec<f64> = (0..nx + nz).map(|_| lcg(&mut sd)).collect();
+            solve.g.rx_u.copy_from_slice(&rhs[..h]);
+            solve.g.bz_box.copy_from_slice(&rhs[nx..nx + 2 * h]);
+            {
+                let sh = &mut solve.local[0];
+                sh.rx_t.copy_from_slice(&rhs[h..h + nc]);
+                for c in 0..nc {
+                    put(
+                        &mut sh.bz0,
+                        &mut sh.bz1,
+                        nc,
+                        c,
+                        &rhs[nx + 2 * h + c * mc..][..mc],
+                    );
+                }
+            }
+            let z_rows = nx + 2 * h + nc * mc;
+            {
+                let lv = &mut solve.g.lv;
+                for r in 0..m_rows {
+                    lv.bz1[r] = rhs[z_rows + r];
+                    if soft {
+                        lv.bxe[r] = rhs[h + nc + r];
+                        lv.bz2[r] = rhs[z_rows + m_rows + r];
+                    }
+                }
+            }
+            let part = solve.each(Job::Rhs { refine: false });
+            solve.g.take_row_sums(pb.g, &part.acc_g, &part.acc_i);
+            assert!(solve.newton(&red, System::Corrector, 1.0).is_some());
+            let (g, sh) = (&*solve.g, &solve.local[0]);
+            // Dense system.
+            let mut a = DMatrix::<f64>::zeros(nz, nx);
+            for i in 0..h {
+                a[(i, i)] = 1.0;
+                a[(h + i, i)] = -1.0;
+            }
+            for c in 0..nc {
+                let r0 = 2 * h + c * mc;
+                a[(r0, h + c)] = -1.0;
+                for i in 0..h {
+                    if c < pb.n_g {
+                        for j in 0..=i {
+                            a[(r0 + 1 + i, j)] = -pb.sigma[c] * pb.g;
+                        }
+                    } else {
+                        a[(r0 + 1 + i, i)] = -pb.sigma[c];
+                    }
+                }
+            }
+            let rows = pb.level.as_ref().unwrap();
+            for r in 0..m_rows {
+                let row = 2 * h + nc * mc + r;
+                for j in 0..=rows.hour[r] {
+                    a[(row, j)] = rows.sign[r] * pb.g;
+                }
+                if soft {
+                    a[(row, h + nc + r)] = -1.0;
+                    a[(2 * h + nc * mc + m_rows + r, h + nc + r)] = -1.0;
+                }
+            }
+            let mut wtw = DMatrix::<f64>::zeros(nz, nz);
+            for i in 0..2 * h {
+                wtw[(i, i)] = g.s_box[i] / g.z_box[i];
+            }
+            for c in 0..nc {
+                let r0 = 2 * h + c * mc;
+                let v = &scaling_point(sh, c);
+                for j in 0..mc {
+                    let mut e = vec![0.0; mc];
+                    e[j] = 1.0;
+                    let mut t = vec![0.0; mc];
+                    let mut t2 = vec![0.0; mc];
+                    soc::w_apply(sh.beta[c], v, &e, &mut t);
+                    soc::w_apply(sh.beta[c], v, &t, &mut t2);
+                    for i in 0..mc {
+                        wtw[(r0 + i, r0 + j)] = t2[i];
+                    }
+                }
+            }
+            for r in 0..m_rows {
+                let row = 2 * h + nc * mc + r;
+                wtw[(row, row)] = g.lv.s1[r] / g.lv.z1[r];
+                if soft {
+                    wtw[(row + m_rows, row + m_rows)] = g.lv.s2[r] / g.lv.z2[r];
+                }
+            }
+            let mut kkt = DMatrix::<f64>::zeros(nx + nz, nx + nz);
+            if let Some(p) = &pb.p {
+                kkt.view_mut((0, 0), (h, h)).copy_from(p);
+            }
+            kkt.view_mut((0, nx), (nx, nz)).copy_from(&a.transpose());
+            kkt.view_mut((nx, 0), (nz, nx)).copy_from(&a);
+            kkt.view_mut((nx, nx), (nz, nz)).copy_from(&(-wtw));
+            let sol = kkt
+                .lu()
+                .solve(&DVector::from_vec(rhs))
+                .expect("dense solve");
+            let mut err: f64 = 0.0;
+            for i in 0..h {
+                err = err.max((sol[i] - g.hv.cor_du[i]).abs());
+            }
+            for c in 0..nc {
+                err = err.max((sol[h + c] - sh.cor.dt[c]).abs());
+            }
+            for r in 0..n_e {
+                err = err.max((sol[h + nc + r] - g.lv.cor.de[r]).abs());
+            }
+            for i in 0..2 * h {
+                err = err.max((sol[nx + i] - g.cor.dz_box[i]).abs());
+            }
+            for c in 0..nc {
+                let dz = get(&sh.cor.dz0, &sh.dz1, nc, c);
+                for i in 0..mc {
+                    err = err.max((sol[nx + 2 * h + c * mc + i] - dz[i]).abs());
+                }
+            }
+            for r in 0..m_rows {
+                err = err.max((sol[z_rows + r] - g.lv.cor.dz1[r]).abs());
+                if soft {
+                    err = err.max((sol[z_rows + m_rows + r] - g.lv.cor.dz2[r]).abs());
+                }
+            }
+            assert!(
+                err < 1e-9,
+                "max difference {err} (soft = {soft}, with_p = {with_p})"
             );
         }
     }

@@ -21,6 +21,9 @@ impl Solve<'_> {
             w.s_box.fill(1.0);
             w.z_box.fill(1.0);
             w.lam_box.fill(1.0);
+            if let Some(rows) = &pb.level {
+                w.lv.identity_start(rows);
+            }
         }
         let mut part = self.each(Job::Identity);
         if part.failed {
@@ -69,11 +72,19 @@ impl Solve<'_> {
             viol_s = viol_s.max(dz_box[i]);
             viol_z = viol_z.max(-dz_box[i]);
         }
+        if pb.level.is_some() {
+            let (vs, vz) = w.lv.identity_violation();
+            viol_s = viol_s.max(vs);
+            viol_z = viol_z.max(vz);
+        }
         let shift_s = if viol_s >= 0.0 { 1.0 + viol_s } else { 0.0 };
         let shift_z = if viol_z >= 0.0 { 1.0 + viol_z } else { 0.0 };
         for i in 0..2 * h {
             w.s_box[i] = -dz_box[i] + shift_s;
             w.z_box[i] = dz_box[i] + shift_z;
+        }
+        if pb.level.is_some() {
+            w.lv.identity_shift(shift_s, shift_z);
         }
         let finite =
             w.hv.u.iter().all(|x| x.is_finite()) && shift_s.is_finite() && shift_z.is_finite();
@@ -97,6 +108,9 @@ impl Solve<'_> {
                 w.s_box[h + i] = w.hv.u[i] - pb.lo[i];
             }
             g_apply(pb.g, &w.hv.u.clone(), &mut w.hv.gu);
+            if let Some(rows) = &pb.level {
+                w.lv.warm_primal(rows, &w.hv.gu);
+            }
         }
         // The slack tails follow u (d + σ M u); the heads t_c = ‖tail‖ + 1.
         !self.each(Job::WarmSlack).failed

@@ -42,6 +42,7 @@ pub(super) fn tiny_problem(with_p: bool, n_g: usize) -> ScaledProblem {
             .map(|c| if c % 2 == 0 { 1.0 } else { -1.0 })
             .collect(),
         weight: (0..nc).map(|c| if c < n_g { 1.0 } else { 3.0 }).collect(),
+        level: None,
     }
 }
 

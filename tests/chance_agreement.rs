@@ -1,0 +1,247 @@
+//! The level constraints (`dry_constraint`): the structured IPM agrees with Clarabel in
+//! objective (1e-7 relative) on instances where the rows bind, hard and soft, with and without
+//! the flood rows, norm and quadratic cost; the soft version is exact (the hard plan) wherever
+//! the hard one is feasible; an infeasible start gives a degraded plan with its reason, which
+//! keeps the excess at its minimum, never an error.
+//!
+//! The instances start near the dry level (or the flood level for the flood rows), where the
+//! paper's plan takes some scenarios across the threshold, so the rows bind; each test asserts
+//! that they do (the unconstrained plan breaks them), so that agreement is not trivial.
+
+use lario::mpc::constraint::{soft_penalty_per_m3, LevelBounds};
+use lario::mpc::instances::lake_como_instance;
+use lario::mpc::structured::StructuredBackend;
+use lario::mpc::{
+    check_optimality, objective, ClarabelSolver, CostForm, DryConstraint, PlanStatus, ReleasePlan,
+    ReleasePlanner, ReleaseSolver, ScenarioProblem, SolverSettings,
+};
+
+const OBJ_REL: f64 = 1e-7;
+
+/// Clarabel with tolerances tightened so that its objective is a reference to 1e-7 relative.
+fn clarabel_reference(problem: &ScenarioProblem) -> ReleasePlan {
+    let settings = SolverSettings {
+        tolerance: 1e-11,
+        ..SolverSettings::default()
+    };
+    ClarabelSolver::new(settings)
+        .unwrap()
+        .solve(problem, None)
+        .expect("Clarabel solves the reference")
+}
+
+fn with_mode(problem: &ScenarioProblem, mode: DryConstraint, flood: bool) -> ScenarioProblem {
+    let mut p = problem.clone();
+    p.config.dry_constraint = mode;
+    p.config.flood_constraint = flood;
+    p
+}
+
+/// The largest excess of a plan over the rows of `problem` \[m³\].
+fn excess(problem: &ScenarioProblem, plan: &[f64]) -> f64 {
+    LevelBounds::of(problem)
+        .unwrap()
+        .excess(problem.config.dt_s, plan)
+        .max_m3
+}
+
+/// Structured and Clarabel on `problem` (with rows): both certified, objectives within
+/// `OBJ_REL`, plans inside the rows. Returns the structured plan.
+fn agree(label: &str, problem: &ScenarioProblem) -> ReleasePlan {
+    problem.validate().unwrap();
+    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+    let plan = s
+        .solve(problem, None)
+        .unwrap_or_else(|e| panic!("{label}: structured failed: {e}"));
+    assert_eq!(
+        plan.status,
+        PlanStatus::Optimal,
+        "{label}: {:?}",
+        plan.fallback_reason
+    );
+    let reference = clarabel_reference(problem);
+    let rel = (plan.objective - reference.objective).abs() / reference.objective.abs();
+    let du = plan
+        .release_plan_m3s
+        .iter()
+        .zip(&reference.release_plan_m3s)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let cert = check_optimality(problem, &plan.release_plan_m3s).unwrap();
+    eprintln!(
+        "{label}: J = {:.10} (Clarabel {:.10}, {}), rel {rel:.1e}, max|Δu| {du:.1e} m³/s, {} it, \
+         certified gap {cert:.1e}, excess {:.1e} m³",
+        plan.objective,
+        reference.objective,
+        reference.solver_status,
+        plan.iterations,
+        excess(problem, &plan.release_plan_m3s)
+    );
+    assert!(
+        rel <= OBJ_REL,
+        "{label}: objective differs by {rel:e} relative"
+    );
+    plan
+}
+
+/// Instances near the dry level where the unconstrained plan breaks the dry rows.
+fn dry_instances() -> Vec<(String, ScenarioProblem)> {
+    let mut out = Vec::new();
+    for (k, seed) in [(1, 5), (10, 6), (380, 7), (380, 8)] {
+        for s0 in [5.0e7, 5.6e7] {
+            out.push((
+                format!("K={k} seed={seed} s0={s0:e}"),
+                lake_como_instance(k, 24, s0, seed),
+            ));
+        }
+    }
+    out
+}
+
+#[test]
+fn hard_rows_agree_with_clarabel_where_they_bind() {
+    let mut binding = 0;
+    for (label, base) in dry_instances() {
+        let free = ReleasePlanner::with_solver("structured+clarabel", SolverSettings::default())
+            .unwrap()
+            .plan(&base)
+            .unwrap();
+        let p = with_mode(&base, DryConstraint::Scenario, false);
+        let broken = excess(&p, &free.release_plan_m3s) > 1e3;
+        binding += usize::from(broken);
+        let plan = agree(&format!("hard {label}"), &p);
+        assert!(
+            excess(&p, &plan.release_plan_m3s) <= 20.0,
+            "{label}: the hard plan breaks the rows"
+        );
+        // Constraining cannot lower the cost.
+        assert!(plan.objective >= free.objective * (1.0 - 1e-9), "{label}");
+    }
+    assert!(binding >= 6, "only {binding} instances bind");
+}
+
+#[test]
+fn soft_rows_are_exact_where_the_hard_rows_are_feasible() {
+    for (label, base) in dry_instances() {
+        let hard = with_mode(&base, DryConstraint::Scenario, false);
+        let soft = with_mode(&base, DryConstraint::SoftScenario, false);
+        let bounds = LevelBounds::of(&hard).unwrap();
+        assert!(bounds.feasibility(&hard).margin_m3 > 0.0, "{label}");
+        let plan_soft = agree(&format!("soft {label}"), &soft);
+        let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+        let plan_hard = s.solve(&hard, None).unwrap();
+        let rel = (plan_soft.objective - plan_hard.objective).abs() / plan_hard.objective;
+        assert!(
+            rel <= OBJ_REL,
+            "{label}: soft {} vs hard {}",
+            plan_soft.objective,
+            plan_hard.objective
+        );
+        assert!(
+            excess(&soft, &plan_soft.release_plan_m3s) <= 20.0,
+            "{label}: the soft plan pays a penalty where the hard rows hold"
+        );
+    }
+}
+
+#[test]
+fn flood_rows_agree_with_clarabel() {
+    let s_max = lario::mpc::ProblemConfig::default().storage_max_m3;
+    let mut binding = 0;
+    for (k, seed) in [(10, 11), (380, 12)] {
+        let mut base = lake_como_instance(k, 24, s_max - 4.0e6, seed);
+        // A wet spell: inflows well above the demand.
+        for q in base.scenarios_m3s.as_mut_slice() {
+            *q += 200.0;
+        }
+        for mode in [DryConstraint::Scenario, DryConstraint::SoftScenario] {
+            let p = with_mode(&base, mode, true);
+            let free = ReleasePlanner::with_solver("clarabel", SolverSettings::default())
+                .unwrap()
+                .plan(&base)
+                .unwrap();
+            binding += usize::from(excess(&p, &free.release_plan_m3s) > 1e3);
+            let plan = agree(&format!("flood {mode:?} K={k}"), &p);
+            assert!(excess(&p, &plan.release_plan_m3s) <= 20.0);
+        }
+    }
+    assert!(binding >= 2, "the flood rows bind in {binding} cases");
+}
+
+#[test]
+fn quadratic_cost_with_dry_rows_agrees() {
+    for (k, seed) in [(10, 21), (380, 22)] {
+        let mut base = lake_como_instance(k, 24, 5.0e7, seed);
+        base.config.cost = CostForm::Quadratic;
+        base.config.c = 1e-8;
+        for mode in [DryConstraint::Scenario, DryConstraint::SoftScenario] {
+            let p = with_mode(&base, mode, false);
+            agree(&format!("quadratic {mode:?} K={k}"), &p);
+        }
+    }
+}
+
+/// At the dry level with every scenario's inflow below the minimum release, no plan keeps the
+/// lake above it: the planner answers with the soft plan, degraded, and says why.
+#[test]
+fn an_infeasible_start_gives_a_degraded_plan_with_its_reason() {
+    for k in [1, 380] {
+        let mut p = lake_como_instance(k, 24, 0.0, 31);
+        p.config.release_min_m3s = 5.0;
+        p.storage0_m3 = p.config.storage_min_m3 + 2.0e4;
+        for q in p.scenarios_m3s.as_mut_slice() {
+            *q = (*q * 0.01).min(3.0);
+        }
+        let hard = with_mode(&p, DryConstraint::Scenario, false);
+        assert!(LevelBounds::of(&hard).unwrap().feasibility(&hard).margin_m3 < 0.0);
+        for backend in ["structured+clarabel", "clarabel", "structured"] {
+            let mut planner =
+                ReleasePlanner::with_solver(backend, SolverSettings::default()).unwrap();
+            let plan = planner
+                .plan(&hard)
+                .expect("an infeasible step is not an error");
+            assert_eq!(plan.status, PlanStatus::Degraded, "{backend} K={k}");
+            let reason = plan.fallback_reason.clone().unwrap_or_default();
+            assert!(
+                reason.contains("cannot hold") && reason.contains("hour"),
+                "{backend}: {reason}"
+            );
+            // The minimum release minimises every hour's excess at once (one side): the soft
+            // plan reaches that minimum.
+            let least = excess(&hard, &vec![5.0; 24]);
+            let got = excess(&hard, &plan.release_plan_m3s);
+            assert!(
+                got <= least + 20.0,
+                "{backend} K={k}: excess {got} > least {least}"
+            );
+            assert!(objective(&hard, &plan.release_plan_m3s).is_ok());
+        }
+        // Both backends agree on the soft problem itself.
+        let soft = with_mode(&p, DryConstraint::SoftScenario, false);
+        let plan = agree(&format!("infeasible soft K={k}"), &soft);
+        let penalty = soft_penalty_per_m3(&soft)
+            * LevelBounds::of(&soft)
+                .unwrap()
+                .excess(soft.config.dt_s, &plan.release_plan_m3s)
+                .total_m3;
+        assert!(
+            penalty > 0.0,
+            "K={k}: an infeasible step must pay a penalty"
+        );
+    }
+}
+
+/// The certificate does not ignore the rows: the unconstrained optimum is refused as a plan of
+/// the hard problem, and the hard optimum is not certified for the problem without rows.
+#[test]
+fn the_certificate_sees_the_rows() {
+    let base = lake_como_instance(380, 24, 5.0e7, 7);
+    let hard = with_mode(&base, DryConstraint::Scenario, false);
+    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+    let free = s.solve(&base, None).unwrap();
+    let constrained = s.solve(&hard, None).unwrap();
+    assert!(check_optimality(&hard, &free.release_plan_m3s).is_err());
+    let gap_free = check_optimality(&base, &constrained.release_plan_m3s).unwrap();
+    assert!(gap_free > 1e-4, "{gap_free}");
+    let gap = check_optimality(&hard, &constrained.release_plan_m3s).unwrap();
+    assert!(gap <= 1e-6, "{gap}");
+}
