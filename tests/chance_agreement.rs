@@ -87,7 +87,7 @@ fn agree(label: &str, problem: &ScenarioProblem) -> ReleasePlan {
 fn dry_instances() -> Vec<(String, ScenarioProblem)> {
     let mut out = Vec::new();
     for (k, seed) in [(1, 5), (10, 6), (380, 7), (380, 8)] {
-        for s0 in [5.0e7, 5.6e7] {
+        for s0 in [4.6e7, 5.0e7, 5.6e7] {
             out.push((
                 format!("K={k} seed={seed} s0={s0:e}"),
                 lake_como_instance(k, 24, s0, seed),
@@ -116,7 +116,7 @@ fn hard_rows_agree_with_clarabel_where_they_bind() {
         // Constraining cannot lower the cost.
         assert!(plan.objective >= free.objective * (1.0 - 1e-9), "{label}");
     }
-    assert!(binding >= 6, "only {binding} instances bind");
+    assert!(binding >= 8, "only {binding} of 12 instances bind");
 }
 
 #[test]
@@ -170,11 +170,21 @@ fn flood_rows_agree_with_clarabel() {
 #[test]
 fn quadratic_cost_with_dry_rows_agrees() {
     for (k, seed) in [(10, 21), (380, 22)] {
-        let mut base = lake_como_instance(k, 24, 5.0e7, seed);
+        // A small storage weight, so that the demand term drains the lake below the dry level
+        // in the driest scenarios unless the rows hold.
+        let mut base = lake_como_instance(k, 24, 4.6e7, seed);
         base.config.cost = CostForm::Quadratic;
-        base.config.c = 1e-8;
+        base.config.c = 1e-12;
+        let free = ReleasePlanner::with_solver("clarabel", SolverSettings::default())
+            .unwrap()
+            .plan(&base)
+            .unwrap();
         for mode in [DryConstraint::Scenario, DryConstraint::SoftScenario] {
             let p = with_mode(&base, mode, false);
+            assert!(
+                excess(&p, &free.release_plan_m3s) > 1e3,
+                "K={k}: the rows do not bind"
+            );
             agree(&format!("quadratic {mode:?} K={k}"), &p);
         }
     }
