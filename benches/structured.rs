@@ -6,6 +6,12 @@
 //! built solver with `update_b`/`update_q` (its fastest mode, clarabel-notes §2d). After each
 //! K, the medians of the recorded samples and their ratio are printed, then the ratios of
 //! interleaved rounds (see `interleaved`), which the shared machine's bursts of load move less.
+//!
+//! The level constraints (`dry_constraint`) are timed on an instance that starts near the dry
+//! level (s₀ = 5e7 m³, where the rows bind): the structured backend with the rows hard and
+//! soft against the same instance without them, same run (`constrained`); set
+//! `STRUCTURED_BENCH_CONSTRAINED=0` to skip. The profile mode takes `STRUCTURED_DRY` (none,
+//! scenario, soft-scenario) and `STRUCTURED_S0` (the start storage, default 1e8 m³).
 
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
@@ -13,7 +19,7 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use lario::mpc::instances::lake_como_instance;
 use lario::mpc::structured::StructuredBackend;
-use lario::mpc::{ClarabelSolver, ReleaseSolver, SolverSettings};
+use lario::mpc::{ClarabelSolver, DryConstraint, ReleaseSolver, ScenarioProblem, SolverSettings};
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -101,7 +107,17 @@ fn profile_mode() -> bool {
         .filter_map(|x| x.trim().parse::<usize>().ok());
     let k = it.next().unwrap_or(380);
     let n = it.next().unwrap_or(10);
-    let problem = lake_como_instance(k, 24, 1.0e8, 2026);
+    let s0 = std::env::var("STRUCTURED_S0")
+        .ok()
+        .and_then(|x| x.trim().parse().ok())
+        .unwrap_or(1.0e8);
+    let mut problem = lake_como_instance(k, 24, s0, 2026);
+    if let Some(mode) = std::env::var("STRUCTURED_DRY")
+        .ok()
+        .and_then(|x| DryConstraint::from_name(x.trim()))
+    {
+        problem.config.dry_constraint = mode;
+    }
     let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
     s.warm_start = false;
     // STRUCTURED_THREADS=n sets StructuredSettings::threads (default 0: automatic).
@@ -124,7 +140,8 @@ fn profile_mode() -> bool {
     let mean = times.iter().sum::<f64>() / n.max(1) as f64;
     let min = times.iter().cloned().fold(f64::INFINITY, f64::min);
     println!(
-        "profile K={k}: {n} solves, {iters} it, mean {:.3} ms, median {:.3} ms, min {:.3} ms",
+        "profile K={k} s0={s0:e} {}: {n} solves, {iters} it, mean {:.3} ms, median {:.3} ms, min {:.3} ms",
+        problem.config.dry_constraint.as_str(),
         mean * 1e3,
         median(&mut times) * 1e3,
         min * 1e3
@@ -132,10 +149,90 @@ fn profile_mode() -> bool {
     true
 }
 
+/// The structured backend with the dry rows (hard, soft) against the same instance without them,
+/// on an instance near the dry level where they bind: criterion for each, then the medians of
+/// interleaved rounds (each round the median of five solves of every variant, the order
+/// rotating) of the ratios with/without. Returns the summary lines.
+fn constrained(c: &mut Criterion, k: usize) -> Vec<String> {
+    let base = lake_como_instance(k, 24, 5.0e7, 2026);
+    let variants: Vec<(DryConstraint, ScenarioProblem)> = DryConstraint::ALL
+        .into_iter()
+        .map(|mode| {
+            let mut p = base.clone();
+            p.config.dry_constraint = mode;
+            (mode, p)
+        })
+        .collect();
+    let mut solvers: Vec<StructuredBackend> = variants
+        .iter()
+        .map(|_| {
+            let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+            s.warm_start = false;
+            s
+        })
+        .collect();
+    let mut group = c.benchmark_group(format!("dry_K{k}"));
+    let slow = k >= 2000;
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_millis(if slow { 10 } else { 300 }));
+    group.measurement_time(Duration::from_secs(if slow { 20 } else { 3 }));
+    let samples: Vec<RefCell<Vec<f64>>> =
+        variants.iter().map(|_| RefCell::new(Vec::new())).collect();
+    let mut iterations = Vec::new();
+    for (i, (mode, problem)) in variants.iter().enumerate() {
+        let plan = solvers[i]
+            .solve(problem, None)
+            .expect("the dry instance solves");
+        iterations.push((plan.iterations, plan.status));
+        let solver = &mut solvers[i];
+        group.bench_function(BenchmarkId::new(mode.as_str(), k), |b| {
+            b.iter_custom(|iters| timed(&samples[i], solver, problem, iters))
+        });
+    }
+    group.finish();
+    const PER_ROUND: usize = 5;
+    let rounds = std::env::var("STRUCTURED_BENCH_ROUNDS")
+        .ok()
+        .and_then(|x| x.trim().parse().ok())
+        .unwrap_or(if slow { 6 } else { 40 });
+    let mut ratios = vec![Vec::new(); variants.len()];
+    for round in 0..rounds {
+        let mut medians = vec![0.0; variants.len()];
+        for j in 0..variants.len() {
+            let i = (j + round) % variants.len();
+            let mut t: Vec<f64> = (0..PER_ROUND)
+                .map(|_| {
+                    let start = Instant::now();
+                    assert!(solvers[i].solve(&variants[i].1, None).is_ok());
+                    start.elapsed().as_secs_f64()
+                })
+                .collect();
+            medians[i] = median(&mut t);
+        }
+        for i in 0..variants.len() {
+            ratios[i].push(medians[i] / medians[0]);
+        }
+    }
+    let mut lines = Vec::new();
+    for (i, (mode, _)) in variants.iter().enumerate() {
+        let ms = median(&mut samples[i].borrow_mut()) * 1e3;
+        lines.push(format!(
+            "K={k:5} s0=5e7 dry_constraint={:13}: structured {ms:9.3} ms ({} it, {:?});              interleaved, {rounds} rounds: time / time without rows, median {:.3}",
+            mode.as_str(),
+            iterations[i].0,
+            iterations[i].1,
+            median(&mut ratios[i])
+        ));
+        println!("{}", lines.last().unwrap());
+    }
+    lines
+}
+
 fn bench(c: &mut Criterion) {
     if profile_mode() {
         return;
     }
+    let with_rows = std::env::var("STRUCTURED_BENCH_CONSTRAINED").map_or(true, |x| x.trim() != "0");
     let mut summary = Vec::new();
     for k in sizes() {
         // Storage about 1e8 m³ (a typical winter storage); seed fixed.
@@ -201,6 +298,9 @@ fn bench(c: &mut Criterion) {
         ));
         println!("{}", summary[summary.len() - 2]);
         println!("{}", summary.last().unwrap());
+        if with_rows {
+            summary.extend(constrained(c, k));
+        }
     }
     println!("\nsummary (medians of the recorded samples, same run; then the interleaved ratios):");
     for line in &summary {

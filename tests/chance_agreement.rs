@@ -255,3 +255,47 @@ fn the_certificate_sees_the_rows() {
     let gap = check_optimality(&hard, &constrained.release_plan_m3s).unwrap();
     assert!(gap <= 1e-6, "{gap}");
 }
+
+/// Measurement, not a test (`cargo test --release --test chance_agreement explore_iterations --
+/// --ignored --nocapture`): structured iterations without rows, with hard rows and with soft
+/// rows on instances near the dry level, several seeds per K.
+#[test]
+#[ignore]
+fn explore_iterations() {
+    for k in [1, 10, 380, 2000] {
+        let mut sums = [0u32; 3];
+        let mut worst = [0.0f64; 3];
+        let n = 12;
+        for seed in 0..n {
+            let s0 = 4.6e7 + 1.0e6 * seed as f64;
+            let base = lake_como_instance(k, 24, s0, 100 + seed);
+            let mut its = [0u32; 3];
+            for (i, mode) in DryConstraint::ALL.into_iter().enumerate() {
+                let p = with_mode(&base, mode, false);
+                let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+                match s.solve(&p, None) {
+                    Ok(plan) if plan.status == PlanStatus::Optimal => {
+                        its[i] = plan.iterations;
+                        sums[i] += plan.iterations;
+                    }
+                    other => {
+                        eprintln!("K={k} seed={seed} {mode:?}: {other:?}");
+                        its[i] = 1;
+                    }
+                }
+            }
+            for i in 1..3 {
+                worst[i] = worst[i].max(its[i] as f64 / its[0] as f64);
+            }
+        }
+        eprintln!(
+            "K={k}: mean iterations none {:.1}, scenario {:.1}, soft-scenario {:.1}; \
+             worst ratio to none: scenario {:.2}, soft {:.2}",
+            sums[0] as f64 / n as f64,
+            sums[1] as f64 / n as f64,
+            sums[2] as f64 / n as f64,
+            worst[1],
+            worst[2]
+        );
+    }
+}

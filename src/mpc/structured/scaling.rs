@@ -22,7 +22,8 @@
 //! [`crate::mpc::LevelBounds`] is `(G u′)_t ≤ V̄_t/S` (`G u′` is the cumulative release in
 //! storage units), the flood bound `−(G u′)_t ≤ −V̲_t/S`; soft rows get an excess e_r ≥ 0 with
 //! cost ρS/ω (ρS/ω_q for the quadratic cost), ρ of [`crate::mpc::constraint::soft_penalty_per_m3`],
-//! the same penalty in the objective's scaling.
+//! the same penalty in the objective's scaling. Rows no plan of the box can reach are left out
+//! (exact: they are redundant).
 
 use nalgebra::DMatrix;
 
@@ -30,28 +31,31 @@ use super::ipm::{LevelRows, ScaledProblem};
 use crate::mpc::constraint::{soft_penalty_per_m3, LevelBounds};
 use crate::mpc::{CostForm, ScenarioProblem};
 
-/// The level rows of `problem` in scaled units, for an objective scaled by 1/`omega`.
+/// The level rows of `problem` in scaled units, for an objective scaled by 1/`omega`: the rows
+/// some plan of the box can reach ([`LevelBounds::reachable_rows`]; `None` if there is none,
+/// and the problem is then the one without rows).
 fn level_rows(problem: &ScenarioProblem, omega: f64) -> Option<LevelRows> {
     let bounds = LevelBounds::of(problem)?;
-    let h = problem.horizon();
+    let reachable = bounds.reachable_rows(problem);
+    if reachable.is_empty() {
+        return None;
+    }
     let mut rows = LevelRows {
-        hour: Vec::with_capacity(bounds.rows()),
-        sign: Vec::with_capacity(bounds.rows()),
-        bound: Vec::with_capacity(bounds.rows()),
+        hour: Vec::with_capacity(reachable.len()),
+        sign: Vec::with_capacity(reachable.len()),
+        bound: Vec::with_capacity(reachable.len()),
         penalty: bounds
             .soft
             .then(|| soft_penalty_per_m3(problem) * STORAGE_UNIT_M3 / omega),
     };
-    for t in 0..h {
+    for (t, flood) in reachable {
         rows.hour.push(t);
-        rows.sign.push(1.0);
-        rows.bound.push(bounds.upper(t) / STORAGE_UNIT_M3);
-    }
-    if bounds.flood.is_some() {
-        for t in 0..h {
-            rows.hour.push(t);
+        if flood {
             rows.sign.push(-1.0);
             rows.bound.push(-bounds.lower(t) / STORAGE_UNIT_M3);
+        } else {
+            rows.sign.push(1.0);
+            rows.bound.push(bounds.upper(t) / STORAGE_UNIT_M3);
         }
     }
     Some(rows)

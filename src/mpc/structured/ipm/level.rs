@@ -56,6 +56,11 @@ impl LevelDir {
 /// rows).
 #[derive(Debug, Clone, Default)]
 pub(super) struct LevelState {
+    /// Whether the rows take part in the Newton systems (off while the default start is
+    /// computed without them, see [`LevelState::centred_start`]).
+    pub(super) on: bool,
+    /// The complementarity the rows start at (the box's mean s·z at the default start).
+    pub(super) mu0: f64,
     pub(super) m: usize,
     pub(super) rho: Option<f64>,
     pub(super) s1: Vec<f64>,
@@ -83,11 +88,12 @@ pub(super) enum Which {
 }
 
 impl LevelState {
-    /// Sizes the state for the rows (every vector zeroed).
+    /// Sizes the state for the rows (every vector zeroed) and switches them on.
     pub(super) fn resize(&mut self, rows: &LevelRows) {
         let m = rows.hour.len();
         self.m = m;
         self.rho = rows.penalty;
+        self.on = true;
         for v in [
             &mut self.s1,
             &mut self.z1,
@@ -153,67 +159,31 @@ impl LevelState {
         }
     }
 
-    /// The identity scaling of the default initial point: `s = z = 1`, right-hand side
-    /// `(b, 0)` and `bx_e = −ρ`, residuals 0.
-    pub(super) fn identity_start(&mut self, rows: &LevelRows) {
+    /// The rows' start from `gu = G u` of a start computed without them, centred at the
+    /// complementarity `mu0`: hard rows `s₁ = b − a u` where that leaves at least 1 (a storage
+    /// unit), else 1 (the start is then primal infeasible there, which the method allows), and
+    /// `z₁ = mu0/s₁`; soft rows `e = max(a u − b, 0) + 1`, so `s₁ = b − a u + e ≥ 1` and
+    /// `s₂ = e`, with `z₁ = mu0/s₁` and `z₂ = max(ρ − z₁, mu0/s₂)` (near the e-row's
+    /// `z₁ + z₂ = ρ`). Measured against the identity-scaled start of CVXOPT for all rows, which
+    /// treats the rows as least-squares targets and leaves them badly centred: K = 1 near the dry
+    /// level took steps of 0.06–0.14 for six iterations and ended NumericalError.
+    pub(super) fn centred_start(&mut self, rows: &LevelRows, gu: &[f64], mu0: f64) {
+        self.mu0 = mu0;
         let rho = self.rho.unwrap_or(0.0);
-        for r in 0..self.m {
-            self.s1[r] = 1.0;
-            self.z1[r] = 1.0;
-            self.s2[r] = 1.0;
-            self.z2[r] = 1.0;
-            self.lam1[r] = 1.0;
-            self.lam2[r] = 1.0;
-            self.r1[r] = 0.0;
-            self.r2[r] = 0.0;
-            self.re[r] = 0.0;
-            self.bz1[r] = rows.bound[r];
-            self.bz2[r] = 0.0;
-            self.bxe[r] = -rho;
-        }
-    }
-
-    /// After the initial point's solve (its `Cor` direction holds ẑ and the excess): e = de,
-    /// and the largest violations `(max ẑ, max −ẑ)` of ŝ = −ẑ and ẑ.
-    pub(super) fn identity_violation(&mut self) -> (f64, f64) {
-        let (mut viol_s, mut viol_z) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-        let soft = self.rho.is_some();
-        for r in 0..self.m {
-            self.e[r] = if soft { self.cor.de[r] } else { 0.0 };
-            viol_s = viol_s.max(self.cor.dz1[r]);
-            viol_z = viol_z.max(-self.cor.dz1[r]);
-            if soft {
-                viol_s = viol_s.max(self.cor.dz2[r]);
-                viol_z = viol_z.max(-self.cor.dz2[r]);
-            }
-        }
-        (viol_s, viol_z)
-    }
-
-    /// ŝ = −ẑ + shift_s, z = ẑ + shift_z (the initial point's shift into the interior).
-    pub(super) fn identity_shift(&mut self, shift_s: f64, shift_z: f64) {
-        for r in 0..self.m {
-            self.s1[r] = -self.cor.dz1[r] + shift_s;
-            self.z1[r] = self.cor.dz1[r] + shift_z;
-            self.s2[r] = -self.cor.dz2[r] + shift_s;
-            self.z2[r] = self.cor.dz2[r] + shift_z;
-        }
-    }
-
-    /// A warm start's primal part from `gu = G u`: hard rows `s₁ = b − a u` where that leaves at
-    /// least 1 (a storage unit), else 1 (the start is then primal infeasible there, which the
-    /// method allows); soft rows `e = max(a u − b, 0) + 1`, so `s₁ = b − a u + e ≥ 1`, `s₂ = e`.
-    pub(super) fn warm_primal(&mut self, rows: &LevelRows, gu: &[f64]) {
         for r in 0..self.m {
             let slack = rows.bound[r] - rows.sign[r] * gu[rows.hour[r]];
             if self.rho.is_some() {
                 self.e[r] = (-slack).max(0.0) + 1.0;
                 self.s1[r] = slack + self.e[r];
                 self.s2[r] = self.e[r];
+                self.z1[r] = mu0 / self.s1[r];
+                self.z2[r] = (rho - self.z1[r]).max(mu0 / self.s2[r]);
             } else {
                 self.s1[r] = slack.max(1.0);
+                self.z1[r] = mu0 / self.s1[r];
             }
         }
+        self.on = true;
     }
 
     /// Applies a step along the corrector direction.

@@ -302,6 +302,14 @@ struct Solve<'x> {
     top_failed: bool,
 }
 
+impl<'x> Solve<'x> {
+    /// The level rows, while they take part in the Newton systems.
+    #[inline(always)]
+    fn level_rows(&self) -> Option<&'x LevelRows> {
+        self.pb.level.as_ref().filter(|_| self.g.lv.on)
+    }
+}
+
 impl Solve<'_> {
     /// Runs a job on every shard (the helper's in parallel) and merges their parts.
     #[inline(always)]

@@ -89,7 +89,7 @@ impl Solve<'_> {
             mmat[(i, i)] += g.z_box[i] / g.s_box[i] + g.z_box[h + i] / g.s_box[h + i];
         }
         // Level rows: g²·Lᵀ diag(δ) L, whose (i, j) entry is g²·Σ_{t ≥ max(i, j)} δ_t.
-        if let Some(rows) = &self.pb.level {
+        if let Some(rows) = self.level_rows() {
             let delta = g.lv.schur_diagonal(rows, h);
             let mut suffix = vec![0.0; h];
             let mut acc = 0.0;
@@ -146,6 +146,7 @@ impl Solve<'_> {
     #[inline(always)]
     pub(super) fn solve_reduced(&mut self, red: &Reduced, sys: System, refine: bool) -> bool {
         let (h, gg) = (self.pb.h, self.pb.g);
+        let level = self.level_rows();
         let w = &mut *self.g;
         let mut rhs = DVector::<f64>::zeros(h);
         for i in 0..h {
@@ -157,7 +158,7 @@ impl Solve<'_> {
                 w.rx_u[i] + dhi * w.bz_box[i] - dlo * w.bz_box[h + i]
             } - (w.acc[i] + w.acc_i[i]);
         }
-        if let (Some(rows), false) = (&self.pb.level, refine) {
+        if let (Some(rows), false) = (level, refine) {
             w.lv.add_rhs(rows, gg, rhs.as_mut_slice());
         }
         red.chol.solve_mut(&mut rhs);
@@ -189,6 +190,7 @@ impl Solve<'_> {
     #[inline(always)]
     pub(super) fn direction(&mut self, sys: System, refine: bool) -> Option<(f64, f64)> {
         let (h, pb) = (self.pb.h, self.pb);
+        let level = self.level_rows();
         let part = self.each(Job::Direction { sys, refine });
         if part.failed {
             return None;
@@ -219,7 +221,7 @@ impl Solve<'_> {
             }
         }
         // Level rows: their dz, ds from G du, and their part of Aᵀdz in the u dual row.
-        let level_aty = pb.level.as_ref().map(|rows| {
+        let level_aty = level.map(|rows| {
             let (_, gdu) = w.hv.dir(sys);
             let which = match sys {
                 System::Predictor => Which::Aff,
@@ -288,6 +290,7 @@ impl Solve<'_> {
     #[inline(always)]
     pub(super) fn top(&mut self, alpha: f64, step: bool) -> (f64, f64, f64, f64, bool) {
         let (h, pb) = (self.pb.h, self.pb);
+        let level = self.level_rows();
         {
             let w = &mut *self.g;
             if step {
@@ -298,7 +301,7 @@ impl Solve<'_> {
                     w.s_box[i] += alpha * w.cor.ds_box[i];
                     w.z_box[i] += alpha * w.cor.dz_box[i];
                 }
-                if pb.level.is_some() {
+                if level.is_some() {
                     w.lv.step(alpha);
                 }
             }
@@ -320,7 +323,7 @@ impl Solve<'_> {
             (part.pcost, part.gap, part.dinf, part.cnorm);
         // Level rows: their residuals and right-hand sides, and their part Gᵀ(σ z₁) of r_u.
         let mut level_interior = true;
-        let level_dual = pb.level.as_ref().map(|rows| {
+        let level_dual = level.map(|rows| {
             let mut gu = vec![0.0; h];
             g_apply(pb.g, &w.hv.u, &mut gu);
             let mut dual = vec![0.0; h];
@@ -386,6 +389,7 @@ impl Solve<'_> {
     #[inline(always)]
     pub(super) fn corrector_rhs(&mut self, sigma_mu: f64) -> bool {
         let h = self.pb.h;
+        let level = self.level_rows();
         let part = self.each(Job::Corrector { sigma_mu });
         let w = &mut *self.g;
         w.take_row_sums(self.pb.g, &part.acc_g, &part.acc_i);
@@ -401,7 +405,7 @@ impl Solve<'_> {
             let rs = -l * l - a1 * a2 + sigma_mu;
             w.bz_box[i] = -w.r_box[i] - wi * (rs / l);
         }
-        if self.pb.level.is_some() {
+        if level.is_some() {
             w.lv.corrector_rhs(sigma_mu);
         }
         !part.failed

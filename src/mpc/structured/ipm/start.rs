@@ -3,7 +3,9 @@
 //! [`Solve::initial_point`] is the default start of CVXOPT's `coneqp` (see the module docs of
 //! `ipm`): the Newton system with `W = I` solved for `(x, ẑ)`, `ŝ = −ẑ`, both shifted into
 //! the interior. The problem is always strictly feasible, so this start needs no homogeneous
-//! embedding. [`Solve::warm_primal`] replaces its primal part by a given plan (`Ipm::run_from`),
+//! embedding (hard level rows reach the IPM only when they leave room for a plan: the planner
+//! softens them otherwise). The level rows take no part in that solve; they join it centred
+//! (`LevelState::centred_start`). [`Solve::warm_primal`] replaces its primal part by a given plan (`Ipm::run_from`),
 //! keeping the default duals: `StructuredBackend` warm-starts that way from the previous step's
 //! plan shifted by one step (measured in `structured`'s module docs, "Warm start").
 
@@ -21,9 +23,8 @@ impl Solve<'_> {
             w.s_box.fill(1.0);
             w.z_box.fill(1.0);
             w.lam_box.fill(1.0);
-            if let Some(rows) = &pb.level {
-                w.lv.identity_start(rows);
-            }
+            // The rows join after the start of the problem without them (`centred_start`).
+            w.lv.on = false;
         }
         let mut part = self.each(Job::Identity);
         if part.failed {
@@ -72,19 +73,17 @@ impl Solve<'_> {
             viol_s = viol_s.max(dz_box[i]);
             viol_z = viol_z.max(-dz_box[i]);
         }
-        if pb.level.is_some() {
-            let (vs, vz) = w.lv.identity_violation();
-            viol_s = viol_s.max(vs);
-            viol_z = viol_z.max(vz);
-        }
         let shift_s = if viol_s >= 0.0 { 1.0 + viol_s } else { 0.0 };
         let shift_z = if viol_z >= 0.0 { 1.0 + viol_z } else { 0.0 };
         for i in 0..2 * h {
             w.s_box[i] = -dz_box[i] + shift_s;
             w.z_box[i] = dz_box[i] + shift_z;
         }
-        if pb.level.is_some() {
-            w.lv.identity_shift(shift_s, shift_z);
+        if let Some(rows) = &pb.level {
+            // Centred at the box's mean complementarity (scales 1e-3 to 10 of it measured: no
+            // better on average over K = 1..2000).
+            let mu0 = (0..2 * h).map(|i| w.s_box[i] * w.z_box[i]).sum::<f64>() / (2 * h) as f64;
+            w.lv.centred_start(rows, &w.hv.gu, mu0);
         }
         let finite =
             w.hv.u.iter().all(|x| x.is_finite()) && shift_s.is_finite() && shift_z.is_finite();
@@ -109,7 +108,8 @@ impl Solve<'_> {
             }
             g_apply(pb.g, &w.hv.u.clone(), &mut w.hv.gu);
             if let Some(rows) = &pb.level {
-                w.lv.warm_primal(rows, &w.hv.gu);
+                let mu0 = w.lv.mu0;
+                w.lv.centred_start(rows, &w.hv.gu, mu0);
             }
         }
         // The slack tails follow u (d + σ M u); the heads t_c = ‖tail‖ + 1.
