@@ -299,3 +299,39 @@ fn explore_iterations() {
         );
     }
 }
+
+/// How often the structured backend alone ends uncertified near the dry level, by mode, on
+/// the instances whose hard rows have room (the others the planner hands over soft):
+/// `cargo test --release --test chance_agreement failure_rates -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn failure_rates() {
+    use lario::mpc::constraint::room_slack_m3;
+    for k in [1usize, 10, 380] {
+        let mut fails = [0; 3];
+        let mut counted = 0;
+        let n = if k == 380 { 30 } else { 100 };
+        for seed in 0..n {
+            let s0 = 4.4e7 + 2.0e5 * seed as f64;
+            let base = lake_como_instance(k, 24, s0, 500 + seed);
+            let hard = with_mode(&base, DryConstraint::Scenario, false);
+            let bounds = LevelBounds::of(&hard).unwrap();
+            if !bounds.feasibility(&hard).has_room(room_slack_m3(&hard)) {
+                continue;
+            }
+            counted += 1;
+            for (i, mode) in DryConstraint::ALL.into_iter().enumerate() {
+                let p = with_mode(&base, mode, false);
+                let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+                if !matches!(s.solve(&p, None), Ok(ref plan) if plan.status == PlanStatus::Optimal) {
+                    fails[i] += 1;
+                }
+            }
+        }
+        eprintln!(
+            "K={k}: of {counted} instances near the dry level with room for the hard rows, not \
+             certified optimal by the structured backend: none {}, scenario {}, soft {}",
+            fails[0], fails[1], fails[2]
+        );
+    }
+}

@@ -12,9 +12,10 @@
 //! `Box::new(ClarabelSolver::new(settings)?)`, or `make_solver("structured+clarabel", ..)`.
 
 use super::{StructuredSettings, StructuredSolver, StructuredStatus};
+use crate::mpc::constraint::room_slack_m3;
 use crate::mpc::{
-    certify_plan, BackendRun, ClarabelSolver, MpcError, PlanStatus, ReleasePlan, ReleaseSolver,
-    ScenarioProblem, SolverSettings,
+    certify_plan, BackendRun, ClarabelSolver, DryConstraint, LevelBounds, MpcError, PlanStatus,
+    ReleasePlan, ReleaseSolver, ScenarioProblem, SolverSettings,
 };
 
 const NAME: &str = "structured";
@@ -98,6 +99,23 @@ impl ReleaseSolver for StructuredBackend {
             sol = self.solver.solve(problem);
             sol.iterations += warm_iterations;
         }
+        if sol.status != StructuredStatus::Converged {
+            // A failed solve with level rows is retried in the other mode where both give the
+            // same plan: hard rows as soft (exact wherever the hard ones hold, and the planner
+            // hands hard rows over only when they have room), soft rows as hard when the hard
+            // rows have room. The two paths differ near the dry level: at K = 1, 10 of 100
+            // instances there ended uncertified with hard rows and 4 with soft ones (3 without
+            // rows); with the retry, 0 and 0 (`failure_rates` in tests/chance_agreement.rs).
+            // The plan is certified against the problem as given below.
+            if let Some(other) = other_mode(problem) {
+                let mut alt = problem.clone();
+                alt.config.dry_constraint = other;
+                let (first_iterations, first_time_s) = (sol.iterations, sol.solve_time_s);
+                sol = self.solver.solve(&alt);
+                sol.iterations += first_iterations;
+                sol.solve_time_s += first_time_s;
+            }
+        }
         let status_text = format!("{:?}", sol.status);
         if sol.status != StructuredStatus::Converged {
             return Err(MpcError::SolveFailed {
@@ -122,6 +140,23 @@ impl ReleaseSolver for StructuredBackend {
         )?;
         plan.warm_start_next_m3s = Some(plan.release_plan_m3s.clone());
         Ok(plan)
+    }
+}
+
+/// The mode whose plan equals the plan of `problem`'s mode, for the retry of a failed solve:
+/// soft rows for hard ones, hard rows for soft ones that leave room for a plan
+/// ([`room_slack_m3`]); `None` without rows.
+fn other_mode(problem: &ScenarioProblem) -> Option<DryConstraint> {
+    match problem.config.dry_constraint {
+        DryConstraint::None => None,
+        DryConstraint::Scenario => Some(DryConstraint::SoftScenario),
+        DryConstraint::SoftScenario => {
+            let bounds = LevelBounds::of(problem)?;
+            bounds
+                .feasibility(problem)
+                .has_room(room_slack_m3(problem))
+                .then_some(DryConstraint::Scenario)
+        }
     }
 }
 
