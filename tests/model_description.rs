@@ -51,3 +51,23 @@ fn fmi_schema_reads_back_the_same_variables_and_guid() {
         }
     }
 }
+
+#[test]
+fn value_references_are_unique_per_type() {
+    for entry in registry() {
+        let mut seen = std::collections::HashMap::new();
+        for v in (entry.variables)() {
+            let key = (format!("{:?}", v.var_type()), v.vr);
+            if let Some(other) = seen.insert(key, v.name) {
+                panic!(
+                    "{}: {} and {} share the {:?} value reference {}",
+                    entry.info.model_identifier,
+                    other,
+                    v.name,
+                    v.var_type(),
+                    v.vr
+                );
+            }
+        }
+    }
+}

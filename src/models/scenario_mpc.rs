@@ -122,25 +122,25 @@ pub mod vr {
     /// String parameter: solver name.
     pub const SOLVER: u32 = 4;
     /// String parameter: the level constraints' mode (none, scenario, soft-scenario).
-    pub const DRY_CONSTRAINT: u32 = 70;
+    pub const DRY_CONSTRAINT: u32 = 10;
     /// Boolean parameter: the flood rows too.
-    pub const FLOOD_CONSTRAINT: u32 = 70;
+    pub const FLOOD_CONSTRAINT: u32 = 10;
     /// Integer parameter: fresh paths of the empirical check.
-    pub const TEST_SCENARIOS: u32 = 70;
+    pub const TEST_SCENARIOS: u32 = 60;
     /// Integer output: support scenarios of the plan's level rows.
-    pub const SUPPORT_SCENARIOS: u32 = 71;
+    pub const SUPPORT_SCENARIOS: u32 = 61;
     /// Output: the a-posteriori violation level ε(s*).
-    pub const EPSILON_POSTERIOR: u32 = 70;
+    pub const EPSILON_POSTERIOR: u32 = 60;
     /// Output: the plan's largest excess over the level rows in the planned scenarios \[m\].
-    pub const CONSTRAINT_EXCESS: u32 = 71;
+    pub const CONSTRAINT_EXCESS: u32 = 61;
     /// Output: violation frequency on the fresh paths.
-    pub const TEST_VIOLATION_FREQUENCY: u32 = 72;
+    pub const TEST_VIOLATION_FREQUENCY: u32 = 62;
     /// Output: its Clopper–Pearson upper bound at confidence 1 − β.
-    pub const TEST_VIOLATION_UPPER: u32 = 73;
+    pub const TEST_VIOLATION_UPPER: u32 = 63;
     /// Output: time of the empirical check \[s\].
-    pub const TEST_TIME: u32 = 74;
+    pub const TEST_TIME: u32 = 64;
     /// Output: the plan's lowest level on the external path `forecast[1..H]` \[m\].
-    pub const EXTERNAL_MIN_LEVEL: u32 = 75;
+    pub const EXTERNAL_MIN_LEVEL: u32 = 65;
 }
 
 const M3S: Option<&str> = Some("m3/s");
