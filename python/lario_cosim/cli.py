@@ -43,7 +43,7 @@ def parse_strategies(text: str) -> list[str]:
 
 #: Options that set a ScenarioMPC parameter, and the parameter.
 CONTROLLER_OPTIONS = {"scenarios": "scenario_count", "seed": "seed", "solver": "solver",
-                      "retrain_interval": "retrain_interval"}
+                      "retrain_interval": "retrain_interval", "dry_constraint": "dry_constraint"}
 
 
 def controller_parameters(args: argparse.Namespace, options: tuple[str, ...]) -> dict:
@@ -67,7 +67,7 @@ def _simulate(args: argparse.Namespace) -> int:
         return 2
     try:
         simulate(parse_strategies(args.strategies), args.hours, Path(args.out), Path(args.controller),
-                 Path(args.reservoir), controller_parameters=controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval")),
+                 Path(args.reservoir), controller_parameters=controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval", "dry_constraint")),
                  progress=not args.quiet)
     except ValueError as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
@@ -144,6 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, help="seed of the scenario sampler (default: the controller's seed, "
                      f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'seed'))})")
     sim.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")
+    sim.add_argument("--dry-constraint", choices=["none", "scenario", "soft-scenario"],
+                     help="the controller's dry_constraint (default: its start value, none)")
     sim.set_defaults(run=_simulate)
 
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")

@@ -339,6 +339,79 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// Writes `json` to a fresh PROBLEM.json and runs `lario solve` on it.
+    fn solve_json(name: &str, json: &str) -> serde_json::Value {
+        let dir = std::env::temp_dir().join(format!("lario-solve-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let input = dir.join("problem.json");
+        std::fs::write(&input, json).unwrap();
+        let out = run(&SolveArgs {
+            input,
+            ..parse(&[]).unwrap()
+        });
+        std::fs::remove_dir_all(&dir).unwrap();
+        serde_json::to_value(out.expect("a result, not an error")).unwrap()
+    }
+
+    const BOUNDS: &str = r#""dt_s": 3600, "release_min_m3s": 0, "release_max_m3s": 491.61,
+        "storage_min_m3": 4.377e7, "storage_max_m3": 2.53866e8, "c": 1e-4, "lambda": 1"#;
+
+    #[test]
+    fn the_level_rows_report_support_posterior_level_and_the_check() {
+        // 0.5e6 m³ above s_min, inflow below the demand: the paper's plan would cross it.
+        let json = format!(
+            r#"{{"storage0_m3": 4.427e7, {BOUNDS}, "demand_m3s": [180, 180, 180],
+                "scenarios_m3s": [[100, 100, 100], [150, 140, 130], [120, 90, 60]],
+                "dry_constraint": "scenario",
+                "test_scenarios_m3s": [[100, 100, 100], [0, 0, 0], [200, 200, 200]]}}"#
+        );
+        let r = solve_json("rows", &json);
+        assert_eq!(r["status"], "optimal", "{r}");
+        assert_eq!(r["dry_constraint"], "scenario");
+        let support = r["support_scenarios"].as_u64().unwrap();
+        assert!((1..=3).contains(&support), "{r}");
+        let e = r["epsilon_posterior"].as_f64().unwrap();
+        assert!(e > 0.0 && e <= 1.0, "{r}");
+        assert_eq!(r["test"]["scenarios"], 3);
+        // The dry path (no inflow) must violate; the wet one cannot.
+        let v = r["test"]["violations"].as_u64().unwrap();
+        assert!((1..=2).contains(&v), "{r}");
+        assert!(r["test"]["upper_bound"].as_f64().unwrap() > v as f64 / 3.0);
+        // The planned scenarios stay above s_min: V_t <= s_0 - s_min + Δt·min_k Q^k_t.
+        let plan: Vec<f64> = serde_json::from_value(r["release_plan_m3s"].clone()).unwrap();
+        let (mut v_t, mut q_min) = (0.0, 0.0);
+        for (t, u) in plan.iter().enumerate() {
+            v_t += 3600.0 * u;
+            q_min += 3600.0 * [100.0, [150.0, 140.0, 130.0][t], [120.0, 90.0, 60.0][t]]
+                .into_iter()
+                .fold(f64::INFINITY, f64::min);
+            assert!(v_t <= 0.5e6 + q_min + 20.0, "hour {t}: {v_t} > {}", 0.5e6 + q_min);
+        }
+        let none = solve_json("none", &json.replace(r#""scenario""#, r#""none""#));
+        assert_eq!(none["support_scenarios"], 0);
+        assert!(none["epsilon_posterior"].is_null());
+    }
+
+    #[test]
+    fn an_infeasible_hard_problem_is_a_degraded_soft_plan_not_an_error() {
+        // Below the dry level with no inflow: no plan keeps the storage above s_min.
+        let r = solve_json(
+            "infeasible",
+            &format!(
+                r#"{{"storage0_m3": 4.3e7, {BOUNDS}, "demand_m3s": [180, 180],
+                    "scenarios_m3s": [[0, 0], [10, 10]], "dry_constraint": "scenario"}}"#
+            ),
+        );
+        assert_eq!(r["status"], "degraded", "{r}");
+        let reason = r["fallback_reason"].as_str().unwrap();
+        assert!(reason.contains("cannot hold"), "{reason}");
+        // The soft plan minimises the excess: it releases the minimum.
+        for u in r["release_plan_m3s"].as_array().unwrap() {
+            assert!(u.as_f64().unwrap() < 1e-3, "{r}");
+        }
+        assert!(r["constraint_excess_m3"].as_f64().unwrap() > 0.0);
+    }
+
     #[test]
     fn median_of_odd_and_even_lists() {
         assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);

@@ -15,9 +15,11 @@
 //! and does not claim the table's (ε, β) for it. (Computed in clarabel-notes §4 and checked by
 //! this module's tests.)
 //!
-//! Caveat (clarabel-notes §4): as the problem is stated, the scenarios enter only an averaged
-//! objective, not sampled constraints, so the theorem gives no violation guarantee here; K
-//! works as a sample size.
+//! Caveat (clarabel-notes §4): as the paper states the problem, the scenarios enter only an
+//! averaged objective, not sampled constraints, so the theorem gives no violation guarantee
+//! (`dry_constraint = none`); K works as a sample size. With the level rows on
+//! ([`crate::mpc::DryConstraint`]) it does, with d = H decision variables (2H with the flood
+//! rows): see [`crate::mpc::guarantee`]. The `horizon` argument is that d.
 
 use serde::{Deserialize, Serialize};
 
