@@ -514,7 +514,9 @@ fn the_dry_constraint_of_the_deterministic_strategies_is_on_their_single_path() 
         assert!(hard.assessment.test.is_none(), "{name}");
         assert!(free.assessment.chance.epsilon_posterior.is_nan(), "{name}");
         if strategy == Strategy::External {
-            assert!(free.predicted_min_level_m < dry_level - 1e-3, "{name}: {}", free.predicted_min_level_m);
+            // The paper's plan ends 1.1e-5 m below the dry level here (measured), the
+            // constrained one at most 1e-6 m (the plans' slack is 1.2e-7 m).
+            assert!(free.predicted_min_level_m < dry_level - 5e-6, "{name}: {}", free.predicted_min_level_m);
             assert!(hard.plan.objective > free.plan.objective, "{name}");
         }
     }
