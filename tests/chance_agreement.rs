@@ -323,7 +323,8 @@ fn failure_rates() {
             for (i, mode) in DryConstraint::ALL.into_iter().enumerate() {
                 let p = with_mode(&base, mode, false);
                 let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-                if !matches!(s.solve(&p, None), Ok(ref plan) if plan.status == PlanStatus::Optimal) {
+                if !matches!(s.solve(&p, None), Ok(ref plan) if plan.status == PlanStatus::Optimal)
+                {
                     fails[i] += 1;
                 }
             }

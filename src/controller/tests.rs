@@ -497,17 +497,31 @@ fn the_dry_constraint_of_the_deterministic_strategies_is_on_their_single_path() 
         Strategy::DeterministicForecast,
         Strategy::External,
     ] {
-        let free = constrained(strategy, DryConstraint::None).step(&step).unwrap();
+        let free = constrained(strategy, DryConstraint::None)
+            .step(&step)
+            .unwrap();
         let hard = constrained(strategy, DryConstraint::Scenario)
             .step(&step)
             .unwrap();
         let name = strategy.name();
         assert_eq!(hard.scenarios_used, 1, "{name}");
-        assert_eq!(hard.plan.status, PlanStatus::Optimal, "{name}: {:?}", hard.plan.fallback_reason);
+        assert_eq!(
+            hard.plan.status,
+            PlanStatus::Optimal,
+            "{name}: {:?}",
+            hard.plan.fallback_reason
+        );
         // One path: its storage is the predicted one; it stays above s_min up to the plans'
         // slack (18 m³, about 1e-7 m).
-        assert!(hard.predicted_min_level_m >= dry_level - 1e-6, "{name}: {}", hard.predicted_min_level_m);
-        assert!(hard.plan.objective >= free.plan.objective * (1.0 - 1e-9), "{name}");
+        assert!(
+            hard.predicted_min_level_m >= dry_level - 1e-6,
+            "{name}: {}",
+            hard.predicted_min_level_m
+        );
+        assert!(
+            hard.plan.objective >= free.plan.objective * (1.0 - 1e-9),
+            "{name}"
+        );
         // The single path supports the rows; the check on fresh paths is the scenario
         // strategy's only.
         assert_eq!(hard.assessment.chance.support_scenarios, 1, "{name}");
@@ -516,7 +530,11 @@ fn the_dry_constraint_of_the_deterministic_strategies_is_on_their_single_path() 
         if strategy == Strategy::External {
             // The paper's plan ends 1.1e-5 m below the dry level here (measured), the
             // constrained one at most 1e-6 m (the plans' slack is 1.2e-7 m).
-            assert!(free.predicted_min_level_m < dry_level - 5e-6, "{name}: {}", free.predicted_min_level_m);
+            assert!(
+                free.predicted_min_level_m < dry_level - 5e-6,
+                "{name}: {}",
+                free.predicted_min_level_m
+            );
             assert!(hard.plan.objective > free.plan.objective, "{name}");
         }
     }
@@ -539,10 +557,16 @@ fn the_scenario_strategy_reports_its_support_its_posterior_level_and_its_check()
         assert_eq!(test.frequency, test.violations as f64 / 500.0);
         assert!(test.upper_bound > test.frequency && test.upper_bound <= 1.0);
         // The plan keeps all K planned scenarios above the dry level.
-        assert!(a.chance.excess_m3 <= 20.0, "{mode:?}: {}", a.chance.excess_m3);
+        assert!(
+            a.chance.excess_m3 <= 20.0,
+            "{mode:?}: {}",
+            a.chance.excess_m3
+        );
     }
     // Without rows: no support, no posterior level, the check still measured.
-    let report = constrained(Strategy::Scenario, DryConstraint::None).step(&step).unwrap();
+    let report = constrained(Strategy::Scenario, DryConstraint::None)
+        .step(&step)
+        .unwrap();
     assert_eq!(report.assessment.chance.support_scenarios, 0);
     assert!(report.assessment.chance.epsilon_posterior.is_nan());
     assert!(report.assessment.test.is_some());
@@ -558,9 +582,18 @@ fn an_infeasible_start_gives_a_degraded_plan_with_its_reason_not_an_error() {
         let report = constrained(strategy, DryConstraint::Scenario)
             .step(&step)
             .expect("an infeasible start is not an error");
-        assert_eq!(report.plan.status, PlanStatus::Degraded, "{}", strategy.name());
+        assert_eq!(
+            report.plan.status,
+            PlanStatus::Degraded,
+            "{}",
+            strategy.name()
+        );
         let reason = report.plan.fallback_reason.unwrap_or_default();
-        assert!(reason.contains("cannot hold"), "{}: {reason}", strategy.name());
+        assert!(
+            reason.contains("cannot hold"),
+            "{}: {reason}",
+            strategy.name()
+        );
         assert!(report.assessment.chance.excess_m3 > 0.0);
     }
 }
@@ -578,7 +611,10 @@ fn k_from_the_guarantee_counts_both_sides_with_the_flood_rows() {
             ..ControllerConfig::default()
         };
         c.problem.dry_constraint = DryConstraint::Scenario;
-        let one_side = Controller::new(c.clone(), data()).unwrap().0.scenarios_per_step();
+        let one_side = Controller::new(c.clone(), data())
+            .unwrap()
+            .0
+            .scenarios_per_step();
         c.problem.flood_constraint = true;
         let both = Controller::new(c, data()).unwrap().0.scenarios_per_step();
         assert_eq!(one_side, scenario_count(0.2, 1e-6, 24, bound).unwrap());

@@ -379,7 +379,11 @@ mod tests {
         assert!(r["test"]["upper_bound"].as_f64().unwrap() > v as f64 / 3.0);
         // The planned scenarios stay above s_min: V_t <= s_0 - s_min + Δt·min_k Q^k_t.
         let plan: Vec<f64> = serde_json::from_value(r["release_plan_m3s"].clone()).unwrap();
-        let scenarios = [[100.0, 100.0, 100.0], [150.0, 140.0, 130.0], [120.0, 90.0, 60.0]];
+        let scenarios = [
+            [100.0, 100.0, 100.0],
+            [150.0, 140.0, 130.0],
+            [120.0, 90.0, 60.0],
+        ];
         let mut v_t = 0.0;
         let mut cumulative = [0.0; 3];
         for (t, u) in plan.iter().enumerate() {
@@ -388,7 +392,11 @@ mod tests {
                 *q += 3600.0 * s[t];
             }
             let q_min = cumulative.iter().copied().fold(f64::INFINITY, f64::min);
-            assert!(v_t <= 0.5e6 + q_min + 20.0, "hour {t}: {v_t} > {}", 0.5e6 + q_min);
+            assert!(
+                v_t <= 0.5e6 + q_min + 20.0,
+                "hour {t}: {v_t} > {}",
+                0.5e6 + q_min
+            );
         }
         let none = solve_json("none", &json.replace(r#""scenario""#, r#""none""#));
         assert_eq!(none["support_scenarios"], 0);
