@@ -134,3 +134,23 @@ fn the_model_structure_says_no_output_has_direct_feedthrough() {
         );
     }
 }
+
+#[test]
+fn value_references_are_unique_per_type() {
+    for entry in registry() {
+        let mut seen = std::collections::HashMap::new();
+        for v in (entry.variables)() {
+            let key = (format!("{:?}", v.var_type()), v.vr);
+            if let Some(other) = seen.insert(key, v.name) {
+                panic!(
+                    "{}: {} and {} share the {:?} value reference {}",
+                    entry.info.model_identifier,
+                    other,
+                    v.name,
+                    v.var_type(),
+                    v.vr
+                );
+            }
+        }
+    }
+}

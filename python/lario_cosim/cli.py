@@ -92,7 +92,7 @@ def parse_models(text: str) -> list[str]:
 
 #: Options that set a ScenarioMPC parameter, and the parameter.
 CONTROLLER_OPTIONS = {"scenarios": "scenario_count", "seed": "seed", "solver": "solver",
-                      "retrain_interval": "retrain_interval"}
+                      "retrain_interval": "retrain_interval", "dry_constraint": "dry_constraint"}
 
 
 def controller_parameters(args: argparse.Namespace, options: tuple[str, ...]) -> dict:
@@ -121,7 +121,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if _missing_fmu(args.controller, args.reservoir):
         return 2
     out = Path(args.out)
-    parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval"))
+    parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval", "dry_constraint"))
     try:
         arguments.check_hours(args.hours)
         arguments.check_parameters(args.controller, parameters, OPTION_NAMES)
@@ -249,6 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seeds", type=int, default=1,
                      help="run the strategies that sample (scenario) with N seeds, --seed and the next N-1, and "
                           "report the spread (min, median, max); default 1")
+    sim.add_argument("--dry-constraint", choices=["none", "scenario", "soft-scenario"],
+                     help="the controller's dry_constraint (default: its start value, none)")
     sim.set_defaults(run=_simulate)
 
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")

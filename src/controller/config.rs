@@ -38,6 +38,9 @@ pub mod defaults {
     pub const SCENARIO_BOUND: ScenarioBound = ScenarioBound::Explicit;
     /// The scenario model (docs/scenarios.md says why).
     pub const SCENARIO_MODEL: ScenarioModel = ScenarioModel::ProphetDailyAr;
+    /// Fresh inflow paths per step for the empirical check of the plan (the scenario
+    /// strategy; 0 switches the check off).
+    pub const TEST_SCENARIOS: usize = 10_000;
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
@@ -150,8 +153,9 @@ pub enum ScenarioCount {
 }
 
 impl ScenarioCount {
-    /// K for a horizon.
-    pub fn resolve(self, horizon: usize) -> Result<usize, ControllerError> {
+    /// K for a number of decision variables d: the horizon H, or 2H with the flood rows on
+    /// ([`ControllerConfig::decision_variables`]).
+    pub fn resolve(self, decision_variables: usize) -> Result<usize, ControllerError> {
         match self {
             ScenarioCount::Fixed(k) => {
                 check(
@@ -167,12 +171,12 @@ impl ScenarioCount {
                 beta,
                 bound,
             } => {
-                let k = scenario_count(epsilon, beta, horizon, bound)
+                let k = scenario_count(epsilon, beta, decision_variables, bound)
                     .map_err(|e| ControllerError::Setup(format!("scenario count: {e}")))?;
                 if k > SCENARIO_COUNT_MAX {
                     return Err(ControllerError::Setup(format!(
-                        "parameters epsilon = {epsilon} and beta = {beta} with horizon = \
-                         {horizon} give K = {k} scenarios, more than the {SCENARIO_COUNT_MAX} \
+                        "parameters epsilon = {epsilon} and beta = {beta} with {decision_variables} \
+                         decision variables give K = {k} scenarios, more than the {SCENARIO_COUNT_MAX} \
                          supported; raise epsilon or beta, or set scenario_count"
                     )));
                 }
@@ -215,6 +219,22 @@ pub struct ControllerConfig {
     pub solver: String,
     /// Backend settings.
     pub solver_settings: SolverSettings,
+    /// Fresh inflow paths per step for the empirical check of the scenario strategy's plan
+    /// (0: no check).
+    #[serde(default = "default_test_scenarios")]
+    pub test_scenarios: usize,
+    /// β of the a-posteriori violation level and of the check's Clopper–Pearson bound (the
+    /// FMU's `beta`).
+    #[serde(default = "default_beta")]
+    pub beta: f64,
+}
+
+fn default_test_scenarios() -> usize {
+    defaults::TEST_SCENARIOS
+}
+
+fn default_beta() -> f64 {
+    k::SCENARIO_BETA
 }
 
 impl Default for ControllerConfig {
@@ -236,6 +256,8 @@ impl Default for ControllerConfig {
                 .unwrap_or(0.0),
             solver: DEFAULT_SOLVER.to_string(),
             solver_settings: SolverSettings::DEFAULT,
+            test_scenarios: defaults::TEST_SCENARIOS,
+            beta: k::SCENARIO_BETA,
         }
     }
 }
@@ -259,6 +281,17 @@ pub(crate) fn check(
 }
 
 impl ControllerConfig {
+    /// The decision variables d of the scenario bound: the horizon H for the plan, and 2H when
+    /// the flood rows are on (the guarantee is then on both envelopes; `crate::mpc::guarantee`).
+    pub fn decision_variables(&self) -> usize {
+        let sides = if self.problem.dry_constraint.is_on() && self.problem.flood_constraint {
+            2
+        } else {
+            1
+        };
+        sides * self.horizon_steps
+    }
+
     /// Checks every setting; the error names the first bad one as the FMU calls it. The
     /// problem's thresholds and bounds are checked in storage and flow units.
     pub fn validate(&self) -> Result<(), ControllerError> {
@@ -277,7 +310,19 @@ impl ControllerConfig {
             )?;
             check(beta > 0.0 && beta < 1.0, "beta", beta, "in (0, 1)")?;
         }
+        check(
+            self.beta > 0.0 && self.beta < 1.0,
+            "beta",
+            self.beta,
+            "in (0, 1)",
+        )?;
         let p = &self.problem;
+        check(
+            !p.flood_constraint || p.dry_constraint.is_on(),
+            "flood_constraint",
+            p.flood_constraint,
+            "needs dry_constraint scenario or soft-scenario",
+        )?;
         check(
             p.dt_s.is_finite() && p.dt_s > 0.0,
             "control_step",

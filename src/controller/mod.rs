@@ -19,6 +19,7 @@
 //! The ScenarioMPC FMU (`crate::models::scenario_mpc`) maps its variables to
 //! [`ControllerConfig`], [`StepInput`] and [`StepReport`] and does nothing else.
 
+mod chance;
 pub mod config;
 pub mod horizon;
 
@@ -26,6 +27,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+pub use chance::Assessment;
 pub use config::{
     defaults, ControllerConfig, DemandSource, ScenarioCount, ScenarioModel, Strategy, HORIZON_MAX,
     SCENARIO_COUNT_MAX,
@@ -146,6 +148,8 @@ pub struct StepReport {
     pub refit_time_s: f64,
     /// Time spent building the horizon's inflow (sampling for the scenario strategy) \[s\].
     pub sample_time_s: f64,
+    /// What the scenarios guarantee about the plan, and its empirical check.
+    pub assessment: Assessment,
 }
 
 /// The controller: Algorithm 1 (see the module documentation).
@@ -171,7 +175,7 @@ impl Controller {
         data: ControllerData,
     ) -> Result<(Controller, ControllerStart), ControllerError> {
         config.validate()?;
-        let scenario_count = config.scenario_count.resolve(config.horizon_steps)?;
+        let scenario_count = config.scenario_count.resolve(config.decision_variables())?;
         let mut start = ControllerStart {
             history_rows: 0,
             fit_time_s: 0.0,
@@ -224,7 +228,7 @@ impl Controller {
         let k = self
             .config
             .scenario_count
-            .resolve(self.config.horizon_steps)?;
+            .resolve(self.config.decision_variables())?;
         let restored = |why: String| ControllerError::Setup(format!("the controller {why}"));
         if k != self.scenario_count {
             return Err(restored(format!(
@@ -377,7 +381,8 @@ impl Controller {
         self.append_measurement(input.time_s, input.step_s, input.inflow_m3s)?;
         let refit_time_s = started.elapsed().as_secs_f64();
         let sampling = Instant::now();
-        let scenarios = self.inflow_over_horizon(input)?;
+        let seed = step_seed(self.config.seed, input.time_s, input.step_s);
+        let scenarios = self.inflow_over_horizon(input, self.scenario_count, seed)?;
         let sample_time_s = sampling.elapsed().as_secs_f64();
         let problem = ScenarioProblem {
             storage0_m3: self.config.lake.storage_m3(input.level_m),
@@ -392,6 +397,7 @@ impl Controller {
             .planner
             .plan(&problem)
             .map_err(|e| ControllerError::Step(format!("the step's problem is invalid: {e}")))?;
+        let assessment = self.assess(input, &problem, &plan.release_plan_m3s)?;
         Ok(StepReport {
             release_decision_m3s: plan.release_plan_m3s[0],
             demand_now_m3s: problem.demand_m3s[0],
@@ -403,6 +409,7 @@ impl Controller {
             scenarios_used: problem.scenario_count(),
             refit_time_s,
             sample_time_s,
+            assessment,
             plan,
         })
     }
@@ -441,10 +448,13 @@ impl Controller {
         }
     }
 
-    /// The inflow paths the step plans for.
+    /// The inflow paths the step plans for; the scenario strategy samples `count` paths from
+    /// `seed` (the planning scenarios, or the empirical check's fresh ones).
     fn inflow_over_horizon(
         &self,
         input: &StepInput<'_>,
+        count: usize,
+        seed: u64,
     ) -> Result<InflowScenarios, ControllerError> {
         let horizon = self.config.horizon_steps;
         let single = |path: Vec<f64>| {
@@ -486,7 +496,7 @@ impl Controller {
                 };
                 let skip = (behind_s / model_step_s).round().max(0.0);
                 let paths = if self.config.strategy == Strategy::Scenario {
-                    self.scenario_count
+                    count
                 } else {
                     1
                 };
@@ -506,13 +516,7 @@ impl Controller {
                     return single(forecast);
                 }
                 let values = model
-                    .scenarios(
-                        start_s,
-                        input.step_s,
-                        horizon,
-                        self.scenario_count,
-                        step_seed(self.config.seed, input.time_s, input.step_s),
-                    )
+                    .scenarios(start_s, input.step_s, horizon, count, seed)
                     .map_err(|e| ControllerError::Step(format!("scenario sampling: {e}")))?;
                 InflowScenarios::new(horizon, values)
                     .map_err(|e| ControllerError::Step(e.to_string()))

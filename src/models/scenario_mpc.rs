@@ -33,8 +33,8 @@ use crate::fmi2::model::{
 use crate::forecast::csv::parse_history_csv;
 use crate::forecast::{ForecastError, History};
 use crate::mpc::{
-    CostForm, LakeGeometry, PlanStatus, ProblemConfig, ScenarioBound, SolverSettings,
-    DEFAULT_SOLVER,
+    CostForm, DryConstraint, LakeGeometry, PlanStatus, ProblemConfig, ScenarioBound,
+    SolverSettings, DEFAULT_SOLVER,
 };
 use crate::time::{epoch_seconds, parse_timestamp};
 
@@ -132,6 +132,26 @@ pub mod vr {
     pub const SOLVER: u32 = 4;
     /// String parameter: scenario model name.
     pub const SCENARIO_MODEL: u32 = 5;
+    /// String parameter: the level constraints' mode (none, scenario, soft-scenario).
+    pub const DRY_CONSTRAINT: u32 = 10;
+    /// Boolean parameter: the flood rows too.
+    pub const FLOOD_CONSTRAINT: u32 = 10;
+    /// Integer parameter: fresh paths of the empirical check.
+    pub const TEST_SCENARIOS: u32 = 60;
+    /// Integer output: support scenarios of the plan's level rows.
+    pub const SUPPORT_SCENARIOS: u32 = 61;
+    /// Output: the a-posteriori violation level ε(s*).
+    pub const EPSILON_POSTERIOR: u32 = 60;
+    /// Output: the plan's largest excess over the level rows in the planned scenarios \[m\].
+    pub const CONSTRAINT_EXCESS: u32 = 61;
+    /// Output: violation frequency on the fresh paths.
+    pub const TEST_VIOLATION_FREQUENCY: u32 = 62;
+    /// Output: its Clopper–Pearson upper bound at confidence 1 − β.
+    pub const TEST_VIOLATION_UPPER: u32 = 63;
+    /// Output: time of the empirical check \[s\].
+    pub const TEST_TIME: u32 = 64;
+    /// Output: the plan's lowest level on the external path `forecast[1..H]` \[m\].
+    pub const EXTERNAL_MIN_LEVEL: u32 = 65;
 }
 
 const M3S: Option<&str> = Some("m3/s");
@@ -140,7 +160,7 @@ const S: Option<&str> = Some("s");
 const SOLVER: SolverSettings = SolverSettings::DEFAULT;
 
 #[rustfmt::skip]
-static FIXED_VARIABLES: [Variable; 44] = [
+static FIXED_VARIABLES: [Variable; 54] = [
     var("level", vr::LEVEL, Input, Continuous, Start::Real(k::LEVEL_2000_01_01_M), M, "Measured lake level"),
     var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow measured over the last step; appended to the history"),
     var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = 1"),
@@ -161,7 +181,7 @@ static FIXED_VARIABLES: [Variable; 44] = [
     var("horizon", vr::HORIZON, Parameter, Fixed, Start::Integer(k::HORIZON_STEPS as i32), None, "Prediction horizon H [steps]").bounded(1.0, HORIZON_MAX as f64),
     var("scenario_count", vr::SCENARIO_COUNT, Parameter, Fixed, Start::Integer(k::SCENARIO_COUNT as i32), None, "K; 0 derives K from epsilon and beta").bounded(0.0, SCENARIO_COUNT_MAX as f64),
     var("epsilon", vr::EPSILON, Parameter, Fixed, Start::Real(k::SCENARIO_EPSILON), None, "Tolerated violation level, used when scenario_count = 0").bounded(1e-9, 0.999999),
-    var("beta", vr::BETA, Parameter, Fixed, Start::Real(k::SCENARIO_BETA), None, "Confidence parameter, used when scenario_count = 0").bounded(1e-300, 0.999999),
+    var("beta", vr::BETA, Parameter, Fixed, Start::Real(k::SCENARIO_BETA), None, "Confidence parameter: of K when scenario_count = 0, of epsilon_posterior and of the test's upper bound").bounded(1e-300, 0.999999),
     var("scenario_bound", vr::SCENARIO_BOUND, Parameter, Fixed, Start::Integer(defaults::SCENARIO_BOUND.code()), None, "0 the paper's formula, 1 the exact Campi-Garatti binomial bound").bounded(0.0, 1.0),
     var("storage_weight", vr::STORAGE_WEIGHT, Parameter, Fixed, Start::Real(k::STORAGE_WEIGHT_C), None, "c, weight of the storage terms").bounded(0.0, 1e6),
     var("demand_weight", vr::DEMAND_WEIGHT, Parameter, Fixed, Start::Real(k::DEMAND_WEIGHT_LAMBDA), None, "lambda, weight of the demand term").bounded(0.0, 1e6),
@@ -185,7 +205,20 @@ static FIXED_VARIABLES: [Variable; 44] = [
     var("solver_max_iterations", vr::SOLVER_MAX_ITERATIONS, Parameter, Fixed, Start::Integer(SOLVER.max_iterations as i32), None, "Interior-point iteration limit (1 forces the fallback)").bounded(1.0, 100000.0),
     var("step_time_limit", vr::STEP_TIME_LIMIT, Parameter, Fixed, Start::Real(SOLVER.time_limit_s), S, "Solver wall-time limit per step").bounded(1e-6, 1e9),
     var("scenario_model", vr::SCENARIO_MODEL, Parameter, Fixed, Start::String(defaults::SCENARIO_MODEL.name()), None, "Scenario model of strategies 0 and 2: prophet-daily-ar (Prophet on daily log means, AR errors, held hourly) or prophet-hourly (the paper's Prophet on the hourly series)"),
+    var("dry_constraint", vr::DRY_CONSTRAINT, Parameter, Fixed, Start::String(DRY_CONSTRAINT_DEFAULT), None, "Storage above dry_level at every hour in every scenario: none (the paper's formulation), scenario (hard; an infeasible step solves the soft version and reports a degraded plan), soft-scenario (exact l1 penalty)"),
+    var("flood_constraint", vr::FLOOD_CONSTRAINT, Parameter, Fixed, Start::Boolean(false), None, "Also storage below flood_level in every scenario, in the mode of dry_constraint (which must be on)"),
+    var("test_scenarios", vr::TEST_SCENARIOS, Parameter, Fixed, Start::Integer(defaults::TEST_SCENARIOS as i32), None, "Fresh scenarios per step for the empirical check of the plan (scenario strategy; 0 switches it off)").bounded(0.0, 1000000.0),
+    var("support_scenarios", vr::SUPPORT_SCENARIOS, Output, Discrete, Start::IntegerCalculated, None, "Support scenarios of the plan's level rows: distinct scenarios with the least (most) cumulative inflow at some hour; 0 when dry_constraint = none"),
+    var("epsilon_posterior", vr::EPSILON_POSTERIOR, Output, Discrete, Start::RealCalculated, None, "A-posteriori violation level (wait-and-judge, Campi and Garatti 2018) of the plan at confidence 1 - beta; NaN when dry_constraint = none"),
+    var("constraint_excess", vr::CONSTRAINT_EXCESS, Output, Discrete, Start::RealCalculated, M, "Largest excess of the plan over the level rows in the planned scenarios, as a level (0 when every scenario stays inside)"),
+    var("test_violation_frequency", vr::TEST_VIOLATION_FREQUENCY, Output, Discrete, Start::RealCalculated, None, "Fraction of the test_scenarios fresh scenarios in which the plan takes the lake below dry_level (or above flood_level with flood_constraint) within the horizon; NaN without the check"),
+    var("test_violation_upper", vr::TEST_VIOLATION_UPPER, Output, Discrete, Start::RealCalculated, None, "One-sided Clopper-Pearson upper bound of that frequency at confidence 1 - beta; NaN without the check"),
+    var("test_time", vr::TEST_TIME, Output, Discrete, Start::RealCalculated, S, "Time of the empirical check of the last step"),
+    var("external_min_level", vr::EXTERNAL_MIN_LEVEL, Output, Discrete, Start::RealCalculated, M, "Lowest level over the horizon under the plan with the inflow on forecast[1..H] (the true future when the master feeds it: the plan's realized check)"),
 ];
+
+/// The `dry_constraint` start value: the paper's formulation.
+const DRY_CONSTRAINT_DEFAULT: &str = DryConstraint::None.as_str();
 
 /// The variable table: the fixed variables, then `forecast[1]` … `forecast[HORIZON_MAX]`.
 fn variable_table() -> &'static [Variable] {
@@ -240,6 +273,9 @@ struct Parameters {
     solver_tolerance: f64,
     solver_max_iterations: i32,
     step_time_limit_s: f64,
+    dry_constraint: String,
+    flood_constraint: bool,
+    test_scenarios: i32,
 }
 
 impl Default for Parameters {
@@ -274,6 +310,9 @@ impl Default for Parameters {
             solver_tolerance: SOLVER.tolerance,
             solver_max_iterations: SOLVER.max_iterations as i32,
             step_time_limit_s: SOLVER.time_limit_s,
+            dry_constraint: DRY_CONSTRAINT_DEFAULT.into(),
+            flood_constraint: false,
+            test_scenarios: defaults::TEST_SCENARIOS as i32,
         }
     }
 }
@@ -372,10 +411,23 @@ impl Parameters {
         )?;
         let scenario_model = ScenarioModel::from_name(&self.scenario_model)
             .map_err(|e| ControllerError::Setup(format!("parameter scenario_model: {e}")))?;
+        let dry_constraint = DryConstraint::from_name(&self.dry_constraint);
+        check(
+            dry_constraint.is_some(),
+            "dry_constraint",
+            &self.dry_constraint,
+            "none, scenario or soft-scenario",
+        )?;
+        check(
+            self.test_scenarios >= 0,
+            "test_scenarios",
+            self.test_scenarios,
+            ">= 0 (0 switches the check off)",
+        )?;
         let start = parse_timestamp(&self.start_date)
             .map_err(|e| ControllerError::Setup(format!("parameter start_date: {e}")))?;
-        let (Some(strategy), Some(bound), Some(cost), Some(demand_source)) =
-            (strategy, bound, cost, demand_source)
+        let (Some(strategy), Some(bound), Some(cost), Some(demand_source), Some(dry_constraint)) =
+            (strategy, bound, cost, demand_source, dry_constraint)
         else {
             return Err(ControllerError::Setup("unreachable: codes checked".into()));
         };
@@ -405,6 +457,8 @@ impl Parameters {
                 c: self.storage_weight,
                 lambda: self.demand_weight,
                 cost,
+                dry_constraint,
+                flood_constraint: self.flood_constraint,
             },
             lake,
             scenario_model,
@@ -419,6 +473,8 @@ impl Parameters {
                 time_limit_s: self.step_time_limit_s,
                 ..SolverSettings::DEFAULT
             },
+            test_scenarios: self.test_scenarios as usize,
+            beta: self.beta,
         };
         config.validate()?;
         Ok(config)
@@ -441,11 +497,19 @@ struct Outputs {
     solver_iterations: i32,
     plan_status: i32,
     scenarios_used: i32,
+    support_scenarios: i32,
+    epsilon_posterior: f64,
+    constraint_excess_m: f64,
+    test_violation_frequency: f64,
+    test_violation_upper: f64,
+    test_time_s: f64,
+    external_min_level_m: f64,
 }
 
 impl Outputs {
-    fn record(&mut self, report: &StepReport) {
+    fn record(&mut self, report: &StepReport, area_m2: f64) {
         let plan = &report.plan;
+        let a = &report.assessment;
         *self = Outputs {
             release_decision_m3s: report.release_decision_m3s,
             solve_time_s: plan.solve_time_s,
@@ -464,6 +528,13 @@ impl Outputs {
                 PlanStatus::Fallback => 2,
             },
             scenarios_used: report.scenarios_used as i32,
+            support_scenarios: a.chance.support_scenarios as i32,
+            epsilon_posterior: a.chance.epsilon_posterior,
+            constraint_excess_m: a.chance.excess_m3 / area_m2,
+            test_violation_frequency: a.test.map_or(f64::NAN, |t| t.frequency),
+            test_violation_upper: a.test.map_or(f64::NAN, |t| t.upper_bound),
+            test_time_s: a.test_time_s,
+            external_min_level_m: a.external_min_level_m,
         };
     }
 }
@@ -643,6 +714,10 @@ impl FmuModel for ScenarioMpc {
             forecast_m3s: vec![0.0; HORIZON_MAX],
             out: Outputs {
                 predicted_min_level_m: k::LEVEL_2000_01_01_M,
+                epsilon_posterior: f64::NAN,
+                test_violation_frequency: f64::NAN,
+                test_violation_upper: f64::NAN,
+                external_min_level_m: f64::NAN,
                 ..Outputs::default()
             },
             controller: None,
@@ -667,6 +742,12 @@ impl FmuModel for ScenarioMpc {
             vr::PREDICTED_MIN_LEVEL => o.predicted_min_level_m,
             vr::DEMAND_NOW => o.demand_now_m3s,
             vr::PLAN_OBJECTIVE => o.plan_objective,
+            vr::EPSILON_POSTERIOR => o.epsilon_posterior,
+            vr::CONSTRAINT_EXCESS => o.constraint_excess_m,
+            vr::TEST_VIOLATION_FREQUENCY => o.test_violation_frequency,
+            vr::TEST_VIOLATION_UPPER => o.test_violation_upper,
+            vr::TEST_TIME => o.test_time_s,
+            vr::EXTERNAL_MIN_LEVEL => o.external_min_level_m,
             vr::EPSILON => p.epsilon,
             vr::BETA => p.beta,
             vr::STORAGE_WEIGHT => p.storage_weight,
@@ -734,6 +815,8 @@ impl FmuModel for ScenarioMpc {
             vr::SOLVER_ITERATIONS => o.solver_iterations,
             vr::PLAN_STATUS => o.plan_status,
             vr::SCENARIOS_USED => o.scenarios_used,
+            vr::TEST_SCENARIOS => p.test_scenarios,
+            vr::SUPPORT_SCENARIOS => o.support_scenarios,
             _ => 0,
         }
     }
@@ -750,18 +833,25 @@ impl FmuModel for ScenarioMpc {
             vr::COST_FORM => &mut p.cost_form,
             vr::DEMAND_SOURCE => &mut p.demand_source,
             vr::SOLVER_MAX_ITERATIONS => &mut p.solver_max_iterations,
+            vr::TEST_SCENARIOS => &mut p.test_scenarios,
             _ => return,
         };
         *slot = value;
     }
 
     fn get_boolean(&self, vr: u32) -> bool {
-        vr == vr::CLIP_SCENARIOS && self.p.clip_scenarios
+        match vr {
+            vr::CLIP_SCENARIOS => self.p.clip_scenarios,
+            vr::FLOOD_CONSTRAINT => self.p.flood_constraint,
+            _ => false,
+        }
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) {
-        if vr == vr::CLIP_SCENARIOS {
-            self.p.clip_scenarios = value;
+        match vr {
+            vr::CLIP_SCENARIOS => self.p.clip_scenarios = value,
+            vr::FLOOD_CONSTRAINT => self.p.flood_constraint = value,
+            _ => {}
         }
     }
 
@@ -774,6 +864,7 @@ impl FmuModel for ScenarioMpc {
             vr::DEMAND_FILE => p.demand_file.clone(),
             vr::SOLVER => p.solver.clone(),
             vr::SCENARIO_MODEL => p.scenario_model.clone(),
+            vr::DRY_CONSTRAINT => p.dry_constraint.clone(),
             _ => String::new(),
         }
     }
@@ -787,6 +878,7 @@ impl FmuModel for ScenarioMpc {
             vr::DEMAND_FILE => &mut p.demand_file,
             vr::SOLVER => &mut p.solver,
             vr::SCENARIO_MODEL => &mut p.scenario_model,
+            vr::DRY_CONSTRAINT => &mut p.dry_constraint,
             _ => return,
         };
         *slot = value.to_string();
@@ -828,7 +920,7 @@ impl FmuModel for ScenarioMpc {
                 report.plan.fallback_reason.clone().unwrap_or_default()
             ));
         }
-        self.out.record(&report);
+        self.out.record(&report, controller.config().lake.area_m2);
         self.planned_for = Some(inputs);
         Ok(())
     }
@@ -854,7 +946,7 @@ impl FmuModel for ScenarioMpc {
             })
             .map_err(|e| e.to_string())?;
         let day = controller.date_at(time_s);
-        self.out.record(&report);
+        self.out.record(&report, controller.config().lake.area_m2);
         let plan = report.plan;
         let reason = plan.fallback_reason.unwrap_or_default();
         Ok(match plan.status {

@@ -7,10 +7,12 @@ use std::sync::OnceLock;
 use clap::builder::{PossibleValuesParser, RangedU64ValueParser};
 use serde::Serialize;
 
+use super::guarantee::{chance_report, empirical_check};
 use super::{
-    make_solver, FallbackSource, MpcError, PlanStatus, ReleasePlanner, ScenarioProblem,
-    SolverSettings, DEFAULT_SOLVER, SOLVER_NAMES,
+    make_solver, DryConstraint, EmpiricalCheck, FallbackSource, InflowScenarios, MpcError,
+    PlanStatus, ReleasePlanner, ScenarioProblem, SolverSettings, DEFAULT_SOLVER, SOLVER_NAMES,
 };
+use crate::constants;
 
 /// The arguments of `lario solve`. Every default is the library's ([`DEFAULT_SOLVER`],
 /// [`SolverSettings::default`]).
@@ -125,6 +127,51 @@ impl SolveError {
     }
 }
 
+/// The optional fields of PROBLEM.json besides the problem itself (docs/solve-cli.md).
+#[derive(Debug, serde::Deserialize)]
+struct Extras {
+    /// Fresh inflow paths for the empirical check of the plan (N arrays of H numbers).
+    #[serde(default)]
+    test_scenarios_m3s: Option<InflowScenarios>,
+    /// β of ε_posterior and of the check's Clopper–Pearson bound; default the paper's 1e-6.
+    #[serde(default)]
+    beta: Option<f64>,
+}
+
+impl Extras {
+    /// Checks β and the test paths against the problem; the error names the field.
+    fn validate(&self, problem: &ScenarioProblem) -> Result<f64, MpcError> {
+        let beta = self.beta.unwrap_or(constants::SCENARIO_BETA);
+        if !(beta > 0.0 && beta < 1.0) {
+            return Err(MpcError::InvalidProblem {
+                field: "beta".into(),
+                value: beta.to_string(),
+                reason: "must be in (0, 1)".into(),
+            });
+        }
+        if let Some(test) = &self.test_scenarios_m3s {
+            let h = problem.horizon();
+            if test.count() > 0 && test.horizon() != h {
+                return Err(MpcError::InvalidProblem {
+                    field: "test_scenarios_m3s[0]".into(),
+                    value: format!("{} values", test.horizon()),
+                    reason: format!(
+                        "every test path needs H = {h} values (the length of demand_m3s)"
+                    ),
+                });
+            }
+            if let Some(i) = test.as_slice().iter().position(|q| !q.is_finite()) {
+                return Err(MpcError::InvalidProblem {
+                    field: format!("test_scenarios_m3s[{}][{}]", i / h, i % h),
+                    value: test.as_slice()[i].to_string(),
+                    reason: "must be a finite number".into(),
+                });
+            }
+        }
+        Ok(beta)
+    }
+}
+
 /// RESULT.json.
 #[derive(Debug, Serialize)]
 pub struct SolveOutput {
@@ -142,6 +189,19 @@ pub struct SolveOutput {
     suboptimality_bound: Option<f64>,
     horizon: usize,
     scenarios: usize,
+    dry_constraint: DryConstraint,
+    flood_constraint: bool,
+    /// Distinct scenarios attaining a level row's bound (0 without rows).
+    support_scenarios: usize,
+    /// The a-posteriori violation level at confidence 1 − β (null without rows).
+    epsilon_posterior: Option<f64>,
+    /// Whether tied scenarios made the risk-and-complexity bound replace the wait-and-judge one.
+    support_degenerate: bool,
+    /// The plan's largest excess over the level rows in the planned scenarios \[m³\].
+    constraint_excess_m3: f64,
+    beta: f64,
+    /// The empirical check on `test_scenarios_m3s`, when given.
+    test: Option<EmpiricalCheck>,
 }
 
 /// Reads PROBLEM.json, solves it `--repeat` times and returns RESULT.json. A fallback plan is
@@ -162,6 +222,16 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
             path: args.input.clone(),
             source,
         })?;
+    let extras = serde_json::from_str::<Extras>(&text).map_err(|source| SolveError::Parse {
+        path: args.input.clone(),
+        source,
+    })?;
+    let beta = extras
+        .validate(&problem)
+        .map_err(|source| SolveError::Problem {
+            path: args.input.clone(),
+            source,
+        })?;
     let solver = make_solver(&args.solver, settings).map_err(SolveError::Settings)?;
     let mut planner = ReleasePlanner::new(solver);
     let mut times = Vec::with_capacity(args.repeat);
@@ -177,6 +247,11 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
         last = Some(plan);
     }
     let plan = last.expect("at least one solve ran");
+    let chance = chance_report(&problem, &plan.release_plan_m3s, beta);
+    let test = extras
+        .test_scenarios_m3s
+        .as_ref()
+        .map(|t| empirical_check(&problem, &plan.release_plan_m3s, t, beta));
     Ok(SolveOutput {
         release_plan_m3s: plan.release_plan_m3s,
         objective: plan.objective,
@@ -192,6 +267,17 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
         suboptimality_bound: plan.suboptimality_bound,
         horizon: problem.horizon(),
         scenarios: problem.scenario_count(),
+        dry_constraint: problem.config.dry_constraint,
+        flood_constraint: problem.config.flood_constraint,
+        support_scenarios: chance.support_scenarios,
+        epsilon_posterior: chance
+            .epsilon_posterior
+            .is_finite()
+            .then_some(chance.epsilon_posterior),
+        support_degenerate: chance.degenerate,
+        constraint_excess_m3: chance.excess_m3,
+        beta,
+        test,
     })
 }
 
@@ -289,6 +375,90 @@ mod tests {
         };
         assert!(!run(&missing).unwrap_err().is_bad_input());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Writes `json` to a fresh PROBLEM.json and runs `lario solve` on it.
+    fn solve_json(name: &str, json: &str) -> serde_json::Value {
+        let dir = std::env::temp_dir().join(format!("lario-solve-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let input = dir.join("problem.json");
+        std::fs::write(&input, json).unwrap();
+        let out = run(&SolveArgs {
+            input,
+            ..parse(&[]).unwrap()
+        });
+        std::fs::remove_dir_all(&dir).unwrap();
+        serde_json::to_value(out.expect("a result, not an error")).unwrap()
+    }
+
+    const BOUNDS: &str = r#""dt_s": 3600, "release_min_m3s": 0, "release_max_m3s": 491.61,
+        "storage_min_m3": 4.377e7, "storage_max_m3": 2.53866e8, "c": 1e-4, "lambda": 1"#;
+
+    #[test]
+    fn the_level_rows_report_support_posterior_level_and_the_check() {
+        // 0.5e6 m³ above s_min, inflow below the demand: the paper's plan would cross it.
+        let json = format!(
+            r#"{{"storage0_m3": 4.427e7, {BOUNDS}, "demand_m3s": [180, 180, 180],
+                "scenarios_m3s": [[100, 100, 100], [150, 140, 130], [120, 90, 60]],
+                "dry_constraint": "scenario",
+                "test_scenarios_m3s": [[100, 100, 100], [0, 0, 0], [200, 200, 200]]}}"#
+        );
+        let r = solve_json("rows", &json);
+        assert_eq!(r["status"], "optimal", "{r}");
+        assert_eq!(r["dry_constraint"], "scenario");
+        let support = r["support_scenarios"].as_u64().unwrap();
+        assert!((1..=3).contains(&support), "{r}");
+        let e = r["epsilon_posterior"].as_f64().unwrap();
+        assert!(e > 0.0 && e <= 1.0, "{r}");
+        assert_eq!(r["test"]["scenarios"], 3);
+        // The dry path (no inflow) must violate; the wet one cannot.
+        let v = r["test"]["violations"].as_u64().unwrap();
+        assert!((1..=2).contains(&v), "{r}");
+        assert!(r["test"]["upper_bound"].as_f64().unwrap() > v as f64 / 3.0);
+        // The planned scenarios stay above s_min: V_t <= s_0 - s_min + Δt·min_k Q^k_t.
+        let plan: Vec<f64> = serde_json::from_value(r["release_plan_m3s"].clone()).unwrap();
+        let scenarios = [
+            [100.0, 100.0, 100.0],
+            [150.0, 140.0, 130.0],
+            [120.0, 90.0, 60.0],
+        ];
+        let mut v_t = 0.0;
+        let mut cumulative = [0.0; 3];
+        for (t, u) in plan.iter().enumerate() {
+            v_t += 3600.0 * u;
+            for (q, s) in cumulative.iter_mut().zip(&scenarios) {
+                *q += 3600.0 * s[t];
+            }
+            let q_min = cumulative.iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(
+                v_t <= 0.5e6 + q_min + 20.0,
+                "hour {t}: {v_t} > {}",
+                0.5e6 + q_min
+            );
+        }
+        let none = solve_json("none", &json.replace(r#""scenario""#, r#""none""#));
+        assert_eq!(none["support_scenarios"], 0);
+        assert!(none["epsilon_posterior"].is_null());
+    }
+
+    #[test]
+    fn an_infeasible_hard_problem_is_a_degraded_soft_plan_not_an_error() {
+        // Below the dry level with no inflow: no plan keeps the storage above s_min.
+        let r = solve_json(
+            "infeasible",
+            &format!(
+                r#"{{"storage0_m3": 4.3e7, {BOUNDS}, "demand_m3s": [180, 180],
+                    "scenarios_m3s": [[0, 0], [10, 10]], "dry_constraint": "scenario"}}"#
+            ),
+        );
+        assert_eq!(r["status"], "degraded", "{r}");
+        let reason = r["fallback_reason"].as_str().unwrap();
+        assert!(reason.contains("cannot hold"), "{reason}");
+        // The soft plan minimises the excess: it releases the minimum.
+        for u in r["release_plan_m3s"].as_array().unwrap() {
+            assert!(u.as_f64().unwrap() < 1e-3, "{r}");
+        }
+        assert!(r["constraint_excess_m3"].as_f64().unwrap() > 0.0);
     }
 
     #[test]
