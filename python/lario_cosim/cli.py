@@ -284,6 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
     ver.add_argument("--out", default="out/verify")
     ver.add_argument("--quiet", action="store_true", help="no progress lines")
     ver.set_defaults(run=_verify)
+
+    from . import tradeoff
+    tradeoff.add_parser(commands)
     return parser
 
 
