@@ -333,7 +333,7 @@ def plot(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 5))
+    fig, (ax, right) = plt.subplots(1, 2, figsize=(13, 5))
     cases = sorted({r["case"] for r in rows})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     markers = {"none": "o", "scenario": "s", "soft-scenario": "^"}
@@ -354,6 +354,26 @@ def plot(rows: list[dict], path: Path) -> None:
     ax.set_title("Scenario strategy: cost against dry-hour frequency, by ε and dry_constraint")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
+    # The per-horizon violation frequency against the ε it should stay under, with its interval.
+    for ci, case in enumerate(cases):
+        for mode, marker in markers.items():
+            chosen = sorted((r for r in rows if r["case"] == case and r["mode"] == mode), key=lambda r: r["epsilon"])
+            if not chosen:
+                continue
+            eps = np.array([r["epsilon"] for r in chosen])
+            freq = np.array([r["horizon_violation_frequency"] for r in chosen])
+            errors = np.array([freq - [r["horizon_violation_low"] for r in chosen],
+                               [r["horizon_violation_high"] for r in chosen] - freq])
+            right.errorbar(eps * (1 + 0.03 * ci), freq, yerr=errors, marker=marker, capsize=3,
+                           linestyle="-" if mode == "scenario" else ":", color=colours[ci % len(colours)],
+                           label=f"{case}, {mode}")
+    grid = np.array(sorted({r["epsilon"] for r in rows}))
+    right.plot(grid, grid, color="black", linewidth=1, label="frequency = ε")
+    right.set_xlabel("ε")
+    right.set_ylabel(f"per-horizon violation frequency ({INTERVAL_CONFIDENCE:.0%} Clopper-Pearson)")
+    right.set_title("Plans whose true next H hours go below the dry level")
+    right.grid(True, alpha=0.3)
+    right.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -394,7 +414,25 @@ def add_parser(commands) -> None:
     parser.add_argument("--reservoir", default=str(paths.RESERVOIR_FMU))
     parser.add_argument("--out", default="out/tradeoff")
     parser.add_argument("--quiet", action="store_true")
+    parser.add_argument("--combine", nargs="+", metavar="DIR",
+                        help="run nothing: join the tradeoff.csv of earlier studies (e.g. run in parallel, one "
+                             "per epsilon) into --out's tradeoff.csv, tradeoff.md and tradeoff.png")
     parser.set_defaults(run=main)
+
+
+def combine(directories: list[Path], out: Path, dry_level_m: float) -> list[dict]:
+    """Joins the tradeoff.csv of `directories` (in order) into DIR/tradeoff.csv, .md and .png."""
+    rows = []
+    for directory in directories:
+        table = Path(directory) / "tradeoff.csv"
+        if not table.is_file():
+            raise TradeoffError(f"{table} does not exist (an unfinished or failed study?)")
+        rows += read_csv(table)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(rows, out / "tradeoff.csv")
+    write_markdown(rows, out / "tradeoff.md", dry_level_m)
+    plot(rows, out / "tradeoff.png")
+    return rows
 
 
 def main(args) -> int:
@@ -405,6 +443,14 @@ def main(args) -> int:
         if not fmu.is_file():
             print(f"lario-cosim: {fmu} does not exist; run `make fmus` first", file=sys.stderr)
             return 2
+    if args.combine:
+        try:
+            rows = combine([Path(d) for d in args.combine], Path(args.out), defaults.dry_level_m(controller))
+        except TradeoffError as error:
+            print(f"lario-cosim: {error}", file=sys.stderr)
+            return 2
+        print(f"wrote {Path(args.out) / 'tradeoff.csv'}, tradeoff.md, tradeoff.png ({len(rows)} runs)")
+        return 0
     try:
         epsilons = [float(e) for e in args.epsilons.split(",") if e.strip()]
         modes = [m.strip() for m in args.modes.split(",") if m.strip()]
