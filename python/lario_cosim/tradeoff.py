@@ -410,6 +410,8 @@ def add_parser(commands) -> None:
     parser.add_argument("--test-scenarios", type=int, help="fresh scenarios of the per-step check "
                         "(default: the controller's test_scenarios)")
     parser.add_argument("--seed", type=int)
+    parser.add_argument("--scenario-model", help="the controller's scenario_model (default: its start value, "
+                        "prophet-daily-ar)")
     parser.add_argument("--controller", default=str(paths.CONTROLLER_FMU))
     parser.add_argument("--reservoir", default=str(paths.RESERVOIR_FMU))
     parser.add_argument("--out", default="out/tradeoff")
@@ -462,6 +464,8 @@ def main(args) -> int:
             parameters["test_scenarios"] = args.test_scenarios
         if args.seed is not None:
             parameters["seed"] = args.seed
+        if args.scenario_model is not None:
+            parameters["scenario_model"] = args.scenario_model
         rows = run_study(cases, epsilons, modes, hours, Path(args.out), controller, reservoir, parameters,
                          progress=not args.quiet)
     except (TradeoffError, ValueError) as error:
