@@ -637,7 +637,11 @@ fn a_communication_step_that_is_not_a_whole_multiple_is_refused_with_the_rule() 
             .unwrap(),
         MAX_PERIODS_PER_STEP
     );
-    for step_s in [(MAX_PERIODS_PER_STEP + 1) as f64 * HOUR_S, 1e7, 1e300] {
+    for step_s in [
+        (MAX_PERIODS_PER_STEP + 1) as f64 * HOUR_S,
+        2778.0 * HOUR_S,
+        1e300,
+    ] {
         let err = controller.periods_in(step_s).unwrap_err().to_string();
         assert!(
             err.contains(&format!(
