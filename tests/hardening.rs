@@ -485,22 +485,27 @@ fn a_controller_step_at_a_time_outside_the_calendar_is_an_error() {
 /// A start time off the history's hourly grid (0.001 s): with `prophet-hourly`, the first
 /// measurement is appended a millisecond after the history's last hour, the history's step
 /// becomes a millisecond, and the sampler would draw 3.6e6 steps for each of the K paths (the
-/// fuzz campaign's 30 GB allocation, an abort). The step is refused with a message before
-/// anything of that size is allocated. (`prophet-daily-ar` aggregates per day and has no such
+/// fuzz campaign's 30 GB allocation, an abort). The first plan (at fmi2ExitInitializationMode)
+/// is refused with a message before anything of that size is allocated. (`prophet-daily-ar` aggregates per day and has no such
 /// step.)
 #[test]
 fn a_sampling_size_from_an_off_grid_time_is_refused_before_allocation() {
     let resources = Resources::new("off-grid");
     let fmu = Fmu::new("ScenarioMPC", Some(&resources));
     fmu.set_string(scenario_mpc::vr::SCENARIO_MODEL, "prophet-hourly");
+    // The first plan, made when initialization ends, is the first step to sample.
+    let started = Instant::now();
     // SAFETY: `c` is live.
     unsafe {
         assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.001, 0, 0.0), fmi2OK);
         assert_eq!(fmi2EnterInitializationMode(fmu.c), fmi2OK);
-        assert_eq!(fmi2ExitInitializationMode(fmu.c), fmi2OK, "{}", fmu.log());
+        assert_eq!(
+            fmi2ExitInitializationMode(fmu.c),
+            fmi2Error,
+            "{}",
+            fmu.log()
+        );
     }
-    let started = Instant::now();
-    assert_eq!(fmu.step(0.001, 3600.0), fmi2Error);
     assert!(started.elapsed() < PROMPT);
     let log = fmu.log();
     assert!(
