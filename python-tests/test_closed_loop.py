@@ -216,8 +216,8 @@ def test_a_nan_input_is_an_error_naming_it(controller_fmu):
 @pytest.mark.parametrize(
     "parameters, needle",
     [
-        ({"horizon": 0}, "parameter horizon = 0 is out of range"),
-        ({"horizon": 49}, "parameter horizon = 49 is out of range"),
+        ({"horizon": 0}, "parameter horizon = 0 is outside its declared range [1, 48]"),
+        ({"horizon": 49}, "parameter horizon = 49 is outside its declared range [1, 48]"),
         ({"strategy": 7}, "parameter strategy = 7"),
         ({"release_min": 100.0, "release_max": 50.0}, "parameter release_max = 50"),
         ({"scenario_count": 0, "epsilon": 1.5}, "parameter epsilon = 1.5"),

@@ -17,13 +17,17 @@ from lario_cosim.scenario_case import simulate
 HOURS = 48
 # Small K: the report's content, not the controller, is under test.
 SCENARIOS = 10
+# One scenario model keeps the run short; the scenario strategy's run is named by it.
+MODEL = "prophet-daily-ar"
+SCENARIO_RUN = f"scenario@{MODEL}"
 
 
 @pytest.fixture(scope="module")
 def short_case(tmp_path_factory, controller_fmu, reservoir_fmu):
     out = tmp_path_factory.mktemp("report")
     metrics = simulate(["scenario", "deterministic-climatology"], HOURS, out, controller_fmu, reservoir_fmu,
-                       controller_parameters={"scenario_count": SCENARIOS, "seed": 5}, progress=False, seed_count=3)
+                       controller_parameters={"scenario_count": SCENARIOS, "seed": 5}, progress=False, seed_count=3,
+                       scenario_models=[MODEL])
     return out, metrics
 
 
@@ -35,7 +39,7 @@ def _series(path):
 def test_metrics_json_has_the_new_fields_and_the_seed_spread(short_case):
     out, metrics = short_case
     saved = json.loads((out / "metrics.json").read_text())
-    for strategy in ("scenario", "deterministic-climatology"):
+    for strategy in (SCENARIO_RUN, "deterministic-climatology"):
         for key in ("dry_hours_over_1mm", "dry_hours_over_1cm", "deepest_dry_excursion_m", "deficit_hours_over_1m3s",
                     "deficit_hours_over_5m3s", "dry_cost", "demand_cost", "plan_status_steps", "degraded_steps",
                     "deficit_convention"):
@@ -44,10 +48,10 @@ def test_metrics_json_has_the_new_fields_and_the_seed_spread(short_case):
             saved[strategy]["cumulative_cost"], rel=1e-12)
     # Only the strategy that samples runs per seed: seeds 5 (the main run), 6 and 7.
     assert "seed_spread" not in saved["deterministic-climatology"]
-    spread = saved["scenario"]["seed_spread"]
+    spread = saved[SCENARIO_RUN]["seed_spread"]
     assert spread["seeds"] == [5, 6, 7]
-    costs = [saved["scenario"]["cumulative_cost"]] + [
-        json.loads((out / "seeds" / f"seed-{seed}" / "scenario" / "metrics.json").read_text())["cumulative_cost"]
+    costs = [saved[SCENARIO_RUN]["cumulative_cost"]] + [
+        json.loads((out / "seeds" / f"seed-{seed}" / SCENARIO_RUN / "metrics.json").read_text())["cumulative_cost"]
         for seed in (6, 7)]
     assert spread["cumulative_cost"] == {"min": min(costs), "median": float(np.median(costs)), "max": max(costs)}
     assert not (out / "seeds" / "seed-5").exists()
@@ -56,7 +60,7 @@ def test_metrics_json_has_the_new_fields_and_the_seed_spread(short_case):
 def test_the_report_has_the_metrics_table_of_metrics_json(short_case):
     out, metrics = short_case
     text = (out / "report.md").read_text()
-    m = metrics["scenario"], metrics["deterministic-climatology"]
+    m = metrics[SCENARIO_RUN], metrics["deterministic-climatology"]
     for label, key in [("dry hours, h < h_D - 1 mm", "dry_hours_over_1mm"),
                        ("deficit hours, w - r > 5 m3/s", "deficit_hours_over_5m3s"),
                        ("degraded steps", "degraded_steps"), ("fallback steps", "fallback_steps")]:
@@ -64,7 +68,7 @@ def test_the_report_has_the_metrics_table_of_metrics_json(short_case):
     assert f"|   dry part c_d sum C_dry | {m[0]['dry_cost']:.1f} | {m[1]['dry_cost']:.1f} |" in text
     assert f"|   demand part sum C_dmd | {m[0]['demand_cost']:.1f} | {m[1]['demand_cost']:.1f} |" in text
     assert "positive when the release falls short" in text
-    assert "**scenario**, seeds 5, 6, 7:" in text
+    assert f"**{SCENARIO_RUN}**, seeds 5, 6, 7:" in text
     # A 48-hour run is not compared with the paper's 2160-hour Table 2.
     assert "it is not compared with Table 2" in text
 
@@ -76,7 +80,7 @@ def test_the_report_names_the_choices_from_the_fmus(short_case, controller_fmu):
     for choice in ("demand series w", "dry level h_D (of J, the dry hours and s_min)", "release bounds u_min .. u_max",
                    "scenario model", "constraint mode", "scenario count K"):
         assert choice in choices, choice
-    series = _series(out / "scenario" / "timeseries.csv")
+    series = _series(out / SCENARIO_RUN / "timeseries.csv")
     assert f"{series['demand_m3s'].min():.3f} .. {series['demand_m3s'].max():.3f} m3/s" in choices["demand series w"]
     assert f"{defaults.dry_level_m(controller_fmu):g} m" in choices["dry level h_D (of J, the dry hours and s_min)"]
     # K = 10 is not the FMU's declared (the paper's) K.

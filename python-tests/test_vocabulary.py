@@ -156,8 +156,10 @@ def test_exit_codes_and_error_lines_are_the_same_in_both_subcommands(lario_bin, 
     for command in (["solve", "--input", problem, "--repeat", "0"], ["forecast", "--history", history, "--repeat", "0"]):
         done = _lario(lario_bin, *command)
         assert done.returncode == 2 and done.stderr.startswith("error: invalid value '0' for '--repeat"), done.stderr
+    # A range clap checks: its message names the option and the range.
     done = _lario(lario_bin, "solve", "--input", problem, "--max-iter", "0")
-    assert done.returncode == 2 and "max_iterations" in done.stderr, done.stderr
+    assert done.returncode == 2 and done.stderr.startswith("error: invalid value '0' for '--max-iter"), done.stderr
+    assert "0 is not in 1..=" in done.stderr, done.stderr
 
 
 def test_forecast_takes_scenarios_and_the_older_samples(lario_bin, tmp_path):
