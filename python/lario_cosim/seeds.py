@@ -31,6 +31,9 @@ def run_seed_spreads(strategies: list[str], seeds: list[int], first_metrics: dic
     run's metrics (seed `seeds[0]`); `run(strategy, seed, directory)` runs one more closed loop,
     writes it under `directory` and returns its metrics."""
     spreads = {}
+    if len(seeds) < 2:
+        # One seed is no spread: the report shows none (the default run).
+        return spreads
     for strategy in (s for s in strategies if parse_run(s)[0] in SEEDED_STRATEGIES):
         by_seed = {seeds[0]: first_metrics[strategy]}
         for seed in seeds[1:]:
