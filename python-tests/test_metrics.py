@@ -186,3 +186,13 @@ def test_the_dry_hour_finding_counts_the_hours_within_a_millimetre():
     # level -0.2 and -0.19999 (rows 4, 5) count too: 5.
     assert "3 / 2 / 1 (scenario)" in dry_line
     assert "with h_D 1 mm higher: 5 (scenario)" in dry_line
+
+
+def test_one_seed_is_no_spread_and_runs_nothing_more(tmp_path):
+    from lario_cosim import seeds
+
+    def run(name, seed, directory):
+        raise AssertionError("a single seed runs no further loop")
+
+    assert seeds.run_seed_spreads(["scenario@prophet-daily-ar"], [11], {"scenario@prophet-daily-ar": {}}, tmp_path,
+                                  run) == {}
