@@ -86,9 +86,17 @@ pub fn wait_and_judge_epsilon(k: usize, d: usize, n: usize, beta: f64) -> f64 {
     if k >= d || k >= n {
         return 1.0;
     }
+    // φ(t) = (β/(N+1)) Σ_{i=k}^{N} C(i,k)/C(N,k) t^{i−N} − 1.
+    one_minus_root(k, n, n, beta / (n as f64 + 1.0))
+}
+
+/// 1 − t for the root t in (0, 1) of the decreasing
+/// φ(t) = b Σ_{i=k}^{last} C(i,k)/C(N,k) t^{i−N} − 1, summed in logarithms: the equation of
+/// both violation levels below, which differ in `last` and `b`.
+fn one_minus_root(k: usize, n: usize, last: usize, b: f64) -> f64 {
     let ln_cnk = ln_choose(n, k);
-    let coef: Vec<f64> = (k..=n).map(|i| ln_choose(i, k) - ln_cnk).collect();
-    let ln_b = (beta / (n as f64 + 1.0)).ln();
+    let coef: Vec<f64> = (k..=last).map(|i| ln_choose(i, k) - ln_cnk).collect();
+    let ln_b = b.ln();
     let t = bisect_root(|t: f64| {
         let lt = t.ln();
         let s = log_sum_exp(
@@ -96,7 +104,6 @@ pub fn wait_and_judge_epsilon(k: usize, d: usize, n: usize, beta: f64) -> f64 {
                 .enumerate()
                 .map(|(j, c)| c + (k + j) as f64 * lt - n as f64 * lt),
         );
-        // φ(t) = (β/(N+1)) Σ C(i,k)/C(N,k) t^{i−N} − 1, decreasing in t.
         (ln_b + s).exp() - 1.0
     });
     1.0 - t
@@ -114,19 +121,7 @@ pub fn risk_and_complexity_epsilon(k: usize, n: usize, beta: f64) -> f64 {
     if k >= n {
         return 1.0;
     }
-    let ln_cnk = ln_choose(n, k);
-    let coef: Vec<f64> = (k..n).map(|i| ln_choose(i, k) - ln_cnk).collect();
-    let ln_b = (beta / n as f64).ln();
-    let t = bisect_root(|t: f64| {
-        let lt = t.ln();
-        let s = log_sum_exp(
-            coef.iter()
-                .enumerate()
-                .map(|(j, c)| c + (k + j) as f64 * lt - n as f64 * lt),
-        );
-        (ln_b + s).exp() - 1.0
-    });
-    1.0 - t
+    one_minus_root(k, n, n - 1, beta / n as f64)
 }
 
 /// ln Γ(x) for x > 0 (Lanczos approximation, g = 7, nine coefficients; relative error about
