@@ -38,6 +38,8 @@ def test_a_short_run_writes_the_tables_the_plots_and_the_targets(short_run):
     assert {f"lead-{h:02d}" for h in range(1, 49)} <= leads and {"mean24", "hourly", "hourly-ahead"} <= leads
     daily = sources["prophet-daily-ar"]["mean24"]
     assert daily["coverage"] + daily["below_p10"] + daily["above_p90"] == pytest.approx(1.0)
+    assert daily["pit_coverage"] + daily["pit_below"] + daily["pit_above"] == pytest.approx(1.0)
+    assert {"pit_coverage", "pit_below", "pit_above"} <= set(rows[0])
     # Persistence is a point forecast: its CRPS is its absolute error, it has no band.
     assert sources["persistence"]["mean24"]["crps"] == pytest.approx(sources["persistence"]["mean24"]["mae"])
     report = (out / "report.md").read_text()
@@ -47,16 +49,17 @@ def test_a_short_run_writes_the_tables_the_plots_and_the_targets(short_run):
 
 def test_the_targets_are_judged_from_the_measured_values():
     def summary(coverage, below, above, skill, mae, persistence_mae):
-        band = {"coverage": coverage, "below_p10": below, "above_p90": above, "mae": mae}
+        band = {"coverage": coverage, "below_p10": below, "above_p90": above, "mae": mae,
+                "pit_coverage": coverage, "pit_below": below, "pit_above": above}
         return {"sources": {
             "prophet-daily-ar": {"mean24": band, "mean24_midnight": band, "hourly": band, "hourly_ahead": band,
                                  "skill_vs_climatology": skill, "skill_vs_prophet_hourly": skill},
             "persistence": {"mean24": {"mae": persistence_mae}, "mean24_midnight": {"mae": persistence_mae}}}}
 
     good = "\n".join(targets_lines(summary(0.8, 0.1, 0.1, 0.3, 10.0, 20.0)))
-    assert "**not met**" not in good and good.count("| met |") == 7
+    assert "**not met**" not in good and good.count("| met |") == 8
     bad = "\n".join(targets_lines(summary(0.86, 0.04, 0.10, -0.05, 30.0, 20.0)))
-    assert bad.count("**not met**") == 7
+    assert bad.count("**not met**") == 8
 
 
 def test_bad_input_is_one_clear_error(lario_bin, lake_data_dir, tmp_path):

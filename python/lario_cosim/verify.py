@@ -65,7 +65,8 @@ def plot_coverage(rows: list[dict], path: Path) -> None:
     fig, axes = plt.subplots(1, len(ensembles), figsize=(4.4 * len(ensembles), 4.2), sharey=True, squeeze=False)
     for ax, source in zip(axes[0], ensembles):
         for key, label, style in (("coverage", "inside [p10, p90]", "-"), ("below_p10", "below p10", "--"),
-                                  ("above_p90", "above p90", ":")):
+                                  ("above_p90", "above p90", ":"),
+                                  ("pit_coverage", "inside, ties at random (PIT)", "-.")):
             leads, values = _by_lead(rows, source, key)
             ax.plot(leads, [100 * v for v in values], style, label=label)
         ax.axhspan(100 * COVERAGE_RANGE[0], 100 * COVERAGE_RANGE[1], color="tab:green", alpha=0.12,
@@ -152,16 +153,21 @@ def targets_lines(summary: dict) -> list[str]:
         if model in REFERENCES:
             continue
 
-        def band(name: str, summary_key: str) -> None:
+        def band(name: str, summary_key: str, prefix: str = "") -> None:
             x = s[summary_key]
+            inside, below, above = ((x["coverage"], x["below_p10"], x["above_p90"]) if not prefix
+                                    else (x["pit_coverage"], x["pit_below"], x["pit_above"]))
             lines.append(f"| {model} | {name}: coverage in 75-85 %, each tail in 5-15 % | coverage "
-                         f"{100 * x['coverage']:.1f} %, below p10 {100 * x['below_p10']:.1f} %, above p90 "
-                         f"{100 * x['above_p90']:.1f} % | "
-                         + _mark(_within(x["coverage"], COVERAGE_RANGE) and _within(x["below_p10"], TAIL_RANGE)
-                                 and _within(x["above_p90"], TAIL_RANGE)) + " |")
+                         f"{100 * inside:.1f} %, below p10 {100 * below:.1f} %, above p90 "
+                         f"{100 * above:.1f} % | "
+                         + _mark(_within(inside, COVERAGE_RANGE) and _within(below, TAIL_RANGE)
+                                 and _within(above, TAIL_RANGE)) + " |")
 
         band("24-hour mean", "mean24")
         band("hourly, leads pooled", "hourly")
+        # Ties read on the randomized PIT (src/verify/scores.rs): the hours a model already knows
+        # (the rest of a day whose daily value is observed) count inside at the nominal 80 %.
+        band("hourly, leads pooled, ties at random (PIT)", "hourly", prefix="pit")
         band("hourly, days not yet begun", "hourly_ahead")
         skill = s["skill_vs_climatology"]
         lines.append(f"| {model} | CRPS skill of the 24-hour mean vs climatology >= {MIN_SKILL_VS_CLIMATOLOGY} | "

@@ -306,7 +306,7 @@ fn write_files(
 ) -> std::io::Result<Vec<String>> {
     std::fs::create_dir_all(dir)?;
     let mut csv =
-        String::from("source,origins,quantity,n,coverage,below_p10,above_p90,crps,mae,rmse,bias");
+        String::from("source,origins,quantity,n,coverage,below_p10,above_p90,crps,mae,rmse,bias,pit_coverage,pit_below,pit_above");
     for b in 1..=super::scores::PIT_BINS {
         let _ = write!(csv, ",pit_{b:02}");
     }
@@ -315,7 +315,7 @@ fn write_files(
         let s = tally.summary();
         let _ = write!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             source.name(),
             origins.name(),
             target.name(),
@@ -326,7 +326,10 @@ fn write_files(
             s.crps,
             s.mae,
             s.rmse,
-            s.bias
+            s.bias,
+            s.pit_coverage,
+            s.pit_below,
+            s.pit_above
         );
         for p in s.pit {
             let _ = write!(csv, ",{p}");
@@ -408,9 +411,9 @@ pub fn report_text(settings: &VerifySettings, results: &VerifyResults) -> String
         let _ = writeln!(text, "## {title}\n");
         let _ = writeln!(
             text,
-            "| source | n | coverage 10-90 % | below p10 | above p90 | CRPS [m3/s] | skill vs climatology | skill vs prophet-hourly | MAE of mean [m3/s] | RMSE | bias |"
+            "| source | n | coverage 10-90 % | below p10 | above p90 | on the PIT, ties at random: inside / below / above | CRPS [m3/s] | skill vs climatology | skill vs prophet-hourly | MAE of mean [m3/s] | RMSE | bias |"
         );
-        let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|---|---|---|");
         for &source in &all_sources {
             let s = summary(results, source, origins, target);
             let skill_hourly = if settings.models.contains(&ScenarioModel::ProphetHourly) {
@@ -420,12 +423,22 @@ pub fn report_text(settings: &VerifySettings, results: &VerifyResults) -> String
             };
             let _ = writeln!(
                 text,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 source.name(),
                 s.n,
                 pct(s.coverage),
                 pct(s.below_p10),
                 pct(s.above_p90),
+                if s.pit_coverage.is_nan() {
+                    "-".to_string()
+                } else {
+                    format!(
+                        "{} / {} / {}",
+                        pct(s.pit_coverage),
+                        pct(s.pit_below),
+                        pct(s.pit_above)
+                    )
+                },
                 fmt(s.crps, 2),
                 fmt(1.0 - s.crps / clim, 3),
                 skill_hourly,

@@ -575,6 +575,10 @@ mod tests {
                 assert!(
                     (summary.coverage + summary.below_p10 + summary.above_p90 - 1.0).abs() < 1e-12
                 );
+                assert!(
+                    (summary.pit_coverage + summary.pit_below + summary.pit_above - 1.0).abs()
+                        < 1e-12
+                );
             }
         }
         assert_eq!(results.mean24.len(), 4 * 20);

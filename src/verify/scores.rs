@@ -9,7 +9,17 @@
 //!   [0, 1) (ties are spread, so a calibrated forecast gives a flat histogram even when many
 //!   members are equal, e.g. clipped at 0 or a day already observed).
 //! * The 10–90 % band: below when `y < p10`, above when `y > p90`, p10 and p90 the members'
-//!   percentiles with numpy's linear interpolation (as every percentile in lario).
+//!   percentiles with numpy's linear interpolation (as every percentile in lario). This count is
+//!   inclusive: when every member equals `y` (a value the model already knows, such as the rest
+//!   of a day whose daily value has been observed) the band is one point and always covers, so
+//!   a forecast that is right with certainty raises the coverage above the nominal 80 %.
+//! * The same band read on the randomized PIT (`pit_band`): below when PIT < 0.1, above when
+//!   PIT > 0.9. Ties between `y` and members are broken at random, the standard treatment of
+//!   rank histograms and PITs of forecasts with point masses (Hamill 2001, Mon. Wea. Rev. 129,
+//!   550–560; Czado, Gneiting & Held 2009, Biometrics 65, 1254–1261), so a calibrated forecast
+//!   counts inside 80 % of the time whether or not some of its cases are certain. Where `y` ties
+//!   with no member the two counts differ only by the percentile interpolation (at most one
+//!   member's rank). Both are reported; docs/scenarios.md says which target uses which.
 
 use serde::Serialize;
 
@@ -61,6 +71,18 @@ pub fn band_sorted(sorted: &[f64], y: f64) -> Band {
     }
 }
 
+/// Where the randomized PIT fell against the central 80 % of [0, 1]: the band of
+/// [`band_sorted`] with ties broken at random.
+pub fn pit_band(pit: f64) -> Band {
+    if pit < INTERVAL_LOWER_PERCENTILE / 100.0 {
+        Band::Below
+    } else if pit > INTERVAL_UPPER_PERCENTILE / 100.0 {
+        Band::Above
+    } else {
+        Band::Inside
+    }
+}
+
 /// Every score of one forecast case.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CaseScore {
@@ -78,6 +100,8 @@ pub struct CaseScore {
     pub pit: f64,
     /// Band outcome (None for a point forecast).
     pub band: Option<Band>,
+    /// Band outcome on the randomized PIT, ties broken at random (None for a point forecast).
+    pub pit_band: Option<Band>,
 }
 
 /// Scores members (any order; sorted in place) against `truth`; one member is a point
@@ -86,18 +110,20 @@ pub fn score(members: &mut [f64], truth: f64, u: f64) -> CaseScore {
     members.sort_unstable_by(f64::total_cmp);
     let mean = members.iter().sum::<f64>() / members.len() as f64;
     let point = members.len() == 1;
+    let pit = if point {
+        f64::NAN
+    } else {
+        pit_sorted(members, truth, u)
+    };
     CaseScore {
         truth,
         mean,
         p10: percentile_of_sorted(members, INTERVAL_LOWER_PERCENTILE),
         p90: percentile_of_sorted(members, INTERVAL_UPPER_PERCENTILE),
         crps: crps_sorted(members, truth),
-        pit: if point {
-            f64::NAN
-        } else {
-            pit_sorted(members, truth, u)
-        },
+        pit,
         band: (!point).then(|| band_sorted(members, truth)),
+        pit_band: (!point).then(|| pit_band(pit)),
     }
 }
 
@@ -111,6 +137,9 @@ pub struct Tally {
     below: usize,
     inside: usize,
     above: usize,
+    pit_below: usize,
+    pit_inside: usize,
+    pit_above: usize,
     crps: f64,
     abs_error: f64,
     squared_error: f64,
@@ -129,6 +158,12 @@ pub struct Summary {
     pub below_p10: f64,
     /// Share above p90.
     pub above_p90: f64,
+    /// Share inside the band read on the randomized PIT (ties broken at random).
+    pub pit_coverage: f64,
+    /// Share with PIT below 0.1.
+    pub pit_below: f64,
+    /// Share with PIT above 0.9.
+    pub pit_above: f64,
     /// Mean CRPS.
     pub crps: f64,
     /// Mean absolute error of the ensemble mean.
@@ -157,6 +192,11 @@ impl Tally {
                 Band::Inside => self.inside += 1,
                 Band::Above => self.above += 1,
             }
+            match case.pit_band.unwrap_or(band) {
+                Band::Below => self.pit_below += 1,
+                Band::Inside => self.pit_inside += 1,
+                Band::Above => self.pit_above += 1,
+            }
             let bin = ((case.pit * PIT_BINS as f64).floor() as usize).min(PIT_BINS - 1);
             self.pit[bin] += 1;
         }
@@ -169,6 +209,9 @@ impl Tally {
         self.below += other.below;
         self.inside += other.inside;
         self.above += other.above;
+        self.pit_below += other.pit_below;
+        self.pit_inside += other.pit_inside;
+        self.pit_above += other.pit_above;
         self.crps += other.crps;
         self.abs_error += other.abs_error;
         self.squared_error += other.squared_error;
@@ -193,6 +236,9 @@ impl Tally {
             coverage: share(self.inside),
             below_p10: share(self.below),
             above_p90: share(self.above),
+            pit_coverage: share(self.pit_inside),
+            pit_below: share(self.pit_below),
+            pit_above: share(self.pit_above),
             crps: self.crps / n,
             mae: self.abs_error / n,
             rmse: (self.squared_error / n).sqrt(),
@@ -281,6 +327,35 @@ mod tests {
         assert_eq!(band_sorted(&sorted, 1.0), Band::Inside);
         assert_eq!(band_sorted(&sorted, 9.0), Band::Inside);
         assert_eq!(band_sorted(&sorted, 9.5), Band::Above);
+    }
+
+    #[test]
+    fn a_certain_forecast_always_covers_but_counts_inside_at_the_nominal_rate_on_the_pit() {
+        // 400 members all equal to the truth (a day already observed): the interval count says
+        // inside every time, the PIT count only for u in [0.1, 0.9].
+        let mut tally = Tally::default();
+        for i in 0..1000 {
+            let u = (i as f64 + 0.5) / 1000.0;
+            tally.add(&score(&mut [7.0; 400], 7.0, u));
+        }
+        let s = tally.summary();
+        assert_eq!(s.coverage, 1.0);
+        assert!((s.pit_coverage - 0.8).abs() < 1e-12, "{}", s.pit_coverage);
+        assert!((s.pit_below - 0.1).abs() < 1e-12 && (s.pit_above - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn without_ties_the_pit_band_follows_the_percentile_band_up_to_one_rank() {
+        let mut members: Vec<f64> = (0..100).map(|i| f64::from(i) * 1.37).collect();
+        for y in [0.5, 13.0, 14.0, 60.0, 121.5, 123.0, 200.0] {
+            let case = score(&mut members, y, 0.3);
+            let rank = members.partition_point(|&x| x < y);
+            if !(9..=11).contains(&rank) && !(89..=91).contains(&rank) {
+                assert_eq!(case.band, case.pit_band, "y = {y}");
+            }
+        }
+        assert_eq!(score(&mut members, -1.0, 0.3).pit_band, Some(Band::Below));
+        assert_eq!(score(&mut members, 500.0, 0.3).pit_band, Some(Band::Above));
     }
 
     #[test]
