@@ -87,3 +87,37 @@ def test_the_command_refuses_an_unknown_mode(tmp_path, capsys, controller_fmu, r
                      "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu)])
     assert code == 2
     assert "unknown mode 'sometimes'" in capsys.readouterr().err
+
+
+def test_clustered_violations_count_once_per_event_and_per_block():
+    flags = np.zeros(96, dtype=bool)
+    flags[10:28] = True  # one run of 18 steps
+    flags[40] = True  # 12 steps later: the same event (horizons overlap)
+    flags[80] = True  # 40 steps later: a second event
+    assert tradeoff.violation_events(flags, 24) == 2
+    assert tradeoff.violation_events(np.zeros(5, dtype=bool), 24) == 0
+    # Blocks of 24: [0, 24) and [24, 48) and [72, 96) violate.
+    assert tradeoff.block_counts(flags, 24) == (3, 4)
+    assert tradeoff.block_counts(flags[:50], 24) == (2, 3)  # a last, shorter block counts as one
+    stats = tradeoff.horizon_statistics([flags], 24)
+    assert stats["horizon_violations"] == 20 and stats["horizon_violation_events"] == 2
+    # Every violating step lies in a violating block: the block bound is above the step frequency,
+    # and wider than the steps' interval, which takes the 20 clustered steps as 20 independent trials.
+    assert stats["horizon_block_high"] >= stats["horizon_violation_frequency"]
+    assert stats["horizon_block_high"] - stats["horizon_block_low"] > (
+        stats["horizon_violation_high"] - stats["horizon_violation_low"])
+
+
+def test_the_block_bootstrap_widens_with_clustering_and_keeps_the_mean():
+    rng = np.random.default_rng(3)
+    n, p = 4320, 0.05
+    scattered = rng.random(n) < p
+    # The same number of violating steps in runs of 24.
+    clustered = np.zeros(n, dtype=bool)
+    for start in rng.choice(n // 24, size=int(scattered.sum()) // 24, replace=False) * 24:
+        clustered[start : start + 24] = True
+    low_s, high_s = tradeoff.block_bootstrap([scattered], 48)
+    low_c, high_c = tradeoff.block_bootstrap([clustered], 48)
+    assert low_s < scattered.mean() < high_s and low_c < clustered.mean() < high_c
+    assert high_c - low_c > 2 * (high_s - low_s)
+    assert tradeoff.block_bootstrap([np.zeros(100, dtype=bool)], 48) == (0.0, 0.0)

@@ -23,9 +23,19 @@ lowest level over the horizon, `external_min_level`. The columns measured:
   applied open loop with the true inflow of the next H hours, takes the level below the dry
   level at some hour of that horizon (`external_min_level` < h_D). This is the event the
   scenario theory bounds by ε (the plan's violation of its H level rows under the true
-  uncertainty). Its two-sided 95 % Clopper-Pearson interval treats the steps as independent
-  draws; consecutive horizons overlap by H - 1 hours, so the steps are positively correlated
-  and the interval is narrower than an honest one (the docs say so with the numbers);
+  uncertainty). Consecutive horizons overlap by H - 1 hours, so violations come in runs and the
+  steps are not independent trials. Three intervals are given, from the naive to the robust:
+  the two-sided 95 % Clopper-Pearson interval with the steps as independent trials (too narrow
+  under clustering, kept for comparison); a moving-block bootstrap interval (circular blocks of
+  2H steps, resampled within each run, `BOOTSTRAP_DRAWS` draws), which keeps the runs of
+  violations whole; and the Clopper-Pearson interval of the *block* frequency: the run cut into
+  consecutive blocks of H steps, a block violating when any of its steps does. Every violating
+  step lies in a violating block, so the per-step frequency is at most the block frequency, and
+  the block interval's upper end bounds the per-step frequency while counting a run of
+  violations once per block, not once per step (blocks are far closer to independent than
+  steps; it is conservative, and the only one of the three that says something when no step
+  violated). `horizon_violation_events` counts the clusters: runs of violating steps, joined
+  when fewer than H steps apart;
 - the means over the steps of the controller's `epsilon_posterior` (wait-and-judge level) and
   `test_violation_upper` (Clopper-Pearson upper bound of the plan's violation frequency on
   `test_scenarios` fresh scenarios of its own scenario model), and K (`scenarios_used`).
@@ -55,13 +65,20 @@ from .metrics import run_metrics
 STUDY_EPSILONS = (0.01, 0.05, 0.1, 0.2)
 #: The constraint modes compared: the paper's formulation and the hard scenario constraint.
 STUDY_MODES = ("none", "scenario")
-#: The confidence of the Clopper-Pearson intervals on the per-horizon frequency (two-sided).
+#: The confidence of the intervals on the per-horizon frequency (two-sided).
 INTERVAL_CONFIDENCE = 0.95
+#: Resamples of the moving-block bootstrap.
+BOOTSTRAP_DRAWS = 4000
+#: Bootstrap block length in horizons: blocks of 2H steps hold a whole run of violations (a run
+#: is at most about H steps long, the horizons that contain one dry stretch of the true future).
+BOOTSTRAP_BLOCK_HORIZONS = 2
 #: The CSV's columns, in order.
 COLUMNS = ("case", "epsilon", "mode", "scenarios_used", "hours", "cumulative_cost", "dry_cost", "demand_cost",
            "dry_hours", "dry_hours_over_1mm", "dry_frequency", "dry_frequency_over_1mm", "degraded_steps",
            "fallback_steps", "horizon_steps", "horizon_violations", "horizon_violation_frequency",
-           "horizon_violation_low", "horizon_violation_high", "epsilon_posterior_mean",
+           "horizon_violation_low", "horizon_violation_high", "horizon_violation_events",
+           "horizon_bootstrap_low", "horizon_bootstrap_high", "horizon_blocks", "horizon_block_violations",
+           "horizon_block_low", "horizon_block_high", "epsilon_posterior_mean",
            "test_violation_frequency_mean", "test_violation_upper_mean", "wall_time_s")
 
 #: Controller outputs recorded per step, by time-series column.
@@ -110,6 +127,77 @@ def clopper_pearson(successes: int, trials: int, confidence: float = INTERVAL_CO
     low = 0.0 if successes == 0 else float(beta.ppf(alpha / 2, successes, trials - successes + 1))
     high = 1.0 if successes == trials else float(beta.ppf(1 - alpha / 2, successes + 1, trials - successes))
     return low, high
+
+
+def violation_events(flags: np.ndarray, horizon: int) -> int:
+    """The clusters of violating steps: runs of True in `flags`, two runs joined when fewer than
+    `horizon` steps apart (their horizons overlap)."""
+    steps = np.flatnonzero(np.asarray(flags, dtype=bool))
+    if steps.size == 0:
+        return 0
+    return int(1 + (np.diff(steps) >= horizon).sum())
+
+
+def block_counts(flags: np.ndarray, block: int) -> tuple[int, int]:
+    """(violating blocks, blocks): `flags` cut into consecutive blocks of `block` steps (a last,
+    shorter block counts as one), a block violating when any of its steps does."""
+    flags = np.asarray(flags, dtype=bool)
+    if block < 1:
+        raise TradeoffError(f"need a block of at least one step, got {block}")
+    starts = range(0, len(flags), block)
+    return int(sum(bool(flags[i : i + block].any()) for i in starts)), len(starts)
+
+
+def block_bootstrap(series: list[np.ndarray], block: int, draws: int = BOOTSTRAP_DRAWS,
+                    confidence: float = INTERVAL_CONFIDENCE, seed: int = 20261217) -> tuple[float, float]:
+    """The percentile interval of the pooled frequency of True over `series` (one flag array per
+    run), by the circular moving-block bootstrap: each run is rebuilt from ceil(n / block)
+    blocks of `block` consecutive steps starting at uniform positions (wrapping at its end), runs
+    resampled separately and pooled. (0, 0) when nothing violated: the bootstrap cannot see a
+    rate it never observed (the block interval can)."""
+    rng = np.random.default_rng(seed)
+    total_steps = sum(len(f) for f in series)
+    if total_steps == 0:
+        return 0.0, 1.0
+    counts = np.zeros(draws)
+    for flags in series:
+        flags = np.asarray(flags, dtype=float)
+        n = len(flags)
+        if n == 0 or not flags.any():
+            continue
+        length = min(block, n)
+        wrapped = np.concatenate([flags, flags[: length - 1]])
+        window = np.concatenate([[0.0], np.cumsum(wrapped)])
+        block_sums = window[length : length + n] - window[:n]  # the block starting at each step
+        blocks = -(-n // length)
+        starts = rng.integers(0, n, size=(draws, blocks))
+        sums = block_sums[starts]
+        # The last block is cut so that each resample has n steps, like the run.
+        last = n - (blocks - 1) * length
+        if last < length:
+            sums[:, -1] = window[starts[:, -1] + last] - window[starts[:, -1]]
+        counts += sums.sum(axis=1)
+    alpha = 1.0 - confidence
+    low, high = np.quantile(counts / total_steps, [alpha / 2, 1 - alpha / 2])
+    return float(low), float(high)
+
+
+def horizon_statistics(flags_by_run: list[np.ndarray], horizon: int) -> dict:
+    """The per-horizon violation counts and the three intervals (module doc) of one run or of
+    several pooled: steps as trials, the moving-block bootstrap, blocks of H steps as trials."""
+    steps = sum(len(f) for f in flags_by_run)
+    violations = int(sum(int(np.count_nonzero(f)) for f in flags_by_run))
+    low, high = clopper_pearson(violations, steps)
+    boot_low, boot_high = block_bootstrap(flags_by_run, BOOTSTRAP_BLOCK_HORIZONS * horizon)
+    block_hits, blocks = (sum(x) for x in zip(*(block_counts(f, horizon) for f in flags_by_run)))
+    block_low, block_high = clopper_pearson(block_hits, blocks)
+    return {"horizon_steps": steps, "horizon_violations": violations,
+            "horizon_violation_frequency": violations / steps if steps else float("nan"),
+            "horizon_violation_low": low, "horizon_violation_high": high,
+            "horizon_violation_events": sum(violation_events(f, horizon) for f in flags_by_run),
+            "horizon_bootstrap_low": boot_low, "horizon_bootstrap_high": boot_high,
+            "horizon_blocks": blocks, "horizon_block_violations": block_hits,
+            "horizon_block_low": block_low, "horizon_block_high": block_high}
 
 
 def paper_case(reservoir_fmu: Path, hours: int, horizon: int) -> Case:
@@ -188,7 +276,7 @@ def _mean(values: np.ndarray) -> float:
 
 
 def table_row(case: str, epsilon: float, mode: str, columns: dict[str, np.ndarray], wall_time_s: float,
-              dry_level_m: float) -> dict:
+              dry_level_m: float, horizon: int) -> dict:
     """The table's row of one run, from its time series (module doc for the definitions)."""
     metrics = run_metrics(columns, wall_time_s, dry_level_m)
     level = np.asarray(columns["level_m"], dtype=float)
@@ -197,8 +285,7 @@ def table_row(case: str, epsilon: float, mode: str, columns: dict[str, np.ndarra
     if not np.isfinite(external).all():
         raise TradeoffError(f"{case}, eps {epsilon}, {mode}: external_min_level is not finite at "
                             f"{int((~np.isfinite(external)).sum())} steps (was the true future fed?)")
-    violations = int((external < dry_level_m).sum())
-    low, high = clopper_pearson(violations, hours)
+    flags = external < dry_level_m
     used = np.asarray(columns["scenarios_used"], dtype=float)
     return {
         "case": case, "epsilon": epsilon, "mode": mode,
@@ -210,9 +297,7 @@ def table_row(case: str, epsilon: float, mode: str, columns: dict[str, np.ndarra
         "dry_frequency": float((level < dry_level_m).sum() / hours),
         "dry_frequency_over_1mm": float((dry_level_m - level > 1e-3).sum() / hours),
         "degraded_steps": metrics["degraded_steps"], "fallback_steps": metrics["fallback_steps"],
-        "horizon_steps": hours, "horizon_violations": violations,
-        "horizon_violation_frequency": violations / hours,
-        "horizon_violation_low": low, "horizon_violation_high": high,
+        **horizon_statistics([flags], horizon),
         "epsilon_posterior_mean": _mean(np.asarray(columns["epsilon_posterior"], dtype=float)),
         "test_violation_frequency_mean": _mean(np.asarray(columns["test_violation_frequency"], dtype=float)),
         "test_violation_upper_mean": _mean(np.asarray(columns["test_violation_upper"], dtype=float)),
@@ -235,10 +320,12 @@ def run_study(cases: list[Case], epsilons, modes, hours: int, out: Path,
     if hours < 1:
         raise TradeoffError(f"need hours >= 1, got {hours}")
     dry_level_m = defaults.dry_level_m(controller_fmu)
+    horizon = int((controller_parameters or {}).get("horizon", defaults.start_value(controller_fmu, "horizon")))
     base = {"scenario_count": 0, **(controller_parameters or {})}
     out.mkdir(parents=True, exist_ok=True)
     (out / "runs").mkdir(exist_ok=True)
     rows: list[dict] = []
+    flags: dict[tuple[str, float, str], np.ndarray] = {}
     total = len(cases) * len(epsilons) * len(modes)
     for case in cases:
         for epsilon in epsilons:
@@ -254,17 +341,60 @@ def run_study(cases: list[Case], epsilons, modes, hours: int, out: Path,
 
                 columns, wall = run_loop(controller_fmu, reservoir_fmu, case, hours,
                                          {**base, "epsilon": epsilon, "dry_constraint": mode}, report)
-                row = table_row(case.name, epsilon, mode, columns, wall, dry_level_m)
+                row = table_row(case.name, epsilon, mode, columns, wall, dry_level_m, horizon)
                 rows.append(row)
+                flags[(case.name, epsilon, mode)] = columns["external_min_level_m"] < dry_level_m
                 _write_series(columns, out / "runs" / f"{case.name}__eps{epsilon:g}__{mode}.csv")
                 write_csv(rows, out / "tradeoff.csv")
                 print(f"{label}: K {row['scenarios_used']}, J {row['cumulative_cost']:.1f} "
                       f"(dry {row['dry_cost']:.1f}, demand {row['demand_cost']:.1f}), dry hours {row['dry_hours']} "
                       f"(> 1 mm {row['dry_hours_over_1mm']}), horizon violations {row['horizon_violations']}/"
                       f"{row['horizon_steps']}, degraded {row['degraded_steps']}, {wall:.0f} s", flush=True)
-    write_markdown(rows, out / "tradeoff.md", dry_level_m)
+    pooled = pooled_rows(rows, flags, horizon)
+    write_csv(pooled, out / "tradeoff-pooled.csv", POOLED_COLUMNS)
+    write_markdown(rows, out / "tradeoff.md", dry_level_m, pooled)
     plot(rows, out / "tradeoff.png")
     return rows
+
+
+#: The pooled table's columns.
+POOLED_COLUMNS = ("cases", "runs", "epsilon", "mode", "horizon_steps", "horizon_violations",
+                  "horizon_violation_frequency", "horizon_violation_low", "horizon_violation_high",
+                  "horizon_violation_events", "horizon_bootstrap_low", "horizon_bootstrap_high", "horizon_blocks",
+                  "horizon_block_violations", "horizon_block_low", "horizon_block_high", "dry_hours",
+                  "dry_hours_over_1mm", "cumulative_cost")
+
+
+def pooled_rows(rows: list[dict], flags: dict[tuple[str, float, str], np.ndarray], horizon: int) -> list[dict]:
+    """Per (ε, mode): the record's test years (cases `record-*`) pooled, the per-horizon
+    violation statistics computed on the joined runs (`horizon_statistics`), dry hours and J
+    summed. None when fewer than two record cases ran at that (ε, mode)."""
+    groups: dict[tuple[float, str], list[dict]] = {}
+    for row in rows:
+        if str(row["case"]).startswith("record-"):
+            groups.setdefault((float(row["epsilon"]), row["mode"]), []).append(row)
+    pooled = []
+    for (epsilon, mode), members in sorted(groups.items(), key=lambda g: (-g[0][0], g[0][1])):
+        if len(members) < 2:
+            continue
+        series = [flags[(r["case"], r["epsilon"], r["mode"])] for r in members]
+        pooled.append({"cases": "record (" + " ".join(str(r["case"])[7:] for r in members) + ")",
+                       "runs": len(members), "epsilon": epsilon, "mode": mode,
+                       **horizon_statistics(series, horizon),
+                       "dry_hours": int(sum(r["dry_hours"] for r in members)),
+                       "dry_hours_over_1mm": int(sum(r["dry_hours_over_1mm"] for r in members)),
+                       "cumulative_cost": float(sum(r["cumulative_cost"] for r in members))})
+    return pooled
+
+
+def read_flags(directory: Path, row: dict, dry_level_m: float) -> np.ndarray:
+    """The per-step violation flags of one run of a study directory, from its time series."""
+    path = Path(directory) / "runs" / f"{row['case']}__eps{float(row['epsilon']):g}__{row['mode']}.csv"
+    if not path.is_file():
+        raise TradeoffError(f"{path} does not exist: the run's time series is needed for its intervals")
+    with open(path, newline="") as handle:
+        external = np.array([float(r["external_min_level_m"]) for r in csv.DictReader(handle)])
+    return external < dry_level_m
 
 
 def _write_series(columns: dict[str, np.ndarray], path: Path) -> None:
@@ -276,13 +406,13 @@ def _write_series(columns: dict[str, np.ndarray], path: Path) -> None:
             writer.writerow([repr(float(columns[n][i])) for n in names])
 
 
-def write_csv(rows: list[dict], path: Path) -> None:
-    """The table as CSV, COLUMNS in order."""
+def write_csv(rows: list[dict], path: Path, columns=COLUMNS) -> None:
+    """The table as CSV, `columns` in order."""
     with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+        writer = csv.DictWriter(handle, fieldnames=columns)
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: row[k] for k in COLUMNS})
+            writer.writerow({k: row[k] for k in columns})
 
 
 def read_csv(path: Path) -> list[dict]:
@@ -291,7 +421,7 @@ def read_csv(path: Path) -> list[dict]:
         rows = list(csv.DictReader(handle))
     for row in rows:
         for key, value in row.items():
-            if key not in ("case", "mode"):
+            if key not in ("case", "mode", "cases"):
                 row[key] = float(value)
     return rows
 
@@ -304,24 +434,49 @@ def _fmt(value, digits: int = 3) -> str:
     return str(value)
 
 
-def write_markdown(rows: list[dict], path: Path, dry_level_m: float) -> None:
-    """The table in markdown, one line per run, with the definitions' short form."""
+def _interval(row: dict, key: str) -> str:
+    return f"[{row[key + '_low']:.4f}, {row[key + '_high']:.4f}]"
+
+
+def write_markdown(rows: list[dict], path: Path, dry_level_m: float, pooled: list[dict] | None = None) -> None:
+    """The table in markdown, one line per run, then the record's test years pooled per
+    (ε, mode), with the definitions' short form."""
     lines = [f"# Trade-off: cost J against dry hours, dry level h_D = {dry_level_m} m", "",
              "Horizon violation: steps whose plan, applied with the true inflow of the next H hours, goes below "
-             f"h_D (`external_min_level`), with the two-sided {INTERVAL_CONFIDENCE:.0%} Clopper-Pearson interval "
-             "(steps treated as independent). Means are over the steps; – where the controller does not compute "
-             "the value.", "",
+             f"h_D (`external_min_level`). Intervals, two-sided {INTERVAL_CONFIDENCE:.0%}: *steps*, Clopper-Pearson "
+             "with the steps as independent trials (too narrow: violations come in runs); *bootstrap*, moving "
+             f"blocks of {BOOTSTRAP_BLOCK_HORIZONS}H steps; *blocks*, Clopper-Pearson on blocks of H steps, a block "
+             "violating when any of its steps does (its upper end bounds the per-step frequency). Events: runs of "
+             "violating steps, joined when fewer than H steps apart. Means are over the steps; – where the "
+             "controller does not compute the value.", "",
              "| case | ε | mode | K | J | J dry | J demand | dry h | dry h > 1 mm | dry freq | degraded | "
-             "horizon viol. | freq [CI] | mean ε_post | mean test upper | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "horizon viol. | events | freq | steps CI | bootstrap CI | blocks viol. | blocks CI | mean ε_post | "
+             "mean test upper | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(
             f"| {r['case']} | {r['epsilon']:g} | {r['mode']} | {int(r['scenarios_used'])} | {r['cumulative_cost']:.1f} | "
             f"{r['dry_cost']:.1f} | {r['demand_cost']:.1f} | {int(r['dry_hours'])} | {int(r['dry_hours_over_1mm'])} | "
             f"{r['dry_frequency']:.4f} | {int(r['degraded_steps'])} | {int(r['horizon_violations'])}/"
-            f"{int(r['horizon_steps'])} | {r['horizon_violation_frequency']:.4f} [{r['horizon_violation_low']:.4f}, "
-            f"{r['horizon_violation_high']:.4f}] | {_fmt(r['epsilon_posterior_mean'])} | "
+            f"{int(r['horizon_steps'])} | {int(r['horizon_violation_events'])} | "
+            f"{r['horizon_violation_frequency']:.4f} | {_interval(r, 'horizon_violation')} | "
+            f"{_interval(r, 'horizon_bootstrap')} | {int(r['horizon_block_violations'])}/{int(r['horizon_blocks'])} | "
+            f"{_interval(r, 'horizon_block')} | {_fmt(r['epsilon_posterior_mean'])} | "
             f"{_fmt(r['test_violation_upper_mean'])} | {r['wall_time_s']:.0f} |")
+    if pooled:
+        lines += ["", "## The record's test years pooled", "",
+                  "| ε | mode | runs | horizon viol. | events | freq | steps CI | bootstrap CI | blocks viol. | "
+                  "blocks CI | dry h | dry h > 1 mm | J total |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in pooled:
+            lines.append(
+                f"| {r['epsilon']:g} | {r['mode']} | {int(r['runs'])} | {int(r['horizon_violations'])}/"
+                f"{int(r['horizon_steps'])} | {int(r['horizon_violation_events'])} | "
+                f"{r['horizon_violation_frequency']:.5f} | {_interval(r, 'horizon_violation')} | "
+                f"{_interval(r, 'horizon_bootstrap')} | {int(r['horizon_block_violations'])}/{int(r['horizon_blocks'])}"
+                f" | {_interval(r, 'horizon_block')} | {int(r['dry_hours'])} | {int(r['dry_hours_over_1mm'])} | "
+                f"{r['cumulative_cost']:.1f} |")
+        lines += ["", "Cases pooled: " + "; ".join(f"ε {r['epsilon']:g} {r['mode']}: {r['cases']}" for r in pooled)]
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -362,15 +517,18 @@ def plot(rows: list[dict], path: Path) -> None:
                 continue
             eps = np.array([r["epsilon"] for r in chosen])
             freq = np.array([r["horizon_violation_frequency"] for r in chosen])
-            errors = np.array([freq - [r["horizon_violation_low"] for r in chosen],
-                               [r["horizon_violation_high"] for r in chosen] - freq])
+            # From the bootstrap's lower end to the block interval's upper end (module doc): the
+            # robust intervals, not the steps' one, which clustering makes too narrow.
+            errors = np.array([np.maximum(0.0, freq - [r["horizon_bootstrap_low"] for r in chosen]),
+                               np.maximum(0.0, [r["horizon_block_high"] for r in chosen] - freq)])
             right.errorbar(eps * (1 + 0.03 * ci), freq, yerr=errors, marker=marker, capsize=3,
                            linestyle="-" if mode == "scenario" else ":", color=colours[ci % len(colours)],
                            label=f"{case}, {mode}")
     grid = np.array(sorted({r["epsilon"] for r in rows}))
     right.plot(grid, grid, color="black", linewidth=1, label="frequency = ε")
     right.set_xlabel("ε")
-    right.set_ylabel(f"per-horizon violation frequency ({INTERVAL_CONFIDENCE:.0%} Clopper-Pearson)")
+    right.set_ylabel(f"per-horizon violation frequency (bar: {INTERVAL_CONFIDENCE:.0%} bootstrap low to "
+                     "block upper bound)")
     right.set_title("Plans whose true next H hours go below the dry level")
     right.grid(True, alpha=0.3)
     right.legend(fontsize=7)
@@ -422,17 +580,27 @@ def add_parser(commands) -> None:
     parser.set_defaults(run=main)
 
 
-def combine(directories: list[Path], out: Path, dry_level_m: float) -> list[dict]:
-    """Joins the tradeoff.csv of `directories` (in order) into DIR/tradeoff.csv, .md and .png."""
+def combine(directories: list[Path], out: Path, dry_level_m: float, horizon: int) -> list[dict]:
+    """Joins the tradeoff.csv of `directories` (in order) into DIR/tradeoff.csv, .md, .png and
+    the pooled table; every run's intervals are recomputed from its time series in
+    `<directory>/runs/`, so studies written before a statistic existed join too."""
     rows = []
+    flags: dict[tuple[str, float, str], np.ndarray] = {}
     for directory in directories:
         table = Path(directory) / "tradeoff.csv"
         if not table.is_file():
             raise TradeoffError(f"{table} does not exist (an unfinished or failed study?)")
-        rows += read_csv(table)
+        for row in read_csv(table):
+            key = (row["case"], row["epsilon"], row["mode"])
+            if key in flags:
+                raise TradeoffError(f"run {key} appears twice among the studies joined")
+            flags[key] = read_flags(Path(directory), row, dry_level_m)
+            rows.append({**row, **horizon_statistics([flags[key]], horizon)})
     out.mkdir(parents=True, exist_ok=True)
+    pooled = pooled_rows(rows, flags, horizon)
     write_csv(rows, out / "tradeoff.csv")
-    write_markdown(rows, out / "tradeoff.md", dry_level_m)
+    write_csv(pooled, out / "tradeoff-pooled.csv", POOLED_COLUMNS)
+    write_markdown(rows, out / "tradeoff.md", dry_level_m, pooled)
     plot(rows, out / "tradeoff.png")
     return rows
 
@@ -447,7 +615,8 @@ def main(args) -> int:
             return 2
     if args.combine:
         try:
-            rows = combine([Path(d) for d in args.combine], Path(args.out), defaults.dry_level_m(controller))
+            rows = combine([Path(d) for d in args.combine], Path(args.out), defaults.dry_level_m(controller),
+                           int(defaults.start_value(controller, "horizon")))
         except TradeoffError as error:
             print(f"lario-cosim: {error}", file=sys.stderr)
             return 2
