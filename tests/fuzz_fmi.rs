@@ -523,31 +523,19 @@ impl<'a> Case<'a> {
             let s = match var_type {
                 VarType::Real => {
                     let values: Vec<f64> = vars.iter().map(|v| self.real(v.as_ref())).collect();
-                    let p = if null_values {
-                        ptr::null()
-                    } else {
-                        values.as_ptr()
-                    };
+                    let p = or_null(&values, null_values);
                     fmi2SetReal(c, vrs.as_ptr(), n, p)
                 }
                 VarType::Integer => {
                     let values: Vec<i32> = vars.iter().map(|v| self.integer(v.as_ref())).collect();
-                    let p = if null_values {
-                        ptr::null()
-                    } else {
-                        values.as_ptr()
-                    };
+                    let p = or_null(&values, null_values);
                     fmi2SetInteger(c, vrs.as_ptr(), n, p)
                 }
                 VarType::Boolean => {
                     let values: Vec<i32> = (0..n)
                         .map(|_| *self.rng.pick(&[0, 1, 2, -1, i32::MAX]))
                         .collect();
-                    let p = if null_values {
-                        ptr::null()
-                    } else {
-                        values.as_ptr()
-                    };
+                    let p = or_null(&values, null_values);
                     fmi2SetBoolean(c, vrs.as_ptr(), n, p)
                 }
                 VarType::String => {
@@ -557,11 +545,7 @@ impl<'a> Case<'a> {
                     if n > 0 && self.rng.chance(10) {
                         pointers[0] = ptr::null();
                     }
-                    let p = if null_values {
-                        ptr::null()
-                    } else {
-                        pointers.as_ptr()
-                    };
+                    let p = or_null(&pointers, null_values);
                     fmi2SetString(c, vrs.as_ptr(), n, p)
                 }
             };
@@ -585,38 +569,22 @@ impl<'a> Case<'a> {
             let s = match var_type {
                 VarType::Real => {
                     let mut out = vec![0.0f64; n];
-                    let p = if null_out {
-                        ptr::null_mut()
-                    } else {
-                        out.as_mut_ptr()
-                    };
+                    let p = or_null_mut(&mut out, null_out);
                     fmi2GetReal(c, vrs.as_ptr(), n, p)
                 }
                 VarType::Integer => {
                     let mut out = vec![0i32; n];
-                    let p = if null_out {
-                        ptr::null_mut()
-                    } else {
-                        out.as_mut_ptr()
-                    };
+                    let p = or_null_mut(&mut out, null_out);
                     fmi2GetInteger(c, vrs.as_ptr(), n, p)
                 }
                 VarType::Boolean => {
                     let mut out = vec![0i32; n];
-                    let p = if null_out {
-                        ptr::null_mut()
-                    } else {
-                        out.as_mut_ptr()
-                    };
+                    let p = or_null_mut(&mut out, null_out);
                     fmi2GetBoolean(c, vrs.as_ptr(), n, p)
                 }
                 VarType::String => {
                     let mut out = vec![ptr::null::<c_char>(); n];
-                    let p = if null_out {
-                        ptr::null_mut()
-                    } else {
-                        out.as_mut_ptr()
-                    };
+                    let p = or_null_mut(&mut out, null_out);
                     let s = fmi2GetString(c, vrs.as_ptr(), n, p);
                     if s == fmi2OK && !null_out {
                         for text in out {
@@ -1286,5 +1254,23 @@ fn the_long_campaigns_findings_stay_fixed() {
         if let Err(why) = run_sequence(seed, &resources) {
             panic!("seed {seed}: {why}");
         }
+    }
+}
+
+/// `values`' pointer, or NULL when `null` (the fuzzer's way of passing a NULL buffer).
+fn or_null<T>(values: &[T], null: bool) -> *const T {
+    if null {
+        ptr::null()
+    } else {
+        values.as_ptr()
+    }
+}
+
+/// `out`'s pointer, or NULL when `null`.
+fn or_null_mut<T>(out: &mut [T], null: bool) -> *mut T {
+    if null {
+        ptr::null_mut()
+    } else {
+        out.as_mut_ptr()
     }
 }
