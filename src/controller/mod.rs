@@ -392,6 +392,7 @@ impl Controller {
             },
             scenarios_m3s: scenarios,
             demand_m3s: self.demand_over_horizon(input),
+            scenario_weights: None,
         };
         let plan = self
             .planner

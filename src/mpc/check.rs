@@ -124,13 +124,21 @@ fn flow_scale(problem: &ScenarioProblem) -> f64 {
     problem.flow_scale_m3s()
 }
 
-/// The gradient of the storage terms (1/K) Σ_k c·(…) with respect to u \[objective per m³/s\].
+/// The gradient of the storage terms (1/K) Σ_k c·(…) (Σ_k p_k c·(…) with weights) with respect to u \[objective per m³/s\].
 fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
     let h = u.len();
     // sigma_t = Σ_k ∂(storage cost of k)/∂s^k_t; then ∂/∂u_j = −Δt Σ_{t ≥ j} sigma_t.
     let mut sigma = vec![0.0; h];
     let mut storage = vec![0.0; h];
+    // With weights, scenario k's share is p_k (zero-weight scenarios skipped) and the sum is
+    // not divided by K; without, every share is 1 and the sum is divided by K as before.
+    let probabilities = problem.scenario_probabilities();
     for k in 0..problem.scenario_count() {
+        let share = match &probabilities {
+            Some(p) if p[k] > 0.0 => p[k],
+            Some(_) => continue,
+            None => 1.0,
+        };
         let mut s = problem.storage0_m3;
         for t in 0..h {
             s += problem.config.dt_s * (problem.scenarios_m3s.row(k)[t] - u[t]);
@@ -161,11 +169,21 @@ fn storage_gradient(problem: &ScenarioProblem, u: &[f64]) -> Vec<f64> {
             CostForm::Quadratic => (2.0, 2.0),
         };
         for t in 0..h {
-            sigma[t] += -w_max * (problem.config.storage_max_m3 - storage[t])
+            let term = -w_max * (problem.config.storage_max_m3 - storage[t])
                 + w_min * (storage[t] - problem.config.storage_min_m3);
+            if probabilities.is_some() {
+                sigma[t] += share * term;
+            } else {
+                sigma[t] += term;
+            }
         }
     }
-    let factor = -problem.config.dt_s * problem.config.c / problem.scenario_count() as f64;
+    let k = if probabilities.is_some() {
+        1.0
+    } else {
+        problem.scenario_count() as f64
+    };
+    let factor = -problem.config.dt_s * problem.config.c / k;
     let mut gradient = vec![0.0; h];
     let mut acc = 0.0;
     for t in (0..h).rev() {

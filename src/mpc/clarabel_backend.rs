@@ -324,6 +324,10 @@ impl ReleaseSolver for ClarabelSolver {
         _warm_start: Option<&[f64]>,
     ) -> Result<ReleasePlan, MpcError> {
         problem.check_shape()?;
+        // Zero-weight scenarios cost and constrain nothing: solve the problem without them.
+        if let Some(positive) = problem.without_zero_weights() {
+            return self.solve(&positive, _warm_start);
+        }
         let start = Instant::now();
         let units = Units::for_problem(problem);
         let level = LevelData::of(problem, units, objective_per_si(problem, units));
@@ -570,6 +574,14 @@ fn norm_vectors(
     };
     let mut q = vec![0.0; n_base];
     q[2 * h..2 * h + 2 * k].fill(storage_weight / o);
+    // Weighted: scenario j's two epigraph variables cost K·p_j times as much (Σ = K as before).
+    if let Some(p) = problem.scenario_probabilities() {
+        for (j, p_j) in p.iter().enumerate() {
+            let weight = storage_weight / o * (k as f64 * p_j);
+            q[2 * h + j] = weight;
+            q[2 * h + k + j] = weight;
+        }
+    }
     q[2 * h + 2 * k] = k as f64 * demand_weight / o;
     if let Some(level) = level {
         q.extend(std::iter::repeat_n(level.weight, level.variables()));
@@ -610,12 +622,21 @@ fn quadratic_data(problem: &ScenarioProblem, units: Units, level: Option<&LevelD
     // ā_t, the mean open-loop storage.
     let a_open = open_loop_storage(problem, units);
     let mut a_mean = vec![0.0; h];
-    for j in 0..k {
-        for t in 0..h {
-            a_mean[t] += a_open[j * h + t];
+    if let Some(p) = problem.scenario_probabilities() {
+        // The weighted mean Σ_j p_j a^j.
+        for j in 0..k {
+            for t in 0..h {
+                a_mean[t] += p[j] * a_open[j * h + t];
+            }
         }
+    } else {
+        for j in 0..k {
+            for t in 0..h {
+                a_mean[t] += a_open[j * h + t];
+            }
+        }
+        a_mean.iter_mut().for_each(|a| *a /= k as f64);
     }
-    a_mean.iter_mut().for_each(|a| *a /= k as f64);
 
     let storage_weight = problem.config.c * units.storage_m3 * units.storage_m3;
     let demand_weight = problem.config.lambda * units.flow_m3s * units.flow_m3s;

@@ -199,6 +199,8 @@ pub struct SolveOutput {
     support_degenerate: bool,
     /// The plan's largest excess over the level rows in the planned scenarios \[m³\].
     constraint_excess_m3: f64,
+    /// The weighted violation frequency in the planned scenarios (null without rows).
+    violation_weight: Option<f64>,
     beta: f64,
     /// The empirical check on `test_scenarios_m3s`, when given.
     test: Option<EmpiricalCheck>,
@@ -276,6 +278,10 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
             .then_some(chance.epsilon_posterior),
         support_degenerate: chance.degenerate,
         constraint_excess_m3: chance.excess_m3,
+        violation_weight: chance
+            .violation_weight
+            .is_finite()
+            .then_some(chance.violation_weight),
         beta,
         test,
     })

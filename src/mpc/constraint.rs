@@ -131,6 +131,10 @@ impl LevelBounds {
         let mut high_at = vec![0usize; h];
         let (mut low_tie, mut high_tie) = (vec![false; h], vec![false; h]);
         for j in 0..k {
+            // A zero-weight scenario constrains nothing.
+            if !problem.scenario_counts(j) {
+                continue;
+            }
             let mut q = 0.0;
             for (t, inflow) in problem.scenarios_m3s.row(j).iter().enumerate() {
                 q += inflow;
@@ -358,7 +362,11 @@ pub fn soft_penalty_per_m3(problem: &ScenarioProblem) -> f64 {
             let mid = c.storage_max_m3 + c.storage_min_m3;
             // The storages of hour t lie in s_0 + Δt·Q^k_t − [V_min,t, V_max,t].
             let (mut qmin, mut qmax) = (vec![f64::INFINITY; h], vec![f64::NEG_INFINITY; h]);
-            for row in problem.scenarios_m3s.rows() {
+            // Zero-weight scenarios are left out: the problem without them has the same ρ.
+            for (k, row) in problem.scenarios_m3s.rows().enumerate() {
+                if !problem.scenario_counts(k) {
+                    continue;
+                }
                 let mut q = 0.0;
                 for t in 0..h {
                     q += row[t];
@@ -588,6 +596,7 @@ mod tests {
             ])
             .unwrap(),
             demand_m3s: vec![150.0, 150.0, 150.0],
+            scenario_weights: None,
         }
     }
 

@@ -31,6 +31,17 @@
 //! The guarantee is about the scenario model's distribution of inflow paths: it is only as
 //! good as the scenarios. The empirical check ([`empirical_check`]) measures the plan's
 //! violation frequency on fresh paths of the same model, with a Clopper–Pearson upper bound.
+//!
+//! # Weighted scenarios
+//!
+//! Both theorems need K equally likely i.i.d. scenarios from one distribution. Weighted
+//! scenarios ([`ScenarioProblem::scenario_weights`], an external ensemble's members) are not
+//! that, so with weights [`chance_report`] sets `epsilon_posterior` to NaN (not computed: a
+//! number would read as a guarantee that does not hold) and reports the a-posteriori checks
+//! only: the support scenarios (among the members of positive weight, the only ones with
+//! rows) and [`ChanceReport::violation_weight`], the weighted violation frequency Σ p_k over
+//! the members the plan takes out of the band. The a-priori sizing of K from ε and β does not
+//! apply either: the number of members is what the ensemble has.
 
 use serde::{Deserialize, Serialize};
 
@@ -281,6 +292,11 @@ pub struct ChanceReport {
     /// The plan's largest excess over the rows in the planned scenarios \[m³\] (0 when it keeps
     /// every scenario inside; positive for a soft plan of an infeasible step).
     pub excess_m3: f64,
+    /// The weighted violation frequency in the planned scenarios: Σ p_k over the scenarios
+    /// whose storage leaves the band under the plan by more than the check's slack (p_k = 1/K
+    /// without weights); 0 for a plan that keeps every counted scenario inside, NaN without
+    /// level rows.
+    pub violation_weight: f64,
 }
 
 impl ChanceReport {
@@ -290,6 +306,7 @@ impl ChanceReport {
         epsilon_posterior: f64::NAN,
         degenerate: false,
         excess_m3: 0.0,
+        violation_weight: f64::NAN,
     };
 }
 
@@ -305,7 +322,11 @@ pub fn chance_report(
     };
     let support = bounds.support().len();
     let (d, n) = (bounds.rows(), problem.scenario_count());
-    let epsilon_posterior = if bounds.ties {
+    // The theorems need N equally likely i.i.d. scenarios: with weights (an external
+    // ensemble) no ε(s*) is computed, only the a-posteriori frequencies are reported.
+    let epsilon_posterior = if problem.scenario_weights.is_some() {
+        f64::NAN
+    } else if bounds.ties {
         risk_and_complexity_epsilon(support, n, beta)
     } else {
         wait_and_judge_epsilon(support, d, n, beta)
@@ -315,7 +336,42 @@ pub fn chance_report(
         epsilon_posterior,
         degenerate: bounds.ties,
         excess_m3: bounds.excess(problem.config.dt_s, release_plan_m3s).max_m3,
+        violation_weight: violation_weight(problem, release_plan_m3s),
     }
+}
+
+/// Σ p_k over the planned scenarios the plan takes out of the band (see
+/// [`ChanceReport::violation_weight`]); the band is that of [`empirical_check`].
+fn violation_weight(problem: &ScenarioProblem, release_plan_m3s: &[f64]) -> f64 {
+    let (low, high) = violation_band(problem);
+    let probabilities = problem.scenario_probabilities();
+    let k = problem.scenario_count();
+    let mut total = 0.0;
+    for j in 0..k {
+        let p_j = probabilities.as_ref().map_or(1.0 / k as f64, |p| p[j]);
+        if p_j > 0.0
+            && problem
+                .storage_trajectory_m3(j, release_plan_m3s)
+                .any(|s| s < low || s > high)
+        {
+            total += p_j;
+        }
+    }
+    total
+}
+
+/// The storages \[m³\] below (and, with the flood rows, above) which a path violates.
+fn violation_band(problem: &ScenarioProblem) -> (f64, f64) {
+    let c = &problem.config;
+    let slack = BOUND_SLACK_REL * c.dt_s * problem.flow_scale_m3s();
+    (
+        c.storage_min_m3 - slack,
+        if c.flood_constraint && c.dry_constraint.is_on() {
+            c.storage_max_m3 + slack
+        } else {
+            f64::INFINITY
+        },
+    )
 }
 
 /// A plan's violation frequency on fresh inflow paths.
@@ -345,15 +401,7 @@ pub fn empirical_check(
     beta: f64,
 ) -> EmpiricalCheck {
     let c = &problem.config;
-    let slack = BOUND_SLACK_REL * c.dt_s * problem.flow_scale_m3s();
-    let (low, high) = (
-        c.storage_min_m3 - slack,
-        if c.flood_constraint && c.dry_constraint.is_on() {
-            c.storage_max_m3 + slack
-        } else {
-            f64::INFINITY
-        },
-    );
+    let (low, high) = violation_band(problem);
     let released = super::constraint::cumulative_release_m3(c.dt_s, release_plan_m3s);
     let mut violations = 0;
     for path in test.rows() {

@@ -42,5 +42,6 @@ pub fn lake_como_instance(
         scenarios_m3s: InflowScenarios::from_rows(&rows)
             .expect("every generated scenario has the same horizon"),
         demand_m3s,
+        scenario_weights: None,
     }
 }

@@ -18,6 +18,11 @@
 //!
 //! minimised over u_min ≤ u_t ≤ u_max.
 //!
+//! Weighted scenarios ([`ScenarioProblem::scenario_weights`], e.g. the members of an external
+//! ensemble forecast): the mean (1/K) Σ_k becomes Σ_k p_k with p_k = w_k / Σ_j w_j, and the
+//! level rows hold in every scenario of positive weight. Without weights the arithmetic is
+//! the unweighted one, bit for bit.
+//!
 //! With [`ProblemConfig::dry_constraint`] on, the plan must also keep every scenario's storage
 //! above s_min (and, with [`ProblemConfig::flood_constraint`], below s_max) at every hour, hard
 //! or through an exact ℓ1 penalty: H linear rows per side on the cumulative release, see
@@ -316,6 +321,13 @@ pub struct ScenarioProblem {
     pub scenarios_m3s: InflowScenarios,
     /// Demand w over the horizon, H values \[m³/s\].
     pub demand_m3s: Vec<f64>,
+    /// The weight w_k ≥ 0 of each scenario (K values, not all zero; normalised to
+    /// p_k = w_k / Σ w), or `None` for K equally likely scenarios (p_k = 1/K, the paper's
+    /// average; that case runs the unweighted arithmetic bit for bit). A zero-weight scenario
+    /// neither costs nor constrains anything. With unequal weights the ε–β guarantee does not
+    /// apply (it needs equally likely i.i.d. scenarios); see `docs/ensemble.md`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario_weights: Option<Vec<f64>>,
 }
 
 impl ScenarioProblem {
@@ -327,6 +339,76 @@ impl ScenarioProblem {
     /// The number of scenarios K.
     pub fn scenario_count(&self) -> usize {
         self.scenarios_m3s.count()
+    }
+
+    /// The normalised weights p_k = w_k / Σ w (K values summing to 1), or `None` when the
+    /// scenarios are equally likely. The weights must be valid
+    /// ([`ScenarioProblem::validate`]).
+    pub fn scenario_probabilities(&self) -> Option<Vec<f64>> {
+        let weights = self.scenario_weights.as_ref()?;
+        let total: f64 = weights.iter().sum();
+        Some(weights.iter().map(|w| w / total).collect())
+    }
+
+    /// Whether scenario k counts: its weight is positive, or there are no weights.
+    pub fn scenario_counts(&self, k: usize) -> bool {
+        self.scenario_weights.as_ref().is_none_or(|w| w[k] > 0.0)
+    }
+
+    /// The problem without its zero-weight scenarios (which cost and constrain nothing), or
+    /// `None` when it has none to drop: what the backends solve. The weights of the rest are
+    /// kept as they are (they are normalised where they are used).
+    pub fn without_zero_weights(&self) -> Option<ScenarioProblem> {
+        let weights = self.scenario_weights.as_ref()?;
+        if weights.iter().all(|&w| w > 0.0) {
+            return None;
+        }
+        let rows: Vec<&[f64]> = self
+            .scenarios_m3s
+            .rows()
+            .zip(weights)
+            .filter(|(_, &w)| w > 0.0)
+            .map(|(row, _)| row)
+            .collect();
+        Some(ScenarioProblem {
+            storage0_m3: self.storage0_m3,
+            config: self.config,
+            scenarios_m3s: InflowScenarios::from_rows(&rows).ok()?,
+            demand_m3s: self.demand_m3s.clone(),
+            scenario_weights: Some(weights.iter().copied().filter(|&w| w > 0.0).collect()),
+        })
+    }
+
+    /// Checks the scenario weights, if any: K values, each finite and ≥ 0, not all zero.
+    pub fn check_weights(&self) -> Result<(), MpcError> {
+        let Some(weights) = &self.scenario_weights else {
+            return Ok(());
+        };
+        if weights.len() != self.scenario_count() {
+            return Err(MpcError::invalid(
+                "scenario_weights",
+                format!("{} values", weights.len()),
+                format!("one weight per scenario is needed (K = {})", self.scenario_count()),
+            ));
+        }
+        for (k, &w) in weights.iter().enumerate() {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(MpcError::invalid(
+                    format!("scenario_weights[{k}]"),
+                    w,
+                    "must be a finite number ≥ 0",
+                ));
+            }
+        }
+        let total: f64 = weights.iter().sum();
+        if !(total > 0.0 && total.is_finite()) {
+            return Err(MpcError::invalid(
+                "scenario_weights",
+                format!("sum {total}"),
+                "the weights must not all be zero (and their sum must be finite)",
+            ));
+        }
+        Ok(())
     }
 
     /// The shape checks a backend needs before it indexes anything (O(1)): H ≥ 1, K ≥ 1, and
@@ -354,7 +436,8 @@ impl ScenarioProblem {
                 format!("every scenario needs H = {h} values (the length of demand_m3s)"),
             ));
         }
-        check_scenario_size("scenarios_m3s", self.scenario_count(), h)
+        check_scenario_size("scenarios_m3s", self.scenario_count(), h)?;
+        self.check_weights()
     }
 
     /// Checks every field; the error names the first bad one. Checked: H ≥ 1, K ≥ 1, every
@@ -518,8 +601,9 @@ pub(crate) fn objective_unchecked(problem: &ScenarioProblem, u: &[f64]) -> f64 {
         acc += config.dt_s * u_t;
         cumulative_release_m3.push(acc);
     }
+    let probabilities = problem.scenario_probabilities();
     let mut storage_sum = 0.0;
-    for row in problem.scenarios_m3s.rows() {
+    for (k, row) in problem.scenarios_m3s.rows().enumerate() {
         let (mut to_max_sq, mut to_min_sq) = (0.0, 0.0);
         let mut inflow_m3 = 0.0;
         for (q, released) in row.iter().zip(&cumulative_release_m3) {
@@ -528,12 +612,23 @@ pub(crate) fn objective_unchecked(problem: &ScenarioProblem, u: &[f64]) -> f64 {
             to_max_sq += (config.storage_max_m3 - s) * (config.storage_max_m3 - s);
             to_min_sq += (s - config.storage_min_m3) * (s - config.storage_min_m3);
         }
-        storage_sum += match config.cost {
+        let term = match config.cost {
             CostForm::Norm => to_max_sq.sqrt() + to_min_sq.sqrt(),
             CostForm::Quadratic => to_max_sq + to_min_sq,
         };
+        match &probabilities {
+            // A zero weight adds nothing (not 0·term, which a huge term could spoil).
+            Some(p) if p[k] > 0.0 => storage_sum += p[k] * term,
+            Some(_) => {}
+            None => storage_sum += term,
+        }
     }
-    let k = problem.scenario_count() as f64;
+    // Without weights the sum is divided by K; with them it is already the weighted mean.
+    let k = if probabilities.is_some() {
+        1.0
+    } else {
+        problem.scenario_count() as f64
+    };
     let demand_term = match config.cost {
         CostForm::Norm => demand_sq.sqrt(),
         CostForm::Quadratic => demand_sq,
@@ -552,6 +647,7 @@ mod tests {
             scenarios_m3s: InflowScenarios::from_rows(&[vec![100.0, 120.0], vec![80.0, 90.0]])
                 .unwrap(),
             demand_m3s: vec![150.0, 150.0],
+            scenario_weights: None,
         }
     }
 

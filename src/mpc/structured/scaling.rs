@@ -18,6 +18,10 @@
 //! `q = (2cS²/K·GᵀΣ_k(d_{k,1} − d_{k,2}) − 2λF²w′)/ω_q`, `ω_q = max_i P_ii` before division;
 //! no cone at all.
 //!
+//! Weighted scenarios (weights p_k, normalised): the scenario cones of k cost `K·p_k` instead
+//! of 1 (norm), the sum Σ_k becomes Σ_k p_k without the 1/K (quadratic); zero-weight scenarios
+//! are dropped first.
+//!
 //! Level rows ([`crate::mpc::DryConstraint`]). The dry bound V_t ≤ V̄_t of
 //! [`crate::mpc::LevelBounds`] is `(G u′)_t ≤ V̄_t/S` (`G u′` is the cumulative release in
 //! storage units), the flood bound `−(G u′)_t ≤ −V̲_t/S`; soft rows get an excess e_r ≥ 0 with
@@ -74,6 +78,13 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
     if problem.check_shape().is_err() {
         return Err("empty horizon, no scenario, or mismatched scenario length");
     }
+    // Zero-weight scenarios cost and constrain nothing: build the problem without them.
+    if let Some(positive) = problem.without_zero_weights() {
+        return build(&positive);
+    }
+    // Weighted scenarios (all positive here): cone weights K·p_k instead of 1, the mean
+    // Σ_k p_k(…) instead of (1/K)Σ_k(…).
+    let probabilities = problem.scenario_probabilities();
     let h = problem.horizon();
     let k = problem.scenario_count();
     let data = &problem.config;
@@ -118,7 +129,10 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
                     let (a, b) = d[2 * kk * h..(2 * kk + 2) * h].split_at_mut(h);
                     scenario_d(kk, a, b);
                     sigma[2 * kk + 1] = -1.0;
-                    weight[2 * kk] = data.c * s_u / k as f64 / omega;
+                    weight[2 * kk] = match &probabilities {
+                        Some(p) => data.c * s_u * p[kk] / omega,
+                        None => data.c * s_u / k as f64 / omega,
+                    };
                     weight[2 * kk + 1] = weight[2 * kk];
                 }
             }
@@ -150,10 +164,16 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
             let mut d2 = vec![0.0; h];
             for kk in 0..k {
                 scenario_d(kk, &mut d1, &mut d2);
+                let p_k = probabilities.as_ref().map(|p| p[kk]);
                 for i in 0..h {
-                    sum[i] += d1[i] - d2[i];
+                    match p_k {
+                        Some(p_k) => sum[i] += p_k * (d1[i] - d2[i]),
+                        None => sum[i] += d1[i] - d2[i],
+                    }
                 }
             }
+            // Σ_k p_k(…) is already a mean; (1/K)Σ_k(…) is divided below.
+            let k_div = if probabilities.is_some() { 1.0 } else { k as f64 };
             // GᵀG = g² LᵀL, (LᵀL)_ij = H − max(i, j).
             let cs2 = data.c * s_u * s_u;
             let lf2 = data.lambda * f_u * f_u;
@@ -169,7 +189,7 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
             let mut acc = 0.0;
             for i in (0..h).rev() {
                 acc += sum[i];
-                q[i] = 2.0 * cs2 / k as f64 * g * acc - 2.0 * lf2 * w[i];
+                q[i] = 2.0 * cs2 / k_div * g * acc - 2.0 * lf2 * w[i];
             }
             let omega_q = (0..h).map(|i| p[(i, i)]).fold(0.0f64, f64::max);
             if !(omega_q > 0.0) {
