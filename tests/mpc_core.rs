@@ -117,6 +117,7 @@ fn comfortable_level_releases_the_demand() {
         config,
         scenarios_m3s: InflowScenarios::single(demand.clone()).unwrap(),
         demand_m3s: demand.clone(),
+        scenario_weights: None,
     };
     let plan = solve(&problem);
     assert_eq!(

@@ -91,7 +91,10 @@ fn integer_weights_equal_repeated_scenarios() {
         let j_r = objective(&repeated, &u).unwrap();
         assert!((j_w - j_r).abs() <= 1e-12 * j_r.abs(), "{j_w} vs {j_r}");
         let (a, b) = (structured(&repeated), clarabel(&p));
-        assert!(close(a.objective, j_w) && close(b.objective, j_w), "{cost:?}");
+        assert!(
+            close(a.objective, j_w) && close(b.objective, j_w),
+            "{cost:?}"
+        );
         for (x, y) in u.iter().zip(&a.release_plan_m3s) {
             assert!((x - y).abs() < 1e-3, "{cost:?}: {x} vs {y}");
         }
@@ -123,8 +126,11 @@ fn a_zero_weight_scenario_changes_nothing() {
         one.config.dry_constraint = dry;
         let dry_row: Vec<f64> = one.scenarios_m3s.row(0).iter().map(|q| q * 0.2).collect();
         let two = ScenarioProblem {
-            scenarios_m3s: InflowScenarios::from_rows(&[one.scenarios_m3s.row(0).to_vec(), dry_row])
-                .unwrap(),
+            scenarios_m3s: InflowScenarios::from_rows(&[
+                one.scenarios_m3s.row(0).to_vec(),
+                dry_row,
+            ])
+            .unwrap(),
             scenario_weights: Some(vec![1.0, 0.0]),
             ..one.clone()
         };
@@ -157,7 +163,10 @@ fn unweighted_reports_keep_epsilon() {
     p.config.dry_constraint = DryConstraint::Scenario;
     let u = structured(&p).release_plan_m3s;
     let r = chance_report(&p, &u, 1e-6);
-    assert!(r.epsilon_posterior > 0.0 && r.epsilon_posterior < 1.0, "{r:?}");
+    assert!(
+        r.epsilon_posterior > 0.0 && r.epsilon_posterior < 1.0,
+        "{r:?}"
+    );
     assert_eq!(r.violation_weight, 0.0);
 }
 

@@ -82,7 +82,8 @@ def _replay(args: argparse.Namespace) -> int:
 
 def parse_strategies(text: str) -> list[str]:
     """`all`, or a comma list of strategy names (blanks dropped); the names are checked later."""
-    return list(STRATEGIES) if text.strip() == "all" else [s.strip() for s in text.split(",") if s.strip()]
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    return [n for s in names for n in (STRATEGIES if s == "all" else [s])]
 
 
 def parse_models(text: str) -> list[str]:
@@ -210,7 +211,8 @@ def _declared(read) -> str:
 def _add_common(parser: argparse.ArgumentParser, out: str, strategies_help: str) -> None:
     """The options simulate and montecarlo share, with the same names and meanings."""
     parser.add_argument("--strategies", default="all",
-                        help="all, or a comma list of " + ", ".join(STRATEGIES) + strategies_help)
+                        help="all (the paper's four), or a comma list of " + ", ".join(STRATEGIES)
+                             + strategies_help)
     # The older name, kept for existing commands (`simulate --strategy all`).
     parser.add_argument("--strategy", dest="strategies", help=argparse.SUPPRESS)
     parser.add_argument("--hours", type=int,
@@ -242,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.set_defaults(run=_replay)
 
     sim = commands.add_parser("simulate", help="closed loop ScenarioMPC + Reservoir over the paper's case")
-    _add_common(sim, "out/simulate", "")
+    _add_common(sim, "out/simulate", "; and ensemble, a synthetic 50-member ensemble from the record (docs/ensemble.md): all,ensemble runs all five")
     sim.add_argument("--seed", type=int, help="seed of the scenario sampler (default: the controller's seed, "
                      f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'seed'))})")
     sim.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")

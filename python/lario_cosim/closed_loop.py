@@ -5,7 +5,8 @@ k = 0 .. hours-1):
 1. the controller's inputs get the plant's measurements at t_k: `level` h(t_k) and `inflow`,
    the mean inflow of the step that just ended (the controller appends it to its expanding
    history); for the oracle (`strategy` external) `forecast[1..H]` gets the true inflow of
-   [t_k, t_k + H h);
+   [t_k, t_k + H h); for the ensemble strategy `ensemble[1..M][1..H]` and
+   `ensemble_weights[1..M]` get the ensemble issued at t_k (`ensemble.SyntheticEnsemble`);
 2. the controller steps over [t_k, t_k+1): it refits, samples, solves and outputs
    `release_decision` u(t_k), the first move of its plan;
 3. the plant gets u(t_k) and the true inflow q(t_k) and steps over [t_k, t_k+1).
@@ -92,12 +93,15 @@ def run_closed_loop(
     previous_inflow_m3s: float | None = None,
     run_name: str | None = None,
     order: str = "controller-first",
+    ensemble=None,
 ) -> LoopResult:
     """Runs `hours` hourly steps. `inflow_m3s` is the true hourly inflow from FMI time 0, at
     least `hours` values (plus the horizon, for the oracle). The step is the controller's
     DefaultExperiment stepSize; `level_start_m` None keeps the Reservoir's `level_start`;
     `order` is "controller-first" or "parallel" (see the module documentation). `run_name`
-    names the run (its result, its folder in `write_run`; default the strategy)."""
+    names the run (its result, its folder in `write_run`; default the strategy). `ensemble`
+    (strategy ensemble only, required there) gives each step's members and weights through its
+    `forecast(k)` (`ensemble.SyntheticEnsemble`); `members` is set to its number of members."""
     if order not in ("controller-first", "parallel"):
         raise ValueError(f"unknown order {order!r}; choose controller-first or parallel")
     if strategy not in STRATEGY_CODES:
@@ -106,6 +110,10 @@ def run_closed_loop(
     if len(inflow_m3s) < hours:
         raise ValueError(f"the inflow series has {len(inflow_m3s)} hours, the run needs {hours}")
     parameters = {"strategy": STRATEGY_CODES[strategy], **(controller_parameters or {})}
+    if strategy == "ensemble":
+        if ensemble is None:
+            raise ValueError("the ensemble strategy needs an ensemble forecast (lario_cosim.ensemble)")
+        parameters.setdefault("members", len(ensemble.years))
     step_s = defaults.default_experiment(controller_fmu).step_s
     if level_start_m is None:
         level_start_m = defaults.start_value(reservoir_fmu, "level_start")
@@ -128,6 +136,10 @@ def run_closed_loop(
             slave.slave.exitInitializationMode()
         horizon = int(ctrl.get("horizon"))
         forecast_vrs = [ctrl.vr(f"forecast[{i + 1}]") for i in range(horizon)]
+        if strategy == "ensemble":
+            members = int(ctrl.get("members"))
+            ensemble_vrs = [ctrl.vr(f"ensemble[{m + 1}][{i + 1}]") for m in range(members) for i in range(horizon)]
+            weight_vrs = [ctrl.vr(f"ensemble_weights[{m + 1}]") for m in range(members)]
         rows: dict[str, list] = {name: [] for name in (
             "time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s",
             *[column for column, _ in DIAGNOSTICS])}
@@ -141,6 +153,10 @@ def run_closed_loop(
                 future = inflow_m3s[k : k + horizon]
                 future = np.concatenate([future, np.full(horizon - len(future), future[-1])])
                 ctrl.slave.setReal(forecast_vrs, list(map(float, future)))
+            elif strategy == "ensemble":
+                paths, weights = ensemble.forecast(k)
+                ctrl.slave.setReal(ensemble_vrs, list(map(float, np.asarray(paths)[:members, :horizon].ravel())))
+                ctrl.slave.setReal(weight_vrs, list(map(float, np.asarray(weights)[:members])))
             ctrl.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
             if order == "controller-first":
                 decision = ctrl.get("release_decision")

@@ -40,8 +40,11 @@ PLAN_STATUS = {"optimal": 0, "degraded": 1, "fallback": 2}
 #: Values of the controller's `strategy` parameter, as its description states them ("0 scenario,
 #: 1 deterministic-climatology, 2 deterministic-forecast, 3 external (oracle)"). The oracle is the
 #: external strategy fed the true future by the master.
-STRATEGY_CODES = {"scenario": 0, "deterministic-climatology": 1, "deterministic-forecast": 2, "oracle": 3}
-STRATEGIES = list(STRATEGY_CODES)
+STRATEGY_CODES = {"scenario": 0, "deterministic-climatology": 1, "deterministic-forecast": 2, "oracle": 3,
+                  "ensemble": 4}
+#: The paper's four strategies: what `all` runs. The ensemble strategy (docs/ensemble.md) needs
+#: an ensemble forecast and is named on its own.
+STRATEGIES = [s for s in STRATEGY_CODES if s != "ensemble"]
 
 #: Values of the controller's `scenario_model` parameter, as its description states them: the
 #: daily model (Prophet on daily log means with AR errors) and the paper's hourly Prophet.
@@ -63,7 +66,7 @@ def parse_run(name: str) -> tuple[str, str | None]:
     """(strategy, scenario model or None) of a run name; ValueError naming what is unknown."""
     strategy, _, model = name.partition(RUN_SEPARATOR)
     if strategy not in STRATEGY_CODES:
-        raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
+        raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGY_CODES)}")
     if model and model not in SCENARIO_MODELS:
         raise ValueError(f"unknown scenario model {model!r}; choose from {', '.join(SCENARIO_MODELS)}")
     if model and strategy not in MODEL_STRATEGIES:

@@ -29,7 +29,7 @@ from .defaults import DRY_COST_WEIGHT, PAPER_TABLE2, PLAN_STATUS
 #: Line colour per strategy; the scenario model of a run `strategy@model` sets the line style
 #: (the paper's prophet-hourly dashed).
 COLORS = {"scenario": "tab:blue", "deterministic-climatology": "tab:red",
-          "deterministic-forecast": "tab:orange", "oracle": "tab:green"}
+          "deterministic-forecast": "tab:orange", "oracle": "tab:green", "ensemble": "tab:purple"}
 
 #: Rows of the metrics table: label, key (of `metrics.run_metrics`), format (None: seconds shown in ms).
 METRIC_ROWS = [

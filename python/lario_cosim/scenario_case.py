@@ -12,7 +12,7 @@ import numpy as np
 
 from . import defaults, paths, report, seeds
 from .closed_loop import LoopResult, run_closed_loop, write_run
-from .defaults import SCENARIO_MODELS, STRATEGIES
+from .defaults import SCENARIO_MODELS, STRATEGY_CODES
 
 
 def bundled_inflow(reservoir_fmu: Path) -> tuple[list[dt.datetime], np.ndarray, str]:
@@ -85,9 +85,9 @@ def simulate(
     per model of `scenario_models` (None: both), and writes DIR/<run>/, DIR/report.md.
     With `seed_count` > 1 the runs that sample also run with the next seed_count - 1
     seeds (`seeds`), and their metrics gain `seed_spread`."""
-    unknown = [s for s in strategies if s not in STRATEGIES]
+    unknown = [s for s in strategies if s not in STRATEGY_CODES]
     if unknown:
-        raise ValueError(f"unknown strategies {unknown}; choose from {STRATEGIES}")
+        raise ValueError(f"unknown strategies {unknown}; choose from {list(STRATEGY_CODES)}")
     models = list(SCENARIO_MODELS) if scenario_models is None else scenario_models
     unknown = [m for m in models if m not in SCENARIO_MODELS]
     if unknown or not models:
@@ -98,13 +98,21 @@ def simulate(
         hours = defaults.default_experiment(controller_fmu).steps
     case = case_settings(controller_fmu, reservoir_fmu, controller_parameters)
     inflow, previous, origin = hourly_inflow(reservoir_fmu, case["start"], hours + case["horizon"])
+    members = None
+    if "ensemble" in strategies:
+        from .ensemble import synthetic_ensemble
+
+        members = synthetic_ensemble(case["start"], hours, case["horizon"])
+        print(f"ensemble: {len(members.years)} members, the years {members.years[0]}-{members.years[-1]} "
+              f"rescaled to the current flow (docs/ensemble.md)")
     out.mkdir(parents=True, exist_ok=True)
     results, metrics = {}, {}
     for name in defaults.runs(strategies, models):
         strategy, parameters = defaults.run_parameters(name, controller_parameters)
         result = run_closed_loop(controller_fmu, reservoir_fmu, strategy, inflow, hours,
                                  controller_parameters=parameters, progress=progress,
-                                 previous_inflow_m3s=previous, run_name=name)
+                                 previous_inflow_m3s=previous, run_name=name,
+                                 ensemble=members if strategy == "ensemble" else None)
         results[name] = result
         metrics[name] = write_run(result, out)
         metrics[name]["mean_inflow_m3s"] = float(np.mean(result.columns["inflow_m3s"]))

@@ -41,11 +41,33 @@ pub mod defaults {
     /// Fresh inflow paths per step for the empirical check of the plan (the scenario
     /// strategy; 0 switches the check off).
     pub const TEST_SCENARIOS: usize = 10_000;
+    /// Members of the external ensemble (strategy ensemble): one, so that the default is a
+    /// valid configuration whatever the strategy.
+    pub const ENSEMBLE_MEMBERS: usize = 1;
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
 /// FMU.
 pub const HORIZON_MAX: usize = 48;
+
+/// The most members of an external ensemble forecast (strategy ensemble), and the number of
+/// `ensemble[m][1..HORIZON_MAX]` input rows and `ensemble_weights[m]` inputs of the FMU.
+/// Hydrological services publish ensembles of typically 20 to 50 members (ECMWF's medium-range
+/// ensemble has 50 perturbed members); 50 holds them at 50·48 = 2400 scalar inputs.
+pub const ENSEMBLE_MEMBERS_MAX: usize = 50;
+
+/// The largest ensemble inflow the controller accepts \[m³/s\] (the declared maximum of the
+/// `ensemble[m][h]` inputs): far above any river inflow, so that only a wrong unit or a
+/// corrupt value is refused.
+pub const ENSEMBLE_INFLOW_MAX_M3S: f64 = 1e6;
+
+/// The largest ensemble weight (the declared maximum of `ensemble_weights[m]`): weights are
+/// relative, and with this cap the sum of [`ENSEMBLE_MEMBERS_MAX`] of them stays finite.
+pub const ENSEMBLE_WEIGHT_MAX: f64 = 1e12;
+
+/// The most own scenarios the ensemble strategy adds to the members: with
+/// [`ENSEMBLE_MEMBERS_MAX`] members, K stays within [`SCENARIO_COUNT_MAX`].
+pub const ENSEMBLE_AUGMENT_MAX: usize = SCENARIO_COUNT_MAX - ENSEMBLE_MEMBERS_MAX;
 
 /// The most scenarios K per step, fixed or derived from ε and β: the problem type's cap
 /// ([`crate::mpc::problem::MAX_SCENARIO_COUNT`]), checked when the controller is built, before
@@ -64,25 +86,31 @@ pub enum Strategy {
     DeterministicForecast,
     /// One path given by the caller each step (the oracle when it is the true future).
     External,
+    /// The caller's ensemble forecast: `ensemble_members` weighted members each step, plus
+    /// optionally `ensemble_augment` scenarios of the controller's own model (see
+    /// [`ControllerConfig::ensemble_augment`] for the weights).
+    Ensemble,
 }
 
 impl Strategy {
     /// Every strategy, in the order of their codes.
-    pub const ALL: [Strategy; 4] = [
+    pub const ALL: [Strategy; 5] = [
         Strategy::Scenario,
         Strategy::DeterministicClimatology,
         Strategy::DeterministicForecast,
         Strategy::External,
+        Strategy::Ensemble,
     ];
 
     /// The FMU's `strategy` code: 0 scenario, 1 deterministic-climatology,
-    /// 2 deterministic-forecast, 3 external.
+    /// 2 deterministic-forecast, 3 external, 4 ensemble.
     pub const fn code(self) -> i32 {
         match self {
             Strategy::Scenario => 0,
             Strategy::DeterministicClimatology => 1,
             Strategy::DeterministicForecast => 2,
             Strategy::External => 3,
+            Strategy::Ensemble => 4,
         }
     }
 
@@ -98,10 +126,12 @@ impl Strategy {
             Strategy::DeterministicClimatology => "deterministic-climatology",
             Strategy::DeterministicForecast => "deterministic-forecast",
             Strategy::External => "external",
+            Strategy::Ensemble => "ensemble",
         }
     }
 
-    /// Whether the strategy needs the forecaster (and so the history).
+    /// Whether the strategy always needs the forecaster (and so the history); the ensemble
+    /// strategy needs it only to augment ([`ControllerConfig::uses_forecaster`]).
     pub fn uses_forecaster(self) -> bool {
         matches!(self, Strategy::Scenario | Strategy::DeterministicForecast)
     }
@@ -227,6 +257,21 @@ pub struct ControllerConfig {
     /// FMU's `beta`).
     #[serde(default = "default_beta")]
     pub beta: f64,
+    /// Members M of the external ensemble used each step (strategy ensemble), 1 to
+    /// [`ENSEMBLE_MEMBERS_MAX`] (the FMU's `members`).
+    #[serde(default = "default_ensemble_members")]
+    pub ensemble_members: usize,
+    /// Scenarios A of the controller's own scenario model added to the M members (strategy
+    /// ensemble; 0, the default, plans on the members alone). The weight rule: the members
+    /// keep their relative weights and share M/(M + A) of the total, each own scenario gets
+    /// 1/(M + A), i.e. an own scenario weighs as much as an average member. The FMU's
+    /// `ensemble_augment`.
+    #[serde(default)]
+    pub ensemble_augment: usize,
+}
+
+fn default_ensemble_members() -> usize {
+    defaults::ENSEMBLE_MEMBERS
 }
 
 fn default_test_scenarios() -> usize {
@@ -258,6 +303,8 @@ impl Default for ControllerConfig {
             solver_settings: SolverSettings::DEFAULT,
             test_scenarios: defaults::TEST_SCENARIOS,
             beta: k::SCENARIO_BETA,
+            ensemble_members: defaults::ENSEMBLE_MEMBERS,
+            ensemble_augment: 0,
         }
     }
 }
@@ -292,6 +339,13 @@ impl ControllerConfig {
         sides * self.horizon_steps
     }
 
+    /// Whether this configuration needs the forecaster (and so the history): the strategies
+    /// that always do, and the ensemble strategy when it augments the members.
+    pub fn uses_forecaster(&self) -> bool {
+        self.strategy.uses_forecaster()
+            || (self.strategy == Strategy::Ensemble && self.ensemble_augment > 0)
+    }
+
     /// Checks every setting; the error names the first bad one as the FMU calls it. The
     /// problem's thresholds and bounds are checked in storage and flow units.
     pub fn validate(&self) -> Result<(), ControllerError> {
@@ -315,6 +369,18 @@ impl ControllerConfig {
             "beta",
             self.beta,
             "in (0, 1)",
+        )?;
+        check(
+            (1..=ENSEMBLE_MEMBERS_MAX).contains(&self.ensemble_members),
+            "members",
+            self.ensemble_members,
+            &format!("1 to {ENSEMBLE_MEMBERS_MAX}"),
+        )?;
+        check(
+            self.ensemble_augment <= ENSEMBLE_AUGMENT_MAX,
+            "ensemble_augment",
+            self.ensemble_augment,
+            &format!("0 to {ENSEMBLE_AUGMENT_MAX}"),
         )?;
         let p = &self.problem;
         check(

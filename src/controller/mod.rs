@@ -4,8 +4,9 @@
 //! 1. appends the inflow measured over the step that just ended, [t − Δt, t), to the
 //!    forecaster's expanding history and refits it (every `retrain_interval` points);
 //! 2. builds the inflow over the horizon [t, t + H·Δt) from the [`Strategy`]: K sampled
-//!    scenarios, the daily climatology, the forecaster's nominal forecast, or the caller's
-//!    external forecast (the oracle when it is the true future);
+//!    scenarios, the daily climatology, the forecaster's nominal forecast, the caller's
+//!    external forecast (the oracle when it is the true future), or the caller's weighted
+//!    ensemble forecast (optionally with own scenarios added);
 //! 3. solves the scenario problem from the measured level and the demand over the horizon
 //!    through the [`ReleasePlanner`] (which owns the previous plan, the warm start and the
 //!    fallback);
@@ -29,8 +30,9 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 pub use chance::Assessment;
 pub use config::{
-    defaults, ControllerConfig, DemandSource, ScenarioCount, ScenarioModel, Strategy, HORIZON_MAX,
-    SCENARIO_COUNT_MAX,
+    defaults, ControllerConfig, DemandSource, ScenarioCount, ScenarioModel, Strategy,
+    ENSEMBLE_AUGMENT_MAX, ENSEMBLE_INFLOW_MAX_M3S, ENSEMBLE_MEMBERS_MAX, ENSEMBLE_WEIGHT_MAX,
+    HORIZON_MAX, SCENARIO_COUNT_MAX,
 };
 pub use horizon::{Calendar, DayOfYearTable};
 
@@ -116,6 +118,22 @@ pub struct StepInput<'a> {
     pub demand_m3s: f64,
     /// The external forecast, at least H values \[m³/s\] (strategy external).
     pub forecast_m3s: Option<&'a [f64]>,
+    /// The external ensemble forecast (strategy ensemble).
+    pub ensemble: Option<EnsembleInput<'a>>,
+}
+
+/// An external ensemble forecast: M members of at least H values each, with their weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnsembleInput<'a> {
+    /// Member m's inflow for hour h (both 0-based) is `inflow_m3s[m·stride + h]` \[m³/s\]:
+    /// finite, 0 to [`ENSEMBLE_INFLOW_MAX_M3S`].
+    pub inflow_m3s: &'a [f64],
+    /// The distance between two members in `inflow_m3s` (≥ H; the FMU's is
+    /// [`HORIZON_MAX`]).
+    pub stride: usize,
+    /// The weight of each member, M values: finite, 0 to [`ENSEMBLE_WEIGHT_MAX`], not all
+    /// zero; relative (normalised by their sum).
+    pub weights: &'a [f64],
 }
 
 /// The inflow the scenarios give for the first step of the horizon, over the K scenarios.
@@ -180,7 +198,7 @@ impl Controller {
             history_rows: 0,
             fit_time_s: 0.0,
         };
-        let forecaster = if config.strategy.uses_forecaster() {
+        let forecaster = if config.uses_forecaster() {
             let history = data.history.ok_or_else(|| {
                 ControllerError::Setup(format!(
                     "the {} strategy needs a training history",
@@ -239,7 +257,7 @@ impl Controller {
         if self.calendar.start_epoch_s != self.config.start_epoch_s {
             return Err(restored("calendar does not start at start_date".into()));
         }
-        if self.config.strategy.uses_forecaster() != self.forecaster.0.is_some() {
+        if self.config.uses_forecaster() != self.forecaster.0.is_some() {
             return Err(restored(format!(
                 "has {} forecaster for the {} strategy",
                 if self.forecaster.0.is_some() {
@@ -260,10 +278,11 @@ impl Controller {
         &self.config
     }
 
-    /// K of the scenario strategy (1 for the others).
+    /// K of the scenario strategy, M + A of the ensemble strategy (1 for the others).
     pub fn scenarios_per_step(&self) -> usize {
         match self.config.strategy {
             Strategy::Scenario => self.scenario_count,
+            Strategy::Ensemble => self.config.ensemble_members + self.config.ensemble_augment,
             _ => 1,
         }
     }
@@ -382,7 +401,15 @@ impl Controller {
         let refit_time_s = started.elapsed().as_secs_f64();
         let sampling = Instant::now();
         let seed = step_seed(self.config.seed, input.time_s, input.step_s);
-        let scenarios = self.inflow_over_horizon(input, self.scenario_count, seed)?;
+        let (scenarios, scenario_weights) = if self.config.strategy == Strategy::Ensemble {
+            let (scenarios, weights) = self.ensemble_over_horizon(input, seed)?;
+            (scenarios, Some(weights))
+        } else {
+            (
+                self.inflow_over_horizon(input, self.scenario_count, seed)?,
+                None,
+            )
+        };
         let sample_time_s = sampling.elapsed().as_secs_f64();
         let problem = ScenarioProblem {
             storage0_m3: self.config.lake.storage_m3(input.level_m),
@@ -392,7 +419,7 @@ impl Controller {
             },
             scenarios_m3s: scenarios,
             demand_m3s: self.demand_over_horizon(input),
-            scenario_weights: None,
+            scenario_weights,
         };
         let plan = self
             .planner
@@ -406,7 +433,7 @@ impl Controller {
                 .config
                 .lake
                 .level_m(problem.lowest_storage_m3(&plan.release_plan_m3s)),
-            next_inflow: next_inflow(&problem.scenarios_m3s),
+            next_inflow: next_inflow(&problem),
             scenarios_used: problem.scenario_count(),
             refit_time_s,
             sample_time_s,
@@ -449,6 +476,88 @@ impl Controller {
         }
     }
 
+    /// The ensemble strategy's scenarios and weights: the M members of `input.ensemble`
+    /// (checked: M = `ensemble_members` weights and rows of H values, every inflow finite and
+    /// in [0, [`ENSEMBLE_INFLOW_MAX_M3S`]], every weight finite and in
+    /// [0, [`ENSEMBLE_WEIGHT_MAX`]], not all zero; the error names the FMU variable, 1-based),
+    /// then A = `ensemble_augment` paths of the own scenario model from `seed`. Without
+    /// augmentation the weights are the members' as given; with it the members share
+    /// M/(M + A) in their proportions and each own path has 1/(M + A).
+    fn ensemble_over_horizon(
+        &self,
+        input: &StepInput<'_>,
+        seed: u64,
+    ) -> Result<(InflowScenarios, Vec<f64>), ControllerError> {
+        let horizon = self.config.horizon_steps;
+        let members = self.config.ensemble_members;
+        let bad = |what: String| ControllerError::Step(format!("strategy ensemble: {what}"));
+        let ensemble = input
+            .ensemble
+            .ok_or_else(|| bad("no ensemble forecast was given".into()))?;
+        if ensemble.weights.len() != members
+            || ensemble.stride < horizon
+            || ensemble.inflow_m3s.len() < (members - 1) * ensemble.stride + horizon
+        {
+            return Err(bad(format!(
+                "{} weights and {} inflow values of stride {} do not hold members = {members} \
+                 members of H = {horizon} hours",
+                ensemble.weights.len(),
+                ensemble.inflow_m3s.len(),
+                ensemble.stride
+            )));
+        }
+        for (m, &w) in ensemble.weights.iter().enumerate() {
+            if !(w.is_finite() && (0.0..=ENSEMBLE_WEIGHT_MAX).contains(&w)) {
+                return Err(bad(format!(
+                    "input ensemble_weights[{}] = {w} is out of range: a finite weight from 0 \
+                     to {ENSEMBLE_WEIGHT_MAX:e}",
+                    m + 1
+                )));
+            }
+        }
+        if ensemble.weights.iter().all(|&w| w == 0.0) {
+            return Err(bad(format!(
+                "inputs ensemble_weights[1..{members}] are all 0: at least one member needs a \
+                 positive weight"
+            )));
+        }
+        let augment = self.config.ensemble_augment;
+        let mut values = Vec::with_capacity((members + augment) * horizon);
+        for m in 0..members {
+            let row = &ensemble.inflow_m3s[m * ensemble.stride..m * ensemble.stride + horizon];
+            if let Some(h) = row
+                .iter()
+                .position(|q| !(q.is_finite() && (0.0..=ENSEMBLE_INFLOW_MAX_M3S).contains(q)))
+            {
+                return Err(bad(format!(
+                    "input ensemble[{}][{}] = {} is out of range: a finite inflow from 0 to \
+                     {ENSEMBLE_INFLOW_MAX_M3S:e} m3/s",
+                    m + 1,
+                    h + 1,
+                    row[h]
+                )));
+            }
+            values.extend_from_slice(row);
+        }
+        if augment == 0 {
+            let scenarios =
+                InflowScenarios::new(horizon, values).map_err(|e| bad(e.to_string()))?;
+            return Ok((scenarios, ensemble.weights.to_vec()));
+        }
+        let own = self.inflow_over_horizon_of(Strategy::Scenario, input, augment, seed)?;
+        values.extend_from_slice(own.as_slice());
+        let total: f64 = ensemble.weights.iter().sum();
+        let n = (members + augment) as f64;
+        let mut weights: Vec<f64> = ensemble
+            .weights
+            .iter()
+            .map(|w| w / total * (members as f64 / n))
+            .collect();
+        weights.extend(std::iter::repeat_n(1.0 / n, augment));
+        let scenarios = InflowScenarios::new(horizon, values).map_err(|e| bad(e.to_string()))?;
+        Ok((scenarios, weights))
+    }
+
     /// The inflow paths the step plans for; the scenario strategy samples `count` paths from
     /// `seed` (the planning scenarios, or the empirical check's fresh ones).
     fn inflow_over_horizon(
@@ -457,11 +566,22 @@ impl Controller {
         count: usize,
         seed: u64,
     ) -> Result<InflowScenarios, ControllerError> {
+        self.inflow_over_horizon_of(self.config.strategy, input, count, seed)
+    }
+
+    /// [`Controller::inflow_over_horizon`] as strategy `strategy` makes them.
+    fn inflow_over_horizon_of(
+        &self,
+        strategy: Strategy,
+        input: &StepInput<'_>,
+        count: usize,
+        seed: u64,
+    ) -> Result<InflowScenarios, ControllerError> {
         let horizon = self.config.horizon_steps;
         let single = |path: Vec<f64>| {
             InflowScenarios::single(path).map_err(|e| ControllerError::Step(e.to_string()))
         };
-        match self.config.strategy {
+        match strategy {
             Strategy::DeterministicClimatology => single(self.climatology.over_horizon(
                 &self.calendar,
                 input.time_s,
@@ -478,6 +598,9 @@ impl Controller {
                 }
                 single(forecast[..horizon].to_vec())
             }
+            Strategy::Ensemble => Err(ControllerError::Step(
+                "the ensemble strategy's paths come with weights (ensemble_over_horizon)".into(),
+            )),
             Strategy::Scenario | Strategy::DeterministicForecast => {
                 let model = self.forecaster.0.as_ref().ok_or_else(|| {
                     ControllerError::Step("the forecaster is not initialized".into())
@@ -496,10 +619,10 @@ impl Controller {
                     }
                 };
                 let skip = (behind_s / model_step_s).round().max(0.0);
-                let paths = if self.config.strategy == Strategy::Scenario {
-                    count
-                } else {
+                let paths = if strategy == Strategy::DeterministicForecast {
                     1
+                } else {
+                    count
                 };
                 let drawn = (skip + horizon as f64) * paths as f64;
                 if !(drawn <= MAX_SAMPLED_VALUES as f64) {
@@ -510,7 +633,7 @@ impl Controller {
                         input.time_s
                     )));
                 }
-                if self.config.strategy == Strategy::DeterministicForecast {
+                if strategy == Strategy::DeterministicForecast {
                     let forecast = model
                         .nominal(start_s, input.step_s, horizon)
                         .map_err(|e| ControllerError::Step(format!("forecast: {e}")))?;
@@ -535,12 +658,24 @@ fn step_seed(seed: u64, time_s: f64, step_s: f64) -> u64 {
         .wrapping_add(step_index)
 }
 
-/// Mean and predictive interval (p10, p90) of the scenarios' first values.
-fn next_inflow(scenarios: &InflowScenarios) -> NextInflow {
-    let mut first: Vec<f64> = scenarios.rows().map(|row| row[0]).collect();
+/// Mean and predictive interval (p10, p90) of the scenarios' first values; with weights, the
+/// weighted mean and the percentiles of the scenarios of positive weight.
+fn next_inflow(problem: &ScenarioProblem) -> NextInflow {
+    let scenarios = &problem.scenarios_m3s;
+    let mut first: Vec<f64> = scenarios
+        .rows()
+        .enumerate()
+        .filter(|&(k, _)| problem.scenario_counts(k))
+        .map(|(_, row)| row[0])
+        .collect();
     first.sort_by(f64::total_cmp);
+    // Unweighted: the sum of the sorted values, as before weights existed (bit for bit).
+    let mean_m3s = match problem.scenario_probabilities() {
+        Some(p) => scenarios.rows().zip(&p).map(|(row, p)| p * row[0]).sum(),
+        None => first.iter().sum::<f64>() / first.len() as f64,
+    };
     NextInflow {
-        mean_m3s: first.iter().sum::<f64>() / first.len() as f64,
+        mean_m3s,
         p10_m3s: percentile_of_sorted(&first, INTERVAL_LOWER_PERCENTILE),
         p90_m3s: percentile_of_sorted(&first, INTERVAL_UPPER_PERCENTILE),
     }

@@ -269,9 +269,14 @@ fn markdown_text(text: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// `("x", 3)` for `x[3]`.
+/// `("x", 3)` for `x[3]`, and `("x", 2)` for `x[2][5]` (the stem and the first index: the
+/// elements of a two-dimensional family share one row too).
 fn array_element(name: &str) -> Option<(&str, usize)> {
     let (stem, rest) = name.split_once('[')?;
-    let index = rest.strip_suffix(']')?.parse().ok()?;
-    Some((stem, index))
+    let mut indices = rest.strip_suffix(']')?.split("][");
+    let first = indices.next()?.parse().ok()?;
+    for index in indices {
+        index.parse::<usize>().ok()?;
+    }
+    Some((stem, first))
 }

@@ -22,7 +22,8 @@ use super::resource_files;
 use crate::constants as k;
 use crate::controller::{
     defaults, Controller, ControllerConfig, ControllerData, ControllerError, DayOfYearTable,
-    DemandSource, ScenarioCount, ScenarioModel, StepInput, StepReport, Strategy,
+    DemandSource, EnsembleInput, ScenarioCount, ScenarioModel, StepInput, StepReport, Strategy,
+    ENSEMBLE_AUGMENT_MAX, ENSEMBLE_INFLOW_MAX_M3S, ENSEMBLE_MEMBERS_MAX, ENSEMBLE_WEIGHT_MAX,
     SCENARIO_COUNT_MAX,
 };
 use crate::data::parse_day_of_year_table;
@@ -152,7 +153,19 @@ pub mod vr {
     pub const TEST_TIME: u32 = 64;
     /// Output: the plan's lowest level on the external path `forecast[1..H]` \[m\].
     pub const EXTERNAL_MIN_LEVEL: u32 = 65;
+    /// Inputs `ensemble[m][h]` [m³/s] start here: member m (1-based) hour h at
+    /// `ENSEMBLE_1 + (m − 1)·HORIZON_MAX + (h − 1)`.
+    pub const ENSEMBLE_1: u32 = 1000;
+    /// Inputs `ensemble_weights[1]` … `ensemble_weights[ENSEMBLE_MEMBERS_MAX]` start here.
+    pub const ENSEMBLE_WEIGHTS_1: u32 = 4000;
+    /// Integer parameter: members M of the ensemble used.
+    pub const MEMBERS: u32 = 70;
+    /// Integer parameter: own scenarios added to the ensemble.
+    pub const ENSEMBLE_AUGMENT: u32 = 71;
 }
+
+/// The number of `ensemble[m][h]` inputs.
+const ENSEMBLE_VALUES: usize = ENSEMBLE_MEMBERS_MAX * HORIZON_MAX;
 
 const M3S: Option<&str> = Some("m3/s");
 const M: Option<&str> = Some("m");
@@ -160,7 +173,7 @@ const S: Option<&str> = Some("s");
 const SOLVER: SolverSettings = SolverSettings::DEFAULT;
 
 #[rustfmt::skip]
-static FIXED_VARIABLES: [Variable; 54] = [
+static FIXED_VARIABLES: [Variable; 56] = [
     var("level", vr::LEVEL, Input, Continuous, Start::Real(k::LEVEL_2000_01_01_M), M, "Measured lake level"),
     var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow measured over the last step; appended to the history"),
     var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = 1"),
@@ -177,7 +190,7 @@ static FIXED_VARIABLES: [Variable; 54] = [
     var("solver_iterations", vr::SOLVER_ITERATIONS, Output, Discrete, Start::IntegerCalculated, None, "Interior-point iterations of the last solve"),
     var("plan_status", vr::PLAN_STATUS, Output, Discrete, Start::IntegerCalculated, None, "0 optimal, 1 degraded, 2 fallback"),
     var("scenarios_used", vr::SCENARIOS_USED, Output, Discrete, Start::IntegerCalculated, None, "Number of inflow scenarios K of the last solve"),
-    var("strategy", vr::STRATEGY, Parameter, Fixed, Start::Integer(defaults::STRATEGY.code()), None, "0 scenario, 1 deterministic-climatology, 2 deterministic-forecast, 3 external (oracle)").bounded(0.0, 3.0),
+    var("strategy", vr::STRATEGY, Parameter, Fixed, Start::Integer(defaults::STRATEGY.code()), None, "0 scenario, 1 deterministic-climatology, 2 deterministic-forecast, 3 external (oracle), 4 ensemble").bounded(0.0, 4.0),
     var("horizon", vr::HORIZON, Parameter, Fixed, Start::Integer(k::HORIZON_STEPS as i32), None, "Prediction horizon H [steps]").bounded(1.0, HORIZON_MAX as f64),
     var("scenario_count", vr::SCENARIO_COUNT, Parameter, Fixed, Start::Integer(k::SCENARIO_COUNT as i32), None, "K; 0 derives K from epsilon and beta").bounded(0.0, SCENARIO_COUNT_MAX as f64),
     var("epsilon", vr::EPSILON, Parameter, Fixed, Start::Real(k::SCENARIO_EPSILON), None, "Tolerated violation level, used when scenario_count = 0").bounded(1e-9, 0.999999),
@@ -215,12 +228,16 @@ static FIXED_VARIABLES: [Variable; 54] = [
     var("test_violation_upper", vr::TEST_VIOLATION_UPPER, Output, Discrete, Start::RealCalculated, None, "One-sided Clopper-Pearson upper bound of that frequency at confidence 1 - beta; NaN without the check"),
     var("test_time", vr::TEST_TIME, Output, Discrete, Start::RealCalculated, S, "Time of the empirical check of the last step"),
     var("external_min_level", vr::EXTERNAL_MIN_LEVEL, Output, Discrete, Start::RealCalculated, M, "Lowest level over the horizon under the plan with the inflow on forecast[1..H] (the true future when the master feeds it: the plan's realized check)"),
+    var("members", vr::MEMBERS, Parameter, Fixed, Start::Integer(defaults::ENSEMBLE_MEMBERS as i32), None, "Members M of the external ensemble used (strategy 4): ensemble[1..M][1..H] with ensemble_weights[1..M]").bounded(1.0, ENSEMBLE_MEMBERS_MAX as f64),
+    var("ensemble_augment", vr::ENSEMBLE_AUGMENT, Parameter, Fixed, Start::Integer(0), None, "Own scenarios added to the ensemble members (strategy 4): the members share M/(M+A) of the weight, each own scenario has 1/(M+A)").bounded(0.0, ENSEMBLE_AUGMENT_MAX as f64),
 ];
 
 /// The `dry_constraint` start value: the paper's formulation.
 const DRY_CONSTRAINT_DEFAULT: &str = DryConstraint::None.as_str();
 
-/// The variable table: the fixed variables, then `forecast[1]` … `forecast[HORIZON_MAX]`.
+/// The variable table: the fixed variables, then `forecast[1]` … `forecast[HORIZON_MAX]`,
+/// `ensemble[1][1]` … `ensemble[ENSEMBLE_MEMBERS_MAX][HORIZON_MAX]` (member by member) and
+/// `ensemble_weights[1]` … `ensemble_weights[ENSEMBLE_MEMBERS_MAX]`.
 fn variable_table() -> &'static [Variable] {
     static TABLE: std::sync::OnceLock<Vec<Variable>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
@@ -237,6 +254,40 @@ fn variable_table() -> &'static [Variable] {
                 M3S,
                 "External inflow forecast for hour i of the horizon (strategy 3; the oracle when it is the true future)",
             ));
+        }
+        for m in 0..ENSEMBLE_MEMBERS_MAX {
+            for h in 0..HORIZON_MAX {
+                let name: &'static str =
+                    Box::leak(format!("ensemble[{}][{}]", m + 1, h + 1).into_boxed_str());
+                table.push(
+                    var(
+                        name,
+                        vr::ENSEMBLE_1 + (m * HORIZON_MAX + h) as u32,
+                        Input,
+                        Continuous,
+                        Start::Real(0.0),
+                        M3S,
+                        "Member m of the external ensemble inflow forecast, hour h of the horizon (strategy 4)",
+                    )
+                    .bounded(0.0, ENSEMBLE_INFLOW_MAX_M3S),
+                );
+            }
+        }
+        for m in 0..ENSEMBLE_MEMBERS_MAX {
+            let name: &'static str =
+                Box::leak(format!("ensemble_weights[{}]", m + 1).into_boxed_str());
+            table.push(
+                var(
+                    name,
+                    vr::ENSEMBLE_WEIGHTS_1 + m as u32,
+                    Input,
+                    Continuous,
+                    Start::Real(1.0),
+                    None,
+                    "Weight of ensemble member m (strategy 4): relative, normalised over members 1..M; 0 leaves the member out",
+                )
+                .bounded(0.0, ENSEMBLE_WEIGHT_MAX),
+            );
         }
         table
     })
@@ -276,6 +327,14 @@ struct Parameters {
     dry_constraint: String,
     flood_constraint: bool,
     test_scenarios: i32,
+    #[serde(default = "default_members")]
+    members: i32,
+    #[serde(default)]
+    ensemble_augment: i32,
+}
+
+fn default_members() -> i32 {
+    defaults::ENSEMBLE_MEMBERS as i32
 }
 
 impl Default for Parameters {
@@ -313,6 +372,8 @@ impl Default for Parameters {
             dry_constraint: DRY_CONSTRAINT_DEFAULT.into(),
             flood_constraint: false,
             test_scenarios: defaults::TEST_SCENARIOS as i32,
+            members: default_members(),
+            ensemble_augment: 0,
         }
     }
 }
@@ -336,7 +397,19 @@ impl Parameters {
             strategy.is_some(),
             "strategy",
             self.strategy,
-            "0 scenario, 1 deterministic-climatology, 2 deterministic-forecast, 3 external",
+            "0 scenario, 1 deterministic-climatology, 2 deterministic-forecast, 3 external, 4 ensemble",
+        )?;
+        check(
+            (1..=ENSEMBLE_MEMBERS_MAX as i32).contains(&self.members),
+            "members",
+            self.members,
+            &format!("1 to {ENSEMBLE_MEMBERS_MAX}"),
+        )?;
+        check(
+            (0..=ENSEMBLE_AUGMENT_MAX as i32).contains(&self.ensemble_augment),
+            "ensemble_augment",
+            self.ensemble_augment,
+            &format!("0 to {ENSEMBLE_AUGMENT_MAX}"),
         )?;
         check(
             self.horizon >= 1,
@@ -475,6 +548,8 @@ impl Parameters {
             },
             test_scenarios: self.test_scenarios as usize,
             beta: self.beta,
+            ensemble_members: self.members as usize,
+            ensemble_augment: self.ensemble_augment as usize,
         };
         config.validate()?;
         Ok(config)
@@ -546,6 +621,8 @@ struct PlannedInputs {
     inflow_m3s: f64,
     demand_m3s: f64,
     forecast_m3s: Vec<f64>,
+    ensemble_m3s: Vec<f64>,
+    ensemble_weights: Vec<f64>,
 }
 
 /// The ScenarioMPC FMU: its parameters and inputs as set, its outputs, and the controller
@@ -557,6 +634,12 @@ pub struct ScenarioMpc {
     inflow_m3s: f64,
     demand_m3s: f64,
     forecast_m3s: Vec<f64>,
+    /// `ensemble[m][h]`, member after member, [`HORIZON_MAX`] values each.
+    #[serde(default = "default_ensemble")]
+    ensemble_m3s: Vec<f64>,
+    /// `ensemble_weights[m]`.
+    #[serde(default = "default_ensemble_weights")]
+    ensemble_weights: Vec<f64>,
     out: Outputs,
     controller: Option<Controller>,
     /// The parameters `controller` was built from, so initialization rebuilds it only when
@@ -566,6 +649,29 @@ pub struct ScenarioMpc {
     planned_for: Option<PlannedInputs>,
 }
 
+/// The first `members` members of the ensemble inputs and their weights (the controller
+/// checks them when the strategy uses them).
+fn ensemble_input<'a>(
+    members: i32,
+    inflow_m3s: &'a [f64],
+    weights: &'a [f64],
+) -> EnsembleInput<'a> {
+    let members = (members.max(0) as usize).min(ENSEMBLE_MEMBERS_MAX);
+    EnsembleInput {
+        inflow_m3s: &inflow_m3s[..(members * HORIZON_MAX).min(inflow_m3s.len())],
+        stride: HORIZON_MAX,
+        weights: &weights[..members.min(weights.len())],
+    }
+}
+
+fn default_ensemble() -> Vec<f64> {
+    vec![0.0; ENSEMBLE_VALUES]
+}
+
+fn default_ensemble_weights() -> Vec<f64> {
+    vec![1.0; ENSEMBLE_MEMBERS_MAX]
+}
+
 impl ScenarioMpc {
     fn planned_inputs(&self) -> PlannedInputs {
         PlannedInputs {
@@ -573,7 +679,24 @@ impl ScenarioMpc {
             inflow_m3s: self.inflow_m3s,
             demand_m3s: self.demand_m3s,
             forecast_m3s: self.forecast_m3s.clone(),
+            ensemble_m3s: self.ensemble_m3s.clone(),
+            ensemble_weights: self.ensemble_weights.clone(),
         }
+    }
+
+    /// Whether the ensemble inputs have their sizes (a restored state may not).
+    fn check_ensemble_sizes(&self) -> Result<(), String> {
+        if self.ensemble_m3s.len() != ENSEMBLE_VALUES
+            || self.ensemble_weights.len() != ENSEMBLE_MEMBERS_MAX
+        {
+            return Err(format!(
+                "the ensemble inputs are {} values and {} weights, {ENSEMBLE_VALUES} and \
+                 {ENSEMBLE_MEMBERS_MAX} expected (a corrupt FMU state)",
+                self.ensemble_m3s.len(),
+                self.ensemble_weights.len()
+            ));
+        }
+        Ok(())
     }
 
     /// The controller from the parameters and the resources (the forecaster fitted).
@@ -588,6 +711,7 @@ impl ScenarioMpc {
                 self.forecast_m3s.len()
             ));
         }
+        self.check_ensemble_sizes()?;
         let demand = Self::read_table(
             resources,
             "demand_file",
@@ -603,7 +727,7 @@ impl ScenarioMpc {
         // Resolved whatever the strategy, so that a name outside resources/ is refused even
         // where the file would not be read.
         let history_path = resources.file("history_file", &self.p.history_file)?;
-        let history = if config.strategy.uses_forecaster() {
+        let history = if config.uses_forecaster() {
             Some(Self::read_history(resources, &self.p.history_file)?)
         } else {
             None
@@ -697,6 +821,8 @@ impl FmuModel for ScenarioMpc {
                         "epsilon",
                         "beta",
                         "scenario_bound",
+                        "members",
+                        "ensemble_augment",
                     ]
                 } else {
                     knowns.clone()
@@ -712,6 +838,8 @@ impl FmuModel for ScenarioMpc {
             inflow_m3s: 0.0,
             demand_m3s: 0.0,
             forecast_m3s: vec![0.0; HORIZON_MAX],
+            ensemble_m3s: default_ensemble(),
+            ensemble_weights: default_ensemble_weights(),
             out: Outputs {
                 predicted_min_level_m: k::LEVEL_2000_01_01_M,
                 epsilon_posterior: f64::NAN,
@@ -767,6 +895,19 @@ impl FmuModel for ScenarioMpc {
                 .get((r - vr::FORECAST_1) as usize)
                 .copied()
                 .unwrap_or(f64::NAN),
+            r if (vr::ENSEMBLE_1..vr::ENSEMBLE_1 + ENSEMBLE_VALUES as u32).contains(&r) => self
+                .ensemble_m3s
+                .get((r - vr::ENSEMBLE_1) as usize)
+                .copied()
+                .unwrap_or(f64::NAN),
+            r if (vr::ENSEMBLE_WEIGHTS_1..vr::ENSEMBLE_WEIGHTS_1 + ENSEMBLE_MEMBERS_MAX as u32)
+                .contains(&r) =>
+            {
+                self.ensemble_weights
+                    .get((r - vr::ENSEMBLE_WEIGHTS_1) as usize)
+                    .copied()
+                    .unwrap_or(f64::NAN)
+            }
             _ => f64::NAN,
         }
     }
@@ -795,6 +936,23 @@ impl FmuModel for ScenarioMpc {
                     None => return,
                 }
             }
+            r if (vr::ENSEMBLE_1..vr::ENSEMBLE_1 + ENSEMBLE_VALUES as u32).contains(&r) => {
+                match self.ensemble_m3s.get_mut((r - vr::ENSEMBLE_1) as usize) {
+                    Some(slot) => slot,
+                    None => return,
+                }
+            }
+            r if (vr::ENSEMBLE_WEIGHTS_1..vr::ENSEMBLE_WEIGHTS_1 + ENSEMBLE_MEMBERS_MAX as u32)
+                .contains(&r) =>
+            {
+                match self
+                    .ensemble_weights
+                    .get_mut((r - vr::ENSEMBLE_WEIGHTS_1) as usize)
+                {
+                    Some(slot) => slot,
+                    None => return,
+                }
+            }
             _ => return,
         };
         *slot = value;
@@ -817,6 +975,8 @@ impl FmuModel for ScenarioMpc {
             vr::SCENARIOS_USED => o.scenarios_used,
             vr::TEST_SCENARIOS => p.test_scenarios,
             vr::SUPPORT_SCENARIOS => o.support_scenarios,
+            vr::MEMBERS => p.members,
+            vr::ENSEMBLE_AUGMENT => p.ensemble_augment,
             _ => 0,
         }
     }
@@ -834,6 +994,8 @@ impl FmuModel for ScenarioMpc {
             vr::DEMAND_SOURCE => &mut p.demand_source,
             vr::SOLVER_MAX_ITERATIONS => &mut p.solver_max_iterations,
             vr::TEST_SCENARIOS => &mut p.test_scenarios,
+            vr::MEMBERS => &mut p.members,
+            vr::ENSEMBLE_AUGMENT => &mut p.ensemble_augment,
             _ => return,
         };
         *slot = value;
@@ -911,6 +1073,11 @@ impl FmuModel for ScenarioMpc {
                 inflow_m3s: self.inflow_m3s,
                 demand_m3s: self.demand_m3s,
                 forecast_m3s: Some(&self.forecast_m3s),
+                ensemble: Some(ensemble_input(
+                    self.p.members,
+                    &self.ensemble_m3s,
+                    &self.ensemble_weights,
+                )),
             })
             .map_err(|e| format!("the first plan: {e}"))?;
         if report.plan.status != PlanStatus::Optimal {
@@ -943,6 +1110,11 @@ impl FmuModel for ScenarioMpc {
                 inflow_m3s: self.inflow_m3s,
                 demand_m3s: self.demand_m3s,
                 forecast_m3s: Some(&self.forecast_m3s),
+                ensemble: Some(ensemble_input(
+                    self.p.members,
+                    &self.ensemble_m3s,
+                    &self.ensemble_weights,
+                )),
             })
             .map_err(|e| e.to_string())?;
         let day = controller.date_at(time_s);
@@ -984,6 +1156,12 @@ impl FmuModel for ScenarioMpc {
                  finite values are expected",
                 self.forecast_m3s.len()
             ));
+        }
+        self.check_ensemble_sizes()?;
+        if self.ensemble_m3s.iter().any(|v| !v.is_finite())
+            || self.ensemble_weights.iter().any(|v| !v.is_finite())
+        {
+            return Err("the ensemble inputs hold a non-finite value".into());
         }
         if let Some(controller) = &self.controller {
             if controller.config() != &config {

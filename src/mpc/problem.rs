@@ -388,7 +388,10 @@ impl ScenarioProblem {
             return Err(MpcError::invalid(
                 "scenario_weights",
                 format!("{} values", weights.len()),
-                format!("one weight per scenario is needed (K = {})", self.scenario_count()),
+                format!(
+                    "one weight per scenario is needed (K = {})",
+                    self.scenario_count()
+                ),
             ));
         }
         for (k, &w) in weights.iter().enumerate() {
@@ -548,9 +551,11 @@ impl ScenarioProblem {
             })
     }
 
-    /// The lowest storage over the horizon and the scenarios under the plan \[m³\].
+    /// The lowest storage over the horizon and the scenarios (of positive weight) under the
+    /// plan \[m³\].
     pub fn lowest_storage_m3(&self, release_plan_m3s: &[f64]) -> f64 {
         (0..self.scenario_count())
+            .filter(|&k| self.scenario_counts(k))
             .flat_map(|k| self.storage_trajectory_m3(k, release_plan_m3s))
             .fold(f64::INFINITY, f64::min)
     }

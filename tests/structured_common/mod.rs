@@ -53,6 +53,7 @@ pub fn random_instance(
         },
         scenarios_m3s: InflowScenarios::new(h, scen).expect("K whole scenarios of H values"),
         demand_m3s: demand,
+        scenario_weights: None,
     }
 }
 

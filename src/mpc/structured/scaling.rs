@@ -173,7 +173,11 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
                 }
             }
             // Σ_k p_k(…) is already a mean; (1/K)Σ_k(…) is divided below.
-            let k_div = if probabilities.is_some() { 1.0 } else { k as f64 };
+            let k_div = if probabilities.is_some() {
+                1.0
+            } else {
+                k as f64
+            };
             // GᵀG = g² LᵀL, (LᵀL)_ij = H − max(i, j).
             let cs2 = data.c * s_u * s_u;
             let lf2 = data.lambda * f_u * f_u;
