@@ -1,0 +1,106 @@
+"""The ensemble strategy (strategy 4) through the FMU: the synthetic ensemble from the record
+follows its documented rule, the closed loop plans on its 50 members, a member carrying all the
+weight gives exactly the oracle's loop when it is the true future, and bad weights stop the
+step with the variable named."""
+
+from __future__ import annotations
+
+import datetime as dt
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from lario_cosim import ensemble, lake_data
+from lario_cosim.closed_loop import run_closed_loop
+from lario_cosim.scenario_case import hourly_inflow
+
+HOURS = 12
+
+needs_record = pytest.mark.skipif(not lake_data.data_available(), reason="needs the Lake Como record (LARIO_DATA)")
+
+
+@pytest.fixture(scope="module")
+def start(reservoir_fmu):
+    from lario_cosim import defaults
+
+    return defaults.start_date(reservoir_fmu)
+
+
+@needs_record
+def test_the_synthetic_ensemble_follows_its_rule(start):
+    e = ensemble.synthetic_ensemble(start, 72, 24)
+    assert e.years == list(range(start.year - 50, start.year))
+    paths, weights = e.forecast(30)
+    assert paths.shape == (50, 24) and np.array_equal(weights, np.ones(50))
+    # Hour 30 is on day 2 of the run; the ratio's window is the 7 days ending with the day of
+    # hour 29, from the record itself.
+    last_day = (start + dt.timedelta(hours=29)).date()
+    window = [last_day - dt.timedelta(days=d) for d in range(7)]
+    now = np.mean([lake_data.daily("inflow", d, d)[0] for d in window])
+    m, year = 3, e.years[3]
+    # The same dates shifted by whole years: the window's December days are the member year's
+    # previous December.
+    shift = year - start.year
+
+    def same(d):
+        return d.replace(year=d.year + shift)
+
+    then = np.mean([lake_data.daily("inflow", same(d), same(d))[0] for d in window])
+    ratio = np.clip(now / then, 0.25, 4.0)
+    day = (start + dt.timedelta(hours=30)).date()
+    assert paths[m, 0] == pytest.approx(ratio * lake_data.daily("inflow", same(day), same(day))[0],
+                                        rel=1e-12)
+    assert np.all(paths >= 0) and np.all(np.isfinite(paths))
+    analog = ensemble.synthetic_ensemble(start, 72, 24, weighting="analog")
+    _, w = analog.forecast(30)
+    # The member whose week matched best weighs most.
+    assert np.argmax(w) == np.argmin(np.abs(np.log(analog.ratios(30))))
+    with pytest.raises(ValueError, match="members must be"):
+        ensemble.synthetic_ensemble(start, 72, 24, members=51)
+
+
+@needs_record
+def test_the_closed_loop_plans_on_the_fifty_members(controller_fmu, reservoir_fmu, start):
+    inflow, previous, _ = hourly_inflow(reservoir_fmu, start, HOURS + 24)
+    e = ensemble.synthetic_ensemble(start, HOURS, 24)
+    result = run_closed_loop(controller_fmu, reservoir_fmu, "ensemble", inflow, HOURS, progress=False,
+                             previous_inflow_m3s=previous, ensemble=e)
+    c = result.columns
+    assert np.all(c["scenarios_used"] == 50)
+    assert np.all(c["plan_status"] == 0)
+    # Equally likely members: the planned next-hour mean is the members' mean.
+    expected = [np.mean(e.forecast(k)[0][:, 0]) for k in range(HOURS)]
+    assert np.allclose(c["inflow_next_mean_m3s"], expected, rtol=1e-12)
+
+
+class _OneTrueMember:
+    """Member 1 is the true future with weight 1, member 2 a dry path with weight 0."""
+
+    def __init__(self, inflow, horizon, weights=(1.0, 0.0)):
+        self.inflow, self.horizon, self.years, self.weights = inflow, horizon, [0, 1], np.array(weights)
+
+    def forecast(self, k):
+        future = self.inflow[k : k + self.horizon]
+        return np.vstack([future, np.full(self.horizon, 1.0)]), self.weights
+
+
+def test_a_member_with_all_the_weight_is_the_oracle(controller_fmu, reservoir_fmu, start):
+    inflow, previous, _ = hourly_inflow(reservoir_fmu, start, HOURS + 24)
+    oracle = run_closed_loop(controller_fmu, reservoir_fmu, "oracle", inflow, HOURS, progress=False,
+                             previous_inflow_m3s=previous)
+    member = run_closed_loop(controller_fmu, reservoir_fmu, "ensemble", inflow, HOURS, progress=False,
+                             previous_inflow_m3s=previous, ensemble=_OneTrueMember(inflow, 24))
+    for column in ("level_m", "release_m3s", "release_decision_m3s", "inflow_next_mean_m3s", "predicted_min_level_m"):
+        assert np.array_equal(oracle.columns[column], member.columns[column]), column
+    assert np.all(member.columns["scenarios_used"] == 2)
+
+
+def test_bad_weights_stop_the_step_naming_the_variable(controller_fmu, reservoir_fmu, start):
+    inflow, previous, _ = hourly_inflow(reservoir_fmu, start, HOURS + 24)
+    with pytest.raises(FMICallException):
+        run_closed_loop(controller_fmu, reservoir_fmu, "ensemble", inflow, 2, progress=False,
+                        previous_inflow_m3s=previous, ensemble=_OneTrueMember(inflow, 24, weights=(0.0, 0.0)))
+    from lario_cosim import fmu
+
+    assert "ensemble_weights[1..2] are all 0" in (fmu.last_error() or "")
