@@ -93,7 +93,8 @@ def parse_models(text: str) -> list[str]:
 
 #: Options that set a ScenarioMPC parameter, and the parameter.
 CONTROLLER_OPTIONS = {"scenarios": "scenario_count", "seed": "seed", "solver": "solver",
-                      "retrain_interval": "retrain_interval", "dry_constraint": "dry_constraint"}
+                      "retrain_interval": "retrain_interval", "dry_constraint": "dry_constraint",
+                      "ensemble_augment": "ensemble_augment"}
 
 
 def controller_parameters(args: argparse.Namespace, options: tuple[str, ...]) -> dict:
@@ -122,7 +123,8 @@ def _simulate(args: argparse.Namespace) -> int:
     if _missing_fmu(args.controller, args.reservoir):
         return 2
     out = Path(args.out)
-    parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval", "dry_constraint"))
+    parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval", "dry_constraint",
+                                              "ensemble_augment"))
     try:
         arguments.check_hours(args.hours)
         arguments.check_parameters(args.controller, parameters, OPTION_NAMES)
@@ -133,7 +135,8 @@ def _simulate(args: argparse.Namespace) -> int:
     try:
         simulate(parse_strategies(args.strategies), args.hours, partial, Path(args.controller),
                  Path(args.reservoir), controller_parameters=parameters, progress=not args.quiet,
-                 seed_count=args.seeds, scenario_models=parse_models(args.scenario_models))
+                 seed_count=args.seeds, scenario_models=parse_models(args.scenario_models),
+                 ensemble_weighting=args.ensemble_weighting)
         _finish_run(partial, out)
     except KeyboardInterrupt:
         print(f"lario-cosim: interrupted; the unfinished run is in {partial} (marked {INCOMPLETE_MARKER}), "
@@ -253,6 +256,11 @@ def build_parser() -> argparse.ArgumentParser:
                           "report the spread (min, median, max); default 1")
     sim.add_argument("--dry-constraint", choices=["none", "scenario", "soft-scenario"],
                      help="the controller's dry_constraint (default: its start value, none)")
+    sim.add_argument("--ensemble-weighting", choices=["equal", "analog"], default="equal",
+                     help="the ensemble strategy's member weights (docs/ensemble.md; default equal)")
+    sim.add_argument("--ensemble-augment", type=int,
+                     help="own scenarios the ensemble strategy adds to the members (the controller's "
+                          "ensemble_augment; default 0)")
     sim.set_defaults(run=_simulate)
 
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")

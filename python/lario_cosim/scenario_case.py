@@ -79,12 +79,14 @@ def simulate(
     notes: list[str] | None = None,
     seed_count: int = 1,
     scenario_models: list[str] | None = None,
+    ensemble_weighting: str = "equal",
 ) -> dict[str, dict]:
     """Runs each strategy for `hours` steps (None: the controller's DefaultExperiment, the
     paper's 2160) from the Reservoir's start_date, the strategies that use a scenario model once
     per model of `scenario_models` (None: both), and writes DIR/<run>/, DIR/report.md.
     With `seed_count` > 1 the runs that sample also run with the next seed_count - 1
-    seeds (`seeds`), and their metrics gain `seed_spread`."""
+    seeds (`seeds`), and their metrics gain `seed_spread`. The ensemble strategy plans on the
+    synthetic 50-member ensemble of `ensemble.synthetic_ensemble` with `ensemble_weighting`."""
     unknown = [s for s in strategies if s not in STRATEGY_CODES]
     if unknown:
         raise ValueError(f"unknown strategies {unknown}; choose from {list(STRATEGY_CODES)}")
@@ -102,9 +104,9 @@ def simulate(
     if "ensemble" in strategies:
         from .ensemble import synthetic_ensemble
 
-        members = synthetic_ensemble(case["start"], hours, case["horizon"])
+        members = synthetic_ensemble(case["start"], hours, case["horizon"], weighting=ensemble_weighting)
         print(f"ensemble: {len(members.years)} members, the years {members.years[0]}-{members.years[-1]} "
-              f"rescaled to the current flow (docs/ensemble.md)")
+              f"rescaled to the current flow, {ensemble_weighting} weights (docs/ensemble.md)")
     out.mkdir(parents=True, exist_ok=True)
     results, metrics = {}, {}
     for name in defaults.runs(strategies, models):

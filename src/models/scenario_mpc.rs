@@ -162,6 +162,8 @@ pub mod vr {
     pub const MEMBERS: u32 = 70;
     /// Integer parameter: own scenarios added to the ensemble.
     pub const ENSEMBLE_AUGMENT: u32 = 71;
+    /// Output: the weighted violation frequency in the planned scenarios.
+    pub const VIOLATION_WEIGHT: u32 = 66;
 }
 
 /// The number of `ensemble[m][h]` inputs.
@@ -173,7 +175,7 @@ const S: Option<&str> = Some("s");
 const SOLVER: SolverSettings = SolverSettings::DEFAULT;
 
 #[rustfmt::skip]
-static FIXED_VARIABLES: [Variable; 56] = [
+static FIXED_VARIABLES: [Variable; 57] = [
     var("level", vr::LEVEL, Input, Continuous, Start::Real(k::LEVEL_2000_01_01_M), M, "Measured lake level"),
     var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow measured over the last step; appended to the history"),
     var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = 1"),
@@ -222,7 +224,7 @@ static FIXED_VARIABLES: [Variable; 56] = [
     var("flood_constraint", vr::FLOOD_CONSTRAINT, Parameter, Fixed, Start::Boolean(false), None, "Also storage below flood_level in every scenario, in the mode of dry_constraint (which must be on)"),
     var("test_scenarios", vr::TEST_SCENARIOS, Parameter, Fixed, Start::Integer(defaults::TEST_SCENARIOS as i32), None, "Fresh scenarios per step for the empirical check of the plan (scenario strategy; 0 switches it off)").bounded(0.0, 1000000.0),
     var("support_scenarios", vr::SUPPORT_SCENARIOS, Output, Discrete, Start::IntegerCalculated, None, "Support scenarios of the plan's level rows: distinct scenarios with the least (most) cumulative inflow at some hour; 0 when dry_constraint = none"),
-    var("epsilon_posterior", vr::EPSILON_POSTERIOR, Output, Discrete, Start::RealCalculated, None, "A-posteriori violation level (wait-and-judge, Campi and Garatti 2018) of the plan at confidence 1 - beta; NaN when dry_constraint = none"),
+    var("epsilon_posterior", vr::EPSILON_POSTERIOR, Output, Discrete, Start::RealCalculated, None, "A-posteriori violation level (wait-and-judge, Campi and Garatti 2018) of the plan at confidence 1 - beta; NaN when dry_constraint = none, and with weighted scenarios (strategy 4: the theorem needs equally likely i.i.d. scenarios)"),
     var("constraint_excess", vr::CONSTRAINT_EXCESS, Output, Discrete, Start::RealCalculated, M, "Largest excess of the plan over the level rows in the planned scenarios, as a level (0 when every scenario stays inside)"),
     var("test_violation_frequency", vr::TEST_VIOLATION_FREQUENCY, Output, Discrete, Start::RealCalculated, None, "Fraction of the test_scenarios fresh scenarios in which the plan takes the lake below dry_level (or above flood_level with flood_constraint) within the horizon; NaN without the check"),
     var("test_violation_upper", vr::TEST_VIOLATION_UPPER, Output, Discrete, Start::RealCalculated, None, "One-sided Clopper-Pearson upper bound of that frequency at confidence 1 - beta; NaN without the check"),
@@ -230,6 +232,7 @@ static FIXED_VARIABLES: [Variable; 56] = [
     var("external_min_level", vr::EXTERNAL_MIN_LEVEL, Output, Discrete, Start::RealCalculated, M, "Lowest level over the horizon under the plan with the inflow on forecast[1..H] (the true future when the master feeds it: the plan's realized check)"),
     var("members", vr::MEMBERS, Parameter, Fixed, Start::Integer(defaults::ENSEMBLE_MEMBERS as i32), None, "Members M of the external ensemble used (strategy 4): ensemble[1..M][1..H] with ensemble_weights[1..M]").bounded(1.0, ENSEMBLE_MEMBERS_MAX as f64),
     var("ensemble_augment", vr::ENSEMBLE_AUGMENT, Parameter, Fixed, Start::Integer(0), None, "Own scenarios added to the ensemble members (strategy 4): the members share M/(M+A) of the weight, each own scenario has 1/(M+A)").bounded(0.0, ENSEMBLE_AUGMENT_MAX as f64),
+    var("violation_weight", vr::VIOLATION_WEIGHT, Output, Discrete, Start::RealCalculated, None, "Weighted share of the planned scenarios (their weights, 1/K each without) that the plan takes below dry_level (or above flood_level with flood_constraint): the a-posteriori check that stands in for epsilon_posterior with weights; NaN when dry_constraint = none"),
 ];
 
 /// The `dry_constraint` start value: the paper's formulation.
@@ -579,6 +582,8 @@ struct Outputs {
     test_violation_upper: f64,
     test_time_s: f64,
     external_min_level_m: f64,
+    #[serde(default)]
+    violation_weight: f64,
 }
 
 impl Outputs {
@@ -610,6 +615,7 @@ impl Outputs {
             test_violation_upper: a.test.map_or(f64::NAN, |t| t.upper_bound),
             test_time_s: a.test_time_s,
             external_min_level_m: a.external_min_level_m,
+            violation_weight: a.chance.violation_weight,
         };
     }
 }
@@ -846,6 +852,7 @@ impl FmuModel for ScenarioMpc {
                 test_violation_frequency: f64::NAN,
                 test_violation_upper: f64::NAN,
                 external_min_level_m: f64::NAN,
+                violation_weight: f64::NAN,
                 ..Outputs::default()
             },
             controller: None,
@@ -876,6 +883,7 @@ impl FmuModel for ScenarioMpc {
             vr::TEST_VIOLATION_UPPER => o.test_violation_upper,
             vr::TEST_TIME => o.test_time_s,
             vr::EXTERNAL_MIN_LEVEL => o.external_min_level_m,
+            vr::VIOLATION_WEIGHT => o.violation_weight,
             vr::EPSILON => p.epsilon,
             vr::BETA => p.beta,
             vr::STORAGE_WEIGHT => p.storage_weight,
