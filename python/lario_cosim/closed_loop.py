@@ -5,7 +5,7 @@ k = 0 .. hours-1):
 1. the controller's inputs get the plant's measurements at t_k: `level` h(t_k) and `inflow`,
    the mean inflow of the step that just ended (the controller appends it to its expanding
    history); for the oracle (`strategy` external) `forecast[1..H]` gets the true inflow of
-   [t_k, t_k + H h); for the ensemble strategy `ensemble[1..M][1..H]` and
+   [t_k, t_k + H h); for the ensemble strategy `ensemble[1..M,1..H]` and
    `ensemble_weights[1..M]` get the ensemble issued at t_k (`ensemble.SyntheticEnsemble`);
 2. the controller steps over [t_k, t_k+1): it refits, samples, solves and outputs
    `release_decision` u(t_k), the first move of its plan;
@@ -138,7 +138,7 @@ def run_closed_loop(
         forecast_vrs = [ctrl.vr(f"forecast[{i + 1}]") for i in range(horizon)]
         if strategy == "ensemble":
             members = int(ctrl.get("members"))
-            ensemble_vrs = [ctrl.vr(f"ensemble[{m + 1}][{i + 1}]") for m in range(members) for i in range(horizon)]
+            ensemble_vrs = [ctrl.vr(f"ensemble[{m + 1},{i + 1}]") for m in range(members) for i in range(horizon)]
             weight_vrs = [ctrl.vr(f"ensemble_weights[{m + 1}]") for m in range(members)]
         rows: dict[str, list] = {name: [] for name in (
             "time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s",

@@ -51,13 +51,13 @@ pub mod defaults {
 pub const HORIZON_MAX: usize = 48;
 
 /// The most members of an external ensemble forecast (strategy ensemble), and the number of
-/// `ensemble[m][1..HORIZON_MAX]` input rows and `ensemble_weights[m]` inputs of the FMU.
+/// `ensemble[m,1..HORIZON_MAX]` input rows and `ensemble_weights[m]` inputs of the FMU.
 /// Hydrological services publish ensembles of typically 20 to 50 members (ECMWF's medium-range
 /// ensemble has 50 perturbed members); 50 holds them at 50·48 = 2400 scalar inputs.
 pub const ENSEMBLE_MEMBERS_MAX: usize = 50;
 
 /// The largest ensemble inflow the controller accepts \[m³/s\] (the declared maximum of the
-/// `ensemble[m][h]` inputs): far above any river inflow, so that only a wrong unit or a
+/// `ensemble[m,h]` inputs): far above any river inflow, so that only a wrong unit or a
 /// corrupt value is refused.
 pub const ENSEMBLE_INFLOW_MAX_M3S: f64 = 1e6;
 

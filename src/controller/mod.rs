@@ -530,7 +530,7 @@ impl Controller {
                 .position(|q| !(q.is_finite() && (0.0..=ENSEMBLE_INFLOW_MAX_M3S).contains(q)))
             {
                 return Err(bad(format!(
-                    "input ensemble[{}][{}] = {} is out of range: a finite inflow from 0 to \
+                    "input ensemble[{},{}] = {} is out of range: a finite inflow from 0 to \
                      {ENSEMBLE_INFLOW_MAX_M3S:e} m3/s",
                     m + 1,
                     h + 1,

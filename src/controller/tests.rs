@@ -992,9 +992,9 @@ fn bad_ensemble_inputs_are_refused_by_name() {
         assert!(err.contains(name), "{weights:?}: {err}");
     }
     for (at, value, name) in [
-        (h + 4, f64::NAN, "ensemble[2][5] = NaN"),
-        (2, -1.0, "ensemble[1][3] = -1"),
-        (h, f64::INFINITY, "ensemble[2][1] = inf"),
+        (h + 4, f64::NAN, "ensemble[2,5] = NaN"),
+        (2, -1.0, "ensemble[1,3] = -1"),
+        (h, f64::INFINITY, "ensemble[2,1] = inf"),
     ] {
         let mut bad = both.clone();
         bad[at] = value;

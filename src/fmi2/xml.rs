@@ -269,11 +269,12 @@ fn markdown_text(text: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// `("x", 3)` for `x[3]`, and `("x", 2)` for `x[2][5]` (the stem and the first index: the
-/// elements of a two-dimensional family share one row too).
+/// `("x", 3)` for `x[3]`, and `("x", 2)` for `x[2,5]` (FMI 2.0's structured name of a
+/// two-dimensional element, §2.2.9; the stem and the first index: the elements of such a family
+/// share one row too).
 fn array_element(name: &str) -> Option<(&str, usize)> {
     let (stem, rest) = name.split_once('[')?;
-    let mut indices = rest.strip_suffix(']')?.split("][");
+    let mut indices = rest.strip_suffix(']')?.split(',');
     let first = indices.next()?.parse().ok()?;
     for index in indices {
         index.parse::<usize>().ok()?;

@@ -153,7 +153,7 @@ pub mod vr {
     pub const TEST_TIME: u32 = 64;
     /// Output: the plan's lowest level on the external path `forecast[1..H]` \[m\].
     pub const EXTERNAL_MIN_LEVEL: u32 = 65;
-    /// Inputs `ensemble[m][h]` [m³/s] start here: member m (1-based) hour h at
+    /// Inputs `ensemble[m,h]` [m³/s] start here: member m (1-based) hour h at
     /// `ENSEMBLE_1 + (m − 1)·HORIZON_MAX + (h − 1)`.
     pub const ENSEMBLE_1: u32 = 1000;
     /// Inputs `ensemble_weights[1]` … `ensemble_weights[ENSEMBLE_MEMBERS_MAX]` start here.
@@ -166,7 +166,7 @@ pub mod vr {
     pub const VIOLATION_WEIGHT: u32 = 66;
 }
 
-/// The number of `ensemble[m][h]` inputs.
+/// The number of `ensemble[m,h]` inputs.
 const ENSEMBLE_VALUES: usize = ENSEMBLE_MEMBERS_MAX * HORIZON_MAX;
 
 const M3S: Option<&str> = Some("m3/s");
@@ -230,7 +230,7 @@ static FIXED_VARIABLES: [Variable; 57] = [
     var("test_violation_upper", vr::TEST_VIOLATION_UPPER, Output, Discrete, Start::RealCalculated, None, "One-sided Clopper-Pearson upper bound of that frequency at confidence 1 - beta; NaN without the check"),
     var("test_time", vr::TEST_TIME, Output, Discrete, Start::RealCalculated, S, "Time of the empirical check of the last step"),
     var("external_min_level", vr::EXTERNAL_MIN_LEVEL, Output, Discrete, Start::RealCalculated, M, "Lowest level over the horizon under the plan with the inflow on forecast[1..H] (the true future when the master feeds it: the plan's realized check)"),
-    var("members", vr::MEMBERS, Parameter, Fixed, Start::Integer(defaults::ENSEMBLE_MEMBERS as i32), None, "Members M of the external ensemble used (strategy 4): ensemble[1..M][1..H] with ensemble_weights[1..M]").bounded(1.0, ENSEMBLE_MEMBERS_MAX as f64),
+    var("members", vr::MEMBERS, Parameter, Fixed, Start::Integer(defaults::ENSEMBLE_MEMBERS as i32), None, "Members M of the external ensemble used (strategy 4): ensemble[1..M,1..H] with ensemble_weights[1..M]").bounded(1.0, ENSEMBLE_MEMBERS_MAX as f64),
     var("ensemble_augment", vr::ENSEMBLE_AUGMENT, Parameter, Fixed, Start::Integer(0), None, "Own scenarios added to the ensemble members (strategy 4): the members share M/(M+A) of the weight, each own scenario has 1/(M+A)").bounded(0.0, ENSEMBLE_AUGMENT_MAX as f64),
     var("violation_weight", vr::VIOLATION_WEIGHT, Output, Discrete, Start::RealCalculated, None, "Weighted share of the planned scenarios (their weights, 1/K each without) that the plan takes below dry_level (or above flood_level with flood_constraint): the a-posteriori check that stands in for epsilon_posterior with weights; NaN when dry_constraint = none"),
 ];
@@ -239,7 +239,7 @@ static FIXED_VARIABLES: [Variable; 57] = [
 const DRY_CONSTRAINT_DEFAULT: &str = DryConstraint::None.as_str();
 
 /// The variable table: the fixed variables, then `forecast[1]` … `forecast[HORIZON_MAX]`,
-/// `ensemble[1][1]` … `ensemble[ENSEMBLE_MEMBERS_MAX][HORIZON_MAX]` (member by member) and
+/// `ensemble[1,1]` … `ensemble[ENSEMBLE_MEMBERS_MAX,HORIZON_MAX]` (member by member) and
 /// `ensemble_weights[1]` … `ensemble_weights[ENSEMBLE_MEMBERS_MAX]`.
 fn variable_table() -> &'static [Variable] {
     static TABLE: std::sync::OnceLock<Vec<Variable>> = std::sync::OnceLock::new();
@@ -261,7 +261,7 @@ fn variable_table() -> &'static [Variable] {
         for m in 0..ENSEMBLE_MEMBERS_MAX {
             for h in 0..HORIZON_MAX {
                 let name: &'static str =
-                    Box::leak(format!("ensemble[{}][{}]", m + 1, h + 1).into_boxed_str());
+                    Box::leak(format!("ensemble[{},{}]", m + 1, h + 1).into_boxed_str());
                 table.push(
                     var(
                         name,
@@ -640,7 +640,7 @@ pub struct ScenarioMpc {
     inflow_m3s: f64,
     demand_m3s: f64,
     forecast_m3s: Vec<f64>,
-    /// `ensemble[m][h]`, member after member, [`HORIZON_MAX`] values each.
+    /// `ensemble[m,h]`, member after member, [`HORIZON_MAX`] values each.
     #[serde(default = "default_ensemble")]
     ensemble_m3s: Vec<f64>,
     /// `ensemble_weights[m]`.
