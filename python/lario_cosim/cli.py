@@ -82,7 +82,8 @@ def _replay(args: argparse.Namespace) -> int:
 
 def parse_strategies(text: str) -> list[str]:
     """`all`, or a comma list of strategy names (blanks dropped); the names are checked later."""
-    return list(STRATEGIES) if text.strip() == "all" else [s.strip() for s in text.split(",") if s.strip()]
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    return [n for s in names for n in (STRATEGIES if s == "all" else [s])]
 
 
 def parse_models(text: str) -> list[str]:
@@ -92,7 +93,8 @@ def parse_models(text: str) -> list[str]:
 
 #: Options that set a ScenarioMPC parameter, and the parameter.
 CONTROLLER_OPTIONS = {"scenarios": "scenario_count", "seed": "seed", "solver": "solver",
-                      "retrain_interval": "retrain_interval", "dry_constraint": "dry_constraint"}
+                      "retrain_interval": "retrain_interval", "dry_constraint": "dry_constraint",
+                      "ensemble_augment": "ensemble_augment"}
 
 
 def controller_parameters(args: argparse.Namespace, options: tuple[str, ...]) -> dict:
@@ -121,7 +123,8 @@ def _simulate(args: argparse.Namespace) -> int:
     if _missing_fmu(args.controller, args.reservoir):
         return 2
     out = Path(args.out)
-    parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval", "dry_constraint"))
+    parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval", "dry_constraint",
+                                              "ensemble_augment"))
     try:
         arguments.check_hours(args.hours)
         arguments.check_parameters(args.controller, parameters, OPTION_NAMES)
@@ -132,7 +135,8 @@ def _simulate(args: argparse.Namespace) -> int:
     try:
         simulate(parse_strategies(args.strategies), args.hours, partial, Path(args.controller),
                  Path(args.reservoir), controller_parameters=parameters, progress=not args.quiet,
-                 seed_count=args.seeds, scenario_models=parse_models(args.scenario_models))
+                 seed_count=args.seeds, scenario_models=parse_models(args.scenario_models),
+                 ensemble_weighting=args.ensemble_weighting)
         _finish_run(partial, out)
     except KeyboardInterrupt:
         print(f"lario-cosim: interrupted; the unfinished run is in {partial} (marked {INCOMPLETE_MARKER}), "
@@ -210,7 +214,8 @@ def _declared(read) -> str:
 def _add_common(parser: argparse.ArgumentParser, out: str, strategies_help: str) -> None:
     """The options simulate and montecarlo share, with the same names and meanings."""
     parser.add_argument("--strategies", default="all",
-                        help="all, or a comma list of " + ", ".join(STRATEGIES) + strategies_help)
+                        help="all (the paper's four), or a comma list of " + ", ".join(STRATEGIES)
+                             + strategies_help)
     # The older name, kept for existing commands (`simulate --strategy all`).
     parser.add_argument("--strategy", dest="strategies", help=argparse.SUPPRESS)
     parser.add_argument("--hours", type=int,
@@ -242,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.set_defaults(run=_replay)
 
     sim = commands.add_parser("simulate", help="closed loop ScenarioMPC + Reservoir over the paper's case")
-    _add_common(sim, "out/simulate", "")
+    _add_common(sim, "out/simulate", "; and ensemble, a synthetic 50-member ensemble from the record (docs/ensemble.md): all,ensemble runs all five")
     sim.add_argument("--seed", type=int, help="seed of the scenario sampler (default: the controller's seed, "
                      f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'seed'))})")
     sim.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")
@@ -251,6 +256,11 @@ def build_parser() -> argparse.ArgumentParser:
                           "report the spread (min, median, max); default 1")
     sim.add_argument("--dry-constraint", choices=["none", "scenario", "soft-scenario"],
                      help="the controller's dry_constraint (default: its start value, none)")
+    sim.add_argument("--ensemble-weighting", choices=["equal", "analog"], default="equal",
+                     help="the ensemble strategy's member weights (docs/ensemble.md; default equal)")
+    sim.add_argument("--ensemble-augment", type=int,
+                     help="own scenarios the ensemble strategy adds to the members (the controller's "
+                          "ensemble_augment; default 0)")
     sim.set_defaults(run=_simulate)
 
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")
