@@ -4,6 +4,8 @@
 //! - [`fmi2`]: the generic FMI 2.0 co-simulation export layer (the 34 FMI functions and the
 //!   macro that exports them for a list of models, the call-sequence state machine, logging,
 //!   FMU state, modelDescription.xml generation). It names no model.
+//! - [`fmi3`]: the generic FMI 3.0 co-simulation layer over the same models and the same
+//!   variable tables (arrays, structural parameters, Configuration Mode).
 //! - [`controller`]: the paper's Algorithm 1 as a plain Rust type, independent of FMI.
 //! - [`models`]: the FMUs on top of it, one file per model (Reservoir, ScenarioMPC), and the
 //!   one list of models, which exports the C API ([`models::c_api`]).
@@ -17,6 +19,7 @@ pub mod constants;
 pub mod controller;
 pub mod data;
 pub mod fmi2;
+pub mod fmi3;
 pub mod forecast;
 pub mod models;
 pub mod mpc;

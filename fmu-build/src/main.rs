@@ -111,6 +111,10 @@ fn run() -> Result<(), String> {
         let path = xml_dir.join(format!("{}.xml", entry.info.model_identifier));
         std::fs::write(&path, model_description(entry))
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        // The FMI 3.0 variant beside it, from the same table: <id>3.xml.
+        let path = xml_dir.join(format!("{}3.xml", entry.info.model_identifier));
+        std::fs::write(&path, lario::fmi3::xml::model_description(entry)?)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
     update_readme(&root.join("README.md"), &models)?;
     if options.xml_only {
@@ -145,6 +149,22 @@ fn run() -> Result<(), String> {
             fmu.display(),
             resources.len()
         );
+        // The FMI 3.0 FMU: the same library and resources under FMI 3.0's platform folders.
+        let fmu3 = options.out.join(format!("{id}3.fmu"));
+        let binaries3: Vec<Binary> = binaries
+            .iter()
+            .map(|(platform, extension, bytes)| {
+                (fmi3_platform(platform), *extension, bytes.clone())
+            })
+            .collect();
+        write_fmu(
+            &fmu3,
+            id,
+            &lario::fmi3::xml::model_description(entry)?,
+            &binaries3,
+            &resources,
+        )?;
+        println!("fmu-build: wrote {} (FMI 3.0)", fmu3.display());
     }
     if options.model.is_none() {
         let path = options.out.join("LakeComo.ssp");
@@ -256,8 +276,31 @@ fn update_readme(readme: &Path, models: &[&lario::fmi2::ModelEntry]) -> Result<(
             start..end,
             &lario::fmi2::xml::variable_table_markdown(entry),
         );
+        // The FMI 3.0 table, between its own markers if the README has them.
+        let (open, close) = (
+            format!("<!-- variables3:{id} -->\n"),
+            format!("<!-- /variables3:{id} -->"),
+        );
+        if let Some(start) = text.find(&open).map(|i| i + open.len()) {
+            let end = text[start..]
+                .find(&close)
+                .map(|i| i + start)
+                .ok_or_else(|| format!("{} has no {close:?} marker", readme.display()))?;
+            text.replace_range(
+                start..end,
+                &lario::fmi3::xml::variable_table_markdown(entry)?,
+            );
+        }
     }
     std::fs::write(readme, text).map_err(|e| format!("cannot write {}: {e}", readme.display()))
+}
+
+/// FMI 3.0's name of an FMI 2.0 platform folder (FMI 3.0 §2.5.1.1: `<arch>-<sys>`).
+fn fmi3_platform(fmi2: &str) -> &'static str {
+    match fmi2 {
+        "win64" => "x86_64-windows",
+        _ => "x86_64-linux",
+    }
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, String> {

@@ -24,6 +24,9 @@ pub enum State {
     Error,
     /// After a function returned fmi2Fatal.
     Fatal,
+    /// FMI 3.0 only: between fmi3EnterConfigurationMode and fmi3ExitConfigurationMode, where
+    /// structural parameters are set (the FMI 2.0 layer never enters it).
+    ConfigurationMode,
 }
 
 impl State {
@@ -37,6 +40,7 @@ impl State {
             State::Terminated => "terminated",
             State::Error => "error",
             State::Fatal => "fatal",
+            State::ConfigurationMode => "configurationMode",
         }
     }
 
@@ -53,6 +57,7 @@ impl State {
             State::Terminated,
             State::Error,
             State::Fatal,
+            State::ConfigurationMode,
         ]
         .get(code as usize)
         .copied()
@@ -356,7 +361,10 @@ impl Snapshot {
         let invalid = |why: String| format!("the FMU state is invalid: {why}");
         super::bounds::check_snapshot_times(self.start_time, self.stop_time, self.time)
             .map_err(invalid)?;
-        if matches!(self.state, State::Instantiated | State::InitializationMode) {
+        if matches!(
+            self.state,
+            State::Instantiated | State::InitializationMode | State::ConfigurationMode
+        ) {
             return Ok(());
         }
         super::bounds::check_declared_bounds((entry.variables)(), self.model.as_ref())

@@ -1,4 +1,5 @@
-//! Messages to the importer's logger callback, by category, honouring fmi2SetDebugLogging.
+//! Messages to the importer's logger callback, by category, honouring fmi2SetDebugLogging (and
+//! fmi3SetDebugLogging: the FMI 3.0 layer shares the logger, with the FMI 3.0 callback).
 
 use std::ffi::CString;
 
@@ -18,10 +19,25 @@ pub const LOG_CATEGORIES: [(&str, &str); 4] = [
     ("logAll", "All of the above"),
 ];
 
+/// `fmi3LogMessageCallback` (FMI 3.0, `fmi3FunctionTypes.h`): not variadic, no instance name.
+pub type Fmi3LogMessageCallback = unsafe extern "C" fn(
+    instance_environment: *mut std::ffi::c_void,
+    status: fmi2Status,
+    category: fmi2String,
+    message: fmi2String,
+);
+
+/// The importer's callback, in the form of the standard the instance was made by.
+#[derive(Clone, Copy)]
+enum Sink {
+    Fmi2(fmi2CallbackLogger),
+    Fmi3(Fmi3LogMessageCallback),
+}
+
 /// The importer's logger and which categories are on.
 #[derive(Clone)]
 pub struct Logger {
-    callback: Option<fmi2CallbackLogger>,
+    callback: Option<Sink>,
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
     /// logEvents.
@@ -53,7 +69,30 @@ impl Logger {
         logging_on: bool,
     ) -> Logger {
         Logger {
-            callback,
+            callback: callback.map(Sink::Fmi2),
+            environment,
+            instance_name: to_c_string(instance_name),
+            events: logging_on,
+            warnings: true,
+            errors: true,
+        }
+    }
+
+    /// A logger for one FMI 3.0 instance: the same categories and rules as [`Logger::new`].
+    ///
+    /// # Safety
+    ///
+    /// `callback`, if any, and `environment` are an importer's and keep the FMI 3.0 layer's
+    /// callback contract ([`crate::fmi3::export`]) while the logger lives: the callback has the
+    /// standard's `fmi3LogMessageCallback` signature and may be called with `environment`.
+    pub unsafe fn new_fmi3(
+        callback: Option<Fmi3LogMessageCallback>,
+        environment: *mut std::ffi::c_void,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Logger {
+        Logger {
+            callback: callback.map(Sink::Fmi3),
             environment,
             instance_name: to_c_string(instance_name),
             events: logging_on,
@@ -72,23 +111,39 @@ impl Logger {
         if !enabled {
             return;
         }
-        if let Some(callback) = self.callback {
-            let category = to_c_string(category);
-            let message = to_c_string(message);
-            // "%s" keeps a '%' inside a message harmless (fmi2-notes.md §3, Logging).
-            // SAFETY: part 6 of the contract, as `Logger::new` requires; the three strings are
-            // NUL-terminated and live during the call, and "%s" consumes exactly the one
-            // `char*` that follows it.
-            unsafe {
-                callback(
-                    self.environment,
-                    self.instance_name.as_ptr(),
-                    status,
-                    category.as_ptr(),
-                    c"%s".as_ptr(),
-                    message.as_ptr(),
-                )
-            };
+        let category = to_c_string(category);
+        let message = to_c_string(message);
+        match self.callback {
+            None => {}
+            Some(Sink::Fmi3(callback)) => {
+                // SAFETY: the FMI 3.0 callback contract, as `Logger::new_fmi3` requires; both
+                // strings are NUL-terminated and live during the call (FMI 3.0 passes the
+                // message itself, no format).
+                unsafe {
+                    callback(
+                        self.environment,
+                        status,
+                        category.as_ptr(),
+                        message.as_ptr(),
+                    )
+                }
+            }
+            Some(Sink::Fmi2(callback)) => {
+                // "%s" keeps a '%' inside a message harmless (fmi2-notes.md §3, Logging).
+                // SAFETY: part 6 of the contract, as `Logger::new` requires; the three strings are
+                // NUL-terminated and live during the call, and "%s" consumes exactly the one
+                // `char*` that follows it.
+                unsafe {
+                    callback(
+                        self.environment,
+                        self.instance_name.as_ptr(),
+                        status,
+                        category.as_ptr(),
+                        c"%s".as_ptr(),
+                        message.as_ptr(),
+                    )
+                };
+            }
         }
     }
 

@@ -119,6 +119,10 @@ pub struct Variable {
     pub max: Option<f64>,
     /// One line for the XML.
     pub description: &'static str,
+    /// A parameter that fixes the structure of the model's problem (its sizes). FMI 2.0 has no
+    /// word for it and declares a plain parameter; FMI 3.0 declares
+    /// `causality="structuralParameter"`, settable only in Configuration Mode.
+    pub structural: bool,
 }
 
 impl Variable {
@@ -160,6 +164,7 @@ pub const fn var(
         min: None,
         max: None,
         description,
+        structural: false,
     }
 }
 
@@ -168,6 +173,12 @@ impl Variable {
     pub const fn bounded(mut self, min: f64, max: f64) -> Variable {
         self.min = Some(min);
         self.max = Some(max);
+        self
+    }
+
+    /// The same row marked as a structural parameter ([`Variable::structural`]).
+    pub const fn structural(mut self) -> Variable {
+        self.structural = true;
         self
     }
 }

@@ -31,3 +31,10 @@ pub fn by_identifier(model_identifier: &str) -> Option<&'static ModelEntry> {
         .iter()
         .find(|e| e.info.model_identifier == model_identifier)
 }
+
+crate::fmi3::export_fmi3! {
+    crate::models::MODELS;
+    /// The FMI 3.0 instantiate functions over [`MODELS`] (the rest of the FMI 3.0 C API is in
+    /// [`crate::fmi3::c_api`]).
+    pub mod c_api3;
+}

@@ -178,7 +178,7 @@ static FIXED_VARIABLES: [Variable; 54] = [
     var("plan_status", vr::PLAN_STATUS, Output, Discrete, Start::IntegerCalculated, None, "0 optimal, 1 degraded, 2 fallback"),
     var("scenarios_used", vr::SCENARIOS_USED, Output, Discrete, Start::IntegerCalculated, None, "Number of inflow scenarios K of the last solve"),
     var("strategy", vr::STRATEGY, Parameter, Fixed, Start::Integer(defaults::STRATEGY.code()), None, "0 scenario, 1 deterministic-climatology, 2 deterministic-forecast, 3 external (oracle)").bounded(0.0, 3.0),
-    var("horizon", vr::HORIZON, Parameter, Fixed, Start::Integer(k::HORIZON_STEPS as i32), None, "Prediction horizon H [steps]").bounded(1.0, HORIZON_MAX as f64),
+    var("horizon", vr::HORIZON, Parameter, Fixed, Start::Integer(k::HORIZON_STEPS as i32), None, "Prediction horizon H [steps]").bounded(1.0, HORIZON_MAX as f64).structural(),
     var("scenario_count", vr::SCENARIO_COUNT, Parameter, Fixed, Start::Integer(k::SCENARIO_COUNT as i32), None, "K; 0 derives K from epsilon and beta").bounded(0.0, SCENARIO_COUNT_MAX as f64),
     var("epsilon", vr::EPSILON, Parameter, Fixed, Start::Real(k::SCENARIO_EPSILON), None, "Tolerated violation level, used when scenario_count = 0").bounded(1e-9, 0.999999),
     var("beta", vr::BETA, Parameter, Fixed, Start::Real(k::SCENARIO_BETA), None, "Confidence parameter: of K when scenario_count = 0, of epsilon_posterior and of the test's upper bound").bounded(1e-300, 0.999999),

@@ -113,16 +113,16 @@ mod allowed {
 }
 
 /// Why a call failed; the message goes to the log.
-enum Failure {
+pub(crate) enum Failure {
     /// Logged, fmi2Error, the instance goes to the error state.
     Error(String),
     /// Logged, fmi2Error, the state is kept (functions the model does not support).
     Unsupported(String),
 }
 
-type Outcome = Result<fmi2Status, Failure>;
+pub(crate) type Outcome = Result<fmi2Status, Failure>;
 
-fn error<T>(message: impl Into<String>) -> Result<T, Failure> {
+pub(crate) fn error<T>(message: impl Into<String>) -> Result<T, Failure> {
     Err(Failure::Error(message.into()))
 }
 
@@ -194,7 +194,7 @@ fn guarded(
     }
 }
 
-fn panic_text(payload: &Box<dyn std::any::Any + Send>) -> String {
+pub(crate) fn panic_text(payload: &Box<dyn std::any::Any + Send>) -> String {
     payload
         .downcast_ref::<&str>()
         .map(|s| s.to_string())
@@ -208,7 +208,7 @@ fn panic_text(payload: &Box<dyn std::any::Any + Send>) -> String {
 ///
 /// Part 2 of the contract holds for `text`, for the lifetime `'a` the caller picks (at most
 /// the current call).
-unsafe fn c_str<'a>(text: fmi2String) -> Option<&'a str> {
+pub(crate) unsafe fn c_str<'a>(text: fmi2String) -> Option<&'a str> {
     if text.is_null() {
         None
     } else {
@@ -223,7 +223,7 @@ unsafe fn c_str<'a>(text: fmi2String) -> Option<&'a str> {
 ///
 /// Part 3 of the contract holds for `data` and `n` (an input array), for the lifetime `'a` the
 /// caller picks (at most the current call).
-unsafe fn slice<'a, T>(data: *const T, n: usize) -> Result<&'a [T], Failure> {
+pub(crate) unsafe fn slice<'a, T>(data: *const T, n: usize) -> Result<&'a [T], Failure> {
     if n == 0 {
         return Ok(&[]);
     }
@@ -241,7 +241,7 @@ unsafe fn slice<'a, T>(data: *const T, n: usize) -> Result<&'a [T], Failure> {
 ///
 /// Part 3 of the contract holds for `data` and `n` (an output array), for the lifetime `'a` the
 /// caller picks (at most the current call).
-unsafe fn slice_mut<'a, T>(data: *mut T, n: usize) -> Result<&'a mut [T], Failure> {
+pub(crate) unsafe fn slice_mut<'a, T>(data: *mut T, n: usize) -> Result<&'a mut [T], Failure> {
     if n == 0 {
         return Ok(&mut []);
     }
@@ -260,7 +260,7 @@ unsafe fn slice_mut<'a, T>(data: *mut T, n: usize) -> Result<&'a mut [T], Failur
 ///
 /// Part 4 of the contract holds for `value`, for the lifetime `'a` the caller picks (at most
 /// the current call).
-unsafe fn out_value<'a, T>(value: *mut T) -> Option<&'a mut T> {
+pub(crate) unsafe fn out_value<'a, T>(value: *mut T) -> Option<&'a mut T> {
     // SAFETY: part 4: a non-NULL `value` is valid for reading and writing one `T` during the
     // call, and no other argument overlaps it.
     unsafe { value.as_mut() }
@@ -272,7 +272,7 @@ unsafe fn out_value<'a, T>(value: *mut T) -> Option<&'a mut T> {
 ///
 /// Part 5 of the contract holds for `state`, for the lifetime `'a` the caller picks (at most
 /// the current call).
-unsafe fn snapshot<'a>(state: fmi2FMUstate) -> Option<&'a mut Snapshot> {
+pub(crate) unsafe fn snapshot<'a>(state: fmi2FMUstate) -> Option<&'a mut Snapshot> {
     // SAFETY: part 5: a non-NULL state is a `Box<Snapshot>` this library leaked in
     // `store_snapshot`, not freed and not used by any other call now.
     unsafe { (state as *mut Snapshot).as_mut() }
@@ -284,7 +284,7 @@ unsafe fn snapshot<'a>(state: fmi2FMUstate) -> Option<&'a mut Snapshot> {
 /// # Safety
 ///
 /// Parts 4 and 5 of the contract hold for the slot and the state in it.
-unsafe fn store_snapshot(slot: &mut fmi2FMUstate, new: Snapshot) {
+pub(crate) unsafe fn store_snapshot(slot: &mut fmi2FMUstate, new: Snapshot) {
     // SAFETY: part 5 for the state in the slot (the caller's contract).
     match unsafe { snapshot(*slot) } {
         Some(old) => *old = new,

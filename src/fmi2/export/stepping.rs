@@ -109,7 +109,7 @@ pub(crate) unsafe fn cancel_step(c: fmi2Component) -> fmi2Status {
 // Stepping and status
 // ---------------------------------------------------------------------------------------------
 
-pub(super) fn is_close(a: f64, b: f64) -> bool {
+pub(crate) fn is_close(a: f64, b: f64) -> bool {
     (a - b).abs() <= TIME_TOLERANCE * (1.0 + a.abs().max(b.abs()))
 }
 
