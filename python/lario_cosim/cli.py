@@ -113,11 +113,29 @@ def _missing_fmu(*fmus: str) -> bool:
 OPTION_NAMES = {"scenario_count": "--scenarios", "seed": "--seed", "retrain_interval": "--retrain-interval"}
 
 
+def _fmi_variant(args: argparse.Namespace) -> str | None:
+    """`--fmi 3` runs the FMI 3.0 FMUs (dist/*3.fmu) unless --controller/--reservoir name others;
+    the FMUs must be of the version asked for. Returns a message when they are not."""
+    if args.fmi == "3":
+        if args.controller == str(paths.CONTROLLER_FMU):
+            args.controller = str(paths.CONTROLLER_FMU3)
+        if args.reservoir == str(paths.RESERVOIR_FMU):
+            args.reservoir = str(paths.RESERVOIR_FMU3)
+    for fmu in (args.controller, args.reservoir):
+        if Path(fmu).is_file() and not defaults.model_description(fmu).fmiVersion.startswith(args.fmi):
+            return f"--fmi {args.fmi}: {fmu} is an FMI {defaults.model_description(fmu).fmiVersion} FMU"
+    return None
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from fmpy.fmi1 import FMICallException
 
     from .scenario_case import simulate
 
+    mismatch = _fmi_variant(args)
+    if mismatch:
+        print(f"lario-cosim: {mismatch}", file=sys.stderr)
+        return 2
     if _missing_fmu(args.controller, args.reservoir):
         return 2
     out = Path(args.out)
@@ -251,6 +269,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "report the spread (min, median, max); default 1")
     sim.add_argument("--dry-constraint", choices=["none", "scenario", "soft-scenario"],
                      help="the controller's dry_constraint (default: its start value, none)")
+    sim.add_argument("--fmi", choices=["2", "3"], default="2",
+                     help="the FMI version of the FMUs: 2 (dist/ScenarioMPC.fmu, Reservoir.fmu) or 3 (dist/ScenarioMPC3.fmu, "
+                          "Reservoir3.fmu: the same models through the FMI 3.0 layer); default 2")
     sim.set_defaults(run=_simulate)
 
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")

@@ -38,7 +38,7 @@ from tqdm import tqdm
 
 from . import defaults
 from .defaults import STRATEGIES, STRATEGY_CODES
-from .fmu import Slave
+from .fmu import open_slave
 from .metrics import run_metrics
 
 DIAGNOSTICS = [
@@ -111,23 +111,22 @@ def run_closed_loop(
         level_start_m = defaults.start_value(reservoir_fmu, "level_start")
     dry_level_m = defaults.dry_level_m(controller_fmu)
     started = time.perf_counter()
-    with deferred_interrupt() as check_interrupt, Slave(controller_fmu, f"mpc-{strategy}") as ctrl, \
-            Slave(reservoir_fmu, "lake") as lake:
+    with deferred_interrupt() as check_interrupt, open_slave(controller_fmu, f"mpc-{strategy}") as ctrl, \
+            open_slave(reservoir_fmu, "lake") as lake:
         stop = hours * step_s
         for slave in (ctrl, lake):
-            slave.slave.setupExperiment(startTime=0.0, stopTime=stop)
+            slave.setup_experiment(0.0, stop)
         lake.set(level_start=level_start_m, **(reservoir_parameters or {}))
         ctrl.set(**parameters)
         last_inflow = inflow_m3s[0] if previous_inflow_m3s is None else previous_inflow_m3s
         for slave in (ctrl, lake):
-            slave.slave.enterInitializationMode()
+            slave.enter_initialization_mode()
         if order == "parallel":
             lake.set(inflow=last_inflow)
             ctrl.set(level=lake.get("level"), inflow=lake.get("inflow_mean"))
         for slave in (ctrl, lake):
-            slave.slave.exitInitializationMode()
+            slave.exit_initialization_mode()
         horizon = int(ctrl.get("horizon"))
-        forecast_vrs = [ctrl.vr(f"forecast[{i + 1}]") for i in range(horizon)]
         rows: dict[str, list] = {name: [] for name in (
             "time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s",
             *[column for column, _ in DIAGNOSTICS])}
@@ -140,12 +139,12 @@ def run_closed_loop(
             if strategy == "oracle":
                 future = inflow_m3s[k : k + horizon]
                 future = np.concatenate([future, np.full(horizon - len(future), future[-1])])
-                ctrl.slave.setReal(forecast_vrs, list(map(float, future)))
-            ctrl.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
+                ctrl.set_array("forecast", future)
+            ctrl.do_step(t, step_s)
             if order == "controller-first":
                 decision = ctrl.get("release_decision")
             lake.set(release_decision=decision, inflow=float(inflow_m3s[k]))
-            lake.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
+            lake.do_step(t, step_s)
             level, storage, release, inflow_mean = lake.get_reals(["level", "storage", "release", "inflow_mean"])
             last_inflow = inflow_mean
             rows["time_s"].append(t + step_s)
@@ -158,7 +157,7 @@ def run_closed_loop(
             for column, name in DIAGNOSTICS:
                 rows[column].append(ctrl.get(name))
         for slave in (ctrl, lake):
-            slave.slave.terminate()
+            slave.terminate()
         log = [text for _, _, text in ctrl.log + lake.log]
     columns = {name: np.asarray(values, dtype=float) for name, values in rows.items()}
     return LoopResult(strategy=run_name or strategy, columns=columns, wall_time_s=time.perf_counter() - started, log=log,

@@ -116,12 +116,18 @@ def _typed(variable):
     text = variable.start
     if text is None:
         return None
-    if variable.type == "Real":
+    if getattr(variable, "dimensions", None):  # an FMI 3.0 array: its start values, row-major
+        return [_typed_scalar(variable.type, word) for word in str(text).split()]
+    return _typed_scalar(variable.type, text)
+
+
+def _typed_scalar(type_name: str, text):
+    if type_name in ("Real", "Float64", "Float32"):
         return float(text)
-    if variable.type in ("Integer", "Enumeration"):
+    if type_name in ("Integer", "Enumeration", "Int32", "Int64", "UInt64", "UInt32"):
         return int(text)
-    if variable.type == "Boolean":
-        return text in ("true", "1")
+    if type_name == "Boolean":
+        return text in ("true", "1", True)
     return text
 
 

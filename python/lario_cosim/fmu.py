@@ -114,6 +114,27 @@ class Slave:
     def get_reals(self, names: list[str]) -> list[float]:
         return self.slave.getReal([self.vr(n) for n in names])
 
+    def set_array(self, name: str, values) -> None:
+        """Sets `name[1]` … `name[len(values)]` (an FMI 2.0 array is its scalar elements)."""
+        self.slave.setReal([self.vr(f"{name}[{i + 1}]") for i in range(len(values))], [float(v) for v in values])
+
+    # The lifecycle, under names both standards' slaves share (fmu3.Slave3).
+
+    def setup_experiment(self, start_s: float, stop_s: float | None) -> None:
+        self.slave.setupExperiment(startTime=start_s, stopTime=stop_s)
+
+    def enter_initialization_mode(self) -> None:
+        self.slave.enterInitializationMode()
+
+    def exit_initialization_mode(self) -> None:
+        self.slave.exitInitializationMode()
+
+    def do_step(self, t_s: float, step_s: float) -> None:
+        self.slave.doStep(currentCommunicationPoint=t_s, communicationStepSize=step_s)
+
+    def terminate(self) -> None:
+        self.slave.terminate()
+
     def messages(self) -> str:
         return "\n".join(text for _, _, text in self.log)
 
@@ -131,3 +152,12 @@ class Slave:
 
     def __exit__(self, *exc):
         self.free()
+
+
+def open_slave(fmu_path: str | Path, instance_name: str, logging_on: bool = False):
+    """A Slave for an FMI 2.0 FMU, a `fmu3.Slave3` for an FMI 3.0 one (by its fmiVersion)."""
+    if read_model_description(str(fmu_path)).fmiVersion.startswith("3."):
+        from .fmu3 import Slave3
+
+        return Slave3(fmu_path, instance_name, logging_on)
+    return Slave(fmu_path, instance_name, logging_on)

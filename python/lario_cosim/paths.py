@@ -18,6 +18,9 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 DIST = REPO_ROOT / "dist"
 CONTROLLER_FMU = DIST / "ScenarioMPC.fmu"
 RESERVOIR_FMU = DIST / "Reservoir.fmu"
+#: The FMI 3.0 variants of the same models (`make fmus` writes them beside).
+CONTROLLER_FMU3 = DIST / "ScenarioMPC3.fmu"
+RESERVOIR_FMU3 = DIST / "Reservoir3.fmu"
 #: Where `make fmus` (cargo build --release) writes the `lario` binary.
 RELEASE_BINARY = REPO_ROOT / "target" / "release" / "lario"
 #: Where `make fmus` (cargo zigbuild, glibc 2.17) writes the library of binaries/linux64.

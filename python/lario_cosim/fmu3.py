@@ -1,0 +1,137 @@
+"""A hand-driven FMI 3.0 co-simulation slave: fmpy's FMU3Slave with the interface of
+`fmu.Slave` (variables by name, log kept), so the closed loop drives either standard the same
+way. What FMI 3.0 does differently is handled here: `forecast` is one Float64 array instead of
+`forecast[1]`…`forecast[48]`, structural parameters (`horizon`) are set in Configuration Mode,
+the experiment's times go to fmi3EnterInitializationMode, and the log callback has FMI 3.0's
+signature."""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi3 import FMU3Slave
+
+from . import fmu
+
+FLOAT_TYPES = ("Float64", "Float32")
+INTEGER_TYPES = ("Int32", "Int64", "Int16", "Int8", "UInt64", "UInt32", "UInt16", "UInt8")
+
+
+class Slave3:
+    """One instance of an FMI 3.0 FMU, with its variables addressed by name (an array by its
+    stem). Its methods are `fmu.Slave`'s."""
+
+    def __init__(self, fmu_path: str | Path, instance_name: str, logging_on: bool = False):
+        self.path = Path(fmu_path)
+        self.model_description = read_model_description(str(self.path))
+        self.unzip_dir = extract(str(self.path))
+        self.variables = {v.name: v for v in self.model_description.modelVariables}
+        self.log: list[tuple[int, str, str]] = []
+        self._start, self._stop = 0.0, None
+        self.slave = FMU3Slave(
+            guid=self.model_description.guid,
+            unzipDirectory=self.unzip_dir,
+            modelIdentifier=self.model_description.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
+        self.slave.instantiate(loggingOn=logging_on, logMessage=self._log_message)
+        self._freed = False
+
+    def _log_message(self, environment, status, category, message) -> None:
+        entry = (status, (category or b"").decode(errors="replace"), (message or b"").decode(errors="replace"))
+        self.log.append(entry)
+        if status >= fmu.FMI2_ERROR:  # the same numbers in FMI 3.0 (fmi3Error = 3)
+            fmu.ERRORS.append(f"[{self.slave.instanceName}] {entry[2]}")
+
+    def vr(self, name: str) -> int:
+        return self.variables[name].valueReference
+
+    def _size(self, variable) -> int:
+        return math.prod(int(d.start) for d in variable.dimensions) if variable.dimensions else 1
+
+    def _set_one(self, variable, value) -> None:
+        values = list(value) if variable.dimensions else [value]
+        vr = [variable.valueReference]
+        if variable.type in FLOAT_TYPES:
+            self.slave.setFloat64(vr, [float(v) for v in values])
+        elif variable.type == "Boolean":
+            self.slave.setBoolean(vr, [bool(v) for v in values])
+        elif variable.type in INTEGER_TYPES:
+            self.slave.setInt32(vr, [int(v) for v in values])
+        else:
+            self.slave.setString(vr, [str(v) for v in values])
+
+    def set(self, **values) -> None:
+        """Sets variables by name; structural parameters go through Configuration Mode (only
+        possible before initialization, as FMI 3.0 allows for fixed ones)."""
+        structural = {n: v for n, v in values.items() if self.variables[n].causality == "structuralParameter"}
+        if structural:
+            self.slave.enterConfigurationMode()
+            for name, value in structural.items():
+                self._set_one(self.variables[name], value)
+            self.slave.exitConfigurationMode()
+        for name, value in values.items():
+            if name not in structural:
+                self._set_one(self.variables[name], value)
+
+    def set_array(self, name: str, values) -> None:
+        """Sets the first len(values) elements of array `name`, keeping the others."""
+        variable = self.variables[name]
+        current = self.slave.getFloat64([variable.valueReference], self._size(variable))
+        current[: len(values)] = [float(v) for v in values]
+        self.slave.setFloat64([variable.valueReference], current)
+
+    def get(self, name: str):
+        variable = self.variables[name]
+        n = self._size(variable)
+        vr = [variable.valueReference]
+        if variable.type in FLOAT_TYPES:
+            values = self.slave.getFloat64(vr, n)
+        elif variable.type == "Boolean":
+            values = self.slave.getBoolean(vr, n)
+        elif variable.type in INTEGER_TYPES:
+            values = self.slave.getInt32(vr, n)
+        else:
+            values = self.slave.getString(vr, n)
+        return values if variable.dimensions else values[0]
+
+    def get_reals(self, names: list[str]) -> list[float]:
+        return self.slave.getFloat64([self.vr(n) for n in names])
+
+    # The lifecycle, in the order the closed loop calls it.
+
+    def setup_experiment(self, start_s: float, stop_s: float | None) -> None:
+        """FMI 3.0 has no fmi2SetupExperiment: the times go to fmi3EnterInitializationMode."""
+        self._start, self._stop = start_s, stop_s
+
+    def enter_initialization_mode(self) -> None:
+        self.slave.enterInitializationMode(startTime=self._start, stopTime=self._stop)
+
+    def exit_initialization_mode(self) -> None:
+        self.slave.exitInitializationMode()
+
+    def do_step(self, t_s: float, step_s: float) -> None:
+        self.slave.doStep(currentCommunicationPoint=t_s, communicationStepSize=step_s)
+
+    def terminate(self) -> None:
+        self.slave.terminate()
+
+    def messages(self) -> str:
+        return "\n".join(text for _, _, text in self.log)
+
+    def free(self) -> None:
+        if not self._freed:
+            self._freed = True
+            try:
+                self.slave.freeInstance()
+            finally:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.free()
