@@ -38,6 +38,16 @@ def controller_fmu() -> Path:
 
 
 @pytest.fixture(scope="session")
+def reservoir_fmu3() -> Path:
+    return _fmu(paths.RESERVOIR_FMU3)
+
+
+@pytest.fixture(scope="session")
+def controller_fmu3() -> Path:
+    return _fmu(paths.CONTROLLER_FMU3)
+
+
+@pytest.fixture(scope="session")
 def lario_bin() -> Path:
     """The `lario` binary by paths.lario_binary's rule; built first if it is missing and
     LARIO_BIN does not name another one."""
