@@ -7,6 +7,8 @@ src/fmi3/export/tests.rs; here they are checked once more through fmpy."""
 from __future__ import annotations
 
 import csv
+import re
+import subprocess
 import zipfile
 from pathlib import Path
 
@@ -24,6 +26,31 @@ SCHEMA = Path(__file__).parent / "schema" / "fmi3" / "fmi3ModelDescription.xsd"
 MODELS = ["ScenarioMPC", "Reservoir"]
 #: Columns that measure time, not results (/work/baseline/compare.py's rule).
 TIMING = {"solve_time_s", "refit_time_s", "sample_time_s"}
+
+
+#: Every function of the FMI 3.0 C API (fmi3Functions.h, v3.0.2): the library exports them all,
+#: those the FMUs do not support returning fmi3Error.
+FMI3_FUNCTIONS = {
+    "fmi3ActivateModelPartition", "fmi3CompletedIntegratorStep", "fmi3DeserializeFMUState", "fmi3DoStep",
+    "fmi3EnterConfigurationMode", "fmi3EnterContinuousTimeMode", "fmi3EnterEventMode",
+    "fmi3EnterInitializationMode", "fmi3EnterStepMode", "fmi3EvaluateDiscreteStates",
+    "fmi3ExitConfigurationMode", "fmi3ExitInitializationMode", "fmi3FreeFMUState", "fmi3FreeInstance",
+    "fmi3GetAdjointDerivative", "fmi3GetBinary", "fmi3GetBoolean", "fmi3GetClock",
+    "fmi3GetContinuousStateDerivatives", "fmi3GetContinuousStates", "fmi3GetDirectionalDerivative",
+    "fmi3GetEventIndicators", "fmi3GetFMUState", "fmi3GetFloat32", "fmi3GetFloat64", "fmi3GetInt16",
+    "fmi3GetInt32", "fmi3GetInt64", "fmi3GetInt8", "fmi3GetIntervalDecimal", "fmi3GetIntervalFraction",
+    "fmi3GetNominalsOfContinuousStates", "fmi3GetNumberOfContinuousStates", "fmi3GetNumberOfEventIndicators",
+    "fmi3GetNumberOfVariableDependencies", "fmi3GetOutputDerivatives", "fmi3GetShiftDecimal",
+    "fmi3GetShiftFraction", "fmi3GetString", "fmi3GetUInt16", "fmi3GetUInt32", "fmi3GetUInt64",
+    "fmi3GetUInt8", "fmi3GetVariableDependencies", "fmi3GetVersion", "fmi3InstantiateCoSimulation",
+    "fmi3InstantiateModelExchange", "fmi3InstantiateScheduledExecution", "fmi3Reset", "fmi3SerializeFMUState",
+    "fmi3SerializedFMUStateSize", "fmi3SetBinary", "fmi3SetBoolean", "fmi3SetClock",
+    "fmi3SetContinuousStates", "fmi3SetDebugLogging", "fmi3SetFMUState", "fmi3SetFloat32", "fmi3SetFloat64",
+    "fmi3SetInt16", "fmi3SetInt32", "fmi3SetInt64", "fmi3SetInt8", "fmi3SetIntervalDecimal",
+    "fmi3SetIntervalFraction", "fmi3SetShiftDecimal", "fmi3SetShiftFraction", "fmi3SetString", "fmi3SetTime",
+    "fmi3SetUInt16", "fmi3SetUInt32", "fmi3SetUInt64", "fmi3SetUInt8", "fmi3Terminate",
+    "fmi3UpdateDiscreteStates",
+}
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +77,14 @@ def test_the_fmus_carry_the_committed_xml_and_fmi3_binary_folders(controller_fmu
             assert z.read("modelDescription.xml") == (paths.REPO_ROOT / "modelDescription" / f"{model}3.xml").read_bytes()
             assert f"binaries/x86_64-linux/{model}.so" in z.namelist()
             assert not any(n.startswith("binaries/linux64/") for n in z.namelist())
+
+
+def test_the_library_exports_every_fmi3_function_beside_the_fmi2_ones(controller_fmu3, tmp_path):
+    with zipfile.ZipFile(controller_fmu3) as z:
+        so = Path(z.extract("binaries/x86_64-linux/ScenarioMPC.so", tmp_path))
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True).stdout
+    assert set(re.findall(r"\b(fmi3\w+)\b", symbols)) == FMI3_FUNCTIONS
+    assert len(set(re.findall(r"\b(fmi2\w+)\b", symbols))) == 34
 
 
 def test_both_fmi3_fmus_validate_with_fmpy(controller_fmu3, reservoir_fmu3):
