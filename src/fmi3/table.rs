@@ -88,7 +88,7 @@ impl Variable3 {
     }
 
     /// The number of values a get or set of it moves: 1 for a scalar and `time`.
-    pub fn len(&self) -> usize {
+    pub fn value_count(&self) -> usize {
         self.elements.len().max(1)
     }
 
@@ -202,7 +202,7 @@ impl Table3 {
             let v = &self.variables[i];
             elements.sort_unstable();
             elements.dedup();
-            if !v.is_array() || elements.len() == v.len() {
+            if !v.is_array() || elements.len() == v.value_count() {
                 out.push(Dependency3 {
                     vr: v.vr,
                     element: 0,
@@ -242,7 +242,7 @@ pub fn split_indices(name: &str) -> Option<(&str, Vec<usize>)> {
 /// anything but their start value.
 pub fn derive(rows: &'static [Variable]) -> Result<Table3, String> {
     // The families, in the order of their first row.
-    let mut families: Vec<(&str, Vec<(Vec<usize>, &'static Variable)>)> = Vec::new();
+    let mut families: Vec<Family> = Vec::new();
     let mut order: Vec<Result<&'static Variable, usize>> = Vec::new();
     for row in rows {
         match split_indices(row.name) {
@@ -323,6 +323,9 @@ pub fn derive(rows: &'static [Variable]) -> Result<Table3, String> {
         by_row,
     })
 }
+
+/// A family being gathered: its stem and its rows with their indices.
+type Family = (&'static str, Vec<(Vec<usize>, &'static Variable)>);
 
 /// The dimensions and the row-major rows of one family, or why its rows are not an array.
 fn fold_family(
@@ -488,7 +491,7 @@ mod tests {
                 "ensemble[2][3]"
             ]
         );
-        assert_eq!(ensemble.len(), 6);
+        assert_eq!(ensemble.value_count(), 6);
         assert_eq!(table.by_vr(4).unwrap().dimensions, [2]);
         assert_eq!(
             table.by_vr(1).unwrap().causality,

@@ -43,9 +43,10 @@ pub unsafe fn instantiate_co_simulation(
     _intermediate_update: fmi3IntermediateUpdateCallback,
 ) -> fmi3Instance {
     catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: part 6 for the callback and environment: callable until fmi3FreeInstance,
-        // which drops the instance and the logger with it. Part 2 for the name.
+        // SAFETY: part 2 for the name.
         let name = unsafe { c_str(instance_name) }.unwrap_or("");
+        // SAFETY: part 6 for the callback and environment: callable until fmi3FreeInstance,
+        // which drops the instance and the logger with it.
         let logger = unsafe {
             Logger::new_fmi3(log_message, instance_environment, name, logging_on != 0)
         };

@@ -38,6 +38,7 @@ fn instantiate(model: &str) -> fmi3Instance {
     let name = CString::new("probe").unwrap();
     let token = CString::new(entry.guid()).unwrap();
     // SAFETY: valid strings and a logger of the right signature.
+    // SAFETY: an instance of this library, local buffers of the lengths passed.
     unsafe {
         fmi3InstantiateCoSimulation(
             name.as_ptr(),
@@ -65,6 +66,7 @@ fn vr_of(model: &str, name: &str) -> u32 {
 fn wrong_call_orders_are_refused_with_a_plain_message() {
     let i = instantiate("Reservoir");
     assert!(!i.is_null());
+    // SAFETY: an instance of this library, local buffers of the lengths passed.
     unsafe {
         let (mut e, mut t, mut r, mut last) = (0u8, 0u8, 0u8, 0.0);
         assert_eq!(
@@ -130,6 +132,7 @@ fn structural_parameters_are_set_in_configuration_mode_within_their_bounds() {
     let i = instantiate("ScenarioMPC");
     assert!(!i.is_null());
     let horizon = vr_of("ScenarioMPC", "horizon");
+    // SAFETY: an instance of this library, local buffers of the lengths passed.
     unsafe {
         assert_eq!(fmi3SetInt32(i, &horizon, 1, &24, 1), fmi3Error);
         assert!(
@@ -202,6 +205,7 @@ fn the_fmu_state_round_trips_through_its_bytes() {
     let i = instantiate("Reservoir");
     let level = vr_of("Reservoir", "level");
     let inflow = vr_of("Reservoir", "inflow");
+    // SAFETY: an instance of this library, local buffers of the lengths passed.
     unsafe {
         assert_eq!(fmi3EnterInitializationMode(i, 0, 0.0, 0.0, 0, 0.0), fmi3OK);
         assert_eq!(fmi3ExitInitializationMode(i), fmi3OK);
@@ -268,6 +272,7 @@ fn the_fmu_state_round_trips_through_its_bytes() {
 fn dependencies_tell_what_the_model_declares() {
     let i = instantiate("Reservoir");
     let level = vr_of("Reservoir", "level");
+    // SAFETY: an instance of this library, local buffers of the lengths passed.
     unsafe {
         assert_eq!(fmi3EnterInitializationMode(i, 0, 0.0, 0.0, 0, 0.0), fmi3OK);
         let mut n = 99usize;

@@ -67,8 +67,9 @@ pub unsafe fn instantiate_other(
     log_message: Option<fmi3LogMessageCallback>,
 ) -> fmi3Instance {
     let _ = std::panic::catch_unwind(|| {
-        // SAFETY: part 2 for the name, part 6 for the callback.
+        // SAFETY: part 2 for the name.
         let name = unsafe { c_str(instance_name) }.unwrap_or("");
+        // SAFETY: part 6 for the callback; the logger lives only during this call.
         let logger = unsafe { Logger::new_fmi3(log_message, instance_environment, name, false) };
         logger.error(&format!(
             "fmi3Instantiate{interface}: the FMU implements Co-Simulation only (modelDescription.xml \

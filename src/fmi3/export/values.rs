@@ -31,7 +31,7 @@ fn lookup(
                 type_name(var_type)
             ));
         }
-        count += v.len();
+        count += v.value_count();
         found.push(v);
     }
     Ok((found, count))
