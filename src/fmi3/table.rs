@@ -239,7 +239,8 @@ pub fn split_indices(name: &str) -> Option<(&str, Vec<usize>)> {
 
 /// Builds the FMI 3.0 view of `rows`. An error names the family whose rows do not make an
 /// array: a missing or repeated element, a rank that varies, or elements that differ in
-/// anything but their start value.
+/// anything but their start value and description (an array has one description: its first
+/// element's).
 pub fn derive(rows: &'static [Variable]) -> Result<Table3, String> {
     // The families, in the order of their first row.
     let mut families: Vec<Family> = Vec::new();
@@ -360,11 +361,11 @@ fn fold_family(
             && row.unit == first.unit
             && row.min == first.min
             && row.max == first.max
-            && row.structural == first.structural
-            && row.description == first.description;
+            && row.structural == first.structural;
         if !same {
             return Err(format!(
-                "{} differs from {} in more than its start value, so {stem} is no array",
+                "{} differs from {} in more than its start value and description, so {stem} is \
+                 no array",
                 row.name, first.name
             ));
         }
@@ -514,6 +515,12 @@ mod tests {
         rows[3].unit = None;
         let error = derive(leak(rows)).unwrap_err();
         assert!(error.contains("so ensemble is no array"), "{error}");
+
+        // Descriptions may name the element; the array takes the first one's.
+        let mut rows: Vec<Variable> = small_table().to_vec();
+        rows[2].description = "member 2, hour 1";
+        let table = derive(leak(rows)).unwrap();
+        assert_eq!(table.by_vr(3).unwrap().row().unwrap().description, "member m, hour h");
     }
 
     #[test]
