@@ -14,6 +14,10 @@
 //! - [`files`]: resource files named by parameters, confined to `resources/`.
 //! - [`resources`]: decoding `fmuResourceLocation`.
 //! - [`xml`]: modelDescription.xml from the variable table.
+//!
+//! The FMI 3.0 layer ([`crate::fmi3`]) reuses the table, the instance, the bounds, the logger
+//! (with FMI 3.0's callback), the resources and the FMU state from here; the one FMI 3.0 state
+//! this layer never enters is [`instance::State::ConfigurationMode`].
 
 #![warn(clippy::undocumented_unsafe_blocks)]
 

@@ -1,7 +1,8 @@
 //! The FMUs built on [`crate::fmi2`], one file per model. One library serves them all: the GUID
 //! passed to fmi2Instantiate picks the model, and fmu-build packages the same `.so` under each
 //! model's identifier. This is the one place that lists the models: [`MODELS`] and the exported
-//! C API in [`c_api`] come from the one `export_fmi2!` (of [`crate::fmi2::export`]) below.
+//! C API in [`c_api`] come from the one `export_fmi2!` (of [`crate::fmi2::export`]) below; the
+//! FMI 3.0 instantiate functions over the same list come from `export_fmi3!` ([`c_api3`]).
 
 pub mod reservoir;
 pub mod resource_files;
