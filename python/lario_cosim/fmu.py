@@ -5,6 +5,8 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
+
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
@@ -114,6 +116,35 @@ class Slave:
     def get_reals(self, names: list[str]) -> list[float]:
         return self.slave.getReal([self.vr(n) for n in names])
 
+    def set_array(self, name: str, values) -> None:
+        """Sets `name[1]` … `name[len(values)]` (an FMI 2.0 array is its scalar elements)."""
+        self.slave.setReal([self.vr(f"{name}[{i + 1}]") for i in range(len(values))], [float(v) for v in values])
+
+    def set_matrix(self, name: str, values) -> None:
+        """Sets `name[m,h]` for the rows m and columns h of the 2-D `values` (FMI 2.0's structured
+        name of a two-dimensional element; the others keep their values)."""
+        values = np.asarray(values, dtype=float)
+        rows, columns = values.shape
+        self.slave.setReal([self.vr(f"{name}[{m + 1},{h + 1}]") for m in range(rows) for h in range(columns)],
+                           [float(v) for v in values.ravel()])
+
+    # The lifecycle, under names both standards' slaves share (fmu3.Slave3).
+
+    def setup_experiment(self, start_s: float, stop_s: float | None) -> None:
+        self.slave.setupExperiment(startTime=start_s, stopTime=stop_s)
+
+    def enter_initialization_mode(self) -> None:
+        self.slave.enterInitializationMode()
+
+    def exit_initialization_mode(self) -> None:
+        self.slave.exitInitializationMode()
+
+    def do_step(self, t_s: float, step_s: float) -> None:
+        self.slave.doStep(currentCommunicationPoint=t_s, communicationStepSize=step_s)
+
+    def terminate(self) -> None:
+        self.slave.terminate()
+
     def messages(self) -> str:
         return "\n".join(text for _, _, text in self.log)
 
@@ -131,3 +162,12 @@ class Slave:
 
     def __exit__(self, *exc):
         self.free()
+
+
+def open_slave(fmu_path: str | Path, instance_name: str, logging_on: bool = False):
+    """A Slave for an FMI 2.0 FMU, a `fmu3.Slave3` for an FMI 3.0 one (by its fmiVersion)."""
+    if read_model_description(str(fmu_path)).fmiVersion.startswith("3."):
+        from .fmu3 import Slave3
+
+        return Slave3(fmu_path, instance_name, logging_on)
+    return Slave(fmu_path, instance_name, logging_on)

@@ -1,7 +1,8 @@
 //! The FMUs built on [`crate::fmi2`], one file per model. One library serves them all: the GUID
 //! passed to fmi2Instantiate picks the model, and fmu-build packages the same `.so` under each
 //! model's identifier. This is the one place that lists the models: [`MODELS`] and the exported
-//! C API in [`c_api`] come from the one `export_fmi2!` (of [`crate::fmi2::export`]) below.
+//! C API in [`c_api`] come from the one `export_fmi2!` (of [`crate::fmi2::export`]) below; the
+//! FMI 3.0 instantiate functions over the same list come from `export_fmi3!` ([`c_api3`]).
 
 pub mod reservoir;
 pub mod resource_files;
@@ -30,4 +31,11 @@ pub fn by_identifier(model_identifier: &str) -> Option<&'static ModelEntry> {
     registry()
         .iter()
         .find(|e| e.info.model_identifier == model_identifier)
+}
+
+crate::fmi3::export_fmi3! {
+    crate::models::MODELS;
+    /// The FMI 3.0 instantiate functions over [`MODELS`] (the rest of the FMI 3.0 C API is in
+    /// [`crate::fmi3::c_api`]).
+    pub mod c_api3;
 }

@@ -193,7 +193,7 @@ static FIXED_VARIABLES: [Variable; 57] = [
     var("plan_status", vr::PLAN_STATUS, Output, Discrete, Start::IntegerCalculated, None, "0 optimal, 1 degraded, 2 fallback"),
     var("scenarios_used", vr::SCENARIOS_USED, Output, Discrete, Start::IntegerCalculated, None, "Number of inflow scenarios K of the last solve"),
     var("strategy", vr::STRATEGY, Parameter, Fixed, Start::Integer(defaults::STRATEGY.code()), None, "0 scenario, 1 deterministic-climatology, 2 deterministic-forecast, 3 external (oracle), 4 ensemble").bounded(0.0, 4.0),
-    var("horizon", vr::HORIZON, Parameter, Fixed, Start::Integer(k::HORIZON_STEPS as i32), None, "Prediction horizon H [steps]").bounded(1.0, HORIZON_MAX as f64),
+    var("horizon", vr::HORIZON, Parameter, Fixed, Start::Integer(k::HORIZON_STEPS as i32), None, "Prediction horizon H [steps]").bounded(1.0, HORIZON_MAX as f64).structural(),
     var("scenario_count", vr::SCENARIO_COUNT, Parameter, Fixed, Start::Integer(k::SCENARIO_COUNT as i32), None, "K; 0 derives K from epsilon and beta").bounded(0.0, SCENARIO_COUNT_MAX as f64),
     var("epsilon", vr::EPSILON, Parameter, Fixed, Start::Real(k::SCENARIO_EPSILON), None, "Tolerated violation level, used when scenario_count = 0").bounded(1e-9, 0.999999),
     var("beta", vr::BETA, Parameter, Fixed, Start::Real(k::SCENARIO_BETA), None, "Confidence parameter: of K when scenario_count = 0, of epsilon_posterior and of the test's upper bound").bounded(1e-300, 0.999999),
@@ -230,7 +230,7 @@ static FIXED_VARIABLES: [Variable; 57] = [
     var("test_violation_upper", vr::TEST_VIOLATION_UPPER, Output, Discrete, Start::RealCalculated, None, "One-sided Clopper-Pearson upper bound of that frequency at confidence 1 - beta; NaN without the check"),
     var("test_time", vr::TEST_TIME, Output, Discrete, Start::RealCalculated, S, "Time of the empirical check of the last step"),
     var("external_min_level", vr::EXTERNAL_MIN_LEVEL, Output, Discrete, Start::RealCalculated, M, "Lowest level over the horizon under the plan with the inflow on forecast[1..H] (the true future when the master feeds it: the plan's realized check)"),
-    var("members", vr::MEMBERS, Parameter, Fixed, Start::Integer(defaults::ENSEMBLE_MEMBERS as i32), None, "Members M of the external ensemble used (strategy 4): ensemble[1..M,1..H] with ensemble_weights[1..M]").bounded(1.0, ENSEMBLE_MEMBERS_MAX as f64),
+    var("members", vr::MEMBERS, Parameter, Fixed, Start::Integer(defaults::ENSEMBLE_MEMBERS as i32), None, "Members M of the external ensemble used (strategy 4): ensemble[1..M,1..H] with ensemble_weights[1..M]").bounded(1.0, ENSEMBLE_MEMBERS_MAX as f64).structural(),
     var("ensemble_augment", vr::ENSEMBLE_AUGMENT, Parameter, Fixed, Start::Integer(0), None, "Own scenarios added to the ensemble members (strategy 4): the members share M/(M+A) of the weight, each own scenario has 1/(M+A)").bounded(0.0, ENSEMBLE_AUGMENT_MAX as f64),
     var("violation_weight", vr::VIOLATION_WEIGHT, Output, Discrete, Start::RealCalculated, None, "Weighted share of the planned scenarios (their weights, 1/K each without) that the plan takes below dry_level (or above flood_level with flood_constraint): the a-posteriori check that stands in for epsilon_posterior with weights; NaN when dry_constraint = none"),
 ];
