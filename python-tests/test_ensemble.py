@@ -85,7 +85,17 @@ class _OneTrueMember:
         return np.vstack([future, np.full(self.horizon, 1.0)]), self.weights
 
 
-def test_a_member_with_all_the_weight_is_the_oracle(controller_fmu, reservoir_fmu, start):
+def _fmus(request, fmi: str):
+    """The FMI 2.0 or the FMI 3.0 pair of FMUs: the strategy runs the same through both."""
+    suffix = "" if fmi == "2" else "3"
+    return request.getfixturevalue(f"controller_fmu{suffix}"), request.getfixturevalue(f"reservoir_fmu{suffix}")
+
+
+@pytest.mark.parametrize("fmi", ["2", "3"])
+def test_a_member_with_all_the_weight_is_the_oracle(request, fmi, start):
+    """Two members with weights 1 and 0 give the plan of the first alone: with the true future as
+    the first, the oracle's loop, bit for bit, through either FMI version."""
+    controller_fmu, reservoir_fmu = _fmus(request, fmi)
     inflow, previous, _ = hourly_inflow(reservoir_fmu, start, HOURS + 24)
     oracle = run_closed_loop(controller_fmu, reservoir_fmu, "oracle", inflow, HOURS, progress=False,
                              previous_inflow_m3s=previous)
@@ -96,7 +106,9 @@ def test_a_member_with_all_the_weight_is_the_oracle(controller_fmu, reservoir_fm
     assert np.all(member.columns["scenarios_used"] == 2)
 
 
-def test_bad_weights_stop_the_step_naming_the_variable(controller_fmu, reservoir_fmu, start):
+@pytest.mark.parametrize("fmi", ["2", "3"])
+def test_bad_weights_stop_the_step_naming_the_variable(request, fmi, start):
+    controller_fmu, reservoir_fmu = _fmus(request, fmi)
     inflow, previous, _ = hourly_inflow(reservoir_fmu, start, HOURS + 24)
     with pytest.raises(FMICallException):
         run_closed_loop(controller_fmu, reservoir_fmu, "ensemble", inflow, 2, progress=False,

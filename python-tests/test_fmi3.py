@@ -162,12 +162,13 @@ def _rows(path: Path) -> list[dict]:
 def test_the_closed_loop_through_fmi3_equals_the_fmi2_loop(tmp_path, controller_fmu, reservoir_fmu,
                                                             controller_fmu3, reservoir_fmu3):
     """`lario-cosim simulate --fmi 3` and `--fmi 2` on a few hours of the paper's case: the same
-    CSVs apart from the timing columns, for every strategy (K = 20 to keep it short)."""
-    common = ["simulate", "--strategies", "all", "--hours", "6", "--seed", "11", "--scenarios", "20", "--quiet"]
+    CSVs apart from the timing columns, for every strategy, the ensemble one included (K = 20 to
+    keep it short)."""
+    common = ["simulate", "--strategies", "all,ensemble", "--hours", "6", "--seed", "11", "--scenarios", "20", "--quiet"]
     assert cli.main(common + ["--out", str(tmp_path / "two")]) == 0
     assert cli.main(common + ["--fmi", "3", "--out", str(tmp_path / "three")]) == 0
     runs = sorted(p.parent.name for p in (tmp_path / "two").glob("*/timeseries.csv"))
-    assert len(runs) == 6
+    assert len(runs) == 7 and any(run.startswith("ensemble") for run in runs)
     for run in runs:
         two, three = _rows(tmp_path / "two" / run / "timeseries.csv"), _rows(tmp_path / "three" / run / "timeseries.csv")
         assert len(two) == 6 and two == three, run
