@@ -9,6 +9,10 @@
   controller's decisions within 1e-7 m3/s of Linux (a different math library), reading the
   resources through a Windows drive-letter URI.
 
+The FMI 3.0 FMUs hold the same library (binaries/x86_64-linux, binaries/x86_64-windows); the
+FMI 3.0 twin of the driver (tests/platform/fmu3_driver.c) drives their fmi3* entry points on the
+host, in Debian 11 and under Wine, and must print what the FMI 2.0 driver prints on the host.
+
 Wine 8.0 lacks bcryptprimitives.dll (ProcessPrng), which Rust's standard library on Windows 10
 and later imports; the test puts a stand-in built from tests/platform/process_prng.c beside
 the driver (test-only, never shipped).
@@ -32,6 +36,7 @@ from fmpy import read_model_description
 from lario_cosim import paths
 
 DRIVER = paths.REPO_ROOT / "tests" / "platform" / "fmu_driver.c"
+DRIVER3 = paths.REPO_ROOT / "tests" / "platform" / "fmu3_driver.c"
 PRNG_SHIM = paths.REPO_ROOT / "tests" / "platform" / "process_prng.c"
 FMI_FUNCTIONS = 34
 HOURS = 6
@@ -63,6 +68,37 @@ def unpacked(tmp_path_factory, controller_fmu, reservoir_fmu) -> dict[str, Path]
             archive.extractall(target)
         out[fmu.stem] = target
     return out
+
+
+@pytest.fixture(scope="module")
+def unpacked3(tmp_path_factory, controller_fmu3, reservoir_fmu3) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("fmus3")
+    out = {}
+    for fmu in (reservoir_fmu3, controller_fmu3):
+        target = root / fmu.stem.removesuffix("3")
+        with zipfile.ZipFile(fmu) as archive:
+            archive.extractall(target)
+        out[target.name] = target
+    return out
+
+
+#: The FMI 3.0 value references fmu3_driver.c takes, in its argument order.
+DRIVER3_VARIABLES = (("Reservoir", ("release_decision", "inflow", "level", "storage", "release", "inflow_mean")),
+                     ("ScenarioMPC", ("level", "inflow", "release_decision", "scenario_count")))
+
+
+def driver3_args(unpacked3, path) -> list:
+    """fmu3_driver's arguments after LIBRARY: native resource paths (`path` maps a host path to
+    the one the driver sees), the instantiation tokens, HOURS and the value references read from
+    the FMUs' FMI 3.0 modelDescription.xml."""
+    descriptions = {name: read_model_description(str(folder / "modelDescription.xml"))
+                    for name, folder in unpacked3.items()}
+    refs = []
+    for model, names in DRIVER3_VARIABLES:
+        by_name = {v.name: v.valueReference for v in descriptions[model].modelVariables}
+        refs += [by_name[n] for n in names]
+    return [path(unpacked3["Reservoir"] / "resources"), path(unpacked3["ScenarioMPC"] / "resources"),
+            descriptions["Reservoir"].guid, descriptions["ScenarioMPC"].guid, HOURS, *refs]
 
 
 def guid(fmu: Path) -> str:
@@ -150,6 +186,20 @@ def host_run(linux_driver, unpacked) -> dict:
 
 
 @pytest.fixture(scope="module")
+def linux_driver3(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("driver3") / "fmu3_driver"
+    run([*zig_cc(), "-target", "x86_64-linux-gnu.2.17", "-O2", "-o", out, DRIVER3, "-ldl"])
+    return out
+
+
+def test_the_fmi3_entry_points_give_the_fmi2_numbers_on_the_host(linux_driver3, unpacked3, host_run):
+    """The same library through fmi3*: every printed double equal to the FMI 2.0 run's."""
+    lib = unpacked3["ScenarioMPC"] / "binaries" / "x86_64-linux" / "ScenarioMPC.so"
+    output = run([linux_driver3, lib, *driver3_args(unpacked3, lambda p: f"{p}{os.sep}")]).stdout
+    assert parse(output) == host_run
+
+
+@pytest.fixture(scope="module")
 def chroot(platform_dir, unpacked, linux_driver):
     """A fresh folder inside the Debian 11 userland with the unpacked FMUs and the driver."""
     root = platform_dir / "bullseye"
@@ -183,6 +233,20 @@ def test_the_c_driver_in_debian_11_gives_the_hosts_numbers(chroot, host_run):
     output = in_chroot(root, [inside / "fmu_driver", lib, *[p.as_uri() for p in args],
                               guid(paths.RESERVOIR_FMU), guid(paths.CONTROLLER_FMU), HOURS]).stdout
     assert_same_numbers(parse(output), host_run, "Debian 11")
+
+
+def test_the_fmi3_driver_in_debian_11_gives_the_hosts_numbers(chroot, unpacked3, linux_driver3, host_run):
+    root, inside = chroot
+    target = root / inside.relative_to("/") / "fmi3"
+    for name, directory in unpacked3.items():
+        shutil.copytree(directory, target / name)
+    shutil.copy(linux_driver3, target / "fmu3_driver")
+    inner = {name: inside / "fmi3" / name for name in unpacked3}
+    lib = inner["ScenarioMPC"] / "binaries" / "x86_64-linux" / "ScenarioMPC.so"
+    # The tokens and value references come from the host copies; the paths are the chroot's.
+    args = driver3_args(unpacked3, lambda p: f"{inner[p.parent.name] / p.name}/")
+    output = in_chroot(root, [inside / "fmi3" / "fmu3_driver", lib, *args]).stdout
+    assert_same_numbers(parse(output), host_run, "Debian 11, FMI 3.0")
 
 
 FMPY_SCRIPT = """
@@ -242,3 +306,15 @@ def test_the_windows_dll_under_wine_gives_linuxs_numbers(platform_dir, windows_d
                   *driver_args(unpacked, windows_uri)], env=env, timeout=600)
     output = result.stdout.replace("\r", "")
     assert_same_numbers(parse(output), host_run, "Wine")
+
+
+def test_the_fmi3_entry_points_of_the_windows_dll_under_wine_give_linuxs_numbers(
+        platform_dir, windows_driver, unpacked3, host_run):
+    folder = windows_driver.parent
+    run(["x86_64-w64-mingw32-gcc", "-O2", "-o", folder / "fmu3_driver.exe", DRIVER3])
+    dll = unpacked3["ScenarioMPC"] / "binaries" / "x86_64-windows" / "ScenarioMPC.dll"
+    env = {**os.environ, "WINEPREFIX": str(platform_dir / "wine"), "WINEDEBUG": "-all"}
+    windows_path = lambda p: "Z:" + str(p).replace("/", "\\") + "\\"
+    result = run(["wine", folder / "fmu3_driver.exe", "Z:" + str(dll).replace("/", "\\"),
+                  *driver3_args(unpacked3, windows_path)], env=env, timeout=600)
+    assert_same_numbers(parse(result.stdout.replace("\r", "")), host_run, "Wine, FMI 3.0")

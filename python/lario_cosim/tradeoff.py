@@ -353,7 +353,7 @@ def run_study(cases: list[Case], epsilons, modes, hours: int, out: Path,
     pooled = pooled_rows(rows, flags, horizon)
     write_csv(pooled, out / "tradeoff-pooled.csv", POOLED_COLUMNS)
     write_markdown(rows, out / "tradeoff.md", dry_level_m, pooled)
-    plot(rows, out / "tradeoff.png")
+    plot(rows, out / "tradeoff.png", pooled)
     return rows
 
 
@@ -480,56 +480,78 @@ def write_markdown(rows: list[dict], path: Path, dry_level_m: float, pooled: lis
     path.write_text("\n".join(lines) + "\n")
 
 
-def plot(rows: list[dict], path: Path) -> None:
-    """Cost J against the measured frequency of hours below the dry level, one marker per run
-    (shape by mode, colour by case), each labelled with its ε."""
+#: Above this many cases the figure draws the record's test years pooled, not one line each.
+PLOT_CASES_MAX = 4
+
+
+def _plot_series(rows: list[dict], pooled: list[dict] | None) -> list[tuple[str, str, list[dict]]]:
+    """(label, mode, rows by ε) for each line of the figure: every case when there are few,
+    else the cases that are not test years and the test years pooled (`pooled_rows`)."""
+    cases = sorted({r["case"] for r in rows})
+    if pooled and len(cases) > PLOT_CASES_MAX:
+        cases = [c for c in cases if not str(c).startswith("record-")]
+    series = []
+    for case in cases:
+        for mode in ("none", "scenario", "soft-scenario"):
+            chosen = [r for r in rows if r["case"] == case and r["mode"] == mode]
+            if chosen:
+                series.append((str(case), mode, chosen))
+    if pooled and len(sorted({r["case"] for r in rows})) > PLOT_CASES_MAX:
+        for mode in ("none", "scenario", "soft-scenario"):
+            chosen = [{**r, "dry_frequency": r["dry_hours"] / r["horizon_steps"]} for r in pooled if r["mode"] == mode]
+            if chosen:
+                series.append((f"test years pooled ({int(chosen[0]['runs'])})", mode, chosen))
+    return [(label, mode, sorted(chosen, key=lambda r: r["epsilon"])) for label, mode, chosen in series]
+
+
+def plot(rows: list[dict], path: Path, pooled: list[dict] | None = None) -> None:
+    """Left: cost J against the measured frequency of hours below the dry level, one marker per
+    run (shape by mode, colour by case), each labelled with its ε. Right: the per-horizon
+    violation frequency against ε, with the bootstrap's lower and the block interval's upper
+    end. With more than PLOT_CASES_MAX cases the test years are drawn pooled."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax, right) = plt.subplots(1, 2, figsize=(13, 5))
-    cases = sorted({r["case"] for r in rows})
+    fig, (ax, right) = plt.subplots(1, 2, figsize=(14, 5.5))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     markers = {"none": "o", "scenario": "s", "soft-scenario": "^"}
-    for ci, case in enumerate(cases):
-        for mode, marker in markers.items():
-            chosen = sorted((r for r in rows if r["case"] == case and r["mode"] == mode), key=lambda r: r["epsilon"])
-            if not chosen:
-                continue
-            x = [r["dry_frequency"] for r in chosen]
-            y = [r["cumulative_cost"] for r in chosen]
-            ax.plot(x, y, marker=marker, linestyle="-" if mode == "scenario" else ":",
-                    color=colours[ci % len(colours)], label=f"{case}, {mode}")
-            for r, xi, yi in zip(chosen, x, y):
-                ax.annotate(f"ε={r['epsilon']:g}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    series = _plot_series(rows, pooled)
+    labels = sorted({label for label, _, _ in series})
+    for label, mode, chosen in series:
+        colour = colours[labels.index(label) % len(colours)]
+        style = "-" if mode == "scenario" else ":"
+        x = [r["dry_frequency"] for r in chosen]
+        y = [r["cumulative_cost"] for r in chosen]
+        ax.plot(x, y, marker=markers[mode], linestyle=style, color=colour, label=f"{label}, {mode}")
+        for r, xi, yi in zip(chosen, x, y):
+            ax.annotate(f"ε={r['epsilon']:g}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        # Each line shifted right by 3 % of ε per line, so that equal-ε points do not overlap.
+        shift = 1 + 0.03 * series.index((label, mode, chosen))
+        eps = np.array([r["epsilon"] for r in chosen])
+        freq = np.array([r["horizon_violation_frequency"] for r in chosen])
+        # From the bootstrap's lower end to the block interval's upper end (module doc): the
+        # robust intervals, not the steps' one, which clustering makes too narrow.
+        errors = np.array([np.maximum(0.0, freq - [r["horizon_bootstrap_low"] for r in chosen]),
+                           np.maximum(0.0, [r["horizon_block_high"] for r in chosen] - freq)])
+        right.errorbar(eps * shift, freq, yerr=errors, marker=markers[mode], capsize=3, linestyle=style,
+                       color=colour, label=f"{label}, {mode}")
     ax.set_xlabel("measured frequency of hours below the dry level")
     ax.set_ylabel("cost J (paper's a-posteriori cost)")
     ax.set_yscale("symlog", linthresh=1.0)
-    ax.set_title("Scenario strategy: cost against dry-hour frequency, by ε and dry_constraint")
+    ax.set_title("Cost against dry-hour frequency, by ε and dry_constraint", fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    # The per-horizon violation frequency against the ε it should stay under, with its interval.
-    for ci, case in enumerate(cases):
-        for mode, marker in markers.items():
-            chosen = sorted((r for r in rows if r["case"] == case and r["mode"] == mode), key=lambda r: r["epsilon"])
-            if not chosen:
-                continue
-            eps = np.array([r["epsilon"] for r in chosen])
-            freq = np.array([r["horizon_violation_frequency"] for r in chosen])
-            # From the bootstrap's lower end to the block interval's upper end (module doc): the
-            # robust intervals, not the steps' one, which clustering makes too narrow.
-            errors = np.array([np.maximum(0.0, freq - [r["horizon_bootstrap_low"] for r in chosen]),
-                               np.maximum(0.0, [r["horizon_block_high"] for r in chosen] - freq)])
-            right.errorbar(eps * (1 + 0.03 * ci), freq, yerr=errors, marker=marker, capsize=3,
-                           linestyle="-" if mode == "scenario" else ":", color=colours[ci % len(colours)],
-                           label=f"{case}, {mode}")
     grid = np.array(sorted({r["epsilon"] for r in rows}))
     right.plot(grid, grid, color="black", linewidth=1, label="frequency = ε")
+    right.set_xscale("log")
+    right.set_yscale("symlog", linthresh=1e-3)
+    right.set_ylim(bottom=0.0)
     right.set_xlabel("ε")
-    right.set_ylabel(f"per-horizon violation frequency (bar: {INTERVAL_CONFIDENCE:.0%} bootstrap low to "
-                     "block upper bound)")
-    right.set_title("Plans whose true next H hours go below the dry level")
+    right.set_ylabel("per-horizon violation frequency")
+    right.set_title(f"Plans whose true next H hours go below the dry level\n(bars: {INTERVAL_CONFIDENCE:.0%} "
+                    "bootstrap lower end to block-interval upper end)", fontsize=10)
     right.grid(True, alpha=0.3)
     right.legend(fontsize=7)
     fig.tight_layout()
@@ -601,7 +623,7 @@ def combine(directories: list[Path], out: Path, dry_level_m: float, horizon: int
     write_csv(rows, out / "tradeoff.csv")
     write_csv(pooled, out / "tradeoff-pooled.csv", POOLED_COLUMNS)
     write_markdown(rows, out / "tradeoff.md", dry_level_m, pooled)
-    plot(rows, out / "tradeoff.png")
+    plot(rows, out / "tradeoff.png", pooled)
     return rows
 
 
