@@ -82,6 +82,13 @@ def test_a_run_replaces_an_earlier_run_whole(controller_fmu, reservoir_fmu, tmp_
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
 
 
+def _interruptible() -> None:
+    """In the child: SIGINT back to its default, as in a terminal. A test run started in the
+    background of a shell without job control (`cmd &`, nohup) inherits SIGINT ignored, and a
+    Python started with SIGINT ignored never turns Ctrl-C into KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_leaves_the_earlier_run_and_a_marked_incomplete_one(controller_fmu, reservoir_fmu, tmp_path):
     out = tmp_path / "run"
     out.mkdir()
@@ -90,7 +97,7 @@ def test_ctrl_c_leaves_the_earlier_run_and_a_marked_incomplete_one(controller_fm
     process = subprocess.Popen(
         [sys.executable, "-m", "lario_cosim.cli", "simulate", "--strategies", "scenario", "--hours", "2160",
          "--out", str(out), "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu), "--quiet"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_interruptible)
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob(".run.partial-*")) and time.monotonic() < deadline:
         time.sleep(0.2)

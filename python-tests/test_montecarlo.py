@@ -343,8 +343,11 @@ def test_ctrl_c_on_the_cli_loses_nothing_and_a_rerun_completes(fmus, tmp_path):
     command = [sys.executable, "-m", "lario_cosim.cli", "montecarlo", "--realizations", "3", "--hours", "48",
                "--scenarios", "10", "--level-start", "-0.15", "--seed", "7", "--workers", "2", "--no-record", "--quiet",
                "--controller", str(fmus[0]), "--reservoir", str(fmus[1]), "--out", str(out)]
+    # SIGINT back to its default in the child, as in a terminal (see test_hardening._interruptible:
+    # a background test run inherits it ignored).
     process = subprocess.Popen(command, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+                               stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while not (out / "tasks").is_dir() or not list((out / "tasks").glob("*.csv")):
         assert process.poll() is None and time.monotonic() < deadline, process.communicate()
