@@ -53,7 +53,31 @@ _ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
 _FREE = fmi2CallbackFreeMemoryTYPE(free)
 
 
-class Slave:
+class SlaveLifecycle:
+    """The lifecycle calls that fmpy's FMU2Slave and FMU3Slave take alike, under the names both
+    of lario's slaves share (`Slave`, `fmu3.Slave3`); each adds its own setup, initialization
+    entry and `free`."""
+
+    def exit_initialization_mode(self) -> None:
+        self.slave.exitInitializationMode()
+
+    def do_step(self, t_s: float, step_s: float) -> None:
+        self.slave.doStep(currentCommunicationPoint=t_s, communicationStepSize=step_s)
+
+    def terminate(self) -> None:
+        self.slave.terminate()
+
+    def messages(self) -> str:
+        return "\n".join(text for _, _, text in self.log)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.free()
+
+
+class Slave(SlaveLifecycle):
     """One instance of an FMU, with its variables addressed by name.
 
     The log callback keeps every message in `self.log` (status, category, text), so callers and
@@ -136,17 +160,6 @@ class Slave:
     def enter_initialization_mode(self) -> None:
         self.slave.enterInitializationMode()
 
-    def exit_initialization_mode(self) -> None:
-        self.slave.exitInitializationMode()
-
-    def do_step(self, t_s: float, step_s: float) -> None:
-        self.slave.doStep(currentCommunicationPoint=t_s, communicationStepSize=step_s)
-
-    def terminate(self) -> None:
-        self.slave.terminate()
-
-    def messages(self) -> str:
-        return "\n".join(text for _, _, text in self.log)
 
     def free(self) -> None:
         if not self._freed:
@@ -157,11 +170,6 @@ class Slave:
                 _LOGS.pop(self._env_id, None)
                 shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.free()
 
 
 def open_slave(fmu_path: str | Path, instance_name: str, logging_on: bool = False):

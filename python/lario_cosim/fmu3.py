@@ -21,7 +21,7 @@ FLOAT_TYPES = ("Float64", "Float32")
 INTEGER_TYPES = ("Int32", "Int64", "Int16", "Int8", "UInt64", "UInt32", "UInt16", "UInt8")
 
 
-class Slave3:
+class Slave3(fmu.SlaveLifecycle):
     """One instance of an FMI 3.0 FMU, with its variables addressed by name (an array by its
     stem). Its methods are `fmu.Slave`'s."""
 
@@ -123,17 +123,6 @@ class Slave3:
     def enter_initialization_mode(self) -> None:
         self.slave.enterInitializationMode(startTime=self._start, stopTime=self._stop)
 
-    def exit_initialization_mode(self) -> None:
-        self.slave.exitInitializationMode()
-
-    def do_step(self, t_s: float, step_s: float) -> None:
-        self.slave.doStep(currentCommunicationPoint=t_s, communicationStepSize=step_s)
-
-    def terminate(self) -> None:
-        self.slave.terminate()
-
-    def messages(self) -> str:
-        return "\n".join(text for _, _, text in self.log)
 
     def free(self) -> None:
         if not self._freed:
@@ -143,8 +132,3 @@ class Slave3:
             finally:
                 shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.free()
