@@ -14,6 +14,8 @@
 
 use std::fmt::Write;
 
+use lario::fmi2::xml::{escape, real};
+
 use lario::fmi2::model::{Causality, Start, Variable};
 use lario::fmi2::ModelEntry;
 
@@ -169,16 +171,4 @@ fn write_component(
     }
     let _ = writeln!(w, "      </ssd:Component>");
     Ok(())
-}
-
-/// A Real in the shortest form that reads back to the same f64.
-fn real(x: f64) -> String {
-    format!("{x:?}")
-}
-
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }

@@ -186,7 +186,7 @@ fn write_variable(w: &mut String, v: &Variable) {
 }
 
 /// A Real in the shortest form that reads back to the same f64.
-fn real(x: f64) -> String {
+pub fn real(x: f64) -> String {
     format!("{x:?}")
 }
 
@@ -197,7 +197,8 @@ fn number(x: f64, start: Start) -> String {
     }
 }
 
-fn escape(text: &str) -> String {
+/// `text` with the characters XML gives a meaning to in attribute values replaced by entities.
+pub fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

@@ -3,6 +3,8 @@
 
 use std::fmt::Write;
 
+use crate::fmi2::xml::{escape, real};
+
 use super::table::{table_of, type_name, Causality3, Dependency3, Table3, Variable3};
 use crate::fmi2::instance::ModelEntry;
 use crate::fmi2::logging::LOG_CATEGORIES;
@@ -274,18 +276,6 @@ fn write_variable(w: &mut String, v: &Variable3) {
         let _ = writeln!(w, r#"      <Dimension start="{size}"/>"#);
     }
     let _ = writeln!(w, "    </{element}>");
-}
-
-/// A Float64 in the shortest form that reads back to the same f64.
-fn real(x: f64) -> String {
-    format!("{x:?}")
-}
-
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 /// The FMI 3.0 variables as a Markdown table (name, value reference, causality, type with its
