@@ -20,17 +20,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#ifdef _WIN32
-#include <windows.h>
-typedef HMODULE library_t;
-static library_t open_library(const char *path) { return LoadLibraryA(path); }
-static void *symbol(library_t lib, const char *name) { return (void *)GetProcAddress(lib, name); }
-#else
-#include <dlfcn.h>
-typedef void *library_t;
-static library_t open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *symbol(library_t lib, const char *name) { return dlsym(lib, name); }
-#endif
+#define DRIVER_NAME "fmu3_driver"
+#include "driver_common.h"
 
 /* The FMI 3.0 types this driver needs, as the standard's fmi3FunctionTypes.h defines them. */
 typedef void *instance_t;
@@ -73,15 +64,6 @@ static void check(status_t status, const char *what) {
         fprintf(stderr, "fmu3_driver: %s returned status %d\n", what, status);
         exit(2);
     }
-}
-
-static void *need(library_t lib, const char *name) {
-    void *f = symbol(lib, name);
-    if (!f) {
-        fprintf(stderr, "fmu3_driver: the library does not export %s\n", name);
-        exit(2);
-    }
-    return f;
 }
 
 static instance_t start(const char *name, const char *token, const char *resources) {

@@ -23,17 +23,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#ifdef _WIN32
-#include <windows.h>
-typedef HMODULE library_t;
-static library_t open_library(const char *path) { return LoadLibraryA(path); }
-static void *symbol(library_t lib, const char *name) { return (void *)GetProcAddress(lib, name); }
-#else
-#include <dlfcn.h>
-typedef void *library_t;
-static library_t open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *symbol(library_t lib, const char *name) { return dlsym(lib, name); }
-#endif
+#define DRIVER_NAME "fmu_driver"
+#include "driver_common.h"
 
 /* The FMI 2.0 types this driver needs, as the standard defines them. */
 typedef void *component_t;
@@ -90,15 +81,6 @@ static void check(status_t status, const char *what) {
         failures++;
         exit(2);
     }
-}
-
-static void *need(library_t lib, const char *name) {
-    void *f = symbol(lib, name);
-    if (!f) {
-        fprintf(stderr, "fmu_driver: the library does not export %s\n", name);
-        exit(2);
-    }
-    return f;
 }
 
 /* Value references, as in modelDescription/Reservoir.xml and ScenarioMPC.xml. */
