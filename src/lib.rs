@@ -1,11 +1,14 @@
 //! lario: scenario-based model predictive control of water reservoirs, shipped as FMI 2.0
 //! co-simulation FMUs.
 //!
-//! - [`fmi2`]: the generic FMI 2.0 co-simulation export layer (the 34 FMI functions and the
-//!   macro that exports them for a list of models, the call-sequence state machine, logging,
-//!   FMU state, modelDescription.xml generation). It names no model.
-//! - [`fmi3`]: the generic FMI 3.0 co-simulation layer over the same models and the same
-//!   variable tables (arrays, structural parameters, Configuration Mode).
+//! - [`fmi`]: the FMI core both standards share: the model trait and its variable table, the
+//!   instance and its call-sequence states, the co-simulation lifecycle (instantiate, doStep,
+//!   reset, the FMU state), the guard that keeps panics from the C boundary, logging, bounds,
+//!   resources. It names no model and no standard's C API.
+//! - [`fmi2`]: the FMI 2.0 ABI layer over the core: its C types, the 34 functions and the
+//!   macro that exports them for a list of models, its modelDescription.xml.
+//! - [`fmi3`]: the FMI 3.0 ABI layer over the same core and models: arrays, structural
+//!   parameters and Configuration Mode, its modelDescription.xml.
 //! - [`controller`]: the paper's Algorithm 1 as a plain Rust type, independent of FMI.
 //! - [`models`]: the FMUs on top of it, one file per model (Reservoir, ScenarioMPC), and the
 //!   one list of models, which exports the C API ([`models::c_api`]).
@@ -18,6 +21,7 @@
 pub mod constants;
 pub mod controller;
 pub mod data;
+pub mod fmi;
 pub mod fmi2;
 pub mod fmi3;
 pub mod forecast;

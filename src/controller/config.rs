@@ -2,9 +2,11 @@
 //! default.
 //!
 //! [`defaults`] holds one constant per default that is not a number of the paper or the lake
-//! (those live in [`crate::constants`]); the ScenarioMPC variable table, the FMU's parameter
-//! start values and [`ControllerConfig::default`] all read them, so the XML and the code
-//! cannot disagree.
+//! (those live in [`crate::constants`]); the ScenarioMPC settings table (its start values and
+//! so the XML) and [`ControllerConfig::default`] both read them, so they cannot disagree. The
+//! FMU's names, codes and declared ranges of these settings are the table's
+//! (`crate::models::scenario_mpc`), not this module's: [`ControllerConfig::validate`] checks the
+//! rules that involve several settings.
 
 use serde::{Deserialize, Serialize};
 
@@ -13,14 +15,13 @@ use crate::constants as k;
 pub use crate::forecast::ScenarioModel;
 use crate::forecast::{DailyArOptions, InflowModelSettings};
 use crate::mpc::{
-    scenario_count, CostForm, LakeGeometry, ProblemConfig, ScenarioBound, SolverSettings,
-    DEFAULT_SOLVER,
+    scenario_count, LakeGeometry, ProblemConfig, ScenarioBound, SolverSettings, DEFAULT_SOLVER,
 };
 
 /// Defaults of the controller's settings that are lario's choices, not the paper's numbers.
 pub mod defaults {
     use super::{DemandSource, ScenarioBound, ScenarioModel, Strategy};
-    use crate::mpc::CostForm;
+    use crate::mpc::{CostForm, DryConstraint};
 
     /// The paper's strategy.
     pub const STRATEGY: Strategy = Strategy::Scenario;
@@ -44,6 +45,12 @@ pub mod defaults {
     /// Members of the external ensemble (strategy ensemble): one, so that the default is a
     /// valid configuration whatever the strategy.
     pub const ENSEMBLE_MEMBERS: usize = 1;
+    /// Own scenarios added to the ensemble: none, the members alone.
+    pub const ENSEMBLE_AUGMENT: usize = 0;
+    /// No level rows: the paper's formulation.
+    pub const DRY_CONSTRAINT: DryConstraint = DryConstraint::None;
+    /// No flood rows.
+    pub const FLOOD_CONSTRAINT: bool = false;
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
@@ -93,7 +100,7 @@ pub enum Strategy {
 }
 
 impl Strategy {
-    /// Every strategy, in the order of their codes.
+    /// Every strategy.
     pub const ALL: [Strategy; 5] = [
         Strategy::Scenario,
         Strategy::DeterministicClimatology,
@@ -101,23 +108,6 @@ impl Strategy {
         Strategy::External,
         Strategy::Ensemble,
     ];
-
-    /// The FMU's `strategy` code: 0 scenario, 1 deterministic-climatology,
-    /// 2 deterministic-forecast, 3 external, 4 ensemble.
-    pub const fn code(self) -> i32 {
-        match self {
-            Strategy::Scenario => 0,
-            Strategy::DeterministicClimatology => 1,
-            Strategy::DeterministicForecast => 2,
-            Strategy::External => 3,
-            Strategy::Ensemble => 4,
-        }
-    }
-
-    /// The strategy of a code, if it is one.
-    pub fn from_code(code: i32) -> Option<Strategy> {
-        Strategy::ALL.into_iter().find(|s| s.code() == code)
-    }
 
     /// The strategy's name, as `lario-cosim` and the reports call it.
     pub const fn name(self) -> &'static str {
@@ -141,27 +131,10 @@ impl Strategy {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DemandSource {
-    /// The daily demand table, by day of the 365-day year (code 0).
+    /// The daily demand table, by day of the 365-day year.
     Table,
-    /// The caller's demand of the step, held over the horizon (code 1).
+    /// The caller's demand of the step, held over the horizon.
     Input,
-}
-
-impl DemandSource {
-    /// The FMU's `demand_source` code.
-    pub const fn code(self) -> i32 {
-        match self {
-            DemandSource::Table => 0,
-            DemandSource::Input => 1,
-        }
-    }
-
-    /// The source of a code, if it is one.
-    pub fn from_code(code: i32) -> Option<DemandSource> {
-        [DemandSource::Table, DemandSource::Input]
-            .into_iter()
-            .find(|s| s.code() == code)
-    }
 }
 
 /// How many scenarios the scenario strategy samples.
@@ -251,35 +224,19 @@ pub struct ControllerConfig {
     pub solver_settings: SolverSettings,
     /// Fresh inflow paths per step for the empirical check of the scenario strategy's plan
     /// (0: no check).
-    #[serde(default = "default_test_scenarios")]
     pub test_scenarios: usize,
     /// β of the a-posteriori violation level and of the check's Clopper–Pearson bound (the
     /// FMU's `beta`).
-    #[serde(default = "default_beta")]
     pub beta: f64,
     /// Members M of the external ensemble used each step (strategy ensemble), 1 to
-    /// [`ENSEMBLE_MEMBERS_MAX`] (the FMU's `members`).
-    #[serde(default = "default_ensemble_members")]
+    /// [`ENSEMBLE_MEMBERS_MAX`] (the FMU's `ensemble_members`).
     pub ensemble_members: usize,
     /// Scenarios A of the controller's own scenario model added to the M members (strategy
     /// ensemble; 0, the default, plans on the members alone). The weight rule: the members
     /// keep their relative weights and share M/(M + A) of the total, each own scenario gets
     /// 1/(M + A), i.e. an own scenario weighs as much as an average member. The FMU's
     /// `ensemble_augment`.
-    #[serde(default)]
     pub ensemble_augment: usize,
-}
-
-fn default_ensemble_members() -> usize {
-    defaults::ENSEMBLE_MEMBERS
-}
-
-fn default_test_scenarios() -> usize {
-    defaults::TEST_SCENARIOS
-}
-
-fn default_beta() -> f64 {
-    k::SCENARIO_BETA
 }
 
 impl Default for ControllerConfig {
@@ -304,7 +261,7 @@ impl Default for ControllerConfig {
             test_scenarios: defaults::TEST_SCENARIOS,
             beta: k::SCENARIO_BETA,
             ensemble_members: defaults::ENSEMBLE_MEMBERS,
-            ensemble_augment: 0,
+            ensemble_augment: defaults::ENSEMBLE_AUGMENT,
         }
     }
 }
@@ -346,42 +303,11 @@ impl ControllerConfig {
             || (self.strategy == Strategy::Ensemble && self.ensemble_augment > 0)
     }
 
-    /// Checks every setting; the error names the first bad one as the FMU calls it. The
+    /// Checks the rules that involve several settings; a setting's own range is declared and
+    /// checked where the setting is declared (the ScenarioMPC settings table), and the sizes
+    /// the controller allocates from are capped by [`ControllerConfig::check_capacity`]. The
     /// problem's thresholds and bounds are checked in storage and flow units.
     pub fn validate(&self) -> Result<(), ControllerError> {
-        check(
-            (1..=HORIZON_MAX).contains(&self.horizon_steps),
-            "horizon",
-            self.horizon_steps,
-            &format!("1 to {HORIZON_MAX}"),
-        )?;
-        if let ScenarioCount::FromGuarantee { epsilon, beta, .. } = self.scenario_count {
-            check(
-                epsilon > 0.0 && epsilon < 1.0,
-                "epsilon",
-                epsilon,
-                "in (0, 1)",
-            )?;
-            check(beta > 0.0 && beta < 1.0, "beta", beta, "in (0, 1)")?;
-        }
-        check(
-            self.beta > 0.0 && self.beta < 1.0,
-            "beta",
-            self.beta,
-            "in (0, 1)",
-        )?;
-        check(
-            (1..=ENSEMBLE_MEMBERS_MAX).contains(&self.ensemble_members),
-            "members",
-            self.ensemble_members,
-            &format!("1 to {ENSEMBLE_MEMBERS_MAX}"),
-        )?;
-        check(
-            self.ensemble_augment <= ENSEMBLE_AUGMENT_MAX,
-            "ensemble_augment",
-            self.ensemble_augment,
-            &format!("0 to {ENSEMBLE_AUGMENT_MAX}"),
-        )?;
         let p = &self.problem;
         check(
             !p.flood_constraint || p.dry_constraint.is_on(),
@@ -389,15 +315,6 @@ impl ControllerConfig {
             p.flood_constraint,
             "needs dry_constraint scenario or soft-scenario",
         )?;
-        check(
-            p.dt_s.is_finite() && p.dt_s > 0.0,
-            "control_step",
-            p.dt_s,
-            "> 0",
-        )?;
-        check(p.c >= 0.0, "storage_weight", p.c, ">= 0")?;
-        check(p.lambda >= 0.0, "demand_weight", p.lambda, ">= 0")?;
-        check(self.lake.area_m2 > 0.0, "area", self.lake.area_m2, "> 0")?;
         check(
             p.storage_min_m3 < p.storage_max_m3,
             "dry_level",
@@ -411,47 +328,48 @@ impl ControllerConfig {
             "at or above h0",
         )?;
         check(
-            p.release_min_m3s >= 0.0,
-            "release_min",
-            p.release_min_m3s,
-            ">= 0",
-        )?;
-        check(
             p.release_min_m3s <= p.release_max_m3s,
             "release_max",
             p.release_max_m3s,
             "at least release_min",
+        )?;
+        Ok(())
+    }
+
+    /// The sizes the controller allocates and indexes from, whoever built the configuration:
+    /// the horizon (at most the [`HORIZON_MAX`] values of an external forecast), the ensemble's
+    /// members and own scenarios (their caps keep K within [`SCENARIO_COUNT_MAX`]), and a
+    /// positive control step and refit interval.
+    pub fn check_capacity(&self) -> Result<(), ControllerError> {
+        check(
+            (1..=HORIZON_MAX).contains(&self.horizon_steps),
+            "horizon",
+            self.horizon_steps,
+            &format!("1 to {HORIZON_MAX}"),
+        )?;
+        check(
+            (1..=ENSEMBLE_MEMBERS_MAX).contains(&self.ensemble_members),
+            "ensemble_members",
+            self.ensemble_members,
+            &format!("1 to {ENSEMBLE_MEMBERS_MAX}"),
+        )?;
+        check(
+            self.ensemble_augment <= ENSEMBLE_AUGMENT_MAX,
+            "ensemble_augment",
+            self.ensemble_augment,
+            &format!("0 to {ENSEMBLE_AUGMENT_MAX}"),
+        )?;
+        check(
+            self.problem.dt_s.is_finite() && self.problem.dt_s > 0.0,
+            "control_step",
+            self.problem.dt_s,
+            "> 0",
         )?;
         check(
             self.retrain_interval >= 1,
             "retrain_interval",
             self.retrain_interval,
             ">= 1",
-        )?;
-        check(
-            self.start_epoch_s.is_finite(),
-            "start_date",
-            self.start_epoch_s,
-            "a finite time",
-        )?;
-        let s = &self.solver_settings;
-        check(
-            s.tolerance > 0.0 && s.tolerance < 0.1,
-            "solver_tolerance",
-            s.tolerance,
-            "in (0, 0.1)",
-        )?;
-        check(
-            s.max_iterations >= 1,
-            "solver_max_iterations",
-            s.max_iterations,
-            ">= 1",
-        )?;
-        check(
-            s.time_limit_s > 0.0,
-            "step_time_limit",
-            s.time_limit_s,
-            "> 0",
         )?;
         Ok(())
     }
@@ -473,39 +391,5 @@ impl ControllerConfig {
             hourly: self.forecaster_options(),
             daily: DailyArOptions::default(),
         }
-    }
-}
-
-impl CostForm {
-    /// The FMU's `cost_form` code: 0 norm, 1 quadratic.
-    pub const fn code(self) -> i32 {
-        match self {
-            CostForm::Norm => 0,
-            CostForm::Quadratic => 1,
-        }
-    }
-
-    /// The cost form of a code, if it is one.
-    pub fn from_code(code: i32) -> Option<CostForm> {
-        [CostForm::Norm, CostForm::Quadratic]
-            .into_iter()
-            .find(|c| c.code() == code)
-    }
-}
-
-impl ScenarioBound {
-    /// The FMU's `scenario_bound` code: 0 the paper's formula, 1 the Campi–Garatti bound.
-    pub const fn code(self) -> i32 {
-        match self {
-            ScenarioBound::Explicit => 0,
-            ScenarioBound::CampiGaratti => 1,
-        }
-    }
-
-    /// The bound of a code, if it is one.
-    pub fn from_code(code: i32) -> Option<ScenarioBound> {
-        [ScenarioBound::Explicit, ScenarioBound::CampiGaratti]
-            .into_iter()
-            .find(|b| b.code() == code)
     }
 }

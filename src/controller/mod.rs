@@ -192,6 +192,7 @@ impl Controller {
         config: ControllerConfig,
         data: ControllerData,
     ) -> Result<(Controller, ControllerStart), ControllerError> {
+        config.check_capacity()?;
         config.validate()?;
         let scenario_count = config.scenario_count.resolve(config.decision_variables())?;
         let mut start = ControllerStart {
@@ -242,6 +243,7 @@ impl Controller {
     /// size the configuration did not allow), the planner's plans span the horizon, and the
     /// forecaster is there exactly when the strategy uses one.
     pub fn check_restored(&self) -> Result<(), ControllerError> {
+        self.config.check_capacity()?;
         self.config.validate()?;
         let k = self
             .config

@@ -7,6 +7,8 @@
 
 use std::ffi::{c_char, c_int, c_uint, c_void};
 
+use crate::fmi::Status;
+
 /// `fmi2Component`: the instance handle.
 pub type fmi2Component = *mut c_void;
 /// `fmi2ComponentEnvironment`: the importer's pointer passed back to its callbacks.
@@ -66,15 +68,9 @@ pub const fmi2LastSuccessfulTime: fmi2StatusKind = 2;
 /// `fmi2Terminated`.
 pub const fmi2Terminated: fmi2StatusKind = 3;
 
-/// `fmi2CallbackLogger`: variadic; lario always calls it with the format `"%s"`.
-pub type fmi2CallbackLogger = unsafe extern "C" fn(
-    component_environment: fmi2ComponentEnvironment,
-    instance_name: fmi2String,
-    status: fmi2Status,
-    category: fmi2String,
-    message: fmi2String,
-    ...
-);
+/// `fmi2CallbackLogger`: variadic; lario always calls it with the format `"%s"` (declared in
+/// the core, whose logger calls it).
+pub type fmi2CallbackLogger = crate::fmi::logging::Fmi2CallbackLogger;
 /// `fmi2CallbackAllocateMemory`.
 pub type fmi2CallbackAllocateMemory = unsafe extern "C" fn(nobj: usize, size: usize) -> *mut c_void;
 /// `fmi2CallbackFreeMemory`.
@@ -97,4 +93,9 @@ pub struct fmi2CallbackFunctions {
     pub stepFinished: Option<fmi2StepFinished>,
     /// Passed back to the logger.
     pub componentEnvironment: fmi2ComponentEnvironment,
+}
+
+/// The C value of a core status.
+pub const fn status(s: Status) -> fmi2Status {
+    s.code()
 }

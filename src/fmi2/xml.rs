@@ -1,12 +1,13 @@
-//! modelDescription.xml, generated from a model's variable table and GUID (one source of
-//! truth). Written by hand because fmi-schema 0.8 cannot write units, bounds or empty
-//! dependency lists (fmi2-notes.md §2.2); tests read the result back with fmi-schema.
+//! The FMI 2.0 modelDescription.xml, generated from a model's variable table and GUID (one
+//! source of truth). Written by hand because fmi-schema 0.8 cannot write units, bounds or empty
+//! dependency lists; tests read the result back with fmi-schema.
 
 use std::fmt::Write;
 
-use super::instance::ModelEntry;
-use super::logging::LOG_CATEGORIES;
-use super::model::{Causality, Initial, Start, Variability, Variable};
+use crate::fmi::instance::ModelEntry;
+use crate::fmi::logging::LOG_CATEGORIES;
+use crate::fmi::model::{Causality, Initial, Start, Variability, Variable};
+use crate::fmi::xml::{enumeration_types, escape, real};
 
 /// The XML text of `entry`'s modelDescription.xml.
 pub fn model_description(entry: &ModelEntry) -> String {
@@ -41,6 +42,31 @@ pub fn model_description(entry: &ModelEntry) -> String {
             let _ = writeln!(w, r#"    <Unit name="{}"/>"#, escape(unit));
         }
         let _ = writeln!(w, "  </UnitDefinitions>");
+    }
+    let types = enumeration_types(variables);
+    if !types.is_empty() {
+        let _ = writeln!(w, "  <TypeDefinitions>");
+        for t in types {
+            let _ = writeln!(
+                w,
+                r#"    <SimpleType name="{}" description="{}">"#,
+                escape(t.name),
+                escape(t.description)
+            );
+            let _ = writeln!(w, "      <Enumeration>");
+            for item in t.items {
+                let _ = writeln!(
+                    w,
+                    r#"        <Item name="{}" value="{}" description="{}"/>"#,
+                    escape(item.name),
+                    item.value,
+                    escape(item.description)
+                );
+            }
+            let _ = writeln!(w, "      </Enumeration>");
+            let _ = writeln!(w, "    </SimpleType>");
+        }
+        let _ = writeln!(w, "  </TypeDefinitions>");
     }
     let _ = writeln!(w, "  <LogCategories>");
     for (name, description) in LOG_CATEGORIES {
@@ -157,6 +183,9 @@ fn write_variable(w: &mut String, v: &Variable) {
         escape(v.description)
     );
     let mut attributes = String::new();
+    if let Some(t) = v.enumeration {
+        let _ = write!(attributes, r#" declaredType="{}""#, escape(t.name));
+    }
     if let Some(unit) = v.unit {
         let _ = write!(attributes, r#" unit="{}""#, escape(unit));
     }
@@ -179,106 +208,24 @@ fn write_variable(w: &mut String, v: &Variable) {
         Start::String(x) => {
             let _ = write!(attributes, r#" start="{}""#, escape(x));
         }
-        Start::RealCalculated | Start::BooleanCalculated | Start::IntegerCalculated => {}
+        Start::Enumeration(x) => {
+            let _ = write!(attributes, r#" start="{x}""#);
+        }
+        Start::RealCalculated
+        | Start::BooleanCalculated
+        | Start::IntegerCalculated
+        | Start::EnumerationCalculated => {}
     }
-    let _ = writeln!(w, "      <{}{attributes}/>", v.var_type().name());
+    let _ = writeln!(w, "      <{}{attributes}/>", v.type_element());
     let _ = writeln!(w, "    </ScalarVariable>");
-}
-
-/// A Real in the shortest form that reads back to the same f64.
-pub fn real(x: f64) -> String {
-    format!("{x:?}")
 }
 
 fn number(x: f64, start: Start) -> String {
     match start {
-        Start::Integer(_) | Start::IntegerCalculated => format!("{}", x as i64),
+        Start::Integer(_)
+        | Start::IntegerCalculated
+        | Start::Enumeration(_)
+        | Start::EnumerationCalculated => format!("{}", x as i64),
         _ => real(x),
     }
-}
-
-/// `text` with the characters XML gives a meaning to in attribute values replaced by entities.
-pub fn escape(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-/// The variable table as a Markdown table (name, causality, type, unit, start value,
-/// description), for the README: generated, so the documentation cannot drift from the
-/// table. Consecutive array elements `x[1]` … `x[n]` that differ only in their index share
-/// one row.
-pub fn variable_table_markdown(entry: &ModelEntry) -> String {
-    let variables = (entry.variables)();
-    let mut out = String::from("| name | causality | type | unit | start | description |\n");
-    out.push_str("|---|---|---|---|---|---|\n");
-    let mut i = 0;
-    while i < variables.len() {
-        let v = &variables[i];
-        let mut last = i;
-        if let Some((stem, _)) = array_element(v.name) {
-            while let Some(next) = variables.get(last + 1) {
-                let same = array_element(next.name).is_some_and(|(s, _)| s == stem)
-                    && next.causality == v.causality
-                    && next.start == v.start
-                    && next.unit == v.unit
-                    && next.description == v.description;
-                if !same {
-                    break;
-                }
-                last += 1;
-            }
-        }
-        let name = if last > i {
-            format!("`{}` … `{}`", v.name, variables[last].name)
-        } else {
-            format!("`{}`", v.name)
-        };
-        let causality = match v.causality {
-            Causality::Parameter => "parameter",
-            Causality::CalculatedParameter => "calculated parameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Local => "local",
-        };
-        let start = match v.start {
-            Start::Real(x) => real(x),
-            Start::Integer(x) => x.to_string(),
-            Start::Boolean(x) => x.to_string(),
-            Start::String(x) => format!("`{x}`"),
-            Start::RealCalculated | Start::BooleanCalculated | Start::IntegerCalculated => {
-                String::new()
-            }
-        };
-        let _ = writeln!(
-            out,
-            "| {name} | {causality} | {} | {} | {start} | {} |",
-            v.var_type().name(),
-            v.unit.unwrap_or(""),
-            markdown_text(v.description)
-        );
-        i = last + 1;
-    }
-    out
-}
-
-/// Text for a Markdown table cell: `|` would end the cell and `<…>` would read as HTML.
-fn markdown_text(text: &str) -> String {
-    text.replace('|', "\\|")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
-/// `("x", 3)` for `x[3]`, and `("x", 2)` for `x[2,5]` (FMI 2.0's structured name of a
-/// two-dimensional element, §2.2.9; the stem and the first index: the elements of such a family
-/// share one row too).
-fn array_element(name: &str) -> Option<(&str, usize)> {
-    let (stem, rest) = name.split_once('[')?;
-    let mut indices = rest.strip_suffix(']')?.split(',');
-    let first = indices.next()?.parse().ok()?;
-    for index in indices {
-        index.parse::<usize>().ok()?;
-    }
-    Some((stem, first))
 }

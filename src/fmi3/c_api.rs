@@ -87,6 +87,8 @@ forward! {
     fn fmi3GetString(instance: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, values: *mut fmi3String, n_values: usize) -> fmi3Status = get_string;
     fn fmi3SetFloat64(instance: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, values: *const fmi3Float64, n_values: usize) -> fmi3Status = set_float64;
     fn fmi3SetInt32(instance: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, values: *const fmi3Int32, n_values: usize) -> fmi3Status = set_int32;
+    fn fmi3GetInt64(instance: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, values: *mut fmi3Int64, n_values: usize) -> fmi3Status = get_int64;
+    fn fmi3SetInt64(instance: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, values: *const fmi3Int64, n_values: usize) -> fmi3Status = set_int64;
     fn fmi3SetBoolean(instance: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, values: *const fmi3Boolean, n_values: usize) -> fmi3Status = set_boolean;
     fn fmi3SetString(instance: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, values: *const fmi3String, n_values: usize) -> fmi3Status = set_string;
     fn fmi3GetNumberOfVariableDependencies(instance: fmi3Instance, vr: fmi3ValueReference, n: *mut usize) -> fmi3Status = get_number_of_variable_dependencies;
@@ -106,7 +108,6 @@ no_type! {
     fn fmi3GetInt16(*mut fmi3Int16) = "Int16";
     fn fmi3GetUInt16(*mut fmi3UInt16) = "UInt16";
     fn fmi3GetUInt32(*mut fmi3UInt32) = "UInt32";
-    fn fmi3GetInt64(*mut fmi3Int64) = "Int64";
     fn fmi3GetUInt64(*mut fmi3UInt64) = "UInt64";
     fn fmi3SetFloat32(*const fmi3Float32) = "Float32";
     fn fmi3SetInt8(*const fmi3Int8) = "Int8";
@@ -114,7 +115,6 @@ no_type! {
     fn fmi3SetInt16(*const fmi3Int16) = "Int16";
     fn fmi3SetUInt16(*const fmi3UInt16) = "UInt16";
     fn fmi3SetUInt32(*const fmi3UInt32) = "UInt32";
-    fn fmi3SetInt64(*const fmi3Int64) = "Int64";
     fn fmi3SetUInt64(*const fmi3UInt64) = "UInt64";
 }
 

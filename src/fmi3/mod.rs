@@ -1,9 +1,10 @@
-//! The generic FMI 3.0 co-simulation export layer, beside [`crate::fmi2`] and over the same
-//! models: a model implements [`crate::fmi2::FmuModel`] once and is exported under both
-//! standards from one library (the C names differ: `fmi2*` and `fmi3*`). What is generic is
-//! shared with the FMI 2.0 layer — the variable table, the instance with its call-sequence
-//! state, the declared bounds, logging, resources and the FMU state with its bytes; this module
-//! adds what FMI 3.0 says differently.
+//! The FMI 3.0 ABI layer over the FMI core ([`crate::fmi`]), beside [`crate::fmi2`] and over the
+//! same models, in the role of the Reference FMUs' `fmi3Functions.c`: a model implements
+//! [`crate::fmi::FmuModel`] once and is exported under both standards from one library (the C
+//! names differ: `fmi2*` and `fmi3*`). The core holds what both standards share — the variable
+//! table, the instance with its call-sequence state, the lifecycle, the declared bounds,
+//! logging, resources and the FMU state with its bytes; this module adds what FMI 3.0 says
+//! differently, and imports nothing from the FMI 2.0 layer.
 //!
 //! - [`types`]: the standard's C types.
 //! - [`table`]: the FMI 3.0 view of a variable table: scalar families `x[i]`, `x[i,j]` become

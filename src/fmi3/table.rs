@@ -12,8 +12,8 @@
 use std::collections::HashMap;
 use std::sync::{Mutex, OnceLock};
 
-use crate::fmi2::instance::ModelEntry;
-use crate::fmi2::model::{Causality, Dependencies, Initial, Start, VarType, Variability, Variable};
+use crate::fmi::instance::ModelEntry;
+use crate::fmi::model::{Causality, Dependencies, Initial, VarType, Variability, Variable};
 
 /// The causality of an FMI 3.0 variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,8 +67,10 @@ pub struct Variable3 {
     pub name: String,
     /// The FMI 3.0 value reference.
     pub vr: u32,
-    /// The base type.
+    /// The base type (FMI 2.0's: an Enumeration is an Integer, see `enumeration`).
     pub var_type: VarType,
+    /// The Enumeration type of an Enumeration variable (read and set as fmi3Int64).
+    pub enumeration: Option<&'static crate::fmi::settings::EnumType>,
     /// Causality.
     pub causality: Causality3,
     /// Variability (`time`: continuous).
@@ -99,12 +101,7 @@ impl Variable3 {
 
     /// Whether it has a start value (inputs and `initial="exact"` variables).
     pub fn has_start(&self) -> bool {
-        self.elements.iter().all(|row| {
-            !matches!(
-                row.start,
-                Start::RealCalculated | Start::BooleanCalculated | Start::IntegerCalculated
-            )
-        }) && self.causality != Causality3::Independent
+        self.elements.iter().all(|row| row.has_start()) && self.causality != Causality3::Independent
     }
 }
 
@@ -261,6 +258,7 @@ pub fn derive(rows: &'static [Variable]) -> Result<Table3, String> {
         name: "time".into(),
         vr: 0,
         var_type: VarType::Real,
+        enumeration: None,
         causality: Causality3::Independent,
         variability: Variability::Continuous,
         initial: None,
@@ -296,6 +294,7 @@ pub fn derive(rows: &'static [Variable]) -> Result<Table3, String> {
             name,
             vr,
             var_type: row.var_type(),
+            enumeration: row.enumeration,
             causality,
             variability: row.variability,
             initial: row.initial(),
@@ -357,6 +356,7 @@ fn fold_family(
         let same = row.causality == first.causality
             && row.variability == first.variability
             && row.var_type() == first.var_type()
+            && row.enumeration.map(|t| t.name) == first.enumeration.map(|t| t.name)
             && row.initial() == first.initial()
             && row.unit == first.unit
             && row.min == first.min
@@ -395,7 +395,7 @@ pub fn table_of(entry: &ModelEntry) -> Result<&'static Table3, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fmi2::model::var;
+    use crate::fmi::model::{var, Start};
 
     fn leak(rows: Vec<Variable>) -> &'static [Variable] {
         Box::leak(rows.into_boxed_slice())

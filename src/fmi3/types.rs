@@ -84,7 +84,7 @@ pub const fmi3Dependent: fmi3DependencyKind = 5;
 pub type fmi3IntervalQualifier = i32;
 
 /// `fmi3LogMessageCallback`.
-pub type fmi3LogMessageCallback = crate::fmi2::logging::Fmi3LogMessageCallback;
+pub type fmi3LogMessageCallback = crate::fmi::logging::Fmi3LogMessageCallback;
 /// `fmi3IntermediateUpdateCallback`: never called (providesIntermediateUpdate="false").
 pub type fmi3IntermediateUpdateCallback = Option<
     unsafe extern "C" fn(
@@ -104,3 +104,8 @@ pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(fmi3InstanceEnvir
 pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
 /// `fmi3UnlockPreemptionCallback`: never called.
 pub type fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
+
+/// The C value of a core status.
+pub const fn status(s: crate::fmi::Status) -> fmi3Status {
+    s.code()
+}

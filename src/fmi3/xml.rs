@@ -3,12 +3,11 @@
 
 use std::fmt::Write;
 
-use crate::fmi2::xml::{escape, real};
-
 use super::table::{table_of, type_name, Causality3, Dependency3, Table3, Variable3};
-use crate::fmi2::instance::ModelEntry;
-use crate::fmi2::logging::LOG_CATEGORIES;
-use crate::fmi2::model::{Initial, Start, Variability};
+use crate::fmi::instance::ModelEntry;
+use crate::fmi::logging::LOG_CATEGORIES;
+use crate::fmi::model::{Initial, Start, Variability};
+use crate::fmi::xml::{enumeration_types, escape, real};
 
 /// The SI decomposition of the units lario's tables use (`BaseUnit` exponents of m and s),
 /// with display units (`value_display = factor · value + offset`, FMI 3.0 §2.4.3). The first
@@ -120,6 +119,29 @@ pub fn model_description(entry: &ModelEntry) -> Result<String, String> {
         }
     }
     let _ = writeln!(w, "  </UnitDefinitions>");
+    let types = enumeration_types((entry.variables)());
+    if !types.is_empty() {
+        let _ = writeln!(w, "  <TypeDefinitions>");
+        for t in types {
+            let _ = writeln!(
+                w,
+                r#"    <EnumerationType name="{}" description="{}">"#,
+                escape(t.name),
+                escape(t.description)
+            );
+            for item in t.items {
+                let _ = writeln!(
+                    w,
+                    r#"      <Item name="{}" value="{}" description="{}"/>"#,
+                    escape(item.name),
+                    item.value,
+                    escape(item.description)
+                );
+            }
+            let _ = writeln!(w, "    </EnumerationType>");
+        }
+        let _ = writeln!(w, "  </TypeDefinitions>");
+    }
     let _ = writeln!(w, "  <LogCategories>");
     for (name, description) in LOG_CATEGORIES {
         let _ = writeln!(
@@ -194,7 +216,10 @@ fn attribute(_table: &Table3, list: Option<Vec<Dependency3>>) -> String {
 }
 
 fn write_variable(w: &mut String, v: &Variable3) {
-    let element = type_name(v.var_type);
+    let element = match v.enumeration {
+        Some(_) => "Enumeration",
+        None => type_name(v.var_type),
+    };
     let mut a = format!(r#"name="{}" valueReference="{}""#, escape(&v.name), v.vr);
     let Some(row) = v.row() else {
         // `time`: the independent variable, no start value.
@@ -204,6 +229,9 @@ fn write_variable(w: &mut String, v: &Variable3) {
         );
         return;
     };
+    if let Some(t) = v.enumeration {
+        let _ = write!(a, r#" declaredType="{}""#, escape(t.name));
+    }
     let _ = write!(a, r#" description="{}""#, escape(row.description));
     let _ = write!(a, r#" causality="{}""#, v.causality.name());
     let variability = match v.variability {
@@ -228,7 +256,13 @@ fn write_variable(w: &mut String, v: &Variable3) {
             let _ = write!(a, r#" displayUnit="{}""#, escape(u.display[0].0));
         }
     }
-    let integer = matches!(row.start, Start::Integer(_) | Start::IntegerCalculated);
+    let integer = matches!(
+        row.start,
+        Start::Integer(_)
+            | Start::IntegerCalculated
+            | Start::Enumeration(_)
+            | Start::EnumerationCalculated
+    );
     let bound = |x: f64| {
         if integer {
             format!("{}", x as i64)
@@ -249,8 +283,12 @@ fn write_variable(w: &mut String, v: &Variable3) {
             Start::Real(x) => Some(real(x)),
             Start::Integer(x) => Some(x.to_string()),
             Start::Boolean(x) => Some(x.to_string()),
+            Start::Enumeration(x) => Some(x.to_string()),
             Start::String(_) => None,
-            Start::RealCalculated | Start::BooleanCalculated | Start::IntegerCalculated => None,
+            Start::RealCalculated
+            | Start::BooleanCalculated
+            | Start::IntegerCalculated
+            | Start::EnumerationCalculated => None,
         })
         .collect();
     if !starts.is_empty() {
@@ -296,7 +334,10 @@ pub fn variable_table_markdown(entry: &ModelEntry) -> Result<String, String> {
             v.name,
             v.vr,
             v.causality.name(),
-            type_name(v.var_type),
+            match v.enumeration {
+                Some(t) => format!("Enumeration {}", t.name),
+                None => type_name(v.var_type).to_string(),
+            },
             description
                 .replace('|', "\\|")
                 .replace('<', "&lt;")

@@ -1,4 +1,4 @@
-//! The FMUs built on [`crate::fmi2`], one file per model. One library serves them all: the GUID
+//! The FMUs built on the FMI core [`crate::fmi`], one file per model. One library serves them all: the GUID
 //! passed to fmi2Instantiate picks the model, and fmu-build packages the same `.so` under each
 //! model's identifier. This is the one place that lists the models: [`MODELS`] and the exported
 //! C API in [`c_api`] come from the one `export_fmi2!` (of [`crate::fmi2::export`]) below; the
@@ -8,7 +8,7 @@ pub mod reservoir;
 pub mod resource_files;
 pub mod scenario_mpc;
 
-use crate::fmi2::ModelEntry;
+use crate::fmi::ModelEntry;
 
 pub use reservoir::Reservoir;
 pub use scenario_mpc::ScenarioMpc;

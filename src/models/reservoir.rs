@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::resource_files;
 use crate::constants as k;
 use crate::data::timeseries::StepTable;
-use crate::fmi2::model::{
+use crate::fmi::model::{
     var, Causality::*, Dependencies, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
     Variability::*, Variable,
 };

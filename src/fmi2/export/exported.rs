@@ -18,8 +18,8 @@
 ///
 /// expands to
 ///
-/// - `pub static MODELS: [ModelEntry; 2]`, one [`ModelEntry`] per model type (each an
-///   [`FmuModel`](crate::fmi2::FmuModel)), in the order given;
+/// - `pub static MODELS: [ModelEntry; 2]`, one [`ModelEntry`](crate::fmi::ModelEntry) per model type (each an
+///   [`FmuModel`](crate::fmi::FmuModel)), in the order given;
 /// - `pub mod c_api`, holding the 34 common and co-simulation functions of the standard as
 ///   `#[no_mangle] extern "C"` functions with its unprefixed names, each a forward to the
 ///   generic function of [`crate::fmi2::export`]. fmi2Instantiate passes `MODELS`, and the
@@ -30,7 +30,7 @@
 /// # Safety
 ///
 /// The generated functions rely on the importer keeping the
-/// [C API contract](crate::fmi2::export#safety); each one's `# Safety` section says which parts.
+/// [C API contract](crate::fmi::ffi#safety); each one's `# Safety` section says which parts.
 macro_rules! export_fmi2 {
     // One forward per function: the generic function under the standard's C name.
     (@forward $(
@@ -40,7 +40,7 @@ macro_rules! export_fmi2 {
         #[doc = ""]
         #[doc = "# Safety"]
         #[doc = ""]
-        #[doc = concat!("The [C API contract](crate::fmi2::export#safety), ", $parts, ".")]
+        #[doc = concat!("The [C API contract](crate::fmi::ffi#safety), ", $parts, ".")]
         #[unsafe(no_mangle)]
         pub unsafe extern "C" fn $name($($arg: $ty),*) $(-> $ret)? {
             // SAFETY: the importer's arguments are passed on unchanged, so the parts of the
@@ -55,8 +55,8 @@ macro_rules! export_fmi2 {
         $api_vis:vis mod $api:ident;
     ) => {
         $(#[$models_attr])*
-        $models_vis static $models: [$crate::fmi2::ModelEntry; [$(stringify!($model)),+].len()] =
-            [$($crate::fmi2::ModelEntry::of::<$model>()),+];
+        $models_vis static $models: [$crate::fmi::ModelEntry; [$(stringify!($model)),+].len()] =
+            [$($crate::fmi::ModelEntry::of::<$model>()),+];
 
         $(#[$api_attr])*
         #[allow(non_snake_case)]
@@ -84,7 +84,7 @@ macro_rules! export_fmi2 {
             ///
             /// # Safety
             ///
-            /// The [C API contract](crate::fmi2::export#safety), parts 2 and 6.
+            /// The [C API contract](crate::fmi::ffi#safety), parts 2 and 6.
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Instantiate(
                 instanceName: fmi2String,

@@ -1,11 +1,7 @@
 //! The lifecycle functions: inquiry, instantiation, freeing, logging, the experiment set-up
-//! and initialization mode, terminate and reset.
+//! and Initialization Mode, terminate and reset, each a call of the core.
 
 use super::*;
-
-// ---------------------------------------------------------------------------------------------
-// Inquire, instantiate, free, logging
-// ---------------------------------------------------------------------------------------------
 
 /// fmi2GetTypesPlatform.
 pub(crate) fn get_types_platform() -> *const c_char {
@@ -32,109 +28,55 @@ pub(crate) unsafe fn instantiate(
     functions: *const fmi2CallbackFunctions,
     logging_on: fmi2Boolean,
 ) -> fmi2Component {
-    catch_unwind(|| {
-        // SAFETY: the caller's contract, parts 2 and 6, is what `instantiate_unguarded` needs.
-        unsafe {
-            instantiate_unguarded(
-                models,
-                instance_name,
-                fmu_type,
-                guid,
-                resource_location,
-                functions,
-                logging_on,
+    std::panic::catch_unwind(|| {
+        // Without callbacks there is nowhere to say what is wrong (as in the Reference FMUs).
+        // SAFETY: part 6: `functions` is NULL or readable during the call.
+        let Some(functions) = (unsafe { functions.as_ref() }) else {
+            return ptr::null_mut();
+        };
+        if functions.logger.is_none() {
+            return ptr::null_mut();
+        }
+        // SAFETY: part 2 for the instance name.
+        let name = unsafe { c_str(instance_name) }.unwrap_or("");
+        // SAFETY: part 6: the logger may be called with this environment until
+        // fmi2FreeInstance, which drops the instance and with it the logger.
+        let logger = unsafe {
+            Logger::new_fmi2(
+                functions.logger,
+                functions.componentEnvironment,
+                name,
+                logging_on != 0,
             )
+        };
+        if fmu_type != fmi2CoSimulation {
+            logger.error(&format!(
+                "fmi2Instantiate: fmuType {fmu_type} is not supported: lario FMUs are \
+                 co-simulation only"
+            ));
+            return ptr::null_mut();
+        }
+        // SAFETY: part 2 for the resource location.
+        let resources = match unsafe { c_str(resource_location) } {
+            None => Ok(Resources { dir: None }),
+            Some(uri) => resources_from_uri(uri).map(|dir| Resources { dir: Some(dir) }),
+        };
+        // SAFETY: part 2 for the GUID.
+        let guid = unsafe { c_str(guid) };
+        match core::instantiate(
+            models,
+            FmiVersion::Fmi2,
+            "fmi2Instantiate",
+            name,
+            guid,
+            resources,
+            logger,
+        ) {
+            Some(instance) => Box::into_raw(Box::new(instance)) as fmi2Component,
+            None => ptr::null_mut(),
         }
     })
     .unwrap_or(ptr::null_mut())
-}
-
-/// The body of [`instantiate`].
-///
-/// # Safety
-///
-/// As for [`instantiate`].
-unsafe fn instantiate_unguarded(
-    models: &'static [ModelEntry],
-    instance_name: fmi2String,
-    fmu_type: fmi2Type,
-    guid: fmi2String,
-    resource_location: fmi2String,
-    functions: *const fmi2CallbackFunctions,
-    logging_on: fmi2Boolean,
-) -> fmi2Component {
-    // Without callbacks there is nowhere to say what is wrong (as in the Reference FMUs).
-    // SAFETY: part 6: `functions` is NULL or readable during the call.
-    let Some(functions) = (unsafe { functions.as_ref() }) else {
-        return ptr::null_mut();
-    };
-    if functions.logger.is_none() {
-        return ptr::null_mut();
-    }
-    // SAFETY: part 2 for the instance name.
-    let name = unsafe { c_str(instance_name) }.unwrap_or("");
-    // SAFETY: part 6: the logger may be called with this environment until fmi2FreeInstance,
-    // which drops the instance and with it the logger.
-    let logger = unsafe {
-        Logger::new(
-            functions.logger,
-            functions.componentEnvironment,
-            name,
-            logging_on != 0,
-        )
-    };
-    let fail = |message: String| {
-        logger.error(&format!("fmi2Instantiate: {message}"));
-        ptr::null_mut()
-    };
-    if instance_name.is_null() || name.is_empty() {
-        return fail("missing instance name".into());
-    }
-    if fmu_type != fmi2CoSimulation {
-        return fail(format!(
-            "fmuType {fmu_type} is not supported: lario FMUs are co-simulation only"
-        ));
-    }
-    // SAFETY: part 2 for the GUID.
-    let Some(guid) = (unsafe { c_str(guid) }) else {
-        return fail("missing GUID".into());
-    };
-    let Some(entry) = models.iter().find(|e| e.guid() == guid) else {
-        return fail(format!(
-            "wrong GUID {guid}: it matches none of this library's models"
-        ));
-    };
-    // SAFETY: part 2 for the resource location.
-    let resources = match unsafe { c_str(resource_location) } {
-        None => Resources { dir: None },
-        Some(uri) => match resources_from_uri(uri) {
-            Ok(dir) => Resources { dir: Some(dir) },
-            Err(message) => return fail(message),
-        },
-    };
-    let model = match (entry.instantiate)(&resources) {
-        Ok(model) => model,
-        Err(message) => return fail(message),
-    };
-    let instance = Box::new(Instance {
-        name: name.to_string(),
-        logger,
-        entry,
-        resources,
-        state: State::Instantiated,
-        model,
-        start_time: 0.0,
-        stop_time: None,
-        time: 0.0,
-        string_buffer: Vec::new(),
-        initial_outputs_current: false,
-    });
-    instance.logger.log(
-        fmi2OK,
-        "logEvents",
-        &format!("instantiated {}", entry.info.model_identifier),
-    );
-    Box::into_raw(instance) as fmi2Component
 }
 
 /// fmi2FreeInstance.
@@ -143,13 +85,8 @@ unsafe fn instantiate_unguarded(
 ///
 /// Part 1 of the contract holds for `c`, which is not used again.
 pub(crate) unsafe fn free_instance(c: fmi2Component) {
-    if c.is_null() {
-        return;
-    }
-    // SAFETY: part 1: a non-NULL `c` is the `Box<Instance>` `instantiate` leaked, not freed
-    // yet and not in use by another call; the importer does not use it after this call.
-    let instance = unsafe { Box::from_raw(c as *mut Instance) };
-    let _ = catch_unwind(AssertUnwindSafe(|| drop(instance)));
+    // SAFETY: part 1: `c` is NULL or the `Box<Instance>` of `instantiate`, not used again.
+    unsafe { ffi::free_component::<Instance>(c) }
 }
 
 /// fmi2SetDebugLogging.
@@ -164,35 +101,28 @@ pub(crate) unsafe fn set_debug_logging(
     categories: *const fmi2String,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2SetDebugLogging",
-        allowed::DEBUG_LOGGING,
-        |instance| {
-            // SAFETY: part 3: `categories` is an input array of `n_categories` strings.
-            let categories = unsafe { slice(categories, n_categories) }?;
-            let names = categories
-                .iter()
-                .map(|&p| {
-                    // SAFETY: part 2 for each string of the input array.
-                    unsafe { c_str(p) }
-                        .map(str::to_string)
-                        .ok_or_else(|| Failure::Error("a category is NULL or not UTF-8".into()))
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            instance
-                .logger
-                .set_debug_logging(logging_on != 0, &names)
-                .map_err(Failure::Error)?;
-            Ok(fmi2OK)
-        },
-    )
+    unsafe {
+        guarded(
+            c,
+            "fmi2SetDebugLogging",
+            allowed::DEBUG_LOGGING,
+            |instance| {
+                // SAFETY: part 3: `categories` is an input array of `n_categories` strings.
+                let categories = unsafe { slice(categories, n_categories) }?;
+                let names = categories
+                    .iter()
+                    .map(|&p| {
+                        // SAFETY: part 2 for each string of the input array.
+                        unsafe { c_str(p) }
+                            .map(str::to_string)
+                            .ok_or_else(|| Failure::Error("a category is NULL or not UTF-8".into()))
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                core::set_debug_logging(instance, logging_on != 0, &names)
+            },
+        )
+    }
 }
-
-// ---------------------------------------------------------------------------------------------
-// Experiment and initialization
-// ---------------------------------------------------------------------------------------------
 
 /// fmi2SetupExperiment.
 ///
@@ -207,27 +137,13 @@ pub(crate) unsafe fn setup_experiment(
     stop_time_defined: fmi2Boolean,
     stop_time: fmi2Real,
 ) -> fmi2Status {
+    let stop = (stop_time_defined != 0).then_some(stop_time);
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2SetupExperiment",
-        allowed::SETUP,
-        |instance| {
-            if !start_time.is_finite() {
-                return error(format!("startTime {start_time} is not finite"));
-            }
-            if stop_time_defined != 0 && !(stop_time.is_finite() && stop_time >= start_time) {
-                return error(format!(
-                    "stopTime {stop_time} is not a finite time after startTime {start_time}"
-                ));
-            }
-            instance.start_time = start_time;
-            instance.time = start_time;
-            instance.stop_time = (stop_time_defined != 0).then_some(stop_time);
-            Ok(fmi2OK)
-        },
-    )
+    unsafe {
+        guarded(c, "fmi2SetupExperiment", allowed::SETUP, |instance| {
+            core::setup_experiment(instance, start_time, stop)
+        })
+    }
 }
 
 /// fmi2EnterInitializationMode.
@@ -237,17 +153,14 @@ pub(crate) unsafe fn setup_experiment(
 /// Part 1 of the contract holds for `c`.
 pub(crate) unsafe fn enter_initialization_mode(c: fmi2Component) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2EnterInitializationMode",
-        allowed::ENTER_INIT,
-        |instance| {
-            instance.state = State::InitializationMode;
-            instance.initial_outputs_current = false;
-            Ok(fmi2OK)
-        },
-    )
+    unsafe {
+        guarded(
+            c,
+            "fmi2EnterInitializationMode",
+            allowed::ENTER_INIT,
+            core::enter_initialization_mode,
+        )
+    }
 }
 
 /// fmi2ExitInitializationMode.
@@ -257,24 +170,14 @@ pub(crate) unsafe fn enter_initialization_mode(c: fmi2Component) -> fmi2Status {
 /// Part 1 of the contract holds for `c`.
 pub(crate) unsafe fn exit_initialization_mode(c: fmi2Component) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2ExitInitializationMode",
-        allowed::EXIT_INIT,
-        |instance| {
-            check_declared_bounds((instance.entry.variables)(), instance.model.as_ref())
-                .map_err(Failure::Error)?;
-            instance.refresh_initial_outputs().map_err(Failure::Error)?;
-            let mut log = Instance::model_log(&instance.logger);
-            instance
-                .model
-                .exit_initialization(&instance.resources, &mut log)
-                .map_err(Failure::Error)?;
-            instance.state = State::StepComplete;
-            Ok(fmi2OK)
-        },
-    )
+    unsafe {
+        guarded(
+            c,
+            "fmi2ExitInitializationMode",
+            allowed::EXIT_INIT,
+            core::exit_initialization_mode,
+        )
+    }
 }
 
 /// fmi2Terminate.
@@ -284,11 +187,7 @@ pub(crate) unsafe fn exit_initialization_mode(c: fmi2Component) -> fmi2Status {
 /// Part 1 of the contract holds for `c`.
 pub(crate) unsafe fn terminate(c: fmi2Component) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2Terminate", allowed::TERMINATE, |instance| {
-        instance.state = State::Terminated;
-        Ok(fmi2OK)
-    })
+    unsafe { guarded(c, "fmi2Terminate", allowed::TERMINATE, core::terminate) }
 }
 
 /// fmi2Reset.
@@ -298,15 +197,5 @@ pub(crate) unsafe fn terminate(c: fmi2Component) -> fmi2Status {
 /// Part 1 of the contract holds for `c`.
 pub(crate) unsafe fn reset(c: fmi2Component) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2Reset", allowed::RESET, |instance| {
-        instance.model =
-            (instance.entry.instantiate)(&instance.resources).map_err(Failure::Error)?;
-        instance.state = State::Instantiated;
-        instance.start_time = 0.0;
-        instance.stop_time = None;
-        instance.time = 0.0;
-        instance.initial_outputs_current = false;
-        Ok(fmi2OK)
-    })
+    unsafe { guarded(c, "fmi2Reset", allowed::RESET, core::reset) }
 }

@@ -1,10 +1,7 @@
-//! FMU state: get, set, free, and the byte form (serialize, deserialize).
+//! FMU state: get, set, free, and the byte form (serialize, deserialize), each a call of the
+//! core.
 
 use super::*;
-
-// ---------------------------------------------------------------------------------------------
-// FMU state
-// ---------------------------------------------------------------------------------------------
 
 /// fmi2GetFMUstate.
 ///
@@ -13,21 +10,12 @@ use super::*;
 /// Parts 1, 4 and 5 of the contract hold for the arguments.
 pub(crate) unsafe fn get_fmu_state(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2GetFMUstate",
-        allowed::GET_STATE,
-        |instance| {
-            // SAFETY: part 4 for the slot.
-            let Some(slot) = (unsafe { out_value(state) }) else {
-                return error("FMUstate is NULL");
-            };
-            // SAFETY: part 5 for the state in the slot.
-            unsafe { store_snapshot(slot, Snapshot::of(instance)) };
-            Ok(fmi2OK)
-        },
-    )
+    unsafe {
+        guarded(c, "fmi2GetFMUstate", allowed::GET_STATE, |instance| {
+            // SAFETY: part 4 for the slot, part 5 for the state in it.
+            unsafe { core::get_fmu_state(instance, out_value(state)) }
+        })
+    }
 }
 
 /// fmi2SetFMUstate.
@@ -37,20 +25,12 @@ pub(crate) unsafe fn get_fmu_state(c: fmi2Component, state: *mut fmi2FMUstate) -
 /// Parts 1 and 5 of the contract hold for the arguments.
 pub(crate) unsafe fn set_fmu_state(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2SetFMUstate",
-        allowed::SET_STATE,
-        |instance| {
+    unsafe {
+        guarded(c, "fmi2SetFMUstate", allowed::SET_STATE, |instance| {
             // SAFETY: part 5 for `state`.
-            let Some(snapshot) = (unsafe { snapshot(state) }) else {
-                return error("FMUstate is NULL");
-            };
-            snapshot.restore(instance).map_err(Failure::Error)?;
-            Ok(fmi2OK)
-        },
-    )
+            core::set_fmu_state(instance, unsafe { ffi::snapshot(state) }.map(|s| &*s))
+        })
+    }
 }
 
 /// fmi2FreeFMUstate: frees the state in the slot and sets the slot to NULL.
@@ -60,25 +40,12 @@ pub(crate) unsafe fn set_fmu_state(c: fmi2Component, state: fmi2FMUstate) -> fmi
 /// Parts 1, 4 and 5 of the contract hold for the arguments.
 pub(crate) unsafe fn free_fmu_state(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2FreeFMUstate",
-        allowed::SET_STATE,
-        |_instance| {
-            // SAFETY: part 4 for the slot.
-            let Some(slot) = (unsafe { out_value(state) }) else {
-                return error("FMUstate is NULL");
-            };
-            if !slot.is_null() {
-                // SAFETY: part 5: the state is a `Box<Snapshot>` leaked by `store_snapshot` and
-                // not freed; the slot is cleared at once, so this library never frees it twice.
-                drop(unsafe { Box::from_raw(*slot as *mut Snapshot) });
-                *slot = ptr::null_mut();
-            }
-            Ok(fmi2OK)
-        },
-    )
+    unsafe {
+        guarded(c, "fmi2FreeFMUstate", allowed::SET_STATE, |_| {
+            // SAFETY: part 4 for the slot, part 5 for the state in it.
+            unsafe { core::free_fmu_state(out_value(state)) }
+        })
+    }
 }
 
 /// fmi2SerializedFMUstateSize.
@@ -92,24 +59,13 @@ pub(crate) unsafe fn serialized_fmu_state_size(
     size: *mut usize,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2SerializedFMUstateSize",
-        allowed::SET_STATE,
-        |_instance| {
-            // SAFETY: part 5 for `state`.
-            let Some(snapshot) = (unsafe { snapshot(state) }) else {
-                return error("FMUstate is NULL");
-            };
-            // SAFETY: part 4 for `size`.
-            let Some(size) = (unsafe { out_value(size) }) else {
-                return error("size is NULL");
-            };
-            *size = snapshot.to_bytes().map_err(Failure::Error)?.len();
-            Ok(fmi2OK)
-        },
-    )
+    unsafe {
+        guarded(c, "fmi2SerializedFMUstateSize", allowed::SET_STATE, |_| {
+            // SAFETY: part 5 for `state`, part 4 for `size`.
+            let (snapshot, size) = unsafe { (ffi::snapshot(state), out_value(size)) };
+            core::serialized_size(snapshot.map(|s| &*s), size)
+        })
+    }
 }
 
 /// fmi2SerializeFMUstate.
@@ -124,30 +80,18 @@ pub(crate) unsafe fn serialize_fmu_state(
     size: usize,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2SerializeFMUstate",
-        allowed::SET_STATE,
-        |_instance| {
-            // SAFETY: part 5 for `state`.
-            let Some(snapshot) = (unsafe { snapshot(state) }) else {
-                return error("FMUstate is NULL");
-            };
-            let bytes = snapshot.to_bytes().map_err(Failure::Error)?;
-            if size < bytes.len() {
-                return error(format!(
-                    "the buffer has {size} bytes, the state needs {}",
-                    bytes.len()
-                ));
+    unsafe {
+        guarded(c, "fmi2SerializeFMUstate", allowed::SET_STATE, |_| {
+            // SAFETY: part 5 for `state`, part 3 for the output array of `size` bytes.
+            unsafe {
+                core::serialize(
+                    ffi::snapshot(state).map(|s| &*s),
+                    serialized_state as *mut u8,
+                    size,
+                )
             }
-            // SAFETY: part 3: `serialized_state` is an output array of `size` ≥ `bytes.len()`
-            // bytes.
-            let out = unsafe { slice_mut(serialized_state as *mut u8, bytes.len()) }?;
-            out.copy_from_slice(&bytes);
-            Ok(fmi2OK)
-        },
-    )
+        })
+    }
 }
 
 /// fmi2DeSerializeFMUstate.
@@ -162,22 +106,17 @@ pub(crate) unsafe fn de_serialize_fmu_state(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2DeSerializeFMUstate",
-        allowed::SET_STATE,
-        |instance| {
-            // SAFETY: part 4 for the slot.
-            let Some(slot) = (unsafe { out_value(state) }) else {
-                return error("FMUstate is NULL");
-            };
-            // SAFETY: part 3: `serialized_state` is an input array of `size` bytes.
-            let bytes = unsafe { slice(serialized_state as *const u8, size) }?;
-            let snapshot = Snapshot::from_bytes(bytes, instance.entry).map_err(Failure::Error)?;
-            // SAFETY: part 5 for the state in the slot.
-            unsafe { store_snapshot(slot, snapshot) };
-            Ok(fmi2OK)
-        },
-    )
+    unsafe {
+        guarded(
+            c,
+            "fmi2DeSerializeFMUstate",
+            allowed::SET_STATE,
+            |instance| {
+                // SAFETY: part 3: `serialized_state` is an input array of `size` bytes.
+                let bytes = unsafe { slice(serialized_state as *const u8, size) }?;
+                // SAFETY: part 4 for the slot, part 5 for the state in it.
+                unsafe { core::deserialize(instance, bytes, out_value(state)) }
+            },
+        )
+    }
 }

@@ -3,9 +3,19 @@
 
 use super::*;
 
-// ---------------------------------------------------------------------------------------------
-// Not supported by lario's models: exported, logged, fmi2Error
-// ---------------------------------------------------------------------------------------------
+/// A function lario's models do not support: logged with `why`, fmi2Error, the state kept.
+///
+/// # Safety
+///
+/// Part 1 of the contract holds for `c`.
+unsafe fn unsupported(c: fmi2Component, function: &str, why: &str) -> fmi2Status {
+    // SAFETY: part 1 for `c`.
+    unsafe {
+        guarded(c, function, allowed::UNSUPPORTED, |_| {
+            Err(Failure::Unsupported(why.to_string()))
+        })
+    }
+}
 
 /// fmi2GetDirectionalDerivative: not provided. Only `c` is read.
 ///
@@ -22,18 +32,13 @@ pub(crate) unsafe fn get_directional_derivative(
     _dv_unknown: *mut fmi2Real,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2GetDirectionalDerivative",
-        allowed::UNSUPPORTED,
-        |_| {
-            Err(Failure::Unsupported(
-                "directional derivatives are not provided (providesDirectionalDerivative=false)"
-                    .into(),
-            ))
-        },
-    )
+    unsafe {
+        unsupported(
+            c,
+            "fmi2GetDirectionalDerivative",
+            "directional derivatives are not provided (providesDirectionalDerivative=false)",
+        )
+    }
 }
 
 /// fmi2SetRealInputDerivatives: not used. Only `c` is read.
@@ -49,19 +54,14 @@ pub(crate) unsafe fn set_real_input_derivatives(
     _value: *const fmi2Real,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2SetRealInputDerivatives",
-        allowed::UNSUPPORTED,
-        |_| {
-            Err(Failure::Unsupported(
-                "inputs are held constant over a step; input derivatives are not used \
-                 (canInterpolateInputs=false)"
-                    .into(),
-            ))
-        },
-    )
+    unsafe {
+        unsupported(
+            c,
+            "fmi2SetRealInputDerivatives",
+            "inputs are held constant over a step; input derivatives are not used \
+             (canInterpolateInputs=false)",
+        )
+    }
 }
 
 /// fmi2GetRealOutputDerivatives: not provided. Only `c` is read.
@@ -77,17 +77,13 @@ pub(crate) unsafe fn get_real_output_derivatives(
     _value: *mut fmi2Real,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2GetRealOutputDerivatives",
-        allowed::UNSUPPORTED,
-        |_| {
-            Err(Failure::Unsupported(
-                "output derivatives are not provided (maxOutputDerivativeOrder=0)".into(),
-            ))
-        },
-    )
+    unsafe {
+        unsupported(
+            c,
+            "fmi2GetRealOutputDerivatives",
+            "output derivatives are not provided (maxOutputDerivativeOrder=0)",
+        )
+    }
 }
 
 /// fmi2CancelStep: steps are synchronous.
@@ -97,20 +93,13 @@ pub(crate) unsafe fn get_real_output_derivatives(
 /// Part 1 of the contract holds for `c`.
 pub(crate) unsafe fn cancel_step(c: fmi2Component) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2CancelStep", allowed::UNSUPPORTED, |_| {
-        Err(Failure::Unsupported(
-            "steps are synchronous and never pending, so there is nothing to cancel".into(),
-        ))
-    })
-}
-
-// ---------------------------------------------------------------------------------------------
-// Stepping and status
-// ---------------------------------------------------------------------------------------------
-
-pub(crate) fn is_close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= TIME_TOLERANCE * (1.0 + a.abs().max(b.abs()))
+    unsafe {
+        unsupported(
+            c,
+            "fmi2CancelStep",
+            "steps are synchronous and never pending, so there is nothing to cancel",
+        )
+    }
 }
 
 /// fmi2DoStep.
@@ -125,42 +114,16 @@ pub(crate) unsafe fn do_step(
     _no_set_fmu_state_prior_to_current_point: fmi2Boolean,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2DoStep", allowed::DO_STEP, |instance| {
-        let (t, h) = (current_communication_point, communication_step_size);
-        if !t.is_finite() || !is_close(t, instance.time) {
-            return error(format!(
-                "currentCommunicationPoint {t} is not the last communication point {}",
-                instance.time
-            ));
-        }
-        if !(h.is_finite() && h > 0.0) {
-            return error(format!("communicationStepSize {h} must be > 0"));
-        }
-        check_step_advances(t, h).map_err(Failure::Error)?;
-        if let Some(stop) = instance.stop_time {
-            if t + h > stop && !is_close(t + h, stop) {
-                return error(format!("the step to {} passes the stop time {stop}", t + h));
-            }
-        }
-        let mut log = Instance::model_log(&instance.logger);
-        let outcome = instance
-            .model
-            .do_step(instance.time, h, &mut log)
-            .map_err(Failure::Error)?;
-        instance.time = t + h;
-        Ok(match outcome {
-            StepOutcome::Ok => fmi2OK,
-            StepOutcome::Warning(message) => {
-                instance.logger.log(
-                    fmi2Warning,
-                    "logStatusWarning",
-                    &format!("fmi2DoStep: {message}"),
-                );
-                fmi2Warning
-            }
+    unsafe {
+        guarded(c, "fmi2DoStep", allowed::DO_STEP, |instance| {
+            core::do_step(
+                instance,
+                "fmi2DoStep",
+                current_communication_point,
+                communication_step_size,
+            )
         })
-    })
+    }
 }
 
 /// fmi2GetStatus: only fmi2DoStepStatus, which is always fmi2OK (doStep is synchronous).
@@ -174,19 +137,20 @@ pub(crate) unsafe fn get_status(
     value: *mut fmi2Status,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2GetStatus", allowed::STATUS, |_| {
-        // SAFETY: part 4 for `value`.
-        let Some(value) = (unsafe { out_value(value) }) else {
-            return error("value is NULL");
-        };
-        if s != fmi2DoStepStatus {
-            return Ok(fmi2Discard);
-        }
-        // doStep is synchronous: it has always finished when this is asked.
-        *value = fmi2OK;
-        Ok(fmi2OK)
-    })
+    unsafe {
+        guarded(c, "fmi2GetStatus", allowed::STATUS, |_| {
+            // SAFETY: part 4 for `value`.
+            let Some(value) = (unsafe { out_value(value) }) else {
+                return error("value is NULL");
+            };
+            if s != fmi2DoStepStatus {
+                return Ok(Status::Discard);
+            }
+            // doStep is synchronous: it has always finished when this is asked.
+            *value = fmi2OK;
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// fmi2GetRealStatus: only fmi2LastSuccessfulTime.
@@ -200,18 +164,19 @@ pub(crate) unsafe fn get_real_status(
     value: *mut fmi2Real,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2GetRealStatus", allowed::STATUS, |instance| {
-        // SAFETY: part 4 for `value`.
-        let Some(value) = (unsafe { out_value(value) }) else {
-            return error("value is NULL");
-        };
-        if s != fmi2LastSuccessfulTime {
-            return Ok(fmi2Discard);
-        }
-        *value = instance.time;
-        Ok(fmi2OK)
-    })
+    unsafe {
+        guarded(c, "fmi2GetRealStatus", allowed::STATUS, |instance| {
+            // SAFETY: part 4 for `value`.
+            let Some(value) = (unsafe { out_value(value) }) else {
+                return error("value is NULL");
+            };
+            if s != fmi2LastSuccessfulTime {
+                return Ok(Status::Discard);
+            }
+            *value = instance.time;
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// fmi2GetIntegerStatus: no integer status exists; fmi2Discard. Only `c` is read.
@@ -225,10 +190,11 @@ pub(crate) unsafe fn get_integer_status(
     _value: *mut fmi2Integer,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2GetIntegerStatus", allowed::STATUS, |_| {
-        Ok(fmi2Discard)
-    })
+    unsafe {
+        guarded(c, "fmi2GetIntegerStatus", allowed::STATUS, |_| {
+            Ok(Status::Discard)
+        })
+    }
 }
 
 /// fmi2GetBooleanStatus: only fmi2Terminated.
@@ -242,27 +208,23 @@ pub(crate) unsafe fn get_boolean_status(
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi2GetBooleanStatus",
-        allowed::STATUS,
-        |instance| {
+    unsafe {
+        guarded(c, "fmi2GetBooleanStatus", allowed::STATUS, |instance| {
             // SAFETY: part 4 for `value`.
             let Some(value) = (unsafe { out_value(value) }) else {
                 return error("value is NULL");
             };
             if s != fmi2Terminated {
-                return Ok(fmi2Discard);
+                return Ok(Status::Discard);
             }
             *value = if instance.state == State::Terminated {
                 fmi2True
             } else {
                 fmi2False
             };
-            Ok(fmi2OK)
-        },
-    )
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// fmi2GetStringStatus: no string status exists; fmi2Discard. Only `c` is read.
@@ -276,8 +238,9 @@ pub(crate) unsafe fn get_string_status(
     _value: *mut fmi2String,
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2GetStringStatus", allowed::STATUS, |_| {
-        Ok(fmi2Discard)
-    })
+    unsafe {
+        guarded(c, "fmi2GetStringStatus", allowed::STATUS, |_| {
+            Ok(Status::Discard)
+        })
+    }
 }

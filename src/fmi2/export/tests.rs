@@ -2,9 +2,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::stepping::is_close;
 use super::*;
-use crate::fmi2::model::{var, FmuModel, Log, ModelInfo, Start, Variable};
+use crate::fmi::cosimulation::is_close;
+use crate::fmi::model::{
+    var, Causality, FmuModel, Log, ModelInfo, Start, StepOutcome, Variability, Variable,
+};
 
 /// The layer's own test model: a tunable `gain` and the output `y = gain · t`; a negative
 /// gain makes doStep panic.
@@ -88,9 +90,10 @@ static MODELS: [ModelEntry; 1] = [ModelEntry::of::<Probe>()];
 fn probe() -> Box<Instance> {
     let entry = &MODELS[0];
     Box::new(Instance {
+        version: FmiVersion::Fmi2,
         name: "probe".into(),
         // SAFETY: no callback, so nothing is ever called.
-        logger: unsafe { Logger::new(None, ptr::null_mut(), "probe", false) },
+        logger: unsafe { Logger::new_fmi2(None, ptr::null_mut(), "probe", false) },
         entry,
         resources: Resources::default(),
         state: State::Instantiated,
@@ -105,13 +108,10 @@ fn probe() -> Box<Instance> {
 
 #[test]
 fn a_panic_in_a_body_becomes_fatal_and_the_instance_accepts_only_free() {
-    let mut instance = probe();
-    let status = guarded(Some(&mut instance), "probe", allowed::SETUP, |_| {
-        panic!("deliberate")
-    });
+    let c = Box::into_raw(probe()) as fmi2Component;
+    // SAFETY: `c` is a live instance used by this thread alone.
+    let status = unsafe { guarded(c, "probe", allowed::SETUP, |_| panic!("deliberate")) };
     assert_eq!(status, fmi2Fatal);
-    assert_eq!(instance.state, State::Fatal);
-    let c = Box::into_raw(instance) as fmi2Component;
     // SAFETY: `c` is a live instance used by this thread alone, freed once at the end.
     unsafe {
         assert_eq!(enter_initialization_mode(c), fmi2Error);

@@ -1,93 +1,30 @@
-//! The getters and setters: value references checked against the variable table, types,
-//! causality and variability, and non-finite Reals refused.
+//! The getters and setters: value references checked against the variable table (unique per
+//! base type in FMI 2.0), then the core's rules of get and set.
 
 use super::*;
+use crate::fmi::instance::DynModel;
+use crate::fmi::logging::to_c_string;
+use crate::fmi::model::Variable;
 
-// ---------------------------------------------------------------------------------------------
-// Getters and setters
-// ---------------------------------------------------------------------------------------------
-
-/// Checks that every value reference names a variable of `var_type`.
+/// The rows behind `vrs`, each a variable of `var_type`.
 fn lookup(
     instance: &Instance,
     vrs: &[fmi2ValueReference],
     var_type: VarType,
-) -> Result<(), Failure> {
-    for &vr in vrs {
-        if instance.entry.variable(vr, var_type).is_none() {
-            return error(format!(
-                "unknown value reference {vr} for type {}",
-                var_type.name()
-            ));
-        }
-    }
-    Ok(())
+) -> Result<Vec<&'static Variable>, Failure> {
+    vrs.iter()
+        .map(|&vr| {
+            instance.entry.variable(vr, var_type).ok_or_else(|| {
+                Failure::Error(format!(
+                    "unknown value reference {vr} for type {}",
+                    var_type.name()
+                ))
+            })
+        })
+        .collect()
 }
 
-/// Checks that every value reference names a variable of `var_type` that may be set now.
-fn check_settable(
-    instance: &Instance,
-    vrs: &[fmi2ValueReference],
-    var_type: VarType,
-) -> Result<(), Failure> {
-    for &vr in vrs {
-        let Some(v) = instance.entry.variable(vr, var_type) else {
-            return error(format!(
-                "unknown value reference {vr} for type {}",
-                var_type.name()
-            ));
-        };
-        let initialized = matches!(instance.state, State::StepComplete | State::StepFailed);
-        let settable = match (v.causality, v.variability) {
-            (Causality::Input, _) => true,
-            (Causality::Parameter, Variability::Tunable) => true,
-            (Causality::Parameter, Variability::Fixed) => !initialized,
-            _ => false,
-        };
-        if !settable {
-            let why = if v.causality == Causality::Parameter {
-                "it is a fixed parameter and the instance is already initialized"
-            } else {
-                "it is not an input or a parameter"
-            };
-            return error(format!(
-                "variable {:?} (vr {vr}) cannot be set: {why}",
-                v.name
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// In Initialization Mode, before a read of a computed variable (an output, a calculated
-/// parameter, a local), brings the model's initial outputs up to date with every value set so
-/// far, so the getter reads what the parameters and inputs give (FMI 2.0: the initial unknowns
-/// can be read in Initialization Mode). Reading back a parameter or an input computes nothing,
-/// so it cannot fail on a parameter that is still to be corrected.
-fn refresh_initial_outputs(
-    instance: &mut Instance,
-    vrs: &[fmi2ValueReference],
-    var_type: VarType,
-) -> Result<(), Failure> {
-    if instance.state != State::InitializationMode {
-        return Ok(());
-    }
-    let computed = vrs.iter().any(|&vr| {
-        instance
-            .entry
-            .variable(vr, var_type)
-            .is_some_and(|v| !matches!(v.causality, Causality::Parameter | Causality::Input))
-    });
-    if !computed {
-        return Ok(());
-    }
-    instance
-        .refresh_initial_outputs()
-        .map_err(|e| Failure::Error(format!("the initial outputs cannot be computed: {e}")))
-}
-
-/// The body shared by fmi2GetReal, GetInteger and GetBoolean: the checks, then one read per
-/// value reference.
+/// The body shared by the getters: the checks, then one read per value reference.
 ///
 /// # Safety
 ///
@@ -98,24 +35,22 @@ unsafe fn get_each<T>(
     var_type: VarType,
     (vr, nvr): (*const fmi2ValueReference, usize),
     value: *mut T,
-    read: impl Fn(&dyn DynModel, u32) -> T,
+    read: impl Fn(&mut Instance, &[&'static Variable], &mut [T]),
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, function, allowed::GET, |instance| {
-        // SAFETY: part 3: `vr` is an input and `value` an output array, both of `nvr`.
-        let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(value, nvr)?) };
-        lookup(instance, vrs, var_type)?;
-        refresh_initial_outputs(instance, vrs, var_type)?;
-        for (slot, &r) in out.iter_mut().zip(vrs) {
-            *slot = read(instance.model.as_ref(), r);
-        }
-        Ok(fmi2OK)
-    })
+    unsafe {
+        guarded(c, function, allowed::GET, |instance| {
+            // SAFETY: part 3: `vr` is an input and `value` an output array, both of `nvr`.
+            let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(value, nvr)?) };
+            let rows = lookup(instance, vrs, var_type)?;
+            core::prepare_read(instance, rows.iter().copied())?;
+            read(instance, &rows, out);
+            Ok(Status::Ok)
+        })
+    }
 }
 
-/// The body shared by the four setters: the checks, every value validated, then written, so a
-/// call that fails changes nothing.
+/// The body shared by the four setters ([`core::set_rows`]).
 ///
 /// # Safety
 ///
@@ -126,31 +61,34 @@ unsafe fn set_each<T: Copy>(
     var_type: VarType,
     (vr, nvr): (*const fmi2ValueReference, usize),
     value: *const T,
-    validate: impl Fn(&str, T) -> Result<(), String>,
-    write: impl Fn(&mut dyn DynModel, u32, T),
+    validate: impl Fn(&Variable, T) -> Result<(), String>,
+    write: impl Fn(&mut dyn DynModel, &Variable, T),
 ) -> fmi2Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, function, allowed::SET, |instance| {
-        // SAFETY: part 3: `vr` and `value` are input arrays of `nvr`.
-        let (vrs, values) = unsafe { (slice(vr, nvr)?, slice(value, nvr)?) };
-        check_settable(instance, vrs, var_type)?;
-        for (&r, &v) in vrs.iter().zip(values) {
-            let name = instance.entry.variable(r, var_type).map_or("?", |v| v.name);
-            validate(name, v).map_err(Failure::Error)?;
-        }
-        for (&r, &v) in vrs.iter().zip(values) {
-            write(instance.model.as_mut(), r, v);
-        }
-        if nvr > 0 {
-            instance.initial_outputs_current = false;
-        }
-        Ok(fmi2OK)
-    })
+    unsafe {
+        guarded(c, function, allowed::SET, |instance| {
+            // SAFETY: part 3: `vr` and `value` are input arrays of `nvr`.
+            let (vrs, values) = unsafe { (slice(vr, nvr)?, slice(value, nvr)?) };
+            let rows = lookup(instance, vrs, var_type)?;
+            core::set_rows(instance, &rows, values, validate, write)
+        })
+    }
 }
 
-fn any_value<T>(_name: &str, _value: T) -> Result<(), String> {
+fn any_value<T>(_row: &Variable, _value: T) -> Result<(), String> {
     Ok(())
+}
+
+/// Reads every row with `read` into `out`.
+fn read_each<T>(
+    instance: &mut Instance,
+    rows: &[&'static Variable],
+    out: &mut [T],
+    read: impl Fn(&dyn DynModel, u32) -> T,
+) {
+    for (slot, row) in out.iter_mut().zip(rows) {
+        *slot = read(instance.model.as_ref(), row.vr);
+    }
 }
 
 /// fmi2GetReal.
@@ -166,13 +104,19 @@ pub(crate) unsafe fn get_real(
 ) -> fmi2Status {
     // SAFETY: the caller's parts 1 and 3, as `get_each` needs them.
     unsafe {
-        get_each(c, "fmi2GetReal", VarType::Real, (vr, nvr), value, |m, r| {
-            m.get_real(r)
-        })
+        get_each(
+            c,
+            "fmi2GetReal",
+            VarType::Real,
+            (vr, nvr),
+            value,
+            |i, rows, out| read_each(i, rows, out, |m, r| m.get_real(r)),
+        )
     }
 }
 
-/// fmi2GetInteger.
+/// fmi2GetInteger (Integer and Enumeration variables: one value-reference space, as the
+/// standard has it).
 ///
 /// # Safety
 ///
@@ -191,7 +135,7 @@ pub(crate) unsafe fn get_integer(
             VarType::Integer,
             (vr, nvr),
             value,
-            |m, r| m.get_integer(r),
+            |i, rows, out| read_each(i, rows, out, |m, r| m.get_integer(r)),
         )
     }
 }
@@ -215,12 +159,14 @@ pub(crate) unsafe fn get_boolean(
             VarType::Boolean,
             (vr, nvr),
             value,
-            |m, r| {
-                if m.get_boolean(r) {
-                    fmi2True
-                } else {
-                    fmi2False
-                }
+            |i, rows, out| {
+                read_each(i, rows, out, |m, r| {
+                    if m.get_boolean(r) {
+                        fmi2True
+                    } else {
+                        fmi2False
+                    }
+                })
             },
         )
     }
@@ -237,22 +183,25 @@ pub(crate) unsafe fn get_string(
     nvr: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi2GetString", allowed::GET, |instance| {
-        // SAFETY: part 3: `vr` is an input and `value` an output array, both of `nvr`.
-        let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(value, nvr)?) };
-        lookup(instance, vrs, VarType::String)?;
-        refresh_initial_outputs(instance, vrs, VarType::String)?;
-        instance.string_buffer = vrs
-            .iter()
-            .map(|&r| to_c_string(&instance.model.get_string(r)))
-            .collect();
-        for (slot, text) in out.iter_mut().zip(&instance.string_buffer) {
-            *slot = text.as_ptr();
-        }
-        Ok(fmi2OK)
-    })
+    // SAFETY: the caller's parts 1 and 3, as `get_each` needs them.
+    unsafe {
+        get_each(
+            c,
+            "fmi2GetString",
+            VarType::String,
+            (vr, nvr),
+            value,
+            |i, rows, out| {
+                i.string_buffer = rows
+                    .iter()
+                    .map(|r| to_c_string(&i.model.get_string(r.vr)))
+                    .collect();
+                for (slot, text) in out.iter_mut().zip(&i.string_buffer) {
+                    *slot = text.as_ptr();
+                }
+            },
+        )
+    }
 }
 
 /// fmi2SetReal: every value must be finite.
@@ -266,13 +215,6 @@ pub(crate) unsafe fn set_real(
     nvr: usize,
     value: *const fmi2Real,
 ) -> fmi2Status {
-    let finite = |name: &str, v: f64| {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            Err(format!("{name} = {v} is not a finite number"))
-        }
-    };
     // SAFETY: the caller's parts 1 and 3, as `set_each` needs them.
     unsafe {
         set_each(
@@ -281,13 +223,13 @@ pub(crate) unsafe fn set_real(
             VarType::Real,
             (vr, nvr),
             value,
-            finite,
-            |m, r, v| m.set_real(r, v),
+            core::finite,
+            |m, r, v| m.set_real(r.vr, v),
         )
     }
 }
 
-/// fmi2SetInteger.
+/// fmi2SetInteger (Integer and Enumeration variables).
 ///
 /// # Safety
 ///
@@ -306,8 +248,8 @@ pub(crate) unsafe fn set_integer(
             VarType::Integer,
             (vr, nvr),
             value,
-            any_value,
-            |m, r, v| m.set_integer(r, v),
+            |row, v| row.check_code(v),
+            |m, r, v| m.set_integer(r.vr, v),
         )
     }
 }
@@ -332,7 +274,7 @@ pub(crate) unsafe fn set_boolean(
             (vr, nvr),
             value,
             any_value,
-            |m, r, v| m.set_boolean(r, v != 0),
+            |m, r, v| m.set_boolean(r.vr, v != 0),
         )
     }
 }
@@ -348,16 +290,16 @@ pub(crate) unsafe fn set_string(
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    let readable = |name: &str, p: fmi2String| {
+    let readable = |row: &Variable, p: fmi2String| {
         // SAFETY: part 2 for each string of the input array `value`, read during this call.
         match unsafe { c_str(p) } {
             Some(_) => Ok(()),
-            None => Err(format!("the value for {name} is NULL or not UTF-8")),
+            None => Err(format!("the value for {} is NULL or not UTF-8", row.name)),
         }
     };
-    let write = |m: &mut dyn DynModel, r: u32, p: fmi2String| {
+    let write = |m: &mut dyn DynModel, r: &Variable, p: fmi2String| {
         // SAFETY: as in `readable`, which has accepted `p`, so the default is never used.
-        m.set_string(r, unsafe { c_str(p) }.unwrap_or_default())
+        m.set_string(r.vr, unsafe { c_str(p) }.unwrap_or_default())
     };
     // SAFETY: the caller's parts 1 and 3, as `set_each` needs them.
     unsafe {

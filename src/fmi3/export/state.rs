@@ -1,11 +1,9 @@
-//! The FMU state: get, set, free, and its bytes, through the FMI 2.0 layer's
-//! [`Snapshot`](crate::fmi2::instance::Snapshot) (same layout, same checks).
+//! The FMU state: get, set, free, and its bytes, each a call of the core (the same snapshot and
+//! byte layout as FMI 2.0's).
 
-use std::ptr;
-
-use super::{allowed, guarded, instance};
-use crate::fmi2::export::{error, out_value, slice, slice_mut, snapshot, store_snapshot, Failure};
-use crate::fmi2::instance::Snapshot;
+use super::{allowed, guarded};
+use crate::fmi::cosimulation as core;
+use crate::fmi::ffi::{self, out_value, slice};
 use crate::fmi3::types::*;
 
 /// fmi3GetFMUState.
@@ -15,21 +13,12 @@ use crate::fmi3::types::*;
 /// Parts 1, 4 and 5 of the contract hold for the arguments.
 pub unsafe fn get_fmu_state(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi3GetFMUState",
-        allowed::GET_STATE,
-        |instance| {
-            // SAFETY: part 4 for the slot.
-            let Some(slot) = (unsafe { out_value(state) }) else {
-                return error("FMUState is NULL");
-            };
-            // SAFETY: part 5 for the state in the slot.
-            unsafe { store_snapshot(slot, Snapshot::of(&instance.inner)) };
-            Ok(fmi3OK)
-        },
-    )
+    unsafe {
+        guarded(c, "fmi3GetFMUState", allowed::GET_STATE, |instance| {
+            // SAFETY: part 4 for the slot, part 5 for the state in it.
+            unsafe { core::get_fmu_state(&mut instance.inner, out_value(state)) }
+        })
+    }
 }
 
 /// fmi3SetFMUState.
@@ -39,22 +28,15 @@ pub unsafe fn get_fmu_state(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3St
 /// Parts 1 and 5 of the contract hold for the arguments.
 pub unsafe fn set_fmu_state(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi3SetFMUState",
-        allowed::SET_STATE,
-        |instance| {
+    unsafe {
+        guarded(c, "fmi3SetFMUState", allowed::SET_STATE, |instance| {
             // SAFETY: part 5 for `state`.
-            let Some(snapshot) = (unsafe { snapshot(state) }) else {
-                return error("FMUState is NULL");
-            };
-            snapshot
-                .restore(&mut instance.inner)
-                .map_err(Failure::Error)?;
-            Ok(fmi3OK)
-        },
-    )
+            core::set_fmu_state(
+                &mut instance.inner,
+                unsafe { ffi::snapshot(state) }.map(|s| &*s),
+            )
+        })
+    }
 }
 
 /// fmi3FreeFMUState: frees the state in the slot and sets the slot to NULL.
@@ -64,20 +46,12 @@ pub unsafe fn set_fmu_state(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status 
 /// Parts 1, 4 and 5 of the contract hold for the arguments.
 pub unsafe fn free_fmu_state(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi3FreeFMUState", allowed::SET_STATE, |_| {
-        // SAFETY: part 4 for the slot.
-        let Some(slot) = (unsafe { out_value(state) }) else {
-            return error("FMUState is NULL");
-        };
-        if !slot.is_null() {
-            // SAFETY: part 5: a `Box<Snapshot>` leaked by `store_snapshot`, not yet freed; the
-            // slot is cleared at once.
-            drop(unsafe { Box::from_raw(*slot as *mut Snapshot) });
-            *slot = ptr::null_mut();
-        }
-        Ok(fmi3OK)
-    })
+    unsafe {
+        guarded(c, "fmi3FreeFMUState", allowed::SET_STATE, |_| {
+            // SAFETY: part 4 for the slot, part 5 for the state in it.
+            unsafe { core::free_fmu_state(out_value(state)) }
+        })
+    }
 }
 
 /// fmi3SerializedFMUStateSize.
@@ -91,21 +65,13 @@ pub unsafe fn serialized_fmu_state_size(
     size: *mut usize,
 ) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi3SerializedFMUStateSize",
-        allowed::SET_STATE,
-        |_| {
+    unsafe {
+        guarded(c, "fmi3SerializedFMUStateSize", allowed::SET_STATE, |_| {
             // SAFETY: part 5 for `state`, part 4 for `size`.
-            let (Some(snapshot), Some(size)) = (unsafe { (snapshot(state), out_value(size)) })
-            else {
-                return error("FMUState or size is NULL");
-            };
-            *size = snapshot.to_bytes().map_err(Failure::Error)?.len();
-            Ok(fmi3OK)
-        },
-    )
+            let (snapshot, size) = unsafe { (ffi::snapshot(state), out_value(size)) };
+            core::serialized_size(snapshot.map(|s| &*s), size)
+        })
+    }
 }
 
 /// fmi3SerializeFMUState.
@@ -120,29 +86,12 @@ pub unsafe fn serialize_fmu_state(
     size: usize,
 ) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi3SerializeFMUState",
-        allowed::SET_STATE,
-        |_| {
-            // SAFETY: part 5 for `state`.
-            let Some(snapshot) = (unsafe { snapshot(state) }) else {
-                return error("FMUState is NULL");
-            };
-            let bytes = snapshot.to_bytes().map_err(Failure::Error)?;
-            if size < bytes.len() {
-                return error(format!(
-                    "the buffer has {size} bytes, the state needs {}",
-                    bytes.len()
-                ));
-            }
-            // SAFETY: part 3: an output array of `size` ≥ `bytes.len()` bytes.
-            let out = unsafe { slice_mut(serialized_state, bytes.len()) }?;
-            out.copy_from_slice(&bytes);
-            Ok(fmi3OK)
-        },
-    )
+    unsafe {
+        guarded(c, "fmi3SerializeFMUState", allowed::SET_STATE, |_| {
+            // SAFETY: part 5 for `state`, part 3 for the output array of `size` bytes.
+            unsafe { core::serialize(ffi::snapshot(state).map(|s| &*s), serialized_state, size) }
+        })
+    }
 }
 
 /// fmi3DeserializeFMUState: the bytes are checked (marker, checksum, model, bounds) before a
@@ -158,23 +107,17 @@ pub unsafe fn deserialize_fmu_state(
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi3DeserializeFMUState",
-        allowed::SET_STATE,
-        |instance| {
-            // SAFETY: part 4 for the slot.
-            let Some(slot) = (unsafe { out_value(state) }) else {
-                return error("FMUState is NULL");
-            };
-            // SAFETY: part 3: an input array of `size` bytes.
-            let bytes = unsafe { slice(serialized_state, size) }?;
-            let snapshot =
-                Snapshot::from_bytes(bytes, instance.inner.entry).map_err(Failure::Error)?;
-            // SAFETY: part 5 for the state in the slot.
-            unsafe { store_snapshot(slot, snapshot) };
-            Ok(fmi3OK)
-        },
-    )
+    unsafe {
+        guarded(
+            c,
+            "fmi3DeserializeFMUState",
+            allowed::SET_STATE,
+            |instance| {
+                // SAFETY: part 3: an input array of `size` bytes.
+                let bytes = unsafe { slice(serialized_state, size) }?;
+                // SAFETY: part 4 for the slot, part 5 for the state in it.
+                unsafe { core::deserialize(&instance.inner, bytes, out_value(state)) }
+            },
+        )
+    }
 }

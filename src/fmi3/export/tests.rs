@@ -75,8 +75,7 @@ fn wrong_call_orders_are_refused_with_a_plain_message() {
         );
         let message = last_log();
         assert!(
-            message
-                .contains("illegal call sequence: fmi3DoStep is not allowed in state Instantiated"),
+            message.contains("illegal call sequence: fmi3DoStep in state Instantiated"),
             "{message}"
         );
         // The error state allows reset, which makes a fresh instance.
@@ -87,8 +86,7 @@ fn wrong_call_orders_are_refused_with_a_plain_message() {
             fmi3EnterInitializationMode(i, 0, 0.0, 0.0, 0, 0.0),
             fmi3Error
         );
-        assert!(last_log()
-            .contains("fmi3EnterInitializationMode is not allowed in state Initialization Mode"));
+        assert!(last_log().contains("fmi3EnterInitializationMode in state Initialization Mode"));
         assert_eq!(fmi3Reset(i), fmi3OK);
         // Reservoir has no structural parameter: no Configuration Mode.
         assert_eq!(fmi3EnterConfigurationMode(i), fmi3Error);

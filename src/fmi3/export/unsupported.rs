@@ -4,9 +4,10 @@
 
 use std::ptr;
 
-use super::{allowed, guarded, instance};
-use crate::fmi2::export::{c_str, error, slice, Failure};
-use crate::fmi2::logging::Logger;
+use super::{allowed, guarded};
+use crate::fmi::ffi::{c_str, error, slice, Failure};
+use crate::fmi::logging::Logger;
+use crate::fmi::Status;
 use crate::fmi3::types::*;
 
 /// A function lario's FMUs do not provide: logged with `why`, fmi3Error, the state kept.
@@ -16,10 +17,11 @@ use crate::fmi3::types::*;
 /// Part 1 of the contract holds for `c`.
 pub unsafe fn unsupported(c: fmi3Instance, function: &str, why: &str) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, function, allowed::UNSUPPORTED, |_| {
-        Err(Failure::Unsupported(why.to_string()))
-    })
+    unsafe {
+        guarded(c, function, allowed::UNSUPPORTED, |_| {
+            Err(Failure::Unsupported(why.to_string()))
+        })
+    }
 }
 
 /// A get or set of a base type the model has no variable of: with no value references it
@@ -35,23 +37,24 @@ pub unsafe fn no_variables_of_type(
     vr: *const fmi3ValueReference,
     nvr: usize,
 ) -> fmi3Status {
-    // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
     let states = if function.starts_with("fmi3Get") {
         allowed::GET
     } else {
         allowed::SET
     };
-    guarded(instance, function, states, |_| {
-        // SAFETY: part 3: `vr` is an input array of `nvr`.
-        let vrs = unsafe { slice(vr, nvr) }?;
-        match vrs.first() {
-            None => Ok(fmi3OK),
-            Some(vr) => error(format!(
-                "unknown value reference {vr}: the model has no {type_name} variables"
-            )),
-        }
-    })
+    // SAFETY: part 1 for `c`.
+    unsafe {
+        guarded(c, function, states, |_| {
+            // SAFETY: part 3: `vr` is an input array of `nvr`.
+            let vrs = unsafe { slice(vr, nvr) }?;
+            match vrs.first() {
+                None => Ok(Status::Ok),
+                Some(vr) => error(format!(
+                    "unknown value reference {vr}: the model has no {type_name} variables"
+                )),
+            }
+        })
+    }
 }
 
 /// fmi3InstantiateModelExchange and fmi3InstantiateScheduledExecution: NULL, with a message to

@@ -1,20 +1,45 @@
 //! fmi3Get/Set for Float64, Int32, Boolean and String, with arrays, and the variable
 //! dependencies. A value reference names an FMI 3.0 variable ([`crate::fmi3::table`]); an
-//! array moves all its elements, row-major, and `nValues` must be the total count.
+//! array moves all its elements, row-major, and `nValues` must be the total count. The rules of
+//! get and set are the core's ([`crate::fmi::cosimulation`]).
 
-use super::{allowed, guarded, instance, state_name, Instance3};
-use crate::fmi2::export::{c_str, error, out_value, slice, slice_mut, Failure};
-use crate::fmi2::instance::{DynModel, State};
-use crate::fmi2::logging::to_c_string;
-use crate::fmi2::model::{VarType, Variability, Variable};
+use super::{allowed, guarded, Instance3};
+use crate::fmi::cosimulation as core;
+use crate::fmi::ffi::{c_str, error, out_value, slice, slice_mut, Failure};
+use crate::fmi::instance::{DynModel, State};
+use crate::fmi::logging::to_c_string;
+use crate::fmi::model::{VarType, Variable};
+use crate::fmi::Status;
 use crate::fmi3::table::{type_name, Causality3, Dependency3, Variable3};
 use crate::fmi3::types::*;
 
-/// The variables behind `vrs`, each checked to be of `var_type`, and their total value count.
+/// The FMI 3.0 type a get or set function moves: a base type, and whether it is the Int64 of
+/// an Enumeration (FMI 3.0 reads and sets Enumerations as fmi3Int64).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Access(VarType, bool);
+
+const FLOAT64: Access = Access(VarType::Real, false);
+const INT32: Access = Access(VarType::Integer, false);
+const ENUMERATION: Access = Access(VarType::Integer, true);
+const BOOLEAN: Access = Access(VarType::Boolean, false);
+const STRING: Access = Access(VarType::String, false);
+
+impl Access {
+    fn name(self) -> &'static str {
+        if self.1 {
+            "Enumeration (Int64)"
+        } else {
+            type_name(self.0)
+        }
+    }
+}
+
+/// The variables behind `vrs`, each checked to be of `access`'s type, and their total value
+/// count.
 fn lookup(
     instance: &Instance3,
     vrs: &[fmi3ValueReference],
-    var_type: VarType,
+    access: Access,
 ) -> Result<(Vec<&'static Variable3>, usize), Failure> {
     let table: &'static crate::fmi3::table::Table3 = instance.table;
     let mut found = Vec::with_capacity(vrs.len());
@@ -23,12 +48,13 @@ fn lookup(
         let Some(v) = table.by_vr(vr) else {
             return error(format!("unknown value reference {vr}"));
         };
-        if v.var_type != var_type {
+        let found_access = Access(v.var_type, v.enumeration.is_some());
+        if found_access != access {
             return error(format!(
                 "value reference {vr} is the {} variable {:?}, not a {}",
-                type_name(v.var_type),
+                found_access.name(),
                 v.name,
-                type_name(var_type)
+                access.name()
             ));
         }
         count += v.value_count();
@@ -47,77 +73,6 @@ fn check_count(n_values: usize, count: usize) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Whether `v` may be set in the current state (FMI 3.0, §2.3): structural parameters only in
-/// Configuration Mode, and nothing else there; fixed parameters until initialization ends;
-/// inputs and tunable parameters also in Step Mode; never `time` or a computed variable.
-fn check_settable(state: State, v: &Variable3) -> Result<(), Failure> {
-    let refuse = |why: String| error(format!("variable {:?} cannot be set: {why}", v.name));
-    match v.causality {
-        Causality3::Independent => refuse("it is the independent variable".into()),
-        Causality3::StructuralParameter if state == State::ConfigurationMode => Ok(()),
-        Causality3::StructuralParameter => refuse(format!(
-            "it is a structural parameter, set only in Configuration Mode (call \
-             fmi3EnterConfigurationMode first), and the instance is in {}",
-            state_name(state)
-        )),
-        _ if state == State::ConfigurationMode => refuse(format!(
-            "in Configuration Mode only structural parameters are set, and it is a {}",
-            v.causality.name()
-        )),
-        Causality3::Input => Ok(()),
-        Causality3::Parameter => match v.variability {
-            Variability::Fixed
-                if !matches!(state, State::Instantiated | State::InitializationMode) =>
-            {
-                refuse("it is a fixed parameter and the instance is already initialized".into())
-            }
-            _ => Ok(()),
-        },
-        _ => refuse(format!(
-            "it is a {}, not an input or a parameter",
-            v.causality.name()
-        )),
-    }
-}
-
-/// Before a read: in Instantiated only start values exist; in Initialization Mode a read of a
-/// computed variable brings the initial outputs up to date first (as in the FMI 2.0 layer).
-fn prepare_read(instance: &mut Instance3, variables: &[&Variable3]) -> Result<(), Failure> {
-    match instance.inner.state {
-        State::Instantiated => {
-            if let Some(v) = variables
-                .iter()
-                .find(|v| !v.has_start() && v.causality != Causality3::Independent)
-            {
-                return error(format!(
-                    "{:?} has no start value and is computed in Initialization Mode; it cannot be \
-                     read before fmi3EnterInitializationMode",
-                    v.name
-                ));
-            }
-            Ok(())
-        }
-        State::InitializationMode => {
-            let computed = variables.iter().any(|v| {
-                !matches!(
-                    v.causality,
-                    Causality3::Parameter
-                        | Causality3::StructuralParameter
-                        | Causality3::Input
-                        | Causality3::Independent
-                )
-            });
-            if computed {
-                instance.inner.refresh_initial_outputs().map_err(|e| {
-                    Failure::Error(format!("the initial outputs cannot be computed: {e}"))
-                })?;
-            }
-            Ok(())
-        }
-        _ => Ok(()),
-    }
-}
-
 /// The body of the getters.
 ///
 /// # Safety
@@ -127,40 +82,44 @@ fn prepare_read(instance: &mut Instance3, variables: &[&Variable3]) -> Result<()
 unsafe fn get_each<T>(
     c: fmi3Instance,
     function: &str,
-    var_type: VarType,
+    access: Access,
     (vr, nvr): (*const fmi3ValueReference, usize),
     (values, n_values): (*mut T, usize),
     read: impl Fn(&dyn DynModel, f64, Option<&Variable>) -> T,
 ) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, function, allowed::GET, |instance| {
-        // SAFETY: part 3: `vr` is an input array of `nvr`, `values` an output array of
-        // `n_values`.
-        let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(values, n_values)?) };
-        let (variables, count) = lookup(instance, vrs, var_type)?;
-        check_count(n_values, count)?;
-        prepare_read(instance, &variables)?;
-        let model = instance.inner.model.as_ref();
-        let time = instance.inner.time;
-        let mut slots = out.iter_mut();
-        for v in variables {
-            if v.elements.is_empty() {
-                if let Some(slot) = slots.next() {
-                    *slot = read(model, time, None);
+    unsafe {
+        guarded(c, function, allowed::GET, |instance| {
+            // SAFETY: part 3: `vr` is an input array of `nvr`, `values` an output array of
+            // `n_values`.
+            let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(values, n_values)?) };
+            let (variables, count) = lookup(instance, vrs, access)?;
+            check_count(n_values, count)?;
+            core::prepare_read(
+                &mut instance.inner,
+                variables.iter().flat_map(|v| v.elements.iter().copied()),
+            )?;
+            let model = instance.inner.model.as_ref();
+            let time = instance.inner.time;
+            let mut slots = out.iter_mut();
+            for v in variables {
+                if v.elements.is_empty() {
+                    if let Some(slot) = slots.next() {
+                        *slot = read(model, time, None);
+                    }
+                }
+                for row in &v.elements {
+                    if let Some(slot) = slots.next() {
+                        *slot = read(model, time, Some(row));
+                    }
                 }
             }
-            for row in &v.elements {
-                if let Some(slot) = slots.next() {
-                    *slot = read(model, time, Some(row));
-                }
-            }
-        }
-        Ok(fmi3OK)
-    })
+            Ok(Status::Ok)
+        })
+    }
 }
 
-/// The body of the setters: all checks and every value validated before anything is written.
+/// The body of the setters ([`core::set_rows`] on the arrays' elements).
 ///
 /// # Safety
 ///
@@ -168,39 +127,35 @@ unsafe fn get_each<T>(
 unsafe fn set_each<T: Copy>(
     c: fmi3Instance,
     function: &str,
-    var_type: VarType,
+    access: Access,
     (vr, nvr): (*const fmi3ValueReference, usize),
     (values, n_values): (*const T, usize),
-    validate: impl Fn(&str, T) -> Result<(), String>,
-    write: impl Fn(&mut dyn DynModel, u32, T),
+    validate: impl Fn(&Variable, T) -> Result<(), String>,
+    write: impl Fn(&mut dyn DynModel, &Variable, T),
 ) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, function, allowed::SET, |instance| {
-        // SAFETY: part 3: both are input arrays of their lengths.
-        let (vrs, values) = unsafe { (slice(vr, nvr)?, slice(values, n_values)?) };
-        let (variables, count) = lookup(instance, vrs, var_type)?;
-        check_count(n_values, count)?;
-        let state = instance.inner.state;
-        let rows: Vec<&Variable> = variables
-            .iter()
-            .map(|v| check_settable(state, v).map(|()| v.elements.iter().copied()))
-            .collect::<Result<Vec<_>, _>>()?
-            .into_iter()
-            .flatten()
-            .collect();
-        for (row, &value) in rows.iter().zip(values) {
-            validate(row.name, value).map_err(Failure::Error)?;
-        }
-        let model = instance.inner.model.as_mut();
-        for (row, &value) in rows.iter().zip(values) {
-            write(model, row.vr, value);
-        }
-        if !rows.is_empty() {
-            instance.inner.initial_outputs_current = false;
-        }
-        Ok(fmi3OK)
-    })
+    unsafe {
+        guarded(c, function, allowed::SET, |instance| {
+            // SAFETY: part 3: both are input arrays of their lengths.
+            let (vrs, values) = unsafe { (slice(vr, nvr)?, slice(values, n_values)?) };
+            let (variables, count) = lookup(instance, vrs, access)?;
+            check_count(n_values, count)?;
+            if let Some(v) = variables
+                .iter()
+                .find(|v| v.causality == Causality3::Independent)
+            {
+                return error(format!(
+                    "variable {:?} cannot be set: it is the independent variable",
+                    v.name
+                ));
+            }
+            let rows: Vec<&Variable> = variables
+                .iter()
+                .flat_map(|v| v.elements.iter().copied())
+                .collect();
+            core::set_rows(&mut instance.inner, &rows, values, validate, write)
+        })
+    }
 }
 
 /// fmi3GetFloat64 (also `time`, value reference 0).
@@ -220,7 +175,7 @@ pub unsafe fn get_float64(
         get_each(
             c,
             "fmi3GetFloat64",
-            VarType::Real,
+            FLOAT64,
             (vr, nvr),
             (values, n_values),
             |m, t, row| row.map_or(t, |r| m.get_real(r.vr)),
@@ -245,7 +200,7 @@ pub unsafe fn get_int32(
         get_each(
             c,
             "fmi3GetInt32",
-            VarType::Integer,
+            INT32,
             (vr, nvr),
             (values, n_values),
             |m, _, row| row.map_or(0, |r| m.get_integer(r.vr)),
@@ -270,7 +225,7 @@ pub unsafe fn get_boolean(
         get_each(
             c,
             "fmi3GetBoolean",
-            VarType::Boolean,
+            BOOLEAN,
             (vr, nvr),
             (values, n_values),
             |m, _, row| u8::from(row.is_some_and(|r| m.get_boolean(r.vr))),
@@ -291,26 +246,28 @@ pub unsafe fn get_string(
     n_values: usize,
 ) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(instance, "fmi3GetString", allowed::GET, |instance| {
-        // SAFETY: part 3 for both arrays.
-        let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(values, n_values)?) };
-        let (variables, count) = lookup(instance, vrs, VarType::String)?;
-        check_count(n_values, count)?;
-        prepare_read(instance, &variables)?;
-        let rows: Vec<u32> = variables
-            .iter()
-            .flat_map(|v| v.elements.iter().map(|r| r.vr))
-            .collect();
-        instance.inner.string_buffer = rows
-            .iter()
-            .map(|&r| to_c_string(&instance.inner.model.get_string(r)))
-            .collect();
-        for (slot, text) in out.iter_mut().zip(&instance.inner.string_buffer) {
-            *slot = text.as_ptr();
-        }
-        Ok(fmi3OK)
-    })
+    unsafe {
+        guarded(c, "fmi3GetString", allowed::GET, |instance| {
+            // SAFETY: part 3 for both arrays.
+            let (vrs, out) = unsafe { (slice(vr, nvr)?, slice_mut(values, n_values)?) };
+            let (variables, count) = lookup(instance, vrs, STRING)?;
+            check_count(n_values, count)?;
+            let rows: Vec<&Variable> = variables
+                .iter()
+                .flat_map(|v| v.elements.iter().copied())
+                .collect();
+            core::prepare_read(&mut instance.inner, rows.iter().copied())?;
+            let inner = &mut instance.inner;
+            inner.string_buffer = rows
+                .iter()
+                .map(|r| to_c_string(&inner.model.get_string(r.vr)))
+                .collect();
+            for (slot, text) in out.iter_mut().zip(&inner.string_buffer) {
+                *slot = text.as_ptr();
+            }
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// fmi3SetFloat64: every value finite.
@@ -325,23 +282,16 @@ pub unsafe fn set_float64(
     values: *const fmi3Float64,
     n_values: usize,
 ) -> fmi3Status {
-    let finite = |name: &str, v: f64| {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            Err(format!("{name} = {v} is not a finite number"))
-        }
-    };
     // SAFETY: the caller's parts 1 and 3.
     unsafe {
         set_each(
             c,
             "fmi3SetFloat64",
-            VarType::Real,
+            FLOAT64,
             (vr, nvr),
             (values, n_values),
-            finite,
-            |m, r, v| m.set_real(r, v),
+            core::finite,
+            |m, r, v| m.set_real(r.vr, v),
         )
     }
 }
@@ -363,11 +313,71 @@ pub unsafe fn set_int32(
         set_each(
             c,
             "fmi3SetInt32",
-            VarType::Integer,
+            INT32,
             (vr, nvr),
             (values, n_values),
-            |_, _| Ok(()),
-            |m, r, v| m.set_integer(r, v),
+            |row: &Variable, v| row.check_code(v),
+            |m, r, v| m.set_integer(r.vr, v),
+        )
+    }
+}
+
+/// fmi3GetInt64: the Enumeration variables (their codes; FMI 3.0 moves an Enumeration as an
+/// Int64). lario has no Int64 variables of its own.
+///
+/// # Safety
+///
+/// Parts 1 and 3 of the contract hold for the arguments.
+pub unsafe fn get_int64(
+    c: fmi3Instance,
+    vr: *const fmi3ValueReference,
+    nvr: usize,
+    values: *mut fmi3Int64,
+    n_values: usize,
+) -> fmi3Status {
+    // SAFETY: the caller's parts 1 and 3.
+    unsafe {
+        get_each(
+            c,
+            "fmi3GetInt64",
+            ENUMERATION,
+            (vr, nvr),
+            (values, n_values),
+            |m, _, row| row.map_or(0, |r| i64::from(m.get_integer(r.vr))),
+        )
+    }
+}
+
+/// fmi3SetInt64: the Enumeration variables, each value one of its items' codes.
+///
+/// # Safety
+///
+/// Parts 1 and 3 of the contract hold for the arguments.
+pub unsafe fn set_int64(
+    c: fmi3Instance,
+    vr: *const fmi3ValueReference,
+    nvr: usize,
+    values: *const fmi3Int64,
+    n_values: usize,
+) -> fmi3Status {
+    let item = |row: &Variable, v: i64| match i32::try_from(v) {
+        Ok(code) => row.check_code(code),
+        Err(_) => Err(format!(
+            "{} = {v} is not an item of its Enumeration",
+            row.name
+        )),
+    };
+    // SAFETY: the caller's parts 1 and 3.
+    unsafe {
+        set_each(
+            c,
+            "fmi3SetInt64",
+            ENUMERATION,
+            (vr, nvr),
+            (values, n_values),
+            item,
+            // `item` has accepted the value, so it fits an i32.
+            |m, r, v| m.set_integer(r.vr, v as i32),
         )
     }
 }
@@ -389,11 +399,11 @@ pub unsafe fn set_boolean(
         set_each(
             c,
             "fmi3SetBoolean",
-            VarType::Boolean,
+            BOOLEAN,
             (vr, nvr),
             (values, n_values),
-            |_, _| Ok(()),
-            |m, r, v| m.set_boolean(r, v != 0),
+            |_: &Variable, _| Ok(()),
+            |m, r, v| m.set_boolean(r.vr, v != 0),
         )
     }
 }
@@ -410,23 +420,23 @@ pub unsafe fn set_string(
     values: *const fmi3String,
     n_values: usize,
 ) -> fmi3Status {
-    let readable = |name: &str, p: fmi3String| {
+    let readable = |row: &Variable, p: fmi3String| {
         // SAFETY: part 2 for each string of the input array, read during this call.
         match unsafe { c_str(p) } {
             Some(_) => Ok(()),
-            None => Err(format!("the value for {name} is NULL or not UTF-8")),
+            None => Err(format!("the value for {} is NULL or not UTF-8", row.name)),
         }
     };
-    let write = |m: &mut dyn DynModel, r: u32, p: fmi3String| {
+    let write = |m: &mut dyn DynModel, r: &Variable, p: fmi3String| {
         // SAFETY: as in `readable`, which has accepted `p`.
-        m.set_string(r, unsafe { c_str(p) }.unwrap_or_default())
+        m.set_string(r.vr, unsafe { c_str(p) }.unwrap_or_default())
     };
     // SAFETY: the caller's parts 1 and 3.
     unsafe {
         set_each(
             c,
             "fmi3SetString",
-            VarType::String,
+            STRING,
             (vr, nvr),
             (values, n_values),
             readable,
@@ -478,20 +488,21 @@ pub unsafe fn get_number_of_variable_dependencies(
     n_dependencies: *mut usize,
 ) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi3GetNumberOfVariableDependencies",
-        allowed::DEPENDENCIES,
-        |instance| {
-            // SAFETY: part 4 for the out-value.
-            let Some(n) = (unsafe { out_value(n_dependencies) }) else {
-                return error("nDependencies is NULL");
-            };
-            *n = dependencies_of(instance, vr)?.len();
-            Ok(fmi3OK)
-        },
-    )
+    unsafe {
+        guarded(
+            c,
+            "fmi3GetNumberOfVariableDependencies",
+            allowed::DEPENDENCIES,
+            |instance| {
+                // SAFETY: part 4 for the out-value.
+                let Some(n) = (unsafe { out_value(n_dependencies) }) else {
+                    return error("nDependencies is NULL");
+                };
+                *n = dependencies_of(instance, vr)?.len();
+                Ok(Status::Ok)
+            },
+        )
+    }
 }
 
 /// fmi3GetVariableDependencies: `nDependencies` must be what
@@ -511,36 +522,37 @@ pub unsafe fn get_variable_dependencies(
     n_dependencies: usize,
 ) -> fmi3Status {
     // SAFETY: part 1 for `c`.
-    let instance = unsafe { instance(c) };
-    guarded(
-        instance,
-        "fmi3GetVariableDependencies",
-        allowed::DEPENDENCIES,
-        |instance| {
-            let list = dependencies_of(instance, dependent)?;
-            if n_dependencies != list.len() {
-                return error(format!(
+    unsafe {
+        guarded(
+            c,
+            "fmi3GetVariableDependencies",
+            allowed::DEPENDENCIES,
+            |instance| {
+                let list = dependencies_of(instance, dependent)?;
+                if n_dependencies != list.len() {
+                    return error(format!(
                     "nDependencies is {n_dependencies}, but value reference {dependent} has {} \
                  dependencies (fmi3GetNumberOfVariableDependencies)",
                     list.len()
                 ));
-            }
-            // SAFETY: part 3: four output arrays of `n_dependencies`.
-            let (dep_elements, vrs, elements, kinds) = unsafe {
-                (
-                    slice_mut(element_indices_of_dependent, n_dependencies)?,
-                    slice_mut(independents, n_dependencies)?,
-                    slice_mut(element_indices_of_independents, n_dependencies)?,
-                    slice_mut(dependency_kinds, n_dependencies)?,
-                )
-            };
-            for (i, d) in list.iter().enumerate() {
-                dep_elements[i] = 0;
-                vrs[i] = d.vr;
-                elements[i] = d.element;
-                kinds[i] = fmi3Dependent;
-            }
-            Ok(fmi3OK)
-        },
-    )
+                }
+                // SAFETY: part 3: four output arrays of `n_dependencies`.
+                let (dep_elements, vrs, elements, kinds) = unsafe {
+                    (
+                        slice_mut(element_indices_of_dependent, n_dependencies)?,
+                        slice_mut(independents, n_dependencies)?,
+                        slice_mut(element_indices_of_independents, n_dependencies)?,
+                        slice_mut(dependency_kinds, n_dependencies)?,
+                    )
+                };
+                for (i, d) in list.iter().enumerate() {
+                    dep_elements[i] = 0;
+                    vrs[i] = d.vr;
+                    elements[i] = d.element;
+                    kinds[i] = fmi3Dependent;
+                }
+                Ok(Status::Ok)
+            },
+        )
+    }
 }

@@ -1,7 +1,8 @@
 //! The ScenarioMPC FMU: the paper's controller (Algorithm 1,
 //! [`crate::controller::Controller`]) as a co-simulation slave. This file maps the FMU's
-//! variables to the controller and does nothing else: the variable table is in [`variables`], the
-//! parameters and their checks in [`parameters`], the step and the getters and setters here.
+//! variables to the controller and does nothing else: the settings table (parameters, their
+//! checks and their value references) is in [`parameters`], its Enumerations in [`enums`], the
+//! rest of the variable table in [`variables`], the step and the getters and setters here.
 //!
 //! Each `fmi2DoStep(t, h)` is one [`Controller::advance`]: h must be a whole multiple n of the
 //! control step Δt, and the controller takes n control periods at t, t + Δt, … with the inputs
@@ -28,24 +29,25 @@ use crate::controller::{
     SCENARIO_COUNT_MAX,
 };
 use crate::data::parse_day_of_year_table;
-use crate::fmi2::model::{
+use crate::fmi::model::{
     var, Causality::*, Dependencies, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
     Variability::*, Variable,
 };
+use crate::fmi::settings::FmuEnum;
 use crate::forecast::csv::parse_history_csv;
 use crate::forecast::{ForecastError, History};
 use crate::mpc::{
-    CostForm, DryConstraint, LakeGeometry, PlanStatus, ProblemConfig, ScenarioBound,
-    SolverSettings, DEFAULT_SOLVER,
+    CostForm, DryConstraint, LakeGeometry, PlanStatus, ProblemConfig, ScenarioBound, SolverSettings,
 };
 use crate::time::{epoch_seconds, parse_timestamp};
 
 pub use crate::controller::HORIZON_MAX;
 
+pub mod enums;
 mod parameters;
 mod variables;
 
-use parameters::*;
+pub use parameters::Parameters;
 pub use variables::vr;
 use variables::*;
 
@@ -72,7 +74,6 @@ struct Outputs {
     test_violation_upper: f64,
     test_time_s: f64,
     external_min_level_m: f64,
-    #[serde(default)]
     violation_weight: f64,
 }
 
@@ -92,11 +93,7 @@ impl Outputs {
             demand_now_m3s: report.demand_now_m3s,
             plan_objective: plan.objective,
             solver_iterations: plan.iterations as i32,
-            plan_status: match plan.status {
-                PlanStatus::Optimal => 0,
-                PlanStatus::Degraded => 1,
-                PlanStatus::Fallback => 2,
-            },
+            plan_status: plan.status.code(),
             scenarios_used: report.scenarios_used as i32,
             support_scenarios: a.chance.support_scenarios as i32,
             epsilon_posterior: a.chance.epsilon_posterior,
@@ -131,10 +128,8 @@ pub struct ScenarioMpc {
     demand_m3s: f64,
     forecast_m3s: Vec<f64>,
     /// `ensemble[m,h]`, member after member, [`HORIZON_MAX`] values each.
-    #[serde(default = "default_ensemble")]
     ensemble_m3s: Vec<f64>,
     /// `ensemble_weights[m]`.
-    #[serde(default = "default_ensemble_weights")]
     ensemble_weights: Vec<f64>,
     out: Outputs,
     controller: Option<Controller>,
@@ -296,7 +291,7 @@ impl FmuModel for ScenarioMpc {
     /// No output changes at a communication point without a doStep (the plan is made inside
     /// it), so none has direct feedthrough. In Initialization Mode every output comes from the
     /// first plan, which reads every input and parameter, apart from K, which only the
-    /// strategy and the scenario-count settings decide.
+    /// settings the table marks as feeding it decide (`[K]` in [`parameters`]).
     fn dependencies() -> Vec<Dependencies> {
         let knowns: Vec<&'static str> = variable_table()
             .iter()
@@ -310,16 +305,7 @@ impl FmuModel for ScenarioMpc {
                 output: v.name,
                 feedthrough: Vec::new(),
                 initial: if v.name == "scenarios_used" {
-                    vec![
-                        "strategy",
-                        "horizon",
-                        "scenario_count",
-                        "epsilon",
-                        "beta",
-                        "scenario_bound",
-                        "members",
-                        "ensemble_augment",
-                    ]
+                    Parameters::scenario_count_settings()
                 } else {
                     knowns.clone()
                 },
@@ -352,7 +338,10 @@ impl FmuModel for ScenarioMpc {
     }
 
     fn get_real(&self, vr: u32) -> f64 {
-        let (p, o) = (&self.p, &self.out);
+        if let Some(value) = self.p.get_real(vr) {
+            return value;
+        }
+        let o = &self.out;
         match vr {
             vr::LEVEL => self.level_m,
             vr::INFLOW => self.inflow_m3s,
@@ -374,18 +363,6 @@ impl FmuModel for ScenarioMpc {
             vr::TEST_TIME => o.test_time_s,
             vr::EXTERNAL_MIN_LEVEL => o.external_min_level_m,
             vr::VIOLATION_WEIGHT => o.violation_weight,
-            vr::EPSILON => p.epsilon,
-            vr::BETA => p.beta,
-            vr::STORAGE_WEIGHT => p.storage_weight,
-            vr::DEMAND_WEIGHT => p.demand_weight,
-            vr::DRY_LEVEL => p.dry_level_m,
-            vr::FLOOD_LEVEL => p.flood_level_m,
-            vr::AREA => p.area_m2,
-            vr::H0 => p.h0_m,
-            vr::RELEASE_MIN => p.release_min_m3s,
-            vr::RELEASE_MAX => p.release_max_m3s,
-            vr::SOLVER_TOLERANCE => p.solver_tolerance,
-            vr::STEP_TIME_LIMIT => p.step_time_limit_s,
             // `get`: a state restored from bytes before initialization may hold fewer values
             // (initialization refuses it); reading one is NaN, not a panic.
             r if (vr::FORECAST_1..vr::FORECAST_1 + HORIZON_MAX as u32).contains(&r) => self
@@ -411,23 +388,13 @@ impl FmuModel for ScenarioMpc {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) {
-        let p = &mut self.p;
+        if self.p.set_real(vr, value) {
+            return;
+        }
         let slot = match vr {
             vr::LEVEL => &mut self.level_m,
             vr::INFLOW => &mut self.inflow_m3s,
             vr::DEMAND => &mut self.demand_m3s,
-            vr::EPSILON => &mut p.epsilon,
-            vr::BETA => &mut p.beta,
-            vr::STORAGE_WEIGHT => &mut p.storage_weight,
-            vr::DEMAND_WEIGHT => &mut p.demand_weight,
-            vr::DRY_LEVEL => &mut p.dry_level_m,
-            vr::FLOOD_LEVEL => &mut p.flood_level_m,
-            vr::AREA => &mut p.area_m2,
-            vr::H0 => &mut p.h0_m,
-            vr::RELEASE_MIN => &mut p.release_min_m3s,
-            vr::RELEASE_MAX => &mut p.release_max_m3s,
-            vr::SOLVER_TOLERANCE => &mut p.solver_tolerance,
-            vr::STEP_TIME_LIMIT => &mut p.step_time_limit_s,
             r if (vr::FORECAST_1..vr::FORECAST_1 + HORIZON_MAX as u32).contains(&r) => {
                 match self.forecast_m3s.get_mut((r - vr::FORECAST_1) as usize) {
                     Some(slot) => slot,
@@ -457,91 +424,37 @@ impl FmuModel for ScenarioMpc {
     }
 
     fn get_integer(&self, vr: u32) -> i32 {
-        let (p, o) = (&self.p, &self.out);
+        if let Some(value) = self.p.get_integer(vr) {
+            return value;
+        }
+        let o = &self.out;
         match vr {
-            vr::STRATEGY => p.strategy,
-            vr::HORIZON => p.horizon,
-            vr::SCENARIO_COUNT => p.scenario_count,
-            vr::SEED => p.seed,
-            vr::RETRAIN_INTERVAL => p.retrain_interval,
-            vr::SCENARIO_BOUND => p.scenario_bound,
-            vr::COST_FORM => p.cost_form,
-            vr::DEMAND_SOURCE => p.demand_source,
-            vr::SOLVER_MAX_ITERATIONS => p.solver_max_iterations,
             vr::SOLVER_ITERATIONS => o.solver_iterations,
             vr::PLAN_STATUS => o.plan_status,
             vr::SCENARIOS_USED => o.scenarios_used,
-            vr::TEST_SCENARIOS => p.test_scenarios,
             vr::SUPPORT_SCENARIOS => o.support_scenarios,
-            vr::MEMBERS => p.members,
-            vr::ENSEMBLE_AUGMENT => p.ensemble_augment,
             _ => 0,
         }
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) {
-        let p = &mut self.p;
-        let slot = match vr {
-            vr::STRATEGY => &mut p.strategy,
-            vr::HORIZON => &mut p.horizon,
-            vr::SCENARIO_COUNT => &mut p.scenario_count,
-            vr::SEED => &mut p.seed,
-            vr::RETRAIN_INTERVAL => &mut p.retrain_interval,
-            vr::SCENARIO_BOUND => &mut p.scenario_bound,
-            vr::COST_FORM => &mut p.cost_form,
-            vr::DEMAND_SOURCE => &mut p.demand_source,
-            vr::SOLVER_MAX_ITERATIONS => &mut p.solver_max_iterations,
-            vr::TEST_SCENARIOS => &mut p.test_scenarios,
-            vr::MEMBERS => &mut p.members,
-            vr::ENSEMBLE_AUGMENT => &mut p.ensemble_augment,
-            _ => return,
-        };
-        *slot = value;
+        self.p.set_integer(vr, value);
     }
 
     fn get_boolean(&self, vr: u32) -> bool {
-        match vr {
-            vr::CLIP_SCENARIOS => self.p.clip_scenarios,
-            vr::FLOOD_CONSTRAINT => self.p.flood_constraint,
-            _ => false,
-        }
+        self.p.get_boolean(vr).unwrap_or(false)
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) {
-        match vr {
-            vr::CLIP_SCENARIOS => self.p.clip_scenarios = value,
-            vr::FLOOD_CONSTRAINT => self.p.flood_constraint = value,
-            _ => {}
-        }
+        self.p.set_boolean(vr, value);
     }
 
     fn get_string(&self, vr: u32) -> String {
-        let p = &self.p;
-        match vr {
-            vr::START_DATE => p.start_date.clone(),
-            vr::HISTORY_FILE => p.history_file.clone(),
-            vr::CLIMATOLOGY_FILE => p.climatology_file.clone(),
-            vr::DEMAND_FILE => p.demand_file.clone(),
-            vr::SOLVER => p.solver.clone(),
-            vr::SCENARIO_MODEL => p.scenario_model.clone(),
-            vr::DRY_CONSTRAINT => p.dry_constraint.clone(),
-            _ => String::new(),
-        }
+        self.p.get_string(vr).unwrap_or_default()
     }
 
     fn set_string(&mut self, vr: u32, value: &str) {
-        let p = &mut self.p;
-        let slot = match vr {
-            vr::START_DATE => &mut p.start_date,
-            vr::HISTORY_FILE => &mut p.history_file,
-            vr::CLIMATOLOGY_FILE => &mut p.climatology_file,
-            vr::DEMAND_FILE => &mut p.demand_file,
-            vr::SOLVER => &mut p.solver,
-            vr::SCENARIO_MODEL => &mut p.scenario_model,
-            vr::DRY_CONSTRAINT => &mut p.dry_constraint,
-            _ => return,
-        };
-        *slot = value.to_string();
+        self.p.set_string(vr, value);
     }
 
     /// The controller (rebuilt when a parameter changed) and its first plan (made again when
@@ -572,7 +485,7 @@ impl FmuModel for ScenarioMpc {
                 demand_m3s: self.demand_m3s,
                 forecast_m3s: Some(&self.forecast_m3s),
                 ensemble: Some(ensemble_input(
-                    self.p.members,
+                    self.p.ensemble_members,
                     &self.ensemble_m3s,
                     &self.ensemble_weights,
                 )),
@@ -609,7 +522,7 @@ impl FmuModel for ScenarioMpc {
                 demand_m3s: self.demand_m3s,
                 forecast_m3s: Some(&self.forecast_m3s),
                 ensemble: Some(ensemble_input(
-                    self.p.members,
+                    self.p.ensemble_members,
                     &self.ensemble_m3s,
                     &self.ensemble_weights,
                 )),

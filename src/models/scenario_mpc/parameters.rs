@@ -1,225 +1,84 @@
-//! The ScenarioMPC parameters as the importer sets them, and their translation into the
-//! controller's configuration, checked when initialization ends.
+//! The ScenarioMPC settings, one line each ([`crate::settings!`]): the parameter struct,
+//! its value references, its rows of the variable table, get/set, the range checks and the
+//! initial unknowns each setting feeds all come from this table. Below it, their translation
+//! into the controller's configuration. To add a setting: one line here, then its use in
+//! [`Parameters::to_config`] and the controller.
 
+use super::enums::Solver;
 use super::*;
+use crate::fmi::settings::InitialGroup;
 
-/// The parameters as the importer set them (checked when leaving initialization mode).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(super) struct Parameters {
-    pub(super) strategy: i32,
-    pub(super) horizon: i32,
-    pub(super) scenario_count: i32,
-    pub(super) epsilon: f64,
-    pub(super) beta: f64,
-    pub(super) scenario_bound: i32,
-    pub(super) storage_weight: f64,
-    pub(super) demand_weight: f64,
-    pub(super) cost_form: i32,
-    pub(super) dry_level_m: f64,
-    pub(super) flood_level_m: f64,
-    pub(super) area_m2: f64,
-    pub(super) h0_m: f64,
-    pub(super) release_min_m3s: f64,
-    pub(super) release_max_m3s: f64,
-    pub(super) retrain_interval: i32,
-    pub(super) seed: i32,
-    pub(super) scenario_model: String,
-    pub(super) clip_scenarios: bool,
-    pub(super) demand_source: i32,
-    pub(super) start_date: String,
-    pub(super) history_file: String,
-    pub(super) climatology_file: String,
-    pub(super) demand_file: String,
-    pub(super) solver: String,
-    pub(super) solver_tolerance: f64,
-    pub(super) solver_max_iterations: i32,
-    pub(super) step_time_limit_s: f64,
-    pub(super) dry_constraint: String,
-    pub(super) flood_constraint: bool,
-    pub(super) test_scenarios: i32,
-    #[serde(default = "default_members")]
-    pub(super) members: i32,
-    #[serde(default)]
-    pub(super) ensemble_augment: i32,
+const M3S: Option<&str> = Some("m3/s");
+const M: Option<&str> = Some("m");
+const M2: Option<&str> = Some("m2");
+const S: Option<&str> = Some("s");
+const SOLVER: SolverSettings = SolverSettings::DEFAULT;
+
+crate::settings! {
+    /// The parameters as the importer set them (checked when Initialization Mode ends).
+    pub struct Parameters;
+    /// Value references of the parameters (FMI 2.0: unique per base type, Enumerations sharing
+    /// the Integers').
+    pub mod pvr;
+    // name (CONST = vr): kind = start, bounds, unit, variability, structural?, feeds, "description";
+    strategy (STRATEGY = 0): Strategy = defaults::STRATEGY, -, None, Fixed, plain, [K], "Where the inflow over the horizon comes from (the oracle is external fed the true future)";
+    horizon (HORIZON = 1): Integer = k::HORIZON_STEPS as i32, [1, HORIZON_MAX], None, Fixed, structural, [K], "Prediction horizon H [steps]";
+    scenario_count (SCENARIO_COUNT = 2): Integer = k::SCENARIO_COUNT as i32, [0, SCENARIO_COUNT_MAX], None, Fixed, plain, [K], "K; 0 derives K from epsilon and beta";
+    epsilon (EPSILON = 30): Real = k::SCENARIO_EPSILON, [1e-9, 0.999999], None, Fixed, plain, [K], "Tolerated violation level, used when scenario_count = 0";
+    beta (BETA = 31): Real = k::SCENARIO_BETA, [1e-300, 0.999999], None, Fixed, plain, [K], "Confidence parameter: of K when scenario_count = 0, of epsilon_posterior and of the test's upper bound";
+    scenario_bound (SCENARIO_BOUND = 5): ScenarioBound = defaults::SCENARIO_BOUND, -, None, Fixed, plain, [K], "How K follows from epsilon and beta when scenario_count = 0";
+    storage_weight (STORAGE_WEIGHT = 32): Real = k::STORAGE_WEIGHT_C, [0, 1e6], None, Fixed, plain, [], "c, weight of the storage terms";
+    demand_weight (DEMAND_WEIGHT = 33): Real = k::DEMAND_WEIGHT_LAMBDA, [0, 1e6], None, Fixed, plain, [], "lambda, weight of the demand term";
+    cost_form (COST_FORM = 6): CostForm = defaults::COST_FORM, -, None, Fixed, plain, [], "Norms (paper eq. MPC) or squared norms (eq. 1/3)";
+    dry_level (DRY_LEVEL = 34): Real = k::DRY_LEVEL_M, [-10, 10], M, Fixed, plain, [], "Dry level behind s_min";
+    flood_level (FLOOD_LEVEL = 35): Real = k::FLOOD_LEVEL_M, [-10, 10], M, Fixed, plain, [], "Flood level behind s_max";
+    area (AREA = 36): Real = k::LAKE_AREA_M2, [1, 1e12], M2, Fixed, plain, [], "Lake surface, to turn levels into storages";
+    h0 (H0 = 37): Real = k::LAKE_H0_M, [-10, 10], M, Fixed, plain, [], "Level of zero storage";
+    release_min (RELEASE_MIN = 38): Real = k::RELEASE_MIN_M3S, [0, 1e5], M3S, Fixed, plain, [], "Lower release bound u_min";
+    release_max (RELEASE_MAX = 39): Real = k::RELEASE_MAX_M3S, [0, 1e5], M3S, Fixed, plain, [], "Upper release bound u_max";
+    retrain_interval (RETRAIN_INTERVAL = 4): Integer = defaults::RETRAIN_INTERVAL as i32, [1, 100000], None, Fixed, plain, [], "Refit the forecaster every N new observations";
+    seed (SEED = 3): Integer = defaults::SEED as i32, [0, i32::MAX], None, Fixed, plain, [], "Seed of the scenario sampler (each step draws from seed and step index)";
+    clip_scenarios (CLIP_SCENARIOS = 0): Boolean = defaults::CLIP_SCENARIOS, -, None, Fixed, plain, [], "Clip forecasts and scenarios at 0 (an inflow cannot be negative)";
+    demand_source (DEMAND_SOURCE = 7): DemandSource = defaults::DEMAND_SOURCE, -, None, Fixed, plain, [], "The daily demand table or the demand input";
+    start_date (START_DATE = 0): String = k::PAPER_CASE_START, -, None, Fixed, plain, [], "Calendar time of FMI time 0 (ISO 8601)";
+    history_file (HISTORY_FILE = 1): String = resource_files::HISTORY, -, None, Fixed, plain, [], "Training inflow history in resources/ (timestamp,value; daily values are held hourly)";
+    climatology_file (CLIMATOLOGY_FILE = 2): String = resource_files::CLIMATOLOGY, -, None, Fixed, plain, [], "Daily climatology in resources/: 365 values, day 1 to 365";
+    demand_file (DEMAND_FILE = 3): String = resource_files::DEMAND, -, None, Fixed, plain, [], "Daily demand table in resources/: 365 values, day 1 to 365";
+    solver (SOLVER = 9): Solver = Solver::default_backend(), -, None, Fixed, plain, [], "Solver backend of the scenario problem";
+    solver_tolerance (SOLVER_TOLERANCE = 40): Real = SOLVER.tolerance, [1e-14, 0.1], None, Fixed, plain, [], "Interior-point tolerance";
+    solver_max_iterations (SOLVER_MAX_ITERATIONS = 8): Integer = SOLVER.max_iterations as i32, [1, 100000], None, Fixed, plain, [], "Interior-point iteration limit (1 forces the fallback)";
+    step_time_limit (STEP_TIME_LIMIT = 41): Real = SOLVER.time_limit_s, [1e-6, 1e9], S, Fixed, plain, [], "Solver wall-time limit per step";
+    scenario_model (SCENARIO_MODEL = 10): ScenarioModel = defaults::SCENARIO_MODEL, -, None, Fixed, plain, [], "Scenario model of the scenario and deterministic-forecast strategies";
+    dry_constraint (DRY_CONSTRAINT = 11): DryConstraint = defaults::DRY_CONSTRAINT, -, None, Fixed, plain, [K], "Storage above dry_level at every hour in every scenario";
+    flood_constraint (FLOOD_CONSTRAINT = 10): Boolean = defaults::FLOOD_CONSTRAINT, -, None, Fixed, plain, [K], "Also storage below flood_level in every scenario, in the mode of dry_constraint (which must be on)";
+    test_scenarios (TEST_SCENARIOS = 60): Integer = defaults::TEST_SCENARIOS as i32, [0, TEST_SCENARIOS_MAX], None, Fixed, plain, [], "Fresh scenarios per step for the empirical check of the plan (scenario strategy; 0 switches it off)";
+    ensemble_members (ENSEMBLE_MEMBERS = 70): Integer = defaults::ENSEMBLE_MEMBERS as i32, [1, ENSEMBLE_MEMBERS_MAX], None, Fixed, structural, [K], "Members M of the external ensemble used (strategy ensemble): ensemble[1..M,1..H] with ensemble_weights[1..M]";
+    ensemble_augment (ENSEMBLE_AUGMENT = 71): Integer = defaults::ENSEMBLE_AUGMENT as i32, [0, ENSEMBLE_AUGMENT_MAX], None, Fixed, plain, [K], "Own scenarios added to the ensemble members (strategy ensemble): the members share M/(M+A) of the weight, each own scenario has 1/(M+A)";
 }
 
-pub(super) fn default_members() -> i32 {
-    defaults::ENSEMBLE_MEMBERS as i32
-}
-
-impl Default for Parameters {
-    /// The start values of the variable table.
-    fn default() -> Self {
-        Parameters {
-            strategy: defaults::STRATEGY.code(),
-            horizon: k::HORIZON_STEPS as i32,
-            scenario_count: k::SCENARIO_COUNT as i32,
-            epsilon: k::SCENARIO_EPSILON,
-            beta: k::SCENARIO_BETA,
-            scenario_bound: defaults::SCENARIO_BOUND.code(),
-            storage_weight: k::STORAGE_WEIGHT_C,
-            demand_weight: k::DEMAND_WEIGHT_LAMBDA,
-            cost_form: defaults::COST_FORM.code(),
-            dry_level_m: k::DRY_LEVEL_M,
-            flood_level_m: k::FLOOD_LEVEL_M,
-            area_m2: k::LAKE_AREA_M2,
-            h0_m: k::LAKE_H0_M,
-            release_min_m3s: k::RELEASE_MIN_M3S,
-            release_max_m3s: k::RELEASE_MAX_M3S,
-            retrain_interval: defaults::RETRAIN_INTERVAL as i32,
-            seed: defaults::SEED as i32,
-            scenario_model: defaults::SCENARIO_MODEL.name().into(),
-            clip_scenarios: defaults::CLIP_SCENARIOS,
-            demand_source: defaults::DEMAND_SOURCE.code(),
-            start_date: k::PAPER_CASE_START.into(),
-            history_file: resource_files::HISTORY.into(),
-            climatology_file: resource_files::CLIMATOLOGY.into(),
-            demand_file: resource_files::DEMAND.into(),
-            solver: DEFAULT_SOLVER.into(),
-            solver_tolerance: SOLVER.tolerance,
-            solver_max_iterations: SOLVER.max_iterations as i32,
-            step_time_limit_s: SOLVER.time_limit_s,
-            dry_constraint: DRY_CONSTRAINT_DEFAULT.into(),
-            flood_constraint: false,
-            test_scenarios: defaults::TEST_SCENARIOS as i32,
-            members: default_members(),
-            ensemble_augment: 0,
-        }
-    }
-}
-
-/// `Ok` if `condition`, else the error naming the parameter, its value and the rule.
-pub(super) fn check(
-    condition: bool,
-    name: &str,
-    value: impl std::fmt::Display,
-    rule: &str,
-) -> Result<(), ControllerError> {
-    crate::controller::config::check(condition, name, value, rule)
-}
+/// The most fresh scenarios of the empirical check per step (the declared maximum of
+/// `test_scenarios`): 100 times the default, a few seconds a step.
+pub const TEST_SCENARIOS_MAX: usize = 1_000_000;
 
 impl Parameters {
-    /// The controller's configuration: the FMU's codes turned into types, levels into
-    /// storages; then [`ControllerConfig::validate`].
+    /// The settings whose value `scenarios_used` depends on in Initialization Mode.
+    pub fn scenario_count_settings() -> Vec<&'static str> {
+        Parameters::feeding(InitialGroup::K)
+    }
+
+    /// The controller's configuration: levels turned into storages, K into its rule; the
+    /// declared ranges are checked first ([`Parameters::check_ranges`]), the rules between
+    /// settings by [`ControllerConfig::validate`].
     pub(super) fn to_config(&self) -> Result<ControllerConfig, ControllerError> {
-        let strategy = Strategy::from_code(self.strategy);
-        check(
-            strategy.is_some(),
-            "strategy",
-            self.strategy,
-            "0 scenario, 1 deterministic-climatology, 2 deterministic-forecast, 3 external, 4 ensemble",
-        )?;
-        check(
-            (1..=ENSEMBLE_MEMBERS_MAX as i32).contains(&self.members),
-            "members",
-            self.members,
-            &format!("1 to {ENSEMBLE_MEMBERS_MAX}"),
-        )?;
-        check(
-            (0..=ENSEMBLE_AUGMENT_MAX as i32).contains(&self.ensemble_augment),
-            "ensemble_augment",
-            self.ensemble_augment,
-            &format!("0 to {ENSEMBLE_AUGMENT_MAX}"),
-        )?;
-        check(
-            self.horizon >= 1,
-            "horizon",
-            self.horizon,
-            &format!("1 to {HORIZON_MAX}"),
-        )?;
-        check(
-            self.scenario_count >= 0,
-            "scenario_count",
-            self.scenario_count,
-            ">= 0 (0 derives K from epsilon and beta)",
-        )?;
-        check(
-            self.epsilon > 0.0 && self.epsilon < 1.0,
-            "epsilon",
-            self.epsilon,
-            "in (0, 1)",
-        )?;
-        check(
-            self.beta > 0.0 && self.beta < 1.0,
-            "beta",
-            self.beta,
-            "in (0, 1)",
-        )?;
-        let bound = ScenarioBound::from_code(self.scenario_bound);
-        check(
-            bound.is_some(),
-            "scenario_bound",
-            self.scenario_bound,
-            "0 or 1",
-        )?;
-        let cost = CostForm::from_code(self.cost_form);
-        check(
-            cost.is_some(),
-            "cost_form",
-            self.cost_form,
-            "0 norm or 1 quadratic",
-        )?;
-        check(self.area_m2 > 0.0, "area", self.area_m2, "> 0")?;
-        check(
-            self.dry_level_m < self.flood_level_m,
-            "dry_level",
-            self.dry_level_m,
-            "below flood_level",
-        )?;
-        check(
-            self.dry_level_m >= self.h0_m,
-            "dry_level",
-            self.dry_level_m,
-            "at or above h0",
-        )?;
-        check(
-            self.retrain_interval >= 1,
-            "retrain_interval",
-            self.retrain_interval,
-            ">= 1",
-        )?;
-        check(self.seed >= 0, "seed", self.seed, ">= 0")?;
-        let demand_source = DemandSource::from_code(self.demand_source);
-        check(
-            demand_source.is_some(),
-            "demand_source",
-            self.demand_source,
-            "0 table or 1 input",
-        )?;
-        check(
-            self.solver_max_iterations >= 1,
-            "solver_max_iterations",
-            self.solver_max_iterations,
-            ">= 1",
-        )?;
-        let scenario_model = ScenarioModel::from_name(&self.scenario_model)
-            .map_err(|e| ControllerError::Setup(format!("parameter scenario_model: {e}")))?;
-        let dry_constraint = DryConstraint::from_name(&self.dry_constraint);
-        check(
-            dry_constraint.is_some(),
-            "dry_constraint",
-            &self.dry_constraint,
-            "none, scenario or soft-scenario",
-        )?;
-        check(
-            self.test_scenarios >= 0,
-            "test_scenarios",
-            self.test_scenarios,
-            ">= 0 (0 switches the check off)",
-        )?;
+        self.check_ranges().map_err(ControllerError::Setup)?;
         let start = parse_timestamp(&self.start_date)
             .map_err(|e| ControllerError::Setup(format!("parameter start_date: {e}")))?;
-        let (Some(strategy), Some(bound), Some(cost), Some(demand_source), Some(dry_constraint)) =
-            (strategy, bound, cost, demand_source, dry_constraint)
-        else {
-            return Err(ControllerError::Setup("unreachable: codes checked".into()));
-        };
         let lake = LakeGeometry {
-            area_m2: self.area_m2,
-            h0_m: self.h0_m,
+            area_m2: self.area,
+            h0_m: self.h0,
         };
         let config = ControllerConfig {
-            strategy,
+            strategy: self.strategy,
             horizon_steps: self.horizon as usize,
             scenario_count: if self.scenario_count > 0 {
                 ScenarioCount::Fixed(self.scenario_count as usize)
@@ -227,38 +86,38 @@ impl Parameters {
                 ScenarioCount::FromGuarantee {
                     epsilon: self.epsilon,
                     beta: self.beta,
-                    bound,
+                    bound: self.scenario_bound,
                 }
             },
             seed: self.seed as u64,
             problem: ProblemConfig {
                 dt_s: k::CONTROL_STEP_S,
-                release_min_m3s: self.release_min_m3s,
-                release_max_m3s: self.release_max_m3s,
-                storage_min_m3: lake.storage_m3(self.dry_level_m),
-                storage_max_m3: lake.storage_m3(self.flood_level_m),
+                release_min_m3s: self.release_min,
+                release_max_m3s: self.release_max,
+                storage_min_m3: lake.storage_m3(self.dry_level),
+                storage_max_m3: lake.storage_m3(self.flood_level),
                 c: self.storage_weight,
                 lambda: self.demand_weight,
-                cost,
-                dry_constraint,
+                cost: self.cost_form,
+                dry_constraint: self.dry_constraint,
                 flood_constraint: self.flood_constraint,
             },
             lake,
-            scenario_model,
+            scenario_model: self.scenario_model,
             retrain_interval: self.retrain_interval as usize,
             clip_scenarios: self.clip_scenarios,
-            demand_source,
+            demand_source: self.demand_source,
             start_epoch_s: epoch_seconds(start),
-            solver: self.solver.clone(),
+            solver: self.solver.name().to_string(),
             solver_settings: SolverSettings {
                 tolerance: self.solver_tolerance,
                 max_iterations: self.solver_max_iterations as u32,
-                time_limit_s: self.step_time_limit_s,
+                time_limit_s: self.step_time_limit,
                 ..SolverSettings::DEFAULT
             },
             test_scenarios: self.test_scenarios as usize,
             beta: self.beta,
-            ensemble_members: self.members as usize,
+            ensemble_members: self.ensemble_members as usize,
             ensemble_augment: self.ensemble_augment as usize,
         };
         config.validate()?;

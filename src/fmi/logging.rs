@@ -1,9 +1,11 @@
-//! Messages to the importer's logger callback, by category, honouring fmi2SetDebugLogging (and
-//! fmi3SetDebugLogging: the FMI 3.0 layer shares the logger, with the FMI 3.0 callback).
+//! Messages to the importer's logger callback, by category, honouring fmi2SetDebugLogging and
+//! fmi3SetDebugLogging. The two standards' callbacks differ (FMI 2.0's is variadic and takes the
+//! instance name, FMI 3.0's takes the message itself); both are declared here, in their C form,
+//! so that the ABI layers alias them and the core never depends on either layer.
 
-use std::ffi::CString;
+use std::ffi::{c_char, c_int, c_void, CString};
 
-use super::types::*;
+use super::Status;
 
 /// The log categories declared in modelDescription.xml, with their descriptions.
 pub const LOG_CATEGORIES: [(&str, &str); 4] = [
@@ -19,18 +21,29 @@ pub const LOG_CATEGORIES: [(&str, &str); 4] = [
     ("logAll", "All of the above"),
 ];
 
+/// `fmi2CallbackLogger` (FMI 2.0, `fmi2FunctionTypes.h`): variadic; lario always calls it with
+/// the format `"%s"`.
+pub type Fmi2CallbackLogger = unsafe extern "C" fn(
+    component_environment: *mut c_void,
+    instance_name: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+    ...
+);
+
 /// `fmi3LogMessageCallback` (FMI 3.0, `fmi3FunctionTypes.h`): not variadic, no instance name.
 pub type Fmi3LogMessageCallback = unsafe extern "C" fn(
-    instance_environment: *mut std::ffi::c_void,
-    status: fmi2Status,
-    category: fmi2String,
-    message: fmi2String,
+    instance_environment: *mut c_void,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
 );
 
 /// The importer's callback, in the form of the standard the instance was made by.
 #[derive(Clone, Copy)]
 enum Sink {
-    Fmi2(fmi2CallbackLogger),
+    Fmi2(Fmi2CallbackLogger),
     Fmi3(Fmi3LogMessageCallback),
 }
 
@@ -38,7 +51,7 @@ enum Sink {
 #[derive(Clone)]
 pub struct Logger {
     callback: Option<Sink>,
-    environment: fmi2ComponentEnvironment,
+    environment: *mut c_void,
     instance_name: CString,
     /// logEvents.
     pub events: bool,
@@ -50,21 +63,22 @@ pub struct Logger {
 
 // SAFETY: the environment pointer is the importer's and is never dereferenced here, only
 // passed back to the importer's own callback, which the C API contract (part 6, see
-// `export`) lets any call on the instance make, whichever thread the importer calls from.
+// `crate::fmi::ffi`) lets any call on the instance make, whichever thread the importer calls
+// from.
 unsafe impl Send for Logger {}
 
 impl Logger {
-    /// A logger for one instance. Warnings and errors are on from the start (an FMU that cannot
-    /// go on says why); events follow `logging_on`, as in the Reference FMUs.
+    /// A logger for one FMI 2.0 instance. Warnings and errors are on from the start (an FMU
+    /// that cannot go on says why); events follow `logging_on`, as in the Reference FMUs.
     ///
     /// # Safety
     ///
     /// `callback`, if any, and `environment` are an importer's and keep part 6 of the C API
-    /// contract ([`export`](super::export#safety)) while the logger lives: the callback has the
+    /// contract ([`ffi`](super::ffi#safety)) while the logger lives: the callback has the
     /// standard's variadic signature and may be called with `environment`.
-    pub unsafe fn new(
-        callback: Option<fmi2CallbackLogger>,
-        environment: fmi2ComponentEnvironment,
+    pub unsafe fn new_fmi2(
+        callback: Option<Fmi2CallbackLogger>,
+        environment: *mut c_void,
         instance_name: &str,
         logging_on: bool,
     ) -> Logger {
@@ -78,16 +92,17 @@ impl Logger {
         }
     }
 
-    /// A logger for one FMI 3.0 instance: the same categories and rules as [`Logger::new`].
+    /// A logger for one FMI 3.0 instance: the same categories and rules as [`Logger::new_fmi2`].
     ///
     /// # Safety
     ///
-    /// `callback`, if any, and `environment` are an importer's and keep the FMI 3.0 layer's
-    /// callback contract ([`crate::fmi3::export`]) while the logger lives: the callback has the
-    /// standard's `fmi3LogMessageCallback` signature and may be called with `environment`.
+    /// `callback`, if any, and `environment` are an importer's and keep part 6 of the C API
+    /// contract as FMI 3.0 reads it ([`ffi`](super::ffi#safety)) while the logger lives: the
+    /// callback has the standard's `fmi3LogMessageCallback` signature and may be called with
+    /// `environment`.
     pub unsafe fn new_fmi3(
         callback: Option<Fmi3LogMessageCallback>,
-        environment: *mut std::ffi::c_void,
+        environment: *mut c_void,
         instance_name: &str,
         logging_on: bool,
     ) -> Logger {
@@ -102,7 +117,7 @@ impl Logger {
     }
 
     /// Sends `message` if its category is on.
-    pub fn log(&self, status: fmi2Status, category: &str, message: &str) {
+    pub fn log(&self, status: Status, category: &str, message: &str) {
         let enabled = match category {
             "logEvents" => self.events,
             "logStatusWarning" => self.warnings,
@@ -122,14 +137,14 @@ impl Logger {
                 unsafe {
                     callback(
                         self.environment,
-                        status,
+                        status as c_int,
                         category.as_ptr(),
                         message.as_ptr(),
                     )
                 }
             }
             Some(Sink::Fmi2(callback)) => {
-                // "%s" keeps a '%' inside a message harmless (fmi2-notes.md §3, Logging).
+                // "%s" keeps a '%' inside a message harmless.
                 // SAFETY: part 6 of the contract, as `Logger::new` requires; the three strings are
                 // NUL-terminated and live during the call, and "%s" consumes exactly the one
                 // `char*` that follows it.
@@ -137,7 +152,7 @@ impl Logger {
                     callback(
                         self.environment,
                         self.instance_name.as_ptr(),
-                        status,
+                        status as c_int,
                         category.as_ptr(),
                         c"%s".as_ptr(),
                         message.as_ptr(),
@@ -149,11 +164,11 @@ impl Logger {
 
     /// An error (category logStatusError).
     pub fn error(&self, message: &str) {
-        self.log(fmi2Error, "logStatusError", message);
+        self.log(Status::Error, "logStatusError", message);
     }
 
-    /// fmi2SetDebugLogging: with no categories, every category follows `on`; otherwise only
-    /// the named ones. An unknown name is an error.
+    /// fmi2SetDebugLogging and fmi3SetDebugLogging: with no categories, every category follows
+    /// `on`; otherwise only the named ones. An unknown name is an error.
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<(), String> {
         if categories.is_empty() {
             self.events = on;

@@ -1,8 +1,11 @@
-//! The small trait each model implements, and its variable table.
+//! The small trait each model implements, and its variable table: what both standards' layers
+//! read, in FMI 2.0's terms (FMI 3.0's view of it is `crate::fmi3::table`).
 
 use std::path::{Path, PathBuf};
 
 use serde::{de::DeserializeOwned, Serialize};
+
+use super::settings::{EnumType, FmuEnum};
 
 /// FMI 2.0 causality of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,6 +61,11 @@ pub enum Start {
     BooleanCalculated,
     /// An Integer without a start value (`initial="calculated"`).
     IntegerCalculated,
+    /// An Enumeration's code (its type is [`Variable::enumeration`]); read and set as an
+    /// fmi2Integer (FMI 3.0: fmi3Int64).
+    Enumeration(i32),
+    /// An Enumeration without a start value (`initial="calculated"`).
+    EnumerationCalculated,
 }
 
 /// The four FMI 2.0 base types.
@@ -86,11 +94,14 @@ impl VarType {
 }
 
 impl Start {
-    /// The base type.
+    /// The FMI 2.0 base type it is read and set as (an Enumeration is an Integer).
     pub fn var_type(self) -> VarType {
         match self {
             Start::Real(_) | Start::RealCalculated => VarType::Real,
-            Start::Integer(_) | Start::IntegerCalculated => VarType::Integer,
+            Start::Integer(_)
+            | Start::IntegerCalculated
+            | Start::Enumeration(_)
+            | Start::EnumerationCalculated => VarType::Integer,
             Start::Boolean(_) | Start::BooleanCalculated => VarType::Boolean,
             Start::String(_) => VarType::String,
         }
@@ -123,6 +134,9 @@ pub struct Variable {
     /// word for it and declares a plain parameter; FMI 3.0 declares
     /// `causality="structuralParameter"`, settable only in Configuration Mode.
     pub structural: bool,
+    /// The Enumeration type of an Enumeration variable ([`Start::Enumeration`]), `None` for
+    /// every other.
+    pub enumeration: Option<&'static EnumType>,
 }
 
 impl Variable {
@@ -131,16 +145,53 @@ impl Variable {
     pub fn initial(&self) -> Option<Initial> {
         match (self.causality, self.start) {
             (Causality::Input, _) => None,
-            (_, Start::RealCalculated | Start::BooleanCalculated | Start::IntegerCalculated) => {
-                Some(Initial::Calculated)
-            }
+            (
+                _,
+                Start::RealCalculated
+                | Start::BooleanCalculated
+                | Start::IntegerCalculated
+                | Start::EnumerationCalculated,
+            ) => Some(Initial::Calculated),
             _ => Some(Initial::Exact),
         }
     }
 
-    /// The base type.
+    /// The FMI 2.0 base type it is read and set as (an Enumeration is an Integer).
     pub fn var_type(&self) -> VarType {
         self.start.var_type()
+    }
+
+    /// Whether it has a start value (inputs and `initial="exact"` variables).
+    pub fn has_start(&self) -> bool {
+        !matches!(
+            self.start,
+            Start::RealCalculated
+                | Start::BooleanCalculated
+                | Start::IntegerCalculated
+                | Start::EnumerationCalculated
+        )
+    }
+
+    /// The XML element of its type: `Real`, `Integer`, `Boolean`, `String` or `Enumeration`.
+    pub fn type_element(&self) -> &'static str {
+        match self.enumeration {
+            Some(_) => "Enumeration",
+            None => self.var_type().name(),
+        }
+    }
+
+    /// Checks a value set for it: an Enumeration's must be one of its items' (the error names
+    /// the variable, the value and the items); any other Integer is taken as it is.
+    pub fn check_code(&self, value: i32) -> Result<(), String> {
+        match self.enumeration {
+            Some(t) if t.item(value).is_none() => Err(format!(
+                "{} = {value} is not an item of its Enumeration {}: {}",
+                self.name,
+                t.name,
+                t.listing()
+            )),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -165,6 +216,27 @@ pub const fn var(
         max: None,
         description,
         structural: false,
+        enumeration: None,
+    }
+}
+
+/// Builds an Enumeration output row of type `E` (no start value).
+pub const fn enumeration_output<E: FmuEnum>(
+    name: &'static str,
+    vr: u32,
+    description: &'static str,
+) -> Variable {
+    Variable {
+        enumeration: Some(E::TYPE),
+        ..var(
+            name,
+            vr,
+            Causality::Output,
+            Variability::Discrete,
+            Start::EnumerationCalculated,
+            None,
+            description,
+        )
     }
 }
 

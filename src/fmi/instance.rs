@@ -1,13 +1,26 @@
-//! One FMU instance: the call-sequence state machine, the model behind a small dynamic
-//! interface, and the FMU state (snapshot, serialization).
+//! One FMU instance, whichever standard made it: the call-sequence state machine, the model
+//! behind a small dynamic interface, and the library's list of models ([`ModelEntry`]).
 
 use std::ffi::CString;
 
 use super::logging::Logger;
-use super::model::{Dependencies, FmuModel, Log, ModelInfo, Resources, StepOutcome, Variable};
-use super::types::*;
+use super::model::{
+    Dependencies, FmuModel, Log, ModelInfo, Resources, StepOutcome, VarType, Variable,
+};
+use super::Status;
 
-/// The states of the FMI 2.0 co-simulation state machine that a synchronous slave can be in.
+/// The standard an instance was made through: it names the states in messages and picks the
+/// rules that differ (structural parameters exist in FMI 3.0 only).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    /// FMI 2.0 (`fmi2Instantiate`).
+    Fmi2,
+    /// FMI 3.0 (`fmi3InstantiateCoSimulation`).
+    Fmi3,
+}
+
+/// The states of the co-simulation state machine that a synchronous slave can be in, for both
+/// standards (FMI 3.0's Step Mode is `StepComplete`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum State {
     /// After fmi2Instantiate or fmi2Reset.
@@ -31,24 +44,35 @@ pub enum State {
 
 impl State {
     /// The standard's name of the state, for messages.
-    pub fn name(self) -> &'static str {
-        match self {
-            State::Instantiated => "instantiated",
-            State::InitializationMode => "initializationMode",
-            State::StepComplete => "stepComplete",
-            State::StepFailed => "stepFailed",
-            State::Terminated => "terminated",
-            State::Error => "error",
-            State::Fatal => "fatal",
-            State::ConfigurationMode => "configurationMode",
+    pub fn name(self, version: FmiVersion) -> &'static str {
+        match version {
+            FmiVersion::Fmi2 => match self {
+                State::Instantiated => "instantiated",
+                State::InitializationMode => "initializationMode",
+                State::StepComplete => "stepComplete",
+                State::StepFailed => "stepFailed",
+                State::Terminated => "terminated",
+                State::Error => "error",
+                State::Fatal => "fatal",
+                State::ConfigurationMode => "configurationMode",
+            },
+            FmiVersion::Fmi3 => match self {
+                State::Instantiated => "Instantiated",
+                State::ConfigurationMode => "Configuration Mode",
+                State::InitializationMode => "Initialization Mode",
+                State::StepComplete | State::StepFailed => "Step Mode",
+                State::Terminated => "Terminated",
+                State::Error => "Error",
+                State::Fatal => "Fatal",
+            },
         }
     }
 
-    fn code(self) -> u8 {
+    pub(super) fn code(self) -> u8 {
         self as u8
     }
 
-    fn from_code(code: u8) -> Option<State> {
+    pub(super) fn from_code(code: u8) -> Option<State> {
         [
             State::Instantiated,
             State::InitializationMode,
@@ -104,9 +128,9 @@ pub trait DynModel: Send {
     ) -> Result<StepOutcome, String>;
     /// See [`FmuModel::check_restored`].
     fn check_restored(&self) -> Result<(), String>;
-    /// A deep copy, for fmi2GetFMUstate.
+    /// A deep copy, for fmi2GetFMUstate and fmi3GetFMUState.
     fn clone_box(&self) -> Box<dyn DynModel>;
-    /// The model's bytes, for fmi2SerializeFMUstate.
+    /// The model's bytes, for fmi2SerializeFMUstate and fmi3SerializeFMUState.
     fn to_bytes(&self) -> Result<Vec<u8>, String>;
 }
 
@@ -236,7 +260,7 @@ impl ModelEntry {
     }
 
     /// The variable with value reference `vr` of type `var_type`.
-    pub fn variable(&self, vr: u32, var_type: super::model::VarType) -> Option<&'static Variable> {
+    pub fn variable(&self, vr: u32, var_type: VarType) -> Option<&'static Variable> {
         (self.variables)()
             .iter()
             .find(|v| v.vr == vr && v.var_type() == var_type)
@@ -260,8 +284,11 @@ pub fn fnv1a64(bytes: &[u8], basis: u64) -> u64 {
     })
 }
 
-/// One live instance; `fmi2Component` points at it.
+/// One live instance; `fmi2Component` points at it, and `fmi3Instance` at the FMI 3.0 layer's
+/// wrapper of it.
 pub struct Instance {
+    /// The standard it was made through.
+    pub version: FmiVersion,
     /// The instance name given at instantiation.
     pub name: String,
     /// The importer's logger.
@@ -280,7 +307,7 @@ pub struct Instance {
     pub stop_time: Option<f64>,
     /// The current communication point \[s\].
     pub time: f64,
-    /// Strings handed out by fmi2GetString, kept alive until the next call.
+    /// Strings handed out by fmi2GetString or fmi3GetString, kept alive until the next call.
     pub string_buffer: Vec<CString>,
     /// Whether the model's initial outputs reflect every value set so far (Initialization
     /// Mode getters recompute them when not).
@@ -314,195 +341,10 @@ pub struct InstanceLog<'a> {
 
 impl Log for InstanceLog<'_> {
     fn event(&mut self, message: &str) {
-        self.logger.log(fmi2OK, "logEvents", message);
+        self.logger.log(Status::Ok, "logEvents", message);
     }
     fn warning(&mut self, message: &str) {
-        self.logger.log(fmi2Warning, "logStatusWarning", message);
-    }
-}
-
-/// A saved FMU state: what fmi2SetFMUstate restores (not the logger, name or resources).
-pub struct Snapshot {
-    /// The GUID of the model it belongs to.
-    pub guid: String,
-    /// The call-sequence state.
-    pub state: State,
-    /// Start time.
-    pub start_time: f64,
-    /// Stop time.
-    pub stop_time: Option<f64>,
-    /// Communication point.
-    pub time: f64,
-    /// The model.
-    pub model: Box<dyn DynModel>,
-}
-
-const MAGIC: &[u8; 8] = b"LARIOFMU";
-const FORMAT_VERSION: u32 = 1;
-
-impl Snapshot {
-    /// Takes a snapshot of `instance`.
-    pub fn of(instance: &Instance) -> Snapshot {
-        Snapshot {
-            guid: instance.entry.guid(),
-            state: instance.state,
-            start_time: instance.start_time,
-            stop_time: instance.stop_time,
-            time: instance.time,
-            model: instance.model.clone_box(),
-        }
-    }
-
-    /// Checks a state before it is restored or handed out from bytes: its times, and, for a
-    /// state past initialization (whose parameters `fmi2ExitInitializationMode` checked when
-    /// it was taken), the declared bounds of its parameters and the model's own checks. A
-    /// state from before initialization is checked when it is initialized, like any other.
-    pub fn validate(&self, entry: &ModelEntry) -> Result<(), String> {
-        let invalid = |why: String| format!("the FMU state is invalid: {why}");
-        super::bounds::check_snapshot_times(self.start_time, self.stop_time, self.time)
-            .map_err(invalid)?;
-        if matches!(
-            self.state,
-            State::Instantiated | State::InitializationMode | State::ConfigurationMode
-        ) {
-            return Ok(());
-        }
-        super::bounds::check_declared_bounds((entry.variables)(), self.model.as_ref())
-            .map_err(invalid)?;
-        self.model.check_restored().map_err(invalid)
-    }
-
-    /// Restores it into `instance`, which must be of the same model.
-    pub fn restore(&self, instance: &mut Instance) -> Result<(), String> {
-        if self.guid != instance.entry.guid() {
-            return Err(format!(
-                "the FMU state belongs to another model (GUID {}, this instance is {})",
-                self.guid,
-                instance.entry.guid()
-            ));
-        }
-        self.validate(instance.entry)?;
-        instance.state = self.state;
-        instance.start_time = self.start_time;
-        instance.stop_time = self.stop_time;
-        instance.time = self.time;
-        instance.model = self.model.clone_box();
-        instance.initial_outputs_current = false;
-        Ok(())
-    }
-
-    /// The byte layout: magic, format version, GUID, state, times, model bytes, and an FNV-1a
-    /// checksum of all that precedes it, so a corrupt or foreign buffer is refused.
-    pub fn to_bytes(&self) -> Result<Vec<u8>, String> {
-        let model = self.model.to_bytes()?;
-        let mut out = Vec::with_capacity(model.len() + 96);
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(self.guid.len() as u32).to_le_bytes());
-        out.extend_from_slice(self.guid.as_bytes());
-        out.push(self.state.code());
-        out.extend_from_slice(&self.start_time.to_le_bytes());
-        out.push(u8::from(self.stop_time.is_some()));
-        out.extend_from_slice(&self.stop_time.unwrap_or(0.0).to_le_bytes());
-        out.extend_from_slice(&self.time.to_le_bytes());
-        out.extend_from_slice(&(model.len() as u64).to_le_bytes());
-        out.extend_from_slice(&model);
-        let checksum = fnv1a64(&out, 0xcbf2_9ce4_8422_2325);
-        out.extend_from_slice(&checksum.to_le_bytes());
-        Ok(out)
-    }
-
-    /// Reads [`Snapshot::to_bytes`] back for `entry`; any mismatch is an error, never a crash.
-    pub fn from_bytes(bytes: &[u8], entry: &'static ModelEntry) -> Result<Snapshot, String> {
-        let corrupt = |what: &str| format!("the serialized FMU state is invalid: {what}");
-        if bytes.len() < MAGIC.len() + 8 || &bytes[..8] != MAGIC {
-            return Err(corrupt("it does not start with lario's marker"));
-        }
-        let (body, checksum) = bytes.split_at(bytes.len() - 8);
-        if fnv1a64(body, 0xcbf2_9ce4_8422_2325).to_le_bytes() != checksum {
-            return Err(corrupt(
-                "the checksum does not match (truncated or modified)",
-            ));
-        }
-        let mut reader = ByteReader { bytes: &body[8..] };
-        let version = u32::from_le_bytes(
-            reader
-                .take(4)
-                .ok_or_else(|| corrupt("short"))?
-                .try_into()
-                .unwrap_or_default(),
-        );
-        if version != FORMAT_VERSION {
-            return Err(corrupt(&format!(
-                "format version {version}, this library reads {FORMAT_VERSION}"
-            )));
-        }
-        let guid_len = reader.u32().ok_or_else(|| corrupt("short"))? as usize;
-        let guid = String::from_utf8(
-            reader
-                .take(guid_len)
-                .ok_or_else(|| corrupt("short"))?
-                .to_vec(),
-        )
-        .map_err(|_| corrupt("the GUID is not UTF-8"))?;
-        if guid != entry.guid() {
-            return Err(format!(
-                "the serialized FMU state belongs to another model (GUID {guid}, this instance is {})",
-                entry.guid()
-            ));
-        }
-        let state = reader
-            .take(1)
-            .and_then(|b| State::from_code(b[0]))
-            .ok_or_else(|| corrupt("unknown state"))?;
-        let start_time = reader.f64().ok_or_else(|| corrupt("short"))?;
-        let has_stop = reader.take(1).ok_or_else(|| corrupt("short"))?[0] == 1;
-        let stop = reader.f64().ok_or_else(|| corrupt("short"))?;
-        let time = reader.f64().ok_or_else(|| corrupt("short"))?;
-        let model_len = reader.u64().ok_or_else(|| corrupt("short"))? as usize;
-        let model_bytes = reader
-            .take(model_len)
-            .ok_or_else(|| corrupt("the model part is truncated"))?;
-        if !reader.bytes.is_empty() {
-            return Err(corrupt("trailing bytes"));
-        }
-        let model = (entry.from_bytes)(model_bytes)?;
-        let snapshot = Snapshot {
-            guid,
-            state,
-            start_time,
-            stop_time: has_stop.then_some(stop),
-            time,
-            model,
-        };
-        snapshot.validate(entry)?;
-        Ok(snapshot)
-    }
-}
-
-struct ByteReader<'a> {
-    bytes: &'a [u8],
-}
-
-impl<'a> ByteReader<'a> {
-    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
-        if n > self.bytes.len() {
-            return None;
-        }
-        let (head, tail) = self.bytes.split_at(n);
-        self.bytes = tail;
-        Some(head)
-    }
-    fn u32(&mut self) -> Option<u32> {
-        self.take(4)
-            .map(|b| u32::from_le_bytes(b.try_into().unwrap_or_default()))
-    }
-    fn u64(&mut self) -> Option<u64> {
-        self.take(8)
-            .map(|b| u64::from_le_bytes(b.try_into().unwrap_or_default()))
-    }
-    fn f64(&mut self) -> Option<f64> {
-        self.take(8)
-            .map(|b| f64::from_le_bytes(b.try_into().unwrap_or_default()))
+        self.logger
+            .log(Status::Warning, "logStatusWarning", message);
     }
 }

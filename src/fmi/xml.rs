@@ -1,0 +1,116 @@
+//! What both modelDescription.xml writers (and fmu-build's SSP writer) share: XML escaping, the
+//! number format, and the variable table as Markdown for the README.
+
+use std::fmt::Write;
+
+use super::instance::ModelEntry;
+use super::model::{Causality, Start};
+
+/// A Real in the shortest form that reads back to the same f64.
+pub fn real(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// `text` with the characters XML gives a meaning to in attribute values replaced by entities.
+pub fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// The variable table as a Markdown table (name, causality, type, unit, start value,
+/// description), for the README: generated, so the documentation cannot drift from the
+/// table. Consecutive array elements `x[1]` … `x[n]` that differ only in their index share
+/// one row.
+pub fn variable_table_markdown(entry: &ModelEntry) -> String {
+    let variables = (entry.variables)();
+    let mut out = String::from("| name | causality | type | unit | start | description |\n");
+    out.push_str("|---|---|---|---|---|---|\n");
+    let mut i = 0;
+    while i < variables.len() {
+        let v = &variables[i];
+        let mut last = i;
+        if let Some((stem, _)) = array_element(v.name) {
+            while let Some(next) = variables.get(last + 1) {
+                let same = array_element(next.name).is_some_and(|(s, _)| s == stem)
+                    && next.causality == v.causality
+                    && next.start == v.start
+                    && next.unit == v.unit
+                    && next.description == v.description;
+                if !same {
+                    break;
+                }
+                last += 1;
+            }
+        }
+        let name = if last > i {
+            format!("`{}` … `{}`", v.name, variables[last].name)
+        } else {
+            format!("`{}`", v.name)
+        };
+        let causality = match v.causality {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculated parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+        };
+        let start = match v.start {
+            Start::Real(x) => real(x),
+            Start::Integer(x) => x.to_string(),
+            Start::Boolean(x) => x.to_string(),
+            Start::String(x) => format!("`{x}`"),
+            Start::Enumeration(code) => match v.enumeration.and_then(|t| t.item(code)) {
+                Some(item) => format!("`{}`", item.name),
+                None => code.to_string(),
+            },
+            Start::RealCalculated
+            | Start::BooleanCalculated
+            | Start::IntegerCalculated
+            | Start::EnumerationCalculated => String::new(),
+        };
+        let _ = writeln!(
+            out,
+            "| {name} | {causality} | {} | {} | {start} | {} |",
+            v.type_element(),
+            v.unit.unwrap_or(""),
+            markdown_text(v.description)
+        );
+        i = last + 1;
+    }
+    out
+}
+
+/// Text for a Markdown table cell: `|` would end the cell and `<…>` would read as HTML.
+fn markdown_text(text: &str) -> String {
+    text.replace('|', "\\|")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// `("x", 3)` for `x[3]`, and `("x", 2)` for `x[2,5]` (FMI 2.0's structured name of a
+/// two-dimensional element, §2.2.9; the stem and the first index: the elements of such a family
+/// share one row too).
+fn array_element(name: &str) -> Option<(&str, usize)> {
+    let (stem, rest) = name.split_once('[')?;
+    let mut indices = rest.strip_suffix(']')?.split(',');
+    let first = indices.next()?.parse().ok()?;
+    for index in indices {
+        index.parse::<usize>().ok()?;
+    }
+    Some((stem, first))
+}
+
+/// The Enumeration types the variables declare, each once, in the order of their first use.
+pub fn enumeration_types(
+    variables: &[super::model::Variable],
+) -> Vec<&'static super::settings::EnumType> {
+    let mut types: Vec<&'static super::settings::EnumType> = Vec::new();
+    for t in variables.iter().filter_map(|v| v.enumeration) {
+        if !types.iter().any(|known| known.name == t.name) {
+            types.push(t);
+        }
+    }
+    types
+}
