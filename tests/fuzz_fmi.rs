@@ -10,7 +10,7 @@
 //!   mutation reaches the model's decoder and checks) and deserialized.
 //! - **Malformed text** for the readers of the CLIs and the FMUs' tables.
 //!
-//! Every pointer passed honours the C API's contract (`lario::fmi2::export`): the fuzzer
+//! Every pointer passed honours the C API's contract (`lario::fmi::ffi`): the fuzzer
 //! tests what an importer may do, not undefined behaviour. A case fails on a crash (the test
 //! process dies), on fmi2Fatal (only a panic inside lario returns it), on a sequence that runs
 //! past the hang limit (a watchdog aborts the process and prints the case's seed), and on a
@@ -25,10 +25,10 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use fmi2_test_logger::{lario_test_logger, take};
-use lario::fmi2::instance::fnv1a64;
-use lario::fmi2::model::{Causality, VarType, Variable};
+use lario::fmi::instance::fnv1a64;
+use lario::fmi::model::{Causality, VarType, Variable};
+use lario::fmi::ModelEntry;
 use lario::fmi2::types::*;
-use lario::fmi2::ModelEntry;
 use lario::models::by_identifier;
 use lario::models::c_api::*;
 
@@ -165,7 +165,7 @@ impl<'a> Case<'a> {
                     2 => lo - lo.abs().max(1.0) * 1e-9 - 1e-300,
                     3 => hi + hi.abs().max(1.0) * 1e-9,
                     4 => match v.start {
-                        lario::fmi2::Start::Real(x) => x,
+                        lario::fmi::Start::Real(x) => x,
                         _ => 0.0,
                     },
                     _ => lo + (hi - lo) * self.rng.unit(),

@@ -10,8 +10,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use fmi2_test_logger::{lario_test_logger, take};
-use lario::fmi2::instance::fnv1a64;
-use lario::fmi2::model::{Causality, VarType};
+use lario::fmi::instance::fnv1a64;
+use lario::fmi::model::{Causality, VarType};
+use lario::fmi::settings::FmuEnum;
 use lario::fmi2::types::*;
 use lario::models::c_api::*;
 use lario::models::{by_identifier, reservoir, scenario_mpc};
@@ -492,7 +493,10 @@ fn a_controller_step_at_a_time_outside_the_calendar_is_an_error() {
 fn a_sampling_size_from_an_off_grid_time_is_refused_before_allocation() {
     let resources = Resources::new("off-grid");
     let fmu = Fmu::new("ScenarioMPC", Some(&resources));
-    fmu.set_string(scenario_mpc::vr::SCENARIO_MODEL, "prophet-hourly");
+    fmu.set_integer(
+        scenario_mpc::vr::SCENARIO_MODEL,
+        lario::controller::ScenarioModel::ProphetHourly.code(),
+    );
     // The first plan, made when initialization ends, is the first step to sample.
     let started = Instant::now();
     // SAFETY: `c` is live.

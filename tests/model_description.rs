@@ -2,9 +2,10 @@
 //! modelDescription/ must be current, and fmi-schema must read them back to the same table.
 
 use fmi_schema::fmi2::{Fmi2ModelDescription, ScalarVariableElement};
-use lario::fmi2::model::VarType;
-use lario::fmi2::model::{Causality, Initial};
-use lario::fmi2::xml::{model_description, variable_table_markdown};
+use lario::fmi::model::VarType;
+use lario::fmi::model::{Causality, Initial};
+use lario::fmi::xml::variable_table_markdown;
+use lario::fmi2::xml::model_description;
 use lario::models::registry;
 
 #[test]

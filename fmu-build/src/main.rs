@@ -255,7 +255,7 @@ fn write_ssp(path: &Path, fmu_dir: &Path) -> Result<(), String> {
 
 /// Rewrites each model's variable table in the README, between `<!-- variables:ID -->` and
 /// `<!-- /variables:ID -->` (tests/model_description.rs checks that they are current).
-fn update_readme(readme: &Path, models: &[&lario::fmi2::ModelEntry]) -> Result<(), String> {
+fn update_readme(readme: &Path, models: &[&lario::fmi::ModelEntry]) -> Result<(), String> {
     let mut text = std::fs::read_to_string(readme)
         .map_err(|e| format!("cannot read {}: {e}", readme.display()))?;
     for entry in models {
@@ -272,10 +272,7 @@ fn update_readme(readme: &Path, models: &[&lario::fmi2::ModelEntry]) -> Result<(
             .find(&close)
             .map(|i| i + start)
             .ok_or_else(|| format!("{} has no {close:?} marker", readme.display()))?;
-        text.replace_range(
-            start..end,
-            &lario::fmi2::xml::variable_table_markdown(entry),
-        );
+        text.replace_range(start..end, &lario::fmi::xml::variable_table_markdown(entry));
         // The FMI 3.0 table, between its own markers if the README has them.
         let (open, close) = (
             format!("<!-- variables3:{id} -->\n"),

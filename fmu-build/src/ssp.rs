@@ -14,10 +14,10 @@
 
 use std::fmt::Write;
 
-use lario::fmi2::xml::{escape, real};
+use lario::fmi::xml::{escape, real};
 
-use lario::fmi2::model::{Causality, Start, Variable};
-use lario::fmi2::ModelEntry;
+use lario::fmi::model::{Causality, Start, Variable};
+use lario::fmi::ModelEntry;
 
 /// One component of the system: its name in the SSD and its model.
 pub struct Component<'a> {
@@ -156,6 +156,14 @@ fn write_component(
                 (None, Start::Integer(x)) => ("Integer", x.to_string()),
                 (None, Start::Boolean(x)) => ("Boolean", x.to_string()),
                 (None, Start::String(x)) => ("String", escape(x)),
+                (None, Start::Enumeration(code)) => {
+                    match v.enumeration.and_then(|t| t.item(code)) {
+                        Some(item) => ("Enumeration", escape(item.name)),
+                        None => {
+                            return Err(format!("{name} starts at {code}, no item of its type"))
+                        }
+                    }
+                }
                 (None, _) => return Err(format!("{name} has no start value")),
             };
             let _ = writeln!(

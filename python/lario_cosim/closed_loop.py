@@ -101,7 +101,7 @@ def run_closed_loop(
     `order` is "controller-first" or "parallel" (see the module documentation). `run_name`
     names the run (its result, its folder in `write_run`; default the strategy). `ensemble`
     (strategy ensemble only, required there) gives each step's members and weights through its
-    `forecast(k)` (`ensemble.SyntheticEnsemble`); `members` is set to its number of members."""
+    `forecast(k)` (`ensemble.SyntheticEnsemble`); `ensemble_members` is set to its number of members."""
     if order not in ("controller-first", "parallel"):
         raise ValueError(f"unknown order {order!r}; choose controller-first or parallel")
     if strategy not in STRATEGY_CODES:
@@ -113,7 +113,7 @@ def run_closed_loop(
     if strategy == "ensemble":
         if ensemble is None:
             raise ValueError("the ensemble strategy needs an ensemble forecast (lario_cosim.ensemble)")
-        parameters.setdefault("members", len(ensemble.years))
+        parameters.setdefault("ensemble_members", len(ensemble.years))
     step_s = defaults.default_experiment(controller_fmu).step_s
     if level_start_m is None:
         level_start_m = defaults.start_value(reservoir_fmu, "level_start")
@@ -136,7 +136,7 @@ def run_closed_loop(
             slave.exit_initialization_mode()
         horizon = int(ctrl.get("horizon"))
         if strategy == "ensemble":
-            members = int(ctrl.get("members"))
+            members = int(ctrl.get("ensemble_members"))
         rows: dict[str, list] = {name: [] for name in (
             "time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s",
             *[column for column, _ in DIAGNOSTICS])}

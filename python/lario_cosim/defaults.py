@@ -2,8 +2,10 @@
 
 Whatever the FMUs declare is read from their modelDescription.xml, never re-typed: start values
 of parameters (`start_value`, e.g. the Reservoir's `level_start`, the controller's `dry_level`,
-`horizon`, `scenario_count`, `solver`) and the DefaultExperiment (`default_experiment`: the
-paper's 2160 steps of 3600 s). The few numbers the XML does not hold are below, with their source.
+`horizon`, `scenario_count`, `solver`), the DefaultExperiment (`default_experiment`: the
+paper's 2160 steps of 3600 s), and the names and values of the controller's Enumerations
+(strategies, scenario models, plan statuses: `enumeration_items`). The few numbers the XML does
+not hold are below, with their source.
 """
 
 from __future__ import annotations
@@ -33,22 +35,36 @@ PAPER_TABLE2 = {
     "oracle": {"min_level_m": -0.202, "dry_hours": 41, "deficit_peak_m3s": -82.9, "deficit_hours": 1960},
 }
 
-#: Values of the controller's `plan_status` output, as its description in the modelDescription.xml
-#: states them ("0 optimal, 1 degraded, 2 fallback"; src/mpc/plan.rs, PlanStatus).
-PLAN_STATUS = {"optimal": 0, "degraded": 1, "fallback": 2}
+def enumeration_items(type_name: str, xml: Path | None = None) -> dict[str, int]:
+    """{item name: value} of the Enumeration type `type_name` the controller declares, read from
+    its committed modelDescription.xml (`xml`, default the repository's
+    modelDescription/ScenarioMPC.xml, which a Rust test keeps equal to the built FMU's), in the
+    order of the values. KeyError naming the type if it declares none."""
+    import xml.etree.ElementTree as ET
 
-#: Values of the controller's `strategy` parameter, as its description states them ("0 scenario,
-#: 1 deterministic-climatology, 2 deterministic-forecast, 3 external (oracle)"). The oracle is the
-#: external strategy fed the true future by the master.
-STRATEGY_CODES = {"scenario": 0, "deterministic-climatology": 1, "deterministic-forecast": 2, "oracle": 3,
-                  "ensemble": 4}
+    path = xml or paths.REPO_ROOT / "modelDescription" / "ScenarioMPC.xml"
+    for simple in ET.parse(path).getroot().iter("SimpleType"):
+        if simple.get("name") == type_name:
+            items = {item.get("name"): int(item.get("value")) for item in simple.iter("Item")}
+            return dict(sorted(items.items(), key=lambda kv: kv[1]))
+    raise KeyError(f"{path} declares no Enumeration type {type_name!r}")
+
+
+#: Values of the controller's `plan_status` output (its Enumeration type PlanStatus).
+PLAN_STATUS = enumeration_items("PlanStatus")
+
+#: The run names of the controller's strategies (its Enumeration type Strategy) and their values.
+#: The oracle is the external strategy fed the true future by the master, so its run is named
+#: `oracle`.
+STRATEGY_CODES = {("oracle" if name == "external" else name): value
+                  for name, value in enumeration_items("Strategy").items()}
 #: The paper's four strategies: what `all` runs. The ensemble strategy (docs/ensemble.md) needs
 #: an ensemble forecast and is named on its own.
 STRATEGIES = [s for s in STRATEGY_CODES if s != "ensemble"]
 
-#: Values of the controller's `scenario_model` parameter, as its description states them: the
-#: daily model (Prophet on daily log means with AR errors) and the paper's hourly Prophet.
-SCENARIO_MODELS = ["prophet-daily-ar", "prophet-hourly"]
+#: The controller's scenario models (its Enumeration type ScenarioModel): the daily model
+#: (Prophet on daily log means with AR errors) and the paper's hourly Prophet.
+SCENARIO_MODELS = list(enumeration_items("ScenarioModel"))
 #: The strategies that use the scenario model (the others ignore it).
 MODEL_STRATEGIES = ("scenario", "deterministic-forecast")
 #: Separates a strategy from its scenario model in a run name: `scenario@prophet-hourly`.
@@ -119,6 +135,9 @@ def _typed(variable):
     text = variable.start
     if text is None:
         return None
+    if variable.type == "Enumeration":  # the item's name, as the CLIs and the docs say it
+        names = {int(item.value): item.name for item in variable.declaredType.items}
+        return names.get(int(text), int(text))
     if getattr(variable, "dimensions", None):  # an FMI 3.0 array: its start values, row-major
         return [_typed_scalar(variable.type, word) for word in str(text).split()]
     return _typed_scalar(variable.type, text)
@@ -135,7 +154,8 @@ def _typed_scalar(type_name: str, text):
 
 
 def start_values(fmu: str | Path) -> dict:
-    """Every variable's start value, typed (float, int, bool, str), by name; None where none."""
+    """Every variable's start value, typed (float, int, bool, str; an Enumeration's as its item's
+    name), by name; None where none."""
     return {v.name: _typed(v) for v in model_description(fmu).modelVariables}
 
 

@@ -18,6 +18,19 @@ from ctypes import byref
 from fmpy.logging import addLoggerProxy
 
 
+def enumeration_code(variable, value) -> int:
+    """The value of an Enumeration variable's item named `value` (its declared type's items, from
+    the modelDescription.xml), or `value` itself when it is already one of the values; a
+    ValueError naming the items otherwise."""
+    items = {item.name: int(item.value) for item in variable.declaredType.items}
+    if isinstance(value, str) and value in items:
+        return items[value]
+    if not isinstance(value, (str, bool)) and int(value) in items.values():
+        return int(value)
+    raise ValueError(f"{variable.name} = {value!r} is not an item of its type "
+                     f"{variable.declaredType.name}: {', '.join(f'{v} {n}' for n, v in items.items())}")
+
+
 def _route(environment, instance_name, status, category, message):
     """The one Python logger behind fmpy's native proxy: appends to the instance's log, or
     prints what belongs to no Slave (fmpy's default callbacks share the same proxy)."""
@@ -114,7 +127,8 @@ class Slave(SlaveLifecycle):
         return self.variables[name].valueReference
 
     def set(self, **values) -> None:
-        """Sets variables by name; the Python type picks the FMI type (bool before int)."""
+        """Sets variables by name; the Python type picks the FMI type (bool before int). An
+        Enumeration takes an item's name or its value (`enumeration_code`)."""
         for name, value in values.items():
             variable = self.variables[name]
             if variable.type == "Real":
@@ -123,6 +137,8 @@ class Slave(SlaveLifecycle):
                 self.slave.setBoolean([variable.valueReference], [bool(value)])
             elif variable.type == "Integer":
                 self.slave.setInteger([variable.valueReference], [int(value)])
+            elif variable.type == "Enumeration":
+                self.slave.setInteger([variable.valueReference], [enumeration_code(variable, value)])
             else:
                 self.slave.setString([variable.valueReference], [str(value)])
 
@@ -132,6 +148,7 @@ class Slave(SlaveLifecycle):
             "Real": self.slave.getReal,
             "Boolean": self.slave.getBoolean,
             "Integer": self.slave.getInteger,
+            "Enumeration": self.slave.getInteger,
             "String": self.slave.getString,
         }[variable.type]
         value = getter([variable.valueReference])[0]

@@ -62,6 +62,8 @@ class Slave3(fmu.SlaveLifecycle):
             self.slave.setBoolean(vr, [bool(v) for v in values])
         elif variable.type in INTEGER_TYPES:
             self.slave.setInt32(vr, [int(v) for v in values])
+        elif variable.type == "Enumeration":  # FMI 3.0 moves an Enumeration as an Int64
+            self.slave.setInt64(vr, [fmu.enumeration_code(variable, v) for v in values])
         else:
             self.slave.setString(vr, [str(v) for v in values])
 
@@ -107,6 +109,8 @@ class Slave3(fmu.SlaveLifecycle):
             values = self.slave.getBoolean(vr, n)
         elif variable.type in INTEGER_TYPES:
             values = self.slave.getInt32(vr, n)
+        elif variable.type == "Enumeration":
+            values = self.slave.getInt64(vr, n)
         else:
             values = self.slave.getString(vr, n)
         return values if variable.dimensions else values[0]

@@ -418,3 +418,76 @@ macro_rules! settings {
 }
 
 pub use crate::{fmu_enum, settings};
+
+#[cfg(test)]
+mod tests {
+    use super::InitialGroup;
+    use crate::fmi::model::{Causality, Start, Variability};
+
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+    enum Mode {
+        Slow,
+        Fast,
+    }
+
+    crate::fmu_enum! {
+        Mode, "Mode", "A test enumeration" {
+            Mode::Slow = 0, "slow", "slowly";
+            Mode::Fast = 1, "fast", "fast";
+        }
+    }
+
+    const UNIT: Option<&str> = Some("m");
+
+    crate::settings! {
+        /// A test table with one setting of each kind.
+        struct Dummy;
+        /// Its value references.
+        mod dvr;
+        gain (GAIN = 7): Real = 2.5, [0, 10], UNIT, Tunable, plain, [K], "A gain";
+        count (COUNT = 3): Integer = 4, [1, 8], None, Fixed, structural, [], "A count";
+        on (ON = 1): Boolean = true, -, None, Fixed, plain, [], "A switch";
+        file (FILE = 2): String = "a.csv", -, None, Fixed, plain, [], "A file";
+        mode (MODE = 4): Mode = Mode::Fast, -, None, Fixed, plain, [K], "A mode";
+    }
+
+    #[test]
+    fn one_line_per_setting_makes_the_struct_rows_get_set_and_checks() {
+        let mut d = Dummy::default();
+        assert_eq!(
+            (d.gain, d.count, d.on, d.file.as_str(), d.mode),
+            (2.5, 4, true, "a.csv", Mode::Fast)
+        );
+        let rows = Dummy::rows();
+        let names: Vec<&str> = rows.iter().map(|r| r.name).collect();
+        assert_eq!(names, ["gain", "count", "on", "file", "mode"]);
+        assert_eq!(rows[0].start, Start::Real(2.5));
+        assert_eq!((rows[0].min, rows[0].max), (Some(0.0), Some(10.0)));
+        assert_eq!(rows[0].variability, Variability::Tunable);
+        assert_eq!(rows[0].unit, Some("m"));
+        assert!(rows[1].structural && !rows[0].structural);
+        assert!(rows.iter().all(|r| r.causality == Causality::Parameter));
+        assert_eq!(rows[4].start, Start::Enumeration(1));
+        assert_eq!(rows[4].enumeration.unwrap().name, "Mode");
+        assert_eq!(
+            rows.iter().map(|r| r.vr).collect::<Vec<_>>(),
+            [7, 3, 1, 2, 4]
+        );
+        assert_eq!(dvr::GAIN, 7);
+
+        assert!(d.set_real(dvr::GAIN, 11.0));
+        assert_eq!(d.get_real(dvr::GAIN), Some(11.0));
+        assert!(d.check_ranges().unwrap_err().contains("gain = 11"));
+        assert!(!d.set_real(dvr::COUNT, 1.0), "COUNT is no Real");
+        assert!(d.set_integer(dvr::COUNT, 2));
+        assert!(d.set_integer(dvr::MODE, 0));
+        assert_eq!(d.mode, Mode::Slow);
+        assert!(!d.set_integer(dvr::MODE, 2), "2 is no item");
+        assert_eq!(d.get_integer(dvr::MODE), Some(0));
+        assert!(d.set_boolean(dvr::ON, false) && d.get_boolean(dvr::ON) == Some(false));
+        assert!(d.set_string(dvr::FILE, "b.csv"));
+        assert_eq!(d.get_string(dvr::FILE).as_deref(), Some("b.csv"));
+        assert_eq!(Dummy::feeding(InitialGroup::K), ["gain", "mode"]);
+        assert_eq!(Dummy::feeding(InitialGroup::All).len(), 5);
+    }
+}

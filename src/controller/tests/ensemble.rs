@@ -157,8 +157,8 @@ fn bad_ensemble_inputs_are_refused_by_name() {
     assert!(err.contains("no ensemble forecast"), "{err}");
     // members and ensemble_augment are checked when the controller is built.
     for (members, augment, name) in [
-        (0, 0, "members"),
-        (ENSEMBLE_MEMBERS_MAX + 1, 0, "members"),
+        (0, 0, "ensemble_members"),
+        (ENSEMBLE_MEMBERS_MAX + 1, 0, "ensemble_members"),
         (1, ENSEMBLE_AUGMENT_MAX + 1, "ensemble_augment"),
     ] {
         let err = Controller::new(ensemble_config(members, augment), data())

@@ -440,7 +440,8 @@ fn bad_configurations_are_refused_with_the_parameter_named() {
                 },
                 ..base.clone()
             },
-            "parameter epsilon = 1.5",
+            // A range the settings table declares; here the guarantee's own check refuses it.
+            "epsilon",
         ),
         (
             ControllerConfig {
@@ -470,12 +471,13 @@ fn bad_configurations_are_refused_with_the_parameter_named() {
         (
             ControllerConfig {
                 solver_settings: crate::mpc::SolverSettings {
-                    tolerance: 0.5,
+                    tolerance: 1.5,
                     ..crate::mpc::SolverSettings::DEFAULT
                 },
                 ..base.clone()
             },
-            "parameter solver_tolerance = 0.5",
+            // The FMU's range is its settings table's; the backend refuses what no solver takes.
+            "tolerance",
         ),
     ];
     for (config, needle) in cases {

@@ -141,7 +141,12 @@ fn structural_parameters_are_set_in_configuration_mode_within_their_bounds() {
         assert_eq!(fmi3Reset(i), fmi3OK);
         assert_eq!(fmi3EnterConfigurationMode(i), fmi3OK);
         let strategy = vr_of("ScenarioMPC", "strategy");
+        // An Enumeration moves as an Int64 in FMI 3.0.
         assert_eq!(fmi3SetInt32(i, &strategy, 1, &1, 1), fmi3Error);
+        assert!(last_log().contains("not a Int32"), "{}", last_log());
+        assert_eq!(fmi3Reset(i), fmi3OK);
+        assert_eq!(fmi3EnterConfigurationMode(i), fmi3OK);
+        assert_eq!(fmi3SetInt64(i, &strategy, 1, &1, 1), fmi3Error);
         assert!(
             last_log().contains("only structural parameters"),
             "{}",
