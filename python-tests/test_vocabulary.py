@@ -40,6 +40,20 @@ def _xml_start(fmu: Path, name: str) -> str:
     raise AssertionError(f"{fmu} has no variable {name}")
 
 
+def _xml_items(fmu: Path, type_name: str) -> dict[str, int]:
+    """{item: value} of an Enumeration type the FMU's XML declares, parsed here without fmpy."""
+    for simple in _xml(fmu).iter("SimpleType"):
+        if simple.get("name") == type_name:
+            return {item.get("name"): int(item.get("value")) for item in simple.iter("Item")}
+    raise AssertionError(f"{fmu} declares no type {type_name}")
+
+
+def _xml_start_item(fmu: Path, name: str, type_name: str) -> str:
+    """The item name of an Enumeration variable's start value."""
+    code = int(_xml_start(fmu, name))
+    return next(item for item, value in _xml_items(fmu, type_name).items() if value == code)
+
+
 def _lario(binary, *args, **kwargs):
     return subprocess.run([str(binary), *map(str, args)], capture_output=True, text=True, **kwargs)
 
@@ -81,7 +95,9 @@ def _possible_solvers(help_text: str) -> tuple[str, list[str]]:
 def test_solve_defaults_to_the_fmus_solver_and_lists_names_the_fmu_accepts(lario_bin, controller_fmu):
     default, names = _possible_solvers(_lario(lario_bin, "solve", "--help").stdout)
     # The CLI and the FMU default to the same backend.
-    assert default == _xml_start(controller_fmu, "solver")
+    assert default == _xml_start_item(controller_fmu, "solver", "Solver")
+    # The FMU's Solver items are the backends the CLI lists.
+    assert sorted(_xml_items(controller_fmu, "Solver")) == sorted(names)
     assert default in names and len(names) == len(set(names)) >= 2
     # Every name the CLI lists is a backend the FMU accepts.
     from lario_cosim.fmu import Slave
@@ -241,7 +257,7 @@ def test_the_defaults_are_the_xml_start_values(controller_fmu, reservoir_fmu):
         for name in names:
             assert defaults.start_value(fmu, name) == float(_xml_start(fmu, name)), name
     assert defaults.dry_level_m(controller_fmu) == float(_xml_start(controller_fmu, "dry_level"))
-    assert defaults.start_value(controller_fmu, "solver") == _xml_start(controller_fmu, "solver")
+    assert defaults.start_value(controller_fmu, "solver") == _xml_start_item(controller_fmu, "solver", "Solver")
     assert isinstance(defaults.start_value(controller_fmu, "clip_scenarios"), bool)
     for fmu in (controller_fmu, reservoir_fmu):
         experiment = _xml(fmu).find("DefaultExperiment")
@@ -285,18 +301,25 @@ def test_the_defaults_follow_the_xml_not_a_copy_of_it(controller_fmu, reservoir_
     assert (config.hours, config.level_start_m) == (5, -0.1)
 
 
-def _codes(text: str) -> dict[str, int]:
-    return {name: int(code) for code, name in re.findall(r"(\d+) ([a-z-]+)", text)}
-
-
-def test_the_status_and_strategy_codes_are_the_ones_the_fmu_describes(controller_fmu):
-    assert _codes(defaults.description(controller_fmu, "plan_status")) == PLAN_STATUS
-    described = _codes(defaults.description(controller_fmu, "strategy"))
-    assert {k: v for k, v in STRATEGY_CODES.items() if k != "oracle"} == {k: v for k, v in described.items()
+def test_the_status_strategy_and_model_names_are_the_ones_the_fmu_declares(controller_fmu):
+    # Every enum of the FMU is an Enumeration type; Python reads its items, never types them.
+    assert PLAN_STATUS == _xml_items(controller_fmu, "PlanStatus")
+    declared = _xml_items(controller_fmu, "Strategy")
+    assert {k: v for k, v in STRATEGY_CODES.items() if k != "oracle"} == {k: v for k, v in declared.items()
                                                                             if k != "external"}
     # The oracle is the external strategy, fed the true future.
-    assert STRATEGY_CODES["oracle"] == described["external"]
-    assert "(oracle)" in defaults.description(controller_fmu, "strategy")
+    assert STRATEGY_CODES["oracle"] == declared["external"]
+    assert defaults.SCENARIO_MODELS == list(_xml_items(controller_fmu, "ScenarioModel"))
+    for name in ("strategy", "scenario_bound", "cost_form", "demand_source", "scenario_model", "dry_constraint",
+                 "solver", "plan_status"):
+        variable = next(v for v in _xml(controller_fmu).iter("ScalarVariable") if v.get("name") == name)
+        assert next(iter(variable)).tag == "Enumeration", name
+
+
+def test_the_fmu_speaks_the_sessions_vocabulary(controller_fmu):
+    names = {v.get("name") for v in _xml(controller_fmu).iter("ScalarVariable")}
+    assert {"scenario_count", "scenario_model", "retrain_interval", "ensemble_members", "seed"} <= names
+    assert "members" not in names
 
 
 def test_no_package_module_retypes_what_the_fmus_declare(controller_fmu, reservoir_fmu):

@@ -75,7 +75,10 @@ pub fn variable_table_markdown(entry: &ModelEntry) -> String {
             "| {name} | {causality} | {} | {} | {start} | {} |",
             v.type_element(),
             v.unit.unwrap_or(""),
-            markdown_text(v.description)
+            match v.enumeration {
+                Some(t) => markdown_text(&format!("{} ({})", v.description, t.listing())),
+                None => markdown_text(v.description),
+            }
         );
         i = last + 1;
     }
