@@ -156,14 +156,9 @@ fn write_component(
                 (None, Start::Integer(x)) => ("Integer", x.to_string()),
                 (None, Start::Boolean(x)) => ("Boolean", x.to_string()),
                 (None, Start::String(x)) => ("String", escape(x)),
-                (None, Start::Enumeration(code)) => {
-                    match v.enumeration.and_then(|t| t.item(code)) {
-                        Some(item) => ("Enumeration", escape(item.name)),
-                        None => {
-                            return Err(format!("{name} starts at {code}, no item of its type"))
-                        }
-                    }
-                }
+                // An FMI Enumeration is set as its item's value: co-simulation engines map it to
+                // an integer (libcosim does), so the SSV carries it as an Integer.
+                (None, Start::Enumeration(code)) => ("Integer", code.to_string()),
                 (None, _) => return Err(format!("{name} has no start value")),
             };
             let _ = writeln!(
