@@ -301,7 +301,9 @@ fn setters_check_references_types_and_fixed_parameters() {
         .contains("\"below_dry\" cannot be set: it is not an input or a parameter"));
     let fmu = Fmu::initialized(None);
     assert_eq!(fmu.set_real(vr::AREA, 1e8), fmi2Error);
-    assert!(fmu.log().contains("\"area\" cannot be set: it is a fixed parameter and the instance is already initialized"));
+    assert!(fmu.log().contains(
+        "\"area\" cannot be set: it is a fixed parameter and the instance is already initialized"
+    ));
     let fmu = Fmu::initialized(None);
     assert_eq!(fmu.set_real(vr::LEVEL, 1.0), fmi2Error);
     // Integer has no variables in the Reservoir.

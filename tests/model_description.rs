@@ -47,9 +47,16 @@ fn fmi_schema_reads_back_the_same_variables_and_guid() {
                 ScalarVariableElement::Integer(_) => VarType::Integer,
                 ScalarVariableElement::Boolean(_) => VarType::Boolean,
                 ScalarVariableElement::String => VarType::String,
-                _ => panic!("unexpected element for {}", v.name),
+                // Read and set as an Integer, its items in TypeDefinitions.
+                ScalarVariableElement::Enumeration => VarType::Integer,
             };
             assert_eq!(parsed_type, v.var_type(), "{}", v.name);
+            assert_eq!(
+                matches!(parsed.elem, ScalarVariableElement::Enumeration),
+                v.enumeration.is_some(),
+                "{}",
+                v.name
+            );
         }
     }
 }

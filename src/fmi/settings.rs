@@ -10,8 +10,10 @@
 //!     pub struct Parameters;
 //!     /// Their value references.
 //!     pub mod vr;
+//!     /// The model's groups of initial unknowns whose dependencies the settings declare.
+//!     pub enum Feeds { K }
 //!     // name (CONST = value reference): kind = start, bounds, unit, variability, structural?,
-//!     //     initial unknowns fed, "description";
+//!     //     groups fed, "description";
 //!     horizon (HORIZON = 1): Integer = 24, [1, 48], None, Fixed, structural, [K], "Prediction horizon";
 //!     epsilon (EPSILON = 30): Real = 0.2, [1e-9, 0.999999], None, Fixed, plain, [K], "Violation level";
 //!     strategy (STRATEGY = 0): Strategy = Strategy::Scenario, -, None, Fixed, plain, [K], "Strategy";
@@ -26,9 +28,10 @@
 //!   generated struct), or `-`.
 //! - **structural**: `structural` (FMI 3.0 `structuralParameter`, set in Configuration Mode)
 //!   or `plain`.
-//! - **initial unknowns fed**: the groups of [`InitialGroup`] whose initial values depend on
-//!   the setting beyond [`InitialGroup::All`], which every setting feeds: `[K]` for the
-//!   scenario count, `[]` for none.
+//! - **groups fed**: the variants of the model's own enum (declared in the table's header, so
+//!   each model names its own initial unknowns) whose initial values depend on the setting,
+//!   `[]` for none. What a group means, and which outputs depend on it, the model says in its
+//!   `FmuModel::dependencies`, from `feeding(group)`.
 //!
 //! [`check_ranges`]: #generated
 //!
@@ -36,14 +39,14 @@
 //!
 //! `pub struct Parameters { pub name: kind, ... }` with `Default` (the start values) and
 //! `Serialize`/`Deserialize`; `pub mod vr { pub const CONST: u32 = value reference; ... }`;
-//! and on the struct:
+//! `pub enum Feeds { ... }` (`Debug`, `Clone`, `Copy`, `PartialEq`, `Eq`); and on the struct:
 //!
 //! - `rows() -> Vec<Variable>`: the variable-table rows of the settings, in table order;
 //! - `get_real`, `set_real`, `get_integer`, `set_integer`, `get_boolean`, `set_boolean`,
 //!   `get_string`, `set_string`: the value of a setting by value reference, `None` (or `false`
 //!   for a set) when the reference is no setting of that type; an Enumeration is read and set
 //!   as its code (the layer has checked the code is an item);
-//! - `feeding(group) -> Vec<&'static str>`: the settings that feed an initial-unknown group;
+//! - `feeding(group) -> Vec<&'static str>`: the settings that feed a group, in table order;
 //! - `check_ranges() -> Result<(), String>`: every declared bound, the error naming the
 //!   setting, its value and the range.
 //!
@@ -155,16 +158,6 @@ macro_rules! fmu_enum {
             }
         }
     };
-}
-
-/// A group of initial unknowns whose dependencies a setting declares (see the module
-/// documentation).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum InitialGroup {
-    /// Every output computed from the first plan: every setting and input feeds it.
-    All,
-    /// The scenario count K of the first plan (`scenarios_used`).
-    K,
 }
 
 /// The row of an Enumeration setting.
@@ -288,6 +281,8 @@ macro_rules! settings {
         $vis:vis struct $Struct:ident;
         $(#[$vr_attr:meta])*
         $vr_vis:vis mod $vr_mod:ident;
+        $(#[$group_attr:meta])*
+        $group_vis:vis enum $Group:ident { $($(#[$variant_attr:meta])* $variant:ident),* $(,)? }
         $(
             $(#[$field_attr:meta])*
             $name:ident ($VR:ident = $vr:literal): $kind:ident = $start:expr, $bounds:tt,
@@ -301,6 +296,12 @@ macro_rules! settings {
                 #[doc = concat!("`", stringify!($name), "`: ", $description)]
                 pub const $VR: u32 = $vr;
             )+
+        }
+
+        $(#[$group_attr])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        $group_vis enum $Group {
+            $($(#[$variant_attr])* $variant,)*
         }
 
         $(#[$struct_attr])*
@@ -322,7 +323,8 @@ macro_rules! settings {
             }
         }
 
-        #[allow(dead_code)]
+        // A table without a setting of some type leaves that type's getter and setter unused.
+        #[allow(dead_code, unused_variables)]
         impl $Struct {
             /// The settings' rows of the variable table, in table order.
             pub fn rows() -> ::std::vec::Vec<$crate::fmi::model::Variable> {
@@ -337,20 +339,19 @@ macro_rules! settings {
                         $unit,
                         $description,
                     );
-                    let row = $crate::settings!(@row $kind, row, $start);
-                    let row = $crate::settings!(@bounds row, $bounds);
-                    $crate::settings!(@structural row, $structural)
+                    $crate::settings!(@structural
+                        $crate::settings!(@bounds
+                            $crate::settings!(@row $kind, row, $start), $bounds),
+                        $structural)
                 }),+]
             }
 
-            /// The settings whose value the initial unknowns of `group` depend on.
-            pub fn feeding(
-                group: $crate::fmi::settings::InitialGroup,
-            ) -> ::std::vec::Vec<&'static str> {
-                use $crate::fmi::settings::InitialGroup;
+            /// The settings whose value the initial unknowns of `group` depend on, in table
+            /// order.
+            pub fn feeding(group: $Group) -> ::std::vec::Vec<&'static str> {
                 let mut names = ::std::vec::Vec::new();
                 $(
-                    let groups: &[InitialGroup] = &[InitialGroup::All, $(InitialGroup::$group),*];
+                    let groups: &[$Group] = &[$($Group::$group),*];
                     if groups.contains(&group) {
                         names.push(stringify!($name));
                     }
@@ -421,7 +422,6 @@ pub use crate::{fmu_enum, settings};
 
 #[cfg(test)]
 mod tests {
-    use super::InitialGroup;
     use crate::fmi::model::{Causality, Start, Variability};
 
     #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -444,11 +444,13 @@ mod tests {
         struct Dummy;
         /// Its value references.
         mod dvr;
-        gain (GAIN = 7): Real = 2.5, [0, 10], UNIT, Tunable, plain, [K], "A gain";
+        /// Its groups of initial unknowns.
+        enum Fed { A, B }
+        gain (GAIN = 7): Real = 2.5, [0, 10], UNIT, Tunable, plain, [A], "A gain";
         count (COUNT = 3): Integer = 4, [1, 8], None, Fixed, structural, [], "A count";
-        on (ON = 1): Boolean = true, -, None, Fixed, plain, [], "A switch";
+        on (ON = 1): Boolean = true, -, None, Fixed, plain, [B], "A switch";
         file (FILE = 2): String = "a.csv", -, None, Fixed, plain, [], "A file";
-        mode (MODE = 4): Mode = Mode::Fast, -, None, Fixed, plain, [K], "A mode";
+        mode (MODE = 4): Mode = Mode::Fast, -, None, Fixed, plain, [A, B], "A mode";
     }
 
     #[test]
@@ -487,7 +489,7 @@ mod tests {
         assert!(d.set_boolean(dvr::ON, false) && d.get_boolean(dvr::ON) == Some(false));
         assert!(d.set_string(dvr::FILE, "b.csv"));
         assert_eq!(d.get_string(dvr::FILE).as_deref(), Some("b.csv"));
-        assert_eq!(Dummy::feeding(InitialGroup::K), ["gain", "mode"]);
-        assert_eq!(Dummy::feeding(InitialGroup::All).len(), 5);
+        assert_eq!(Dummy::feeding(Fed::A), ["gain", "mode"]);
+        assert_eq!(Dummy::feeding(Fed::B), ["on", "mode"]);
     }
 }

@@ -7,6 +7,8 @@
 pub mod reservoir;
 pub mod resource_files;
 pub mod scenario_mpc;
+#[cfg(test)]
+mod settings_checks;
 
 use crate::fmi::ModelEntry;
 

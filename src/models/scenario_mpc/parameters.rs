@@ -6,7 +6,6 @@
 
 use super::enums::Solver;
 use super::*;
-use crate::fmi::settings::InitialGroup;
 
 const M3S: Option<&str> = Some("m3/s");
 const M: Option<&str> = Some("m");
@@ -20,6 +19,12 @@ crate::settings! {
     /// Value references of the parameters (FMI 2.0: unique per base type, Enumerations sharing
     /// the Integers').
     pub mod pvr;
+    /// The ScenarioMPC's initial unknowns that depend on fewer settings than every one (every
+    /// other output comes from the first plan, which reads them all).
+    pub enum InitialGroup {
+        /// The scenario count K of the first plan, `scenarios_used`.
+        K,
+    }
     // name (CONST = vr): kind = start, bounds, unit, variability, structural?, feeds, "description";
     strategy (STRATEGY = 0): Strategy = defaults::STRATEGY, -, None, Fixed, plain, [K], "Where the inflow over the horizon comes from (the oracle is external fed the true future)";
     horizon (HORIZON = 1): Integer = k::HORIZON_STEPS as i32, [1, HORIZON_MAX], None, Fixed, structural, [K], "Prediction horizon H [steps]";
@@ -128,133 +133,20 @@ impl Parameters {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fmi::model::{Start, VarType};
 
-    fn entry() -> &'static crate::fmi::ModelEntry {
-        crate::models::by_identifier("ScenarioMPC").unwrap()
-    }
-
-    /// A value of the row's type other than its start, within its bounds (an Enumeration's
-    /// other item).
-    fn other_value(row: &Variable) -> Start {
-        match row.start {
-            Start::Real(x) => Start::Real(match (row.min, row.max) {
-                (Some(lo), Some(hi)) if x + 1e-3 * (hi - lo) <= hi => x + 1e-3 * (hi - lo).min(1.0),
-                (Some(lo), _) => lo,
-                _ => x + 1.0,
-            }),
-            Start::Integer(x) => Start::Integer(if row.max.is_some_and(|hi| f64::from(x) >= hi) {
-                x - 1
-            } else {
-                x + 1
-            }),
-            Start::Boolean(b) => Start::Boolean(!b),
-            Start::String(_) => Start::String("other.csv"),
-            Start::Enumeration(code) => {
-                let items = row.enumeration.unwrap().items;
-                Start::Enumeration(items.iter().find(|i| i.value != code).unwrap().value)
-            }
-            other => panic!("{}: no start {other:?}", row.name),
-        }
-    }
+    use crate::models::settings_checks;
 
     #[test]
     fn every_setting_round_trips_through_get_and_set_by_its_value_reference() {
-        let mut model = ScenarioMpc::instantiate(&Resources::default()).unwrap();
         let rows = Parameters::rows();
         assert!(rows.len() >= 30, "{}", rows.len());
-        for row in &rows {
-            let table = variable_table()
-                .iter()
-                .find(|v| v.name == row.name)
-                .unwrap_or_else(|| panic!("{} is not in the variable table", row.name));
-            assert_eq!(format!("{table:?}"), format!("{row:?}"));
-            let value = other_value(row);
-            match value {
-                Start::Real(x) => {
-                    assert_eq!(model.get_real(row.vr), row_start_real(row));
-                    model.set_real(row.vr, x);
-                    assert_eq!(model.get_real(row.vr), x, "{}", row.name);
-                }
-                Start::Integer(x) | Start::Enumeration(x) => {
-                    model.set_integer(row.vr, x);
-                    assert_eq!(model.get_integer(row.vr), x, "{}", row.name);
-                }
-                Start::Boolean(b) => {
-                    model.set_boolean(row.vr, b);
-                    assert_eq!(model.get_boolean(row.vr), b, "{}", row.name);
-                }
-                Start::String(text) => {
-                    model.set_string(row.vr, text);
-                    assert_eq!(model.get_string(row.vr), text, "{}", row.name);
-                }
-                _ => unreachable!(),
-            }
-        }
-        // Nothing else moved: every other row still reads its start.
-        let fresh = ScenarioMpc::instantiate(&Resources::default()).unwrap();
-        assert_ne!(fresh.p, model.p);
-        assert_eq!(fresh.p, Parameters::default());
-    }
-
-    fn row_start_real(row: &Variable) -> f64 {
-        match row.start {
-            Start::Real(x) => x,
-            _ => unreachable!(),
-        }
+        settings_checks::every_setting_round_trips::<ScenarioMpc>(&rows);
     }
 
     #[test]
     fn every_setting_appears_in_both_xmls_with_its_bounds() {
-        let xml2 = crate::fmi2::xml::model_description(entry());
-        let xml3 = crate::fmi3::xml::model_description(entry()).unwrap();
-        for row in Parameters::rows() {
-            let find = |xml: &str, open: &str| -> String {
-                let at = xml
-                    .find(&format!("{open}\"{}\"", row.name))
-                    .unwrap_or_else(|| panic!("{} missing", row.name));
-                let end = xml[at..].find('>').unwrap() + at;
-                let element = &xml[at..end];
-                // FMI 2.0 puts the bounds on the type element of the next line.
-                if open.starts_with("<ScalarVariable") {
-                    let next = xml[end..].find("/>").unwrap() + end;
-                    xml[end..next].to_string()
-                } else {
-                    element.to_string()
-                }
-            };
-            for (xml, open) in [(&xml2, "<ScalarVariable name="), (&xml3, "name=")] {
-                let text = find(xml, open);
-                let integer = row.var_type() == VarType::Integer;
-                let fmt = |x: f64| {
-                    if integer {
-                        format!("{}", x as i64)
-                    } else {
-                        format!("{x:?}")
-                    }
-                };
-                for (attribute, bound) in [("min", row.min), ("max", row.max)] {
-                    match bound {
-                        Some(b) => assert!(
-                            text.contains(&format!(r#"{attribute}="{}""#, fmt(b))),
-                            "{}: {attribute} {b} not in {text}",
-                            row.name
-                        ),
-                        None => assert!(
-                            !text.contains(&format!(" {attribute}=")),
-                            "{}: {text}",
-                            row.name
-                        ),
-                    }
-                }
-                if let Some(t) = row.enumeration {
-                    assert!(
-                        text.contains(&format!(r#"declaredType="{}""#, t.name)),
-                        "{text}"
-                    );
-                }
-            }
-        }
+        let entry = crate::models::by_identifier("ScenarioMPC").unwrap();
+        settings_checks::every_setting_appears_in_both_xmls(entry, &Parameters::rows());
     }
 
     #[test]
@@ -267,8 +159,10 @@ mod tests {
             err.contains("solver_tolerance = 0.5") && err.contains("0.1"),
             "{err}"
         );
-        let mut p = Parameters::default();
-        p.ensemble_members = 0;
+        let p = Parameters {
+            ensemble_members: 0,
+            ..Parameters::default()
+        };
         assert!(p
             .to_config()
             .unwrap_err()
@@ -294,7 +188,16 @@ mod tests {
             assert!(k.contains(&name), "{name}");
         }
         assert_eq!(k.len(), 10, "{k:?}");
-        let all = Parameters::feeding(InitialGroup::All);
-        assert_eq!(all.len(), Parameters::rows().len());
+        // The model declares exactly that list for scenarios_used, and every input and
+        // parameter for the outputs of the first plan.
+        let declared = ScenarioMpc::dependencies();
+        let of = |name: &str| &declared.iter().find(|d| d.output == name).unwrap().initial;
+        assert_eq!(of("scenarios_used"), &k);
+        let knowns = variable_table()
+            .iter()
+            .filter(|v| matches!(v.causality, Input | Parameter))
+            .count();
+        assert_eq!(of("release_decision").len(), knowns);
+        assert!(of("release_decision").contains(&"storage_weight"));
     }
 }
