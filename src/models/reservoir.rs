@@ -1,6 +1,7 @@
 //! The Reservoir FMU: Lake Como's mass balance with the Politecnico di Milano simulator's
-//! release constraints. Every default comes from [`crate::constants`], which cites
-//! `../shared/docs/lake-como-model.md`.
+//! release constraints. Its parameters are one line each in the settings table below
+//! ([`crate::settings!`], as the ScenarioMPC's); every default comes from
+//! [`crate::constants`], which cites `../shared/docs/lake-como-model.md`.
 //!
 //! - storage s = area·(h − h0);
 //! - s += Δ·(q − r) in sub-steps Δ ≤ `max_substep` (MG `src/lake.cpp` l.25-60: 24 hourly
@@ -25,8 +26,56 @@ use crate::fmi::model::{
 };
 use crate::time::{epoch_seconds, parse_timestamp};
 
-/// Value references (Real unless noted).
+const M3S: Option<&str> = Some("m3/s");
+const M: Option<&str> = Some("m");
+const M2: Option<&str> = Some("m2");
+const S: Option<&str> = Some("s");
+
+crate::settings! {
+    /// The Reservoir's parameters as the importer set them (checked when Initialization Mode
+    /// ends).
+    pub struct Parameters;
+    /// Value references of the parameters.
+    pub mod pvr;
+    /// The Reservoir's initial unknowns by what they are computed from (see
+    /// [`Reservoir::dependencies`]).
+    pub enum InitialGroup {
+        /// The start state, `level` and `storage` (and the two flags, which compare the level).
+        State,
+        /// `below_dry`, beyond the state.
+        Dry,
+        /// `above_flood`, beyond the state.
+        Flood,
+        /// `inflow_mean` at the start: the input or the inflow table.
+        Inflow,
+    }
+    // name (CONST = vr): kind = start, bounds, unit, variability, structural?, feeds, "description";
+    level_start (LEVEL_START = 10): Real = k::LEVEL_2000_01_01_M, [-10, 10], M, Fixed, plain, [State], "Level at FMI time 0 (observed 2000-01-01); at or above level_floor";
+    area (AREA = 11): Real = k::LAKE_AREA_M2, [1, 1e12], M2, Fixed, plain, [State], "Lake surface, constant";
+    h0 (H0 = 12): Real = k::LAKE_H0_M, [-10, 10], M, Fixed, plain, [State], "Level of zero regulated storage (not the bottom of the lake)";
+    environmental_flow (ENVIRONMENTAL_FLOW = 13): Real = k::ENVIRONMENTAL_FLOW_M3S, [0, 1e5], M3S, Fixed, plain, [], "Minimum environmental flow while h0 < h <= free_spill_level";
+    dry_level (DRY_LEVEL = 14): Real = k::DRY_LEVEL_M, [-10, 10], M, Fixed, plain, [Dry], "Dry (low-level) threshold for below_dry";
+    flood_level (FLOOD_LEVEL = 15): Real = k::FLOOD_LEVEL_M, [-10, 10], M, Fixed, plain, [Flood], "Flood threshold for above_flood";
+    max_substep (MAX_SUBSTEP = 16): Real = k::CONTROL_STEP_S, [1, 1e7], S, Fixed, plain, [], "Longest integration sub-step";
+    rating_coefficient (RATING_COEFFICIENT = 17): Real = k::RATING_COEFF_M3S, [0, 1e6], None, Fixed, plain, [], "Rating curve C_r (h - alpha)^beta: C_r [m3/s per m^beta]";
+    rating_offset (RATING_OFFSET = 18): Real = k::RATING_OFFSET_M, [-10, 10], M, Fixed, plain, [], "Rating curve offset alpha";
+    rating_exponent (RATING_EXPONENT = 19): Real = k::RATING_EXPONENT, [0, 10], None, Fixed, plain, [], "Rating curve exponent beta";
+    free_spill_level (FREE_SPILL_LEVEL = 20): Real = k::FREE_SPILL_LEVEL_M, [-10, 10], M, Fixed, plain, [], "Above this level the minimum release is the rating curve";
+    linear_branch_top (LINEAR_BRANCH_TOP = 21): Real = k::LINEAR_BRANCH_TOP_M, [-10, 10], M, Fixed, plain, [], "Between h0 and this level the maximum release is linear";
+    linear_branch_slope (LINEAR_BRANCH_SLOPE = 22): Real = k::LINEAR_BRANCH_SLOPE, [-1e7, 1e7], None, Fixed, plain, [], "Slope of the linear maximum-release branch [m3/s per m]";
+    linear_branch_intercept (LINEAR_BRANCH_INTERCEPT = 23): Real = k::LINEAR_BRANCH_INTERCEPT_M3S, [-1e7, 1e7], M3S, Fixed, plain, [], "Intercept of the linear maximum-release branch";
+    ideal_actuator (IDEAL_ACTUATOR = 0): Boolean = false, -, None, Fixed, plain, [], "Release exactly u (clipped at 0 and by the water available) instead of the min/max release curves";
+    inflow_from_table (INFLOW_FROM_TABLE = 3): Boolean = false, -, None, Fixed, plain, [Inflow], "Take the inflow from resources/<inflow_table> instead of the inflow input";
+    start_date (START_DATE = 0): String = k::PAPER_CASE_START, -, None, Fixed, plain, [Inflow], "Calendar time of FMI time 0 (ISO 8601)";
+    inflow_table (INFLOW_TABLE = 1): String = resource_files::INFLOW_TABLE, -, None, Fixed, plain, [Inflow], "Inflow table in resources/: CSV timestamp,value [m3/s], daily or hourly, held within its step";
+    level_floor (LEVEL_FLOOR = 24): Real = k::LEVEL_FLOOR_M, [-10, 10], M, Fixed, plain, [], "Lowest level simulated, at or below h0: no release below it (levels below h0 are negative regulated storage)";
+}
+
+/// Value references of the inputs and outputs (Real unless noted), and of the parameters
+/// ([`pvr`]).
 pub mod vr {
+    pub use super::pvr::*;
+
     /// Input: release decision u [m³/s].
     pub const RELEASE_DECISION: u32 = 0;
     /// Input: inflow q [m³/s].
@@ -39,48 +88,10 @@ pub mod vr {
     pub const RELEASE: u32 = 4;
     /// Output: mean inflow over the last step [m³/s].
     pub const INFLOW_MEAN: u32 = 5;
-    /// Parameter: start level \[m\].
-    pub const LEVEL_START: u32 = 10;
-    /// Parameter: surface \[m²\].
-    pub const AREA: u32 = 11;
-    /// Parameter: level of zero storage \[m\].
-    pub const H0: u32 = 12;
-    /// Parameter: minimum environmental flow [m³/s].
-    pub const ENVIRONMENTAL_FLOW: u32 = 13;
-    /// Parameter: dry threshold \[m\].
-    pub const DRY_LEVEL: u32 = 14;
-    /// Parameter: flood threshold \[m\].
-    pub const FLOOD_LEVEL: u32 = 15;
-    /// Parameter: longest integration sub-step \[s\].
-    pub const MAX_SUBSTEP: u32 = 16;
-    /// Parameter: rating-curve coefficient C_r.
-    pub const RATING_COEFFICIENT: u32 = 17;
-    /// Parameter: rating-curve offset α \[m\].
-    pub const RATING_OFFSET: u32 = 18;
-    /// Parameter: rating-curve exponent β.
-    pub const RATING_EXPONENT: u32 = 19;
-    /// Parameter: level above which the minimum release is the rating curve \[m\].
-    pub const FREE_SPILL_LEVEL: u32 = 20;
-    /// Parameter: top of the linear max-release branch \[m\].
-    pub const LINEAR_BRANCH_TOP: u32 = 21;
-    /// Parameter: slope of the linear branch [m³/s per m].
-    pub const LINEAR_BRANCH_SLOPE: u32 = 22;
-    /// Parameter: intercept of the linear branch [m³/s].
-    pub const LINEAR_BRANCH_INTERCEPT: u32 = 23;
-    /// Boolean parameter: ideal actuator.
-    pub const IDEAL_ACTUATOR: u32 = 0;
     /// Boolean output: level below the dry threshold.
     pub const BELOW_DRY: u32 = 1;
     /// Boolean output: level above the flood threshold.
     pub const ABOVE_FLOOD: u32 = 2;
-    /// Boolean parameter: take the inflow from the table instead of the input.
-    pub const INFLOW_FROM_TABLE: u32 = 3;
-    /// String parameter: FMI time 0 as an ISO-8601 timestamp.
-    pub const START_DATE: u32 = 0;
-    /// String parameter: the inflow table's file name in resources/.
-    pub const INFLOW_TABLE: u32 = 1;
-    /// Parameter: the lowest level simulated \[m\].
-    pub const LEVEL_FLOOR: u32 = 24;
 }
 
 /// The most integration sub-steps one doStep may take: a step that would need more (a huge
@@ -91,7 +102,8 @@ pub const MAX_SUBSTEPS_PER_STEP: f64 = 1.0e6;
 /// The sub-step count and length of a step of `step_s`, or why the step is refused.
 fn substeps(step_s: f64, max_substep_s: f64) -> Result<(usize, f64), String> {
     let count = (step_s / max_substep_s).ceil().max(1.0);
-    if !(count <= MAX_SUBSTEPS_PER_STEP) {
+    // A NaN count is refused too (the FMI layer already refuses a NaN step).
+    if count.is_nan() || count > MAX_SUBSTEPS_PER_STEP {
         return Err(format!(
             "communicationStepSize {step_s} s needs {count:e} sub-steps of at most max_substep = \
              {max_substep_s} s, more than the {MAX_SUBSTEPS_PER_STEP:e} one step may take"
@@ -100,66 +112,37 @@ fn substeps(step_s: f64, max_substep_s: f64) -> Result<(usize, f64), String> {
     Ok((count as usize, step_s / count))
 }
 
-const M3S: Option<&str> = Some("m3/s");
-const M: Option<&str> = Some("m");
-
-static VARIABLES: [Variable; 27] = [
+#[rustfmt::skip]
+static INPUTS_AND_OUTPUTS: [Variable; 8] = [
     var("release_decision", vr::RELEASE_DECISION, Input, Continuous, Start::Real(0.0), M3S, "Release decision u from the controller"),
     var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used unless inflow_from_table"),
     var("level", vr::LEVEL, Output, Continuous, Start::RealCalculated, M, "Lake level h (Malgrate gauge)"),
     var("storage", vr::STORAGE, Output, Continuous, Start::RealCalculated, Some("m3"), "Storage s = area (h - h0)"),
     var("release", vr::RELEASE, Output, Continuous, Start::RealCalculated, M3S, "Mean actual release over the last step"),
     var("inflow_mean", vr::INFLOW_MEAN, Output, Continuous, Start::RealCalculated, M3S, "Mean inflow over the last step"),
-    var("level_start", vr::LEVEL_START, Parameter, Fixed, Start::Real(k::LEVEL_2000_01_01_M), M, "Level at FMI time 0 (observed 2000-01-01); at or above level_floor").bounded(-10.0, 10.0),
-    var("area", vr::AREA, Parameter, Fixed, Start::Real(k::LAKE_AREA_M2), Some("m2"), "Lake surface, constant").bounded(1.0, 1e12),
-    var("h0", vr::H0, Parameter, Fixed, Start::Real(k::LAKE_H0_M), M, "Level of zero regulated storage (not the bottom of the lake)").bounded(-10.0, 10.0),
-    var("environmental_flow", vr::ENVIRONMENTAL_FLOW, Parameter, Fixed, Start::Real(k::ENVIRONMENTAL_FLOW_M3S), M3S, "Minimum environmental flow while h0 < h <= free_spill_level").bounded(0.0, 1e5),
-    var("dry_level", vr::DRY_LEVEL, Parameter, Fixed, Start::Real(k::DRY_LEVEL_M), M, "Dry (low-level) threshold for below_dry").bounded(-10.0, 10.0),
-    var("flood_level", vr::FLOOD_LEVEL, Parameter, Fixed, Start::Real(k::FLOOD_LEVEL_M), M, "Flood threshold for above_flood").bounded(-10.0, 10.0),
-    var("max_substep", vr::MAX_SUBSTEP, Parameter, Fixed, Start::Real(k::CONTROL_STEP_S), Some("s"), "Longest integration sub-step").bounded(1.0, 1e7),
-    var("rating_coefficient", vr::RATING_COEFFICIENT, Parameter, Fixed, Start::Real(k::RATING_COEFF_M3S), None, "Rating curve C_r (h - alpha)^beta: C_r [m3/s per m^beta]").bounded(0.0, 1e6),
-    var("rating_offset", vr::RATING_OFFSET, Parameter, Fixed, Start::Real(k::RATING_OFFSET_M), M, "Rating curve offset alpha").bounded(-10.0, 10.0),
-    var("rating_exponent", vr::RATING_EXPONENT, Parameter, Fixed, Start::Real(k::RATING_EXPONENT), None, "Rating curve exponent beta").bounded(0.0, 10.0),
-    var("free_spill_level", vr::FREE_SPILL_LEVEL, Parameter, Fixed, Start::Real(k::FREE_SPILL_LEVEL_M), M, "Above this level the minimum release is the rating curve").bounded(-10.0, 10.0),
-    var("linear_branch_top", vr::LINEAR_BRANCH_TOP, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_TOP_M), M, "Between h0 and this level the maximum release is linear").bounded(-10.0, 10.0),
-    var("linear_branch_slope", vr::LINEAR_BRANCH_SLOPE, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_SLOPE), None, "Slope of the linear maximum-release branch [m3/s per m]").bounded(-1e7, 1e7),
-    var("linear_branch_intercept", vr::LINEAR_BRANCH_INTERCEPT, Parameter, Fixed, Start::Real(k::LINEAR_BRANCH_INTERCEPT_M3S), M3S, "Intercept of the linear maximum-release branch").bounded(-1e7, 1e7),
-    var("ideal_actuator", vr::IDEAL_ACTUATOR, Parameter, Fixed, Start::Boolean(false), None, "Release exactly u (clipped at 0 and by the water available) instead of the min/max release curves"),
     var("below_dry", vr::BELOW_DRY, Output, Discrete, Start::BooleanCalculated, None, "level < dry_level"),
     var("above_flood", vr::ABOVE_FLOOD, Output, Discrete, Start::BooleanCalculated, None, "level > flood_level"),
-    var("inflow_from_table", vr::INFLOW_FROM_TABLE, Parameter, Fixed, Start::Boolean(false), None, "Take the inflow from resources/<inflow_table> instead of the inflow input"),
-    var("start_date", vr::START_DATE, Parameter, Fixed, Start::String(k::PAPER_CASE_START), None, "Calendar time of FMI time 0 (ISO 8601)"),
-    var("inflow_table", vr::INFLOW_TABLE, Parameter, Fixed, Start::String(resource_files::INFLOW_TABLE), None, "Inflow table in resources/: CSV timestamp,value [m3/s], daily or hourly, held within its step"),
-    var("level_floor", vr::LEVEL_FLOOR, Parameter, Fixed, Start::Real(k::LEVEL_FLOOR_M), M, "Lowest level simulated, at or below h0: no release below it (levels below h0 are negative regulated storage)").bounded(-10.0, 10.0),
 ];
+
+/// The variable table: the inputs and outputs, then the settings.
+fn variable_table() -> &'static [Variable] {
+    static TABLE: std::sync::OnceLock<Vec<Variable>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut table = INPUTS_AND_OUTPUTS.to_vec();
+        table.extend(Parameters::rows());
+        table
+    })
+}
 
 /// The lake: parameters, state and last-step outputs.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Reservoir {
+    p: Parameters,
     release_decision_m3s: f64,
     inflow_input_m3s: f64,
     storage_m3: f64,
     release_mean_m3s: f64,
     inflow_mean_m3s: f64,
-    level_start_m: f64,
-    area_m2: f64,
-    h0_m: f64,
-    environmental_flow_m3s: f64,
-    dry_level_m: f64,
-    flood_level_m: f64,
-    max_substep_s: f64,
-    rating_coefficient: f64,
-    rating_offset_m: f64,
-    rating_exponent: f64,
-    free_spill_level_m: f64,
-    linear_branch_top_m: f64,
-    linear_branch_slope: f64,
-    linear_branch_intercept_m3s: f64,
-    level_floor_m: f64,
-    ideal_actuator: bool,
-    inflow_from_table: bool,
-    start_date: String,
-    inflow_table: String,
     /// Set at exitInitializationMode.
     start_epoch_s: f64,
     table: Option<StepTable>,
@@ -167,27 +150,32 @@ pub struct Reservoir {
 
 impl Reservoir {
     fn level_m(&self) -> f64 {
-        self.storage_m3 / self.area_m2 + self.h0_m
+        self.storage_m3 / self.p.area + self.p.h0
+    }
+
+    /// The storage at `level_start`, the state before the first step.
+    fn start_storage_m3(&self) -> f64 {
+        self.p.area * (self.p.level_start - self.p.h0)
     }
 
     /// The (negative) regulated storage at `level_floor`.
     fn floor_storage_m3(&self) -> f64 {
-        self.area_m2 * (self.level_floor_m - self.h0_m)
+        self.p.area * (self.p.level_floor - self.p.h0)
     }
 
     fn rating_curve_m3s(&self, level_m: f64) -> f64 {
-        self.rating_coefficient
-            * (level_m - self.rating_offset_m)
+        self.p.rating_coefficient
+            * (level_m - self.p.rating_offset)
                 .max(0.0)
-                .powf(self.rating_exponent)
+                .powf(self.p.rating_exponent)
     }
 
     /// MG `src/lakecomo.cpp` l.44-58.
     pub fn min_release_m3s(&self, level_m: f64) -> f64 {
-        if level_m <= self.h0_m {
+        if level_m <= self.p.h0 {
             0.0
-        } else if level_m <= self.free_spill_level_m {
-            self.environmental_flow_m3s
+        } else if level_m <= self.p.free_spill_level {
+            self.p.environmental_flow
         } else {
             self.rating_curve_m3s(level_m)
         }
@@ -195,10 +183,10 @@ impl Reservoir {
 
     /// MG `src/lakecomo.cpp` l.60-73.
     pub fn max_release_m3s(&self, level_m: f64) -> f64 {
-        if level_m <= self.h0_m {
+        if level_m <= self.p.h0 {
             0.0
-        } else if level_m <= self.linear_branch_top_m {
-            self.linear_branch_slope * level_m + self.linear_branch_intercept_m3s
+        } else if level_m <= self.p.linear_branch_top {
+            self.p.linear_branch_slope * level_m + self.p.linear_branch_intercept
         } else {
             self.rating_curve_m3s(level_m)
         }
@@ -208,7 +196,7 @@ impl Reservoir {
     fn actual_release_m3s(&self, inflow_m3s: f64, dt_s: f64) -> f64 {
         let level = self.level_m();
         let u = self.release_decision_m3s;
-        let wanted = if self.ideal_actuator {
+        let wanted = if self.p.ideal_actuator {
             u.max(0.0)
         } else {
             self.max_release_m3s(level)
@@ -225,69 +213,40 @@ impl Reservoir {
                 let (from, to) = table.span_s();
                 format!(
                     "the inflow table {:?} covers epoch seconds {from} to {to}; FMI time {time_s} s is outside it",
-                    self.inflow_table
+                    self.p.inflow_table
                 )
             }),
         }
     }
 
+    /// The declared ranges of the parameters ([`Parameters::check_ranges`]: finite, and
+    /// `area` and `max_substep` positive), then the rules between them.
     fn validate(&self) -> Result<(), String> {
-        let finite = [
-            ("level_start", self.level_start_m),
-            ("h0", self.h0_m),
-            ("dry_level", self.dry_level_m),
-            ("flood_level", self.flood_level_m),
-            ("rating_offset", self.rating_offset_m),
-            ("free_spill_level", self.free_spill_level_m),
-            ("linear_branch_top", self.linear_branch_top_m),
-            ("linear_branch_slope", self.linear_branch_slope),
-            ("linear_branch_intercept", self.linear_branch_intercept_m3s),
-            ("level_floor", self.level_floor_m),
-        ];
-        for (name, value) in finite {
-            if !value.is_finite() {
-                return Err(format!("parameter {name} = {value} is not finite"));
-            }
-        }
-        let positive = [("area", self.area_m2), ("max_substep", self.max_substep_s)];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(format!("parameter {name} = {value} must be > 0"));
-            }
-        }
-        let non_negative = [
-            ("environmental_flow", self.environmental_flow_m3s),
-            ("rating_coefficient", self.rating_coefficient),
-            ("rating_exponent", self.rating_exponent),
-        ];
-        for (name, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(format!("parameter {name} = {value} must be >= 0"));
-            }
-        }
-        if self.level_floor_m > self.h0_m {
+        let p = &self.p;
+        p.check_ranges()?;
+        if p.level_floor > p.h0 {
             return Err(format!(
                 "parameter level_floor = {} m is above h0 = {} m; it must be at or below it",
-                self.level_floor_m, self.h0_m
+                p.level_floor, p.h0
             ));
         }
-        if self.level_start_m < self.level_floor_m {
+        if p.level_start < p.level_floor {
             return Err(format!(
                 "parameter level_start = {} m is below level_floor = {} m, the lowest level \
                  simulated",
-                self.level_start_m, self.level_floor_m
+                p.level_start, p.level_floor
             ));
         }
-        if self.dry_level_m >= self.flood_level_m {
+        if p.dry_level >= p.flood_level {
             return Err(format!(
                 "parameter dry_level = {} m must be below flood_level = {} m",
-                self.dry_level_m, self.flood_level_m
+                p.dry_level, p.flood_level
             ));
         }
-        if self.linear_branch_top_m < self.h0_m {
+        if p.linear_branch_top < p.h0 {
             return Err(format!(
                 "parameter linear_branch_top = {} m is below h0",
-                self.linear_branch_top_m
+                p.linear_branch_top
             ));
         }
         Ok(())
@@ -306,19 +265,25 @@ impl FmuModel for Reservoir {
     };
 
     /// The state changes only inside doStep, so no output has direct feedthrough. At the
-    /// start the level and storage come from `level_start` (and the geometry), the inflow from
-    /// the input or the table, and nothing has been released yet.
+    /// start the level and storage come from the settings of [`InitialGroup::State`]
+    /// (`level_start` and the geometry), the flags from those and their threshold, the inflow
+    /// from the `inflow` input or the settings of [`InitialGroup::Inflow`] (the table), and
+    /// nothing has been released yet.
     fn dependencies() -> Vec<Dependencies> {
-        let state = ["level_start", "area", "h0"];
-        let table = ["inflow", "inflow_from_table", "start_date", "inflow_table"];
-        let with = |extra: &'static str| [state.as_slice(), &[extra]].concat();
+        use InitialGroup::*;
+        let fed = |groups: &[InitialGroup]| -> Vec<&'static str> {
+            groups
+                .iter()
+                .flat_map(|&g| Parameters::feeding(g))
+                .collect()
+        };
         [
-            ("level", state.to_vec()),
-            ("storage", state.to_vec()),
+            ("level", fed(&[State])),
+            ("storage", fed(&[State])),
             ("release", Vec::new()),
-            ("inflow_mean", table.to_vec()),
-            ("below_dry", with("dry_level")),
-            ("above_flood", with("flood_level")),
+            ("inflow_mean", [vec!["inflow"], fed(&[Inflow])].concat()),
+            ("below_dry", fed(&[State, Dry])),
+            ("above_flood", fed(&[State, Flood])),
         ]
         .into_iter()
         .map(|(output, initial)| Dependencies {
@@ -330,43 +295,28 @@ impl FmuModel for Reservoir {
     }
 
     fn variables() -> &'static [Variable] {
-        &VARIABLES
+        variable_table()
     }
 
     fn instantiate(_resources: &Resources) -> Result<Self, String> {
         let mut lake = Reservoir {
+            p: Parameters::default(),
             release_decision_m3s: 0.0,
             inflow_input_m3s: 0.0,
             storage_m3: 0.0,
             release_mean_m3s: 0.0,
             inflow_mean_m3s: 0.0,
-            level_start_m: k::LEVEL_2000_01_01_M,
-            area_m2: k::LAKE_AREA_M2,
-            h0_m: k::LAKE_H0_M,
-            environmental_flow_m3s: k::ENVIRONMENTAL_FLOW_M3S,
-            dry_level_m: k::DRY_LEVEL_M,
-            flood_level_m: k::FLOOD_LEVEL_M,
-            max_substep_s: k::CONTROL_STEP_S,
-            rating_coefficient: k::RATING_COEFF_M3S,
-            rating_offset_m: k::RATING_OFFSET_M,
-            rating_exponent: k::RATING_EXPONENT,
-            free_spill_level_m: k::FREE_SPILL_LEVEL_M,
-            linear_branch_top_m: k::LINEAR_BRANCH_TOP_M,
-            linear_branch_slope: k::LINEAR_BRANCH_SLOPE,
-            linear_branch_intercept_m3s: k::LINEAR_BRANCH_INTERCEPT_M3S,
-            level_floor_m: k::LEVEL_FLOOR_M,
-            ideal_actuator: false,
-            inflow_from_table: false,
-            start_date: k::PAPER_CASE_START.to_string(),
-            inflow_table: resource_files::INFLOW_TABLE.to_string(),
             start_epoch_s: 0.0,
             table: None,
         };
-        lake.storage_m3 = lake.area_m2 * (lake.level_start_m - lake.h0_m);
+        lake.storage_m3 = lake.start_storage_m3();
         Ok(lake)
     }
 
     fn get_real(&self, vr: u32) -> f64 {
+        if let Some(value) = self.p.get_real(vr) {
+            return value;
+        }
         match vr {
             vr::RELEASE_DECISION => self.release_decision_m3s,
             vr::INFLOW => self.inflow_input_m3s,
@@ -374,85 +324,46 @@ impl FmuModel for Reservoir {
             vr::STORAGE => self.storage_m3,
             vr::RELEASE => self.release_mean_m3s,
             vr::INFLOW_MEAN => self.inflow_mean_m3s,
-            vr::LEVEL_START => self.level_start_m,
-            vr::AREA => self.area_m2,
-            vr::H0 => self.h0_m,
-            vr::ENVIRONMENTAL_FLOW => self.environmental_flow_m3s,
-            vr::DRY_LEVEL => self.dry_level_m,
-            vr::FLOOD_LEVEL => self.flood_level_m,
-            vr::MAX_SUBSTEP => self.max_substep_s,
-            vr::RATING_COEFFICIENT => self.rating_coefficient,
-            vr::RATING_OFFSET => self.rating_offset_m,
-            vr::RATING_EXPONENT => self.rating_exponent,
-            vr::FREE_SPILL_LEVEL => self.free_spill_level_m,
-            vr::LINEAR_BRANCH_TOP => self.linear_branch_top_m,
-            vr::LINEAR_BRANCH_SLOPE => self.linear_branch_slope,
-            vr::LINEAR_BRANCH_INTERCEPT => self.linear_branch_intercept_m3s,
-            vr::LEVEL_FLOOR => self.level_floor_m,
             _ => f64::NAN,
         }
     }
 
     fn set_real(&mut self, vr: u32, value: f64) {
-        let slot = match vr {
-            vr::RELEASE_DECISION => &mut self.release_decision_m3s,
-            vr::INFLOW => &mut self.inflow_input_m3s,
-            vr::LEVEL_START => &mut self.level_start_m,
-            vr::AREA => &mut self.area_m2,
-            vr::H0 => &mut self.h0_m,
-            vr::ENVIRONMENTAL_FLOW => &mut self.environmental_flow_m3s,
-            vr::DRY_LEVEL => &mut self.dry_level_m,
-            vr::FLOOD_LEVEL => &mut self.flood_level_m,
-            vr::MAX_SUBSTEP => &mut self.max_substep_s,
-            vr::RATING_COEFFICIENT => &mut self.rating_coefficient,
-            vr::RATING_OFFSET => &mut self.rating_offset_m,
-            vr::RATING_EXPONENT => &mut self.rating_exponent,
-            vr::FREE_SPILL_LEVEL => &mut self.free_spill_level_m,
-            vr::LINEAR_BRANCH_TOP => &mut self.linear_branch_top_m,
-            vr::LINEAR_BRANCH_SLOPE => &mut self.linear_branch_slope,
-            vr::LINEAR_BRANCH_INTERCEPT => &mut self.linear_branch_intercept_m3s,
-            vr::LEVEL_FLOOR => &mut self.level_floor_m,
-            _ => return,
-        };
-        *slot = value;
-        if matches!(vr, vr::LEVEL_START | vr::AREA | vr::H0) {
-            // Before initialization the state follows its parameters.
-            self.storage_m3 = self.area_m2 * (self.level_start_m - self.h0_m);
+        if self.p.set_real(vr, value) {
+            if matches!(vr, vr::LEVEL_START | vr::AREA | vr::H0) {
+                // Before initialization the state follows its parameters.
+                self.storage_m3 = self.start_storage_m3();
+            }
+            return;
+        }
+        match vr {
+            vr::RELEASE_DECISION => self.release_decision_m3s = value,
+            vr::INFLOW => self.inflow_input_m3s = value,
+            _ => {}
         }
     }
 
     fn get_boolean(&self, vr: u32) -> bool {
+        if let Some(value) = self.p.get_boolean(vr) {
+            return value;
+        }
         match vr {
-            vr::IDEAL_ACTUATOR => self.ideal_actuator,
-            vr::BELOW_DRY => self.level_m() < self.dry_level_m,
-            vr::ABOVE_FLOOD => self.level_m() > self.flood_level_m,
-            vr::INFLOW_FROM_TABLE => self.inflow_from_table,
+            vr::BELOW_DRY => self.level_m() < self.p.dry_level,
+            vr::ABOVE_FLOOD => self.level_m() > self.p.flood_level,
             _ => false,
         }
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) {
-        match vr {
-            vr::IDEAL_ACTUATOR => self.ideal_actuator = value,
-            vr::INFLOW_FROM_TABLE => self.inflow_from_table = value,
-            _ => {}
-        }
+        self.p.set_boolean(vr, value);
     }
 
     fn get_string(&self, vr: u32) -> String {
-        match vr {
-            vr::START_DATE => self.start_date.clone(),
-            vr::INFLOW_TABLE => self.inflow_table.clone(),
-            _ => String::new(),
-        }
+        self.p.get_string(vr).unwrap_or_default()
     }
 
     fn set_string(&mut self, vr: u32, value: &str) {
-        match vr {
-            vr::START_DATE => self.start_date = value.to_string(),
-            vr::INFLOW_TABLE => self.inflow_table = value.to_string(),
-            _ => {}
-        }
+        self.p.set_string(vr, value);
     }
 
     /// The state at the start from `level_start`, and the inflow there (the input, or the
@@ -464,19 +375,19 @@ impl FmuModel for Reservoir {
         log: &mut dyn Log,
     ) -> Result<(), String> {
         self.validate()?;
-        let start =
-            parse_timestamp(&self.start_date).map_err(|e| format!("parameter start_date: {e}"))?;
+        let start = parse_timestamp(&self.p.start_date)
+            .map_err(|e| format!("parameter start_date: {e}"))?;
         self.start_epoch_s = epoch_seconds(start);
         self.table = None;
-        if self.inflow_from_table {
-            let (path, text) = resources.read_text("inflow_table", &self.inflow_table)?;
+        if self.p.inflow_from_table {
+            let (path, text) = resources.read_text("inflow_table", &self.p.inflow_table)?;
             let table = StepTable::parse_csv(&text, &path)
                 .map_err(|e| format!("parameter inflow_table: {e}"))?;
             if table.value_at(self.start_epoch_s).is_none() {
                 return Err(format!(
                     "inflow table {} does not cover start_date {}",
                     path.display(),
-                    self.start_date
+                    self.p.start_date
                 ));
             }
             log.event(&format!(
@@ -486,7 +397,7 @@ impl FmuModel for Reservoir {
             ));
             self.table = Some(table);
         }
-        self.storage_m3 = self.area_m2 * (self.level_start_m - self.h0_m);
+        self.storage_m3 = self.start_storage_m3();
         self.release_mean_m3s = 0.0;
         // The inflow of the step that ended at the start: the input, or the table just before
         // the start (at the start where the table begins there), as a controller reading
@@ -507,7 +418,7 @@ impl FmuModel for Reservoir {
         step_s: f64,
         _log: &mut dyn Log,
     ) -> Result<StepOutcome, String> {
-        let (substeps, dt_s) = substeps(step_s, self.max_substep_s)?;
+        let (substeps, dt_s) = substeps(step_s, self.p.max_substep)?;
         let (mut released_m3, mut inflowed_m3) = (0.0, 0.0);
         for i in 0..substeps {
             let inflow = self.inflow_at(time_s + i as f64 * dt_s)?;
@@ -557,6 +468,48 @@ impl FmuModel for Reservoir {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::settings_checks;
+
+    #[test]
+    fn every_setting_round_trips_through_get_and_set_by_its_value_reference() {
+        let rows = Parameters::rows();
+        assert_eq!(rows.len(), 19);
+        settings_checks::every_setting_round_trips::<Reservoir>(&rows);
+    }
+
+    #[test]
+    fn every_setting_appears_in_both_xmls_with_its_bounds() {
+        let entry = crate::models::by_identifier("Reservoir").unwrap();
+        settings_checks::every_setting_appears_in_both_xmls(entry, &Parameters::rows());
+    }
+
+    #[test]
+    fn the_initial_unknowns_depend_on_the_settings_of_their_groups() {
+        let declared = Reservoir::dependencies();
+        let of = |name: &str| &declared.iter().find(|d| d.output == name).unwrap().initial;
+        assert_eq!(of("level"), &["level_start", "area", "h0"]);
+        assert_eq!(of("storage"), of("level"));
+        assert!(of("release").is_empty());
+        assert_eq!(
+            of("inflow_mean"),
+            &["inflow", "inflow_from_table", "start_date", "inflow_table"]
+        );
+        assert_eq!(of("below_dry"), &["level_start", "area", "h0", "dry_level"]);
+        assert_eq!(
+            of("above_flood"),
+            &["level_start", "area", "h0", "flood_level"]
+        );
+    }
+
+    #[test]
+    fn setting_the_start_level_or_the_geometry_moves_the_start_state() {
+        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.set_real(vr::LEVEL_START, 0.5);
+        assert_eq!(lake.storage_m3, k::LAKE_AREA_M2 * (0.5 - k::LAKE_H0_M));
+        lake.set_real(vr::AREA, 1e8);
+        assert_eq!(lake.get_real(vr::STORAGE), 1e8 * (0.5 - k::LAKE_H0_M));
+        assert!((lake.get_real(vr::LEVEL) - 0.5).abs() < 1e-12);
+    }
 
     struct Quiet;
     impl Log for Quiet {
@@ -599,7 +552,7 @@ mod tests {
     #[test]
     fn the_ideal_actuator_cannot_release_water_below_the_floor() {
         let mut lake = lake();
-        lake.ideal_actuator = true;
+        lake.p.ideal_actuator = true;
         let floor = lake.floor_storage_m3();
         lake.storage_m3 = floor + 1e6;
         lake.inflow_input_m3s = 0.0;
@@ -614,7 +567,7 @@ mod tests {
     fn below_h0_the_curves_release_nothing_and_the_ideal_actuator_what_it_is_told() {
         // 1984-02-13, the record's minimum: -0.705 m, negative regulated storage.
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.level_start_m = -0.705;
+        lake.p.level_start = -0.705;
         lake.initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap();
         assert!(lake.storage_m3 < 0.0);
@@ -627,7 +580,7 @@ mod tests {
             "no release below h0 on the curves"
         );
         assert!((lake.storage_m3 - before - 3600.0 * 20.0).abs() < 1e-6);
-        lake.ideal_actuator = true;
+        lake.p.ideal_actuator = true;
         let before = lake.storage_m3;
         lake.do_step(3600.0, 3600.0, &mut Quiet).unwrap();
         assert_eq!(lake.release_mean_m3s, 100.0);
@@ -643,7 +596,7 @@ mod tests {
             err.contains("sub-steps") && err.contains("max_substep"),
             "{err}"
         );
-        lake.max_substep_s = 1.0;
+        lake.p.max_substep = 1.0;
         assert!(lake.do_step(0.0, 2e6, &mut Quiet).is_err());
         assert!(lake.do_step(0.0, 86_400.0, &mut Quiet).is_ok());
         assert!(started.elapsed().as_secs_f64() < 5.0);
@@ -659,7 +612,7 @@ mod tests {
         lake.storage_m3 = lake.floor_storage_m3() - 1.0;
         assert!(lake.check_restored().unwrap_err().contains("level_floor"));
         let mut lake = self::lake();
-        lake.dry_level_m = 2.0;
+        lake.p.dry_level = 2.0;
         assert!(lake.check_restored().unwrap_err().contains("dry_level"));
     }
 
@@ -675,13 +628,13 @@ mod tests {
     #[test]
     fn bad_parameters_are_named() {
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.area_m2 = 0.0;
+        lake.p.area = 0.0;
         let err = lake
             .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("area"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.level_start_m = -1.1;
+        lake.p.level_start = -1.1;
         let err = lake
             .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
@@ -690,19 +643,19 @@ mod tests {
             "{err}"
         );
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.level_floor_m = -0.4;
+        lake.p.level_floor = -0.4;
         let err = lake
             .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("level_floor") && err.contains("h0"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.start_date = "tomorrow".into();
+        lake.p.start_date = "tomorrow".into();
         let err = lake
             .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("start_date"), "{err}");
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.inflow_from_table = true;
+        lake.p.inflow_from_table = true;
         let err = lake
             .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();

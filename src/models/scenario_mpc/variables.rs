@@ -6,7 +6,6 @@
 use super::*;
 use crate::fmi::model::enumeration_output;
 
-/// Value references (Real unless noted).
 /// Value references of the inputs and outputs (Real unless noted), and of the parameters
 /// ([`super::parameters::pvr`]).
 pub mod vr {
@@ -16,7 +15,7 @@ pub mod vr {
     pub const LEVEL: u32 = 0;
     /// Input: inflow over the last step [m³/s].
     pub const INFLOW: u32 = 1;
-    /// Input: demand [m³/s], used when `demand_source` = 1.
+    /// Input: demand [m³/s], used when `demand_source` = `input`.
     pub const DEMAND: u32 = 2;
     /// Inputs `forecast[1]` … `forecast[HORIZON_MAX]` [m³/s] start here.
     pub const FORECAST_1: u32 = 100;
@@ -42,7 +41,7 @@ pub mod vr {
     pub const PLAN_OBJECTIVE: u32 = 19;
     /// Integer output: solver iterations.
     pub const SOLVER_ITERATIONS: u32 = 50;
-    /// Integer output: 0 optimal, 1 degraded, 2 fallback.
+    /// Enumeration output ([`PlanStatus`]): how the plan was obtained.
     pub const PLAN_STATUS: u32 = 51;
     /// Integer output: K used.
     pub const SCENARIOS_USED: u32 = 52;
@@ -80,7 +79,7 @@ const S: Option<&str> = Some("s");
 pub(super) static INPUTS_AND_OUTPUTS: [Variable; 24] = [
     var("level", vr::LEVEL, Input, Continuous, Start::Real(k::LEVEL_2000_01_01_M), M, "Measured lake level"),
     var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow measured over the last step; appended to the history"),
-    var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = 1"),
+    var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = input"),
     var("release_decision", vr::RELEASE_DECISION, Output, Discrete, Start::RealCalculated, M3S, "First move of the release plan, for the coming step"),
     var("solve_time", vr::SOLVE_TIME, Output, Discrete, Start::RealCalculated, S, "Solver time of the last step"),
     var("refit_time", vr::REFIT_TIME, Output, Discrete, Start::RealCalculated, S, "Forecaster refit time of the last step"),
@@ -95,7 +94,7 @@ pub(super) static INPUTS_AND_OUTPUTS: [Variable; 24] = [
     enumeration_output::<PlanStatus>("plan_status", vr::PLAN_STATUS, "How the plan of the last step was obtained"),
     var("scenarios_used", vr::SCENARIOS_USED, Output, Discrete, Start::IntegerCalculated, None, "Number of inflow scenarios K of the last solve"),
     var("support_scenarios", vr::SUPPORT_SCENARIOS, Output, Discrete, Start::IntegerCalculated, None, "Support scenarios of the plan's level rows: distinct scenarios with the least (most) cumulative inflow at some hour; 0 when dry_constraint = none"),
-    var("epsilon_posterior", vr::EPSILON_POSTERIOR, Output, Discrete, Start::RealCalculated, None, "A-posteriori violation level (wait-and-judge, Campi and Garatti 2018) of the plan at confidence 1 - beta; NaN when dry_constraint = none, and with weighted scenarios (strategy 4: the theorem needs equally likely i.i.d. scenarios)"),
+    var("epsilon_posterior", vr::EPSILON_POSTERIOR, Output, Discrete, Start::RealCalculated, None, "A-posteriori violation level (wait-and-judge, Campi and Garatti 2018) of the plan at confidence 1 - beta; NaN when dry_constraint = none, and with weighted scenarios (strategy ensemble: the theorem needs equally likely i.i.d. scenarios)"),
     var("constraint_excess", vr::CONSTRAINT_EXCESS, Output, Discrete, Start::RealCalculated, M, "Largest excess of the plan over the level rows in the planned scenarios, as a level (0 when every scenario stays inside)"),
     var("test_violation_frequency", vr::TEST_VIOLATION_FREQUENCY, Output, Discrete, Start::RealCalculated, None, "Fraction of the test_scenarios fresh scenarios in which the plan takes the lake below dry_level (or above flood_level with flood_constraint) within the horizon; NaN without the check"),
     var("test_violation_upper", vr::TEST_VIOLATION_UPPER, Output, Discrete, Start::RealCalculated, None, "One-sided Clopper-Pearson upper bound of that frequency at confidence 1 - beta; NaN without the check"),
@@ -122,7 +121,7 @@ pub(super) fn variable_table() -> &'static [Variable] {
                 Continuous,
                 Start::Real(0.0),
                 M3S,
-                "External inflow forecast for hour i of the horizon (strategy 3; the oracle when it is the true future)",
+                "External inflow forecast for hour i of the horizon (strategy external; the oracle when it is the true future)",
             ));
         }
         for m in 0..ENSEMBLE_MEMBERS_MAX {
@@ -137,7 +136,7 @@ pub(super) fn variable_table() -> &'static [Variable] {
                         Continuous,
                         Start::Real(0.0),
                         M3S,
-                        "Member m of the external ensemble inflow forecast, hour h of the horizon (strategy 4)",
+                        "Member m of the external ensemble inflow forecast, hour h of the horizon (strategy ensemble)",
                     )
                     .bounded(0.0, ENSEMBLE_INFLOW_MAX_M3S),
                 );
@@ -154,7 +153,7 @@ pub(super) fn variable_table() -> &'static [Variable] {
                     Continuous,
                     Start::Real(1.0),
                     None,
-                    "Weight of ensemble member m (strategy 4): relative, normalised over members 1..M; 0 leaves the member out",
+                    "Weight of ensemble member m (strategy ensemble): relative, normalised over members 1..M; 0 leaves the member out",
                 )
                 .bounded(0.0, ENSEMBLE_WEIGHT_MAX),
             );
