@@ -10,7 +10,6 @@ use std::path::Path;
 use chrono::NaiveDate;
 
 use lario::data::{self, synthetic, DailySeries, LakeRecord};
-use lario::forecast::Climatology;
 use lario::models::resource_files;
 
 /// One file for `resources/`.
@@ -31,22 +30,28 @@ pub enum DataOrigin {
     Synthetic,
 }
 
-/// Seed of the synthetic default inflow.
+/// Seed of the synthetic default inflow from the paper's training year on (1999–2010, the
+/// series of the builds that bundled only those years).
 pub const SYNTHETIC_SEED: u64 = 2000;
 
-/// First and last day of the bundled plant inflow table.
-/// The table starts with the paper's training year, so the controller's history is its first
-/// year.
-fn inflow_table_span() -> (NaiveDate, NaiveDate) {
+/// Seed of the synthetic default inflow before the paper's training year (1946–1998), drawn
+/// as a separate series so that 1999–2010 stay what they were.
+pub const SYNTHETIC_EARLY_SEED: u64 = 1946;
+
+/// First and last day of the bundled inflow record: the whole record, 1946–2010 (SOURCE.md
+/// §A), so both FMUs start on any of its days.
+pub fn record_span() -> (NaiveDate, NaiveDate) {
     (
-        NaiveDate::from_ymd_opt(TRAINING_WINDOW_YEAR, 1, 1).unwrap_or_default(),
+        NaiveDate::from_ymd_opt(1946, 1, 1).unwrap_or_default(),
         NaiveDate::from_ymd_opt(2010, 12, 31).unwrap_or_default(),
     )
 }
 
-/// The daily inflow the plant table holds: observed where the data folder is, else synthetic.
+/// The daily inflow record both FMUs bundle: observed where the data folder is, else the
+/// synthetic default (1946–1998 from [`SYNTHETIC_EARLY_SEED`], 1999–2010 from
+/// [`SYNTHETIC_SEED`]).
 pub fn plant_inflow(data_dir: &Path) -> Result<(DailySeries, DataOrigin), String> {
-    let (from, to) = inflow_table_span();
+    let (from, to) = record_span();
     if data::data_available(data_dir) {
         let record = LakeRecord::load(data_dir).map_err(|e| e.to_string())?;
         let series = record.inflow_m3s.between(from, to).ok_or_else(|| {
@@ -57,22 +62,28 @@ pub fn plant_inflow(data_dir: &Path) -> Result<(DailySeries, DataOrigin), String
         })?;
         Ok((series, DataOrigin::Observed))
     } else {
-        let days = (to - from).num_days() as usize + 1;
-        Ok((
-            synthetic::synthetic_daily_inflow(from, days, SYNTHETIC_SEED),
-            DataOrigin::Synthetic,
-        ))
+        let split = NaiveDate::from_ymd_opt(TRAINING_WINDOW_YEAR, 1, 1).unwrap_or_default();
+        let days = |a: NaiveDate, b: NaiveDate| (b - a).num_days() as usize;
+        let mut series = synthetic::synthetic_daily_inflow(
+            from,
+            days(from, split),
+            SYNTHETIC_EARLY_SEED,
+        );
+        let late = synthetic::synthetic_daily_inflow(split, days(split, to) + 1, SYNTHETIC_SEED);
+        series.values.extend(late.values);
+        Ok((series, DataOrigin::Synthetic))
     }
 }
 
-/// A daily series as a `timestamp,value` CSV; NaN days are left out (the previous day's value
-/// then holds, as a step table does).
+/// A daily series as a `date,value` CSV (the date alone: a row stands for its day from
+/// 00:00); NaN days are left out (the previous day's value then holds, as a step table
+/// does).
 pub fn daily_csv(series: &DailySeries, column: &str) -> String {
     let mut out = format!("timestamp,{column}\n");
     for (i, value) in series.values.iter().enumerate() {
         if value.is_finite() {
             let date = series.start + chrono::Duration::days(i as i64);
-            let _ = writeln!(out, "{}T00:00:00,{value}", date.format("%Y-%m-%d"));
+            let _ = writeln!(out, "{},{value}", date.format("%Y-%m-%d"));
         }
     }
     out
@@ -119,43 +130,19 @@ pub fn resources_for(model_identifier: &str, data_dir: &Path) -> Result<Vec<Reso
                 },
             ])
         }
+        // The controller takes its history and its climatology from the record at
+        // initialization (lario::controller::record): the window before the start, the years
+        // it does not simulate.
         "ScenarioMPC" => {
             let (inflow, origin) = plant_inflow(data_dir)?;
-            let (first, _) = inflow_table_span();
-            let last_training_day =
-                NaiveDate::from_ymd_opt(TRAINING_WINDOW_YEAR, 12, 31).unwrap_or_default();
-            let history = inflow.between(first, last_training_day).ok_or(format!(
-                "the inflow series does not cover {TRAINING_WINDOW_YEAR}, the paper's training window"
-            ))?;
-            let (climatology, demand) = match origin {
-                DataOrigin::Observed => {
-                    let record = LakeRecord::load(data_dir).map_err(|e| e.to_string())?;
-                    let climatology =
-                        Climatology::lake_como_inflow(&record).map_err(|e| e.to_string())?;
-                    let demand = data::load_demand(data_dir).map_err(|e| e.to_string())?;
-                    (climatology.day_means().to_vec(), demand)
-                }
-                // The synthetic generator's own mean cycle is its exact climatology.
-                DataOrigin::Synthetic => {
-                    let common_year = NaiveDate::from_ymd_opt(2001, 1, 1).unwrap_or_default();
-                    let climatology = (0..365)
-                        .map(|d| {
-                            synthetic::seasonal_mean_inflow_m3s(
-                                common_year + chrono::Duration::days(d),
-                            )
-                        })
-                        .collect();
-                    (climatology, synthetic::synthetic_demand())
-                }
+            let demand = match origin {
+                DataOrigin::Observed => data::load_demand(data_dir).map_err(|e| e.to_string())?,
+                DataOrigin::Synthetic => synthetic::synthetic_demand(),
             };
             Ok(vec![
                 ResourceFile {
                     name: resource_files::HISTORY.into(),
-                    bytes: daily_csv(&history, "inflow_m3s").into_bytes(),
-                },
-                ResourceFile {
-                    name: resource_files::CLIMATOLOGY.into(),
-                    bytes: day_table(&climatology).into_bytes(),
+                    bytes: daily_csv(&inflow, "inflow_m3s").into_bytes(),
                 },
                 ResourceFile {
                     name: resource_files::DEMAND.into(),

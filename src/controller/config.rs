@@ -51,6 +51,9 @@ pub mod defaults {
     pub const DRY_CONSTRAINT: DryConstraint = DryConstraint::None;
     /// No flood rows.
     pub const FLOOD_CONSTRAINT: bool = false;
+    /// The training history's window: 0, one calendar year before the start (the paper's
+    /// 1999 for a start on 2000-01-01; [`crate::controller::record`]).
+    pub const HISTORY_DAYS: usize = 0;
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
@@ -237,6 +240,10 @@ pub struct ControllerConfig {
     /// 1/(M + A), i.e. an own scenario weighs as much as an average member. The FMU's
     /// `ensemble_augment`.
     pub ensemble_augment: usize,
+    /// The training history's window before the start day: 0 for one calendar year, else
+    /// that many days, at most [`super::record::HISTORY_DAYS_MAX`] (the FMU's
+    /// `history_days`; [`super::record`]).
+    pub history_days: usize,
 }
 
 impl Default for ControllerConfig {
@@ -262,6 +269,7 @@ impl Default for ControllerConfig {
             beta: k::SCENARIO_BETA,
             ensemble_members: defaults::ENSEMBLE_MEMBERS,
             ensemble_augment: defaults::ENSEMBLE_AUGMENT,
+            history_days: defaults::HISTORY_DAYS,
         }
     }
 }
@@ -364,6 +372,15 @@ impl ControllerConfig {
             "control_step",
             self.problem.dt_s,
             "> 0",
+        )?;
+        check(
+            self.history_days <= super::record::HISTORY_DAYS_MAX,
+            "history_days",
+            self.history_days,
+            &format!(
+                "0 (one calendar year) to {}",
+                super::record::HISTORY_DAYS_MAX
+            ),
         )?;
         check(
             self.retrain_interval >= 1,

@@ -23,6 +23,7 @@
 mod chance;
 pub mod config;
 pub mod horizon;
+pub mod record;
 
 use std::time::Instant;
 
@@ -81,11 +82,13 @@ pub enum ControllerError {
 /// The data a controller is built from besides its configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerData {
-    /// Daily climatology, by day of the 365-day year (strategy deterministic-climatology).
-    pub climatology: DayOfYearTable,
+    /// Daily climatology, by day of the 365-day year (needed by the strategy
+    /// deterministic-climatology, ignored by the others).
+    pub climatology: Option<DayOfYearTable>,
     /// Daily downstream demand, by day of the 365-day year (demand source table).
     pub demand: DayOfYearTable,
-    /// The training history of the forecaster, which must end before FMI time 0 (needed by
+    /// The inflow record the forecaster's training history is taken from: its rows in the
+    /// window of `history_days` before the start day ([`record::history_window`]; needed by
     /// the strategies that use the forecaster, ignored by the others). Daily values are held
     /// for each hour of an hourly control step.
     pub history: Option<History>,
@@ -99,6 +102,9 @@ pub struct ControllerStart {
     pub history_rows: usize,
     /// Time of that fit \[s\].
     pub fit_time_s: f64,
+    /// The first and last timestamps of the training history fitted [epoch s] (`None`
+    /// without a forecaster).
+    pub history_span_s: Option<(f64, f64)>,
 }
 
 /// One step's inputs.
@@ -179,7 +185,7 @@ pub struct Controller {
     config: ControllerConfig,
     scenario_count: usize,
     calendar: Calendar,
-    climatology: DayOfYearTable,
+    climatology: Option<DayOfYearTable>,
     demand: DayOfYearTable,
     forecaster: ForecasterSlot,
     planner: ReleasePlanner,
@@ -198,6 +204,7 @@ impl Controller {
         let mut start = ControllerStart {
             history_rows: 0,
             fit_time_s: 0.0,
+            history_span_s: None,
         };
         let forecaster = if config.uses_forecaster() {
             let history = data.history.ok_or_else(|| {
@@ -206,15 +213,24 @@ impl Controller {
                     config.strategy.name()
                 ))
             })?;
+            let history =
+                record::history_window(&history, config.start_epoch_s, config.history_days)?;
+            let history_span_s = Some((history.times_s()[0], history.last_time_s()));
             let (forecaster, fit_time_s) = fit_forecaster(&config, history)?;
             start = ControllerStart {
                 history_rows: forecaster.rows(),
                 fit_time_s,
+                history_span_s,
             };
             Some(forecaster)
         } else {
             None
         };
+        if config.strategy == Strategy::DeterministicClimatology && data.climatology.is_none() {
+            return Err(ControllerError::Setup(
+                "the deterministic-climatology strategy needs a climatology".into(),
+            ));
+        }
         let planner = ReleasePlanner::with_solver(&config.solver, config.solver_settings)
             .map_err(|e| ControllerError::Setup(format!("parameter solver: {e}")))?;
         Ok((
@@ -269,6 +285,13 @@ impl Controller {
                 },
                 self.config.strategy.name()
             )));
+        }
+        if self.config.strategy == Strategy::DeterministicClimatology && self.climatology.is_none()
+        {
+            return Err(restored("has no climatology for its strategy".into()));
+        }
+        for table in self.climatology.iter().chain([&self.demand]) {
+            DayOfYearTable::new("a restored table", table.values().to_vec())?;
         }
         self.planner
             .check_horizon(self.config.horizon_steps)
@@ -584,12 +607,17 @@ impl Controller {
             InflowScenarios::single(path).map_err(|e| ControllerError::Step(e.to_string()))
         };
         match strategy {
-            Strategy::DeterministicClimatology => single(self.climatology.over_horizon(
-                &self.calendar,
-                input.time_s,
-                input.step_s,
-                horizon,
-            )),
+            Strategy::DeterministicClimatology => {
+                let climatology = self.climatology.as_ref().ok_or_else(|| {
+                    ControllerError::Step("the controller has no climatology".into())
+                })?;
+                single(climatology.over_horizon(
+                    &self.calendar,
+                    input.time_s,
+                    input.step_s,
+                    horizon,
+                ))
+            }
             Strategy::External => {
                 let forecast = input.forecast_m3s.unwrap_or_default();
                 if forecast.len() < horizon {

@@ -113,6 +113,8 @@ pub trait DynModel: Send {
         resources: &Resources,
         log: &mut dyn Log,
     ) -> Result<(), String>;
+    /// See [`FmuModel::set_stop_time`].
+    fn set_stop_time(&mut self, stop_time_s: Option<f64>);
     /// See [`FmuModel::exit_initialization`].
     fn exit_initialization(
         &mut self,
@@ -166,6 +168,9 @@ impl<M: FmuModel> DynModel for M {
         log: &mut dyn Log,
     ) -> Result<(), String> {
         FmuModel::initial_outputs(self, start_time_s, resources, log)
+    }
+    fn set_stop_time(&mut self, stop_time_s: Option<f64>) {
+        FmuModel::set_stop_time(self, stop_time_s)
     }
     fn exit_initialization(
         &mut self,
@@ -322,6 +327,7 @@ impl Instance {
             return Ok(());
         }
         let mut log = Instance::model_log(&self.logger);
+        self.model.set_stop_time(self.stop_time);
         self.model
             .initial_outputs(self.start_time, &self.resources, &mut log)?;
         self.initial_outputs_current = true;

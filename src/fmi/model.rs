@@ -394,6 +394,12 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + Send + 'static {
         log: &mut dyn Log,
     ) -> Result<(), String>;
 
+    /// The experiment's stop time \[s\] as the importer gave it (fmi2SetupExperiment's
+    /// `stopTime` when `stopTimeDefined`, fmi3EnterInitializationMode's likewise), `None` when
+    /// it gave none. The layer passes it before every [`FmuModel::initial_outputs`]; the
+    /// default ignores it.
+    fn set_stop_time(&mut self, _stop_time_s: Option<f64>) {}
+
     /// Called by fmi2ExitInitializationMode after [`FmuModel::initial_outputs`]: whatever
     /// must happen only once, when initialization ends.
     fn exit_initialization(

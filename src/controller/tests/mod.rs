@@ -39,7 +39,7 @@ fn history_1999() -> History {
 
 fn data() -> ControllerData {
     ControllerData {
-        climatology: climatology(),
+        climatology: Some(climatology()),
         demand: DayOfYearTable::new("demand", synthetic::synthetic_demand()).unwrap(),
         history: Some(history_1999()),
     }
@@ -490,14 +490,32 @@ fn bad_configurations_are_refused_with_the_parameter_named() {
         ..data()
     };
     assert!(refused(base.clone(), no_history).contains("needs a training history"));
+    // A start inside the history: the rows before the start day (record::history_window).
     let late = ControllerConfig {
         start_epoch_s: epoch("1999-06-01"),
         ..base.clone()
     };
+    let (_, start) = Controller::new(late, data()).unwrap();
+    assert_eq!(
+        start.history_span_s,
+        Some((epoch("1999-01-01"), epoch("1999-05-31")))
+    );
+    // A start before it: nothing to fit.
+    let early = ControllerConfig {
+        start_epoch_s: epoch("1999-01-01"),
+        ..base.clone()
+    };
     assert!(matches!(
-        Controller::new(late, data()),
-        Err(ControllerError::History(_))
+        Controller::new(early, data()),
+        Err(ControllerError::History(why)) if why.contains("0 row(s)")
     ));
+    // The climatology strategy needs a climatology.
+    let no_climatology = ControllerData {
+        climatology: None,
+        ..data()
+    };
+    assert!(refused(config(Strategy::DeterministicClimatology), no_climatology)
+        .contains("needs a climatology"));
     // The daily model needs a few days of history.
     let history = history_1999();
     let short = ControllerData {

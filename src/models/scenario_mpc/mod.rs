@@ -34,7 +34,9 @@ use crate::fmi::model::{
     Variability::*, Variable,
 };
 use crate::fmi::settings::FmuEnum;
+use crate::controller::record::{record_climatology, SimulatedYears};
 use crate::forecast::csv::parse_history_csv;
+use crate::forecast::history::format_epoch_s;
 use crate::forecast::{ForecastError, History};
 use crate::mpc::{
     CostForm, DryConstraint, LakeGeometry, PlanStatus, ProblemConfig, ScenarioBound, SolverSettings,
@@ -133,11 +135,22 @@ pub struct ScenarioMpc {
     ensemble_weights: Vec<f64>,
     out: Outputs,
     controller: Option<Controller>,
-    /// The parameters `controller` was built from, so initialization rebuilds it only when
-    /// they change.
-    built_for: Option<Parameters>,
+    /// The experiment's stop time, as the importer gave it (the climatology leaves out the
+    /// years up to it).
+    stop_time_s: Option<f64>,
+    /// The parameters and the experiment `controller` was built from, so initialization
+    /// rebuilds it only when they change.
+    built_for: Option<BuiltFor>,
     /// The inputs the outputs' first plan was made from.
     planned_for: Option<PlannedInputs>,
+}
+
+/// What a controller was built from besides the resources.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct BuiltFor {
+    p: Parameters,
+    start_time_s: f64,
+    stop_time_s: Option<f64>,
 }
 
 /// The first `members` members of the ensemble inputs and their weights (the controller
@@ -190,8 +203,22 @@ impl ScenarioMpc {
         Ok(())
     }
 
-    /// The controller from the parameters and the resources (the forecaster fitted).
-    fn build_controller(&mut self, resources: &Resources, log: &mut dyn Log) -> Result<(), String> {
+    fn built_for(&self, start_time_s: f64) -> BuiltFor {
+        BuiltFor {
+            p: self.p.clone(),
+            start_time_s,
+            stop_time_s: self.stop_time_s,
+        }
+    }
+
+    /// The controller from the parameters and the resources (the forecaster fitted on the
+    /// record's window, the climatology of the record unless a table is given).
+    fn build_controller(
+        &mut self,
+        start_time_s: f64,
+        resources: &Resources,
+        log: &mut dyn Log,
+    ) -> Result<(), String> {
         self.controller = None;
         self.built_for = None;
         self.planned_for = None;
@@ -209,24 +236,51 @@ impl ScenarioMpc {
             &self.p.demand_file,
             "demand table",
         )?;
-        let climatology = Self::read_table(
-            resources,
-            "climatology_file",
-            &self.p.climatology_file,
-            "climatology",
-        )?;
+        let table = if self.p.climatology_file.is_empty() {
+            None
+        } else {
+            Some(Self::read_table(
+                resources,
+                "climatology_file",
+                &self.p.climatology_file,
+                "climatology",
+            )?)
+        };
+        let from_record = table.is_none() && config.strategy == Strategy::DeterministicClimatology;
         // Resolved whatever the strategy, so that a name outside resources/ is refused even
         // where the file would not be read.
         let history_path = resources.file("history_file", &self.p.history_file)?;
-        let history = if config.uses_forecaster() {
+        let record = if config.uses_forecaster() || from_record {
             Some(Self::read_history(resources, &self.p.history_file)?)
         } else {
             None
         };
+        let climatology = match (table, &record) {
+            (Some(table), _) => Some(table),
+            (None, Some(record)) if from_record => {
+                let simulated = SimulatedYears::of_experiment(
+                    config.start_epoch_s,
+                    start_time_s,
+                    self.stop_time_s,
+                )
+                .map_err(|e| e.to_string())?;
+                let climatology = record_climatology(record, &simulated)
+                    .map_err(|e| format!("history_file {}: {e}", history_path.display()))?;
+                log.event(&format!(
+                    "climatology: the day-of-year mean of {} over {} ({} years; simulated: {})",
+                    self.p.history_file,
+                    climatology.years_label(),
+                    climatology.years.len(),
+                    simulated.label()
+                ));
+                Some(climatology.table)
+            }
+            _ => None,
+        };
         let data = ControllerData {
             climatology,
             demand,
-            history,
+            history: record,
         };
         let (controller, start) = Controller::new(config, data).map_err(|e| match e {
             ControllerError::History(why) => format!("history {}: {why}", history_path.display()),
@@ -234,15 +288,23 @@ impl ScenarioMpc {
         })?;
         if let Some(model) = controller.inflow_model() {
             self.out.refit_time_s = start.fit_time_s;
+            let span = start.history_span_s.map_or(String::new(), |(first, last)| {
+                format!(
+                    " from {} to {}",
+                    format_epoch_s(first),
+                    format_epoch_s(last)
+                )
+            });
             log.event(&format!(
-                "fitted the {} scenario model on {} in {:.3} s",
+                "fitted the {} scenario model on {} of {}{span} in {:.3} s",
                 model.model(),
                 model.rows_description(),
+                self.p.history_file,
                 start.fit_time_s
             ));
         }
         self.controller = Some(controller);
-        self.built_for = Some(self.p.clone());
+        self.built_for = Some(self.built_for(start_time_s));
         Ok(())
     }
 
@@ -332,6 +394,7 @@ impl FmuModel for ScenarioMpc {
                 ..Outputs::default()
             },
             controller: None,
+            stop_time_s: None,
             built_for: None,
             planned_for: None,
         })
@@ -457,7 +520,11 @@ impl FmuModel for ScenarioMpc {
         self.p.set_string(vr, value);
     }
 
-    /// The controller (rebuilt when a parameter changed) and its first plan (made again when
+    fn set_stop_time(&mut self, stop_time_s: Option<f64>) {
+        self.stop_time_s = stop_time_s;
+    }
+
+    /// The controller (rebuilt when a parameter or the experiment changed) and its first plan (made again when
     /// an input changed), recorded as the outputs.
     fn initial_outputs(
         &mut self,
@@ -465,8 +532,10 @@ impl FmuModel for ScenarioMpc {
         resources: &Resources,
         log: &mut dyn Log,
     ) -> Result<(), String> {
-        if self.controller.is_none() || self.built_for.as_ref() != Some(&self.p) {
-            self.build_controller(resources, log)?;
+        if self.controller.is_none()
+            || self.built_for.as_ref() != Some(&self.built_for(start_time_s))
+        {
+            self.build_controller(start_time_s, resources, log)?;
         }
         let inputs = self.planned_inputs();
         if self.planned_for.as_ref() == Some(&inputs) {

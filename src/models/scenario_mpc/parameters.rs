@@ -6,6 +6,7 @@
 
 use super::enums::Solver;
 use super::*;
+use crate::controller::record::HISTORY_DAYS_MAX;
 
 const M3S: Option<&str> = Some("m3/s");
 const M: Option<&str> = Some("m");
@@ -46,8 +47,9 @@ crate::settings! {
     clip_scenarios (CLIP_SCENARIOS = 0): Boolean = defaults::CLIP_SCENARIOS, -, None, Fixed, plain, [], "Clip forecasts and scenarios at 0 (an inflow cannot be negative)";
     demand_source (DEMAND_SOURCE = 7): DemandSource = defaults::DEMAND_SOURCE, -, None, Fixed, plain, [], "The daily demand table or the demand input";
     start_date (START_DATE = 0): String = k::PAPER_CASE_START, -, None, Fixed, plain, [], "Calendar time of FMI time 0 (ISO 8601)";
-    history_file (HISTORY_FILE = 1): String = resource_files::HISTORY, -, None, Fixed, plain, [], "Training inflow history in resources/ (timestamp,value; daily values are held hourly)";
-    climatology_file (CLIMATOLOGY_FILE = 2): String = resource_files::CLIMATOLOGY, -, None, Fixed, plain, [], "Daily climatology in resources/: 365 values, day 1 to 365";
+    history_file (HISTORY_FILE = 1): String = resource_files::HISTORY, -, None, Fixed, plain, [], "Inflow record in resources/ (timestamp,value; daily values are held hourly): the forecaster is fitted on its rows in the history_days before the start day";
+    history_days (HISTORY_DAYS = 12): Integer = defaults::HISTORY_DAYS as i32, [0, HISTORY_DAYS_MAX as i32], None, Fixed, plain, [], "Days of history_file before the start day the forecaster is fitted on; 0: one calendar year (the paper's)";
+    climatology_file (CLIMATOLOGY_FILE = 2): String = "", -, None, Fixed, plain, [], "Daily climatology in resources/: 365 values, day 1 to 365; empty: the day-of-year mean of history_file over 1946-1999 less the simulated years";
     demand_file (DEMAND_FILE = 3): String = resource_files::DEMAND, -, None, Fixed, plain, [], "Daily demand table in resources/: 365 values, day 1 to 365";
     solver (SOLVER = 9): Solver = Solver::default_backend(), -, None, Fixed, plain, [], "Solver backend of the scenario problem";
     solver_tolerance (SOLVER_TOLERANCE = 40): Real = SOLVER.tolerance, [1e-14, 0.1], None, Fixed, plain, [], "Interior-point tolerance";
@@ -124,6 +126,7 @@ impl Parameters {
             beta: self.beta,
             ensemble_members: self.ensemble_members as usize,
             ensemble_augment: self.ensemble_augment as usize,
+            history_days: self.history_days as usize,
         };
         config.validate()?;
         Ok(config)
