@@ -5,7 +5,8 @@ points: 14400 s, four control steps of the controller per doStep."""
 from __future__ import annotations
 
 import numpy as np
-from fmpy import simulate_fmu
+import pytest
+from fmpy import read_model_description, simulate_fmu
 
 
 def test_the_reservoir_simulates_with_fmpys_defaults(reservoir_fmu):
@@ -25,3 +26,30 @@ def test_the_controller_simulates_with_fmpys_defaults(controller_fmu):
     assert np.all(result["release_decision"] > 0.0)
     assert np.all(result["scenarios_used"] == 380)
     assert np.all(result["plan_status"] <= 1)
+
+
+def _enumeration_codes(fmu) -> dict[str, dict[str, int]]:
+    """{type name: {item name: value}} from the FMU's own modelDescription.xml, with fmpy alone:
+    what a user of plain fmpy writes to turn the names of the docs into the values fmpy sets."""
+    return {t.name: {item.name: int(item.value) for item in t.items}
+            for t in read_model_description(str(fmu)).typeDefinitions if t.items}
+
+
+@pytest.mark.parametrize("fmu_fixture", ["controller_fmu", "controller_fmu3"])
+def test_fmpy_takes_an_enumeration_start_value_as_its_items_value(fmu_fixture, request):
+    """fmpy's simulate_fmu sets an Enumeration's start value with int() (setInteger in FMI 2.0,
+    setInt64 in FMI 3.0), so a name such as "deterministic-climatology" is refused there and the
+    item's value is what it takes; the names and values are the FMU's TypeDefinitions."""
+    fmu = request.getfixturevalue(fmu_fixture)
+    codes = _enumeration_codes(fmu)
+    assert codes["Strategy"]["deterministic-climatology"] == 1
+    assert list(codes["ScenarioModel"]) == ["prophet-daily-ar", "prophet-hourly"]
+    with pytest.raises(ValueError, match="deterministic-climatology"):
+        simulate_fmu(str(fmu), stop_time=3600.0, output_interval=3600.0,
+                     start_values={"strategy": "deterministic-climatology"})
+    result = simulate_fmu(str(fmu), stop_time=3 * 3600.0, output_interval=3600.0,
+                          start_values={"strategy": codes["Strategy"]["deterministic-climatology"],
+                                        "solver": codes["Solver"]["clarabel"]})
+    # One path instead of the 380 scenarios of the default strategy.
+    assert np.all(result["scenarios_used"] == 1)
+    assert np.all(result["plan_status"] == codes["PlanStatus"]["optimal"])

@@ -28,7 +28,7 @@ import numpy as np
 from . import lake_data
 
 #: The most members the controller takes (ENSEMBLE_MEMBERS_MAX in src/controller/config.rs,
-#: the upper bound of its `members` parameter).
+#: the upper bound of its `ensemble_members` parameter).
 MEMBERS_MAX = 50
 #: Days of the window whose mean inflow sets a member's rescaling ratio.
 RATIO_WINDOW_DAYS = 7
