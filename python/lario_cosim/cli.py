@@ -6,15 +6,24 @@ steps, K, the start level, the solver); the help shows those values for the FMUs
 
 from __future__ import annotations
 
-import argparse
-import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
-from . import arguments, defaults, lake_data, paths
-from .defaults import PAPER_REALIZATIONS, SCENARIO_MODELS, STRATEGIES
+from . import interrupts
+
+# First, before the slower imports: a Ctrl-C or SIGTERM while the command starts ends it with
+# one line (interrupts). Only when this module is the program, not when a test imports it.
+if __name__ == "__main__" or Path(sys.argv[0] if sys.argv else "").name == "lario-cosim":
+    interrupts.exit_while_starting()
+
+import argparse  # noqa: E402
+import os  # noqa: E402
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+import zipfile  # noqa: E402
+
+from . import arguments, defaults, lake_data, paths  # noqa: E402
+from .defaults import PAPER_REALIZATIONS, SCENARIO_MODELS, STRATEGIES, STRATEGY_CODES  # noqa: E402
 
 #: The file an unfinished run's folder holds, from its start until it is complete.
 INCOMPLETE_MARKER = "INCOMPLETE"
@@ -31,7 +40,8 @@ def _fmu_failure(error: Exception) -> str:
 def _fresh_run_folder(out: Path) -> Path:
     """A new, empty folder beside `out` holding only the INCOMPLETE marker. A run writes there
     and `_finish_run` renames it to `out` at the end, so `out` holds one whole run, the previous
-    or the new one, never a mix; an interrupted run stays behind, marked."""
+    or the new one, never a mix. A failed or interrupted run's folder is removed; one that the
+    marker still names was left by a process that was killed (SIGKILL, a crash)."""
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a folder")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -61,6 +71,11 @@ def _replay(args: argparse.Namespace) -> int:
     fmu = Path(args.fmu)
     if not fmu.is_file():
         print(f"lario-cosim: {fmu} does not exist; run `make fmus` first", file=sys.stderr)
+        return 2
+    try:
+        check_fmu(fmu, "--fmu", FMU_MODELS["--reservoir"])
+    except ValueError as error:
+        print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
     out = Path(args.out)
     if args.days < 1 or (out.exists() and not out.is_dir()):
@@ -118,15 +133,106 @@ OPTION_NAMES = {"scenario_count": "--scenarios", "seed": "--seed", "retrain_inte
 def _fmi_variant(args: argparse.Namespace) -> str | None:
     """`--fmi 3` runs the FMI 3.0 FMUs (dist/*3.fmu) unless --controller/--reservoir name others;
     the FMUs must be of the version asked for. Returns a message when they are not."""
+    _fmi_paths(args)
+    for fmu in (args.controller, args.reservoir):
+        if Path(fmu).is_file() and not defaults.model_description(fmu).fmiVersion.startswith(args.fmi):
+            return f"--fmi {args.fmi}: {fmu} is an FMI {defaults.model_description(fmu).fmiVersion} FMU"
+    return None
+
+
+def _fmi_paths(args: argparse.Namespace) -> None:
+    """With `--fmi 3`, the default FMU paths become the FMI 3.0 FMUs'."""
     if args.fmi == "3":
         if args.controller == str(paths.CONTROLLER_FMU):
             args.controller = str(paths.CONTROLLER_FMU3)
         if args.reservoir == str(paths.RESERVOIR_FMU):
             args.reservoir = str(paths.RESERVOIR_FMU3)
-    for fmu in (args.controller, args.reservoir):
-        if Path(fmu).is_file() and not defaults.model_description(fmu).fmiVersion.startswith(args.fmi):
-            return f"--fmi {args.fmi}: {fmu} is an FMI {defaults.model_description(fmu).fmiVersion} FMU"
-    return None
+
+
+# ---------------------------------------------------------------------------------------------
+# The run's arguments, checked before anything is made: each failure is one line naming the
+# option, exit status 2, where the run would otherwise have failed later with a traceback.
+
+#: The most seeds `simulate --seeds` runs: each one is another closed loop of every strategy
+#: that samples (2160 steps each in the paper's case).
+MAX_SEEDS = 1000
+#: The most inflow realizations `montecarlo --realizations` runs: the paper's campaign has 50,
+#: and each realization is one closed loop per strategy.
+MAX_REALIZATIONS = 10_000
+#: The most worker processes `montecarlo --workers` starts on this machine.
+MAX_WORKERS = 1024
+#: The model each FMU option takes (the modelName of its modelDescription.xml).
+FMU_MODELS = {"--controller": "ScenarioMPC", "--reservoir": "Reservoir"}
+
+
+def check_run_arguments(args: argparse.Namespace, seeded: bool) -> None:
+    """ValueError naming the option, for `simulate` (`seeded`: it has --seed and --seeds) and
+    `montecarlo`: a --controller or --reservoir that is not a readable FMU of its model, no or
+    unknown strategy or scenario model names, a count past its cap, seeds past the controller's
+    declared range. Call it before anything is instantiated or made."""
+    for option, fmu in (("--controller", args.controller), ("--reservoir", args.reservoir)):
+        check_fmu(fmu, option, FMU_MODELS[option])
+    check_names(args)
+    if seeded:
+        check_seeds(args)
+    else:
+        check_count("--realizations", args.realizations, 1, MAX_REALIZATIONS)
+        if args.workers is not None:
+            check_count("--workers", args.workers, 0, MAX_WORKERS)
+
+
+def check_fmu(fmu: str | Path, option: str, model: str) -> None:
+    """ValueError unless `fmu` is a zip archive whose members are intact and whose
+    modelDescription.xml describes `model`."""
+    import zlib
+
+    try:
+        with zipfile.ZipFile(fmu) as archive:
+            damaged = archive.testzip()
+    except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, OSError) as error:
+        raise ValueError(f"{option} {fmu} is not an FMU: not a readable zip archive ({error})") from None
+    if damaged is not None:
+        raise ValueError(f"{option} {fmu} is damaged: its member {damaged} fails its checksum")
+    try:
+        description = defaults.model_description(fmu)
+    except Exception as error:  # fmpy raises KeyError, XML and validation errors alike
+        raise ValueError(f"{option} {fmu} is not an FMU: {type(error).__name__}: {error}") from None
+    if description.modelName != model:
+        raise ValueError(f"{option} {fmu} is the {description.modelName} model; {option} takes the {model} FMU")
+
+
+def check_names(args: argparse.Namespace) -> None:
+    """ValueError unless --strategies and --scenario-models name at least one known name each."""
+    strategies = parse_strategies(args.strategies)
+    unknown = [s for s in strategies if s not in STRATEGY_CODES]
+    if not strategies or unknown:
+        what = f"names no strategy" if not strategies else f"has unknown {', '.join(map(repr, unknown))}"
+        raise ValueError(f"--strategies {args.strategies!r} {what}; choose all or from {', '.join(STRATEGY_CODES)}")
+    models = parse_models(args.scenario_models)
+    unknown = [m for m in models if m not in SCENARIO_MODELS]
+    if not models or unknown:
+        what = f"names no model" if not models else f"has unknown {', '.join(map(repr, unknown))}"
+        raise ValueError(f"--scenario-models {args.scenario_models!r} {what}; choose both or from "
+                         f"{', '.join(SCENARIO_MODELS)}")
+
+
+def check_count(option: str, value: int, low: int, high: int) -> None:
+    """ValueError unless `low <= value <= high`."""
+    if not low <= value <= high:
+        raise ValueError(f"{option} = {value} is outside the range [{low}, {high}]")
+
+
+def check_seeds(args: argparse.Namespace) -> None:
+    """ValueError unless --seeds is in [1, MAX_SEEDS] and the seeds it runs, --seed (or the
+    controller's seed) to --seed + --seeds - 1, are within the controller's declared range
+    (an fmi2Integer past it would wrap)."""
+    check_count("--seeds", args.seeds, 1, MAX_SEEDS)
+    first = args.seed if args.seed is not None else defaults.start_value(args.controller, "seed")
+    last = first + args.seeds - 1
+    _, highest = arguments.declared_range(args.controller, "seed")
+    if highest is not None and last > highest:
+        raise ValueError(f"--seed {first} --seeds {args.seeds} runs the seeds {first} to {last}, past the largest "
+                         f"seed {highest:.0f} that {Path(args.controller).name} declares")
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -134,42 +240,66 @@ def _simulate(args: argparse.Namespace) -> int:
 
     from .scenario_case import simulate
 
-    mismatch = _fmi_variant(args)
-    if mismatch:
-        print(f"lario-cosim: {mismatch}", file=sys.stderr)
-        return 2
+    _fmi_paths(args)
     if _missing_fmu(args.controller, args.reservoir):
         return 2
     out = Path(args.out)
     parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval", "dry_constraint",
                                               "ensemble_augment"))
     try:
+        check_run_arguments(args, seeded=True)
+        mismatch = _fmi_variant(args)
+        if mismatch:
+            raise ValueError(mismatch)
         arguments.check_hours(args.hours)
         arguments.check_parameters(args.controller, parameters, OPTION_NAMES)
-        partial = _fresh_run_folder(out)
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--out {out} exists and is not a folder")
     except (ValueError, OSError) as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
+    partial, finished = None, False
     try:
+        with interrupts.deferred():
+            partial = _fresh_run_folder(out)
         simulate(parse_strategies(args.strategies), args.hours, partial, Path(args.controller),
                  Path(args.reservoir), controller_parameters=parameters, progress=not args.quiet,
                  seed_count=args.seeds, scenario_models=parse_models(args.scenario_models),
                  ensemble_weighting=args.ensemble_weighting)
-        _finish_run(partial, out)
-    except KeyboardInterrupt:
-        print(f"lario-cosim: interrupted; the unfinished run is in {partial} (marked {INCOMPLETE_MARKER}), "
-              f"{out} is unchanged", file=sys.stderr)
-        return 130
+        with interrupts.deferred():
+            _finish_run(partial, out)
+            finished = True
+    except KeyboardInterrupt as error:
+        return _interrupted(error, out, partial, finished)
     except FMICallException as error:
         print(f"lario-cosim: {_fmu_failure(error)}", file=sys.stderr)
-        shutil.rmtree(partial, ignore_errors=True)
+        _remove_run_folder(partial)
         return 1
-    except ValueError as error:
+    except (ValueError, OSError) as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
-        shutil.rmtree(partial, ignore_errors=True)
+        _remove_run_folder(partial)
         return 2
     print(f"wrote {out}")
     return 0
+
+
+def _remove_run_folder(partial: Path | None) -> None:
+    """Removes an unfinished run's folder, holding SIGINT and SIGTERM until it is gone."""
+    if partial is not None:
+        with interrupts.held():
+            shutil.rmtree(partial, ignore_errors=True)
+
+
+def _interrupted(error: KeyboardInterrupt, out: Path, partial: Path | None, finished: bool) -> int:
+    """One line for a run that SIGINT or SIGTERM stopped, its folder removed; 130 or 143."""
+    if finished:
+        print(f"lario-cosim: interrupted by {interrupts.name(error)} after the run was written to {out}",
+              file=sys.stderr)
+    else:
+        _remove_run_folder(partial)
+        print(f"lario-cosim: interrupted by {interrupts.name(error)}; the unfinished run was removed and "
+              f"{out} is unchanged", file=sys.stderr)
+    return interrupts.exit_code(error)
 
 
 def _montecarlo(args: argparse.Namespace) -> int:
@@ -181,6 +311,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     if _missing_fmu(args.controller, args.reservoir):
         return 2
     try:
+        check_run_arguments(args, seeded=False)
         arguments.check_hours(args.hours)
         arguments.check_parameters(args.controller, controller_parameters(args, ("scenarios", "solver")), OPTION_NAMES)
         if args.level_start is not None:
@@ -203,7 +334,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     print(f"{run.executor}: {run.tasks_run} tasks run ({run.tasks_failed} failed), {run.tasks_skipped} skipped, "
           f"{run.elapsed_s:.1f} s")
     if run.interrupted:
-        return 130
+        return interrupts.exit_code()
     print(f"wrote {Path(args.out) / 'summary.csv'}, {Path(args.out) / 'report.md'}, {Path(args.out) / 'boxplot.png'}")
     return 1 if run.tasks_failed else 0
 
@@ -322,8 +453,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command; SIGINT and SIGTERM end it with one line and 130 or 143 (`interrupts`): while
+    the arguments are parsed (which reads the FMUs' descriptions for the help) at once, as
+    while starting; from then on by an exception, so that what the command made is removed."""
     args = build_parser().parse_args(argv)
-    return args.run(args)
+    with interrupts.raising():
+        try:
+            code = args.run(args)
+            if code not in interrupts.EXIT_CODES.values():
+                # A signal whose exception was swallowed on the way still ends the command so.
+                interrupts.checkpoint()
+            return code
+        except KeyboardInterrupt as error:
+            print(f"lario-cosim: interrupted by {interrupts.name(error)}", file=sys.stderr)
+            return interrupts.exit_code(error)
 
 
 if __name__ == "__main__":

@@ -25,11 +25,8 @@ A time-series row k describes the step [t_k, t_k+1): `time_s` is t_k+1, `level_m
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
-import signal
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from . import defaults
+from . import defaults, interrupts
 from .defaults import STRATEGIES, STRATEGY_CODES
 from .fmu import open_slave
 from .metrics import run_metrics
@@ -178,30 +175,13 @@ def run_closed_loop(
                       dry_level_m=dry_level_m)
 
 
-@contextlib.contextmanager
 def deferred_interrupt():
-    """Ctrl-C (SIGINT) during the loop raises KeyboardInterrupt between two steps, through the
-    `check` this yields. Without it, the interrupt can land while Python runs the FMU's log
-    callback, which C calls during a doStep: ctypes reports the exception there and drops it, and
-    the run goes on. Outside the main thread, or when SIGINT has another handler, nothing changes."""
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
-        yield lambda: None
-        return
-    pending: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
-
-    def check() -> None:
-        if pending:
-            pending.clear()
-            raise KeyboardInterrupt
-
-    try:
-        yield check
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if pending:
-        raise KeyboardInterrupt
+    """SIGINT or SIGTERM during the loop raises `interrupts.Interrupted` (a KeyboardInterrupt)
+    between two steps, through the `check` this yields (`interrupts.deferred`). Without it, the
+    signal can land while Python runs the FMU's log callback, which C calls during a doStep:
+    ctypes reports the exception there and drops it, and the run goes on. Outside the main
+    thread, or when the signals have other handlers, nothing changes."""
+    return interrupts.deferred()
 
 
 def write_run(result: LoopResult, directory: Path) -> dict:
