@@ -13,8 +13,11 @@
 //! - [`forecast`]: the Prophet-equivalent inflow forecaster and scenario generator.
 //! - [`verify`]: forecast verification of the scenario models on the record (`lario verify`).
 //! - [`data`]: readers of the Lake Como record and the synthetic default.
+//! - [`cli_io`]: the file input and output, the signal handling and the count caps of the
+//!   `lario` command line.
 //! - [`constants`]: every number taken from the paper or the lake model, with its source.
 
+pub mod cli_io;
 pub mod constants;
 pub mod controller;
 pub mod data;

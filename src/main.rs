@@ -9,18 +9,25 @@
 //!   message with the usage, also exit status 2; `--help` exits 0. Integer options take
 //!   negative numbers as numbers, which their ranges then refuse (`--repeat -1` is "-1 is
 //!   not in 1..", not a missing value);
-//! - `--out` is written to a temporary file in the same folder and renamed over the target,
-//!   so a run that fails or is killed leaves the previous file as it was; a write error says
-//!   "cannot write"; a closed or broken standard output is an error (exit status 1), never a
-//!   silent success or a panic.
+//! - `--out` is written by `lario::cli_io::output`'s rules: a regular file is replaced whole
+//!   through a temporary file (keeping its mode and owner), so a run that fails or is killed
+//!   leaves the previous file as it was; a symlink's target is written, not the link; character
+//!   devices and FIFOs are written through; a file the process could not have written in place
+//!   is refused. A write error (a full disk, a file-size limit) says "cannot write" and leaves no
+//!   temporary file, nor does SIGINT, SIGTERM or SIGHUP (`lario::cli_io::interrupt`); a closed
+//!   or broken standard output is an error (exit status 1), never a silent success or a panic;
+//! - `--input -` and `--history -` read standard input; any other input must be a regular file
+//!   (`lario::cli_io::input`), both at most 256 MiB;
+//! - every count option is capped before anything is allocated (`lario::cli_io::counts`).
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use serde::Serialize;
 
+use lario::cli_io::{counts, interrupt, output};
 use lario::forecast::cli::ForecastArgs;
 use lario::mpc::cli::SolveArgs;
 use lario::verify::cli::VerifyArgs;
@@ -65,75 +72,6 @@ impl Failure {
     }
 }
 
-/// The most scenario values `--scenarios` × `--horizon` a forecast may ask for, checked
-/// before the sampler allocates them: the problem type's cap.
-const MAX_FORECAST_VALUES: usize = lario::mpc::problem::MAX_SCENARIO_VALUES;
-
-/// A parser for an integer option that reads any integer, negative ones included, and refuses
-/// what lies outside `min..=max` by its range.
-fn ranged<T>(min: i128, max: i128) -> impl Fn(&str) -> Result<T, String> + Clone + Send + Sync
-where
-    T: TryFrom<i128> + Send + Sync + Clone + 'static,
-{
-    move |text: &str| {
-        let value: i128 = text
-            .trim()
-            .parse()
-            .map_err(|_| format!("{text:?} is not an integer"))?;
-        if !(min..=max).contains(&value) {
-            return Err(format!("{value} is not in {min}..={max}"));
-        }
-        T::try_from(value).map_err(|_| format!("{value} is not in {min}..={max}"))
-    }
-}
-
-/// The command with the integer options' parsers of [`ranged`], and negative numbers read as
-/// values: one place for both subcommands, whose argument structs stay plain.
-fn command() -> clap::Command {
-    let usize_max = usize::MAX as i128;
-    Cli::command()
-        .mut_subcommand("solve", |c| {
-            c.allow_negative_numbers(true)
-                .mut_arg("repeat", |a| {
-                    a.value_parser(clap::builder::ValueParser::new(ranged::<usize>(
-                        1, usize_max,
-                    )))
-                })
-                .mut_arg("max_iter", |a| {
-                    a.value_parser(clap::builder::ValueParser::new(ranged::<u32>(
-                        1,
-                        u32::MAX as i128,
-                    )))
-                })
-        })
-        .mut_subcommand("forecast", |c| {
-            c.allow_negative_numbers(true)
-                .mut_arg("repeat", |a| {
-                    a.value_parser(clap::builder::ValueParser::new(ranged::<usize>(
-                        1, usize_max,
-                    )))
-                })
-                .mut_arg("horizon", |a| {
-                    a.value_parser(clap::builder::ValueParser::new(ranged::<usize>(
-                        1,
-                        lario::mpc::problem::MAX_HORIZON as i128,
-                    )))
-                })
-                .mut_arg("scenarios", |a| {
-                    a.value_parser(clap::builder::ValueParser::new(ranged::<usize>(
-                        1,
-                        lario::mpc::problem::MAX_SCENARIO_COUNT as i128,
-                    )))
-                })
-                .mut_arg("seed", |a| {
-                    a.value_parser(clap::builder::ValueParser::new(ranged::<u64>(
-                        0,
-                        u64::MAX as i128,
-                    )))
-                })
-        })
-}
-
 fn parse_cli() -> Result<Cli, clap::Error> {
     parse_cli_from(std::env::args_os())
 }
@@ -143,25 +81,30 @@ where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
-    let mut command = command();
+    let mut command = Cli::command();
     let matches = command.try_get_matches_from_mut(argv)?;
     Cli::from_arg_matches(&matches).map_err(|e| e.format(&mut command))
 }
 
-fn main() -> ExitCode {
-    let cli = parse_cli().unwrap_or_else(|error| error.exit());
-    if let Command::Forecast(args) = &cli.command {
-        if args.scenarios.saturating_mul(args.horizon) > MAX_FORECAST_VALUES {
-            eprintln!(
-                "lario forecast: --scenarios {} × --horizon {} is {} values, more than the {} \
-                 supported",
-                args.scenarios,
-                args.horizon,
-                args.scenarios.saturating_mul(args.horizon),
-                MAX_FORECAST_VALUES
-            );
-            return ExitCode::from(2);
+/// The cap that depends on two options (K·H of a forecast), checked before the run.
+fn check_counts(command: &Command) -> Result<(), (&'static str, String)> {
+    match command {
+        Command::Forecast(args) => {
+            counts::check_scenario_values("--scenarios", args.scenarios, "--horizon", args.horizon)
+                .map_err(|e| ("forecast", e))
         }
+        // lario verify's K and H caps bound K·H below the cap by themselves.
+        Command::Verify(_) | Command::Solve(_) => Ok(()),
+    }
+}
+
+fn main() -> ExitCode {
+    // First: a signal from here on removes a temporary output file (cli_io::interrupt).
+    interrupt::install();
+    let cli = parse_cli().unwrap_or_else(|error| error.exit());
+    if let Err((name, message)) = check_counts(&cli.command) {
+        let _ = writeln!(std::io::stderr(), "lario {name}: {message}");
+        return ExitCode::from(2);
     }
     let (name, outcome) = match &cli.command {
         Command::Solve(args) => (
@@ -202,7 +145,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// Writes `value` as pretty JSON with a trailing newline to `out`, or to standard output.
+/// Writes `value` as pretty JSON with a trailing newline to `out` (by the rules of
+/// [`output`]), or to standard output.
 fn write_json(value: &impl Serialize, out: Option<&Path>) -> Result<(), Failure> {
     let io = |message: String| Failure {
         bad_input: false,
@@ -211,85 +155,7 @@ fn write_json(value: &impl Serialize, out: Option<&Path>) -> Result<(), Failure>
     let mut text = serde_json::to_string_pretty(value)
         .map_err(|e| io(format!("cannot encode the result: {e}")))?;
     text.push('\n');
-    match out {
-        Some(path) => write_atomically(path, text.as_bytes()).map_err(io),
-        None => {
-            if !stdout_is_open() {
-                return Err(io("cannot write to standard output: it is closed".into()));
-            }
-            let mut stdout = std::io::stdout().lock();
-            stdout
-                .write_all(text.as_bytes())
-                .and_then(|()| stdout.flush())
-                .map_err(|e| io(format!("cannot write to standard output: {e}")))
-        }
-    }
-}
-
-/// Whether standard output was open when lario started. A closed descriptor 1 is not seen
-/// as closed here: Rust's runtime opens `/dev/null` read-write on a closed standard descriptor
-/// at start-up, so writes would vanish and lario would exit 0 with no output. That descriptor
-/// is recognised as `/dev/null` open for reading and writing, which a shell's `>/dev/null`
-/// (write-only) is not.
-fn stdout_is_open() -> bool {
-    #[cfg(unix)]
-    {
-        // SAFETY: F_GETFL on a descriptor number reads its flags and touches no memory.
-        let flags = unsafe { libc::fcntl(1, libc::F_GETFL) };
-        if flags == -1 {
-            return false;
-        }
-        if flags & libc::O_ACCMODE != libc::O_RDWR {
-            return true;
-        }
-        let (Ok(fd1), Ok(null)) = (
-            std::fs::metadata("/proc/self/fd/1").or_else(|_| std::fs::metadata("/dev/stdout")),
-            std::fs::metadata("/dev/null"),
-        ) else {
-            return true;
-        };
-        use std::os::unix::fs::MetadataExt;
-        !(fd1.rdev() == null.rdev() && fd1.dev() == null.dev() && fd1.ino() == null.ino())
-    }
-    #[cfg(not(unix))]
-    {
-        true
-    }
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same folder, synced and then
-/// renamed over `path`: a rename within a folder is atomic, so a reader (or a run killed
-/// half-way) sees either the previous file or the whole new one. The temporary file is
-/// removed when anything fails.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let fail = |e: std::io::Error| format!("cannot write {}: {e}", path.display());
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| format!("cannot write {}: it names no file", path.display()))?;
-    let folder = match path.parent() {
-        Some(parent) if !parent.as_os_str().is_empty() => parent.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if path.is_dir() {
-        return Err(format!("cannot write {}: it is a folder", path.display()));
-    }
-    let mut temporary_name = std::ffi::OsString::from(".");
-    temporary_name.push(file_name);
-    temporary_name.push(format!(".{}.tmp", std::process::id()));
-    let temporary = folder.join(temporary_name);
-    let written = (|| {
-        let mut file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&temporary)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&temporary, path)
-    })();
-    written.map_err(|e| {
-        let _ = std::fs::remove_file(&temporary);
-        fail(e)
-    })
+    output::write_output(out, text.as_bytes()).map_err(|e| io(e.to_string()))
 }
 
 #[cfg(test)]
@@ -328,37 +194,6 @@ mod tests {
             panic!("not solve")
         };
         assert_eq!(args.repeat, 3);
-    }
-
-    fn scratch(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("lario-main-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
-    }
-
-    #[test]
-    fn an_atomic_write_replaces_the_file_whole_and_leaves_no_temporary() {
-        let dir = scratch("atomic");
-        let path = dir.join("out.json");
-        std::fs::write(&path, "old").unwrap();
-        write_atomically(&path, b"new").unwrap();
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
-        let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    #[test]
-    fn a_failed_write_says_cannot_write_and_keeps_the_previous_file() {
-        let dir = scratch("failed");
-        let err = write_atomically(&dir.join("missing/out.json"), b"x").unwrap_err();
-        assert!(err.starts_with("cannot write"), "{err}");
-        let err = write_atomically(&dir, b"x").unwrap_err();
-        assert!(
-            err.contains("cannot write") && err.contains("folder"),
-            "{err}"
-        );
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -677,3 +677,20 @@ fn below_h0_the_curves_release_nothing_and_the_ideal_actuator_what_it_is_told() 
         );
     }
 }
+
+/// A communication step past the cap of control periods per doStep names the count as a count
+/// (745, not 7.45e2).
+#[test]
+fn a_step_past_the_period_cap_names_the_period_count_as_an_integer() {
+    let resources = Resources::new("periods");
+    let fmu = Fmu::new("ScenarioMPC", Some(&resources));
+    fmu.set_integer(scenario_mpc::vr::STRATEGY, 1);
+    let (status, log) = fmu.initialize();
+    assert_eq!(status, fmi2OK, "{log}");
+    let started = Instant::now();
+    assert_eq!(fmu.step(0.0, 745.0 * 3600.0), fmi2Error);
+    assert!(started.elapsed() < PROMPT);
+    let log = fmu.log();
+    assert!(log.contains("spans 745 control steps"), "{log}");
+    assert!(!log.contains("e2"), "{log}");
+}

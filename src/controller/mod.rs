@@ -327,8 +327,14 @@ impl Controller {
             )));
         }
         if periods > MAX_PERIODS_PER_STEP as f64 {
+            // A count reads as one (745), in exponent form only where digits would run on.
+            let periods = if periods < 1e15 {
+                format!("{periods:.0}")
+            } else {
+                format!("{periods:e}")
+            };
             return Err(ControllerError::Step(format!(
-                "the communication step {step_s} s spans {periods:e} control steps of \
+                "the communication step {step_s} s spans {periods} control steps of \
                  {control_step_s} s, more than the {MAX_PERIODS_PER_STEP} one doStep may take \
                  (each plans once)"
             )));

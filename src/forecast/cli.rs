@@ -4,10 +4,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use clap::builder::RangedU64ValueParser;
 use serde::Serialize;
 
-use super::csv::read_history_csv;
+use super::csv::parse_history_csv;
 use super::daily::{DailyArForecaster, DailyArOptions};
 use super::error::ForecastError;
 use super::features::feature_names;
@@ -15,12 +14,14 @@ use super::forecaster::{Forecaster, ForecasterOptions};
 use super::history::{format_epoch_s, History};
 use super::sample::{percentiles_of_rows, INTERVAL_LOWER_PERCENTILE, INTERVAL_UPPER_PERCENTILE};
 use super::scenario_model::ScenarioModel;
+use crate::cli_io::{counts, input};
 use crate::constants::{HORIZON_STEPS, PROPHET_UNCERTAINTY_SAMPLES};
 
 /// The arguments of `lario forecast`. The defaults come from `crate::constants`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ForecastArgs {
-    /// History CSV: header row, then `timestamp,value` rows (ISO-8601; Prophet's `ds,y`).
+    /// History CSV: header row, then `timestamp,value` rows (ISO-8601; Prophet's `ds,y`);
+    /// `-` reads standard input.
     #[arg(long)]
     pub history: PathBuf,
     /// Scenario model: prophet-hourly (Prophet's default model at the history's own step)
@@ -30,14 +31,18 @@ pub struct ForecastArgs {
     pub model: ScenarioModel,
     /// Forecast steps H: at the history's own step for prophet-hourly, hours for
     /// prophet-daily-ar (the paper's horizon).
-    #[arg(long, default_value_t = HORIZON_STEPS)]
+    #[arg(long, default_value_t = HORIZON_STEPS, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_HORIZON_STEPS as i128))]
     pub horizon: usize,
     /// Simulated paths (scenarios) K (Prophet's `uncertainty_samples`).
     // `--samples`, the option's former name, is kept as a hidden alias for old scripts.
-    #[arg(long, alias = "samples", default_value_t = PROPHET_UNCERTAINTY_SAMPLES)]
+    #[arg(long, alias = "samples", default_value_t = PROPHET_UNCERTAINTY_SAMPLES,
+          allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_SCENARIOS as i128))]
     pub scenarios: usize,
     /// Seed of the path simulation.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = counts::ranged::<u64>(0, u64::MAX as i128))]
     pub seed: u64,
     /// Output JSON file (standard output if absent).
     #[arg(long)]
@@ -51,7 +56,8 @@ pub struct ForecastArgs {
     #[arg(long)]
     pub hold_hourly: bool,
     /// Fit this many times and also report every fit time (`fit_times_s`); for timing.
-    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_REPEAT as i128))]
     pub repeat: usize,
 }
 
@@ -149,6 +155,22 @@ pub struct DailyForecastOutput {
     log_fit_feature_names: Vec<String>,
 }
 
+/// The history CSV at `path` (or standard input for `-`), read by [`input::read_text`]'s
+/// rules: a regular file or standard input, at most [`input::MAX_INPUT_BYTES`].
+fn read_history(path: &std::path::Path) -> Result<History, ForecastError> {
+    let text = input::read_text(path).map_err(|error| match error {
+        input::TextError::Read(source) => ForecastError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        not_text => ForecastError::CsvFile {
+            path: path.to_path_buf(),
+            message: not_text.to_string(),
+        },
+    })?;
+    parse_history_csv(&text, path)
+}
+
 /// Fits the history (`--repeat` times), forecasts and samples; returns the JSON document.
 pub fn run(args: &ForecastArgs) -> Result<ForecastDocument, ForecastError> {
     match args.model {
@@ -163,7 +185,7 @@ fn run_daily(args: &ForecastArgs) -> Result<DailyForecastOutput, ForecastError> 
             "--no-clip and --hold-hourly apply to --model prophet-hourly only".into(),
         ));
     }
-    let history: History = read_history_csv(&args.history)?;
+    let history: History = read_history(&args.history)?;
     let options = DailyArOptions::default();
     let mut fit_times_s = Vec::with_capacity(args.repeat);
     let mut model = None;
@@ -215,7 +237,7 @@ fn run_daily(args: &ForecastArgs) -> Result<DailyForecastOutput, ForecastError> 
 }
 
 fn run_prophet(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
-    let mut history = read_history_csv(&args.history)?;
+    let mut history = read_history(&args.history)?;
     if args.hold_hourly {
         history = history.held_hourly()?;
     }

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use clap::builder::{PossibleValuesParser, RangedU64ValueParser};
+use clap::builder::PossibleValuesParser;
 use serde::Serialize;
 
 use super::guarantee::{chance_report, empirical_check};
@@ -12,13 +12,14 @@ use super::{
     make_solver, DryConstraint, EmpiricalCheck, FallbackSource, InflowScenarios, MpcError,
     PlanStatus, ReleasePlanner, ScenarioProblem, SolverSettings, DEFAULT_SOLVER, SOLVER_NAMES,
 };
+use crate::cli_io::{counts, input};
 use crate::constants;
 
 /// The arguments of `lario solve`. Every default is the library's ([`DEFAULT_SOLVER`],
 /// [`SolverSettings::default`]).
 #[derive(Debug, Clone, clap::Args)]
 pub struct SolveArgs {
-    /// PROBLEM.json (SI units; see docs/solve-cli.md).
+    /// PROBLEM.json (SI units; see docs/solve-cli.md); `-` reads standard input.
     #[arg(long)]
     pub input: PathBuf,
     /// Solver backend.
@@ -26,7 +27,8 @@ pub struct SolveArgs {
     pub solver: String,
     /// Solve N times, re-using the built solver as the MPC loop does; `solve_time_s` is the
     /// median over the N solves (the first includes the setup).
-    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_REPEAT as i128))]
     pub repeat: usize,
     /// RESULT.json; standard output if absent.
     #[arg(long)]
@@ -35,7 +37,8 @@ pub struct SolveArgs {
     #[arg(long, default_value = default_tolerance())]
     pub tolerance: f64,
     /// Iteration limit (1 makes the solve fail, to exercise the fallback).
-    #[arg(long, default_value_t = SolverSettings::default().max_iterations)]
+    #[arg(long, default_value_t = SolverSettings::default().max_iterations,
+          allow_negative_numbers = true, value_parser = counts::ranged::<u32>(1, u32::MAX as i128))]
     pub max_iter: u32,
     /// Time limit per solve, in seconds.
     #[arg(long, default_value_t = SolverSettings::default().time_limit_s)]
@@ -47,44 +50,6 @@ pub struct SolveArgs {
 fn default_tolerance() -> &'static str {
     static TEXT: OnceLock<String> = OnceLock::new();
     TEXT.get_or_init(|| format!("{:e}", SolverSettings::default().tolerance))
-}
-
-/// The largest PROBLEM.json read, in bytes: the problem type's largest problem
-/// ([`crate::mpc::problem::MAX_SCENARIO_VALUES`] numbers) as JSON takes well under this.
-pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
-
-/// The text of PROBLEM.json: a regular file of at most [`MAX_INPUT_BYTES`] (a FIFO would wait
-/// for a writer, a device such as `/dev/zero` never ends), read into a buffer reserved
-/// fallibly.
-fn read_input(path: &std::path::Path) -> std::io::Result<String> {
-    use std::io::{Error, ErrorKind, Read};
-    let metadata = std::fs::metadata(path)?;
-    if !metadata.is_file() {
-        return Err(Error::new(ErrorKind::InvalidInput, "not a regular file"));
-    }
-    if metadata.len() > MAX_INPUT_BYTES {
-        return Err(Error::new(
-            ErrorKind::InvalidInput,
-            format!(
-                "{} bytes, more than the {MAX_INPUT_BYTES} accepted",
-                metadata.len()
-            ),
-        ));
-    }
-    let mut bytes = Vec::new();
-    bytes
-        .try_reserve_exact(metadata.len() as usize)
-        .map_err(|_| Error::new(ErrorKind::OutOfMemory, "no memory for the file"))?;
-    std::fs::File::open(path)?
-        .take(MAX_INPUT_BYTES + 1)
-        .read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > MAX_INPUT_BYTES {
-        return Err(Error::new(
-            ErrorKind::InvalidInput,
-            "it grew past the size cap while read",
-        ));
-    }
-    String::from_utf8(bytes).map_err(|_| Error::new(ErrorKind::InvalidData, "not UTF-8 text"))
 }
 
 /// Why `lario solve` wrote no RESULT.json.
@@ -215,9 +180,12 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
         time_limit_s: args.time_limit,
         ..SolverSettings::default()
     };
-    let text = read_input(&args.input).map_err(|source| SolveError::Read {
+    let text = input::read_text(&args.input).map_err(|error| SolveError::Read {
         path: args.input.clone(),
-        source,
+        source: match error {
+            input::TextError::Read(source) => source,
+            not_text => std::io::Error::new(std::io::ErrorKind::InvalidData, not_text.to_string()),
+        },
     })?;
     let problem =
         serde_json::from_str::<ScenarioProblem>(&text).map_err(|source| SolveError::Parse {

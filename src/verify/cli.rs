@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use super::scores::Summary;
 use super::{run, Origins, Source, Target, VerifyError, VerifyResults, VerifySettings};
+use crate::cli_io::{counts, output};
 use crate::constants::{HORIZON_STEPS, RECORD_TEST_YEARS, SCENARIO_COUNT};
 use crate::data::{data_available, data_dir, LakeRecord};
 use crate::forecast::{DailyArOptions, ForecasterOptions, ScenarioModel, SeasonalityChoice};
@@ -28,10 +29,13 @@ pub struct VerifyArgs {
     #[arg(long, default_value = "prophet-daily-ar,prophet-hourly")]
     pub models: String,
     /// Paths per forecast K (the controller's default).
-    #[arg(long, default_value_t = SCENARIO_COUNT)]
+    // K >= 2 and H within the controller's horizon, as the verification checks them (src/verify).
+    #[arg(long, default_value_t = SCENARIO_COUNT, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(2, counts::MAX_SCENARIOS as i128))]
     pub scenarios: usize,
     /// Forecast hours H.
-    #[arg(long, default_value_t = 2 * HORIZON_STEPS)]
+    #[arg(long, default_value_t = 2 * HORIZON_STEPS, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, crate::controller::HORIZON_MAX as i128))]
     pub horizon: usize,
     /// Hours between forecast origins.
     #[arg(long, default_value_t = 6)]
@@ -40,16 +44,20 @@ pub struct VerifyArgs {
     #[arg(long, default_value_t = 90)]
     pub window_days: usize,
     /// Seed of the paths.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = counts::ranged::<u64>(0, u64::MAX as i128))]
     pub seed: u64,
     /// prophet-daily-ar: AR order p.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_AR_ORDER as i128))]
     pub ar_order: Option<usize>,
     /// prophet-daily-ar: residual window of the error model, days (0: the whole history).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(0, counts::MAX_WINDOW_DAYS as i128))]
     pub fit_window_days: Option<usize>,
     /// prophet-daily-ar: local-level window, days (0: off).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(0, counts::MAX_WINDOW_DAYS as i128))]
     pub level_window_days: Option<usize>,
     /// prophet-daily-ar: scale of the innovation pool.
     #[arg(long)]
@@ -229,9 +237,7 @@ pub fn run_cli(args: &VerifyArgs) -> Result<VerifyOutput, VerifyCliError> {
         VerifyError::Input(m) => VerifyCliError::Input(m),
         other => VerifyCliError::Failed(other.to_string()),
     })?;
-    let files = write_files(&args.dir, &settings, &results).map_err(|e| {
-        VerifyCliError::Failed(format!("cannot write into {}: {e}", args.dir.display()))
-    })?;
+    let files = write_files(&args.dir, &settings, &results).map_err(VerifyCliError::Failed)?;
     let climatology = summary(&results, Source::Climatology, Origins::All, Target::Mean24).crps;
     let hourly = settings
         .models
@@ -298,13 +304,20 @@ fn pct(value: f64) -> String {
     }
 }
 
-/// Writes verification.csv, mean24.csv and report.md; returns their paths.
+/// Writes verification.csv, mean24.csv and report.md into `dir` (each by
+/// [`output::write_file`]'s rules); returns their paths, or the message of the first failure.
 fn write_files(
     dir: &Path,
     settings: &VerifySettings,
     results: &VerifyResults,
-) -> std::io::Result<Vec<String>> {
-    std::fs::create_dir_all(dir)?;
+) -> Result<Vec<String>, String> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| format!("cannot write into {}: {e}", dir.display()))?;
+    let write = |path: &Path, text: String| {
+        output::write_file(path, text.as_bytes())
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    };
     let mut csv =
         String::from("source,origins,quantity,n,coverage,below_p10,above_p90,crps,mae,rmse,bias,pit_coverage,pit_below,pit_above");
     for b in 1..=super::scores::PIT_BINS {
@@ -337,7 +350,7 @@ fn write_files(
         csv.push('\n');
     }
     let verification = dir.join("verification.csv");
-    std::fs::write(&verification, csv)?;
+    write(&verification, csv)?;
     let mut cases = String::from("source,year,origin_h,truth,mean,p10,p90,pit,crps\n");
     for c in &results.mean24 {
         let _ = writeln!(
@@ -347,9 +360,9 @@ fn write_files(
         );
     }
     let mean24 = dir.join("mean24.csv");
-    std::fs::write(&mean24, cases)?;
+    write(&mean24, cases)?;
     let report = dir.join("report.md");
-    std::fs::write(&report, report_text(settings, results))?;
+    write(&report, report_text(settings, results))?;
     Ok([verification, mean24, report]
         .iter()
         .map(|p| p.display().to_string())
