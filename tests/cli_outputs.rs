@@ -1002,3 +1002,60 @@ fn counts_past_their_caps_are_refused_naming_the_option_and_the_cap() {
         assert!(started.elapsed() < Duration::from_secs(10), "{args:?}");
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Impossible values
+// ---------------------------------------------------------------------------------------------
+
+/// PROBLEM.json values no reservoir can have (they gave an "optimal" plan, or a fallback whose
+/// reason hid the cause) are refused naming the field: a negative storage, a negative demand,
+/// flows beyond 1e6 m³/s. A negative net inflow stays a valid problem.
+#[test]
+fn impossible_values_in_problem_json_are_refused_naming_the_field() {
+    let dir = scratch("impossible");
+    let bounds = r#""dt_s": 3600, "release_min_m3s": 0, "release_max_m3s": 491.61,
+        "storage_min_m3": 4.377e7, "storage_max_m3": 2.53866e8, "c": 1e-4, "lambda": 1"#;
+    let problem = |fields: &str| format!("{{{fields}, {bounds}}}");
+    let valid = r#""storage0_m3": 1e8, "scenarios_m3s": [[100, 100]], "demand_m3s": [180, 180]"#;
+    let cases = [
+        (
+            valid.replace("1e8", "-1e9"),
+            "storage0_m3 = -1000000000",
+            "cannot be negative",
+        ),
+        (
+            valid.replace("[180, 180]", "[-1e300, 180]"),
+            "demand_m3s[0]",
+            "cannot be negative",
+        ),
+        (
+            valid.replace("[180, 180]", "[180, 1e7]"),
+            "demand_m3s[1]",
+            "any river",
+        ),
+        (
+            valid.replace("[[100, 100]]", "[[100, 100], [1e300, 1]]"),
+            "scenarios_m3s[1][0]",
+            "any river",
+        ),
+        (
+            format!(r#"{valid}, "test_scenarios_m3s": [[1, -2e6]]"#),
+            "test_scenarios_m3s[0][1]",
+            "any river",
+        ),
+    ];
+    let path = dir.join("problem.json");
+    for (fields, field, reason) in cases {
+        std::fs::write(&path, problem(&fields)).unwrap();
+        let (code, stderr) = run(lario().args(["solve", "--input"]).arg(&path));
+        assert_eq!(code, Some(2), "{fields}: {stderr}");
+        assert!(
+            stderr.contains(field) && stderr.contains(reason),
+            "{fields}: {stderr}"
+        );
+    }
+    let dry = valid.replace("[[100, 100]]", "[[-50, -50]]");
+    std::fs::write(&path, problem(&dry)).unwrap();
+    let (code, stderr) = run(lario().args(["solve", "--input"]).arg(&path));
+    assert_eq!(code, Some(0), "{stderr}");
+}

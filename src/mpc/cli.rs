@@ -137,6 +137,69 @@ impl Extras {
     }
 }
 
+/// The largest flow PROBLEM.json may give, in magnitude \[m³/s\]: the controller's largest
+/// accepted inflow, far above any river's, so that only a wrong unit or a corrupt value is
+/// refused.
+pub const FLOW_MAX_M3S: f64 = crate::controller::ENSEMBLE_INFLOW_MAX_M3S;
+
+/// Refuses the values no reservoir can have, naming the field: a negative storage (a volume),
+/// a negative demand (a flow drawn from the lake), and a flow (inflow scenario, test path,
+/// demand, release bound) beyond [`FLOW_MAX_M3S`] in magnitude. A net inflow may be negative
+/// (evaporation and seepage over a dry hour). Non-finite values are the planner's to refuse.
+fn check_physical(problem: &ScenarioProblem, extras: &Extras) -> Result<(), MpcError> {
+    let refuse = |field: String, value: f64, reason: &str| {
+        Err(MpcError::InvalidProblem {
+            field,
+            value: value.to_string(),
+            reason: reason.into(),
+        })
+    };
+    let too_large = format!("is beyond the {FLOW_MAX_M3S:e} m3/s of any river (a wrong unit?)");
+    if problem.storage0_m3 < 0.0 {
+        return refuse(
+            "storage0_m3".into(),
+            problem.storage0_m3,
+            "a storage cannot be negative",
+        );
+    }
+    for (t, &w) in problem.demand_m3s.iter().enumerate() {
+        if w < 0.0 {
+            return refuse(format!("demand_m3s[{t}]"), w, "a demand cannot be negative");
+        }
+        if w > FLOW_MAX_M3S {
+            return refuse(format!("demand_m3s[{t}]"), w, &too_large);
+        }
+    }
+    let config = &problem.config;
+    for (field, value) in [
+        ("release_min_m3s", config.release_min_m3s),
+        ("release_max_m3s", config.release_max_m3s),
+    ] {
+        if value.abs() > FLOW_MAX_M3S {
+            return refuse(field.into(), value, &too_large);
+        }
+    }
+    let mut paths = vec![("scenarios_m3s", &problem.scenarios_m3s)];
+    paths.extend(
+        extras
+            .test_scenarios_m3s
+            .iter()
+            .map(|t| ("test_scenarios_m3s", t)),
+    );
+    for (field, scenarios) in paths {
+        let h = scenarios.horizon().max(1);
+        if let Some(i) = scenarios
+            .as_slice()
+            .iter()
+            .position(|q| q.abs() > FLOW_MAX_M3S)
+        {
+            let field = format!("{field}[{}][{}]", i / h, i % h);
+            return refuse(field, scenarios.as_slice()[i], &too_large);
+        }
+    }
+    Ok(())
+}
+
 /// RESULT.json.
 #[derive(Debug, Serialize)]
 pub struct SolveOutput {
@@ -198,6 +261,7 @@ pub fn run(args: &SolveArgs) -> Result<SolveOutput, SolveError> {
     })?;
     let beta = extras
         .validate(&problem)
+        .and_then(|beta| check_physical(&problem, &extras).map(|()| beta))
         .map_err(|source| SolveError::Problem {
             path: args.input.clone(),
             source,
