@@ -186,10 +186,11 @@ def _refused(capsys, tmp_path, argv, needle) -> None:
 @pytest.mark.parametrize("argv, needle", [
     (["--strategies", ""], "--strategies '' names no strategy"),
     (["--strategies", ",,,"], "--strategies ',,,' names no strategy"),
-    (["--strategies", "scenario,best"], "--strategies 'scenario,best' has unknown 'best'"),
+    (["--strategies", "scenario,best"], "--strategies 'scenario,best': unknown strategies ['best']"),
+    (["--strategies", "scenario", "--scenario-models", "arima"], "--scenario-models 'arima': unknown scenario models ['arima']"),
     (["--strategies", "scenario", "--scenario-models", ","], "--scenario-models ',' names no model"),
-    (["--strategies", "scenario", "--seeds", "0"], "--seeds = 0 is outside the range [1, 1000]"),
-    (["--strategies", "scenario", "--seeds", "1001"], "--seeds = 1001 is outside the range [1, 1000]"),
+    (["--strategies", "scenario", "--seeds", "0"], "--seeds must be >= 1 (got 0)"),
+    (["--strategies", "scenario", "--seeds", "1001"], "--seeds must be <= 1000 (got 1001)"),
     (["--strategies", "scenario", "--seed", "2147483647", "--seeds", "3"],
      "--seed 2147483647 --seeds 3 runs the seeds 2147483647 to 2147483649, past the largest seed 2147483647"),
 ])

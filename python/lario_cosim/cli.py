@@ -206,13 +206,13 @@ def check_names(args: argparse.Namespace) -> None:
     strategies = parse_strategies(args.strategies)
     unknown = [s for s in strategies if s not in STRATEGY_CODES]
     if not strategies or unknown:
-        what = f"names no strategy" if not strategies else f"has unknown {', '.join(map(repr, unknown))}"
-        raise ValueError(f"--strategies {args.strategies!r} {what}; choose all or from {', '.join(STRATEGY_CODES)}")
+        what = " names no strategy" if not strategies else f": unknown strategies {unknown}"
+        raise ValueError(f"--strategies {args.strategies!r}{what}; choose all or from {', '.join(STRATEGY_CODES)}")
     models = parse_models(args.scenario_models)
     unknown = [m for m in models if m not in SCENARIO_MODELS]
     if not models or unknown:
-        what = f"names no model" if not models else f"has unknown {', '.join(map(repr, unknown))}"
-        raise ValueError(f"--scenario-models {args.scenario_models!r} {what}; choose both or from "
+        what = " names no model" if not models else f": unknown scenario models {unknown}"
+        raise ValueError(f"--scenario-models {args.scenario_models!r}{what}; choose both or from "
                          f"{', '.join(SCENARIO_MODELS)}")
 
 
@@ -223,10 +223,14 @@ def check_count(option: str, value: int, low: int, high: int) -> None:
 
 
 def check_seeds(args: argparse.Namespace) -> None:
-    """ValueError unless --seeds is in [1, MAX_SEEDS] and the seeds it runs, --seed (or the
+    """ValueError unless --seeds is 1 to MAX_SEEDS and the seeds it runs, --seed (or the
     controller's seed) to --seed + --seeds - 1, are within the controller's declared range
     (an fmi2Integer past it would wrap)."""
-    check_count("--seeds", args.seeds, 1, MAX_SEEDS)
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1 (got {args.seeds})")
+    if args.seeds > MAX_SEEDS:
+        raise ValueError(f"--seeds must be <= {MAX_SEEDS} (got {args.seeds}): each seed is one more closed loop of "
+                         "every strategy that samples")
     first = args.seed if args.seed is not None else defaults.start_value(args.controller, "seed")
     last = first + args.seeds - 1
     _, highest = arguments.declared_range(args.controller, "seed")
