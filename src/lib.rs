@@ -13,8 +13,11 @@
 //! - [`forecast`]: the Prophet-equivalent inflow forecaster and scenario generator.
 //! - [`verify`]: forecast verification of the scenario models on the record (`lario verify`).
 //! - [`data`]: readers of the Lake Como record and the synthetic default.
+//! - [`objectives`]: the lake's objectives (flood days, squared deficit, ...), one definition.
+//! - [`bound`]: the perfect-foresight bound (`lario bound`).
 //! - [`constants`]: every number taken from the paper or the lake model, with its source.
 
+pub mod bound;
 pub mod constants;
 pub mod controller;
 pub mod data;
@@ -23,5 +26,6 @@ pub mod fmi3;
 pub mod forecast;
 pub mod models;
 pub mod mpc;
+pub mod objectives;
 pub mod time;
 pub mod verify;

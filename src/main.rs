@@ -21,6 +21,7 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use serde::Serialize;
 
+use lario::bound::cli::BoundArgs;
 use lario::forecast::cli::ForecastArgs;
 use lario::mpc::cli::SolveArgs;
 use lario::verify::cli::VerifyArgs;
@@ -50,6 +51,9 @@ enum Command {
     /// Verify the scenario models' forecasts on the Lake Como record's windows: coverage,
     /// PIT, CRPS and skill against climatology and persistence (docs/scenarios.md).
     Verify(VerifyArgs),
+    /// The perfect-foresight bound on windows of the record, beside the historical regulation
+    /// and the sop rule (docs/bound.md).
+    Bound(BoundArgs),
 }
 
 /// How a subcommand failed.
@@ -190,6 +194,23 @@ fn main() -> ExitCode {
                     message: e.to_string(),
                 })
                 .and_then(|output| write_json(&output, args.out.as_deref())),
+        ),
+        Command::Bound(args) => (
+            "bound",
+            lario::bound::cli::run_cli(args)
+                .map_err(|e| Failure {
+                    bad_input: e.is_bad_input(),
+                    message: e.to_string(),
+                })
+                .and_then(|output| {
+                    for (path, text) in &output.files {
+                        write_atomically(path, text.as_bytes()).map_err(|message| Failure {
+                            bad_input: false,
+                            message,
+                        })?;
+                    }
+                    write_json(&output.json, args.out.as_deref())
+                }),
         ),
     };
     match outcome {

@@ -23,6 +23,7 @@
 mod chance;
 pub mod config;
 pub mod horizon;
+pub mod sop;
 
 use std::time::Instant;
 

@@ -294,6 +294,56 @@ impl Reservoir {
     }
 }
 
+/// A [`Log`] that drops every message, for the plain-Rust use of the model.
+struct Silent;
+
+impl Log for Silent {
+    fn event(&mut self, _: &str) {}
+    fn warning(&mut self, _: &str) {}
+}
+
+/// The model's dynamics as plain Rust, without the FMI lifecycle: offline tools (the
+/// perfect-foresight bound's replay, the baselines) step the very code the FMU steps.
+impl Reservoir {
+    /// The FMU with its start values (the Lake Como defaults) at `level_start_m`, the inflow
+    /// taken from [`Reservoir::advance`]'s argument, initialized as at exitInitializationMode.
+    pub fn lake_como(level_start_m: f64) -> Result<Reservoir, String> {
+        let mut lake = Self::instantiate(&Resources::default())?;
+        lake.set_real(vr::LEVEL_START, level_start_m);
+        lake.initial_outputs(0.0, &Resources::default(), &mut Silent)?;
+        Ok(lake)
+    }
+
+    /// The level now \[m\].
+    pub fn level(&self) -> f64 {
+        self.level_m()
+    }
+
+    /// One step of `step_s` with the decision and the inflow held, exactly as a doStep of the
+    /// FMU (sub-steps of at most `max_substep`, the release re-clipped every sub-step); returns
+    /// the mean actual release over the step [m³/s].
+    pub fn advance(
+        &mut self,
+        decision_m3s: f64,
+        inflow_m3s: f64,
+        step_s: f64,
+    ) -> Result<f64, String> {
+        if self.table.is_some() {
+            return Err("advance takes the inflow as an argument, not from a table".into());
+        }
+        if !(decision_m3s.is_finite() && inflow_m3s.is_finite() && step_s > 0.0) {
+            return Err(format!(
+                "advance: decision {decision_m3s}, inflow {inflow_m3s} and step {step_s} s must \
+                 be finite, the step > 0"
+            ));
+        }
+        self.release_decision_m3s = decision_m3s;
+        self.inflow_input_m3s = inflow_m3s;
+        self.do_step(0.0, step_s, &mut Silent)?;
+        Ok(self.release_mean_m3s)
+    }
+}
+
 impl FmuModel for Reservoir {
     const INFO: ModelInfo = ModelInfo {
         model_identifier: "Reservoir",
