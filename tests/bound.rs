@@ -131,19 +131,20 @@ fn no_baseline_beats_the_bound_under_the_same_objective() {
     }
 }
 
-/// The best plan on a grid of daily releases, each checked against the real curves at both
-/// ends of its day (exact for a constant release, the module docs say why) and scored by the
-/// objectives module on its own trajectory.
-fn brute_force(data: &Data, window: &Window, objective: &OperatingObjective, step: f64) -> f64 {
+/// The best plan over every combination of the candidate releases of each day, each checked
+/// against the real curves at both ends of its day (exact for a constant release, the module
+/// docs say why) and scored by the objectives module on its own trajectory: (J, releases).
+fn brute_force(
+    data: &Data,
+    window: &Window,
+    objective: &OperatingObjective,
+    candidates: &[Vec<f64>],
+) -> (f64, Vec<f64>) {
     let curves = ReleaseCurves::default();
     let area = lario::constants::LAKE_AREA_M2;
     let top = curves.free_spill_level_m - SPILL_GUARD_M;
     let n = window.days();
-    let grid: Vec<f64> = (0..)
-        .map(|i| 5.0 + step * i as f64)
-        .take_while(|&r| r <= 500.0)
-        .collect();
-    let mut best = f64::INFINITY;
+    let mut best = (f64::INFINITY, Vec::new());
     let mut index = vec![0usize; n];
     'all: loop {
         let mut level = window.level_start_m;
@@ -151,9 +152,13 @@ fn brute_force(data: &Data, window: &Window, objective: &OperatingObjective, ste
         let mut releases = Vec::with_capacity(n);
         let mut feasible = true;
         for (d, &i) in index.iter().enumerate() {
-            let r = grid[i];
+            let r = candidates[d][i];
             let next = level + 86_400.0 * (window.inflow_m3s[d] - r) / area;
-            if r > curves.max_release_m3s(level) || r > curves.max_release_m3s(next) || next > top {
+            let within = r >= 5.0
+                && r <= curves.max_release_m3s(level)
+                && r <= curves.max_release_m3s(next)
+                && next <= top;
+            if !within {
                 feasible = false;
                 break;
             }
@@ -166,13 +171,16 @@ fn brute_force(data: &Data, window: &Window, objective: &OperatingObjective, ste
                 start: window.start,
                 level_start_m: window.level_start_m,
                 level_end_of_hour_m: hourly,
-                release_mean_m3s: releases,
+                release_mean_m3s: releases.clone(),
             };
-            best = best.min(cost(data, &trajectory, objective));
+            let j = cost(data, &trajectory, objective);
+            if j < best.0 {
+                best = (j, releases);
+            }
         }
-        for slot in index.iter_mut() {
+        for (slot, options) in index.iter_mut().zip(candidates) {
             *slot += 1;
-            if *slot < grid.len() {
+            if *slot < options.len() {
                 continue 'all;
             }
             *slot = 0;
@@ -182,19 +190,42 @@ fn brute_force(data: &Data, window: &Window, objective: &OperatingObjective, ste
     best
 }
 
+/// The grid search refined twice around its best point: steps of 0.5, 0.005 and 5e-5 m³/s.
+fn refined_search(data: &Data, window: &Window, objective: &OperatingObjective) -> f64 {
+    let around = |centre: f64, half: f64, step: f64| -> Vec<f64> {
+        (0..=(2.0 * half / step).round() as usize)
+            .map(|i| centre - half + step * i as f64)
+            .filter(|r| *r >= 5.0)
+            .collect()
+    };
+    let coarse: Vec<Vec<f64>> = (0..window.days())
+        .map(|_| around(252.5, 247.5, 0.5))
+        .collect();
+    let (mut j, mut plan) = brute_force(data, window, objective, &coarse);
+    for (half, step) in [(0.5, 0.005), (0.005, 5e-5)] {
+        assert!(j.is_finite(), "no feasible plan on the grid");
+        let fine: Vec<Vec<f64>> = plan.iter().map(|&r| around(r, half, step)).collect();
+        (j, plan) = brute_force(data, window, objective, &fine);
+    }
+    j
+}
+
 #[test]
 fn on_small_windows_a_brute_force_search_finds_no_better_plan() {
     let Some(data) = data() else { return };
-    // Two days (a grid of 991² plans): a rising lake in May 2010 (the maximum release binds) and a dry spell in August 2007
-    // from a level just above the dry threshold (deficit against dry depth).
-    for (start, level, flood_weight) in [
-        (date(2010, 5, 12), None, 1e5),
-        (date(2010, 5, 12), None, 1e3),
-        (date(2007, 8, 18), Some(-0.17), 1e5),
+    // Two days (grids of 991² and 201² plans): the rising lake of May 2010 from 1.10 m, its flood
+    // threshold 2 cm lower than the default so that the maximum release binds and the flood
+    // term counts, and a dry spell of August 2007 from just above the dry threshold (deficit
+    // against dry depth).
+    for (start, level, flood_weight, margin_m) in [
+        (date(2010, 5, 12), Some(1.10), 1e5, 0.02),
+        (date(2010, 5, 12), Some(1.10), 1e3, 0.02),
+        (date(2007, 8, 18), Some(-0.17), 1e5, 0.001),
     ] {
         let window = Window::from_record(&data.record, start, 2, level).unwrap();
         let objective = OperatingObjective {
             flood_weight,
+            margin_m,
             ..OperatingObjective::with_terminal_level(window.level_start_m)
         };
         let bound = run(
@@ -206,15 +237,20 @@ fn on_small_windows_a_brute_force_search_finds_no_better_plan() {
         )
         .unwrap();
         assert!(bound.replay_check.passed, "{:?}", bound.replay_check);
+        assert!(bound
+            .plan
+            .regime
+            .iter()
+            .all(|r| *r == DayRegime::Controlled));
         let j = bound.replay_check.replayed_objective;
-        let grid = brute_force(&data, &window, &objective, 0.5);
+        let grid = refined_search(&data, &window, &objective);
         assert!(
             j <= grid * (1.0 + 1e-9),
             "{start}: bound {j} > grid search {grid}"
         );
-        // A grid point lies within 0.25 m³/s of the optimum every day, so the two are close.
+        // The last grid is 5e-5 m³/s fine around the search's optimum: the two agree.
         assert!(
-            grid - j < 0.01 * grid.abs().max(1.0),
+            grid - j <= 1e-5 * grid.abs().max(1.0),
             "{start}: bound {j}, grid {grid}"
         );
     }

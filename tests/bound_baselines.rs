@@ -3,6 +3,13 @@
 //! as full calendar years from the observed 1 January level, flood days from the level at
 //! 24:00, the Polimi squared deficit, dry hours below −0.2 m. The table rounds the squared
 //! deficit to a whole number; the counts are exact. Skips without the data folder.
+//!
+//! The table read the demand by the ordinal day of the year (1 March is day 61 in a leap
+//! year); lario reads it by [`lario::time::day_of_year_365`] (29 February repeats 28 February,
+//! 1 March is day 60 in every year), the calendar the controller's demand follows. The two
+//! agree on common years; on the leap test years (1952, 1996) the demand, hence the squared
+//! deficit and the sop rule's releases, differ (docs/bound.md), so those rows are checked only
+//! where the demand does not enter: the historical flood days and dry hours.
 
 use chrono::NaiveDate;
 
@@ -62,6 +69,15 @@ fn score(data: &Data, t: &Trajectory) -> LakeObjectives {
     lake_objectives(t, &data.demand, &Thresholds::default()).unwrap()
 }
 
+fn leap(y: i32) -> bool {
+    NaiveDate::from_ymd_opt(y, 2, 29).is_some()
+}
+
+#[test]
+fn the_reference_has_eleven_common_years() {
+    assert_eq!(REFERENCE.iter().filter(|(y, _, _)| !leap(*y)).count(), 11);
+}
+
 fn assert_row(what: &str, y: i32, o: &LakeObjectives, expected: [f64; 3]) {
     let got = [o.flood_days as f64, o.squared_deficit, o.dry_hours as f64];
     assert_eq!(
@@ -83,7 +99,12 @@ fn the_historical_release_through_the_reservoir_reproduces_operations_md() {
     let Some(data) = data() else { return };
     for (y, historical, _) in REFERENCE {
         let o = score(&data, &baselines::historical(&year(&data, y)).unwrap());
-        assert_row("historical", y, &o, historical);
+        if leap(y) {
+            assert_eq!(o.flood_days as f64, historical[0], "historical {y}: {o:?}");
+            assert_eq!(o.dry_hours as f64, historical[2], "historical {y}: {o:?}");
+        } else {
+            assert_row("historical", y, &o, historical);
+        }
     }
 }
 
@@ -91,7 +112,7 @@ fn the_historical_release_through_the_reservoir_reproduces_operations_md() {
 fn the_sop_rule_through_the_reservoir_reproduces_the_no_forecast_rule_of_operations_md() {
     let Some(data) = data() else { return };
     let (rule, curves) = (SopRule::default(), ReleaseCurves::default());
-    for (y, _, reference) in REFERENCE {
+    for (y, _, reference) in REFERENCE.into_iter().filter(|(y, _, _)| !leap(*y)) {
         let o = score(
             &data,
             &baselines::sop(&year(&data, y), &data.demand, &rule, &curves).unwrap(),
