@@ -21,7 +21,6 @@ MEF_M3S = 5.0
 FLOOD_LEVEL_M, DRY_LEVEL_M, FREE_SPILL_M = 1.24, -0.2, 1.25
 C_R, ALPHA, BETA = 33.37, -2.5, 2.015
 LINEAR_SLOPE, LINEAR_INTERCEPT, LINEAR_TOP = 1488.1, 744.05, -0.40
-GRID_M = [-0.4, -0.2, 0.05, 0.3, 0.55, 0.8, 1.05, 1.25]  # docs/bound.md, the fixed tangents
 SPILL_GUARD_M = 1e-6
 DAY_S = 86400.0
 
@@ -44,11 +43,9 @@ def tangent(at: float) -> tuple[float, float]:
     return slope, rating(at) - slope * at
 
 
-def lines(at: float | None) -> list[tuple[float, float]]:
-    found = [(LINEAR_SLOPE, LINEAR_INTERCEPT)] + [tangent(h) for h in GRID_M]
-    if at is not None and math.isfinite(at):
-        found.append(tangent(at))
-    return found
+def lines(at: float) -> list[tuple[float, float]]:
+    """docs/bound.md: the linear branch and the rating curve's tangent at the tangent point."""
+    return [(LINEAR_SLOPE, LINEAR_INTERCEPT), tangent(at)]
 
 
 def summer(day: dt.date) -> float:
@@ -66,8 +63,11 @@ def program(window: dict, run: dict):
     w = np.array([p["demand_m3s"] for p in plan])
     beta = np.array([summer(dt.date.fromisoformat(p["date"])) for p in plan])
     tangent_at = [None] + [p["tangent_level_m"] for p in plan]
+    # Flows in 100 m³/s and the cost times N/1e4 keep ECOS's interior point well scaled; the
+    # objective returned below is J in its own units.
     h = cp.Variable(n + 1)
-    r = cp.Variable(n)
+    flow = cp.Variable(n)
+    r = 100.0 * flow
     constraints = [h[0] == h0, h[1:] == h[:-1] + DAY_S * (q - r) / AREA_M2, r >= MEF_M3S]
     constraints.append(h[1:] <= FREE_SPILL_M - SPILL_GUARD_M)
     constraints.append(r[0] <= max_release(h0))
@@ -79,17 +79,17 @@ def program(window: dict, run: dict):
                 constraints.append(r[d] <= slope * h[e] + intercept)
     flood = FLOOD_LEVEL_M - objective["margin_m"]
     dry = DRY_LEVEL_M + objective["margin_m"]
-    deficit = cp.pos(cp.multiply(beta, w + MEF_M3S - r))
-    cost = (
-        objective["flood_weight"] * cp.sum(cp.pos(h[1:] - flood)) / n
-        + objective["deficit_weight"] * cp.sum_squares(deficit) / n
-        + objective["dry_weight"] * cp.sum(cp.pos(dry - h[1:])) / n
-        + objective["terminal_weight"] * cp.pos(objective["terminal_level_m"] - h[n])
+    deficit = cp.pos(cp.multiply(beta, (w + MEF_M3S) / 100.0 - flow))
+    scaled = (
+        objective["flood_weight"] / 1e4 * cp.sum(cp.pos(h[1:] - flood))
+        + objective["deficit_weight"] * cp.sum_squares(deficit)
+        + objective["dry_weight"] / 1e4 * cp.sum(cp.pos(dry - h[1:]))
+        + objective["terminal_weight"] * n / 1e4 * cp.pos(objective["terminal_level_m"] - h[n])
     )
-    return cp.Problem(cp.Minimize(cost), constraints), h, r, constraints
+    return cp.Problem(cp.Minimize(scaled), constraints), h, flow, constraints, 1e4 / n
 
 
-@pytest.mark.parametrize("start,days,flood_weight", [("2010-05-01", 45, "1e5"), ("2007-06-15", 60, "1e3")])
+@pytest.mark.parametrize("start,days,flood_weight", [("2010-07-01", 45, "1e5"), ("2007-06-15", 60, "1e3")])
 def test_the_last_program_has_cvxpys_optimum(lario_bin, lake_data_dir, tmp_path, start, days, flood_weight):
     out = tmp_path / "bound.json"
     subprocess.run(
@@ -102,19 +102,20 @@ def test_the_last_program_has_cvxpys_optimum(lario_bin, lake_data_dir, tmp_path,
     window = result["windows"][0]
     run = window["runs"][0]
     assert all(p["regime"] == "controlled" for p in run["plan"])
-    problem, h, r, constraints = program(window, run)
+    problem, h, flow, constraints, unit = program(window, run)
     for solver in ("ECOS", "CLARABEL"):
         problem.solve(solver=solver)
         assert problem.status == "optimal", solver
-        assert math.isclose(problem.value, run["solver_objective"], rel_tol=1e-6), (solver, problem.value, run)
+        j = problem.value * unit
+        assert math.isclose(j, run["solver_objective"], rel_tol=1e-6), (solver, j, run["solver_objective"])
     # lario's plan is feasible for the program rebuilt here and scores the same J.
     releases = np.array([p["decision_m3s"] for p in run["plan"]])
-    r.value = releases
+    flow.value = releases / 100.0
     levels = [window["level_start_m"]]
     for p, release in zip(run["plan"], releases):
         levels.append(levels[-1] + DAY_S * (p["inflow_m3s"] - release) / AREA_M2)
     h.value = np.array(levels)
     for constraint in constraints:
         assert constraint.violation().max() <= 1e-6, constraint
-    assert math.isclose(problem.objective.value, run["claimed"]["total"], rel_tol=1e-9)
+    assert math.isclose(problem.objective.value * unit, run["claimed"]["total"], rel_tol=1e-9)
     assert math.isclose(run["claimed"]["total"], run["replayed"]["total"], rel_tol=1e-6)
