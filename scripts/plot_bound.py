@@ -1,7 +1,8 @@
 """Figures of docs/bound.md from the output of `lario bound`.
 
-    python scripts/plot_bound.py --csv out/bound/years.csv --json out/bound/years.json \
-        --year 2010 --flood-weight 100000 --out-year docs/bound-2010.png --out-pareto docs/bound-pareto.png
+    python scripts/plot_bound.py --csv out/bound/years-terminal.csv --year 2010 --flood-weight 100000 \
+        --json "out/bound/years-terminal.json=end level >= start" --json "out/bound/years.json=no terminal term" \
+        --out-year docs/bound-2010.png --out-pareto docs/bound-pareto.png
 
 - the year figure: the level and the release of one window, the bound (at one flood weight)
   beside the historical regulation and the sop rule, with the flood and dry levels;
@@ -63,22 +64,28 @@ def plot_year(rows: list[dict], title: str, out: Path) -> None:
     fig.savefig(out, dpi=110)
 
 
-def plot_pareto(result: dict, out: Path) -> None:
+def plot_pareto(results: list[tuple[dict, str]], out: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 5))
-    rows = result["summary"]
-    ax.plot(
-        [r["bound_squared_deficit"] for r in rows],
-        [r["bound_flood_days_per_year"] for r in rows],
-        "o-",
-        color="tab:blue",
-        label="perfect-foresight bound (flood weight sweep)",
-    )
-    for r in rows:
-        ax.annotate(f"{r['flood_weight']:g}", (r["bound_squared_deficit"], r["bound_flood_days_per_year"]), fontsize=7,
-                    xytext=(4, 4), textcoords="offset points")
+    for index, ((result, label), colour) in enumerate(zip(results, ("tab:blue", "tab:purple", "tab:cyan"))):
+        rows = result["summary"]
+        ax.plot(
+            [r["bound_squared_deficit"] for r in rows],
+            [r["bound_flood_days_per_year"] for r in rows],
+            "o-",
+            color=colour,
+            label=f"perfect-foresight bound, {label} (flood weight sweep)",
+        )
+        if index == 0:
+            for r in rows:
+                ax.annotate(f"w_f = {r['flood_weight']:g}", (r["bound_squared_deficit"], r["bound_flood_days_per_year"]),
+                            fontsize=7, xytext=(8, -2), textcoords="offset points")
+    result = results[0][0]
     for name, colour in (("historical", "tab:gray"), ("sop", "tab:orange")):
         flood, deficit, _ = result[f"{name}_means"]
         ax.plot([deficit], [flood], "s", color=colour, label=name)
+    # Flood days from 0 to about 100: linear below 1, logarithmic above.
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_ylim(-0.2, 200)
     ax.set_xlabel("mean daily squared deficit [(m³/s)²]")
     ax.set_ylabel("mean flood days per year")
     ax.set_title(f"{len(result['windows'])} windows: means over the windows")
@@ -91,7 +98,8 @@ def plot_pareto(result: dict, out: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--csv", type=Path, required=True)
-    parser.add_argument("--json", type=Path, required=True)
+    parser.add_argument("--json", action="append", required=True,
+                        help="PATH=LABEL, one per sweep to draw (the first gives the baselines)")
     parser.add_argument("--year", type=int, required=True)
     parser.add_argument("--flood-weight", type=float, required=True)
     parser.add_argument("--out-year", type=Path, required=True)
@@ -101,7 +109,11 @@ def main() -> None:
     plot_year(rows, f"{args.year}: perfect-foresight bound (flood weight {args.flood_weight:g}) "
               "beside the historical regulation and sop", args.out_year)
     if args.out_pareto:
-        plot_pareto(json.loads(args.json.read_text()), args.out_pareto)
+        results = []
+        for item in args.json:
+            path, _, label = item.partition("=")
+            results.append((json.loads(Path(path).read_text()), label or path))
+        plot_pareto(results, args.out_pareto)
 
 
 if __name__ == "__main__":
