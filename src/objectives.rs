@@ -18,8 +18,8 @@
 //!   with β_d = 2 for 121 ≤ doy ≤ 243 ("from May to August"), else 1;
 //! - dry hours, dry depth-sum: hours with end-of-hour level < h_D, Σ (h_D − h)₊ [m·h]; dry
 //!   days: days with end-of-day level < h_D (EI-23 `staticLow`);
-//! - the operating objective, J = w_f·(1/N) Σ_d (h_d − h_f′)₊ + w_i·(squared deficit)
-//!   + w_dry·(1/N) Σ_d (h_D′ − h_d)₊ + w_T·(h_T − h_N)₊, over end-of-day levels h_d, with the
+//! - the operating objective, J = w_f·(1/N) Σ_d (h_d − h_f′)₊ + w_i·(squared deficit) +
+//!   w_dry·(1/N) Σ_d (h_D′ − h_d)₊ + w_T·(h_T − h_N)₊, over end-of-day levels h_d, with the
 //!   surrogate thresholds h_f′ = h_flo − m and h_D′ = h_D + m (margin m, default 1 mm: see
 //!   [`OperatingObjective::margin_m`]) and the terminal target h_T.
 

@@ -27,7 +27,11 @@ const INITIAL_HOLD_LEVEL_M: f64 = -0.3;
 
 /// The largest release r held all day from `level_m` with r ≤ max_release at both ends of the
 /// day (the falling case by bisection: max_release of the end level decreases in r).
-pub fn largest_controlled_release_m3s(curves: &ReleaseCurves, level_m: f64, inflow_m3s: f64) -> f64 {
+pub fn largest_controlled_release_m3s(
+    curves: &ReleaseCurves,
+    level_m: f64,
+    inflow_m3s: f64,
+) -> f64 {
     let end = |r: f64| level_m + SECONDS_PER_DAY * (inflow_m3s - r) / k::LAKE_AREA_M2;
     let top = curves.max_release_m3s(level_m);
     if curves.max_release_m3s(end(top)) >= top {
@@ -101,7 +105,11 @@ fn sub_window(window: &Window, first: usize, last: usize, level_m: f64) -> Windo
 }
 
 /// The episode fully open from `level_m`: the Reservoir's trajectory.
-pub fn open_episode(window: &Window, episode: Episode, level_m: f64) -> Result<Trajectory, BoundError> {
+pub fn open_episode(
+    window: &Window,
+    episode: Episode,
+    level_m: f64,
+) -> Result<Trajectory, BoundError> {
     simulate(
         &sub_window(window, episode.first, episode.last, level_m),
         |_| FULLY_OPEN_DECISION_M3S,

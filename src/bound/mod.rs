@@ -115,6 +115,9 @@ impl BoundError {
 /// rating curve at 10 m is about 5 450 m³/s): the gate fully open.
 pub const FULLY_OPEN_DECISION_M3S: f64 = 1e5;
 
+/// How far above the day's largest maximum release an open day's decision is [m³/s].
+const OPEN_DECISION_MARGIN_M3S: f64 = 1.0;
+
 /// The settings of the sequence of programs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct BoundSettings {
@@ -207,7 +210,8 @@ pub struct ProgramLog {
 /// The plan and what it claims.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoundPlan {
-    /// Every day's decision [m³/s] (on open days, the maximum release over the day).
+    /// Every day's decision [m³/s] (on open days, 1 m³/s above the day's largest maximum
+    /// release).
     pub decision_m3s: Vec<f64>,
     /// Every day's regime.
     pub regime: Vec<DayRegime>,
@@ -268,7 +272,9 @@ fn claimed_trajectory(
                 let highest = std::iter::once(day_start)
                     .chain(hours[..HOURS_PER_DAY - 1].iter().copied())
                     .fold(f64::NEG_INFINITY, f64::max);
-                decisions.push(curves.max_release_m3s(highest));
+                // 1 m³/s above the day's largest maximum release, so that the replay's last
+                // digits cannot make the decision, rather than the curve, the binding side.
+                decisions.push(curves.max_release_m3s(highest) + OPEN_DECISION_MARGIN_M3S);
                 releases.push(open.release_mean_m3s[i]);
                 hourly.extend_from_slice(hours);
             }

@@ -158,6 +158,25 @@ impl Rows {
         }
         self.b.push(rhs);
     }
+
+    /// Appends Σ coef·x_col + coef_e·h_e (+ s) = rhs; the start level h_0 is data, so for
+    /// e = 0 its term moves to the right-hand side.
+    fn push_with_level(
+        &mut self,
+        col: &Columns,
+        terms: &[(usize, f64)],
+        (e, coef): (usize, f64),
+        rhs: f64,
+        level_start_m: f64,
+    ) {
+        if e == 0 {
+            self.push(terms, rhs - coef * level_start_m);
+        } else {
+            let mut all = terms.to_vec();
+            all.push((col.level(e), coef));
+            self.push(&all, rhs);
+        }
+    }
 }
 
 /// Column indices of the variables.
@@ -206,33 +225,11 @@ pub fn solve_program(input: &ProgramInput) -> Result<ProgramSolution, BoundError
         vals: Vec::new(),
         b: Vec::new(),
     };
-    // A boundary's level as a term of a row, or (for boundary 0) a constant moved to b.
-    let level_term = |e: usize, coef: f64| -> (Option<(usize, f64)>, f64) {
-        if e == 0 {
-            (None, coef * input.level_start_m)
-        } else {
-            (Some((col.level(e), coef)), 0.0)
-        }
-    };
-    let push =
-        |rows: &mut Rows, mut terms: Vec<(usize, f64)>, level: Option<(usize, f64)>, rhs: f64| {
-            let (term, constant) = match level {
-                Some((e, coef)) => level_term(e, coef),
-                None => (None, 0.0),
-            };
-            terms.extend(term);
-            rows.push(&terms, rhs - constant);
-        };
-
     // Zero cone: mass balance, then the open days' releases and the pinned entries.
     for (d, day) in input.days.iter().enumerate() {
-        let terms = vec![(col.level(d + 1), 1.0), (col.release(d), g)];
-        push(
-            &mut rows,
-            terms,
-            Some((d, -1.0)),
-            g * day.inflow_m3s / FLOW_UNIT_M3S,
-        );
+        let terms = [(col.level(d + 1), 1.0), (col.release(d), g)];
+        let rhs = g * day.inflow_m3s / FLOW_UNIT_M3S;
+        rows.push_with_level(&col, &terms, (d, -1.0), rhs, input.level_start_m);
     }
     for (d, regime) in input.regimes.iter().enumerate() {
         if let Regime::Open {
@@ -247,12 +244,14 @@ pub fn solve_program(input: &ProgramInput) -> Result<ProgramSolution, BoundError
                 .find(|e| e.entry == entry)
                 .map_or(input.level_start_m, |e| e.level_m);
             // F r_d − ρ h_a = r̂ − ρ ĥ_a
-            let terms = vec![(col.release(d), FLOW_UNIT_M3S)];
-            push(
-                &mut rows,
-                terms,
-                Some((entry, -sensitivity)),
-                release_m3s - sensitivity * linearised_at,
+            let terms = [(col.release(d), FLOW_UNIT_M3S)];
+            let rhs = release_m3s - sensitivity * linearised_at;
+            rows.push_with_level(
+                &col,
+                &terms,
+                (entry, -sensitivity),
+                rhs,
+                input.level_start_m,
             );
         }
     }
