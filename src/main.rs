@@ -1,4 +1,4 @@
-//! `lario`: the command line (`lario solve`, `lario forecast`, `lario verify`).
+//! `lario`: the command line (`lario solve`, `lario forecast`, `lario verify`, `lario bound`).
 //!
 //! One convention for every subcommand:
 //! - the result is one JSON document, pretty-printed with a trailing newline, written to
