@@ -1,4 +1,4 @@
-//! `lario`: the command line (`lario solve`, `lario forecast`, `lario verify`).
+//! `lario`: the command line (`lario solve`, `lario forecast`, `lario verify`, `lario bound`).
 //!
 //! One convention for every subcommand:
 //! - the result is one JSON document, pretty-printed with a trailing newline, written to
@@ -27,6 +27,7 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use serde::Serialize;
 
+use lario::bound::cli::BoundArgs;
 use lario::cli_io::{counts, interrupt, output};
 use lario::forecast::cli::ForecastArgs;
 use lario::mpc::cli::SolveArgs;
@@ -57,6 +58,9 @@ enum Command {
     /// Verify the scenario models' forecasts on the Lake Como record's windows: coverage,
     /// PIT, CRPS and skill against climatology and persistence (docs/scenarios.md).
     Verify(VerifyArgs),
+    /// The perfect-foresight bound on windows of the record, beside the historical regulation
+    /// and the sop rule (docs/bound.md).
+    Bound(BoundArgs),
 }
 
 /// How a subcommand failed.
@@ -94,7 +98,7 @@ fn check_counts(command: &Command) -> Result<(), (&'static str, String)> {
                 .map_err(|e| ("forecast", e))
         }
         // lario verify's K and H caps bound K·H below the cap by themselves.
-        Command::Verify(_) | Command::Solve(_) => Ok(()),
+        Command::Verify(_) | Command::Solve(_) | Command::Bound(_) => Ok(()),
     }
 }
 
@@ -133,6 +137,23 @@ fn main() -> ExitCode {
                     message: e.to_string(),
                 })
                 .and_then(|output| write_json(&output, args.out.as_deref())),
+        ),
+        Command::Bound(args) => (
+            "bound",
+            lario::bound::cli::run_cli(args)
+                .map_err(|e| Failure {
+                    bad_input: e.is_bad_input(),
+                    message: e.to_string(),
+                })
+                .and_then(|output| {
+                    for (path, text) in &output.files {
+                        output::write_file(path, text.as_bytes()).map_err(|e| Failure {
+                            bad_input: false,
+                            message: e.to_string(),
+                        })?;
+                    }
+                    write_json(&output.json, args.out.as_deref())
+                }),
         ),
     };
     match outcome {
