@@ -29,9 +29,9 @@ def run_cli(capsys, *argv) -> tuple[int, str]:
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["--scenarios", "4294967676"], "--scenarios = 4294967676 does not fit a 32-bit fmi2Integer"),
-    (["--scenarios", "100001"], "--scenarios = 100001 is outside the range [0, 100000]"),
-    (["--scenarios", "-1"], "--scenarios = -1 is outside the range"),
+    (["--scenario-count", "4294967676"], "--scenario-count = 4294967676 does not fit a 32-bit fmi2Integer"),
+    (["--scenario-count", "100001"], "--scenario-count = 100001 is outside the range [0, 100000]"),
+    (["--scenario-count", "-1"], "--scenario-count = -1 is outside the range"),
     (["--seed", "-3"], "--seed = -3 is outside the range"),
     (["--retrain-interval", "0"], "--retrain-interval = 0 is outside the range"),
     (["--hours", "0"], "--hours = 0"),

@@ -27,7 +27,7 @@ from conftest import ROOT
 # CI campaign: 3 generator realizations x 6 runs of 48 h (the 4 strategies, scenario and
 # deterministic-forecast once per scenario model), K = 10 (the paper: 50 x 4 of 2160 h, K = 380).
 # It starts near the dry level (-0.2 m) so that 48 h have demand deficits and J_oracle > 0.
-SMALL = dict(realizations=3, hours=48, seed=7, level_start_m=-0.15, record_windows=False,
+SMALL = dict(realizations=3, hours=48, generator_seed=7, level_start_m=-0.15, record_windows=False,
              controller_parameters={"scenario_count": 10})
 RUNS = defaults.runs(STRATEGIES, SCENARIO_MODELS)
 TASKS = 3 * len(RUNS)
@@ -300,7 +300,7 @@ def test_no_realization_comes_from_the_controllers_scenario_model(fmus, tmp_path
 
 def test_a_rerun_with_other_settings_is_refused(dask_campaign, fmus):
     out, _ = dask_campaign
-    for change in ({"seed": 8}, {"hours": 24}, {"controller_parameters": {"scenario_count": 20}}):
+    for change in ({"generator_seed": 8}, {"hours": 24}, {"controller_parameters": {"scenario_count": 20}}):
         with pytest.raises(CampaignError, match=next(iter(change))):
             prepare(CampaignConfig(**{**SMALL, **change}), out, fmus[0])
 
@@ -320,7 +320,7 @@ def test_bad_input_is_refused_with_a_clear_error(fmus, tmp_path):
 
 def test_the_cli_runs_a_campaign_and_reports_bad_input(fmus, tmp_path):
     command = [sys.executable, "-m", "lario_cosim.cli", "montecarlo", "--realizations", "2", "--hours", "24",
-               "--strategies", "deterministic-climatology", "--workers", "2", "--seed", "5", "--quiet",
+               "--strategies", "deterministic-climatology", "--workers", "2", "--generator-seed", "5", "--quiet",
                "--controller", str(fmus[0]), "--reservoir", str(fmus[1]), "--out", str(tmp_path / "mc")]
     done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stderr
@@ -341,7 +341,7 @@ def test_ctrl_c_on_the_cli_loses_nothing_and_a_rerun_completes(fmus, tmp_path):
 
     out = tmp_path / "mc"
     command = [sys.executable, "-m", "lario_cosim.cli", "montecarlo", "--realizations", "3", "--hours", "48",
-               "--scenarios", "10", "--level-start", "-0.15", "--seed", "7", "--workers", "2", "--no-record", "--quiet",
+               "--scenario-count", "10", "--level-start", "-0.15", "--generator-seed", "7", "--workers", "2", "--no-record", "--quiet",
                "--controller", str(fmus[0]), "--reservoir", str(fmus[1]), "--out", str(out)]
     # SIGINT back to its default in the child, as in a terminal (see test_hardening._interruptible:
     # a background test run inherits it ignored).

@@ -5,6 +5,7 @@ binary by one rule (lario_cosim.paths)."""
 
 from __future__ import annotations
 
+import argparse
 import csv
 import io
 import json
@@ -19,7 +20,7 @@ import pytest
 
 from lario_cosim import cli, defaults, paths
 from lario_cosim.defaults import PLAN_STATUS, STRATEGIES, STRATEGY_CODES
-from lario_cosim.montecarlo import CampaignConfig, CampaignError, resolve_defaults
+from lario_cosim.montecarlo import CampaignConfig, resolve_defaults
 from test_mpc_common import instance
 
 from conftest import ROOT
@@ -187,7 +188,7 @@ def _rows(path: Path) -> list[dict]:
 
 
 def test_simulate_takes_scenarios_and_strategies_and_the_older_strategy(controller_fmu, reservoir_fmu, tmp_path):
-    common = ["--hours", "3", "--scenarios", "5", "--seed", "2", "--quiet",
+    common = ["--hours", "3", "--scenario-count", "5", "--seed", "2", "--quiet",
               "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu)]
     assert cli.main(["simulate", "--strategies", "scenario,oracle", "--out", str(tmp_path / "new"), *common]) == 0
     assert cli.main(["simulate", "--strategy", "scenario,oracle", "--out", str(tmp_path / "old"), *common]) == 0
@@ -207,12 +208,14 @@ def test_simulate_takes_scenarios_and_strategies_and_the_older_strategy(controll
 
 def test_montecarlo_takes_scenarios_and_strategies(controller_fmu, reservoir_fmu, lario_bin, tmp_path):
     out = tmp_path / "mc"
-    argv = ["montecarlo", "--realizations", "1", "--hours", "3", "--strategies", "scenario", "--scenarios", "5",
-            "--workers", "0", "--no-record", "--quiet", "--controller", str(controller_fmu),
-            "--reservoir", str(reservoir_fmu), "--out", str(out)]
+    argv = ["montecarlo", "--realizations", "1", "--hours", "3", "--strategies", "scenario", "--scenario-count", "5",
+            "--seed", "4", "--generator-seed", "6", "--workers", "0", "--no-record", "--quiet",
+            "--controller", str(controller_fmu), "--reservoir", str(reservoir_fmu), "--out", str(out)]
     assert cli.main(argv) == 0
     settings = json.loads((out / "campaign.json").read_text())
-    assert settings["controller_parameters"] == {"scenario_count": 5}
+    # --seed seeds the controller's sampler, --generator-seed the realizations.
+    assert settings["controller_parameters"] == {"scenario_count": 5, "seed": 4}
+    assert settings["generator_seed"] == 6
     assert settings["strategies"] == ["scenario@prophet-daily-ar", "scenario@prophet-hourly", "oracle"]
     for run in ("scenario@prophet-daily-ar", "scenario@prophet-hourly"):
         header, *rows = (out / "tasks" / f"generator-000__{run}.csv").read_text().splitlines()[1:]
@@ -222,17 +225,67 @@ def test_montecarlo_takes_scenarios_and_strategies(controller_fmu, reservoir_fmu
 
 def test_unset_options_keep_the_fmus_values():
     args = cli.build_parser().parse_args(["simulate"])
-    assert (args.hours, args.scenarios, args.seed, args.solver, args.strategies) == (None, None, None, None, "all")
-    assert cli.controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval")) == {}
-    args = cli.build_parser().parse_args(["montecarlo", "--seed", "9"])
-    # montecarlo's --seed seeds the realizations, not the controller.
-    assert cli.controller_parameters(args, ("scenarios", "solver")) == {}
+    assert (args.hours, args.scenario_count, args.seed, args.solver, args.strategies) == (None, None, None, None, "all")
+    assert cli.controller_parameters(args, ("scenario_count", "seed", "solver", "retrain_interval")) == {}
+    args = cli.build_parser().parse_args(["montecarlo", "--generator-seed", "9"])
+    # The generator's seed is not the controller's.
+    assert cli.controller_parameters(args, cli.MONTECARLO_OPTIONS) == {}
+    assert args.generator_seed == 9
     assert cli.parse_strategies("all") == STRATEGIES
     assert cli.parse_strategies(" oracle, ,scenario ") == ["oracle", "scenario"]
 
 
 # ---------------------------------------------------------------------------------------------
 # Defaults from the modelDescription.xml
+
+
+# ---------------------------------------------------------------------------------------------
+# `lario-cosim`: one name per concept (notes/vocabulary: K, the scenario model, the refit cadence,
+# the ensemble size, one option per seed)
+
+
+def _options(command: str) -> set[str]:
+    """The option strings a lario-cosim subcommand advertises in its help."""
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[command]
+    return {o for a in sub._actions if a.help != argparse.SUPPRESS for o in a.option_strings}
+
+
+@pytest.mark.parametrize("command", ["simulate", "montecarlo", "tradeoff", "verify"])
+def test_every_command_names_k_and_the_scenario_model_the_same_way(command):
+    options = _options(command)
+    assert "--scenario-count" in options and "--scenarios" not in options, options
+    model = "--scenario-model" if command == "tradeoff" else "--scenario-models"
+    assert model in options and "--models" not in options, options
+
+
+def test_each_seed_has_its_own_option():
+    parser = cli.build_parser()
+    # The controller's sampler: --seed, wherever the controller runs.
+    for command in (["simulate"], ["montecarlo"], ["tradeoff"]):
+        args = parser.parse_args([*command, "--seed", "3"])
+        assert args.seed == 3
+    assert cli.controller_parameters(parser.parse_args(["simulate", "--seed", "3"]), ("seed",)) == {"seed": 3}
+    assert cli.controller_parameters(parser.parse_args(["montecarlo", "--seed", "3"]), cli.MONTECARLO_OPTIONS) == \
+        {"seed": 3}
+    # The Monte Carlo generator and the verification paths have their own.
+    assert "--generator-seed" in _options("montecarlo") and "--generator-seed" not in _options("simulate")
+    assert "--path-seed" in _options("verify") and "--seed" not in _options("verify")
+    assert parser.parse_args(["verify", "--path-seed", "5"]).path_seed == 5
+
+
+def test_refit_cadence_and_ensemble_size_options_reach_their_parameters(controller_fmu):
+    parser = cli.build_parser()
+    for command in ("simulate", "montecarlo"):
+        assert "--retrain-interval" in _options(command)
+    args = parser.parse_args(["simulate", "--retrain-interval", "6", "--ensemble-members", "7"])
+    assert cli.controller_parameters(args, ("retrain_interval",)) == {"retrain_interval": 6}
+    assert args.ensemble_members == 7
+    # The ensemble size is the FMU's own variable, whichever of the names it declares.
+    from lario_cosim.closed_loop import ENSEMBLE_SIZE_NAMES
+
+    declared = {v.name for v in defaults.model_description(controller_fmu).modelVariables}
+    assert len(declared & set(ENSEMBLE_SIZE_NAMES)) == 1
 
 
 def test_the_defaults_are_the_xml_start_values(controller_fmu, reservoir_fmu):
@@ -307,7 +360,7 @@ def test_no_package_module_retypes_what_the_fmus_declare(controller_fmu, reservo
                 float(defaults.start_value(controller_fmu, "scenario_count")),
                 float(defaults.default_experiment(controller_fmu).steps)}
     hits = []
-    for path in sorted((ROOT / "python" / "lario_cosim").glob("*.py")):
+    for path in sorted((ROOT / "python" / "lario_cosim").rglob("*.py")):
         if path.name == "defaults.py":
             continue
         for token in tokenize.generate_tokens(io.StringIO(path.read_text()).readline):

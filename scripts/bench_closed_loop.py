@@ -3,7 +3,7 @@
 hourly refits, 2160 h) with a per-step breakdown of refit, sampling and solve, for one or more
 solver backends in one run.
 
-    .venv/bin/python scripts/bench_closed_loop.py [--hours H] [--scenarios K] [--solvers clarabel,structured]
+    .venv/bin/python scripts/bench_closed_loop.py [--hours H] [--scenario-count K] [--solvers clarabel,structured]
     .venv/bin/python scripts/bench_closed_loop.py --solvers structured+clarabel --threads auto,1 --load 1 --rounds 3
 
 Prints medians and totals per backend and their ratios side by side. The machine is shared and
@@ -42,7 +42,7 @@ def main() -> int:
     controller, reservoir = paths.require_fmu(paths.CONTROLLER_FMU), paths.require_fmu(paths.RESERVOIR_FMU)
     parser.add_argument("--hours", type=int, default=defaults.default_experiment(controller).steps,
                         help="closed-loop steps (default: the controller's DefaultExperiment)")
-    parser.add_argument("--scenarios", type=int, default=defaults.start_value(controller, "scenario_count"),
+    parser.add_argument("--scenario-count", dest="scenarios", type=int, default=defaults.start_value(controller, "scenario_count"),
                         help="K (default: the controller's scenario_count)")
     parser.add_argument("--solvers", default="clarabel")
     parser.add_argument("--strategy", default="scenario")

@@ -3,7 +3,7 @@
 The full campaign is the paper's: 50 realizations x 4 strategies of 2160 h, K = 380
 (paper Section 4.2 and Section 3.1; the hours and K as the FMUs declare them), with the strategies
 that use a scenario model run once per model (6 runs per realization by default). It takes long with Clarabel; --realizations, --hours and
---scenarios give a reduced one, and the script says what it ran (and extrapolates). It starts
+--scenario-count give a reduced one, and the script says what it ran (and extrapolates). It starts
 from an empty output folder (a resumed campaign would time only the rest) unless --resume.
 
     .venv/bin/python scripts/bench_montecarlo.py                         # the full 50 x 4 campaign
@@ -72,7 +72,7 @@ def main() -> int:
     full_scenarios = defaults.start_value(controller, "scenario_count")
     parser.add_argument("--realizations", type=int, default=PAPER_REALIZATIONS)
     parser.add_argument("--hours", type=int, default=full_hours, help="default: the controller's DefaultExperiment")
-    parser.add_argument("--scenarios", type=int, default=full_scenarios, help="K (default: the controller's scenario_count)")
+    parser.add_argument("--scenario-count", dest="scenarios", type=int, default=full_scenarios, help="K (default: the controller's scenario_count)")
     parser.add_argument("--strategies", default=",".join(STRATEGIES))
     parser.add_argument("--scenario-models", default=",".join(SCENARIO_MODELS))
     parser.add_argument("--solver", help="FMU parameter solver (default: the FMU's)")
@@ -84,7 +84,7 @@ def main() -> int:
     parameters = {"scenario_count": args.scenarios}
     if args.solver:
         parameters["solver"] = args.solver
-    config = CampaignConfig(realizations=args.realizations, hours=args.hours, seed=1,
+    config = CampaignConfig(realizations=args.realizations, hours=args.hours, generator_seed=1,
                             strategies=args.strategies.split(","), scenario_models=args.scenario_models.split(","),
                             controller_parameters=parameters)
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="lario-bench-mc-"))

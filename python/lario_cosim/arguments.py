@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from . import defaults
+from . import defaults, paths
 
 #: fmi2Integer is a C int.
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
@@ -61,3 +61,35 @@ def check_hours(hours: int | None) -> None:
     """ValueError unless `hours` is None (the FMU's DefaultExperiment) or at least 1."""
     if hours is not None and hours < 1:
         raise ValueError(f"--hours = {hours}: at least 1 step is needed")
+
+
+def add_fmu_options(parser) -> None:
+    """--controller, --reservoir and --fmi, the same on every command that runs the FMUs."""
+    parser.add_argument("--controller", default=str(paths.CONTROLLER_FMU))
+    parser.add_argument("--reservoir", default=str(paths.RESERVOIR_FMU))
+    parser.add_argument("--fmi", choices=["2", "3"], default="2",
+                        help="the FMI version of the FMUs: 2 (dist/ScenarioMPC.fmu, Reservoir.fmu) or 3 "
+                             "(dist/ScenarioMPC3.fmu, Reservoir3.fmu: the same models through the FMI 3.0 layer); "
+                             "default 2")
+
+
+def fmi_variant(args) -> str | None:
+    """`--fmi 3` runs the FMI 3.0 FMUs (dist/*3.fmu) unless --controller/--reservoir name others;
+    the FMUs must be of the version asked for. Returns a message when they are not."""
+    if args.fmi == "3":
+        if args.controller == str(paths.CONTROLLER_FMU):
+            args.controller = str(paths.CONTROLLER_FMU3)
+        if args.reservoir == str(paths.RESERVOIR_FMU):
+            args.reservoir = str(paths.RESERVOIR_FMU3)
+    for fmu in (args.controller, args.reservoir):
+        if Path(fmu).is_file() and not defaults.model_description(fmu).fmiVersion.startswith(args.fmi):
+            return f"--fmi {args.fmi}: {fmu} is an FMI {defaults.model_description(fmu).fmiVersion} FMU"
+    return None
+
+
+def missing_fmu(*fmus: str) -> str | None:
+    """A message naming the first of `fmus` that is not a file, or None."""
+    for fmu in map(Path, fmus):
+        if not fmu.is_file():
+            return f"{fmu} does not exist; run `make fmus` first"
+    return None

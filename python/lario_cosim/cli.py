@@ -22,9 +22,9 @@ INCOMPLETE_MARKER = "INCOMPLETE"
 
 def _fmu_failure(error: Exception) -> str:
     """One line for a failed FMI call: the function and the FMU's own message."""
-    from . import fmu
+    from .fmi_base import last_error
 
-    message = fmu.last_error()
+    message = last_error()
     return f"{error} {message}" if message else str(error)
 
 
@@ -91,8 +91,8 @@ def parse_models(text: str) -> list[str]:
     return list(SCENARIO_MODELS) if text.strip() == "both" else [s.strip() for s in text.split(",") if s.strip()]
 
 
-#: Options that set a ScenarioMPC parameter, and the parameter.
-CONTROLLER_OPTIONS = {"scenarios": "scenario_count", "seed": "seed", "solver": "solver",
+#: Options that set a ScenarioMPC parameter (by their argparse dest), and the parameter.
+CONTROLLER_OPTIONS = {"scenario_count": "scenario_count", "seed": "seed", "solver": "solver",
                       "retrain_interval": "retrain_interval", "dry_constraint": "dry_constraint",
                       "ensemble_augment": "ensemble_augment"}
 
@@ -104,29 +104,16 @@ def controller_parameters(args: argparse.Namespace, options: tuple[str, ...]) ->
 
 
 def _missing_fmu(*fmus: str) -> bool:
-    for fmu in map(Path, fmus):
-        if not fmu.is_file():
-            print(f"lario-cosim: {fmu} does not exist; run `make fmus` first", file=sys.stderr)
-            return True
-    return False
+    problem = arguments.missing_fmu(*fmus)
+    if problem:
+        print(f"lario-cosim: {problem}", file=sys.stderr)
+    return problem is not None
 
 
 #: The command-line option behind each ScenarioMPC parameter, for messages.
-OPTION_NAMES = {"scenario_count": "--scenarios", "seed": "--seed", "retrain_interval": "--retrain-interval"}
+OPTION_NAMES = {"scenario_count": "--scenario-count", "seed": "--seed", "retrain_interval": "--retrain-interval"}
 
-
-def _fmi_variant(args: argparse.Namespace) -> str | None:
-    """`--fmi 3` runs the FMI 3.0 FMUs (dist/*3.fmu) unless --controller/--reservoir name others;
-    the FMUs must be of the version asked for. Returns a message when they are not."""
-    if args.fmi == "3":
-        if args.controller == str(paths.CONTROLLER_FMU):
-            args.controller = str(paths.CONTROLLER_FMU3)
-        if args.reservoir == str(paths.RESERVOIR_FMU):
-            args.reservoir = str(paths.RESERVOIR_FMU3)
-    for fmu in (args.controller, args.reservoir):
-        if Path(fmu).is_file() and not defaults.model_description(fmu).fmiVersion.startswith(args.fmi):
-            return f"--fmi {args.fmi}: {fmu} is an FMI {defaults.model_description(fmu).fmiVersion} FMU"
-    return None
+_fmi_variant = arguments.fmi_variant
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -141,7 +128,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if _missing_fmu(args.controller, args.reservoir):
         return 2
     out = Path(args.out)
-    parameters = controller_parameters(args, ("scenarios", "seed", "solver", "retrain_interval", "dry_constraint",
+    parameters = controller_parameters(args, ("scenario_count", "seed", "solver", "retrain_interval", "dry_constraint",
                                               "ensemble_augment"))
     try:
         arguments.check_hours(args.hours)
@@ -154,7 +141,7 @@ def _simulate(args: argparse.Namespace) -> int:
         simulate(parse_strategies(args.strategies), args.hours, partial, Path(args.controller),
                  Path(args.reservoir), controller_parameters=parameters, progress=not args.quiet,
                  seed_count=args.seeds, scenario_models=parse_models(args.scenario_models),
-                 ensemble_weighting=args.ensemble_weighting)
+                 ensemble_weighting=args.ensemble_weighting, ensemble_members=args.ensemble_members)
         _finish_run(partial, out)
     except KeyboardInterrupt:
         print(f"lario-cosim: interrupted; the unfinished run is in {partial} (marked {INCOMPLETE_MARKER}), "
@@ -178,20 +165,24 @@ def _montecarlo(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 0:
         print("lario-cosim: --workers must be >= 0 (0 runs the tasks serially, without Dask)", file=sys.stderr)
         return 2
+    mismatch = _fmi_variant(args)
+    if mismatch:
+        print(f"lario-cosim: {mismatch}", file=sys.stderr)
+        return 2
     if _missing_fmu(args.controller, args.reservoir):
         return 2
+    parameters = controller_parameters(args, MONTECARLO_OPTIONS)
     try:
         arguments.check_hours(args.hours)
-        arguments.check_parameters(args.controller, controller_parameters(args, ("scenarios", "solver")), OPTION_NAMES)
+        arguments.check_parameters(args.controller, parameters, OPTION_NAMES)
         if args.level_start is not None:
             arguments.check_parameter(args.reservoir, "level_start", args.level_start, "--level-start")
     except ValueError as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
     config = CampaignConfig(realizations=args.realizations, hours=args.hours, strategies=parse_strategies(args.strategies),
-                            scenario_models=parse_models(args.scenario_models), seed=args.seed,
-                            record_windows=not args.no_record,
-                            controller_parameters=controller_parameters(args, ("scenarios", "solver")),
+                            scenario_models=parse_models(args.scenario_models), generator_seed=args.generator_seed,
+                            record_windows=not args.no_record, controller_parameters=parameters,
                             level_start_m=args.level_start)
     upload = {"auto": None, "path": False, "upload": True}[args.fmu_transfer]
     try:
@@ -212,13 +203,17 @@ def _verify(args: argparse.Namespace) -> int:
     from .verify import VerifyError, verify
 
     try:
-        verify(Path(args.out), years=args.years, models=args.models, scenarios=args.scenarios,
+        verify(Path(args.out), years=args.years, models=args.scenario_models, scenarios=args.scenario_count,
                horizon=args.horizon, origin_step=args.origin_step, window_days=args.window_days,
-               seed=args.seed, quiet=args.quiet)
+               seed=args.path_seed, quiet=args.quiet)
     except VerifyError as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return error.exit_code
     return 0
+
+
+#: The ScenarioMPC options of montecarlo (it has no --dry-constraint or ensemble options).
+MONTECARLO_OPTIONS = ("scenario_count", "seed", "solver", "retrain_interval")
 
 
 def _declared(read) -> str:
@@ -239,22 +234,29 @@ def _add_common(parser: argparse.ArgumentParser, out: str, strategies_help: str)
     parser.add_argument("--hours", type=int,
                         help="closed-loop steps (default: the controller FMU's DefaultExperiment, "
                              f"{_declared(lambda: defaults.default_experiment(paths.CONTROLLER_FMU).steps)})")
-    parser.add_argument("--scenarios", type=int,
+    parser.add_argument("--scenario-count", type=int,
                         help="K, the number of inflow scenarios (default: the controller's scenario_count, "
                              f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'scenario_count'))}; "
                              "0 derives K from epsilon and beta)")
+    # The older name, kept hidden for existing commands.
+    parser.add_argument("--scenarios", type=int, dest="scenario_count", help=argparse.SUPPRESS)
+    parser.add_argument("--seed", type=int, help="seed of the controller's scenario sampler (default: its seed, "
+                        f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'seed'))})")
+    parser.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours (the controller's "
+                        "retrain_interval)")
     parser.add_argument("--solver", help="solver backend, the controller's parameter solver (default: "
                         f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'solver'))})")
     parser.add_argument("--scenario-models", default="both",
                         help="both, or a comma list of " + ", ".join(SCENARIO_MODELS) + ": the strategies that use a "
                              "scenario model (scenario, deterministic-forecast) run once per model, side by side")
-    parser.add_argument("--controller", default=str(paths.CONTROLLER_FMU))
-    parser.add_argument("--reservoir", default=str(paths.RESERVOIR_FMU))
+    arguments.add_fmu_options(parser)
     parser.add_argument("--out", default=out)
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .ensemble import MEMBERS_MAX
+
     parser = argparse.ArgumentParser(prog="lario-cosim", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -266,9 +268,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = commands.add_parser("simulate", help="closed loop ScenarioMPC + Reservoir over the paper's case")
     _add_common(sim, "out/simulate", "; and ensemble, a synthetic 50-member ensemble from the record (docs/ensemble.md): all,ensemble runs all five")
-    sim.add_argument("--seed", type=int, help="seed of the scenario sampler (default: the controller's seed, "
-                     f"{_declared(lambda: defaults.start_value(paths.CONTROLLER_FMU, 'seed'))})")
-    sim.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")
     sim.add_argument("--seeds", type=int, default=1,
                      help="run the strategies that sample (scenario) with N seeds, --seed and the next N-1, and "
                           "report the spread (min, median, max); default 1")
@@ -279,9 +278,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--ensemble-augment", type=int,
                      help="own scenarios the ensemble strategy adds to the members (the controller's "
                           "ensemble_augment; default 0)")
-    sim.add_argument("--fmi", choices=["2", "3"], default="2",
-                     help="the FMI version of the FMUs: 2 (dist/ScenarioMPC.fmu, Reservoir.fmu) or 3 (dist/ScenarioMPC3.fmu, "
-                          "Reservoir3.fmu: the same models through the FMI 3.0 layer); default 2")
+    sim.add_argument("--ensemble-members", type=int,
+                     help="members M of the ensemble strategy's synthetic ensemble (default: all of it, "
+                          f"{MEMBERS_MAX})")
     sim.set_defaults(run=_simulate)
 
     mc = commands.add_parser("montecarlo", help="Monte Carlo validation on Dask: every strategy on N realizations (paper Fig. 5)")
@@ -294,7 +293,8 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", help="an existing Dask scheduler, tcp://host:port")
     mc.add_argument("--fmu-transfer", choices=["auto", "path", "upload"], default="auto",
                     help="how the FMUs reach the workers: a shared path, or uploaded (auto: upload with --scheduler)")
-    mc.add_argument("--seed", type=int, default=1, help="seed of the generator's realizations")
+    mc.add_argument("--generator-seed", type=int, default=1, help="seed of the inflow generator's realizations "
+                    "(default 1)")
     mc.add_argument("--no-record", action="store_true",
                     help="draw every realization from the generator (no record windows)")
     mc.add_argument("--level-start", type=float,
@@ -306,12 +306,13 @@ def build_parser() -> argparse.ArgumentParser:
     ver = commands.add_parser("verify", help="verify the scenario models' forecasts on the record (lario verify) "
                                              "and plot coverage, PIT and CRPS")
     ver.add_argument("--years", default="test", help="test (the record's test years), train, or a comma list")
-    ver.add_argument("--models", default=",".join(SCENARIO_MODELS), help="scenario models, comma-separated")
-    ver.add_argument("--scenarios", type=int, help="paths per forecast K (default: lario verify's, 380)")
+    ver.add_argument("--scenario-models", default=",".join(SCENARIO_MODELS), help="scenario models, comma-separated")
+    ver.add_argument("--models", dest="scenario_models", help=argparse.SUPPRESS)
+    ver.add_argument("--scenario-count", type=int, help="paths per forecast K (default: lario verify's, 380)")
     ver.add_argument("--horizon", type=int, help="forecast hours (default: lario verify's, 48)")
     ver.add_argument("--origin-step", type=int, help="hours between origins (default: 6)")
     ver.add_argument("--window-days", type=int, help="days of each window from 1 January (default: 90)")
-    ver.add_argument("--seed", type=int, help="seed of the paths (default: 1)")
+    ver.add_argument("--path-seed", type=int, help="seed of the verification paths (default: 1)")
     ver.add_argument("--out", default="out/verify")
     ver.add_argument("--quiet", action="store_true", help="no progress lines")
     ver.set_defaults(run=_verify)

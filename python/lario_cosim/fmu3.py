@@ -1,36 +1,29 @@
-"""A hand-driven FMI 3.0 co-simulation slave: fmpy's FMU3Slave with the interface of
-`fmu.Slave` (variables by name, log kept), so the closed loop drives either standard the same
-way. What FMI 3.0 does differently is handled here: `forecast` is one Float64 array instead of
-`forecast[1]`…`forecast[48]`, structural parameters (`horizon`) are set in Configuration Mode,
-the experiment's times go to fmi3EnterInitializationMode, and the log callback has FMI 3.0's
-signature."""
+"""The FMI 3.0 slave: fmpy's FMU3Slave behind `fmi_base.SlaveBase`, so that the closed loop
+drives either standard the same way. What FMI 3.0 does differently is handled here: an array is
+one variable (`forecast` one Float64 array instead of `forecast[1]`…`forecast[48]`), structural
+parameters (`horizon`) are set in Configuration Mode, the experiment's times go to
+fmi3EnterInitializationMode, and the log callback has FMI 3.0's signature."""
 
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave
 
-from . import fmu
+from .fmi_base import SlaveBase, record_message
 
 FLOAT_TYPES = ("Float64", "Float32")
-INTEGER_TYPES = ("Int32", "Int64", "Int16", "Int8", "UInt64", "UInt32", "UInt16", "UInt8")
+INTEGER_TYPES = ("Int32", "Int64", "Int16", "Int8", "UInt64", "UInt32", "UInt16", "UInt8", "Enumeration")
 
 
-class Slave3(fmu.SlaveLifecycle):
+class Slave3(SlaveBase):
     """One instance of an FMI 3.0 FMU, with its variables addressed by name (an array by its
-    stem). Its methods are `fmu.Slave`'s."""
+    stem). Its methods are `fmi_base.SlaveBase`'s."""
 
     def __init__(self, fmu_path: str | Path, instance_name: str, logging_on: bool = False):
-        self.path = Path(fmu_path)
-        self.model_description = read_model_description(str(self.path))
-        self.unzip_dir = extract(str(self.path))
-        self.variables = {v.name: v for v in self.model_description.modelVariables}
-        self.log: list[tuple[int, str, str]] = []
+        super().__init__(fmu_path, instance_name)
         self._start, self._stop = 0.0, None
         self.slave = FMU3Slave(
             guid=self.model_description.guid,
@@ -39,16 +32,10 @@ class Slave3(fmu.SlaveLifecycle):
             instanceName=instance_name,
         )
         self.slave.instantiate(loggingOn=logging_on, logMessage=self._log_message)
-        self._freed = False
 
     def _log_message(self, environment, status, category, message) -> None:
-        entry = (status, (category or b"").decode(errors="replace"), (message or b"").decode(errors="replace"))
-        self.log.append(entry)
-        if status >= fmu.FMI2_ERROR:  # the same numbers in FMI 3.0 (fmi3Error = 3)
-            fmu.ERRORS.append(f"[{self.slave.instanceName}] {entry[2]}")
-
-    def vr(self, name: str) -> int:
-        return self.variables[name].valueReference
+        record_message(self.instance_name, status, (category or b"").decode(errors="replace"),
+                       (message or b"").decode(errors="replace"), self.log)
 
     def _size(self, variable) -> int:
         return math.prod(int(d.start) for d in variable.dimensions) if variable.dimensions else 1
@@ -114,21 +101,9 @@ class Slave3(fmu.SlaveLifecycle):
     def get_reals(self, names: list[str]) -> list[float]:
         return self.slave.getFloat64([self.vr(n) for n in names])
 
-    # The lifecycle, in the order the closed loop calls it.
-
     def setup_experiment(self, start_s: float, stop_s: float | None) -> None:
         """FMI 3.0 has no fmi2SetupExperiment: the times go to fmi3EnterInitializationMode."""
         self._start, self._stop = start_s, stop_s
 
     def enter_initialization_mode(self) -> None:
         self.slave.enterInitializationMode(startTime=self._start, stopTime=self._stop)
-
-
-    def free(self) -> None:
-        if not self._freed:
-            self._freed = True
-            try:
-                self.slave.freeInstance()
-            finally:
-                shutil.rmtree(self.unzip_dir, ignore_errors=True)
-

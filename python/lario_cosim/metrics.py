@@ -31,13 +31,44 @@ Definitions (one row k of a run describes the step [t_k, t_k+1); see `closed_loo
   description of the output). `degraded_steps` counts the code named "degraded" and
   `fallback_steps` the code named "fallback"; a code the table does not know is counted as
   "code_<n>" rather than dropped, so a status a newer controller adds is seen in the counts.
+
+The lake's own objectives (the Polimi Lake Como simulator, `mxgiuliani00/LakeComo`
+`src/model_lakecomo.cpp`, `floodDays` and `avgDeficitBeta`; ../shared/docs/operations.md), on
+the days of the run (24 steps of an hour from its start; a last partial day is left out), with
+h_F the Reservoir's `flood_level` (1.24 m) and MEF its `environmental_flow` (5 m3/s):
+
+- flood days: days whose level at the end of their last hour is above h_F (`flood_days`), and
+  `flood_days_per_year` = flood days / (days / 365), the simulator's years of 365 days; flood
+  hours (`flood_hours`, h > h_F at the end of the hour), the flood depth-sum
+  sum max(h - h_F, 0) [m h] (`flood_depth_sum_m_h`) and the highest level (`max_level_m`);
+- the daily average squared deficit (`squared_deficit`): with r the day's mean release and w
+  the day's demand (the mean of the run's hourly `demand_m3s`, the controller's table by day of
+  the year, comoDemand.txt), d = max(w - max(r - MEF, 0), 0), doubled on days 121-243 of the
+  365-day year (May to August), squared and averaged over the days;
+- dry hours and the dry depth-sum at h_D (above), and `dry_days` (end-of-day level below h_D);
+- storage: `final_storage_m3` (the plant's at the end) and `storage_change_m3` = final storage
+  less the storage at FMI time 0;
+- the terminal reading: a run that ends with more water than it started with has kept water
+  back that a longer run could still release, and one that ends with less has borrowed it. The
+  reading credits (or charges) that water as if it had been released (or withheld) evenly over
+  the run: every step's release r becomes r + delta, delta = storage_change_m3 / (steps x step
+  length) [m3/s], and the deficit terms are recomputed with it: `cumulative_cost_terminal` is J
+  with C_dmd = max(w - (r + delta), 0) (its dry part unchanged) and `squared_deficit_terminal`
+  the daily squared deficit with r + delta. The same rule for every run of a window, so two runs
+  from the same start compare on the water they delivered and the water they left. It is a
+  lower value of kept water than its best use (released where the deficit is largest) and needs
+  no price.
 """
 
 from __future__ import annotations
 
+import datetime as dt
+from dataclasses import dataclass
+
 import numpy as np
 
 from .defaults import DRY_COST_WEIGHT, PLAN_STATUS
+from .inflow_generator import day_of_year_365
 
 #: Depths below the dry level h_D [m] at which dry hours are counted, by metric-name suffix.
 DRY_DEPTHS_M = {"": 0.0, "_over_1mm": 1e-3, "_over_1cm": 1e-2}
@@ -46,6 +77,29 @@ DRY_DEPTHS_M = {"": 0.0, "_over_1mm": 1e-3, "_over_1cm": 1e-2}
 DEFICIT_THRESHOLDS_M3S = {"": 1e-6, "_over_1m3s": 1.0, "_over_5m3s": 5.0}
 #: A release differing from the decision by more than this [m3/s] was clipped by the plant.
 RELEASE_CLIP_TOLERANCE_M3S = 1e-6
+
+#: Days of the 365-day year on which the simulator doubles the deficit before squaring ("from
+#: May to August", MG `avgDeficitBeta`: doy > 120 && doy <= 243; operations.md).
+DOUBLED_DEFICIT_DAYS = (121, 243)
+#: The factor of those days.
+SUMMER_DEFICIT_FACTOR = 2.0
+#: The simulator's year for the objectives per year.
+DAYS_PER_YEAR = 365
+SECONDS_PER_DAY = 86_400.0
+
+
+@dataclass(frozen=True)
+class MetricSettings:
+    """The thresholds and lake constants of the metrics (closed_loop.metric_settings reads them
+    from the FMUs). Without the flood level, the environmental flow or the lake's area and h0,
+    the metrics that need them are left out."""
+
+    dry_level_m: float
+    flood_level_m: float | None = None
+    environmental_flow_m3s: float | None = None
+    area_m2: float | None = None
+    h0_m: float | None = None
+
 
 #: The sign convention of the deficit numbers, as metrics.json states it.
 DEFICIT_CONVENTION = ("deficit = w - r [m3/s], demand minus the actual mean release of the step, positive when the "
@@ -94,10 +148,17 @@ def plan_status_steps(plan_status: np.ndarray) -> dict[str, int]:
     return counts
 
 
-def run_metrics(columns: dict[str, np.ndarray], wall_time_s: float, dry_level_m: float) -> dict:
+def run_metrics(columns: dict[str, np.ndarray], wall_time_s: float, settings: MetricSettings | float,
+                start: dt.datetime | None = None, storage_start_m3: float | None = None) -> dict:
     """The metrics of one run (module doc) from its time-series columns: `level_m`,
-    `demand_m3s`, `release_m3s` are needed; `release_decision_m3s`, `plan_status` and the
-    timing columns are used where present. `dry_level_m` is h_D."""
+    `demand_m3s`, `release_m3s` are needed; `release_decision_m3s`, `plan_status`, `time_s`,
+    `storage_m3` and the timing columns are used where present. `settings` holds h_D (a number:
+    h_D alone). The daily objectives need `start` (the calendar of FMI time 0) and `time_s`; the
+    terminal reading `storage_start_m3` (else the storage at FMI time 0 from the first step's
+    mass balance, where the area is known)."""
+    if not isinstance(settings, MetricSettings):
+        settings = MetricSettings(float(settings))
+    dry_level_m = settings.dry_level_m
     level = _column(columns, "level_m")
     hours = len(level)
     if hours == 0:
@@ -149,7 +210,83 @@ def run_metrics(columns: dict[str, np.ndarray], wall_time_s: float, dry_level_m:
         decision = _column(columns, "release_decision_m3s", hours)
         metrics["release_clipped_hours"] = int((np.abs(release - decision) > RELEASE_CLIP_TOLERANCE_M3S).sum())
     metrics["plan_status_steps"] = status
+    metrics.update(lake_objectives(columns, settings, start, storage_start_m3))
     return metrics
+
+
+def _step_s(columns: dict[str, np.ndarray]) -> float | None:
+    """The step length [s] from `time_s` (row k ends at t_k+1 = (k + 1) step), or None."""
+    if "time_s" not in columns:
+        return None
+    time_s = _column(columns, "time_s")
+    step = float(time_s[0])
+    if step <= 0 or not np.allclose(np.diff(time_s), step, rtol=1e-9, atol=1e-6):
+        raise ValueError("column 'time_s' is not evenly stepped from 0")
+    return step
+
+
+def daily_squared_deficit(release_m3s: np.ndarray, demand_m3s: np.ndarray, days_of_year: np.ndarray,
+                          environmental_flow_m3s: float) -> float:
+    """The simulator's daily average squared deficit (module doc) of daily mean releases and
+    demands on the given days of the 365-day year."""
+    deficit = np.maximum(demand_m3s - np.maximum(release_m3s - environmental_flow_m3s, 0.0), 0.0)
+    first, last = DOUBLED_DEFICIT_DAYS
+    factor = np.where((days_of_year >= first) & (days_of_year <= last), SUMMER_DEFICIT_FACTOR, 1.0)
+    return float(np.mean((factor * deficit) ** 2))
+
+
+def lake_objectives(columns: dict[str, np.ndarray], settings: MetricSettings, start: dt.datetime | None = None,
+                    storage_start_m3: float | None = None) -> dict:
+    """The lake's objectives of the module doc that `settings`, `start` and the columns allow."""
+    level = _column(columns, "level_m")
+    hours = len(level)
+    out: dict = {"max_level_m": float(level.max())}
+    if settings.flood_level_m is not None:
+        above = np.maximum(level - settings.flood_level_m, 0.0)
+        out["flood_level_m"] = float(settings.flood_level_m)
+        out["flood_hours"] = int((level > settings.flood_level_m).sum())
+        out["flood_depth_sum_m_h"] = float(above.sum())
+    step_s = _step_s(columns)
+    storage = _column(columns, "storage_m3", hours) if "storage_m3" in columns else None
+    release = _column(columns, "release_m3s", hours)
+    demand = _column(columns, "demand_m3s", hours)
+    if storage is not None:
+        out["final_storage_m3"] = float(storage[-1])
+        if storage_start_m3 is None and step_s is not None and settings.area_m2 is not None:
+            inflow = _column(columns, "inflow_m3s", hours)
+            storage_start_m3 = float(storage[0] - step_s * (inflow[0] - release[0]))
+    delta_m3s = None
+    if storage is not None and storage_start_m3 is not None and step_s is not None:
+        out["storage_start_m3"] = float(storage_start_m3)
+        out["storage_change_m3"] = float(storage[-1] - storage_start_m3)
+        delta_m3s = out["storage_change_m3"] / (hours * step_s)
+        out["terminal_release_shift_m3s"] = delta_m3s
+        depth = np.maximum(settings.dry_level_m - level, 0.0)
+        out["cumulative_cost_terminal"] = float(DRY_COST_WEIGHT * depth.sum()
+                                                + np.maximum(demand - (release + delta_m3s), 0.0).sum())
+    if start is None or step_s is None or SECONDS_PER_DAY % step_s:
+        return out
+    per_day = int(SECONDS_PER_DAY // step_s)
+    days = hours // per_day
+    if days == 0:
+        return out
+    whole = slice(0, days * per_day)
+    end_of_day = level[whole][per_day - 1 :: per_day]
+    doy = np.array([day_of_year_365((start + dt.timedelta(days=d)).date()) for d in range(days)])
+    out["days"] = days
+    out["dry_days"] = int((end_of_day < settings.dry_level_m).sum())
+    if settings.flood_level_m is not None:
+        out["flood_days"] = int((end_of_day > settings.flood_level_m).sum())
+        out["flood_days_per_year"] = out["flood_days"] / (days / DAYS_PER_YEAR)
+    if settings.environmental_flow_m3s is not None:
+        daily_release = release[whole].reshape(days, per_day).mean(axis=1)
+        daily_demand = demand[whole].reshape(days, per_day).mean(axis=1)
+        mef = settings.environmental_flow_m3s
+        out["environmental_flow_m3s"] = float(mef)
+        out["squared_deficit"] = daily_squared_deficit(daily_release, daily_demand, doy, mef)
+        if delta_m3s is not None:
+            out["squared_deficit_terminal"] = daily_squared_deficit(daily_release + delta_m3s, daily_demand, doy, mef)
+    return out
 
 
 def spread(values) -> dict[str, float]:

@@ -13,10 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from . import defaults, lake_data, paths
-from .fmu import Slave
+from .closed_loop import run_plant
 
 #: Seconds per hour: the replay steps the Reservoir hour by hour, as the record's daily values
 #: are held for 24 hours.
@@ -52,24 +51,16 @@ def run_reservoir(
     from_table: bool = False,
     progress: bool = True,
 ) -> np.ndarray:
-    """Drives the Reservoir with ideal actuator; returns the level after each value's span."""
+    """Drives the Reservoir with ideal actuator through the master's plant loop
+    (`closed_loop.run_plant`), each value held for `hours_per_value` hourly steps; returns the
+    level at the start and after each value's span."""
     steps = len(release_m3s) * hours_per_value
-    levels = [level_start_m]
-    with Slave(fmu_path, "replay") as lake:
-        lake.slave.setupExperiment(startTime=0.0, stopTime=steps * HOUR_S)
-        lake.set(level_start=level_start_m, ideal_actuator=True, inflow_from_table=from_table)
-        lake.slave.enterInitializationMode()
-        lake.slave.exitInitializationMode()
-        for k in tqdm(range(steps), desc="replay", unit="h", disable=not progress, leave=False):
-            day = k // hours_per_value
-            if not from_table:
-                lake.set(inflow=inflow_m3s[day])
-            lake.set(release_decision=release_m3s[day])
-            lake.slave.doStep(currentCommunicationPoint=k * HOUR_S, communicationStepSize=HOUR_S)
-            if (k + 1) % hours_per_value == 0:
-                levels.append(lake.get("level"))
-        lake.slave.terminate()
-    return np.array(levels)
+    inflow = np.zeros(steps) if from_table else np.repeat(np.asarray(inflow_m3s, dtype=float), hours_per_value)
+    columns, _, _ = run_plant(fmu_path, inflow, np.repeat(np.asarray(release_m3s, dtype=float), hours_per_value), steps,
+                              level_start_m, HOUR_S,
+                              reservoir_parameters={"ideal_actuator": True, "inflow_from_table": from_table},
+                              bar={"desc": "replay", "unit": "h", "disable": not progress, "leave": False})
+    return np.concatenate([[level_start_m], columns["level_m"][hours_per_value - 1 :: hours_per_value]])
 
 
 def replay_2000(fmu_path: Path = paths.RESERVOIR_FMU, days: int = 91, progress: bool = True) -> ReplayResult:

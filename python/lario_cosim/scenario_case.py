@@ -3,40 +3,15 @@
 
 from __future__ import annotations
 
-import datetime as dt
 import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from . import defaults, paths, report, seeds
+from .cases import bundled_inflow, hourly_inflow  # noqa: F401 - their home is cases; kept importable here
 from .closed_loop import LoopResult, run_closed_loop, write_run
 from .defaults import SCENARIO_MODELS, STRATEGY_CODES
-
-
-def bundled_inflow(reservoir_fmu: Path) -> tuple[list[dt.datetime], np.ndarray, str]:
-    """The daily inflow table bundled in the Reservoir FMU and what it is (observed/synthetic)."""
-    with zipfile.ZipFile(reservoir_fmu) as archive:
-        lines = archive.read("resources/inflow.csv").decode().splitlines()[1:]
-        note = archive.read("resources/DATA_SOURCE.txt").decode()
-    origin = "synthetic" if "origin: synthetic" in note else "observed"
-    days = [dt.datetime.fromisoformat(line.split(",")[0]) for line in lines]
-    return days, np.array([float(line.split(",")[1]) for line in lines]), origin
-
-
-def hourly_inflow(reservoir_fmu: Path, start: dt.datetime, hours: int) -> tuple[np.ndarray, float, str]:
-    """Hourly true inflow from `start` (daily values held for each hour), the inflow of the hour
-    before `start`, and the data origin."""
-    days, values, origin = bundled_inflow(reservoir_fmu)
-    by_day = dict(zip((d.date() for d in days), values))
-    series = []
-    for h in range(-1, hours):
-        day = (start + dt.timedelta(hours=h)).date()
-        if day not in by_day:
-            raise ValueError(f"the bundled inflow table has no value for {day}")
-        series.append(by_day[day])
-    return np.array(series[1:]), float(series[0]), origin
 
 
 def write_report(results: dict[str, LoopResult], metrics: dict[str, dict], out: Path, origin: str, notes: list[str],
@@ -80,13 +55,15 @@ def simulate(
     seed_count: int = 1,
     scenario_models: list[str] | None = None,
     ensemble_weighting: str = "equal",
+    ensemble_members: int | None = None,
 ) -> dict[str, dict]:
     """Runs each strategy for `hours` steps (None: the controller's DefaultExperiment, the
     paper's 2160) from the Reservoir's start_date, the strategies that use a scenario model once
     per model of `scenario_models` (None: both), and writes DIR/<run>/, DIR/report.md.
     With `seed_count` > 1 the runs that sample also run with the next seed_count - 1
     seeds (`seeds`), and their metrics gain `seed_spread`. The ensemble strategy plans on the
-    synthetic 50-member ensemble of `ensemble.synthetic_ensemble` with `ensemble_weighting`."""
+    synthetic ensemble of `ensemble.synthetic_ensemble` (`ensemble_members` members, None: all
+    50) with `ensemble_weighting`."""
     unknown = [s for s in strategies if s not in STRATEGY_CODES]
     if unknown:
         raise ValueError(f"unknown strategies {unknown}; choose from {list(STRATEGY_CODES)}")
@@ -104,7 +81,8 @@ def simulate(
     if "ensemble" in strategies:
         from .ensemble import synthetic_ensemble
 
-        members = synthetic_ensemble(case["start"], hours, case["horizon"], weighting=ensemble_weighting)
+        members = synthetic_ensemble(case["start"], hours, case["horizon"], weighting=ensemble_weighting,
+                                     **({} if ensemble_members is None else {"members": ensemble_members}))
         print(f"ensemble: {len(members.years)} members, the years {members.years[0]}-{members.years[-1]} "
               f"rescaled to the current flow, {ensemble_weighting} weights (docs/ensemble.md)")
     out.mkdir(parents=True, exist_ok=True)
