@@ -196,3 +196,65 @@ def test_one_seed_is_no_spread_and_runs_nothing_more(tmp_path):
 
     assert seeds.run_seed_spreads(["scenario@prophet-daily-ar"], [11], {"scenario@prophet-daily-ar": {}}, tmp_path,
                                   run) == {}
+
+
+# ---------------------------------------------------------------------------------------------
+# The lake's objectives (metrics.lake_objectives), on two days worked out by hand
+
+
+def _two_days(start_month: int) -> tuple[dict, metrics.MetricSettings, dt.datetime]:
+    """48 hourly steps from 00:00 of the 1st of `start_month` 2001. Day 1 ends at 1.30 m (above
+    h_F = 1.24) after 3 hours above it; day 2 ends at 1.20 m. Releases: day 1 100 m3/s, day 2
+    50 m3/s; demand 80 both days; MEF 5. Storage from A = 1e6 m2, h0 = -0.5."""
+    level = np.concatenate([np.full(21, 1.0), [1.25, 1.26, 1.30], np.full(23, 1.1), [1.20]])
+    area, h0 = 1e6, -0.5
+    columns = {"time_s": 3600.0 * np.arange(1, 49), "level_m": level, "storage_m3": area * (level - h0),
+               "demand_m3s": np.full(48, 80.0), "release_m3s": np.concatenate([np.full(24, 100.0), np.full(24, 50.0)])}
+    columns["inflow_m3s"] = columns["release_m3s"].copy()
+    settings = metrics.MetricSettings(dry_level_m=H_D, flood_level_m=1.24, environmental_flow_m3s=5.0, area_m2=area,
+                                      h0_m=h0)
+    return columns, settings, dt.datetime(2001, start_month, 1)
+
+
+def test_flood_days_hours_and_depth_are_counted_at_the_flood_level():
+    columns, settings, start = _two_days(1)
+    m = metrics.run_metrics(columns, 1.0, settings, start=start, storage_start_m3=1e6 * 1.5)
+    # Only day 1 ends above 1.24 m; hours above: 1.25, 1.26, 1.30.
+    assert (m["days"], m["flood_days"], m["flood_hours"]) == (2, 1, 3)
+    assert m["flood_depth_sum_m_h"] == pytest.approx(0.01 + 0.02 + 0.06)
+    assert m["flood_days_per_year"] == pytest.approx(1 / (2 / 365))
+    assert m["max_level_m"] == 1.30 and m["dry_days"] == 0
+
+
+@pytest.mark.parametrize("month, factor", [(1, 1.0), (5, 2.0), (8, 2.0), (9, 1.0)])
+def test_the_squared_deficit_is_the_simulators_with_may_to_august_doubled(month, factor):
+    columns, settings, start = _two_days(month)
+    m = metrics.run_metrics(columns, 1.0, settings, start=start)
+    # Day 1: r - MEF = 95 >= w = 80, no deficit. Day 2: d = 80 - (50 - 5) = 35, doubled in May-August.
+    assert m["squared_deficit"] == pytest.approx(((factor * 35.0) ** 2 + 0.0) / 2)
+
+
+def test_the_terminal_reading_spreads_the_storage_change_over_the_run():
+    columns, settings, start = _two_days(1)
+    # The run ends at 1.20 m from a start of 1.0 m: 0.2 m x 1e6 m2 kept, 2e5 m3 over 48 h.
+    m = metrics.run_metrics(columns, 1.0, settings, start=start, storage_start_m3=1e6 * 1.5)
+    delta = 2e5 / (48 * 3600.0)
+    assert m["storage_change_m3"] == pytest.approx(2e5)
+    assert m["terminal_release_shift_m3s"] == pytest.approx(delta)
+    assert m["squared_deficit_terminal"] == pytest.approx((35.0 - delta) ** 2 / 2)
+    # J's demand part: 24 hours of w - r = 30, each less delta.
+    assert m["cumulative_cost"] == pytest.approx(24 * 30.0)
+    assert m["cumulative_cost_terminal"] == pytest.approx(24 * (30.0 - delta))
+    # Without the start storage it is the first step's mass balance (inflow = release here).
+    again = metrics.run_metrics(columns, 1.0, settings, start=start)
+    assert again["storage_start_m3"] == pytest.approx(columns["storage_m3"][0])
+    # Without a calendar, no daily objectives (and no silent guess of the day of the year).
+    assert "squared_deficit" not in metrics.run_metrics(columns, 1.0, settings)
+
+
+def test_the_summer_days_are_121_to_243_of_the_365_day_year():
+    from lario_cosim.inflow_generator import day_of_year_365
+
+    assert metrics.DOUBLED_DEFICIT_DAYS == (day_of_year_365(dt.date(2001, 5, 1)), day_of_year_365(dt.date(2001, 8, 31)))
+    # 29 February is read as 28 February, so a leap year's May still starts on day 121.
+    assert day_of_year_365(dt.date(2000, 5, 1)) == 121

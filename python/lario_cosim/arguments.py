@@ -8,6 +8,7 @@ by ctypes: 4294967676 became 380).
 
 from __future__ import annotations
 
+import datetime as dt
 import math
 from pathlib import Path
 
@@ -93,3 +94,20 @@ def missing_fmu(*fmus: str) -> str | None:
         if not fmu.is_file():
             return f"{fmu} does not exist; run `make fmus` first"
     return None
+
+
+def window(start: str | None, days: int | None, hours: int | None) -> tuple[dt.date | None, int | None]:
+    """(`--start` as a date, the hours of `--days` or `--hours`); ValueError naming the option
+    for a date that is not YYYY-MM-DD, both lengths given, or fewer than one day."""
+    if days is not None and hours is not None:
+        raise ValueError("give --days or --hours, not both")
+    if days is not None:
+        if days < 1:
+            raise ValueError(f"--days = {days}: at least 1 day is needed")
+        hours = days * 24
+    if start is None:
+        return None, hours
+    try:
+        return dt.date.fromisoformat(start), hours
+    except ValueError:
+        raise ValueError(f"--start = {start!r} is not a date YYYY-MM-DD") from None

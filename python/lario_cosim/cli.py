@@ -131,17 +131,18 @@ def _simulate(args: argparse.Namespace) -> int:
     parameters = controller_parameters(args, ("scenario_count", "seed", "solver", "retrain_interval", "dry_constraint",
                                               "ensemble_augment"))
     try:
-        arguments.check_hours(args.hours)
+        start, hours = arguments.window(args.start, args.days, args.hours)
+        arguments.check_hours(hours)
         arguments.check_parameters(args.controller, parameters, OPTION_NAMES)
         partial = _fresh_run_folder(out)
     except (ValueError, OSError) as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return 2
     try:
-        simulate(parse_strategies(args.strategies), args.hours, partial, Path(args.controller),
+        simulate(parse_strategies(args.strategies), hours, partial, Path(args.controller),
                  Path(args.reservoir), controller_parameters=parameters, progress=not args.quiet,
                  seed_count=args.seeds, scenario_models=parse_models(args.scenario_models),
-                 ensemble_weighting=args.ensemble_weighting, ensemble_members=args.ensemble_members)
+                 ensemble_weighting=args.ensemble_weighting, ensemble_members=args.ensemble_members, start=start)
         _finish_run(partial, out)
     except KeyboardInterrupt:
         print(f"lario-cosim: interrupted; the unfinished run is in {partial} (marked {INCOMPLETE_MARKER}), "
@@ -266,8 +267,14 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--out", default="out/replay")
     replay.set_defaults(run=_replay)
 
-    sim = commands.add_parser("simulate", help="closed loop ScenarioMPC + Reservoir over the paper's case")
-    _add_common(sim, "out/simulate", "; and ensemble, a synthetic 50-member ensemble from the record (docs/ensemble.md): all,ensemble runs all five")
+    sim = commands.add_parser("simulate", help="closed loop ScenarioMPC + Reservoir over the paper's case or a window "
+                                               "of the record")
+    _add_common(sim, "out/simulate", "; ensemble, a synthetic 50-member ensemble from the record (docs/ensemble.md); "
+                                     "historical, the record's release replayed (no controller): all,ensemble,historical "
+                                     "runs all six")
+    sim.add_argument("--start", help="YYYY-MM-DD: run from that day of the record, from its observed level, with both "
+                                     "FMUs' start_date set to it (default: the paper's case, the FMUs' own start date)")
+    sim.add_argument("--days", type=int, help="the window's length in days (instead of --hours)")
     sim.add_argument("--seeds", type=int, default=1,
                      help="run the strategies that sample (scenario) with N seeds, --seed and the next N-1, and "
                           "report the spread (min, median, max); default 1")
@@ -318,7 +325,10 @@ def build_parser() -> argparse.ArgumentParser:
     ver.set_defaults(run=_verify)
 
     from . import tradeoff
+    from .benchmark import command as benchmark
+
     tradeoff.add_parser(commands)
+    benchmark.add_parser(commands)
     return parser
 
 

@@ -45,6 +45,16 @@ METRIC_ROWS = [
     ("cumulative cost J", "cumulative_cost", "{:.1f}"),
     ("  dry part c_d sum C_dry", "dry_cost", "{:.1f}"),
     ("  demand part sum C_dmd", "demand_cost", "{:.1f}"),
+    ("J with the terminal storage value", "cumulative_cost_terminal", "{:.1f}"),
+    ("flood days (end-of-day level > h_F)", "flood_days", "{}"),
+    ("flood hours, h > h_F", "flood_hours", "{}"),
+    ("flood depth-sum [m h]", "flood_depth_sum_m_h", "{:.3f}"),
+    ("maximum level [m]", "max_level_m", "{:.3f}"),
+    ("daily squared deficit (Polimi)", "squared_deficit", "{:.1f}"),
+    ("  with the terminal storage value", "squared_deficit_terminal", "{:.1f}"),
+    ("dry depth-sum [m h]", "dry_depth_sum_m_h", "{:.4f}"),
+    ("final storage [hm3]", "final_storage_m3", "hm3"),
+    ("storage change from the start [hm3]", "storage_change_m3", "hm3"),
     *[(f"{name} steps", f"status:{name}", "{}") for name in PLAN_STATUS],
     ("solve time total [s]", "solve_time_total_s", "{:.2f}"),
     ("solve time per step [ms]", "solve_time_per_step_s", None),
@@ -94,6 +104,8 @@ def _format(value, fmt: str | None) -> str:
         return f"{1e3 * value:.2f}"
     if fmt == "mm":
         return f"{1e3 * value:.2f}"
+    if fmt == "hm3":
+        return f"{1e-6 * value:.2f}"
     return fmt.format(value)
 
 
@@ -368,7 +380,8 @@ def plot_runs(results_columns: dict[str, dict[str, np.ndarray]], metrics: dict[s
     top.set_ylabel("level [m]")
     bottom.set_ylabel("release [m3/s]")
     bottom.set_xlabel(f"hour from {start:%Y-%m-%d}")
-    top.set_title(f"Lake Como, Jan-Mar 2000 ({origin} inflow): level and release (paper Fig. 3)")
+    top.set_title(f"Lake Como, {case.get('window') or f'{start:%Y-%m-%d}'} ({origin} inflow): level and release"
+                  + (" (paper Fig. 3)" if case.get("paper", True) else ""))
     top.legend(fontsize=8)
     bottom.legend(fontsize=8)
     for ax in (top, bottom):
@@ -466,11 +479,14 @@ def write_case_report(results_columns: dict[str, dict[str, np.ndarray]], metrics
     case = {**case, "inflow_text": f"{origin} daily values held for each hour"}
     pngs = plot_runs(results_columns, metrics, out, origin, case)
     first = next(iter(metrics.values()))
+    window = case.get("window") or f"{case['start']:%Y-%m-%d}"
+    source = (f"the Lake Como record from {case['start']:%Y-%m-%d}" if origin == "observed"
+              else "no data folder: the synthetic Lake-Como-like default")
     lines = [
-        "# lario closed loop: the paper's case",
+        f"# lario closed loop: {window}" + (" (the paper's case)" if case.get("paper", True) else ""),
         "",
-        f"- Inflow: **{origin}** ({'the Lake Como record, 2000' if origin == 'observed' else 'no data folder: the synthetic Lake-Como-like default'}), daily values held for each hour.",
-        f"- {first['hours']} hourly steps from {case['start']:%Y-%m-%d}, start level {case['level_start_m']:g} m.",
+        f"- Inflow: **{origin}** ({source}), daily values held for each hour.",
+        f"- Window {window}: {first['hours']} hourly steps from {case['start']:%Y-%m-%d}, start level {case['level_start_m']:g} m.",
         "- Runs: the strategies that use a scenario model (scenario, deterministic-forecast) run once per model, "
         "`strategy@model`: prophet-daily-ar (Prophet on the daily log means with AR errors, held hourly; the "
         "controller's default, docs/scenarios.md) and prophet-hourly (the paper's Prophet on the hourly series).",

@@ -1,16 +1,20 @@
-"""The paper's case: the FMUs' default experiment (2160 hourly steps) from their start date
-(2000-01-01), every strategy, with a report."""
+"""`lario-cosim simulate`: the paper's case (the FMUs' default experiment, 2160 hourly steps from
+their start date, 2000-01-01) or any window of the record (`--start`, `--days`/`--hours`), every
+strategy and the historical release, with a report. Without `--start` the run is the paper's
+case exactly as before: no start date or level is set on the FMUs."""
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 from pathlib import Path
 
 import numpy as np
 
-from . import defaults, paths, report, seeds
+from . import defaults, lake_data, paths, report, seeds
 from .cases import bundled_inflow, hourly_inflow  # noqa: F401 - their home is cases; kept importable here
-from .closed_loop import LoopResult, run_closed_loop, write_run
+from .cases import Case, observed_release, paper_case, record_window, window_label
+from .closed_loop import HISTORICAL, LoopResult, run_closed_loop, write_run
 from .defaults import SCENARIO_MODELS, STRATEGY_CODES
 
 
@@ -43,6 +47,25 @@ def case_settings(controller_fmu: Path, reservoir_fmu: Path, controller_paramete
     }
 
 
+def window_case(start: dt.date | None, hours: int, horizon: int, reservoir_fmu: Path) -> tuple[Case, str, list[str]]:
+    """The case of a run: the paper's (`start` None: the Reservoir's start date, its bundled
+    table, its `level_start`) or the record's window from `start` with the level observed that
+    day; without the data folder, the bundled table from `start` and the Reservoir's
+    `level_start`. Returns the case, the data origin and notes for the report."""
+    if start is None:
+        case = paper_case(reservoir_fmu, hours, horizon)
+        return case, "synthetic" if case.origin == "synthetic" else "observed", []
+    if lake_data.data_available():
+        return record_window(start, hours, horizon), "observed", [
+            f"Window from {start}: the record's daily inflow from that day, the level observed on it "
+            "(the Reservoir's level_start), both FMUs' start_date set to it."]
+    first = dt.datetime.combine(start, dt.time())
+    inflow, previous, origin = hourly_inflow(reservoir_fmu, first, hours + horizon)
+    return (Case(f"window-{start}", origin, inflow, previous, None, first, hours), origin,
+            [f"No data folder: the inflow is the Reservoir FMU's bundled table ({origin}) from {start}, from the "
+             "Reservoir's level_start (no observed level to start from)."])
+
+
 def simulate(
     strategies: list[str],
     hours: int | None,
@@ -56,17 +79,19 @@ def simulate(
     scenario_models: list[str] | None = None,
     ensemble_weighting: str = "equal",
     ensemble_members: int | None = None,
+    start: dt.date | None = None,
 ) -> dict[str, dict]:
     """Runs each strategy for `hours` steps (None: the controller's DefaultExperiment, the
-    paper's 2160) from the Reservoir's start_date, the strategies that use a scenario model once
-    per model of `scenario_models` (None: both), and writes DIR/<run>/, DIR/report.md.
-    With `seed_count` > 1 the runs that sample also run with the next seed_count - 1
+    paper's 2160) from the Reservoir's start_date, or from `start` (`window_case`), the
+    strategies that use a scenario model once per model of `scenario_models` (None: both), and
+    writes DIR/<run>/, DIR/report.md. `historical` is the record's release replayed by the
+    master. With `seed_count` > 1 the runs that sample also run with the next seed_count - 1
     seeds (`seeds`), and their metrics gain `seed_spread`. The ensemble strategy plans on the
     synthetic ensemble of `ensemble.synthetic_ensemble` (`ensemble_members` members, None: all
     50) with `ensemble_weighting`."""
-    unknown = [s for s in strategies if s not in STRATEGY_CODES]
+    unknown = [s for s in strategies if s not in STRATEGY_CODES and s != HISTORICAL]
     if unknown:
-        raise ValueError(f"unknown strategies {unknown}; choose from {list(STRATEGY_CODES)}")
+        raise ValueError(f"unknown strategies {unknown}; choose from {[*STRATEGY_CODES, HISTORICAL]}")
     models = list(SCENARIO_MODELS) if scenario_models is None else scenario_models
     unknown = [m for m in models if m not in SCENARIO_MODELS]
     if unknown or not models:
@@ -76,36 +101,51 @@ def simulate(
     if hours is None:
         hours = defaults.default_experiment(controller_fmu).steps
     case = case_settings(controller_fmu, reservoir_fmu, controller_parameters)
-    inflow, previous, origin = hourly_inflow(reservoir_fmu, case["start"], hours + case["horizon"])
+    window, origin, window_notes = window_case(start, hours, case["horizon"], reservoir_fmu)
+    calendar = window.start or case["start"]
+    if window.level_start_m is not None:
+        case["level_start_m"] = window.level_start_m
+    case.update(start=calendar, window=window_label(calendar, hours), paper=start is None)
+    release = None
+    if HISTORICAL in strategies:
+        if not lake_data.data_available():
+            raise ValueError(f"the historical run replays the record's release: no Lake Como record at "
+                             f"{paths.data_dir()} (set LARIO_DATA)")
+        release = observed_release(calendar, hours)
     members = None
     if "ensemble" in strategies:
         from .ensemble import synthetic_ensemble
 
-        members = synthetic_ensemble(case["start"], hours, case["horizon"], weighting=ensemble_weighting,
+        members = synthetic_ensemble(calendar, hours, case["horizon"], weighting=ensemble_weighting,
                                      **({} if ensemble_members is None else {"members": ensemble_members}))
         print(f"ensemble: {len(members.years)} members, the years {members.years[0]}-{members.years[-1]} "
               f"rescaled to the current flow, {ensemble_weighting} weights (docs/ensemble.md)")
     out.mkdir(parents=True, exist_ok=True)
     results, metrics = {}, {}
+
+    def run(name: str, parameters: dict, progress: bool) -> LoopResult:
+        strategy = HISTORICAL if name == HISTORICAL else defaults.run_parameters(name, parameters)[0]
+        if strategy != HISTORICAL:
+            parameters = defaults.run_parameters(name, parameters)[1]
+        return run_closed_loop(controller_fmu, reservoir_fmu, strategy, window.inflow_m3s, hours,
+                               level_start_m=window.level_start_m, controller_parameters=parameters,
+                               progress=progress, previous_inflow_m3s=window.previous_inflow_m3s, run_name=name,
+                               ensemble=members if strategy == "ensemble" else None, start=window.start,
+                               release_schedule_m3s=release)
+
     for name in defaults.runs(strategies, models):
-        strategy, parameters = defaults.run_parameters(name, controller_parameters)
-        result = run_closed_loop(controller_fmu, reservoir_fmu, strategy, inflow, hours,
-                                 controller_parameters=parameters, progress=progress,
-                                 previous_inflow_m3s=previous, run_name=name,
-                                 ensemble=members if strategy == "ensemble" else None)
+        result = run(name, controller_parameters or {}, progress)
         results[name] = result
         metrics[name] = write_run(result, out)
         metrics[name]["mean_inflow_m3s"] = float(np.mean(result.columns["inflow_m3s"]))
+        metrics[name]["window"] = case["window"]
         m = metrics[name]
-        print(f"{name}: min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
+        print(f"{name} ({case['window']}): min level {m['min_level_m']:.3f} m, dry hours {m['dry_hours']}, "
               f"deficit hours {m['deficit_hours']}, J {m['cumulative_cost']:.1f}, "
               f"solve {m['solve_time_total_s']:.1f} s, wall {m['wall_time_s']:.1f} s")
 
     def another_seed(name: str, seed: int, directory: Path) -> dict:
-        strategy, parameters = defaults.run_parameters(name, controller_parameters)
-        result = run_closed_loop(controller_fmu, reservoir_fmu, strategy, inflow, hours,
-                                 controller_parameters={**parameters, "seed": seed},
-                                 progress=progress, previous_inflow_m3s=previous, run_name=name)
+        result = run(name, {**(controller_parameters or {}), "seed": seed}, progress)
         m = write_run(result, directory)
         print(f"{name}, seed {seed}: dry hours {m['dry_hours']}, J {m['cumulative_cost']:.1f}")
         return m
@@ -113,7 +153,7 @@ def simulate(
     spreads = seeds.run_seed_spreads(list(results), seed_values, metrics, out, another_seed)
     for strategy, spread in spreads.items():
         metrics[strategy]["seed_spread"] = spread
-    report_md = write_report(results, metrics, out, origin, notes or [], case, spreads)
+    report_md = write_report(results, metrics, out, origin, [*window_notes, *(notes or [])], case, spreads)
     (out / "metrics.json").write_text(json.dumps({s: {k: v for k, v in m.items() if k != "cumulative_cost_series"} for s, m in metrics.items()}, indent=1) + "\n")
     print(f"wrote {report_md}")
     return metrics

@@ -61,9 +61,10 @@ def write_atomic(path: Path, text: str) -> None:
 
 
 def record_result(out: Path, task: Task, result: dict) -> None:
-    """Writes a finished task's CSV (and drops an older error file), or its error file."""
+    """Writes a finished task's CSV (and drops an older error file), or its error file. A
+    result's `info` (a dict) joins the task's header."""
     info = {"realization": task.realization, "strategy": task.strategy, "wall_time_s": result["wall_time_s"],
-            "worker": result["worker"], "finished_utc": now_utc()}
+            "worker": result["worker"], "finished_utc": now_utc(), **result.get("info", {})}
     if not result["ok"]:
         write_atomic(error_file(out, task), json.dumps({**info, "error": result["error"],
                                                           "traceback": result["traceback"]}, indent=1) + "\n")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import paired
 from .errors import TradeoffError
 
 #: The confidence of the intervals on the per-horizon frequency (two-sided).
@@ -17,18 +18,12 @@ BOOTSTRAP_BLOCK_HORIZONS = 2
 
 
 def clopper_pearson(successes: int, trials: int, confidence: float = INTERVAL_CONFIDENCE) -> tuple[float, float]:
-    """The two-sided Clopper-Pearson interval of a binomial proportion (exact, from the beta
-    quantiles). (0, 1) for no trials."""
-    from scipy.stats import beta
-
-    if trials < 0 or not 0 <= successes <= trials:
-        raise TradeoffError(f"need 0 <= successes <= trials (got {successes}, {trials})")
-    if trials == 0:
-        return 0.0, 1.0
-    alpha = 1.0 - confidence
-    low = 0.0 if successes == 0 else float(beta.ppf(alpha / 2, successes, trials - successes + 1))
-    high = 1.0 if successes == trials else float(beta.ppf(1 - alpha / 2, successes + 1, trials - successes))
-    return low, high
+    """The two-sided Clopper-Pearson interval of a binomial proportion (`paired.clopper_pearson`);
+    TradeoffError for counts that are not a proportion."""
+    try:
+        return paired.clopper_pearson(successes, trials, confidence)
+    except ValueError as error:
+        raise TradeoffError(str(error)) from None
 
 
 def violation_events(flags: np.ndarray, horizon: int) -> int:

@@ -1,0 +1,101 @@
+"""`lario-cosim benchmark`: the benchmark from the command line."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .. import arguments
+from ..campaigns.store import CampaignError
+from ..defaults import SCENARIO_MODELS
+from .campaign import run_benchmark
+from .plan import BENCHMARK_STRATEGIES, SMALL_DAYS, SMALL_SCENARIO_COUNT, BenchmarkConfig, BenchmarkError
+
+#: The benchmark's options that set a ScenarioMPC parameter (argparse dest -> parameter).
+CONTROLLER_OPTIONS = {"scenario_count": "scenario_count", "seed": "seed", "solver": "solver",
+                      "retrain_interval": "retrain_interval"}
+OPTION_NAMES = {"scenario_count": "--scenario-count", "seed": "--seed", "retrain_interval": "--retrain-interval"}
+
+
+def add_parser(commands) -> None:
+    parser = commands.add_parser(
+        "benchmark", help="every strategy over the record's test years (calendar years) and the paper's case, "
+                          "against the historical release, with paired statistics (docs/benchmark.md)")
+    parser.add_argument("--years", default="test", help="test (the record's test years) or a comma list of years")
+    parser.add_argument("--no-paper", action="store_true", help="leave out the paper's case (Jan-Mar 2000)")
+    parser.add_argument("--strategies", default="all",
+                        help="all, or a comma list of " + ", ".join(BENCHMARK_STRATEGIES))
+    parser.add_argument("--scenario-models", default="both",
+                        help="both, or a comma list of " + ", ".join(SCENARIO_MODELS))
+    parser.add_argument("--days", type=int, help="run the first N days of each year (and of the paper's case) "
+                                                 "instead of the whole year")
+    parser.add_argument("--small", action="store_true",
+                        help=f"the CI size: --days {SMALL_DAYS} and K = {SMALL_SCENARIO_COUNT} unless given")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core; "
+                                                   "0: serial, no Dask)")
+    where.add_argument("--scheduler", help="an existing Dask scheduler, tcp://host:port")
+    parser.add_argument("--fmu-transfer", choices=["auto", "path", "upload"], default="auto",
+                        help="how the FMUs reach the workers (auto: upload with --scheduler)")
+    parser.add_argument("--scenario-count", type=int, help="K (default: the controller's scenario_count)")
+    parser.add_argument("--seed", type=int, help="seed of the controller's scenario sampler (default: its seed)")
+    parser.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")
+    parser.add_argument("--solver", help="the controller's solver (default: its start value)")
+    arguments.add_fmu_options(parser)
+    parser.add_argument("--out", default="out/benchmark")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.set_defaults(run=main)
+
+
+def _list(text: str, every: list[str], word: str) -> list[str]:
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    return [n for s in names for n in (every if s == word else [s])]
+
+
+def config_of(args) -> BenchmarkConfig:
+    """The BenchmarkConfig of the command line; ValueError naming a bad option."""
+    years = None
+    if args.years.strip() != "test":
+        try:
+            years = [int(y) for y in args.years.split(",") if y.strip()]
+        except ValueError:
+            raise ValueError(f"--years = {args.years!r}: `test` or a comma list of years") from None
+    days = args.days
+    parameters = {CONTROLLER_OPTIONS[o]: getattr(args, o) for o in CONTROLLER_OPTIONS if getattr(args, o) is not None}
+    if args.small:
+        days = SMALL_DAYS if days is None else days
+        parameters.setdefault("scenario_count", SMALL_SCENARIO_COUNT)
+    return BenchmarkConfig(years=years, paper_case=not args.no_paper,
+                           strategies=_list(args.strategies, list(BENCHMARK_STRATEGIES), "all"),
+                           scenario_models=_list(args.scenario_models, list(SCENARIO_MODELS), "both"),
+                           days=days, controller_parameters=parameters)
+
+
+def main(args) -> int:
+    if args.workers is not None and args.workers < 0:
+        print("lario-cosim: --workers must be >= 0 (0 runs the tasks serially, without Dask)", file=sys.stderr)
+        return 2
+    problem = arguments.fmi_variant(args) or arguments.missing_fmu(args.controller, args.reservoir)
+    if problem:
+        print(f"lario-cosim: {problem}", file=sys.stderr)
+        return 2
+    try:
+        config = config_of(args)
+        arguments.check_parameters(args.controller, config.controller_parameters, OPTION_NAMES)
+    except ValueError as error:
+        print(f"lario-cosim: {error}", file=sys.stderr)
+        return 2
+    upload = {"auto": None, "path": False, "upload": True}[args.fmu_transfer]
+    out = Path(args.out)
+    try:
+        run = run_benchmark(config, out, Path(args.controller), Path(args.reservoir), workers=args.workers,
+                            scheduler=args.scheduler, upload_fmus=upload, progress=not args.quiet)
+    except (BenchmarkError, CampaignError) as error:
+        print(f"lario-cosim: {error}", file=sys.stderr)
+        return 2
+    print(f"{run.executor}: {run.tasks_run} tasks run ({run.tasks_failed} failed), {run.tasks_skipped} skipped, "
+          f"{run.elapsed_s:.1f} s")
+    if run.interrupted:
+        return 130
+    print(f"wrote {out / 'report.md'}, {out / 'benchmark.csv'}, {out / 'paired.csv'}, {out / 'pareto.png'}")
+    return 1 if run.tasks_failed else 0

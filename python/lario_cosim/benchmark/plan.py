@@ -1,0 +1,174 @@
+"""What the benchmark runs: the cases (the record's test years as calendar years, and the
+paper's case), the runs (every strategy, the historical release, and the places of the sop
+strategy and the perfect-foresight bound), and which (case, run) pairs the FMUs can run.
+
+A run that the build cannot run is not an error: the controller FMU is asked once per (year,
+run) whether it initializes on that year's start date with that run's parameters
+(`closed_loop.probe_controller`), and what it answers is kept in campaign.json and printed in
+the report as the reason. Today's controller fits its scenario model on a bundled 1999 history
+and refuses a start before it, so the scenario and deterministic-forecast runs of the years
+before 2000 are reported as not run; the day the FMUs start anywhere in the record, the same
+command runs them, unchanged.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .. import defaults, lake_data
+from ..cases import Case, calendar_year, days_covering, paper_case, record_window
+from ..closed_loop import HISTORICAL, probe_controller
+from ..defaults import MODEL_STRATEGIES, SCENARIO_MODELS, STRATEGY_CODES
+from . import bound
+
+#: The standard operating policy: a controller strategy (in Rust, so that any importer runs it)
+#: that another change adds to the controller's `strategy` parameter; the benchmark runs it as
+#: soon as the FMU declares it.
+SOP = "sop"
+#: Every strategy of the benchmark, in report order.
+BENCHMARK_STRATEGIES = ("scenario", "deterministic-forecast", "deterministic-climatology", "oracle", SOP, HISTORICAL,
+                        bound.BOUND)
+#: The case of the paper (January-March 2000, the FMUs' own experiment).
+PAPER_CASE = "paper-2000"
+#: --small: days of each window, and K, unless given.
+SMALL_DAYS = 7
+SMALL_SCENARIO_COUNT = 20
+
+
+class BenchmarkError(ValueError):
+    """Bad benchmark input (an unknown strategy or year, a missing record)."""
+
+
+@dataclass
+class BenchmarkConfig:
+    """What a benchmark computes. `years` None: the record's test years; `days` None: each
+    year whole (1 January to 31 December), else its first `days` days (and the paper's case
+    as long); `controller_parameters` go to the ScenarioMPC FMU as they are."""
+
+    years: list[int] | None = None
+    paper_case: bool = True
+    strategies: list[str] = field(default_factory=lambda: list(BENCHMARK_STRATEGIES))
+    scenario_models: list[str] = field(default_factory=lambda: list(SCENARIO_MODELS))
+    days: int | None = None
+    controller_parameters: dict = field(default_factory=dict)
+
+    def validate(self) -> None:
+        unknown = [s for s in self.strategies if s not in BENCHMARK_STRATEGIES and s not in STRATEGY_CODES]
+        if unknown or not self.strategies:
+            raise BenchmarkError(f"unknown strategies {unknown}; choose from {', '.join(BENCHMARK_STRATEGIES)}")
+        if "ensemble" in self.strategies:
+            raise BenchmarkError("the ensemble strategy needs an ensemble forecast; the benchmark does not run it")
+        unknown = [m for m in self.scenario_models if m not in SCENARIO_MODELS]
+        if unknown or not self.scenario_models:
+            raise BenchmarkError(f"unknown scenario models {unknown}; choose from {', '.join(SCENARIO_MODELS)}")
+        if "scenario_model" in self.controller_parameters:
+            raise BenchmarkError("set the scenario models with --scenario-models, not as a controller parameter")
+        if self.days is not None and self.days < 1:
+            raise BenchmarkError(f"--days must be >= 1 (got {self.days})")
+        if not lake_data.data_available():
+            raise BenchmarkError("the benchmark runs the record's years and its historical release: no Lake Como "
+                                 "record (set LARIO_DATA)")
+        years = set(lake_data.record_years())
+        outside = [y for y in self.resolved_years() if y not in years]
+        if outside:
+            raise BenchmarkError(f"years {outside} are not in the record ({min(years)}-{max(years)})")
+
+    def resolved_years(self) -> list[int]:
+        return list(lake_data.record_test_years()) if self.years is None else list(self.years)
+
+
+def controller_strategies(config: BenchmarkConfig) -> list[str]:
+    """The requested strategies the controller FMU declares (sop only once it does)."""
+    return [s for s in config.strategies if s in STRATEGY_CODES]
+
+
+def runs(config: BenchmarkConfig) -> list[str]:
+    """The closed-loop runs: the controller's strategies (once per scenario model for those
+    that use one), then the historical release."""
+    names = defaults.runs(controller_strategies(config), config.scenario_models)
+    return names + ([HISTORICAL] if HISTORICAL in config.strategies else [])
+
+
+def absent(config: BenchmarkConfig) -> dict[str, str]:
+    """The requested strategies this build has no run for, and why."""
+    missing = {}
+    if SOP in config.strategies and SOP not in STRATEGY_CODES:
+        missing[SOP] = ("not in this controller FMU: its strategy parameter declares "
+                        + ", ".join(STRATEGY_CODES) + " (the standard operating policy is a controller strategy)")
+    if bound.BOUND in config.strategies:
+        reason = bound.unavailable()
+        if reason:
+            missing[bound.BOUND] = reason
+    return missing
+
+
+def case_names(config: BenchmarkConfig) -> list[str]:
+    return ([PAPER_CASE] if config.paper_case else []) + [f"year-{y}" for y in config.resolved_years()]
+
+
+def hours_of(config: BenchmarkConfig, name: str, controller_fmu: Path) -> int:
+    """The hours a case runs: the paper's DefaultExperiment, a whole calendar year, or --days."""
+    if config.days is not None:
+        return config.days * 24
+    if name == PAPER_CASE:
+        return defaults.default_experiment(controller_fmu).steps
+    year = int(name.removeprefix("year-"))
+    return (dt.date(year + 1, 1, 1) - dt.date(year, 1, 1)).days * 24
+
+
+def build_case(config: BenchmarkConfig, name: str, controller_fmu: Path, reservoir_fmu: Path, lookahead: int) -> Case:
+    """The case of a name: the paper's (bundled table, the FMUs' calendar and level_start) or a
+    calendar year of the record (from the level observed on 1 January, its own calendar)."""
+    hours = hours_of(config, name, controller_fmu)
+    if name == PAPER_CASE:
+        return paper_case(reservoir_fmu, hours, lookahead)
+    year = int(name.removeprefix("year-"))
+    if config.days is None:
+        return calendar_year(year, lookahead)
+    return record_window(dt.date(year, 1, 1), hours, lookahead, name)
+
+
+def probe(config: BenchmarkConfig, case: Case, run: str, controller_fmu: Path) -> str | None:
+    """None when the FMUs can run `run` on `case`, else why not (the controller's answer, or
+    the record's for the historical run)."""
+    if run == HISTORICAL:
+        return None
+    strategy, parameters = defaults.run_parameters(run, config.controller_parameters)
+    answer = probe_controller(controller_fmu, {"strategy": STRATEGY_CODES[strategy], **parameters}, case.start)
+    return None if answer is None else answer.replace("the controller FMU rejects the parameters", "refused")
+
+
+def uses_forecaster(run: str) -> bool:
+    return defaults.parse_run(run)[0] in MODEL_STRATEGIES if run != HISTORICAL else False
+
+
+def bundled_history_end(controller_fmu: Path) -> dt.date | None:
+    """The last day of the history bundled in the controller FMU (resources/<history_file>),
+    or None when it holds none."""
+    name = defaults.start_value(controller_fmu, "history_file") if "history_file" in defaults.start_values(
+        controller_fmu) else None
+    if not name:
+        return None
+    with zipfile.ZipFile(controller_fmu) as archive:
+        try:
+            lines = archive.read(f"resources/{name}").decode().strip().splitlines()
+        except KeyError:
+            return None
+    return dt.datetime.fromisoformat(lines[-1].split(",")[0]).date()
+
+
+def history_gaps(cases: list[Case], controller_fmu: Path) -> dict[str, int]:
+    """Days between the bundled history's end and each dated case's start (what the forecaster
+    bridges when it fits only that history)."""
+    end = bundled_history_end(controller_fmu)
+    if end is None:
+        return {}
+    return {c.name: (c.start.date() - end).days - 1 for c in cases if c.start is not None}
+
+
+__all__ = ["BENCHMARK_STRATEGIES", "BenchmarkConfig", "BenchmarkError", "PAPER_CASE", "SMALL_DAYS",
+           "SMALL_SCENARIO_COUNT", "SOP", "absent", "build_case", "case_names", "controller_strategies",
+           "days_covering", "history_gaps", "hours_of", "probe", "runs", "uses_forecaster"]

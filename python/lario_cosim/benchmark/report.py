@@ -1,0 +1,264 @@
+"""The benchmark's report: DIR/report.md, benchmark.csv (every (case, run) with its metrics),
+paired.csv (the paired tests), pareto.png (flood days against the squared deficit) and
+per_year.png. Nothing is bold unless it won a paired test (Holm-adjusted p < 0.05 with the
+bootstrap interval of the mean difference on its side of 0)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .. import paired
+from ..campaigns import store
+from ..cases import Case, window_label
+from ..closed_loop import HISTORICAL
+from . import aggregation
+from .aggregation import OBJECTIVES, PAIRED_OBJECTIVES
+from .plan import PAPER_CASE
+
+#: Marker and colour per strategy of the figures (a run `strategy@model`: the model's marker).
+COLORS = {"scenario": "tab:blue", "deterministic-forecast": "tab:orange", "deterministic-climatology": "tab:red",
+          "oracle": "tab:green", "sop": "tab:purple", HISTORICAL: "black", "perfect-foresight": "tab:gray"}
+MARKERS = {"prophet-daily-ar": "o", "prophet-hourly": "s", "": "D"}
+
+
+def _look(run: str) -> tuple[str, str]:
+    strategy, _, model = run.partition("@")
+    return COLORS.get(strategy, "tab:brown"), MARKERS.get(model, "^")
+
+
+def _cell(value, fmt: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return fmt.format(value)
+
+
+def _label(name: str, cases: dict[str, Case]) -> str:
+    return "paper-2000 (the FMUs' experiment)" if name == PAPER_CASE else name.removeprefix("year-")
+
+
+def per_year_table(table: list[dict], cases: dict[str, Case], runs: list[str], key: str, fmt: str) -> list[str]:
+    """Rows: the cases; columns: the runs; `–` where the run did not run on the case."""
+    values = aggregation.by_run(table, key, years_only=False)
+    lines = ["| case | " + " | ".join(runs) + " |", "|---|" + "---|" * len(runs)]
+    for name in cases:
+        lines.append(f"| {_label(name, cases)} | " + " | ".join(_cell(values.get(r, {}).get(name), fmt) for r in runs)
+                     + " |")
+    return lines
+
+
+def means_table(table: list[dict], runs: list[str]) -> list[str]:
+    """The mean annual objectives over the calendar years: each run over the years it ran (n),
+    and every run over the years all of them ran (the only means that compare)."""
+    keys = [(k, label, fmt) for k, label, fmt in OBJECTIVES if k in ("flood_days", "squared_deficit",
+                                                                     "squared_deficit_terminal", "cumulative_cost",
+                                                                     "dry_hours", "max_level_m")]
+    common = aggregation.common_cases(aggregation.by_run(table, "flood_days"), runs)
+    lines = [f"Over the years all runs finished ({len(common)}: {', '.join(c.removeprefix('year-') for c in common) or 'none'}):",
+             "", "| run | " + " | ".join(label for _, label, _ in keys) + " |", "|---|" + "---|" * len(keys)]
+    for run in runs:
+        cells = [_cell(aggregation.mean(aggregation.by_run(table, k).get(run, {}), common) if common else None, fmt)
+                 for k, _, fmt in keys]
+        lines.append(f"| {run} | " + " | ".join(cells) + " |")
+    lines += ["", "Each run over the years it ran (n):", "",
+              "| run | n | " + " | ".join(label for _, label, _ in keys) + " |", "|---|---|" + "---|" * len(keys)]
+    for run in runs:
+        own = aggregation.by_run(table, "flood_days").get(run, {})
+        cells = [_cell(aggregation.mean(aggregation.by_run(table, k).get(run, {})), fmt) for k, _, fmt in keys]
+        lines.append(f"| {run} | {len(own)} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def paired_table(comparisons: list[paired.Comparison], label: str) -> list[str]:
+    """One objective's pairs: mean difference a - b with its bootstrap interval, Wilcoxon p,
+    Holm's p, wins/ties/losses of a with the win rate's Clopper-Pearson interval, the pairs a
+    test would need for the difference seen, and the per-year differences."""
+    lines = [f"### {label}", "", "a - b; negative: a lower, i.e. better.", "",
+             "| a | b | n | mean a - b | 95 % bootstrap CI | Wilcoxon p | Holm p | a wins / ties / losses | "
+             "win rate (95 % CP) | pairs needed | per-year a - b |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in comparisons:
+        winner = paired.wins_test(c)
+        a = f"**{c.a}**" if winner == "a" else c.a
+        b = f"**{c.b}**" if winner == "b" else c.b
+        needed = "–" if c.required_pairs is None else f"{math.ceil(c.required_pairs)}"
+        per_year = ", ".join(f"{case.removeprefix('year-')}: {d:+.4g}" for case, d in zip(c.cases, c.differences))
+        lines.append(f"| {a} | {b} | {c.n} | {c.mean_difference:+.4g} | [{c.mean_interval[0]:+.4g}, "
+                     f"{c.mean_interval[1]:+.4g}] | {c.p_value:.3g} | {c.p_holm:.3g} | {c.wins} / {c.ties} / {c.losses} | "
+                     f"{_cell(c.win_rate, '{:.2f}')} [{c.win_interval[0]:.2f}, {c.win_interval[1]:.2f}] | {needed} | "
+                     f"{per_year} |")
+    if comparisons:
+        smallest = min(paired.min_p_value(int(np.count_nonzero(c.differences))) for c in comparisons)
+        lines += ["", f"With these pairs no two-sided Wilcoxon p-value can be below {smallest:.3g} "
+                      "(2 / 2^n for n non-zero differences)."]
+    return lines
+
+
+def write_paired_csv(tables: dict[str, list[paired.Comparison]], path: Path) -> None:
+    rows = [c.row() for comparisons in tables.values() for c in comparisons]
+    partial = path.with_name(path.name + ".part")
+    with open(partial, "w", newline="") as handle:
+        columns = list(rows[0]) if rows else ["a", "b", "objective"]
+        writer = csv.DictWriter(handle, fieldnames=columns)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
+    os.replace(partial, path)
+
+
+def plot_pareto(table: list[dict], runs: list[str], path: Path) -> bool:
+    """Left: each run's mean flood days per year against its mean daily squared deficit over
+    the years every plotted run finished (the historical release and every strategy). Right:
+    every (year, run). False without a finished calendar year."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    flood, deficit = aggregation.by_run(table, "flood_days"), aggregation.by_run(table, "squared_deficit")
+    shown = [r for r in runs if r in flood and r in deficit]
+    if not shown:
+        return False
+    common = aggregation.common_cases(flood, shown)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5.5))
+    for run in shown:
+        colour, marker = _look(run)
+        if common:
+            left.scatter(aggregation.mean(flood[run], common), aggregation.mean(deficit[run], common), color=colour,
+                         marker=marker, s=70, label=run, edgecolors="k" if run == HISTORICAL else None)
+        cases = list(flood[run])
+        right.scatter([flood[run][c] for c in cases], [deficit[run].get(c, math.nan) for c in cases], color=colour,
+                      marker=marker, s=28, alpha=0.7, label=run)
+    left.set_title(f"Mean over the {len(common)} years every run finished"
+                   + (f" ({', '.join(c.removeprefix('year-') for c in common)})" if 0 < len(common) <= 6 else ""),
+                   fontsize=10)
+    right.set_title("Every calendar year of every run", fontsize=10)
+    for ax in (left, right):
+        ax.set_xlabel("flood days per year (end-of-day level > 1.24 m)")
+        ax.set_ylabel("daily average squared deficit (Polimi)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Lake Como benchmark: flood control against water supply (both minimised)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def plot_per_year(table: list[dict], runs: list[str], path: Path) -> bool:
+    """The squared deficit and the flood days of each calendar year, one line per run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("squared_deficit", "daily average squared deficit"), ("flood_days", "flood days")]
+    data = {key: aggregation.by_run(table, key) for key, _ in panels}
+    if not any(data["flood_days"].values()):
+        return False
+    years = sorted({c for values in data["flood_days"].values() for c in values})
+    fig, axes = plt.subplots(2, 1, figsize=(11, 7), sharex=True)
+    x = np.arange(len(years))
+    for ax, (key, label) in zip(axes, panels):
+        for run in runs:
+            values = data[key].get(run, {})
+            if not values:
+                continue
+            colour, marker = _look(run)
+            ax.plot(x, [values.get(y, math.nan) for y in years], marker=marker, color=colour, lw=1, label=run)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
+    axes[-1].set_xticks(x, [y.removeprefix("year-") for y in years])
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def _not_run_lines(settings: dict) -> list[str]:
+    """The (case, run) pairs not run, grouped by run and reason."""
+    lines = []
+    for name, reason in settings.get("absent", {}).items():
+        lines.append(f"- `{name}`: not run on any case: {reason}.")
+    grouped: dict[tuple[str, str], list[str]] = {}
+    for task_name, reason in settings.get("not_run", {}).items():
+        case, _, run = task_name.partition("__")
+        # The temporary resource path differs per probe; the reason is the same.
+        short = reason.split("resources/")[-1] if "resources/" in reason else reason
+        grouped.setdefault((run, short), []).append(case.removeprefix("year-"))
+    for (run, reason), names in sorted(grouped.items()):
+        lines.append(f"- `{run}` on {', '.join(names)}: the FMU refuses it: {reason}")
+    return lines or ["- Every strategy ran on every case."]
+
+
+def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_fmu: Path, reservoir_fmu: Path) -> Path:
+    """DIR/report.md and its files from the task files on disk."""
+    runs = settings["runs"]
+    table = aggregation.rows(out, list(cases), runs, settings.get("not_run", {}), controller_fmu, reservoir_fmu)
+    aggregation.write_csv(table, out / "benchmark.csv")
+    tables = aggregation.paired_tables(table, runs, settings["scenario_models"])
+    write_paired_csv(tables, out / "paired.csv")
+    pngs = [p for p, ok in ((out / "pareto.png", plot_pareto(table, runs, out / "pareto.png")),
+                            (out / "per_year.png", plot_per_year(table, runs, out / "per_year.png"))) if ok]
+    status = {s: sum(r["status"] == s for r in table) for s in ("ok", "failed", "missing", "not run")}
+    invocations = store.invocations(out)
+    gaps = settings.get("history_gap_days", {})
+    lines = [
+        "# lario benchmark: the record's test years and the paper's case",
+        "",
+        "- Cases: " + ", ".join(
+            f"{_label(n, cases)} ({window_label(c.start, c.hours) if c.start else 'the FMUs calendar, ' + str(c.hours) + ' h'}"
+            f"{f', from {c.level_start_m:.3f} m' if c.level_start_m is not None else ''})" for n, c in cases.items()),
+        "- Runs: " + ", ".join(runs) + ". historical: the record's daily release (the lake's outflow, "
+        "../shared/data/lake_como/SOURCE.md) replayed into the Reservoir by the master; the others: the controller FMU's "
+        "strategies (the oracle is the external strategy fed the true inflow).",
+        f"- Controller parameters: {settings['controller_parameters'] or '(FMU defaults)'}; horizon {settings['horizon']} h.",
+        f"- Tasks: {status['ok']} finished, {status['failed']} failed, {status['missing']} missing, "
+        f"{status['not run']} not run (below).",
+        f"- Invocations: {len(invocations)}, tasks run {sum(r['tasks_run'] for r in invocations)}, wall time "
+        f"{sum(r['elapsed_s'] for r in invocations):.0f} s ({'; '.join(sorted({r['executor'] for r in invocations if r['executor']}))}).",
+        *([f"- Warning: the invocations used {len(store.fmu_hashes(out))} different FMU versions."]
+          if len(store.fmu_hashes(out)) > 1 else []),
+        *([f"- The scenario and deterministic-forecast runs fit the controller's scenario model on the history "
+           "bundled in it (its `history_file`), which ends before the runs' starts by "
+           + ", ".join(f"{n} days ({c.removeprefix('year-')})" for c, n in gaps.items() if n >= 0)
+           + ": the forecaster bridges that gap. The climatology strategy's daily climatology is the FMU's "
+           "(its `climatology_file`), whatever years it was computed from."]
+          if any(n >= 0 for n in gaps.values()) else []),
+        "- Objectives (docs/metrics.md): flood days (end-of-day level > 1.24 m), the Polimi simulator's daily average "
+        "squared deficit, both also with the terminal storage value, the paper's J, dry hours (h < -0.2 m).",
+        "",
+        "## Not run, and why",
+        "",
+        *_not_run_lines(settings),
+        "",
+        "## Mean annual objectives (calendar years)",
+        "",
+        *means_table(table, runs),
+        "",
+    ]
+    if pngs:
+        lines += [f"![{p.stem}]({p.name})" for p in pngs] + [""]
+    lines += ["## Paired statistics over the calendar years", "",
+              "Each scenario run against its deterministic twin (the same scenario model's deterministic-forecast), the "
+              "climatology, sop and the historical release, on the years both finished; Holm's correction across the "
+              "pairs of each table; a run is bold only where it wins the test (Holm p < 0.05 and the bootstrap "
+              "interval on its side of 0). paired.csv has every number.", ""]
+    for key in PAIRED_OBJECTIVES:
+        label = next(label for k, label, _ in OBJECTIVES if k == key)
+        lines += [*paired_table(tables[key], label), ""] if tables[key] else [f"### {label}", "", "No pair ran.", ""]
+    lines += ["## Per case", ""]
+    for key, label, fmt in OBJECTIVES:
+        lines += [f"### {label}", "", *per_year_table(table, cases, runs, key, fmt), ""]
+    failed = [r for r in table if r["status"] == "failed"]
+    if failed:
+        lines += ["## Failed tasks", "", "| case | run | error |", "|---|---|---|"]
+        lines += [f"| {r['case']} | {r['run']} | {r['reason'].replace('|', '/')} |" for r in failed] + [""]
+    report = out / "report.md"
+    store.write_atomic(report, "\n".join(lines))
+    return report
