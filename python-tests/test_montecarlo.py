@@ -86,6 +86,9 @@ def test_small_campaign_on_two_workers_writes_the_fixed_layout(dask_campaign):
     report = (out / "report.md").read_text()
     assert "| strategy | n | median | Q1 | Q3 | IQR |" in report
     assert "Win rate of the scenario strategy" in report and "Dry hours" in report
+    # Paired tests of each scenario run; 3 realizations cannot win one, so nothing is bold.
+    assert "### Paired statistics over the generator realizations: J" in report
+    assert "no test here can be won" in report and "**" not in report
     # Both scenario models side by side, each against the other too.
     assert "| scenario@prophet-daily-ar | scenario@prophet-hourly |" in report
     assert "| scenario@prophet-hourly | deterministic-climatology |" in report

@@ -251,7 +251,7 @@ def _options(command: str) -> set[str]:
     return {o for a in sub._actions if a.help != argparse.SUPPRESS for o in a.option_strings}
 
 
-@pytest.mark.parametrize("command", ["simulate", "montecarlo", "tradeoff", "verify"])
+@pytest.mark.parametrize("command", ["simulate", "montecarlo", "tradeoff", "verify", "benchmark"])
 def test_every_command_names_k_and_the_scenario_model_the_same_way(command):
     options = _options(command)
     assert "--scenario-count" in options and "--scenarios" not in options, options
@@ -262,9 +262,13 @@ def test_every_command_names_k_and_the_scenario_model_the_same_way(command):
 def test_each_seed_has_its_own_option():
     parser = cli.build_parser()
     # The controller's sampler: --seed, wherever the controller runs.
-    for command in (["simulate"], ["montecarlo"], ["tradeoff"]):
+    for command in (["simulate"], ["montecarlo"], ["tradeoff"], ["benchmark"]):
         args = parser.parse_args([*command, "--seed", "3"])
         assert args.seed == 3
+    from lario_cosim.benchmark import command as benchmark
+
+    assert benchmark.config_of(parser.parse_args(["benchmark", "--seed", "3", "--retrain-interval", "4"])) \
+        .controller_parameters == {"seed": 3, "retrain_interval": 4}
     assert cli.controller_parameters(parser.parse_args(["simulate", "--seed", "3"]), ("seed",)) == {"seed": 3}
     assert cli.controller_parameters(parser.parse_args(["montecarlo", "--seed", "3"]), cli.MONTECARLO_OPTIONS) == \
         {"seed": 3}
@@ -276,7 +280,7 @@ def test_each_seed_has_its_own_option():
 
 def test_refit_cadence_and_ensemble_size_options_reach_their_parameters(controller_fmu):
     parser = cli.build_parser()
-    for command in ("simulate", "montecarlo"):
+    for command in ("simulate", "montecarlo", "benchmark"):
         assert "--retrain-interval" in _options(command)
     args = parser.parse_args(["simulate", "--retrain-interval", "6", "--ensemble-members", "7"])
     assert cli.controller_parameters(args, ("retrain_interval",)) == {"retrain_interval": 6}

@@ -203,3 +203,32 @@ def wins_test(comparison: Comparison, alpha: float = ALPHA) -> str | None:
     if low > 0:
         return "b"
     return None
+
+
+def markdown_table(comparisons: list[Comparison], label: str, case_name=str) -> list[str]:
+    """One table of comparisons (one objective, Holm-adjusted together): mean difference a - b
+    with its bootstrap interval, Wilcoxon p, Holm's p, wins / ties / losses of a with the win
+    rate's Clopper-Pearson interval, the pairs a test would need for the difference seen, and
+    the per-case differences (`case_name` shortens a case). A run is bold only where it wins
+    (`wins_test`)."""
+    lines = [f"### {label}", "", "a - b; negative: a lower, i.e. better.", "",
+             "| a | b | n | mean a - b | 95 % bootstrap CI | Wilcoxon p | Holm p | a wins / ties / losses | "
+             "win rate (95 % CP) | pairs needed | per case a - b |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in comparisons:
+        winner = wins_test(c)
+        a = f"**{c.a}**" if winner == "a" else c.a
+        b = f"**{c.b}**" if winner == "b" else c.b
+        needed = "–" if c.required_pairs is None else f"{math.ceil(c.required_pairs)}"
+        rate = "–" if math.isnan(c.win_rate) else f"{c.win_rate:.2f}"
+        holm_p = "–" if c.p_holm is None else f"{c.p_holm:.3g}"
+        per_case = ", ".join(f"{case_name(case)}: {d:+.4g}" for case, d in zip(c.cases, c.differences))
+        lines.append(f"| {a} | {b} | {c.n} | {c.mean_difference:+.4g} | [{c.mean_interval[0]:+.4g}, "
+                     f"{c.mean_interval[1]:+.4g}] | {c.p_value:.3g} | {holm_p} | {c.wins} / {c.ties} / {c.losses} | "
+                     f"{rate} [{c.win_interval[0]:.2f}, {c.win_interval[1]:.2f}] | {needed} | {per_case} |")
+    if comparisons:
+        smallest = min(min_p_value(int(np.count_nonzero(c.differences))) for c in comparisons)
+        if smallest >= ALPHA:
+            lines += ["", f"With these pairs no two-sided Wilcoxon p-value can be below {smallest:.3g} "
+                          "(2 / 2^n for n non-zero differences): no test here can be won."]
+    return lines

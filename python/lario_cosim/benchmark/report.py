@@ -74,28 +74,8 @@ def means_table(table: list[dict], runs: list[str]) -> list[str]:
 
 
 def paired_table(comparisons: list[paired.Comparison], label: str) -> list[str]:
-    """One objective's pairs: mean difference a - b with its bootstrap interval, Wilcoxon p,
-    Holm's p, wins/ties/losses of a with the win rate's Clopper-Pearson interval, the pairs a
-    test would need for the difference seen, and the per-year differences."""
-    lines = [f"### {label}", "", "a - b; negative: a lower, i.e. better.", "",
-             "| a | b | n | mean a - b | 95 % bootstrap CI | Wilcoxon p | Holm p | a wins / ties / losses | "
-             "win rate (95 % CP) | pairs needed | per-year a - b |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for c in comparisons:
-        winner = paired.wins_test(c)
-        a = f"**{c.a}**" if winner == "a" else c.a
-        b = f"**{c.b}**" if winner == "b" else c.b
-        needed = "–" if c.required_pairs is None else f"{math.ceil(c.required_pairs)}"
-        per_year = ", ".join(f"{case.removeprefix('year-')}: {d:+.4g}" for case, d in zip(c.cases, c.differences))
-        lines.append(f"| {a} | {b} | {c.n} | {c.mean_difference:+.4g} | [{c.mean_interval[0]:+.4g}, "
-                     f"{c.mean_interval[1]:+.4g}] | {c.p_value:.3g} | {c.p_holm:.3g} | {c.wins} / {c.ties} / {c.losses} | "
-                     f"{_cell(c.win_rate, '{:.2f}')} [{c.win_interval[0]:.2f}, {c.win_interval[1]:.2f}] | {needed} | "
-                     f"{per_year} |")
-    if comparisons:
-        smallest = min(paired.min_p_value(int(np.count_nonzero(c.differences))) for c in comparisons)
-        lines += ["", f"With these pairs no two-sided Wilcoxon p-value can be below {smallest:.3g} "
-                      "(2 / 2^n for n non-zero differences)."]
-    return lines
+    """One objective's pairs over the years (`paired.markdown_table`)."""
+    return paired.markdown_table(comparisons, label, lambda case: case.removeprefix("year-"))
 
 
 def write_paired_csv(tables: dict[str, list[paired.Comparison]], path: Path) -> None:

@@ -85,3 +85,19 @@ def _origins(rows: list[dict]) -> list[str]:
     """The realization origins present, the record's first."""
     origins = [o for o in ("record", "generator") if any(r["origin"] == o for r in rows)]
     return origins + sorted({r["origin"] for r in rows} - set(origins))
+
+
+def paired_comparisons(rows: list[dict], strategies: list[str], origin: str, key: str) -> list:
+    """Each scenario run against every other run on `key` over the realizations of `origin`
+    where both finished (`paired.compare`), Holm-adjusted together."""
+    from .. import defaults, paired
+
+    def values(run: str) -> dict[str, float]:
+        return {r["realization"]: float(r[key]) for r in rows
+                if r["strategy"] == run and r["origin"] == origin and r["status"] == "ok" and r[key] != ""}
+
+    scenario_runs = [s for s in strategies if defaults.parse_run(s)[0] == "scenario"]
+    pairs = [(a, b) for i, a in enumerate(scenario_runs) for b in strategies
+             if b != a and not (b in scenario_runs and scenario_runs.index(b) < i)]
+    comparisons = [paired.compare(a, values(a), b, values(b), key) for a, b in pairs]
+    return paired.adjust([c for c in comparisons if c.n > 0])

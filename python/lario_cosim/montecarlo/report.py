@@ -12,7 +12,9 @@ from .. import defaults, lake_data
 from ..campaigns import store
 from ..defaults import DRY_COST_WEIGHT
 from ..report import montecarlo_depth_table
-from .aggregation import NEGLIGIBLE_COST, REFERENCE, _origins, _values, summary_rows, win_rate, write_summary
+from .. import paired
+from .aggregation import (NEGLIGIBLE_COST, REFERENCE, _origins, _values, paired_comparisons, summary_rows, win_rate,
+                          write_summary)
 from .realizations import (STATISTICS_TOLERANCE, Realization, _autocorrelations, _windows, load_realization,
                            statistics_rows, write_statistics)
 
@@ -107,7 +109,7 @@ def _statistics_table(rows: list[dict]) -> list[str]:
             if " vs " in c:
                 # The target is the generator's agreement with the years it was fitted on.
                 outside = c == "generator vs training years" and abs(value) > STATISTICS_TOLERANCE
-                cells.append(f"{100 * value:+.1f} %" + (" **(outside 15 %)**" if outside else ""))
+                cells.append(f"{100 * value:+.1f} %" + (" (outside 15 %)" if outside else ""))
             else:
                 cells.append(f"{value:.3f}" if row["statistic"].startswith("lag") else f"{value:.1f}")
         lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
@@ -157,7 +159,7 @@ def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m
         f"- Tasks: {status['ok']} finished, {status['failed']} failed, {status['missing']} missing.",
         f"- Invocations: {len(runs)}; tasks run {sum(r['tasks_run'] for r in runs)}, wall time "
         f"{sum(r['elapsed_s'] for r in runs):.1f} s ({'; '.join(sorted({r['executor'] for r in runs if r['executor']}))}).",
-        *([f"- **Warning: the invocations used {len(store.fmu_hashes(out))} different FMU versions** (sha256 of "
+        *([f"- Warning: the invocations used {len(store.fmu_hashes(out))} different FMU versions (sha256 of "
              "controller/reservoir in runs.jsonl): the tasks may not all come from the same build."]
           if len(store.fmu_hashes(out)) > 1 else []),
         f"- J = c_d C_dry + C_dmd summed over the run (paper eq. non-linear cost, c_d = {DRY_COST_WEIGHT:g}); J/J_oracle uses the "
@@ -204,6 +206,11 @@ def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m
                     wins, ties, compared = win_rate(rows, run_name, other, origin)
                     rate = f"{wins / compared:.0%}" if compared else "-"
                     lines.append(f"| {run_name} | {other} | {wins} | {ties} | {compared} | {rate} |")
+            for key, label in (("cost", "J"), ("dry_hours", "dry hours")):
+                comparisons = paired_comparisons(rows, strategies, origin, key)
+                if comparisons:
+                    lines += ["", *paired.markdown_table(comparisons, f"Paired statistics over the {origin} "
+                                                                      f"realizations: {label}")]
         lines += ["", f"Dry hours (h < {dry_level:g} m) and demand deficit:", "",
                   "| strategy | dry hours median | mean | max | realizations with dry hours | deficit hours median | "
                   "deficit peak median [m3/s] | demand cost median | fallback steps |",

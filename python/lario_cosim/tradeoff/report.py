@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import paired
 from .errors import TradeoffError
 from .intervals import BOOTSTRAP_BLOCK_HORIZONS, INTERVAL_CONFIDENCE, horizon_statistics
 
@@ -20,7 +21,7 @@ COLUMNS = ("case", "epsilon", "mode", "scenarios_used", "hours", "cumulative_cos
            "horizon_violation_low", "horizon_violation_high", "horizon_violation_events",
            "horizon_bootstrap_low", "horizon_bootstrap_high", "horizon_blocks", "horizon_block_violations",
            "horizon_block_low", "horizon_block_high", "epsilon_posterior_mean",
-           "test_violation_frequency_mean", "test_violation_upper_mean", "wall_time_s")
+           "test_violation_frequency_mean", "test_violation_upper_mean", "wall_time_s", "dry_depth_sum_m_h")
 
 
 #: The pooled table's columns.
@@ -69,7 +70,7 @@ def write_csv(rows: list[dict], path: Path, columns=COLUMNS) -> None:
         writer = csv.DictWriter(handle, fieldnames=columns)
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: row[k] for k in columns})
+            writer.writerow({k: row.get(k, "") for k in columns})
 
 
 def read_csv(path: Path) -> list[dict]:
@@ -79,7 +80,8 @@ def read_csv(path: Path) -> list[dict]:
     for row in rows:
         for key, value in row.items():
             if key not in ("case", "mode", "cases"):
-                row[key] = float(value)
+                # A column an older study did not write stays empty.
+                row[key] = float(value) if value != "" else ""
     return rows
 
 
@@ -134,7 +136,33 @@ def write_markdown(rows: list[dict], path: Path, dry_level_m: float, pooled: lis
                 f" | {_interval(r, 'horizon_block')} | {int(r['dry_hours'])} | {int(r['dry_hours_over_1mm'])} | "
                 f"{r['cumulative_cost']:.1f} |")
         lines += ["", "Cases pooled: " + "; ".join(f"ε {r['epsilon']:g} {r['mode']}: {r['cases']}" for r in pooled)]
+    lines += paired_lines(rows)
     path.write_text("\n".join(lines) + "\n")
+
+
+#: The endpoints of the paired comparison of the modes (the closed loop's, lower better).
+PAIRED_ENDPOINTS = (("cumulative_cost", "J"), ("dry_depth_sum_m_h", "dry depth-sum [m h]"), ("dry_hours", "dry hours"))
+
+
+def paired_lines(rows: list[dict]) -> list[str]:
+    """Each constrained mode against `none` at the same ε over the cases both ran
+    (`paired.compare`), one table per endpoint, Holm-adjusted within it."""
+    modes = sorted({r["mode"] for r in rows} - {"none"})
+    epsilons = sorted({float(r["epsilon"]) for r in rows})
+    if "none" not in {r["mode"] for r in rows} or not modes:
+        return []
+    lines = ["", "## Paired: each constraint mode against none, at the same ε, over the cases"]
+    for key, label in PAIRED_ENDPOINTS:
+        comparisons = []
+        for epsilon in epsilons:
+            by = {m: {r["case"]: float(r[key]) for r in rows if float(r["epsilon"]) == epsilon and r["mode"] == m
+                      and key in r and r[key] not in ("", None)} for m in ["none", *modes]}
+            comparisons += [paired.compare(f"{m} ε={epsilon:g}", by[m], f"none ε={epsilon:g}", by["none"], key)
+                            for m in modes]
+        comparisons = paired.adjust([c for c in comparisons if c.n > 0])
+        if comparisons:
+            lines += ["", *paired.markdown_table(comparisons, label)]
+    return lines
 
 
 #: Above this many cases the figure draws the record's test years pooled, not one line each.

@@ -107,6 +107,7 @@ def table_row(case: str, epsilon: float, mode: str, columns: dict[str, np.ndarra
         "test_violation_frequency_mean": _mean(np.asarray(columns["test_violation_frequency"], dtype=float)),
         "test_violation_upper_mean": _mean(np.asarray(columns["test_violation_upper"], dtype=float)),
         "wall_time_s": wall_time_s,
+        "dry_depth_sum_m_h": metrics["dry_depth_sum_m_h"],
     }
 
 
