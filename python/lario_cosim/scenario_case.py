@@ -124,9 +124,7 @@ def simulate(
     results, metrics = {}, {}
 
     def run(name: str, parameters: dict, progress: bool) -> LoopResult:
-        strategy = HISTORICAL if name == HISTORICAL else defaults.run_parameters(name, parameters)[0]
-        if strategy != HISTORICAL:
-            parameters = defaults.run_parameters(name, parameters)[1]
+        strategy, parameters = (HISTORICAL, {}) if name == HISTORICAL else defaults.run_parameters(name, parameters)
         return run_closed_loop(controller_fmu, reservoir_fmu, strategy, window.inflow_m3s, hours,
                                level_start_m=window.level_start_m, controller_parameters=parameters,
                                progress=progress, previous_inflow_m3s=window.previous_inflow_m3s, run_name=name,
