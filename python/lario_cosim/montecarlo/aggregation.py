@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import csv
+import datetime as dt
 import os
 from pathlib import Path
 
@@ -11,9 +12,14 @@ import numpy as np
 
 from ..campaigns.store import Task, read_task, task_error, task_file, error_file
 from ..closed_loop import compute_metrics
+from ..metrics import MetricSettings, lake_objectives
 from ..report import MONTECARLO_FIELDS
 from .realizations import Realization
 
+#: The lake's objectives the summary carries after the paper's metrics (docs/metrics.md), when
+#: the campaign gives the metrics' settings and calendar.
+LAKE_FIELDS = ["flood_days", "squared_deficit", "squared_deficit_terminal", "cumulative_cost_terminal", "max_level_m",
+               "storage_change_m3"]
 #: The strategy every cost is normalised by (paper, Section 4.2).
 REFERENCE = "oracle"
 #: A J below this (1 m3/s of deficit for one hour, summed over a run) is made of solver-rounding
@@ -22,13 +28,15 @@ NEGLIGIBLE_COST = 1.0
 
 SUMMARY_COLUMNS = ["realization", "origin", "strategy", "status", "cost", "normalized_cost", "dry_hours",
                    "deficit_hours", "deficit_peak_m3s", "demand_cost", "dry_cost", "min_level_m",
-                   "fallback_steps", "wall_time_s", "error", *MONTECARLO_FIELDS]
+                   "fallback_steps", "wall_time_s", "error", *MONTECARLO_FIELDS, *LAKE_FIELDS]
 
 
 def summary_rows(out: Path, realizations: list[Realization], strategies: list[str],
-                 dry_level_m: float | None = None) -> list[dict]:
+                 dry_level_m: float | None = None, settings: MetricSettings | None = None,
+                 start: dt.datetime | None = None) -> list[dict]:
     """One row per (realization, strategy): the task's metrics, J/J_oracle, or its status.
-    `dry_level_m` is h_D of the metrics (compute_metrics; None: the default controller's)."""
+    `dry_level_m` is h_D of the metrics (compute_metrics; None: the default controller's);
+    with `settings` and `start` (the realizations' calendar) the lake's objectives too."""
     rows = []
     for realization in realizations:
         by_strategy = {}
@@ -39,11 +47,14 @@ def summary_rows(out: Path, realizations: list[Realization], strategies: list[st
             if task_file(out, task).is_file():
                 info, columns = read_task(task_file(out, task))
                 m = compute_metrics(columns, dry_level_m=dry_level_m)
+                if settings is not None:
+                    m.update(lake_objectives(columns, settings, start))
                 row.update(status="ok", cost=m["cumulative_cost"], dry_hours=m["dry_hours"],
                            deficit_hours=m["deficit_hours"], deficit_peak_m3s=m["deficit_peak_m3s"],
                            demand_cost=m["demand_cost"], dry_cost=m["dry_cost"], min_level_m=m["min_level_m"],
                            fallback_steps=m["fallback_steps"], wall_time_s=info["wall_time_s"])
                 row.update({key: m[key] for key in MONTECARLO_FIELDS})
+                row.update({key: m[key] for key in LAKE_FIELDS if key in m})
             elif error_file(out, task).is_file():
                 row.update(status="failed", error=task_error(out, task))
             else:

@@ -13,7 +13,7 @@ from .. import defaults, lake_data, paths
 from ..campaigns import store
 from ..campaigns.execution import CampaignRun, FmuSource, fmu_source, guarded, run_tasks
 from ..campaigns.store import CampaignError, Task
-from ..closed_loop import probe_controller, run_closed_loop
+from ..closed_loop import metric_settings, probe_controller, run_closed_loop
 from ..defaults import PAPER_REALIZATIONS, SCENARIO_MODELS, STRATEGIES
 from .aggregation import REFERENCE
 from .realizations import (Realization, fit_generator, generator_realizations, load_realization, record_realizations,
@@ -208,5 +208,7 @@ def run_campaign(
                     {"controller": controller, "reservoir": reservoir}, workers=workers, scheduler=scheduler,
                     upload=upload, progress=progress, on_result=on_result, key_prefix="lario-mc")
     if not run.interrupted:
-        write_aggregates(out, realizations, strategies, dry_level_m=defaults.dry_level_m(controller_fmu))
+        write_aggregates(out, realizations, strategies, dry_level_m=defaults.dry_level_m(controller_fmu),
+                         settings=metric_settings(controller_fmu, reservoir_fmu),
+                         start=defaults.start_date(controller_fmu))
     return run

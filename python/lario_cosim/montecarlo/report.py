@@ -240,10 +240,11 @@ def write_report(out: Path, rows: list[dict], strategies: list[str], dry_level_m
 
 
 def write_aggregates(out: Path, realizations: list[Realization], strategies: list[str],
-                     dry_level_m: float | None = None) -> list[dict]:
+                     dry_level_m: float | None = None, settings=None, start=None) -> list[dict]:
     """DIR/summary.csv, DIR/boxplot.png and DIR/report.md from the task files on disk; h_D of
-    the metrics is `dry_level_m` (None: the default controller's dry_level)."""
-    rows = summary_rows(out, realizations, strategies, dry_level_m)
+    the metrics is `dry_level_m` (None: the default controller's dry_level); `settings` and
+    `start` (the realizations' calendar) add the lake's objectives to the summary."""
+    rows = summary_rows(out, realizations, strategies, dry_level_m, settings, start)
     write_summary(rows, out / "summary.csv")
     statistics = statistics_rows(realizations)
     write_statistics(statistics, out / "realization_statistics.csv")
