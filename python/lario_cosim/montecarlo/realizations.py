@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import os
+from dataclasses import replace
 from pathlib import Path
 from typing import Iterable
 
@@ -24,7 +25,7 @@ import numpy as np
 
 from .. import lake_data
 from ..campaigns.store import CampaignError, write_atomic
-from ..cases import Case, bundled_inflow
+from ..cases import Case, bundled_inflow, record_window
 from ..inflow_generator import STATISTICS, SeasonalLogAR, window_statistics
 
 #: A realization is a case on the controller's calendar (`cases.Case` with no `start`).
@@ -81,15 +82,10 @@ def record_realizations(length: int, years: Iterable[int] | None = None, directo
     The controller keeps its calendar (FMI time 0 = 2000-01-01) and its 1999 history: a test
     year is used as one more plausible Jan-Mar inflow, on the controller's weekdays.
     """
-    days = -(-length // 24)
-    realizations = []
-    for year in lake_data.record_test_years(directory) if years is None else years:
-        first = record_start(year, weekday)
-        daily = lake_data.daily("inflow", first - dt.timedelta(days=1), first + dt.timedelta(days=days - 1), directory)
-        level = float(lake_data.daily("level", first, first, directory)[0])
-        hourly = np.repeat(daily[1:], 24)[:length]
-        realizations.append(Realization(f"record-{year}", "record", hourly, float(daily[0]), level))
-    return realizations
+    # The record's window from that day (cases.record_window), on the controller's calendar.
+    return [replace(record_window(record_start(year, weekday), length, 0, f"record-{year}", directory), start=None,
+                    hours=None)
+            for year in (lake_data.record_test_years(directory) if years is None else years)]
 
 
 def realization_statistics(realizations: list[Realization]) -> dict[str, dict[str, float]]:
