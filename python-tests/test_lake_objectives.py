@@ -104,3 +104,25 @@ def test_a_year_recomputed_from_the_record_alone_matches_the_fmu_run(controller_
     demand = np.loadtxt(lake_data_dir / "lakecomo_polimi" / "comoDemand.txt")
     assert result.columns["demand_m3s"][24 * 150] == demand[150]
     assert paths.data_dir() == lake_data_dir
+
+
+def test_the_historical_paper_case_reproduces_the_reference_up_to_the_leap_day(controller_fmu, reservoir_fmu,
+                                                                               lake_data_dir):
+    # operations.md: on the paper's case the historical regulation has J = 123 972 and 1 424 dry
+    # hours. Jan-Mar 2000 holds 29 February: lario reads it as 28 February (the controller's
+    # demand table by day_of_year_365), the reference's demand by the 366-day year is one day
+    # later from 1 March. The dry hours do not depend on it; J with that demand is the reference's.
+    case = cases.paper_case(reservoir_fmu, defaults.default_experiment(controller_fmu).steps, 0)
+    start = defaults.start_date(reservoir_fmu)
+    result = run_closed_loop(controller_fmu, reservoir_fmu, HISTORICAL, case.inflow_m3s, case.hours,
+                             release_schedule_m3s=cases.observed_release(start, case.hours), progress=False,
+                             previous_inflow_m3s=case.previous_inflow_m3s)
+    m = result.metrics()
+    assert m["dry_hours"] == 1424
+    table = np.loadtxt(lake_data_dir / "lakecomo_polimi" / "comoDemand.txt")
+    by_366 = np.array([table[min((start + dt.timedelta(hours=k)).timetuple().tm_yday, 365) - 1]
+                       for k in range(case.hours)])
+    columns = result.columns
+    j_366 = m["dry_cost"] + np.maximum(by_366 - columns["release_m3s"], 0.0).sum()
+    assert round(j_366) == 123972
+    assert m["cumulative_cost"] > j_366  # lario's demand from 1 March is the day before's
