@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import paired
+from .. import defaults, paired
 from ..campaigns import store
 from ..cases import Case, window_label
-from ..closed_loop import HISTORICAL
+from ..closed_loop import HISTORICAL, metric_settings
 from . import aggregation
 from .aggregation import OBJECTIVES, PAIRED_OBJECTIVES
 from .plan import PAPER_CASE
@@ -113,12 +113,12 @@ def plot_pareto(table: list[dict], runs: list[str], path: Path) -> bool:
         cases = list(flood[run])
         right.scatter([flood[run][c] for c in cases], [deficit[run].get(c, math.nan) for c in cases], color=colour,
                       marker=marker, s=28, alpha=0.7, label=run)
-    left.set_title(f"Mean over the {len(common)} years every run finished"
+    left.set_title(f"Mean over the {len(common)} year{'s' if len(common) != 1 else ''} every run finished"
                    + (f" ({', '.join(c.removeprefix('year-') for c in common)})" if 0 < len(common) <= 6 else ""),
                    fontsize=10)
     right.set_title("Every calendar year of every run", fontsize=10)
     for ax in (left, right):
-        ax.set_xlabel("flood days per year (end-of-day level > 1.24 m)")
+        ax.set_xlabel("flood days of the window, a calendar year (end-of-day level above the flood level)")
         ax.set_ylabel("daily average squared deficit (Polimi)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
@@ -188,12 +188,14 @@ def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_f
     status = {s: sum(r["status"] == s for r in table) for s in ("ok", "failed", "missing", "not run")}
     invocations = store.invocations(out)
     gaps = settings.get("history_gap_days", {})
+    thresholds = metric_settings(controller_fmu, reservoir_fmu)
     lines = [
         "# lario benchmark: the record's test years and the paper's case",
         "",
         "- Cases: " + ", ".join(
-            f"{_label(n, cases)} ({window_label(c.start, c.hours) if c.start else 'the FMUs calendar, ' + str(c.hours) + ' h'}"
-            f"{f', from {c.level_start_m:.3f} m' if c.level_start_m is not None else ''})" for n, c in cases.items()),
+            f"{_label(n, cases)} ({window_label(c.start or defaults.start_date(reservoir_fmu), c.hours)}, from "
+            + (f"{c.level_start_m:.3f} m" if c.level_start_m is not None else "the Reservoir's level_start") + ")"
+            for n, c in cases.items()),
         "- Runs: " + ", ".join(runs) + ". historical: the record's daily release (the lake's outflow, "
         "../shared/data/lake_como/SOURCE.md) replayed into the Reservoir by the master; the others: the controller FMU's "
         "strategies (the oracle is the external strategy fed the true inflow).",
@@ -210,8 +212,9 @@ def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_f
            + ": the forecaster bridges that gap. The climatology strategy's daily climatology is the FMU's "
            "(its `climatology_file`), whatever years it was computed from."]
           if any(n >= 0 for n in gaps.values()) else []),
-        "- Objectives (docs/metrics.md): flood days (end-of-day level > 1.24 m), the Polimi simulator's daily average "
-        "squared deficit, both also with the terminal storage value, the paper's J, dry hours (h < -0.2 m).",
+        f"- Objectives (docs/metrics.md): flood days (end-of-day level > {thresholds.flood_level_m:g} m, the Reservoir's "
+        "flood_level), the Polimi simulator's daily average squared deficit (and its terminal reading), the paper's J "
+        f"(and its terminal reading), dry hours (h < {thresholds.dry_level_m:g} m, the controller's dry_level).",
         "",
         "## Not run, and why",
         "",
