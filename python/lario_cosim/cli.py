@@ -113,15 +113,13 @@ def _missing_fmu(*fmus: str) -> bool:
 #: The command-line option behind each ScenarioMPC parameter, for messages.
 OPTION_NAMES = {"scenario_count": "--scenario-count", "seed": "--seed", "retrain_interval": "--retrain-interval"}
 
-_fmi_variant = arguments.fmi_variant
-
 
 def _simulate(args: argparse.Namespace) -> int:
     from fmpy.fmi1 import FMICallException
 
     from .scenario_case import simulate
 
-    mismatch = _fmi_variant(args)
+    mismatch = arguments.fmi_variant(args)
     if mismatch:
         print(f"lario-cosim: {mismatch}", file=sys.stderr)
         return 2
@@ -166,7 +164,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 0:
         print("lario-cosim: --workers must be >= 0 (0 runs the tasks serially, without Dask)", file=sys.stderr)
         return 2
-    mismatch = _fmi_variant(args)
+    mismatch = arguments.fmi_variant(args)
     if mismatch:
         print(f"lario-cosim: {mismatch}", file=sys.stderr)
         return 2
