@@ -191,3 +191,20 @@ def test_bad_windows_are_refused_with_the_option_named(fmus, tmp_path, capsys):
     assert "--days or --hours, not both" in capsys.readouterr().err
     assert cli.main([*common, "--start", "2012-01-01", "--days", "1"]) == 2
     assert "has no inflow for 2012" in capsys.readouterr().err
+
+
+def test_a_window_at_the_fmus_start_date_is_the_paper_case(fmus, tmp_path):
+    # The record's window of 2000-01-01 from its observed level, both FMUs' start_date set to
+    # it, is the paper's case (the bundled table is that record, level_start that level): the
+    # window's code path changes nothing the paper's case computes.
+    common = ["simulate", "--strategies", "scenario,deterministic-climatology", "--scenario-models", "prophet-daily-ar",
+              "--scenario-count", "10", "--quiet", "--controller", str(fmus[0]), "--reservoir", str(fmus[1])]
+    assert defaults.start_date(fmus[1]).date() == dt.date(2000, 1, 1)
+    assert cli.main([*common, "--hours", "24", "--out", str(tmp_path / "paper")]) == 0
+    assert cli.main([*common, "--start", "2000-01-01", "--days", "1", "--out", str(tmp_path / "window")]) == 0
+    timing = {"solve_time_s", "refit_time_s", "sample_time_s"}
+    for run in ("scenario@prophet-daily-ar", "deterministic-climatology"):
+        a, b = _series(tmp_path / "paper" / run / "timeseries.csv"), _series(tmp_path / "window" / run / "timeseries.csv")
+        assert a.keys() == b.keys()
+        for column in set(a) - timing:
+            assert np.array_equal(a[column], b[column]), (run, column)
