@@ -17,6 +17,7 @@ from ..cases import Case, observed_release
 from ..closed_loop import HISTORICAL, run_closed_loop
 from . import plan
 from .plan import BenchmarkConfig, BenchmarkError
+from .report import write_report
 
 #: campaign.json keys a rerun must match.
 IDENTITY_KEYS = ("years", "paper_case", "days", "controller_parameters", "horizon")
@@ -87,8 +88,6 @@ def run_benchmark(config: BenchmarkConfig, out: Path, controller_fmu: Path = pat
     (`benchmark.report.write_report`). `workers = 0`: serially in this process; otherwise a
     LocalCluster of `workers` single-threaded processes, or the Dask scheduler at `scheduler`
     (FMUs uploaded by default then). A KeyboardInterrupt stops it; a rerun resumes."""
-    from .report import write_report
-
     for fmu in (controller_fmu, reservoir_fmu):
         if not Path(fmu).is_file():
             raise CampaignError(f"{fmu} does not exist; run `make fmus` first")

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import defaults, paired
 from ..campaigns.store import Task, read_task, task_error, task_file, error_file
 from ..closed_loop import compute_metrics
 from ..metrics import MetricSettings, lake_objectives
@@ -101,8 +102,6 @@ def _origins(rows: list[dict]) -> list[str]:
 def paired_comparisons(rows: list[dict], strategies: list[str], origin: str, key: str) -> list:
     """Each scenario run against every other run on `key` over the realizations of `origin`
     where both finished (`paired.compare`), Holm-adjusted together."""
-    from .. import defaults, paired
-
     def values(run: str) -> dict[str, float]:
         return {r["realization"]: float(r[key]) for r in rows
                 if r["strategy"] == run and r["origin"] == origin and r["status"] == "ok" and r[key] != ""}
