@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import defaults, lake_data
-from ..cases import Case, calendar_year, days_covering, paper_case, record_window
+from ..cases import Case, calendar_year, paper_case, record_window
 from ..closed_loop import HISTORICAL, probe_controller
-from ..defaults import MODEL_STRATEGIES, SCENARIO_MODELS, STRATEGY_CODES
+from ..defaults import SCENARIO_MODELS, STRATEGY_CODES
 from . import bound
 
 #: The standard operating policy: a controller strategy (in Rust, so that any importer runs it)
@@ -141,10 +141,6 @@ def probe(config: BenchmarkConfig, case: Case, run: str, controller_fmu: Path) -
     return None if answer is None else answer.replace("the controller FMU rejects the parameters", "refused")
 
 
-def uses_forecaster(run: str) -> bool:
-    return defaults.parse_run(run)[0] in MODEL_STRATEGIES if run != HISTORICAL else False
-
-
 def bundled_history_end(controller_fmu: Path) -> dt.date | None:
     """The last day of the history bundled in the controller FMU (resources/<history_file>),
     or None when it holds none."""
@@ -171,4 +167,4 @@ def history_gaps(cases: list[Case], controller_fmu: Path) -> dict[str, int]:
 
 __all__ = ["BENCHMARK_STRATEGIES", "BenchmarkConfig", "BenchmarkError", "PAPER_CASE", "SMALL_DAYS",
            "SMALL_SCENARIO_COUNT", "SOP", "absent", "build_case", "case_names", "controller_strategies",
-           "days_covering", "history_gaps", "hours_of", "probe", "runs", "uses_forecaster"]
+           "history_gaps", "hours_of", "probe", "runs"]
