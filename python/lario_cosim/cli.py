@@ -314,6 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     ver.add_argument("--scenario-models", default=",".join(SCENARIO_MODELS), help="scenario models, comma-separated")
     ver.add_argument("--models", dest="scenario_models", help=argparse.SUPPRESS)
     ver.add_argument("--scenario-count", type=int, help="paths per forecast K (default: lario verify's, 380)")
+    ver.add_argument("--scenarios", type=int, dest="scenario_count", help=argparse.SUPPRESS)
     ver.add_argument("--horizon", type=int, help="forecast hours (default: lario verify's, 48)")
     ver.add_argument("--origin-step", type=int, help="hours between origins (default: 6)")
     ver.add_argument("--window-days", type=int, help="days of each window from 1 January (default: 90)")
