@@ -1,6 +1,15 @@
 //! The FMU state: a snapshot of an instance that fmi2SetFMUstate and fmi3SetFMUState restore,
 //! and its byte layout (fmi2SerializeFMUstate, fmi3SerializeFMUState), the same for both
 //! standards.
+//!
+//! Compatibility: a serialized state is read back only by the same model table and crate
+//! version. The GUID (a hash of the model's variable table, its dependencies and the crate
+//! version) is checked before the model's bytes are decoded, and [`FORMAT_VERSION`] fixes the
+//! layout around them. The model's bytes are postcard, which is not self-describing: every
+//! field is read in order and `#[serde(default)]` could never supply a missing one, so the
+//! structs of a model's state carry none for the sake of older states (the only ones left,
+//! on the problem and plan types, serve `lario solve`'s PROBLEM.json and RESULT.json). A
+//! state of another table or version is refused, never read in part.
 
 use super::instance::{fnv1a64, DynModel, Instance, ModelEntry, State};
 
@@ -21,7 +30,8 @@ pub struct Snapshot {
 }
 
 const MAGIC: &[u8; 8] = b"LARIOFMU";
-const FORMAT_VERSION: u32 = 1;
+/// The version of the byte layout of [`Snapshot::to_bytes`].
+pub const FORMAT_VERSION: u32 = 1;
 
 impl Snapshot {
     /// Takes a snapshot of `instance`.

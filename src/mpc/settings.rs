@@ -6,11 +6,13 @@ use super::MpcError;
 
 /// Settings of a [`crate::mpc::ReleaseSolver`]. The defaults follow
 /// `../shared/docs/clarabel-notes.md` §3 item 5.
+///
+/// It is read back only from an FMU state (postcard, which is not self-describing, behind the
+/// state's GUID check), so it has no `#[serde(default)]`: every field is always present.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
 pub struct SolverSettings {
     /// Interior-point stopping tolerance (absolute and relative gap, feasibility), in the
-    /// backend's scaled units. Default 1e-8 (Clarabel's default; 1e-6 saves about 3
+    /// backend's scaled units, in [`SolverSettings::TOLERANCE_RANGE`]. Default 1e-8 (Clarabel's default; 1e-6 saves about 3
     /// iterations, clarabel-notes §2d).
     pub tolerance: f64,
     /// Iteration limit. Default 200 (Clarabel's default; the scaled problem needs 11–26,
@@ -28,6 +30,11 @@ pub struct SolverSettings {
 }
 
 impl SolverSettings {
+    /// The closed range of `tolerance`, stated once: the declared bounds of the ScenarioMPC's
+    /// `solver_tolerance` (its settings table, so its XML), the range of `lario solve
+    /// --tolerance` and of [`SolverSettings::validate`].
+    pub const TOLERANCE_RANGE: (f64, f64) = (1e-14, 0.1);
+
     /// The defaults (see each field): the one source of the ScenarioMPC FMU's start values of
     /// `solver_tolerance`, `solver_max_iterations` and `step_time_limit`, and of `lario solve`.
     pub const DEFAULT: SolverSettings = SolverSettings {
@@ -45,16 +52,21 @@ impl Default for SolverSettings {
 }
 
 impl SolverSettings {
-    /// Checks the ranges: tolerance and check_tolerance in (0, 1), max_iterations ≥ 1,
-    /// time_limit_s > 0 (may be +∞).
+    /// Checks the ranges: tolerance in [`SolverSettings::TOLERANCE_RANGE`], check_tolerance in
+    /// (0, 1), max_iterations ≥ 1, time_limit_s > 0 (may be +∞).
     pub fn validate(&self) -> Result<(), MpcError> {
         let bad = |field, value: f64, reason: &str| MpcError::InvalidSettings {
             field,
             value: value.to_string(),
             reason: reason.to_string(),
         };
-        if !(self.tolerance > 0.0 && self.tolerance < 1.0) {
-            return Err(bad("tolerance", self.tolerance, "must be in (0, 1)"));
+        let (min, max) = SolverSettings::TOLERANCE_RANGE;
+        if !(min..=max).contains(&self.tolerance) {
+            return Err(bad(
+                "tolerance",
+                self.tolerance,
+                &format!("must be in [{min:e}, {max}]"),
+            ));
         }
         if !(self.check_tolerance > 0.0 && self.check_tolerance < 1.0) {
             return Err(bad(
@@ -70,5 +82,26 @@ impl SolverSettings {
             return Err(bad("time_limit_s", self.time_limit_s, "must be positive"));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tolerance_range_is_closed_and_refused_outside_naming_the_field() {
+        let (min, max) = SolverSettings::TOLERANCE_RANGE;
+        let with = |tolerance| SolverSettings {
+            tolerance,
+            ..SolverSettings::DEFAULT
+        };
+        for ok in [min, max, SolverSettings::DEFAULT.tolerance] {
+            assert!(with(ok).validate().is_ok(), "{ok}");
+        }
+        for bad in [min / 2.0, max * 1.5, 0.5, 0.0, -1e-8, f64::NAN, f64::INFINITY] {
+            let err = with(bad).validate().unwrap_err().to_string();
+            assert!(err.contains("tolerance") && err.contains("[1e-14, 0.1]"), "{err}");
+        }
     }
 }

@@ -12,6 +12,7 @@ const M: Option<&str> = Some("m");
 const M2: Option<&str> = Some("m2");
 const S: Option<&str> = Some("s");
 const SOLVER: SolverSettings = SolverSettings::DEFAULT;
+const TOLERANCE_RANGE: (f64, f64) = SolverSettings::TOLERANCE_RANGE;
 
 crate::settings! {
     /// The parameters as the importer set them (checked when Initialization Mode ends).
@@ -50,7 +51,7 @@ crate::settings! {
     climatology_file (CLIMATOLOGY_FILE = 2): String = resource_files::CLIMATOLOGY, -, None, Fixed, plain, [], "Daily climatology in resources/: 365 values, day 1 to 365";
     demand_file (DEMAND_FILE = 3): String = resource_files::DEMAND, -, None, Fixed, plain, [], "Daily demand table in resources/: 365 values, day 1 to 365";
     solver (SOLVER = 9): Solver = Solver::default_backend(), -, None, Fixed, plain, [], "Solver backend of the scenario problem";
-    solver_tolerance (SOLVER_TOLERANCE = 40): Real = SOLVER.tolerance, [1e-14, 0.1], None, Fixed, plain, [], "Interior-point tolerance";
+    solver_tolerance (SOLVER_TOLERANCE = 40): Real = SOLVER.tolerance, [TOLERANCE_RANGE.0, TOLERANCE_RANGE.1], None, Fixed, plain, [], "Interior-point tolerance";
     solver_max_iterations (SOLVER_MAX_ITERATIONS = 8): Integer = SOLVER.max_iterations as i32, [1, 100000], None, Fixed, plain, [], "Interior-point iteration limit (1 forces the fallback)";
     step_time_limit (STEP_TIME_LIMIT = 41): Real = SOLVER.time_limit_s, [1e-6, 1e9], S, Fixed, plain, [], "Solver wall-time limit per step";
     scenario_model (SCENARIO_MODEL = 10): ScenarioModel = defaults::SCENARIO_MODEL, -, None, Fixed, plain, [], "Scenario model of the scenario and deterministic-forecast strategies";
@@ -147,6 +148,23 @@ mod tests {
     fn every_setting_appears_in_both_xmls_with_its_bounds() {
         let entry = crate::models::by_identifier("ScenarioMPC").unwrap();
         settings_checks::every_setting_appears_in_both_xmls(entry, &Parameters::rows());
+    }
+
+    #[test]
+    fn the_solver_tolerance_is_declared_with_the_solvers_one_range() {
+        let rows = Parameters::rows();
+        let row = rows.iter().find(|v| v.name == "solver_tolerance").unwrap();
+        let (min, max) = SolverSettings::TOLERANCE_RANGE;
+        assert_eq!((row.min, row.max), (Some(min), Some(max)));
+        // What the table lets through, the backends take, at both ends.
+        for tolerance in [min, max] {
+            let p = Parameters {
+                solver_tolerance: tolerance,
+                ..Parameters::default()
+            };
+            let config = p.to_config().unwrap();
+            assert!(config.solver_settings.validate().is_ok(), "{tolerance}");
+        }
     }
 
     #[test]
