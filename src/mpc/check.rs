@@ -1,5 +1,5 @@
-//! An optimality certificate independent of any solver, and the common post-processing of a
-//! backend's raw answer ([`certify_plan`]).
+//! An optimality certificate independent of any solver, and the judgement of a backend's raw
+//! iterate ([`certify`]).
 //!
 //! J is convex, so for any subgradient g ∈ ∂J(u) and any u* in the box,
 //! J(u*) ≥ J(u) + gᵀ(u* − u), hence
@@ -33,10 +33,7 @@
 //! not optimal for the constrained problem (or not feasible for it).
 
 use super::constraint::{min_linear, soft_penalty_per_m3, LevelBounds};
-use super::{
-    objective_unchecked, CostForm, MpcError, PlanStatus, ReleasePlan, ScenarioProblem,
-    SolverSettings,
-};
+use super::{objective_unchecked, CostForm, MpcError, ScenarioProblem, SolverSettings};
 
 /// Relative distance of a plan beyond the release bounds that still counts as on them,
 /// relative to the flow scale max(|u_min|, |u_max|, ‖w‖∞, 1 m³/s); larger violations make a
@@ -319,97 +316,84 @@ fn relative_gap(problem: &ScenarioProblem, u: &[f64]) -> f64 {
     }
 }
 
-/// How a backend's run ended, for [`certify_plan`].
+/// The independent judgement of a backend's iterate ([`certify`]): the plan clamped to the
+/// box, J in SI, the certified bound, and what keeps the plan from being certified optimal.
+/// Which status the plan gets is decided from it by [`crate::mpc::planner::plan_status`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct BackendRun {
-    /// Backend name.
-    pub backend: &'static str,
-    /// The backend's own status text.
-    pub solver_status: String,
-    /// Whether the backend claims full accuracy (`true`) or reduced accuracy (`false`).
-    pub converged: bool,
-    /// Iterations.
-    pub iterations: u32,
-    /// Wall time \[s\].
-    pub solve_time_s: f64,
+pub struct Certificate {
+    /// The iterate clamped to the release bounds \[m³/s\].
+    pub release_plan_m3s: Vec<f64>,
+    /// J of the clamped plan, in SI ([`crate::mpc::objective`]).
+    pub objective: f64,
+    /// The certified relative suboptimality of [`check_optimality`].
+    pub suboptimality_bound: f64,
+    /// Why the plan is not certified optimal, in order: the backend's reduced accuracy, a
+    /// violation of the release bounds beyond [`BOUND_SLACK_REL`], a broken hard level row, a
+    /// bound above `check_tolerance`. Empty when the plan is certified optimal.
+    pub shortfalls: Vec<String>,
 }
 
-/// Turns a backend's raw plan into a [`ReleasePlan`]: rejects non-finite or wrong-length
-/// plans ([`MpcError::SolveFailed`]), clamps to the release bounds (a violation beyond
-/// [`BOUND_SLACK_REL`] makes the plan Degraded), recomputes the objective in SI, and computes
-/// the certified gap of [`check_optimality`]. Optimal iff the backend converged and the gap is
-/// at most `settings.check_tolerance`; otherwise Degraded with the reason. The problem must be
-/// valid.
-pub fn certify_plan(
+impl Certificate {
+    /// Whether nothing keeps the plan from being certified optimal.
+    pub fn certified(&self) -> bool {
+        self.shortfalls.is_empty()
+    }
+}
+
+/// Judges a backend's raw iterate against `problem` (valid): refuses one that is not H finite
+/// values or whose objective is not finite (`Err` with the reason: the iterate is no plan),
+/// clamps it to the release bounds, recomputes J in SI and computes the certified gap of
+/// [`check_optimality`]. `reduced_accuracy` is the backend's status text when it stopped at
+/// reduced accuracy. The plan is certified when it has no shortfall: full accuracy, inside
+/// the bounds and hard rows, and a bound of at most `settings.check_tolerance`.
+pub fn certify(
     problem: &ScenarioProblem,
     raw_plan_m3s: &[f64],
-    run: BackendRun,
+    reduced_accuracy: Option<&str>,
     settings: &SolverSettings,
-) -> Result<ReleasePlan, MpcError> {
-    let failed = |reason: String| MpcError::SolveFailed {
-        backend: run.backend.to_string(),
-        solver_status: run.solver_status.clone(),
-        iterations: run.iterations,
-        solve_time_s: run.solve_time_s,
-        reason,
-    };
+) -> Result<Certificate, String> {
     if raw_plan_m3s.len() != problem.horizon() {
-        return Err(failed(format!(
+        return Err(format!(
             "plan has {} values, expected H = {}",
             raw_plan_m3s.len(),
             problem.horizon()
-        )));
+        ));
     }
     if let Some(t) = raw_plan_m3s.iter().position(|u| !u.is_finite()) {
-        return Err(failed(format!("plan value {t} is {}", raw_plan_m3s[t])));
+        return Err(format!("plan value {t} is {}", raw_plan_m3s[t]));
     }
     let plan = problem.clamp_plan(raw_plan_m3s);
     let violation = raw_plan_m3s
         .iter()
         .zip(&plan)
         .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
-    let mut reasons = Vec::new();
-    if !run.converged {
-        reasons.push(format!(
-            "solver reported {} (reduced accuracy)",
-            run.solver_status
-        ));
+    let mut shortfalls = Vec::new();
+    if let Some(status) = reduced_accuracy {
+        shortfalls.push(format!("solver reported {status} (reduced accuracy)"));
     }
     if violation > flow_scale(problem) * BOUND_SLACK_REL {
-        reasons.push(format!(
+        shortfalls.push(format!(
             "plan violated the release bounds by {violation:.3e} m³/s and was clamped"
         ));
     }
     if let Some(reason) = hard_row_violation(problem, &plan) {
-        reasons.push(reason);
+        shortfalls.push(reason);
     }
     let gap = relative_gap(problem, &plan);
     if gap.is_nan() || gap > settings.check_tolerance {
-        reasons.push(format!(
+        shortfalls.push(format!(
             "independent optimality check failed: certified relative suboptimality {gap:.3e} > {:.1e}",
             settings.check_tolerance
         ));
     }
     let objective = objective_unchecked(problem, &plan);
     if !objective.is_finite() {
-        return Err(failed(format!("objective at the plan is {objective}")));
+        return Err(format!("objective at the plan is {objective}"));
     }
-    let status = if reasons.is_empty() {
-        PlanStatus::Optimal
-    } else {
-        PlanStatus::Degraded
-    };
-    Ok(ReleasePlan {
+    Ok(Certificate {
         release_plan_m3s: plan,
         objective,
-        status,
-        fallback_reason: (!reasons.is_empty()).then(|| reasons.join("; ")),
-        fallback_source: None,
-        backend: run.backend.to_string(),
-        solver_status: run.solver_status,
-        iterations: run.iterations,
-        solve_time_s: run.solve_time_s,
-        suboptimality_bound: Some(gap),
-        warm_start_next_m3s: None,
+        suboptimality_bound: gap,
+        shortfalls,
     })
 }

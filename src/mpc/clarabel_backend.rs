@@ -1,7 +1,8 @@
 //! The Clarabel backend: the scenario problem as an SOCP (norm cost) or QP (quadratic cost),
 //! following `../shared/docs/clarabel-notes.md` §3.
 //!
-//! Formulation ("cumul" in the notes), in scaled units (see [`Units`]):
+//! Formulation ("cumul" in the notes), in the scaled units the planner chose once for the step
+//! ([`Units`], from [`Presolved`]; the zero-weight scenarios are already dropped there):
 //! - variables x = (u, v, t⁺_1..t⁺_K, t⁻_1..t⁻_K, r), with v = L·u the cumulative release,
 //!   lifted once and shared by all scenarios (24 bidiagonal equalities v_t − v_{t−1} − u_t = 0);
 //! - the storage of scenario k is s^k = a^k − g·v with a^k = s_0 + Δt·cumsum(q^k), so the
@@ -35,39 +36,13 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use super::check::{certify_plan, BackendRun};
 use super::constraint::{soft_penalty_per_m3, LevelBounds};
-use super::{CostForm, MpcError, ReleasePlan, ReleaseSolver, ScenarioProblem, SolverSettings};
+use super::{
+    Backend, CostForm, Deadline, MpcError, Presolved, RawOutcome, Residuals, ScenarioProblem,
+    SolverSettings, Termination, Units,
+};
 
 const NAME: &str = "clarabel";
-
-/// The scaled units of the solver: storage in `storage_m3`, flow in `flow_m3s`.
-///
-/// Raw SI units make Clarabel report `Solved` with a control 15 % worse in true objective
-/// (clarabel-notes §2c), so the data are scaled by powers of ten:
-/// F = 10^floor(log10(max(|u_min|, |u_max|, ‖w‖∞, 1))) and S = 10^round(log10(Δt·F)). For
-/// Lake Como (u_max = 491.61 m³/s, Δt = 3600 s) this is F = 100 m³/s and S = 1e6 m³, the
-/// units the notes measured (§2, "Scaling").
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Units {
-    /// Storage unit S \[m³\].
-    pub storage_m3: f64,
-    /// Flow unit F \[m³/s\].
-    pub flow_m3s: f64,
-}
-
-impl Units {
-    /// The units for a (valid) problem.
-    pub fn for_problem(problem: &ScenarioProblem) -> Units {
-        let flow_scale = problem.flow_scale_m3s();
-        let flow_m3s = 10f64.powf(flow_scale.log10().floor());
-        let storage_m3 = 10f64.powf((problem.config.dt_s * flow_m3s).log10().round());
-        Units {
-            storage_m3,
-            flow_m3s,
-        }
-    }
-}
 
 /// What a built solver depends on structurally; anything else is updated in place.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -218,30 +193,27 @@ impl ClarabelSolver {
         self.builds
     }
 
-    fn clarabel_settings(&self) -> Result<DefaultSettings<f64>, MpcError> {
+    fn clarabel_settings(&self, time_limit_s: f64) -> Result<DefaultSettings<f64>, String> {
         let s = &self.settings;
         DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(s.max_iterations)
-            .time_limit(s.time_limit_s)
+            .time_limit(time_limit_s)
             .tol_gap_abs(s.tolerance)
             .tol_gap_rel(s.tolerance)
             .tol_feas(s.tolerance)
             .direct_solve_method("qdldl".to_string())
             .presolve_enable(false)
             .build()
-            .map_err(|e| MpcError::Setup {
-                backend: NAME.into(),
-                reason: e.to_string(),
-            })
+            .map_err(|e| e.to_string())
     }
 
-    /// Builds (or updates) the solver and runs it; returns the raw scaled x and the status.
-    fn run(&mut self, key: Key, data: Data) -> Result<(Vec<f64>, SolverStatus, u32), MpcError> {
-        let setup_failed = |reason: String| MpcError::Setup {
-            backend: NAME.into(),
-            reason,
-        };
+    /// Builds (or updates) the solver and runs it within `time_limit_s`; returns the raw
+    /// scaled x, the status, the iterations and the residuals, or the outcome of a failed
+    /// set-up or a panic.
+    fn run(&mut self, key: Key, data: Data, time_limit_s: f64) -> Result<Run, RawOutcome> {
+        let setup_failed =
+            |detail: String| RawOutcome::without_plan(Termination::SetupFailed, "none", detail);
         if let Some(Built { solver, .. }) = self.built.as_mut().filter(|b| b.key == key) {
             let updated = solver
                 .update_b(&data.b)
@@ -257,9 +229,18 @@ impl ClarabelSolver {
                 self.built = None;
                 return Err(setup_failed(format!("data update rejected: {e}")));
             }
+            // The step's remaining time: the only setting that changes between solves.
+            if solver.settings().time_limit != time_limit_s {
+                let mut settings = solver.settings().clone();
+                settings.time_limit = time_limit_s;
+                if let Err(e) = solver.update_settings(settings) {
+                    self.built = None;
+                    return Err(setup_failed(format!("time limit update rejected: {e}")));
+                }
+            }
         } else {
             self.built = None;
-            let settings = self.clarabel_settings()?;
+            let settings = self.clarabel_settings(time_limit_s).map_err(setup_failed)?;
             let (a, cones) = data
                 .structure
                 .as_ref()
@@ -277,29 +258,54 @@ impl ClarabelSolver {
         };
         let solved = catch_unwind(AssertUnwindSafe(|| {
             built.solver.solve();
-            (
-                built.solver.solution.x.clone(),
-                built.solver.solution.status,
-                built.solver.solution.iterations,
-            )
-        }));
-        match solved {
-            Ok(result) => Ok(result),
-            Err(_) => {
-                self.built = None;
-                Err(MpcError::SolveFailed {
-                    backend: NAME.into(),
-                    solver_status: "panic".into(),
-                    iterations: 0,
-                    solve_time_s: 0.0,
-                    reason: "Clarabel panicked during the solve".into(),
-                })
+            let info = &built.solver.info;
+            Run {
+                x: built.solver.solution.x.clone(),
+                status: built.solver.solution.status,
+                iterations: built.solver.solution.iterations,
+                residuals: Residuals {
+                    primal: info.res_primal,
+                    dual: info.res_dual,
+                    gap: info.gap_abs,
+                },
             }
-        }
+        }));
+        solved.map_err(|_| {
+            self.built = None;
+            RawOutcome::without_plan(
+                Termination::Panicked,
+                "panic",
+                "Clarabel panicked during the solve".into(),
+            )
+        })
     }
 }
 
-impl ReleaseSolver for ClarabelSolver {
+/// One run of the built solver: the raw scaled x and how it ended.
+struct Run {
+    x: Vec<f64>,
+    status: SolverStatus,
+    iterations: u32,
+    residuals: Residuals,
+}
+
+/// What a Clarabel status means for the planner.
+fn termination(status: SolverStatus) -> Termination {
+    match status {
+        SolverStatus::Solved => Termination::Converged,
+        SolverStatus::AlmostSolved => Termination::ReducedAccuracy,
+        SolverStatus::MaxIterations => Termination::IterationLimit,
+        SolverStatus::MaxTime => Termination::TimeLimit,
+        SolverStatus::PrimalInfeasible
+        | SolverStatus::AlmostPrimalInfeasible
+        | SolverStatus::DualInfeasible
+        | SolverStatus::AlmostDualInfeasible => Termination::Infeasible,
+        SolverStatus::InsufficientProgress => Termination::Stalled,
+        _ => Termination::NumericalError,
+    }
+}
+
+impl Backend for ClarabelSolver {
     fn name(&self) -> &'static str {
         NAME
     }
@@ -317,19 +323,21 @@ impl ReleaseSolver for ClarabelSolver {
         Ok(())
     }
 
-    /// Clarabel 0.11 has no warm start (clarabel-notes.md §1): `warm_start` is ignored.
+    /// Clarabel 0.11 has no warm start (clarabel-notes.md §1): `warm_start` is ignored. The
+    /// time limit is the step's remaining time, which Clarabel checks after every iteration
+    /// (its iterations factor a sparse system of O(K·H) entries, so none is long).
     fn solve(
         &mut self,
-        problem: &ScenarioProblem,
+        presolved: &Presolved<'_>,
         _warm_start: Option<&[f64]>,
-    ) -> Result<ReleasePlan, MpcError> {
-        problem.check_shape()?;
-        // Zero-weight scenarios cost and constrain nothing: solve the problem without them.
-        if let Some(positive) = problem.without_zero_weights() {
-            return self.solve(&positive, _warm_start);
-        }
+        deadline: &Deadline,
+    ) -> RawOutcome {
         let start = Instant::now();
-        let units = Units::for_problem(problem);
+        let problem = presolved.problem();
+        if let Err(e) = problem.check_shape() {
+            return RawOutcome::without_plan(Termination::Unsupported, "none", e.to_string());
+        }
+        let units = presolved.units();
         let level = LevelData::of(problem, units, objective_per_si(problem, units));
         let key = Key {
             horizon: problem.horizon(),
@@ -344,7 +352,7 @@ impl ReleaseSolver for ClarabelSolver {
             CostForm::Norm => {
                 let (b, q) = norm_vectors(problem, units, level.as_ref());
                 let n = q.len();
-                let g = problem.config.dt_s * units.flow_m3s / units.storage_m3;
+                let g = units.step_storage(problem.config.dt_s);
                 Data {
                     p: CscMatrix::zeros((n, n)),
                     q,
@@ -355,45 +363,24 @@ impl ReleaseSolver for ClarabelSolver {
             }
             CostForm::Quadratic => quadratic_data(problem, units, level.as_ref()),
         };
-        let (x, status, iterations) = self.run(key, data)?;
-        let solve_time_s = start.elapsed().as_secs_f64();
-        let converged = match status {
-            SolverStatus::Solved => true,
-            SolverStatus::AlmostSolved => false,
-            other => {
-                return Err(MpcError::SolveFailed {
-                    backend: NAME.into(),
-                    solver_status: format!("{other:?}"),
-                    iterations,
-                    solve_time_s,
-                    reason: match other {
-                        SolverStatus::MaxIterations => "iteration limit reached".into(),
-                        SolverStatus::MaxTime => "time limit reached".into(),
-                        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                            "reported primal infeasible".into()
-                        }
-                        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                            "reported dual infeasible (unbounded)".into()
-                        }
-                        _ => "no solution".into(),
-                    },
-                })
+        let time_limit_s = deadline.remaining_s().min(self.settings.time_limit_s);
+        let mut outcome = match self.run(key, data, time_limit_s) {
+            Ok(run) => {
+                let h = problem.horizon();
+                RawOutcome {
+                    termination: termination(run.status),
+                    solver_status: format!("{:?}", run.status),
+                    release_plan_m3s: run.x.iter().take(h).map(|u| u * units.flow_m3s).collect(),
+                    residuals: run.residuals,
+                    iterations: run.iterations,
+                    solve_time_s: 0.0,
+                    detail: None,
+                }
             }
+            Err(failed) => failed,
         };
-        let h = problem.horizon();
-        let plan: Vec<f64> = x.iter().take(h).map(|u| u * units.flow_m3s).collect();
-        certify_plan(
-            problem,
-            &plan,
-            BackendRun {
-                backend: NAME,
-                solver_status: format!("{status:?}"),
-                converged,
-                iterations,
-                solve_time_s,
-            },
-            &self.settings,
-        )
+        outcome.solve_time_s = start.elapsed().as_secs_f64();
+        outcome
     }
 
     fn reset(&mut self) {
@@ -592,7 +579,7 @@ fn norm_vectors(
 fn quadratic_data(problem: &ScenarioProblem, units: Units, level: Option<&LevelData>) -> Data {
     let h = problem.horizon();
     let k = problem.scenario_count();
-    let g = problem.config.dt_s * units.flow_m3s / units.storage_m3;
+    let g = units.step_storage(problem.config.dt_s);
     let n_base = 2 * h;
     let m_base = 3 * h;
     let n = n_base + level.map_or(0, LevelData::variables);

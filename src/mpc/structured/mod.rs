@@ -111,13 +111,12 @@ pub mod soc;
 
 use std::time::Instant;
 
-pub use backend::{structured_settings, StructuredBackend, StructuredWithFallback};
-pub use scaling::{FLOW_UNIT_M3S, STORAGE_UNIT_M3};
+pub use backend::{structured_settings, StructuredBackend};
 
-use crate::mpc::{objective_unchecked, ScenarioProblem};
+use crate::mpc::{objective_unchecked, Presolved, ScenarioProblem};
 
-/// Settings of the structured IPM. Tolerances refer to the scaled problem (storage 1e6 m³,
-/// flow 100 m³/s, scenario epigraph cost 1).
+/// Settings of the structured IPM. Tolerances refer to the scaled problem (the step's
+/// [`crate::mpc::Units`], 1e6 m³ and 100 m³/s at Lake Como; scenario epigraph cost 1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct StructuredSettings {
     /// Iteration cap; reaching it reports [`StructuredStatus::MaxIterations`]. Default 60.
@@ -222,29 +221,35 @@ impl StructuredSolver {
         }
     }
 
-    /// Solves one problem given in SI units (valid: [`ScenarioProblem::validate`]). Never
-    /// panics; any failure is in the status.
+    /// Solves one problem given in SI units (valid: [`ScenarioProblem::validate`]): presolves
+    /// it ([`Presolved`]) and solves cold. Never panics; any failure is in the status.
     pub fn solve(&mut self, problem: &ScenarioProblem) -> StructuredSolution {
-        self.solve_impl(problem, None)
+        self.solve_presolved(&Presolved::new(problem), None, None)
     }
 
     /// [`Self::solve`] warm-started from a plan `u_start_m3s` (the previous step's plan
-    /// shifted by one, as [`StructuredBackend`] passes it): the primal start is built around
-    /// it, the dual start is the default.
+    /// shifted by one): the primal start is built around it, the dual start is the default.
     pub fn solve_from(
         &mut self,
         problem: &ScenarioProblem,
         u_start_m3s: &[f64],
     ) -> StructuredSolution {
-        self.solve_impl(problem, Some(u_start_m3s))
+        self.solve_presolved(&Presolved::new(problem), Some(u_start_m3s), None)
     }
 
-    fn solve_impl(
+    /// Solves a presolved problem in its units, from `u_start_m3s` if given, stopping with
+    /// [`StructuredStatus::TimeLimit`] at `deadline` or after
+    /// [`StructuredSettings::time_limit_s`], whichever comes first (checked between the
+    /// stages of every iteration and inside the dense factorisations, see [`ipm`]).
+    pub fn solve_presolved(
         &mut self,
-        problem: &ScenarioProblem,
+        presolved: &Presolved<'_>,
         u_start_m3s: Option<&[f64]>,
+        deadline: Option<Instant>,
     ) -> StructuredSolution {
         let start = Instant::now();
+        let problem = presolved.problem();
+        let units = presolved.units();
         let mut out = StructuredSolution {
             status: StructuredStatus::NumericalError,
             release_plan_m3s: Vec::new(),
@@ -255,7 +260,7 @@ impl StructuredSolver {
             dual_residual: f64::NAN,
             gap: f64::NAN,
         };
-        let pb = match scaling::build(problem) {
+        let pb = match scaling::build(problem, units) {
             Ok(pb) => pb,
             Err(why) => {
                 out.status = StructuredStatus::Unsupported(why);
@@ -279,10 +284,10 @@ impl StructuredSolver {
             out.solve_time_s = start.elapsed().as_secs_f64();
             return out;
         }
-        let mut ipm = ipm::Ipm::new(&pb, &self.settings, &mut self.work);
+        let mut ipm = ipm::Ipm::new(&pb, &self.settings, &mut self.work).until(deadline);
         let res = match u_start_m3s {
             Some(u0) => {
-                let scaled: Vec<f64> = u0.iter().map(|x| x / FLOW_UNIT_M3S).collect();
+                let scaled: Vec<f64> = u0.iter().map(|x| x / units.flow_m3s).collect();
                 ipm.run_from(&scaled)
             }
             None => ipm.run(),
@@ -296,7 +301,7 @@ impl StructuredSolver {
             let u: Vec<f64> = res
                 .u
                 .iter()
-                .map(|x| (x * FLOW_UNIT_M3S).clamp(lo, hi))
+                .map(|x| (x * units.flow_m3s).clamp(lo, hi))
                 .collect();
             let obj = objective_unchecked(problem, &u);
             if u.iter().all(|x| x.is_finite()) && obj.is_finite() {

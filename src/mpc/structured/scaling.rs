@@ -1,8 +1,9 @@
 //! From the SI problem to the scaled, structured problem of [`super::ipm`], and back.
 //!
-//! Units (clarabel-notes.md §3 item 2): storage in `S = 1e6 m³`, flow in `F = 100 m³/s`.
-//! With `u′ = u/F`, `q′ = q/F`, the storages after each step are
-//! `s′^k = s₀/S·1 + g·L(q′^k − u′)`, `g = Δt·F/S` (0.36 for Δt = 3600 s), so
+//! Units: the step's [`Units`], chosen once by the planner for both backends ([`Presolved`]):
+//! storage in `S`, flow in `F` (1e6 m³ and 100 m³/s at Lake Como, clarabel-notes.md §3
+//! item 2). With `u′ = u/F`, `q′ = q/F`, the storages after each step are
+//! `s′^k = s₀/S·1 + g·L(q′^k − u′)`, `g = Δt·F/S` (0.36 for Lake Como's Δt = 3600 s), so
 //!
 //! - `(s_max − s^k)/S = d_{k,1} + G u′`, `d_{k,1} = (s_max − s₀)/S·1 − g·L q′^k`, σ = +1;
 //! - `(s^k − s_min)/S = d_{k,2} − G u′`, `d_{k,2} = (s₀ − s_min)/S·1 + g·L q′^k`, σ = −1;
@@ -19,8 +20,8 @@
 //! no cone at all.
 //!
 //! Weighted scenarios (weights p_k, normalised): the scenario cones of k cost `K·p_k` instead
-//! of 1 (norm), the sum Σ_k becomes Σ_k p_k without the 1/K (quadratic); zero-weight scenarios
-//! are dropped first.
+//! of 1 (norm), the sum Σ_k becomes Σ_k p_k without the 1/K (quadratic); the zero-weight
+//! scenarios were dropped by the presolve.
 //!
 //! Level rows ([`crate::mpc::DryConstraint`]). The dry bound V_t ≤ V̄_t of
 //! [`crate::mpc::LevelBounds`] is `(G u′)_t ≤ V̄_t/S` (`G u′` is the cumulative release in
@@ -33,12 +34,14 @@ use nalgebra::DMatrix;
 
 use super::ipm::{LevelRows, ScaledProblem};
 use crate::mpc::constraint::{soft_penalty_per_m3, LevelBounds};
-use crate::mpc::{CostForm, ScenarioProblem};
+use crate::mpc::{CostForm, ScenarioProblem, Units};
+#[cfg(doc)]
+use crate::mpc::Presolved;
 
 /// The level rows of `problem` in scaled units, for an objective scaled by 1/`omega`: the rows
 /// some plan of the box can reach ([`LevelBounds::reachable_rows`]; `None` if there is none,
 /// and the problem is then the one without rows).
-fn level_rows(problem: &ScenarioProblem, omega: f64) -> Option<LevelRows> {
+fn level_rows(problem: &ScenarioProblem, units: Units, omega: f64) -> Option<LevelRows> {
     let bounds = LevelBounds::of(problem)?;
     let reachable = bounds.reachable_rows(problem);
     if reachable.is_empty() {
@@ -50,37 +53,36 @@ fn level_rows(problem: &ScenarioProblem, omega: f64) -> Option<LevelRows> {
         bound: Vec::with_capacity(reachable.len()),
         penalty: bounds
             .soft
-            .then(|| soft_penalty_per_m3(problem) * STORAGE_UNIT_M3 / omega),
+            .then(|| soft_penalty_per_m3(problem) * units.storage_m3 / omega),
     };
     for (t, flood) in reachable {
         rows.hour.push(t);
         if flood {
             rows.sign.push(-1.0);
-            rows.bound.push(-bounds.lower(t) / STORAGE_UNIT_M3);
+            rows.bound.push(-bounds.lower(t) / units.storage_m3);
         } else {
             rows.sign.push(1.0);
-            rows.bound.push(bounds.upper(t) / STORAGE_UNIT_M3);
+            rows.bound.push(bounds.upper(t) / units.storage_m3);
         }
     }
     Some(rows)
 }
 
-/// Storage unit `S` \[m³\] of the scaled problem.
-pub const STORAGE_UNIT_M3: f64 = 1e6;
-/// Flow unit `F` [m³/s] of the scaled problem.
-pub const FLOW_UNIT_M3S: f64 = 100.0;
-
-/// Builds the scaled problem, or a reason it cannot be built (which callers treat as
-/// "not converged", i.e. fall back to the reference solver).
+/// Builds the scaled problem in `units`, or a reason it cannot be built (an outcome without a
+/// plan: the planner's ladder goes on without this backend).
 ///
-/// The problem must be valid ([`ScenarioProblem::validate`]); only its shape is checked here.
-pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static str> {
+/// The problem must be presolved ([`Presolved`]: valid, no zero-weight scenario); only its
+/// shape is checked here.
+pub(crate) fn build(problem: &ScenarioProblem, units: Units) -> Result<ScaledProblem, &'static str> {
     if problem.check_shape().is_err() {
         return Err("empty horizon, no scenario, or mismatched scenario length");
     }
-    // Zero-weight scenarios cost and constrain nothing: build the problem without them.
-    if let Some(positive) = problem.without_zero_weights() {
-        return build(&positive);
+    if problem
+        .scenario_weights
+        .as_ref()
+        .is_some_and(|w| w.iter().any(|&w| w <= 0.0))
+    {
+        return Err("a scenario weight is not positive (the problem is not presolved)");
     }
     // Weighted scenarios (all positive here): cone weights K·p_k instead of 1, the mean
     // Σ_k p_k(…) instead of (1/K)Σ_k(…).
@@ -89,8 +91,8 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
     let k = problem.scenario_count();
     let data = &problem.config;
     let scenarios_m3s = problem.scenarios_m3s.as_slice();
-    let (s_u, f_u) = (STORAGE_UNIT_M3, FLOW_UNIT_M3S);
-    let g = data.dt_s * f_u / s_u;
+    let (s_u, f_u) = (units.storage_m3, units.flow_m3s);
+    let g = units.step_storage(data.dt_s);
     let lo = vec![data.release_min_m3s / f_u; h];
     let hi = vec![data.release_max_m3s / f_u; h];
     let w: Vec<f64> = problem.demand_m3s.iter().map(|x| x / f_u).collect();
@@ -154,7 +156,7 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
                 d,
                 sigma,
                 weight,
-                level: level_rows(problem, omega),
+                level: level_rows(problem, units, omega),
             })
         }
         CostForm::Quadratic => {
@@ -199,7 +201,7 @@ pub(crate) fn build(problem: &ScenarioProblem) -> Result<ScaledProblem, &'static
             if !(omega_q > 0.0) {
                 return Err("both weights are zero");
             }
-            let level = level_rows(problem, omega_q);
+            let level = level_rows(problem, units, omega_q);
             p /= omega_q;
             for x in &mut q {
                 *x /= omega_q;

@@ -87,6 +87,7 @@
 //! keeps it out of line; the entry points make the same calls as when all of this was one file
 //! (measured, docs/structured-solver.md).
 
+mod cholesky;
 mod isa;
 mod kernels;
 mod lanes;
@@ -100,11 +101,13 @@ mod start;
 #[cfg(test)]
 mod test_support;
 
+use std::time::Instant;
+
 use nalgebra::DMatrix;
 
 use super::{StructuredSettings, StructuredStatus};
 use isa::Isa;
-use newton::Direction;
+use newton::{Direction, Factored};
 use parallel::Mailbox;
 use shard::{HVecs, Job, Partial, Shard, System};
 
@@ -197,6 +200,7 @@ pub struct Ipm<'a> {
     warm: Option<Vec<f64>>,
     /// Whether a second shard runs on a helper thread (`parallel::ThreadPlan::helper`).
     helper: bool,
+    deadline: Option<Instant>,
 }
 
 impl<'a> Ipm<'a> {
@@ -240,7 +244,16 @@ impl<'a> Ipm<'a> {
             w,
             warm: None,
             helper: plan.helper,
+            deadline: None,
         }
+    }
+
+    /// Stops the run with [`StructuredStatus::TimeLimit`] at `deadline` or after
+    /// [`StructuredSettings::time_limit_s`], whichever comes first (see `Solve::out_of_time`
+    /// for where it is checked).
+    pub fn until(mut self, deadline: Option<Instant>) -> Self {
+        self.deadline = deadline;
+        self
     }
 
     /// Runs the interior-point iteration from the given primal start (see `warm_primal`).
@@ -254,6 +267,14 @@ impl<'a> Ipm<'a> {
     pub fn run(&mut self) -> IpmOutput {
         let isa = Isa::detect();
         let (pb, settings, warm) = (self.pb, self.settings, self.warm.take());
+        // The earlier of the caller's deadline and the settings' own time limit.
+        let own = std::time::Duration::try_from_secs_f64(settings.time_limit_s)
+            .ok()
+            .and_then(|d| Instant::now().checked_add(d));
+        let deadline = match (self.deadline, own) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
         let Workspace { g, shards } = &mut *self.w;
         let threaded = if shards.len() == 2 && self.helper {
             let (first, rest) = shards.split_at_mut(1);
@@ -267,6 +288,7 @@ impl<'a> Ipm<'a> {
                     helper: Some(mb),
                     isa,
                     top_failed: false,
+                    deadline,
                 };
                 solve.run(warm.as_deref())
             })
@@ -284,6 +306,7 @@ impl<'a> Ipm<'a> {
                     helper: None,
                     isa,
                     top_failed: false,
+                    deadline,
                 };
                 solve.run(warm.as_deref())
             }
@@ -304,6 +327,8 @@ struct Solve<'x> {
     isa: Isa,
     /// The last top pass did not finish on some shard (a caught panic).
     top_failed: bool,
+    /// When the run must stop ([`Solve::out_of_time`]).
+    deadline: Option<Instant>,
 }
 
 impl<'x> Solve<'x> {
@@ -311,6 +336,16 @@ impl<'x> Solve<'x> {
     #[inline(always)]
     fn level_rows(&self) -> Option<&'x LevelRows> {
         self.pb.level.as_ref().filter(|_| self.g.lv.on)
+    }
+
+    /// Whether the deadline has passed. Checked before every iteration and between the stages
+    /// of one (after the top pass, after the factorisation, after the predictor), and inside
+    /// the dense Cholesky factorisations of `H×H` matrices from `cholesky::CHECKED_FROM` rows
+    /// on (`O(H³)`, the one stage whose length grows faster than a pass over the cones): the
+    /// longest stretch without a check is one pass over the cones or one `O(H²)` loop.
+    #[inline(always)]
+    fn out_of_time(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() > d)
     }
 }
 
@@ -359,9 +394,14 @@ impl Solve<'_> {
             dres: f64::NAN,
             gap: f64::NAN,
         };
-        let started = std::time::Instant::now();
         if !self.initial_point() {
-            return fail(StructuredStatus::NumericalError, 0, self);
+            // Its factorisation may have stopped at the deadline.
+            let status = if self.out_of_time() {
+                StructuredStatus::TimeLimit
+            } else {
+                StructuredStatus::NumericalError
+            };
+            return fail(status, 0, self);
         }
         if let Some(u_start) = warm {
             if u_start.len() == h
@@ -405,7 +445,8 @@ impl Solve<'_> {
                 // The polish holds the box's active bounds only: with a level row active it
                 // would leave the row, so the interior-point answer stands.
                 let level_active = self.pb.level.is_some() && self.g.lv.any_active();
-                let mut u = if st.polish && !level_active {
+                // Out of time, the interior-point answer stands unpolished.
+                let mut u = if st.polish && !level_active && !self.out_of_time() {
                     self.polish(&u_ipm)
                 } else {
                     u_ipm
@@ -432,7 +473,7 @@ impl Solve<'_> {
                 out.gap = gap;
                 return out;
             }
-            if started.elapsed().as_secs_f64() > st.time_limit_s {
+            if self.out_of_time() {
                 let mut out = fail(StructuredStatus::TimeLimit, iter, self);
                 out.pcost = pcost;
                 return out;
@@ -441,9 +482,14 @@ impl Solve<'_> {
             if !interior {
                 return fail(StructuredStatus::NumericalError, iter, self);
             }
-            let Some(red) = self.factor() else {
-                return fail(StructuredStatus::NumericalError, iter, self);
+            let red = match self.factor() {
+                Factored::Done(red) => red,
+                Factored::Failed => return fail(StructuredStatus::NumericalError, iter, self),
+                Factored::OutOfTime => return fail(StructuredStatus::TimeLimit, iter, self),
             };
+            if self.out_of_time() {
+                return fail(StructuredStatus::TimeLimit, iter, self);
+            }
             let mu = gap / deg;
 
             // ---- Predictor (affine) step: r_s = −λ∘λ, so ξ = −λ and Wξ = −s (its right-hand
@@ -452,6 +498,9 @@ impl Solve<'_> {
                 return fail(StructuredStatus::NumericalError, iter, self);
             };
             let sigma = (1.0 - alpha_aff.min(1.0)).max(0.0).powi(3);
+            if self.out_of_time() {
+                return fail(StructuredStatus::TimeLimit, iter, self);
+            }
 
             // ---- Corrector: r_s = −λ∘λ − (W⁻¹ds_a)∘(W dz_a) + σμe.
             if !self.corrector_rhs(sigma * mu) {

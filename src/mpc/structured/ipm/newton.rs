@@ -19,6 +19,7 @@
 
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 
+use super::cholesky;
 use super::level::Which;
 #[cfg(doc)]
 use super::shard::{HVecs, Shard};
@@ -30,6 +31,16 @@ pub(super) struct Reduced {
     chol: Cholesky<f64, Dyn>,
 }
 
+/// How [`Solve::factor`] ended.
+pub(super) enum Factored {
+    /// The factor.
+    Done(Reduced),
+    /// Not positive definite even with the largest regularisation, or not finite.
+    Failed,
+    /// The deadline passed ([`Solve::out_of_time`]).
+    OutOfTime,
+}
+
 /// The box part of a Newton direction (its `du` and `G du` are in [`HVecs`]).
 #[derive(Debug, Clone, Default)]
 pub(super) struct Direction {
@@ -39,9 +50,9 @@ pub(super) struct Direction {
 
 impl Solve<'_> {
     /// Builds and factorises `P + D_hi + D_lo + Σ B_cᵀX_cB_c` (see the module docs) from the
-    /// Schur parts of the last top pass (or of the identity scaling).
+    /// Schur parts of the last top pass (or of the identity scaling), within the deadline.
     #[inline(always)]
-    pub(super) fn factor(&mut self) -> Option<Reduced> {
+    pub(super) fn factor(&mut self) -> Factored {
         let h = self.pb.h;
         let g = &*self.g;
         // N = Σ_{scenario c} X̄_c = (Σ 1/β²) I − V Vᵀ, V with columns √κ_c/β_c · v₁.
@@ -72,7 +83,8 @@ impl Solve<'_> {
             }
         }
         let g2 = self.pb.g * self.pb.g;
-        let mut mmat = nmat * g2;
+        let mut mmat = nmat;
+        mmat *= g2;
         // Identity-map cones (demand): X̄_c directly.
         for (beta, a, v) in &g.id_cones {
             let b2 = 1.0 / (beta * beta);
@@ -112,17 +124,30 @@ impl Solve<'_> {
             maxdiag = maxdiag.max(mmat[(i, i)].abs());
         }
         if !maxdiag.is_finite() {
-            return None;
+            return Factored::Failed;
         }
-        let sym = (&mmat + mmat.transpose()) * 0.5;
+        // In place, (m_ij + m_ji)/2 on both sides: the same numbers as (M + Mᵀ)/2.
+        for j in 0..h {
+            for i in j + 1..h {
+                let mean = (mmat[(i, j)] + mmat[(j, i)]) * 0.5;
+                mmat[(i, j)] = mean;
+                mmat[(j, i)] = mean;
+            }
+        }
+        let sym = mmat;
         let mut reg = 0.0;
         for _ in 0..4 {
+            if self.out_of_time() {
+                return Factored::OutOfTime;
+            }
             let mut trial = sym.clone();
             for i in 0..h {
                 trial[(i, i)] += reg;
             }
-            if let Some(chol) = Cholesky::new(trial) {
-                return Some(Reduced { chol });
+            match cholesky::factor_until(trial, self.deadline) {
+                cholesky::Outcome::Factor(chol) => return Factored::Done(Reduced { chol }),
+                cholesky::Outcome::OutOfTime => return Factored::OutOfTime,
+                cholesky::Outcome::NotPositiveDefinite => {}
             }
             reg = if reg == 0.0 {
                 1e-13 * maxdiag.max(1e-300)
@@ -130,7 +155,7 @@ impl Solve<'_> {
                 reg * 1e3
             };
         }
-        None
+        Factored::Failed
     }
 
     /// Keeps the Schur parts of a top pass (or of the identity scaling) for [`Self::factor`].
@@ -442,10 +467,13 @@ mod tests {
                 helper: None,
                 isa: Isa::Generic,
                 top_failed: false,
+                deadline: None,
             };
             let (.., interior) = solve.top(0.0, false);
             assert!(interior);
-            let red = solve.factor().expect("factor");
+            let Factored::Done(red) = solve.factor() else {
+                panic!("factor")
+            };
             // Right-hand side.
             let nx = h + nc;
             let nz = 2 * h + nc * m;
@@ -585,10 +613,13 @@ mod tests {
                 helper: None,
                 isa: Isa::Generic,
                 top_failed: false,
+                deadline: None,
             };
             let (.., interior) = solve.top(0.0, false);
             assert!(interior);
-            let red = solve.factor().expect("factor");
+            let Factored::Done(red) = solve.factor() else {
+                panic!("factor")
+            };
             let nx = h + nc + n_e;
             let nz = 2 * h + nc * mc + m_rows + n_e;
             let rhs: Vec<f64> = (0..nx + nz).map(|_| lcg(&mut sd)).collect();

@@ -732,11 +732,14 @@ mod tests {
             helper: None,
             isa: Isa::Generic,
             top_failed: false,
+            deadline: None,
         };
         let mut top = top;
         solve.keep_schur(&mut top);
         solve.g.take_row_sums(pb.g, &corr.acc_g, &corr.acc_i);
-        let red = solve.factor().expect("factor");
+        let super::super::newton::Factored::Done(red) = solve.factor() else {
+            panic!("factor")
+        };
         assert!(solve.solve_reduced(&red, System::Corrector, false));
         let (alpha, _) = solve
             .direction(System::Corrector, false)

@@ -9,7 +9,7 @@
 //! `crate::mpc::check_optimality` to 0–1e-11. A step is kept only if the KKT residual drops,
 //! so the polish never makes a plan worse by that measure.
 
-use nalgebra::{Cholesky, DMatrix, DVector};
+use nalgebra::{DMatrix, DVector};
 
 use super::{g_apply, gt_apply_in_place, Solve};
 use crate::mpc::structured::soc;
@@ -169,7 +169,10 @@ impl Solve<'_> {
             let hf = DMatrix::from_fn(nf, nf, |a, b| {
                 0.5 * (hess[(free[a], free[b])] + hess[(free[b], free[a])])
             });
-            let Some(chol) = Cholesky::new(hf) else {
+            // Out of time: the best point so far stands (the IPM's, or a polished one).
+            let super::cholesky::Outcome::Factor(chol) =
+                super::cholesky::factor_until(hf, self.deadline)
+            else {
                 break;
             };
             let mut step = DVector::from_fn(nf, |a, _| -grad[free[a]]);

@@ -31,7 +31,7 @@ impl Solve<'_> {
             return false;
         }
         self.keep_schur(&mut part);
-        let Some(red) = self.factor() else {
+        let super::newton::Factored::Done(red) = self.factor() else {
             return false;
         };
         {
