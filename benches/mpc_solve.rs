@@ -1,6 +1,9 @@
 //! Criterion benchmarks of the Clarabel backend at H = 24 on synthetic Lake Como instances
 //! (storage about 1e8 m³, inflow 20–300 m³/s; [`lario::mpc::instances`]).
 //!
+//! Each timed call is one Clarabel attempt on the presolved problem and the certificate of its
+//! iterate (`step`): the backend's part of a planner step.
+//!
 //! - `mpc_resolve/K`: one MPC step with the solver already built for (H, K): the data change
 //!   (new s_0 and new scenarios, alternating between two instances) and enter through
 //!   `update_b`, as in the closed loop. Targets: K = 380 ≤ 150 ms, K = 9500 ≤ 6 s.
@@ -19,9 +22,21 @@ use std::time::Duration;
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use lario::mpc::instances::lake_como_instance;
-use lario::mpc::{ClarabelSolver, PlanStatus, ReleaseSolver, SolverSettings};
+use lario::mpc::{
+    certify, Backend, Certificate, ClarabelSolver, Deadline, Presolved, ScenarioProblem,
+    SolverSettings, Termination,
+};
 
 const H: usize = 24;
+
+/// One attempt and the certificate of its iterate, which must converge.
+fn step(solver: &mut ClarabelSolver, problem: &ScenarioProblem) -> (u32, Certificate) {
+    let out = solver.solve(&Presolved::new(problem), None, &Deadline::none());
+    assert_eq!(out.termination, Termination::Converged, "{out:?}");
+    let certificate = certify(problem, &out.release_plan_m3s, None, solver.settings())
+        .expect("the iterate is a plan");
+    (out.iterations, certificate)
+}
 
 fn instances(k: usize) -> [lario::mpc::ScenarioProblem; 2] {
     [
@@ -83,18 +98,15 @@ fn resolve_group<M: Measurement>(c: &mut Criterion<M>, name: &str) {
         let problems = instances(k);
         let mut solver = ClarabelSolver::new(SolverSettings::default()).unwrap();
         for p in &problems {
-            let plan = solver.solve(p, None).unwrap();
-            assert_eq!(
-                plan.status,
-                PlanStatus::Optimal,
+            let (iterations, certificate) = step(&mut solver, p);
+            assert!(
+                certificate.certified(),
                 "K = {k}: {:?}",
-                plan.fallback_reason
+                certificate.shortfalls
             );
             eprintln!(
-                "K = {k}: {} iterations, objective {:.6}, certified gap {:.1e}",
-                plan.iterations,
-                plan.objective,
-                plan.suboptimality_bound.unwrap_or(f64::NAN)
+                "K = {k}: {iterations} iterations, objective {:.6}, certified gap {:.1e}",
+                certificate.objective, certificate.suboptimality_bound
             );
         }
         match k {
@@ -114,11 +126,11 @@ fn resolve_group<M: Measurement>(c: &mut Criterion<M>, name: &str) {
                 group.warm_up_time(Duration::from_secs(1));
             }
         }
-        let mut step = 0usize;
+        let mut round = 0usize;
         group.bench_function(BenchmarkId::from_parameter(format!("K={k}")), |b| {
             b.iter(|| {
-                step += 1;
-                solver.solve(&problems[step % 2], None).unwrap()
+                round += 1;
+                step(&mut solver, &problems[round % 2])
             })
         });
         assert_eq!(
@@ -140,7 +152,7 @@ fn cold(c: &mut Criterion) {
         group.bench_function(BenchmarkId::from_parameter(format!("K={k}")), |b| {
             b.iter(|| {
                 let mut solver = ClarabelSolver::new(SolverSettings::default()).unwrap();
-                solver.solve(&problem, None).unwrap()
+                step(&mut solver, &problem)
             })
         });
     }

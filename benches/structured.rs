@@ -1,8 +1,10 @@
 //! Structured IPM vs Clarabel on the same realistic Lake Como instances, same run.
 //!
 //! `cargo bench --bench structured` (set `STRUCTURED_BENCH_K=1,10,380` to choose the sizes).
-//! Each solve is a full backend call through the [`ReleaseSolver`] interface (solve and
-//! independent certification; the planner's validation of the problem is not included): the structured backend cold (warm start off); Clarabel re-solving its
+//! Each timed solve is the backend's part of a planner step (`step`): the presolve, one attempt
+//! through the [`Backend`] interface and the independent certificate of its iterate (the
+//! planner's validation of the problem and its bookkeeping are not included): the structured
+//! backend cold (warm start off); Clarabel re-solving its
 //! built solver with `update_b`/`update_q` (its fastest mode, clarabel-notes §2d). After each
 //! K, the medians of the recorded samples and their ratio are printed, then the ratios of
 //! interleaved rounds (see `interleaved`), which the shared machine's bursts of load move less.
@@ -12,6 +14,11 @@
 //! soft against the same instance without them, same run (`constrained`); set
 //! `STRUCTURED_BENCH_CONSTRAINED=0` to skip. The profile mode takes `STRUCTURED_DRY` (none,
 //! scenario, soft-scenario) and `STRUCTURED_S0` (the start storage, default 1e8 m³).
+//!
+//! `STRUCTURED_LONG=K,...` (no criterion) times both backends at long horizons for each K
+//! (H from 24 to `STRUCTURED_LONG_H_MAX`, default 768, or the list `STRUCTURED_LONG_H`),
+//! interleaved, and prints the ratio: the measurement behind the planner's
+//! `LONG_HORIZON_STEPS_PER_SCENARIO`.
 
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
@@ -19,7 +26,39 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use lario::mpc::instances::lake_como_instance;
 use lario::mpc::structured::StructuredBackend;
-use lario::mpc::{ClarabelSolver, DryConstraint, ReleaseSolver, ScenarioProblem, SolverSettings};
+use lario::mpc::{
+    certify, Backend, ClarabelSolver, Deadline, DryConstraint, PlanStatus, Presolved,
+    ScenarioProblem, SolverSettings,
+};
+
+/// What one step's solve gave: iterations, J, the status the planner would give it and the
+/// plan.
+struct Solved {
+    iterations: u32,
+    objective: f64,
+    status: PlanStatus,
+    plan: Vec<f64>,
+}
+
+/// The backend's part of a planner step: the presolve, one attempt, the certificate of the
+/// iterate. `None` if the attempt left no plan.
+fn step(backend: &mut dyn Backend, problem: &ScenarioProblem) -> Option<Solved> {
+    let out = backend.solve(&Presolved::new(problem), None, &Deadline::none());
+    if !out.termination.has_plan() {
+        return None;
+    }
+    let certificate = certify(problem, &out.release_plan_m3s, None, backend.settings()).ok()?;
+    Some(Solved {
+        iterations: out.iterations,
+        objective: certificate.objective,
+        status: if certificate.certified() {
+            PlanStatus::Optimal
+        } else {
+            PlanStatus::Degraded
+        },
+        plan: certificate.release_plan_m3s,
+    })
+}
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -43,16 +82,16 @@ fn sizes() -> Vec<usize> {
 
 fn timed(
     samples: &RefCell<Vec<f64>>,
-    solver: &mut dyn ReleaseSolver,
+    solver: &mut dyn Backend,
     problem: &lario::mpc::ScenarioProblem,
     iters: u64,
 ) -> Duration {
     let mut total = Duration::ZERO;
     for _ in 0..iters {
         let t = Instant::now();
-        let plan = solver.solve(problem, None);
+        let plan = step(solver, problem);
         let el = t.elapsed();
-        assert!(plan.is_ok());
+        assert!(plan.is_some());
         samples.borrow_mut().push(el.as_secs_f64());
         total += el;
     }
@@ -69,18 +108,18 @@ fn timed(
 fn interleaved(
     k: usize,
     problem: &lario::mpc::ScenarioProblem,
-    s: &mut dyn ReleaseSolver,
-    s1: &mut dyn ReleaseSolver,
-    cl: &mut dyn ReleaseSolver,
+    s: &mut dyn Backend,
+    s1: &mut dyn Backend,
+    cl: &mut dyn Backend,
 ) -> (f64, f64, usize) {
     const PER_ROUND: usize = 5;
     let rounds = std::env::var("STRUCTURED_BENCH_ROUNDS")
         .ok()
         .and_then(|x| x.trim().parse().ok())
         .unwrap_or(if k >= 2000 { 6 } else { 40 });
-    let time = |solver: &mut dyn ReleaseSolver| {
+    let time = |solver: &mut dyn Backend| {
         let t = Instant::now();
-        assert!(solver.solve(problem, None).is_ok());
+        assert!(step(solver, problem).is_some());
         t.elapsed().as_secs_f64()
     };
     let (mut ratio2, mut ratio1) = (Vec::new(), Vec::new());
@@ -131,9 +170,7 @@ fn profile_mode() -> bool {
     let mut iters = 0;
     for _ in 0..n {
         let t = Instant::now();
-        let plan = s
-            .solve(&problem, None)
-            .expect("structured solves the profile instance");
+        let plan = step(&mut s, &problem).expect("structured solves the profile instance");
         times.push(t.elapsed().as_secs_f64());
         iters = plan.iterations;
     }
@@ -180,9 +217,7 @@ fn constrained(c: &mut Criterion, k: usize) -> Vec<String> {
         variants.iter().map(|_| RefCell::new(Vec::new())).collect();
     let mut iterations = Vec::new();
     for (i, (mode, problem)) in variants.iter().enumerate() {
-        let plan = solvers[i]
-            .solve(problem, None)
-            .expect("the dry instance solves");
+        let plan = step(&mut solvers[i], problem).expect("the dry instance solves");
         iterations.push((plan.iterations, plan.status));
         let solver = &mut solvers[i];
         group.bench_function(BenchmarkId::new(mode.as_str(), k), |b| {
@@ -203,7 +238,7 @@ fn constrained(c: &mut Criterion, k: usize) -> Vec<String> {
             let mut t: Vec<f64> = (0..PER_ROUND)
                 .map(|_| {
                     let start = Instant::now();
-                    assert!(solvers[i].solve(&variants[i].1, None).is_ok());
+                    assert!(step(&mut solvers[i], &variants[i].1).is_some());
                     start.elapsed().as_secs_f64()
                 })
                 .collect();
@@ -228,8 +263,71 @@ fn constrained(c: &mut Criterion, k: usize) -> Vec<String> {
     lines
 }
 
+/// `STRUCTURED_LONG=K,...`: for each K and H = 24, 48, ... up to `STRUCTURED_LONG_H_MAX`
+/// (default 768), or the horizons of `STRUCTURED_LONG_H=24,32,...`, the median of `STRUCTURED_LONG_ROUNDS` (default 5) interleaved rounds of one
+/// cold structured solve and one Clarabel re-solve of its built solver (a closed-loop step of
+/// each), on `lake_como_instance(K, H, 1e8, 2026)`; prints the medians and their ratio. Where
+/// the ratio falls below 1 Clarabel is the faster.
+fn long_horizon_mode() -> bool {
+    let Ok(spec) = std::env::var("STRUCTURED_LONG") else {
+        return false;
+    };
+    let env = |name: &str, default: usize| {
+        std::env::var(name)
+            .ok()
+            .and_then(|x| x.trim().parse().ok())
+            .unwrap_or(default)
+    };
+    let h_max = env("STRUCTURED_LONG_H_MAX", 768);
+    let rounds = env("STRUCTURED_LONG_ROUNDS", 5);
+    let horizons: Vec<usize> = match std::env::var("STRUCTURED_LONG_H") {
+        Ok(list) => list
+            .split(',')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect(),
+        Err(_) => [24, 48, 96, 144, 192, 256, 384, 512, 768, 1000, 1500, 2000]
+            .into_iter()
+            .filter(|&h| h <= h_max)
+            .collect(),
+    };
+    for k in spec
+        .split(',')
+        .filter_map(|x| x.trim().parse::<usize>().ok())
+    {
+        for &h in &horizons {
+            let problem = lake_como_instance(k, h, 1.0e8, 2026);
+            let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+            s.warm_start = false;
+            let mut cl = ClarabelSolver::new(SolverSettings::default()).unwrap();
+            // Clarabel's first solve builds its solver; the closed loop re-solves it.
+            let first = step(&mut cl, &problem);
+            let (mut ts, mut tc) = (Vec::new(), Vec::new());
+            let (mut its, mut itc, mut ok) = (0, 0, first.is_some());
+            for _ in 0..rounds {
+                let t = Instant::now();
+                let a = step(&mut s, &problem);
+                ts.push(t.elapsed().as_secs_f64());
+                let t = Instant::now();
+                let b = step(&mut cl, &problem);
+                tc.push(t.elapsed().as_secs_f64());
+                its = a.as_ref().map_or(0, |x| x.iterations);
+                itc = b.as_ref().map_or(0, |x| x.iterations);
+                ok &= a.is_some() && b.is_some();
+            }
+            let (ms, mc) = (median(&mut ts) * 1e3, median(&mut tc) * 1e3);
+            println!(
+                "long K={k:4} H={h:5}: structured {ms:10.3} ms ({its:2} it)  clarabel {mc:10.3} ms \
+                 ({itc:2} it)  clarabel/structured {:7.3}{}",
+                mc / ms,
+                if ok { "" } else { "  (a solve gave no plan)" }
+            );
+        }
+    }
+    true
+}
+
 fn bench(c: &mut Criterion) {
-    if profile_mode() {
+    if profile_mode() || long_horizon_mode() {
         return;
     }
     let with_rows = std::env::var("STRUCTURED_BENCH_CONSTRAINED").map_or(true, |x| x.trim() != "0");
@@ -255,12 +353,8 @@ fn bench(c: &mut Criterion) {
         let mut s1 = s.clone();
         s1.solver_mut().settings.threads = 1;
         let mut cl = ClarabelSolver::new(SolverSettings::default()).unwrap();
-        let ps = s
-            .solve(&problem, None)
-            .expect("structured solves the bench instance");
-        let pc = cl
-            .solve(&problem, None)
-            .expect("clarabel solves the bench instance");
+        let ps = step(&mut s, &problem).expect("structured solves the bench instance");
+        let pc = step(&mut cl, &problem).expect("clarabel solves the bench instance");
         group.bench_function(BenchmarkId::new("structured", k), |b| {
             b.iter_custom(|iters| timed(&samples_s, &mut s, &problem, iters))
         });
@@ -276,9 +370,9 @@ fn bench(c: &mut Criterion) {
         let mc = median(&mut samples_c.borrow_mut()) * 1e3;
         let m1 = median(&mut samples_1.borrow_mut()) * 1e3;
         let du = ps
-            .release_plan_m3s
+            .plan
             .iter()
-            .zip(&pc.release_plan_m3s)
+            .zip(&pc.plan)
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         summary.push(format!(
             "K={k:5}: structured {ms:9.3} ms ({} it, {:?})  1 thread {m1:9.3} ms  clarabel \

@@ -8,26 +8,48 @@
 //! paper's plan takes some scenarios across the threshold, so the rows bind; each test asserts
 //! that they do (the unconstrained plan breaks them), so that agreement is not trivial.
 
+mod structured_common;
+
 use lario::mpc::constraint::{soft_penalty_per_m3, LevelBounds};
 use lario::mpc::instances::lake_como_instance;
 use lario::mpc::structured::StructuredBackend;
 use lario::mpc::{
-    check_optimality, objective, ClarabelSolver, CostForm, DryConstraint, PlanStatus, ReleasePlan,
-    ReleasePlanner, ReleaseSolver, ScenarioProblem, SolverSettings,
+    certify, check_optimality, objective, Backend, CostForm, Deadline, DryConstraint, PlanStatus,
+    Presolved, ReleasePlan, ReleasePlanner, ScenarioProblem, SolverSettings,
 };
 
 const OBJ_REL: f64 = 1e-7;
 
-/// Clarabel with tolerances tightened so that its objective is a reference to 1e-7 relative.
-fn clarabel_reference(problem: &ScenarioProblem) -> ReleasePlan {
+/// The planner with one backend alone.
+fn plan_with(solver: &str, settings: SolverSettings, problem: &ScenarioProblem) -> ReleasePlan {
+    ReleasePlanner::with_solver(solver, settings)
+        .unwrap()
+        .plan(problem)
+        .expect("a valid problem")
+}
+
+/// The structured backend alone, through the planner's ladder.
+fn structured(problem: &ScenarioProblem) -> ReleasePlan {
+    plan_with("structured", SolverSettings::default(), problem)
+}
+
+/// One attempt of the structured backend alone, without the ladder's retries: whether its
+/// iterate is a certified plan.
+fn structured_attempt_certified(problem: &ScenarioProblem) -> bool {
+    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+    let out = s.solve(&Presolved::new(problem), None, &Deadline::none());
+    out.termination.has_plan()
+        && certify(problem, &out.release_plan_m3s, None, s.settings()).is_ok_and(|c| c.certified())
+}
+
+/// Clarabel's own answer (one attempt, certified; no ladder), with tolerances tightened so
+/// that its objective is a reference to 1e-7 relative.
+fn clarabel_reference(problem: &ScenarioProblem) -> structured_common::Answer {
     let settings = SolverSettings {
         tolerance: 1e-11,
         ..SolverSettings::default()
     };
-    ClarabelSolver::new(settings)
-        .unwrap()
-        .solve(problem, None)
-        .expect("Clarabel solves the reference")
+    structured_common::clarabel_attempt(problem, settings)
 }
 
 fn with_mode(problem: &ScenarioProblem, mode: DryConstraint, flood: bool) -> ScenarioProblem {
@@ -49,10 +71,7 @@ fn excess(problem: &ScenarioProblem, plan: &[f64]) -> f64 {
 /// `OBJ_REL`, plans inside the rows. Returns the structured plan.
 fn agree(label: &str, problem: &ScenarioProblem) -> ReleasePlan {
     problem.validate().unwrap();
-    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-    let plan = s
-        .solve(problem, None)
-        .unwrap_or_else(|e| panic!("{label}: structured failed: {e}"));
+    let plan = structured(problem);
     assert_eq!(
         plan.status,
         PlanStatus::Optimal,
@@ -127,8 +146,7 @@ fn soft_rows_are_exact_where_the_hard_rows_are_feasible() {
         let bounds = LevelBounds::of(&hard).unwrap();
         assert!(bounds.feasibility(&hard).margin_m3 > 0.0, "{label}");
         let plan_soft = agree(&format!("soft {label}"), &soft);
-        let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-        let plan_hard = s.solve(&hard, None).unwrap();
+        let plan_hard = structured(&hard);
         let rel = (plan_soft.objective - plan_hard.objective).abs() / plan_hard.objective;
         assert!(
             rel <= OBJ_REL,
@@ -246,9 +264,8 @@ fn an_infeasible_start_gives_a_degraded_plan_with_its_reason() {
 fn the_certificate_sees_the_rows() {
     let base = lake_como_instance(380, 24, 5.0e7, 7);
     let hard = with_mode(&base, DryConstraint::Scenario, false);
-    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-    let free = s.solve(&base, None).unwrap();
-    let constrained = s.solve(&hard, None).unwrap();
+    let free = structured(&base);
+    let constrained = structured(&hard);
     assert!(check_optimality(&hard, &free.release_plan_m3s).is_err());
     let gap_free = check_optimality(&base, &constrained.release_plan_m3s).unwrap();
     assert!(gap_free > 1e-4, "{gap_free}");
@@ -272,16 +289,13 @@ fn explore_iterations() {
             let mut its = [0u32; 3];
             for (i, mode) in DryConstraint::ALL.into_iter().enumerate() {
                 let p = with_mode(&base, mode, false);
-                let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-                match s.solve(&p, None) {
-                    Ok(plan) if plan.status == PlanStatus::Optimal => {
-                        its[i] = plan.iterations;
-                        sums[i] += plan.iterations;
-                    }
-                    other => {
-                        eprintln!("K={k} seed={seed} {mode:?}: {other:?}");
-                        its[i] = 1;
-                    }
+                let plan = structured(&p);
+                if plan.status == PlanStatus::Optimal {
+                    its[i] = plan.iterations;
+                    sums[i] += plan.iterations;
+                } else {
+                    eprintln!("K={k} seed={seed} {mode:?}: {:?}", plan.fallback_reason);
+                    its[i] = 1;
                 }
             }
             for i in 1..3 {
@@ -300,8 +314,10 @@ fn explore_iterations() {
     }
 }
 
-/// How often the structured backend alone ends uncertified near the dry level, by mode, on
-/// the instances whose hard rows have room (the others the planner hands over soft):
+/// How often the structured backend ends uncertified near the dry level, by mode, on the
+/// instances whose hard rows have room (the others the planner hands over soft): one attempt
+/// alone, and through the planner's ladder with the structured backend alone (its retry in
+/// the other mode, rung 7):
 /// `cargo test --release --test chance_agreement failure_rates -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -309,6 +325,7 @@ fn failure_rates() {
     use lario::mpc::constraint::room_slack_m3;
     for k in [1usize, 10, 380] {
         let mut fails = [0; 3];
+        let mut ladder_fails = [0; 3];
         let mut counted = 0;
         let n = if k == 380 { 30 } else { 100 };
         for seed in 0..n {
@@ -322,17 +339,19 @@ fn failure_rates() {
             counted += 1;
             for (i, mode) in DryConstraint::ALL.into_iter().enumerate() {
                 let p = with_mode(&base, mode, false);
-                let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-                if !matches!(s.solve(&p, None), Ok(ref plan) if plan.status == PlanStatus::Optimal)
-                {
+                if !structured_attempt_certified(&p) {
                     fails[i] += 1;
+                }
+                if structured(&p).status != PlanStatus::Optimal {
+                    ladder_fails[i] += 1;
                 }
             }
         }
         eprintln!(
             "K={k}: of {counted} instances near the dry level with room for the hard rows, not \
-             certified optimal by the structured backend: none {}, scenario {}, soft {}",
-            fails[0], fails[1], fails[2]
+             certified optimal by one structured attempt: none {}, scenario {}, soft {}; by the \
+             ladder with the structured backend alone: none {}, scenario {}, soft {}",
+            fails[0], fails[1], fails[2], ladder_fails[0], ladder_fails[1], ladder_fails[2]
         );
     }
 }

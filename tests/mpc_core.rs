@@ -8,10 +8,18 @@ fn default_solver() -> ClarabelSolver {
     ClarabelSolver::new(SolverSettings::default()).expect("default settings are valid")
 }
 
+/// The planner's ladder with Clarabel alone.
 fn solve(problem: &ScenarioProblem) -> ReleasePlan {
-    default_solver()
-        .solve(problem, None)
-        .expect("solve succeeds")
+    ReleasePlanner::new(Box::new(default_solver()))
+        .plan(problem)
+        .expect("a valid problem")
+}
+
+/// One Clarabel attempt on `backend`, which must converge: its raw iterate.
+fn attempt(backend: &mut ClarabelSolver, problem: &ScenarioProblem) -> Vec<f64> {
+    let out = backend.solve(&Presolved::new(problem), None, &Deadline::none());
+    assert_eq!(out.termination, Termination::Converged, "{out:?}");
+    out.release_plan_m3s
 }
 
 /// A deterministic pseudo-random sequence in [-1, 1) (no dependence on the solver).
@@ -179,30 +187,29 @@ fn near_dry_level_releases_less_and_above_flood_releases_more() {
 fn re_solve_reuses_the_solver_and_matches_a_cold_solve() {
     let mut warm = default_solver();
     let first = lake_como_instance(60, 24, 1.0e8, 6);
-    warm.solve(&first, None).unwrap();
+    attempt(&mut warm, &first);
     let second = lake_como_instance(60, 24, 1.4e8, 7);
-    let reused = warm.solve(&second, None).unwrap();
+    let reused = attempt(&mut warm, &second);
     assert_eq!(warm.builds(), 1, "same H and K must not rebuild");
     let cold = solve(&second);
-    for (x, y) in reused.release_plan_m3s.iter().zip(&cold.release_plan_m3s) {
+    for (x, y) in reused.iter().zip(&cold.release_plan_m3s) {
         assert!((x - y).abs() < 1e-4, "{x} vs {y}");
     }
     // A different K rebuilds.
-    warm.solve(&lake_como_instance(61, 24, 1.0e8, 8), None)
-        .unwrap();
+    attempt(&mut warm, &lake_como_instance(61, 24, 1.0e8, 8));
     assert_eq!(warm.builds(), 2);
     // Quadratic re-solves update P and q.
     let mut q1 = lake_como_instance(10, 24, 1.0e8, 9);
     q1.config.cost = CostForm::Quadratic;
     q1.config.c = 1e-8;
-    warm.solve(&q1, None).unwrap();
+    attempt(&mut warm, &q1);
     let mut q2 = q1.clone();
     q2.config.c = 3e-8;
     q2.storage0_m3 = 2.0e8;
-    let reused = warm.solve(&q2, None).unwrap();
+    let reused = attempt(&mut warm, &q2);
     assert_eq!(warm.builds(), 3);
     let cold = solve(&q2);
-    for (x, y) in reused.release_plan_m3s.iter().zip(&cold.release_plan_m3s) {
+    for (x, y) in reused.iter().zip(&cold.release_plan_m3s) {
         assert!((x - y).abs() < 1e-4, "{x} vs {y}");
     }
 }
@@ -320,20 +327,32 @@ fn bad_input_is_refused_with_the_field_named() {
     assert!(planner.previous_plan_m3s().is_none());
     assert_eq!(planner.solver().name(), "clarabel");
     // A backend called directly on an unvalidated problem relies on the caller: it neither
-    // panics nor certifies a plan, and a wrong shape is still an error naming the field.
-    for name in SOLVER_NAMES {
-        let mut solver = make_solver(name, SolverSettings::default()).unwrap();
-        if let Ok(plan) = solver.solve(&p, None) {
-            assert_ne!(plan.status, PlanStatus::Optimal, "{name}");
-        }
+    // panics nor leaves an iterate that certifies, and a wrong shape is refused.
+    let backends: [Box<dyn Backend>; 2] = [
+        Box::new(default_solver()),
+        Box::new(structured::StructuredBackend::new(SolverSettings::default()).unwrap()),
+    ];
+    for mut backend in backends {
+        let name = backend.name();
+        let out = backend.solve(&Presolved::new(&p), None, &Deadline::none());
+        assert!(
+            !out.termination.has_plan()
+                || certify(&p, &out.release_plan_m3s, None, backend.settings())
+                    .map_or(true, |c| !c.certified()),
+            "{name}: {out:?}"
+        );
         let mut short = good.clone();
         short.demand_m3s.pop();
+        let out = backend.solve(&Presolved::new(&short), None, &Deadline::none());
+        assert_eq!(out.termination, Termination::Unsupported, "{name}: {out:?}");
         assert!(
-            matches!(
-                solver.solve(&short, None),
-                Err(MpcError::InvalidProblem { .. })
-            ),
-            "{name}"
+            out.detail.as_deref().unwrap_or("").contains("demand_m3s")
+                || out
+                    .detail
+                    .as_deref()
+                    .unwrap_or("")
+                    .contains("scenarios_m3s"),
+            "{name}: {out:?}"
         );
     }
     assert!(objective(&good, &[1.0; 23]).is_err());
@@ -400,13 +419,14 @@ fn the_certificate_bounds_the_true_gap_and_rejects_poor_plans() {
     assert!(check_optimality(&problem, &outside).is_err());
 }
 
-/// A backend that misbehaves in a chosen way, to test the planner's guards.
+/// A backend that misbehaves in a chosen way, to test the planner's guards: it panics, or it
+/// claims to have converged to a plan that is not finite.
 struct Broken {
     settings: SolverSettings,
     panic: bool,
 }
 
-impl ReleaseSolver for Broken {
+impl Backend for Broken {
     fn name(&self) -> &'static str {
         "broken"
     }
@@ -419,25 +439,22 @@ impl ReleaseSolver for Broken {
     }
     fn solve(
         &mut self,
-        problem: &ScenarioProblem,
+        problem: &Presolved<'_>,
         _warm_start: Option<&[f64]>,
-    ) -> Result<ReleasePlan, MpcError> {
+        _deadline: &Deadline,
+    ) -> RawOutcome {
         if self.panic {
             panic!("deliberate panic in a test backend");
         }
-        Ok(ReleasePlan {
-            release_plan_m3s: vec![f64::NAN; problem.horizon()],
-            objective: 0.0,
-            status: PlanStatus::Optimal,
-            fallback_reason: None,
-            fallback_source: None,
-            backend: "broken".into(),
+        RawOutcome {
+            termination: Termination::Converged,
             solver_status: "lies".into(),
+            release_plan_m3s: vec![f64::NAN; problem.problem().horizon()],
+            residuals: Residuals::UNKNOWN,
             iterations: 1,
             solve_time_s: 0.0,
-            suboptimality_bound: None,
-            warm_start_next_m3s: None,
-        })
+            detail: None,
+        }
     }
 }
 

@@ -12,10 +12,11 @@
 mod structured_common;
 
 use lario::mpc::instances::lake_como_instance;
-use lario::mpc::structured::{StructuredBackend, StructuredWithFallback};
+use lario::mpc::structured::StructuredBackend;
 use lario::mpc::{
-    objective, ClarabelSolver, CostForm, InflowScenarios, MpcError, PlanStatus, ReleasePlanner,
-    ReleaseSolver, ScenarioProblem, SolverSettings,
+    certify, objective, Backend, Backends, ClarabelSolver, CostForm, Deadline, InflowScenarios,
+    MpcError, PlanStatus, Presolved, ReleasePlanner, Rung, ScenarioProblem, SolverSettings,
+    Termination,
 };
 use structured_common::*;
 
@@ -27,10 +28,7 @@ const REF_TOL: f64 = 1e-12;
 /// Solves with the structured backend and the tightened Clarabel reference; asserts the plan is
 /// certified optimal and agrees. Returns the structured plan.
 fn agree(label: &str, problem: &ScenarioProblem) -> Vec<f64> {
-    let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-    let plan = s
-        .solve(problem, None)
-        .unwrap_or_else(|e| panic!("{label}: structured failed: {e}"));
+    let plan = structured_plan(problem);
     assert_eq!(
         plan.status,
         PlanStatus::Optimal,
@@ -189,8 +187,7 @@ fn quadratic_cost_agrees_with_the_clarabel_backend() {
     for level in [0.3, 1.6, -0.35] {
         let mut p = lake_como_instance(50, 24, storage_at(level), 11);
         p.config.cost = CostForm::Quadratic;
-        let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-        let plan = s.solve(&p, None).unwrap();
+        let plan = structured_plan(&p);
         assert_eq!(
             plan.status,
             PlanStatus::Optimal,
@@ -201,8 +198,7 @@ fn quadratic_cost_agrees_with_the_clarabel_backend() {
             tolerance: 1e-10,
             ..SolverSettings::default()
         };
-        let mut c = ClarabelSolver::new(tight).unwrap();
-        let r = c.solve(&p, None).unwrap();
+        let r = clarabel_attempt(&p, tight);
         let rel = (plan.objective - r.objective).abs() / r.objective.abs();
         let du = plan
             .release_plan_m3s
@@ -222,39 +218,53 @@ fn non_convergence_is_reported_and_falls_back_to_clarabel() {
         max_iterations: 2,
         ..SolverSettings::default()
     };
-    let mut s = StructuredBackend::new(capped).unwrap();
-    match s.solve(&p, None) {
-        Err(MpcError::SolveFailed { solver_status, .. }) => {
-            assert_eq!(solver_status, "MaxIterations")
-        }
-        other => panic!("expected SolveFailed, got {other:?}"),
-    }
-    // The composition: structured capped, Clarabel with its default settings.
-    let mut f = StructuredWithFallback::new(SolverSettings::default()).unwrap();
-    f.structured_mut().solver_mut().settings.max_iter = 2;
-    let plan = f.solve(&p, None).unwrap();
-    assert_eq!(f.fallbacks(), 1);
+    // The structured backend alone: no plan, so the planner's fallback, with the status said.
+    let plan = plan_with("structured", capped, &p);
+    assert_eq!(plan.status, PlanStatus::Fallback);
+    assert_eq!(plan.solver_status, "MaxIterations");
+    assert_eq!(plan.attempts.len(), 1, "{:?}", plan.attempts);
+    assert_eq!(plan.attempts[0].termination, Termination::IterationLimit);
+    // The chain: structured capped, Clarabel with its default settings, which answers.
+    let switching = |max_iter| {
+        let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
+        s.solver_mut().settings.max_iter = max_iter;
+        ReleasePlanner::new(Backends::with_switch(
+            Box::new(s),
+            Box::new(ClarabelSolver::new(SolverSettings::default()).unwrap()),
+        ))
+    };
+    let plan = switching(2).plan(&p).unwrap();
     assert_eq!(plan.backend, "clarabel");
     assert_eq!(plan.status, PlanStatus::Optimal);
-    assert!(f.last_fallback_reason().unwrap().contains("MaxIterations"));
+    let rungs: Vec<(String, Rung, Termination)> = plan
+        .attempts
+        .iter()
+        .map(|a| (a.backend.clone(), a.rung, a.termination))
+        .collect();
+    assert_eq!(
+        rungs,
+        vec![
+            (
+                "structured".into(),
+                Rung::First,
+                Termination::IterationLimit
+            ),
+            ("clarabel".into(), Rung::Switch, Termination::Converged),
+        ]
+    );
+    assert_eq!(plan.attempts[0].solver_status, "MaxIterations");
     // Without the cap the structured solver answers and Clarabel is not called.
-    let mut f = StructuredWithFallback::new(SolverSettings::default()).unwrap();
-    let plan = f.solve(&p, None).unwrap();
-    assert_eq!(f.fallbacks(), 0);
+    let plan = switching(60).plan(&p).unwrap();
     assert_eq!(plan.backend, "structured");
+    assert_eq!(plan.attempts.len(), 1);
 }
 
 #[test]
 fn bad_input_is_an_error_not_a_plan() {
     let mut p = lake_como_instance(5, 24, 1.0e8, 13);
     p.scenarios_m3s.row_mut(2)[3] = f64::NAN;
-    for backend in [
-        Box::new(StructuredBackend::new(SolverSettings::default()).unwrap())
-            as Box<dyn ReleaseSolver>,
-        Box::new(StructuredWithFallback::new(SolverSettings::default()).unwrap()),
-    ] {
-        let name = backend.name();
-        let mut planner = ReleasePlanner::new(backend);
+    for name in ["structured", "structured+clarabel"] {
+        let mut planner = ReleasePlanner::with_solver(name, SolverSettings::default()).unwrap();
         match planner.plan(&p) {
             Err(MpcError::InvalidProblem { field, .. }) => {
                 assert_eq!(field, "scenarios_m3s[2][3]", "{name}")
@@ -262,16 +272,20 @@ fn bad_input_is_an_error_not_a_plan() {
             other => panic!("{name}: expected an invalid-problem error, got {other:?}"),
         }
     }
-    // Called directly (no validation), the structured backend gives no plan rather than a
-    // wrong one, and refuses a wrong shape.
+    // Called directly (no validation), the structured backend gives no certified plan rather
+    // than a wrong one, and refuses a wrong shape.
     let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-    assert!(s.solve(&p, None).is_err());
+    let out = s.solve(&Presolved::new(&p), None, &Deadline::none());
+    assert!(
+        !out.termination.has_plan()
+            || certify(&p, &out.release_plan_m3s, None, &SolverSettings::default())
+                .map_or(true, |c| !c.certified()),
+        "{out:?}"
+    );
     let mut short = lake_como_instance(5, 24, 1.0e8, 13);
     short.demand_m3s.pop();
-    assert!(matches!(
-        s.solve(&short, None),
-        Err(MpcError::InvalidProblem { .. })
-    ));
+    let out = s.solve(&Presolved::new(&short), None, &Deadline::none());
+    assert_eq!(out.termination, Termination::Unsupported, "{out:?}");
 }
 
 #[test]
@@ -279,9 +293,7 @@ fn warm_started_sequence_agrees() {
     // One planner over a closed-loop-like sequence: each step warm-starts from the previous
     // plan shifted by one step; every step must still agree with the reference and with a
     // cold solve.
-    let mut planner = ReleasePlanner::new(Box::new(
-        StructuredBackend::new(SolverSettings::default()).unwrap(),
-    ));
+    let mut planner = ReleasePlanner::with_solver("structured", SolverSettings::default()).unwrap();
     let mut storage = storage_at(1.3);
     let mut warm_iterations = 0;
     let mut cold_iterations = 0;
@@ -289,8 +301,9 @@ fn warm_started_sequence_agrees() {
         let p = lake_como_instance(40, 24, storage, 200 + step);
         let plan = planner.plan(&p).unwrap();
         assert_eq!(plan.status, PlanStatus::Optimal);
-        let mut cold = StructuredBackend::new(SolverSettings::default()).unwrap();
-        let cold_plan = cold.solve(&p, None).unwrap();
+        // Every step after the first starts from the previous plan.
+        assert_eq!(plan.attempts[0].warm, step > 0, "step {step}");
+        let cold_plan = structured_plan(&p);
         if step > 0 {
             warm_iterations += plan.iterations;
             cold_iterations += cold_plan.iterations;

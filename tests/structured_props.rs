@@ -3,8 +3,7 @@
 
 mod structured_common;
 
-use lario::mpc::structured::StructuredBackend;
-use lario::mpc::{objective, PlanStatus, ReleaseSolver, SolverSettings};
+use lario::mpc::{objective, PlanStatus};
 use proptest::prelude::*;
 use structured_common::*;
 
@@ -14,8 +13,7 @@ proptest! {
     fn agrees_with_clarabel(seed in 0u64..1_000_000, k in 1usize..30, h in 2usize..30,
                             level in -0.45f64..1.6, spread in 0.0f64..0.8) {
         let p = random_instance(seed, h, k, level, spread);
-        let mut s = StructuredBackend::new(SolverSettings::default()).unwrap();
-        let plan = s.solve(&p, None).unwrap();
+        let plan = structured_plan(&p);
         prop_assert_eq!(plan.status, PlanStatus::Optimal);
         let r = clarabel_reference(&p, 1e-12);
         let j_ref = objective(&p, &r.u).unwrap();

@@ -4,32 +4,44 @@
 //! scenario changes nothing (not in the cost, not in the rows); the chance report computes no
 //! ε with weights and gives the weighted violation frequency; bad weights are refused by name.
 
+mod structured_common;
+
 use lario::mpc::guarantee::chance_report;
 use lario::mpc::instances::lake_como_instance;
-use lario::mpc::structured::StructuredBackend;
 use lario::mpc::{
-    objective, ClarabelSolver, CostForm, DryConstraint, InflowScenarios, PlanStatus, ReleasePlan,
-    ReleaseSolver, ScenarioProblem, SolverSettings,
+    objective, CostForm, DryConstraint, InflowScenarios, PlanStatus, ReleasePlan, ReleasePlanner,
+    ScenarioProblem, SolverSettings,
 };
 
 const OBJ_REL: f64 = 1e-7;
 
-fn clarabel(problem: &ScenarioProblem) -> ReleasePlan {
+/// The planner's ladder with one backend alone; a plan from the backend (not a fallback).
+fn plan_with(solver: &str, settings: SolverSettings, problem: &ScenarioProblem) -> ReleasePlan {
+    let plan = ReleasePlanner::with_solver(solver, settings)
+        .unwrap()
+        .plan(problem)
+        .expect("a valid problem");
+    assert_ne!(
+        plan.status,
+        PlanStatus::Fallback,
+        "{solver}: {:?}",
+        plan.fallback_reason
+    );
+    plan
+}
+
+/// Clarabel's own answer (one attempt, certified; no ladder): the reference, with tolerances
+/// tightened.
+fn clarabel(problem: &ScenarioProblem) -> structured_common::Answer {
     let settings = SolverSettings {
         tolerance: 1e-11,
         ..SolverSettings::default()
     };
-    ClarabelSolver::new(settings)
-        .unwrap()
-        .solve(problem, None)
-        .expect("Clarabel solves it")
+    structured_common::clarabel_attempt(problem, settings)
 }
 
 fn structured(problem: &ScenarioProblem) -> ReleasePlan {
-    StructuredBackend::new(SolverSettings::default())
-        .unwrap()
-        .solve(problem, None)
-        .expect("the structured backend solves it")
+    plan_with("structured", SolverSettings::default(), problem)
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -134,12 +146,20 @@ fn a_zero_weight_scenario_changes_nothing() {
             scenario_weights: Some(vec![1.0, 0.0]),
             ..one.clone()
         };
+        let plan_and_objective = |p: &ScenarioProblem| {
+            let plan = structured(p);
+            (plan.release_plan_m3s, plan.objective)
+        };
+        let reference = |p: &ScenarioProblem| {
+            let answer = clarabel(p);
+            (answer.release_plan_m3s, answer.objective)
+        };
         for (a, b) in [
-            (structured(&one), structured(&two)),
-            (clarabel(&one), clarabel(&two)),
+            (plan_and_objective(&one), plan_and_objective(&two)),
+            (reference(&one), reference(&two)),
         ] {
-            assert_eq!(a.release_plan_m3s, b.release_plan_m3s, "{dry:?}");
-            assert_eq!(a.objective, b.objective);
+            assert_eq!(a.0, b.0, "{dry:?}");
+            assert_eq!(a.1, b.1);
         }
         // The zero-weight scenario is no support scenario and carries no violation weight.
         if dry.is_on() {
@@ -184,10 +204,12 @@ fn bad_weights_are_refused_by_name() {
         bad.scenario_weights = Some(weights.clone());
         let err = bad.validate().unwrap_err().to_string();
         assert!(err.contains(field), "{weights:?}: {err}");
-        assert!(ClarabelSolver::new(SolverSettings::default())
-            .unwrap()
-            .solve(&bad, None)
-            .is_err());
+        assert!(
+            ReleasePlanner::with_solver("clarabel", SolverSettings::default())
+                .unwrap()
+                .plan(&bad)
+                .is_err()
+        );
     }
 }
 

@@ -55,7 +55,7 @@ pub use constraint::{DryConstraint, LevelBounds};
 pub use error::MpcError;
 pub use guarantee::{ChanceReport, EmpiricalCheck};
 pub use plan::{Attempt, FallbackSource, PlanStatus, ReleasePlan, Rung};
-pub use planner::{ReleasePlanner, LONG_HORIZON_STEPS};
+pub use planner::{is_long_horizon, ReleasePlanner, LONG_HORIZON_STEPS_PER_SCENARIO};
 pub use presolve::{Presolved, Units};
 pub(crate) use problem::objective_unchecked;
 pub use problem::{

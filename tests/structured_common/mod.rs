@@ -5,8 +5,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::*;
-use lario::mpc::structured::{FLOW_UNIT_M3S, STORAGE_UNIT_M3};
-use lario::mpc::{CostForm, InflowScenarios, ProblemConfig, ScenarioProblem};
+use lario::mpc::{CostForm, InflowScenarios, ProblemConfig, ScenarioProblem, Units};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
@@ -57,6 +56,53 @@ pub fn random_instance(
     }
 }
 
+/// The planner with one backend (`"structured"` or `"clarabel"`) and these settings: the
+/// ladder with that backend alone, no previous plan.
+pub fn plan_with(
+    solver: &str,
+    settings: lario::mpc::SolverSettings,
+    problem: &ScenarioProblem,
+) -> lario::mpc::ReleasePlan {
+    lario::mpc::ReleasePlanner::with_solver(solver, settings)
+        .expect("a valid solver name and settings")
+        .plan(problem)
+        .unwrap_or_else(|e| panic!("{solver}: the problem is invalid: {e}"))
+}
+
+/// [`plan_with`] the structured backend and the default settings.
+pub fn structured_plan(problem: &ScenarioProblem) -> lario::mpc::ReleasePlan {
+    plan_with("structured", lario::mpc::SolverSettings::default(), problem)
+}
+
+/// A backend's own answer, without the planner's ladder: one Clarabel attempt and the
+/// certificate of its iterate (an `AlmostSolved` answer stays Clarabel's, uncertified).
+pub struct Answer {
+    pub release_plan_m3s: Vec<f64>,
+    pub objective: f64,
+    pub solver_status: String,
+    pub certified: bool,
+}
+
+/// One Clarabel attempt with these settings, which must leave a plan (see [`Answer`]).
+pub fn clarabel_attempt(problem: &ScenarioProblem, settings: lario::mpc::SolverSettings) -> Answer {
+    use lario::mpc::Backend;
+    let mut clarabel = lario::mpc::ClarabelSolver::new(settings).expect("valid settings");
+    let out = clarabel.solve(
+        &lario::mpc::Presolved::new(problem),
+        None,
+        &lario::mpc::Deadline::none(),
+    );
+    assert!(out.termination.has_plan(), "Clarabel gave no plan: {out:?}");
+    let certificate = lario::mpc::certify(problem, &out.release_plan_m3s, None, &settings)
+        .expect("Clarabel's iterate is a plan");
+    Answer {
+        certified: certificate.certified(),
+        release_plan_m3s: certificate.release_plan_m3s,
+        objective: certificate.objective,
+        solver_status: out.solver_status,
+    }
+}
+
 /// Clarabel reference result.
 pub struct Reference {
     pub u: Vec<f64>,
@@ -71,7 +117,8 @@ pub fn clarabel_reference(inst: &ScenarioProblem, tol: f64) -> Reference {
     assert_eq!(inst.config.cost, CostForm::Norm);
     let h = inst.horizon();
     let k = inst.scenario_count();
-    let (su, fu) = (STORAGE_UNIT_M3, FLOW_UNIT_M3S);
+    let units = Units::for_problem(inst);
+    let (su, fu) = (units.storage_m3, units.flow_m3s);
     let config = &inst.config;
     let g = config.dt_s * fu / su;
     let n = 2 * h + 2 * k + 1; // u, v, t, t_d

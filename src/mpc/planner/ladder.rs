@@ -4,7 +4,7 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use super::verdict::{self, Answer, Run};
-use super::{ReleasePlanner, LONG_HORIZON_STEPS};
+use super::{is_long_horizon, ReleasePlanner};
 use crate::mpc::check::certify;
 use crate::mpc::constraint::room_slack_m3;
 use crate::mpc::plan::{Attempt, Rung};
@@ -34,7 +34,12 @@ pub(super) fn climb(planner: &mut ReleasePlanner, problem: &ScenarioProblem) -> 
         attempts: &mut attempts,
     };
     let answer = match chain.switch.as_mut() {
-        Some(switch) if problem.horizon() >= LONG_HORIZON_STEPS => {
+        Some(switch)
+            if is_long_horizon(
+                presolved.problem().horizon(),
+                presolved.problem().scenario_count(),
+            ) =>
+        {
             step.run_backend(switch.as_mut(), Rung::LongHorizon, None, &mut warm_next)
         }
         switch => {

@@ -18,11 +18,14 @@
 //! 3. **Presolve and scale, once** ([`crate::mpc::Presolved`]): drop the zero-weight
 //!    scenarios and choose the scaled units. Every attempt below solves that problem in those
 //!    units.
-//! 4. **Route** a long horizon: with H ≥ [`LONG_HORIZON_STEPS`] and a switch backend in the
-//!    chain (`structured+clarabel`), the step starts with the switch backend. The structured
-//!    method forms and factors a dense `H×H` matrix every iteration (`O(H³)` work and `8H²`
-//!    bytes), Clarabel a sparse one of `O(K·H)` entries; the threshold is where Clarabel
-//!    became the faster of the two at K = 1 (measured in docs/structured-solver.md).
+//! 4. **Route** a long horizon: with H ≥ [`LONG_HORIZON_STEPS_PER_SCENARIO`]·K (K after the
+//!    presolve) and a switch backend in the chain (`structured+clarabel`), the step starts with
+//!    the switch backend ([`is_long_horizon`]). Every iteration of the structured method forms
+//!    and factors a dense `H×H` matrix (`O(K·H² + H³)` work, `8H²` bytes), Clarabel a sparse
+//!    one of `O(K·H)` entries, so the structured method's lead shrinks as H grows and grows
+//!    with K. The threshold is where Clarabel became the faster at K = 1; at K = 10 and 100
+//!    the rule routes no problem on which the structured method was the faster
+//!    (docs/structured-solver.md, "Long horizons"). The paper's H = 24 is below it for every K.
 //! 5. **Attempt**: the backend runs once, from the warm start (the previous step's certified
 //!    plan of the warm-starting backend, shifted by one step) if it uses one
 //!    ([`crate::mpc::Backend::uses_warm_start`]).
@@ -73,11 +76,18 @@ use super::{
 };
 pub use verdict::plan_status;
 
-/// Rung 4 of the ladder: horizons of at least this many steps start with the switch backend
-/// (Clarabel), when the planner has one. Measured: at K = 1 the structured solver was the
-/// faster below this horizon and Clarabel from it on (docs/structured-solver.md, "Long
-/// horizons"); the paper's H = 24 is far below.
-pub const LONG_HORIZON_STEPS: usize = 200;
+/// Rung 4 of the ladder: a step whose horizon has at least this many steps per scenario
+/// (H ≥ 32·K) starts with the switch backend (Clarabel), when the planner has one. Measured
+/// (docs/structured-solver.md, "Long horizons"): at K = 1 the structured solver was the faster
+/// below H = 32 and Clarabel from it on; at K = 10 the crossover was near H = 120 and at K = 100
+/// beyond H = 512, so H ≥ 32·K routes no problem the structured solver solved faster there.
+pub const LONG_HORIZON_STEPS_PER_SCENARIO: usize = 32;
+
+/// Rung 4: whether a presolved problem of horizon `horizon` and `scenarios` scenarios is long
+/// enough to start with the switch backend.
+pub fn is_long_horizon(horizon: usize, scenarios: usize) -> bool {
+    horizon >= LONG_HORIZON_STEPS_PER_SCENARIO.saturating_mul(scenarios)
+}
 
 /// The backends plus the last plan they produced: the one place that keeps the previous plan
 /// and decides a step's answer (the ladder of the module documentation).

@@ -51,7 +51,11 @@ impl Answer {
 /// No plan: [`PlanStatus::Fallback`]. An uncertified plan: Fallback if the fallback is better,
 /// else [`PlanStatus::Degraded`]. A certified plan: [`PlanStatus::Optimal`], or Degraded if the
 /// rows cannot hold.
-pub fn plan_status(certified: Option<bool>, rows_hold: bool, fallback_is_better: bool) -> PlanStatus {
+pub fn plan_status(
+    certified: Option<bool>,
+    rows_hold: bool,
+    fallback_is_better: bool,
+) -> PlanStatus {
     match certified {
         None => PlanStatus::Fallback,
         Some(false) if fallback_is_better => PlanStatus::Fallback,
@@ -85,7 +89,11 @@ pub(super) fn conclude(
                 let fallback_objective = objective_unchecked(problem, &fallback);
                 (
                     merit(problem, &fallback, fallback_objective),
-                    merit(problem, &certificate.release_plan_m3s, certificate.objective),
+                    merit(
+                        problem,
+                        &certificate.release_plan_m3s,
+                        certificate.objective,
+                    ),
                 )
             });
             let status = plan_status(
@@ -93,8 +101,8 @@ pub(super) fn conclude(
                 cannot_hold.is_none(),
                 merits.is_some_and(|(fallback, plan)| fallback < plan),
             );
-            let shortfalls = (!certificate.shortfalls.is_empty())
-                .then(|| certificate.shortfalls.join("; "));
+            let shortfalls =
+                (!certificate.shortfalls.is_empty()).then(|| certificate.shortfalls.join("; "));
             let mut plan = ReleasePlan {
                 release_plan_m3s: certificate.release_plan_m3s,
                 objective: certificate.objective,

@@ -8,7 +8,7 @@
 //! `2K + 1` second-order cones of dimension `H + 1`; the map from u to every scenario cone is
 //! the same `G = Δt·L` (scenario data enter only the constants). [`scaling`] gives the scaled
 //! units and weights, [`ipm`] the method and the elimination, [`soc`] the cone kernels,
-//! [`backend`] the [`crate::mpc::ReleaseSolver`] backends.
+//! [`backend`] the [`crate::mpc::Backend`].
 //!
 //! # Route chosen: a compact dedicated IPM (not a custom `KKTSystem` inside Clarabel)
 //!
@@ -63,46 +63,48 @@
 //! Against Clarabel (cumul formulation) with tolerances tightened to 1e-12, on random and
 //! real (Lake Como record) instances with K = 1, 10, 380, 9500, u at its upper and lower
 //! bounds, u = w, flood and dry starts, identical and zero-spread scenarios, the quadratic
-//! cost, and 24 random property cases: objective within 1e-7 relative (measured ≤ 5e-11),
-//! u within 1e-4 m³/s (measured ≤ 1.7e-5), with one documented exception: on the dry start
-//! Clarabel at 1e-12 ends `AlmostSolved` and differs by 9.4e-4 m³/s, and the independent
-//! certificate shows Clarabel's plan is the inaccurate one (certified gap 6.4e-10 against
-//! 0 for the structured plan, lower objective). The test accepts a u difference only with
-//! such a certificate. A capped run reports `MaxIterations` and
-//! [`StructuredWithFallback`] then answers with Clarabel. The unit tests beside the code in
-//! `ipm/` check the fused passes cone by cone against the one-cone kernels of [`soc`], the
-//! reduced solve against a dense solve of the full KKT system, two threads against one, and
-//! that a failed solve's leftovers do not reach the next solve.
+//! cost, and 24 random property cases: objective within 1e-7 relative, u within 1e-4 m³/s,
+//! with one documented exception: on the dry start Clarabel at 1e-12 ends `AlmostSolved`, and
+//! the independent certificate shows Clarabel's plan is the inaccurate one. The test accepts a
+//! u difference only with such a certificate. A capped run reports `MaxIterations`, and the
+//! planner then switches to Clarabel in `structured+clarabel`. The unit tests beside the code
+//! in `ipm/` check the fused passes cone by cone against the one-cone kernels of [`soc`], the
+//! reduced solve against a dense solve of the full KKT system, two threads against one, the
+//! interruptible Cholesky against nalgebra's to the bit, and that a failed solve's leftovers do
+//! not reach the next solve. The measured agreement is in docs/structured-solver.md.
 //!
 //! # Warm start
 //!
-//! Measured over a 24-step sequence (K = 380, storage following the plan, new scenarios
-//! each step; `explore_warm_start` in tests/structured_explore.rs): cold 13.1 iterations per
-//! step; from the previous plan shifted by one step 7.3 iterations, about 40 % less time;
-//! from the exact solution of the same problem 8.7 iterations (the dual start stays the
-//! default one). [`StructuredBackend`] therefore warm-starts every solve after the first from
-//! the shifted previous plan through [`StructuredSolver::solve_from`] (field `warm_start`, on
-//! by default), and retries cold if a warm run does not converge. Clarabel 0.11 has no warm
-//! start (clarabel-notes.md §1).
+//! From the previous step's plan shifted by one step the IPM needs about 40 % fewer
+//! iterations than cold over a closed-loop sequence (from the exact solution of the same
+//! problem it gains less: the dual start stays the default one; docs/structured-solver.md has
+//! the measurement and its command). [`StructuredBackend`] therefore uses the warm start the
+//! planner hands it (field `warm_start`, on by default) through
+//! [`StructuredSolver::solve_presolved`]; a warm attempt that does not converge is retried
+//! cold by the planner. Clarabel 0.11 has no warm start (clarabel-notes.md §1).
 //!
 //! # Performance
 //!
 //! Per iteration: `O(K·H)` cone kernels in four fused passes over the cones, plus one `H×H`
-//! Schur complement (`O(K·H²)`) and its Cholesky factorisation; from 512 cones on two or more
-//! CPUs the passes run on two threads ([`StructuredSettings::threads`], `LARIO_THREADS`). Per
-//! solve through [`crate::mpc::ReleaseSolver`] (`cargo bench --bench structured`, 2-core
-//! AMD EPYC VM with AVX2, 16 December 2026): K = 380 2.0 ms, 44× faster than Clarabel in
-//! interleaved rounds (3.4 ms, 28× on one thread); K = 9500 64 ms, 49× (113 ms, 37×). The
-//! measurements, the five performance passes that led there, and the commands that
-//! reproduce each number are in `docs/structured-solver.md`.
+//! Schur complement (`O(K·H²)`) and its Cholesky factorisation (`O(H³)`); from 512 cones on
+//! two or more CPUs the passes run on two threads ([`StructuredSettings::threads`],
+//! `LARIO_THREADS`). The dense `H×H` work is why the planner routes long horizons to Clarabel
+//! ([`crate::mpc::is_long_horizon`]). The measurements against Clarabel, the performance
+//! passes that led here, and the commands that reproduce each number are in
+//! `docs/structured-solver.md`.
+//!
+//! # Time limit
+//!
+//! A solve stops with [`StructuredStatus::TimeLimit`] at its deadline (the planner's step
+//! budget, or [`StructuredSettings::time_limit_s`]), checked before every iteration, between
+//! the stages of one, and inside the dense Cholesky factorisations from 256 rows on, so a long
+//! horizon cannot hold a solve past its limit by more than one pass over the cones.
 //!
 //! # Use
 //!
 //! [`StructuredSolver::solve`] takes the problem in SI units and returns a
 //! [`StructuredSolution`]; anything but [`StructuredStatus::Converged`] carries no plan to
-//! use. [`StructuredBackend`] puts it behind [`crate::mpc::ReleaseSolver`], and
-//! [`StructuredWithFallback`] answers with Clarabel whenever the structured solver does not
-//! certify its plan.
+//! use. [`StructuredBackend`] puts it behind [`crate::mpc::Backend`] for the planner.
 
 pub mod backend;
 pub mod ipm;
@@ -112,6 +114,7 @@ pub mod soc;
 use std::time::Instant;
 
 pub use backend::{structured_settings, StructuredBackend};
+pub use scaling::MAX_HORIZON;
 
 use crate::mpc::{objective_unchecked, Presolved, ScenarioProblem};
 

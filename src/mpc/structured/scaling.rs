@@ -34,9 +34,9 @@ use nalgebra::DMatrix;
 
 use super::ipm::{LevelRows, ScaledProblem};
 use crate::mpc::constraint::{soft_penalty_per_m3, LevelBounds};
-use crate::mpc::{CostForm, ScenarioProblem, Units};
 #[cfg(doc)]
 use crate::mpc::Presolved;
+use crate::mpc::{CostForm, ScenarioProblem, Units};
 
 /// The level rows of `problem` in scaled units, for an objective scaled by 1/`omega`: the rows
 /// some plan of the box can reach ([`LevelBounds::reachable_rows`]; `None` if there is none,
@@ -68,14 +68,31 @@ fn level_rows(problem: &ScenarioProblem, units: Units, omega: f64) -> Option<Lev
     Some(rows)
 }
 
+/// The longest horizon the structured solver takes. Its work arrays grow as `H²`: the lane
+/// sums of the Schur complement take `64·H²` bytes per shard (8 lanes of 8 bytes), the reduced
+/// matrix and its factor `16·H²`, so about 0.4 GB at H = 2048 and 6 GB at the documented
+/// maximum H = 8760; and one iteration's Cholesky factorisation `H³/3` multiply-adds. Longer
+/// horizons are refused before anything is allocated (an outcome without a plan: the planner
+/// goes on with Clarabel, whose matrices are sparse).
+pub const MAX_HORIZON: usize = 2048;
+
 /// Builds the scaled problem in `units`, or a reason it cannot be built (an outcome without a
 /// plan: the planner's ladder goes on without this backend).
 ///
 /// The problem must be presolved ([`Presolved`]: valid, no zero-weight scenario); only its
 /// shape is checked here.
-pub(crate) fn build(problem: &ScenarioProblem, units: Units) -> Result<ScaledProblem, &'static str> {
+pub(crate) fn build(
+    problem: &ScenarioProblem,
+    units: Units,
+) -> Result<ScaledProblem, &'static str> {
     if problem.check_shape().is_err() {
         return Err("empty horizon, no scenario, or mismatched scenario length");
+    }
+    if problem.horizon() > MAX_HORIZON {
+        return Err(
+            "the horizon is longer than the structured solver's dense work arrays allow \
+             (H ≤ 2048)",
+        );
     }
     if problem
         .scenario_weights

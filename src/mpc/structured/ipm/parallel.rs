@@ -8,13 +8,13 @@
 //! 10 µs to a few ms, and a blocking wake-up, tens of µs, would cost more than it saves when
 //! both threads have a core, while a waiter that keeps spinning takes the CPU from the very
 //! thread it waits for when they do not. The helper is kept off the caller's CPU
-//! ([`keep_off_cpu`], measured below).
+//! ([`keep_off_cpu`]).
 //!
 //! Two threads only pay when the helper gets a CPU of its own: the automatic setting asks the
 //! kernel how many tasks are runnable ([`other_runnable_tasks`]) and runs both shards on the
-//! calling thread when the other CPUs are already busy (measured: with one busy process on the
-//! 2-CPU machine the two-thread closed loop took a 6.6–7.0 ms median solve against 2.9–3.2 ms
-//! on one thread; docs/hardening.md). The shards' parts of each reduction (`Partial`) are
+//! calling thread when the other CPUs are already busy (with one busy process on a 2-CPU
+//! machine two threads were slower than one; docs/structured-solver.md, "Two threads on a busy
+//! machine"). The shards' parts of each reduction (`Partial`) are
 //! merged in a fixed order (`Solve::each`), so a run is deterministic for a given shard count,
 //! with or without the helper thread: the machine's load never changes a closed loop's
 //! numbers. A panic on the helper is caught and reported as a failed part.
@@ -264,9 +264,10 @@ fn current_cpu() -> Option<usize> {
 }
 
 /// Restricts the calling (helper) thread to the CPUs it may use except `cpu`, if any remain
-/// (Linux). Measured: left to the scheduler, a helper spawned per solve started on the
-/// caller's busy CPU and the two threads took turns there (K = 380: median 18 ms against
-/// 8.6 ms on one thread); kept off the caller's CPU it runs beside it from the start.
+/// (Linux). Left to the scheduler, a helper spawned per solve can start on the caller's busy
+/// CPU, and the two threads then take turns there, slower than one thread
+/// (docs/structured-solver.md, "Two threads on a busy machine"); kept off the caller's CPU it
+/// runs beside it from the start.
 fn keep_off_cpu(cpu: usize) {
     #[cfg(target_os = "linux")]
     // SAFETY: the set is a plain bit mask initialised by sched_getaffinity; the calls only
