@@ -46,9 +46,9 @@ fn a_tiny_time_limit_stops_the_structured_solver_inside_its_first_iteration() {
 #[test]
 fn a_horizon_beyond_the_structured_arrays_is_refused_before_allocation() {
     use lario::mpc::structured::MAX_HORIZON;
-    // One scenario more than H/32 keeps the step off the long-horizon route.
+    // One scenario more than H/48 keeps the step off the long-horizon route.
     let h = MAX_HORIZON + 1;
-    let problem = lake_como_instance(h / 32 + 1, h, 1.0e8, 8);
+    let problem = lake_como_instance(h / 48 + 1, h, 1.0e8, 8);
     assert!(!is_long_horizon(h, problem.scenario_count()));
     let settings = SolverSettings {
         time_limit_s: 1e-6,
@@ -124,8 +124,8 @@ fn the_paper_horizon_stays_with_the_structured_solver() {
     for k in [1, 10, 380, 9500] {
         assert!(!is_long_horizon(24, k), "K = {k}");
     }
-    assert!(is_long_horizon(10 * 32, 10));
-    assert!(!is_long_horizon(10 * 32 - 1, 10));
+    assert!(is_long_horizon(10 * 48, 10));
+    assert!(!is_long_horizon(10 * 48 - 1, 10));
     let plan = ReleasePlanner::with_solver("structured+clarabel", SolverSettings::default())
         .unwrap()
         .plan(&lake_como_instance(1, 24, 1.0e8, 6))

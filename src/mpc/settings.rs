@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::MpcError;
 
-/// Settings of a [`crate::mpc::ReleaseSolver`]. The defaults follow
+/// Settings of a [`crate::mpc::Backend`] (and of the planner's step). The defaults follow
 /// `../shared/docs/clarabel-notes.md` §3 item 5.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -17,8 +17,10 @@ pub struct SolverSettings {
     /// clarabel-notes §3 item 6). Setting 1 makes a backend fail deliberately (for tests of the
     /// fallback).
     pub max_iterations: u32,
-    /// Wall-time limit per solve \[s\]. Default 300 s: a safety bound well inside the 1 h control
-    /// step; K = 9500 takes about 6 s.
+    /// Wall-time limit of one step \[s\]: the budget of every attempt of the planner's ladder
+    /// together, checked by the backends inside their long loops (see
+    /// [`crate::mpc::ReleasePlanner`]). Default 300 s: a safety bound well inside the 1 h control
+    /// step; K = 9500 takes about 6 s with Clarabel.
     pub time_limit_s: f64,
     /// Largest certified relative suboptimality of [`crate::mpc::check_optimality`] for which
     /// a plan is reported [`crate::mpc::PlanStatus::Optimal`]. Default 1e-5: the bound is

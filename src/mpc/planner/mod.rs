@@ -18,13 +18,13 @@
 //! 3. **Presolve and scale, once** ([`crate::mpc::Presolved`]): drop the zero-weight
 //!    scenarios and choose the scaled units. Every attempt below solves that problem in those
 //!    units.
-//! 4. **Route** a long horizon: with H ≥ [`LONG_HORIZON_STEPS_PER_SCENARIO`]·K (K after the
-//!    presolve) and a switch backend in the chain (`structured+clarabel`), the step starts with
-//!    the switch backend ([`is_long_horizon`]). Every iteration of the structured method forms
-//!    and factors a dense `H×H` matrix (`O(K·H² + H³)` work, `8H²` bytes), Clarabel a sparse
-//!    one of `O(K·H)` entries, so the structured method's lead shrinks as H grows and grows
-//!    with K. The threshold is where Clarabel became the faster at K = 1; at K = 10 and 100
-//!    the rule routes no problem on which the structured method was the faster
+//! 4. **Route** a long horizon: with H ≥ 48·K ([`LONG_HORIZON_STEPS_PER_SCENARIO`], K after
+//!    the presolve) and a switch backend in the chain (`structured+clarabel`), the step starts
+//!    with the switch backend ([`is_long_horizon`]). Every iteration of the structured method
+//!    forms and factors a dense `H×H` matrix (`O(K·H² + H³)` work, `O(H²)` memory), Clarabel a
+//!    sparse one of `O(K·H)` entries, so the structured method's lead shrinks as H grows and
+//!    grows with K. The threshold is where Clarabel became the faster at K = 1; at K = 10 and
+//!    100 the rule routes no problem on which the structured method was the faster
 //!    (docs/structured-solver.md, "Long horizons"). The paper's H = 24 is below it for every K.
 //! 5. **Attempt**: the backend runs once, from the warm start (the previous step's certified
 //!    plan of the warm-starting backend, shifted by one step) if it uses one
@@ -77,11 +77,12 @@ use super::{
 pub use verdict::plan_status;
 
 /// Rung 4 of the ladder: a step whose horizon has at least this many steps per scenario
-/// (H ≥ 32·K) starts with the switch backend (Clarabel), when the planner has one. Measured
-/// (docs/structured-solver.md, "Long horizons"): at K = 1 the structured solver was the faster
-/// below H = 32 and Clarabel from it on; at K = 10 the crossover was near H = 120 and at K = 100
-/// beyond H = 512, so H ≥ 32·K routes no problem the structured solver solved faster there.
-pub const LONG_HORIZON_STEPS_PER_SCENARIO: usize = 32;
+/// (H ≥ 48·K) starts with the switch backend (Clarabel), when the planner has one. Measured
+/// (docs/structured-solver.md, "Long horizons"): at K = 1 the structured solver was 1.08× the
+/// faster at H = 40 and Clarabel 1.18× the faster at H = 48; at K = 10 the crossover lay
+/// between H = 96 and 128, and at K = 100 beyond H = 512, so H ≥ 48·K routes no problem the
+/// structured solver solved faster there.
+pub const LONG_HORIZON_STEPS_PER_SCENARIO: usize = 48;
 
 /// Rung 4: whether a presolved problem of horizon `horizon` and `scenarios` scenarios is long
 /// enough to start with the switch backend.

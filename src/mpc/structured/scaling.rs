@@ -70,7 +70,7 @@ fn level_rows(problem: &ScenarioProblem, units: Units, omega: f64) -> Option<Lev
 
 /// The longest horizon the structured solver takes. Its work arrays grow as `H²`: the lane
 /// sums of the Schur complement take `64·H²` bytes per shard (8 lanes of 8 bytes), the reduced
-/// matrix and its factor `16·H²`, so about 0.4 GB at H = 2048 and 6 GB at the documented
+/// matrix and its factor `16·H²`, so about 0.34 GB at H = 2048 and 6 GB at the documented
 /// maximum H = 8760; and one iteration's Cholesky factorisation `H³/3` multiply-adds. Longer
 /// horizons are refused before anything is allocated (an outcome without a plan: the planner
 /// goes on with Clarabel, whose matrices are sparse).
