@@ -40,7 +40,7 @@ pub struct SolveArgs {
     #[arg(long, default_value_t = SolverSettings::default().max_iterations,
           allow_negative_numbers = true, value_parser = counts::ranged::<u32>(1, u32::MAX as i128))]
     pub max_iter: u32,
-    /// Time limit per solve, in seconds.
+    /// Time limit of a step, in seconds: every attempt of the planner's ladder together.
     #[arg(long, default_value_t = SolverSettings::default().time_limit_s)]
     pub time_limit: f64,
 }

@@ -102,7 +102,7 @@ impl Backend for StructuredBackend {
             .solve_presolved(presolved, start, deadline.instant());
         RawOutcome {
             termination: termination(sol.status),
-            solver_status: format!("{:?}", sol.status),
+            solver_status: sol.status.name().to_string(),
             release_plan_m3s: sol.release_plan_m3s,
             residuals: Residuals {
                 primal: sol.primal_residual,

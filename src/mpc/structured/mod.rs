@@ -186,6 +186,21 @@ pub enum StructuredStatus {
     Unsupported(&'static str),
 }
 
+impl StructuredStatus {
+    /// The status's name (`"Converged"`, `"MaxIterations"`, ..., `"Unsupported"`), without the
+    /// reason an `Unsupported` carries.
+    pub fn name(self) -> &'static str {
+        match self {
+            StructuredStatus::Converged => "Converged",
+            StructuredStatus::MaxIterations => "MaxIterations",
+            StructuredStatus::Stalled => "Stalled",
+            StructuredStatus::TimeLimit => "TimeLimit",
+            StructuredStatus::NumericalError => "NumericalError",
+            StructuredStatus::Unsupported(_) => "Unsupported",
+        }
+    }
+}
+
 /// Result of a structured solve, in SI units.
 #[derive(Debug, Clone)]
 pub struct StructuredSolution {
