@@ -98,12 +98,13 @@ def runs(tmp_path_factory, lario_bin, horizon):
         "feature_names": list(seasonal[0].columns),
     }
     out = tmp / "rust.json"
-    lario(lario_bin, "--history", hourly_csv, "--horizon", horizon, "--scenarios", RUST_SAMPLES, "--seed", 1,
-          "--no-clip", "--out", out)
+    # Prophet's model is prophet-hourly (the command's default is the controller's model).
+    lario(lario_bin, "--history", hourly_csv, "--scenario-model", "prophet-hourly", "--horizon", horizon,
+          "--scenario-count", RUST_SAMPLES, "--path-seed", 1, "--no-clip", "--out", out)
     rust = json.loads(out.read_text())
     out_daily = tmp / "rust_daily.json"
-    lario(lario_bin, "--history", daily_csv, "--hold-hourly", "--horizon", horizon, "--scenarios", 100, "--seed", 1,
-          "--no-clip", "--out", out_daily)
+    lario(lario_bin, "--history", daily_csv, "--scenario-model", "prophet-hourly", "--hold-hourly", "--horizon",
+          horizon, "--scenario-count", 100, "--path-seed", 1, "--no-clip", "--out", out_daily)
     return df, prophet, rust, json.loads(out_daily.read_text())
 
 

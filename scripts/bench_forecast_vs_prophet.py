@@ -76,8 +76,9 @@ def main():
                 times.append(time.perf_counter() - start)
                 lp_prophet = float(model.params["lp__"].reshape(-1)[0])
             out = Path(tmp) / "out.json"
-            subprocess.run([str(binary), "forecast", "--history", str(csv), "--scenarios", str(scenarios), "--repeat",
-                            str(args.lario_reps), "--out", str(out)], check=True)
+            subprocess.run([str(binary), "forecast", "--history", str(csv), "--scenario-model", "prophet-hourly",
+                            "--scenario-count", str(scenarios), "--repeat", str(args.lario_reps), "--out", str(out)],
+                           check=True)
             result = json.loads(out.read_text())
             prophet_s = statistics.median(times)
             lario_s = statistics.median(result["fit_times_s"])

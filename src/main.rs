@@ -151,13 +151,14 @@ where
 fn main() -> ExitCode {
     let cli = parse_cli().unwrap_or_else(|error| error.exit());
     if let Command::Forecast(args) = &cli.command {
-        if args.scenarios.saturating_mul(args.horizon) > MAX_FORECAST_VALUES {
+        let steps = args.horizon.saturating_add(args.horizon_days);
+        if args.scenario_count.saturating_mul(steps) > MAX_FORECAST_VALUES {
             eprintln!(
-                "lario forecast: --scenarios {} × --horizon {} is {} values, more than the {} \
-                 supported",
-                args.scenarios,
-                args.horizon,
-                args.scenarios.saturating_mul(args.horizon),
+                "lario forecast: --scenario-count {} × (--horizon + --horizon-days) {} is {} \
+                 values, more than the {} supported",
+                args.scenario_count,
+                steps,
+                args.scenario_count.saturating_mul(steps),
                 MAX_FORECAST_VALUES
             );
             return ExitCode::from(2);
@@ -397,44 +398,52 @@ mod tests {
 
     #[test]
     fn forecast_takes_scenarios_and_the_older_samples() {
-        for flag in ["--scenarios", "--samples"] {
+        for flag in ["--scenario-count", "--scenarios", "--samples"] {
             let cli = parse(&["lario", "forecast", "--history", "h.csv", flag, "17"]).unwrap();
             let Command::Forecast(args) = cli.command else {
                 panic!("not forecast")
             };
-            assert_eq!(args.scenarios, 17, "{flag}");
+            assert_eq!(args.scenario_count, 17, "{flag}");
         }
         let cli = parse(&["lario", "forecast", "--history", "h.csv"]).unwrap();
         let Command::Forecast(args) = cli.command else {
             panic!("not forecast")
         };
         assert_eq!(
-            args.scenarios,
+            args.scenario_count,
             lario::constants::PROPHET_UNCERTAINTY_SAMPLES
         );
         assert_eq!(args.horizon, lario::constants::HORIZON_STEPS);
-        // The command's default model is Prophet's (its agreement with Prophet is tested
-        // through it); --model selects the other, and an unknown one is a usage error.
-        assert_eq!(args.model, lario::forecast::ScenarioModel::ProphetHourly);
-        let cli = parse(&[
-            "lario",
-            "forecast",
-            "--history",
-            "h.csv",
-            "--model",
-            "prophet-daily-ar",
-        ])
-        .unwrap();
-        let Command::Forecast(args) = cli.command else {
-            panic!("not forecast")
-        };
-        assert_eq!(args.model, lario::forecast::ScenarioModel::ProphetDailyAr);
+        // The command's default model is the controller's; --scenario-model (or the older
+        // --model) selects the other, and an unknown one is a usage error.
+        assert_eq!(
+            args.scenario_model,
+            lario::controller::defaults::SCENARIO_MODEL
+        );
+        for flag in ["--scenario-model", "--model"] {
+            let cli = parse(&[
+                "lario",
+                "forecast",
+                "--history",
+                "h.csv",
+                flag,
+                "prophet-hourly",
+            ])
+            .unwrap();
+            let Command::Forecast(args) = cli.command else {
+                panic!("not forecast")
+            };
+            assert_eq!(
+                args.scenario_model,
+                lario::forecast::ScenarioModel::ProphetHourly
+            );
+        }
         let error = parse(&[
             "lario",
             "forecast",
             "--history",
             "h.csv",
-            "--model",
+            "--scenario-model",
             "arima",
         ])
         .unwrap_err();
@@ -448,7 +457,7 @@ mod tests {
             .render_long_help()
             .to_string();
         assert!(
-            help.contains("--scenarios") && !help.contains("--samples"),
+            help.contains("--scenario-count") && !help.contains("--samples"),
             "{help}"
         );
     }

@@ -69,10 +69,10 @@ fn warm_refits_reach_the_cold_fit() {
 }
 
 #[test]
-fn refit_every_n_points() {
+fn retrain_interval_n_points() {
     let full = fixture_history();
     let options = ForecasterOptions {
-        refit_every: 5,
+        retrain_interval: 5,
         ..ForecasterOptions::prophet()
     };
     let mut f = Forecaster::new(first_rows(&full, 8000), options).unwrap();
@@ -130,7 +130,7 @@ fn bad_appends_are_refused_and_change_nothing() {
 fn clones_and_serialized_states_behave_identically() {
     let full = fixture_history();
     let options = ForecasterOptions {
-        refit_every: 3,
+        retrain_interval: 3,
         ..ForecasterOptions::default()
     };
     let mut f = Forecaster::new(first_rows(&full, 2000), options).unwrap();
@@ -271,7 +271,7 @@ fn bad_options_are_refused() {
             ..Default::default()
         },
         ForecasterOptions {
-            refit_every: 0,
+            retrain_interval: 0,
             ..Default::default()
         },
         ForecasterOptions {

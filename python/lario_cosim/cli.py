@@ -208,19 +208,6 @@ def _montecarlo(args: argparse.Namespace) -> int:
     return 1 if run.tasks_failed else 0
 
 
-def _verify(args: argparse.Namespace) -> int:
-    from .verify import VerifyError, verify
-
-    try:
-        verify(Path(args.out), years=args.years, models=args.models, scenarios=args.scenarios,
-               horizon=args.horizon, origin_step=args.origin_step, window_days=args.window_days,
-               seed=args.seed, quiet=args.quiet)
-    except VerifyError as error:
-        print(f"lario-cosim: {error}", file=sys.stderr)
-        return error.exit_code
-    return 0
-
-
 def _declared(read) -> str:
     """What the FMUs in dist/ declare, for a help text; a placeholder when they are not built."""
     try:
@@ -303,18 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
                          f"{_declared(lambda: defaults.start_value(paths.RESERVOIR_FMU, 'level_start'))})")
     mc.set_defaults(run=_montecarlo)
 
-    ver = commands.add_parser("verify", help="verify the scenario models' forecasts on the record (lario verify) "
-                                             "and plot coverage, PIT and CRPS")
-    ver.add_argument("--years", default="test", help="test (the record's test years), train, or a comma list")
-    ver.add_argument("--models", default=",".join(SCENARIO_MODELS), help="scenario models, comma-separated")
-    ver.add_argument("--scenarios", type=int, help="paths per forecast K (default: lario verify's, 380)")
-    ver.add_argument("--horizon", type=int, help="forecast hours (default: lario verify's, 48)")
-    ver.add_argument("--origin-step", type=int, help="hours between origins (default: 6)")
-    ver.add_argument("--window-days", type=int, help="days of each window from 1 January (default: 90)")
-    ver.add_argument("--seed", type=int, help="seed of the paths (default: 1)")
-    ver.add_argument("--out", default="out/verify")
-    ver.add_argument("--quiet", action="store_true", help="no progress lines")
-    ver.set_defaults(run=_verify)
+    from . import verify
+    verify.add_parser(commands)
 
     from . import tradeoff
     tradeoff.add_parser(commands)

@@ -460,7 +460,7 @@ impl ControllerConfig {
     /// clipping of this configuration.
     pub fn forecaster_options(&self) -> crate::forecast::ForecasterOptions {
         crate::forecast::ForecasterOptions {
-            refit_every: self.retrain_interval,
+            retrain_interval: self.retrain_interval,
             lower_bound: self.clip_scenarios.then_some(0.0),
             ..crate::forecast::ForecasterOptions::default()
         }
@@ -472,6 +472,7 @@ impl ControllerConfig {
             model: self.scenario_model,
             hourly: self.forecaster_options(),
             daily: DailyArOptions::default(),
+            seasonal: None,
         }
     }
 }

@@ -7,15 +7,25 @@ use std::time::Instant;
 use clap::builder::RangedU64ValueParser;
 use serde::Serialize;
 
+use std::sync::Arc;
+
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+
 use super::csv::read_history_csv;
-use super::daily::{DailyArForecaster, DailyArOptions};
+use super::daily::{
+    DailyArForecaster, DailyArOptions, PartialDayUse, SeasonalModel, SeasonalOptions,
+};
 use super::error::ForecastError;
 use super::features::feature_names;
 use super::forecaster::{Forecaster, ForecasterOptions};
 use super::history::{format_epoch_s, History};
+use super::horizon::Horizon;
 use super::sample::{percentiles_of_rows, INTERVAL_LOWER_PERCENTILE, INTERVAL_UPPER_PERCENTILE};
 use super::scenario_model::ScenarioModel;
-use crate::constants::{HORIZON_STEPS, PROPHET_UNCERTAINTY_SAMPLES};
+use crate::constants::{HORIZON_STEPS, PROPHET_UNCERTAINTY_SAMPLES, RECORD_TEST_YEARS};
+use crate::controller::defaults::SCENARIO_MODEL;
+use crate::data::{data_available, data_dir, LakeRecord};
 
 /// The arguments of `lario forecast`. The defaults come from `crate::constants`.
 #[derive(Debug, Clone, clap::Args)]
@@ -23,22 +33,36 @@ pub struct ForecastArgs {
     /// History CSV: header row, then `timestamp,value` rows (ISO-8601; Prophet's `ds,y`).
     #[arg(long)]
     pub history: PathBuf,
-    /// Scenario model: prophet-hourly (Prophet's default model at the history's own step)
-    /// or prophet-daily-ar (Prophet on the daily log means with AR errors, hourly output;
-    /// docs/scenarios.md).
-    #[arg(long, default_value = "prophet-hourly", value_parser = parse_model)]
-    pub model: ScenarioModel,
+    /// Scenario model: prophet-daily-ar (Prophet on the daily log means with AR errors, hourly
+    /// output; docs/scenarios.md) or prophet-hourly (Prophet's default model at the history's
+    /// own step, the paper's setting).
+    // `--model`, the option's former name, is kept as a hidden alias for old scripts.
+    #[arg(long, alias = "model", default_value = SCENARIO_MODEL.name(), value_parser = parse_model)]
+    pub scenario_model: ScenarioModel,
     /// Forecast steps H: at the history's own step for prophet-hourly, hours for
     /// prophet-daily-ar (the paper's horizon).
     #[arg(long, default_value_t = HORIZON_STEPS)]
     pub horizon: usize,
+    /// Daily steps after the H hours (prophet-daily-ar; its seasonal model is fitted on the
+    /// Lake Como record's `--seasonal-years`).
+    #[arg(long, default_value_t = 0)]
+    pub horizon_days: usize,
     /// Simulated paths (scenarios) K (Prophet's `uncertainty_samples`).
-    // `--samples`, the option's former name, is kept as a hidden alias for old scripts.
-    #[arg(long, alias = "samples", default_value_t = PROPHET_UNCERTAINTY_SAMPLES)]
-    pub scenarios: usize,
+    // `--scenarios` and `--samples`, the option's former names, are hidden aliases.
+    #[arg(long, alias = "scenarios", alias = "samples", default_value_t = PROPHET_UNCERTAINTY_SAMPLES)]
+    pub scenario_count: usize,
     /// Seed of the path simulation.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    // `--seed`, the option's former name, is a hidden alias.
+    #[arg(long, alias = "seed", default_value_t = 1)]
+    pub path_seed: u64,
+    /// prophet-daily-ar: a day whose first hours are in the history is `hold` (the mean of
+    /// those hours for the rest of it) or `ignore` (simulated as if unobserved).
+    #[arg(long, default_value = "hold", value_parser = parse_partial_day)]
+    pub partial_day: PartialDayUse,
+    /// prophet-daily-ar with --horizon-days: the record's years its seasonal model is fitted
+    /// on, `train` (the training years) or a comma list.
+    #[arg(long, default_value = "train")]
+    pub seasonal_years: String,
     /// Output JSON file (standard output if absent).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -57,6 +81,45 @@ pub struct ForecastArgs {
 
 fn parse_model(text: &str) -> Result<ScenarioModel, String> {
     ScenarioModel::from_name(text).map_err(|e| e.to_string())
+}
+
+fn parse_partial_day(text: &str) -> Result<PartialDayUse, String> {
+    PartialDayUse::from_name(text).map_err(|e| e.to_string())
+}
+
+/// The record's training years, or the years of a comma list.
+fn seasonal_years(text: &str) -> Result<Vec<i32>, ForecastError> {
+    if text.trim() == "train" {
+        return Ok((1946..=2010)
+            .filter(|y| !RECORD_TEST_YEARS.contains(y))
+            .collect());
+    }
+    text.split(',')
+        .map(|y| {
+            y.trim().parse::<i32>().map_err(|_| {
+                ForecastError::InvalidOption(format!("--seasonal-years: {y:?} is not a year"))
+            })
+        })
+        .collect()
+}
+
+/// The seasonal model of `--horizon-days`, fitted on the Lake Como record.
+fn seasonal_model(args: &ForecastArgs) -> Result<SeasonalModel, ForecastError> {
+    let dir = data_dir();
+    if !data_available(&dir) {
+        return Err(ForecastError::InvalidOption(format!(
+            "--horizon-days needs the Lake Como record for the seasonal model: none at {} \
+             (set LARIO_DATA)",
+            dir.display()
+        )));
+    }
+    let record =
+        LakeRecord::load(&dir).map_err(|e| ForecastError::InvalidHistory(e.to_string()))?;
+    SeasonalModel::fit(
+        &record.inflow_m3s,
+        &seasonal_years(&args.seasonal_years)?,
+        SeasonalOptions::default(),
+    )
 }
 
 /// True when `error` is bad input (exit status 2): a malformed or unusable history CSV or an
@@ -121,8 +184,11 @@ struct OutputParams {
 #[derive(Debug, Serialize)]
 pub struct DailyForecastOutput {
     model: &'static str,
-    /// The H hourly timestamps, from the end of the observed time.
+    /// The timestamps of the H hourly steps, then of the D daily steps, from the end of the
+    /// observed time.
     ds: Vec<String>,
+    /// Daily steps D after the hourly ones.
+    horizon_days: usize,
     /// The predictive mean of each hour (the nominal forecast).
     yhat: Vec<f64>,
     p10: Vec<f64>,
@@ -151,7 +217,7 @@ pub struct DailyForecastOutput {
 
 /// Fits the history (`--repeat` times), forecasts and samples; returns the JSON document.
 pub fn run(args: &ForecastArgs) -> Result<ForecastDocument, ForecastError> {
-    match args.model {
+    match args.scenario_model {
         ScenarioModel::ProphetHourly => run_prophet(args).map(ForecastDocument::Prophet),
         ScenarioModel::ProphetDailyAr => run_daily(args).map(ForecastDocument::Daily),
     }
@@ -160,43 +226,59 @@ pub fn run(args: &ForecastArgs) -> Result<ForecastDocument, ForecastError> {
 fn run_daily(args: &ForecastArgs) -> Result<DailyForecastOutput, ForecastError> {
     if args.no_clip || args.hold_hourly {
         return Err(ForecastError::InvalidOption(
-            "--no-clip and --hold-hourly apply to --model prophet-hourly only".into(),
+            "--no-clip and --hold-hourly apply to --scenario-model prophet-hourly only".into(),
         ));
     }
     let history: History = read_history_csv(&args.history)?;
-    let options = DailyArOptions::default();
+    let options = DailyArOptions {
+        partial_day: args.partial_day,
+        ..DailyArOptions::default()
+    };
+    let seasonal = (args.horizon_days > 0)
+        .then(|| seasonal_model(args).map(Arc::new))
+        .transpose()?;
     let mut fit_times_s = Vec::with_capacity(args.repeat);
     let mut model = None;
     for _ in 0..args.repeat.max(1) {
         let clock = Instant::now();
         let fitted = DailyArForecaster::new(history.clone(), options.clone())?;
         fit_times_s.push(clock.elapsed().as_secs_f64());
-        model = Some(fitted);
+        model = Some(match &seasonal {
+            Some(s) => fitted.with_seasonal(Arc::clone(s)),
+            None => fitted,
+        });
     }
     let model = model.ok_or_else(|| ForecastError::InvalidOption("no fit".into()))?;
     let step_s = 3600.0;
     let start_s = model.covered_until_s();
-    let horizon = args.horizon;
-    let yhat = model.mean_forecast(start_s, step_s, horizon)?;
-    let paths = model.sample(start_s, step_s, horizon, args.scenarios, args.seed)?;
-    let matrix = nalgebra::DMatrix::from_column_slice(horizon, args.scenarios, &paths);
+    let horizon = Horizon::new(args.horizon, step_s, args.horizon_days);
+    let yhat = model.mean_over(start_s, &horizon)?;
+    let paths = model.sample_over(
+        start_s,
+        &horizon,
+        args.scenario_count,
+        &mut StdRng::seed_from_u64(args.path_seed),
+    )?;
+    let steps = horizon.len();
+    let matrix = nalgebra::DMatrix::from_column_slice(steps, args.scenario_count, &paths);
     let fit = model.log_fit().fit();
     Ok(DailyForecastOutput {
         model: ScenarioModel::ProphetDailyAr.name(),
-        ds: (0..horizon)
-            .map(|h| format_epoch_s(start_s + h as f64 * step_s))
+        ds: (0..steps)
+            .map(|i| format_epoch_s(horizon.step(start_s, i).0))
             .collect(),
+        horizon_days: args.horizon_days,
         yhat,
         p10: percentiles_of_rows(&matrix, INTERVAL_LOWER_PERCENTILE),
         p50: percentiles_of_rows(&matrix, 50.0),
         p90: percentiles_of_rows(&matrix, INTERVAL_UPPER_PERCENTILE),
-        samples: paths.chunks(horizon).map(<[f64]>::to_vec).collect(),
+        samples: paths.chunks(steps).map(<[f64]>::to_vec).collect(),
         fit_time_s: fit_times_s[0],
         fit_times_s,
         n_rows: model.days(),
         start: format_epoch_s(model.log_fit().history().times_s()[0]),
         step_s,
-        seed: args.seed,
+        seed: args.path_seed,
         options,
         ar_phi: model.errors().phi.clone(),
         innovation_sd: model.errors().innovation_sd,
@@ -215,6 +297,18 @@ fn run_daily(args: &ForecastArgs) -> Result<DailyForecastOutput, ForecastError> 
 }
 
 fn run_prophet(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
+    if args.horizon_days > 0 {
+        return Err(ForecastError::InvalidOption(
+            "--horizon-days applies to prophet-daily-ar only: prophet-hourly stays at the \
+             paper's horizon"
+                .into(),
+        ));
+    }
+    if args.partial_day != PartialDayUse::Hold {
+        return Err(ForecastError::InvalidOption(
+            "--partial-day applies to prophet-daily-ar only".into(),
+        ));
+    }
     let mut history = read_history_csv(&args.history)?;
     if args.hold_hourly {
         history = history.held_hourly()?;
@@ -233,7 +327,7 @@ fn run_prophet(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
     }
     let forecaster = forecaster.ok_or_else(|| ForecastError::InvalidOption("no fit".into()))?;
     let forecast = forecaster.forecast(args.horizon)?;
-    let scenarios = forecaster.sample(args.horizon, args.scenarios, args.seed)?;
+    let scenarios = forecaster.sample(args.horizon, args.scenario_count, args.path_seed)?;
     let fit = forecaster.fit();
     Ok(ForecastOutput {
         model: ScenarioModel::ProphetHourly.name(),
@@ -267,7 +361,7 @@ fn run_prophet(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
         step_s: forecaster.step_s(),
         feature_names: feature_names(&fit.seasonalities),
         lower_bound: options.lower_bound,
-        seed: args.seed,
+        seed: args.path_seed,
         solver_outer_iterations: fit.stats.outer_iterations,
         solver_active_set_iterations: fit.stats.active_set_iterations,
     })

@@ -37,9 +37,9 @@ pub struct ForecasterOptions {
     pub seasonality_prior_scale: f64,
     /// Yearly, weekly and daily seasonality (`'auto'` each by default).
     pub seasonalities: [SeasonalityChoice; 3],
-    /// Refit after every `refit_every` appended points (≥ 1; 1 = every point). In between,
+    /// Refit after every `retrain_interval` appended points (≥ 1; 1 = every point). In between,
     /// forecasts use the last fit, continued from the newest timestamp.
-    pub refit_every: usize,
+    pub retrain_interval: usize,
     /// Lower bound applied to the nominal forecast and to every simulated path; `Some(0.0)`
     /// by default (inflow), `None` to get Prophet's unclipped output.
     pub lower_bound: Option<f64>,
@@ -53,7 +53,7 @@ impl Default for ForecasterOptions {
             changepoint_prior_scale: PROPHET_CHANGEPOINT_PRIOR_SCALE,
             seasonality_prior_scale: PROPHET_SEASONALITY_PRIOR_SCALE,
             seasonalities: [SeasonalityChoice::Auto; 3],
-            refit_every: 1,
+            retrain_interval: 1,
             lower_bound: Some(0.0),
         }
     }
@@ -88,8 +88,8 @@ impl ForecasterOptions {
                 self.seasonality_prior_scale
             ));
         }
-        if self.refit_every == 0 {
-            return bad("refit_every must be ≥ 1".into());
+        if self.retrain_interval == 0 {
+            return bad("retrain_interval must be ≥ 1".into());
         }
         if self.lower_bound.is_some_and(|b| !b.is_finite()) {
             return bad("lower_bound must be finite".into());
@@ -112,7 +112,7 @@ pub struct Forecast {
 /// A Prophet-equivalent forecaster on an expanding history.
 ///
 /// [`Forecaster::new`] fits cold; [`Forecaster::append`] adds an observation and refits,
-/// warm-started from the previous fit (every [`ForecasterOptions::refit_every`] points). A
+/// warm-started from the previous fit (every [`ForecasterOptions::retrain_interval`] points). A
 /// refit costs O(N·K) for the sufficient statistics plus a few small dense solves (see
 /// [`super::gram`], [`super::fit`]); the result is the exact MAP, the same as a cold fit on
 /// the same rows up to solver tolerance. `Clone` snapshots the whole state; [`to_bytes`] /
@@ -218,7 +218,7 @@ impl Forecaster {
             self.totals.add_row(&self.features[start..], value);
         }
         self.pending += 1;
-        if self.pending >= self.options.refit_every {
+        if self.pending >= self.options.retrain_interval {
             self.refit()?;
             return Ok(true);
         }

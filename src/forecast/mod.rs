@@ -12,6 +12,7 @@
 //! - [`fit`]: the objective and its exact maximiser.
 //! - [`model`]: a fitted model and its curves; [`sample`]: predictive paths.
 //! - [`forecaster`]: the expanding-window [`Forecaster`] used by the ScenarioMPC FMU.
+//! - [`horizon`]: the multi-resolution [`Horizon`] (H control steps, then D daily steps).
 //! - [`climatology`]: the daily cyclostationary mean (the deterministic benchmark).
 //! - [`daily`]: the `prophet-daily-ar` model (daily log means, AR errors, held hourly);
 //!   [`scenario_model`]: both scenario models behind one type ([`InflowModel`]).
@@ -28,6 +29,7 @@ pub mod fit;
 pub mod forecaster;
 pub mod gram;
 pub mod history;
+pub mod horizon;
 pub mod model;
 pub mod sample;
 pub mod scaling;
@@ -35,12 +37,13 @@ pub mod scenario_model;
 
 pub use climatology::Climatology;
 pub use csv::read_history_csv;
-pub use daily::{DailyArForecaster, DailyArOptions};
+pub use daily::{DailyArForecaster, DailyArOptions, PartialDayUse, SeasonalModel, SeasonalOptions};
 pub use error::ForecastError;
 pub use features::{Seasonality, SeasonalityChoice};
 pub use fit::Params;
 pub use forecaster::{Forecast, Forecaster, ForecasterOptions};
 pub use history::History;
+pub use horizon::Horizon;
 pub use model::Fit;
 pub use sample::Scenarios;
 pub use scaling::Scales;

@@ -9,11 +9,22 @@
 //! Both take the plant's measurements at the control step ([`InflowModel::observe`]) and give
 //! the nominal forecast and K paths over a horizon that starts at any time after their
 //! history ([`InflowModel::nominal`], [`InflowModel::scenarios`]).
+//!
+//! A multi-resolution horizon ([`Horizon`]: H control steps, then D daily steps) is asked
+//! for with [`InflowModel::nominal_over`] and [`InflowModel::scenarios_over`]; each path is
+//! then its H values, then its D daily means. `prophet-daily-ar` continues its paths with its
+//! seasonal model ([`InflowModelSettings::seasonal`]); `prophet-hourly` stays at the paper's
+//! horizon (D = 0): it has no model of the weeks ahead (one year of hourly history gives
+//! Prophet no yearly seasonality).
 
+use std::sync::Arc;
+
+use rand::rngs::StdRng;
+use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
-use super::daily::{DailyArForecaster, DailyArOptions};
-use super::{ForecastError, Forecaster, ForecasterOptions, History};
+use super::daily::{DailyArForecaster, DailyArOptions, SeasonalModel};
+use super::{ForecastError, Forecaster, ForecasterOptions, History, Horizon};
 
 /// Which scenario model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -72,6 +83,9 @@ pub struct InflowModelSettings {
     pub hourly: ForecasterOptions,
     /// Options of `prophet-daily-ar`.
     pub daily: DailyArOptions,
+    /// The seasonal model of `prophet-daily-ar`'s daily steps (fitted on the record's
+    /// training years, [`SeasonalModel::fit`]); `None`: no daily steps.
+    pub seasonal: Option<Arc<SeasonalModel>>,
 }
 
 impl InflowModelSettings {
@@ -81,6 +95,7 @@ impl InflowModelSettings {
             model,
             hourly: ForecasterOptions::default(),
             daily: DailyArOptions::default(),
+            seasonal: None,
         }
     }
 }
@@ -122,9 +137,13 @@ impl InflowModel {
                     settings.hourly.clone(),
                 )?))
             }
-            ScenarioModel::ProphetDailyAr => Ok(InflowModel::ProphetDailyAr(
-                DailyArForecaster::new(history, settings.daily.clone())?,
-            )),
+            ScenarioModel::ProphetDailyAr => {
+                let model = DailyArForecaster::new(history, settings.daily.clone())?;
+                Ok(InflowModel::ProphetDailyAr(match &settings.seasonal {
+                    Some(seasonal) => model.with_seasonal(Arc::clone(seasonal)),
+                    None => model,
+                }))
+            }
         }
     }
 
@@ -241,6 +260,51 @@ impl InflowModel {
                 })
             }
             InflowModel::ProphetDailyAr(m) => m.sample(start_s, step_s, horizon, n_paths, seed),
+        }
+    }
+
+    /// Refuses daily steps for `prophet-hourly`.
+    fn check_horizon(&self, horizon: &Horizon) -> Result<(), ForecastError> {
+        horizon.validate()?;
+        if horizon.days > 0 && matches!(self, InflowModel::ProphetHourly(_)) {
+            return Err(ForecastError::InvalidOption(
+                "prophet-hourly stays at the paper's horizon: it has no daily steps (use \
+                 prophet-daily-ar for a horizon of days)"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The nominal forecast over a multi-resolution horizon from `start_s`: its H values, then
+    /// its D daily means [m³/s]. With D = 0 it is [`nominal`](Self::nominal).
+    pub fn nominal_over(&self, start_s: f64, horizon: &Horizon) -> Result<Vec<f64>, ForecastError> {
+        self.check_horizon(horizon)?;
+        match self {
+            InflowModel::ProphetHourly(_) => self.nominal(start_s, horizon.step_s, horizon.steps),
+            InflowModel::ProphetDailyAr(m) => m.mean_over(start_s, horizon),
+        }
+    }
+
+    /// `n_paths` paths over a multi-resolution horizon from `start_s`, path after path
+    /// (`n_paths × (H + D)` values: each path's H values, then its D daily means) [m³/s],
+    /// reproducible from `seed`. With D = 0 it is [`scenarios`](Self::scenarios), bit for bit;
+    /// with D > 0 the first H values of each path are still those.
+    pub fn scenarios_over(
+        &self,
+        start_s: f64,
+        horizon: &Horizon,
+        n_paths: usize,
+        seed: u64,
+    ) -> Result<Vec<f64>, ForecastError> {
+        self.check_horizon(horizon)?;
+        match self {
+            InflowModel::ProphetHourly(_) => {
+                self.scenarios(start_s, horizon.step_s, horizon.steps, n_paths, seed)
+            }
+            InflowModel::ProphetDailyAr(m) => {
+                m.sample_over(start_s, horizon, n_paths, &mut StdRng::seed_from_u64(seed))
+            }
         }
     }
 

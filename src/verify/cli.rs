@@ -1,20 +1,32 @@
 //! `lario verify`: the verification of the scenario models on the record's windows
-//! (docs/scenarios.md). Writes `verification.csv`, `mean24.csv` and `report.md` into `--dir`
-//! and the summary as JSON to `--out` or standard output.
+//! (docs/scenarios.md). Writes `verification.csv`, `mean24.csv`, `daily_leads.csv` and
+//! `report.md` into `--dir` and the summary as JSON to `--out` or standard output.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use super::report::{report_text, sources, summary};
 use super::scores::Summary;
+use super::targets::{self, Outcome};
 use super::{run, Origins, Source, Target, VerifyError, VerifyResults, VerifySettings};
 use crate::constants::{HORIZON_STEPS, RECORD_TEST_YEARS, SCENARIO_COUNT};
+use crate::controller::defaults::SCENARIO_MODEL;
 use crate::data::{data_available, data_dir, LakeRecord};
-use crate::forecast::{DailyArOptions, ForecasterOptions, ScenarioModel, SeasonalityChoice};
+use crate::forecast::{
+    DailyArOptions, ForecasterOptions, PartialDayUse, ScenarioModel, SeasonalOptions,
+    SeasonalityChoice,
+};
 
 /// First and last year of the record (gym4real files, SOURCE.md §A).
 const RECORD_YEARS: (i32, i32) = (1946, 2010);
+
+/// The leads of days verified by default (the seasonal-scenario targets).
+pub const DEFAULT_LEAD_DAYS: &str = "1,7,30,60";
+
+/// Daily steps of the default horizon: with the 48 hourly steps, leads up to 61 days.
+pub const DEFAULT_HORIZON_DAYS: usize = 59;
 
 /// The arguments of `lario verify`.
 #[derive(Debug, Clone, clap::Args)]
@@ -23,25 +35,39 @@ pub struct VerifyArgs {
     /// choosing settings), or a comma list of years.
     #[arg(long, default_value = "test")]
     pub years: String,
-    /// Scenario models, comma-separated (the references climatology and persistence are
-    /// always scored).
-    #[arg(long, default_value = "prophet-daily-ar,prophet-hourly")]
-    pub models: String,
+    /// Months whose windows are verified: `all` or a comma list of 1-12 (a window starts on the
+    /// month's first day).
+    #[arg(long, default_value = "all")]
+    pub months: String,
+    /// Scenario models, comma-separated (the references climatology, persistence and last-hour
+    /// are always scored).
+    #[arg(long, alias = "models", default_value = SCENARIO_MODEL.name())]
+    pub scenario_models: String,
     /// Paths per forecast K (the controller's default).
-    #[arg(long, default_value_t = SCENARIO_COUNT)]
-    pub scenarios: usize,
-    /// Forecast hours H.
+    #[arg(long, alias = "scenarios", default_value_t = SCENARIO_COUNT)]
+    pub scenario_count: usize,
+    /// Hourly steps of the horizon H.
     #[arg(long, default_value_t = 2 * HORIZON_STEPS)]
     pub horizon: usize,
+    /// Daily steps after the hourly ones (prophet-daily-ar; prophet-hourly has none).
+    #[arg(long, default_value_t = DEFAULT_HORIZON_DAYS)]
+    pub horizon_days: usize,
+    /// Leads verified on daily means and cumulative volumes, days (comma list).
+    #[arg(long, default_value = DEFAULT_LEAD_DAYS)]
+    pub lead_days: String,
     /// Hours between forecast origins.
     #[arg(long, default_value_t = 6)]
     pub origin_step: usize,
-    /// Days of each window from Jan 1 (90: the paper's 2160 h).
-    #[arg(long, default_value_t = 90)]
-    pub window_days: usize,
+    /// Days of each window (default: its month; 90 from January: the paper's 2160 h).
+    #[arg(long)]
+    pub window_days: Option<usize>,
     /// Seed of the paths.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    #[arg(long, alias = "seed", default_value_t = 1)]
+    pub path_seed: u64,
+    /// prophet-daily-ar: a day whose first hours are observed is `hold` (their mean) or
+    /// `ignore` (simulated as if unobserved).
+    #[arg(long, default_value = "hold")]
+    pub partial_day: String,
     /// prophet-daily-ar: AR order p.
     #[arg(long)]
     pub ar_order: Option<usize>,
@@ -54,9 +80,33 @@ pub struct VerifyArgs {
     /// prophet-daily-ar: scale of the innovation pool.
     #[arg(long)]
     pub innovation_scale: Option<f64>,
+    /// prophet-daily-ar: smoothed bootstrap bandwidth, pool standard deviations (0: off).
+    #[arg(long)]
+    pub innovation_smoothing: Option<f64>,
     /// prophet-daily-ar: weekly seasonality of the log fit, `auto` (Prophet's rule) or `off`.
     #[arg(long, default_value = "auto")]
     pub weekly: String,
+    /// The seasonal model's years (the window's year left out): `train` or a comma list.
+    #[arg(long, default_value = "train")]
+    pub seasonal_years: String,
+    /// Seasonal model: AR order of the scores.
+    #[arg(long)]
+    pub seasonal_ar_order: Option<usize>,
+    /// Seasonal model: days on either side pooled into a day's distribution.
+    #[arg(long)]
+    pub seasonal_score_window: Option<usize>,
+    /// Seasonal model: days on either side for a day's AR coefficients (0: one AR).
+    #[arg(long)]
+    pub seasonal_ar_window: Option<usize>,
+    /// Seasonal model: days on either side for a day's innovation standard deviation.
+    #[arg(long)]
+    pub seasonal_innovation_window: Option<usize>,
+    /// Seasonal model: factor on the innovation standard deviation.
+    #[arg(long)]
+    pub seasonal_innovation_scale: Option<f64>,
+    /// The targets file (default: docs/verify-targets.toml, built in).
+    #[arg(long)]
+    pub targets: Option<PathBuf>,
     /// Folder of the CSV files and the report.
     #[arg(long, default_value = "out/verify")]
     pub dir: PathBuf,
@@ -100,26 +150,53 @@ fn named_years(name: &str) -> Option<Vec<i32>> {
     }
 }
 
-fn parse_years(text: &str) -> Result<Vec<i32>, VerifyCliError> {
-    if let Some(years) = named_years(text.trim()) {
-        return Ok(years);
-    }
+/// The record's training years, all of them (1946 too: the climatology and the seasonal model
+/// need no year before).
+fn all_training_years() -> Vec<i32> {
+    (RECORD_YEARS.0..=RECORD_YEARS.1)
+        .filter(|y| !RECORD_TEST_YEARS.contains(y))
+        .collect()
+}
+
+fn parse_list<T: std::str::FromStr>(option: &str, text: &str) -> Result<Vec<T>, VerifyCliError> {
     text.split(',')
-        .map(|y| {
-            y.trim().parse::<i32>().map_err(|_| {
-                VerifyCliError::Input(format!("--years: {y:?} is not a year (or use test, train)"))
-            })
+        .map(|item| {
+            item.trim()
+                .parse::<T>()
+                .map_err(|_| VerifyCliError::Input(format!("{option}: {item:?} is not a number")))
         })
         .collect()
+}
+
+fn parse_years(option: &str, text: &str) -> Result<Vec<i32>, VerifyCliError> {
+    match named_years(text.trim()) {
+        Some(years) => Ok(years),
+        None => parse_list(option, text)
+            .map_err(|e| VerifyCliError::Input(format!("{e} (or use test, train)"))),
+    }
+}
+
+fn parse_months(text: &str) -> Result<Vec<u32>, VerifyCliError> {
+    if text.trim() == "all" {
+        return Ok((1..=12).collect());
+    }
+    let months: Vec<u32> = parse_list("--months", text)?;
+    if months.iter().any(|m| !(1..=12).contains(m)) {
+        return Err(VerifyCliError::Input(format!(
+            "--months: {months:?} (months are 1 to 12, or all)"
+        )));
+    }
+    Ok(months)
 }
 
 /// The settings of the arguments.
 pub fn settings(args: &VerifyArgs) -> Result<VerifySettings, VerifyCliError> {
     let models = args
-        .models
+        .scenario_models
         .split(',')
         .map(|m| {
-            ScenarioModel::from_name(m).map_err(|e| VerifyCliError::Input(format!("--models: {e}")))
+            ScenarioModel::from_name(m)
+                .map_err(|e| VerifyCliError::Input(format!("--scenario-models: {e}")))
         })
         .collect::<Result<Vec<_>, _>>()?;
     let mut daily = DailyArOptions::default();
@@ -135,6 +212,11 @@ pub fn settings(args: &VerifyArgs) -> Result<VerifySettings, VerifyCliError> {
     if let Some(k) = args.innovation_scale {
         daily.innovation_scale = k;
     }
+    if let Some(h) = args.innovation_smoothing {
+        daily.innovation_smoothing = h;
+    }
+    daily.partial_day = PartialDayUse::from_name(&args.partial_day)
+        .map_err(|e| VerifyCliError::Input(format!("--partial-day: {e}")))?;
     daily.log_fit.seasonalities[1] = match args.weekly.as_str() {
         "auto" => SeasonalityChoice::Auto,
         "off" => SeasonalityChoice::Off,
@@ -144,34 +226,65 @@ pub fn settings(args: &VerifyArgs) -> Result<VerifySettings, VerifyCliError> {
             )))
         }
     };
+    let mut seasonal = SeasonalOptions::default();
+    if let Some(p) = args.seasonal_ar_order {
+        seasonal.ar_order = p;
+    }
+    if let Some(w) = args.seasonal_score_window {
+        seasonal.score_window_days = w;
+    }
+    if let Some(w) = args.seasonal_ar_window {
+        seasonal.ar_window_days = w;
+    }
+    if let Some(w) = args.seasonal_innovation_window {
+        seasonal.innovation_window_days = w;
+    }
+    if let Some(s) = args.seasonal_innovation_scale {
+        seasonal.innovation_scale = s;
+    }
+    seasonal
+        .validate()
+        .map_err(|e| VerifyCliError::Input(e.to_string()))?;
+    let seasonal_years = if args.seasonal_years.trim() == "train" {
+        all_training_years()
+    } else {
+        parse_years("--seasonal-years", &args.seasonal_years)?
+    };
     Ok(VerifySettings {
-        years: parse_years(&args.years)?,
+        years: parse_years("--years", &args.years)?,
+        months: parse_months(&args.months)?,
         climatology_years: named_years("train").unwrap_or_default(),
+        seasonal_years,
         models,
-        scenarios: args.scenarios,
+        scenario_count: args.scenario_count,
         horizon_h: args.horizon,
+        horizon_days: args.horizon_days,
+        lead_days: parse_list("--lead-days", &args.lead_days)?,
         origin_step_h: args.origin_step,
         window_days: args.window_days,
-        seed: args.seed,
+        path_seed: args.path_seed,
         daily,
+        seasonal,
         hourly: ForecasterOptions::default(),
     })
 }
 
-/// One source's summaries for the report's targets.
+/// One source's summaries of the hourly part.
 #[derive(Debug, Serialize)]
 pub struct SourceSummary {
-    /// The 24-hour mean inflow, every origin.
-    pub mean24: Summary,
     /// The 24-hour mean inflow, origins at 00:00.
     pub mean24_midnight: Summary,
-    /// Every lead hour pooled.
-    pub hourly: Summary,
-    /// The lead hours of days not yet begun at the origin, pooled.
+    /// The lead hours of days not yet begun at the origin, every origin.
     pub hourly_ahead: Summary,
-    /// Lead hour 24.
+    /// The 24-hour mean inflow, every origin.
+    pub mean24: Summary,
+    /// Every lead hour pooled, every origin.
+    pub hourly: Summary,
+    /// Lead hour 24, every origin.
     pub lead24: Summary,
-    /// CRPS skill of the 24-hour mean against the climatology ensemble (every origin).
+    /// CRPS skill of the 24-hour mean against climatology, origins at 00:00.
+    pub skill_vs_climatology_midnight: f64,
+    /// CRPS skill of the 24-hour mean against climatology, every origin.
     pub skill_vs_climatology: f64,
     /// CRPS skill of the 24-hour mean against prophet-hourly (every origin), if verified.
     pub skill_vs_prophet_hourly: Option<f64>,
@@ -181,36 +294,49 @@ pub struct SourceSummary {
 #[derive(Debug, Serialize)]
 pub struct VerifyOutput {
     years: Vec<i32>,
+    months: Vec<u32>,
+    windows: usize,
     climatology_years: usize,
-    scenarios: usize,
+    seasonal_years: usize,
+    scenario_count: usize,
     horizon_h: usize,
+    horizon_days: usize,
+    lead_days: Vec<usize>,
     origin_step_h: usize,
-    window_days: usize,
-    seed: u64,
+    window_days: Option<usize>,
+    path_seed: u64,
     daily_options: DailyArOptions,
+    seasonal_options: SeasonalOptions,
+    /// Where the targets were read from.
+    targets_file: String,
+    /// Every target judged, for each model it applies to.
+    targets: Vec<Outcome>,
     sources: std::collections::BTreeMap<String, SourceSummary>,
     model_time_s: std::collections::BTreeMap<String, f64>,
+    beyond_record: usize,
     files: Vec<String>,
 }
 
-fn summary(results: &VerifyResults, source: Source, origins: Origins, target: Target) -> Summary {
-    results
-        .tallies
-        .get(&(source, origins, target))
-        .cloned()
-        .unwrap_or_default()
-        .summary()
-}
-
-fn sources(settings: &VerifySettings) -> Vec<Source> {
-    let mut all: Vec<Source> = settings.models.iter().map(|&m| Source::Model(m)).collect();
-    all.extend([Source::Climatology, Source::Persistence]);
-    all
+/// Reads the targets: `--targets FILE`, or the committed file built in.
+fn read_targets(args: &VerifyArgs) -> Result<(targets::TargetsFile, String), VerifyCliError> {
+    let (text, source) = match &args.targets {
+        Some(path) => (
+            std::fs::read_to_string(path).map_err(|e| {
+                VerifyCliError::Input(format!("cannot read {}: {e}", path.display()))
+            })?,
+            path.display().to_string(),
+        ),
+        None => (targets::BUILT_IN.to_string(), targets::BUILT_IN_PATH.into()),
+    };
+    let file = targets::parse(&text)
+        .map_err(|e| VerifyCliError::Input(format!("targets {source}: {e}")))?;
+    Ok((file, source))
 }
 
 /// Runs `lario verify`.
 pub fn run_cli(args: &VerifyArgs) -> Result<VerifyOutput, VerifyCliError> {
     let settings = settings(args)?;
+    let (targets_file, targets_source) = read_targets(args)?;
     let dir = data_dir();
     if !data_available(&dir) {
         return Err(VerifyCliError::Input(format!(
@@ -229,10 +355,16 @@ pub fn run_cli(args: &VerifyArgs) -> Result<VerifyOutput, VerifyCliError> {
         VerifyError::Input(m) => VerifyCliError::Input(m),
         other => VerifyCliError::Failed(other.to_string()),
     })?;
-    let files = write_files(&args.dir, &settings, &results).map_err(|e| {
+    let outcomes = targets::evaluate(&targets_file, &settings, &results)
+        .map_err(|e| VerifyCliError::Input(format!("targets {targets_source}: {e}")))?;
+    let report = report_text(&settings, &results, &targets_source, &outcomes);
+    let files = write_files(&args.dir, &results, &report).map_err(|e| {
         VerifyCliError::Failed(format!("cannot write into {}: {e}", args.dir.display()))
     })?;
-    let climatology = summary(&results, Source::Climatology, Origins::All, Target::Mean24).crps;
+    let skill = |source: Source, origins: Origins| {
+        let clim = summary(&results, Source::Climatology, origins, Target::Mean24).crps;
+        1.0 - summary(&results, source, origins, Target::Mean24).crps / clim
+    };
     let hourly = settings
         .models
         .contains(&ScenarioModel::ProphetHourly)
@@ -252,12 +384,13 @@ pub fn run_cli(args: &VerifyArgs) -> Result<VerifyOutput, VerifyCliError> {
             (
                 source.name().to_string(),
                 SourceSummary {
-                    mean24,
                     mean24_midnight: summary(&results, source, Origins::Midnight, Target::Mean24),
-                    hourly: summary(&results, source, Origins::All, Target::Hourly),
                     hourly_ahead: summary(&results, source, Origins::All, Target::HourlyAhead),
+                    mean24,
+                    hourly: summary(&results, source, Origins::All, Target::Hourly),
                     lead24: summary(&results, source, Origins::All, Target::Lead(24)),
-                    skill_vs_climatology: 1.0 - mean24.crps / climatology,
+                    skill_vs_climatology_midnight: skill(source, Origins::Midnight),
+                    skill_vs_climatology: skill(source, Origins::All),
                     skill_vs_prophet_hourly: hourly.map(|h| 1.0 - mean24.crps / h),
                 },
             )
@@ -265,48 +398,37 @@ pub fn run_cli(args: &VerifyArgs) -> Result<VerifyOutput, VerifyCliError> {
         .collect();
     Ok(VerifyOutput {
         years: settings.years.clone(),
+        months: settings.months.clone(),
+        windows: results.windows,
         climatology_years: settings.climatology_years.len(),
-        scenarios: settings.scenarios,
+        seasonal_years: settings.seasonal_years.len(),
+        scenario_count: settings.scenario_count,
         horizon_h: settings.horizon_h,
+        horizon_days: settings.horizon_days,
+        lead_days: settings.lead_days.clone(),
         origin_step_h: settings.origin_step_h,
         window_days: settings.window_days,
-        seed: settings.seed,
+        path_seed: settings.path_seed,
         daily_options: settings.daily.clone(),
+        seasonal_options: settings.seasonal.clone(),
+        targets_file: targets_source,
+        targets: outcomes,
         sources,
         model_time_s: results
             .model_time_s
             .iter()
             .map(|(m, t)| (m.name().to_string(), *t))
             .collect(),
+        beyond_record: results.beyond_record,
         files,
     })
 }
 
-fn fmt(value: f64, digits: usize) -> String {
-    if value.is_nan() {
-        "-".into()
-    } else {
-        format!("{value:.digits$}")
-    }
-}
-
-fn pct(value: f64) -> String {
-    if value.is_nan() {
-        "-".into()
-    } else {
-        format!("{:.1} %", 100.0 * value)
-    }
-}
-
-/// Writes verification.csv, mean24.csv and report.md; returns their paths.
-fn write_files(
-    dir: &Path,
-    settings: &VerifySettings,
-    results: &VerifyResults,
-) -> std::io::Result<Vec<String>> {
-    std::fs::create_dir_all(dir)?;
-    let mut csv =
-        String::from("source,origins,quantity,n,coverage,below_p10,above_p90,crps,mae,rmse,bias,pit_coverage,pit_below,pit_above");
+/// verification.csv: the hourly part's scores by source, origins and quantity.
+fn verification_csv(results: &VerifyResults) -> String {
+    let mut csv = String::from(
+        "source,origins,quantity,n,coverage,below_p10,above_p90,crps,mae,rmse,bias,pit_coverage,pit_below,pit_above",
+    );
     for b in 1..=super::scores::PIT_BINS {
         let _ = write!(csv, ",pit_{b:02}");
     }
@@ -336,191 +458,59 @@ fn write_files(
         }
         csv.push('\n');
     }
+    csv
+}
+
+/// daily_leads.csv: the scores at leads of days by source, origins, month, year, lead and
+/// quantity (the shares and means of each year's cases, for intervals over years).
+fn daily_leads_csv(results: &VerifyResults) -> String {
+    let mut csv = String::from(
+        "source,origins,month,year,lead_days,quantity,n,coverage,below_p10,above_p90,crps,mae,bias\n",
+    );
+    for (key, tally) in &results.daily {
+        let s = tally.summary();
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            key.source.name(),
+            key.origins.name(),
+            key.month,
+            key.year,
+            key.lead_days,
+            key.quantity.name(),
+            s.n,
+            s.coverage,
+            s.below_p10,
+            s.above_p90,
+            s.crps,
+            s.mae,
+            s.bias
+        );
+    }
+    csv
+}
+
+/// Writes verification.csv, mean24.csv, daily_leads.csv and report.md; returns their paths.
+fn write_files(dir: &Path, results: &VerifyResults, report: &str) -> std::io::Result<Vec<String>> {
+    std::fs::create_dir_all(dir)?;
     let verification = dir.join("verification.csv");
-    std::fs::write(&verification, csv)?;
-    let mut cases = String::from("source,year,origin_h,truth,mean,p10,p90,pit,crps\n");
+    std::fs::write(&verification, verification_csv(results))?;
+    let mut cases = String::from("source,year,month,origin_h,truth,mean,p10,p90,pit,crps\n");
     for c in &results.mean24 {
         let _ = writeln!(
             cases,
-            "{},{},{},{},{},{},{},{},{}",
-            c.source, c.year, c.origin_h, c.truth, c.mean, c.p10, c.p90, c.pit, c.crps
+            "{},{},{},{},{},{},{},{},{},{}",
+            c.source, c.year, c.month, c.origin_h, c.truth, c.mean, c.p10, c.p90, c.pit, c.crps
         );
     }
     let mean24 = dir.join("mean24.csv");
     std::fs::write(&mean24, cases)?;
-    let report = dir.join("report.md");
-    std::fs::write(&report, report_text(settings, results))?;
-    Ok([verification, mean24, report]
+    let daily = dir.join("daily_leads.csv");
+    std::fs::write(&daily, daily_leads_csv(results))?;
+    let report_path = dir.join("report.md");
+    std::fs::write(&report_path, report)?;
+    Ok([verification, mean24, daily, report_path]
         .iter()
         .map(|p| p.display().to_string())
         .collect())
-}
-
-/// The markdown report (docs/scenarios.md explains the columns).
-pub fn report_text(settings: &VerifySettings, results: &VerifyResults) -> String {
-    let all_sources = sources(settings);
-    let crps_of = |source: Source, origins: Origins, target: Target| {
-        summary(results, source, origins, target).crps
-    };
-    let mut text = String::new();
-    let _ = writeln!(text, "# Forecast verification of the scenario models\n");
-    let _ = writeln!(
-        text,
-        "- Windows: {} days from 1 January of {} ({} years); origins every {} h ({} per window); \
-         K = {} paths, horizon {} h. Each model starts from the calendar year before the window \
-         (the paper's one-year training window) and takes the record's daily values held hourly, \
-         one hour at a time.",
-        settings.window_days,
-        settings
-            .years
-            .iter()
-            .map(|y| y.to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
-        settings.years.len(),
-        settings.origin_step_h,
-        settings.window_days * 24 / settings.origin_step_h,
-        settings.scenarios,
-        settings.horizon_h
-    );
-    let _ = writeln!(
-        text,
-        "- References: climatology, the same calendar hours in each of the {} training years of the \
-         record (the window's own year left out), and persistence, the mean of the last 24 observed \
-         hours (a point forecast: its CRPS is its absolute error).",
-        settings.climatology_years.len()
-    );
-    let d = &settings.daily;
-    let _ = writeln!(
-        text,
-        "- prophet-daily-ar: AR({}), error-model window {}, local level over the last {} days, \
-         innovations scaled by {}, weekly seasonality {:?}.\n",
-        d.ar_order,
-        if d.fit_window_days == 0 {
-            "the whole history".to_string()
-        } else {
-            format!("{} days", d.fit_window_days)
-        },
-        d.level_window_days,
-        d.innovation_scale,
-        d.log_fit.seasonalities[1]
-    );
-    let table = |text: &mut String, title: &str, origins: Origins, target: Target| {
-        let clim = crps_of(Source::Climatology, origins, target);
-        let hourly = crps_of(Source::Model(ScenarioModel::ProphetHourly), origins, target);
-        let _ = writeln!(text, "## {title}\n");
-        let _ = writeln!(
-            text,
-            "| source | n | coverage 10-90 % | below p10 | above p90 | on the PIT, ties at random: inside / below / above | CRPS [m3/s] | skill vs climatology | skill vs prophet-hourly | MAE of mean [m3/s] | RMSE | bias |"
-        );
-        let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|---|---|---|");
-        for &source in &all_sources {
-            let s = summary(results, source, origins, target);
-            let skill_hourly = if settings.models.contains(&ScenarioModel::ProphetHourly) {
-                fmt(1.0 - s.crps / hourly, 3)
-            } else {
-                "-".into()
-            };
-            let _ = writeln!(
-                text,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                source.name(),
-                s.n,
-                pct(s.coverage),
-                pct(s.below_p10),
-                pct(s.above_p90),
-                if s.pit_coverage.is_nan() {
-                    "-".to_string()
-                } else {
-                    format!(
-                        "{} / {} / {}",
-                        pct(s.pit_coverage),
-                        pct(s.pit_below),
-                        pct(s.pit_above)
-                    )
-                },
-                fmt(s.crps, 2),
-                fmt(1.0 - s.crps / clim, 3),
-                skill_hourly,
-                fmt(s.mae, 2),
-                fmt(s.rmse, 2),
-                fmt(s.bias, 2)
-            );
-        }
-        let _ = writeln!(text);
-    };
-    table(
-        &mut text,
-        "24-hour mean inflow, every origin",
-        Origins::All,
-        Target::Mean24,
-    );
-    table(
-        &mut text,
-        "24-hour mean inflow, origins at 00:00 (no hour of the day observed)",
-        Origins::Midnight,
-        Target::Mean24,
-    );
-    table(
-        &mut text,
-        &format!("Hourly inflow, leads 1-{} h pooled", settings.horizon_h),
-        Origins::All,
-        Target::Hourly,
-    );
-    table(
-        &mut text,
-        &format!(
-            "Hourly inflow, leads 1-{} h in days not yet begun at the origin (the hours of the \
-             day being filled left out)",
-            settings.horizon_h
-        ),
-        Origins::All,
-        Target::HourlyAhead,
-    );
-    if settings.horizon_h >= 24 {
-        table(
-            &mut text,
-            "Hourly inflow at lead 24 h",
-            Origins::All,
-            Target::Lead(24),
-        );
-    }
-    let _ = writeln!(
-        text,
-        "## PIT histograms of the 24-hour mean (share per tenth, every origin)\n"
-    );
-    let _ = writeln!(
-        text,
-        "| source | {} |",
-        (1..=10)
-            .map(|b| format!("{:.1}", b as f64 / 10.0))
-            .collect::<Vec<_>>()
-            .join(" | ")
-    );
-    let _ = writeln!(text, "|---|{}", "---|".repeat(10));
-    for &source in all_sources.iter().filter(|s| **s != Source::Persistence) {
-        let s = summary(results, source, Origins::All, Target::Mean24);
-        let _ = writeln!(
-            text,
-            "| {} | {} |",
-            source.name(),
-            s.pit
-                .iter()
-                .map(|p| fmt(*p, 3))
-                .collect::<Vec<_>>()
-                .join(" | ")
-        );
-    }
-    let _ = writeln!(text);
-    let times: Vec<String> = results
-        .model_time_s
-        .iter()
-        .map(|(m, t)| format!("{m} {t:.1} s"))
-        .collect();
-    let _ = writeln!(
-        text,
-        "Wall time of the models over all windows: {}.",
-        times.join(", ")
-    );
-    text
 }

@@ -1,66 +1,107 @@
 //! Forecast verification of the scenario models on the Lake Como record (`lario verify`,
 //! docs/scenarios.md).
 //!
-//! For each verification window (Jan 1 of a year, `window_days` long; by default the record's
-//! test years) the models start from the calendar year before (the paper's one-year training
-//! window W₀) and take the record's daily values held for each hour, one hour at a time, as the
-//! controller does in closed loop. Every `origin_step_h` hours they give K paths over the next
-//! `horizon_h` hours, scored against what happened:
+//! Windows start on the first day of each verified month of each verified year (by default
+//! every month of the record's test years) and last the month (or `window_days`). For each
+//! window the models start from the year of the record before its first day (the paper's
+//! one-year training window W₀) and take the record's daily values held for each hour, one
+//! hour at a time, as the controller does in closed loop. Every `origin_step_h` hours they
+//! give K paths over a multi-resolution horizon (H hours, then D days: `prophet-hourly` stays
+//! at the H hours of the paper), scored against what happened:
 //!
-//! * each lead hour 1..H (the hourly inflow, the daily value of its day),
-//! * the mean over the first 24 hours (what moves the storage),
+//! * each lead hour 1..H, the hours pooled, the hours of days not yet begun at the origin, and
+//!   the mean of the first 24 hours;
+//! * for each lead of `lead_days` days, by month: the mean inflow of that lead's day (the 24
+//!   hours from `origin + 24 (L − 1)` h) and the mean over the lead's days 1..L (the lead's
+//!   cumulative volume divided by its duration).
 //!
-//! beside two references: the **climatology** ensemble (the same calendar hours in each of the
-//! training years, the window's own year left out) and **persistence** (the mean of the last
-//! 24 observed hours, a point forecast whose CRPS is its absolute error). [`scores`] defines
-//! CRPS, PIT and the band.
+//! Every score is kept for all origins and for the origins at 00:00 (no hour of the day
+//! observed: the hold of the daily record tells a model nothing there), which the report
+//! gives first. References: the **climatology** ensemble (the same calendar days in each
+//! climatology year, the window's own year left out), and two point forecasts whose CRPS is
+//! their absolute error: **persistence** of the last observed day (the mean of the last 24
+//! hours) and of the last observed hour. [`scores`] defines CRPS, PIT and the band; [`targets`]
+//! reads the committed targets and judges them.
 
 pub mod cli;
+pub mod report;
 pub mod scores;
+pub mod targets;
+mod window;
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Instant;
 
-use chrono::{Datelike, Duration, NaiveDate};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
 use crate::data::LakeRecord;
 use crate::forecast::{
-    DailyArOptions, ForecastError, ForecasterOptions, History, InflowModel, InflowModelSettings,
-    ScenarioModel,
+    DailyArOptions, ForecastError, ForecasterOptions, Horizon, InflowModel, InflowModelSettings,
+    ScenarioModel, SeasonalModel, SeasonalOptions,
 };
-use crate::time::{epoch_seconds, SECONDS_PER_DAY};
 use scores::{score, CaseScore, Tally};
+use window::{climatology_paths, hour_start_s, window, ClimatologyPaths, Window};
 
 /// Seconds per hour.
 const HOUR_S: f64 = 3600.0;
 
+/// The most paths per forecast `lario verify` takes.
+pub const MAX_SCENARIO_COUNT: usize = 100_000;
+
 /// What `lario verify` computes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerifySettings {
-    /// Years whose window is verified.
+    /// Years whose windows are verified.
     pub years: Vec<i32>,
+    /// Months whose windows are verified (1–12).
+    pub months: Vec<u32>,
     /// Years the climatology ensemble draws from (the window's own year is left out).
     pub climatology_years: Vec<i32>,
+    /// Years the seasonal model of `prophet-daily-ar`'s daily steps is fitted on (the window's
+    /// own year is left out).
+    pub seasonal_years: Vec<i32>,
     /// The scenario models verified.
     pub models: Vec<ScenarioModel>,
     /// Paths per forecast (K).
-    pub scenarios: usize,
-    /// Forecast hours (H).
+    pub scenario_count: usize,
+    /// Hourly steps of the horizon (H).
     pub horizon_h: usize,
+    /// Daily steps after them (D; `prophet-hourly` has none).
+    pub horizon_days: usize,
+    /// Leads verified on daily means, days.
+    pub lead_days: Vec<usize>,
     /// Hours between forecast origins.
     pub origin_step_h: usize,
-    /// Length of each window, days from Jan 1 (origins lie in it; the truth may run past it).
-    pub window_days: usize,
+    /// Length of each window in days (None: its month).
+    pub window_days: Option<usize>,
     /// Seed of the paths.
-    pub seed: u64,
+    pub path_seed: u64,
     /// Options of `prophet-daily-ar`.
     pub daily: DailyArOptions,
+    /// Options of its seasonal model.
+    pub seasonal: SeasonalOptions,
     /// Options of `prophet-hourly` (its refit interval is set to the origin step: an exact-MAP
     /// refit at each origin is the hourly refits' result).
     pub hourly: ForecasterOptions,
+}
+
+impl VerifySettings {
+    /// Hours from an origin to the end of the longest horizon.
+    pub fn span_h(&self) -> usize {
+        self.horizon_h + 24 * self.horizon_days
+    }
+
+    /// The horizon of `model`.
+    pub fn horizon(&self, model: ScenarioModel) -> Horizon {
+        let days = match model {
+            ScenarioModel::ProphetHourly => 0,
+            ScenarioModel::ProphetDailyAr => self.horizon_days,
+        };
+        Horizon::new(self.horizon_h, HOUR_S, days)
+    }
 }
 
 /// A forecast being scored: a scenario model or a reference.
@@ -72,6 +113,8 @@ pub enum Source {
     Climatology,
     /// The last day's mean.
     Persistence,
+    /// The last hour's value.
+    LastHour,
 }
 
 impl Source {
@@ -81,7 +124,13 @@ impl Source {
             Source::Model(m) => m.name(),
             Source::Climatology => "climatology",
             Source::Persistence => "persistence",
+            Source::LastHour => "last-hour",
         }
+    }
+
+    /// A point forecast (no band, no PIT).
+    pub fn is_point(self) -> bool {
+        matches!(self, Source::Persistence | Source::LastHour)
     }
 }
 
@@ -89,10 +138,10 @@ impl Source {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Origins {
-    /// Every origin.
-    All,
     /// Origins at 00:00 (no hour of the day observed yet).
     Midnight,
+    /// Every origin.
+    All,
 }
 
 impl Origins {
@@ -103,9 +152,16 @@ impl Origins {
             Origins::Midnight => "00:00",
         }
     }
+
+    /// The origins of a name.
+    pub fn from_name(name: &str) -> Option<Origins> {
+        [Origins::Midnight, Origins::All]
+            .into_iter()
+            .find(|o| o.name() == name)
+    }
 }
 
-/// What is forecast.
+/// What is forecast, over the hourly part.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Target {
     /// The mean inflow of the first 24 hours.
@@ -120,7 +176,7 @@ pub enum Target {
 }
 
 impl Target {
-    /// The name in the outputs: `mean24`, `hourly`, `lead-01` … `lead-48`.
+    /// The name in the outputs: `mean24`, `hourly`, `hourly-ahead`, `lead-01` … `lead-48`.
     pub fn name(self) -> String {
         match self {
             Target::Mean24 => "mean24".into(),
@@ -131,6 +187,51 @@ impl Target {
     }
 }
 
+/// What is forecast at a lead of days.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DailyQuantity {
+    /// The mean inflow of the lead's day.
+    Day,
+    /// The mean inflow over the lead's days 1..L (its cumulative volume / duration).
+    Cumulative,
+}
+
+impl DailyQuantity {
+    /// Both.
+    pub const ALL: [DailyQuantity; 2] = [DailyQuantity::Day, DailyQuantity::Cumulative];
+
+    /// The name in the outputs: `day`, `cumulative`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DailyQuantity::Day => "day",
+            DailyQuantity::Cumulative => "cumulative",
+        }
+    }
+
+    /// The quantity of a name.
+    pub fn from_name(name: &str) -> Option<DailyQuantity> {
+        DailyQuantity::ALL.into_iter().find(|q| q.name() == name)
+    }
+}
+
+/// The tally of one source's forecasts at one lead of days, in one month of one year.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct DailyKey {
+    /// The forecast's source.
+    pub source: Source,
+    /// Which origins.
+    pub origins: Origins,
+    /// The window's month.
+    pub month: u32,
+    /// The window's year.
+    pub year: i32,
+    /// Lead, days.
+    pub lead_days: usize,
+    /// Day or cumulative.
+    pub quantity: DailyQuantity,
+}
+
 /// One forecast of the 24-hour mean inflow, for plots and inspection.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Mean24Case {
@@ -138,7 +239,9 @@ pub struct Mean24Case {
     pub source: String,
     /// Window year.
     pub year: i32,
-    /// Hours from Jan 1 00:00.
+    /// Window month.
+    pub month: u32,
+    /// Hours from the window's first day 00:00.
     pub origin_h: usize,
     /// What happened.
     pub truth: f64,
@@ -148,7 +251,7 @@ pub struct Mean24Case {
     pub p10: f64,
     /// 90th percentile.
     pub p90: f64,
-    /// PIT (NaN for persistence).
+    /// PIT (NaN for a point forecast).
     pub pit: f64,
     /// CRPS.
     pub crps: f64,
@@ -157,12 +260,18 @@ pub struct Mean24Case {
 /// Everything a verification run produced.
 #[derive(Debug, Clone, Default)]
 pub struct VerifyResults {
-    /// Score sums by source, origins and target.
+    /// Score sums of the hourly part by source, origins and target (every window pooled).
     pub tallies: BTreeMap<(Source, Origins, Target), Tally>,
+    /// Score sums at leads of days, by source, origins, month, year, lead and quantity.
+    pub daily: BTreeMap<DailyKey, Tally>,
     /// The 24-hour mean forecasts, case by case.
     pub mean24: Vec<Mean24Case>,
     /// Wall time per scenario model, summed over the windows \[s\].
     pub model_time_s: BTreeMap<ScenarioModel, f64>,
+    /// Windows verified.
+    pub windows: usize,
+    /// Forecasts of a lead of days left out because the record ends before the lead does.
+    pub beyond_record: usize,
 }
 
 impl VerifyResults {
@@ -177,6 +286,41 @@ impl VerifyResults {
                 .add(case);
         }
     }
+
+    fn add_daily(&mut self, key: DailyKey, midnight: bool, case: &CaseScore) {
+        for origins in [Origins::All, Origins::Midnight] {
+            if origins == Origins::Midnight && !midnight {
+                continue;
+            }
+            self.daily
+                .entry(DailyKey { origins, ..key })
+                .or_default()
+                .add(case);
+        }
+    }
+
+    /// The tally of a source at a lead of days over the given months and every year.
+    pub fn daily_tally(
+        &self,
+        source: Source,
+        origins: Origins,
+        months: &[u32],
+        lead_days: usize,
+        quantity: DailyQuantity,
+    ) -> Tally {
+        let mut total = Tally::default();
+        for (key, tally) in &self.daily {
+            if key.source == source
+                && key.origins == origins
+                && key.lead_days == lead_days
+                && key.quantity == quantity
+                && months.contains(&key.month)
+            {
+                total.merge(tally);
+            }
+        }
+        total
+    }
 }
 
 /// Why a verification cannot run.
@@ -186,181 +330,304 @@ pub enum VerifyError {
     #[error("{0}")]
     Input(String),
     /// A model failed on a window.
-    #[error("{model} on the {year} window: {source}")]
+    #[error("{model} on the {year}-{month:02} window: {source}")]
     Model {
         /// The model.
         model: ScenarioModel,
-        /// The window.
+        /// The window's year.
         year: i32,
+        /// The window's month.
+        month: u32,
         /// What went wrong.
         source: ForecastError,
     },
 }
 
-/// One window of the record: the training year before it and the hourly truth from Jan 1.
-struct Window {
-    year: i32,
-    /// FMI-time origin: Jan 1 00:00 of the year [epoch s].
-    start_s: f64,
-    /// The daily record of the calendar year before (W₀).
-    history: History,
-    /// The record's value of each hour from 24 hours before Jan 1, daily values held; index
-    /// `i + 24` is hour i from Jan 1.
-    hourly: Vec<f64>,
-}
-
-impl Window {
-    fn value(&self, hour: usize) -> f64 {
-        self.hourly[hour + 24]
-    }
-
-    fn last_day_mean(&self, origin_h: usize) -> f64 {
-        self.hourly[origin_h..origin_h + 24].iter().sum::<f64>() / 24.0
-    }
-}
-
-fn date(year: i32, month: u32, day: u32) -> Result<NaiveDate, VerifyError> {
-    NaiveDate::from_ymd_opt(year, month, day)
-        .ok_or_else(|| VerifyError::Input(format!("no date {year}-{month}-{day}")))
-}
-
-fn window(
-    record: &LakeRecord,
-    year: i32,
-    settings: &VerifySettings,
-) -> Result<Window, VerifyError> {
-    let jan1 = date(year, 1, 1)?;
-    let previous = date(year - 1, 1, 1)?;
-    let days = settings.window_days + settings.horizon_h.div_ceil(24) + 1;
-    let missing = || {
-        VerifyError::Input(format!(
-            "the record ({} to {}) does not cover the {year} window and the year before",
-            record.inflow_m3s.start,
-            record.inflow_m3s.end()
-        ))
-    };
-    let w0 = record
-        .inflow_m3s
-        .between(previous, jan1 - Duration::days(1))
-        .ok_or_else(missing)?;
-    let truth = record
-        .inflow_m3s
-        .between(jan1 - Duration::days(1), jan1 + Duration::days(days as i64))
-        .ok_or_else(missing)?;
-    if truth.values.iter().any(|v| !v.is_finite()) {
-        return Err(VerifyError::Input(format!(
-            "the record has a gap in the {year} window"
-        )));
-    }
-    let start_s = epoch_seconds(jan1.and_time(chrono::NaiveTime::MIN));
-    let w0_start = epoch_seconds(previous.and_time(chrono::NaiveTime::MIN));
-    let history = History::new(
-        (0..w0.values.len())
-            .map(|d| w0_start + d as f64 * SECONDS_PER_DAY)
-            .collect(),
-        w0.values.clone(),
-    )
-    .map_err(|e| VerifyError::Input(format!("the {} record: {e}", year - 1)))?;
-    let hourly = truth
-        .values
-        .iter()
-        .flat_map(|&v| std::iter::repeat_n(v, 24))
-        .collect();
-    Ok(Window {
-        year,
-        start_s,
-        history,
-        hourly,
-    })
-}
-
 /// The seed of the paths of one forecast.
-fn case_seed(seed: u64, year: i32, origin_h: usize) -> u64 {
+fn case_seed(seed: u64, year: i32, month: u32, origin_h: usize) -> u64 {
     seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        .wrapping_add((year as u64) << 20)
+        .wrapping_add((year as u64) << 24)
+        .wrapping_add((month as u64) << 16)
         .wrapping_add(origin_h as u64)
 }
 
-/// Scores K paths (path after path, `horizon` values each) at one origin.
-fn score_paths(
-    results: &mut VerifyResults,
-    source: Source,
-    window: &Window,
-    origin_h: usize,
-    paths: &[f64],
-    horizon: usize,
-    rng: &mut StdRng,
-) {
-    let midnight = origin_h % 24 == 0;
-    let mut members = Vec::with_capacity(paths.len() / horizon);
-    for lead in 0..horizon {
-        members.clear();
-        members.extend(paths.chunks(horizon).map(|p| p[lead]));
-        let case = score(&mut members, window.value(origin_h + lead), rng.random());
-        results.add(source, midnight, Target::Lead(lead + 1), &case);
-        results.add(source, midnight, Target::Hourly, &case);
-        let day_begun = origin_h % 24 != 0 && (origin_h + lead) / 24 == origin_h / 24;
-        if !day_begun {
-            results.add(source, midnight, Target::HourlyAhead, &case);
+/// The members of a forecast at an origin: K paths of a model, the climatology's years, or a
+/// point forecast, each with its values by lead hour and by block of 24 hours.
+enum Members<'a> {
+    /// Paths, path after path, over `horizon`.
+    Paths { values: &'a [f64], horizon: Horizon },
+    /// The climatology ensemble.
+    Climatology(&'a ClimatologyPaths),
+    /// One value at every lead.
+    Point(f64),
+}
+
+impl Members<'_> {
+    fn count(&self) -> usize {
+        match self {
+            Members::Paths { values, horizon } => values.len() / horizon.len(),
+            Members::Climatology(c) => c.members.len(),
+            Members::Point(_) => 1,
         }
     }
-    if horizon >= 24 {
-        members.clear();
-        members.extend(
-            paths
-                .chunks(horizon)
-                .map(|p| p[..24].iter().sum::<f64>() / 24.0),
-        );
-        let truth = (0..24).map(|h| window.value(origin_h + h)).sum::<f64>() / 24.0;
-        let case = score(&mut members, truth, rng.random());
-        results.add(source, midnight, Target::Mean24, &case);
+
+    /// Hours of lead covered (by hour).
+    fn hours(&self) -> Option<usize> {
+        match self {
+            Members::Paths { horizon, .. } => Some(horizon.steps),
+            _ => None,
+        }
+    }
+
+    /// Member m's value at lead hour `lead` (0-based), within the hourly part.
+    fn hour(&self, m: usize, lead: usize) -> f64 {
+        match self {
+            Members::Paths { values, horizon } => values[m * horizon.len() + lead],
+            Members::Climatology(c) => c.value(m, lead),
+            Members::Point(v) => *v,
+        }
+    }
+
+    /// Member m's mean over lead hours `[24 (l − 1), 24 l)`, if its horizon reaches it.
+    fn block(&self, m: usize, l: usize) -> Option<f64> {
+        match self {
+            Members::Paths { values, horizon } => {
+                let path = &values[m * horizon.len()..(m + 1) * horizon.len()];
+                if 24 * l <= horizon.steps {
+                    Some(path[24 * (l - 1)..24 * l].iter().sum::<f64>() / 24.0)
+                } else if horizon.steps % 24 == 0 && l - horizon.steps / 24 <= horizon.days {
+                    Some(path[horizon.steps + l - horizon.steps / 24 - 1])
+                } else {
+                    None
+                }
+            }
+            Members::Climatology(c) => Some(c.block_mean(m, 24 * (l - 1))),
+            Members::Point(v) => Some(*v),
+        }
+    }
+}
+
+/// Where a forecast is scored.
+struct Case<'a> {
+    window: &'a Window,
+    origin_h: usize,
+    source: Source,
+}
+
+/// Scores one forecast's members at one origin on every target.
+fn score_members(
+    results: &mut VerifyResults,
+    settings: &VerifySettings,
+    case: &Case,
+    members: &Members,
+    rng: &mut StdRng,
+) {
+    let (window, origin_h, source) = (case.window, case.origin_h, case.source);
+    let midnight = origin_h % 24 == 0;
+    let count = members.count();
+    let hours = members.hours().unwrap_or(settings.horizon_h);
+    let mut values = Vec::with_capacity(count);
+    for lead in 0..hours.min(settings.horizon_h) {
+        if !window.covers(origin_h + lead + 1) {
+            break;
+        }
+        values.clear();
+        values.extend((0..count).map(|m| members.hour(m, lead)));
+        let scored = score(&mut values, window.value(origin_h + lead), rng.random());
+        results.add(source, midnight, Target::Lead(lead + 1), &scored);
+        results.add(source, midnight, Target::Hourly, &scored);
+        let day_begun = !midnight && (origin_h + lead) / 24 == origin_h / 24;
+        if !day_begun {
+            results.add(source, midnight, Target::HourlyAhead, &scored);
+        }
+    }
+    if hours >= 24 && window.covers(origin_h + 24) {
+        values.clear();
+        values.extend((0..count).filter_map(|m| members.block(m, 1)));
+        let truth = window.block_mean(origin_h);
+        let scored = score(&mut values, truth, rng.random());
+        results.add(source, midnight, Target::Mean24, &scored);
         results.mean24.push(Mean24Case {
             source: source.name().into(),
             year: window.year,
+            month: window.month,
             origin_h,
             truth,
-            mean: case.mean,
-            p10: case.p10,
-            p90: case.p90,
-            pit: case.pit,
-            crps: case.crps,
+            mean: scored.mean,
+            p10: scored.p10,
+            p90: scored.p90,
+            pit: scored.pit,
+            crps: scored.crps,
         });
     }
-}
-
-/// The climatology ensemble's paths at an origin: the record at the same calendar hours in
-/// each climatology year (29 February reads 28 February).
-fn climatology_paths(
-    record: &LakeRecord,
-    years: &[i32],
-    window: &Window,
-    origin_h: usize,
-    horizon: usize,
-) -> Result<Vec<f64>, VerifyError> {
-    let mut paths = Vec::with_capacity(years.len() * horizon);
-    for &year in years {
-        for lead in 0..horizon {
-            let time_s = window.start_s + (origin_h + lead) as f64 * HOUR_S;
-            let day = chrono::DateTime::from_timestamp((time_s).floor() as i64, 0)
-                .map(|t| t.naive_utc().date())
-                .ok_or_else(|| VerifyError::Input(format!("bad time {time_s}")))?;
-            let same_day = NaiveDate::from_ymd_opt(year, day.month(), day.day())
-                .or_else(|| NaiveDate::from_ymd_opt(year, day.month(), 28))
-                .ok_or_else(|| VerifyError::Input(format!("no {day} in {year}")))?;
-            let value = record
-                .inflow_m3s
-                .on(same_day)
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    VerifyError::Input(format!("the record has no value on {same_day}"))
-                })?;
-            paths.push(value);
+    // Leads of days: the mean of each block of 24 hours, and their running mean.
+    let longest = settings.lead_days.iter().copied().max().unwrap_or(0);
+    let mut blocks: Vec<Vec<f64>> = vec![Vec::with_capacity(longest); count];
+    let mut truths = Vec::with_capacity(longest);
+    for l in 1..=longest {
+        if !window.covers(origin_h + 24 * l) {
+            break;
+        }
+        let block: Option<Vec<f64>> = (0..count).map(|m| members.block(m, l)).collect();
+        let Some(block) = block else { break };
+        for (path, v) in blocks.iter_mut().zip(block) {
+            path.push(v);
+        }
+        truths.push(window.block_mean(origin_h + 24 * (l - 1)));
+    }
+    for &lead_days in &settings.lead_days {
+        if lead_days > truths.len() {
+            if source == Source::Climatology && !window.covers(origin_h + 24 * lead_days) {
+                results.beyond_record += 1;
+            }
+            continue;
+        }
+        for quantity in DailyQuantity::ALL {
+            let truth = match quantity {
+                DailyQuantity::Day => truths[lead_days - 1],
+                DailyQuantity::Cumulative => {
+                    truths[..lead_days].iter().sum::<f64>() / lead_days as f64
+                }
+            };
+            values.clear();
+            values.extend(blocks.iter().map(|path| match quantity {
+                DailyQuantity::Day => path[lead_days - 1],
+                DailyQuantity::Cumulative => {
+                    path[..lead_days].iter().sum::<f64>() / lead_days as f64
+                }
+            }));
+            let scored = score(&mut values, truth, rng.random());
+            let key = DailyKey {
+                source,
+                origins: Origins::All,
+                month: window.month,
+                year: window.year,
+                lead_days,
+                quantity,
+            };
+            results.add_daily(key, midnight, &scored);
         }
     }
-    Ok(paths)
 }
 
-/// Runs the verification; `progress` gets one line per window and source.
+/// The seasonal models, one per set of years (the window's year left out), fitted once.
+struct SeasonalCache {
+    fitted: BTreeMap<Vec<i32>, Arc<SeasonalModel>>,
+}
+
+impl SeasonalCache {
+    fn get(
+        &mut self,
+        record: &LakeRecord,
+        settings: &VerifySettings,
+        year: i32,
+    ) -> Result<Arc<SeasonalModel>, VerifyError> {
+        let years: Vec<i32> = settings
+            .seasonal_years
+            .iter()
+            .copied()
+            .filter(|&y| y != year)
+            .collect();
+        if let Some(model) = self.fitted.get(&years) {
+            return Ok(Arc::clone(model));
+        }
+        let model = SeasonalModel::fit(&record.inflow_m3s, &years, settings.seasonal.clone())
+            .map_err(|e| VerifyError::Input(format!("the seasonal model: {e}")))?;
+        let model = Arc::new(model);
+        self.fitted.insert(years, Arc::clone(&model));
+        Ok(model)
+    }
+}
+
+/// Runs one model over a window's origins.
+fn run_model(
+    results: &mut VerifyResults,
+    settings: &VerifySettings,
+    window: &Window,
+    origins: &[usize],
+    model_settings: &InflowModelSettings,
+) -> Result<(), ForecastError> {
+    let model = model_settings.model;
+    let horizon = settings.horizon(model);
+    let mut fitted = InflowModel::fit(model_settings, window.history.clone(), HOUR_S)?;
+    let mut rng = StdRng::seed_from_u64(case_seed(
+        settings.path_seed,
+        window.year,
+        window.month,
+        usize::MAX,
+    ));
+    let mut observed = 0;
+    for &origin_h in origins {
+        while observed < origin_h {
+            fitted.observe(
+                hour_start_s(window, observed),
+                HOUR_S,
+                window.value(observed),
+            )?;
+            observed += 1;
+        }
+        let paths = fitted.scenarios_over(
+            hour_start_s(window, origin_h),
+            &horizon,
+            settings.scenario_count,
+            case_seed(settings.path_seed, window.year, window.month, origin_h),
+        )?;
+        let case = Case {
+            window,
+            origin_h,
+            source: Source::Model(model),
+        };
+        let members = Members::Paths {
+            values: &paths,
+            horizon,
+        };
+        score_members(results, settings, &case, &members, &mut rng);
+    }
+    Ok(())
+}
+
+/// Scores the references over a window's origins.
+fn run_references(
+    results: &mut VerifyResults,
+    record: &LakeRecord,
+    settings: &VerifySettings,
+    window: &Window,
+    origins: &[usize],
+) -> Result<(), VerifyError> {
+    let years: Vec<i32> = settings
+        .climatology_years
+        .iter()
+        .copied()
+        .filter(|&y| y != window.year)
+        .collect();
+    let mut rng = StdRng::seed_from_u64(case_seed(
+        settings.path_seed ^ 1,
+        window.year,
+        window.month,
+        usize::MAX,
+    ));
+    for &origin_h in origins {
+        let climatology = climatology_paths(record, &years, window, origin_h, settings.span_h())?;
+        for (source, members) in [
+            (Source::Climatology, Members::Climatology(&climatology)),
+            (
+                Source::Persistence,
+                Members::Point(window.last_day_mean(origin_h)),
+            ),
+            (Source::LastHour, Members::Point(window.last_hour(origin_h))),
+        ] {
+            let case = Case {
+                window,
+                origin_h,
+                source,
+            };
+            score_members(results, settings, &case, &members, &mut rng);
+        }
+    }
+    Ok(())
+}
+
+/// Runs the verification; `progress` gets one line per window.
 pub fn run(
     record: &LakeRecord,
     settings: &VerifySettings,
@@ -368,96 +635,49 @@ pub fn run(
 ) -> Result<VerifyResults, VerifyError> {
     check(settings)?;
     let mut results = VerifyResults::default();
-    let horizon = settings.horizon_h;
-    let origins: Vec<usize> = (0..settings.window_days * 24)
-        .step_by(settings.origin_step_h)
-        .collect();
-    for (index, &year) in settings.years.iter().enumerate() {
-        let window = window(record, year, settings)?;
+    let mut seasonal = SeasonalCache {
+        fitted: BTreeMap::new(),
+    };
+    let count = settings.years.len() * settings.months.len();
+    for (index, (&year, &month)) in settings
+        .years
+        .iter()
+        .flat_map(|y| settings.months.iter().map(move |m| (y, m)))
+        .enumerate()
+    {
+        let window = window(record, year, month, settings)?;
+        let origins: Vec<usize> = (0..window.hours).step_by(settings.origin_step_h).collect();
         let mut line = format!(
-            "verify: window {year} ({} of {})",
-            index + 1,
-            settings.years.len()
+            "verify: window {year}-{month:02} ({} of {count})",
+            index + 1
         );
         for &model in &settings.models {
             let clock = Instant::now();
-            let failed = |source| VerifyError::Model {
-                model,
-                year,
-                source,
-            };
             let model_settings = InflowModelSettings {
                 model,
                 hourly: ForecasterOptions {
-                    refit_every: settings.origin_step_h,
+                    retrain_interval: settings.origin_step_h,
                     ..settings.hourly.clone()
                 },
                 daily: settings.daily.clone(),
+                seasonal: (model == ScenarioModel::ProphetDailyAr && settings.horizon_days > 0)
+                    .then(|| seasonal.get(record, settings, year))
+                    .transpose()?,
             };
-            let mut fitted = InflowModel::fit(&model_settings, window.history.clone(), HOUR_S)
-                .map_err(failed)?;
-            let mut rng = StdRng::seed_from_u64(case_seed(settings.seed, year, usize::MAX));
-            let mut observed = 0;
-            for &origin_h in &origins {
-                while observed < origin_h {
-                    let start_s = window.start_s + observed as f64 * HOUR_S;
-                    fitted
-                        .observe(start_s, HOUR_S, window.value(observed))
-                        .map_err(failed)?;
-                    observed += 1;
-                }
-                let paths = fitted
-                    .scenarios(
-                        window.start_s + origin_h as f64 * HOUR_S,
-                        HOUR_S,
-                        horizon,
-                        settings.scenarios,
-                        case_seed(settings.seed, year, origin_h),
-                    )
-                    .map_err(failed)?;
-                score_paths(
-                    &mut results,
-                    Source::Model(model),
-                    &window,
-                    origin_h,
-                    &paths,
-                    horizon,
-                    &mut rng,
-                );
-            }
+            run_model(&mut results, settings, &window, &origins, &model_settings).map_err(
+                |source| VerifyError::Model {
+                    model,
+                    year,
+                    month,
+                    source,
+                },
+            )?;
             let elapsed = clock.elapsed().as_secs_f64();
             *results.model_time_s.entry(model).or_default() += elapsed;
             line += &format!(", {model} {elapsed:.1} s");
         }
-        let years: Vec<i32> = settings
-            .climatology_years
-            .iter()
-            .copied()
-            .filter(|&y| y != year)
-            .collect();
-        let mut rng = StdRng::seed_from_u64(case_seed(settings.seed ^ 1, year, usize::MAX));
-        for &origin_h in &origins {
-            let paths = climatology_paths(record, &years, &window, origin_h, horizon)?;
-            score_paths(
-                &mut results,
-                Source::Climatology,
-                &window,
-                origin_h,
-                &paths,
-                horizon,
-                &mut rng,
-            );
-            let last_day = vec![window.last_day_mean(origin_h); horizon];
-            score_paths(
-                &mut results,
-                Source::Persistence,
-                &window,
-                origin_h,
-                &last_day,
-                horizon,
-                &mut rng,
-            );
-        }
+        run_references(&mut results, record, settings, &window, &origins)?;
+        results.windows += 1;
         progress(&line);
     }
     Ok(results)
@@ -468,13 +688,19 @@ fn check(settings: &VerifySettings) -> Result<(), VerifyError> {
     if settings.years.is_empty() {
         return bad("no verification years".into());
     }
+    if settings.months.is_empty() || settings.months.iter().any(|m| !(1..=12).contains(m)) {
+        return bad(format!(
+            "--months must list months 1 to 12 (got {:?})",
+            settings.months
+        ));
+    }
     if settings.models.is_empty() {
         return bad("no scenario models".into());
     }
-    if settings.scenarios < 2 {
+    if !(2..=MAX_SCENARIO_COUNT).contains(&settings.scenario_count) {
         return bad(format!(
-            "--scenarios must be >= 2 (got {})",
-            settings.scenarios
+            "--scenario-count must be 2 to {MAX_SCENARIO_COUNT} (got {})",
+            settings.scenario_count
         ));
     }
     if !(1..=crate::controller::HORIZON_MAX).contains(&settings.horizon_h) {
@@ -484,163 +710,53 @@ fn check(settings: &VerifySettings) -> Result<(), VerifyError> {
             settings.horizon_h
         ));
     }
+    if settings.horizon_days > crate::forecast::horizon::MAX_HORIZON_DAYS {
+        return bad(format!(
+            "--horizon-days must be 0 to {} (got {})",
+            crate::forecast::horizon::MAX_HORIZON_DAYS,
+            settings.horizon_days
+        ));
+    }
+    if settings.horizon_days > 0 && settings.horizon_h % 24 != 0 {
+        return bad(format!(
+            "with daily steps --horizon must be whole days (got {} h)",
+            settings.horizon_h
+        ));
+    }
+    let reach = settings.horizon_h / 24 + settings.horizon_days;
+    if settings
+        .lead_days
+        .iter()
+        .any(|&l| l == 0 || l > reach.max(1))
+    {
+        return bad(format!(
+            "--lead-days must be 1 to the horizon's {reach} days (got {:?})",
+            settings.lead_days
+        ));
+    }
     if settings.origin_step_h == 0 {
         return bad("--origin-step must be >= 1 hour".into());
     }
-    if !(1..=366).contains(&settings.window_days) {
+    if settings
+        .window_days
+        .is_some_and(|d| !(1..=366).contains(&d))
+    {
         return bad(format!(
-            "--window-days must be 1 to 366 (got {})",
+            "--window-days must be 1 to 366 (got {:?})",
             settings.window_days
         ));
     }
     if settings.climatology_years.len() < 2 {
         return bad("the climatology needs at least 2 years".into());
     }
+    if settings.horizon_days > 0
+        && settings.models.contains(&ScenarioModel::ProphetDailyAr)
+        && settings.seasonal_years.len() < 2
+    {
+        return bad("the seasonal model needs at least 2 years".into());
+    }
     Ok(())
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::data::{synthetic, DailySeries};
-
-    /// A record of the synthetic default over 1990–1995.
-    fn record() -> LakeRecord {
-        let start = NaiveDate::from_ymd_opt(1990, 1, 1).unwrap();
-        let days = (NaiveDate::from_ymd_opt(1995, 12, 31).unwrap() - start).num_days() as usize + 1;
-        let inflow = synthetic::synthetic_daily_inflow(start, days, 4);
-        LakeRecord {
-            level_m: DailySeries {
-                start,
-                values: vec![0.0; days],
-            },
-            release_m3s: DailySeries {
-                start,
-                values: vec![0.0; days],
-            },
-            inflow_m3s: inflow,
-        }
-    }
-
-    fn settings() -> VerifySettings {
-        VerifySettings {
-            years: vec![1993, 1994],
-            climatology_years: vec![1990, 1991, 1992, 1993, 1995],
-            models: ScenarioModel::ALL.to_vec(),
-            scenarios: 50,
-            horizon_h: 30,
-            origin_step_h: 12,
-            window_days: 5,
-            seed: 1,
-            daily: DailyArOptions::default(),
-            hourly: ForecasterOptions::default(),
-        }
-    }
-
-    #[test]
-    fn every_source_is_scored_on_every_origin() {
-        let mut lines = Vec::new();
-        let results = run(&record(), &settings(), &mut |l| lines.push(l.to_string())).unwrap();
-        assert_eq!(lines.len(), 2);
-        assert!(lines[0].contains("prophet-daily-ar") && lines[0].contains("prophet-hourly"));
-        // 2 windows × 10 origins, 5 of them at 00:00 per window.
-        let sources = [
-            Source::Model(ScenarioModel::ProphetDailyAr),
-            Source::Model(ScenarioModel::ProphetHourly),
-            Source::Climatology,
-            Source::Persistence,
-        ];
-        for source in sources {
-            let all = &results.tallies[&(source, Origins::All, Target::Mean24)];
-            assert_eq!(all.n, 20, "{source:?}");
-            assert_eq!(
-                results.tallies[&(source, Origins::Midnight, Target::Mean24)].n,
-                10
-            );
-            assert_eq!(
-                results.tallies[&(source, Origins::All, Target::Hourly)].n,
-                20 * 30
-            );
-            assert_eq!(
-                results.tallies[&(source, Origins::All, Target::Lead(30))].n,
-                20
-            );
-            let summary = all.summary();
-            assert!(summary.crps.is_finite() && summary.crps >= 0.0);
-            if source == Source::Persistence {
-                assert!(summary.coverage.is_nan());
-                // A point forecast's CRPS is its absolute error.
-                assert!((summary.crps - summary.mae).abs() < 1e-9);
-            } else {
-                assert!(
-                    (summary.coverage + summary.below_p10 + summary.above_p90 - 1.0).abs() < 1e-12
-                );
-                assert!(
-                    (summary.pit_coverage + summary.pit_below + summary.pit_above - 1.0).abs()
-                        < 1e-12
-                );
-            }
-        }
-        assert_eq!(results.mean24.len(), 4 * 20);
-        // The 1994 window's climatology leaves 1994 out but 1993 in; 1993's leaves itself out.
-        let again = run(&record(), &settings(), &mut |_| {}).unwrap();
-        let key = |r: &VerifyResults| -> Vec<(String, usize, u64, u64)> {
-            r.mean24
-                .iter()
-                .map(|c| {
-                    (
-                        c.source.clone(),
-                        c.origin_h,
-                        c.crps.to_bits(),
-                        c.p90.to_bits(),
-                    )
-                })
-                .collect()
-        };
-        assert!(key(&again) == key(&results), "a run is reproducible");
-    }
-
-    #[test]
-    fn persistence_is_the_last_days_mean() {
-        let rec = record();
-        let w = window(&rec, 1994, &settings()).unwrap();
-        let dec31 = rec
-            .inflow_m3s
-            .on(NaiveDate::from_ymd_opt(1993, 12, 31).unwrap())
-            .unwrap();
-        let jan1 = rec
-            .inflow_m3s
-            .on(NaiveDate::from_ymd_opt(1994, 1, 1).unwrap())
-            .unwrap();
-        assert!((w.last_day_mean(0) - dec31).abs() < 1e-9);
-        assert!((w.last_day_mean(6) - (18.0 * dec31 + 6.0 * jan1) / 24.0).abs() < 1e-9);
-        assert_eq!(w.value(0), jan1);
-        assert_eq!(w.history.len(), 365);
-    }
-
-    #[test]
-    fn bad_settings_and_uncovered_windows_are_refused() {
-        let rec = record();
-        let run_with = |s: VerifySettings| run(&rec, &s, &mut |_| {}).unwrap_err().to_string();
-        assert!(run_with(VerifySettings {
-            years: vec![1990],
-            ..settings()
-        })
-        .contains("does not cover"));
-        assert!(run_with(VerifySettings {
-            horizon_h: 0,
-            ..settings()
-        })
-        .contains("--horizon"));
-        assert!(run_with(VerifySettings {
-            scenarios: 1,
-            ..settings()
-        })
-        .contains("--scenarios"));
-        assert!(run_with(VerifySettings {
-            models: vec![],
-            ..settings()
-        })
-        .contains("no scenario models"));
-    }
-}
+mod tests;

@@ -152,6 +152,24 @@ pub fn mean_exp_factor(pool: &[f64], c: f64) -> f64 {
     pool.iter().map(|e| (c * e).exp()).sum::<f64>() / pool.len() as f64
 }
 
+/// The shrink factor `1/sqrt(1 + h²)` of the smoothed bootstrap with bandwidth h (in pool
+/// standard deviations): `e* = (e_i + h·sd·ε)/sqrt(1 + h²)`, ε standard normal, has the
+/// pool's mean (0) and variance.
+pub fn smoothing_shrink(h: f64) -> f64 {
+    1.0 / (1.0 + h * h).sqrt()
+}
+
+/// `E[exp(c·e*)]` for the smoothed bootstrap of bandwidth `h` over a pool of standard
+/// deviation `sd`: `mean_exp_factor(pool, c·a) · exp((c·a·h·sd)²/2)`, a = the shrink factor
+/// (the draw and the Gaussian noise are independent). h = 0 is [`mean_exp_factor`].
+pub fn smoothed_mean_exp_factor(pool: &[f64], sd: f64, h: f64, c: f64) -> f64 {
+    if h == 0.0 {
+        return mean_exp_factor(pool, c);
+    }
+    let a = smoothing_shrink(h);
+    mean_exp_factor(pool, c * a) * (0.5 * (c * a * h * sd).powi(2)).exp()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -235,6 +253,37 @@ mod tests {
         let factor = mean_exp_factor(&pool, 2.0);
         assert!((factor - (0.18f64).exp()).abs() < 0.01, "{factor}");
         assert_eq!(mean_exp_factor(&pool, 0.0), 1.0);
+    }
+
+    #[test]
+    fn the_smoothed_bootstrap_keeps_the_variance_and_its_mean_factor_is_exact() {
+        let pool = [-0.3, -0.1, 0.0, 0.05, 0.35];
+        let sd = (pool.iter().map(|e| e * e).sum::<f64>() / 5.0).sqrt();
+        let h = 0.5;
+        let a = smoothing_shrink(h);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(8);
+        let n = 400_000;
+        let (mut sum, mut squares, mut exps) = (0.0, 0.0, 0.0);
+        let mut below = 0;
+        for i in 0..n {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            let e = (pool[i % 5] + h * sd * z) * a;
+            sum += e;
+            squares += e * e;
+            exps += (1.5 * e).exp();
+            below += usize::from(e < pool[0]);
+        }
+        let mean = sum / n as f64;
+        assert!(mean.abs() < 2e-3, "{mean}");
+        assert!(((squares / n as f64).sqrt() / sd - 1.0).abs() < 0.01);
+        let factor = smoothed_mean_exp_factor(&pool, sd, h, 1.5);
+        assert!((exps / n as f64 / factor - 1.0).abs() < 2e-3, "{factor}");
+        // No floor: draws below the pool's lowest innovation.
+        assert!(below > n / 100, "{below}");
+        assert_eq!(
+            smoothed_mean_exp_factor(&pool, sd, 0.0, 1.5),
+            mean_exp_factor(&pool, 1.5)
+        );
     }
 
     #[test]

@@ -18,17 +18,24 @@
 //!
 //! Observations at the control step fill the current day ([`PartialDay`]); once its hours
 //! cover it, the day's mean joins the daily history and the model refits (the log fit warm-
-//! started, then the error model). A day being filled is known from the hours it has so far:
-//! under the hold model they are its mean. Days without any observation before the newest
-//! one take the AR's conditional mean. Prophet's simulated trend changes are left out: over
-//! the one to three days of a horizon they are far below the daily innovations.
+//! started, then the error model). A day being filled is known from the hours it has so far
+//! (`partial_day = hold`: under the hold model they are its mean), or simulated as if none
+//! of its hours were observed (`partial_day = ignore`: what an hourly system that cannot
+//! assume the hold would do). Days without any observation before the newest one take the
+//! AR's conditional mean. Prophet's simulated trend changes are left out: over the one to
+//! three days of the hourly part they are far below the daily innovations.
+//!
+//! The days after the ones the hourly part of a horizon touches (its daily steps, the
+//! horizon of weeks) come from the [`SeasonalModel`], conditioned on the observed days and on
+//! each path's own days before them ([`super::paths`]).
 
-use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 use super::aggregate::{daily_means, day_start_s, PartialDay};
-use super::ar::{mean_exp_factor, psi_weights, ArErrors};
+use super::ar::ArErrors;
+use super::seasonal::SeasonalModel;
 use crate::forecast::{ForecastError, Forecaster, ForecasterOptions, History, SeasonalityChoice};
 use crate::time::SECONDS_PER_DAY;
 
@@ -49,8 +56,53 @@ pub struct DailyArOptions {
     pub level_window_days: usize,
     /// The innovation pool is scaled by this factor (1: the fit's own innovations).
     pub innovation_scale: f64,
+    /// Smoothed bootstrap: each drawn innovation gets Gaussian noise of this many pool
+    /// standard deviations, the sum shrunk by `1/sqrt(1 + h²)` to keep the pool's variance
+    /// (Silverman 1986, §6.4.1). 0 (the default): the plain bootstrap, whose tails stop at the
+    /// pool's extreme draws.
+    pub innovation_smoothing: f64,
+    /// What a day whose first hours are observed is: `hold` (its mean so far, the default) or
+    /// `ignore` (simulated as if no hour of it were observed).
+    pub partial_day: PartialDayUse,
     /// The Prophet fit of the daily log means.
     pub log_fit: ForecasterOptions,
+}
+
+/// How the daily model uses a day whose first hours are observed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PartialDayUse {
+    /// The rest of the day holds the mean of its hours so far (the record is daily and held
+    /// hourly, so this is what its remaining hours will be).
+    #[default]
+    Hold,
+    /// The day is simulated as if none of its hours were observed.
+    Ignore,
+}
+
+impl PartialDayUse {
+    /// Both choices.
+    pub const ALL: [PartialDayUse; 2] = [PartialDayUse::Hold, PartialDayUse::Ignore];
+
+    /// The setting's name: `hold` or `ignore`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            PartialDayUse::Hold => "hold",
+            PartialDayUse::Ignore => "ignore",
+        }
+    }
+
+    /// The choice of a name; the error lists the names.
+    pub fn from_name(name: &str) -> Result<PartialDayUse, ForecastError> {
+        PartialDayUse::ALL
+            .into_iter()
+            .find(|c| c.name() == name.trim())
+            .ok_or_else(|| {
+                ForecastError::InvalidOption(format!(
+                    "partial_day: {name:?} is neither hold nor ignore"
+                ))
+            })
+    }
 }
 
 /// AR order of the default model (chosen on the training years, docs/scenarios.md).
@@ -69,6 +121,8 @@ impl Default for DailyArOptions {
             fit_window_days: DEFAULT_FIT_WINDOW_DAYS,
             level_window_days: DEFAULT_LEVEL_WINDOW_DAYS,
             innovation_scale: DEFAULT_INNOVATION_SCALE,
+            innovation_smoothing: 0.0,
+            partial_day: PartialDayUse::Hold,
             log_fit: log_fit_options(),
         }
     }
@@ -80,18 +134,24 @@ impl Default for DailyArOptions {
 pub fn log_fit_options() -> ForecasterOptions {
     ForecasterOptions {
         seasonalities: [SeasonalityChoice::Auto; 3],
-        refit_every: 1,
+        retrain_interval: 1,
         lower_bound: None,
         ..ForecasterOptions::default()
     }
 }
 
 impl DailyArOptions {
-    fn validate(&self) -> Result<(), ForecastError> {
+    pub(super) fn validate(&self) -> Result<(), ForecastError> {
         if !(self.innovation_scale > 0.0 && self.innovation_scale.is_finite()) {
             return Err(ForecastError::InvalidOption(format!(
                 "the innovation scale must be > 0, got {}",
                 self.innovation_scale
+            )));
+        }
+        if !(self.innovation_smoothing >= 0.0 && self.innovation_smoothing.is_finite()) {
+            return Err(ForecastError::InvalidOption(format!(
+                "the innovation smoothing must be >= 0, got {}",
+                self.innovation_smoothing
             )));
         }
         if self.ar_order == 0 {
@@ -119,14 +179,16 @@ pub fn log_inflow(q: f64) -> f64 {
 /// The daily model on an expanding history (see the module documentation).
 #[derive(Debug, Clone)]
 pub struct DailyArForecaster {
-    options: DailyArOptions,
-    log_fit: Forecaster,
-    partial: Option<PartialDay>,
-    errors: ArErrors,
+    pub(super) options: DailyArOptions,
+    pub(super) log_fit: Forecaster,
+    pub(super) partial: Option<PartialDay>,
+    pub(super) errors: ArErrors,
     /// The newest p residuals of the complete days less `level`, oldest first.
-    recent: Vec<f64>,
+    pub(super) recent: Vec<f64>,
     /// The level c the residuals revert to (0 unless `level_window_days`).
-    level: f64,
+    pub(super) level: f64,
+    /// The model of the daily steps (shared: it does not change with the history).
+    pub(super) seasonal: Option<Arc<SeasonalModel>>,
 }
 
 /// The serialized form.
@@ -139,31 +201,11 @@ struct DailyArState {
     errors: ArErrors,
     recent: Vec<f64>,
     level: f64,
+    seasonal: Option<SeasonalModel>,
 }
 
 /// Version of [`DailyArState`].
-const STATE_FORMAT: u32 = 1;
-
-/// What a day of the horizon is: known from its observations, or to be simulated.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum DayKind {
-    /// Observed so far (hold model: its mean), with its residual.
-    Known { mean: f64, residual: f64 },
-    /// No observation, before the newest observed day: the AR's conditional mean.
-    Filled,
-    /// In the future: simulated.
-    Simulated,
-}
-
-/// The days from the one after the last complete day to the horizon's last, in order.
-#[derive(Debug, Clone)]
-struct DayPlan {
-    /// μ_d of each day (log units).
-    mu: Vec<f64>,
-    kinds: Vec<DayKind>,
-    /// For each hour of the horizon, its day's index in `mu`.
-    hour_day: Vec<usize>,
-}
+const STATE_FORMAT: u32 = 2;
 
 impl DailyArForecaster {
     /// Fits the model on `history` (daily or finer rows; see [`daily_means`]).
@@ -193,9 +235,21 @@ impl DailyArForecaster {
             },
             recent: vec![],
             level: 0.0,
+            seasonal: None,
         };
         model.refit_errors()?;
         Ok(model)
+    }
+
+    /// The model with `seasonal` for the daily steps of its horizons.
+    pub fn with_seasonal(mut self, seasonal: Arc<SeasonalModel>) -> Self {
+        self.seasonal = Some(seasonal);
+        self
+    }
+
+    /// The model of the daily steps, if any.
+    pub fn seasonal(&self) -> Option<&SeasonalModel> {
+        self.seasonal.as_deref()
     }
 
     /// The options.
@@ -325,161 +379,6 @@ impl DailyArForecaster {
         Ok(())
     }
 
-    /// μ_d, the log fit's nominal value of the day starting at `day_s`, plus the level c
-    /// (log units).
-    fn mu(&self, day_s: f64) -> f64 {
-        self.log_fit.fit().yhat(day_s) + self.level
-    }
-
-    /// The days of a horizon of `horizon` steps of `step_s` from `start_s`.
-    fn plan(&self, start_s: f64, step_s: f64, horizon: usize) -> Result<DayPlan, ForecastError> {
-        if horizon == 0 || !(step_s > 0.0) {
-            return Err(ForecastError::InvalidOption(format!(
-                "a forecast needs >= 1 step of > 0 s (got {horizon} of {step_s} s)"
-            )));
-        }
-        let first_day = self.log_fit.history().last_time_s() + SECONDS_PER_DAY;
-        if start_s < first_day {
-            return Err(ForecastError::InvalidOption(format!(
-                "the forecast starts at {}, inside the last complete day",
-                crate::forecast::history::format_epoch_s(start_s)
-            )));
-        }
-        let last_day = day_start_s(start_s + (horizon - 1) as f64 * step_s);
-        let count = ((last_day - first_day) / SECONDS_PER_DAY).round() as usize + 1;
-        let mut mu = Vec::with_capacity(count);
-        let mut kinds = Vec::with_capacity(count);
-        for i in 0..count {
-            let day = first_day + i as f64 * SECONDS_PER_DAY;
-            let m = self.mu(day);
-            mu.push(m);
-            kinds.push(match &self.partial {
-                Some(p) if p.day_start_s == day => DayKind::Known {
-                    mean: p.mean(),
-                    residual: log_inflow(p.mean()) - m,
-                },
-                Some(p) if day < p.day_start_s => DayKind::Filled,
-                _ => DayKind::Simulated,
-            });
-        }
-        let hour_day = (0..horizon)
-            .map(|j| {
-                let day = day_start_s(start_s + j as f64 * step_s);
-                ((day - first_day) / SECONDS_PER_DAY).round() as usize
-            })
-            .collect();
-        Ok(DayPlan {
-            mu,
-            kinds,
-            hour_day,
-        })
-    }
-
-    /// The predictive mean of each day of the plan [m³/s].
-    fn mean_days(&self, plan: &DayPlan) -> Vec<f64> {
-        let psi = psi_weights(&self.errors.phi, plan.kinds.len());
-        let mut residuals = self.recent.clone();
-        let mut simulated = 0;
-        let mut factor = 1.0;
-        plan.kinds
-            .iter()
-            .zip(&plan.mu)
-            .map(|(kind, &mu)| {
-                let conditional = self.errors.conditional_mean(&residuals);
-                match *kind {
-                    DayKind::Known { mean, residual } => {
-                        residuals.push(residual);
-                        mean
-                    }
-                    DayKind::Filled => {
-                        residuals.push(conditional);
-                        (mu + conditional).exp()
-                    }
-                    DayKind::Simulated => {
-                        // E[exp(Σ_j ψ_j e_j)] = Π_j E[exp(ψ_j e)] for independent draws.
-                        factor *= mean_exp_factor(&self.errors.innovations, psi[simulated]);
-                        simulated += 1;
-                        residuals.push(conditional);
-                        (mu + conditional).exp() * factor
-                    }
-                }
-            })
-            .collect()
-    }
-
-    /// The nominal forecast: the predictive mean of each of `horizon` steps of `step_s` from
-    /// `start_s` [m³/s].
-    pub fn mean_forecast(
-        &self,
-        start_s: f64,
-        step_s: f64,
-        horizon: usize,
-    ) -> Result<Vec<f64>, ForecastError> {
-        let plan = self.plan(start_s, step_s, horizon)?;
-        let days = self.mean_days(&plan);
-        Ok(plan.hour_day.iter().map(|&d| days[d]).collect())
-    }
-
-    /// `n_paths` scenario paths of `horizon` steps of `step_s` from `start_s`, path after
-    /// path (`n_paths × horizon` values) [m³/s], reproducible from `seed`.
-    pub fn sample(
-        &self,
-        start_s: f64,
-        step_s: f64,
-        horizon: usize,
-        n_paths: usize,
-        seed: u64,
-    ) -> Result<Vec<f64>, ForecastError> {
-        self.sample_with_rng(
-            start_s,
-            step_s,
-            horizon,
-            n_paths,
-            &mut StdRng::seed_from_u64(seed),
-        )
-    }
-
-    /// [`sample`](Self::sample) drawing from the caller's generator.
-    pub fn sample_with_rng<R: Rng + ?Sized>(
-        &self,
-        start_s: f64,
-        step_s: f64,
-        horizon: usize,
-        n_paths: usize,
-        rng: &mut R,
-    ) -> Result<Vec<f64>, ForecastError> {
-        if n_paths == 0 {
-            return Err(ForecastError::InvalidOption(
-                "the number of paths must be >= 1".into(),
-            ));
-        }
-        let plan = self.plan(start_s, step_s, horizon)?;
-        let pool = &self.errors.innovations;
-        let p = self.recent.len();
-        let mut residuals = Vec::with_capacity(p + plan.kinds.len());
-        let mut days = vec![0.0; plan.kinds.len()];
-        let mut values = Vec::with_capacity(n_paths * horizon);
-        for _ in 0..n_paths {
-            residuals.clear();
-            residuals.extend_from_slice(&self.recent);
-            for (d, (kind, &mu)) in plan.kinds.iter().zip(&plan.mu).enumerate() {
-                let conditional = self.errors.conditional_mean(&residuals);
-                let (residual, value) = match *kind {
-                    DayKind::Known { mean, residual } => (residual, mean),
-                    DayKind::Filled => (conditional, (mu + conditional).exp()),
-                    DayKind::Simulated => {
-                        let r = conditional + pool[rng.random_range(0..pool.len())];
-                        (r, (mu + r).exp())
-                    }
-                };
-                residuals.push(residual);
-                days[d] = value;
-            }
-            values.extend(plan.hour_day.iter().map(|&d| days[d]));
-        }
-        Ok(values)
-    }
-
     /// The whole state as bytes (JSON; floats round-trip exactly).
     pub fn to_bytes(&self) -> Result<Vec<u8>, ForecastError> {
         let state = DailyArState {
@@ -490,6 +389,7 @@ impl DailyArForecaster {
             errors: self.errors.clone(),
             recent: self.recent.clone(),
             level: self.level,
+            seasonal: self.seasonal.as_deref().cloned(),
         };
         serde_json::to_vec(&state).map_err(|e| ForecastError::State(e.to_string()))
     }
@@ -520,6 +420,7 @@ impl DailyArForecaster {
             errors: state.errors,
             recent: state.recent,
             level: state.level,
+            seasonal: state.seasonal.map(Arc::new),
         })
     }
 }
@@ -527,6 +428,8 @@ impl DailyArForecaster {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::rngs::StdRng;
+    use rand::SeedableRng;
     use rand_distr::{Distribution, StandardNormal};
 
     const H: f64 = 3600.0;
