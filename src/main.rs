@@ -65,7 +65,8 @@ impl Failure {
     }
 }
 
-/// The most scenario values `--scenarios` × `--horizon` a forecast may ask for, checked
+/// The most scenario values `--scenario-count` × (`--horizon` + `--horizon-days`) a forecast
+/// may ask for, checked
 /// before the sampler allocates them: the problem type's cap.
 const MAX_FORECAST_VALUES: usize = lario::mpc::problem::MAX_SCENARIO_VALUES;
 
@@ -119,13 +120,19 @@ fn command() -> clap::Command {
                         lario::mpc::problem::MAX_HORIZON as i128,
                     )))
                 })
-                .mut_arg("scenarios", |a| {
+                .mut_arg("scenario_count", |a| {
                     a.value_parser(clap::builder::ValueParser::new(ranged::<usize>(
                         1,
                         lario::mpc::problem::MAX_SCENARIO_COUNT as i128,
                     )))
                 })
-                .mut_arg("seed", |a| {
+                .mut_arg("horizon_days", |a| {
+                    a.value_parser(clap::builder::ValueParser::new(ranged::<usize>(
+                        0,
+                        lario::forecast::horizon::MAX_HORIZON_DAYS as i128,
+                    )))
+                })
+                .mut_arg("path_seed", |a| {
                     a.value_parser(clap::builder::ValueParser::new(ranged::<u64>(
                         0,
                         u64::MAX as i128,

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::report::{report_text, sources, summary};
+use super::low_flow::LowFlowRow;
+use super::report::{low_flow_rows, report_text, sources, summary};
 use super::scores::Summary;
 use super::targets::{self, Outcome};
 use super::{run, Origins, Source, Target, VerifyError, VerifyResults, VerifySettings};
@@ -312,6 +313,8 @@ pub struct VerifyOutput {
     /// Every target judged, for each model it applies to.
     targets: Vec<Outcome>,
     sources: std::collections::BTreeMap<String, SourceSummary>,
+    /// The lower tail against the record's low flows.
+    low_flow: Vec<LowFlowRow>,
     model_time_s: std::collections::BTreeMap<String, f64>,
     beyond_record: usize,
     files: Vec<String>,
@@ -414,6 +417,7 @@ pub fn run_cli(args: &VerifyArgs) -> Result<VerifyOutput, VerifyCliError> {
         targets_file: targets_source,
         targets: outcomes,
         sources,
+        low_flow: low_flow_rows(&settings, &results),
         model_time_s: results
             .model_time_s
             .iter()

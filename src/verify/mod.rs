@@ -24,6 +24,7 @@
 //! reads the committed targets and judges them.
 
 pub mod cli;
+pub mod low_flow;
 pub mod report;
 pub mod scores;
 pub mod targets;
@@ -42,6 +43,7 @@ use crate::forecast::{
     DailyArOptions, ForecastError, ForecasterOptions, Horizon, InflowModel, InflowModelSettings,
     ScenarioModel, SeasonalModel, SeasonalOptions,
 };
+use low_flow::{season_of, RecordLowFlow, TailTally, LOW_FLOW_LEADS};
 use scores::{score, CaseScore, Tally};
 use window::{climatology_paths, hour_start_s, window, ClimatologyPaths, Window};
 
@@ -272,6 +274,11 @@ pub struct VerifyResults {
     pub windows: usize,
     /// Forecasts of a lead of days left out because the record ends before the lead does.
     pub beyond_record: usize,
+    /// The lower tail of the cumulative means of 7 and 30 days at 00:00 origins, by source,
+    /// season and lead.
+    pub low_tail: BTreeMap<(Source, usize, usize), TailTally>,
+    /// The record's low flows by season and lead (the climatology years).
+    pub record_low_flows: Vec<(usize, usize, RecordLowFlow)>,
 }
 
 impl VerifyResults {
@@ -496,7 +503,19 @@ fn score_members(
                     path[..lead_days].iter().sum::<f64>() / lead_days as f64
                 }
             }));
+            let low_tail = midnight
+                && !source.is_point()
+                && quantity == DailyQuantity::Cumulative
+                && LOW_FLOW_LEADS.contains(&lead_days);
+            let drawn = if low_tail { values.clone() } else { Vec::new() };
             let scored = score(&mut values, truth, rng.random());
+            if low_tail {
+                results
+                    .low_tail
+                    .entry((source, season_of(window.month), lead_days))
+                    .or_default()
+                    .add(&drawn, &values, truth);
+            }
             let key = DailyKey {
                 source,
                 origins: Origins::All,
@@ -634,7 +653,10 @@ pub fn run(
     progress: &mut dyn FnMut(&str),
 ) -> Result<VerifyResults, VerifyError> {
     check(settings)?;
-    let mut results = VerifyResults::default();
+    let mut results = VerifyResults {
+        record_low_flows: low_flow::record_low_flows(record, &settings.climatology_years),
+        ..VerifyResults::default()
+    };
     let mut seasonal = SeasonalCache {
         fitted: BTreeMap::new(),
     };

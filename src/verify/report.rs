@@ -4,6 +4,7 @@
 
 use std::fmt::Write as _;
 
+use super::low_flow::{self, LowFlowRow};
 use super::scores::Summary;
 use super::targets::Outcome;
 use super::{DailyQuantity, Origins, Source, Target, VerifyResults, VerifySettings};
@@ -298,6 +299,56 @@ fn references_by_lead(text: &mut String, settings: &VerifySettings, results: &Ve
     let _ = writeln!(text);
 }
 
+/// The lower-tail rows of every ensemble source.
+pub fn low_flow_rows(settings: &VerifySettings, results: &VerifyResults) -> Vec<LowFlowRow> {
+    sources(settings)
+        .into_iter()
+        .filter(|s| !s.is_point())
+        .flat_map(|s| low_flow::rows(s, &results.low_tail, &results.record_low_flows))
+        .collect()
+}
+
+fn low_flow_section(text: &mut String, rows: &[LowFlowRow]) {
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        text,
+        "## The lower tail against the record's low flows (origins at 00:00)\n\n\
+         The mean inflow over the next 7 and 30 days. Record: the lowest such mean starting in \
+         the season in the climatology years, and their 5th percentile. Paths: the first {} \
+         paths of every origin of the season pooled. Test: some paths at or below the record's \
+         lowest, and at most {:.0} % of the origins' realized means below the paths' own 5th \
+         percentile.\n",
+        low_flow::KEPT_MEMBERS,
+        100.0 * low_flow::MAX_SHARE_BELOW_P5
+    );
+    let _ = writeln!(
+        text,
+        "| source | season | lead | record lowest [m3/s] | record p5 | paths p5 | paths p1 | paths lowest | paths at or below the record's lowest | realized below the paths' p5 | origins | |"
+    );
+    let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let _ = writeln!(
+            text,
+            "| {} | {} | {} d | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.source,
+            r.season,
+            r.lead_days,
+            fmt(r.record.lowest, 1),
+            fmt(r.record.p5, 1),
+            fmt(r.pooled_p5, 1),
+            fmt(r.pooled_p1, 1),
+            fmt(r.pooled_lowest, 1),
+            pct(r.share_at_or_below_record_lowest),
+            pct(r.realized_below_p5),
+            r.origins,
+            if r.pass { "met" } else { "**not met**" }
+        );
+    }
+    let _ = writeln!(text);
+}
+
 fn targets_section(text: &mut String, targets_source: &str, outcomes: &[Outcome]) {
     let _ = writeln!(text, "## Targets ({targets_source})\n");
     let _ = writeln!(text, "| target | model | cells passing | |");
@@ -364,6 +415,7 @@ pub fn report_text(
         references_by_lead(&mut text, settings, results);
     }
     targets_section(&mut text, targets_source, outcomes);
+    low_flow_section(&mut text, &low_flow_rows(settings, results));
     hourly_table(
         &mut text,
         settings,
