@@ -41,6 +41,8 @@ SEASONAL_GRID = [
     (30, 15, 0, 30, 1.0), (30, 15, 60, 30, 1.0),
     (30, 30, 30, 30, 1.0), (30, 15, 30, 60, 1.0),
     (30, 15, 30, 30, 0.9), (30, 15, 30, 30, 1.1),
+    # Second round, around the two best of the first.
+    (15, 15, 30, 30, 1.0), (20, 15, 30, 30, 1.0), (10, 30, 30, 30, 1.0), (20, 30, 30, 30, 1.0),
 ]
 
 #: Hourly part: (AR order, error-model window [days, 0 whole history], local-level window [days,
@@ -65,11 +67,13 @@ def run(binary: Path, out: Path, name: str, options: list[str]) -> dict:
     return json.loads((out / f"{name}.json").read_text())
 
 
-def seasonal_grid(binary: Path, out: Path) -> None:
+def seasonal_grid(binary: Path, out: Path, rows: list[int] | None = None) -> None:
     print("| AR order | score window [d] | AR window [d] | innovation window [d] | innovation scale | "
           "mean abs(coverage - 80 %) | worst cell | cells in 75-85 % | mean skill | lowest skill |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for order, score_window, ar_window, innovation_window, scale in SEASONAL_GRID:
+    for index, (order, score_window, ar_window, innovation_window, scale) in enumerate(SEASONAL_GRID):
+        if rows is not None and index not in rows:
+            continue
         name = f"seasonal_p{order}_s{score_window}_a{ar_window}_i{innovation_window}_k{scale}"
         run(binary, out, name, ["--origin-step", "24", "--horizon", "24", "--horizon-days", "60",
                                 "--seasonal-ar-order", str(order), "--seasonal-score-window", str(score_window),
@@ -114,10 +118,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--grid", choices=("seasonal", "short"), default="seasonal")
     parser.add_argument("--out", default="out/tune")
+    parser.add_argument("--rows", help="only these rows of the seasonal grid (0-based, comma list)")
     args = parser.parse_args()
     binary = paths.lario_binary()
     out = Path(args.out)
-    (seasonal_grid if args.grid == "seasonal" else short_grid)(binary, out)
+    if args.grid == "seasonal":
+        seasonal_grid(binary, out, [int(r) for r in args.rows.split(",")] if args.rows else None)
+    else:
+        short_grid(binary, out)
     return 0
 
 
