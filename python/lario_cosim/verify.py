@@ -12,6 +12,7 @@ the day observed and in the days not yet begun, then the targets.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import random
@@ -371,18 +372,21 @@ def add_parser(commands) -> None:
                                              "every month, leads of hours and days, the committed targets, plots")
     ver.add_argument("--years", default="test", help="test (the record's test years), train, or a comma list")
     ver.add_argument("--months", help="all (default) or a comma list of 1-12: windows start on the month's first day")
-    ver.add_argument("--scenario-models", "--models", dest="models", default="prophet-daily-ar,prophet-hourly",
+    ver.add_argument("--scenario-models", dest="models", default="prophet-daily-ar,prophet-hourly",
                      help="scenario models, comma-separated")
-    ver.add_argument("--scenario-count", "--scenarios", dest="scenario_count", type=int,
+    ver.add_argument("--models", dest="models", help=argparse.SUPPRESS)
+    ver.add_argument("--scenario-count", dest="scenario_count", type=int,
                      help="paths per forecast K (default: lario verify's, 380)")
+    ver.add_argument("--scenarios", dest="scenario_count", type=int, help=argparse.SUPPRESS)
     ver.add_argument("--horizon", type=int, help="hourly steps (default: lario verify's, 48)")
     ver.add_argument("--horizon-days", type=int, help="daily steps after them (default: lario verify's, 59)")
     ver.add_argument("--lead-days", help="leads of days verified (default: 1,7,30,60)")
     ver.add_argument("--origin-step", type=int, help="hours between origins (default: 6)")
     ver.add_argument("--window-days", type=int, help="days of each window (default: its month)")
-    ver.add_argument("--path-seed", "--seed", dest="path_seed", type=int, help="seed of the paths (default: 1)")
-    ver.add_argument("--partial-day", choices=("hold", "ignore"),
-                     help="prophet-daily-ar: a begun day held at its hours' mean (default) or ignored")
+    ver.add_argument("--path-seed", dest="path_seed", type=int, help="seed of the paths (default: 1)")
+    ver.add_argument("--seed", dest="path_seed", type=int, help=argparse.SUPPRESS)
+    ver.add_argument("--partial-day", choices=("use", "ignore"),
+                     help="prophet-daily-ar: a begun day's hours used (their mean for its rest, default) or ignored")
     ver.add_argument("--targets", type=Path, help=f"targets file (default: {TARGETS_FILE.name} of the repository)")
     ver.add_argument("--out", default="out/verify")
     ver.add_argument("--quiet", action="store_true", help="no progress lines")

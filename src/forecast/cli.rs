@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use clap::builder::RangedU64ValueParser;
 use serde::Serialize;
 
 use std::sync::Arc;
@@ -12,7 +11,7 @@ use std::sync::Arc;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 
-use super::csv::read_history_csv;
+use super::csv::parse_history_csv;
 use super::daily::{
     DailyArForecaster, DailyArOptions, PartialDayUse, SeasonalModel, SeasonalOptions,
 };
@@ -23,6 +22,7 @@ use super::history::{format_epoch_s, History};
 use super::horizon::Horizon;
 use super::sample::{percentiles_of_rows, INTERVAL_LOWER_PERCENTILE, INTERVAL_UPPER_PERCENTILE};
 use super::scenario_model::ScenarioModel;
+use crate::cli_io::{counts, input};
 use crate::constants::{HORIZON_STEPS, PROPHET_UNCERTAINTY_SAMPLES, RECORD_TEST_YEARS};
 use crate::controller::defaults::SCENARIO_MODEL;
 use crate::data::{data_available, data_dir, LakeRecord};
@@ -30,7 +30,8 @@ use crate::data::{data_available, data_dir, LakeRecord};
 /// The arguments of `lario forecast`. The defaults come from `crate::constants`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ForecastArgs {
-    /// History CSV: header row, then `timestamp,value` rows (ISO-8601; Prophet's `ds,y`).
+    /// History CSV: header row, then `timestamp,value` rows (ISO-8601; Prophet's `ds,y`);
+    /// `-` reads standard input.
     #[arg(long)]
     pub history: PathBuf,
     /// Scenario model: prophet-daily-ar (Prophet on the daily log means with AR errors, hourly
@@ -41,23 +42,28 @@ pub struct ForecastArgs {
     pub scenario_model: ScenarioModel,
     /// Forecast steps H: at the history's own step for prophet-hourly, hours for
     /// prophet-daily-ar (the paper's horizon).
-    #[arg(long, default_value_t = HORIZON_STEPS)]
+    #[arg(long, default_value_t = HORIZON_STEPS, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_HORIZON_STEPS as i128))]
     pub horizon: usize,
     /// Daily steps after the H hours (prophet-daily-ar; its seasonal model is fitted on the
     /// Lake Como record's `--seasonal-years`).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(0, super::horizon::MAX_HORIZON_DAYS as i128))]
     pub horizon_days: usize,
     /// Simulated paths (scenarios) K (Prophet's `uncertainty_samples`).
     // `--scenarios` and `--samples`, the option's former names, are hidden aliases.
-    #[arg(long, alias = "scenarios", alias = "samples", default_value_t = PROPHET_UNCERTAINTY_SAMPLES)]
+    #[arg(long, alias = "scenarios", alias = "samples", default_value_t = PROPHET_UNCERTAINTY_SAMPLES,
+          allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_SCENARIOS as i128))]
     pub scenario_count: usize,
     /// Seed of the path simulation.
     // `--seed`, the option's former name, is a hidden alias.
-    #[arg(long, alias = "seed", default_value_t = 1)]
+    #[arg(long, alias = "seed", default_value_t = 1, allow_negative_numbers = true,
+          value_parser = counts::ranged::<u64>(0, u64::MAX as i128))]
     pub path_seed: u64,
-    /// prophet-daily-ar: a day whose first hours are in the history is `hold` (the mean of
-    /// those hours for the rest of it) or `ignore` (simulated as if unobserved).
-    #[arg(long, default_value = "hold", value_parser = parse_partial_day)]
+    /// prophet-daily-ar: a day whose first hours are in the history is `use`d (the mean of
+    /// those hours for the rest of it) or `ignore`d (simulated as if unobserved).
+    #[arg(long, default_value = "use", value_parser = parse_partial_day)]
     pub partial_day: PartialDayUse,
     /// prophet-daily-ar with --horizon-days: the record's years its seasonal model is fitted
     /// on, `train` (the training years) or a comma list.
@@ -75,7 +81,8 @@ pub struct ForecastArgs {
     #[arg(long)]
     pub hold_hourly: bool,
     /// Fit this many times and also report every fit time (`fit_times_s`); for timing.
-    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_REPEAT as i128))]
     pub repeat: usize,
 }
 
@@ -215,6 +222,22 @@ pub struct DailyForecastOutput {
     log_fit_feature_names: Vec<String>,
 }
 
+/// The history CSV at `path` (or standard input for `-`), read by [`input::read_text`]'s
+/// rules: a regular file or standard input, at most [`input::MAX_INPUT_BYTES`].
+fn read_history(path: &std::path::Path) -> Result<History, ForecastError> {
+    let text = input::read_text(path).map_err(|error| match error {
+        input::TextError::Read(source) => ForecastError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        not_text => ForecastError::CsvFile {
+            path: path.to_path_buf(),
+            message: not_text.to_string(),
+        },
+    })?;
+    parse_history_csv(&text, path)
+}
+
 /// Fits the history (`--repeat` times), forecasts and samples; returns the JSON document.
 pub fn run(args: &ForecastArgs) -> Result<ForecastDocument, ForecastError> {
     match args.scenario_model {
@@ -229,7 +252,7 @@ fn run_daily(args: &ForecastArgs) -> Result<DailyForecastOutput, ForecastError> 
             "--no-clip and --hold-hourly apply to --scenario-model prophet-hourly only".into(),
         ));
     }
-    let history: History = read_history_csv(&args.history)?;
+    let history: History = read_history(&args.history)?;
     let options = DailyArOptions {
         partial_day: args.partial_day,
         ..DailyArOptions::default()
@@ -304,12 +327,12 @@ fn run_prophet(args: &ForecastArgs) -> Result<ForecastOutput, ForecastError> {
                 .into(),
         ));
     }
-    if args.partial_day != PartialDayUse::Hold {
+    if args.partial_day != PartialDayUse::Use {
         return Err(ForecastError::InvalidOption(
             "--partial-day applies to prophet-daily-ar only".into(),
         ));
     }
-    let mut history = read_history_csv(&args.history)?;
+    let mut history = read_history(&args.history)?;
     if args.hold_hourly {
         history = history.held_hourly()?;
     }

@@ -12,6 +12,7 @@ use super::report::{low_flow_rows, report_text, sources, summary};
 use super::scores::Summary;
 use super::targets::{self, Outcome};
 use super::{run, Origins, Source, Target, VerifyError, VerifyResults, VerifySettings};
+use crate::cli_io::{counts, input, output};
 use crate::constants::{HORIZON_STEPS, RECORD_TEST_YEARS, SCENARIO_COUNT};
 use crate::controller::defaults::SCENARIO_MODEL;
 use crate::data::{data_available, data_dir, LakeRecord};
@@ -45,38 +46,49 @@ pub struct VerifyArgs {
     #[arg(long, alias = "models", default_value = SCENARIO_MODEL.name())]
     pub scenario_models: String,
     /// Paths per forecast K (the controller's default).
-    #[arg(long, alias = "scenarios", default_value_t = SCENARIO_COUNT)]
+    // K >= 2 and H within the controller's horizon, as the verification checks them (src/verify).
+    // `--scenarios`, the option's former name, is a hidden alias.
+    #[arg(long, alias = "scenarios", default_value_t = SCENARIO_COUNT, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(2, counts::MAX_SCENARIOS as i128))]
     pub scenario_count: usize,
     /// Hourly steps of the horizon H.
-    #[arg(long, default_value_t = 2 * HORIZON_STEPS)]
+    #[arg(long, default_value_t = 2 * HORIZON_STEPS, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, crate::controller::HORIZON_MAX as i128))]
     pub horizon: usize,
     /// Daily steps after the hourly ones (prophet-daily-ar; prophet-hourly has none).
-    #[arg(long, default_value_t = DEFAULT_HORIZON_DAYS)]
+    #[arg(long, default_value_t = DEFAULT_HORIZON_DAYS, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(0, crate::forecast::horizon::MAX_HORIZON_DAYS as i128))]
     pub horizon_days: usize,
     /// Leads verified on daily means and cumulative volumes, days (comma list).
     #[arg(long, default_value = DEFAULT_LEAD_DAYS)]
     pub lead_days: String,
     /// Hours between forecast origins.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 6, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_HORIZON_STEPS as i128))]
     pub origin_step: usize,
     /// Days of each window (default: its month; 90 from January: the paper's 2160 h).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = counts::ranged::<usize>(1, 366))]
     pub window_days: Option<usize>,
     /// Seed of the paths.
-    #[arg(long, alias = "seed", default_value_t = 1)]
+    // `--seed`, the option's former name, is a hidden alias.
+    #[arg(long, alias = "seed", default_value_t = 1, allow_negative_numbers = true,
+          value_parser = counts::ranged::<u64>(0, u64::MAX as i128))]
     pub path_seed: u64,
-    /// prophet-daily-ar: a day whose first hours are observed is `hold` (their mean) or
-    /// `ignore` (simulated as if unobserved).
-    #[arg(long, default_value = "hold")]
+    /// prophet-daily-ar: a day whose first hours are observed is `use`d (their mean for its
+    /// rest) or `ignore`d (simulated as if unobserved).
+    #[arg(long, default_value = "use")]
     pub partial_day: String,
     /// prophet-daily-ar: AR order p.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, counts::MAX_AR_ORDER as i128))]
     pub ar_order: Option<usize>,
     /// prophet-daily-ar: residual window of the error model, days (0: the whole history).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(0, counts::MAX_WINDOW_DAYS as i128))]
     pub fit_window_days: Option<usize>,
     /// prophet-daily-ar: local-level window, days (0: off).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(0, counts::MAX_WINDOW_DAYS as i128))]
     pub level_window_days: Option<usize>,
     /// prophet-daily-ar: scale of the innovation pool.
     #[arg(long)]
@@ -91,16 +103,17 @@ pub struct VerifyArgs {
     #[arg(long, default_value = "train")]
     pub seasonal_years: String,
     /// Seasonal model: AR order of the scores.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true,
+          value_parser = counts::ranged::<usize>(1, crate::forecast::daily::seasonal::MAX_AR_ORDER as i128))]
     pub seasonal_ar_order: Option<usize>,
     /// Seasonal model: days on either side pooled into a day's distribution.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = seasonal_window())]
     pub seasonal_score_window: Option<usize>,
     /// Seasonal model: days on either side for a day's AR coefficients (0: one AR).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = seasonal_window())]
     pub seasonal_ar_window: Option<usize>,
     /// Seasonal model: days on either side for a day's innovation standard deviation.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = seasonal_window())]
     pub seasonal_innovation_window: Option<usize>,
     /// Seasonal model: factor on the innovation standard deviation.
     #[arg(long)]
@@ -117,6 +130,11 @@ pub struct VerifyArgs {
     /// No progress lines on standard error.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// The range of a seasonal window option: 0 to half the year's slots.
+fn seasonal_window() -> clap::builder::ValueParser {
+    counts::ranged::<usize>(0, (crate::forecast::daily::seasonal::SLOTS / 2) as i128)
 }
 
 /// How `lario verify` failed.
@@ -324,7 +342,7 @@ pub struct VerifyOutput {
 fn read_targets(args: &VerifyArgs) -> Result<(targets::TargetsFile, String), VerifyCliError> {
     let (text, source) = match &args.targets {
         Some(path) => (
-            std::fs::read_to_string(path).map_err(|e| {
+            input::read_text(path).map_err(|e| {
                 VerifyCliError::Input(format!("cannot read {}: {e}", path.display()))
             })?,
             path.display().to_string(),
@@ -361,9 +379,7 @@ pub fn run_cli(args: &VerifyArgs) -> Result<VerifyOutput, VerifyCliError> {
     let outcomes = targets::evaluate(&targets_file, &settings, &results)
         .map_err(|e| VerifyCliError::Input(format!("targets {targets_source}: {e}")))?;
     let report = report_text(&settings, &results, &targets_source, &outcomes);
-    let files = write_files(&args.dir, &results, &report).map_err(|e| {
-        VerifyCliError::Failed(format!("cannot write into {}: {e}", args.dir.display()))
-    })?;
+    let files = write_files(&args.dir, &results, &report).map_err(VerifyCliError::Failed)?;
     let skill = |source: Source, origins: Origins| {
         let clim = summary(&results, Source::Climatology, origins, Target::Mean24).crps;
         1.0 - summary(&results, source, origins, Target::Mean24).crps / clim
@@ -494,11 +510,18 @@ fn daily_leads_csv(results: &VerifyResults) -> String {
     csv
 }
 
-/// Writes verification.csv, mean24.csv, daily_leads.csv and report.md; returns their paths.
-fn write_files(dir: &Path, results: &VerifyResults, report: &str) -> std::io::Result<Vec<String>> {
-    std::fs::create_dir_all(dir)?;
+/// Writes verification.csv, mean24.csv, daily_leads.csv and report.md into `dir` (each by
+/// [`output::write_file`]'s rules); returns their paths, or the message of the first failure.
+fn write_files(dir: &Path, results: &VerifyResults, report: &str) -> Result<Vec<String>, String> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| format!("cannot write into {}: {e}", dir.display()))?;
+    let write = |path: &Path, text: &str| {
+        output::write_file(path, text.as_bytes())
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    };
     let verification = dir.join("verification.csv");
-    std::fs::write(&verification, verification_csv(results))?;
+    write(&verification, &verification_csv(results))?;
     let mut cases = String::from("source,year,month,origin_h,truth,mean,p10,p90,pit,crps\n");
     for c in &results.mean24 {
         let _ = writeln!(
@@ -508,11 +531,11 @@ fn write_files(dir: &Path, results: &VerifyResults, report: &str) -> std::io::Re
         );
     }
     let mean24 = dir.join("mean24.csv");
-    std::fs::write(&mean24, cases)?;
+    write(&mean24, &cases)?;
     let daily = dir.join("daily_leads.csv");
-    std::fs::write(&daily, daily_leads_csv(results))?;
+    write(&daily, &daily_leads_csv(results))?;
     let report_path = dir.join("report.md");
-    std::fs::write(&report_path, report)?;
+    write(&report_path, report)?;
     Ok([verification, mean24, daily, report_path]
         .iter()
         .map(|p| p.display().to_string())

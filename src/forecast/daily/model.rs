@@ -19,7 +19,7 @@
 //! Observations at the control step fill the current day ([`PartialDay`]); once its hours
 //! cover it, the day's mean joins the daily history and the model refits (the log fit warm-
 //! started, then the error model). A day being filled is known from the hours it has so far
-//! (`partial_day = hold`: under the hold model they are its mean), or simulated as if none
+//! (`partial_day = use`: under the hold model they are its mean), or simulated as if none
 //! of its hours were observed (`partial_day = ignore`: what an hourly system that cannot
 //! assume the hold would do). Days without any observation before the newest one take the
 //! AR's conditional mean. Prophet's simulated trend changes are left out: over the one to
@@ -61,7 +61,7 @@ pub struct DailyArOptions {
     /// (Silverman 1986, §6.4.1). 0 (the default): the plain bootstrap, whose tails stop at the
     /// pool's extreme draws.
     pub innovation_smoothing: f64,
-    /// What a day whose first hours are observed is: `hold` (its mean so far, the default) or
+    /// What a day whose first hours are observed is: `use` (its mean so far, the default) or
     /// `ignore` (simulated as if no hour of it were observed).
     pub partial_day: PartialDayUse,
     /// The Prophet fit of the daily log means.
@@ -75,19 +75,19 @@ pub enum PartialDayUse {
     /// The rest of the day holds the mean of its hours so far (the record is daily and held
     /// hourly, so this is what its remaining hours will be).
     #[default]
-    Hold,
+    Use,
     /// The day is simulated as if none of its hours were observed.
     Ignore,
 }
 
 impl PartialDayUse {
     /// Both choices.
-    pub const ALL: [PartialDayUse; 2] = [PartialDayUse::Hold, PartialDayUse::Ignore];
+    pub const ALL: [PartialDayUse; 2] = [PartialDayUse::Use, PartialDayUse::Ignore];
 
-    /// The setting's name: `hold` or `ignore`.
+    /// The setting's name: `use` or `ignore`.
     pub const fn name(self) -> &'static str {
         match self {
-            PartialDayUse::Hold => "hold",
+            PartialDayUse::Use => "use",
             PartialDayUse::Ignore => "ignore",
         }
     }
@@ -99,7 +99,7 @@ impl PartialDayUse {
             .find(|c| c.name() == name.trim())
             .ok_or_else(|| {
                 ForecastError::InvalidOption(format!(
-                    "partial_day: {name:?} is neither hold nor ignore"
+                    "partial_day: {name:?} is neither use nor ignore"
                 ))
             })
     }
@@ -122,7 +122,7 @@ impl Default for DailyArOptions {
             level_window_days: DEFAULT_LEVEL_WINDOW_DAYS,
             innovation_scale: DEFAULT_INNOVATION_SCALE,
             innovation_smoothing: 0.0,
-            partial_day: PartialDayUse::Hold,
+            partial_day: PartialDayUse::Use,
             log_fit: log_fit_options(),
         }
     }

@@ -144,7 +144,7 @@ impl DailyArForecaster {
             };
             let kind = match &self.partial {
                 Some(p) if p.day_start_s == day => match self.options.partial_day {
-                    PartialDayUse::Hold => DayKind::Known {
+                    PartialDayUse::Use => DayKind::Known {
                         mean: p.mean(),
                         residual: log_inflow(p.mean()) - self.mu(day),
                     },
