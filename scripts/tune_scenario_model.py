@@ -4,7 +4,8 @@ Two grids, each run through `lario verify --years train` (windows from the first
 the 51 training years from 1947; the seasonal model and the climatology leave the window's year
 out; the test years are never used here):
 
-* `--grid seasonal` (the horizon of weeks): origins at 00:00 every day, K = 380, 24 hourly then
+* `--grid seasonal` (the horizon of weeks): origins at 00:00 every day (`--origin-step 120`: every
+  5 days, the quicker subset), K = 380, 24 hourly then
   60 daily steps, leads of 1, 7, 30 and 60 days on the daily mean and the cumulative volume. For
   each setting of the seasonal model (AR order, windows, innovation scale) it prints, over the 12
   months x 4 leads x 2 quantities, the mean |coverage - 80 %|, the worst cell, the cells within
@@ -67,15 +68,15 @@ def run(binary: Path, out: Path, name: str, options: list[str]) -> dict:
     return json.loads((out / f"{name}.json").read_text())
 
 
-def seasonal_grid(binary: Path, out: Path, rows: list[int] | None = None) -> None:
+def seasonal_grid(binary: Path, out: Path, selected: list[int] | None = None, origin_step: int = 24) -> None:
     print("| AR order | score window [d] | AR window [d] | innovation window [d] | innovation scale | "
           "mean abs(coverage - 80 %) | worst cell | cells in 75-85 % | mean skill | lowest skill |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for index, (order, score_window, ar_window, innovation_window, scale) in enumerate(SEASONAL_GRID):
-        if rows is not None and index not in rows:
+        if selected is not None and index not in selected:
             continue
         name = f"seasonal_p{order}_s{score_window}_a{ar_window}_i{innovation_window}_k{scale}"
-        run(binary, out, name, ["--origin-step", "24", "--horizon", "24", "--horizon-days", "60",
+        run(binary, out, name, ["--origin-step", str(origin_step), "--horizon", "24", "--horizon-days", "60",
                                 "--seasonal-ar-order", str(order), "--seasonal-score-window", str(score_window),
                                 "--seasonal-ar-window", str(ar_window),
                                 "--seasonal-innovation-window", str(innovation_window),
@@ -119,11 +120,15 @@ def main() -> int:
     parser.add_argument("--grid", choices=("seasonal", "short"), default="seasonal")
     parser.add_argument("--out", default="out/tune")
     parser.add_argument("--rows", help="only these rows of the seasonal grid (0-based, comma list)")
+    parser.add_argument("--origin-step", type=int, default=24,
+                        help="seasonal grid: hours between origins, a multiple of 24 (default 24: every day)")
     args = parser.parse_args()
     binary = paths.lario_binary()
     out = Path(args.out)
     if args.grid == "seasonal":
-        seasonal_grid(binary, out, [int(r) for r in args.rows.split(",")] if args.rows else None)
+        if args.origin_step < 24 or args.origin_step % 24:
+            parser.error("--origin-step: a multiple of 24 (origins at 00:00)")
+        seasonal_grid(binary, out, [int(r) for r in args.rows.split(",")] if args.rows else None, args.origin_step)
     else:
         short_grid(binary, out)
     return 0
