@@ -105,11 +105,14 @@ def cell_intervals(rows: list[dict], model: str, months: list[int], lead: int, q
                    origins: str = "00:00", resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 1) -> dict | None:
     """Coverage and CRPS skill of a cell with 90 % intervals from resampling the years (the
     years are the independent units: the origins of one year share its weather)."""
+    years = sorted({r["year"] for r in rows if r["source"] == model and r["month"] in months})
+    # The cell's rows once, so that each resample scans only them.
+    rows = [r for r in rows if r["source"] in (model, "climatology") and r["origins"] == origins
+            and r["month"] in months and r["lead_days"] == lead and r["quantity"] == quantity]
     point = pooled(rows, model, origins, months, lead, quantity)
     climatology = pooled(rows, "climatology", origins, months, lead, quantity)
     if point is None or climatology is None:
         return None
-    years = sorted({r["year"] for r in rows if r["source"] == model and r["month"] in months})
     rng = random.Random(seed)
     coverage, skill = [], []
     for _ in range(resamples):
