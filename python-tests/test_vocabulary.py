@@ -182,16 +182,17 @@ def test_exit_codes_and_error_lines_are_the_same_in_both_subcommands(lario_bin, 
 def test_forecast_takes_scenarios_and_the_older_samples(lario_bin, tmp_path):
     history = _history_csv(tmp_path / "history.csv")
     outputs = []
-    for option in ("--scenarios", "--samples"):
+    for option in ("--scenario-count", "--scenarios", "--samples"):
         out = tmp_path / f"{option[2:]}.json"
         done = _lario(lario_bin, "forecast", "--history", history, option, 7, "--horizon", 5, "--seed", 3, "--out", out)
         assert done.returncode == 0, done.stderr
         outputs.append(json.loads(out.read_text()))
     assert len(outputs[0]["samples"]) == 7 and all(len(path) == 5 for path in outputs[0]["samples"])
-    assert outputs[0]["samples"] == outputs[1]["samples"]
-    # The older name still works but is not advertised.
+    assert outputs[0]["samples"] == outputs[1]["samples"] == outputs[2]["samples"]
+    # The older names still work but are not advertised.
     help_text = _lario(lario_bin, "forecast", "--help").stdout
-    assert "--scenarios" in help_text and "--samples" not in help_text
+    assert "--scenario-count" in help_text
+    assert "--scenarios" not in help_text and "--samples" not in help_text
 
 
 # ---------------------------------------------------------------------------------------------

@@ -94,7 +94,16 @@ where
 fn check_counts(command: &Command) -> Result<(), (&'static str, String)> {
     match command {
         Command::Forecast(args) => {
-            counts::check_scenario_values("--scenarios", args.scenarios, "--horizon", args.horizon)
+            // The paths hold --horizon hourly plus --horizon-days daily steps.
+            let (name, steps) = if args.horizon_days > 0 {
+                (
+                    "(--horizon + --horizon-days)",
+                    args.horizon.saturating_add(args.horizon_days),
+                )
+            } else {
+                ("--horizon", args.horizon)
+            };
+            counts::check_scenario_values("--scenario-count", args.scenario_count, name, steps)
                 .map_err(|e| ("forecast", e))
         }
         // lario verify's K and H caps bound K·H below the cap by themselves.
@@ -253,44 +262,52 @@ mod tests {
 
     #[test]
     fn forecast_takes_scenarios_and_the_older_samples() {
-        for flag in ["--scenarios", "--samples"] {
+        for flag in ["--scenario-count", "--scenarios", "--samples"] {
             let cli = parse(&["lario", "forecast", "--history", "h.csv", flag, "17"]).unwrap();
             let Command::Forecast(args) = cli.command else {
                 panic!("not forecast")
             };
-            assert_eq!(args.scenarios, 17, "{flag}");
+            assert_eq!(args.scenario_count, 17, "{flag}");
         }
         let cli = parse(&["lario", "forecast", "--history", "h.csv"]).unwrap();
         let Command::Forecast(args) = cli.command else {
             panic!("not forecast")
         };
         assert_eq!(
-            args.scenarios,
+            args.scenario_count,
             lario::constants::PROPHET_UNCERTAINTY_SAMPLES
         );
         assert_eq!(args.horizon, lario::constants::HORIZON_STEPS);
-        // The command's default model is Prophet's (its agreement with Prophet is tested
-        // through it); --model selects the other, and an unknown one is a usage error.
-        assert_eq!(args.model, lario::forecast::ScenarioModel::ProphetHourly);
-        let cli = parse(&[
-            "lario",
-            "forecast",
-            "--history",
-            "h.csv",
-            "--model",
-            "prophet-daily-ar",
-        ])
-        .unwrap();
-        let Command::Forecast(args) = cli.command else {
-            panic!("not forecast")
-        };
-        assert_eq!(args.model, lario::forecast::ScenarioModel::ProphetDailyAr);
+        // The command's default model is the controller's; --scenario-model (or the older
+        // --model) selects the other, and an unknown one is a usage error.
+        assert_eq!(
+            args.scenario_model,
+            lario::controller::defaults::SCENARIO_MODEL
+        );
+        for flag in ["--scenario-model", "--model"] {
+            let cli = parse(&[
+                "lario",
+                "forecast",
+                "--history",
+                "h.csv",
+                flag,
+                "prophet-hourly",
+            ])
+            .unwrap();
+            let Command::Forecast(args) = cli.command else {
+                panic!("not forecast")
+            };
+            assert_eq!(
+                args.scenario_model,
+                lario::forecast::ScenarioModel::ProphetHourly
+            );
+        }
         let error = parse(&[
             "lario",
             "forecast",
             "--history",
             "h.csv",
-            "--model",
+            "--scenario-model",
             "arima",
         ])
         .unwrap_err();
@@ -304,7 +321,7 @@ mod tests {
             .render_long_help()
             .to_string();
         assert!(
-            help.contains("--scenarios") && !help.contains("--samples"),
+            help.contains("--scenario-count") && !help.contains("--samples"),
             "{help}"
         );
     }

@@ -210,7 +210,7 @@ fn a_forecast_past_the_size_cap_is_refused_before_it_allocates() {
     let stderr = String::from_utf8_lossy(&done.stderr);
     assert_eq!(done.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains("--scenarios") && stderr.contains("supported"),
+        stderr.contains("--scenario-count") && stderr.contains("supported"),
         "{stderr}"
     );
 }
@@ -977,14 +977,25 @@ fn counts_past_their_caps_are_refused_naming_the_option_and_the_cap() {
             "--repeat",
         ),
         (
-            &["forecast", "--history", "h.csv", "--scenarios", "100001"],
-            "--scenarios",
+            &[
+                "forecast",
+                "--history",
+                "h.csv",
+                "--scenario-count",
+                "100001",
+            ],
+            "--scenario-count",
         ),
         (
             &["forecast", "--history", "h.csv", "--horizon", "8761"],
             "--horizon",
         ),
-        (&["verify", "--scenarios", "1000000000"], "--scenarios"),
+        (
+            &["verify", "--scenario-count", "1000000000"],
+            "--scenario-count",
+        ),
+        // The former name is a hidden alias: clap's message names the option itself.
+        (&["verify", "--scenarios", "1000000000"], "--scenario-count"),
         (
             &["verify", "--ar-order", "18446744073709551615"],
             "--ar-order",
