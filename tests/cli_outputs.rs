@@ -15,7 +15,25 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn lario() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_lario"))
+    let mut command = Command::new(env!("CARGO_BIN_EXE_lario"));
+    with_default_signals(&mut command);
+    command
+}
+
+/// Children start with SIGINT and SIGTERM at their default action whatever this test process
+/// inherited: a shell that starts the tests in the background without job control (`make test &`,
+/// nohup) leaves SIGINT ignored, the children would inherit that, and lario rightly keeps an
+/// ignored signal ignored (lario::cli_io::interrupt::install), so a test that signals a child
+/// would see it finish instead.
+fn with_default_signals(command: &mut Command) -> &mut Command {
+    // SAFETY: signal(2) is async-signal-safe, so it may run between fork and exec.
+    unsafe {
+        command.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            libc::signal(libc::SIGTERM, libc::SIG_DFL);
+            Ok(())
+        })
+    }
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -911,7 +929,7 @@ fn a_signal_removes_a_named_temporary_file() {
     let out = dir.join("result.json");
     for (signal, number) in [("INT", libc::SIGINT), ("TERM", libc::SIGTERM)] {
         std::fs::write(&out, "previous\n").unwrap();
-        let mut child = Command::new(std::env::current_exe().unwrap())
+        let mut child = with_default_signals(&mut Command::new(std::env::current_exe().unwrap()))
             .args([
                 "--exact",
                 "a_signal_removes_a_named_temporary_file",
