@@ -971,7 +971,7 @@ fn a_signal_removes_a_named_temporary_file() {
 #[test]
 fn counts_past_their_caps_are_refused_naming_the_option_and_the_cap() {
     let dir = scratch("counts");
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 10] = [
         (
             &["solve", "--input", "p.json", "--repeat", "1000000000"],
             "--repeat",
