@@ -57,7 +57,10 @@ def test_the_small_benchmark_runs_what_the_fmus_take_and_says_why_not_the_rest(s
     report = (out / "report.md").read_text()
     assert "## Not run, and why" in report and "runs past start_date" in report
     assert "`sop`: not run on any case: not in this controller FMU" in report
-    assert "`perfect-foresight`: not run on any case" in report and "no `bound` command" in report
+    # The lario binary has the bound command since lario bound landed; the benchmark does not
+    # read its results yet (lario_cosim.benchmark.bound), and the report says so.
+    assert ("`perfect-foresight`: not run on any case: `lario bound` exists, but this benchmark does not "
+            "read its results yet") in report
     assert "## Paired statistics over the calendar years" in report
     for name in ("pareto.png", "per_year.png"):
         assert (out / name).stat().st_size > 10_000

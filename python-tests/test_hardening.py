@@ -371,3 +371,9 @@ def test_a_swallowed_interrupt_still_ends_the_command():
         with pytest.raises(interrupts.Interrupted):
             interrupts.checkpoint()
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    # The block's signal ended its command; nothing after it raises for it (the session's
+    # next tests ran into it through `deferred` before this rule).
+    assert interrupts.received() is None
+    interrupts.checkpoint()
+    with interrupts.deferred():
+        pass

@@ -183,11 +183,14 @@ def check_fmu(fmu: str | Path, option: str, model: str) -> None:
 
 def check_names(args: argparse.Namespace) -> None:
     """ValueError unless --strategies and --scenario-models name at least one known name each."""
+    from .closed_loop import HISTORICAL
+
     strategies = parse_strategies(args.strategies)
-    unknown = [s for s in strategies if s not in STRATEGY_CODES]
+    known = [*STRATEGY_CODES, HISTORICAL] if args.command == "simulate" else list(STRATEGY_CODES)
+    unknown = [s for s in strategies if s not in known]
     if not strategies or unknown:
         what = " names no strategy" if not strategies else f": unknown strategies {unknown}"
-        raise ValueError(f"--strategies {args.strategies!r}{what}; choose all or from {', '.join(STRATEGY_CODES)}")
+        raise ValueError(f"--strategies {args.strategies!r}{what}; choose all or from {', '.join(known)}")
     models = parse_models(args.scenario_models)
     unknown = [m for m in models if m not in SCENARIO_MODELS]
     if not models or unknown:

@@ -104,7 +104,9 @@ def exit_while_starting() -> None:
 @contextlib.contextmanager
 def raising() -> Iterator[None]:
     """Within the block SIGINT and SIGTERM raise `Interrupted`; the previous handlers are put
-    back at its end."""
+    back at its end, and the signals it received are forgotten (they ended its command: a later
+    `deferred` or `checkpoint` in the same process, a test's or a library caller's, must not
+    raise for them)."""
     previous = {s: signal.getsignal(s) for s in _handled()}
     _received.clear()
     for signum in previous:
@@ -114,6 +116,7 @@ def raising() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+        _received.clear()
 
 
 def _raises(handler) -> bool:
