@@ -14,6 +14,8 @@ import subprocess
 import numpy as np
 import pytest
 
+from lario_cosim import paths
+
 cp = pytest.importorskip("cvxpy", reason="cvxpy is not installed (pip install -r python-tests/requirements.txt)")
 
 AREA_M2 = 145.9e6  # lake-como-model.md §1
@@ -96,7 +98,7 @@ def test_the_last_program_has_cvxpys_optimum(lario_bin, lake_data_dir, tmp_path,
         [str(lario_bin), "bound", "--start", start, "--days", str(days), "--flood-weight", flood_weight,
          "--quiet", "--out", str(out)],
         check=True,
-        env={"LARIO_DATA": str(lake_data_dir), "PATH": "/usr/bin:/bin"},
+        env={paths.DATA_ENV: str(lake_data_dir), "PATH": "/usr/bin:/bin"},
     )
     result = json.loads(out.read_text())
     window = result["windows"][0]
