@@ -218,12 +218,10 @@ def test_a_nan_input_is_an_error_naming_it(controller_fmu):
     [
         ({"horizon": 0}, "parameter horizon = 0 is outside its declared range [1, 48]"),
         ({"horizon": 49}, "parameter horizon = 49 is outside its declared range [1, 48]"),
-        ({"strategy": 7}, "parameter strategy = 7"),
         ({"release_min": 100.0, "release_max": 50.0}, "parameter release_max = 50"),
         ({"scenario_count": 0, "epsilon": 1.5}, "parameter epsilon = 1.5"),
         ({"history_file": "missing.csv"}, "missing.csv"),
         ({"demand_file": "nope.txt"}, "nope.txt"),
-        ({"solver": "simplex"}, "parameter solver"),
     ],
 )
 def test_bad_parameters_and_resources_fail_initialization_with_a_message(controller_fmu, parameters, needle):
@@ -234,6 +232,32 @@ def test_bad_parameters_and_resources_fail_initialization_with_a_message(control
         with pytest.raises(FMICallException):
             ctrl.slave.exitInitializationMode()
         assert needle in ctrl.messages(), ctrl.messages()
+    finally:
+        ctrl.free()
+
+
+@pytest.mark.parametrize("name, code, type_name", [("strategy", 7, "Strategy"), ("solver", 9, "Solver")])
+def test_an_enumeration_code_outside_its_items_is_refused_when_set(controller_fmu, name, code, type_name):
+    # The integer a master sets directly (past Slave.set's check, the next test): the FMU refuses
+    # it at once with fmi2Error, naming the items.
+    ctrl = Slave(controller_fmu, "mpc")
+    try:
+        with pytest.raises(FMICallException):
+            ctrl.slave.setInteger([ctrl.vr(name)], [code])
+        assert f"{name} = {code} is not an item of its Enumeration {type_name}: 0 " in ctrl.messages()
+    finally:
+        ctrl.free()
+
+
+def test_slave_refuses_an_enumeration_item_the_type_does_not_have_naming_the_items(controller_fmu):
+    ctrl = Slave(controller_fmu, "mpc")
+    try:
+        for name, value in (("solver", "simplex"), ("strategy", 7)):
+            with pytest.raises(ValueError, match=rf"{name} = {value!r} is not an item of its type \w+: 0 "):
+                ctrl.set(**{name: value})
+        ctrl.set(solver="clarabel", strategy=1)
+        ctrl.slave.enterInitializationMode()
+        assert (ctrl.get("solver"), ctrl.get("strategy")) == (2, 1)
     finally:
         ctrl.free()
 

@@ -47,14 +47,17 @@ def test_simulate_refuses_out_of_range_options_before_instantiating(controller_f
     assert not (tmp_path / "run").exists()
 
 
-def test_an_fmu_parameter_error_prints_the_fmus_message_without_a_traceback(controller_fmu, reservoir_fmu, tmp_path,
-                                                                             capsys):
+def test_an_unknown_solver_is_refused_in_one_line_naming_the_items_before_any_run(controller_fmu, reservoir_fmu,
+                                                                                 tmp_path, capsys):
+    # solver is an FMI Enumeration: its items are read from the FMU's modelDescription, so an
+    # unknown name is a usage error (exit 2) before the FMUs are instantiated.
     code, err = run_cli(capsys, "simulate", "--strategies", "scenario", "--hours", "2", "--solver", "no-such-solver",
                         "--out", str(tmp_path / "run"), "--controller", str(controller_fmu),
                         "--reservoir", str(reservoir_fmu), "--quiet")
-    assert code == 1
-    assert "fmi2ExitInitializationMode" in err and "parameter solver" in err
-    assert "Traceback" not in err
+    assert code == 2
+    assert ("parameter solver = 'no-such-solver' is not one of structured+clarabel, structured, clarabel "
+            "(the items of solver's type Solver in ScenarioMPC.fmu)") in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert not (tmp_path / "run").exists()
     assert not list(tmp_path.glob(".run.partial-*")), "the failed run's folder was left behind"
 

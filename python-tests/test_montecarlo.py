@@ -315,8 +315,9 @@ def test_bad_input_is_refused_with_a_clear_error(fmus, tmp_path):
         prepare(CampaignConfig(**{**SMALL, "hours": 0}), tmp_path, fmus[0])
     with pytest.raises(CampaignError, match="unknown scenario models"):
         prepare(CampaignConfig(**{**SMALL, "scenario_models": ["arima"]}), tmp_path, fmus[0])
-    # A parameter the controller rejects stops the campaign before any task, with the FMU's reason.
-    with pytest.raises(CampaignError, match='unknown solver "no-such-solver"'):
+    # A parameter the controller rejects stops the campaign before any task, with the reason (for
+    # an Enumeration, the items its type declares in the FMU's modelDescription).
+    with pytest.raises(CampaignError, match="solver = 'no-such-solver' is not an item of its type Solver"):
         prepare(CampaignConfig(**{**SMALL, "controller_parameters": {"solver": "no-such-solver"}}), tmp_path, fmus[0])
     assert not list(tmp_path.iterdir())
 

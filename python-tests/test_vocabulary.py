@@ -433,13 +433,21 @@ def test_only_paths_reads_the_environment_or_builds_binary_paths():
     # string literals in lario_cosim/paths.py only; everything else asks it.
     owned = {paths.DATA_ENV, paths.BINARY_ENV, paths.DIST.relative_to(paths.REPO_ROOT).parts[0],
              paths.RELEASE_BINARY.relative_to(paths.REPO_ROOT).parts[0]}
+    # A mapping key or a subscript ('{"target": …}', 't["target"]': lario verify's JSON rows name
+    # their target) is a word, not a path, and is not counted.
     hits = []
     for root in ("python", "python-tests", "scripts"):
         for path in sorted((ROOT / root).rglob("*.py")):
             if path.name == "paths.py":
                 continue
-            for token in tokenize.generate_tokens(io.StringIO(path.read_text()).readline):
-                if token.type == tokenize.STRING and token.string.strip("'\"") in owned:
+            tokens = [t for t in tokenize.generate_tokens(io.StringIO(path.read_text()).readline)
+                      if t.type not in (tokenize.NL, tokenize.NEWLINE, tokenize.COMMENT)]
+            for before, token, after in zip([None, *tokens], tokens, [*tokens[1:], None]):
+                if token.type != tokenize.STRING or token.string.strip("'\"") not in owned:
+                    continue
+                key = after is not None and (after.string == ":" or (
+                    after.string == "]" and before is not None and before.string == "["))
+                if not key:
                     hits.append(f"{path.relative_to(ROOT)}:{token.start[0]}: {token.line.strip()}")
     assert not hits, hits
 
