@@ -89,6 +89,26 @@ pub const RELEASE_MIN_M3S: f64 = 0.0;
 pub const LEVEL_2000_01_01_M: f64 = 0.025;
 
 // ---------------------------------------------------------------------------------------------
+// Physical ranges of the FMUs' measured inputs and tables (README, "Inputs outside their
+// physical range"): declared as the variables' min and max, enforced by the FMI core at every
+// set; the tables' values are checked against the same ranges when they are read.
+// ---------------------------------------------------------------------------------------------
+
+/// The range of a lake level \[m, on the gauge\]: the range every level parameter of both FMUs
+/// already has (`level_start`, `h0`, `dry_level`, `flood_level`, `level_floor`). Lake Como's
+/// daily record spans −0.705 m to 2.640 m (SOURCE.md §A, `water_level_train.csv`); a level
+/// outside ±10 m is a wrong unit or datum (centimetres, or metres above sea level), not a
+/// measurement.
+pub const LEVEL_RANGE_M: (f64, f64) = (-10.0, 10.0);
+
+/// The largest flow an inflow or demand may be \[m³/s\] (inputs and tables): the bound the
+/// ensemble inputs already had, far above any river's flow (Lake Como's largest daily mean
+/// inflow in the record is 1849.7 m³/s, SOURCE.md §A), so that only a wrong unit (m³/h is
+/// 3600 times m³/s) or a corrupt value is refused. Flows are at least 0: the record's inflows
+/// and demands are all positive (minimum 3.2 m³/s, `water_inflow_train.csv`).
+pub const FLOW_MAX_M3S: f64 = 1e6;
+
+// ---------------------------------------------------------------------------------------------
 // Scenario generator (src/forecast): Prophet's defaults. Source: prophet 1.5.0,
 // `python/prophet/forecaster.py` (constructor defaults, `set_auto_seasonalities`,
 // `sample_predictive_trend_vectorized`) and `stan/prophet.stan` (priors), as summarised in

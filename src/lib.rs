@@ -17,6 +17,7 @@
 //! - [`verify`]: forecast verification of the scenario models on the record (`lario verify`).
 //! - [`data`]: readers of the Lake Como record and the synthetic default.
 //! - [`constants`]: every number taken from the paper or the lake model, with its source.
+//! - [`text`]: values as messages echo them, capped.
 
 pub mod constants;
 pub mod controller;
@@ -27,5 +28,6 @@ pub mod fmi3;
 pub mod forecast;
 pub mod models;
 pub mod mpc;
+pub mod text;
 pub mod time;
 pub mod verify;

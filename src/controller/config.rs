@@ -66,7 +66,7 @@ pub const ENSEMBLE_MEMBERS_MAX: usize = 50;
 /// The largest ensemble inflow the controller accepts \[m³/s\] (the declared maximum of the
 /// `ensemble[m,h]` inputs): far above any river inflow, so that only a wrong unit or a
 /// corrupt value is refused.
-pub const ENSEMBLE_INFLOW_MAX_M3S: f64 = 1e6;
+pub const ENSEMBLE_INFLOW_MAX_M3S: f64 = crate::constants::FLOW_MAX_M3S;
 
 /// The largest ensemble weight (the declared maximum of `ensemble_weights[m]`): weights are
 /// relative, and with this cap the sum of [`ENSEMBLE_MEMBERS_MAX`] of them stays finite.
@@ -364,6 +364,12 @@ impl ControllerConfig {
             "control_step",
             self.problem.dt_s,
             "> 0",
+        )?;
+        check(
+            self.test_scenarios <= SCENARIO_COUNT_MAX,
+            "test_scenarios",
+            self.test_scenarios,
+            &format!("0 to {SCENARIO_COUNT_MAX} (the fresh scenarios are one scenario buffer)"),
         )?;
         check(
             self.retrain_interval >= 1,

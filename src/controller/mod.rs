@@ -13,9 +13,12 @@
 //! 4. reports the plan, whose first move is the release decision for [t, t + Δt), with the
 //!    step's diagnostics.
 //!
-//! [`Controller::advance`] takes a communication step of several control periods, one step
-//! per period with the inputs held; [`Controller::first_plan`] is the plan a master can read
-//! before the first step, made without changing the controller.
+//! [`Controller::advance`] takes a communication step of any length on the controller's own
+//! clock ([`Clock`]): one step at each multiple of Δt from the start that falls in it, with the
+//! inputs held, and the decision held between two of them (a step of 1800 s plans every other
+//! step; one of 15 552 s plans at t, t + Δt, …, t + 4Δt and holds the fifth period's decision
+//! over its last 1152 s); [`Controller::first_plan`] is the plan a master can read before the
+//! first step, made without changing the controller.
 //!
 //! The ScenarioMPC FMU (`crate::models::scenario_mpc`) maps its variables to
 //! [`ControllerConfig`], [`StepInput`] and [`StepReport`] and does nothing else.
@@ -36,6 +39,7 @@ pub use config::{
 };
 pub use horizon::{Calendar, DayOfYearTable};
 
+use crate::text::{short_count, short_number};
 use crate::forecast::sample::{
     percentile_of_sorted, INTERVAL_LOWER_PERCENTILE, INTERVAL_UPPER_PERCENTILE,
 };
@@ -168,6 +172,9 @@ pub struct StepReport {
     pub sample_time_s: f64,
     /// What the scenarios guarantee about the plan, and its empirical check.
     pub assessment: Assessment,
+    /// The plans of the communication step this report ends ([`Controller::advance`]; 1 for
+    /// [`Controller::step`]).
+    pub plans: usize,
 }
 
 /// The controller: Algorithm 1 (see the module documentation).
@@ -183,6 +190,7 @@ pub struct Controller {
     demand: DayOfYearTable,
     forecaster: ForecasterSlot,
     planner: ReleasePlanner,
+    clock: Clock,
 }
 
 impl Controller {
@@ -228,6 +236,7 @@ impl Controller {
                 demand: data.demand,
                 forecaster: ForecasterSlot(forecaster),
                 planner,
+                clock: Clock::default(),
             },
             start,
         ))
@@ -270,6 +279,9 @@ impl Controller {
                 self.config.strategy.name()
             )));
         }
+        self.clock
+            .check(self.config.problem.dt_s)
+            .map_err(|why| restored(format!("clock {why}")))?;
         self.planner
             .check_horizon(self.config.horizon_steps)
             .map_err(restored)
@@ -312,61 +324,108 @@ impl Controller {
         &self.calendar
     }
 
-    /// The number of control periods in a communication step of `step_s`, or the error that
-    /// states the rule: a whole multiple (1, 2, 3, ...) of the control step.
-    pub fn periods_in(&self, step_s: f64) -> Result<usize, ControllerError> {
-        let control_step_s = self.config.problem.dt_s;
-        let periods = (step_s / control_step_s).round();
-        // The absolute part absorbs the rounding of importers that compute t + h from t.
-        let tolerance = 1e-6 + 1e-12 * step_s.abs();
-        if !(step_s.is_finite()
-            && periods >= 1.0
-            && (step_s - periods * control_step_s).abs() <= tolerance)
-        {
+    /// The control periods a communication step from `time_s` by `step_s` plans: the number of
+    /// the controller's plan times (see [`Clock`]) in [t, t + h), and the first of them (t
+    /// itself when a plan time is within the clock's tolerance of it). Refused: a step that
+    /// plans more than [`MAX_PERIODS_PER_STEP`] periods, and a clock that does not fit the
+    /// communication point (a corrupt FMU state: its next plan time is before t, or more than
+    /// a control step after it).
+    pub fn plans_in(&self, time_s: f64, step_s: f64) -> Result<(usize, f64), ControllerError> {
+        let dt_s = self.config.problem.dt_s;
+        if !(time_s.is_finite() && step_s.is_finite() && step_s > 0.0) {
             return Err(ControllerError::Step(format!(
-                "the communication step {step_s} s must be a whole multiple (1, 2, 3, ...) of the \
-                 control step {control_step_s} s: the controller plans once per control step"
+                "the communication step from t = {} s by {} s is not a finite positive step",
+                short_number(time_s),
+                short_number(step_s)
             )));
         }
-        if periods > MAX_PERIODS_PER_STEP as f64 {
+        let tolerance = self.clock.tolerance_s(time_s, step_s);
+        let next_s = self.clock.next_plan_s(time_s, dt_s);
+        if next_s < time_s - tolerance || next_s > time_s + dt_s + tolerance {
             return Err(ControllerError::Step(format!(
-                "the communication step {step_s} s spans {periods:e} control steps of \
-                 {control_step_s} s, more than the {MAX_PERIODS_PER_STEP} one doStep may take \
-                 (each plans once)"
+                "the controller's next plan time {} s does not follow the communication point \
+                 {} s (it plans every {dt_s} s from {} s): a corrupt FMU state",
+                short_number(next_s),
+                short_number(time_s),
+                short_number(self.clock.origin_s.unwrap_or(time_s))
             )));
         }
-        Ok(periods as usize)
+        let first_s = if (next_s - time_s).abs() <= tolerance {
+            time_s
+        } else {
+            next_s
+        };
+        let plans = ((time_s + step_s - tolerance - first_s) / dt_s).ceil().max(0.0);
+        if plans > MAX_PERIODS_PER_STEP as f64 {
+            return Err(ControllerError::Step(format!(
+                "the communication step {} s from t = {} s spans {} control periods of {dt_s} s, \
+                 more than the {MAX_PERIODS_PER_STEP} one doStep may take (each plans once)",
+                short_number(step_s),
+                short_number(time_s),
+                short_count(plans)
+            )));
+        }
+        Ok((plans as usize, first_s))
     }
 
-    /// A communication step of one or more control periods (see [`Controller::periods_in`]):
-    /// one [`Controller::step`] per period, at t, t + Δt, …, with the inputs held (the same
-    /// level, inflow, demand and forecast in each), so the history advances one control period
-    /// at a time. Reports the last period's plan, whose first move is the latest decision,
-    /// with the timings summed over the periods. With one period this is exactly
-    /// [`Controller::step`].
-    pub fn advance(&mut self, input: &StepInput<'_>) -> Result<StepReport, ControllerError> {
-        let periods = self.periods_in(input.step_s)?;
+    /// A communication step [t, t + h) of any length, on the controller's own clock: one
+    /// [`Controller::step`] at each of its plan times in the step (every control period Δt from
+    /// the first communication point; see [`Controller::plans_in`]), with the level, demand and
+    /// forecast of `input` held, and the decision held between plan times. The inflow of a plan
+    /// is the mean of the inflow measurements since the previous plan, each weighted by the
+    /// time it covers after that plan (the `inflow` input at a communication point is the mean
+    /// over the communication step that ended there; after t it is held): with steps of Δt, or
+    /// whole multiples of it, that is the input itself, exactly. Reports the last plan of the
+    /// step with the timings summed over its plans and [`StepReport::plans`] set, or `None`
+    /// when no plan time falls in the step (the previous decision holds).
+    pub fn advance(&mut self, input: &StepInput<'_>) -> Result<Option<StepReport>, ControllerError> {
         let dt_s = self.config.problem.dt_s;
+        let (plans, first_s) = self.plans_in(input.time_s, input.step_s)?;
+        let mut clock = std::mem::take(&mut self.clock);
+        clock.start(input.time_s, dt_s);
+        clock.measure(input.inflow_m3s, input.time_s, dt_s);
         let (mut refit_s, mut sample_s, mut solve_s) = (0.0, 0.0, 0.0);
-        let mut last = None;
-        for j in 0..periods {
-            let report = self.step(&StepInput {
-                time_s: input.time_s + j as f64 * dt_s,
+        let mut last: Option<StepReport> = None;
+        let mut outcome = Ok(());
+        for j in 0..plans {
+            let plan_s = first_s + j as f64 * dt_s;
+            // The input, held from t, stands for the inflow of [t, plan time).
+            clock.measure(input.inflow_m3s, plan_s, dt_s);
+            let inflow_m3s = clock.take_mean(plan_s).unwrap_or(input.inflow_m3s);
+            match self.step(&StepInput {
+                time_s: plan_s,
                 step_s: dt_s,
+                inflow_m3s,
                 ..*input
-            })?;
-            refit_s += report.refit_time_s;
-            sample_s += report.sample_time_s;
-            solve_s += report.plan.solve_time_s;
-            last = Some(report);
+            }) {
+                Ok(report) => {
+                    refit_s += report.refit_time_s;
+                    sample_s += report.sample_time_s;
+                    solve_s += report.plan.solve_time_s;
+                    last = Some(report);
+                }
+                Err(e) => {
+                    outcome = Err(e);
+                    break;
+                }
+            }
         }
-        let mut report = last.ok_or_else(|| ControllerError::Step("no control period".into()))?;
-        if periods > 1 {
-            report.refit_time_s = refit_s;
-            report.sample_time_s = sample_s;
-            report.plan.solve_time_s = solve_s;
-        }
-        Ok(report)
+        self.clock = clock;
+        outcome?;
+        Ok(last.map(|mut report| {
+            if plans > 1 {
+                report.refit_time_s = refit_s;
+                report.sample_time_s = sample_s;
+                report.plan.solve_time_s = solve_s;
+            }
+            report.plans = plans;
+            report
+        }))
+    }
+
+    /// The controller's clock (its plan times and the inflow measured since the last plan).
+    pub fn clock(&self) -> &Clock {
+        &self.clock
     }
 
     /// The plan of the first control period, made when leaving initialization from the
@@ -441,6 +500,7 @@ impl Controller {
             sample_time_s,
             assessment,
             plan,
+            plans: 1,
         })
     }
 
@@ -648,6 +708,102 @@ impl Controller {
                     .map_err(|e| ControllerError::Step(e.to_string()))
             }
         }
+    }
+}
+
+/// The controller's own clock. A sampled controller in co-simulation plans at its own times,
+/// whatever the communication steps: at origin + k·Δt, k = 0, 1, …, where the origin is the
+/// first communication point (the experiment's start) and Δt the control step, and its
+/// decision holds in between. Between two plans it averages the inflow measurements, each
+/// weighted by the time it covers after the last plan, as the mean of the first one plus the
+/// weighted mean of the others' differences from it (so equal measurements give that value
+/// exactly, whatever the weights).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    /// The first plan time \[s\]; `None` before the first step.
+    pub origin_s: Option<f64>,
+    /// The plans made: the next is at origin + plans·Δt.
+    pub plans: u64,
+    /// The end of the time the measurements (or the last plan) cover \[s\].
+    measured_to_s: Option<f64>,
+    /// The first measurement since the last plan \[m³/s\].
+    first_m3s: Option<f64>,
+    /// The others' differences from it, times the time each covers \[m³\].
+    deviation_m3: f64,
+    /// The time the measurements since the last plan cover \[s\].
+    covered_s: f64,
+}
+
+impl Clock {
+    /// The tolerance of a plan time against a communication point: an importer's t + h may be
+    /// off by rounding.
+    fn tolerance_s(&self, time_s: f64, step_s: f64) -> f64 {
+        1e-6 + 1e-12 * (time_s.abs() + step_s.abs())
+    }
+
+    /// The next plan time \[s\] (`time_s` itself before the first step).
+    pub fn next_plan_s(&self, time_s: f64, dt_s: f64) -> f64 {
+        self.origin_s.unwrap_or(time_s) + self.plans as f64 * dt_s
+    }
+
+    /// Starts the clock at the first communication point.
+    fn start(&mut self, time_s: f64, dt_s: f64) {
+        if self.origin_s.is_none() {
+            self.origin_s = Some(time_s);
+            self.plans = 0;
+            // The first measurement is the mean over the period before the start.
+            self.measured_to_s = Some(time_s - dt_s);
+        }
+    }
+
+    /// Records the inflow `inflow_m3s` as the mean up to `until_s`, over the time since the
+    /// last measurement or plan (nothing when no time has passed).
+    fn measure(&mut self, inflow_m3s: f64, until_s: f64, dt_s: f64) {
+        let from_s = self.measured_to_s.unwrap_or(until_s - dt_s);
+        let covered_s = until_s - from_s;
+        if covered_s > 0.0 {
+            match self.first_m3s {
+                None => self.first_m3s = Some(inflow_m3s),
+                Some(first) => self.deviation_m3 += (inflow_m3s - first) * covered_s,
+            }
+            self.covered_s += covered_s;
+            self.measured_to_s = Some(until_s);
+        }
+    }
+
+    /// The mean inflow since the last plan, for the plan at `plan_s`, and the clock past it.
+    fn take_mean(&mut self, plan_s: f64) -> Option<f64> {
+        let mean = self.first_m3s.map(|first| {
+            if self.deviation_m3 == 0.0 {
+                first
+            } else {
+                first + self.deviation_m3 / self.covered_s
+            }
+        });
+        self.first_m3s = None;
+        self.deviation_m3 = 0.0;
+        self.covered_s = 0.0;
+        self.measured_to_s = Some(plan_s);
+        self.plans += 1;
+        mean
+    }
+
+    /// Checks a clock read back from an FMU state: finite times and sums.
+    fn check(&self, dt_s: f64) -> Result<(), String> {
+        let finite = [
+            self.origin_s.unwrap_or(0.0),
+            self.measured_to_s.unwrap_or(0.0),
+            self.first_m3s.unwrap_or(0.0),
+            self.deviation_m3,
+            self.covered_s,
+            self.plans as f64 * dt_s,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
+        if !finite || self.covered_s < 0.0 {
+            return Err("holds a non-finite time or measurement".into());
+        }
+        Ok(())
     }
 }
 

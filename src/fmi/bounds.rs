@@ -2,9 +2,11 @@
 //! XML declares (`Variable::min`/`max`, written by [`super::xml`]) are the bounds enforced:
 //! both read the same rows and cannot drift apart.
 //!
-//! - [`check_declared_bounds`]: every bounded parameter within its `[min, max]`, at
+//! - [`check_declared_bounds`]: every bounded parameter and input within its `[min, max]`, at
 //!   fmi2ExitInitializationMode and whenever an FMU state is restored or deserialized (a
-//!   state's bytes are input too, and may come from a file).
+//!   state's bytes are input too, and may come from a file). An input's range is also checked
+//!   at every set (`crate::fmi::cosimulation::real_value`), a parameter's only here, so
+//!   parameters may be set in any order.
 //! - [`check_step_advances`]: a communication step that moves time forward in floating point
 //!   and stays finite, for fmi2DoStep.
 //! - [`check_snapshot_times`]: the times a (deserialized) FMU state carries.
@@ -21,11 +23,11 @@ fn current_value(model: &dyn DynModel, variable: &Variable) -> Option<f64> {
     }
 }
 
-/// Checks every parameter of `variables` that declares a `min` or `max` against the value the
-/// model holds. The error names the parameter, its value and its declared range.
+/// Checks every parameter and input of `variables` that declares a `min` or `max` against the
+/// value the model holds. The error names the variable, its value and its declared range.
 pub fn check_declared_bounds(variables: &[Variable], model: &dyn DynModel) -> Result<(), String> {
     for variable in variables {
-        if variable.causality != Causality::Parameter
+        if !matches!(variable.causality, Causality::Parameter | Causality::Input)
             || (variable.min.is_none() && variable.max.is_none())
         {
             continue;
@@ -39,8 +41,14 @@ pub fn check_declared_bounds(variables: &[Variable], model: &dyn DynModel) -> Re
         // deserialized state could carry, is refused too.
         if !(min <= value && value <= max) {
             return Err(format!(
-                "parameter {} = {value} is outside its declared range [{}, {}]",
+                "{} {} = {} is outside its declared range [{}, {}]",
+                if variable.causality == Causality::Input {
+                    "input"
+                } else {
+                    "parameter"
+                },
                 variable.name,
+                crate::text::short_number(value),
                 fmt_bound(variable.min),
                 fmt_bound(variable.max)
             ));
@@ -50,7 +58,7 @@ pub fn check_declared_bounds(variables: &[Variable], model: &dyn DynModel) -> Re
 }
 
 fn fmt_bound(bound: Option<f64>) -> String {
-    bound.map_or_else(|| "unbounded".to_string(), |b| b.to_string())
+    bound.map_or_else(|| "unbounded".to_string(), crate::text::short_number)
 }
 
 /// Checks that a step of `step_s` from `time_s` is a finite step whose end is a later
@@ -75,7 +83,7 @@ pub fn check_step_advances(time_s: f64, step_s: f64) -> Result<(), String> {
 }
 
 /// Checks the times of an FMU state read back from bytes: finite, the stop time (if any) not
-/// before the start, the communication point not before the start.
+/// before the start, the communication point between the start and the stop time.
 pub fn check_snapshot_times(
     start_time: f64,
     stop_time: Option<f64>,
@@ -95,6 +103,11 @@ pub fn check_snapshot_times(
         if !(stop.is_finite() && stop >= start_time) {
             return Err(format!(
                 "its stop time {stop} is not a finite time after its start time {start_time}"
+            ));
+        }
+        if time > stop && !super::cosimulation::is_close(time, stop) {
+            return Err(format!(
+                "its communication point {time} is past its stop time {stop}"
             ));
         }
     }
@@ -127,5 +140,6 @@ mod tests {
         assert!(check_snapshot_times(0.0, None, -1.0).is_err());
         assert!(check_snapshot_times(0.0, Some(-1.0), 0.0).is_err());
         assert!(check_snapshot_times(0.0, Some(f64::INFINITY), 0.0).is_err());
+        assert!(check_snapshot_times(0.0, Some(10.0), 11.0).is_err());
     }
 }

@@ -327,8 +327,8 @@ pub fn check_settable(version: FmiVersion, state: State, v: &Variable) -> Result
     }
 }
 
-/// Before a read of `rows`: in Instantiated only start values exist, so a row without one is
-/// refused; in Initialization Mode a read of a computed variable (an output, a calculated
+/// Before a read of `rows`: in Instantiated and FMI 3.0's Configuration Mode only start values
+/// (and the parameters set so far) exist, so a row without one is refused; in Initialization Mode a read of a computed variable (an output, a calculated
 /// parameter, a local) brings the initial outputs up to date with every value set so far.
 /// Reading back a parameter or an input computes nothing, so it cannot fail on a parameter
 /// that is still to be corrected.
@@ -337,7 +337,7 @@ pub fn prepare_read<'a>(
     mut rows: impl Iterator<Item = &'a Variable>,
 ) -> Result<(), Failure> {
     match instance.state {
-        State::Instantiated => match rows.find(|v| !v.has_start()) {
+        State::Instantiated | State::ConfigurationMode => match rows.find(|v| !v.has_start()) {
             Some(v) => error(format!(
                 "{:?} has no start value and is computed in Initialization Mode; it cannot be \
                  read before Initialization Mode",
@@ -381,11 +381,66 @@ pub fn set_rows<T: Copy>(
     Ok(Status::Ok)
 }
 
-/// A Real value an importer may set: finite.
-pub fn finite(row: &Variable, value: f64) -> Result<(), String> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(format!("{} = {value} is not a finite number", row.name))
+/// A Real value an importer may set: finite, and, for an input, within the range the
+/// variable table declares (a parameter's range is checked when Initialization Mode ends, so
+/// that parameters may be set in any order; an input's value is used as soon as it is set).
+/// The error names the variable, the value (short, [`crate::text::short_number`]) and the
+/// range.
+pub fn real_value(row: &Variable, value: f64) -> Result<(), String> {
+    if !value.is_finite() {
+        return Err(format!("{} = {value} is not a finite number", row.name));
     }
+    if row.causality == Causality::Input {
+        check_input_range(row, value)?;
+    }
+    Ok(())
+}
+
+/// An input's value within its declared `[min, max]` (a NaN is refused too).
+pub fn check_input_range(row: &Variable, value: f64) -> Result<(), String> {
+    let min = row.min.unwrap_or(f64::NEG_INFINITY);
+    let max = row.max.unwrap_or(f64::INFINITY);
+    if min <= value && value <= max {
+        return Ok(());
+    }
+    let bound = |b: Option<f64>| b.map_or_else(|| "unbounded".into(), crate::text::short_number);
+    Err(format!(
+        "input {} = {} is outside its declared range [{}, {}]",
+        row.name,
+        crate::text::short_number(value),
+        bound(row.min),
+        bound(row.max)
+    ))
+}
+
+/// The longest String value an importer may set \[bytes\]: file names and dates are short, and
+/// a parameter is copied into the FMU state.
+pub const STRING_MAX_BYTES: usize = 4096;
+
+/// A String value an importer may set, one rule for every String variable (file names, dates):
+/// at most [`STRING_MAX_BYTES`], no leading or trailing whitespace and no control character.
+/// Nothing is trimmed or changed: a value that breaks the rule is refused with a message naming
+/// the variable and echoing the value capped ([`crate::text::echo`]). (Enumerations are set by
+/// code, so no name is parsed.)
+pub fn string_value(row: &Variable, value: &str) -> Result<(), String> {
+    let refuse = |why: &str| {
+        Err(format!(
+            "{} = {} is refused: {why}",
+            row.name,
+            crate::text::echo(value)
+        ))
+    };
+    if value.len() > STRING_MAX_BYTES {
+        return refuse(&format!(
+            "{} bytes, more than the {STRING_MAX_BYTES} a String variable takes",
+            value.len()
+        ));
+    }
+    if value.trim() != value {
+        return refuse("it has leading or trailing whitespace (String values are not trimmed)");
+    }
+    if value.chars().any(char::is_control) {
+        return refuse("it holds a control character");
+    }
+    Ok(())
 }

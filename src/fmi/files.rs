@@ -19,7 +19,7 @@ pub const MAX_RESOURCE_FILE_BYTES: u64 = 64 * 1024 * 1024;
 /// The path of `name` inside `dir`, checked: a relative name without `..`, which after
 /// resolving symbolic links still lies inside `dir`. `parameter` labels the errors.
 pub fn confine(dir: &Path, parameter: &str, name: &str) -> Result<PathBuf, String> {
-    let refuse = |why: &str| format!("parameter {parameter} = {name:?}: {why}");
+    let refuse = |why: &str| format!("parameter {parameter} = {}: {why}", crate::text::echo(name));
     if name.is_empty() {
         return Err(refuse("empty file name; name a file in resources/"));
     }

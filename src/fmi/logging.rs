@@ -127,7 +127,7 @@ impl Logger {
             return;
         }
         let category = to_c_string(category);
-        let message = to_c_string(message);
+        let message = to_c_string(&capped(message));
         match self.callback {
             None => {}
             Some(Sink::Fmi3(callback)) => {
@@ -196,6 +196,28 @@ impl Logger {
         }
         Ok(())
     }
+}
+
+/// The longest message passed to the importer \[bytes\]: every echo of a value is capped where
+/// it is made ([`crate::text`]), and this catches what a message could still carry (a long
+/// path, a parser's quote).
+pub const MESSAGE_MAX_BYTES: usize = 4096;
+
+/// `message`, cut at [`MESSAGE_MAX_BYTES`] (on a character boundary) with its length noted.
+pub fn capped(message: &str) -> std::borrow::Cow<'_, str> {
+    if message.len() <= MESSAGE_MAX_BYTES {
+        return message.into();
+    }
+    let mut cut = MESSAGE_MAX_BYTES;
+    while !message.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    format!(
+        "{}… (message of {} bytes cut at {MESSAGE_MAX_BYTES})",
+        &message[..cut],
+        message.len()
+    )
+    .into()
 }
 
 /// A C string of `text`, with interior NULs replaced so no message is lost.

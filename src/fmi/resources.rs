@@ -9,6 +9,14 @@
 //! Percent-escapes are decoded in every form. [`resource_path`] parses for either platform,
 //! so both are tested wherever the tests run; [`resources_from_uri`] uses the platform the
 //! library was built for.
+//!
+//! **One rule for both standards.** The location is absolute and names a folder: FMI 2.0's
+//! `fmuResourceLocation` as a `file:` URI ([`resources_from_uri`]), FMI 3.0's `resourcePath`
+//! as an absolute file-system path, or a `file:` URI decoded the same way
+//! ([`resources_from_path`]). A relative path or URI is refused at instantiation, in both: the
+//! standards pass absolute locations, and resolving a relative one against the importer's
+//! working directory would make the FMU read whatever files lie there. A location that is no
+//! folder is refused too.
 
 use std::path::PathBuf;
 
@@ -32,9 +40,44 @@ impl Platform {
     }
 }
 
-/// The resources folder named by `uri`, as a path of the platform the library runs on.
+/// The resources folder named by `uri` (FMI 2.0's `fmuResourceLocation`), as a path of the
+/// platform the library runs on: an absolute `file:` URI of a folder.
 pub fn resources_from_uri(uri: &str) -> Result<PathBuf, String> {
-    resource_path(uri, Platform::current()).map(PathBuf::from)
+    let dir = PathBuf::from(resource_path(uri, Platform::current())?);
+    if dir.is_dir() {
+        Ok(dir)
+    } else {
+        Err(format!(
+            "fmuResourceLocation {} is not a folder",
+            crate::text::echo(uri)
+        ))
+    }
+}
+
+/// The resources folder named by FMI 3.0's `resourcePath`: an absolute path of a folder (a
+/// trailing separator is usual), or a `file:` URI as FMI 2.0 passes it. A relative path is
+/// refused (see the module documentation).
+pub fn resources_from_path(path: &str) -> Result<PathBuf, String> {
+    if path.get(..5).is_some_and(|scheme| scheme.eq_ignore_ascii_case("file:")) {
+        return resources_from_uri(path)
+            .map_err(|e| e.replace("fmuResourceLocation", "resourcePath"));
+    }
+    let dir = PathBuf::from(path);
+    if !dir.is_absolute() {
+        return Err(format!(
+            "resourcePath {} is a relative path: FMI 3.0 passes the absolute path of the \
+             resources folder, and a relative one is not resolved against the working directory",
+            crate::text::echo(path)
+        ));
+    }
+    if dir.is_dir() {
+        Ok(dir)
+    } else {
+        Err(format!(
+            "resourcePath {} is not a folder",
+            crate::text::echo(path)
+        ))
+    }
 }
 
 /// The path that `uri` names on `platform`, or why it names none.
@@ -42,7 +85,7 @@ pub fn resource_path(uri: &str, platform: Platform) -> Result<String, String> {
     let scheme_end = uri
         .find(':')
         .filter(|&i| uri[..i].eq_ignore_ascii_case("file"))
-        .ok_or_else(|| format!("fmuResourceLocation {uri:?} is not a file: URI"))?;
+        .ok_or_else(|| format!("fmuResourceLocation {} is not a file: URI", crate::text::echo(uri)))?;
     let rest = &uri[scheme_end + 1..];
     let (host, path) = match rest.strip_prefix("//") {
         // An authority follows: empty or localhost for this machine, else a server's name.
@@ -56,23 +99,23 @@ pub fn resource_path(uri: &str, platform: Platform) -> Result<String, String> {
     };
     if !path.starts_with('/') {
         return Err(format!(
-            "fmuResourceLocation {uri:?} is not an absolute path"
+            "fmuResourceLocation {} is not an absolute path", crate::text::echo(uri)
         ));
     }
     let decoded = percent_decode(path)
-        .ok_or_else(|| format!("fmuResourceLocation {uri:?} has a bad %-escape"))?;
+        .ok_or_else(|| format!("fmuResourceLocation {} has a bad %-escape", crate::text::echo(uri)))?;
     match platform {
         Platform::Unix => match host {
             None => Ok(decoded),
             Some(host) => Err(format!(
-                "fmuResourceLocation {uri:?} names host {host:?}; only local files are supported"
+                "fmuResourceLocation {} names host {host:?}; only local files are supported", crate::text::echo(uri)
             )),
         },
         Platform::Windows => {
             let host = host
                 .map(|h| {
                     percent_decode(h)
-                        .ok_or_else(|| format!("fmuResourceLocation {uri:?} has a bad %-escape"))
+                        .ok_or_else(|| format!("fmuResourceLocation {} has a bad %-escape", crate::text::echo(uri)))
                 })
                 .transpose()?;
             Ok(windows_path(host.as_deref(), &decoded))
@@ -180,11 +223,35 @@ mod tests {
     #[test]
     fn the_platform_form_is_the_one_this_build_uses() {
         let uri = "file:///C:/x/resources";
-        let path = resources_from_uri(uri).unwrap();
+        let path = resource_path(uri, Platform::current()).unwrap();
         if cfg!(windows) {
-            assert_eq!(path, PathBuf::from(r"C:\x\resources"));
+            assert_eq!(path, r"C:\x\resources");
         } else {
-            assert_eq!(path, PathBuf::from("/C:/x/resources"));
+            assert_eq!(path, "/C:/x/resources");
         }
+    }
+
+    #[test]
+    fn both_standards_take_an_absolute_folder_and_refuse_a_relative_one() {
+        let dir = std::env::temp_dir();
+        let uri = format!("file://{}", dir.display());
+        assert_eq!(resources_from_uri(&uri).unwrap(), dir);
+        assert_eq!(resources_from_path(dir.to_str().unwrap()).unwrap(), dir);
+        assert_eq!(resources_from_path(&uri).unwrap(), dir);
+        for relative in ["resources", "./resources/", "../x"] {
+            let err = resources_from_path(relative).unwrap_err();
+            assert!(err.contains("is a relative path"), "{err}");
+        }
+        for relative in ["file:resources", "file:./resources"] {
+            assert!(resources_from_uri(relative).unwrap_err().contains("not an absolute path"));
+            assert!(resources_from_path(relative).unwrap_err().contains("resourcePath"));
+        }
+        let missing = dir.join("lario-no-such-folder");
+        assert!(resources_from_path(missing.to_str().unwrap())
+            .unwrap_err()
+            .contains("is not a folder"));
+        assert!(resources_from_uri(&format!("file://{}", missing.display()))
+            .unwrap_err()
+            .contains("is not a folder"));
     }
 }

@@ -176,7 +176,10 @@ pub fn check_range(name: &str, value: f64, min: f64, max: f64) -> Result<(), Str
         Ok(())
     } else {
         Err(format!(
-            "parameter {name} = {value} is outside its declared range [{min}, {max}]"
+            "parameter {name} = {} is outside its declared range [{}, {}]",
+            crate::text::short_number(value),
+            crate::text::short_number(min),
+            crate::text::short_number(max)
         ))
     }
 }

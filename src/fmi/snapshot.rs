@@ -21,6 +21,17 @@ pub struct Snapshot {
 }
 
 const MAGIC: &[u8; 8] = b"LARIOFMU";
+
+/// The call-sequence states an FMU state can be taken in (the get function's allowed states
+/// in either standard, without StepFailed, which lario never enters as it never returns
+/// Discard). A state that claims another (Error, Fatal, Configuration Mode), even with a
+/// correct checksum, is refused: restoring it would leave the instance unusable.
+const TAKEN_IN: [State; 4] = [
+    State::Instantiated,
+    State::InitializationMode,
+    State::StepComplete,
+    State::Terminated,
+];
 const FORMAT_VERSION: u32 = 1;
 
 impl Snapshot {
@@ -36,18 +47,26 @@ impl Snapshot {
         }
     }
 
-    /// Checks a state before it is restored or handed out from bytes: its times, and, for a
-    /// state past initialization (whose parameters `fmi2ExitInitializationMode` checked when
+    /// Checks a state before it is restored or handed out from bytes: its times, its
+    /// call-sequence state (one a state can be taken in), and, for a state past initialization (whose parameters `fmi2ExitInitializationMode` checked when
     /// it was taken), the declared bounds of its parameters and the model's own checks. A
     /// state from before initialization is checked when it is initialized, like any other.
     pub fn validate(&self, entry: &ModelEntry) -> Result<(), String> {
         let invalid = |why: String| format!("the FMU state is invalid: {why}");
         super::bounds::check_snapshot_times(self.start_time, self.stop_time, self.time)
             .map_err(invalid)?;
-        if matches!(
-            self.state,
-            State::Instantiated | State::InitializationMode | State::ConfigurationMode
-        ) {
+        if !TAKEN_IN.contains(&self.state) {
+            return Err(invalid(format!(
+                "it is in state {:?}, and a state is only taken in {}",
+                self.state,
+                TAKEN_IN
+                    .iter()
+                    .map(|s| format!("{s:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        if matches!(self.state, State::Instantiated | State::InitializationMode) {
             return Ok(());
         }
         super::bounds::check_declared_bounds((entry.variables)(), self.model.as_ref())

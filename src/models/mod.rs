@@ -23,6 +23,25 @@ crate::fmi2::export_fmi2! {
     pub mod c_api;
 }
 
+/// Checks that every value of a flow table is a possible flow, 0 to
+/// [`crate::constants::FLOW_MAX_M3S`]; the error names the parameter, the file and the first bad row
+/// (1-based, after the header).
+pub(crate) fn check_flows(parameter: &str, path: &std::path::Path, values: &[f64]) -> Result<(), String> {
+    match values
+        .iter()
+        .position(|v| !(0.0..=crate::constants::FLOW_MAX_M3S).contains(v))
+    {
+        None => Ok(()),
+        Some(i) => Err(format!(
+            "parameter {parameter}: {}, value {} = {} m3/s is not a possible flow (0 to {} m3/s)",
+            path.display(),
+            i + 1,
+            crate::text::short_number(values[i]),
+            crate::text::short_number(crate::constants::FLOW_MAX_M3S)
+        )),
+    }
+}
+
 /// Every model this library exports.
 pub fn registry() -> &'static [ModelEntry] {
     &MODELS

@@ -115,7 +115,7 @@ fn substeps(step_s: f64, max_substep_s: f64) -> Result<(usize, f64), String> {
 #[rustfmt::skip]
 static INPUTS_AND_OUTPUTS: [Variable; 8] = [
     var("release_decision", vr::RELEASE_DECISION, Input, Continuous, Start::Real(0.0), M3S, "Release decision u from the controller"),
-    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used unless inflow_from_table"),
+    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used unless inflow_from_table").bounded(0.0, k::FLOW_MAX_M3S),
     var("level", vr::LEVEL, Output, Continuous, Start::RealCalculated, M, "Lake level h (Malgrate gauge)"),
     var("storage", vr::STORAGE, Output, Continuous, Start::RealCalculated, Some("m3"), "Storage s = area (h - h0)"),
     var("release", vr::RELEASE, Output, Continuous, Start::RealCalculated, M3S, "Mean actual release over the last step"),
@@ -383,6 +383,7 @@ impl FmuModel for Reservoir {
             let (path, text) = resources.read_text("inflow_table", &self.p.inflow_table)?;
             let table = StepTable::parse_csv(&text, &path)
                 .map_err(|e| format!("parameter inflow_table: {e}"))?;
+            super::check_flows("inflow_table", &path, &table.values)?;
             if table.value_at(self.start_epoch_s).is_none() {
                 return Err(format!(
                     "inflow table {} does not cover start_date {}",

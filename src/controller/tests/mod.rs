@@ -574,7 +574,9 @@ fn a_step_of_several_control_periods_is_one_step_per_period_with_the_inputs_held
                 step_s: 3.0 * HOUR_S,
                 ..held
             })
-            .unwrap();
+            .unwrap()
+            .expect("a step of three periods plans");
+        assert_eq!(report.plans, 3);
         let singles: Vec<StepReport> = (0..3)
             .map(|j| {
                 single
@@ -608,59 +610,106 @@ fn a_step_of_one_control_period_is_exactly_a_step() {
     let mut stepped = advanced.clone();
     for k in 0..3 {
         assert_eq!(
-            numbers(&advanced.advance(&input(k, None)).unwrap()),
+            numbers(&advanced.advance(&input(k, None)).unwrap().unwrap()),
             numbers(&stepped.step(&input(k, None)).unwrap())
         );
     }
 }
 
+/// A controller stepped by `step_s` from 0 for `steps` communication steps with the same
+/// inputs at every point: what each doStep reported (None: no plan time in it).
+fn stepped_by(step_s: f64, steps: usize) -> Vec<Option<StepReport>> {
+    let mut controller = build(config(Strategy::Scenario));
+    (0..steps)
+        .map(|n| {
+            controller
+                .advance(&StepInput {
+                    time_s: n as f64 * step_s,
+                    step_s,
+                    ..input(0, None)
+                })
+                .unwrap()
+        })
+        .collect()
+}
+
 #[test]
-fn a_communication_step_that_is_not_a_whole_multiple_is_refused_with_the_rule() {
-    let mut controller = build(config(Strategy::DeterministicClimatology));
-    for step_s in [
-        5400.0,
-        15_552.0,
-        1800.0,
-        0.0,
-        -3600.0,
-        f64::NAN,
-        f64::INFINITY,
-    ] {
-        let err = controller
-            .advance(&StepInput {
-                step_s,
-                ..input(0, None)
-            })
-            .unwrap_err()
-            .to_string();
-        assert!(
-            err.contains("must be a whole multiple (1, 2, 3, ...) of the control step 3600 s"),
-            "{step_s}: {err}"
-        );
+fn any_communication_step_plans_on_the_controllers_own_clock() {
+    // With the same inputs everywhere, the plans do not depend on the communication steps:
+    // the plan at each multiple of the control step is the hourly run's.
+    let hourly = stepped_by(HOUR_S, 9);
+    let hour = |k: usize| numbers(hourly[k].as_ref().unwrap());
+    // 15 552 s = 4 periods and 1 152 s of the fifth: plans at 0, 1, 2, 3, 4 h, then at 5, 6, 7,
+    // 8 h (18 000 to 28 800 s lie in [15 552, 31 104)).
+    let long = stepped_by(15_552.0, 2);
+    let (first, second) = (long[0].as_ref().unwrap(), long[1].as_ref().unwrap());
+    assert_eq!((first.plans, second.plans), (5, 4));
+    assert_eq!(numbers(first), hour(4));
+    assert_eq!(numbers(second), hour(8));
+    // 1 800 s: a plan every other step, the decision held in between.
+    let half = stepped_by(1800.0, 6);
+    for (n, report) in half.iter().enumerate() {
+        match report {
+            Some(report) => {
+                assert_eq!(n % 2, 0, "step {n} planned");
+                assert_eq!(report.plans, 1);
+                assert_eq!(numbers(report), hour(n / 2), "step {n}");
+            }
+            None => assert_eq!(n % 2, 1, "step {n} did not plan"),
+        }
     }
-    // An importer's rounding of t + h - t is not a different step.
-    assert_eq!(controller.periods_in(4.0 * HOUR_S + 2e-9).unwrap(), 4);
-    assert_eq!(controller.periods_in(HOUR_S - 1e-9).unwrap(), 1);
-    // At most MAX_PERIODS_PER_STEP periods: 1e300 s passes the multiple test within its
-    // rounding, and would otherwise loop for ever.
+}
+
+#[test]
+fn between_two_plans_the_inflow_is_averaged_and_the_level_not_read() {
+    let mut halves = build(config(Strategy::Scenario));
+    let mut hours = halves.clone();
+    let at = |time_s: f64, step_s: f64, level_m: f64, inflow_m3s: f64| StepInput {
+        time_s,
+        step_s,
+        level_m,
+        inflow_m3s,
+        ..input(0, None)
+    };
+    halves.advance(&at(0.0, 1800.0, 0.02, 40.0)).unwrap().unwrap();
+    // A level read between two plans would change the plan: it is not read.
+    assert!(halves.advance(&at(1800.0, 1800.0, 9.0, 40.0)).unwrap().is_none());
+    // The hour [0, 3600) was measured as 40 over its first half and 50 over its second.
+    let averaged = halves.advance(&at(3600.0, 1800.0, 0.01, 50.0)).unwrap().unwrap();
+    hours.advance(&at(0.0, HOUR_S, 0.02, 40.0)).unwrap().unwrap();
+    let expected = hours.advance(&at(3600.0, HOUR_S, 0.01, 45.0)).unwrap().unwrap();
+    assert_eq!(numbers(&averaged), numbers(&expected));
     assert_eq!(
-        controller
-            .periods_in(MAX_PERIODS_PER_STEP as f64 * HOUR_S)
-            .unwrap(),
-        MAX_PERIODS_PER_STEP
+        halves.forecaster().unwrap().history().values(),
+        hours.forecaster().unwrap().history().values()
     );
-    for step_s in [
-        (MAX_PERIODS_PER_STEP + 1) as f64 * HOUR_S,
-        2778.0 * HOUR_S,
-        1e300,
+}
+
+#[test]
+fn one_communication_step_plans_at_most_744_periods_and_says_so() {
+    let controller = build(config(Strategy::DeterministicClimatology));
+    let max = MAX_PERIODS_PER_STEP as f64 * HOUR_S;
+    assert_eq!(controller.plans_in(0.0, max).unwrap(), (MAX_PERIODS_PER_STEP, 0.0));
+    // An importer's rounding of t + h - t is not a different step.
+    assert_eq!(controller.plans_in(0.0, 4.0 * HOUR_S + 2e-9).unwrap().0, 4);
+    assert_eq!(controller.plans_in(0.0, HOUR_S - 1e-9).unwrap().0, 1);
+    assert_eq!(controller.plans_in(0.0, 5400.0).unwrap().0, 2);
+    for (step_s, periods) in [
+        (max + HOUR_S, "spans 745 control periods"),
+        (max + 1.0, "spans 745 control periods"),
+        (1e300, "e296 control periods"),
     ] {
-        let err = controller.periods_in(step_s).unwrap_err().to_string();
+        let err = controller.plans_in(0.0, step_s).unwrap_err().to_string();
         assert!(
-            err.contains(&format!(
-                "more than the {MAX_PERIODS_PER_STEP} one doStep may take"
-            )),
+            err.contains(periods)
+                && err.contains(&format!("more than the {MAX_PERIODS_PER_STEP} one doStep may take")),
             "{step_s}: {err}"
         );
+        assert!(!err.contains("7.45e2"), "{err}");
+    }
+    for step_s in [0.0, -3600.0, f64::NAN, f64::INFINITY] {
+        let err = controller.plans_in(0.0, step_s).unwrap_err().to_string();
+        assert!(err.contains("not a finite positive step"), "{step_s}: {err}");
     }
 }
 

@@ -204,7 +204,8 @@ pub(crate) unsafe fn get_string(
     }
 }
 
-/// fmi2SetReal: every value must be finite.
+/// fmi2SetReal: every value must be finite, an input's within its declared range
+/// ([`core::real_value`]).
 ///
 /// # Safety
 ///
@@ -223,7 +224,7 @@ pub(crate) unsafe fn set_real(
             VarType::Real,
             (vr, nvr),
             value,
-            core::finite,
+            core::real_value,
             |m, r, v| m.set_real(r.vr, v),
         )
     }
@@ -279,7 +280,8 @@ pub(crate) unsafe fn set_boolean(
     }
 }
 
-/// fmi2SetString: every value must be a UTF-8 string.
+/// fmi2SetString: every value must be a UTF-8 string that keeps the core's rule
+/// ([`core::string_value`]).
 ///
 /// # Safety
 ///
@@ -293,7 +295,7 @@ pub(crate) unsafe fn set_string(
     let readable = |row: &Variable, p: fmi2String| {
         // SAFETY: part 2 for each string of the input array `value`, read during this call.
         match unsafe { c_str(p) } {
-            Some(_) => Ok(()),
+            Some(text) => core::string_value(row, text),
             None => Err(format!("the value for {} is NULL or not UTF-8", row.name)),
         }
     };

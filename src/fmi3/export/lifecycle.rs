@@ -11,7 +11,7 @@ use crate::fmi::ffi::{self, c_str, error, out_value, slice, Failure};
 use crate::fmi::instance::{FmiVersion, ModelEntry, State};
 use crate::fmi::logging::Logger;
 use crate::fmi::model::Resources;
-use crate::fmi::resources::resources_from_uri;
+use crate::fmi::resources::resources_from_path;
 use crate::fmi::Status;
 use crate::fmi3::table::{table_of, Causality3};
 use crate::fmi3::types::*;
@@ -22,8 +22,11 @@ pub fn get_version() -> *const c_char {
 }
 
 /// fmi3InstantiateCoSimulation over `models`: the instantiation token picks the model. Event
-/// mode and early return are refused (the FMUs declare neither); `visible` is ignored (no user
-/// interface); the intermediate-update callback is never called.
+/// mode is refused (the FMUs declare none); `earlyReturnAllowed` is accepted and never used
+/// (it permits an early return, and fmi3DoStep always completes its step, as
+/// `mightReturnEarlyFromDoStep="false"` declares); `visible` is ignored (no user interface);
+/// the intermediate-update callback is never called. The resource path follows the core's
+/// rule ([`crate::fmi::resources::resources_from_path`]): absolute, a relative one refused.
 ///
 /// # Safety
 ///
@@ -37,7 +40,7 @@ pub unsafe fn instantiate_co_simulation(
     _visible: fmi3Boolean,
     logging_on: fmi3Boolean,
     event_mode_used: fmi3Boolean,
-    early_return_allowed: fmi3Boolean,
+    _early_return_allowed: fmi3Boolean,
     _required_intermediate_variables: *const fmi3ValueReference,
     n_required_intermediate_variables: usize,
     instance_environment: fmi3InstanceEnvironment,
@@ -55,8 +58,6 @@ pub unsafe fn instantiate_co_simulation(
         };
         let refused = if event_mode_used != 0 {
             Some("eventModeUsed is not supported: the FMU has no Event Mode (hasEventMode=\"false\")")
-        } else if early_return_allowed != 0 {
-            Some("earlyReturnAllowed is not supported: fmi3DoStep always completes its step (mightReturnEarlyFromDoStep=\"false\")")
         } else if n_required_intermediate_variables != 0 {
             Some("requiredIntermediateVariables must be empty: the FMU has no Intermediate Update Mode")
         } else {
@@ -69,7 +70,7 @@ pub unsafe fn instantiate_co_simulation(
         // SAFETY: part 2 for the resource path.
         let resources = match unsafe { c_str(resource_path) } {
             None => Ok(Resources { dir: None }),
-            Some(path) => resource_dir(path).map(|dir| Resources { dir: Some(dir) }),
+            Some(path) => resources_from_path(path).map(|dir| Resources { dir: Some(dir) }),
         };
         // SAFETY: part 2 for the token.
         let token = unsafe { c_str(instantiation_token) };
@@ -93,20 +94,6 @@ pub unsafe fn instantiate_co_simulation(
         }
     })
     .unwrap_or(ptr::null_mut())
-}
-
-/// FMI 3.0 passes `resourcePath`, a file-system path to `resources/` (with a trailing
-/// separator), where FMI 2.0 passed a URI; a `file:` URI is accepted too.
-fn resource_dir(path: &str) -> Result<std::path::PathBuf, String> {
-    if path.starts_with("file:") {
-        return resources_from_uri(path);
-    }
-    let dir = std::path::PathBuf::from(path);
-    if dir.is_dir() {
-        Ok(dir)
-    } else {
-        Err(format!("resourcePath {path:?} is not a folder"))
-    }
 }
 
 /// fmi3FreeInstance.

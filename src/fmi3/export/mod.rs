@@ -72,8 +72,11 @@ mod allowed {
     pub const EXIT_INIT: &[State] = &[InitializationMode];
     pub const DO_STEP: &[State] = &[StepComplete];
     pub const TERMINATE: &[State] = &[StepComplete];
+    // Getters are allowed in Configuration Mode too (the Reference FMUs' masks allow them
+    // there): they read start values and the structural parameters set so far.
     pub const GET: &[State] = &[
         Instantiated,
+        ConfigurationMode,
         InitializationMode,
         StepComplete,
         Terminated,

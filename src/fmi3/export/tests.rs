@@ -323,3 +323,99 @@ fn dependencies_tell_what_the_model_declares() {
         fmi3FreeInstance(i);
     }
 }
+
+/// fmi3InstantiateCoSimulation of `model` with `resource_path` and `early_return_allowed`.
+fn instantiate_with(model: &str, resource_path: Option<&str>, early_return: bool) -> fmi3Instance {
+    let entry = crate::models::by_identifier(model).unwrap();
+    let name = CString::new("probe").unwrap();
+    let token = CString::new(entry.guid()).unwrap();
+    let path = resource_path.map(|p| CString::new(p).unwrap());
+    // SAFETY: valid strings and a logger of the right signature.
+    unsafe {
+        fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            path.as_ref().map_or(ptr::null(), |p| p.as_ptr()),
+            0,
+            0,
+            0,
+            early_return as fmi3Boolean,
+            ptr::null(),
+            0,
+            ptr::null_mut(),
+            Some(logger),
+            None,
+        )
+    }
+}
+
+#[test]
+fn early_return_allowed_is_accepted_and_a_step_still_completes() {
+    let i = instantiate_with("Reservoir", None, true);
+    assert!(!i.is_null(), "{}", last_log());
+    // SAFETY: an instance of this library, local buffers of the lengths passed.
+    unsafe {
+        assert_eq!(fmi3EnterInitializationMode(i, 0, 0.0, 0.0, 0, 0.0), fmi3OK);
+        assert_eq!(fmi3ExitInitializationMode(i), fmi3OK);
+        let (mut e, mut t, mut early, mut last) = (1u8, 1u8, 1u8, -1.0);
+        assert_eq!(
+            fmi3DoStep(i, 0.0, 3600.0, 1, &mut e, &mut t, &mut early, &mut last),
+            fmi3OK
+        );
+        assert_eq!((e, t, early, last), (0, 0, 0, 3600.0));
+        fmi3FreeInstance(i);
+    }
+}
+
+#[test]
+fn getters_work_in_configuration_mode_and_leave_it_usable() {
+    let i = instantiate("ScenarioMPC");
+    let horizon = vr_of("ScenarioMPC", "horizon");
+    let count = vr_of("ScenarioMPC", "scenario_count");
+    let strategy = vr_of("ScenarioMPC", "strategy");
+    let level = vr_of("ScenarioMPC", "level");
+    // SAFETY: an instance of this library, local buffers of the lengths passed.
+    unsafe {
+        assert_eq!(fmi3EnterConfigurationMode(i), fmi3OK);
+        assert_eq!(fmi3SetInt32(i, &horizon, 1, &12, 1), fmi3OK);
+        let (mut h, mut k, mut s, mut l) = (0, 0, -1i64, 0.0);
+        assert_eq!(fmi3GetInt32(i, &horizon, 1, &mut h, 1), fmi3OK, "{}", last_log());
+        assert_eq!(fmi3GetInt32(i, &count, 1, &mut k, 1), fmi3OK, "{}", last_log());
+        assert_eq!(fmi3GetInt64(i, &strategy, 1, &mut s, 1), fmi3OK, "{}", last_log());
+        assert_eq!(fmi3GetFloat64(i, &level, 1, &mut l, 1), fmi3OK, "{}", last_log());
+        assert_eq!((h, k, s, l), (12, 380, 0, 0.025));
+        // An output has no value before initialization: refused, as in Instantiated.
+        let decision = vr_of("ScenarioMPC", "release_decision");
+        assert_eq!(fmi3GetFloat64(i, &decision, 1, &mut l, 1), fmi3Error);
+        assert!(last_log().contains("no start value"), "{}", last_log());
+        fmi3FreeInstance(i);
+    }
+    let i = instantiate("ScenarioMPC");
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(fmi3EnterConfigurationMode(i), fmi3OK);
+        let mut h = 0;
+        assert_eq!(fmi3GetInt32(i, &horizon, 1, &mut h, 1), fmi3OK);
+        assert_eq!(fmi3ExitConfigurationMode(i), fmi3OK, "{}", last_log());
+        fmi3FreeInstance(i);
+    }
+}
+
+#[test]
+fn a_relative_resource_path_is_refused_as_fmi_2_0_refuses_a_relative_uri() {
+    let dir = std::env::temp_dir();
+    let absolute = format!("{}/", dir.display());
+    let i = instantiate_with("Reservoir", Some(&absolute), false);
+    assert!(!i.is_null(), "{}", last_log());
+    // SAFETY: an instance of this library.
+    unsafe { fmi3FreeInstance(i) };
+    for relative in ["resources/", "./resources", "file:resources"] {
+        let i = instantiate_with("Reservoir", Some(relative), false);
+        assert!(i.is_null(), "{relative}");
+        let message = last_log();
+        assert!(
+            message.contains("relative path") || message.contains("not an absolute path"),
+            "{relative}: {message}"
+        );
+    }
+}

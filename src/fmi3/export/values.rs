@@ -290,7 +290,7 @@ pub unsafe fn set_float64(
             FLOAT64,
             (vr, nvr),
             (values, n_values),
-            core::finite,
+            core::real_value,
             |m, r, v| m.set_real(r.vr, v),
         )
     }
@@ -408,7 +408,8 @@ pub unsafe fn set_boolean(
     }
 }
 
-/// fmi3SetString: every value a UTF-8 string.
+/// fmi3SetString: every value a UTF-8 string that keeps the core's rule
+/// ([`core::string_value`]).
 ///
 /// # Safety
 ///
@@ -423,7 +424,7 @@ pub unsafe fn set_string(
     let readable = |row: &Variable, p: fmi3String| {
         // SAFETY: part 2 for each string of the input array, read during this call.
         match unsafe { c_str(p) } {
-            Some(_) => Ok(()),
+            Some(text) => core::string_value(row, text),
             None => Err(format!("the value for {} is NULL or not UTF-8", row.name)),
         }
     };

@@ -75,6 +75,7 @@ struct Outputs {
     test_time_s: f64,
     external_min_level_m: f64,
     violation_weight: f64,
+    plan_time_s: f64,
 }
 
 impl Outputs {
@@ -103,7 +104,21 @@ impl Outputs {
             test_time_s: a.test_time_s,
             external_min_level_m: a.external_min_level_m,
             violation_weight: a.chance.violation_weight,
+            plan_time_s: self.plan_time_s,
         };
+    }
+}
+
+/// The time of the controller's last plan: its clock's previous plan time (`time_s`, the
+/// communication point, when that is within rounding of it).
+fn report_plan_time(controller: &Controller, time_s: f64) -> f64 {
+    let clock = controller.clock();
+    let dt_s = controller.control_step_s();
+    let last_s = clock.origin_s.unwrap_or(time_s) + (clock.plans.saturating_sub(1)) as f64 * dt_s;
+    if crate::fmi::cosimulation::is_close(last_s, time_s) {
+        time_s
+    } else {
+        last_s
     }
 }
 
@@ -255,6 +270,9 @@ impl ScenarioMpc {
         let (path, text) = resources.read_text(parameter, file)?;
         let values = parse_day_of_year_table(&text, &path)
             .map_err(|e| format!("parameter {parameter} ({what}): {e}"))?;
+        // A demand or a climatological inflow is a flow: impossible values are refused here,
+        // when Initialization Mode ends, not planned with.
+        super::check_flows(parameter, &path, &values)?;
         DayOfYearTable::new(what, values).map_err(|e| e.to_string())
     }
 
@@ -263,14 +281,16 @@ impl ScenarioMpc {
     /// may be anything a careless parameter named.
     fn read_history(resources: &Resources, file: &str) -> Result<History, String> {
         let (path, text) = resources.read_text("history_file", file)?;
-        parse_history_csv(&text, &path).map_err(|e| match e {
+        let history = parse_history_csv(&text, &path).map_err(|e| match e {
             ForecastError::CsvLine { path, line, .. } => format!(
                 "parameter history_file: {}, line {line}: expected `timestamp,value` (an \
                  ISO-8601 timestamp and a number, rows sorted by time, no duplicates)",
                 path.display()
             ),
             other => format!("parameter history_file: {other}"),
-        })
+        })?;
+        super::check_flows("history_file", &path, history.values())?;
+        Ok(history)
     }
 }
 
@@ -304,10 +324,11 @@ impl FmuModel for ScenarioMpc {
             .map(|v| Dependencies {
                 output: v.name,
                 feedthrough: Vec::new(),
-                initial: if v.name == "scenarios_used" {
-                    Parameters::scenario_count_settings()
-                } else {
-                    knowns.clone()
+                initial: match v.name {
+                    "scenarios_used" => Parameters::scenario_count_settings(),
+                    // The experiment's start time, which is no variable.
+                    "plan_time" => Vec::new(),
+                    _ => knowns.clone(),
                 },
             })
             .collect()
@@ -363,6 +384,7 @@ impl FmuModel for ScenarioMpc {
             vr::TEST_TIME => o.test_time_s,
             vr::EXTERNAL_MIN_LEVEL => o.external_min_level_m,
             vr::VIOLATION_WEIGHT => o.violation_weight,
+            vr::PLAN_TIME => o.plan_time_s,
             // `get`: a state restored from bytes before initialization may hold fewer values
             // (initialization refuses it); reading one is NaN, not a panic.
             r if (vr::FORECAST_1..vr::FORECAST_1 + HORIZON_MAX as u32).contains(&r) => self
@@ -499,6 +521,7 @@ impl FmuModel for ScenarioMpc {
             ));
         }
         self.out.record(&report, controller.config().lake.area_m2);
+        self.out.plan_time_s = start_time_s;
         self.planned_for = Some(inputs);
         Ok(())
     }
@@ -528,21 +551,30 @@ impl FmuModel for ScenarioMpc {
                 )),
             })
             .map_err(|e| e.to_string())?;
-        let day = controller.date_at(time_s);
+        let Some(report) = report else {
+            // No plan time in the step: the decision and the plan's diagnostics hold, and the
+            // step spent no time refitting, sampling, solving or checking.
+            let o = &mut self.out;
+            (o.solve_time_s, o.refit_time_s, o.sample_time_s, o.test_time_s) = (0.0, 0.0, 0.0, 0.0);
+            return Ok(StepOutcome::Ok);
+        };
+        let plan_time_s = report_plan_time(controller, time_s);
+        let day = controller.date_at(plan_time_s);
         self.out.record(&report, controller.config().lake.area_m2);
+        self.out.plan_time_s = plan_time_s;
         let plan = report.plan;
         let reason = plan.fallback_reason.unwrap_or_default();
         Ok(match plan.status {
             PlanStatus::Optimal => StepOutcome::Ok,
             PlanStatus::Degraded => {
                 log.warning(&format!(
-                    "t = {time_s} s ({day}): degraded plan from {}: {reason}",
+                    "t = {plan_time_s} s ({day}): degraded plan from {}: {reason}",
                     plan.backend
                 ));
                 StepOutcome::Warning(format!("degraded plan: {reason}"))
             }
             PlanStatus::Fallback => StepOutcome::Warning(format!(
-                "t = {time_s} s ({day}): the solver failed ({reason}); applying the fallback plan ({:?})",
+                "t = {plan_time_s} s ({day}): the solver failed ({reason}); applying the fallback plan ({:?})",
                 plan.fallback_source
             )),
         })
@@ -550,6 +582,9 @@ impl FmuModel for ScenarioMpc {
 
     fn check_restored(&self) -> Result<(), String> {
         let config = self.p.to_config().map_err(|e| e.to_string())?;
+        if self.controller.is_none() {
+            return Err("the controller of an initialized instance is missing".into());
+        }
         for (name, value) in [
             ("level", self.level_m),
             ("inflow", self.inflow_m3s),

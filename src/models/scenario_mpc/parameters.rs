@@ -62,8 +62,10 @@ crate::settings! {
 }
 
 /// The most fresh scenarios of the empirical check per step (the declared maximum of
-/// `test_scenarios`): 100 times the default, a few seconds a step.
-pub const TEST_SCENARIOS_MAX: usize = 1_000_000;
+/// `test_scenarios`): the most scenarios a problem may have ([`SCENARIO_COUNT_MAX`]), the
+/// cap the check's scenario buffer is held to, so the declared maximum is the one enforced
+/// and a larger value is refused naming `test_scenarios` when Initialization Mode ends.
+pub const TEST_SCENARIOS_MAX: usize = SCENARIO_COUNT_MAX;
 
 impl Parameters {
     /// The settings whose value `scenarios_used` depends on in Initialization Mode.

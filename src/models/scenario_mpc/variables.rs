@@ -66,6 +66,8 @@ pub mod vr {
     pub const ENSEMBLE_WEIGHTS_1: u32 = 4000;
     /// Output: the weighted violation frequency in the planned scenarios.
     pub const VIOLATION_WEIGHT: u32 = 66;
+    /// Output: the time of the plan `release_decision` comes from \[s\].
+    pub const PLAN_TIME: u32 = 67;
 }
 
 /// The number of `ensemble[m,h]` inputs.
@@ -76,14 +78,15 @@ const M: Option<&str> = Some("m");
 const S: Option<&str> = Some("s");
 
 #[rustfmt::skip]
-pub(super) static INPUTS_AND_OUTPUTS: [Variable; 24] = [
-    var("level", vr::LEVEL, Input, Continuous, Start::Real(k::LEVEL_2000_01_01_M), M, "Measured lake level"),
-    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow measured over the last step; appended to the history"),
-    var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = input"),
+pub(super) static INPUTS_AND_OUTPUTS: [Variable; 25] = [
+    var("level", vr::LEVEL, Input, Continuous, Start::Real(k::LEVEL_2000_01_01_M), M, "Measured lake level").bounded(k::LEVEL_RANGE_M.0, k::LEVEL_RANGE_M.1),
+    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow measured over the last step; appended to the history").bounded(0.0, k::FLOW_MAX_M3S),
+    var("demand", vr::DEMAND, Input, Continuous, Start::Real(0.0), M3S, "Downstream demand, used over the whole horizon when demand_source = input").bounded(0.0, k::FLOW_MAX_M3S),
     var("release_decision", vr::RELEASE_DECISION, Output, Discrete, Start::RealCalculated, M3S, "First move of the release plan, for the coming step"),
-    var("solve_time", vr::SOLVE_TIME, Output, Discrete, Start::RealCalculated, S, "Solver time of the last step"),
-    var("refit_time", vr::REFIT_TIME, Output, Discrete, Start::RealCalculated, S, "Forecaster refit time of the last step"),
-    var("sample_time", vr::SAMPLE_TIME, Output, Discrete, Start::RealCalculated, S, "Scenario sampling time of the last step"),
+    var("plan_time", vr::PLAN_TIME, Output, Discrete, Start::RealCalculated, S, "Time of the plan release_decision comes from: the controller plans at every multiple of the control step from the start, whatever the communication steps, and holds its decision in between"),
+    var("solve_time", vr::SOLVE_TIME, Output, Discrete, Start::RealCalculated, S, "Solver time of the last step (0 when it made no plan)"),
+    var("refit_time", vr::REFIT_TIME, Output, Discrete, Start::RealCalculated, S, "Forecaster refit time of the last step (0 when it made no plan)"),
+    var("sample_time", vr::SAMPLE_TIME, Output, Discrete, Start::RealCalculated, S, "Scenario sampling time of the last step (0 when it made no plan)"),
     var("inflow_next_mean", vr::INFLOW_NEXT_MEAN, Output, Discrete, Start::RealCalculated, M3S, "Mean planned inflow of the next hour over the scenarios"),
     var("inflow_next_p10", vr::INFLOW_NEXT_P10, Output, Discrete, Start::RealCalculated, M3S, "10th percentile of the next hour's scenario inflow"),
     var("inflow_next_p90", vr::INFLOW_NEXT_P90, Output, Discrete, Start::RealCalculated, M3S, "90th percentile of the next hour's scenario inflow"),
@@ -98,7 +101,7 @@ pub(super) static INPUTS_AND_OUTPUTS: [Variable; 24] = [
     var("constraint_excess", vr::CONSTRAINT_EXCESS, Output, Discrete, Start::RealCalculated, M, "Largest excess of the plan over the level rows in the planned scenarios, as a level (0 when every scenario stays inside)"),
     var("test_violation_frequency", vr::TEST_VIOLATION_FREQUENCY, Output, Discrete, Start::RealCalculated, None, "Fraction of the test_scenarios fresh scenarios in which the plan takes the lake below dry_level (or above flood_level with flood_constraint) within the horizon; NaN without the check"),
     var("test_violation_upper", vr::TEST_VIOLATION_UPPER, Output, Discrete, Start::RealCalculated, None, "One-sided Clopper-Pearson upper bound of that frequency at confidence 1 - beta; NaN without the check"),
-    var("test_time", vr::TEST_TIME, Output, Discrete, Start::RealCalculated, S, "Time of the empirical check of the last step"),
+    var("test_time", vr::TEST_TIME, Output, Discrete, Start::RealCalculated, S, "Time of the empirical check of the last step (0 when it made no plan)"),
     var("external_min_level", vr::EXTERNAL_MIN_LEVEL, Output, Discrete, Start::RealCalculated, M, "Lowest level over the horizon under the plan with the inflow on forecast[1..H] (the true future when the master feeds it: the plan's realized check)"),
     var("violation_weight", vr::VIOLATION_WEIGHT, Output, Discrete, Start::RealCalculated, None, "Weighted share of the planned scenarios (their weights, 1/K each without) that the plan takes below dry_level (or above flood_level with flood_constraint): the a-posteriori check that stands in for epsilon_posterior with weights; NaN when dry_constraint = none"),
 ];
@@ -122,7 +125,7 @@ pub(super) fn variable_table() -> &'static [Variable] {
                 Start::Real(0.0),
                 M3S,
                 "External inflow forecast for hour i of the horizon (strategy external; the oracle when it is the true future)",
-            ));
+            ).bounded(0.0, k::FLOW_MAX_M3S));
         }
         for m in 0..ENSEMBLE_MEMBERS_MAX {
             for h in 0..HORIZON_MAX {
