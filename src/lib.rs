@@ -16,9 +16,15 @@
 //! - [`forecast`]: the Prophet-equivalent inflow forecaster and scenario generator.
 //! - [`verify`]: forecast verification of the scenario models on the record (`lario verify`).
 //! - [`data`]: readers of the Lake Como record and the synthetic default.
+//! - [`objectives`]: the lake's objectives (flood days, squared deficit, ...), one definition.
+//! - [`bound`]: the perfect-foresight bound (`lario bound`).
+//! - [`cli_io`]: the file input and output, the signal handling and the count caps of the
+//!   `lario` command line.
 //! - [`constants`]: every number taken from the paper or the lake model, with its source.
 //! - [`text`]: values as messages echo them, capped.
 
+pub mod bound;
+pub mod cli_io;
 pub mod constants;
 pub mod controller;
 pub mod data;
@@ -28,6 +34,7 @@ pub mod fmi3;
 pub mod forecast;
 pub mod models;
 pub mod mpc;
+pub mod objectives;
 pub mod text;
 pub mod time;
 pub mod verify;

@@ -26,6 +26,7 @@
 mod chance;
 pub mod config;
 pub mod horizon;
+pub mod sop;
 
 use std::time::Instant;
 
@@ -358,7 +359,7 @@ impl Controller {
         let plans = ((time_s + step_s - tolerance - first_s) / dt_s).ceil().max(0.0);
         if plans > MAX_PERIODS_PER_STEP as f64 {
             return Err(ControllerError::Step(format!(
-                "the communication step {} s from t = {} s spans {} control periods of {dt_s} s, \
+                "the communication step {} s from t = {} s spans {} control steps of {dt_s} s, \
                  more than the {MAX_PERIODS_PER_STEP} one doStep may take (each plans once)",
                 short_number(step_s),
                 short_number(time_s),
