@@ -695,9 +695,9 @@ fn one_communication_step_plans_at_most_744_periods_and_says_so() {
     assert_eq!(controller.plans_in(0.0, HOUR_S - 1e-9).unwrap().0, 1);
     assert_eq!(controller.plans_in(0.0, 5400.0).unwrap().0, 2);
     for (step_s, periods) in [
-        (max + HOUR_S, "spans 745 control periods"),
-        (max + 1.0, "spans 745 control periods"),
-        (1e300, "e296 control periods"),
+        (max + HOUR_S, "spans 745 control steps"),
+        (max + 1.0, "spans 745 control steps"),
+        (1e300, "e296 control steps"),
     ] {
         let err = controller.plans_in(0.0, step_s).unwrap_err().to_string();
         assert!(
