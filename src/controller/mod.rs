@@ -111,8 +111,8 @@ pub struct ControllerStart {
 pub struct StepInput<'a> {
     /// FMI time t at the start of the step \[s\].
     pub time_s: f64,
-    /// The step Δt \[s\]: the control step of the configuration for [`Controller::step`], a
-    /// whole multiple of it for [`Controller::advance`].
+    /// The step Δt \[s\]: the control step of the configuration for [`Controller::step`], any
+    /// finite positive communication step for [`Controller::advance`].
     pub step_s: f64,
     /// The measured level at t \[m\].
     pub level_m: f64,

@@ -4,9 +4,11 @@
 //! checks and their value references) is in [`parameters`], its Enumerations in [`enums`], the
 //! rest of the variable table in [`variables`], the step and the getters and setters here.
 //!
-//! Each `fmi2DoStep(t, h)` is one [`Controller::advance`]: h must be a whole multiple n of the
-//! control step Δt, and the controller takes n control periods at t, t + Δt, … with the inputs
-//! held. With h = Δt: the `inflow` input (the mean over [t − h, t)) goes into the history, the
+//! Each `fmi2DoStep(t, h)` is one [`Controller::advance`]: the controller keeps its own clock
+//! and plans at every multiple of the control step Δt from the first communication point
+//! that falls in [t, t + h), whatever h is (up to 744 plans per step), with the inputs held,
+//! and holds its decision in between (`plan_time` says which plan `release_decision` comes
+//! from). With h = Δt: the `inflow` input (the mean over [t − h, t)) goes into the history, the
 //! horizon's inflow comes from the `strategy`, the problem is solved from the measured `level`,
 //! and `release_decision` is the plan's first move, to apply over [t, t + h). The master
 //! therefore steps the controller before the plant in each communication step
@@ -300,7 +302,7 @@ impl FmuModel for ScenarioMpc {
         description: "Scenario-based MPC of a reservoir (Cestari, Castelletti and Formentin), Lake Como defaults",
         default_step_s: k::CONTROL_STEP_S,
         default_stop_s: k::CONTROL_STEP_S * k::PAPER_CASE_HOURS as f64,
-        // Any whole multiple of the control step, from one doStep to the next.
+        // Any step: the controller plans on its own clock (see the module documentation).
         variable_step: true,
     };
 
