@@ -1,9 +1,10 @@
 //! The rules for what an importer hands the FMUs, through the exported FMI 2.0 functions
-//! (issue 28, items 7 and 8; the FMI 3.0 ones are in `src/fmi3/export/tests.rs`): inputs
+//! (issue 28, items 7, 8 and 9; the FMI 3.0 ones are in `src/fmi3/export/tests.rs`): inputs
 //! outside their declared physical range refused at the set, flow tables with impossible
 //! values refused at initialization, one whitespace rule for every String variable, capped
 //! echoes of oversized values, `test_scenarios` declaring what is enforced, and a serialized
-//! state that claims a state no state is taken in refused even with a correct checksum.
+//! state that claims a state no state is taken in refused even with a correct checksum,
+//! and communication steps of any length planned on the controller's own clock.
 
 use std::ffi::{c_void, CString};
 use std::ptr;
@@ -321,5 +322,70 @@ fn a_deserialized_state_relabelled_fatal_is_refused() {
             assert_eq!(fmi2FreeFMUstate(fmu.c, &mut restored), fmi2OK);
         }
         assert_eq!(fmi2FreeFMUstate(fmu.c, &mut state), fmi2OK);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 9: the controller keeps its own clock, through fmi2DoStep
+// ---------------------------------------------------------------------------------------------
+
+/// The ScenarioMPC stepped `steps` times by `step_s` from 0 with the inputs held: after each
+/// doStep, its status, `plan_time`, `release_decision`, `inflow_next_mean` and `solve_time`.
+fn stepped_by(resources: &Resources, step_s: f64, steps: usize) -> Vec<(fmi2Status, [f64; 4])> {
+    let fmu = Fmu::new("ScenarioMPC", Some(resources));
+    assert_eq!(fmu.set_integer(scenario_mpc::vr::SCENARIO_COUNT, 20), fmi2OK);
+    assert_eq!(fmu.set_integer(scenario_mpc::vr::TEST_SCENARIOS, 0), fmi2OK);
+    assert_eq!(fmu.set_real(scenario_mpc::vr::INFLOW, 90.0), fmi2OK);
+    fmu.setup();
+    assert_eq!(fmu.exit_init(), fmi2OK, "{}", fmu.log());
+    (0..steps)
+        .map(|n| {
+            let status = fmu.step(n as f64 * step_s, step_s);
+            let vrs = [
+                scenario_mpc::vr::PLAN_TIME,
+                scenario_mpc::vr::RELEASE_DECISION,
+                scenario_mpc::vr::INFLOW_NEXT_MEAN,
+                scenario_mpc::vr::SOLVE_TIME,
+            ];
+            let mut values = [0.0; 4];
+            // SAFETY: four value references, four slots.
+            let got = unsafe { fmi2GetReal(fmu.c, vrs.as_ptr(), 4, values.as_mut_ptr()) };
+            assert_eq!(got, fmi2OK);
+            (status, values)
+        })
+        .collect()
+}
+
+/// The FMU Compliance Checker's default step (15 552 s) and 1 800 s steps run: the controller
+/// plans at every whole hour of simulated time and holds the decision in between, and with the
+/// inputs held each plan is the hourly run's plan of that hour.
+#[test]
+fn any_communication_step_plans_every_control_step_through_fmi2_do_step() {
+    let resources = Resources::new("clock");
+    let hourly = stepped_by(&resources, 3600.0, 9);
+    for (n, (status, values)) in hourly.iter().enumerate() {
+        assert_eq!(*status, fmi2OK, "hour {n}");
+        assert_eq!(values[0], n as f64 * 3600.0, "hour {n}");
+    }
+    // The plans differ from hour to hour (the sampler's seed follows the plan time), so the
+    // comparisons below tell which hour's plan a step reports.
+    assert!(hourly.windows(2).any(|w| w[0].1[2] != w[1].1[2]));
+    let plan_of = |hour: usize| &hourly[hour].1[1..3];
+    // 15 552 s: plans at 0 to 4 h in the first step, 5 to 8 h in the second.
+    let checker = stepped_by(&resources, 15_552.0, 2);
+    for ((status, values), hour) in checker.iter().zip([4usize, 8]) {
+        assert_eq!(*status, fmi2OK);
+        assert_eq!(values[0], hour as f64 * 3600.0);
+        assert_eq!(&values[1..3], plan_of(hour), "the plan of hour {hour}");
+    }
+    // 1 800 s: a plan every other step, the decision held (and no solve) in between.
+    let halves = stepped_by(&resources, 1800.0, 6);
+    for (n, (status, values)) in halves.iter().enumerate() {
+        assert_eq!(*status, fmi2OK, "step {n}");
+        assert_eq!(values[0], (n / 2) as f64 * 3600.0, "step {n}");
+        assert_eq!(&values[1..3], plan_of(n / 2), "step {n}");
+        if n % 2 == 1 {
+            assert_eq!(values[3], 0.0, "step {n} made no plan");
+        }
     }
 }
