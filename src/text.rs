@@ -45,7 +45,10 @@ mod tests {
         let shown = echo(&long);
         assert!(shown.len() < 200, "{}", shown.len());
         assert!(shown.ends_with("… (10485760 bytes)"), "{shown}");
-        assert_eq!(echo(&"é".repeat(200)).chars().filter(|&c| c == 'é').count(), 120);
+        assert_eq!(
+            echo(&"é".repeat(200)).chars().filter(|&c| c == 'é').count(),
+            120
+        );
         assert_eq!(short_number(0.025), "0.025");
         assert_eq!(short_number(-50.0), "-50");
         assert_eq!(short_number(1e300), "1e300");

@@ -122,20 +122,62 @@ impl Drop for Fmu {
 #[test]
 fn measured_inputs_outside_their_physical_range_are_refused_at_the_set() {
     let cases = [
-        ("ScenarioMPC", scenario_mpc::vr::INFLOW, "inflow", -50.0, "-50"),
-        ("ScenarioMPC", scenario_mpc::vr::LEVEL, "level", -1e9, "-1000000000"),
-        ("ScenarioMPC", scenario_mpc::vr::LEVEL, "level", 197.0, "197"),
-        ("ScenarioMPC", scenario_mpc::vr::DEMAND, "demand", -1e300, "-1e300"),
-        ("ScenarioMPC", scenario_mpc::vr::FORECAST_1, "forecast[1]", -1.0, "-1"),
-        ("Reservoir", reservoir::vr::INFLOW, "inflow", 1e9, "1000000000"),
+        (
+            "ScenarioMPC",
+            scenario_mpc::vr::INFLOW,
+            "inflow",
+            -50.0,
+            "-50",
+        ),
+        (
+            "ScenarioMPC",
+            scenario_mpc::vr::LEVEL,
+            "level",
+            -1e9,
+            "-1000000000",
+        ),
+        (
+            "ScenarioMPC",
+            scenario_mpc::vr::LEVEL,
+            "level",
+            197.0,
+            "197",
+        ),
+        (
+            "ScenarioMPC",
+            scenario_mpc::vr::DEMAND,
+            "demand",
+            -1e300,
+            "-1e300",
+        ),
+        (
+            "ScenarioMPC",
+            scenario_mpc::vr::FORECAST_1,
+            "forecast[1]",
+            -1.0,
+            "-1",
+        ),
+        (
+            "Reservoir",
+            reservoir::vr::INFLOW,
+            "inflow",
+            1e9,
+            "1000000000",
+        ),
         ("Reservoir", reservoir::vr::INFLOW, "inflow", -0.5, "-0.5"),
     ];
     for (model, vr, name, value, shown) in cases {
         let fmu = Fmu::new(model, None);
-        assert_eq!(fmu.set_real(vr, value), fmi2Error, "{model} {name} = {value}");
+        assert_eq!(
+            fmu.set_real(vr, value),
+            fmi2Error,
+            "{model} {name} = {value}"
+        );
         let log = fmu.log();
         assert!(
-            log.contains(&format!("input {name} = {shown} is outside its declared range")),
+            log.contains(&format!(
+                "input {name} = {shown} is outside its declared range"
+            )),
             "{model}: {log}"
         );
         let fresh = Fmu::new(model, None);
@@ -144,10 +186,19 @@ fn measured_inputs_outside_their_physical_range_are_refused_at_the_set() {
     }
     // The range is the declared one: the table's min and max.
     let entry = by_identifier("ScenarioMPC").unwrap();
-    let level = (entry.variables)().iter().find(|v| v.name == "level").unwrap();
-    assert_eq!((level.min, level.max), (Some(k::LEVEL_RANGE_M.0), Some(k::LEVEL_RANGE_M.1)));
+    let level = (entry.variables)()
+        .iter()
+        .find(|v| v.name == "level")
+        .unwrap();
+    assert_eq!(
+        (level.min, level.max),
+        (Some(k::LEVEL_RANGE_M.0), Some(k::LEVEL_RANGE_M.1))
+    );
     let entry = by_identifier("Reservoir").unwrap();
-    let inflow = (entry.variables)().iter().find(|v| v.name == "inflow").unwrap();
+    let inflow = (entry.variables)()
+        .iter()
+        .find(|v| v.name == "inflow")
+        .unwrap();
     assert_eq!((inflow.min, inflow.max), (Some(0.0), Some(k::FLOW_MAX_M3S)));
 }
 
@@ -158,7 +209,13 @@ fn measured_inputs_outside_their_physical_range_are_refused_at_the_set() {
 fn flow_tables_with_impossible_values_are_refused_at_init() {
     let resources = Resources::new("flows");
     let table: String = (0..365)
-        .map(|d| if d == 40 { "-1e300\n".to_string() } else { "100\n".to_string() })
+        .map(|d| {
+            if d == 40 {
+                "-1e300\n".to_string()
+            } else {
+                "100\n".to_string()
+            }
+        })
         .collect();
     std::fs::write(resources.dir.join("bad_table.txt"), table).unwrap();
     let mut history = String::from("ds,y\n");
@@ -173,9 +230,24 @@ fn flow_tables_with_impossible_values_are_refused_at_init() {
     )
     .unwrap();
     for (vr, parameter, file, value) in [
-        (scenario_mpc::vr::DEMAND_FILE, "demand_file", "bad_table.txt", "value 41 = -1e300"),
-        (scenario_mpc::vr::CLIMATOLOGY_FILE, "climatology_file", "bad_table.txt", "value 41 = -1e300"),
-        (scenario_mpc::vr::HISTORY_FILE, "history_file", "bad_history.csv", "value 7 = -50"),
+        (
+            scenario_mpc::vr::DEMAND_FILE,
+            "demand_file",
+            "bad_table.txt",
+            "value 41 = -1e300",
+        ),
+        (
+            scenario_mpc::vr::CLIMATOLOGY_FILE,
+            "climatology_file",
+            "bad_table.txt",
+            "value 41 = -1e300",
+        ),
+        (
+            scenario_mpc::vr::HISTORY_FILE,
+            "history_file",
+            "bad_history.csv",
+            "value 7 = -50",
+        ),
     ] {
         let fmu = Fmu::new("ScenarioMPC", Some(&resources));
         assert_eq!(fmu.set_string(vr, file), fmi2OK);
@@ -183,7 +255,9 @@ fn flow_tables_with_impossible_values_are_refused_at_init() {
         assert_eq!(fmu.exit_init(), fmi2Error);
         let log = fmu.log();
         assert!(
-            log.contains(parameter) && log.contains(file) && log.contains(value)
+            log.contains(parameter)
+                && log.contains(file)
+                && log.contains(value)
                 && log.contains("is not a possible flow"),
             "{parameter}: {log}"
         );
@@ -192,11 +266,17 @@ fn flow_tables_with_impossible_values_are_refused_at_init() {
     let on = fmi2True;
     // SAFETY: one value reference, one value.
     unsafe { fmi2SetBoolean(fmu.c, &reservoir::vr::INFLOW_FROM_TABLE, 1, &on) };
-    assert_eq!(fmu.set_string(reservoir::vr::INFLOW_TABLE, "bad_inflow.csv"), fmi2OK);
+    assert_eq!(
+        fmu.set_string(reservoir::vr::INFLOW_TABLE, "bad_inflow.csv"),
+        fmi2OK
+    );
     fmu.setup();
     assert_eq!(fmu.exit_init(), fmi2Error);
     let log = fmu.log();
-    assert!(log.contains("inflow_table") && log.contains("value 2 = 2000000"), "{log}");
+    assert!(
+        log.contains("inflow_table") && log.contains("value 2 = 2000000"),
+        "{log}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -208,12 +288,18 @@ fn flow_tables_with_impossible_values_are_refused_at_init() {
 #[test]
 fn test_scenarios_declares_the_maximum_it_enforces() {
     let entry = by_identifier("ScenarioMPC").unwrap();
-    let row = (entry.variables)().iter().find(|v| v.name == "test_scenarios").unwrap();
+    let row = (entry.variables)()
+        .iter()
+        .find(|v| v.name == "test_scenarios")
+        .unwrap();
     let max = lario::mpc::problem::MAX_SCENARIO_COUNT as f64;
     assert_eq!(row.max, Some(max));
     let resources = Resources::new("test-scenarios");
     let fmu = Fmu::new("ScenarioMPC", Some(&resources));
-    assert_eq!(fmu.set_integer(scenario_mpc::vr::TEST_SCENARIOS, max as i32 + 1), fmi2OK);
+    assert_eq!(
+        fmu.set_integer(scenario_mpc::vr::TEST_SCENARIOS, max as i32 + 1),
+        fmi2OK
+    );
     fmu.setup();
     assert_eq!(fmu.exit_init(), fmi2Error);
     let log = fmu.log();
@@ -231,8 +317,16 @@ fn test_scenarios_declares_the_maximum_it_enforces() {
 fn one_rule_for_every_string_variable_and_the_echo_is_capped() {
     let strings = [
         ("ScenarioMPC", scenario_mpc::vr::START_DATE, "start_date"),
-        ("ScenarioMPC", scenario_mpc::vr::HISTORY_FILE, "history_file"),
-        ("ScenarioMPC", scenario_mpc::vr::CLIMATOLOGY_FILE, "climatology_file"),
+        (
+            "ScenarioMPC",
+            scenario_mpc::vr::HISTORY_FILE,
+            "history_file",
+        ),
+        (
+            "ScenarioMPC",
+            scenario_mpc::vr::CLIMATOLOGY_FILE,
+            "climatology_file",
+        ),
         ("ScenarioMPC", scenario_mpc::vr::DEMAND_FILE, "demand_file"),
         ("Reservoir", reservoir::vr::START_DATE, "start_date"),
         ("Reservoir", reservoir::vr::INFLOW_TABLE, "inflow_table"),
@@ -240,16 +334,26 @@ fn one_rule_for_every_string_variable_and_the_echo_is_capped() {
     for (model, vr, name) in strings {
         for value in [" inflow.csv", "inflow.csv ", "inflow.csv\n", "in\tflow.csv"] {
             let fmu = Fmu::new(model, None);
-            assert_eq!(fmu.set_string(vr, value), fmi2Error, "{model} {name} = {value:?}");
+            assert_eq!(
+                fmu.set_string(vr, value),
+                fmi2Error,
+                "{model} {name} = {value:?}"
+            );
             let log = fmu.log();
-            assert!(log.contains(&format!("{name} = ")) && log.contains("is refused"), "{log}");
+            assert!(
+                log.contains(&format!("{name} = ")) && log.contains("is refused"),
+                "{log}"
+            );
         }
         let fmu = Fmu::new(model, None);
         let huge = "x".repeat(10 << 20);
         assert_eq!(fmu.set_string(vr, &huge), fmi2Error);
         let log = fmu.log();
         assert!(log.len() < 1000, "{} bytes logged", log.len());
-        assert!(log.contains("10485760 bytes") && log.contains(name), "{log}");
+        assert!(
+            log.contains("10485760 bytes") && log.contains(name),
+            "{log}"
+        );
     }
 }
 
@@ -261,7 +365,10 @@ fn an_oversized_number_is_echoed_in_short_form() {
     fmu.setup();
     assert_eq!(fmu.exit_init(), fmi2Error);
     let log = fmu.log();
-    assert!(log.contains("area = 1e300 is outside its declared range [1, 1000000000000]"), "{log}");
+    assert!(
+        log.contains("area = 1e300 is outside its declared range [1, 1000000000000]"),
+        "{log}"
+    );
     assert!(!log.contains("00000000000000000000"), "{log}");
 }
 
@@ -286,7 +393,12 @@ fn a_deserialized_state_relabelled_fatal_is_refused() {
         );
         // The state byte follows the marker, the format version and the GUID.
         let at = 8 + 4 + 4 + fmu.guid.len();
-        for (code, name) in [(6u8, "Fatal"), (5, "Error"), (7, "ConfigurationMode"), (3, "StepFailed")] {
+        for (code, name) in [
+            (6u8, "Fatal"),
+            (5, "Error"),
+            (7, "ConfigurationMode"),
+            (3, "StepFailed"),
+        ] {
             let mut bytes = good.clone();
             bytes[at] = code;
             let body = bytes.len() - 8;
@@ -333,7 +445,10 @@ fn a_deserialized_state_relabelled_fatal_is_refused() {
 /// doStep, its status, `plan_time`, `release_decision`, `inflow_next_mean` and `solve_time`.
 fn stepped_by(resources: &Resources, step_s: f64, steps: usize) -> Vec<(fmi2Status, [f64; 4])> {
     let fmu = Fmu::new("ScenarioMPC", Some(resources));
-    assert_eq!(fmu.set_integer(scenario_mpc::vr::SCENARIO_COUNT, 20), fmi2OK);
+    assert_eq!(
+        fmu.set_integer(scenario_mpc::vr::SCENARIO_COUNT, 20),
+        fmi2OK
+    );
     assert_eq!(fmu.set_integer(scenario_mpc::vr::TEST_SCENARIOS, 0), fmi2OK);
     assert_eq!(fmu.set_real(scenario_mpc::vr::INFLOW, 90.0), fmi2OK);
     fmu.setup();

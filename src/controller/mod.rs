@@ -40,12 +40,12 @@ pub use config::{
 };
 pub use horizon::{Calendar, DayOfYearTable};
 
-use crate::text::{short_count, short_number};
 use crate::forecast::sample::{
     percentile_of_sorted, INTERVAL_LOWER_PERCENTILE, INTERVAL_UPPER_PERCENTILE,
 };
 use crate::forecast::{Forecaster, History, InflowModel};
 use crate::mpc::{InflowScenarios, ProblemConfig, ReleasePlan, ReleasePlanner, ScenarioProblem};
+use crate::text::{short_count, short_number};
 
 /// The most values the forecaster may draw for one step: (steps from the newest observation
 /// to t, plus H) × paths. 16 Mi f64 values are 128 MiB; at K = 380 they bridge a history that
@@ -356,7 +356,9 @@ impl Controller {
         } else {
             next_s
         };
-        let plans = ((time_s + step_s - tolerance - first_s) / dt_s).ceil().max(0.0);
+        let plans = ((time_s + step_s - tolerance - first_s) / dt_s)
+            .ceil()
+            .max(0.0);
         if plans > MAX_PERIODS_PER_STEP as f64 {
             return Err(ControllerError::Step(format!(
                 "the communication step {} s from t = {} s spans {} control steps of {dt_s} s, \
@@ -379,7 +381,10 @@ impl Controller {
     /// whole multiples of it, that is the input itself, exactly. Reports the last plan of the
     /// step with the timings summed over its plans and [`StepReport::plans`] set, or `None`
     /// when no plan time falls in the step (the previous decision holds).
-    pub fn advance(&mut self, input: &StepInput<'_>) -> Result<Option<StepReport>, ControllerError> {
+    pub fn advance(
+        &mut self,
+        input: &StepInput<'_>,
+    ) -> Result<Option<StepReport>, ControllerError> {
         let dt_s = self.config.problem.dt_s;
         let (plans, first_s) = self.plans_in(input.time_s, input.step_s)?;
         let mut clock = std::mem::take(&mut self.clock);

@@ -302,7 +302,8 @@ impl Resources {
         match &self.dir {
             Some(dir) => super::files::confine(dir, parameter, name),
             None => Err(format!(
-                "parameter {parameter}: no resource location was given, so {} cannot be read", crate::text::echo(name)
+                "parameter {parameter}: no resource location was given, so {} cannot be read",
+                crate::text::echo(name)
             )),
         }
     }

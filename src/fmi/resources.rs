@@ -58,7 +58,10 @@ pub fn resources_from_uri(uri: &str) -> Result<PathBuf, String> {
 /// trailing separator is usual), or a `file:` URI as FMI 2.0 passes it. A relative path is
 /// refused (see the module documentation).
 pub fn resources_from_path(path: &str) -> Result<PathBuf, String> {
-    if path.get(..5).is_some_and(|scheme| scheme.eq_ignore_ascii_case("file:")) {
+    if path
+        .get(..5)
+        .is_some_and(|scheme| scheme.eq_ignore_ascii_case("file:"))
+    {
         return resources_from_uri(path)
             .map_err(|e| e.replace("fmuResourceLocation", "resourcePath"));
     }
@@ -85,7 +88,12 @@ pub fn resource_path(uri: &str, platform: Platform) -> Result<String, String> {
     let scheme_end = uri
         .find(':')
         .filter(|&i| uri[..i].eq_ignore_ascii_case("file"))
-        .ok_or_else(|| format!("fmuResourceLocation {} is not a file: URI", crate::text::echo(uri)))?;
+        .ok_or_else(|| {
+            format!(
+                "fmuResourceLocation {} is not a file: URI",
+                crate::text::echo(uri)
+            )
+        })?;
     let rest = &uri[scheme_end + 1..];
     let (host, path) = match rest.strip_prefix("//") {
         // An authority follows: empty or localhost for this machine, else a server's name.
@@ -99,23 +107,33 @@ pub fn resource_path(uri: &str, platform: Platform) -> Result<String, String> {
     };
     if !path.starts_with('/') {
         return Err(format!(
-            "fmuResourceLocation {} is not an absolute path", crate::text::echo(uri)
+            "fmuResourceLocation {} is not an absolute path",
+            crate::text::echo(uri)
         ));
     }
-    let decoded = percent_decode(path)
-        .ok_or_else(|| format!("fmuResourceLocation {} has a bad %-escape", crate::text::echo(uri)))?;
+    let decoded = percent_decode(path).ok_or_else(|| {
+        format!(
+            "fmuResourceLocation {} has a bad %-escape",
+            crate::text::echo(uri)
+        )
+    })?;
     match platform {
         Platform::Unix => match host {
             None => Ok(decoded),
             Some(host) => Err(format!(
-                "fmuResourceLocation {} names host {host:?}; only local files are supported", crate::text::echo(uri)
+                "fmuResourceLocation {} names host {host:?}; only local files are supported",
+                crate::text::echo(uri)
             )),
         },
         Platform::Windows => {
             let host = host
                 .map(|h| {
-                    percent_decode(h)
-                        .ok_or_else(|| format!("fmuResourceLocation {} has a bad %-escape", crate::text::echo(uri)))
+                    percent_decode(h).ok_or_else(|| {
+                        format!(
+                            "fmuResourceLocation {} has a bad %-escape",
+                            crate::text::echo(uri)
+                        )
+                    })
                 })
                 .transpose()?;
             Ok(windows_path(host.as_deref(), &decoded))
@@ -243,8 +261,12 @@ mod tests {
             assert!(err.contains("is a relative path"), "{err}");
         }
         for relative in ["file:resources", "file:./resources"] {
-            assert!(resources_from_uri(relative).unwrap_err().contains("not an absolute path"));
-            assert!(resources_from_path(relative).unwrap_err().contains("resourcePath"));
+            assert!(resources_from_uri(relative)
+                .unwrap_err()
+                .contains("not an absolute path"));
+            assert!(resources_from_path(relative)
+                .unwrap_err()
+                .contains("resourcePath"));
         }
         let missing = dir.join("lario-no-such-folder");
         assert!(resources_from_path(missing.to_str().unwrap())

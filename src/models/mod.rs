@@ -26,7 +26,11 @@ crate::fmi2::export_fmi2! {
 /// Checks that every value of a flow table is a possible flow, 0 to
 /// [`crate::constants::FLOW_MAX_M3S`]; the error names the parameter, the file and the first bad row
 /// (1-based, after the header).
-pub(crate) fn check_flows(parameter: &str, path: &std::path::Path, values: &[f64]) -> Result<(), String> {
+pub(crate) fn check_flows(
+    parameter: &str,
+    path: &std::path::Path,
+    values: &[f64],
+) -> Result<(), String> {
     match values
         .iter()
         .position(|v| !(0.0..=crate::constants::FLOW_MAX_M3S).contains(v))

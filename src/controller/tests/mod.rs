@@ -671,13 +671,28 @@ fn between_two_plans_the_inflow_is_averaged_and_the_level_not_read() {
         inflow_m3s,
         ..input(0, None)
     };
-    halves.advance(&at(0.0, 1800.0, 0.02, 40.0)).unwrap().unwrap();
+    halves
+        .advance(&at(0.0, 1800.0, 0.02, 40.0))
+        .unwrap()
+        .unwrap();
     // A level read between two plans would change the plan: it is not read.
-    assert!(halves.advance(&at(1800.0, 1800.0, 9.0, 40.0)).unwrap().is_none());
+    assert!(halves
+        .advance(&at(1800.0, 1800.0, 9.0, 40.0))
+        .unwrap()
+        .is_none());
     // The hour [0, 3600) was measured as 40 over its first half and 50 over its second.
-    let averaged = halves.advance(&at(3600.0, 1800.0, 0.01, 50.0)).unwrap().unwrap();
-    hours.advance(&at(0.0, HOUR_S, 0.02, 40.0)).unwrap().unwrap();
-    let expected = hours.advance(&at(3600.0, HOUR_S, 0.01, 45.0)).unwrap().unwrap();
+    let averaged = halves
+        .advance(&at(3600.0, 1800.0, 0.01, 50.0))
+        .unwrap()
+        .unwrap();
+    hours
+        .advance(&at(0.0, HOUR_S, 0.02, 40.0))
+        .unwrap()
+        .unwrap();
+    let expected = hours
+        .advance(&at(3600.0, HOUR_S, 0.01, 45.0))
+        .unwrap()
+        .unwrap();
     assert_eq!(numbers(&averaged), numbers(&expected));
     assert_eq!(
         halves.forecaster().unwrap().history().values(),
@@ -689,7 +704,10 @@ fn between_two_plans_the_inflow_is_averaged_and_the_level_not_read() {
 fn one_communication_step_plans_at_most_744_periods_and_says_so() {
     let controller = build(config(Strategy::DeterministicClimatology));
     let max = MAX_PERIODS_PER_STEP as f64 * HOUR_S;
-    assert_eq!(controller.plans_in(0.0, max).unwrap(), (MAX_PERIODS_PER_STEP, 0.0));
+    assert_eq!(
+        controller.plans_in(0.0, max).unwrap(),
+        (MAX_PERIODS_PER_STEP, 0.0)
+    );
     // An importer's rounding of t + h - t is not a different step.
     assert_eq!(controller.plans_in(0.0, 4.0 * HOUR_S + 2e-9).unwrap().0, 4);
     assert_eq!(controller.plans_in(0.0, HOUR_S - 1e-9).unwrap().0, 1);
@@ -702,14 +720,19 @@ fn one_communication_step_plans_at_most_744_periods_and_says_so() {
         let err = controller.plans_in(0.0, step_s).unwrap_err().to_string();
         assert!(
             err.contains(periods)
-                && err.contains(&format!("more than the {MAX_PERIODS_PER_STEP} one doStep may take")),
+                && err.contains(&format!(
+                    "more than the {MAX_PERIODS_PER_STEP} one doStep may take"
+                )),
             "{step_s}: {err}"
         );
         assert!(!err.contains("7.45e2"), "{err}");
     }
     for step_s in [0.0, -3600.0, f64::NAN, f64::INFINITY] {
         let err = controller.plans_in(0.0, step_s).unwrap_err().to_string();
-        assert!(err.contains("not a finite positive step"), "{step_s}: {err}");
+        assert!(
+            err.contains("not a finite positive step"),
+            "{step_s}: {err}"
+        );
     }
 }
 

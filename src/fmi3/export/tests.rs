@@ -379,10 +379,30 @@ fn getters_work_in_configuration_mode_and_leave_it_usable() {
         assert_eq!(fmi3EnterConfigurationMode(i), fmi3OK);
         assert_eq!(fmi3SetInt32(i, &horizon, 1, &12, 1), fmi3OK);
         let (mut h, mut k, mut s, mut l) = (0, 0, -1i64, 0.0);
-        assert_eq!(fmi3GetInt32(i, &horizon, 1, &mut h, 1), fmi3OK, "{}", last_log());
-        assert_eq!(fmi3GetInt32(i, &count, 1, &mut k, 1), fmi3OK, "{}", last_log());
-        assert_eq!(fmi3GetInt64(i, &strategy, 1, &mut s, 1), fmi3OK, "{}", last_log());
-        assert_eq!(fmi3GetFloat64(i, &level, 1, &mut l, 1), fmi3OK, "{}", last_log());
+        assert_eq!(
+            fmi3GetInt32(i, &horizon, 1, &mut h, 1),
+            fmi3OK,
+            "{}",
+            last_log()
+        );
+        assert_eq!(
+            fmi3GetInt32(i, &count, 1, &mut k, 1),
+            fmi3OK,
+            "{}",
+            last_log()
+        );
+        assert_eq!(
+            fmi3GetInt64(i, &strategy, 1, &mut s, 1),
+            fmi3OK,
+            "{}",
+            last_log()
+        );
+        assert_eq!(
+            fmi3GetFloat64(i, &level, 1, &mut l, 1),
+            fmi3OK,
+            "{}",
+            last_log()
+        );
         assert_eq!((h, k, s, l), (12, 380, 0, 0.025));
         // An output has no value before initialization: refused, as in Instantiated.
         let decision = vr_of("ScenarioMPC", "release_decision");

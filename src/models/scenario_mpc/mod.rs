@@ -557,7 +557,12 @@ impl FmuModel for ScenarioMpc {
             // No plan time in the step: the decision and the plan's diagnostics hold, and the
             // step spent no time refitting, sampling, solving or checking.
             let o = &mut self.out;
-            (o.solve_time_s, o.refit_time_s, o.sample_time_s, o.test_time_s) = (0.0, 0.0, 0.0, 0.0);
+            (
+                o.solve_time_s,
+                o.refit_time_s,
+                o.sample_time_s,
+                o.test_time_s,
+            ) = (0.0, 0.0, 0.0, 0.0);
             return Ok(StepOutcome::Ok);
         };
         let plan_time_s = report_plan_time(controller, time_s);
