@@ -21,6 +21,7 @@
 //! - [`cli_io`]: the file input and output, the signal handling and the count caps of the
 //!   `lario` command line.
 //! - [`constants`]: every number taken from the paper or the lake model, with its source.
+//! - [`text`]: values as messages echo them, capped.
 
 pub mod bound;
 pub mod cli_io;
@@ -34,5 +35,6 @@ pub mod forecast;
 pub mod models;
 pub mod mpc;
 pub mod objectives;
+pub mod text;
 pub mod time;
 pub mod verify;
