@@ -101,9 +101,20 @@ mod tests {
         for ok in [min, max, SolverSettings::DEFAULT.tolerance] {
             assert!(with(ok).validate().is_ok(), "{ok}");
         }
-        for bad in [min / 2.0, max * 1.5, 0.5, 0.0, -1e-8, f64::NAN, f64::INFINITY] {
+        for bad in [
+            min / 2.0,
+            max * 1.5,
+            0.5,
+            0.0,
+            -1e-8,
+            f64::NAN,
+            f64::INFINITY,
+        ] {
             let err = with(bad).validate().unwrap_err().to_string();
-            assert!(err.contains("tolerance") && err.contains("[1e-14, 0.1]"), "{err}");
+            assert!(
+                err.contains("tolerance") && err.contains("[1e-14, 0.1]"),
+                "{err}"
+            );
         }
     }
 }
