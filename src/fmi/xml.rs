@@ -105,6 +105,22 @@ fn array_element(name: &str) -> Option<(&str, usize)> {
     Some((stem, first))
 }
 
+/// The `<Item>` rows of an Enumeration type at `indent` spaces: both standards write an item
+/// alike (FMI 2.0 inside `<Enumeration>`, FMI 3.0 inside `<EnumerationType>`).
+pub fn write_enumeration_items(w: &mut String, t: &super::settings::EnumType, indent: usize) {
+    use std::fmt::Write;
+    for item in t.items {
+        let _ = writeln!(
+            w,
+            r#"{:indent$}<Item name="{}" value="{}" description="{}"/>"#,
+            "",
+            escape(item.name),
+            item.value,
+            escape(item.description)
+        );
+    }
+}
+
 /// The Enumeration types the variables declare, each once, in the order of their first use.
 pub fn enumeration_types(
     variables: &[super::model::Variable],

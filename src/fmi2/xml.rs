@@ -7,7 +7,7 @@ use std::fmt::Write;
 use crate::fmi::instance::ModelEntry;
 use crate::fmi::logging::LOG_CATEGORIES;
 use crate::fmi::model::{Causality, Initial, Start, Variability, Variable};
-use crate::fmi::xml::{enumeration_types, escape, real};
+use crate::fmi::xml::{enumeration_types, escape, real, write_enumeration_items};
 
 /// The XML text of `entry`'s modelDescription.xml.
 pub fn model_description(entry: &ModelEntry) -> String {
@@ -54,15 +54,7 @@ pub fn model_description(entry: &ModelEntry) -> String {
                 escape(t.description)
             );
             let _ = writeln!(w, "      <Enumeration>");
-            for item in t.items {
-                let _ = writeln!(
-                    w,
-                    r#"        <Item name="{}" value="{}" description="{}"/>"#,
-                    escape(item.name),
-                    item.value,
-                    escape(item.description)
-                );
-            }
+            write_enumeration_items(w, t, 8);
             let _ = writeln!(w, "      </Enumeration>");
             let _ = writeln!(w, "    </SimpleType>");
         }

@@ -7,7 +7,7 @@ use super::table::{table_of, type_name, Causality3, Dependency3, Table3, Variabl
 use crate::fmi::instance::ModelEntry;
 use crate::fmi::logging::LOG_CATEGORIES;
 use crate::fmi::model::{Initial, Start, Variability};
-use crate::fmi::xml::{enumeration_types, escape, real};
+use crate::fmi::xml::{enumeration_types, escape, real, write_enumeration_items};
 
 /// The SI decomposition of the units lario's tables use (`BaseUnit` exponents of m and s),
 /// with display units (`value_display = factor · value + offset`, FMI 3.0 §2.4.3). The first
@@ -129,15 +129,7 @@ pub fn model_description(entry: &ModelEntry) -> Result<String, String> {
                 escape(t.name),
                 escape(t.description)
             );
-            for item in t.items {
-                let _ = writeln!(
-                    w,
-                    r#"      <Item name="{}" value="{}" description="{}"/>"#,
-                    escape(item.name),
-                    item.value,
-                    escape(item.description)
-                );
-            }
+            write_enumeration_items(w, t, 6);
             let _ = writeln!(w, "    </EnumerationType>");
         }
         let _ = writeln!(w, "  </TypeDefinitions>");
