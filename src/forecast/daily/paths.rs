@@ -366,8 +366,7 @@ mod tests {
 
     use chrono::NaiveDate;
     use rand::rngs::StdRng;
-    use rand::{Rng, SeedableRng};
-    use rand_distr::StandardNormal;
+    use rand::SeedableRng;
 
     use super::*;
     use crate::data::DailySeries;
@@ -383,17 +382,7 @@ mod tests {
     fn record() -> DailySeries {
         let start = NaiveDate::from_ymd_opt(1980, 1, 1).unwrap();
         let days = (NaiveDate::from_ymd_opt(2000, 1, 1).unwrap() - start).num_days() as usize;
-        let mut rng = StdRng::seed_from_u64(21);
-        let mut r = 0.0;
-        let values = (0..days)
-            .map(|d| {
-                let e: f64 = rng.sample(StandardNormal);
-                r = 0.95 * r + 0.15 * e;
-                let season = (2.0 * std::f64::consts::PI * d as f64 / 365.25).sin();
-                (4.5 + 0.5 * season + r).exp()
-            })
-            .collect();
-        DailySeries { start, values }
+        super::super::synthetic_log_ar_record(start, days, 21, (0.95, 0.15, 0.5))
     }
 
     /// The daily model on 1999, with the seasonal model of 1980–1998.

@@ -544,17 +544,7 @@ mod tests {
     fn record(seed: u64) -> DailySeries {
         let start = NaiveDate::from_ymd_opt(1960, 1, 1).unwrap();
         let days = 14_610;
-        let mut rng = StdRng::seed_from_u64(seed);
-        let mut r = 0.0;
-        let values = (0..days)
-            .map(|d| {
-                let e: f64 = rng.sample(StandardNormal);
-                r = 0.9 * r + 0.3 * e;
-                let season = (2.0 * std::f64::consts::PI * d as f64 / 365.25).sin();
-                (4.5 + 0.6 * season + r).exp()
-            })
-            .collect();
-        DailySeries { start, values }
+        super::super::synthetic_log_ar_record(start, days, seed, (0.9, 0.3, 0.6))
     }
 
     fn years() -> Vec<i32> {
