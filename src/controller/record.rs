@@ -311,8 +311,8 @@ mod tests {
         let open = SimulatedYears::of_experiment(start, 0.0, None).unwrap();
         assert!(open.contains(1950) && open.contains(2010) && !open.contains(1949));
         assert_eq!(open.label(), "1950 on");
-        // An experiment starting later than FMI time 0.
-        let later = SimulatedYears::of_experiment(start, 2.0 * year_s, Some(2.5 * year_s)).unwrap();
+        // An experiment starting later than FMI time 0 (1.5 years: mid-1951).
+        let later = SimulatedYears::of_experiment(start, 1.5 * year_s, Some(2.5 * year_s)).unwrap();
         assert_eq!(later, SimulatedYears { first: 1951, last: Some(1952) });
     }
 

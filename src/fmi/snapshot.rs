@@ -1,6 +1,15 @@
 //! The FMU state: a snapshot of an instance that fmi2SetFMUstate and fmi3SetFMUState restore,
 //! and its byte layout (fmi2SerializeFMUstate, fmi3SerializeFMUState), the same for both
 //! standards.
+//!
+//! Compatibility: a serialized state is read back only by the same model table and crate
+//! version. The GUID (a hash of the model's variable table, its dependencies and the crate
+//! version) is checked before the model's bytes are decoded, and [`FORMAT_VERSION`] fixes the
+//! layout around them. The model's bytes are postcard, which is not self-describing: every
+//! field is read in order and `#[serde(default)]` could never supply a missing one, so the
+//! structs of a model's state carry none for the sake of older states (the only ones left,
+//! on the problem and plan types, serve `lario solve`'s PROBLEM.json and RESULT.json). A
+//! state of another table or version is refused, never read in part.
 
 use super::instance::{fnv1a64, DynModel, Instance, ModelEntry, State};
 
@@ -21,7 +30,20 @@ pub struct Snapshot {
 }
 
 const MAGIC: &[u8; 8] = b"LARIOFMU";
-const FORMAT_VERSION: u32 = 1;
+
+/// The call-sequence states an FMU state can be taken in (the get function's allowed states
+/// in either standard, without StepFailed, which lario never enters as it never returns
+/// Discard). A state that claims another (Error, Fatal, Configuration Mode), even with a
+/// correct checksum, is refused: restoring it would leave the instance unusable.
+const TAKEN_IN: [State; 4] = [
+    State::Instantiated,
+    State::InitializationMode,
+    State::StepComplete,
+    State::Terminated,
+];
+
+/// The version of the byte layout of [`Snapshot::to_bytes`].
+pub const FORMAT_VERSION: u32 = 1;
 
 impl Snapshot {
     /// Takes a snapshot of `instance`.
@@ -36,18 +58,26 @@ impl Snapshot {
         }
     }
 
-    /// Checks a state before it is restored or handed out from bytes: its times, and, for a
-    /// state past initialization (whose parameters `fmi2ExitInitializationMode` checked when
+    /// Checks a state before it is restored or handed out from bytes: its times, its
+    /// call-sequence state (one a state can be taken in), and, for a state past initialization (whose parameters `fmi2ExitInitializationMode` checked when
     /// it was taken), the declared bounds of its parameters and the model's own checks. A
     /// state from before initialization is checked when it is initialized, like any other.
     pub fn validate(&self, entry: &ModelEntry) -> Result<(), String> {
         let invalid = |why: String| format!("the FMU state is invalid: {why}");
         super::bounds::check_snapshot_times(self.start_time, self.stop_time, self.time)
             .map_err(invalid)?;
-        if matches!(
-            self.state,
-            State::Instantiated | State::InitializationMode | State::ConfigurationMode
-        ) {
+        if !TAKEN_IN.contains(&self.state) {
+            return Err(invalid(format!(
+                "it is in state {:?}, and a state is only taken in {}",
+                self.state,
+                TAKEN_IN
+                    .iter()
+                    .map(|s| format!("{s:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        if matches!(self.state, State::Instantiated | State::InitializationMode) {
             return Ok(());
         }
         super::bounds::check_declared_bounds((entry.variables)(), self.model.as_ref())

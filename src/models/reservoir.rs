@@ -115,7 +115,7 @@ fn substeps(step_s: f64, max_substep_s: f64) -> Result<(usize, f64), String> {
 #[rustfmt::skip]
 static INPUTS_AND_OUTPUTS: [Variable; 8] = [
     var("release_decision", vr::RELEASE_DECISION, Input, Continuous, Start::Real(0.0), M3S, "Release decision u from the controller"),
-    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used unless inflow_from_table"),
+    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used unless inflow_from_table").bounded(0.0, k::FLOW_MAX_M3S),
     var("level", vr::LEVEL, Output, Continuous, Start::RealCalculated, M, "Lake level h (Malgrate gauge)"),
     var("storage", vr::STORAGE, Output, Continuous, Start::RealCalculated, Some("m3"), "Storage s = area (h - h0)"),
     var("release", vr::RELEASE, Output, Continuous, Start::RealCalculated, M3S, "Mean actual release over the last step"),
@@ -253,6 +253,56 @@ impl Reservoir {
     }
 }
 
+/// A [`Log`] that drops every message, for the plain-Rust use of the model.
+struct Silent;
+
+impl Log for Silent {
+    fn event(&mut self, _: &str) {}
+    fn warning(&mut self, _: &str) {}
+}
+
+/// The model's dynamics as plain Rust, without the FMI lifecycle: offline tools (the
+/// perfect-foresight bound's replay, the baselines) step the very code the FMU steps.
+impl Reservoir {
+    /// The FMU with its start values (the Lake Como defaults) at `level_start_m`, the inflow
+    /// taken from [`Reservoir::advance`]'s argument, initialized as at exitInitializationMode.
+    pub fn lake_como(level_start_m: f64) -> Result<Reservoir, String> {
+        let mut lake = Self::instantiate(&Resources::default())?;
+        lake.set_real(vr::LEVEL_START, level_start_m);
+        lake.initial_outputs(0.0, &Resources::default(), &mut Silent)?;
+        Ok(lake)
+    }
+
+    /// The level now \[m\].
+    pub fn level(&self) -> f64 {
+        self.level_m()
+    }
+
+    /// One step of `step_s` with the decision and the inflow held, exactly as a doStep of the
+    /// FMU (sub-steps of at most `max_substep`, the release re-clipped every sub-step); returns
+    /// the mean actual release over the step [m³/s].
+    pub fn advance(
+        &mut self,
+        decision_m3s: f64,
+        inflow_m3s: f64,
+        step_s: f64,
+    ) -> Result<f64, String> {
+        if self.table.is_some() {
+            return Err("advance takes the inflow as an argument, not from a table".into());
+        }
+        if !(decision_m3s.is_finite() && inflow_m3s.is_finite() && step_s > 0.0) {
+            return Err(format!(
+                "advance: decision {decision_m3s}, inflow {inflow_m3s} and step {step_s} s must \
+                 be finite, the step > 0"
+            ));
+        }
+        self.release_decision_m3s = decision_m3s;
+        self.inflow_input_m3s = inflow_m3s;
+        self.do_step(0.0, step_s, &mut Silent)?;
+        Ok(self.release_mean_m3s)
+    }
+}
+
 impl FmuModel for Reservoir {
     const INFO: ModelInfo = ModelInfo {
         model_identifier: "Reservoir",
@@ -383,6 +433,7 @@ impl FmuModel for Reservoir {
             let (path, text) = resources.read_text("inflow_table", &self.p.inflow_table)?;
             let table = StepTable::parse_csv(&text, &path)
                 .map_err(|e| format!("parameter inflow_table: {e}"))?;
+            super::check_flows("inflow_table", &path, &table.values)?;
             if table.value_at(self.start_epoch_s).is_none() {
                 return Err(format!(
                     "inflow table {} does not cover start_date {}",
