@@ -21,6 +21,7 @@
 
 use chrono::{Datelike, Months, NaiveDate};
 
+use super::horizon::Calendar;
 use super::{ControllerError, DayOfYearTable};
 use crate::constants::CLIMATOLOGY_YEARS;
 use crate::forecast::History;
@@ -109,17 +110,19 @@ impl SimulatedYears {
         start_time_s: f64,
         stop_time_s: Option<f64>,
     ) -> Result<SimulatedYears, ControllerError> {
-        let year = |time_s: f64| {
-            date_of_epoch_s(start_epoch_s + time_s)
-                .map(|d| d.year())
-                .ok_or_else(|| {
-                    ControllerError::Setup(format!("FMI time {time_s} s is not a date"))
-                })
-        };
-        let first = year(start_time_s)?;
+        let calendar = Calendar { start_epoch_s };
+        // The start time must be on the calendar (the same rule and message as every step's).
+        calendar
+            .check_time(start_time_s)
+            .map_err(ControllerError::Setup)?;
+        let first = calendar.date_at(start_time_s).year();
         let last = match stop_time_s {
+            // A stop time past the calendar's end: every year from the first on.
+            Some(stop) if calendar.check_time(stop).is_err() => None,
             // The last instant simulated is just before the stop time.
-            Some(stop) if stop > start_time_s => Some(year(stop - 1e-3)?.max(first)),
+            Some(stop) if stop > start_time_s => {
+                Some(calendar.date_at(stop - 1e-3).year().max(first))
+            }
             Some(_) => Some(first),
             None => None,
         };

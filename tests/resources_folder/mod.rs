@@ -38,7 +38,7 @@ impl Resources {
         }
         std::fs::write(dir.join("history.csv"), history).unwrap();
         let mut inflow = String::from("timestamp,inflow\n");
-        let mut date = chrono::NaiveDate::from_ymd_opt(1999, 12, 1).unwrap();
+        let mut date = chrono::NaiveDate::from_ymd_opt(1998, 1, 1).unwrap();
         while date < chrono::NaiveDate::from_ymd_opt(2000, 4, 1).unwrap() {
             inflow.push_str(&format!("{date},{}\n", 80.0 + (date.ordinal() % 17) as f64));
             date = date.succ_opt().unwrap();
