@@ -54,6 +54,8 @@ pub mod defaults {
     /// The training history's window: 0, one calendar year before the start (the paper's
     /// 1999 for a start on 2000-01-01; [`crate::controller::record`]).
     pub const HISTORY_DAYS: usize = 0;
+    /// The sop rule's margin above the dry level: operations.md's 2 mm.
+    pub const SOP_MARGIN_M: f64 = crate::controller::sop::DEFAULT_MARGIN_M;
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
@@ -100,16 +102,22 @@ pub enum Strategy {
     /// optionally `ensemble_augment` scenarios of the controller's own model (see
     /// [`ControllerConfig::ensemble_augment`] for the weights).
     Ensemble,
+    /// The standard operating policy, no forecast and no optimisation
+    /// ([`super::sop`]): release the demand while the level stays `sop_margin` above the dry
+    /// level, never below the environmental flow, within the release curves. Its plan is the
+    /// rule applied over the horizon with the last step's inflow held.
+    Sop,
 }
 
 impl Strategy {
     /// Every strategy.
-    pub const ALL: [Strategy; 5] = [
+    pub const ALL: [Strategy; 6] = [
         Strategy::Scenario,
         Strategy::DeterministicClimatology,
         Strategy::DeterministicForecast,
         Strategy::External,
         Strategy::Ensemble,
+        Strategy::Sop,
     ];
 
     /// The strategy's name, as `lario-cosim` and the reports call it.
@@ -120,6 +128,7 @@ impl Strategy {
             Strategy::DeterministicForecast => "deterministic-forecast",
             Strategy::External => "external",
             Strategy::Ensemble => "ensemble",
+            Strategy::Sop => "sop",
         }
     }
 
@@ -244,6 +253,9 @@ pub struct ControllerConfig {
     /// that many days, at most [`super::record::HISTORY_DAYS_MAX`] (the FMU's
     /// `history_days`; [`super::record`]).
     pub history_days: usize,
+    /// The `sop` strategy's margin above the dry level \[m\] (the FMU's `sop_margin`; its
+    /// range is declared there).
+    pub sop_margin_m: f64,
 }
 
 impl Default for ControllerConfig {
@@ -270,6 +282,7 @@ impl Default for ControllerConfig {
             ensemble_members: defaults::ENSEMBLE_MEMBERS,
             ensemble_augment: defaults::ENSEMBLE_AUGMENT,
             history_days: defaults::HISTORY_DAYS,
+            sop_margin_m: defaults::SOP_MARGIN_M,
         }
     }
 }

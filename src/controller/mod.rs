@@ -6,8 +6,9 @@
 //! 2. builds the inflow over the horizon [t, t + H·Δt) from the [`Strategy`]: K sampled
 //!    scenarios, the daily climatology, the forecaster's nominal forecast, the caller's
 //!    external forecast (the oracle when it is the true future), or the caller's weighted
-//!    ensemble forecast (optionally with own scenarios added);
-//! 3. solves the scenario problem from the measured level and the demand over the horizon
+//!    ensemble forecast (optionally with own scenarios added), or, for the `sop` rule, the
+//!    last step's inflow held;
+//! 3. solves the scenario problem (the `sop` strategy applies its rule instead, [`sop`]) from the measured level and the demand over the horizon
 //!    through the [`ReleasePlanner`] (which owns the previous plan, the warm start and the
 //!    fallback);
 //! 4. reports the plan, whose first move is the release decision for [t, t + Δt), with the
@@ -511,10 +512,13 @@ impl Controller {
             demand_m3s: self.demand_over_horizon(input),
             scenario_weights,
         };
-        let plan = self
-            .planner
-            .plan(&problem)
-            .map_err(|e| ControllerError::Step(format!("the step's problem is invalid: {e}")))?;
+        let plan = if self.config.strategy == Strategy::Sop {
+            self.sop_plan(input, &problem)?
+        } else {
+            self.planner
+                .plan(&problem)
+                .map_err(|e| ControllerError::Step(format!("the step's problem is invalid: {e}")))?
+        };
         let assessment = self.assess(input, &problem, &plan.release_plan_m3s)?;
         Ok(StepReport {
             release_decision_m3s: plan.release_plan_m3s[0],
@@ -530,6 +534,61 @@ impl Controller {
             assessment,
             plan,
             plans: 1,
+        })
+    }
+
+    /// The `sop` strategy's plan: the rule ([`sop::SopRule`]) decided at the measured level
+    /// for the step, then applied hour by hour over the horizon with the problem's inflow
+    /// path (the last step's, held) and demand, the level following the mass balance. The
+    /// release curves are the Reservoir's defaults ([`crate::bound::curves::ReleaseCurves`]),
+    /// the rule of `lario bound`'s sop baseline, so the two give the same decisions. No solver
+    /// runs: the plan is reported `optimal` with backend `sop` and solver status `rule`.
+    fn sop_plan(
+        &self,
+        input: &StepInput<'_>,
+        problem: &ScenarioProblem,
+    ) -> Result<ReleasePlan, ControllerError> {
+        let started = Instant::now();
+        let lake = self.config.lake;
+        let rule = sop::SopRule {
+            dry_level_m: lake.level_m(self.config.problem.storage_min_m3),
+            margin_m: self.config.sop_margin_m,
+            area_m2: lake.area_m2,
+            ..sop::SopRule::default()
+        };
+        rule.check().map_err(ControllerError::Setup)?;
+        let curves = crate::bound::curves::ReleaseCurves::default();
+        let inflow = problem.scenarios_m3s.as_slice();
+        let mut level_m = input.level_m;
+        let mut release_plan_m3s = Vec::with_capacity(problem.demand_m3s.len());
+        for (h, &demand_m3s) in problem.demand_m3s.iter().enumerate() {
+            let u = rule.decision_m3s(&sop::SopInput {
+                level_m,
+                // The rule knows the step that just ended; over the horizon the held inflow.
+                inflow_last_m3s: if h == 0 { input.inflow_m3s } else { inflow[h - 1] },
+                demand_m3s,
+                step_s: input.step_s,
+                min_release_m3s: curves.min_release_m3s(level_m),
+                max_release_m3s: curves.max_release_m3s(level_m),
+            });
+            level_m += input.step_s * (inflow[h] - u) / lake.area_m2;
+            release_plan_m3s.push(u);
+        }
+        let objective = crate::mpc::objective(problem, &release_plan_m3s)
+            .map_err(|e| ControllerError::Step(format!("the sop plan's objective: {e}")))?;
+        Ok(ReleasePlan {
+            release_plan_m3s,
+            objective,
+            status: crate::mpc::PlanStatus::Optimal,
+            fallback_reason: None,
+            fallback_source: None,
+            backend: "sop".into(),
+            solver_status: "rule".into(),
+            iterations: 0,
+            solve_time_s: started.elapsed().as_secs_f64(),
+            suboptimality_bound: None,
+            warm_start_next_m3s: None,
+            attempts: Vec::new(),
         })
     }
 
@@ -697,6 +756,8 @@ impl Controller {
             Strategy::Ensemble => Err(ControllerError::Step(
                 "the ensemble strategy's paths come with weights (ensemble_over_horizon)".into(),
             )),
+            // What the rule assumes: the inflow of the step that just ended, held.
+            Strategy::Sop => single(vec![input.inflow_m3s; horizon]),
             Strategy::Scenario | Strategy::DeterministicForecast => {
                 let model = self.forecaster.0.as_ref().ok_or_else(|| {
                     ControllerError::Step("the forecaster is not initialized".into())

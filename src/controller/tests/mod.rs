@@ -786,3 +786,65 @@ fn the_first_plan_is_the_first_steps_plan_and_leaves_the_controller_as_it_was() 
         );
     }
 }
+
+#[test]
+fn the_sop_strategy_decides_by_its_rule_from_the_measured_level_and_the_last_inflow() {
+    let config = ControllerConfig {
+        sop_margin_m: 0.01,
+        ..config(Strategy::Sop)
+    };
+    let mut controller = build(config.clone());
+    assert!(controller.inflow_model().is_none(), "no forecaster");
+    let rule = sop::SopRule {
+        margin_m: 0.01,
+        ..sop::SopRule::default()
+    };
+    let curves = crate::bound::curves::ReleaseCurves::default();
+    // Well above the margin: the demand of the hour; just above it: what keeps the level on
+    // it with the last inflow held; below it: the environmental flow.
+    for level_m in [0.5, -0.185, -0.3] {
+        let step = StepInput {
+            level_m,
+            ..input(0, None)
+        };
+        let report = controller.step(&step).unwrap();
+        let expected = rule.decision_m3s(&sop::SopInput {
+            level_m,
+            inflow_last_m3s: step.inflow_m3s,
+            demand_m3s: report.demand_now_m3s,
+            step_s: HOUR_S,
+            min_release_m3s: curves.min_release_m3s(level_m),
+            max_release_m3s: curves.max_release_m3s(level_m),
+        });
+        assert_eq!(report.release_decision_m3s, expected, "level {level_m}");
+        assert_eq!(report.plan.backend, "sop");
+        assert_eq!(report.plan.status, PlanStatus::Optimal);
+        assert_eq!(report.scenarios_used, 1);
+        // The plan is the rule over the horizon with the inflow held: the predicted level
+        // never goes below the margin unless it started there.
+        if level_m > -0.19 {
+            assert!(
+                report.predicted_min_level_m >= -0.19 - 1e-9,
+                "{}",
+                report.predicted_min_level_m
+            );
+        }
+    }
+    let at_demand = controller
+        .step(&StepInput {
+            level_m: 0.5,
+            ..input(1, None)
+        })
+        .unwrap();
+    assert_eq!(at_demand.release_decision_m3s, at_demand.demand_now_m3s);
+    let below = controller
+        .step(&StepInput {
+            level_m: -0.3,
+            ..input(2, None)
+        })
+        .unwrap();
+    assert_eq!(
+        below.release_decision_m3s,
+        crate::constants::ENVIRONMENTAL_FLOW_M3S
+    );
+}

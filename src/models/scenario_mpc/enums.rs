@@ -17,6 +17,7 @@ fmu_enum! {
         Strategy::DeterministicForecast = 2, Strategy::DeterministicForecast.name(), "One path: the scenario model's nominal forecast";
         Strategy::External = 3, Strategy::External.name(), "One path given by the master in forecast[1..H] (the oracle when it is the true future)";
         Strategy::Ensemble = 4, Strategy::Ensemble.name(), "The master's weighted ensemble in ensemble[1..M,1..H], optionally augmented";
+        Strategy::Sop = 5, Strategy::Sop.name(), "No forecast: the standard operating policy (the demand while the level stays sop_margin above dry_level, within the release curves)";
     }
 }
 

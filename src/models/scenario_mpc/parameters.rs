@@ -42,6 +42,7 @@ crate::settings! {
     area (AREA = 36): Real = k::LAKE_AREA_M2, [1, 1e12], M2, Fixed, plain, [], "Lake surface, to turn levels into storages";
     h0 (H0 = 37): Real = k::LAKE_H0_M, [-10, 10], M, Fixed, plain, [], "Level of zero storage";
     release_min (RELEASE_MIN = 38): Real = k::RELEASE_MIN_M3S, [0, 1e5], M3S, Fixed, plain, [], "Lower release bound u_min";
+    sop_margin (SOP_MARGIN = 42): Real = defaults::SOP_MARGIN_M, [0, 10], M, Fixed, plain, [], "Strategy sop: the margin above dry_level the rule keeps the level at";
     release_max (RELEASE_MAX = 39): Real = k::RELEASE_MAX_M3S, [0, 1e5], M3S, Fixed, plain, [], "Upper release bound u_max";
     retrain_interval (RETRAIN_INTERVAL = 4): Integer = defaults::RETRAIN_INTERVAL as i32, [1, 100000], None, Fixed, plain, [], "Refit the forecaster every N new observations";
     seed (SEED = 3): Integer = defaults::SEED as i32, [0, i32::MAX], None, Fixed, plain, [], "Seed of the scenario sampler (each step draws from seed and step index)";
@@ -130,6 +131,7 @@ impl Parameters {
             ensemble_members: self.ensemble_members as usize,
             ensemble_augment: self.ensemble_augment as usize,
             history_days: self.history_days as usize,
+            sop_margin_m: self.sop_margin,
         };
         config.validate()?;
         Ok(config)
