@@ -346,7 +346,7 @@ def _declared(read) -> str:
 def _add_common(parser: argparse.ArgumentParser, out: str, strategies_help: str) -> None:
     """The options simulate and montecarlo share, with the same names and meanings."""
     parser.add_argument("--strategies", default="all",
-                        help="all (the paper's four), or a comma list of " + ", ".join(STRATEGIES)
+                        help="all (every strategy of the controller FMU but ensemble), or a comma list of " + ", ".join(STRATEGIES)
                              + strategies_help)
     # The older name, kept for existing commands (`simulate --strategy all`).
     parser.add_argument("--strategy", dest="strategies", help=argparse.SUPPRESS)
@@ -389,7 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                "of the record")
     _add_common(sim, "out/simulate", "; ensemble, a synthetic 50-member ensemble from the record (docs/ensemble.md); "
                                      "historical, the record's release replayed (no controller): all,ensemble,historical "
-                                     "runs all six")
+                                     "runs every one")
     sim.add_argument("--start", help="YYYY-MM-DD: run from that day of the record, from its observed level, with both "
                                      "FMUs' start_date set to it (default: the paper's case, the FMUs' own start date)")
     sim.add_argument("--days", type=int, help="the window's length in days (instead of --hours)")
