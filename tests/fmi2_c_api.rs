@@ -60,10 +60,30 @@ impl Fmu {
         )
     }
 
+    /// A Reservoir with no resources, so no inflow table (its default source): it takes the
+    /// inflow input.
     fn new() -> Fmu {
-        Fmu::try_new(&reservoir_guid(), fmi2CoSimulation)
+        let fmu = Fmu::try_new(&reservoir_guid(), fmi2CoSimulation)
             .0
-            .expect("instantiates")
+            .expect("instantiates");
+        fmu.inflow_from_input();
+        fmu
+    }
+
+    fn inflow_from_input(&self) {
+        let off: fmi2Boolean = fmi2False;
+        // SAFETY: a live instance, one value reference, one value.
+        let status = unsafe { fmi2SetBoolean(self.c, &vr::INFLOW_FROM_TABLE, 1, &off) };
+        assert_eq!(status, fmi2OK);
+    }
+
+    /// fmi2Reset, which restores the start values, then the inflow input again ([`Fmu::new`]).
+    fn reset(&self) -> fmi2Status {
+        let status = unsafe { fmi2Reset(self.c) };
+        if status == fmi2OK {
+            self.inflow_from_input();
+        }
+        status
     }
 
     fn initialized(stop: Option<f64>) -> Fmu {
@@ -236,7 +256,7 @@ fn illegal_call_sequences_are_errors_and_poison_the_instance_until_reset() {
     assert!(fmu
         .log()
         .contains("illegal call sequence: fmi2EnterInitializationMode in state error"));
-    assert_eq!(unsafe { fmi2Reset(fmu.c) }, fmi2OK);
+    assert_eq!(fmu.reset(), fmi2OK);
     assert_eq!(unsafe { fmi2EnterInitializationMode(fmu.c) }, fmi2OK);
     assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, fmi2OK);
     assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, fmi2Error);
@@ -649,7 +669,7 @@ fn garbage_arguments_never_panic_across_the_boundary() {
             fmi2DeSerializeFMUstate(fmu.c, ptr::null(), 100, &mut ptr::null_mut()),
             fmi2Error
         );
-        fmi2Reset(fmu.c);
+        fmu.reset();
         // Unknown status kinds.
         let mut value = 0.0;
         fmi2EnterInitializationMode(fmu.c);
@@ -657,7 +677,7 @@ fn garbage_arguments_never_panic_across_the_boundary() {
         assert_eq!(fmi2GetRealStatus(fmu.c, 77, &mut value), fmi2Discard);
     }
     // The instance still works after all that.
-    unsafe { fmi2Reset(fmu.c) };
+    fmu.reset();
     unsafe {
         fmi2EnterInitializationMode(fmu.c);
         assert_eq!(fmi2ExitInitializationMode(fmu.c), fmi2OK);

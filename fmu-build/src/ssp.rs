@@ -3,14 +3,18 @@
 //!
 //! The system is the paper's case: the ScenarioMPC controller (`controller`) sets the release
 //! decision of the Reservoir (`reservoir`), which reads the observed inflow from its own table
-//! (`inflow_from_table`) and reports its level and the inflow of the last step back. The
-//! parameter values are the start values of the two variable tables (the paper's numbers),
-//! written out so a tool shows and can change them; the control step is the DefaultExperiment's
-//! fixed step, with the Open Simulation Platform's annotation for its fixed-step algorithm.
+//! (`inflow_from_table`, true by default) and reports its level and the inflow of the last step
+//! back. The paper's case is the two FMUs' start values, so an engine that applies no parameter
+//! set runs it: Ecos applies a set only when it is named, fmpy's `simulate_ssp` never applies
+//! the SSD's bindings. The parameter set "paper" (libcosim applies it by itself) only restates
+//! those start values, so a tool shows and can change them: it can hold nothing else. The
+//! control step is the DefaultExperiment's fixed step, with the Open Simulation Platform's
+//! annotation for its fixed-step algorithm.
 //!
-//! Engines that step every component at once and exchange values afterwards (libcosim, fmpy's
-//! SSP runner) hand each decision to the plant one step after it was made; the controller's
-//! first plan, made in initialization, is what the plant applies over the first step.
+//! Engines that step every component at once and exchange values afterwards (libcosim, Ecos,
+//! fmpy's SSP runner) hand each decision to the plant one step after it was made; libcosim and
+//! Ecos pass the outputs of initialization on, so the controller's first plan is what the plant
+//! applies over the first step (fmpy's runner starts every connector at 0 instead).
 
 use std::fmt::Write;
 
@@ -25,9 +29,8 @@ pub struct Component<'a> {
     pub name: &'static str,
     /// The model.
     pub entry: &'a ModelEntry,
-    /// The parameters given in its parameter set, by name; each takes the table's start value
-    /// unless an override is given.
-    pub parameters: &'static [(&'static str, Option<&'static str>)],
+    /// The parameters restated in its parameter set, by name, each at the table's start value.
+    pub parameters: &'static [&'static str],
 }
 
 /// A connection: (element, output) to (element, input).
@@ -145,21 +148,20 @@ fn write_component(
             r#"              <ssv:ParameterSet version="1.0" name="paper">"#
         );
         let _ = writeln!(w, "                <ssv:Parameters>");
-        for (name, value) in component.parameters {
+        for name in component.parameters {
             let v = find(name)?;
             if v.causality != Causality::Parameter {
                 return Err(format!("{name} is not a parameter"));
             }
-            let (kind, text) = match (value, v.start) {
-                (Some(text), start) => (start.var_type().name(), text.to_string()),
-                (None, Start::Real(x)) => ("Real", real(x)),
-                (None, Start::Integer(x)) => ("Integer", x.to_string()),
-                (None, Start::Boolean(x)) => ("Boolean", x.to_string()),
-                (None, Start::String(x)) => ("String", escape(x)),
+            let (kind, text) = match v.start {
+                Start::Real(x) => ("Real", real(x)),
+                Start::Integer(x) => ("Integer", x.to_string()),
+                Start::Boolean(x) => ("Boolean", x.to_string()),
+                Start::String(x) => ("String", escape(x)),
                 // An FMI Enumeration is set as its item's value: co-simulation engines map it to
                 // an integer (libcosim does), so the SSV carries it as an Integer.
-                (None, Start::Enumeration(code)) => ("Integer", code.to_string()),
-                (None, _) => return Err(format!("{name} has no start value")),
+                Start::Enumeration(code) => ("Integer", code.to_string()),
+                _ => return Err(format!("{name} has no start value")),
             };
             let _ = writeln!(
                 w,

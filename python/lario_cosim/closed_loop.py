@@ -29,7 +29,8 @@ for. `run_plant` is that loop for any schedule (the replay).
 
 With `start` the run is on that calendar: both FMUs get it as their `start_date`. Without it
 they keep theirs (the paper's 2000-01-01), and no parameter is set that the paper's case does
-not set.
+not set, apart from the plant's `inflow_from_table = false`: the master gives the plant its
+inflow (step 3), where the Reservoir alone reads the same record from its own table.
 
 A time-series row k describes the step [t_k, t_k+1): `time_s` is t_k+1, `level_m` and
 `storage_m3` are the plant's state at its end, the flows are means over it.
@@ -141,6 +142,14 @@ def _start_parameters(start: dt.datetime | None) -> dict:
     return {} if start is None else {"start_date": start.isoformat(timespec="seconds")}
 
 
+def _plant_parameters(level_start_m: float, start: dt.datetime | None, reservoir_parameters: dict | None) -> dict:
+    """The plant's parameters: the inflow from the master's `inflow` input (the Reservoir's
+    default is its own table), unless `reservoir_parameters` say otherwise (the replay's
+    `from_table`)."""
+    return {"level_start": level_start_m, "inflow_from_table": False, **_start_parameters(start),
+            **(reservoir_parameters or {})}
+
+
 def run_closed_loop(
     controller_fmu: Path,
     reservoir_fmu: Path,
@@ -222,7 +231,7 @@ def _controlled(controller_fmu, reservoir_fmu, strategy, inflow_m3s, hours, leve
         stop = hours * step_s
         for slave in (ctrl, lake):
             slave.setup_experiment(0.0, stop)
-        lake.set(level_start=level_start_m, **_start_parameters(start), **(reservoir_parameters or {}))
+        lake.set(**_plant_parameters(level_start_m, start, reservoir_parameters))
         ctrl.set(**parameters)
         last_inflow = inflow_m3s[0] if previous_inflow_m3s is None else previous_inflow_m3s
         for slave in (ctrl, lake):
@@ -304,7 +313,7 @@ def run_plant(reservoir_fmu: Path, inflow_m3s: np.ndarray, release_m3s: np.ndarr
     bar = bar or {"disable": True}
     with deferred_interrupt() as check_interrupt, open_slave(reservoir_fmu, "lake") as lake:
         lake.setup_experiment(0.0, hours * step_s)
-        lake.set(level_start=level_start_m, **_start_parameters(start), **(reservoir_parameters or {}))
+        lake.set(**_plant_parameters(level_start_m, start, reservoir_parameters))
         lake.enter_initialization_mode()
         lake.exit_initialization_mode()
         storage_start = lake.get("storage")

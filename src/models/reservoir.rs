@@ -65,7 +65,7 @@ crate::settings! {
     linear_branch_slope (LINEAR_BRANCH_SLOPE = 22): Real = k::LINEAR_BRANCH_SLOPE, [-1e7, 1e7], None, Fixed, plain, [], "Slope of the linear maximum-release branch [m3/s per m]";
     linear_branch_intercept (LINEAR_BRANCH_INTERCEPT = 23): Real = k::LINEAR_BRANCH_INTERCEPT_M3S, [-1e7, 1e7], M3S, Fixed, plain, [], "Intercept of the linear maximum-release branch";
     ideal_actuator (IDEAL_ACTUATOR = 0): Boolean = false, -, None, Fixed, plain, [], "Release exactly u (clipped at 0 and by the water available) instead of the min/max release curves";
-    inflow_from_table (INFLOW_FROM_TABLE = 3): Boolean = false, -, None, Fixed, plain, [Inflow], "Take the inflow from resources/<inflow_table> instead of the inflow input";
+    inflow_from_table (INFLOW_FROM_TABLE = 3): Boolean = true, -, None, Fixed, plain, [Inflow], "Take the inflow from resources/<inflow_table> (the paper's record); false to drive it from the inflow input";
     start_date (START_DATE = 0): String = k::PAPER_CASE_START, -, None, Fixed, plain, [Inflow], "Calendar time of FMI time 0 (ISO 8601)";
     inflow_table (INFLOW_TABLE = 1): String = resource_files::INFLOW_TABLE, -, None, Fixed, plain, [Inflow], "Inflow table in resources/: CSV timestamp,value [m3/s], daily or hourly, held within its step";
     level_floor (LEVEL_FLOOR = 24): Real = k::LEVEL_FLOOR_M, [-10, 10], M, Fixed, plain, [], "Lowest level simulated, at or below h0: no release below it (levels below h0 are negative regulated storage)";
@@ -115,7 +115,7 @@ fn substeps(step_s: f64, max_substep_s: f64) -> Result<(usize, f64), String> {
 #[rustfmt::skip]
 static INPUTS_AND_OUTPUTS: [Variable; 8] = [
     var("release_decision", vr::RELEASE_DECISION, Input, Continuous, Start::Real(0.0), M3S, "Release decision u from the controller"),
-    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used unless inflow_from_table").bounded(0.0, k::FLOW_MAX_M3S),
+    var("inflow", vr::INFLOW, Input, Continuous, Start::Real(0.0), M3S, "Inflow q, used when inflow_from_table = false").bounded(0.0, k::FLOW_MAX_M3S),
     var("level", vr::LEVEL, Output, Continuous, Start::RealCalculated, M, "Lake level h (Malgrate gauge)"),
     var("storage", vr::STORAGE, Output, Continuous, Start::RealCalculated, Some("m3"), "Storage s = area (h - h0)"),
     var("release", vr::RELEASE, Output, Continuous, Start::RealCalculated, M3S, "Mean actual release over the last step"),
@@ -146,6 +146,10 @@ pub struct Reservoir {
     /// Set at exitInitializationMode.
     start_epoch_s: f64,
     table: Option<StepTable>,
+    /// Whether the warning that the `inflow` input is ignored (the table gives the inflow)
+    /// was logged; once per initialization, not part of the FMU state.
+    #[serde(skip)]
+    ignored_inflow_warned: bool,
 }
 
 impl Reservoir {
@@ -265,10 +269,12 @@ impl Log for Silent {
 /// perfect-foresight bound's replay, the baselines) step the very code the FMU steps.
 impl Reservoir {
     /// The FMU with its start values (the Lake Como defaults) at `level_start_m`, the inflow
-    /// taken from [`Reservoir::advance`]'s argument, initialized as at exitInitializationMode.
+    /// taken from [`Reservoir::advance`]'s argument (`inflow_from_table = false`), initialized
+    /// as at exitInitializationMode.
     pub fn lake_como(level_start_m: f64) -> Result<Reservoir, String> {
         let mut lake = Self::instantiate(&Resources::default())?;
         lake.set_real(vr::LEVEL_START, level_start_m);
+        lake.set_boolean(vr::INFLOW_FROM_TABLE, false);
         lake.initial_outputs(0.0, &Resources::default(), &mut Silent)?;
         Ok(lake)
     }
@@ -358,6 +364,7 @@ impl FmuModel for Reservoir {
             inflow_mean_m3s: 0.0,
             start_epoch_s: 0.0,
             table: None,
+            ignored_inflow_warned: false,
         };
         lake.storage_m3 = lake.start_storage_m3();
         Ok(lake)
@@ -429,6 +436,7 @@ impl FmuModel for Reservoir {
             .map_err(|e| format!("parameter start_date: {e}"))?;
         self.start_epoch_s = epoch_seconds(start);
         self.table = None;
+        self.ignored_inflow_warned = false;
         if self.p.inflow_from_table {
             let (path, text) = resources.read_text("inflow_table", &self.p.inflow_table)?;
             let table = StepTable::parse_csv(&text, &path)
@@ -467,9 +475,19 @@ impl FmuModel for Reservoir {
         &mut self,
         time_s: f64,
         step_s: f64,
-        _log: &mut dyn Log,
+        log: &mut dyn Log,
     ) -> Result<StepOutcome, String> {
         let (substeps, dt_s) = substeps(step_s, self.p.max_substep)?;
+        // An importer that drives the `inflow` input while the table gives the inflow (the
+        // default) is told once, instead of having its input dropped without a word.
+        if self.table.is_some() && self.inflow_input_m3s != 0.0 && !self.ignored_inflow_warned {
+            log.warning(&format!(
+                "the inflow input ({} m3/s) is not used: inflow_from_table = true takes the \
+                 inflow from {}; set inflow_from_table = false to drive it from the input",
+                self.inflow_input_m3s, self.p.inflow_table
+            ));
+            self.ignored_inflow_warned = true;
+        }
         let (mut released_m3, mut inflowed_m3) = (0.0, 0.0);
         for i in 0..substeps {
             let inflow = self.inflow_at(time_s + i as f64 * dt_s)?;
@@ -568,8 +586,10 @@ mod tests {
         fn warning(&mut self, _: &str) {}
     }
 
+    /// The defaults with the inflow from the input (no table in these resources).
     fn lake() -> Reservoir {
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.p.inflow_from_table = false;
         lake.initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap();
         lake
@@ -618,6 +638,7 @@ mod tests {
     fn below_h0_the_curves_release_nothing_and_the_ideal_actuator_what_it_is_told() {
         // 1984-02-13, the record's minimum: -0.705 m, negative regulated storage.
         let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        lake.p.inflow_from_table = false;
         lake.p.level_start = -0.705;
         lake.initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap();
@@ -705,11 +726,60 @@ mod tests {
             .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("start_date"), "{err}");
-        let mut lake = Reservoir::instantiate(&Resources::default()).unwrap();
-        lake.p.inflow_from_table = true;
+        // By default the inflow comes from the table, which these resources do not hold.
+        let lake = Reservoir::instantiate(&Resources::default()).unwrap();
+        assert!(lake.p.inflow_from_table);
+        let mut lake = lake;
         let err = lake
             .initial_outputs(0.0, &Resources::default(), &mut Quiet)
             .unwrap_err();
         assert!(err.contains("inflow.csv"), "{err}");
+    }
+
+    /// Keeps the warnings.
+    #[derive(Default)]
+    struct Warnings(Vec<String>);
+    impl Log for Warnings {
+        fn event(&mut self, _: &str) {}
+        fn warning(&mut self, message: &str) {
+            self.0.push(message.to_string());
+        }
+    }
+
+    #[test]
+    fn an_inflow_input_beside_the_table_is_warned_about_once_and_the_table_is_used() {
+        let dir = std::env::temp_dir().join(format!("lario-reservoir-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join(resource_files::INFLOW_TABLE),
+            "timestamp,value\n2000-01-01,40.0\n2000-01-02,60.0\n",
+        )
+        .unwrap();
+        let resources = Resources {
+            dir: Some(dir.clone()),
+        };
+        let mut lake = Reservoir::instantiate(&resources).unwrap();
+        let mut log = Warnings::default();
+        lake.initial_outputs(0.0, &resources, &mut log).unwrap();
+        // The input at its start value says nothing.
+        lake.do_step(0.0, 3600.0, &mut log).unwrap();
+        assert!(log.0.is_empty(), "{:?}", log.0);
+        assert_eq!(lake.inflow_mean_m3s, 40.0);
+        lake.set_real(vr::INFLOW, 500.0);
+        for k in 1..4 {
+            lake.do_step(k as f64 * 3600.0, 3600.0, &mut log).unwrap();
+            assert_eq!(lake.inflow_mean_m3s, 40.0, "the table, not the input");
+        }
+        assert_eq!(log.0.len(), 1, "{:?}", log.0);
+        assert!(
+            log.0[0].contains("500") && log.0[0].contains("inflow_from_table = false"),
+            "{}",
+            log.0[0]
+        );
+        // A new initialization warns again.
+        lake.initial_outputs(0.0, &resources, &mut log).unwrap();
+        lake.do_step(0.0, 3600.0, &mut log).unwrap();
+        assert_eq!(log.0.len(), 2);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -39,7 +39,7 @@ fn instantiate(model: &str) -> fmi3Instance {
     let token = CString::new(entry.guid()).unwrap();
     // SAFETY: valid strings and a logger of the right signature.
     // SAFETY: an instance of this library, local buffers of the lengths passed.
-    unsafe {
+    let i = unsafe {
         fmi3InstantiateCoSimulation(
             name.as_ptr(),
             token.as_ptr(),
@@ -54,7 +54,20 @@ fn instantiate(model: &str) -> fmi3Instance {
             Some(logger),
             None,
         )
+    };
+    if model == "Reservoir" && !i.is_null() {
+        inflow_from_input(i);
     }
+    i
+}
+
+/// A Reservoir instantiated with no resources has no inflow table (its default source): the
+/// inflow input instead. Called again after each fmi3Reset, which restores the start values.
+fn inflow_from_input(i: fmi3Instance) {
+    let vr = vr_of("Reservoir", "inflow_from_table");
+    let off: fmi3Boolean = 0;
+    // SAFETY: an instance of this library, one value reference, one value.
+    assert_eq!(unsafe { fmi3SetBoolean(i, &vr, 1, &off, 1) }, fmi3OK);
 }
 
 fn vr_of(model: &str, name: &str) -> u32 {
@@ -99,6 +112,7 @@ fn wrong_call_orders_are_refused_with_a_plain_message() {
         // Event mode and clocks do not exist; the state is kept.
         assert_eq!(fmi3EnterEventMode(i), fmi3Error);
         assert!(last_log().contains("no Event Mode"), "{}", last_log());
+        inflow_from_input(i);
         assert_eq!(
             fmi3EnterInitializationMode(i, 0, 0.0, 0.0, 1, 7200.0),
             fmi3OK
@@ -353,6 +367,7 @@ fn instantiate_with(model: &str, resource_path: Option<&str>, early_return: bool
 fn early_return_allowed_is_accepted_and_a_step_still_completes() {
     let i = instantiate_with("Reservoir", None, true);
     assert!(!i.is_null(), "{}", last_log());
+    inflow_from_input(i);
     // SAFETY: an instance of this library, local buffers of the lengths passed.
     unsafe {
         assert_eq!(fmi3EnterInitializationMode(i, 0, 0.0, 0.0, 0, 0.0), fmi3OK);
