@@ -139,6 +139,7 @@ def test_horizon_is_set_only_in_configuration_mode(controller_fmu3):
 def test_the_fmu_state_round_trips_through_fmpy(reservoir_fmu3):
     with Slave3(reservoir_fmu3, "lake") as lake:
         lake.setup_experiment(0.0, None)
+        lake.set(inflow_from_table=False)
         lake.enter_initialization_mode()
         lake.exit_initialization_mode()
         lake.set(inflow=300.0)

@@ -1,6 +1,7 @@
 """Each FMU as a new user first tries it: fmpy's simulate_fmu with no options at all. fmpy then
 takes the DefaultExperiment (2160 h) and doubles the step until the output has at most 1000
-points: 14400 s, four control steps of the controller per doStep."""
+points: 14400 s, four control steps of the controller per doStep. The Reservoir runs the
+paper's inflow, read from its own table."""
 
 from __future__ import annotations
 
@@ -8,14 +9,27 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
+from lario_cosim import defaults
+from lario_cosim.cases import hourly_inflow
 
-def test_the_reservoir_simulates_with_fmpys_defaults(reservoir_fmu):
+
+def test_the_reservoir_simulates_the_papers_inflow_with_fmpys_defaults(reservoir_fmu):
     result = simulate_fmu(str(reservoir_fmu))
     assert len(result) == 541
-    assert np.all(np.diff(result["time"]) == 14400.0)
-    # No inflow and no release decision: the curves release the environmental flow.
-    assert np.all(result["release"][1:] == 5.0)
-    assert np.all(np.diff(result["level"]) < 0)
+    step = 14400.0
+    assert np.all(np.diff(result["time"]) == step)
+    # The inflow is the bundled record's from start_date (inflow_from_table is on by default):
+    # row 0 the hour before the start, row k the mean over the four hours before it, all in
+    # one day of the daily table.
+    inflow, previous, _ = hourly_inflow(reservoir_fmu, defaults.start_date(reservoir_fmu), 2160)
+    assert result["inflow_mean"][0] == previous
+    np.testing.assert_allclose(result["inflow_mean"][1:], inflow[::4], rtol=1e-12, atol=0)
+    assert np.all(result["inflow_mean"] > 0.0)
+    # No release decision: the curves release at least the environmental flow, and the
+    # storage closes the mass balance.
+    assert np.all(result["release"][1:] >= 5.0)
+    np.testing.assert_allclose(np.diff(result["storage"]),
+                               step * (result["inflow_mean"][1:] - result["release"][1:]), rtol=0, atol=1e-3)
 
 
 def test_the_controller_simulates_with_fmpys_defaults(controller_fmu):

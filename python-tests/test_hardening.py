@@ -300,7 +300,7 @@ def test_replay_of_1983_to_1987_below_h0_works(reservoir_fmu, lake_data_dir):
     day_s = 86_400.0
     with Slave(reservoir_fmu, "replay-1983") as lake:
         lake.slave.setupExperiment(startTime=0.0, stopTime=len(inflow) * day_s)
-        lake.set(level_start=float(observed[0]), ideal_actuator=True)
+        lake.set(level_start=float(observed[0]), ideal_actuator=True, inflow_from_table=False)
         lake.slave.enterInitializationMode()
         lake.slave.exitInitializationMode()
         simulated = [lake.get("level")]
@@ -334,7 +334,7 @@ def test_a_replay_of_a_year_starting_below_h0_initializes_and_runs(reservoir_fmu
     day_s = 86_400.0
     with Slave(reservoir_fmu, f"replay-{year}") as lake:
         lake.slave.setupExperiment(startTime=0.0, stopTime=len(inflow) * day_s)
-        lake.set(level_start=float(observed[0]))
+        lake.set(level_start=float(observed[0]), inflow_from_table=False)
         lake.slave.enterInitializationMode()
         lake.slave.exitInitializationMode()
         floor = lake.get("level_floor")

@@ -14,6 +14,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from lario_cosim import defaults, replay
+from lario_cosim.cases import hourly_inflow
 from lario_cosim.fmu import Slave
 
 #: The communication step of the hand-driven checks (the FMU accepts any; hourly like the loop).
@@ -41,7 +42,7 @@ def test_simulate_fmu_smoke_run_with_an_input_signal(reservoir_fmu, lake_values)
         stop_time=172800.0,
         output_interval=HOUR_S,  # explicit: fmpy otherwise coarsens long runs
         input=signal,
-        start_values={"ideal_actuator": True},
+        start_values={"ideal_actuator": True, "inflow_from_table": False},
         output=["level", "release", "storage"],
     )
     assert len(result) == 49
@@ -53,9 +54,11 @@ def test_simulate_fmu_smoke_run_with_an_input_signal(reservoir_fmu, lake_values)
 
 
 def _lake(fmu, **parameters) -> Slave:
+    """The Reservoir initialized with `parameters`, by default on its inflow input (the checks
+    drive it)."""
     lake = Slave(fmu, "lake")
     lake.slave.setupExperiment(startTime=0.0, stopTime=defaults.default_experiment(fmu).steps * HOUR_S)
-    lake.set(**parameters)
+    lake.set(**{"inflow_from_table": False, **parameters})
     lake.slave.enterInitializationMode()
     lake.slave.exitInitializationMode()
     return lake
@@ -111,6 +114,32 @@ def test_the_table_inflow_equals_the_same_values_given_as_input(reservoir_fmu, l
     inflow = np.array([by_day[(start + dt.timedelta(days=d)).isoformat()] for d in range(days)])
     from_input = replay.run_reservoir(reservoir_fmu, inflow, np.full(days, 60.0), lake_values["level_start"], progress=False)
     assert np.array_equal(from_table, from_input)
+
+
+def test_by_default_the_inflow_is_the_bundled_record_and_an_ignored_inflow_input_is_warned_about(reservoir_fmu):
+    """inflow_from_table defaults to true (the paper's case, which an SSP engine that applies
+    no parameter set runs): the inflow input is then not used, and an importer that sets it is
+    told so once."""
+    inflow, previous, _ = hourly_inflow(reservoir_fmu, defaults.start_date(reservoir_fmu), 4)
+    lake = Slave(reservoir_fmu, "lake")
+    try:
+        lake.slave.setupExperiment(startTime=0.0)
+        lake.slave.enterInitializationMode()
+        lake.slave.exitInitializationMode()
+        assert lake.get("inflow_from_table") is True
+        assert lake.get("inflow_mean") == previous
+        means = []
+        for k in range(4):
+            lake.set(inflow=500.0, release_decision=100.0)
+            lake.slave.doStep(currentCommunicationPoint=k * HOUR_S, communicationStepSize=HOUR_S)
+            means.append(lake.get("inflow_mean"))
+        np.testing.assert_array_equal(means, inflow)
+        needle = "the inflow input (500 m3/s) is not used: inflow_from_table = true"
+        assert lake.messages().count(needle) == 1, lake.messages()
+        assert "set inflow_from_table = false" in lake.messages()
+        lake.slave.terminate()
+    finally:
+        lake.free()
 
 
 def test_replay_of_the_observed_2000_follows_the_observed_level(reservoir_fmu, lake_data_dir):

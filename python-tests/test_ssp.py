@@ -1,11 +1,20 @@
-"""dist/LakeComo.ssp, the closed loop as an SSP 1.0 system, run by a co-simulation engine that
-lario does not drive itself: the Open Simulation Platform's libcosim (libcosimpy from PyPI).
+"""dist/LakeComo.ssp, the closed loop as an SSP 1.0 system, run by three co-simulation engines
+that lario does not drive itself, each as a user runs it, with no parameter set named: the Open
+Simulation Platform's libcosim (libcosimpy), Ecos (ecospy) and fmpy's `simulate_ssp`.
 
-libcosim steps every unit at once and exchanges values afterwards, so the plant applies each
-decision one step after the controller made it, except over the first step, where it applies
-the controller's first plan made in initialization. lario-cosim's `order="parallel"` is that
-schedule, so the two runs must agree exactly; the first hour's release must be lario-cosim's
-first decision (the controller-first order of `lario-cosim simulate`).
+The paper's case is the FMUs' start values (the Reservoir reads the inflow from its table by
+default), so an engine that applies no parameter set runs it: Ecos applies a set only when it is
+named and fmpy's runner never applies the SSD's bindings, libcosim applies the inline set, which
+only restates those start values.
+
+libcosim and Ecos step every unit at once and exchange values afterwards, so the plant applies
+each decision one step after the controller made it, except over the first step, where it
+applies the controller's first plan made in initialization. lario-cosim's `order="parallel"` is
+that schedule, so the runs must agree exactly; the first hour's release must be lario-cosim's
+first decision (the controller-first order of `lario-cosim simulate`). fmpy's runner has the
+same schedule but starts every connector at 0 and passes nothing on from initialization: over
+its first step the plant gets the decision 0 (and releases the environmental flow) and the
+controller the level and inflow 0.
 """
 
 from __future__ import annotations
@@ -87,40 +96,89 @@ def _libcosim_run(ssp: Path, hours: int) -> dict[str, np.ndarray]:
     return {k: np.asarray(v, dtype=float) for k, v in rows.items()}
 
 
+def _ecos_run(ssp: Path, hours: int) -> dict[str, np.ndarray]:
+    """Ecos as its README runs an SSP: the step size, init() with no parameter set, steps."""
+    from ecospy.EcosSimulation import EcosSimulation
+
+    rows = {"release_decision": [], "release": [], "level": [], "scenarios_used": []}
+    with EcosSimulation(ssp_path=str(ssp), step_size=3600.0) as sim:
+        sim.init()
+        for _ in range(hours):
+            sim.step(1)
+            rows["release"].append(sim.get_real("reservoir::release"))
+            rows["level"].append(sim.get_real("reservoir::level"))
+            rows["release_decision"].append(sim.get_real("controller::release_decision"))
+            rows["scenarios_used"].append(sim.get_integer("controller::scenarios_used"))
+        sim.terminate()
+    return {k: np.asarray(v, dtype=float) for k, v in rows.items()}
+
+
+def _fmpy_run(ssp: Path, hours: int) -> np.ndarray:
+    """fmpy's SSP runner with no parameter set: only the time grid (it reads no
+    DefaultExperiment; its default is 1 s in steps of 0.01 s)."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    return simulate_ssp(str(ssp), stop_time=hours * 3600.0, step_size=3600.0)
+
+
 @pytest.fixture(scope="module")
 def runs(ssp, controller_fmu, reservoir_fmu):
-    engine = _libcosim_run(ssp, HOURS)
+    engines = {"libcosim": _libcosim_run(ssp, HOURS), "ecos": _ecos_run(ssp, HOURS)}
     start = defaults.start_date(reservoir_fmu)
     inflow, previous, _ = hourly_inflow(reservoir_fmu, start, HOURS + 48)
     loops = {order: run_closed_loop(controller_fmu, reservoir_fmu, "scenario", inflow, HOURS,
                                     progress=False, previous_inflow_m3s=previous, order=order)
              for order in ("parallel", "controller-first")}
-    return engine, loops
+    return engines, loops
 
 
-def test_libcosim_runs_the_closed_loop_with_the_papers_parameters(runs):
-    engine, _ = runs
-    assert np.all(engine["scenarios_used"] == 380)
-    assert np.all(np.isfinite(engine["level"]))
+def test_the_parameter_set_only_restates_the_fmus_start_values(ssp, controller_fmu, reservoir_fmu):
+    """So an engine that applies no parameter set (Ecos unless one is named, fmpy's runner)
+    runs the same case as one that applies it (libcosim)."""
+    ssd = read_ssd(str(ssp), validate=True)
+    fmus = {"reservoir": reservoir_fmu, "controller": controller_fmu}
+    checked = 0
+    for element in ssd.system.elements:
+        variables = {v.name: v for v in defaults.model_description(fmus[element.name]).modelVariables}
+        for binding in element.parameterBindings:
+            for parameter_set in binding.parameterValues:
+                for parameter in parameter_set.parameters:
+                    start = variables[parameter.name].start
+                    if parameter.type == "Real":
+                        assert float(parameter.value) == float(start), parameter.name
+                    else:
+                        assert parameter.value == start, parameter.name
+                    checked += 1
+    assert checked == 19
+    assert defaults.start_value(reservoir_fmu, "inflow_from_table") is True
 
 
-def test_the_first_hour_releases_the_controllers_first_plan(runs):
-    engine, loops = runs
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_the_engine_runs_the_closed_loop_with_the_papers_parameters(runs, engine):
+    run = runs[0][engine]
+    assert np.all(run["scenarios_used"] == 380)
+    assert np.all(np.isfinite(run["level"]))
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_the_first_hour_releases_the_controllers_first_plan(runs, engine):
+    engines, loops = runs
     first = loops["controller-first"].columns["release_decision_m3s"][0]
     # Not the start value 0 (which the curves turn into the 5 m3/s environmental flow).
     assert first > 5.0
     # Within the release curves the plant releases exactly the decision.
     assert loops["controller-first"].columns["release_m3s"][0] == first
-    assert engine["release"][0] == first
+    assert engines[engine]["release"][0] == first
 
 
-def test_libcosim_gives_lario_cosims_parallel_schedule_exactly(runs):
-    engine, loops = runs
-    parallel = loops["parallel"].columns
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_the_engine_gives_lario_cosims_parallel_schedule_exactly(runs, engine):
+    engines, loops = runs
+    run, parallel = engines[engine], loops["parallel"].columns
     # The decision made over step k is the one the plant applies over step k + 1.
-    np.testing.assert_array_equal(engine["release_decision"][:-1], parallel["release_decision_m3s"][1:])
-    np.testing.assert_array_equal(engine["release"], parallel["release_m3s"])
-    np.testing.assert_array_equal(engine["level"], parallel["level_m"])
+    np.testing.assert_array_equal(run["release_decision"][:-1], parallel["release_decision_m3s"][1:])
+    np.testing.assert_array_equal(run["release"], parallel["release_m3s"])
+    np.testing.assert_array_equal(run["level"], parallel["level_m"])
 
 
 def test_the_parallel_schedule_is_the_controller_first_one_a_step_late(runs):
@@ -131,3 +189,28 @@ def test_the_parallel_schedule_is_the_controller_first_one_a_step_late(runs):
     # made at k - 1, from the level of its own (slightly different) trajectory.
     assert parallel[0] == sequential[0]
     assert parallel[1] == sequential[0]
+
+
+def test_fmpys_runner_runs_the_papers_case_with_no_parameter_set(ssp, runs, reservoir_fmu):
+    """fmpy's `simulate_ssp` applies none of the SSD's bindings: the FMUs' start values are the
+    case it runs. Over the first step it gives the plant the decision 0 (every connector starts
+    at 0, nothing comes from initialization), so the plant releases the environmental flow
+    instead of the first plan; after that the plant applies the decisions as libcosim's does,
+    and the level is libcosim's shifted by that first hour's missing release."""
+    result = _fmpy_run(ssp, HOURS)
+    lake = defaults.start_values(reservoir_fmu)
+    # The inflow is the paper's record, read from the Reservoir's table (not the 0 input).
+    inflow, _, _ = hourly_inflow(reservoir_fmu, defaults.start_date(reservoir_fmu), HOURS)
+    np.testing.assert_array_equal(result["reservoir.inflow_mean"], inflow)
+    # Row k holds the connectors after step k: the level at t_k+1.
+    level = result["reservoir.level"]
+    first_release = inflow[0] - (level[0] - lake["level_start"]) * lake["area"] / 3600.0
+    assert first_release == pytest.approx(lake["environmental_flow"], abs=1e-6)
+    libcosim = runs[0]["libcosim"]
+    missing_m = (libcosim["release"][0] - lake["environmental_flow"]) * 3600.0 / lake["area"]
+    assert missing_m > 1e-3
+    np.testing.assert_allclose(level - libcosim["level"], missing_m, rtol=0, atol=1e-9)
+    # The controller plans with the paper's parameters: libcosim's decisions, to within the
+    # solver's tolerance (its inputs differ by the 2 mm above, and by 0 over the first step).
+    np.testing.assert_allclose(result["controller.release_decision"], libcosim["release_decision"],
+                               rtol=0, atol=1e-6)
