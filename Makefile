@@ -21,6 +21,8 @@ WINDOWS_DLL      := $(WINDOWS_DIR)/$(WINDOWS_TARGET)/release/lario.dll
 WINDOWS_PACKAGES := rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64 binutils
 # What the platform tests run on: a Debian 11 (glibc 2.31) userland and Wine.
 TEST_PACKAGES    := debootstrap wine wine64 binutils
+# What the SSP engines of python-tests/test_ssp.py load: Ecos's library (ecospy) links libtbb.
+ENGINE_PACKAGES  := libtbb12
 PLATFORM_DIR     ?= /var/cache/lario/platforms
 
 .PHONY: demo test fmus fmus-linux linux-lib windows-lib platform-env xml venv bench clean fuzz memcheck
@@ -77,6 +79,7 @@ demo: venv fmus-linux
 
 ## test: cargo test plus pytest, including the platform checks (Debian 11 chroot, Wine)
 test: venv fmus platform-env
+	scripts/debian-packages.sh $(ENGINE_PACKAGES)
 	cargo test --workspace
 	LARIO_PLATFORM_DIR=$(PLATFORM_DIR) $(PYTEST) python-tests -q
 

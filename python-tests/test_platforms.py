@@ -83,7 +83,8 @@ def unpacked3(tmp_path_factory, controller_fmu3, reservoir_fmu3) -> dict[str, Pa
 
 
 #: The FMI 3.0 value references fmu3_driver.c takes, in its argument order.
-DRIVER3_VARIABLES = (("Reservoir", ("release_decision", "inflow", "level", "storage", "release", "inflow_mean")),
+DRIVER3_VARIABLES = (("Reservoir", ("release_decision", "inflow", "level", "storage", "release", "inflow_mean",
+                                   "inflow_from_table")),
                      ("ScenarioMPC", ("level", "inflow", "release_decision", "scenario_count")))
 
 

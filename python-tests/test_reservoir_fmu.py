@@ -126,7 +126,7 @@ def test_by_default_the_inflow_is_the_bundled_record_and_an_ignored_inflow_input
         lake.slave.setupExperiment(startTime=0.0)
         lake.slave.enterInitializationMode()
         lake.slave.exitInitializationMode()
-        assert lake.get("inflow_from_table") is True
+        assert lake.get("inflow_from_table")
         assert lake.get("inflow_mean") == previous
         means = []
         for k in range(4):

@@ -7,7 +7,7 @@
  *
  *   fmu3_driver LIBRARY RESERVOIR_RESOURCES CONTROLLER_RESOURCES RESERVOIR_TOKEN CONTROLLER_TOKEN
  *               HOURS R_RELEASE_DECISION R_INFLOW R_LEVEL R_STORAGE R_RELEASE R_INFLOW_MEAN
- *               C_LEVEL C_INFLOW C_RELEASE_DECISION C_SCENARIO_COUNT
+ *               R_INFLOW_FROM_TABLE C_LEVEL C_INFLOW C_RELEASE_DECISION C_SCENARIO_COUNT
  *
  * The resources are native paths of the two FMUs' resources/ folders (FMI 3.0's resourcePath);
  * the value references are the FMI 3.0 ones (unique over all types), read from the FMUs'
@@ -39,6 +39,7 @@ typedef void (*free_f)(instance_t);
 typedef status_t (*get_float64_f)(instance_t, const vr_t *, size_t, double *, size_t);
 typedef status_t (*set_float64_f)(instance_t, const vr_t *, size_t, const double *, size_t);
 typedef status_t (*set_int32_f)(instance_t, const vr_t *, size_t, const int32_t *, size_t);
+typedef status_t (*set_boolean_f)(instance_t, const vr_t *, size_t, const bool *, size_t);
 typedef status_t (*step_f)(instance_t, double, double, bool, bool *, bool *, bool *, double *);
 
 static struct {
@@ -49,6 +50,7 @@ static struct {
     get_float64_f get_float64;
     set_float64_f set_float64;
     set_int32_f set_int32;
+    set_boolean_f set_boolean;
     step_f do_step;
 } fmi;
 
@@ -90,6 +92,12 @@ static void set(instance_t c, vr_t vr, double value) {
     check(fmi.set_float64(c, &vr, 1, &value, 1), "fmi3SetFloat64");
 }
 
+/* The Reservoir takes its inflow from its table by default; this driver gives it the input. */
+static void inflow_from_input(instance_t lake, vr_t inflow_from_table) {
+    bool off = false;
+    check(fmi.set_boolean(lake, &inflow_from_table, 1, &off, 1), "fmi3SetBoolean");
+}
+
 static void step(instance_t c, double t, double h, const char *what) {
     bool event = false, terminate = false, early = false;
     double last = 0.0;
@@ -97,9 +105,9 @@ static void step(instance_t c, double t, double h, const char *what) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 17) {
+    if (argc != 18) {
         fprintf(stderr, "usage: fmu3_driver LIBRARY RESERVOIR_RESOURCES CONTROLLER_RESOURCES "
-                        "RESERVOIR_TOKEN CONTROLLER_TOKEN HOURS and 10 value references (see "
+                        "RESERVOIR_TOKEN CONTROLLER_TOKEN HOURS and 11 value references (see "
                         "the source)\n");
         return 2;
     }
@@ -112,10 +120,11 @@ int main(int argc, char **argv) {
     const vr_t r_storage = (vr_t)strtoul(argv[10], NULL, 10);
     const vr_t r_release = (vr_t)strtoul(argv[11], NULL, 10);
     const vr_t r_inflow_mean = (vr_t)strtoul(argv[12], NULL, 10);
-    const vr_t c_level = (vr_t)strtoul(argv[13], NULL, 10);
-    const vr_t c_inflow = (vr_t)strtoul(argv[14], NULL, 10);
-    const vr_t c_release_decision = (vr_t)strtoul(argv[15], NULL, 10);
-    const vr_t c_scenario_count = (vr_t)strtoul(argv[16], NULL, 10);
+    const vr_t r_inflow_from_table = (vr_t)strtoul(argv[13], NULL, 10);
+    const vr_t c_level = (vr_t)strtoul(argv[14], NULL, 10);
+    const vr_t c_inflow = (vr_t)strtoul(argv[15], NULL, 10);
+    const vr_t c_release_decision = (vr_t)strtoul(argv[16], NULL, 10);
+    const vr_t c_scenario_count = (vr_t)strtoul(argv[17], NULL, 10);
     library_t lib = open_library(argv[1]);
     if (!lib) {
         fprintf(stderr, "fmu3_driver: cannot load %s\n", argv[1]);
@@ -129,11 +138,13 @@ int main(int argc, char **argv) {
     fmi.get_float64 = (get_float64_f)need(lib, "fmi3GetFloat64");
     fmi.set_float64 = (set_float64_f)need(lib, "fmi3SetFloat64");
     fmi.set_int32 = (set_int32_f)need(lib, "fmi3SetInt32");
+    fmi.set_boolean = (set_boolean_f)need(lib, "fmi3SetBoolean");
     fmi.do_step = (step_f)need(lib, "fmi3DoStep");
     const double hour = 3600.0;
 
     /* 1. The Reservoir alone. */
     instance_t lake = start("lake", lake_token, lake_resources);
+    inflow_from_input(lake, r_inflow_from_table);
     enter_init(lake, (hours + 24) * hour);
     check(fmi.exit_init(lake), "fmi3ExitInitializationMode");
     for (int k = 0; k <= hours; k++) {
@@ -149,6 +160,7 @@ int main(int argc, char **argv) {
 
     /* 2. The controller driving the Reservoir, controller first. */
     lake = start("lake", lake_token, lake_resources);
+    inflow_from_input(lake, r_inflow_from_table);
     instance_t mpc = start("mpc", mpc_token, mpc_resources);
     int32_t k_scenarios = 20;
     check(fmi.set_int32(mpc, &c_scenario_count, 1, &k_scenarios, 1), "fmi3SetInt32");

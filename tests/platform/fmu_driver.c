@@ -8,7 +8,8 @@
  *
  * with the two FMUs' resources/ folders as file: URIs. It runs, from one library (both models
  * live in it; the GUID picks the model):
- * 1. the Reservoir alone for HOURS hourly steps with a fixed release and inflow pattern, then
+ * 1. the Reservoir alone (inflow_from_table = false: the inflow from the input) for HOURS
+ *    hourly steps with a fixed release and inflow pattern, then
  *    one 86400 s step (24 sub-steps), printing "reservoir k level storage release inflow";
  * 2. the ScenarioMPC controller (scenario strategy, K = 20) driving the Reservoir, controller
  *    first, for HOURS hours, printing the first plan read after initialization
@@ -46,6 +47,7 @@ typedef void (*free_f)(component_t);
 typedef status_t (*real_f)(component_t, const vr_t *, size_t, double *);
 typedef status_t (*set_real_f)(component_t, const vr_t *, size_t, const double *);
 typedef status_t (*set_integer_f)(component_t, const vr_t *, size_t, const int *);
+typedef status_t (*set_boolean_f)(component_t, const vr_t *, size_t, const int *);
 typedef status_t (*step_f)(component_t, double, double, int);
 
 static struct {
@@ -56,6 +58,7 @@ static struct {
     real_f get_real;
     set_real_f set_real;
     set_integer_f set_integer;
+    set_boolean_f set_boolean;
     step_f do_step;
 } fmi;
 
@@ -86,6 +89,8 @@ static void check(status_t status, const char *what) {
 /* Value references, as in modelDescription/Reservoir.xml and ScenarioMPC.xml. */
 enum { R_RELEASE_DECISION = 0, R_INFLOW = 1, R_LEVEL = 2, R_STORAGE = 3, R_RELEASE = 4,
        R_INFLOW_MEAN = 5 };
+/* The Reservoir's Boolean inflow_from_table. */
+enum { R_INFLOW_FROM_TABLE = 3 };
 enum { C_LEVEL = 0, C_INFLOW = 1, C_RELEASE_DECISION = 10, C_SCENARIO_COUNT = 2 };
 
 static component_t start(const char *name, const char *guid, const char *uri,
@@ -107,6 +112,13 @@ static double get(component_t c, vr_t vr) {
 
 static void set(component_t c, vr_t vr, double value) {
     check(fmi.set_real(c, &vr, 1, &value), "fmi2SetReal");
+}
+
+/* The Reservoir takes its inflow from its table by default; this driver gives it the input. */
+static void inflow_from_input(component_t lake) {
+    vr_t vr = R_INFLOW_FROM_TABLE;
+    int off = 0;
+    check(fmi.set_boolean(lake, &vr, 1, &off), "fmi2SetBoolean");
 }
 
 int main(int argc, char **argv) {
@@ -132,12 +144,14 @@ int main(int argc, char **argv) {
     fmi.get_real = (real_f)need(lib, "fmi2GetReal");
     fmi.set_real = (set_real_f)need(lib, "fmi2SetReal");
     fmi.set_integer = (set_integer_f)need(lib, "fmi2SetInteger");
+    fmi.set_boolean = (set_boolean_f)need(lib, "fmi2SetBoolean");
     fmi.do_step = (step_f)need(lib, "fmi2DoStep");
     callbacks_t cb = {logger, allocate, free, NULL, NULL};
     const double hour = 3600.0;
 
     /* 1. The Reservoir alone. */
     component_t lake = start("lake", lake_guid, lake_uri, &cb, (hours + 24) * hour);
+    inflow_from_input(lake);
     check(fmi.enter_init(lake), "fmi2EnterInitializationMode");
     check(fmi.exit_init(lake), "fmi2ExitInitializationMode");
     for (int k = 0; k <= hours; k++) {
@@ -153,6 +167,7 @@ int main(int argc, char **argv) {
 
     /* 2. The controller driving the Reservoir, controller first. */
     lake = start("lake", lake_guid, lake_uri, &cb, (hours + 2) * hour);
+    inflow_from_input(lake);
     component_t mpc = start("mpc", mpc_guid, mpc_uri, &cb, (hours + 2) * hour);
     vr_t k_vr = C_SCENARIO_COUNT;
     int k_scenarios = 20;
