@@ -59,8 +59,7 @@ impl Fmu {
             // No resources, so no inflow table (the default source): the inflow input.
             let off: fmi2Boolean = fmi2False;
             // SAFETY: a live instance, one value reference, one value.
-            let status =
-                unsafe { fmi2SetBoolean(c, &reservoir::vr::INFLOW_FROM_TABLE, 1, &off) };
+            let status = unsafe { fmi2SetBoolean(c, &reservoir::vr::INFLOW_FROM_TABLE, 1, &off) };
             assert_eq!(status, fmi2OK);
         }
         Fmu {

@@ -748,7 +748,8 @@ mod tests {
 
     #[test]
     fn an_inflow_input_beside_the_table_is_warned_about_once_and_the_table_is_used() {
-        let dir = std::env::temp_dir().join(format!("lario-reservoir-table-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("lario-reservoir-table-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(
             dir.join(resource_files::INFLOW_TABLE),
