@@ -58,6 +58,12 @@ h_F the Reservoir's `flood_level` (1.24 m) and MEF its `environmental_flow` (5 m
   from the same start compare on the water they delivered and the water they left. It is a
   lower value of kept water than its best use (released where the deficit is largest) and needs
   no price.
+
+The operating objective of the perfect-foresight bound (`OperatingObjective`,
+`operating_cost`; docs/bound.md): the weighted sum of the mean daily flood exceedance, the
+squared deficit, the mean daily dry depth (end-of-day levels, thresholds 1 mm inside the band)
+and a terminal shortfall, which `lario bound` minimises; the benchmark scores every run with it
+to compare with the bound.
 """
 
 from __future__ import annotations
@@ -235,6 +241,38 @@ def daily_squared_deficit(release_m3s: np.ndarray, demand_m3s: np.ndarray, days_
     return float(np.mean((factor * deficit) ** 2))
 
 
+@dataclass(frozen=True)
+class RunDays:
+    """The whole days of a run (a last partial day left out): the level at the end of each
+    day's last step, the day's mean release and mean demand, its day of the 365-day year."""
+
+    level_end_of_day_m: np.ndarray
+    release_m3s: np.ndarray
+    demand_m3s: np.ndarray
+    days_of_year: np.ndarray
+
+
+def days_of_run(columns: dict[str, np.ndarray], start: dt.datetime | None) -> RunDays | None:
+    """The whole days of a run from FMI time 0 at `start` (`time_s` gives the step), or None
+    without a calendar, a step that divides a day or a whole day."""
+    step_s = _step_s(columns)
+    if start is None or step_s is None or SECONDS_PER_DAY % step_s:
+        return None
+    level = _column(columns, "level_m")
+    hours = len(level)
+    per_day = int(SECONDS_PER_DAY // step_s)
+    days = hours // per_day
+    if days == 0:
+        return None
+    whole = slice(0, days * per_day)
+    release, demand = _column(columns, "release_m3s", hours), _column(columns, "demand_m3s", hours)
+    return RunDays(level_end_of_day_m=level[whole][per_day - 1 :: per_day],
+                   release_m3s=release[whole].reshape(days, per_day).mean(axis=1),
+                   demand_m3s=demand[whole].reshape(days, per_day).mean(axis=1),
+                   days_of_year=np.array([day_of_year_365((start + dt.timedelta(days=d)).date())
+                                          for d in range(days)]))
+
+
 def lake_objectives(columns: dict[str, np.ndarray], settings: MetricSettings, start: dt.datetime | None = None,
                     storage_start_m3: float | None = None) -> dict:
     """The lake's objectives of the module doc that `settings`, `start` and the columns allow."""
@@ -264,29 +302,75 @@ def lake_objectives(columns: dict[str, np.ndarray], settings: MetricSettings, st
         depth = np.maximum(settings.dry_level_m - level, 0.0)
         out["cumulative_cost_terminal"] = float(DRY_COST_WEIGHT * depth.sum()
                                                 + np.maximum(demand - (release + delta_m3s), 0.0).sum())
-    if start is None or step_s is None or SECONDS_PER_DAY % step_s:
+    daily = days_of_run(columns, start)
+    if daily is None:
         return out
-    per_day = int(SECONDS_PER_DAY // step_s)
-    days = hours // per_day
-    if days == 0:
-        return out
-    whole = slice(0, days * per_day)
-    end_of_day = level[whole][per_day - 1 :: per_day]
-    doy = np.array([day_of_year_365((start + dt.timedelta(days=d)).date()) for d in range(days)])
+    days = len(daily.days_of_year)
+    end_of_day, doy = daily.level_end_of_day_m, daily.days_of_year
     out["days"] = days
     out["dry_days"] = int((end_of_day < settings.dry_level_m).sum())
     if settings.flood_level_m is not None:
         out["flood_days"] = int((end_of_day > settings.flood_level_m).sum())
         out["flood_days_per_year"] = out["flood_days"] / (days / DAYS_PER_YEAR)
     if settings.environmental_flow_m3s is not None:
-        daily_release = release[whole].reshape(days, per_day).mean(axis=1)
-        daily_demand = demand[whole].reshape(days, per_day).mean(axis=1)
+        daily_release, daily_demand = daily.release_m3s, daily.demand_m3s
         mef = settings.environmental_flow_m3s
         out["environmental_flow_m3s"] = float(mef)
         out["squared_deficit"] = daily_squared_deficit(daily_release, daily_demand, doy, mef)
         if delta_m3s is not None:
             out["squared_deficit_terminal"] = daily_squared_deficit(daily_release + delta_m3s, daily_demand, doy, mef)
     return out
+
+
+@dataclass(frozen=True)
+class OperatingObjective:
+    """The weighted objective the perfect-foresight bound minimises (`lario bound`,
+    docs/bound.md, `OperatingObjective` of src/objectives.rs), on the end-of-day levels h_d of
+    N whole days: J = w_f (1/N) sum (h_d - h_F')+ + w_i squared deficit
+    + w_dry (1/N) sum (h_D' - h_d)+ + w_T (h_T - h_N)+, with h_F' = h_F - margin and
+    h_D' = h_D + margin. The field names are lario bound's JSON keys."""
+
+    flood_weight: float
+    deficit_weight: float
+    dry_weight: float
+    terminal_weight: float
+    terminal_level_m: float
+    margin_m: float
+
+    @classmethod
+    def from_json(cls, values: dict) -> "OperatingObjective":
+        """From the `objective` of a lario bound run; a ValueError naming a missing key."""
+        names = [f for f in cls.__dataclass_fields__]
+        missing = [n for n in names if n not in values]
+        if missing:
+            raise ValueError(f"the objective lacks {', '.join(missing)} (keys: {', '.join(values)})")
+        return cls(**{n: float(values[n]) for n in names})
+
+
+def operating_cost(days: RunDays, objective: OperatingObjective, settings: MetricSettings) -> dict:
+    """J of `objective` on whole days of a run (`days_of_run`), term by term with the keys of
+    lario bound's `OperatingCost`: the raw terms (`mean_flood_exceedance_m`,
+    `squared_deficit`, `mean_dry_depth_m`, `terminal_shortfall_m`), each times its weight
+    (`flood_cost`, `deficit_cost`, `dry_cost`, `terminal_cost`) and their sum `total`."""
+    if settings.flood_level_m is None or settings.environmental_flow_m3s is None:
+        raise ValueError("the operating objective needs the flood level and the environmental flow")
+    level = np.asarray(days.level_end_of_day_m, dtype=float)
+    if level.size == 0:
+        raise ValueError("the operating objective needs at least one whole day")
+    flood = settings.flood_level_m - objective.margin_m
+    dry = settings.dry_level_m + objective.margin_m
+    terms = {
+        "mean_flood_exceedance_m": float(np.mean(np.maximum(level - flood, 0.0))),
+        "squared_deficit": daily_squared_deficit(days.release_m3s, days.demand_m3s, days.days_of_year,
+                                                 settings.environmental_flow_m3s),
+        "mean_dry_depth_m": float(np.mean(np.maximum(dry - level, 0.0))),
+        "terminal_shortfall_m": max(objective.terminal_level_m - float(level[-1]), 0.0),
+    }
+    costs = {"flood_cost": objective.flood_weight * terms["mean_flood_exceedance_m"],
+             "deficit_cost": objective.deficit_weight * terms["squared_deficit"],
+             "dry_cost": objective.dry_weight * terms["mean_dry_depth_m"],
+             "terminal_cost": objective.terminal_weight * terms["terminal_shortfall_m"]}
+    return {**terms, **costs, "total": sum(costs.values())}
 
 
 def spread(values) -> dict[str, float]:
