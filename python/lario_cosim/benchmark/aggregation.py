@@ -1,6 +1,7 @@
 """The benchmark's numbers from the task files on disk: the metrics of every (case, run)
-(`metrics.run_metrics`, on the case's calendar, with the storage the run started from), the
-objectives by run and case, their means over years, and the paired comparisons."""
+(`metrics.run_metrics`, on the case's calendar, with the storage the run started from; and J
+under the perfect-foresight bound's objective, where the case has a bound), the objectives by
+run and case, their means over years, and the paired comparisons."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from .. import defaults, paired
 from ..campaigns import store
 from ..campaigns.store import Task
 from ..closed_loop import HISTORICAL, metric_settings
-from ..metrics import run_metrics
+from ..metrics import days_of_run, operating_cost, run_metrics
+from . import bound
 from .plan import PAPER_CASE, SOP
 
 #: The objectives of the tables (metric key, label, format), all to be minimised.
@@ -31,6 +33,7 @@ OBJECTIVES = [
     ("flood_hours", "flood hours", "{:.0f}"),
     ("flood_depth_sum_m_h", "flood depth-sum [m h]", "{:.2f}"),
     ("max_level_m", "maximum level [m]", "{:.2f}"),
+    ("operating_cost", f"J, the bound's objective (w_f = {bound.FLOOD_WEIGHT:g})", "{:.1f}"),
 ]
 #: The objectives of the paired tests, one table each.
 PAIRED_OBJECTIVES = ("flood_days", "squared_deficit", "squared_deficit_terminal", "cumulative_cost", "dry_hours")
@@ -45,6 +48,8 @@ def rows(out: Path, case_names: list[str], runs: list[str], not_run: dict[str, s
     settings = metric_settings(controller_fmu, reservoir_fmu)
     table = []
     for name in case_names:
+        objective = (bound.load(out, name).objective(bound.FLOOD_WEIGHT) if bound.result_file(out, name).is_file()
+                     else None)
         for run in runs:
             task = Task(name, run)
             row = {"case": name, "run": run, "status": store.task_status(out, task), "reason": ""}
@@ -57,6 +62,9 @@ def rows(out: Path, case_names: list[str], runs: list[str], not_run: dict[str, s
                                       storage_start_m3=info.get("storage_start_m3"))
                 row.update({key: metrics.get(key) for key in CSV_METRICS if key != "wall_time_s"},
                            wall_time_s=info["wall_time_s"], window=info.get("window", ""))
+                days = days_of_run(columns, start)
+                if objective is not None and days is not None:
+                    row["operating_cost"] = operating_cost(days, objective, settings)["total"]
             elif row["status"] == "failed":
                 row["reason"] = store.task_error(out, task)
             table.append(row)

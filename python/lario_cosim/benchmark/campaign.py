@@ -1,6 +1,9 @@
 """The benchmark as a resumable campaign: one task per (case, run), each a closed loop of the
 master (`closed_loop.run_closed_loop`), in the campaign folder of the Monte Carlo campaign
-(`campaigns.store`), serially or on Dask (`campaigns.execution`)."""
+(`campaigns.store`), serially or on Dask (`campaigns.execution`). The perfect-foresight bound
+of each case is computed first, in this process (`bound.compute`, kept in DIR/bound/); its
+plans are then tasks like the historical release: a release schedule played into the
+Reservoir."""
 
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ from ..campaigns.execution import CampaignRun, FmuSource, fmu_source, guarded, r
 from ..campaigns.store import CampaignError, Task
 from ..cases import Case, observed_release
 from ..closed_loop import HISTORICAL, run_closed_loop
-from . import plan
+from . import bound, plan
 from .plan import BenchmarkConfig, BenchmarkError
 from .report import write_report
 
@@ -25,12 +28,16 @@ IDENTITY_KEYS = ("years", "paper_case", "days", "controller_parameters", "horizo
 
 def run_task(task: Task, case: Case, hours: int, release_m3s, controller: FmuSource, reservoir: FmuSource,
              controller_parameters: dict) -> dict:
-    """One closed loop of the benchmark (`task.strategy` is a run name or `historical`); never
-    raises (`execution.guarded`). The task's header keeps the storage at FMI time 0 and the
-    calendar, which the metrics' terminal reading and daily objectives need."""
+    """One closed loop of the benchmark (`task.strategy` is a run name, `historical` or one of
+    the bound's plans); never raises (`execution.guarded`). `release_m3s`: the hourly schedule
+    of the historical release or of a bound's plan, or for a plan, why there is none (a str,
+    the task's error). The task's header keeps the storage at FMI time 0 and the calendar,
+    which the metrics' terminal reading and daily objectives need."""
 
     def body() -> dict:
-        if task.strategy == HISTORICAL:
+        if isinstance(release_m3s, str):
+            raise BenchmarkError(release_m3s)
+        if task.strategy == HISTORICAL or bound.is_bound_run(task.strategy):
             strategy, parameters = HISTORICAL, {}
         else:
             strategy, parameters = defaults.run_parameters(task.strategy, controller_parameters)
@@ -63,6 +70,11 @@ def prepare(config: BenchmarkConfig, out: Path, controller_fmu: Path, reservoir_
         settings.update(probed=[], not_run={}, probed_with=checked_with)
     runs = [*settings["runs"], *[r for r in plan.runs(config) if r not in settings["runs"]]]
     settings["runs"] = runs
+    front = plan.front_runs(config)
+    if front:
+        settings["bound_flood_weights"] = sorted({*settings.get("bound_flood_weights", []),
+                                                  *bound.weights_of(config.bound_flood_weights)})
+    front = [r for r in (bound.run_name(w) for w in settings.get("bound_flood_weights", [])) if r != bound.BOUND]
     settings["scenario_models"] = sorted({*settings["scenario_models"], *config.scenario_models})
     settings["absent"] = {**settings.get("absent", {}), **plan.absent(config)}
     cases = {name: plan.build_case(config, name, controller_fmu, reservoir_fmu, horizon)
@@ -77,7 +89,35 @@ def prepare(config: BenchmarkConfig, out: Path, controller_fmu: Path, reservoir_
     settings["history_gap_days"] = plan.history_gaps(list(cases.values()), controller_fmu)
     store.save_settings(out, settings)
     tasks = [Task(name, run) for name in cases for run in runs if Task(name, run).name not in settings["not_run"]]
+    # The front's plans run where the bound's plan does.
+    tasks += [Task(t.realization, r) for t in tasks if t.strategy == bound.BOUND for r in front]
     return settings, cases, tasks
+
+
+def bound_schedules(out: Path, settings: dict, cases: dict[str, Case], hours: dict[str, int], reservoir_fmu: Path,
+                    progress: bool = True) -> dict[tuple[str, str], object]:
+    """(case, bound run) -> the plan's hourly release schedule, or why there is none: each
+    case's `lario bound` on its window (kept in DIR/bound/, computed if absent), its inflow
+    checked against the case's."""
+    names = [n for n in cases if bound.BOUND in settings["runs"] and f"{n}__{bound.BOUND}" not in settings["not_run"]]
+    weights = bound.weights_of(settings.get("bound_flood_weights", [bound.FLOOD_WEIGHT]))
+    schedules: dict[tuple[str, str], object] = {}
+    for name in tqdm(names, desc="lario bound", unit="case", disable=not progress):
+        case = cases[name]
+        start = (case.start or defaults.start_date(reservoir_fmu)).date()
+        level = case.level_start_m if case.level_start_m is not None else defaults.start_value(reservoir_fmu,
+                                                                                                "level_start")
+        try:
+            bound.compute(out, name, start, hours[name] // 24, level, weights)
+            found = bound.load(out, name)
+            problem = bound.same_inflow(found, case.inflow_m3s)
+        except (bound.BoundFailure, ValueError, OSError) as error:
+            found, problem = None, str(error)
+        for weight in weights:
+            run = bound.run_name(weight)
+            schedules[(name, run)] = (f"{name}: {problem}" if problem else
+                                      found.release_schedule_m3s(weight, hours[name]))
+    return schedules
 
 
 def run_benchmark(config: BenchmarkConfig, out: Path, controller_fmu: Path = paths.CONTROLLER_FMU,
@@ -101,11 +141,15 @@ def run_benchmark(config: BenchmarkConfig, out: Path, controller_fmu: Path = pat
                 releases[name] = observed_release(calendar[name], hours[name])
             except ValueError as error:
                 raise BenchmarkError(f"{name}: {error}") from error
+    schedules = bound_schedules(out, settings, cases, hours, reservoir_fmu, progress)
     upload = bool(scheduler) if upload_fmus is None else upload_fmus
     controller, reservoir = fmu_source(controller_fmu, upload), fmu_source(reservoir_fmu, upload)
 
     def payload(task: Task) -> tuple:
-        release = releases.get(task.realization) if task.strategy == HISTORICAL else None
+        if bound.is_bound_run(task.strategy):
+            release = schedules.get((task.realization, task.strategy), "no bound was computed for this case")
+        else:
+            release = releases.get(task.realization) if task.strategy == HISTORICAL else None
         return cases[task.realization], hours[task.realization], release
 
     run = run_tasks(out, tasks, run_task, payload, (controller, reservoir, config.controller_parameters),

@@ -8,6 +8,7 @@ from pathlib import Path
 from .. import arguments
 from ..campaigns.store import CampaignError
 from ..defaults import SCENARIO_MODELS
+from .bound import FLOOD_WEIGHT, FLOOD_WEIGHTS
 from .campaign import run_benchmark
 from .plan import BENCHMARK_STRATEGIES, SMALL_DAYS, SMALL_SCENARIO_COUNT, BenchmarkConfig, BenchmarkError
 
@@ -41,6 +42,9 @@ def add_parser(commands) -> None:
     parser.add_argument("--seed", type=int, help="seed of the controller's scenario sampler (default: its seed)")
     parser.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")
     parser.add_argument("--solver", help="the controller's solver (default: its start value)")
+    parser.add_argument("--bound-flood-weights",
+                        help="the perfect-foresight front: lario bound's flood weights, a comma list (default "
+                             + ",".join(f"{w:g}" for w in FLOOD_WEIGHTS) + f"; {FLOOD_WEIGHT:g}, the run's, is always one)")
     arguments.add_fmu_options(parser)
     parser.add_argument("--out", default="out/benchmark")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -60,6 +64,12 @@ def config_of(args) -> BenchmarkConfig:
             years = [int(y) for y in args.years.split(",") if y.strip()]
         except ValueError:
             raise ValueError(f"--years = {args.years!r}: `test` or a comma list of years") from None
+    weights = list(FLOOD_WEIGHTS)
+    if args.bound_flood_weights is not None:
+        try:
+            weights = [float(w) for w in args.bound_flood_weights.split(",") if w.strip()]
+        except ValueError:
+            raise ValueError(f"--bound-flood-weights = {args.bound_flood_weights!r}: a comma list of numbers") from None
     days = args.days
     parameters = {CONTROLLER_OPTIONS[o]: getattr(args, o) for o in CONTROLLER_OPTIONS if getattr(args, o) is not None}
     if args.small:
@@ -68,7 +78,7 @@ def config_of(args) -> BenchmarkConfig:
     return BenchmarkConfig(years=years, paper_case=not args.no_paper,
                            strategies=_list(args.strategies, list(BENCHMARK_STRATEGIES), "all"),
                            scenario_models=_list(args.scenario_models, list(SCENARIO_MODELS), "both"),
-                           days=days, controller_parameters=parameters)
+                           days=days, controller_parameters=parameters, bound_flood_weights=weights)
 
 
 def main(args) -> int:

@@ -1,6 +1,7 @@
 """What the benchmark runs: the cases (the record's test years as calendar years, and the
-paper's case), the runs (every strategy, the historical release, and the places of the sop
-strategy and the perfect-foresight bound), and which (case, run) pairs the FMUs can run.
+paper's case), the runs (every strategy, the historical release, the sop strategy where the
+controller declares it, and the perfect-foresight bound where the `lario` binary has it), and
+which (case, run) pairs the FMUs can run.
 
 A run that the build cannot run is not an error: the controller FMU is asked once per (year,
 run) whether it initializes on that year's start date with that run's parameters
@@ -54,6 +55,9 @@ class BenchmarkConfig:
     scenario_models: list[str] = field(default_factory=lambda: list(SCENARIO_MODELS))
     days: int | None = None
     controller_parameters: dict = field(default_factory=dict)
+    #: The perfect-foresight front: `lario bound`'s flood weights (the run's own, bound.FLOOD_WEIGHT,
+    #: is always one of them).
+    bound_flood_weights: list[float] = field(default_factory=lambda: list(bound.FLOOD_WEIGHTS))
 
     def validate(self) -> None:
         unknown = [s for s in self.strategies if s not in BENCHMARK_STRATEGIES and s not in STRATEGY_CODES]
@@ -68,6 +72,10 @@ class BenchmarkConfig:
             raise BenchmarkError("set the scenario models with --scenario-models, not as a controller parameter")
         if self.days is not None and self.days < 1:
             raise BenchmarkError(f"--days must be >= 1 (got {self.days})")
+        try:
+            bound.weights_of(self.bound_flood_weights)
+        except ValueError as error:
+            raise BenchmarkError(f"--bound-flood-weights: {error}") from None
         if not lake_data.data_available():
             raise BenchmarkError("the benchmark runs the record's years and its historical release: no Lake Como "
                                  "record (set LARIO_DATA)")
@@ -86,10 +94,19 @@ def controller_strategies(config: BenchmarkConfig) -> list[str]:
 
 
 def runs(config: BenchmarkConfig) -> list[str]:
-    """The closed-loop runs: the controller's strategies (once per scenario model for those
-    that use one), then the historical release."""
+    """The runs of the tables: the controller's strategies (once per scenario model for those
+    that use one), the historical release, then the perfect-foresight bound's plan at its flood
+    weight (where the `lario` binary computes it)."""
     names = defaults.runs(controller_strategies(config), config.scenario_models)
-    return names + ([HISTORICAL] if HISTORICAL in config.strategies else [])
+    names += [HISTORICAL] if HISTORICAL in config.strategies else []
+    return names + ([bound.BOUND] if bound.BOUND in config.strategies and bound.unavailable() is None else [])
+
+
+def front_runs(config: BenchmarkConfig) -> list[str]:
+    """The bound's runs at the other flood weights of the sweep (the front; not in the tables)."""
+    if bound.BOUND not in runs(config):
+        return []
+    return [bound.run_name(w) for w in bound.weights_of(config.bound_flood_weights) if bound.run_name(w) != bound.BOUND]
 
 
 def absent(config: BenchmarkConfig) -> dict[str, str]:
@@ -132,10 +149,13 @@ def build_case(config: BenchmarkConfig, name: str, controller_fmu: Path, reservo
 
 
 def probe(config: BenchmarkConfig, case: Case, run: str, controller_fmu: Path) -> str | None:
-    """None when the FMUs can run `run` on `case`, else why not (the controller's answer, or
-    the record's for the historical run)."""
+    """None when the FMUs can run `run` on `case`, else why not (the controller's answer; the
+    historical release and the bound's plans need only the Reservoir: a window of whole days)."""
     if run == HISTORICAL:
         return None
+    if bound.is_bound_run(run):
+        hours = case.hours if case.hours is not None else hours_of(config, case.name, controller_fmu)
+        return None if hours % 24 == 0 else f"the bound plans whole days; the case has {hours} hours"
     strategy, parameters = defaults.run_parameters(run, config.controller_parameters)
     answer = probe_controller(controller_fmu, {"strategy": STRATEGY_CODES[strategy], **parameters}, case.start)
     return None if answer is None else answer.replace("the controller FMU rejects the parameters", "refused")
@@ -167,4 +187,4 @@ def history_gaps(cases: list[Case], controller_fmu: Path) -> dict[str, int]:
 
 __all__ = ["BENCHMARK_STRATEGIES", "BenchmarkConfig", "BenchmarkError", "PAPER_CASE", "SMALL_DAYS",
            "SMALL_SCENARIO_COUNT", "SOP", "absent", "build_case", "case_names", "controller_strategies",
-           "history_gaps", "hours_of", "probe", "runs"]
+           "front_runs", "history_gaps", "hours_of", "probe", "runs"]

@@ -1,5 +1,6 @@
 """The benchmark's report: DIR/report.md, benchmark.csv (every (case, run) with its metrics),
-paired.csv (the paired tests), pareto.png (flood days against the squared deficit) and
+paired.csv (the paired tests), bound_check.csv (every run against the perfect-foresight bound,
+`bound.check`), pareto.png (flood days against the squared deficit, with the bound's front) and
 per_year.png. Nothing is bold unless it won a paired test (Holm-adjusted p < 0.05 with the
 bootstrap interval of the mean difference on its side of 0)."""
 
@@ -16,7 +17,7 @@ from .. import defaults, paired
 from ..campaigns import store
 from ..cases import Case, window_label
 from ..closed_loop import HISTORICAL, metric_settings
-from . import aggregation
+from . import aggregation, bound
 from .aggregation import OBJECTIVES, PAIRED_OBJECTIVES
 from .plan import PAPER_CASE
 
@@ -56,7 +57,8 @@ def means_table(table: list[dict], runs: list[str]) -> list[str]:
     and every run over the years all of them ran (the only means that compare)."""
     keys = [(k, label, fmt) for k, label, fmt in OBJECTIVES if k in ("flood_days", "squared_deficit",
                                                                      "squared_deficit_terminal", "cumulative_cost",
-                                                                     "dry_hours", "max_level_m")]
+                                                                     "dry_hours", "max_level_m",
+                                                                     "operating_cost")]
     common = aggregation.common_cases(aggregation.by_run(table, "flood_days"), runs)
     lines = [f"Over the years all runs finished ({len(common)}: {', '.join(c.removeprefix('year-') for c in common) or 'none'}):",
              "", "| run | " + " | ".join(label for _, label, _ in keys) + " |", "|---|" + "---|" * len(keys)]
@@ -90,10 +92,27 @@ def write_paired_csv(tables: dict[str, list[paired.Comparison]], path: Path) -> 
     os.replace(partial, path)
 
 
-def plot_pareto(table: list[dict], runs: list[str], path: Path) -> bool:
+def front_points(front_table: list[dict], weights: list[float], cases: list[str] | None = None
+                 ) -> list[tuple[float, float, float]]:
+    """(flood weight, flood days, squared deficit) of the bound's plans: means over `cases`
+    (None: each weight's own finished years; a weight missing one of `cases` is left out)."""
+    flood, deficit = (aggregation.by_run(front_table, k) for k in ("flood_days", "squared_deficit"))
+    points = []
+    for weight in weights:
+        run = bound.run_name(weight)
+        if run not in flood or (cases is not None and not all(c in flood[run] for c in cases)):
+            continue
+        points.append((weight, aggregation.mean(flood[run], cases), aggregation.mean(deficit[run], cases)))
+    return points
+
+
+def plot_pareto(table: list[dict], runs: list[str], path: Path, front_table: list[dict] | None = None,
+                weights: list[float] | None = None) -> bool:
     """Left: each run's mean flood days per year against its mean daily squared deficit over
-    the years every plotted run finished (the historical release and every strategy). Right:
-    every (year, run). False without a finished calendar year."""
+    the years every plotted run finished (the historical release and every strategy), and the
+    perfect-foresight front (the bound's plans over its sweep of the flood weight, over the
+    same years). Right: every (year, run), and each year's front. False without a finished
+    calendar year."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -116,6 +135,18 @@ def plot_pareto(table: list[dict], runs: list[str], path: Path) -> bool:
     left.set_title(f"Mean over the {len(common)} year{'s' if len(common) != 1 else ''} every run finished"
                    + (f" ({', '.join(c.removeprefix('year-') for c in common)})" if 0 < len(common) <= 6 else ""),
                    fontsize=10)
+    if front_table and weights:
+        points = front_points(front_table, weights, common) if common else []
+        if len(points) > 1:
+            left.plot([p[1] for p in points], [p[2] for p in points], color=COLORS[bound.BOUND], lw=1.2, ls="--",
+                      marker=".", label="perfect-foresight front (w_f " + ", ".join(f"{p[0]:g}" for p in points) + ")")
+        every = aggregation.by_run(front_table, "flood_days"), aggregation.by_run(front_table, "squared_deficit")
+        for number, case in enumerate(sorted({c for v in every[0].values() for c in v})):
+            line = [(every[0][r][case], every[1][r][case]) for r in (bound.run_name(w) for w in weights)
+                    if case in every[0].get(r, {})]
+            if len(line) > 1:
+                right.plot(*zip(*line), color=COLORS[bound.BOUND], lw=0.8, ls="--", alpha=0.6,
+                           label="perfect-foresight front of each year" if number == 0 else None)
     right.set_title("Every calendar year of every run", fontsize=10)
     for ax in (left, right):
         ax.set_xlabel("flood days of the window, a calendar year (end-of-day level above the flood level)")
@@ -176,6 +207,46 @@ def _not_run_lines(settings: dict) -> list[str]:
     return lines or ["- Every strategy ran on every case."]
 
 
+def bound_lines(check: list[dict], front_table: list[dict], weights: list[float], cases: dict[str, Case]) -> list[str]:
+    """The bound's section: the front (means per flood weight) and the check of every run
+    against it (`bound.check`)."""
+    lines = ["## The perfect-foresight bound", "",
+             f"`lario bound` (docs/bound.md) on each case's window with the true inflow, for the flood weights "
+             f"{', '.join(f'{w:g}' for w in weights)} (w_i = 1, w_dry = 1e5, no terminal term, margin 1 mm: its "
+             f"defaults); each plan replayed through the Reservoir FMU by the master. The run `{bound.BOUND}` of the "
+             f"tables is the plan at w_f = {bound.FLOOD_WEIGHT:g}; the bound minimises its own objective, not the "
+             "paper's J. Every finished run of every case is scored with the bound's objective at each weight "
+             "(same weights and convex forms, `metrics.operating_cost`) against the J the bound claims; "
+             "bound_check.csv has every number.", ""]
+    points = front_points(front_table, weights)
+    if points:
+        lines += ["| flood weight w_f | years | flood days | squared deficit |", "|---|---|---|---|"]
+        flood = aggregation.by_run(front_table, "flood_days")
+        lines += [f"| {w:g} | {len(flood[bound.run_name(w)])} | {f:.2f} | {d:.0f} |" for w, f, d in points] + [""]
+    if not check:
+        return lines + ["No bound was checked (none computed, or no finished run).", ""]
+    replays = [r for r in check if bound.is_bound_run(r["run"])]
+    others = [r for r in check if not bound.is_bound_run(r["run"])]
+    beaten = [r for r in others if r["verdict"] == "BEATS THE BOUND"]
+    differs = [r for r in replays if r["verdict"] != "replay gives the claim"]
+    scored = [r for r in check if r["lario_bound_relative_difference"] is not None]
+    pairs = sorted({(r["case"], r["flood_weight"]) for r in check})
+    lines += [f"- {len(pairs)} (case, flood weight) pairs checked over {len({c for c, _ in pairs})} cases.",
+              f"- The bound's plans replayed through the Reservoir FMU: {len(replays) - len(differs)} of {len(replays)} "
+              f"give the J the bound claims to {bound.TOLERANCE:g} (relative; largest difference "
+              f"{max((abs(r['relative_difference']) for r in replays), default=math.nan):.1e})."]
+    if scored:
+        lines.append("- The same trajectories scored by lario bound (its replay of the plan, the historical release): "
+                     f"largest relative difference from this scoring {max(r['lario_bound_relative_difference'] for r in scored):.1e}.")
+    lines.append(f"- Runs scored against the bound: {len(others)}; at or above it: {len(others) - len(beaten)}; "
+                 f"below it (a bug to look at: the bound is the best plan of its program): {len(beaten)}.")
+    lines += [""] + (["| case | w_f | run | J | bound J | relative difference |", "|---|---|---|---|---|---|"]
+                     + [f"| {_label(r['case'], cases)} | {r['flood_weight']:g} | {r['run']} | {r['objective']:.6g} | "
+                        f"{r['bound_objective']:.6g} | {r['relative_difference']:.2e} |" for r in beaten + differs] + [""]
+                     if beaten or differs else [])
+    return lines
+
+
 def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_fmu: Path, reservoir_fmu: Path) -> Path:
     """DIR/report.md and its files from the task files on disk."""
     runs = settings["runs"]
@@ -183,7 +254,12 @@ def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_f
     aggregation.write_csv(table, out / "benchmark.csv")
     tables = aggregation.paired_tables(table, runs, settings["scenario_models"])
     write_paired_csv(tables, out / "paired.csv")
-    pngs = [p for p, ok in ((out / "pareto.png", plot_pareto(table, runs, out / "pareto.png")),
+    weights = sorted(settings.get("bound_flood_weights", [])) if bound.BOUND in runs else []
+    front_table = aggregation.rows(out, list(cases), [bound.run_name(w) for w in weights], {}, controller_fmu,
+                                   reservoir_fmu)
+    check = bound.check(out, list(cases), runs, weights, metric_settings(controller_fmu, reservoir_fmu))
+    bound.write_check(check, out / "bound_check.csv")
+    pngs = [p for p, ok in ((out / "pareto.png", plot_pareto(table, runs, out / "pareto.png", front_table, weights)),
                             (out / "per_year.png", plot_per_year(table, runs, out / "per_year.png"))) if ok]
     status = {s: sum(r["status"] == s for r in table) for s in ("ok", "failed", "missing", "not run")}
     invocations = store.invocations(out)
@@ -198,7 +274,9 @@ def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_f
             for n, c in cases.items()),
         "- Runs: " + ", ".join(runs) + ". historical: the record's daily release (the lake's outflow, "
         "../shared/data/lake_como/SOURCE.md) replayed into the Reservoir by the master; the others: the controller FMU's "
-        "strategies (the oracle is the external strategy fed the true inflow).",
+        "strategies (the oracle is the external strategy fed the true inflow)"
+        + (f"; {bound.BOUND}: the plan of `lario bound` with the true inflow of the whole window (below), replayed "
+           "into the Reservoir by the master" if bound.BOUND in runs else "") + ".",
         f"- Controller parameters: {settings['controller_parameters'] or '(FMU defaults)'}; horizon {settings['horizon']} h.",
         f"- Tasks: {status['ok']} finished, {status['failed']} failed, {status['missing']} missing, "
         f"{status['not run']} not run (below).",
@@ -227,6 +305,8 @@ def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_f
     ]
     if pngs:
         lines += [f"![{p.stem}]({p.name})" for p in pngs] + [""]
+    if weights:
+        lines += bound_lines(check, front_table, weights, cases)
     lines += ["## Paired statistics over the calendar years", "",
               "Each scenario run against its deterministic twin (the same scenario model's deterministic-forecast), the "
               "climatology, sop and the historical release, on the years both finished; Holm's correction across the "
