@@ -1,30 +1,39 @@
 """The benchmark (lario_cosim.benchmark, `lario-cosim benchmark`) at a small size: two test
 years (one the controller's forecaster cannot start in, one it can) and the paper's case, two
 days each, on a 2-worker LocalCluster; what it reports as not run and why; its files; its
-numbers against the runs and the metrics they come from; resume after an interruption; the
-command line; and simulate's windows (`--start`, `--days`, `historical`)."""
+numbers against the runs and the metrics they come from; the perfect-foresight bound (its
+plans replayed, the check against every run, the scoring against lario bound's own numbers);
+resume after an interruption; the command line; and simulate's windows (`--start`, `--days`,
+`historical`)."""
 
 from __future__ import annotations
 
 import csv
 import datetime as dt
 import json
+import subprocess
 
 import numpy as np
 import pytest
 
 from lario_cosim import cases, cli, defaults, lake_data
-from lario_cosim.benchmark import BenchmarkConfig, run_benchmark
+from lario_cosim.benchmark import BenchmarkConfig, bound, run_benchmark
+from lario_cosim.campaigns import store
 from lario_cosim.campaigns.store import read_task
 from lario_cosim.closed_loop import HISTORICAL
+from lario_cosim.inflow_generator import day_of_year_365
+from lario_cosim.metrics import MetricSettings, OperatingObjective, RunDays, days_of_run, operating_cost
 
 YEARS = [1950, 2007]
 SMALL = dict(years=YEARS, days=2, controller_parameters={"scenario_count": 10},
              strategies=["scenario", "deterministic-forecast", "deterministic-climatology", "oracle", "sop",
                          "historical", "perfect-foresight"],
-             scenario_models=["prophet-daily-ar"])
+             scenario_models=["prophet-daily-ar"], bound_flood_weights=[1e3])
 RUNS = ["scenario@prophet-daily-ar", "deterministic-forecast@prophet-daily-ar", "deterministic-climatology", "oracle",
-        HISTORICAL]
+        HISTORICAL, "perfect-foresight"]
+#: The bound's other plan of the small sweep (the front), a task outside the tables.
+FRONT = "perfect-foresight@flood-weight-1000"
+CASES = ("paper-2000", "year-1950", "year-2007")
 
 
 @pytest.fixture(scope="module")
@@ -52,21 +61,24 @@ def test_the_small_benchmark_runs_what_the_fmus_take_and_says_why_not_the_rest(s
     assert set(settings["not_run"]) == {"year-1950__scenario@prophet-daily-ar",
                                         "year-1950__deterministic-forecast@prophet-daily-ar"}
     assert all("runs past start_date" in reason for reason in settings["not_run"].values())
-    assert (run.tasks_total, run.tasks_run, run.tasks_failed) == (3 * 5 - 2, 13, 0)
+    # 3 cases x 6 runs, less the 2 refused, and the front's plan on each case.
+    assert (run.tasks_total, run.tasks_run, run.tasks_failed) == (3 * 6 - 2 + 3, 19, 0)
     assert run.executor.startswith("dask LocalCluster, 2 worker")
     report = (out / "report.md").read_text()
     assert "## Not run, and why" in report and "runs past start_date" in report
     assert "`sop`: not run on any case: not in this controller FMU" in report
-    # The lario binary has the bound command since lario bound landed; the benchmark does not
-    # read its results yet (lario_cosim.benchmark.bound), and the report says so.
-    assert ("`perfect-foresight`: not run on any case: `lario bound` exists, but this benchmark does not "
-            "read its results yet") in report
+    # The bound is run on every case (lario bound on its window) and checked.
+    assert "perfect-foresight" not in report.split("## Not run, and why")[1].split("##")[0]
+    assert "## The perfect-foresight bound" in report
+    assert "6 of 6 give the J the bound claims to 1e-06" in report
+    assert "below it (a bug to look at: the bound is the best plan of its program): 0." in report
+    assert sorted(p.name for p in (out / "bound").iterdir()) == [f"{c}.json" for c in CASES]
     assert "## Paired statistics over the calendar years" in report
     for name in ("pareto.png", "per_year.png"):
         assert (out / name).stat().st_size > 10_000
     rows = _csv(out / "benchmark.csv")
-    assert {(r["case"], r["run"]) for r in rows} == {(c, r) for c in ("paper-2000", "year-1950", "year-2007")
-                                                     for r in RUNS}
+    assert {(r["case"], r["run"]) for r in rows} == {(c, r) for c in CASES for r in RUNS}
+    assert {r["status"] for r in rows if r["run"] == "perfect-foresight"} == {"ok"}
     assert {r["status"] for r in rows if r["case"] == "year-1950" and r["run"].startswith(("scenario",
                                                                                            "deterministic-f"))} == {"not run"}
 
@@ -83,6 +95,18 @@ def test_its_numbers_are_the_metrics_of_its_task_files(small, fmus):
         for key in ("flood_days", "squared_deficit", "cumulative_cost", "dry_hours", "squared_deficit_terminal"):
             assert float(row[key]) == m[key], (row["case"], row["run"], key)
         assert len(columns["level_m"]) == 48
+        # J of the bound's objective at its flood weight, every run, from the case's bound.
+        objective = bound.load(out, row["case"]).objective(bound.FLOOD_WEIGHT)
+        assert float(row["operating_cost"]) == operating_cost(days_of_run(columns, start), objective,
+                                                              metric_settings(*fmus))["total"]
+    # The bound's runs play its plan's daily decisions into the Reservoir, hour by hour.
+    for case in CASES:
+        found = bound.load(out, case)
+        assert (found.days, found.level_start_m) == (2, cases.observed_level(found.start) if case != "paper-2000"
+                                                     else defaults.start_value(fmus[1], "level_start"))
+        for weight, run in ((1e5, "perfect-foresight"), (1e3, FRONT)):
+            _, replay = read_task(out / "tasks" / f"{case}__{run}.csv")
+            assert np.array_equal(replay["release_decision_m3s"], found.release_schedule_m3s(weight, 48))
     # Each year starts on its own calendar from the level observed on 1 January.
     info, columns = read_task(out / "tasks" / "year-2007__oracle.csv")
     assert info["start"] == "2007-01-01T00:00:00"
@@ -106,6 +130,112 @@ def test_the_paired_tables_pair_each_scenario_run_with_its_twin_and_the_baseline
     assert "**" not in (out / "report.md").read_text()
 
 
+def test_no_run_beats_the_bound_and_its_replays_give_the_j_it_claims(small):
+    out, _ = small
+    rows = _csv(out / "bound_check.csv")
+    # Every case at both weights: the bound's own replay and every finished run of the tables.
+    assert {(r["case"], float(r["flood_weight"])) for r in rows} == {(c, w) for c in CASES for w in (1e3, 1e5)}
+    replays = [r for r in rows if r["run"].startswith("perfect-foresight")]
+    assert len(replays) == 6 and {r["verdict"] for r in replays} == {"replay gives the claim"}
+    assert all(abs(float(r["relative_difference"])) <= 1e-6 for r in replays)
+    others = [r for r in rows if not r["run"].startswith("perfect-foresight")]
+    assert {r["run"] for r in others} == set(RUNS) - {"perfect-foresight"}
+    assert "BEATS THE BOUND" not in {r["verdict"] for r in others}
+    assert all(float(r["objective"]) >= float(r["bound_objective"]) for r in others)
+    # lario bound scored the historical release itself: the FMU replay scores the same.
+    historical = [r for r in others if r["run"] == HISTORICAL]
+    assert len(historical) == 6 and all(float(r["lario_bound_relative_difference"]) <= 1e-9 for r in historical)
+
+
+def _bound_days(plan: list[dict], release: str, level: str) -> RunDays:
+    return RunDays(np.array([d[level] for d in plan]), np.array([d[release] for d in plan]),
+                   np.array([d["demand_m3s"] for d in plan]),
+                   np.array([day_of_year_365(dt.date.fromisoformat(d["date"])) for d in plan]))
+
+
+def test_the_operating_objective_scores_as_lario_bound_does(lario_bin, lake_data_dir, tmp_path, monkeypatch):
+    # 2007 (the historical regulation ends below its start: a terminal shortfall) and 2010
+    # (flood days for both baselines), one flood weight and a terminal weight: the Python
+    # scoring of lario bound's daily series (its plan's replay, the historical regulation and
+    # sop, beside the plan in its CSV) gives its J term by term.
+    monkeypatch.setenv("LARIO_BIN", str(lario_bin))
+    summary, daily = tmp_path / "bound.json", tmp_path / "days.csv"
+    subprocess.run([str(lario_bin), "bound", "--years", "2007,2010", "--terminal-weight", "1e4", "--out", str(summary),
+                    "--csv", str(daily), "--quiet"], check=True)
+    windows = json.loads(summary.read_text())["windows"]
+    plans = _csv(daily)
+    for key in plans[0]:
+        if key not in ("window_start", "date", "regime"):
+            for row in plans:
+                row[key] = float(row[key])
+    settings = MetricSettings(dry_level_m=-0.2, flood_level_m=1.24, environmental_flow_m3s=5.0)
+    terminal = 0
+    for window in windows:
+        run = window["runs"][0]
+        objective = OperatingObjective.from_json(run["objective"])
+        plan = [r for r in plans if r["window_start"] == window["start"]]
+        for release, level, expected in (("release_m3s", "level_end_m", run["replayed"]),
+                                         ("historical_release_m3s", "historical_level_end_m",
+                                          run["baselines"]["historical"]),
+                                         ("sop_release_m3s", "sop_level_end_m", run["baselines"]["sop"])):
+            mine = operating_cost(_bound_days(plan, release, level), objective, settings)
+            for term, value in expected.items():
+                assert mine[term] == pytest.approx(value, rel=1e-12, abs=1e-12), (window["start"], release, term)
+            terminal += expected["terminal_cost"] > 0
+    assert terminal >= 1 and any(w["runs"][0]["baselines"]["sop"]["flood_cost"] > 0 for w in windows)
+
+
+def _hourly(days: RunDays, level_start_m: float) -> dict:
+    """Hourly columns with the daily levels on each day's line and the daily releases held."""
+    levels = np.concatenate([[level_start_m], days.level_end_of_day_m])
+    hours = np.arange(1, 25) / 24
+    return {"time_s": 3600.0 * np.arange(1, 24 * len(days.release_m3s) + 1),
+            "level_m": np.concatenate([a + (b - a) * hours for a, b in zip(levels[:-1], levels[1:])]),
+            "release_m3s": np.repeat(days.release_m3s, 24), "demand_m3s": np.repeat(days.demand_m3s, 24)}
+
+
+def test_a_run_below_the_bound_or_a_replay_off_its_claim_is_flagged(lario_bin, lake_data_dir, tmp_path,
+                                                                      monkeypatch):
+    # A summer window of 2007 from near the dry level (the demand cannot be met: the bound's J
+    # is not 0). Three made-up task files:
+    # the plan as the bound claims it (replay gives the claim), the plan with 1 m3/s less on
+    # one day (off the claim), and a run that supplies a demand of zero (J below the bound's).
+    monkeypatch.setenv("LARIO_BIN", str(lario_bin))
+    first, level = dt.date(2007, 8, 1), -0.19
+    bound.compute(tmp_path, "w", first, 3, level, [bound.FLOOD_WEIGHT])
+    found = bound.load(tmp_path, "w")
+    assert found.claimed(bound.FLOOD_WEIGHT) > 0
+    plan = found.runs[bound.FLOOD_WEIGHT]["plan"]
+    claimed = _bound_days(plan, "release_m3s", "level_end_m")
+    off = RunDays(claimed.level_end_of_day_m, claimed.release_m3s - np.array([0.0, 1.0, 0.0]), claimed.demand_m3s,
+                  claimed.days_of_year)
+    greedy = RunDays(claimed.level_end_of_day_m, claimed.release_m3s, 0 * claimed.demand_m3s, claimed.days_of_year)
+    start = {"start": dt.datetime.combine(first, dt.time()).isoformat()}
+    (tmp_path / "tasks").mkdir()
+    for run, days in (("perfect-foresight", claimed), ("oracle", greedy), ("historical", claimed)):
+        store.record_result(tmp_path, store.Task("w", run), {"ok": True, "columns": _hourly(days, level),
+                                                            "wall_time_s": 0.0, "worker": "test", "info": start})
+    settings = MetricSettings(dry_level_m=-0.2, flood_level_m=1.24, environmental_flow_m3s=5.0)
+    rows = {r["run"]: r for r in bound.check(tmp_path, ["w"], ["oracle", "historical"], [bound.FLOOD_WEIGHT],
+                                             settings)}
+    assert rows["perfect-foresight"]["verdict"] == "replay gives the claim"
+    assert rows["oracle"]["verdict"] == "BEATS THE BOUND"
+    assert 0 < rows["oracle"]["objective"] < found.claimed(bound.FLOOD_WEIGHT)
+    assert rows["historical"]["verdict"] == "at the bound"
+    store.record_result(tmp_path, store.Task("w", "perfect-foresight"), {"ok": True, "columns": _hourly(off, level),
+                                                                          "wall_time_s": 0.0, "worker": "test",
+                                                                          "info": start})
+    rows = {r["run"]: r for r in bound.check(tmp_path, ["w"], [], [bound.FLOOD_WEIGHT], settings)}
+    assert rows["perfect-foresight"]["verdict"] == "REPLAY DIFFERS"
+    # The kept bound answers the same request without running lario bound again; another
+    # request runs it.
+    stamp = bound.result_file(tmp_path, "w").stat().st_mtime_ns
+    bound.compute(tmp_path, "w", first, 3, level, [bound.FLOOD_WEIGHT])
+    assert bound.result_file(tmp_path, "w").stat().st_mtime_ns == stamp
+    bound.compute(tmp_path, "w", first, 2, level, [bound.FLOOD_WEIGHT])
+    assert bound.load(tmp_path, "w").days == 2
+
+
 def test_an_interrupted_benchmark_resumes_without_recomputing(small, fmus, tmp_path):
     reference, _ = small
     done = []
@@ -119,8 +249,12 @@ def test_an_interrupted_benchmark_resumes_without_recomputing(small, fmus, tmp_p
                           on_result=interrupt_after_three)
     assert first.interrupted and first.tasks_run == 3 and not (tmp_path / "report.md").exists()
     kept = {p.name: p.read_bytes() for p in (tmp_path / "tasks").glob("*.csv")}
+    bounds = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "bound").iterdir()}
     second = run_benchmark(BenchmarkConfig(**SMALL), tmp_path, *fmus, workers=0, progress=False)
-    assert (second.tasks_skipped, second.tasks_run, second.tasks_failed) == (3, 10, 0)
+    assert (second.tasks_skipped, second.tasks_run, second.tasks_failed) == (3, 16, 0)
+    # The bounds computed by the first invocation are kept, not recomputed.
+    assert sorted(bounds) == [f"{c}.json" for c in CASES]
+    assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "bound").iterdir()} == bounds
     assert all((tmp_path / "tasks" / name).read_bytes() == data for name, data in kept.items())
     # The serial campaign gives the Dask campaign's time series.
     for path in sorted((reference / "tasks").glob("*.csv")):
