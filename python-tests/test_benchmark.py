@@ -153,12 +153,11 @@ def _bound_days(plan: list[dict], release: str, level: str) -> RunDays:
                    np.array([day_of_year_365(dt.date.fromisoformat(d["date"])) for d in plan]))
 
 
-def test_the_operating_objective_scores_as_lario_bound_does(lario_bin, lake_data_dir, tmp_path, monkeypatch):
+def test_the_operating_objective_scores_as_lario_bound_does(lario_bin, lake_data_dir, tmp_path):
     # 2007 (the historical regulation ends below its start: a terminal shortfall) and 2010
     # (flood days for both baselines), one flood weight and a terminal weight: the Python
     # scoring of lario bound's daily series (its plan's replay, the historical regulation and
     # sop, beside the plan in its CSV) gives its J term by term.
-    monkeypatch.setenv("LARIO_BIN", str(lario_bin))
     summary, daily = tmp_path / "bound.json", tmp_path / "days.csv"
     subprocess.run([str(lario_bin), "bound", "--years", "2007,2010", "--terminal-weight", "1e4", "--out", str(summary),
                     "--csv", str(daily), "--quiet"], check=True)
@@ -194,13 +193,11 @@ def _hourly(days: RunDays, level_start_m: float) -> dict:
             "release_m3s": np.repeat(days.release_m3s, 24), "demand_m3s": np.repeat(days.demand_m3s, 24)}
 
 
-def test_a_run_below_the_bound_or_a_replay_off_its_claim_is_flagged(lario_bin, lake_data_dir, tmp_path,
-                                                                      monkeypatch):
+def test_a_run_below_the_bound_or_a_replay_off_its_claim_is_flagged(lario_bin, lake_data_dir, tmp_path):
     # A summer window of 2007 from near the dry level (the demand cannot be met: the bound's J
     # is not 0). Three made-up task files:
     # the plan as the bound claims it (replay gives the claim), the plan with 1 m3/s less on
     # one day (off the claim), and a run that supplies a demand of zero (J below the bound's).
-    monkeypatch.setenv("LARIO_BIN", str(lario_bin))
     first, level = dt.date(2007, 8, 1), -0.19
     bound.compute(tmp_path, "w", first, 3, level, [bound.FLOOD_WEIGHT])
     found = bound.load(tmp_path, "w")

@@ -6,7 +6,8 @@ with the lake's objectives and paired statistics over the years (docs/benchmark.
 The package: `plan` (cases, runs, which pairs the FMUs can run and why not), `campaign` (the
 resumable campaign on the Monte Carlo campaign's folder and executor), `aggregation` (the
 metrics of every task, means, the paired comparisons), `report` (report.md, benchmark.csv,
-paired.csv, pareto.png, per_year.png), `bound` (the place of the perfect-foresight bound).
+bound_check.csv, paired.csv, pareto.png, per_year.png), `bound` (`lario bound` on each case, its
+plans as runs, the check that no run beats it).
 """
 
 from __future__ import annotations

@@ -192,7 +192,8 @@ CHECK_COLUMNS = ["case", "flood_weight", "run", "objective", "bound_objective", 
                  "lario_bound_objective", "lario_bound_relative_difference"]
 
 
-def check(out: Path, case_names: list[str], runs: list[str], weights: list[float], settings: MetricSettings) -> list[dict]:
+def check(out: Path, case_names: list[str], runs: list[str], weights: list[float],
+          settings: MetricSettings) -> list[dict]:
     """One row per (case, flood weight, finished run): the run's J under that weight's objective
     (its task file, `metrics.operating_cost`) against the J the bound claims. The verdict of the
     bound's own replay at that weight (`run_name(w)`): `replay gives the claim` or `REPLAY

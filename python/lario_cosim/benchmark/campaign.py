@@ -76,7 +76,9 @@ def prepare(config: BenchmarkConfig, out: Path, controller_fmu: Path, reservoir_
                                                   *bound.weights_of(config.bound_flood_weights)})
     front = [r for r in (bound.run_name(w) for w in settings.get("bound_flood_weights", [])) if r != bound.BOUND]
     settings["scenario_models"] = sorted({*settings["scenario_models"], *config.scenario_models})
-    settings["absent"] = {**settings.get("absent", {}), **plan.absent(config)}
+    # What an earlier build lacked and this one runs is no longer absent.
+    settings["absent"] = {name: reason for name, reason in {**settings.get("absent", {}), **plan.absent(config)}.items()
+                          if name not in runs}
     cases = {name: plan.build_case(config, name, controller_fmu, reservoir_fmu, horizon)
              for name in plan.case_names(config)}
     probed = set(settings["probed"])

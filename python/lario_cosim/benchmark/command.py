@@ -44,7 +44,8 @@ def add_parser(commands) -> None:
     parser.add_argument("--solver", help="the controller's solver (default: its start value)")
     parser.add_argument("--bound-flood-weights",
                         help="the perfect-foresight front: lario bound's flood weights, a comma list (default "
-                             + ",".join(f"{w:g}" for w in FLOOD_WEIGHTS) + f"; {FLOOD_WEIGHT:g}, the run's, is always one)")
+                             + ",".join(f"{w:g}" for w in FLOOD_WEIGHTS)
+                             + f"; {FLOOD_WEIGHT:g}, the run's, is always one)")
     arguments.add_fmu_options(parser)
     parser.add_argument("--out", default="out/benchmark")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -232,18 +232,21 @@ def bound_lines(check: list[dict], front_table: list[dict], weights: list[float]
     scored = [r for r in check if r["lario_bound_relative_difference"] is not None]
     pairs = sorted({(r["case"], r["flood_weight"]) for r in check})
     lines += [f"- {len(pairs)} (case, flood weight) pairs checked over {len({c for c, _ in pairs})} cases.",
-              f"- The bound's plans replayed through the Reservoir FMU: {len(replays) - len(differs)} of {len(replays)} "
+              f"- The bound's plans replayed through the Reservoir FMU: {len(replays) - len(differs)} of "
+              f"{len(replays)} "
               f"give the J the bound claims to {bound.TOLERANCE:g} (relative; largest difference "
               f"{max((abs(r['relative_difference']) for r in replays), default=math.nan):.1e})."]
     if scored:
+        largest = max(r["lario_bound_relative_difference"] for r in scored)
         lines.append("- The same trajectories scored by lario bound (its replay of the plan, the historical release): "
-                     f"largest relative difference from this scoring {max(r['lario_bound_relative_difference'] for r in scored):.1e}.")
+                     f"largest relative difference from this scoring {largest:.1e}.")
     lines.append(f"- Runs scored against the bound: {len(others)}; at or above it: {len(others) - len(beaten)}; "
                  f"below it (a bug to look at: the bound is the best plan of its program): {len(beaten)}.")
-    lines += [""] + (["| case | w_f | run | J | bound J | relative difference |", "|---|---|---|---|---|---|"]
-                     + [f"| {_label(r['case'], cases)} | {r['flood_weight']:g} | {r['run']} | {r['objective']:.6g} | "
-                        f"{r['bound_objective']:.6g} | {r['relative_difference']:.2e} |" for r in beaten + differs] + [""]
-                     if beaten or differs else [])
+    flagged = [f"| {_label(r['case'], cases)} | {r['flood_weight']:g} | {r['run']} | {r['objective']:.6g} | "
+               f"{r['bound_objective']:.6g} | {r['relative_difference']:.2e} |" for r in beaten + differs]
+    lines += [""]
+    if flagged:
+        lines += ["| case | w_f | run | J | bound J | relative difference |", "|---|---|---|---|---|---|", *flagged, ""]
     return lines
 
 
