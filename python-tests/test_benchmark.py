@@ -202,6 +202,11 @@ def test_a_run_below_the_bound_or_a_replay_off_its_claim_is_flagged(lario_bin, l
     bound.compute(tmp_path, "w", first, 3, level, [bound.FLOOD_WEIGHT])
     found = bound.load(tmp_path, "w")
     assert found.claimed(bound.FLOOD_WEIGHT) > 0
+    # The bound is the case's only on the case's inflow.
+    inflow = np.repeat(found.inflow_m3s(), 24)
+    assert bound.same_inflow(found, inflow) is None
+    inflow[30] += 1.0
+    assert "on 2007-08-02 the case's inflow" in bound.same_inflow(found, inflow)
     plan = found.runs[bound.FLOOD_WEIGHT]["plan"]
     claimed = _bound_days(plan, "release_m3s", "level_end_m")
     off = RunDays(claimed.level_end_of_day_m, claimed.release_m3s - np.array([0.0, 1.0, 0.0]), claimed.demand_m3s,
@@ -270,6 +275,10 @@ def test_the_command_line_runs_a_small_benchmark_and_refuses_bad_input(fmus, tmp
     assert "not in the record" in capsys.readouterr().err
     assert cli.main(["benchmark", "--strategies", "nonsense", "--out", str(tmp_path / "d"), *common]) == 2
     assert "unknown strategies ['nonsense']" in capsys.readouterr().err
+    assert cli.main(["benchmark", "--bound-flood-weights", "1e5,x", "--out", str(tmp_path / "e"), *common]) == 2
+    assert "--bound-flood-weights = '1e5,x': a comma list of numbers" in capsys.readouterr().err
+    assert cli.main(["benchmark", "--bound-flood-weights", "-1", "--out", str(tmp_path / "f"), *common]) == 2
+    assert "flood weights [-1.0]: each must be finite and >= 0" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------------------------------

@@ -176,8 +176,8 @@ def same_inflow(bound: CaseBound, hourly_inflow_m3s: np.ndarray) -> str | None:
     off = np.flatnonzero(~np.isclose(daily, planned[:, None], rtol=1e-12, atol=1e-9).all(axis=1))
     if off.size:
         d = int(off[0])
-        return (f"on {bound.start + dt.timedelta(days=d)} the case's inflow is {daily[d].tolist()[:1]} m3/s, the "
-                f"record's (the bound's) {planned[d]} m3/s")
+        return (f"on {bound.start + dt.timedelta(days=d)} the case's inflow is {daily[d, 0]} m3/s, the record's "
+                f"(the bound's) {planned[d]} m3/s: the bound is not this case's")
     return None
 
 

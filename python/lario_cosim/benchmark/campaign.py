@@ -70,8 +70,8 @@ def prepare(config: BenchmarkConfig, out: Path, controller_fmu: Path, reservoir_
         settings.update(probed=[], not_run={}, probed_with=checked_with)
     runs = [*settings["runs"], *[r for r in plan.runs(config) if r not in settings["runs"]]]
     settings["runs"] = runs
-    front = plan.front_runs(config)
-    if front:
+    if plan.front_runs(config):
+        # The front a rerun draws is every weight any invocation asked for.
         settings["bound_flood_weights"] = sorted({*settings.get("bound_flood_weights", []),
                                                   *bound.weights_of(config.bound_flood_weights)})
     front = [r for r in (bound.run_name(w) for w in settings.get("bound_flood_weights", [])) if r != bound.BOUND]
