@@ -49,6 +49,9 @@ FLOOD_WEIGHTS = (0.0, 1e3, 1e4, 1e5, 1e6)
 TOLERANCE = 1e-6
 #: DIR/<FOLDER>/<case>.json: the bound of each case.
 FOLDER = "bound"
+#: The baselines lario bound scores beside its plan (its JSON's `baselines` keys), which are
+#: also the names of the benchmark's runs of the same rules.
+BASELINES = ("historical", "sop")
 
 
 class BoundFailure(RuntimeError):
@@ -218,6 +221,9 @@ def check(out: Path, case_names: list[str], runs: list[str], weights: list[float
             for name, days in scored.items():
                 if is_bound_run(name) and name != own or days is None:
                     continue
+                if len(days.days_of_year) != bound.days:
+                    raise ValueError(f"{case}, {name}: {len(days.days_of_year)} whole days, the bound {bound.days}: "
+                                     "the run is not of the bound's window")
                 value = operating_cost(days, objective, settings)["total"]
                 difference = relative(value, claim)
                 if name == own:
@@ -226,7 +232,7 @@ def check(out: Path, case_names: list[str], runs: list[str], weights: list[float
                 else:
                     verdict = ("BEATS THE BOUND" if difference < -TOLERANCE else
                                "at the bound" if difference <= TOLERANCE else "above the bound")
-                    reference = bound.baseline(weight, name) if name in ("historical", "sop") else None
+                    reference = bound.baseline(weight, name) if name in BASELINES else None
                 rows.append({"case": case, "flood_weight": weight, "run": name, "objective": value,
                              "bound_objective": claim, "relative_difference": difference, "verdict": verdict,
                              "lario_bound_objective": reference,

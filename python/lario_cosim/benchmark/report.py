@@ -229,7 +229,9 @@ def bound_lines(check: list[dict], front_table: list[dict], weights: list[float]
     others = [r for r in check if not bound.is_bound_run(r["run"])]
     beaten = [r for r in others if r["verdict"] == "BEATS THE BOUND"]
     differs = [r for r in replays if r["verdict"] != "replay gives the claim"]
-    scored = [r for r in check if r["lario_bound_relative_difference"] is not None]
+    # The same trajectory: the plan's replay and the historical release (lario bound's sop is its
+    # own simulation of the rule, beside the FMU's sop run in bound_check.csv, not the same run).
+    scored = [r for r in check if r["lario_bound_relative_difference"] is not None and r["run"] != "sop"]
     pairs = sorted({(r["case"], r["flood_weight"]) for r in check})
     lines += [f"- {len(pairs)} (case, flood weight) pairs checked over {len({c for c, _ in pairs})} cases.",
               f"- The bound's plans replayed through the Reservoir FMU: {len(replays) - len(differs)} of "
