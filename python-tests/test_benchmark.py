@@ -30,7 +30,7 @@ SMALL = dict(years=YEARS, days=2, controller_parameters={"scenario_count": 10},
                          "historical", "perfect-foresight"],
              scenario_models=["prophet-daily-ar"], bound_flood_weights=[1e3])
 RUNS = ["scenario@prophet-daily-ar", "deterministic-forecast@prophet-daily-ar", "deterministic-climatology", "oracle",
-        HISTORICAL, "perfect-foresight"]
+        "sop", HISTORICAL, "perfect-foresight"]
 #: The bound's other plan of the small sweep (the front), a task outside the tables.
 FRONT = "perfect-foresight@flood-weight-1000"
 CASES = ("paper-2000", "year-1950", "year-2007")
@@ -53,22 +53,19 @@ def _csv(path):
         return list(csv.DictReader(handle))
 
 
-def test_the_small_benchmark_runs_what_the_fmus_take_and_says_why_not_the_rest(small):
+def test_the_small_benchmark_runs_every_pair_from_any_start(small):
     out, run = small
     settings = json.loads((out / "campaign.json").read_text())
     assert settings["runs"] == RUNS
-    # The forecasting runs cannot start in 1950 on the controller's 1999 history; the others can.
-    assert set(settings["not_run"]) == {"year-1950__scenario@prophet-daily-ar",
-                                        "year-1950__deterministic-forecast@prophet-daily-ar"}
-    assert all("runs past start_date" in reason for reason in settings["not_run"].values())
-    # 3 cases x 6 runs, less the 2 refused, and the front's plan on each case.
-    assert (run.tasks_total, run.tasks_run, run.tasks_failed) == (3 * 6 - 2 + 3, 19, 0)
+    # The FMUs start anywhere in the record with its history: every pair runs, 1950 included.
+    assert settings["not_run"] == {}
+    # 3 cases x 7 runs and the front's plan on each case.
+    assert (run.tasks_total, run.tasks_run, run.tasks_failed) == (3 * 7 + 3, 24, 0)
     assert run.executor.startswith("dask LocalCluster, 2 worker")
     report = (out / "report.md").read_text()
-    assert "## Not run, and why" in report and "runs past start_date" in report
-    assert "`sop`: not run on any case: not in this controller FMU" in report
+    assert "runs past start_date" not in report and "not in this controller FMU" not in report
+    assert "fit the controller's scenario model on the record's calendar year before each start" in report
     # The bound is run on every case (lario bound on its window) and checked.
-    assert "perfect-foresight" not in report.split("## Not run, and why")[1].split("##")[0]
     assert "## The perfect-foresight bound" in report
     assert "6 of 6 give the J the bound claims to 1e-06" in report
     assert "below it (a bug to look at: the bound is the best plan of its program): 0." in report
@@ -78,9 +75,7 @@ def test_the_small_benchmark_runs_what_the_fmus_take_and_says_why_not_the_rest(s
         assert (out / name).stat().st_size > 10_000
     rows = _csv(out / "benchmark.csv")
     assert {(r["case"], r["run"]) for r in rows} == {(c, r) for c in CASES for r in RUNS}
-    assert {r["status"] for r in rows if r["run"] == "perfect-foresight"} == {"ok"}
-    assert {r["status"] for r in rows if r["case"] == "year-1950" and r["run"].startswith(("scenario",
-                                                                                           "deterministic-f"))} == {"not run"}
+    assert {r["status"] for r in rows} == {"ok"}
 
 
 def test_its_numbers_are_the_metrics_of_its_task_files(small, fmus):
@@ -123,9 +118,9 @@ def test_the_paired_tables_pair_each_scenario_run_with_its_twin_and_the_baseline
     rows = _csv(out / "paired.csv")
     pairs = {(r["a"], r["b"]) for r in rows}
     assert pairs == {("scenario@prophet-daily-ar", b) for b in ("deterministic-forecast@prophet-daily-ar",
-                                                                "deterministic-climatology", HISTORICAL)}
-    # One year pairs all of them (1950 did not run the scenario strategy): n = 1, no test can win.
-    assert {r["n"] for r in rows} == {"1"}
+                                                                "deterministic-climatology", "sop", HISTORICAL)}
+    # Two years pair all of them: n = 2, no test can win.
+    assert {r["n"] for r in rows} == {"2"}
     # Nothing is bold: nothing won a paired test.
     assert "**" not in (out / "report.md").read_text()
 
@@ -142,9 +137,11 @@ def test_no_run_beats_the_bound_and_its_replays_give_the_j_it_claims(small):
     assert {r["run"] for r in others} == set(RUNS) - {"perfect-foresight"}
     assert "BEATS THE BOUND" not in {r["verdict"] for r in others}
     assert all(float(r["objective"]) >= float(r["bound_objective"]) for r in others)
-    # lario bound scored the historical release itself: the FMU replay scores the same.
-    historical = [r for r in others if r["run"] == HISTORICAL]
-    assert len(historical) == 6 and all(float(r["lario_bound_relative_difference"]) <= 1e-9 for r in historical)
+    # lario bound scored the historical release and the sop rule itself: the FMU runs score the same (the
+    # controller's sop strategy is lario bound's rule).
+    for name in (HISTORICAL, "sop"):
+        scored = [r for r in others if r["run"] == name]
+        assert len(scored) == 6 and all(float(r["lario_bound_relative_difference"]) <= 1e-9 for r in scored), name
 
 
 def _bound_days(plan: list[dict], release: str, level: str) -> RunDays:

@@ -6,10 +6,10 @@ which (case, run) pairs the FMUs can run.
 A run that the build cannot run is not an error: the controller FMU is asked once per (year,
 run) whether it initializes on that year's start date with that run's parameters
 (`closed_loop.probe_controller`), and what it answers is kept in campaign.json and printed in
-the report as the reason. Today's controller fits its scenario model on a bundled 1999 history
-and refuses a start before it, so the scenario and deterministic-forecast runs of the years
-before 2000 are reported as not run; the day the FMUs start anywhere in the record, the same
-command runs them, unchanged.
+the report as the reason. Builds whose controller fitted only a bundled 1999 history refused a
+start before it (the scenario and deterministic-forecast runs of the years before 2000 were then
+reported as not run); today's FMUs start anywhere in the record 1946-2010 with the record's history
+before the start, and run every pair.
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ from ..closed_loop import HISTORICAL, probe_controller
 from ..defaults import SCENARIO_MODELS, STRATEGY_CODES
 from . import bound
 
-#: The standard operating policy: a controller strategy (in Rust, so that any importer runs it)
-#: that another change adds to the controller's `strategy` parameter; the benchmark runs it as
-#: soon as the FMU declares it.
+#: The standard operating policy: a controller strategy (in Rust, so that any importer runs it,
+#: src/controller/sop.rs); the benchmark runs it where the FMU declares it (builds before it did
+#: not).
 SOP = "sop"
 #: Every strategy of the benchmark, in report order.
 BENCHMARK_STRATEGIES = ("scenario", "deterministic-forecast", "deterministic-climatology", "oracle", SOP, HISTORICAL,

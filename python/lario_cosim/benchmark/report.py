@@ -269,6 +269,8 @@ def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_f
     status = {s: sum(r["status"] == s for r in table) for s in ("ok", "failed", "missing", "not run")}
     invocations = store.invocations(out)
     gaps = settings.get("history_gap_days", {})
+    history_days = (defaults.start_value(controller_fmu, "history_days")
+                    if "history_days" in defaults.start_values(controller_fmu) else None)
     thresholds = metric_settings(controller_fmu, reservoir_fmu)
     lines = [
         "# lario benchmark: the record's test years and the paper's case",
@@ -295,6 +297,11 @@ def write_report(out: Path, cases: dict[str, Case], settings: dict, controller_f
            + ": the forecaster bridges that gap. The climatology strategy's daily climatology is the FMU's "
            "(its `climatology_file`), whatever years it was computed from."]
           if any(n >= 0 for n in gaps.values()) else []),
+        *(["- The scenario and deterministic-forecast runs fit the controller's scenario model on the record's "
+           f"{'calendar year' if not history_days else f'{history_days} days'} before each start (its `history_days`; "
+           "README, any start date of the record), and the climatology strategy's climatology is the record's "
+           "day-of-year mean over 1946-1999 less the simulated year."]
+          if history_days is not None else []),
         f"- Objectives (docs/metrics.md): flood days (end-of-day level > {thresholds.flood_level_m:g} m, the Reservoir's "
         "flood_level), the Polimi simulator's daily average squared deficit (and its terminal reading), the paper's J "
         f"(and its terminal reading), dry hours (h < {thresholds.dry_level_m:g} m, the controller's dry_level).",
