@@ -250,7 +250,7 @@ def test_an_interrupted_benchmark_resumes_without_recomputing(small, fmus, tmp_p
     kept = {p.name: p.read_bytes() for p in (tmp_path / "tasks").glob("*.csv")}
     bounds = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "bound").iterdir()}
     second = run_benchmark(BenchmarkConfig(**SMALL), tmp_path, *fmus, workers=0, progress=False)
-    assert (second.tasks_skipped, second.tasks_run, second.tasks_failed) == (3, 16, 0)
+    assert (second.tasks_skipped, second.tasks_run, second.tasks_failed) == (3, 21, 0)
     # The bounds computed by the first invocation are kept, not recomputed.
     assert sorted(bounds) == [f"{c}.json" for c in CASES]
     assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "bound").iterdir()} == bounds

@@ -58,7 +58,7 @@ def test_the_paper_case_runs_for_every_strategy_with_the_fixed_layout(paper_case
     assert (out / "report.md").is_file()
     assert (out / "level_release.png").stat().st_size > 10_000
     assert (out / "cumulative_cost.png").stat().st_size > 10_000
-    assert set(metrics) == set(RUNS) and len(RUNS) == 6
+    assert set(metrics) == set(RUNS) and len(RUNS) == 7  # the paper's four (two models each) and sop
     for strategy in RUNS:
         series = _series(out, strategy)
         for column in ("time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s", "release_decision_m3s", "demand_m3s"):

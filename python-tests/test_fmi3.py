@@ -169,7 +169,7 @@ def test_the_closed_loop_through_fmi3_equals_the_fmi2_loop(tmp_path, controller_
     assert cli.main(common + ["--out", str(tmp_path / "two")]) == 0
     assert cli.main(common + ["--fmi", "3", "--out", str(tmp_path / "three")]) == 0
     runs = sorted(p.parent.name for p in (tmp_path / "two").glob("*/timeseries.csv"))
-    assert len(runs) == 7 and any(run.startswith("ensemble") for run in runs)
+    assert len(runs) == 8 and any(run.startswith("ensemble") for run in runs)
     for run in runs:
         two, three = _rows(tmp_path / "two" / run / "timeseries.csv"), _rows(tmp_path / "three" / run / "timeseries.csv")
         assert len(two) == 6 and two == three, run

@@ -3,6 +3,7 @@ the FMUs say so in resources/DATA_SOURCE.txt, and the closed loop and its report
 
 from __future__ import annotations
 
+import datetime as dt
 import os
 import subprocess
 import zipfile
@@ -30,7 +31,7 @@ def synthetic_dist(tmp_path_factory) -> Path:
 
 
 def test_fmu_build_bundles_the_synthetic_default_and_records_it(synthetic_dist):
-    for name, files in (("Reservoir", ["inflow.csv"]), ("ScenarioMPC", ["history.csv", "climatology.txt", "demand.txt"])):
+    for name, files in (("Reservoir", ["inflow.csv"]), ("ScenarioMPC", ["inflow.csv", "demand.txt"])):
         with zipfile.ZipFile(synthetic_dist / f"{name}.fmu") as archive:
             note = archive.read("resources/DATA_SOURCE.txt").decode()
             assert "origin: synthetic" in note
@@ -38,6 +39,10 @@ def test_fmu_build_bundles_the_synthetic_default_and_records_it(synthetic_dist):
             assert "no-such-data-folder" not in note and str(ROOT) not in note, note
             for file in files:
                 assert len(archive.read(f"resources/{file}")) > 1000
+            # Both bundle the synthetic record over the record's span, so they start on any of its days.
+            rows = archive.read("resources/inflow.csv").decode().split()
+            assert rows[1].startswith("1946-01-01,") and rows[-1].startswith("2010-12-31,")
+            assert len(rows) == 1 + (dt.date(2010, 12, 31) - dt.date(1946, 1, 1)).days + 1
 
 
 def test_the_closed_loop_and_report_run_on_the_synthetic_default(synthetic_dist, tmp_path):
