@@ -38,6 +38,12 @@ def controller_fmu() -> Path:
 
 
 @pytest.fixture(scope="session")
+def controller_ensemble_fmu() -> Path:
+    """The FMI 2.0 ScenarioMPCEnsemble.fmu: the controller with the ensemble inputs."""
+    return _fmu(paths.CONTROLLER_ENSEMBLE_FMU)
+
+
+@pytest.fixture(scope="session")
 def reservoir_fmu3() -> Path:
     return _fmu(paths.RESERVOIR_FMU3)
 

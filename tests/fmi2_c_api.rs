@@ -7,6 +7,7 @@ use std::ptr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fmi2_test_logger::{lario_test_logger, take, LogLine};
+use lario::fmi::FmiVersion;
 use lario::fmi2::types::*;
 use lario::models::c_api::*;
 use lario::models::{by_identifier, reservoir::vr};
@@ -31,7 +32,7 @@ fn callbacks(env: usize) -> Box<fmi2CallbackFunctions> {
 }
 
 fn reservoir_guid() -> CString {
-    CString::new(by_identifier("Reservoir").unwrap().guid()).unwrap()
+    CString::new(by_identifier("Reservoir").unwrap().guid(FmiVersion::Fmi2)).unwrap()
 }
 
 impl Fmu {

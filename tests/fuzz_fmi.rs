@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 use fmi2_test_logger::{lario_test_logger, take};
 use lario::fmi::instance::fnv1a64;
 use lario::fmi::model::{Causality, VarType, Variable};
-use lario::fmi::ModelEntry;
+use lario::fmi::{FmiVersion, ModelEntry};
 use lario::fmi2::types::*;
 use lario::models::by_identifier;
 use lario::models::c_api::*;
@@ -152,7 +152,7 @@ fn callbacks(env: usize, logger: bool) -> Box<fmi2CallbackFunctions> {
 
 impl<'a> Case<'a> {
     fn variables(&self) -> &'static [Variable] {
-        (self.entry.variables)()
+        self.entry.variables_for(FmiVersion::Fmi2)
     }
 
     fn real(&mut self, variable: Option<&Variable>) -> f64 {
@@ -450,7 +450,7 @@ impl<'a> Case<'a> {
                 38 => {
                     // A second instance with random arguments, freed at once.
                     let guid = if self.rng.chance(70) {
-                        CString::new(self.entry.guid()).unwrap()
+                        CString::new(self.entry.guid(FmiVersion::Fmi2)).unwrap()
                     } else {
                         self.string()
                     };
@@ -669,7 +669,7 @@ impl<'a> Case<'a> {
     fn do_step(&mut self) {
         let c = self.c;
         // The controller's step costs a solve: a few per sequence keep campaigns fast.
-        let limit = if self.entry.info.model_identifier == "ScenarioMPC" {
+        let limit = if self.entry.model == "ScenarioMPC" {
             3
         } else {
             40
@@ -843,15 +843,18 @@ impl Watchdog {
 /// Runs one sequence; `Err` says what failed.
 fn run_sequence(seed: u64, resources: &Resources) -> Result<(), String> {
     let mut rng = Rng(seed);
+    // The controller's FMI 2.0 variant with the ensemble inputs, too.
     let model = if rng.chance(60) {
         "Reservoir"
-    } else {
+    } else if rng.chance(70) {
         "ScenarioMPC"
+    } else {
+        "ScenarioMPCEnsemble"
     };
     let entry = by_identifier(model).ok_or("no such model")?;
     let env = NEXT_ENV.fetch_add(1, Ordering::Relaxed);
     let cb = callbacks(env, true);
-    let guid = CString::new(entry.guid()).unwrap();
+    let guid = CString::new(entry.guid(FmiVersion::Fmi2)).unwrap();
     // SAFETY: every argument is a live CString or the callbacks box, alive past the call.
     let c = unsafe {
         fmi2Instantiate(
@@ -1028,7 +1031,7 @@ fn run_state_case(seed: u64, resources: &Resources) -> Result<(), String> {
     let entry = by_identifier(model).ok_or("no such model")?;
     let env = NEXT_ENV.fetch_add(1, Ordering::Relaxed);
     let cb = callbacks(env, true);
-    let guid = CString::new(entry.guid()).unwrap();
+    let guid = CString::new(entry.guid(FmiVersion::Fmi2)).unwrap();
     // SAFETY: as in `run_sequence`.
     let c = unsafe {
         fmi2Instantiate(
@@ -1216,7 +1219,7 @@ fn the_fuzz_resources_initialize_and_step_both_models() {
         let entry = by_identifier(model).unwrap();
         let env = NEXT_ENV.fetch_add(1, Ordering::Relaxed);
         let cb = callbacks(env, true);
-        let guid = CString::new(entry.guid()).unwrap();
+        let guid = CString::new(entry.guid(FmiVersion::Fmi2)).unwrap();
         // SAFETY: live CStrings and callbacks; `c` is freed once.
         unsafe {
             let c = fmi2Instantiate(

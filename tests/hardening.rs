@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use fmi2_test_logger::{lario_test_logger, take};
 use lario::fmi::instance::fnv1a64;
+use lario::fmi::FmiVersion;
 use lario::fmi::model::{Causality, VarType};
 use lario::fmi::settings::FmuEnum;
 use lario::fmi2::types::*;
@@ -41,7 +42,7 @@ impl Fmu {
             stepFinished: None,
             componentEnvironment: env as *mut c_void,
         });
-        let guid = CString::new(by_identifier(model).unwrap().guid()).unwrap();
+        let guid = CString::new(by_identifier(model).unwrap().guid(FmiVersion::Fmi2)).unwrap();
         // SAFETY: live CStrings and callbacks.
         let c = unsafe {
             fmi2Instantiate(
@@ -281,7 +282,7 @@ fn every_declared_bound_is_enforced_for_both_models() {
     let mut probes = 0;
     for model in ["Reservoir", "ScenarioMPC"] {
         let entry = by_identifier(model).unwrap();
-        for v in (entry.variables)() {
+        for v in entry.variables_for(FmiVersion::Fmi2) {
             if v.causality != Causality::Parameter {
                 continue;
             }

@@ -4,7 +4,8 @@
 //! values refused at initialization, one whitespace rule for every String variable, capped
 //! echoes of oversized values, `test_scenarios` declaring what is enforced, and a serialized
 //! state that claims a state no state is taken in refused even with a correct checksum,
-//! and communication steps of any length planned on the controller's own clock.
+//! communication steps of any length planned on the controller's own clock, and (item 12) the
+//! FMI 2.0 ScenarioMPC without the ensemble inputs, which its variant ScenarioMPCEnsemble has.
 
 use std::ffi::{c_void, CString};
 use std::ptr;
@@ -13,6 +14,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use fmi2_test_logger::{lario_test_logger, take};
 use lario::constants as k;
 use lario::fmi::instance::fnv1a64;
+use lario::fmi::FmiVersion;
 use lario::fmi2::types::*;
 use lario::models::c_api::*;
 use lario::models::{by_identifier, reservoir, scenario_mpc};
@@ -39,7 +41,7 @@ impl Fmu {
             stepFinished: None,
             componentEnvironment: env as *mut c_void,
         });
-        let guid = by_identifier(model).unwrap().guid();
+        let guid = by_identifier(model).unwrap().guid(FmiVersion::Fmi2);
         let guid_c = CString::new(guid.clone()).unwrap();
         // SAFETY: live CStrings and callbacks.
         let c = unsafe {
@@ -510,4 +512,83 @@ fn any_communication_step_plans_every_control_step_through_fmi2_do_step() {
             assert_eq!(values[3], 0.0, "step {n} made no plan");
         }
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 12: the FMI 2.0 ScenarioMPC without the ensemble family, and its variant with it
+// ---------------------------------------------------------------------------------------------
+
+/// The ScenarioMPC (`model`) with strategy ensemble on `members` members, through
+/// Initialization Mode.
+fn ensemble_controller(model: &str, resources: &Resources, members: i32) -> (Fmu, fmi2Status) {
+    use lario::fmi::settings::FmuEnum;
+    let fmu = Fmu::new(model, Some(resources));
+    let strategy = lario::controller::Strategy::Ensemble.code();
+    assert_eq!(fmu.set_integer(scenario_mpc::vr::STRATEGY, strategy), fmi2OK);
+    assert_eq!(
+        fmu.set_integer(scenario_mpc::vr::ENSEMBLE_MEMBERS, members),
+        fmi2OK
+    );
+    fmu.setup();
+    let status = fmu.exit_init();
+    (fmu, status)
+}
+
+/// The FMI 2.0 ScenarioMPC declares no ensemble input: setting one is an unknown value
+/// reference, and strategy ensemble is refused when Initialization Mode ends with a message
+/// naming the FMI 2.0 variant. ScenarioMPCEnsemble, the same library under its own GUID, takes
+/// the ensemble at the same value references and plans on its members.
+#[test]
+fn the_fmi2_scenario_mpc_leaves_the_ensemble_to_its_variant() {
+    let resources = Resources::new("variant");
+    let fmu = Fmu::new("ScenarioMPC", Some(&resources));
+    assert_eq!(fmu.set_real(scenario_mpc::vr::ENSEMBLE_1, 120.0), fmi2Error);
+    assert!(
+        fmu.log().contains("unknown value reference 1000 for type Real"),
+        "{}",
+        fmu.log()
+    );
+    let weight = scenario_mpc::vr::ENSEMBLE_WEIGHTS_1;
+    let fmu = Fmu::new("ScenarioMPC", Some(&resources));
+    assert_eq!(fmu.set_real(weight, 1.0), fmi2Error);
+    let (fmu, status) = ensemble_controller("ScenarioMPC", &resources, 2);
+    assert_eq!(status, fmi2Error);
+    let log = fmu.log();
+    assert!(
+        log.contains("strategy = ensemble")
+            && log.contains("ScenarioMPCEnsemble.fmu")
+            && log.contains("ScenarioMPC3.fmu"),
+        "{log}"
+    );
+    // The variant: the members and weights at the same value references, a plan on both.
+    let fmu = Fmu::new("ScenarioMPCEnsemble", Some(&resources));
+    assert_eq!(fmu.set_real(scenario_mpc::vr::ENSEMBLE_1, 120.0), fmi2OK);
+    drop(fmu);
+    let (fmu, status) = ensemble_controller("ScenarioMPCEnsemble", &resources, 2);
+    assert_eq!(status, fmi2OK, "{}", fmu.log());
+    let horizon = scenario_mpc::HORIZON_MAX as u32;
+    for (member, inflow) in [(0u32, 100.0), (1, 300.0)] {
+        for h in 0..horizon {
+            let vr = scenario_mpc::vr::ENSEMBLE_1 + member * horizon + h;
+            assert_eq!(fmu.set_real(vr, inflow), fmi2OK);
+        }
+    }
+    // Member 2 carries all the weight: the planned next-hour inflow is its.
+    assert_eq!(fmu.set_real(weight, 0.0), fmi2OK);
+    assert_eq!(fmu.step(0.0, 3600.0), fmi2OK, "{}", fmu.log());
+    let vrs = [scenario_mpc::vr::INFLOW_NEXT_MEAN];
+    let mut mean = [0.0];
+    // SAFETY: one value reference, one slot.
+    assert_eq!(
+        unsafe { fmi2GetReal(fmu.c, vrs.as_ptr(), 1, mean.as_mut_ptr()) },
+        fmi2OK
+    );
+    let mut used = [0];
+    // SAFETY: as above.
+    assert_eq!(
+        unsafe { fmi2GetInteger(fmu.c, &scenario_mpc::vr::SCENARIOS_USED, 1, used.as_mut_ptr()) },
+        fmi2OK
+    );
+    assert_eq!(used[0], 2);
+    assert!((mean[0] - 300.0).abs() < 1e-9, "{}", mean[0]);
 }

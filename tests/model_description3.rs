@@ -3,7 +3,15 @@
 //! current (`make xml` regenerates them), and the two descriptions must agree on identity.
 
 use lario::fmi3::xml::{model_description, variable_table_markdown};
-use lario::models::registry;
+use lario::fmi::{FmiVersion, ModelEntry};
+use lario::models;
+
+/// The entries with an FMI 3.0 interface (not the FMI 2.0 variants).
+fn registry() -> impl Iterator<Item = &'static ModelEntry> {
+    models::registry()
+        .iter()
+        .filter(|e| e.serves(FmiVersion::Fmi3))
+}
 
 #[test]
 fn committed_fmi3_model_descriptions_are_current() {
@@ -25,7 +33,16 @@ fn committed_fmi3_model_descriptions_are_current() {
 fn the_fmi3_xml_carries_the_fmi2_guid_as_instantiation_token() {
     for entry in registry() {
         let xml = model_description(entry).unwrap();
-        assert!(xml.contains(&format!(r#"instantiationToken="{}""#, entry.guid())));
+        let token = entry.guid(FmiVersion::Fmi3);
+        assert!(xml.contains(&format!(r#"instantiationToken="{token}""#)));
+        // The same hash as the FMI 2.0 GUID where both declare the same variables; ScenarioMPC's
+        // FMI 2.0 FMU leaves the ensemble inputs out, so its GUID differs.
+        assert_eq!(
+            token == entry.guid(FmiVersion::Fmi2),
+            entry.info.fmi2_variant.is_none(),
+            "{}",
+            entry.info.model_identifier
+        );
         assert!(xml.contains(r#"fmiVersion="3.0""#));
         assert!(xml.contains(r#"hasEventMode="false""#));
         assert!(xml.contains(r#"providesIntermediateUpdate="false""#));

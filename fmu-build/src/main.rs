@@ -9,6 +9,9 @@
 //! the model's identifier for every platform given, `binaries/linux64/<Model>.so` and
 //! `binaries/win64/<Model>.dll` (the GUID picks the model at fmi2Instantiate), and
 //! `resources/` (made from the Lake Como data folder, or the synthetic default without it).
+//! Each model also gets `DIR/<Model>3.fmu`, its FMI 3.0 FMU; a model's FMI 2.0 variant
+//! (`ScenarioMPCEnsemble.fmu`: ScenarioMPC with the ensemble inputs its FMI 2.0 FMU leaves out)
+//! is one more FMI 2.0 FMU with the model's resources.
 //! It also rewrites the committed `modelDescription/<Model>.xml`.
 //!
 //! The Linux library must load on glibc 2.17 and later (Debian 11, Ubuntu 20.04, RHEL 7 and
@@ -18,6 +21,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+use lario::fmi::FmiVersion;
 use lario::fmi2::xml::model_description;
 use lario::models::registry;
 use zip::write::SimpleFileOptions;
@@ -111,7 +115,11 @@ fn run() -> Result<(), String> {
         let path = xml_dir.join(format!("{}.xml", entry.info.model_identifier));
         std::fs::write(&path, model_description(entry))
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        // The FMI 3.0 variant beside it, from the same table: <id>3.xml.
+        if !entry.serves(FmiVersion::Fmi3) {
+            // An FMI 2.0 variant (ScenarioMPCEnsemble): FMI 3.0's FMU is the model's own.
+            continue;
+        }
+        // The FMI 3.0 FMU's beside it, from the same table: <id>3.xml.
         let path = xml_dir.join(format!("{}3.xml", entry.info.model_identifier));
         std::fs::write(&path, lario::fmi3::xml::model_description(entry)?)
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
@@ -141,7 +149,8 @@ fn run() -> Result<(), String> {
         .map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
     for entry in models {
         let id = entry.info.model_identifier;
-        let resources = bundle::resources_for(id, &data_dir)?;
+        // Every interface of a model bundles the model's resources.
+        let resources = bundle::resources_for(entry.model, &data_dir)?;
         let fmu = options.out.join(format!("{id}.fmu"));
         write_fmu(&fmu, id, &model_description(entry), &binaries, &resources)?;
         println!(
@@ -149,6 +158,9 @@ fn run() -> Result<(), String> {
             fmu.display(),
             resources.len()
         );
+        if !entry.serves(FmiVersion::Fmi3) {
+            continue;
+        }
         // The FMI 3.0 FMU: the same library and resources under FMI 3.0's platform folders.
         let fmu3 = options.out.join(format!("{id}3.fmu"));
         let binaries3: Vec<Binary> = binaries
@@ -252,7 +264,7 @@ fn write_ssp(path: &Path, fmu_dir: &Path) -> Result<(), String> {
 
 /// Rewrites each model's variable table in the README, between `<!-- variables:ID -->` and
 /// `<!-- /variables:ID -->` (tests/model_description.rs checks that they are current).
-fn update_readme(readme: &Path, models: &[&lario::fmi::ModelEntry]) -> Result<(), String> {
+fn update_readme(readme: &Path, models: &[&'static lario::fmi::ModelEntry]) -> Result<(), String> {
     let mut text = std::fs::read_to_string(readme)
         .map_err(|e| format!("cannot read {}: {e}", readme.display()))?;
     for entry in models {
@@ -275,7 +287,11 @@ fn update_readme(readme: &Path, models: &[&lario::fmi::ModelEntry]) -> Result<()
             format!("<!-- variables3:{id} -->\n"),
             format!("<!-- /variables3:{id} -->"),
         );
-        if let Some(start) = text.find(&open).map(|i| i + open.len()) {
+        if let Some(start) = text
+            .find(&open)
+            .map(|i| i + open.len())
+            .filter(|_| entry.serves(FmiVersion::Fmi3))
+        {
             let end = text[start..]
                 .find(&close)
                 .map(|i| i + start)

@@ -161,9 +161,13 @@ def check_run_arguments(args: argparse.Namespace, seeded: bool) -> None:
             check_count("--workers", args.workers, 0, MAX_WORKERS)
 
 
+#: The other FMUs of a model: ScenarioMPC's FMI 2.0 variant with the ensemble inputs.
+MODEL_VARIANTS = {"ScenarioMPC": (paths.CONTROLLER_ENSEMBLE_FMU.stem,)}
+
+
 def check_fmu(fmu: str | Path, option: str, model: str) -> None:
     """ValueError unless `fmu` is a zip archive whose members are intact and whose
-    modelDescription.xml describes `model`."""
+    modelDescription.xml describes `model` (or one of its MODEL_VARIANTS)."""
     import zlib
 
     try:
@@ -177,7 +181,7 @@ def check_fmu(fmu: str | Path, option: str, model: str) -> None:
         description = defaults.model_description(fmu)
     except Exception as error:  # fmpy raises KeyError, XML and validation errors alike
         raise ValueError(f"{option} {fmu} is not an FMU: {type(error).__name__}: {error}") from None
-    if description.modelName != model:
+    if description.modelName != model and description.modelName not in MODEL_VARIANTS.get(model, ()):
         raise ValueError(f"{option} {fmu} is the {description.modelName} model; {option} takes the {model} FMU")
 
 
@@ -225,6 +229,7 @@ def check_seeds(args: argparse.Namespace) -> None:
 def _simulate(args: argparse.Namespace) -> int:
     from fmpy.fmi1 import FMICallException
 
+    from .closed_loop import ensemble_controller
     from .scenario_case import simulate
 
     arguments.fmi_paths(args)
@@ -243,6 +248,9 @@ def _simulate(args: argparse.Namespace) -> int:
         arguments.check_parameters(args.controller, parameters, OPTION_NAMES)
         if out.exists() and not out.is_dir():
             raise ValueError(f"--out {out} exists and is not a folder")
+        if "ensemble" in parse_strategies(args.strategies):
+            # In FMI 2.0 the ensemble runs through ScenarioMPCEnsemble.fmu beside the controller.
+            ensemble_controller(Path(args.controller))
     except (ValueError, OSError) as error:
         print(f"lario-cosim: {error}", file=sys.stderr)
         return 2

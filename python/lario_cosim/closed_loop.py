@@ -9,7 +9,8 @@ k = 0 .. hours-1):
    history); for the oracle (`strategy` external), or every strategy with `feed_true_future`,
    `forecast[1..H]` gets the true inflow of [t_k, t_k + H h); for the ensemble strategy
    `ensemble[1..M,1..H]` and `ensemble_weights[1..M]` get the ensemble issued at t_k
-   (`ensemble.SyntheticEnsemble`);
+   (`ensemble.SyntheticEnsemble`; in FMI 2.0 through ScenarioMPCEnsemble.fmu, the variant
+   of ScenarioMPC.fmu that declares those inputs: `ensemble_controller`);
 2. the controller steps over [t_k, t_k+1): it refits, samples, solves and outputs
    `release_decision` u(t_k), the first move of its plan;
 3. the plant gets u(t_k) and the true inflow q(t_k) and steps over [t_k, t_k+1).
@@ -49,7 +50,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from . import defaults, interrupts
+from . import defaults, interrupts, paths
 from .cases import window_label
 from .defaults import STRATEGIES, STRATEGY_CODES
 from .inflow_generator import day_of_year_365
@@ -76,6 +77,8 @@ PLANT_COLUMNS = ("time_s", "level_m", "storage_m3", "inflow_m3s", "release_m3s",
 #: The ensemble size parameter: `ensemble_members` in the vocabulary, `members` in FMUs built
 #: before it (the name is the one the FMU declares).
 ENSEMBLE_SIZE_NAMES = ("ensemble_members", "members")
+#: The modelIdentifier of the controller's FMI 2.0 variant with the ensemble inputs.
+ENSEMBLE_VARIANT = paths.CONTROLLER_ENSEMBLE_FMU.stem
 
 
 @dataclass
@@ -191,6 +194,8 @@ def run_closed_loop(
     step_s = defaults.default_experiment(controller_fmu).step_s
     if level_start_m is None:
         level_start_m = defaults.start_value(reservoir_fmu, "level_start")
+    if strategy == "ensemble":
+        controller_fmu = ensemble_controller(controller_fmu)
     settings = metric_settings(controller_fmu, reservoir_fmu)
     calendar = start or defaults.start_date(reservoir_fmu)
     name = run_name or strategy
@@ -211,6 +216,34 @@ def run_closed_loop(
     return LoopResult(strategy=name, columns=columns, wall_time_s=time.perf_counter() - started, log=log,
                       dry_level_m=settings.dry_level_m, start=calendar, storage_start_m3=storage_start,
                       settings=settings)
+
+
+def has_ensemble_inputs(controller_fmu: Path) -> bool:
+    """Whether the controller FMU declares the ensemble inputs: FMI 3.0's `ensemble` array, or
+    the FMI 2.0 scalars `ensemble[m,h]` (ScenarioMPCEnsemble.fmu; ScenarioMPC.fmu leaves them
+    out)."""
+    names = {v.name for v in defaults.model_description(controller_fmu).modelVariables}
+    return "ensemble" in names or "ensemble[1,1]" in names
+
+
+def ensemble_controller(controller_fmu: str | Path) -> Path:
+    """The controller FMU strategy ensemble runs through: `controller_fmu` when it declares the
+    ensemble inputs (FMI 3.0, or the FMI 2.0 variant), else, for the FMI 2.0 ScenarioMPC.fmu
+    (which leaves them out so that importers that list or log every variable can use it), the
+    variant ScenarioMPCEnsemble.fmu beside it, the same controller with them. MissingBuild
+    when that is not there, ValueError when it is no FMI 2.0 FMU with the inputs."""
+    controller_fmu = paths.require_fmu(controller_fmu)
+    if has_ensemble_inputs(controller_fmu):
+        return controller_fmu
+    variant = controller_fmu.with_name(f"{ENSEMBLE_VARIANT}.fmu")
+    if not variant.is_file():
+        raise paths.MissingBuild(f"{controller_fmu} has no ensemble inputs (the FMI 2.0 ScenarioMPC leaves them "
+                                 f"out); the ensemble strategy runs through {variant}, which does not exist: "
+                                 f"run `make fmus` first")
+    version = defaults.model_description(variant).fmiVersion
+    if not version.startswith("2.") or not has_ensemble_inputs(variant):
+        raise ValueError(f"{variant} is no FMI 2.0 controller with the ensemble inputs (FMI {version})")
+    return variant
 
 
 def _ensemble_size_name(ctrl) -> str:

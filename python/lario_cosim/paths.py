@@ -18,6 +18,10 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 DIST = REPO_ROOT / "dist"
 CONTROLLER_FMU = DIST / "ScenarioMPC.fmu"
 RESERVOIR_FMU = DIST / "Reservoir.fmu"
+#: The FMI 2.0 variant of the controller with the ensemble inputs `ensemble[m,h]` and
+#: `ensemble_weights[m]`, which ScenarioMPC.fmu leaves out (2,450 scalars): strategy ensemble
+#: runs through it in FMI 2.0 (`closed_loop.ensemble_controller`).
+CONTROLLER_ENSEMBLE_FMU = DIST / "ScenarioMPCEnsemble.fmu"
 #: The FMI 3.0 variants of the same models (`make fmus` writes them beside).
 CONTROLLER_FMU3 = DIST / "ScenarioMPC3.fmu"
 RESERVOIR_FMU3 = DIST / "Reservoir3.fmu"

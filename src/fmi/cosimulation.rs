@@ -49,7 +49,10 @@ pub fn instantiate(
             FmiVersion::Fmi3 => "missing instantiationToken".into(),
         });
     };
-    let Some(entry) = models.iter().find(|e| e.guid() == guid) else {
+    let Some(entry) = models
+        .iter()
+        .find(|e| e.serves(version) && e.guid(version) == guid)
+    else {
         let what = match version {
             FmiVersion::Fmi2 => "GUID",
             FmiVersion::Fmi3 => "instantiationToken",
@@ -62,7 +65,7 @@ pub fn instantiate(
         Ok(resources) => resources,
         Err(message) => return fail(message),
     };
-    let model = match (entry.instantiate)(&resources) {
+    let model = match entry.new_model(version, &resources) {
         Ok(model) => model,
         Err(message) => return fail(message),
     };
@@ -133,7 +136,7 @@ pub fn enter_initialization_mode(instance: &mut Instance) -> Outcome {
 /// fmi2ExitInitializationMode, fmi3ExitInitializationMode: every declared bound, the initial
 /// outputs, the model's end of initialization, then Step Mode.
 pub fn exit_initialization_mode(instance: &mut Instance) -> Outcome {
-    check_declared_bounds((instance.entry.variables)(), instance.model.as_ref())
+    check_declared_bounds(instance.variables(), instance.model.as_ref())
         .map_err(Failure::Error)?;
     instance.refresh_initial_outputs().map_err(Failure::Error)?;
     let mut log = Instance::model_log(&instance.logger);
@@ -191,7 +194,10 @@ pub fn terminate(instance: &mut Instance) -> Outcome {
 
 /// fmi2Reset, fmi3Reset: a fresh model with its start values, back to Instantiated.
 pub fn reset(instance: &mut Instance) -> Outcome {
-    instance.model = (instance.entry.instantiate)(&instance.resources).map_err(Failure::Error)?;
+    instance.model = instance
+        .entry
+        .new_model(instance.version, &instance.resources)
+        .map_err(Failure::Error)?;
     instance.state = State::Instantiated;
     instance.start_time = 0.0;
     instance.stop_time = None;
@@ -284,7 +290,7 @@ pub unsafe fn deserialize(
     let Some(slot) = slot else {
         return error("the FMU state slot is NULL");
     };
-    let snapshot = Snapshot::from_bytes(bytes, instance.entry).map_err(Failure::Error)?;
+    let snapshot = Snapshot::from_bytes(bytes, instance.entry, instance.version).map_err(Failure::Error)?;
     // SAFETY: part 5 for the state in the slot, the caller's contract.
     unsafe { store_snapshot(slot, snapshot) };
     Ok(Status::Ok)

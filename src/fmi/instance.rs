@@ -5,7 +5,8 @@ use std::ffi::CString;
 
 use super::logging::Logger;
 use super::model::{
-    Dependencies, FmuModel, Log, ModelInfo, Resources, StepOutcome, VarType, Variable,
+    Dependencies, Fmi2Variant, FmuModel, Log, ModelInfo, Resources, StepOutcome, VarType,
+    Variable,
 };
 use super::Status;
 
@@ -115,6 +116,8 @@ pub trait DynModel: Send {
     ) -> Result<(), String>;
     /// See [`FmuModel::set_stop_time`].
     fn set_stop_time(&mut self, stop_time_s: Option<f64>);
+    /// See [`FmuModel::set_variant_families`].
+    fn set_variant_families(&mut self, declared: bool);
     /// See [`FmuModel::exit_initialization`].
     fn exit_initialization(
         &mut self,
@@ -172,6 +175,9 @@ impl<M: FmuModel> DynModel for M {
     fn set_stop_time(&mut self, stop_time_s: Option<f64>) {
         FmuModel::set_stop_time(self, stop_time_s)
     }
+    fn set_variant_families(&mut self, declared: bool) {
+        FmuModel::set_variant_families(self, declared)
+    }
     fn exit_initialization(
         &mut self,
         resources: &Resources,
@@ -201,42 +207,153 @@ impl<M: FmuModel> DynModel for M {
 /// A new model behind the dynamic interface, or why there is none.
 pub type BoxedModel = Result<Box<dyn DynModel>, String>;
 
-/// A model as the library knows it: its description, its variables and how to make one.
+/// Which interface of a model an entry is ([`ModelInfo::fmi2_variant`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interface {
+    /// The model's own FMUs: FMI 3.0 with every variable; FMI 2.0 with every variable but the
+    /// families of its FMI 2.0 variant, if it has one.
+    Own,
+    /// The model's FMI 2.0 variant: FMI 2.0 only, every variable, under the variant's
+    /// identifier.
+    Fmi2Variant,
+}
+
+/// A model as the library knows it, through one interface: its description, its variables and
+/// how to make one.
 pub struct ModelEntry {
-    /// Identity and defaults.
+    /// Identity and defaults (the variant's identifier and description for
+    /// [`Interface::Fmi2Variant`]).
     pub info: ModelInfo,
-    /// The variable table.
+    /// Which of the model's interfaces this is.
+    pub interface: Interface,
+    /// The model's own identifier (`info.model_identifier` of its [`Interface::Own`] entry),
+    /// for what every interface of a model shares, such as its resources.
+    pub model: &'static str,
+    /// The model's variable table, every row (FMI 3.0's view is derived from it); each
+    /// standard's rows are [`ModelEntry::variables_for`].
     pub variables: fn() -> &'static [Variable],
     /// What each output depends on.
     pub dependencies: fn() -> Vec<Dependencies>,
-    /// A fresh instance.
+    /// A fresh instance, not yet told its interface ([`ModelEntry::new_model`] does both).
     pub instantiate: fn(&Resources) -> BoxedModel,
-    /// An instance from [`DynModel::to_bytes`].
+    /// An instance from [`DynModel::to_bytes`] ([`ModelEntry::model_from_bytes`] also tells it
+    /// its interface).
     pub from_bytes: fn(&[u8]) -> BoxedModel,
-    /// The GUID, hashed once: instantiate, GetFMUstate and SetFMUstate all ask for it.
-    guid: std::sync::OnceLock<String>,
+    /// The FMI 2.0 rows, when they are not every row (the own interface of a model with an FMI
+    /// 2.0 variant), made once.
+    fmi2_rows: std::sync::OnceLock<Vec<Variable>>,
+    /// The FMI 2.0 GUID and the FMI 3.0 instantiation token, hashed once: instantiate,
+    /// GetFMUstate and SetFMUstate all ask for them.
+    guid2: std::sync::OnceLock<String>,
+    guid3: std::sync::OnceLock<String>,
 }
 
 impl ModelEntry {
-    /// The entry of model type `M`.
+    /// The own entry of model type `M` ([`Interface::Own`]).
     pub const fn of<M: FmuModel>() -> ModelEntry {
         ModelEntry {
             info: M::INFO,
+            interface: Interface::Own,
+            model: M::INFO.model_identifier,
             variables: M::variables,
             dependencies: M::dependencies,
             instantiate: instantiate_boxed::<M>,
             from_bytes: from_bytes_boxed::<M>,
-            guid: std::sync::OnceLock::new(),
+            fmi2_rows: std::sync::OnceLock::new(),
+            guid2: std::sync::OnceLock::new(),
+            guid3: std::sync::OnceLock::new(),
         }
     }
 
-    /// The GUID: a hash of everything modelDescription.xml says, so that it changes whenever
-    /// the interface does and an FMU built from an older table is refused.
-    pub fn guid(&self) -> String {
-        self.guid.get_or_init(|| self.hash_guid()).clone()
+    /// The entry of the FMI 2.0 variant of model type `M` ([`Interface::Fmi2Variant`]); `M`
+    /// must declare one (a model without is refused when the list of models is compiled).
+    pub const fn fmi2_variant_of<M: FmuModel>() -> ModelEntry {
+        let Some(variant) = M::INFO.fmi2_variant else {
+            panic!("fmi2_variant_of: the model declares no FMI 2.0 variant (ModelInfo::fmi2_variant)");
+        };
+        ModelEntry {
+            info: ModelInfo {
+                model_identifier: variant.model_identifier,
+                description: variant.description,
+                ..M::INFO
+            },
+            interface: Interface::Fmi2Variant,
+            model: M::INFO.model_identifier,
+            variables: M::variables,
+            dependencies: M::dependencies,
+            instantiate: instantiate_boxed::<M>,
+            from_bytes: from_bytes_boxed::<M>,
+            fmi2_rows: std::sync::OnceLock::new(),
+            guid2: std::sync::OnceLock::new(),
+            guid3: std::sync::OnceLock::new(),
+        }
     }
 
-    fn hash_guid(&self) -> String {
+    /// The FMI 2.0 variant whose families this entry's FMI 2.0 interface leaves out: the own
+    /// entry's, if the model has one.
+    pub fn left_out_in_fmi2(&self) -> Option<&Fmi2Variant> {
+        match self.interface {
+            Interface::Own => self.info.fmi2_variant.as_ref(),
+            Interface::Fmi2Variant => None,
+        }
+    }
+
+    /// Whether an importer of `version` may instantiate it (the FMI 2.0 variant is FMI 2.0's
+    /// only).
+    pub fn serves(&self, version: FmiVersion) -> bool {
+        version == FmiVersion::Fmi2 || self.interface == Interface::Own
+    }
+
+    /// The rows `version`'s interface declares: every row, but in the own FMI 2.0 interface of
+    /// a model with an FMI 2.0 variant, none of the variant's families.
+    pub fn variables_for(&'static self, version: FmiVersion) -> &'static [Variable] {
+        match (version, self.left_out_in_fmi2()) {
+            (FmiVersion::Fmi2, Some(variant)) => self.fmi2_rows.get_or_init(|| {
+                (self.variables)()
+                    .iter()
+                    .filter(|v| !variant.holds(v))
+                    .copied()
+                    .collect()
+            }),
+            _ => (self.variables)(),
+        }
+    }
+
+    /// Whether `version`'s interface declares the families of the model's FMI 2.0 variant
+    /// (what [`FmuModel::set_variant_families`] is told).
+    pub fn declares_variant_families(&self, version: FmiVersion) -> bool {
+        !(version == FmiVersion::Fmi2 && self.left_out_in_fmi2().is_some())
+    }
+
+    /// A fresh instance for an importer of `version`, told its interface.
+    pub fn new_model(&self, version: FmiVersion, resources: &Resources) -> BoxedModel {
+        let mut model = (self.instantiate)(resources)?;
+        model.set_variant_families(self.declares_variant_families(version));
+        Ok(model)
+    }
+
+    /// An instance from [`DynModel::to_bytes`] for an importer of `version`, told its
+    /// interface (the bytes do not say it).
+    pub fn model_from_bytes(&self, version: FmiVersion, bytes: &[u8]) -> BoxedModel {
+        let mut model = (self.from_bytes)(bytes)?;
+        model.set_variant_families(self.declares_variant_families(version));
+        Ok(model)
+    }
+
+    /// The GUID of `version`'s interface (FMI 3.0: the instantiation token): a hash of
+    /// everything its modelDescription.xml says, so that it changes whenever the interface
+    /// does and an FMU built from an older table is refused. A model without an FMI 2.0
+    /// variant has the same in both standards.
+    pub fn guid(&'static self, version: FmiVersion) -> String {
+        let cell = match version {
+            FmiVersion::Fmi2 => &self.guid2,
+            FmiVersion::Fmi3 => &self.guid3,
+        };
+        cell.get_or_init(|| self.hash_guid(self.variables_for(version)))
+            .clone()
+    }
+
+    fn hash_guid(&self, variables: &[Variable]) -> String {
         let mut text = format!(
             "{}|{}|{}|{}|{}|{}",
             self.info.model_identifier,
@@ -246,7 +363,7 @@ impl ModelEntry {
             self.info.variable_step,
             env!("CARGO_PKG_VERSION")
         );
-        for v in (self.variables)() {
+        for v in variables {
             text.push_str(&format!("|{v:?}"));
         }
         for d in (self.dependencies)() {
@@ -264,9 +381,14 @@ impl ModelEntry {
         )
     }
 
-    /// The variable with value reference `vr` of type `var_type`.
-    pub fn variable(&self, vr: u32, var_type: VarType) -> Option<&'static Variable> {
-        (self.variables)()
+    /// The variable of `version`'s interface with value reference `vr` of type `var_type`.
+    pub fn variable(
+        &'static self,
+        version: FmiVersion,
+        vr: u32,
+        var_type: VarType,
+    ) -> Option<&'static Variable> {
+        self.variables_for(version)
             .iter()
             .find(|v| v.vr == vr && v.var_type() == var_type)
     }
@@ -320,6 +442,11 @@ pub struct Instance {
 }
 
 impl Instance {
+    /// The rows of the interface it was made through ([`ModelEntry::variables_for`]).
+    pub fn variables(&self) -> &'static [Variable] {
+        self.entry.variables_for(self.version)
+    }
+
     /// Calls the model's [`FmuModel::initial_outputs`] unless they already reflect every value
     /// set.
     pub fn refresh_initial_outputs(&mut self) -> Result<(), String> {

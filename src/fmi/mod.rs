@@ -35,9 +35,9 @@ pub mod settings;
 pub mod snapshot;
 pub mod xml;
 
-pub use instance::{FmiVersion, ModelEntry};
+pub use instance::{FmiVersion, Interface, ModelEntry};
 pub use model::{
-    var, Causality, Dependencies, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
+    var, Causality, Dependencies, Fmi2Variant, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
     Variability, Variable,
 };
 

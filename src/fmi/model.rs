@@ -270,6 +270,35 @@ pub struct ModelInfo {
     /// different sizes (each size still subject to the model's own rule, checked in
     /// [`FmuModel::do_step`]).
     pub variable_step: bool,
+    /// The model's FMI 2.0 variant, for a model whose FMI 2.0 FMU leaves out its largest
+    /// families of scalars ([`Fmi2Variant`]); `None` for a model with one FMI 2.0 FMU.
+    pub fmi2_variant: Option<Fmi2Variant>,
+}
+
+/// An FMI 2.0 variant of a model. FMI 2.0 has no arrays: a family that FMI 3.0 declares as one
+/// array variable (`x[i]`, `x[i,j]`) is one ScalarVariable per element there, and importers
+/// that list or log every variable at every step (fmusim's `--log-fmi-calls`, GUIs) cannot cope
+/// with thousands of them. The model's own FMI 2.0 FMU therefore leaves the `families` out,
+/// and this variant, an FMU of its own with its own `modelIdentifier` (the same library under
+/// that name) and GUID, declares every variable, with the same value references. FMI 3.0 has
+/// one FMU with every variable (the families are arrays there).
+#[derive(Debug, Clone, Copy)]
+pub struct Fmi2Variant {
+    /// Its `modelIdentifier` (and `modelName`): the stem of its `.so` and of its FMU.
+    pub model_identifier: &'static str,
+    /// Its description.
+    pub description: &'static str,
+    /// The stems of the families only it declares (`x` for the rows `x[…]`).
+    pub families: &'static [&'static str],
+}
+
+impl Fmi2Variant {
+    /// Whether `v` is an element of one of its families.
+    pub fn holds(&self, v: &Variable) -> bool {
+        v.name
+            .split_once('[')
+            .is_some_and(|(stem, _)| self.families.contains(&stem))
+    }
 }
 
 /// What one output depends on, for ModelStructure: by variable name, so the table's order
@@ -400,6 +429,12 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + Send + 'static {
     /// it gave none. The layer passes it before every [`FmuModel::initial_outputs`]; the
     /// default ignores it.
     fn set_stop_time(&mut self, _stop_time_s: Option<f64>) {}
+
+    /// Tells a new, reset or deserialized instance whether the interface it was made through
+    /// declares the families of [`ModelInfo::fmi2_variant`] (FMI 3.0 and the FMI 2.0 variant
+    /// do; the model's own FMI 2.0 FMU does not), so that it can refuse at initialization, with a
+    /// message naming the variant, a setting that reads them. The default ignores it.
+    fn set_variant_families(&mut self, _declared: bool) {}
 
     /// Called by fmi2ExitInitializationMode after [`FmuModel::initial_outputs`]: whatever
     /// must happen only once, when initialization ends.

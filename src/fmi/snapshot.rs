@@ -11,7 +11,7 @@
 //! on the problem and plan types, serve `lario solve`'s PROBLEM.json and RESULT.json). A
 //! state of another table or version is refused, never read in part.
 
-use super::instance::{fnv1a64, DynModel, Instance, ModelEntry, State};
+use super::instance::{fnv1a64, DynModel, FmiVersion, Instance, ModelEntry, State};
 
 /// A saved FMU state: what fmi2SetFMUstate restores (not the logger, name or resources).
 pub struct Snapshot {
@@ -49,7 +49,7 @@ impl Snapshot {
     /// Takes a snapshot of `instance`.
     pub fn of(instance: &Instance) -> Snapshot {
         Snapshot {
-            guid: instance.entry.guid(),
+            guid: instance.entry.guid(instance.version),
             state: instance.state,
             start_time: instance.start_time,
             stop_time: instance.stop_time,
@@ -62,7 +62,7 @@ impl Snapshot {
     /// call-sequence state (one a state can be taken in), and, for a state past initialization (whose parameters `fmi2ExitInitializationMode` checked when
     /// it was taken), the declared bounds of its parameters and the model's own checks. A
     /// state from before initialization is checked when it is initialized, like any other.
-    pub fn validate(&self, entry: &ModelEntry) -> Result<(), String> {
+    pub fn validate(&self, entry: &'static ModelEntry, version: FmiVersion) -> Result<(), String> {
         let invalid = |why: String| format!("the FMU state is invalid: {why}");
         super::bounds::check_snapshot_times(self.start_time, self.stop_time, self.time)
             .map_err(invalid)?;
@@ -80,21 +80,21 @@ impl Snapshot {
         if matches!(self.state, State::Instantiated | State::InitializationMode) {
             return Ok(());
         }
-        super::bounds::check_declared_bounds((entry.variables)(), self.model.as_ref())
+        super::bounds::check_declared_bounds(entry.variables_for(version), self.model.as_ref())
             .map_err(invalid)?;
         self.model.check_restored().map_err(invalid)
     }
 
     /// Restores it into `instance`, which must be of the same model.
     pub fn restore(&self, instance: &mut Instance) -> Result<(), String> {
-        if self.guid != instance.entry.guid() {
+        let guid = instance.entry.guid(instance.version);
+        if self.guid != guid {
             return Err(format!(
-                "the FMU state belongs to another model (GUID {}, this instance is {})",
-                self.guid,
-                instance.entry.guid()
+                "the FMU state belongs to another model (GUID {}, this instance is {guid})",
+                self.guid
             ));
         }
-        self.validate(instance.entry)?;
+        self.validate(instance.entry, instance.version)?;
         instance.state = self.state;
         instance.start_time = self.start_time;
         instance.stop_time = self.stop_time;
@@ -125,8 +125,13 @@ impl Snapshot {
         Ok(out)
     }
 
-    /// Reads [`Snapshot::to_bytes`] back for `entry`; any mismatch is an error, never a crash.
-    pub fn from_bytes(bytes: &[u8], entry: &'static ModelEntry) -> Result<Snapshot, String> {
+    /// Reads [`Snapshot::to_bytes`] back for `entry` through `version`'s interface; any
+    /// mismatch is an error, never a crash.
+    pub fn from_bytes(
+        bytes: &[u8],
+        entry: &'static ModelEntry,
+        version: FmiVersion,
+    ) -> Result<Snapshot, String> {
         let corrupt = |what: &str| format!("the serialized FMU state is invalid: {what}");
         if bytes.len() < MAGIC.len() + 8 || &bytes[..8] != MAGIC {
             return Err(corrupt("it does not start with lario's marker"));
@@ -158,10 +163,10 @@ impl Snapshot {
                 .to_vec(),
         )
         .map_err(|_| corrupt("the GUID is not UTF-8"))?;
-        if guid != entry.guid() {
+        let expected = entry.guid(version);
+        if guid != expected {
             return Err(format!(
-                "the serialized FMU state belongs to another model (GUID {guid}, this instance is {})",
-                entry.guid()
+                "the serialized FMU state belongs to another model (GUID {guid}, this instance is {expected})"
             ));
         }
         let state = reader
@@ -179,7 +184,7 @@ impl Snapshot {
         if !reader.bytes.is_empty() {
             return Err(corrupt("trailing bytes"));
         }
-        let model = (entry.from_bytes)(model_bytes)?;
+        let model = entry.model_from_bytes(version, model_bytes)?;
         let snapshot = Snapshot {
             guid,
             state,
@@ -188,7 +193,7 @@ impl Snapshot {
             time,
             model,
         };
-        snapshot.validate(entry)?;
+        snapshot.validate(entry, version)?;
         Ok(snapshot)
     }
 }

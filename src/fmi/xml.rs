@@ -3,8 +3,8 @@
 
 use std::fmt::Write;
 
-use super::instance::ModelEntry;
-use super::model::{Causality, Start};
+use super::instance::{FmiVersion, Interface, ModelEntry};
+use super::model::{Causality, Start, Variable};
 
 /// A Real in the shortest form that reads back to the same f64.
 pub fn real(x: f64) -> String {
@@ -19,12 +19,22 @@ pub fn escape(text: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// The variable table as a Markdown table (name, causality, type, unit, start value,
+/// The FMI 2.0 variable table as a Markdown table (name, causality, type, unit, start value,
 /// description), for the README: generated, so the documentation cannot drift from the
 /// table. Consecutive array elements `x[1]` … `x[n]` that differ only in their index share
-/// one row.
-pub fn variable_table_markdown(entry: &ModelEntry) -> String {
-    let variables = (entry.variables)();
+/// one row. For an FMI 2.0 variant ([`Interface::Fmi2Variant`]) only the rows it adds to the
+/// model's own FMI 2.0 FMU: its families.
+pub fn variable_table_markdown(entry: &'static ModelEntry) -> String {
+    let rows: Vec<Variable> = match (entry.interface, entry.info.fmi2_variant) {
+        (Interface::Fmi2Variant, Some(variant)) => entry
+            .variables_for(FmiVersion::Fmi2)
+            .iter()
+            .filter(|v| variant.holds(v))
+            .copied()
+            .collect(),
+        _ => entry.variables_for(FmiVersion::Fmi2).to_vec(),
+    };
+    let variables = rows.as_slice();
     let mut out = String::from("| name | causality | type | unit | start | description |\n");
     out.push_str("|---|---|---|---|---|---|\n");
     let mut i = 0;

@@ -4,15 +4,15 @@
 
 use std::fmt::Write;
 
-use crate::fmi::instance::ModelEntry;
+use crate::fmi::instance::{FmiVersion, ModelEntry};
 use crate::fmi::logging::LOG_CATEGORIES;
 use crate::fmi::model::{Causality, Initial, Start, Variability, Variable};
 use crate::fmi::xml::{enumeration_types, escape, real, write_enumeration_items};
 
 /// The XML text of `entry`'s modelDescription.xml.
-pub fn model_description(entry: &ModelEntry) -> String {
+pub fn model_description(entry: &'static ModelEntry) -> String {
     let info = &entry.info;
-    let variables = (entry.variables)();
+    let variables = entry.variables_for(FmiVersion::Fmi2);
     let mut xml = String::new();
     let w = &mut xml;
     let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
@@ -24,7 +24,7 @@ pub fn model_description(entry: &ModelEntry) -> String {
         w,
         r#"<fmiModelDescription fmiVersion="2.0" modelName="{}" guid="{}" description="{}" generationTool="lario {}" variableNamingConvention="structured" numberOfEventIndicators="0">"#,
         info.model_identifier,
-        entry.guid(),
+        entry.guid(FmiVersion::Fmi2),
         escape(info.description),
         env!("CARGO_PKG_VERSION"),
     );

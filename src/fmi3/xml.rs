@@ -4,7 +4,7 @@
 use std::fmt::Write;
 
 use super::table::{table_of, type_name, Causality3, Dependency3, Table3, Variable3};
-use crate::fmi::instance::ModelEntry;
+use crate::fmi::instance::{FmiVersion, ModelEntry};
 use crate::fmi::logging::LOG_CATEGORIES;
 use crate::fmi::model::{Initial, Start, Variability};
 use crate::fmi::xml::{enumeration_types, escape, real, write_enumeration_items};
@@ -59,7 +59,7 @@ const UNITS: &[UnitInfo] = &[
 ];
 
 /// The XML text of `entry`'s FMI 3.0 modelDescription.xml, or why its table makes none.
-pub fn model_description(entry: &ModelEntry) -> Result<String, String> {
+pub fn model_description(entry: &'static ModelEntry) -> Result<String, String> {
     let table = table_of(entry)?;
     let info = &entry.info;
     let mut xml = String::new();
@@ -73,7 +73,7 @@ pub fn model_description(entry: &ModelEntry) -> Result<String, String> {
         w,
         r#"<fmiModelDescription fmiVersion="3.0" modelName="{}" instantiationToken="{}" description="{}" generationTool="lario {}" variableNamingConvention="structured">"#,
         info.model_identifier,
-        entry.guid(),
+        entry.guid(FmiVersion::Fmi3),
         escape(info.description),
         env!("CARGO_PKG_VERSION"),
     );

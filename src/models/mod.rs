@@ -16,8 +16,10 @@ pub use reservoir::Reservoir;
 pub use scenario_mpc::ScenarioMpc;
 
 crate::fmi2::export_fmi2! {
-    /// Every model this library exports, in the order fmu-build packages them.
-    pub static MODELS = [Reservoir, ScenarioMpc];
+    /// Every model this library exports, in the order fmu-build packages them, then the FMI
+    /// 2.0 variant of ScenarioMPC with the ensemble inputs (`ScenarioMPCEnsemble`, FMI 2.0 only:
+    /// see [`crate::fmi::model::Fmi2Variant`]).
+    pub static MODELS = [Reservoir, ScenarioMpc] and fmi2_variant_of [ScenarioMpc];
     /// The library's C API: the 34 FMI 2.0 common and co-simulation functions under the
     /// standard's unprefixed names, serving every model of [`MODELS`].
     pub mod c_api;
@@ -46,7 +48,8 @@ pub(crate) fn check_flows(
     }
 }
 
-/// Every model this library exports.
+/// Every model this library exports, each interface one entry (the FMI 2.0 variants after the
+/// models; [`ModelEntry::serves`] says which standard an entry is for).
 pub fn registry() -> &'static [ModelEntry] {
     &MODELS
 }

@@ -318,6 +318,7 @@ impl FmuModel for Reservoir {
         default_stop_s: k::CONTROL_STEP_S * k::PAPER_CASE_HOURS as f64,
         // Any positive step: the integration sub-steps it at max_substep.
         variable_step: true,
+        fmi2_variant: None,
     };
 
     /// The state changes only inside doStep, so no output has direct feedthrough. At the

@@ -10,7 +10,7 @@
 /// ```text
 /// crate::fmi2::export_fmi2! {
 ///     /// Every model of this library.
-///     pub static MODELS = [Reservoir, ScenarioMpc];
+///     pub static MODELS = [Reservoir, ScenarioMpc] and fmi2_variant_of [ScenarioMpc];
 ///     /// The library's C API.
 ///     pub mod c_api;
 /// }
@@ -18,8 +18,9 @@
 ///
 /// expands to
 ///
-/// - `pub static MODELS: [ModelEntry; 2]`, one [`ModelEntry`](crate::fmi::ModelEntry) per model type (each an
-///   [`FmuModel`](crate::fmi::FmuModel)), in the order given;
+/// - `pub static MODELS: [ModelEntry; 3]`, one [`ModelEntry`](crate::fmi::ModelEntry) per model type (each an
+///   [`FmuModel`](crate::fmi::FmuModel)), in the order given, then one per FMI 2.0 variant
+///   (`and fmi2_variant_of [...]`, optional: models whose `ModelInfo::fmi2_variant` is set);
 /// - `pub mod c_api`, holding the 34 common and co-simulation functions of the standard as
 ///   `#[no_mangle] extern "C"` functions with its unprefixed names, each a forward to the
 ///   generic function of [`crate::fmi2::export`]. fmi2Instantiate passes `MODELS`, and the
@@ -50,13 +51,19 @@ macro_rules! export_fmi2 {
     )*};
     (
         $(#[$models_attr:meta])*
-        $models_vis:vis static $models:ident = [$($model:ty),+ $(,)?];
+        $models_vis:vis static $models:ident = [$($model:ty),+ $(,)?]
+            $(and fmi2_variant_of [$($variant:ty),+ $(,)?])?;
         $(#[$api_attr:meta])*
         $api_vis:vis mod $api:ident;
     ) => {
         $(#[$models_attr])*
-        $models_vis static $models: [$crate::fmi::ModelEntry; [$(stringify!($model)),+].len()] =
-            [$($crate::fmi::ModelEntry::of::<$model>()),+];
+        $models_vis static $models: [
+            $crate::fmi::ModelEntry;
+            [$(stringify!($model)),+ $($(, stringify!($variant))+)?].len()
+        ] = [
+            $($crate::fmi::ModelEntry::of::<$model>()),+
+            $($(, $crate::fmi::ModelEntry::fmi2_variant_of::<$variant>())+)?
+        ];
 
         $(#[$api_attr])*
         #[allow(non_snake_case)]

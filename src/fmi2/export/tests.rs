@@ -44,6 +44,7 @@ impl FmuModel for Probe {
         default_step_s: 1.0,
         default_stop_s: 10.0,
         variable_step: true,
+        fmi2_variant: None,
     };
     fn variables() -> &'static [Variable] {
         &PROBE_VARIABLES

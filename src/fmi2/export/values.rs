@@ -14,7 +14,9 @@ fn lookup(
 ) -> Result<Vec<&'static Variable>, Failure> {
     vrs.iter()
         .map(|&vr| {
-            instance.entry.variable(vr, var_type).ok_or_else(|| {
+            instance
+                .entry
+                .variable(instance.version, vr, var_type).ok_or_else(|| {
                 Failure::Error(format!(
                     "unknown value reference {vr} for type {}",
                     var_type.name()

@@ -36,7 +36,7 @@ fn last_log() -> String {
 fn instantiate(model: &str) -> fmi3Instance {
     let entry = crate::models::by_identifier(model).unwrap();
     let name = CString::new("probe").unwrap();
-    let token = CString::new(entry.guid()).unwrap();
+    let token = CString::new(entry.guid(crate::fmi::FmiVersion::Fmi3)).unwrap();
     // SAFETY: valid strings and a logger of the right signature.
     // SAFETY: an instance of this library, local buffers of the lengths passed.
     let i = unsafe {
@@ -342,7 +342,7 @@ fn dependencies_tell_what_the_model_declares() {
 fn instantiate_with(model: &str, resource_path: Option<&str>, early_return: bool) -> fmi3Instance {
     let entry = crate::models::by_identifier(model).unwrap();
     let name = CString::new("probe").unwrap();
-    let token = CString::new(entry.guid()).unwrap();
+    let token = CString::new(entry.guid(crate::fmi::FmiVersion::Fmi3)).unwrap();
     let path = resource_path.map(|p| CString::new(p).unwrap());
     // SAFETY: valid strings and a logger of the right signature.
     unsafe {
@@ -453,4 +453,48 @@ fn a_relative_resource_path_is_refused_as_fmi_2_0_refuses_a_relative_uri() {
             "{relative}: {message}"
         );
     }
+}
+
+/// Issue 28.12: the FMI 2.0 variant ScenarioMPCEnsemble is FMI 2.0's only, and the FMI 2.0
+/// ScenarioMPC (without the ensemble inputs) has a GUID of its own: neither is an FMI 3.0
+/// instantiation token, and ScenarioMPC's token still instantiates the FMI 3.0 FMU with its
+/// `ensemble` array.
+#[test]
+fn fmi2_only_guids_are_no_instantiation_tokens() {
+    use crate::fmi::FmiVersion;
+    for model in ["ScenarioMPC", "ScenarioMPCEnsemble"] {
+        let entry = crate::models::by_identifier(model).unwrap();
+        let name = CString::new("probe").unwrap();
+        let token = CString::new(entry.guid(FmiVersion::Fmi2)).unwrap();
+        // SAFETY: valid strings and a logger of the right signature.
+        let i = unsafe {
+            fmi3InstantiateCoSimulation(
+                name.as_ptr(),
+                token.as_ptr(),
+                ptr::null(),
+                0,
+                0,
+                0,
+                0,
+                ptr::null(),
+                0,
+                ptr::null_mut(),
+                Some(logger),
+                None,
+            )
+        };
+        assert!(i.is_null(), "{model}'s FMI 2.0 GUID instantiated an FMI 3.0 instance");
+        assert!(last_log().contains("wrong instantiationToken"), "{}", last_log());
+    }
+    let i = instantiate("ScenarioMPC");
+    assert!(!i.is_null(), "{}", last_log());
+    let ensemble = table_of(crate::models::by_identifier("ScenarioMPC").unwrap())
+        .unwrap()
+        .variables
+        .iter()
+        .find(|v| v.name == "ensemble")
+        .map(|v| v.dimensions.clone());
+    assert_eq!(ensemble, Some(vec![50, 48]));
+    // SAFETY: an instance of this library, not used again.
+    unsafe { fmi3FreeInstance(i) };
 }

@@ -32,8 +32,8 @@ use crate::controller::{
 };
 use crate::data::parse_day_of_year_table;
 use crate::fmi::model::{
-    var, Causality::*, Dependencies, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
-    Variability::*, Variable,
+    var, Causality::*, Dependencies, Fmi2Variant, FmuModel, Log, ModelInfo, Resources, Start,
+    StepOutcome, Variability::*, Variable,
 };
 use crate::fmi::settings::FmuEnum;
 use crate::controller::record::{record_climatology, SimulatedYears};
@@ -160,7 +160,23 @@ pub struct ScenarioMpc {
     built_for: Option<BuiltFor>,
     /// The inputs the outputs' first plan was made from.
     planned_for: Option<PlannedInputs>,
+    /// Whether the interface the instance was made through leaves out the ensemble inputs
+    /// (the FMI 2.0 ScenarioMPC: [`ENSEMBLE_VARIANT`]), so that strategy ensemble is refused.
+    /// The interface's, not the state's: never serialized, set by the FMI layer on every new,
+    /// reset and deserialized instance ([`FmuModel::set_variant_families`]).
+    #[serde(skip)]
+    ensemble_left_out: bool,
 }
+
+/// The FMI 2.0 variant with the ensemble inputs. FMI 2.0 has no arrays, so `ensemble[m,h]` and
+/// `ensemble_weights[m]` are 2,450 ScalarVariables there, which importers that list or log
+/// every variable at every step cannot handle: the FMI 2.0 `ScenarioMPC.fmu` leaves them out
+/// (108 variables) and `ScenarioMPCEnsemble.fmu` has them, with the same value references.
+pub const ENSEMBLE_VARIANT: Fmi2Variant = Fmi2Variant {
+    model_identifier: "ScenarioMPCEnsemble",
+    description: "Scenario-based MPC of a reservoir (Cestari, Castelletti and Formentin), Lake Como defaults; FMI 2.0 variant with the ensemble inputs of strategy ensemble",
+    families: &["ensemble", "ensemble_weights"],
+};
 
 /// What a controller was built from besides the resources.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -240,6 +256,23 @@ impl ScenarioMpc {
         self.built_for = None;
         self.planned_for = None;
         let config = self.p.to_config().map_err(|e| e.to_string())?;
+        if self.ensemble_left_out && config.strategy == Strategy::Ensemble {
+            return Err(format!(
+                "parameter strategy = {}: this FMI 2.0 {} has no ensemble inputs ({}[m,h] and \
+                 {}[m] are left out, {} scalars, for importers that list or log every \
+                 variable); run strategy {} through its FMI 2.0 variant {} \
+                 ({}.fmu, the same controller with them) or the FMI 3.0 FMU ({}3.fmu)",
+                Strategy::Ensemble.name(),
+                Self::INFO.model_identifier,
+                ENSEMBLE_VARIANT.families[0],
+                ENSEMBLE_VARIANT.families[1],
+                ENSEMBLE_VALUES + ENSEMBLE_MEMBERS_MAX,
+                Strategy::Ensemble.name(),
+                ENSEMBLE_VARIANT.model_identifier,
+                ENSEMBLE_VARIANT.model_identifier,
+                Self::INFO.model_identifier,
+            ));
+        }
         if self.forecast_m3s.len() != HORIZON_MAX {
             return Err(format!(
                 "the forecast inputs are {} values, {HORIZON_MAX} expected (a corrupt FMU state)",
@@ -366,6 +399,7 @@ impl FmuModel for ScenarioMpc {
         default_stop_s: k::CONTROL_STEP_S * k::PAPER_CASE_HOURS as f64,
         // Any step: the controller plans on its own clock (see the module documentation).
         variable_step: true,
+        fmi2_variant: Some(ENSEMBLE_VARIANT),
     };
 
     fn variables() -> &'static [Variable] {
@@ -420,6 +454,7 @@ impl FmuModel for ScenarioMpc {
             stop_time_s: None,
             built_for: None,
             planned_for: None,
+            ensemble_left_out: false,
         })
     }
 
@@ -546,6 +581,10 @@ impl FmuModel for ScenarioMpc {
 
     fn set_stop_time(&mut self, stop_time_s: Option<f64>) {
         self.stop_time_s = stop_time_s;
+    }
+
+    fn set_variant_families(&mut self, declared: bool) {
+        self.ensemble_left_out = !declared;
     }
 
     /// The controller (rebuilt when a parameter or the experiment changed) and its first plan (made again when
