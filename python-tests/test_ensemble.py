@@ -142,8 +142,8 @@ def test_the_fmi2_controller_is_small_and_its_variant_has_the_ensemble(controlle
     for v in small.modelVariables:
         assert by_name[v.name].valueReference == v.valueReference, v.name
     three = read_model_description(str(controller_fmu3))
-    arrays = {v.name: [d.start for d in v.dimensions] for v in three.modelVariables if v.dimensions}
-    assert arrays["ensemble"] == ["50", "48"] or arrays["ensemble"] == [50, 48]
+    arrays = {v.name: [int(d.start) for d in v.dimensions] for v in three.modelVariables if v.dimensions}
+    assert arrays["ensemble"] == [50, 48] and arrays["ensemble_weights"] == [50]
     assert validate_fmu(str(controller_ensemble_fmu)) == []
     # The master's choice: the variant for FMI 2.0, the FMU itself where it has the inputs.
     assert ensemble_controller(controller_fmu) == controller_ensemble_fmu

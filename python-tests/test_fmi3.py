@@ -161,10 +161,11 @@ def _rows(path: Path) -> list[dict]:
 
 
 def test_the_closed_loop_through_fmi3_equals_the_fmi2_loop(tmp_path, controller_fmu, reservoir_fmu,
-                                                            controller_fmu3, reservoir_fmu3):
+                                                            controller_fmu3, reservoir_fmu3, controller_ensemble_fmu):
     """`lario-cosim simulate --fmi 3` and `--fmi 2` on a few hours of the paper's case: the same
     CSVs apart from the timing columns, for every strategy, the ensemble one included (K = 20 to
-    keep it short)."""
+    keep it short; in FMI 2.0 it runs through ScenarioMPCEnsemble.fmu, the variant with the
+    ensemble inputs, in FMI 3.0 through ScenarioMPC3.fmu's arrays)."""
     common = ["simulate", "--strategies", "all,ensemble", "--hours", "6", "--seed", "11", "--scenarios", "20", "--quiet"]
     assert cli.main(common + ["--out", str(tmp_path / "two")]) == 0
     assert cli.main(common + ["--fmi", "3", "--out", str(tmp_path / "three")]) == 0

@@ -176,7 +176,7 @@ fn the_fmi2_scenario_mpc_is_small_and_its_variant_has_the_ensemble() {
     assert_eq!(own.interface, Interface::Own);
     assert_eq!(variant.interface, Interface::Fmi2Variant);
     assert_eq!(variant.model, "ScenarioMPC");
-    let parse = |entry| -> Fmi2ModelDescription {
+    let parse = |entry: &'static lario::fmi::ModelEntry| -> Fmi2ModelDescription {
         fmi_schema::deserialize(&model_description(entry)).expect("fmi-schema parses the XML")
     };
     let (small, full) = (parse(own), parse(variant));

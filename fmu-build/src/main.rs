@@ -111,7 +111,7 @@ fn run() -> Result<(), String> {
     let xml_dir = root.join("modelDescription");
     std::fs::create_dir_all(&xml_dir)
         .map_err(|e| format!("cannot create {}: {e}", xml_dir.display()))?;
-    for entry in &models {
+    for &entry in &models {
         let path = xml_dir.join(format!("{}.xml", entry.info.model_identifier));
         std::fs::write(&path, model_description(entry))
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
@@ -267,7 +267,7 @@ fn write_ssp(path: &Path, fmu_dir: &Path) -> Result<(), String> {
 fn update_readme(readme: &Path, models: &[&'static lario::fmi::ModelEntry]) -> Result<(), String> {
     let mut text = std::fs::read_to_string(readme)
         .map_err(|e| format!("cannot read {}: {e}", readme.display()))?;
-    for entry in models {
+    for &entry in models {
         let id = entry.info.model_identifier;
         let (open, close) = (
             format!("<!-- variables:{id} -->\n"),

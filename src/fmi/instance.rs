@@ -314,7 +314,8 @@ impl ModelEntry {
                     .filter(|v| !variant.holds(v))
                     .copied()
                     .collect()
-            }),
+            })
+            .as_slice(),
             _ => (self.variables)(),
         }
     }

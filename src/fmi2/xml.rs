@@ -123,8 +123,10 @@ fn attribute(list: Option<String>) -> String {
 }
 
 /// The 1-based indices of `names`, ascending as the standard asks. A name that is not in the
-/// table is a defect of the model's declaration, which the model-description tests catch;
-/// it is left out rather than written as a wrong index.
+/// FMI 2.0 rows is left out rather than written as a wrong index: an input of the families the
+/// model's own FMI 2.0 FMU leaves out (its FMI 2.0 variant's, [`ModelEntry::variables_for`]),
+/// or a defect of the model's declaration, which the model-description tests catch (they check
+/// the names against every row).
 fn index_list(variables: &[Variable], names: &[&str]) -> String {
     let mut list: Vec<usize> = names
         .iter()

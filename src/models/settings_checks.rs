@@ -105,7 +105,7 @@ fn type_element<'a>(xml: &'a str, fmi2: bool, name: &str) -> &'a str {
 
 /// Every row of `settings` is declared in both modelDescription.xml of `entry` with the same
 /// bounds (none where it has none) and, for an Enumeration, its declared type.
-pub fn every_setting_appears_in_both_xmls(entry: &ModelEntry, settings: &[Variable]) {
+pub fn every_setting_appears_in_both_xmls(entry: &'static ModelEntry, settings: &[Variable]) {
     let xml2 = crate::fmi2::xml::model_description(entry);
     let xml3 = crate::fmi3::xml::model_description(entry).unwrap();
     for row in settings {

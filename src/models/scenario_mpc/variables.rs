@@ -1,7 +1,9 @@
 //! The ScenarioMPC variable table: the inputs and outputs, the settings' rows (from the
 //! settings table of [`super::parameters`]) and the generated families (`forecast[h]`,
 //! `ensemble[m,h]`, `ensemble_weights[m]`), the one source of the FMI 2.0 and FMI 3.0
-//! modelDescription.xml.
+//! modelDescription.xml. FMI 3.0 declares every row (the families are arrays there); the FMI
+//! 2.0 ScenarioMPC leaves out the ensemble families, which its FMI 2.0 variant
+//! ScenarioMPCEnsemble declares ([`super::ENSEMBLE_VARIANT`]).
 
 use super::*;
 use crate::fmi::model::enumeration_output;
