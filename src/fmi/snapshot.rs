@@ -125,12 +125,12 @@ impl Snapshot {
         Ok(out)
     }
 
-    /// Reads [`Snapshot::to_bytes`] back for `entry` through `version`'s interface; any
+    /// Reads [`Snapshot::to_bytes`] back for `entry` through `standard`'s interface; any
     /// mismatch is an error, never a crash.
     pub fn from_bytes(
         bytes: &[u8],
         entry: &'static ModelEntry,
-        version: FmiVersion,
+        standard: FmiVersion,
     ) -> Result<Snapshot, String> {
         let corrupt = |what: &str| format!("the serialized FMU state is invalid: {what}");
         if bytes.len() < MAGIC.len() + 8 || &bytes[..8] != MAGIC {
@@ -163,7 +163,7 @@ impl Snapshot {
                 .to_vec(),
         )
         .map_err(|_| corrupt("the GUID is not UTF-8"))?;
-        let expected = entry.guid(version);
+        let expected = entry.guid(standard);
         if guid != expected {
             return Err(format!(
                 "the serialized FMU state belongs to another model (GUID {guid}, this instance is {expected})"
@@ -184,7 +184,7 @@ impl Snapshot {
         if !reader.bytes.is_empty() {
             return Err(corrupt("trailing bytes"));
         }
-        let model = entry.model_from_bytes(version, model_bytes)?;
+        let model = entry.model_from_bytes(standard, model_bytes)?;
         let snapshot = Snapshot {
             guid,
             state,
@@ -193,7 +193,7 @@ impl Snapshot {
             time,
             model,
         };
-        snapshot.validate(entry, version)?;
+        snapshot.validate(entry, standard)?;
         Ok(snapshot)
     }
 }
