@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 
 use fmi2_test_logger::{lario_test_logger, take};
 use lario::fmi::instance::fnv1a64;
-use lario::fmi::FmiVersion;
 use lario::fmi::model::{Causality, VarType};
 use lario::fmi::settings::FmuEnum;
+use lario::fmi::FmiVersion;
 use lario::fmi2::types::*;
 use lario::models::c_api::*;
 use lario::models::{by_identifier, reservoir, scenario_mpc};

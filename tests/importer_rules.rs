@@ -524,7 +524,10 @@ fn ensemble_controller(model: &str, resources: &Resources, members: i32) -> (Fmu
     use lario::fmi::settings::FmuEnum;
     let fmu = Fmu::new(model, Some(resources));
     let strategy = lario::controller::Strategy::Ensemble.code();
-    assert_eq!(fmu.set_integer(scenario_mpc::vr::STRATEGY, strategy), fmi2OK);
+    assert_eq!(
+        fmu.set_integer(scenario_mpc::vr::STRATEGY, strategy),
+        fmi2OK
+    );
     assert_eq!(
         fmu.set_integer(scenario_mpc::vr::ENSEMBLE_MEMBERS, members),
         fmi2OK
@@ -544,7 +547,8 @@ fn the_fmi2_scenario_mpc_leaves_the_ensemble_to_its_variant() {
     let fmu = Fmu::new("ScenarioMPC", Some(&resources));
     assert_eq!(fmu.set_real(scenario_mpc::vr::ENSEMBLE_1, 120.0), fmi2Error);
     assert!(
-        fmu.log().contains("unknown value reference 1000 for type Real"),
+        fmu.log()
+            .contains("unknown value reference 1000 for type Real"),
         "{}",
         fmu.log()
     );
@@ -586,7 +590,14 @@ fn the_fmi2_scenario_mpc_leaves_the_ensemble_to_its_variant() {
     let mut used = [0];
     // SAFETY: as above.
     assert_eq!(
-        unsafe { fmi2GetInteger(fmu.c, &scenario_mpc::vr::SCENARIOS_USED, 1, used.as_mut_ptr()) },
+        unsafe {
+            fmi2GetInteger(
+                fmu.c,
+                &scenario_mpc::vr::SCENARIOS_USED,
+                1,
+                used.as_mut_ptr(),
+            )
+        },
         fmi2OK
     );
     assert_eq!(used[0], 2);

@@ -3,9 +3,9 @@
 
 use fmi_schema::fmi2::{Fmi2ModelDescription, ScalarVariableElement};
 use lario::fmi::model::VarType;
-use lario::fmi::{FmiVersion, Interface};
 use lario::fmi::model::{Causality, Initial};
 use lario::fmi::xml::variable_table_markdown;
+use lario::fmi::{FmiVersion, Interface};
 use lario::fmi2::xml::model_description;
 use lario::models::{by_identifier, registry};
 
@@ -182,14 +182,24 @@ fn the_fmi2_scenario_mpc_is_small_and_its_variant_has_the_ensemble() {
     let (small, full) = (parse(own), parse(variant));
     let small_vars = &small.model_variables.variables;
     let full_vars = &full.model_variables.variables;
-    assert!(small_vars.len() <= 200, "{} ScalarVariables", small_vars.len());
     assert!(
-        small_vars.iter().all(|v| !v.name.starts_with("ensemble[")
-            && !v.name.starts_with("ensemble_weights[")),
+        small_vars.len() <= 200,
+        "{} ScalarVariables",
+        small_vars.len()
+    );
+    assert!(
+        small_vars
+            .iter()
+            .all(|v| !v.name.starts_with("ensemble[") && !v.name.starts_with("ensemble_weights[")),
         "the FMI 2.0 ScenarioMPC declares an ensemble input"
     );
     // It keeps the forecast, the ensemble's parameters and the strategy that names the variant.
-    for name in ["forecast[48]", "ensemble_members", "ensemble_augment", "strategy"] {
+    for name in [
+        "forecast[48]",
+        "ensemble_members",
+        "ensemble_augment",
+        "strategy",
+    ] {
         assert!(small_vars.iter().any(|v| v.name == name), "{name}");
     }
     let ensemble = full_vars

@@ -2,8 +2,8 @@
 //! one: the committed copies modelDescription/<id>3.xml and the README's FMI 3.0 tables must be
 //! current (`make xml` regenerates them), and the two descriptions must agree on identity.
 
-use lario::fmi3::xml::{model_description, variable_table_markdown};
 use lario::fmi::{FmiVersion, ModelEntry};
+use lario::fmi3::xml::{model_description, variable_table_markdown};
 use lario::models;
 
 /// The entries with an FMI 3.0 interface (not the FMI 2.0 variants).

@@ -64,11 +64,8 @@ pub fn plant_inflow(data_dir: &Path) -> Result<(DailySeries, DataOrigin), String
     } else {
         let split = NaiveDate::from_ymd_opt(TRAINING_WINDOW_YEAR, 1, 1).unwrap_or_default();
         let days = |a: NaiveDate, b: NaiveDate| (b - a).num_days() as usize;
-        let mut series = synthetic::synthetic_daily_inflow(
-            from,
-            days(from, split),
-            SYNTHETIC_EARLY_SEED,
-        );
+        let mut series =
+            synthetic::synthetic_daily_inflow(from, days(from, split), SYNTHETIC_EARLY_SEED);
         let late = synthetic::synthetic_daily_inflow(split, days(split, to) + 1, SYNTHETIC_SEED);
         series.values.extend(late.values);
         Ok((series, DataOrigin::Synthetic))

@@ -565,7 +565,11 @@ impl Controller {
             let u = rule.decision_m3s(&sop::SopInput {
                 level_m,
                 // The rule knows the step that just ended; over the horizon the held inflow.
-                inflow_last_m3s: if h == 0 { input.inflow_m3s } else { inflow[h - 1] },
+                inflow_last_m3s: if h == 0 {
+                    input.inflow_m3s
+                } else {
+                    inflow[h - 1]
+                },
                 demand_m3s,
                 step_s: input.step_s,
                 min_release_m3s: curves.min_release_m3s(level_m),

@@ -36,7 +36,8 @@ pub fn date_of_epoch_s(time_s: f64) -> Option<NaiveDate> {
     if !days.is_finite() {
         return None;
     }
-    NaiveDate::from_ymd_opt(1970, 1, 1)?.checked_add_signed(chrono::Duration::try_days(days as i64)?)
+    NaiveDate::from_ymd_opt(1970, 1, 1)?
+        .checked_add_signed(chrono::Duration::try_days(days as i64)?)
 }
 
 fn midnight_epoch_s(date: NaiveDate) -> f64 {
@@ -165,7 +166,13 @@ impl RecordClimatology {
             }
         }
         runs.iter()
-            .map(|&(a, b)| if a == b { format!("{a}") } else { format!("{a}–{b}") })
+            .map(|&(a, b)| {
+                if a == b {
+                    format!("{a}")
+                } else {
+                    format!("{a}–{b}")
+                }
+            })
             .collect::<Vec<_>>()
             .join(", ")
     }
@@ -308,7 +315,13 @@ mod tests {
         let start = midnight_epoch_s(d(1950, 1, 1));
         let year_s = 365.0 * SECONDS_PER_DAY;
         let one = SimulatedYears::of_experiment(start, 0.0, Some(year_s)).unwrap();
-        assert_eq!(one, SimulatedYears { first: 1950, last: Some(1950) });
+        assert_eq!(
+            one,
+            SimulatedYears {
+                first: 1950,
+                last: Some(1950)
+            }
+        );
         let two = SimulatedYears::of_experiment(start, 0.0, Some(year_s + 3600.0)).unwrap();
         assert_eq!(two.last, Some(1951));
         let open = SimulatedYears::of_experiment(start, 0.0, None).unwrap();
@@ -316,7 +329,13 @@ mod tests {
         assert_eq!(open.label(), "1950 on");
         // An experiment starting later than FMI time 0 (1.5 years: mid-1951).
         let later = SimulatedYears::of_experiment(start, 1.5 * year_s, Some(2.5 * year_s)).unwrap();
-        assert_eq!(later, SimulatedYears { first: 1951, last: Some(1952) });
+        assert_eq!(
+            later,
+            SimulatedYears {
+                first: 1951,
+                last: Some(1952)
+            }
+        );
     }
 
     #[test]
@@ -337,13 +356,19 @@ mod tests {
             / expected.len() as f64;
         assert!((c.table.values()[0] - mean).abs() < 1e-9);
         // A start in 1946 without a stop time leaves nothing: the error says what to do.
-        let open = SimulatedYears::of_experiment(midnight_epoch_s(d(1946, 1, 1)), 0.0, None)
-            .unwrap();
+        let open =
+            SimulatedYears::of_experiment(midnight_epoch_s(d(1946, 1, 1)), 0.0, None).unwrap();
         let err = record_climatology(&record, &open).unwrap_err().to_string();
-        assert!(err.contains("climatology_file") && err.contains("1946 on"), "{err}");
+        assert!(
+            err.contains("climatology_file") && err.contains("1946 on"),
+            "{err}"
+        );
         // A year the record does not span in full does not enter.
         let partial = daily(d(1946, 3, 1), 4 * 365);
-        let all = SimulatedYears { first: 2000, last: Some(2000) };
+        let all = SimulatedYears {
+            first: 2000,
+            last: Some(2000),
+        };
         assert_eq!(climatology_years(&partial, &all), vec![1947, 1948, 1949]);
     }
 

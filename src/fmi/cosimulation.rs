@@ -136,8 +136,7 @@ pub fn enter_initialization_mode(instance: &mut Instance) -> Outcome {
 /// fmi2ExitInitializationMode, fmi3ExitInitializationMode: every declared bound, the initial
 /// outputs, the model's end of initialization, then Step Mode.
 pub fn exit_initialization_mode(instance: &mut Instance) -> Outcome {
-    check_declared_bounds(instance.variables(), instance.model.as_ref())
-        .map_err(Failure::Error)?;
+    check_declared_bounds(instance.variables(), instance.model.as_ref()).map_err(Failure::Error)?;
     instance.refresh_initial_outputs().map_err(Failure::Error)?;
     let mut log = Instance::model_log(&instance.logger);
     instance
@@ -290,7 +289,8 @@ pub unsafe fn deserialize(
     let Some(slot) = slot else {
         return error("the FMU state slot is NULL");
     };
-    let snapshot = Snapshot::from_bytes(bytes, instance.entry, instance.version).map_err(Failure::Error)?;
+    let snapshot =
+        Snapshot::from_bytes(bytes, instance.entry, instance.version).map_err(Failure::Error)?;
     // SAFETY: part 5 for the state in the slot, the caller's contract.
     unsafe { store_snapshot(slot, snapshot) };
     Ok(Status::Ok)

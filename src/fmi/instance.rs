@@ -5,8 +5,7 @@ use std::ffi::CString;
 
 use super::logging::Logger;
 use super::model::{
-    Dependencies, Fmi2Variant, FmuModel, Log, ModelInfo, Resources, StepOutcome, VarType,
-    Variable,
+    Dependencies, Fmi2Variant, FmuModel, Log, ModelInfo, Resources, StepOutcome, VarType, Variable,
 };
 use super::Status;
 
@@ -269,7 +268,9 @@ impl ModelEntry {
     /// must declare one (a model without is refused when the list of models is compiled).
     pub const fn fmi2_variant_of<M: FmuModel>() -> ModelEntry {
         let Some(variant) = M::INFO.fmi2_variant else {
-            panic!("fmi2_variant_of: the model declares no FMI 2.0 variant (ModelInfo::fmi2_variant)");
+            panic!(
+                "fmi2_variant_of: the model declares no FMI 2.0 variant (ModelInfo::fmi2_variant)"
+            );
         };
         ModelEntry {
             info: ModelInfo {
@@ -308,14 +309,16 @@ impl ModelEntry {
     /// a model with an FMI 2.0 variant, none of the variant's families.
     pub fn variables_for(&'static self, version: FmiVersion) -> &'static [Variable] {
         match (version, self.left_out_in_fmi2()) {
-            (FmiVersion::Fmi2, Some(variant)) => self.fmi2_rows.get_or_init(|| {
-                (self.variables)()
-                    .iter()
-                    .filter(|v| !variant.holds(v))
-                    .copied()
-                    .collect()
-            })
-            .as_slice(),
+            (FmiVersion::Fmi2, Some(variant)) => self
+                .fmi2_rows
+                .get_or_init(|| {
+                    (self.variables)()
+                        .iter()
+                        .filter(|v| !variant.holds(v))
+                        .copied()
+                        .collect()
+                })
+                .as_slice(),
             _ => (self.variables)(),
         }
     }

@@ -37,8 +37,8 @@ pub mod xml;
 
 pub use instance::{FmiVersion, Interface, ModelEntry};
 pub use model::{
-    var, Causality, Dependencies, Fmi2Variant, FmuModel, Log, ModelInfo, Resources, Start, StepOutcome,
-    Variability, Variable,
+    var, Causality, Dependencies, Fmi2Variant, FmuModel, Log, ModelInfo, Resources, Start,
+    StepOutcome, Variability, Variable,
 };
 
 /// The status of a call, with the numbering `fmi2Status` and `fmi3Status` share (OK 0,

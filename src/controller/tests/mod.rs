@@ -514,8 +514,10 @@ fn bad_configurations_are_refused_with_the_parameter_named() {
         climatology: None,
         ..data()
     };
-    assert!(refused(config(Strategy::DeterministicClimatology), no_climatology)
-        .contains("needs a climatology"));
+    assert!(
+        refused(config(Strategy::DeterministicClimatology), no_climatology)
+            .contains("needs a climatology")
+    );
     // The daily model needs a few days of history.
     let history = history_1999();
     let short = ControllerData {

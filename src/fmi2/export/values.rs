@@ -16,12 +16,13 @@ fn lookup(
         .map(|&vr| {
             instance
                 .entry
-                .variable(instance.version, vr, var_type).ok_or_else(|| {
-                Failure::Error(format!(
-                    "unknown value reference {vr} for type {}",
-                    var_type.name()
-                ))
-            })
+                .variable(instance.version, vr, var_type)
+                .ok_or_else(|| {
+                    Failure::Error(format!(
+                        "unknown value reference {vr} for type {}",
+                        var_type.name()
+                    ))
+                })
         })
         .collect()
 }

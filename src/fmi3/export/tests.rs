@@ -483,8 +483,15 @@ fn fmi2_only_guids_are_no_instantiation_tokens() {
                 None,
             )
         };
-        assert!(i.is_null(), "{model}'s FMI 2.0 GUID instantiated an FMI 3.0 instance");
-        assert!(last_log().contains("wrong instantiationToken"), "{}", last_log());
+        assert!(
+            i.is_null(),
+            "{model}'s FMI 2.0 GUID instantiated an FMI 3.0 instance"
+        );
+        assert!(
+            last_log().contains("wrong instantiationToken"),
+            "{}",
+            last_log()
+        );
     }
     let i = instantiate("ScenarioMPC");
     assert!(!i.is_null(), "{}", last_log());

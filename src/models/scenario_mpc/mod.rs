@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use super::resource_files;
 use crate::constants as k;
+use crate::controller::record::{record_climatology, SimulatedYears};
 use crate::controller::{
     defaults, Controller, ControllerConfig, ControllerData, ControllerError, DayOfYearTable,
     DemandSource, EnsembleInput, ScenarioCount, ScenarioModel, StepInput, StepReport, Strategy,
@@ -36,7 +37,6 @@ use crate::fmi::model::{
     StepOutcome, Variability::*, Variable,
 };
 use crate::fmi::settings::FmuEnum;
-use crate::controller::record::{record_climatology, SimulatedYears};
 use crate::forecast::csv::parse_history_csv;
 use crate::forecast::history::format_epoch_s;
 use crate::forecast::{ForecastError, History};
