@@ -24,8 +24,9 @@ use chrono::{Datelike, Months, NaiveDate};
 use super::horizon::Calendar;
 use super::{ControllerError, DayOfYearTable};
 use crate::constants::CLIMATOLOGY_YEARS;
+use crate::forecast::climatology::day_of_year_means;
 use crate::forecast::History;
-use crate::time::{day_of_year_365, epoch_seconds, SECONDS_PER_DAY};
+use crate::time::{epoch_seconds, SECONDS_PER_DAY};
 
 /// The most days `history_days` may ask for: 100 years, more than the record's 65.
 pub const HISTORY_DAYS_MAX: usize = 36_525;
@@ -214,29 +215,14 @@ pub fn record_climatology(
             simulated.label()
         )));
     }
-    let mut sums = vec![0.0; 365];
-    let mut counts = vec![0usize; 365];
-    for (&t, &value) in record.times_s().iter().zip(record.values()) {
-        let Some(date) = date_of_epoch_s(t) else {
-            continue;
-        };
-        if years.binary_search(&date.year()).is_err()
-            || (date.month() == 2 && date.day() == 29)
-            || !value.is_finite()
-        {
-            continue;
-        }
-        let slot = day_of_year_365(date) - 1;
-        sums[slot] += value;
-        counts[slot] += 1;
-    }
-    let mut means = Vec::with_capacity(365);
-    for (slot, (sum, count)) in sums.into_iter().zip(counts).enumerate() {
-        if count == 0 {
-            return Err(bad(format!("day {} of the year has no value", slot + 1)));
-        }
-        means.push(sum / count as f64);
-    }
+    let days = record
+        .times_s()
+        .iter()
+        .zip(record.values())
+        .filter_map(|(&t, &value)| date_of_epoch_s(t).map(|date| (date, value)))
+        .filter(|(date, _)| years.binary_search(&date.year()).is_ok());
+    let means = day_of_year_means(days)
+        .map_err(|day| bad(format!("day {day} of the year has no value")))?;
     Ok(RecordClimatology {
         table: DayOfYearTable::new("climatology", means)?,
         years,

@@ -52,27 +52,16 @@ impl Climatology {
                 series.end()
             ))
         })?;
-        let mut sums = vec![0.0; 365];
-        let mut counts = vec![0usize; 365];
-        for (offset, &value) in window.values.iter().enumerate() {
-            let date = from + chrono::Duration::days(offset as i64);
-            if is_leap_day(date) || !value.is_finite() {
-                continue;
-            }
-            let slot = day_of_year_365(date) - 1;
-            sums[slot] += value;
-            counts[slot] += 1;
-        }
-        let mut day_means = Vec::with_capacity(365);
-        for (slot, (sum, count)) in sums.into_iter().zip(counts).enumerate() {
-            if count == 0 {
-                return Err(ForecastError::InvalidHistory(format!(
-                    "day {} of the year has no value in {first_year}–{last_year}",
-                    slot + 1
-                )));
-            }
-            day_means.push(sum / count as f64);
-        }
+        let days = window
+            .values
+            .iter()
+            .enumerate()
+            .map(|(offset, &value)| (from + chrono::Duration::days(offset as i64), value));
+        let day_means = day_of_year_means(days).map_err(|day| {
+            ForecastError::InvalidHistory(format!(
+                "day {day} of the year has no value in {first_year}–{last_year}"
+            ))
+        })?;
         Ok(Climatology {
             first_year,
             last_year,
@@ -107,6 +96,34 @@ impl Climatology {
     pub fn day_means(&self) -> &[f64] {
         &self.day_means
     }
+}
+
+/// The mean of each day of the 365-day year over dated daily values, in the order given: 29
+/// February and non-finite values left out. `Err(day)` names the first day (1-based) with no
+/// value. The one accumulation of [`Climatology`] and of the controller's record climatology
+/// (`crate::controller::record`), so that the two agree bit for bit on the same days.
+pub fn day_of_year_means(days: impl Iterator<Item = (NaiveDate, f64)>) -> Result<Vec<f64>, usize> {
+    let mut sums = vec![0.0; 365];
+    let mut counts = vec![0usize; 365];
+    for (date, value) in days {
+        if is_leap_day(date) || !value.is_finite() {
+            continue;
+        }
+        let slot = day_of_year_365(date) - 1;
+        sums[slot] += value;
+        counts[slot] += 1;
+    }
+    sums.into_iter()
+        .zip(counts)
+        .enumerate()
+        .map(|(slot, (sum, count))| {
+            if count == 0 {
+                Err(slot + 1)
+            } else {
+                Ok(sum / count as f64)
+            }
+        })
+        .collect()
 }
 
 fn is_leap_day(date: NaiveDate) -> bool {
