@@ -40,6 +40,7 @@ pub mod error;
 pub mod guarantee;
 #[cfg(feature = "fixtures")]
 pub mod instances;
+pub mod operating;
 pub mod plan;
 pub mod planner;
 pub mod presolve;
