@@ -38,7 +38,11 @@ impl Controller {
     ) -> Result<Assessment, ControllerError> {
         let chance = chance_report(problem, plan, self.config.beta);
         let started = Instant::now();
-        let test = if self.config.strategy == Strategy::Scenario && self.config.test_scenarios > 0 {
+        // The check is the paper problem's: it does not run for the operating objective.
+        let test = if self.config.strategy == Strategy::Scenario
+            && self.config.test_scenarios > 0
+            && self.config.objective == super::Objective::Paper
+        {
             let seed = step_seed(self.config.seed, input.time_s, input.step_s) ^ TEST_STREAM;
             let fresh = self.inflow_over_horizon(input, self.config.test_scenarios, seed)?;
             Some(empirical_check(problem, plan, &fresh, self.config.beta))

@@ -56,6 +56,40 @@ pub mod defaults {
     pub const HISTORY_DAYS: usize = 0;
     /// The sop rule's margin above the dry level: operations.md's 2 mm.
     pub const SOP_MARGIN_M: f64 = crate::controller::sop::DEFAULT_MARGIN_M;
+    /// The paper's objective, eq. (MPC).
+    pub const OBJECTIVE: super::Objective = super::Objective::Paper;
+    /// Daily steps after the hourly horizon: none (the paper's 24 hours).
+    pub const HORIZON_DAYS: usize = 0;
+    /// The terminal target of the operating objective \[m\] and its weight: see
+    /// docs/operating.md for how they were chosen on the training years.
+    pub const TERMINAL_LEVEL_M: f64 = 0.6;
+    /// See [`TERMINAL_LEVEL_M`].
+    pub const TERMINAL_WEIGHT: f64 = 2e4;
+}
+
+/// The most daily steps the operating objective's horizon may have after the hourly ones.
+pub const HORIZON_DAYS_MAX: usize = 60;
+
+/// What a step's plan minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Objective {
+    /// The paper's eq. (MPC) over the hourly horizon ([`crate::mpc::problem`]).
+    Paper,
+    /// The lake's own objectives over the hourly horizon and `horizon_days` daily steps
+    /// ([`crate::mpc::operating`]): flood exceedance, squared deficit, dry depth, the
+    /// terminal shortfall, with the weights of [`ControllerConfig::operating`].
+    Operating,
+}
+
+impl Objective {
+    /// `"paper"` or `"operating"`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Objective::Paper => "paper",
+            Objective::Operating => "operating",
+        }
+    }
 }
 
 /// Longest horizon H the controller accepts, and the number of `forecast[i]` inputs of the
@@ -256,6 +290,14 @@ pub struct ControllerConfig {
     /// The `sop` strategy's margin above the dry level \[m\] (the FMU's `sop_margin`; its
     /// range is declared there).
     pub sop_margin_m: f64,
+    /// What the plan minimises (the FMU's `objective`).
+    pub objective: Objective,
+    /// Daily steps after the hourly horizon, 0 to [`HORIZON_DAYS_MAX`] (the operating
+    /// objective; the FMU's `horizon_days`).
+    pub horizon_days: usize,
+    /// The operating objective's weights and terminal target (its surrogate margin as
+    /// [`crate::objectives::OperatingObjective`]'s default).
+    pub operating: crate::objectives::OperatingObjective,
 }
 
 impl Default for ControllerConfig {
@@ -283,6 +325,14 @@ impl Default for ControllerConfig {
             ensemble_augment: defaults::ENSEMBLE_AUGMENT,
             history_days: defaults::HISTORY_DAYS,
             sop_margin_m: defaults::SOP_MARGIN_M,
+            objective: defaults::OBJECTIVE,
+            horizon_days: defaults::HORIZON_DAYS,
+            operating: crate::objectives::OperatingObjective {
+                terminal_weight: defaults::TERMINAL_WEIGHT,
+                ..crate::objectives::OperatingObjective::with_terminal_level(
+                    defaults::TERMINAL_LEVEL_M,
+                )
+            },
         }
     }
 }
@@ -354,6 +404,31 @@ impl ControllerConfig {
             p.release_max_m3s,
             "at least release_min",
         )?;
+        if self.objective == Objective::Operating {
+            self.operating
+                .check()
+                .map_err(|e| ControllerError::Setup(format!("the operating objective: {e}")))?;
+        }
+        check(
+            self.horizon_days == 0 || self.objective == Objective::Operating,
+            "horizon_days",
+            self.horizon_days,
+            "0 unless objective = operating (the paper's problem is hourly)",
+        )?;
+        check(
+            self.horizon_days == 0
+                || !matches!(self.strategy, Strategy::External | Strategy::Ensemble),
+            "horizon_days",
+            self.horizon_days,
+            "0 for strategies external and ensemble (their inputs cover the hourly horizon only)",
+        )?;
+        let per_day = crate::time::SECONDS_PER_DAY / p.dt_s;
+        check(
+            self.horizon_days == 0 || (per_day.fract() == 0.0 && per_day >= 1.0),
+            "horizon_days",
+            self.horizon_days,
+            "0 unless the control step divides a day",
+        )?;
         Ok(())
     }
 
@@ -385,6 +460,12 @@ impl ControllerConfig {
             "control_step",
             self.problem.dt_s,
             "> 0",
+        )?;
+        check(
+            self.horizon_days <= HORIZON_DAYS_MAX,
+            "horizon_days",
+            self.horizon_days,
+            &format!("0 to {HORIZON_DAYS_MAX}"),
         )?;
         check(
             self.history_days <= super::record::HISTORY_DAYS_MAX,

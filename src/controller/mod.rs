@@ -27,6 +27,7 @@
 mod chance;
 pub mod config;
 pub mod horizon;
+mod operating;
 pub mod record;
 pub mod sop;
 
@@ -36,9 +37,9 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 pub use chance::Assessment;
 pub use config::{
-    defaults, ControllerConfig, DemandSource, ScenarioCount, ScenarioModel, Strategy,
+    defaults, ControllerConfig, DemandSource, Objective, ScenarioCount, ScenarioModel, Strategy,
     ENSEMBLE_AUGMENT_MAX, ENSEMBLE_INFLOW_MAX_M3S, ENSEMBLE_MEMBERS_MAX, ENSEMBLE_WEIGHT_MAX,
-    HORIZON_MAX, SCENARIO_COUNT_MAX,
+    HORIZON_DAYS_MAX, HORIZON_MAX, SCENARIO_COUNT_MAX,
 };
 pub use horizon::{Calendar, DayOfYearTable};
 
@@ -490,8 +491,40 @@ impl Controller {
         let started = Instant::now();
         self.append_measurement(input.time_s, input.step_s, input.inflow_m3s)?;
         let refit_time_s = started.elapsed().as_secs_f64();
-        let sampling = Instant::now();
         let seed = step_seed(self.config.seed, input.time_s, input.step_s);
+        let (problem, plan, sample_time_s) = if self.config.objective == Objective::Operating
+            && self.config.strategy != Strategy::Sop
+        {
+            self.operating_plan(input, seed)?
+        } else {
+            self.paper_plan(input, seed)?
+        };
+        let assessment = self.assess(input, &problem, &plan.release_plan_m3s)?;
+        Ok(StepReport {
+            release_decision_m3s: plan.release_plan_m3s[0],
+            demand_now_m3s: problem.demand_m3s[0],
+            predicted_min_level_m: self
+                .config
+                .lake
+                .level_m(problem.lowest_storage_m3(&plan.release_plan_m3s)),
+            next_inflow: next_inflow(&problem),
+            scenarios_used: problem.scenario_count(),
+            refit_time_s,
+            sample_time_s,
+            assessment,
+            plan,
+            plans: 1,
+        })
+    }
+
+    /// The paper's plan: the step's scenarios over the hourly horizon and eq. (MPC) (or the
+    /// sop rule); the problem, the plan and the sampling time.
+    fn paper_plan(
+        &mut self,
+        input: &StepInput<'_>,
+        seed: u64,
+    ) -> Result<(ScenarioProblem, ReleasePlan, f64), ControllerError> {
+        let sampling = Instant::now();
         let (scenarios, scenario_weights) = if self.config.strategy == Strategy::Ensemble {
             let (scenarios, weights) = self.ensemble_over_horizon(input, seed)?;
             (scenarios, Some(weights))
@@ -519,22 +552,7 @@ impl Controller {
                 .plan(&problem)
                 .map_err(|e| ControllerError::Step(format!("the step's problem is invalid: {e}")))?
         };
-        let assessment = self.assess(input, &problem, &plan.release_plan_m3s)?;
-        Ok(StepReport {
-            release_decision_m3s: plan.release_plan_m3s[0],
-            demand_now_m3s: problem.demand_m3s[0],
-            predicted_min_level_m: self
-                .config
-                .lake
-                .level_m(problem.lowest_storage_m3(&plan.release_plan_m3s)),
-            next_inflow: next_inflow(&problem),
-            scenarios_used: problem.scenario_count(),
-            refit_time_s,
-            sample_time_s,
-            assessment,
-            plan,
-            plans: 1,
-        })
+        Ok((problem, plan, sample_time_s))
     }
 
     /// The `sop` strategy's plan: the rule ([`sop::SopRule`]) decided at the measured level
@@ -620,7 +638,11 @@ impl Controller {
     }
 
     fn demand_over_horizon(&self, input: &StepInput<'_>) -> Vec<f64> {
-        let h = self.config.horizon_steps;
+        self.demand_over_steps(input, self.config.horizon_steps)
+    }
+
+    /// The demand of each of `h` control steps from the step's time.
+    fn demand_over_steps(&self, input: &StepInput<'_>, h: usize) -> Vec<f64> {
         match self.config.demand_source {
             DemandSource::Input => vec![input.demand_m3s; h],
             DemandSource::Table => {
@@ -731,7 +753,18 @@ impl Controller {
         count: usize,
         seed: u64,
     ) -> Result<InflowScenarios, ControllerError> {
-        let horizon = self.config.horizon_steps;
+        self.inflow_over_steps(strategy, input, count, seed, self.config.horizon_steps)
+    }
+
+    /// The inflow paths of `strategy` over `horizon` control steps from the step's time.
+    fn inflow_over_steps(
+        &self,
+        strategy: Strategy,
+        input: &StepInput<'_>,
+        count: usize,
+        seed: u64,
+        horizon: usize,
+    ) -> Result<InflowScenarios, ControllerError> {
         let single = |path: Vec<f64>| {
             InflowScenarios::single(path).map_err(|e| ControllerError::Step(e.to_string()))
         };

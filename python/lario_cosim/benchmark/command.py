@@ -14,8 +14,12 @@ from .plan import BENCHMARK_STRATEGIES, SMALL_DAYS, SMALL_SCENARIO_COUNT, Benchm
 
 #: The benchmark's options that set a ScenarioMPC parameter (argparse dest -> parameter).
 CONTROLLER_OPTIONS = {"scenario_count": "scenario_count", "seed": "seed", "solver": "solver",
-                      "retrain_interval": "retrain_interval"}
-OPTION_NAMES = {"scenario_count": "--scenario-count", "seed": "--seed", "retrain_interval": "--retrain-interval"}
+                      "retrain_interval": "retrain_interval", "objective": "objective",
+                      "horizon_days": "horizon_days", "terminal_level": "terminal_level",
+                      "terminal_weight": "terminal_weight", "flood_weight": "flood_weight"}
+OPTION_NAMES = {"scenario_count": "--scenario-count", "seed": "--seed", "retrain_interval": "--retrain-interval",
+                "objective": "--objective", "horizon_days": "--horizon-days", "terminal_level": "--terminal-level",
+                "terminal_weight": "--terminal-weight", "flood_weight": "--flood-weight"}
 
 
 def add_parser(commands) -> None:
@@ -42,6 +46,16 @@ def add_parser(commands) -> None:
     parser.add_argument("--seed", type=int, help="seed of the controller's scenario sampler (default: its seed)")
     parser.add_argument("--retrain-interval", type=int, help="refit the forecaster every N hours")
     parser.add_argument("--solver", help="the controller's solver (default: its start value)")
+    parser.add_argument("--objective", choices=["paper", "operating"],
+                        help="what the controller's plans minimise (default: its start value, paper)")
+    parser.add_argument("--horizon-days", type=int,
+                        help="objective operating: daily steps after the hourly horizon (the controller's horizon_days)")
+    parser.add_argument("--terminal-level", type=float,
+                        help="objective operating: the level the plan values water up to at the horizon's end [m]")
+    parser.add_argument("--terminal-weight", type=float,
+                        help="objective operating: the weight of the terminal shortfall (per m)")
+    parser.add_argument("--flood-weight", type=float,
+                        help="objective operating: the flood weight (per m of mean daily exceedance)")
     parser.add_argument("--bound-flood-weights",
                         help="the perfect-foresight front: lario bound's flood weights, a comma list (default "
                              + ",".join(f"{w:g}" for w in FLOOD_WEIGHTS)

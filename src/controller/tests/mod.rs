@@ -850,3 +850,79 @@ fn the_sop_strategy_decides_by_its_rule_from_the_measured_level_and_the_last_inf
         crate::constants::ENVIRONMENTAL_FLOW_M3S
     );
 }
+
+fn operating_config(strategy: Strategy, days: usize) -> ControllerConfig {
+    ControllerConfig {
+        objective: Objective::Operating,
+        horizon_days: days,
+        ..config_with(strategy, ScenarioModel::ProphetDailyAr)
+    }
+}
+
+#[test]
+fn the_operating_objective_plans_over_weeks_for_every_forecasting_strategy() {
+    for strategy in [
+        Strategy::Scenario,
+        Strategy::DeterministicForecast,
+        Strategy::DeterministicClimatology,
+        Strategy::Sop,
+    ] {
+        let config = operating_config(strategy, 30);
+        let mut controller = build(config.clone());
+        for report in run(&mut controller, 0..3) {
+            assert_plan_is_sane(&report, &config);
+            assert_eq!(report.plan.status, PlanStatus::Optimal, "{strategy:?}");
+            if strategy != Strategy::Sop {
+                assert_eq!(report.plan.backend, "operating-ipm", "{strategy:?}");
+                // The plan's objective is the operating cost, its gap the certificate.
+                let gap = report.plan.suboptimality_bound.unwrap();
+                assert!(
+                    gap >= 0.0 && gap <= 1e-6 * report.plan.objective.max(1.0),
+                    "{gap}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_dry_start_under_the_operating_objective_releases_less_than_the_demand() {
+    // From just above the dry level, the deficit now costs less than the dry depth and the
+    // terminal shortfall the scenarios' low inflow would bring: the plan hedges.
+    let config = operating_config(Strategy::DeterministicClimatology, 30);
+    let mut controller = build(config);
+    let report = controller
+        .step(&StepInput {
+            level_m: -0.15,
+            ..input(0, None)
+        })
+        .unwrap();
+    let demand = report.demand_now_m3s + crate::constants::ENVIRONMENTAL_FLOW_M3S;
+    assert!(
+        report.release_decision_m3s < demand - 1.0,
+        "release {} against demand + MEF {demand}",
+        report.release_decision_m3s
+    );
+}
+
+#[test]
+fn horizon_days_needs_the_operating_objective_and_a_forecasting_strategy() {
+    let paper = ControllerConfig {
+        horizon_days: 10,
+        ..config(Strategy::Scenario)
+    };
+    let err = Controller::new(paper, data()).unwrap_err().to_string();
+    assert!(
+        err.contains("horizon_days") && err.contains("objective"),
+        "{err}"
+    );
+    let external = operating_config(Strategy::External, 10);
+    let err = Controller::new(external, data()).unwrap_err().to_string();
+    assert!(
+        err.contains("horizon_days") && err.contains("external"),
+        "{err}"
+    );
+    let long = operating_config(Strategy::Scenario, HORIZON_DAYS_MAX + 1);
+    let err = Controller::new(long, data()).unwrap_err().to_string();
+    assert!(err.contains("horizon_days"), "{err}");
+}

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::controller::{DemandSource, ScenarioModel, Strategy};
+use crate::controller::{DemandSource, Objective, ScenarioModel, Strategy};
 use crate::fmu_enum;
 use crate::mpc::{CostForm, DryConstraint, PlanStatus, ScenarioBound, DEFAULT_SOLVER};
 
@@ -18,6 +18,13 @@ fmu_enum! {
         Strategy::External = 3, Strategy::External.name(), "One path given by the master in forecast[1..H] (the oracle when it is the true future)";
         Strategy::Ensemble = 4, Strategy::Ensemble.name(), "The master's weighted ensemble in ensemble[1..M,1..H], optionally augmented";
         Strategy::Sop = 5, Strategy::Sop.name(), "No forecast: the standard operating policy (the demand while the level stays sop_margin above dry_level, within the release curves)";
+    }
+}
+
+fmu_enum! {
+    Objective, "Objective", "What a step's plan minimises" {
+        Objective::Paper = 0, Objective::Paper.name(), "The paper's eq. (MPC) over the hourly horizon";
+        Objective::Operating = 1, Objective::Operating.name(), "The lake's operating objectives over the hourly horizon and horizon_days daily steps";
     }
 }
 

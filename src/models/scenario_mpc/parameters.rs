@@ -7,6 +7,8 @@
 use super::enums::Solver;
 use super::*;
 use crate::controller::record::HISTORY_DAYS_MAX;
+use crate::controller::{Objective, HORIZON_DAYS_MAX};
+use crate::objectives::defaults as objective_defaults;
 
 const M3S: Option<&str> = Some("m3/s");
 const M: Option<&str> = Some("m");
@@ -62,6 +64,13 @@ crate::settings! {
     flood_constraint (FLOOD_CONSTRAINT = 10): Boolean = defaults::FLOOD_CONSTRAINT, -, None, Fixed, plain, [K], "Also storage below flood_level in every scenario, in the mode of dry_constraint (which must be on)";
     test_scenarios (TEST_SCENARIOS = 60): Integer = defaults::TEST_SCENARIOS as i32, [0, TEST_SCENARIOS_MAX], None, Fixed, plain, [], "Fresh scenarios per step for the empirical check of the plan (scenario strategy; 0 switches it off)";
     ensemble_members (ENSEMBLE_MEMBERS = 70): Integer = defaults::ENSEMBLE_MEMBERS as i32, [1, ENSEMBLE_MEMBERS_MAX], None, Fixed, structural, [K], "Members M of the external ensemble used (strategy ensemble): ensemble[1..M,1..H] with ensemble_weights[1..M]";
+    objective (OBJECTIVE = 13): Objective = defaults::OBJECTIVE, -, None, Fixed, plain, [], "What the plan minimises: the paper's eq. (MPC) or the lake's operating objectives (flood, squared deficit, dry depth, terminal shortfall)";
+    horizon_days (HORIZON_DAYS = 14): Integer = defaults::HORIZON_DAYS as i32, [0, HORIZON_DAYS_MAX as i32], None, Fixed, plain, [], "Objective operating: daily steps after the hourly horizon (0 with objective paper)";
+    flood_weight (FLOOD_WEIGHT = 43): Real = objective_defaults::FLOOD_WEIGHT, [0, 1e12], None, Fixed, plain, [], "Objective operating: w_f, per m of mean daily level above flood_level";
+    deficit_weight (DEFICIT_WEIGHT = 44): Real = objective_defaults::DEFICIT_WEIGHT, [0, 1e12], None, Fixed, plain, [], "Objective operating: w_i, per (m3/s)2 of mean daily squared deficit";
+    dry_weight (DRY_WEIGHT = 45): Real = objective_defaults::DRY_WEIGHT, [0, 1e12], None, Fixed, plain, [], "Objective operating: w_dry, per m of mean daily depth below dry_level";
+    terminal_weight (TERMINAL_WEIGHT = 46): Real = defaults::TERMINAL_WEIGHT, [0, 1e12], None, Fixed, plain, [], "Objective operating: w_T, per m of level below terminal_level at the horizon's end";
+    terminal_level (TERMINAL_LEVEL = 47): Real = defaults::TERMINAL_LEVEL_M, [-10, 10], M, Fixed, plain, [], "Objective operating: the level the plan values the water up to at the horizon's end";
     ensemble_augment (ENSEMBLE_AUGMENT = 71): Integer = defaults::ENSEMBLE_AUGMENT as i32, [0, ENSEMBLE_AUGMENT_MAX], None, Fixed, plain, [K], "Own scenarios added to the ensemble members (strategy ensemble): the members share M/(M+A) of the weight, each own scenario has 1/(M+A)";
 }
 
@@ -132,6 +141,15 @@ impl Parameters {
             ensemble_augment: self.ensemble_augment as usize,
             history_days: self.history_days as usize,
             sop_margin_m: self.sop_margin,
+            objective: self.objective,
+            horizon_days: self.horizon_days as usize,
+            operating: crate::objectives::OperatingObjective {
+                flood_weight: self.flood_weight,
+                deficit_weight: self.deficit_weight,
+                dry_weight: self.dry_weight,
+                terminal_weight: self.terminal_weight,
+                ..crate::objectives::OperatingObjective::with_terminal_level(self.terminal_level)
+            },
         };
         config.validate()?;
         Ok(config)
