@@ -64,7 +64,9 @@ pub mod defaults {
     /// docs/operating.md for how they were chosen on the training years.
     pub const TERMINAL_LEVEL_M: f64 = 0.6;
     /// See [`TERMINAL_LEVEL_M`].
-    pub const TERMINAL_WEIGHT: f64 = 2e4;
+    pub const TERMINAL_WEIGHT: f64 = 2e3;
+    /// The value of the final level above the target, per m (see [`TERMINAL_LEVEL_M`]).
+    pub const SURPLUS_VALUE: f64 = 100.0;
 }
 
 /// The most daily steps the operating objective's horizon may have after the hourly ones.
@@ -298,6 +300,9 @@ pub struct ControllerConfig {
     /// The operating objective's weights and terminal target (its surrogate margin as
     /// [`crate::objectives::OperatingObjective`]'s default).
     pub operating: crate::objectives::OperatingObjective,
+    /// The operating objective's value of the final level above its target, per m (the FMU's
+    /// `surplus_value`; [`crate::mpc::operating::OperatingProblem::surplus_value`]).
+    pub surplus_value: f64,
 }
 
 impl Default for ControllerConfig {
@@ -333,6 +338,7 @@ impl Default for ControllerConfig {
                     defaults::TERMINAL_LEVEL_M,
                 )
             },
+            surplus_value: defaults::SURPLUS_VALUE,
         }
     }
 }

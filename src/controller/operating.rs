@@ -84,6 +84,7 @@ impl Controller {
             objective: *o,
             scenarios_m3s,
             scenario_weights: None,
+            surplus_value: self.config.surplus_value,
         };
         let plan = solve(&operating, self.config.solver_settings.max_iterations, h)
             .map_err(|e| ControllerError::Step(format!("the step's operating problem: {e}")))?;

@@ -45,3 +45,52 @@ pub fn lake_como_instance(
         scenario_weights: None,
     }
 }
+
+/// A K-scenario operating problem ([`super::operating`]) of 24 hourly and `days` daily steps
+/// from `level0_m`: the inflows of [`lake_como_instance`] over 24 + 24·days hours, the daily
+/// part their daily means; the demand as there; the objective's defaults with a terminal
+/// target of 0.6 m at weight 2e3 and a surplus value of 100.
+pub fn operating_instance(
+    scenarios: usize,
+    days: usize,
+    level0_m: f64,
+    seed: u64,
+) -> super::operating::OperatingProblem {
+    let hours = 24 + 24 * days;
+    let hourly = lake_como_instance(scenarios, hours, 0.0, seed);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let aggregate = |path: &[f64]| -> Vec<f64> {
+        let mut steps = path[..24].to_vec();
+        steps.extend(path[24..].chunks_exact(24).map(mean));
+        steps
+    };
+    let scenarios_m3s = hourly
+        .scenarios_m3s
+        .as_slice()
+        .chunks_exact(hours)
+        .flat_map(aggregate)
+        .collect();
+    let mut step_s = vec![3600.0; 24];
+    step_s.extend(std::iter::repeat_n(86_400.0, days));
+    let objective = crate::objectives::OperatingObjective {
+        terminal_weight: 2e3,
+        ..crate::objectives::OperatingObjective::with_terminal_level(0.6)
+    };
+    let thresholds = crate::objectives::Thresholds::default();
+    super::operating::OperatingProblem {
+        level0_m,
+        summer_factor: vec![1.0; step_s.len()],
+        step_s,
+        demand_m3s: aggregate(&hourly.demand_m3s),
+        release_min_m3s: crate::constants::RELEASE_MIN_M3S,
+        release_max_m3s: crate::constants::RELEASE_MAX_M3S,
+        environmental_flow_m3s: thresholds.environmental_flow_m3s,
+        area_m2: crate::constants::LAKE_AREA_M2,
+        flood_threshold_m: objective.flood_threshold_m(&thresholds),
+        dry_threshold_m: objective.dry_threshold_m(&thresholds),
+        objective,
+        scenarios_m3s,
+        scenario_weights: None,
+        surplus_value: 100.0,
+    }
+}

@@ -16,10 +16,12 @@ from .plan import BENCHMARK_STRATEGIES, SMALL_DAYS, SMALL_SCENARIO_COUNT, Benchm
 CONTROLLER_OPTIONS = {"scenario_count": "scenario_count", "seed": "seed", "solver": "solver",
                       "retrain_interval": "retrain_interval", "objective": "objective",
                       "horizon_days": "horizon_days", "terminal_level": "terminal_level",
-                      "terminal_weight": "terminal_weight", "flood_weight": "flood_weight"}
+                      "terminal_weight": "terminal_weight", "flood_weight": "flood_weight",
+                      "surplus_value": "surplus_value"}
 OPTION_NAMES = {"scenario_count": "--scenario-count", "seed": "--seed", "retrain_interval": "--retrain-interval",
                 "objective": "--objective", "horizon_days": "--horizon-days", "terminal_level": "--terminal-level",
-                "terminal_weight": "--terminal-weight", "flood_weight": "--flood-weight"}
+                "terminal_weight": "--terminal-weight", "flood_weight": "--flood-weight",
+                "surplus_value": "--surplus-value"}
 
 
 def add_parser(commands) -> None:
@@ -54,6 +56,8 @@ def add_parser(commands) -> None:
                         help="objective operating: the level the plan values water up to at the horizon's end [m]")
     parser.add_argument("--terminal-weight", type=float,
                         help="objective operating: the weight of the terminal shortfall (per m)")
+    parser.add_argument("--surplus-value", type=float,
+                        help="objective operating: the value per m of the final level above --terminal-level")
     parser.add_argument("--flood-weight", type=float,
                         help="objective operating: the flood weight (per m of mean daily exceedance)")
     parser.add_argument("--bound-flood-weights",

@@ -71,6 +71,7 @@ crate::settings! {
     dry_weight (DRY_WEIGHT = 45): Real = objective_defaults::DRY_WEIGHT, [0, 1e12], None, Fixed, plain, [], "Objective operating: w_dry, per m of mean daily depth below dry_level";
     terminal_weight (TERMINAL_WEIGHT = 46): Real = defaults::TERMINAL_WEIGHT, [0, 1e12], None, Fixed, plain, [], "Objective operating: w_T, per m of level below terminal_level at the horizon's end";
     terminal_level (TERMINAL_LEVEL = 47): Real = defaults::TERMINAL_LEVEL_M, [-10, 10], M, Fixed, plain, [], "Objective operating: the level the plan values the water up to at the horizon's end";
+    surplus_value (SURPLUS_VALUE = 48): Real = defaults::SURPLUS_VALUE, [0, 1e12], None, Fixed, plain, [], "Objective operating: the value per m of the level above terminal_level at the horizon's end (below it, terminal_weight more)";
     ensemble_augment (ENSEMBLE_AUGMENT = 71): Integer = defaults::ENSEMBLE_AUGMENT as i32, [0, ENSEMBLE_AUGMENT_MAX], None, Fixed, plain, [K], "Own scenarios added to the ensemble members (strategy ensemble): the members share M/(M+A) of the weight, each own scenario has 1/(M+A)";
 }
 
@@ -150,6 +151,7 @@ impl Parameters {
                 terminal_weight: self.terminal_weight,
                 ..crate::objectives::OperatingObjective::with_terminal_level(self.terminal_level)
             },
+            surplus_value: self.surplus_value,
         };
         config.validate()?;
         Ok(config)

@@ -81,6 +81,7 @@ pub fn solve_rows(
     }
     let p = CscMatrix::new(nx, nx, p_colptr, p_rowval, p_nzval);
     let mut q = vec![0.0; nx];
+    q[..n].copy_from_slice(&rows.linear);
     for (i, hinge) in rows.hinges.iter().enumerate() {
         q[2 * n + i] = hinge.cost;
     }
@@ -110,7 +111,7 @@ pub fn solve_rows(
         .collect();
     Ok(OperatingSolution {
         release_m3s,
-        cost: solved.obj_val * COST_UNIT,
+        cost: (solved.obj_val + rows.constant) * COST_UNIT,
         converged,
         iterations: solved.iterations,
         backend: "operating-clarabel",

@@ -135,6 +135,9 @@ impl Model<'_> {
 
     fn c(&self) -> Vec<f64> {
         let mut c = vec![0.0; self.nx()];
+        for (j, l) in self.rows.linear.iter().enumerate() {
+            c[j] = l * self.scale;
+        }
         for (i, hinge) in self.rows.hinges.iter().enumerate() {
             c[2 * self.n + i] = hinge.cost * self.scale;
         }
@@ -306,6 +309,7 @@ pub fn solve_rows(
         .iter()
         .map(|h| h.cost)
         .chain(rows.p.iter().copied())
+        .chain(rows.linear.iter().copied())
         .fold(0.0, f64::max);
     let model = Model {
         rows,
@@ -412,7 +416,7 @@ pub fn solve_rows(
         .collect();
     Ok(OperatingSolution {
         release_m3s,
-        cost: model.objective(&x, &c) / model.scale * COST_UNIT,
+        cost: (model.objective(&x, &c) / model.scale + rows.constant) * COST_UNIT,
         converged,
         iterations,
         backend: "operating-ipm",

@@ -16,14 +16,15 @@
 //!
 //! C(u) = (1/T) Σ_n (τ_n/day) w_i (β_n (w_n + MEF − u_n)₊)²
 //!      + Σ_k p_k [ (1/T) Σ_n (τ_n/day) (w_f (h_kn − h_f′)₊ + w_dry (h_D′ − h_kn)₊)
-//!                  + w_T (h_T − h_kN)₊ ],
+//!                  + w_T (h_T − h_kN)₊ − v_s (h_kN − h_T) ],
 //!
 //! T = Σ τ_n / day the horizon in days, β_n = 2 from May to August (the Polimi simulator's
 //! `avgDeficitBeta`), the deficit (w − (u − MEF)₊)₊ = (w + MEF − u)₊ since u ≥ MEF is not
 //! assumed but u < MEF only deepens it (the plan never gains by going below MEF: the box's
 //! lower bound is the controller's). The last term is the value of the water left at the end:
-//! a concave piecewise-linear value −w_T (h_T − h)₊ of the final level (see the controller's
-//! `terminal_level`). Convex: a convex quadratic of hinges of affine functions of u.
+//! a concave piecewise-linear value of the final level, worth w_T + v_s per m below h_T and v_s
+//! per m above it (see the controller's `terminal_level`): the hinge of weight w_T and a
+//! linear term. Convex: a convex quadratic of hinges of affine functions of u.
 //!
 //! **As solved**, in scaled units (flow F = 100 m³/s, levels in m, cost J / 10⁴, the bound's
 //! units, `crate::bound::problem`): x = (u′, e, t) with u′ = u/F, e_n ≥ the step's scaled
@@ -74,6 +75,11 @@ pub struct OperatingProblem {
     pub dry_threshold_m: f64,
     /// The weights and the terminal target h_T.
     pub objective: OperatingObjective,
+    /// v_s ≥ 0, the value of the final level above h_T, per m (below it each m is worth
+    /// w_T + v_s): the concave value of the water left, so that a plan keeps what it need not
+    /// release rather than spilling it for nothing.
+    #[serde(default)]
+    pub surplus_value: f64,
     /// The K·N scenario inflows [m³/s], scenario k at `[k·N, (k+1)·N)`, each the step's mean.
     pub scenarios_m3s: Vec<f64>,
     /// p_k (normalised here); `None` for 1/K each.
@@ -229,7 +235,8 @@ impl OperatingProblem {
                 terms.dry += p * o.dry_weight * frac(j) * (self.dry_threshold_m - h).max(0.0);
             }
             let last = levels[levels.len() - 1];
-            terms.terminal += p * o.terminal_weight * (o.terminal_level_m - last).max(0.0);
+            terms.terminal += p * o.terminal_weight * (o.terminal_level_m - last).max(0.0)
+                - p * self.surplus_value * (last - o.terminal_level_m);
         }
         terms.total = terms.deficit + terms.flood + terms.dry + terms.terminal;
         terms
@@ -245,7 +252,7 @@ pub struct OperatingCostTerms {
     pub flood: f64,
     /// The expected dry term.
     pub dry: f64,
-    /// The expected terminal shortfall term.
+    /// The expected terminal term (shortfall less the surplus's value).
     pub terminal: f64,
     /// Their sum.
     pub total: f64,
@@ -283,6 +290,10 @@ pub struct OperatingRows {
     pub beta: Vec<f64>,
     /// P_n.
     pub p: Vec<f64>,
+    /// The linear cost of u′ (the surplus's value).
+    pub linear: Vec<f64>,
+    /// The constant of the scaled cost (the surplus's value at u′ = 0).
+    pub constant: f64,
     /// The hinges.
     pub hinges: Vec<Hinge>,
 }
@@ -313,6 +324,9 @@ impl OperatingRows {
         // ½ P e² = w_i frac (F e)² / O = w_i frac e²
         let p: Vec<f64> = frac.iter().map(|f| 2.0 * o.deficit_weight * f).collect();
         let mut hinges = Vec::new();
+        let mut linear = vec![0.0; n];
+        let mut constant = 0.0;
+        let v_s = problem.surplus_value;
         for (k, pk) in problem.probabilities().into_iter().enumerate() {
             if pk == 0.0 {
                 continue;
@@ -347,6 +361,13 @@ impl OperatingRows {
                     cost: pk * o.terminal_weight / COST_UNIT,
                 });
             }
+            // −v_s (h_N − h_T) with h_N = ĥ_N − Σ g_j u′_j.
+            if v_s > 0.0 {
+                constant -= pk * v_s * (h_free - o.terminal_level_m) / COST_UNIT;
+                for j in 0..n {
+                    linear[j] += pk * v_s * g[j] / COST_UNIT;
+                }
+            }
         }
         OperatingRows {
             g,
@@ -355,6 +376,8 @@ impl OperatingRows {
             b,
             beta,
             p,
+            linear,
+            constant,
             hinges,
         }
     }

@@ -45,6 +45,7 @@ fn instance(seed: u64, k: usize, days: usize, level0_m: f64, inflow_m3s: f64) ->
         objective,
         scenarios_m3s: scenarios,
         scenario_weights: None,
+        surplus_value: 300.0,
     }
 }
 
@@ -123,6 +124,7 @@ fn a_flood_releases_the_maximum_and_a_calm_lake_the_demand() {
     // No inflow variation, the level mid-band, no terminal term: the demand costs nothing.
     let mut calm = instance(9, 1, 2, 0.5, 0.0);
     calm.objective.terminal_weight = 0.0;
+    calm.surplus_value = 0.0;
     let plan = ipm::solve(&calm, &Default::default()).unwrap();
     // J is of the order of 1e2 to 1e4; 1e-3 is zero to the tolerance.
     assert!(plan.cost.abs() < 1e-3, "{}", plan.cost);
