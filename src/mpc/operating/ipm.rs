@@ -12,8 +12,9 @@
 //!
 //! an N×N matrix that is tridiagonal in the levels' coordinates v = L u′ (see
 //! `Model::newton`), factored in O(N). An iteration is O(R + N) with R the number of hinges (2·K·N + K).
-//! The problem is always feasible (every t_r can grow) and bounded below (every cost ≥ 0), so
-//! the only outcomes are convergence and the iteration cap.
+//! The problem is always feasible (every t_r can grow) and bounded below (u′ lies in its box),
+//! so the only outcomes are convergence and the iteration cap. Every vector is allocated once
+//! per solve ([`Work`]): an iteration allocates nothing.
 
 use super::FLOW_UNIT_M3S;
 use super::{OperatingError, OperatingProblem, OperatingRows, OperatingSolution, COST_UNIT};
@@ -36,9 +37,6 @@ impl Default for IpmSettings {
     }
 }
 
-/// Rounds of iterative refinement of each Newton solve.
-const REFINEMENT_ROUNDS: usize = 3;
-
 /// The fraction of the step to the boundary taken.
 const STEP_FRACTION: f64 = 0.99;
 
@@ -50,6 +48,31 @@ struct Model<'a> {
     scale: f64,
 }
 
+/// The N-long buffers of a Newton solve.
+struct StepBuffers {
+    d: Vec<f64>,
+    y: Vec<f64>,
+    lty: Vec<f64>,
+    curvature: Vec<f64>,
+    diag: Vec<f64>,
+    rhs_v: Vec<f64>,
+    dv: Vec<f64>,
+}
+
+impl StepBuffers {
+    fn new(n: usize) -> Self {
+        StepBuffers {
+            d: vec![0.0; n],
+            y: vec![0.0; n],
+            lty: vec![0.0; n],
+            curvature: vec![0.0; n],
+            diag: vec![0.0; n],
+            rhs_v: vec![0.0; n],
+            dv: vec![0.0; n],
+        }
+    }
+}
+
 impl Model<'_> {
     fn nx(&self) -> usize {
         2 * self.n + self.r
@@ -59,34 +82,29 @@ impl Model<'_> {
         4 * self.n + 2 * self.r
     }
 
-    /// (L u′)_n.
-    fn cumulative(&self, u: &[f64]) -> Vec<f64> {
+    /// out = (L u′)_n.
+    fn cumulative(&self, u: &[f64], out: &mut [f64]) {
         let mut acc = 0.0;
-        u.iter()
-            .zip(&self.rows.g)
-            .map(|(u, g)| {
-                acc += g * u;
-                acc
-            })
-            .collect()
+        for j in 0..self.n {
+            acc += self.rows.g[j] * u[j];
+            out[j] = acc;
+        }
     }
 
-    /// Lᵀ y: g_j Σ_{n ≥ j} y_n.
-    fn cumulative_transpose(&self, y: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; self.n];
+    /// out = Lᵀ y: g_j Σ_{n ≥ j} y_n.
+    fn cumulative_transpose(&self, y: &[f64], out: &mut [f64]) {
         let mut acc = 0.0;
         for j in (0..self.n).rev() {
             acc += y[j];
             out[j] = self.rows.g[j] * acc;
         }
-        out
     }
 
-    fn g_times(&self, x: &[f64]) -> Vec<f64> {
+    /// out = G x (`lu`: N scratch).
+    fn g_times(&self, x: &[f64], out: &mut [f64], lu: &mut [f64]) {
         let (n, r) = (self.n, self.r);
         let (u, e, t) = (&x[..n], &x[n..2 * n], &x[2 * n..]);
-        let lu = self.cumulative(u);
-        let mut out = vec![0.0; self.m()];
+        self.cumulative(u, lu);
         for j in 0..n {
             out[j] = u[j];
             out[n + j] = -u[j];
@@ -97,17 +115,16 @@ impl Model<'_> {
             out[4 * n + i] = -hinge.sign * lu[hinge.step] - t[i];
             out[4 * n + r + i] = -t[i];
         }
-        out
     }
 
-    fn gt_times(&self, z: &[f64]) -> Vec<f64> {
+    /// out = Gᵀ z (`y`, `lty`: N scratch).
+    fn gt_times(&self, z: &[f64], out: &mut [f64], y: &mut [f64], lty: &mut [f64]) {
         let (n, r) = (self.n, self.r);
-        let mut y = vec![0.0; n];
+        y.fill(0.0);
         for (i, hinge) in self.rows.hinges.iter().enumerate() {
             y[hinge.step] -= hinge.sign * z[4 * n + i];
         }
-        let lty = self.cumulative_transpose(&y);
-        let mut out = vec![0.0; self.nx()];
+        self.cumulative_transpose(y, lty);
         for j in 0..n {
             out[j] = z[j] - z[n + j] - self.rows.beta[j] * z[2 * n + j] + lty[j];
             out[n + j] = -z[2 * n + j] - z[3 * n + j];
@@ -115,11 +132,10 @@ impl Model<'_> {
         for i in 0..r {
             out[2 * n + i] = -z[4 * n + i] - z[4 * n + r + i];
         }
-        out
     }
 
     fn h(&self) -> Vec<f64> {
-        let (n, r) = (self.n, self.r);
+        let n = self.n;
         let mut h = vec![0.0; self.m()];
         for j in 0..n {
             h[j] = self.rows.upper[j];
@@ -129,7 +145,6 @@ impl Model<'_> {
         for (i, hinge) in self.rows.hinges.iter().enumerate() {
             h[4 * n + i] = -hinge.offset_m;
         }
-        let _ = r;
         h
     }
 
@@ -148,121 +163,78 @@ impl Model<'_> {
         self.rows.p[j] * self.scale
     }
 
-    /// P x.
-    fn p_times(&self, x: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; self.nx()];
-        for j in 0..self.n {
-            out[self.n + j] = self.p(j) * x[self.n + j];
-        }
-        out
-    }
-
-    /// Solves (P + GᵀWG) Δx = rhs by the reduction of the module documentation.
-    fn newton(&self, w: &[f64], rhs: &[f64]) -> Result<Vec<f64>, OperatingError> {
+    /// Solves (P + GᵀWG) dx = rhs by the reduction of the module documentation: in the
+    /// levels' coordinates v = L u′ (u′_j = (v_j − v_{j−1})/g_j) the reduced matrix is
+    /// T = diag(D) + Bᵀ diag(a) B, tridiagonal, whose entries are sums of positive terms (no
+    /// cancellation, unlike forming LᵀDL), factored as L·diag·Lᵀ in O(N).
+    fn newton(
+        &self,
+        w: &[f64],
+        inv_dt: &[f64],
+        rhs: &[f64],
+        dx: &mut [f64],
+        buf: &mut StepBuffers,
+    ) -> Result<(), OperatingError> {
         let (n, r) = (self.n, self.r);
         let (r_u, r_e, r_t) = (&rhs[..n], &rhs[n..2 * n], &rhs[2 * n..]);
-        let mut d = vec![0.0; n];
-        let mut y = vec![0.0; n];
+        let g = &self.rows.g;
+        buf.d.fill(0.0);
+        buf.y.fill(0.0);
         for (i, hinge) in self.rows.hinges.iter().enumerate() {
             let (wa, wb) = (w[4 * n + i], w[4 * n + r + i]);
-            let dt = wa + wb;
-            d[hinge.step] += wa * wb / dt;
-            y[hinge.step] += hinge.sign * wa * r_t[i] / dt;
+            let wa_dt = wa * inv_dt[i];
+            buf.d[hinge.step] += wa_dt * wb;
+            buf.y[hinge.step] += hinge.sign * wa_dt * r_t[i];
         }
-        let lty = self.cumulative_transpose(&y);
-        // M Δu = b with M = diag(a) + Lᵀ diag(D) L, in the levels' coordinates v = L u′
-        // (u′_j = (v_j − v_{j−1})/g_j): T Δv = Bᵀ b with T = diag(D) + Bᵀ diag(a) B
-        // tridiagonal, whose entries are sums of positive terms (no cancellation, unlike
-        // forming LᵀDL), factored as L·diag·Lᵀ in O(N).
-        let g = &self.rows.g;
-        let mut a = vec![0.0; n];
-        let mut b = vec![0.0; n];
-        for i in 0..n {
-            let (wda, wdb) = (w[2 * n + i], w[3 * n + i]);
-            let de = self.p(i) + wda + wdb;
-            let beta = self.rows.beta[i];
-            a[i] = w[i] + w[n + i] + beta * beta * wda * (self.p(i) + wdb) / de;
-            b[i] = r_u[i] - lty[i] - beta * wda * r_e[i] / de;
+        self.cumulative_transpose(&buf.y, &mut buf.lty);
+        // a_j (into curvature, then divided by g²) and b_j (into rhs_v's source, du below).
+        for j in 0..n {
+            let (wda, wdb) = (w[2 * n + j], w[3 * n + j]);
+            let de = self.p(j) + wda + wdb;
+            let beta = self.rows.beta[j];
+            let a = w[j] + w[n + j] + beta * beta * wda * (self.p(j) + wdb) / de;
+            buf.curvature[j] = a / (g[j] * g[j]);
+            // b_j / g_j, kept in dv for the next loop.
+            buf.dv[j] = (r_u[j] - buf.lty[j] - beta * wda * r_e[j] / de) / g[j];
         }
-        let curvature: Vec<f64> = (0..n).map(|j| a[j] / (g[j] * g[j])).collect();
-        let mut diag: Vec<f64> = (0..n)
-            .map(|j| d[j] + curvature[j] + if j + 1 < n { curvature[j + 1] } else { 0.0 })
-            .collect();
-        let mut rhs_v: Vec<f64> = (0..n)
-            .map(|j| b[j] / g[j] - if j + 1 < n { b[j + 1] / g[j + 1] } else { 0.0 })
-            .collect();
-        // Forward elimination (T_{j,j+1} = −curvature[j+1]).
-        let mut lower = vec![0.0; n];
+        for j in 0..n {
+            let next = if j + 1 < n { buf.curvature[j + 1] } else { 0.0 };
+            buf.diag[j] = buf.d[j] + buf.curvature[j] + next;
+            buf.rhs_v[j] = buf.dv[j] - if j + 1 < n { buf.dv[j + 1] } else { 0.0 };
+        }
+        let not_definite =
+            || OperatingError("the interior point's Newton matrix is not positive definite".into());
+        // Forward elimination (T_{j−1,j} = −curvature[j]); lower[j] = −curvature[j]/diag[j−1].
         for j in 1..n {
-            if !(diag[j - 1] > 0.0) {
-                return Err(OperatingError(
-                    "the interior point's Newton matrix is not positive definite".into(),
-                ));
+            if !(buf.diag[j - 1] > 0.0) {
+                return Err(not_definite());
             }
-            lower[j] = -curvature[j] / diag[j - 1];
-            diag[j] -= lower[j] * -curvature[j];
-            rhs_v[j] -= lower[j] * rhs_v[j - 1];
+            let lower = -buf.curvature[j] / buf.diag[j - 1];
+            buf.diag[j] += lower * buf.curvature[j];
+            buf.rhs_v[j] -= lower * buf.rhs_v[j - 1];
         }
-        if !(diag[n - 1] > 0.0) {
-            return Err(OperatingError(
-                "the interior point's Newton matrix is not positive definite".into(),
-            ));
+        if !(buf.diag[n - 1] > 0.0) {
+            return Err(not_definite());
         }
-        let mut dv = vec![0.0; n];
         for j in (0..n).rev() {
             let next = if j + 1 < n {
-                -curvature[j + 1] * dv[j + 1]
+                -buf.curvature[j + 1] * buf.dv[j + 1]
             } else {
                 0.0
             };
-            dv[j] = (rhs_v[j] - next) / diag[j];
+            buf.dv[j] = (buf.rhs_v[j] - next) / buf.diag[j];
         }
-        let du: Vec<f64> = (0..n)
-            .map(|j| (dv[j] - if j > 0 { dv[j - 1] } else { 0.0 }) / g[j])
-            .collect();
-        let ldu = dv;
-        let mut dx = vec![0.0; self.nx()];
         for j in 0..n {
-            dx[j] = du[j];
+            let du = (buf.dv[j] - if j > 0 { buf.dv[j - 1] } else { 0.0 }) / g[j];
+            dx[j] = du;
             let (wda, wdb) = (w[2 * n + j], w[3 * n + j]);
-            dx[n + j] = (r_e[j] - self.rows.beta[j] * wda * du[j]) / (self.p(j) + wda + wdb);
+            dx[n + j] = (r_e[j] - self.rows.beta[j] * wda * du) / (self.p(j) + wda + wdb);
         }
         for (i, hinge) in self.rows.hinges.iter().enumerate() {
-            let (wa, wb) = (w[4 * n + i], w[4 * n + r + i]);
-            dx[2 * n + i] = (r_t[i] - hinge.sign * wa * ldu[hinge.step]) / (wa + wb);
+            let wa = w[4 * n + i];
+            dx[2 * n + i] = (r_t[i] - hinge.sign * wa * buf.dv[hinge.step]) * inv_dt[i];
         }
-        Ok(dx)
-    }
-
-    /// (P + GᵀWG) x, applied row by row.
-    fn newton_times(&self, w: &[f64], x: &[f64]) -> Vec<f64> {
-        let wgx: Vec<f64> = self.g_times(x).iter().zip(w).map(|(g, w)| g * w).collect();
-        let px = self.p_times(x);
-        self.gt_times(&wgx)
-            .iter()
-            .zip(&px)
-            .map(|(a, b)| a + b)
-            .collect()
-    }
-
-    /// [`Model::newton`] with iterative refinement against the operator itself: the
-    /// multipliers' ratios w span many orders of magnitude near the end, where one solve of
-    /// the reduced system alone loses the digits the dual residual needs.
-    fn refined_newton(&self, w: &[f64], rhs: &[f64]) -> Result<Vec<f64>, OperatingError> {
-        let mut dx = self.newton(w, rhs)?;
-        let scale = norm_inf(rhs).max(f64::MIN_POSITIVE);
-        for _ in 0..REFINEMENT_ROUNDS {
-            let kdx = self.newton_times(w, &dx);
-            let residual: Vec<f64> = rhs.iter().zip(&kdx).map(|(r, k)| r - k).collect();
-            if norm_inf(&residual) <= 1e-14 * scale {
-                break;
-            }
-            let correction = self.newton(w, &residual)?;
-            for (d, c) in dx.iter_mut().zip(&correction) {
-                *d += c;
-            }
-        }
-        Ok(dx)
+        Ok(())
     }
 
     fn objective(&self, x: &[f64], c: &[f64]) -> f64 {
@@ -286,6 +258,109 @@ fn max_step(v: &[f64], dv: &[f64]) -> f64 {
         .zip(dv)
         .filter(|(_, d)| **d < 0.0)
         .fold(1.0, |a: f64, (v, d)| a.min(-v / d))
+}
+
+/// Every vector of a solve, allocated once.
+struct Work {
+    /// 1/s of the iteration.
+    inv_s: Vec<f64>,
+    /// 1/(w_a + w_b) of each hinge, of the iteration.
+    inv_dt: Vec<f64>,
+    gx: Vec<f64>,
+    r_p: Vec<f64>,
+    w: Vec<f64>,
+    v: Vec<f64>,
+    r_c: Vec<f64>,
+    ds_a: Vec<f64>,
+    dz_a: Vec<f64>,
+    ds: Vec<f64>,
+    dz: Vec<f64>,
+    gtz: Vec<f64>,
+    r_d: Vec<f64>,
+    rhs: Vec<f64>,
+    dx: Vec<f64>,
+    lu: Vec<f64>,
+    lty: Vec<f64>,
+    step: StepBuffers,
+}
+
+impl Work {
+    fn new(n: usize, nx: usize, m: usize) -> Self {
+        Work {
+            inv_s: vec![0.0; m],
+            inv_dt: vec![0.0; (m - 4 * n) / 2],
+            gx: vec![0.0; m],
+            r_p: vec![0.0; m],
+            w: vec![0.0; m],
+            v: vec![0.0; m],
+            r_c: vec![0.0; m],
+            ds_a: vec![0.0; m],
+            dz_a: vec![0.0; m],
+            ds: vec![0.0; m],
+            dz: vec![0.0; m],
+            gtz: vec![0.0; nx],
+            r_d: vec![0.0; nx],
+            rhs: vec![0.0; nx],
+            dx: vec![0.0; nx],
+            lu: vec![0.0; n],
+            lty: vec![0.0; n],
+            step: StepBuffers::new(n),
+        }
+    }
+}
+
+/// The direction for the complementarity target in `work.r_c`: Δx into `work.dx`, Δs and Δz
+/// into `ds` and `dz`.
+fn direction(
+    model: &Model<'_>,
+    s: &[f64],
+    work: &mut Work,
+    ds: &mut [f64],
+    dz: &mut [f64],
+) -> Result<(), OperatingError> {
+    let (n, r, m, nx) = (model.n, model.r, model.m(), model.nx());
+    for i in 0..m {
+        work.v[i] = work.w[i] * work.r_p[i] - work.r_c[i] * work.inv_s[i];
+    }
+    model.gt_times(&work.v, &mut work.rhs, &mut work.step.y, &mut work.lty);
+    for i in 0..nx {
+        work.rhs[i] = -work.r_d[i] - work.rhs[i];
+    }
+    model.newton(
+        &work.w,
+        &work.inv_dt,
+        &work.rhs,
+        &mut work.dx,
+        &mut work.step,
+    )?;
+    model.g_times(&work.dx, &mut work.gx, &mut work.lu);
+    for i in 0..m {
+        ds[i] = -work.r_p[i] - work.gx[i];
+        dz[i] = work.w[i] * (work.gx[i] + work.r_p[i]) - work.r_c[i] * work.inv_s[i];
+    }
+    // Each e_n and t_r has two rows whose multipliers its dual equation ties:
+    // Δz_a + Δz_b = r_d (+ P Δe). The row of the larger ratio w takes its Δz from that
+    // equation instead of w·(a difference of nearly equal numbers), so the dual residual of
+    // the eliminated variables stays exact near the end.
+    let w = &work.w;
+    let mut tie = |ia: usize, ib: usize, sum: f64| {
+        if w[ia] > w[ib] {
+            dz[ia] = sum - dz[ib];
+        } else {
+            dz[ib] = sum - dz[ia];
+        }
+    };
+    for j in 0..n {
+        tie(
+            2 * n + j,
+            3 * n + j,
+            work.r_d[n + j] + model.p(j) * work.dx[n + j],
+        );
+    }
+    for i in 0..r {
+        tie(4 * n + i, 4 * n + r + i, work.r_d[2 * n + i]);
+    }
+    Ok(())
 }
 
 /// Solves `problem` (validated here) with the structured interior point.
@@ -320,27 +395,43 @@ pub fn solve_rows(
     let (nx, m) = (model.nx(), model.m());
     let h = model.h();
     let c = model.c();
+    let mut work = Work::new(n, nx, m);
     // Start: the box's middle, e = t = 0, slacks at least 1, multipliers 1.
     let mut x = vec![0.0; nx];
     for j in 0..n {
         x[j] = 0.5 * (rows.lower[j] + rows.upper[j]);
     }
-    let gx = model.g_times(&x);
-    let mut s: Vec<f64> = h.iter().zip(&gx).map(|(h, g)| (h - g).max(1.0)).collect();
+    model.g_times(&x, &mut work.gx, &mut work.lu);
+    let mut s: Vec<f64> = h
+        .iter()
+        .zip(&work.gx)
+        .map(|(h, g)| (h - g).max(1.0))
+        .collect();
     let mut z = vec![1.0; m];
     let (h_norm, c_norm) = (norm_inf(&h), norm_inf(&c));
+    let (mut ds_a, mut dz_a) = (
+        std::mem::take(&mut work.ds_a),
+        std::mem::take(&mut work.dz_a),
+    );
+    let (mut ds, mut dz) = (std::mem::take(&mut work.ds), std::mem::take(&mut work.dz));
     let mut iterations = 0;
     let mut converged = false;
     loop {
-        let gx = model.g_times(&x);
-        let r_p: Vec<f64> = (0..m).map(|i| gx[i] + s[i] - h[i]).collect();
-        let gtz = model.gt_times(&z);
-        let px = model.p_times(&x);
-        let r_d: Vec<f64> = (0..nx).map(|i| px[i] + c[i] + gtz[i]).collect();
+        model.g_times(&x, &mut work.gx, &mut work.lu);
+        for i in 0..m {
+            work.r_p[i] = work.gx[i] + s[i] - h[i];
+        }
+        model.gt_times(&z, &mut work.gtz, &mut work.step.y, &mut work.lty);
+        for i in 0..nx {
+            work.r_d[i] = c[i] + work.gtz[i];
+        }
+        for j in 0..n {
+            work.r_d[n + j] += model.p(j) * x[n + j];
+        }
         let gap = dot(&s, &z);
         let pobj = model.objective(&x, &c);
-        if norm_inf(&r_p) <= settings.tolerance * (1.0 + h_norm)
-            && norm_inf(&r_d) <= settings.tolerance * (1.0 + c_norm)
+        if norm_inf(&work.r_p) <= settings.tolerance * (1.0 + h_norm)
+            && norm_inf(&work.r_d) <= settings.tolerance * (1.0 + c_norm)
             && gap <= settings.tolerance * pobj.abs().max(1.0)
         {
             converged = true;
@@ -351,52 +442,29 @@ pub fn solve_rows(
         }
         iterations += 1;
         let mu = gap / m as f64;
-        let w: Vec<f64> = (0..m).map(|i| z[i] / s[i]).collect();
-        // Δx for the complementarity target r_c, then Δs and Δz from it.
-        let direction = |r_c: &[f64]| -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), OperatingError> {
-            let v: Vec<f64> = (0..m).map(|i| w[i] * r_p[i] - r_c[i] / s[i]).collect();
-            let gtv = model.gt_times(&v);
-            let rhs: Vec<f64> = (0..nx).map(|i| -r_d[i] - gtv[i]).collect();
-            let dx = model.refined_newton(&w, &rhs)?;
-            let gdx = model.g_times(&dx);
-            let ds: Vec<f64> = (0..m).map(|i| -r_p[i] - gdx[i]).collect();
-            let mut dz: Vec<f64> = (0..m)
-                .map(|i| w[i] * (gdx[i] + r_p[i]) - r_c[i] / s[i])
-                .collect();
-            // Each e_n and t_r has two rows whose multipliers its dual equation ties:
-            // Δz_a + Δz_b = r_d (+ P Δe). The row of the larger ratio w takes its Δz from
-            // that equation instead of w·(a difference of nearly equal numbers), so the
-            // dual residual of the eliminated variables stays exact near the end.
-            let mut tie = |ia: usize, ib: usize, sum: f64| {
-                if w[ia] > w[ib] {
-                    dz[ia] = sum - dz[ib];
-                } else {
-                    dz[ib] = sum - dz[ia];
-                }
-            };
-            for j in 0..n {
-                tie(2 * n + j, 3 * n + j, r_d[n + j] + model.p(j) * dx[n + j]);
-            }
-            for i in 0..model.r {
-                tie(4 * n + i, 4 * n + model.r + i, r_d[2 * n + i]);
-            }
-            Ok((dx, ds, dz))
-        };
-        let r_c: Vec<f64> = (0..m).map(|i| s[i] * z[i]).collect();
-        let (_, ds_a, dz_a) = direction(&r_c)?;
+        for i in 0..m {
+            work.inv_s[i] = 1.0 / s[i];
+            work.w[i] = z[i] * work.inv_s[i];
+            work.r_c[i] = s[i] * z[i];
+        }
+        let r = model.r;
+        for i in 0..r {
+            work.inv_dt[i] = 1.0 / (work.w[4 * n + i] + work.w[4 * n + r + i]);
+        }
+        direction(&model, &s, &mut work, &mut ds_a, &mut dz_a)?;
         let alpha_a = max_step(&s, &ds_a).min(max_step(&z, &dz_a));
         let mu_a = (0..m)
             .map(|i| (s[i] + alpha_a * ds_a[i]) * (z[i] + alpha_a * dz_a[i]))
             .sum::<f64>()
             / m as f64;
         let sigma = (mu_a / mu).powi(3).clamp(0.0, 1.0);
-        let r_c: Vec<f64> = (0..m)
-            .map(|i| s[i] * z[i] + ds_a[i] * dz_a[i] - sigma * mu)
-            .collect();
-        let (dx, ds, dz) = direction(&r_c)?;
+        for i in 0..m {
+            work.r_c[i] = s[i] * z[i] + ds_a[i] * dz_a[i] - sigma * mu;
+        }
+        direction(&model, &s, &mut work, &mut ds, &mut dz)?;
         let alpha = (STEP_FRACTION * max_step(&s, &ds).min(max_step(&z, &dz))).min(1.0);
         for i in 0..nx {
-            x[i] += alpha * dx[i];
+            x[i] += alpha * work.dx[i];
         }
         for i in 0..m {
             s[i] += alpha * ds[i];

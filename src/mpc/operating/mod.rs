@@ -327,16 +327,33 @@ impl OperatingRows {
         let mut linear = vec![0.0; n];
         let mut constant = 0.0;
         let v_s = problem.surplus_value;
+        // The level the least and the most release take off by the end of each step.
+        let cumulative = |flow: f64| -> Vec<f64> {
+            let mut acc = 0.0;
+            g.iter()
+                .map(|g| {
+                    acc += g * flow / FLOW_UNIT_M3S;
+                    acc
+                })
+                .collect()
+        };
+        let (least, most) = (
+            cumulative(problem.release_min_m3s),
+            cumulative(problem.release_max_m3s),
+        );
         for (k, pk) in problem.probabilities().into_iter().enumerate() {
             if pk == 0.0 {
                 continue;
             }
             let q = &problem.scenarios_m3s[k * n..(k + 1) * n];
-            // ĥ_kn: the level with no release.
+            // ĥ_kn: the level with no release. A hinge that no release in the box can make
+            // positive is left out (it is 0 at every feasible plan): a flood hinge whose level
+            // stays below h_f′ at the least release, a dry or terminal one whose level stays
+            // above its threshold at the most.
             let mut h_free = problem.level0_m;
             for j in 0..n {
                 h_free += problem.step_s[j] * q[j] / a;
-                if o.flood_weight > 0.0 {
+                if o.flood_weight > 0.0 && h_free - least[j] > problem.flood_threshold_m {
                     hinges.push(Hinge {
                         step: j,
                         sign: 1.0,
@@ -344,7 +361,7 @@ impl OperatingRows {
                         cost: pk * o.flood_weight * frac[j] / COST_UNIT,
                     });
                 }
-                if o.dry_weight > 0.0 {
+                if o.dry_weight > 0.0 && h_free - most[j] < problem.dry_threshold_m {
                     hinges.push(Hinge {
                         step: j,
                         sign: -1.0,
@@ -353,7 +370,7 @@ impl OperatingRows {
                     });
                 }
             }
-            if o.terminal_weight > 0.0 {
+            if o.terminal_weight > 0.0 && h_free - most[n - 1] < o.terminal_level_m {
                 hinges.push(Hinge {
                     step: n - 1,
                     sign: -1.0,
