@@ -4,7 +4,8 @@ For each point of the grid (terminal_level x terminal_weight x surplus_value), r
 `lario-cosim benchmark` on the training years given (never the test years) for the given
 strategy (the deterministic twin by default: one path per step, so the grid is affordable),
 and prints the mean flood days, squared deficit and operating cost (the bound's J,
-w_f = 1e5) per point, the best point last. The runs go to OUT/<point>/.
+w_f = 1e5, with the squared deficit read with the water left at the end valued, the benchmark's
+`squared_deficit_terminal`) per point, the best point last. The runs go to OUT/<point>/.
 
     .venv/bin/python scripts/tune_operating.py --years 1987,2002,2003,2005 \
         --levels 0.3,0.6,0.9 --weights 500,2000,8000 --surplus 100 --out out/tune
@@ -54,9 +55,11 @@ def main() -> int:
                 with open(out / "benchmark.csv") as f:
                     runs = [r for r in csv.DictReader(f) if r["run"].startswith(args.strategy) and r["status"] == "ok"]
                 mean = lambda key: statistics.fmean(float(r[key]) for r in runs)
-                rows.append((mean("operating_cost"), point, mean("flood_days"), mean("squared_deficit"), len(runs),
+                # The operating cost with the water left valued as the benchmark's terminal
+                # reading of the squared deficit does.
+                rows.append((mean("operating_cost") - mean("squared_deficit") + mean("squared_deficit_terminal"), point, mean("flood_days"), mean("squared_deficit"), len(runs),
                              sum(int(r["fallback_steps"]) for r in runs)))
-    print(f"{'point':36} {'n':>2} {'flood days':>10} {'sq. deficit':>11} {'operating J':>11} {'fallback':>8}")
+    print(f"{'point':36} {'n':>2} {'flood days':>10} {'sq. deficit':>11} {'J, terminal':>11} {'fallback':>8}")
     for cost, point, flood, deficit, n, fallback in sorted(rows, reverse=True):
         print(f"{point:36} {n:2d} {flood:10.1f} {deficit:11.0f} {cost:11.1f} {fallback:8d}")
     return 0

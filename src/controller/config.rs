@@ -60,12 +60,15 @@ pub mod defaults {
     pub const OBJECTIVE: super::Objective = super::Objective::Paper;
     /// Daily steps after the hourly horizon: none (the paper's 24 hours).
     pub const HORIZON_DAYS: usize = 0;
-    /// The terminal target of the operating objective \[m\] and its weight: see
-    /// docs/operating.md for how they were chosen on the training years.
-    pub const TERMINAL_LEVEL_M: f64 = 0.6;
+    /// The terminal target of the operating objective \[m\], its weight and the value of
+    /// the level above it: chosen on six training years (1976, 1987, 1993, 2002, 2003, 2005)
+    /// with the deterministic twin, as the grid point whose flood days and squared deficit are
+    /// furthest below the historical regulation's (the least max of the two ratios);
+    /// docs/operating.md gives the grid, the rule and the command.
+    pub const TERMINAL_LEVEL_M: f64 = 0.9;
     /// See [`TERMINAL_LEVEL_M`].
-    pub const TERMINAL_WEIGHT: f64 = 2e3;
-    /// The value of the final level above the target, per m (see [`TERMINAL_LEVEL_M`]).
+    pub const TERMINAL_WEIGHT: f64 = 3e3;
+    /// See [`TERMINAL_LEVEL_M`] (not varied in the grid).
     pub const SURPLUS_VALUE: f64 = 100.0;
 }
 

@@ -49,7 +49,7 @@ def rows(out: Path, case_names: list[str], runs: list[str], not_run: dict[str, s
     table = []
     for name in case_names:
         objective = (bound.load(out, name).objective(bound.FLOOD_WEIGHT) if bound.result_file(out, name).is_file()
-                     else None)
+                     else bound.DEFAULT_OBJECTIVE)
         for run in runs:
             task = Task(name, run)
             row = {"case": name, "run": run, "status": store.task_status(out, task), "reason": ""}

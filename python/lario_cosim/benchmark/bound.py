@@ -44,6 +44,11 @@ COMMAND = "bound"
 FLOOD_WEIGHT = 1e5
 #: The default sweep of the flood weight (the front), docs/bound.md's.
 FLOOD_WEIGHTS = (0.0, 1e3, 1e4, 1e5, 1e6)
+#: The objective a run is scored by where the case has no bound (the bound not run): lario
+#: bound's at FLOOD_WEIGHT, whose other weights are src/objectives.rs's defaults (deficit 1,
+#: dry 1e5, no terminal term, margin 1 mm).
+DEFAULT_OBJECTIVE = OperatingObjective(flood_weight=FLOOD_WEIGHT, deficit_weight=1.0, dry_weight=1e5,
+                                       terminal_weight=0.0, terminal_level_m=0.0, margin_m=0.001)
 #: The replay of a plan must give the J it claims to this fraction; a run whose J is below the
 #: bound's by more than this fraction beats it.
 TOLERANCE = 1e-6

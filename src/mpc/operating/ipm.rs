@@ -309,11 +309,10 @@ impl Work {
     }
 }
 
-/// The direction for the complementarity target in `work.r_c`: Δx into `work.dx`, Δs and Δz
-/// into `ds` and `dz`.
+/// The direction for the complementarity target in `work.r_c` (1/s in `work.inv_s`): Δx into
+/// `work.dx`, Δs and Δz into `ds` and `dz`.
 fn direction(
     model: &Model<'_>,
-    s: &[f64],
     work: &mut Work,
     ds: &mut [f64],
     dz: &mut [f64],
@@ -451,7 +450,7 @@ pub fn solve_rows(
         for i in 0..r {
             work.inv_dt[i] = 1.0 / (work.w[4 * n + i] + work.w[4 * n + r + i]);
         }
-        direction(&model, &s, &mut work, &mut ds_a, &mut dz_a)?;
+        direction(&model, &mut work, &mut ds_a, &mut dz_a)?;
         let alpha_a = max_step(&s, &ds_a).min(max_step(&z, &dz_a));
         let mu_a = (0..m)
             .map(|i| (s[i] + alpha_a * ds_a[i]) * (z[i] + alpha_a * dz_a[i]))
@@ -461,7 +460,7 @@ pub fn solve_rows(
         for i in 0..m {
             work.r_c[i] = s[i] * z[i] + ds_a[i] * dz_a[i] - sigma * mu;
         }
-        direction(&model, &s, &mut work, &mut ds, &mut dz)?;
+        direction(&model, &mut work, &mut ds, &mut dz)?;
         let alpha = (STEP_FRACTION * max_step(&s, &ds).min(max_step(&z, &dz))).min(1.0);
         for i in 0..nx {
             x[i] += alpha * work.dx[i];
