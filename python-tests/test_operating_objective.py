@@ -20,7 +20,7 @@ def _simulate(fmu, hours: int, **start_values):
 def test_the_operating_objective_plans_over_weeks_through_fmpy(fmu_fixture, request):
     fmu = request.getfixturevalue(fmu_fixture)
     common = dict(start_date="2002-10-01", scenario_count=50, level=0.3)
-    operating = _simulate(fmu, 6, objective="operating", horizon_days=30, **common)
+    operating = _simulate(fmu, 6, objective=1, horizon_days=30, **common)  # Enumeration item 1: operating
     paper = _simulate(fmu, 6, **common)
     release = operating["release_decision"]
     assert np.all(np.isfinite(release)) and np.all((release >= 0.0) & (release <= 491.61)), release
