@@ -250,18 +250,7 @@ pub struct ModelEntry {
 impl ModelEntry {
     /// The own entry of model type `M` ([`Interface::Own`]).
     pub const fn of<M: FmuModel>() -> ModelEntry {
-        ModelEntry {
-            info: M::INFO,
-            interface: Interface::Own,
-            model: M::INFO.model_identifier,
-            variables: M::variables,
-            dependencies: M::dependencies,
-            instantiate: instantiate_boxed::<M>,
-            from_bytes: from_bytes_boxed::<M>,
-            fmi2_rows: std::sync::OnceLock::new(),
-            guid2: std::sync::OnceLock::new(),
-            guid3: std::sync::OnceLock::new(),
-        }
+        Self::entry::<M>(M::INFO, Interface::Own)
     }
 
     /// The entry of the FMI 2.0 variant of model type `M` ([`Interface::Fmi2Variant`]); `M`
@@ -272,13 +261,20 @@ impl ModelEntry {
                 "fmi2_variant_of: the model declares no FMI 2.0 variant (ModelInfo::fmi2_variant)"
             );
         };
+        let info = ModelInfo {
+            model_identifier: variant.model_identifier,
+            description: variant.description,
+            ..M::INFO
+        };
+        Self::entry::<M>(info, Interface::Fmi2Variant)
+    }
+
+    /// An entry of model type `M` under `info` and `interface`: the model's own functions,
+    /// nothing hashed yet.
+    const fn entry<M: FmuModel>(info: ModelInfo, interface: Interface) -> ModelEntry {
         ModelEntry {
-            info: ModelInfo {
-                model_identifier: variant.model_identifier,
-                description: variant.description,
-                ..M::INFO
-            },
-            interface: Interface::Fmi2Variant,
+            info,
+            interface,
             model: M::INFO.model_identifier,
             variables: M::variables,
             dependencies: M::dependencies,
