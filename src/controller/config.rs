@@ -431,6 +431,12 @@ impl ControllerConfig {
             self.horizon_days,
             "0 for strategies external and ensemble (their inputs cover the hourly horizon only)",
         )?;
+        check(
+            !(self.objective == Objective::Operating && self.strategy == Strategy::Ensemble),
+            "objective",
+            self.objective.name(),
+            "paper with strategy ensemble (the operating objective does not weigh ensemble members yet)",
+        )?;
         let per_day = crate::time::SECONDS_PER_DAY / p.dt_s;
         check(
             self.horizon_days == 0 || (per_day.fract() == 0.0 && per_day >= 1.0),

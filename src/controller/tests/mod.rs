@@ -922,6 +922,17 @@ fn horizon_days_needs_the_operating_objective_and_a_forecasting_strategy() {
         err.contains("horizon_days") && err.contains("external"),
         "{err}"
     );
+    let ensemble = operating_config(Strategy::Ensemble, 0);
+    let err = Controller::new(ensemble, data()).unwrap_err().to_string();
+    assert!(
+        err.contains("objective") && err.contains("ensemble"),
+        "{err}"
+    );
+    // External keeps the hourly horizon and plans for the given forecast.
+    let forecast: Vec<f64> = (0..HORIZON_MAX).map(|i| 80.0 + i as f64).collect();
+    let mut external = build(operating_config(Strategy::External, 0));
+    let report = external.step(&input(0, Some(&forecast))).unwrap();
+    assert_eq!(report.plan.backend, "operating-ipm");
     let long = operating_config(Strategy::Scenario, HORIZON_DAYS_MAX + 1);
     let err = Controller::new(long, data()).unwrap_err().to_string();
     assert!(err.contains("horizon_days"), "{err}");
