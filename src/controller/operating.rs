@@ -151,20 +151,16 @@ fn solve(
             attempts: Vec::new(),
         },
         Err(reason) => {
-            let release_plan_m3s: Vec<f64> = problem.demand_m3s[..hours]
+            let full: Vec<f64> = problem
+                .demand_m3s
                 .iter()
                 .map(|w| {
                     (w + problem.environmental_flow_m3s)
                         .clamp(problem.release_min_m3s, problem.release_max_m3s)
                 })
                 .collect();
-            let mut full = release_plan_m3s.clone();
-            full.extend(problem.demand_m3s[hours..].iter().map(|w| {
-                (w + problem.environmental_flow_m3s)
-                    .clamp(problem.release_min_m3s, problem.release_max_m3s)
-            }));
             ReleasePlan {
-                release_plan_m3s,
+                release_plan_m3s: full[..hours].to_vec(),
                 objective: problem.cost(&full).total,
                 status: PlanStatus::Fallback,
                 fallback_reason: Some(reason),

@@ -271,10 +271,6 @@ struct Work {
     w: Vec<f64>,
     v: Vec<f64>,
     r_c: Vec<f64>,
-    ds_a: Vec<f64>,
-    dz_a: Vec<f64>,
-    ds: Vec<f64>,
-    dz: Vec<f64>,
     gtz: Vec<f64>,
     r_d: Vec<f64>,
     rhs: Vec<f64>,
@@ -294,10 +290,6 @@ impl Work {
             w: vec![0.0; m],
             v: vec![0.0; m],
             r_c: vec![0.0; m],
-            ds_a: vec![0.0; m],
-            dz_a: vec![0.0; m],
-            ds: vec![0.0; m],
-            dz: vec![0.0; m],
             gtz: vec![0.0; nx],
             r_d: vec![0.0; nx],
             rhs: vec![0.0; nx],
@@ -408,11 +400,10 @@ pub fn solve_rows(
         .collect();
     let mut z = vec![1.0; m];
     let (h_norm, c_norm) = (norm_inf(&h), norm_inf(&c));
-    let (mut ds_a, mut dz_a) = (
-        std::mem::take(&mut work.ds_a),
-        std::mem::take(&mut work.dz_a),
-    );
-    let (mut ds, mut dz) = (std::mem::take(&mut work.ds), std::mem::take(&mut work.dz));
+    // The affine and the combined directions' Δs and Δz (outside `work`, which `direction`
+    // borrows whole).
+    let (mut ds_a, mut dz_a, mut ds, mut dz) =
+        (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
     let mut iterations = 0;
     let mut converged = false;
     loop {
